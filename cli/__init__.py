@@ -1,0 +1,1 @@
+"""The towfleet console script."""

@@ -1,0 +1,58 @@
+"""The ``towfleet`` command: one entry point, subcommands loaded lazily.
+
+Each subcommand lives beside the code it drives (``sim/commands/snapshot.py`` and
+so on) and exposes ``configure(parser)``, which adds its arguments and sets
+``run`` with ``parser.set_defaults(run=...)``; ``run(args)`` returns the exit
+status. Only the chosen subcommand is imported, so ``towfleet --help`` is quick.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Callable, Sequence
+
+from cli.errors import CliError
+
+# name -> (module, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "stations": ("sim.commands.stations", "list the stations of a hospital map"),
+    "snapshot": ("sim.commands.snapshot", "render the camera frame a robot would see"),
+    "bench": ("cli.bench", "benchmarks that print JSON"),
+}
+
+
+def build_parser(argv: Sequence[str]) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="towfleet",
+        description="TowFleet: fleet service for hospital wheelchair-towing robots.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    chosen = argv[0] if argv else None
+    for name, (module, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        if name == chosen:
+            importlib.import_module(module).configure(p)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(args_list)
+    args = parser.parse_args(args_list)
+    run: Callable[[argparse.Namespace], int] | None = getattr(args, "run", None)
+    if run is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(run(args) or 0)
+    except CliError as exc:
+        print(f"towfleet {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""What crosses process boundaries: map schema, robot description, agent-link messages."""

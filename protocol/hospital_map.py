@@ -1,0 +1,318 @@
+"""The hospital map file format (docs/map-format.md), version 1.
+
+A map is a YAML (or JSON) file: floor appearance, walls, areas, colored lanes,
+stations and floor fiducials. ``load_map`` validates it and raises ``MapError``
+with the file, the field path and the offending value; it never lets a pydantic
+or YAML traceback reach the user.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from functools import cached_property
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+import yaml
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+
+from protocol.geometry import (
+    FloatArray,
+    Pose2D,
+    fillet_polyline,
+    fillet_tangent_length,
+    polyline_length,
+    project_onto_polyline,
+)
+
+MAP_FORMAT_VERSION = 1
+STATION_LANE_TOLERANCE_M = 0.05  # [m] a station's docking pose must sit on its lane
+LANE_SAMPLE_STEP_M = 0.01  # [m] centreline sampling used by renderer, routing, metrics
+
+RGB = Annotated[tuple[int, int, int], Field(description="8-bit sRGB colour")]
+StationKind = Literal["pickup", "destination", "depot", "charger"]
+
+
+class MapError(ValueError):
+    """A map file that cannot be used, with a reason naming the file and field."""
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def _check_rgb(value: tuple[int, int, int]) -> tuple[int, int, int]:
+    if any(not 0 <= c <= 255 for c in value):
+        raise ValueError("each channel must be an integer from 0 to 255")
+    return value
+
+
+class LightsSpec(_Model):
+    """Ceiling lights on a grid: each leaves a glare spot on the glossy floor."""
+
+    spacing_m: tuple[float, float] = (3.0, 3.0)
+    offset_m: tuple[float, float] = (1.5, 1.5)
+
+
+class FloorSpec(_Model):
+    size_m: tuple[float, float] = Field(description="floor extent (x, y); origin at a corner")
+    tile_size_m: float = Field(0.6, gt=0.05, le=2.0)
+    tile_rgb: RGB = (206, 204, 197)
+    tile_rgb_jitter: int = Field(6, ge=0, le=60, description="per-tile brightness spread")
+    grout_rgb: RGB = (150, 147, 140)
+    grout_width_m: float = Field(0.006, ge=0.0, le=0.05)
+    stain_density_per_m2: float = Field(0.04, ge=0.0, le=5.0)
+    seed: int = 0
+    lights: LightsSpec = LightsSpec()
+
+    @field_validator("size_m")
+    @classmethod
+    def _positive_size(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if v[0] <= 0 or v[1] <= 0 or v[0] > 500 or v[1] > 500:
+            raise ValueError("both sides must be in (0, 500] metres")
+        return v
+
+    _rgb = field_validator("tile_rgb", "grout_rgb")(_check_rgb)
+
+
+def _vertex(value: Any) -> Any:
+    """Accept ``[x, y]`` as shorthand for ``{x: .., y: ..}``."""
+    if isinstance(value, list | tuple) and len(value) == 2:
+        return {"x": value[0], "y": value[1]}
+    return value
+
+
+class Vertex(_Model):
+    x: float
+    y: float
+    arc_radius_m: float | None = Field(
+        None, gt=0.0, description="round this corner with a tangent arc of this radius"
+    )
+
+
+LaneVertex = Annotated[Vertex, BeforeValidator(_vertex)]
+
+
+class Wall(_Model):
+    points: list[Annotated[tuple[float, float], Field()]] = Field(min_length=2)
+    thickness_m: float = Field(0.15, gt=0.0, le=1.0)
+
+
+class Area(_Model):
+    """A named region (a department, a lobby) for labels and the dashboard."""
+
+    name: str = Field(min_length=1)
+    kind: Literal["lobby", "ward", "radiology", "cardiology", "lab", "depot", "corridor", "other"]
+    polygon: list[tuple[float, float]] = Field(min_length=3)
+
+
+class Lane(_Model):
+    """One taped wayfinding line of one colour, a polyline with optional arcs."""
+
+    id: str = Field(min_length=1, pattern=r"^[a-z0-9][a-z0-9_-]*$")
+    color: str = Field(min_length=1, description="colour name the agent is told to follow")
+    rgb: RGB
+    width_m: float = Field(0.05, ge=0.01, le=0.3, description="tape width")
+    path: list[LaneVertex] = Field(min_length=2)
+
+    _rgb = field_validator("rgb")(_check_rgb)
+
+    @model_validator(mode="after")
+    def _arcs_fit(self) -> Lane:
+        pts = np.array([[v.x, v.y] for v in self.path])
+        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        if np.any(seg < 1e-6):
+            raise ValueError("two consecutive path vertices coincide")
+        used = np.zeros(len(seg))
+        for i, v in enumerate(self.path):
+            if v.arc_radius_m is None:
+                continue
+            if i in (0, len(self.path) - 1):
+                raise ValueError(f"path[{i}].arc_radius_m: an end vertex cannot be rounded")
+            t = fillet_tangent_length(pts[i - 1], pts[i], pts[i + 1], v.arc_radius_m)
+            used[i - 1] += t
+            used[i] += t
+        over = np.nonzero(used > seg + 1e-9)[0]
+        if len(over):
+            i = int(over[0])
+            raise ValueError(
+                f"path[{i}]..path[{i + 1}]: arcs need {used[i]:.3f} m "
+                f"but the segment is {seg[i]:.3f} m long; use smaller arc_radius_m"
+            )
+        return self
+
+    @cached_property
+    def centreline(self) -> FloatArray:
+        """The lane centre sampled every ``LANE_SAMPLE_STEP_M`` (N x 2, metres)."""
+        pts = np.array([[v.x, v.y] for v in self.path])
+        return fillet_polyline(pts, [v.arc_radius_m for v in self.path], LANE_SAMPLE_STEP_M)
+
+    @cached_property
+    def length_m(self) -> float:
+        return polyline_length(self.centreline)
+
+
+class StationPose(_Model):
+    x: float
+    y: float
+    yaw_rad: float = Field(description="robot heading when docked (the towing direction)")
+
+    def pose(self) -> Pose2D:
+        return Pose2D(self.x, self.y, self.yaw_rad)
+
+
+class Station(_Model):
+    name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9][A-Za-z0-9 _.-]*$")
+    kind: StationKind
+    lane: str = Field(description="id of the lane the station sits on")
+    pose: StationPose = Field(description="the robot's pose when docked here")
+    area: str | None = None
+
+
+class Fiducial(_Model):
+    """An ArUco tag on the floor, square, centre at (x, y), yaw of its +x edge."""
+
+    id: int = Field(ge=0, le=999)
+    x: float
+    y: float
+    yaw_rad: float = 0.0
+    size_m: float = Field(0.15, gt=0.02, le=1.0)
+
+
+class HospitalMap(_Model):
+    format_version: Literal[1]
+    name: str = Field(min_length=1)
+    floor: FloorSpec
+    walls: list[Wall] = []
+    areas: list[Area] = []
+    lanes: list[Lane] = Field(min_length=1)
+    stations: list[Station] = []
+    fiducial_dictionary: Literal["DICT_4X4_50", "DICT_4X4_100", "DICT_5X5_100"] = "DICT_4X4_50"
+    fiducials: list[Fiducial] = []
+
+    @model_validator(mode="after")
+    def _cross_references(self) -> HospitalMap:
+        _unique([lane.id for lane in self.lanes], "lanes", "id")
+        _unique([s.name for s in self.stations], "stations", "name")
+        _unique([f.id for f in self.fiducials], "fiducials", "id")
+        width, height = self.floor.size_m
+        for i, lane in enumerate(self.lanes):
+            for j, v in enumerate(lane.path):
+                if not (0 <= v.x <= width and 0 <= v.y <= height):
+                    raise ValueError(
+                        f"lanes[{i}].path[{j}]: point ({v.x}, {v.y}) lies outside the floor "
+                        f"0..{width} x 0..{height} m"
+                    )
+        lanes = {lane.id: lane for lane in self.lanes}
+        for i, st in enumerate(self.stations):
+            if st.lane not in lanes:
+                raise ValueError(
+                    f"stations[{i}].lane: unknown lane {st.lane!r} (known: {', '.join(lanes)})"
+                )
+            dist, _, heading = project_onto_polyline(
+                lanes[st.lane].centreline, np.array([st.pose.x, st.pose.y])
+            )
+            if abs(dist) > STATION_LANE_TOLERANCE_M:
+                raise ValueError(
+                    f"stations[{i}].pose: station {st.name!r} is {abs(dist):.3f} m from lane "
+                    f"{st.lane!r}; it must be within {STATION_LANE_TOLERANCE_M} m"
+                )
+            del heading
+        return self
+
+    def lane(self, lane_id: str) -> Lane:
+        for lane in self.lanes:
+            if lane.id == lane_id:
+                return lane
+        raise KeyError(lane_id)
+
+    def station(self, name: str) -> Station:
+        for st in self.stations:
+            if st.name == name:
+                return st
+        raise KeyError(name)
+
+    def lanes_of_color(self, color: str) -> list[Lane]:
+        return [lane for lane in self.lanes if lane.color == color]
+
+
+def _unique(values: list[Any], collection: str, field: str) -> None:
+    seen: set[Any] = set()
+    for i, v in enumerate(values):
+        if v in seen:
+            raise ValueError(f"{collection}[{i}].{field}: duplicate value {v!r}")
+        seen.add(v)
+
+
+def _format_location(loc: tuple[int | str, ...]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif part in ("function-after", "function-before") or "[" in str(part):
+            continue
+        else:
+            out += ("." if out else "") + str(part)
+    return out or "(top level)"
+
+
+def _describe(err: dict[str, Any]) -> str:
+    where = _format_location(tuple(err["loc"]))
+    msg = str(err["msg"]).removeprefix("Value error, ")
+    if err["type"] in ("missing",):
+        return f"{where}: required field is missing"
+    if err["type"] == "extra_forbidden":
+        return f"{where}: unknown field"
+    value = err.get("input")
+    shown = json.dumps(value, default=str) if not isinstance(value, dict) else "{...}"
+    if len(shown) > 80:
+        shown = shown[:77] + "..."
+    return f"{where}: {msg} (got {shown})"
+
+
+def parse_map(data: Any, source: str = "<map>") -> HospitalMap:
+    """Validate already-parsed map data; errors name ``source`` and the field."""
+    if not isinstance(data, dict):
+        raise MapError(f"{source}: the top level must be a mapping, got {type(data).__name__}")
+    try:
+        return HospitalMap.model_validate(data)
+    except ValidationError as exc:
+        lines = [_describe(e) for e in exc.errors()[:8]]
+        more = len(exc.errors()) - len(lines)
+        tail = f"\n  ... and {more} more" if more > 0 else ""
+        raise MapError(f"{source}: invalid map\n  " + "\n  ".join(lines) + tail) from None
+
+
+def load_map(path: str | Path) -> HospitalMap:
+    """Read and validate a map file (.yaml, .yml or .json)."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise MapError(f"{p}: no such map file") from None
+    except OSError as exc:
+        raise MapError(f"{p}: cannot read map file: {exc.strerror}") from None
+    try:
+        data = json.loads(text) if p.suffix == ".json" else yaml.safe_load(text)
+    except (yaml.YAMLError, json.JSONDecodeError) as exc:
+        raise MapError(f"{p}: not valid {'JSON' if p.suffix == '.json' else 'YAML'}: {exc}") from None
+    return parse_map(data, str(p))
+
+
+def heading_at(lane: Lane, x: float, y: float) -> float:
+    """Lane direction (rad) at the point of the lane closest to (x, y)."""
+    return project_onto_polyline(lane.centreline, np.array([x, y]))[2]
+
+
+def angle_between(a_rad: float, b_rad: float) -> float:
+    return abs(math.atan2(math.sin(a_rad - b_rad), math.cos(a_rad - b_rad)))

@@ -1,0 +1,149 @@
+"""Robot and wheelchair descriptions shared by the agent, the simulator and the dispatcher.
+
+The agent uses these as its calibration; the simulator uses them as the nominal
+truth (it may perturb them to be honest about calibration error).
+"""
+
+from __future__ import annotations
+
+import math
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from protocol.geometry import Pose2D
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class MecanumSpec(_Frozen):
+    """Four mecanum wheels in X configuration (DESIGN.md, "Frames and symbols")."""
+
+    wheel_radius_m: float = Field(0.05, gt=0, description="R_w, the wheel RADIUS")
+    half_wheelbase_m: float = Field(0.20, gt=0, description="l_x, centre to axle along x")
+    half_track_m: float = Field(0.18, gt=0, description="l_y, centre to wheel along y")
+    max_wheel_speed_radps: float = Field(30.0, gt=0)
+    max_wheel_accel_radps2: float = Field(60.0, gt=0)
+    body_length_m: float = 0.56
+    body_width_m: float = 0.46
+
+
+class CameraSpec(_Frozen):
+    """The D435i RGB camera C1: pinhole intrinsics and mount on the robot.
+
+    The mount is given in the robot frame R: optical centre at (x, y, z), the
+    optical axis yawed by ``yaw_rad`` and pitched ``pitch_down_rad`` below horizontal.
+    """
+
+    width_px: int = 640
+    height_px: int = 480
+    hfov_rad: float = math.radians(69.0)
+    vfov_rad: float = math.radians(42.0)
+    mount_x_m: float = 0.26
+    mount_y_m: float = 0.0
+    mount_z_m: float = 0.40
+    mount_yaw_rad: float = 0.0
+    pitch_down_rad: float = math.radians(40.0)
+
+    @property
+    def fx_px(self) -> float:
+        return (self.width_px / 2.0) / math.tan(self.hfov_rad / 2.0)
+
+    @property
+    def fy_px(self) -> float:
+        return (self.height_px / 2.0) / math.tan(self.vfov_rad / 2.0)
+
+    @property
+    def cx_px(self) -> float:
+        return (self.width_px - 1) / 2.0
+
+    @property
+    def cy_px(self) -> float:
+        return (self.height_px - 1) / 2.0
+
+    def robot_T_c1(self) -> Pose2D:
+        """The planar camera frame C1 in R: origin under the optical centre, x along
+        the ground projection of the optical axis, y left."""
+        return Pose2D(self.mount_x_m, self.mount_y_m, self.mount_yaw_rad)
+
+
+class PoseSensorSpec(_Frozen):
+    """The T265 tracking camera C2: mount in R and its error model."""
+
+    mount_x_m: float = 0.22
+    mount_y_m: float = 0.0
+    mount_yaw_rad: float = 0.0
+    rate_hz: float = Field(200.0, gt=0)
+    position_noise_m: float = 0.002
+    yaw_noise_rad: float = 0.002
+    drift_per_m: float = Field(0.01, ge=0, description="random-walk position bias per metre driven")
+    yaw_drift_rad_per_m: float = Field(0.002, ge=0)
+
+    def robot_T_c2(self) -> Pose2D:
+        return Pose2D(self.mount_x_m, self.mount_y_m, self.mount_yaw_rad)
+
+
+class DockSpec(_Frozen):
+    """The docking mechanism: ramp, stopper and Expander (paper Sec. 2.2.2)."""
+
+    ramp_capture_lateral_m: float = Field(0.05, gt=0, description="max caster-centre offset")
+    ramp_capture_yaw_rad: float = Field(math.radians(8.0), gt=0)
+    expander_min_span_m: float = Field(0.26, gt=0, description="pad-to-pad width retracted")
+    expander_max_span_m: float = Field(0.56, gt=0, description="pad-to-pad width at end of travel")
+    expander_speed_mps: float = Field(0.05, gt=0, description="each pad's linear speed")
+    pad_stiffness_n_per_m: float = Field(20000.0, gt=0)
+    load_threshold_n: float = Field(120.0, gt=0, description="mean pad load that ends expansion")
+    load_cell_noise_n: float = Field(3.0, ge=0)
+    asymmetry_limit_n: float = Field(60.0, gt=0, description="max left/right load difference")
+    stopper_x_m: float = Field(-0.20, description="stopper position along R x (rear of robot)")
+
+
+class RobotSpec(_Frozen):
+    drive: MecanumSpec = MecanumSpec()
+    camera: CameraSpec = CameraSpec()
+    pose_sensor: PoseSensorSpec = PoseSensorSpec()
+    dock: DockSpec = DockSpec()
+    battery_wh: float = 240.0
+    battery_wh_per_m: float = Field(0.5, ge=0, description="drive energy per metre, unloaded")
+    battery_wh_per_m_towing: float = Field(1.1, ge=0)
+    battery_idle_w: float = Field(15.0, ge=0)
+    charge_w: float = Field(300.0, gt=0)
+
+
+class WheelchairModel(_Frozen):
+    """A manual wheelchair model. Frame W: origin mid main axle, x toward the casters."""
+
+    name: str
+    caster_spacing_m: float = Field(description="distance between the front caster centres")
+    caster_offset_m: float = Field(description="x of the caster axles in W")
+    l_v_m: float = Field(description="x of the robot centre in W when docked")
+    main_wheel_track_m: float
+    main_wheel_radius_m: float = 0.30
+    caster_radius_m: float = 0.075
+    mass_kg: float = Field(description="chair mass without occupant")
+    seat_width_m: float = 0.45
+
+
+WHEELCHAIR_CATALOG: dict[str, WheelchairModel] = {
+    m.name: m
+    for m in (
+        WheelchairModel(
+            name="standard-18", caster_spacing_m=0.40, caster_offset_m=0.42, l_v_m=0.64,
+            main_wheel_track_m=0.58, mass_kg=16.0,
+        ),
+        WheelchairModel(
+            name="transport-compact", caster_spacing_m=0.34, caster_offset_m=0.38, l_v_m=0.58,
+            main_wheel_track_m=0.50, main_wheel_radius_m=0.16, mass_kg=11.0, seat_width_m=0.42,
+        ),
+        WheelchairModel(
+            name="bariatric-22", caster_spacing_m=0.50, caster_offset_m=0.48, l_v_m=0.71,
+            main_wheel_track_m=0.70, mass_kg=27.0, seat_width_m=0.56,
+        ),
+        WheelchairModel(
+            name="extra-wide-26", caster_spacing_m=0.62, caster_offset_m=0.50, l_v_m=0.73,
+            main_wheel_track_m=0.80, mass_kg=32.0, seat_width_m=0.66,
+        ),
+    )
+}
+DEFAULT_WHEELCHAIR = "standard-18"
