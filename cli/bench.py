@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import sys
+from collections.abc import Sequence
 
 # kind -> (module, one-line help); each module exposes configure(parser)
 BENCHES: dict[str, tuple[str, str]] = {
@@ -12,19 +12,11 @@ BENCHES: dict[str, tuple[str, str]] = {
 }
 
 
-def configure(parser: argparse.ArgumentParser) -> None:
+def configure_nested(parser: argparse.ArgumentParser, argv: Sequence[str]) -> None:
+    """Add one subparser per benchmark; only the chosen one is imported."""
     sub = parser.add_subparsers(dest="bench", metavar="KIND")
-    chosen = _chosen_kind(sys.argv)
+    chosen = argv[0] if argv else None
     for name, (module, help_text) in BENCHES.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
-        if name == chosen or chosen is None:
+        if name == chosen:
             importlib.import_module(module).configure(p)
-
-
-def _chosen_kind(argv: list[str]) -> str | None:
-    try:
-        i = argv.index("bench")
-    except ValueError:
-        return None
-    rest = [a for a in argv[i + 1 :] if not a.startswith("-")]
-    return rest[0] if rest else None

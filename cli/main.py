@@ -33,7 +33,11 @@ def build_parser(argv: Sequence[str]) -> argparse.ArgumentParser:
     for name, (module, help_text) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
         if name == chosen:
-            importlib.import_module(module).configure(p)
+            mod = importlib.import_module(module)
+            if hasattr(mod, "configure_nested"):
+                mod.configure_nested(p, argv[1:])
+            else:
+                mod.configure(p)
     return parser
 
 

@@ -68,9 +68,7 @@ class Pose2D:
         return math.hypot(self.x_m - other.x_m, self.y_m - other.y_m)
 
 
-def fillet_polyline(
-    vertices: FloatArray, radii_m: list[float | None], step_m: float
-) -> FloatArray:
+def fillet_polyline(vertices: FloatArray, radii_m: list[float | None], step_m: float) -> FloatArray:
     """Sample a polyline whose interior vertices may be rounded by tangent arcs.
 
     Vertex i (not the first or last) with radius r is replaced by the arc of radius r

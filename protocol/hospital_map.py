@@ -189,6 +189,16 @@ class Fiducial(_Model):
     size_m: float = Field(0.15, gt=0.02, le=1.0)
 
 
+class Course(_Model):
+    """A named test course: follow ``lane`` from station ``start`` to station ``end``."""
+
+    name: str = Field(min_length=1, pattern=r"^[a-z0-9][a-z0-9_-]*$")
+    lane: str
+    start: str
+    end: str
+    description: str = ""
+
+
 class HospitalMap(_Model):
     format_version: Literal[1]
     name: str = Field(min_length=1)
@@ -199,6 +209,7 @@ class HospitalMap(_Model):
     stations: list[Station] = []
     fiducial_dictionary: Literal["DICT_4X4_50", "DICT_4X4_100", "DICT_5X5_100"] = "DICT_4X4_50"
     fiducials: list[Fiducial] = []
+    courses: list[Course] = []
 
     @model_validator(mode="after")
     def _cross_references(self) -> HospitalMap:
@@ -228,6 +239,15 @@ class HospitalMap(_Model):
                     f"{st.lane!r}; it must be within {STATION_LANE_TOLERANCE_M} m"
                 )
             del heading
+        _unique([c.name for c in self.courses], "courses", "name")
+        stations = {s.name for s in self.stations}
+        for i, course in enumerate(self.courses):
+            if course.lane not in lanes:
+                raise ValueError(f"courses[{i}].lane: unknown lane {course.lane!r}")
+            for field in ("start", "end"):
+                name = getattr(course, field)
+                if name not in stations:
+                    raise ValueError(f"courses[{i}].{field}: unknown station {name!r}")
         return self
 
     def lane(self, lane_id: str) -> Lane:
@@ -240,6 +260,12 @@ class HospitalMap(_Model):
         for st in self.stations:
             if st.name == name:
                 return st
+        raise KeyError(name)
+
+    def course(self, name: str) -> Course:
+        for c in self.courses:
+            if c.name == name:
+                return c
         raise KeyError(name)
 
     def lanes_of_color(self, color: str) -> list[Lane]:
@@ -305,7 +331,9 @@ def load_map(path: str | Path) -> HospitalMap:
     try:
         data = json.loads(text) if p.suffix == ".json" else yaml.safe_load(text)
     except (yaml.YAMLError, json.JSONDecodeError) as exc:
-        raise MapError(f"{p}: not valid {'JSON' if p.suffix == '.json' else 'YAML'}: {exc}") from None
+        raise MapError(
+            f"{p}: not valid {'JSON' if p.suffix == '.json' else 'YAML'}: {exc}"
+        ) from None
     return parse_map(data, str(p))
 
 

@@ -129,20 +129,40 @@ WHEELCHAIR_CATALOG: dict[str, WheelchairModel] = {
     m.name: m
     for m in (
         WheelchairModel(
-            name="standard-18", caster_spacing_m=0.40, caster_offset_m=0.42, l_v_m=0.64,
-            main_wheel_track_m=0.58, mass_kg=16.0,
+            name="standard-18",
+            caster_spacing_m=0.40,
+            caster_offset_m=0.42,
+            l_v_m=0.64,
+            main_wheel_track_m=0.58,
+            mass_kg=16.0,
         ),
         WheelchairModel(
-            name="transport-compact", caster_spacing_m=0.34, caster_offset_m=0.38, l_v_m=0.58,
-            main_wheel_track_m=0.50, main_wheel_radius_m=0.16, mass_kg=11.0, seat_width_m=0.42,
+            name="transport-compact",
+            caster_spacing_m=0.34,
+            caster_offset_m=0.38,
+            l_v_m=0.58,
+            main_wheel_track_m=0.50,
+            main_wheel_radius_m=0.16,
+            mass_kg=11.0,
+            seat_width_m=0.42,
         ),
         WheelchairModel(
-            name="bariatric-22", caster_spacing_m=0.50, caster_offset_m=0.48, l_v_m=0.71,
-            main_wheel_track_m=0.70, mass_kg=27.0, seat_width_m=0.56,
+            name="bariatric-22",
+            caster_spacing_m=0.50,
+            caster_offset_m=0.48,
+            l_v_m=0.71,
+            main_wheel_track_m=0.70,
+            mass_kg=27.0,
+            seat_width_m=0.56,
         ),
         WheelchairModel(
-            name="extra-wide-26", caster_spacing_m=0.62, caster_offset_m=0.50, l_v_m=0.73,
-            main_wheel_track_m=0.80, mass_kg=32.0, seat_width_m=0.66,
+            name="extra-wide-26",
+            caster_spacing_m=0.62,
+            caster_offset_m=0.50,
+            l_v_m=0.73,
+            main_wheel_track_m=0.80,
+            mass_kg=32.0,
+            seat_width_m=0.66,
         ),
     )
 }

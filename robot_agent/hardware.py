@@ -1,0 +1,80 @@
+"""The ``Hardware`` protocol: everything the agent may read from or command on a robot.
+
+The simulator provides one implementation (``sim.hardware.SimHardware``); a real
+robot would provide another (RealSense D435i + T265 + motor controller + the
+docking actuator). The agent never sees ground truth: only these readings.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from protocol.geometry import Pose2D
+
+ExpanderCommand = Literal["expand", "retract", "hold"]
+
+
+@dataclass(frozen=True, slots=True)
+class CameraFrame:
+    """One D435i RGB frame: ``image`` is H x W x 3 uint8 in BGR order (OpenCV's)."""
+
+    image: NDArray[np.uint8]
+    stamp_s: float
+    seq: int
+
+
+@dataclass(frozen=True, slots=True)
+class PoseReading:
+    """The T265's pose of its own frame C2 in G (``G_T_C2``, paper Eq. 4), drifting."""
+
+    g_T_c2: Pose2D
+    stamp_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class DockSensors:
+    stopper_closed: bool
+    expander_position_m: float  # pad travel from fully retracted, per side
+    expander_end_of_travel: bool
+    left_load_n: float
+    right_load_n: float
+
+
+@dataclass(frozen=True, slots=True)
+class BatteryReading:
+    state_of_charge: float  # 0..1
+    charging: bool
+
+
+class Hardware(Protocol):
+    """A robot's sensors and actuators, as the agent sees them."""
+
+    def now_s(self) -> float:
+        """Monotonic time of the robot's clock (simulated time in simulation)."""
+        ...
+
+    def read_camera(self) -> CameraFrame | None:
+        """The newest camera frame not yet returned, or None if there is none."""
+        ...
+
+    def read_pose(self) -> PoseReading:
+        """The newest pose-sensor reading."""
+        ...
+
+    def read_wheel_speeds(self) -> NDArray[np.float64]:
+        """Measured wheel speeds (rad/s), order 1 FL, 2 FR, 3 RL, 4 RR."""
+        ...
+
+    def set_wheel_speeds(self, wheel_radps: NDArray[np.float64]) -> None:
+        """Command the four wheel speeds (rad/s); the drive applies its own limits."""
+        ...
+
+    def read_dock(self) -> DockSensors: ...
+
+    def command_expander(self, command: ExpanderCommand) -> None: ...
+
+    def read_battery(self) -> BatteryReading: ...
