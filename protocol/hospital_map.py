@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from functools import cached_property
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args
 
 import numpy as np
 import yaml
@@ -25,6 +26,7 @@ from pydantic import (
     field_validator,
     model_validator,
 )
+from pydantic_core import ErrorDetails
 
 from protocol.geometry import (
     FloatArray,
@@ -37,7 +39,10 @@ from protocol.geometry import (
 
 MAP_FORMAT_VERSION = 1
 STATION_LANE_TOLERANCE_M = 0.05  # [m] a station's docking pose must sit on its lane
+STATION_YAW_TOLERANCE_RAD = math.radians(5.0)  # [rad] docking yaw vs lane direction (either way)
 LANE_SAMPLE_STEP_M = 0.01  # [m] centreline sampling used by renderer, routing, metrics
+FIDUCIAL_TAPE_CLEARANCE_M = 0.02  # [m] a tag's square must keep this far from every tape edge
+FIDUCIAL_DICTIONARY_SIZE = {"DICT_4X4_50": 50, "DICT_4X4_100": 100, "DICT_5X5_100": 100}
 
 RGB = Annotated[tuple[int, int, int], Field(description="8-bit sRGB colour")]
 StationKind = Literal["pickup", "destination", "depot", "charger"]
@@ -132,7 +137,8 @@ class Lane(_Model):
         pts = np.array([[v.x, v.y] for v in self.path])
         seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         if np.any(seg < 1e-6):
-            raise ValueError("two consecutive path vertices coincide")
+            i = int(np.argmax(seg < 1e-6))
+            raise ValueError(f"path[{i}]..path[{i + 1}]: two consecutive path vertices coincide")
         used = np.zeros(len(seg))
         for i, v in enumerate(self.path):
             if v.arc_radius_m is None:
@@ -145,9 +151,11 @@ class Lane(_Model):
         over = np.nonzero(used > seg + 1e-9)[0]
         if len(over):
             i = int(over[0])
+            radii = [f"path[{j}].arc_radius_m={self.path[j].arc_radius_m}" for j in (i, i + 1)]
             raise ValueError(
-                f"path[{i}]..path[{i + 1}]: arcs need {used[i]:.3f} m "
-                f"but the segment is {seg[i]:.3f} m long; use smaller arc_radius_m"
+                f"path[{i}]..path[{i + 1}]: the tangent arcs need {used[i]:.3f} m but the "
+                f"segment is {seg[i]:.3f} m long ({', '.join(r for r in radii if 'None' not in r)})"
+                "; use a smaller arc_radius_m"
             )
         return self
 
@@ -213,41 +221,20 @@ class HospitalMap(_Model):
 
     @model_validator(mode="after")
     def _cross_references(self) -> HospitalMap:
-        _unique([lane.id for lane in self.lanes], "lanes", "id")
-        _unique([s.name for s in self.stations], "stations", "name")
-        _unique([f.id for f in self.fiducials], "fiducials", "id")
-        width, height = self.floor.size_m
-        for i, lane in enumerate(self.lanes):
-            for j, v in enumerate(lane.path):
-                if not (0 <= v.x <= width and 0 <= v.y <= height):
-                    raise ValueError(
-                        f"lanes[{i}].path[{j}]: point ({v.x}, {v.y}) lies outside the floor "
-                        f"0..{width} x 0..{height} m"
-                    )
-        lanes = {lane.id: lane for lane in self.lanes}
-        for i, st in enumerate(self.stations):
-            if st.lane not in lanes:
-                raise ValueError(
-                    f"stations[{i}].lane: unknown lane {st.lane!r} (known: {', '.join(lanes)})"
-                )
-            dist, _, heading = project_onto_polyline(
-                lanes[st.lane].centreline, np.array([st.pose.x, st.pose.y])
-            )
-            if abs(dist) > STATION_LANE_TOLERANCE_M:
-                raise ValueError(
-                    f"stations[{i}].pose: station {st.name!r} is {abs(dist):.3f} m from lane "
-                    f"{st.lane!r}; it must be within {STATION_LANE_TOLERANCE_M} m"
-                )
-            del heading
-        _unique([c.name for c in self.courses], "courses", "name")
-        stations = {s.name for s in self.stations}
-        for i, course in enumerate(self.courses):
-            if course.lane not in lanes:
-                raise ValueError(f"courses[{i}].lane: unknown lane {course.lane!r}")
-            for field in ("start", "end"):
-                name = getattr(course, field)
-                if name not in stations:
-                    raise ValueError(f"courses[{i}].{field}: unknown station {name!r}")
+        """Every rule that needs more than one field; all problems are reported at once."""
+        problems = [
+            *_unique([lane.id for lane in self.lanes], "lanes", "id"),
+            *_unique([a.name for a in self.areas], "areas", "name"),
+            *_unique([s.name for s in self.stations], "stations", "name"),
+            *_unique([f.id for f in self.fiducials], "fiducials", "id"),
+            *_unique([c.name for c in self.courses], "courses", "name"),
+            *_check_inside_floor(self),
+            *_check_stations(self),
+            *_check_fiducials(self),
+            *_check_courses(self),
+        ]
+        if problems:
+            raise ValueError("\n".join(problems))
         return self
 
     def lane(self, lane_id: str) -> Lane:
@@ -272,12 +259,128 @@ class HospitalMap(_Model):
         return [lane for lane in self.lanes if lane.color == color]
 
 
-def _unique(values: list[Any], collection: str, field: str) -> None:
+def _unique(values: list[Any], collection: str, field: str) -> list[str]:
     seen: set[Any] = set()
+    out = []
     for i, v in enumerate(values):
         if v in seen:
-            raise ValueError(f"{collection}[{i}].{field}: duplicate value {v!r}")
+            out.append(f"{collection}[{i}].{field}: duplicate value {v!r}")
         seen.add(v)
+    return out
+
+
+def _check_inside_floor(m: HospitalMap) -> list[str]:
+    width, height = m.floor.size_m
+
+    def outside(where: str, x: float, y: float) -> list[str]:
+        if 0 <= x <= width and 0 <= y <= height:
+            return []
+        return [f"{where}: point ({x}, {y}) lies outside the floor 0..{width} x 0..{height} m"]
+
+    out: list[str] = []
+    for i, lane in enumerate(m.lanes):
+        for j, v in enumerate(lane.path):
+            out += outside(f"lanes[{i}].path[{j}]", v.x, v.y)
+    for i, wall in enumerate(m.walls):
+        for j, (x, y) in enumerate(wall.points):
+            out += outside(f"walls[{i}].points[{j}]", x, y)
+    for i, st in enumerate(m.stations):
+        out += outside(f"stations[{i}].pose", st.pose.x, st.pose.y)
+    for i, f in enumerate(m.fiducials):
+        out += outside(f"fiducials[{i}]", f.x, f.y)
+    return out
+
+
+def _check_stations(m: HospitalMap) -> list[str]:
+    """A station sits on its lane: on the centreline, docking yaw along the lane."""
+    lanes = {lane.id: lane for lane in m.lanes}
+    areas = {a.name for a in m.areas}
+    out = []
+    for i, st in enumerate(m.stations):
+        if st.area is not None and st.area not in areas:
+            out.append(f"stations[{i}].area: unknown area {st.area!r} (known: {_names(areas)})")
+        if st.lane not in lanes:
+            out.append(f"stations[{i}].lane: unknown lane {st.lane!r} (known: {_names(lanes)})")
+            continue
+        dist, _, heading = project_onto_polyline(
+            lanes[st.lane].centreline, np.array([st.pose.x, st.pose.y])
+        )
+        if abs(dist) > STATION_LANE_TOLERANCE_M:
+            out.append(
+                f"stations[{i}].pose: station {st.name!r} is {abs(dist):.3f} m from lane "
+                f"{st.lane!r}; it must be within {STATION_LANE_TOLERANCE_M} m"
+            )
+            continue
+        off = min(
+            angle_between(st.pose.yaw_rad, heading),
+            math.pi - angle_between(st.pose.yaw_rad, heading),
+        )
+        if off > STATION_YAW_TOLERANCE_RAD:
+            out.append(
+                f"stations[{i}].pose.yaw_rad: {st.pose.yaw_rad} is {math.degrees(off):.1f} deg "
+                f"off lane {st.lane!r} (heading {heading:.4f} rad or its reverse); "
+                f"it must be within {math.degrees(STATION_YAW_TOLERANCE_RAD):.0f} deg"
+            )
+    return out
+
+
+def _check_fiducials(m: HospitalMap) -> list[str]:
+    """Tags exist in the declared dictionary and never cover a tape."""
+    size = FIDUCIAL_DICTIONARY_SIZE[m.fiducial_dictionary]
+    out = []
+    for i, f in enumerate(m.fiducials):
+        if f.id >= size:
+            out.append(
+                f"fiducials[{i}].id: {f.id} is not in {m.fiducial_dictionary} (ids 0..{size - 1})"
+            )
+        for lane in m.lanes:
+            gap = tape_clearance_m(lane, f)
+            if gap < FIDUCIAL_TAPE_CLEARANCE_M:
+                how = f"overlaps by {-gap:.3f} m" if gap < 0 else f"is only {gap:.3f} m from"
+                out.append(
+                    f"fiducials[{i}]: tag {f.id} at ({f.x}, {f.y}) {how} the tape of lane "
+                    f"{lane.id!r}; keep at least {FIDUCIAL_TAPE_CLEARANCE_M} m clear"
+                )
+    return out
+
+
+def _check_courses(m: HospitalMap) -> list[str]:
+    lanes = {lane.id for lane in m.lanes}
+    stations = {s.name: s for s in m.stations}
+    out = []
+    for i, course in enumerate(m.courses):
+        if course.lane not in lanes:
+            out.append(f"courses[{i}].lane: unknown lane {course.lane!r} (known: {_names(lanes)})")
+        for field in ("start", "end"):
+            name = getattr(course, field)
+            if name not in stations:
+                out.append(f"courses[{i}].{field}: unknown station {name!r}")
+            elif stations[name].lane != course.lane:
+                out.append(
+                    f"courses[{i}].{field}: station {name!r} sits on lane "
+                    f"{stations[name].lane!r}, not on the course lane {course.lane!r}"
+                )
+    return out
+
+
+def _names(values: Any) -> str:
+    return ", ".join(sorted(values)) or "none"
+
+
+def tape_clearance_m(lane: Lane, fiducial: Fiducial) -> float:
+    """Gap (m) between a fiducial's square and the lane's tape; negative if they overlap.
+
+    The centreline samples are moved into the tag frame, where the square is
+    |u|, |v| <= size/2; the point-to-square distance minus half the tape width is the gap.
+    """
+    half = fiducial.size_m / 2.0
+    c, s = math.cos(fiducial.yaw_rad), math.sin(fiducial.yaw_rad)
+    rel = lane.centreline - np.array([fiducial.x, fiducial.y])
+    u = np.abs(rel[:, 0] * c + rel[:, 1] * s) - half
+    v = np.abs(-rel[:, 0] * s + rel[:, 1] * c) - half
+    outside = np.hypot(np.maximum(u, 0.0), np.maximum(v, 0.0))
+    inside = np.minimum(np.maximum(u, v), 0.0)  # negative depth for samples within the square
+    return float((outside + inside).min() - lane.width_m / 2.0)
 
 
 def _format_location(loc: tuple[int | str, ...]) -> str:
@@ -292,18 +395,52 @@ def _format_location(loc: tuple[int | str, ...]) -> str:
     return out or "(top level)"
 
 
-def _describe(err: dict[str, Any]) -> str:
+_PATH_PREFIX = re.compile(r"^[A-Za-z_][\w.\[\]]*(\.\.[\w.\[\]]+)?: ")
+_MAX_PROBLEM_LINES = 12
+
+
+def _describe(err: ErrorDetails) -> list[str]:
+    """One line per problem: ``field.path: reason (got value)``."""
     where = _format_location(tuple(err["loc"]))
     msg = str(err["msg"]).removeprefix("Value error, ")
-    if err["type"] in ("missing",):
-        return f"{where}: required field is missing"
+    if err["type"] == "missing":
+        return [f"{where}: required field is missing"]
     if err["type"] == "extra_forbidden":
-        return f"{where}: unknown field"
+        allowed = _allowed_fields(tuple(err["loc"]))
+        return [f"{where}: unknown field" + (f" (allowed: {allowed})" if allowed else "")]
     value = err.get("input")
-    shown = json.dumps(value, default=str) if not isinstance(value, dict) else "{...}"
+    if isinstance(value, dict):  # a model-level rule: its message names the fields itself
+        return [_join(where, line) for line in msg.splitlines()]
+    shown = json.dumps(value, default=str)
     if len(shown) > 80:
         shown = shown[:77] + "..."
-    return f"{where}: {msg} (got {shown})"
+    return [f"{where}: {msg} (got {shown})"]
+
+
+def _join(where: str, line: str) -> str:
+    if where == "(top level)":
+        return line
+    return f"{where}.{line}" if _PATH_PREFIX.match(line) else f"{where}: {line}"
+
+
+def _allowed_fields(loc: tuple[int | str, ...]) -> str:
+    """The field names of the model that holds ``loc``'s last part, for typo hints."""
+    model: type[BaseModel] | None = HospitalMap
+    for part in loc[:-1]:
+        if isinstance(part, int) or model is None:
+            continue
+        field = model.model_fields.get(str(part))
+        model = _model_in(field.annotation) if field else None
+    return ", ".join(model.model_fields) if model else ""
+
+
+def _model_in(annotation: Any) -> type[BaseModel] | None:
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in get_args(annotation):
+        if (found := _model_in(arg)) is not None:
+            return found
+    return None
 
 
 def parse_map(data: Any, source: str = "<map>") -> HospitalMap:
@@ -313,10 +450,11 @@ def parse_map(data: Any, source: str = "<map>") -> HospitalMap:
     try:
         return HospitalMap.model_validate(data)
     except ValidationError as exc:
-        lines = [_describe(e) for e in exc.errors()[:8]]
-        more = len(exc.errors()) - len(lines)
+        lines = [line for e in exc.errors() for line in _describe(e)]
+        shown = lines[:_MAX_PROBLEM_LINES]
+        more = len(lines) - len(shown)
         tail = f"\n  ... and {more} more" if more > 0 else ""
-        raise MapError(f"{source}: invalid map\n  " + "\n  ".join(lines) + tail) from None
+        raise MapError(f"{source}: invalid map\n  " + "\n  ".join(shown) + tail) from None
 
 
 def load_map(path: str | Path) -> HospitalMap:
@@ -326,15 +464,24 @@ def load_map(path: str | Path) -> HospitalMap:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise MapError(f"{p}: no such map file") from None
-    except OSError as exc:
-        raise MapError(f"{p}: cannot read map file: {exc.strerror}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise MapError(f"{p}: cannot read map file: {getattr(exc, 'strerror', exc)}") from None
     try:
         data = json.loads(text) if p.suffix == ".json" else yaml.safe_load(text)
-    except (yaml.YAMLError, json.JSONDecodeError) as exc:
+    except json.JSONDecodeError as exc:
         raise MapError(
-            f"{p}: not valid {'JSON' if p.suffix == '.json' else 'YAML'}: {exc}"
+            f"{p}: not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}"
         ) from None
+    except yaml.YAMLError as exc:
+        raise MapError(f"{p}: not valid YAML{_yaml_where(exc)}") from None
     return parse_map(data, str(p))
+
+
+def _yaml_where(exc: yaml.YAMLError) -> str:
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+    return f"{at}: {problem}"
 
 
 def heading_at(lane: Lane, x: float, y: float) -> float:
