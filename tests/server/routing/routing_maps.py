@@ -1,0 +1,99 @@
+"""Small hospital maps built inline for the routing tests."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from protocol.hospital_map import HospitalMap, parse_map
+
+Point = tuple[float, float] | tuple[float, float, float]  # (x, y) or (x, y, arc_radius_m)
+
+
+def lane(lane_id: str, color: str, points: list[Point]) -> dict[str, Any]:
+    path: list[Any] = [
+        list(p) if len(p) == 2 else {"x": p[0], "y": p[1], "arc_radius_m": p[2]} for p in points
+    ]
+    return {"id": lane_id, "color": color, "rgb": [200, 40, 40], "path": path}
+
+
+def station(name: str, kind: str, lane_id: str, x: float, y: float, yaw: float = 0.0) -> dict:
+    return {"name": name, "kind": kind, "lane": lane_id, "pose": {"x": x, "y": y, "yaw_rad": yaw}}
+
+
+def build(
+    lanes: list[dict], stations: list[dict], size: tuple[float, float] = (20, 10)
+) -> HospitalMap:
+    return parse_map(
+        {
+            "format_version": 1,
+            "name": "routing test",
+            "floor": {"size_m": list(size)},
+            "lanes": lanes,
+            "stations": stations,
+        },
+        "routing-test",
+    )
+
+
+def parallel_bundle() -> HospitalMap:
+    """Red runs east along y=2; blue joins it 0.10 m to the side at x=5, then turns north.
+
+    A (red, x=2) reaches B (blue, north arm) only by stepping across to blue.
+    C sits on red inside the bundle, so the step can happen right at C.
+    """
+    return build(
+        [
+            lane("red", "red", [(1, 2), (15, 2)]),
+            lane("blue", "blue", [(5, 2.1), (15, 2.1), (15, 8)]),
+        ],
+        [
+            station("A", "pickup", "red", 2, 2),
+            station("B", "destination", "blue", 15, 7, math.pi / 2),
+            station("C", "pickup", "red", 10, 2),
+        ],
+    )
+
+
+def detour_or_shortcut() -> HospitalMap:
+    """Green is a U from S (1, 2) round to G (19, 2), 32 m; red cuts across at y=3, 20 m.
+
+    Red's ends touch green's two arms (T junctions), so the shortcut costs two transfers.
+    """
+    return build(
+        [
+            lane("green", "green", [(1, 1), (1, 9), (19, 9), (19, 1)]),
+            lane("red", "red", [(1, 3), (19, 3)]),
+        ],
+        [
+            station("S", "pickup", "green", 1, 2, math.pi / 2),
+            station("G", "destination", "green", 19, 2, -math.pi / 2),
+        ],
+    )
+
+
+def islands() -> HospitalMap:
+    """Two lanes 2 m apart that never meet, plus a charger on each."""
+    return build(
+        [
+            lane("north", "yellow", [(1, 6), (19, 6)]),
+            lane("south", "purple", [(1, 2), (19, 2)]),
+        ],
+        [
+            station("N", "pickup", "north", 3, 6),
+            station("S", "destination", "south", 3, 2),
+            station("Charger North", "charger", "north", 18, 6),
+            station("Charger South", "charger", "south", 18, 2),
+        ],
+    )
+
+
+def rounded_corner(radius_m: float) -> HospitalMap:
+    """One lane (1,1) -> (11,1) -> (11,7) with its corner rounded; stations at both ends."""
+    return build(
+        [lane("teal", "teal", [(1, 1), (11, 1, radius_m), (11, 7)])],
+        [
+            station("Start", "pickup", "teal", 1, 1),
+            station("End", "destination", "teal", 11, 7, math.pi / 2),
+        ],
+    )
