@@ -17,7 +17,7 @@ from cli.errors import CliError
 
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "stations": ("sim.commands.stations", "list the stations of a hospital map"),
+    "stations": ("cli.stations", "list the stations of a hospital map"),
     "snapshot": ("sim.commands.snapshot", "render the camera frame a robot would see"),
     "bench": ("cli.bench", "benchmarks that print JSON"),
 }
