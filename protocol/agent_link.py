@@ -1,0 +1,450 @@
+"""Agent-link messages, version 1.0 (docs/agent-link.md), modelled on VDA 5050.
+
+One JSON object per WebSocket text frame, told apart by ``type``:
+
+=================  ==============  ============================================
+type               direction       purpose
+=================  ==============  ============================================
+hello              agent -> disp.  first frame: who I am, my order progress
+state              agent -> disp.  ~5 Hz: pose, mode, battery, progress, errors
+event              agent -> disp.  numbered facts (docked, completed ...), acked
+telemetry          agent -> disp.  optional 1-2 Hz: waypoints, thumbnails
+connection         agent -> disp.  "offline": a graceful goodbye
+heartbeat          both            liveness when nothing else is sent
+order              disp. -> agent  nodes and edges to drive, actions at nodes
+instant_action     disp. -> agent  pause, resume, cancel, estop, release_estop
+ack                disp. -> agent  events up to ``up_to_seq`` are applied
+error              disp. -> agent  a frame was refused, naming the field
+=================  ==============  ============================================
+
+``parse_message`` validates a frame and raises ``LinkMessageError`` naming the
+offending field; it never lets a pydantic traceback through.
+"""
+
+from __future__ import annotations
+
+import base64
+import binascii
+import json
+import re
+from datetime import UTC, datetime
+from typing import Annotated, Any, Literal
+
+from pydantic import (
+    AwareDatetime,
+    BaseModel,
+    ConfigDict,
+    Field,
+    TypeAdapter,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+
+PROTOCOL_VERSION: Literal["1.0"] = "1.0"
+MAX_MESSAGE_BYTES = 512 * 1024  # [bytes] largest frame either side accepts
+MAX_THUMBNAIL_BYTES = 64 * 1024  # [bytes] decoded camera / lane-mask thumbnail
+MAX_NODES = 256  # per order
+MAX_ACTIONS_PER_NODE = 8
+MAX_TURNS_PER_EDGE = 64
+MAX_TRAJECTORY_POINTS = 2000  # per edge (a point every ~0.25 m: 500 m of lane)
+MAX_WAYPOINTS = 64  # per telemetry polyline
+MAX_ERRORS = 16  # per state
+ROBOT_ID_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$"
+
+RobotId = Annotated[str, Field(pattern=ROBOT_ID_PATTERN, description="the robot's id")]
+Identifier = Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.:-]{0,63}$")]
+Reason = Annotated[str, Field(min_length=1, max_length=500)]
+XY = tuple[float, float]
+
+DriveMode = Literal["standalone", "towing"]
+RobotMode = Literal["standalone", "towing", "docking", "idle"]
+NodeActionType = Literal["dock", "undock", "charge", "stop"]
+InstantActionType = Literal["pause", "resume", "cancel", "estop", "release_estop"]
+EventKind = Literal[
+    "arrived",
+    "docked",
+    "dock_failed",
+    "undocked",
+    "lane_lost",
+    "coupling_fault",
+    "completed",
+    "order_failed",
+    "cancelled",
+]
+OrderStatus = Literal["executing", "paused", "finished", "failed", "cancelled"]
+EVENTS_NEEDING_REASON: frozenset[str] = frozenset({"dock_failed", "order_failed"})
+
+
+class LinkMessageError(ValueError):
+    """A frame that is not a valid 1.0 message; ``field`` is the dotted path at fault."""
+
+    def __init__(self, field: str, reason: str) -> None:
+        super().__init__(f"{field}: {reason}")
+        self.field = field
+        self.reason = reason
+
+
+def utc_now() -> datetime:
+    return datetime.now(UTC)
+
+
+class _Part(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+class _Message(_Part):
+    protocol_version: Literal["1.0"] = PROTOCOL_VERSION
+    timestamp: AwareDatetime = Field(default_factory=utc_now, description="when it was sent")
+
+
+# -- shared parts -----------------------------------------------------------------------
+
+
+class Pose(_Part):
+    """A pose in the global frame G (metres, radians, yaw counter-clockwise from +x)."""
+
+    x_m: float
+    y_m: float
+    yaw_rad: float
+
+
+class OrderProgress(_Part):
+    """How far the agent got with an order: the VDA 5050 lastNode plus distance on the edge."""
+
+    order_id: Identifier
+    order_update_id: int = Field(ge=0)
+    last_node_index: int = Field(ge=0, description="index in order.nodes of the last node reached")
+    last_node_id: Identifier
+    edge_distance_done_m: float = Field(default=0.0, ge=0, description="driven along the next edge")
+    status: OrderStatus = "executing"
+
+
+class TurnHint(_Part):
+    s_m: float = Field(description="arc length on the edge's lane where the hint applies")
+    turn: Literal["left", "right", "straight"]
+
+
+class NodePosition(_Part):
+    x_m: float
+    y_m: float
+    yaw_rad: float | None = Field(default=None, description="required heading (stations only)")
+    lane_id: str = Field(min_length=1, max_length=64)
+    s_m: float = Field(ge=0, description="arc length of the node on that lane")
+
+
+class NodeAction(_Part):
+    action_id: Identifier
+    action_type: NodeActionType
+    wheelchair_model: str | None = Field(default=None, max_length=64, description="dock only")
+    duration_s: float = Field(default=0.0, ge=0, le=3600, description="stop only: how long to wait")
+
+
+class OrderNode(_Part):
+    node_id: Identifier
+    sequence_id: int = Field(ge=0, description="2 * index: nodes even, edges odd (VDA 5050)")
+    kind: Literal["start", "transfer", "station"]
+    station: str | None = Field(
+        default=None, max_length=64, description="station name (kind station)"
+    )
+    position: NodePosition
+    actions: list[NodeAction] = Field(default_factory=list, max_length=MAX_ACTIONS_PER_NODE)
+
+    @model_validator(mode="after")
+    def _station_named(self) -> OrderNode:
+        if self.kind == "station" and not self.station:
+            raise ValueError("station: a station node needs its station name")
+        return self
+
+
+class OrderEdge(_Part):
+    """Follow one lane from ``start_s_m`` to ``end_s_m`` (direction +1 along its polyline)."""
+
+    edge_id: Identifier
+    sequence_id: int = Field(ge=1)
+    start_node_id: Identifier
+    end_node_id: Identifier
+    lane_id: str = Field(min_length=1, max_length=64)
+    color: str = Field(min_length=1, max_length=32)
+    direction: Literal[1, -1]
+    start_s_m: float = Field(ge=0)
+    end_s_m: float = Field(ge=0)
+    distance_m: float = Field(ge=0)
+    drive_mode: DriveMode
+    max_speed_mps: float | None = Field(default=None, gt=0, le=3.0)
+    turns: list[TurnHint] = Field(default_factory=list, max_length=MAX_TURNS_PER_EDGE)
+    trajectory: list[XY] = Field(
+        default_factory=list,
+        max_length=MAX_TRAJECTORY_POINTS,
+        description="lane centre points in G from start to end, for progress and display",
+    )
+
+    @model_validator(mode="after")
+    def _consistent(self) -> OrderEdge:
+        span = self.end_s_m - self.start_s_m
+        if abs(abs(span) - self.distance_m) > 0.02:
+            raise ValueError(
+                f"distance_m: {self.distance_m} != |end_s_m - start_s_m| = {abs(span):.3f}"
+            )
+        if span * self.direction < -1e-9:
+            raise ValueError(f"direction: {self.direction} disagrees with start_s_m -> end_s_m")
+        return self
+
+
+# -- messages ---------------------------------------------------------------------------
+
+
+class Hello(_Message):
+    """The agent's first frame on every connection."""
+
+    type: Literal["hello"] = "hello"
+    robot_id: RobotId
+    agent_version: str = Field(min_length=1, max_length=64)
+    agent_session: Identifier = Field(description="random per agent start; scopes event seq")
+    last_event_seq: int = Field(default=0, ge=0, description="highest event seq issued so far")
+    progress: OrderProgress | None = None
+
+
+class Order(_Message):
+    type: Literal["order"] = "order"
+    order_id: Identifier
+    order_update_id: int = Field(default=0, ge=0)
+    nodes: list[OrderNode] = Field(min_length=1, max_length=MAX_NODES)
+    edges: list[OrderEdge] = Field(default_factory=list, max_length=MAX_NODES - 1)
+
+    @model_validator(mode="after")
+    def _graph(self) -> Order:
+        if len(self.edges) != len(self.nodes) - 1:
+            raise ValueError(f"edges: {len(self.nodes)} nodes need {len(self.nodes) - 1} edges")
+        _unique([n.node_id for n in self.nodes], "nodes", "node_id")
+        _unique([e.edge_id for e in self.edges], "edges", "edge_id")
+        _unique([a.action_id for n in self.nodes for a in n.actions], "actions", "action_id")
+        for i, node in enumerate(self.nodes):
+            if node.sequence_id != 2 * i:
+                raise ValueError(f"nodes[{i}].sequence_id: must be {2 * i}")
+        for i, edge in enumerate(self.edges):
+            a, b = self.nodes[i].node_id, self.nodes[i + 1].node_id
+            if (edge.start_node_id, edge.end_node_id) != (a, b):
+                raise ValueError(f"edges[{i}]: must run from node {a!r} to node {b!r}")
+            if edge.sequence_id != 2 * i + 1:
+                raise ValueError(f"edges[{i}].sequence_id: must be {2 * i + 1}")
+        return self
+
+
+class InstantAction(_Message):
+    type: Literal["instant_action"] = "instant_action"
+    action_id: Identifier
+    action_type: InstantActionType
+    order_id: Identifier | None = Field(
+        default=None, description="cancel: the order meant (None: any)"
+    )
+    reason: Reason | None = None
+
+
+class ErrorEntry(_Part):
+    code: Identifier
+    level: Literal["warning", "fatal"]
+    message: Reason
+
+
+class State(_Message):
+    """The agent's view of itself, about 5 times a second."""
+
+    type: Literal["state"] = "state"
+    robot_id: RobotId
+    order_id: Identifier | None = None
+    order_update_id: int | None = Field(default=None, ge=0)
+    last_node_id: Identifier | None = None
+    last_node_index: int | None = Field(default=None, ge=0)
+    edge_distance_done_m: float = Field(default=0.0, ge=0)
+    pose: Pose = Field(description="the agent's own estimate (drifting pose sensor)")
+    mode: RobotMode
+    battery_soc: float = Field(ge=0, le=1, description="state of charge, 0..1")
+    charging: bool = False
+    speed_mps: float = Field(default=0.0, ge=0, le=5.0)
+    cross_track_m: float = Field(
+        default=0.0, ge=-10, le=10, description="signed, + = left of the lane"
+    )
+    errors: list[ErrorEntry] = Field(default_factory=list, max_length=MAX_ERRORS)
+    paused: bool = False
+    estopped: bool = False
+    driving: bool = False
+
+
+class Event(_Message):
+    """A fact the dispatcher must not miss: buffered and replayed until acknowledged."""
+
+    type: Literal["event"] = "event"
+    robot_id: RobotId
+    agent_session: Identifier
+    seq: int = Field(ge=1, description="1, 2, 3 ... per agent session, no gaps")
+    kind: EventKind
+    order_id: Identifier | None = None
+    node_id: Identifier | None = None
+    station: str | None = Field(default=None, max_length=64)
+    reason: Reason | None = None
+    pose: Pose | None = None
+
+    @model_validator(mode="after")
+    def _reason_when_needed(self) -> Event:
+        if self.kind in EVENTS_NEEDING_REASON and not self.reason:
+            raise ValueError(f"reason: a {self.kind} event needs a reason")
+        if self.kind == "arrived" and self.node_id is None:
+            raise ValueError("node_id: an arrived event needs node_id")
+        return self
+
+
+def _image_b64(value: str | None, magic: bytes, what: str) -> str | None:
+    if value is None:
+        return None
+    if len(value) > 4 * ((MAX_THUMBNAIL_BYTES + 2) // 3):
+        raise ValueError(f"{what} is larger than {MAX_THUMBNAIL_BYTES} bytes")
+    try:
+        data = base64.b64decode(value, validate=True)
+    except binascii.Error:
+        raise ValueError(f"{what} is not valid base64") from None
+    if not data.startswith(magic):
+        raise ValueError(f"{what} does not start with the {what.split()[0]} signature")
+    return value
+
+
+class Telemetry(_Message):
+    """Optional extras at 1-2 Hz for the dashboard (never needed to run a ride)."""
+
+    type: Literal["telemetry"] = "telemetry"
+    robot_id: RobotId
+    waypoints: list[XY] = Field(default_factory=list, max_length=MAX_WAYPOINTS)
+    virtual_arc: list[XY] = Field(default_factory=list, max_length=MAX_WAYPOINTS)
+    camera_jpeg_b64: str | None = None
+    lane_mask_png_b64: str | None = None
+
+    @field_validator("camera_jpeg_b64")
+    @classmethod
+    def _jpeg(cls, v: str | None) -> str | None:
+        return _image_b64(v, b"\xff\xd8\xff", "JPEG thumbnail")
+
+    @field_validator("lane_mask_png_b64")
+    @classmethod
+    def _png(cls, v: str | None) -> str | None:
+        return _image_b64(v, b"\x89PNG\r\n\x1a\n", "PNG lane mask")
+
+
+class Connection(_Message):
+    """VDA 5050's connection topic: the agent says "offline" before closing on purpose."""
+
+    type: Literal["connection"] = "connection"
+    robot_id: RobotId
+    state: Literal["online", "offline", "connection_broken"]
+
+
+class Heartbeat(_Message):
+    type: Literal["heartbeat"] = "heartbeat"
+
+
+class Ack(_Message):
+    """Events of ``agent_session`` with seq <= ``up_to_seq`` are applied; drop them."""
+
+    type: Literal["ack"] = "ack"
+    agent_session: Identifier
+    up_to_seq: int = Field(ge=0)
+
+
+class LinkError(_Message):
+    """A frame the dispatcher refused (the link stays up unless it is closed after)."""
+
+    type: Literal["error"] = "error"
+    code: Literal["invalid_message", "unexpected_message", "wrong_robot"]
+    field: str = Field(max_length=200)
+    reason: Reason
+
+
+Message = Annotated[
+    Hello
+    | Order
+    | InstantAction
+    | State
+    | Event
+    | Telemetry
+    | Connection
+    | Heartbeat
+    | Ack
+    | LinkError,
+    Field(discriminator="type"),
+]
+_MODELS: tuple[type[BaseModel], ...] = (Hello, Order, InstantAction, State, Event, Telemetry)
+_MODELS += (Connection, Heartbeat, Ack, LinkError)
+MESSAGE_TYPES: dict[str, type[BaseModel]] = {m.model_fields["type"].default: m for m in _MODELS}
+_ADAPTER: TypeAdapter[Message] = TypeAdapter(Message)
+
+
+def _unique(values: list[str], collection: str, field: str) -> None:
+    seen: set[str] = set()
+    for i, v in enumerate(values):
+        if v in seen:
+            raise ValueError(f"{collection}[{i}].{field}: duplicate value {v!r}")
+        seen.add(v)
+
+
+def _where(loc: tuple[int | str, ...], msg_type: str) -> str:
+    out = msg_type
+    for part in loc[1:]:  # loc[0] is the union tag
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += f".{part}"
+    return out
+
+
+def parse_message(raw: str | bytes) -> Message:
+    """Decode and validate one frame; ``LinkMessageError`` names the field at fault."""
+    if len(raw) > MAX_MESSAGE_BYTES:
+        raise LinkMessageError("(frame)", f"{len(raw)} bytes exceed {MAX_MESSAGE_BYTES}")
+    try:
+        data: Any = json.loads(raw)
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise LinkMessageError("(frame)", f"not valid JSON: {exc}") from None
+    if not isinstance(data, dict):
+        raise LinkMessageError("(frame)", f"must be a JSON object, got {type(data).__name__}")
+    msg_type = data.get("type")
+    if msg_type not in MESSAGE_TYPES:
+        known = ", ".join(MESSAGE_TYPES)
+        got = "missing" if msg_type is None else f"unknown message type {msg_type!r}"
+        raise LinkMessageError("type", f"{got} (expected one of: {known})")
+    if data.get("protocol_version") != PROTOCOL_VERSION:
+        raise LinkMessageError(
+            f"{msg_type}.protocol_version",
+            f"unsupported version {data.get('protocol_version')!r}; this side speaks "
+            f"{PROTOCOL_VERSION!r}",
+        )
+    try:
+        return _ADAPTER.validate_python(data)
+    except ValidationError as exc:
+        errors = exc.errors()
+        where, reason = _describe(errors[0], msg_type)
+        more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
+        raise LinkMessageError(where, reason + more) from None
+
+
+_FIELD_PREFIX = re.compile(r"^([a-z_][a-z0-9_]*(?:\[\d+\])?(?:\.[a-z_][a-z0-9_]*(?:\[\d+\])?)*): ")
+
+
+def _describe(err: Any, msg_type: str) -> tuple[str, str]:
+    """(field path, reason) of one pydantic error; validators may prefix "field: "."""
+    where = _where(tuple(err["loc"]), msg_type)
+    reason = str(err["msg"]).removeprefix("Value error, ")
+    if err["type"] == "missing":
+        return where, "required field is missing"
+    if err["type"] == "extra_forbidden":
+        return where, "unknown field"
+    if (m := _FIELD_PREFIX.match(reason)) is not None:
+        return f"{where}.{m.group(1)}", reason[m.end() :]
+    value = err.get("input")
+    if not isinstance(value, dict | list):
+        shown = json.dumps(value, default=str)
+        reason += f" (got {shown[:60] + '...' if len(shown) > 60 else shown})"
+    return where, reason
+
+
+def encode_message(message: BaseModel) -> str:
+    """The frame text of a message (compact JSON)."""
+    return message.model_dump_json()

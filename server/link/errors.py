@@ -1,0 +1,54 @@
+"""Agent-link errors and the WebSocket close codes the link uses.
+
+::
+
+    LinkRefused           the link is closed with ``code`` and ``reason`` (auth, protocol)
+    AgentNotConnected     a message for a robot whose agent has no open link
+
+Close codes (4000-4999 are the application's own range in RFC 6455):
+
+====  =====================================================================
+1000  normal closure (the agent said "offline", or the dispatcher let it go)
+1001  the dispatcher is shutting down; reconnect with backoff
+1011  the dispatcher failed to apply an event; reconnect and replay it
+4400  protocol error before the link was up (no valid hello, wrong robot)
+4401  no valid bearer token
+4403  valid token, but not an agent token for this robot
+4408  heartbeat timeout: nothing received for ``heartbeat_timeout_s``
+4409  replaced by a newer link of the same robot
+4410  closed by the dispatcher (robot taken out of service, token revoked)
+====  =====================================================================
+"""
+
+from __future__ import annotations
+
+CLOSE_NORMAL = 1000
+CLOSE_GOING_AWAY = 1001
+CLOSE_INTERNAL_ERROR = 1011
+CLOSE_PROTOCOL_ERROR = 4400
+CLOSE_UNAUTHENTICATED = 4401
+CLOSE_FORBIDDEN = 4403
+CLOSE_HEARTBEAT_TIMEOUT = 4408
+CLOSE_REPLACED = 4409
+CLOSE_BY_DISPATCHER = 4410
+
+#: Closes after which reconnecting with the same token and hello cannot help.
+FATAL_CLOSE_CODES = frozenset({CLOSE_PROTOCOL_ERROR, CLOSE_UNAUTHENTICATED, CLOSE_FORBIDDEN})
+
+
+class LinkRefused(Exception):
+    """Close the link with ``code``; ``reason`` is sent in the close frame."""
+
+    def __init__(self, code: int, reason: str) -> None:
+        super().__init__(f"{code}: {reason}")
+        self.code = code
+        self.reason = reason
+
+
+class AgentNotConnected(Exception):
+    """The robot's agent has no open link, so an order or instant action cannot be sent."""
+
+    def __init__(self, robot_id: str) -> None:
+        super().__init__(f"robot {robot_id!r} has no open agent link")
+        self.robot_id = robot_id
+        self.reason = str(self)
