@@ -20,6 +20,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "stations": ("cli.stations", "list the stations of a hospital map"),
     "snapshot": ("sim.commands.snapshot", "render the camera frame a robot would see"),
     "bench": ("cli.bench", "benchmarks that print JSON"),
+    "dashboard": ("web.commands.dashboard", "serve the 3D fleet dashboard of a dispatcher"),
 }
 
 

@@ -1,0 +1,212 @@
+"""The 3D scene built from an inline map and a FleetView, inspected on the viser server."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+import viser
+
+from protocol.hospital_map import HospitalMap
+from protocol.robot import WHEELCHAIR_CATALOG
+from tests.web.fake_dispatcher import free_port
+from web.fleet_view import FleetView
+from web.models import RideInfo, RobotInfo
+from web.scene import FleetScene
+from web.status import ROBOT_STATUS_RGB
+
+
+@pytest.fixture
+def server() -> Iterator[viser.ViserServer]:
+    with contextlib.redirect_stdout(io.StringIO()):
+        srv = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    yield srv
+    srv.stop()
+
+
+def server_nodes(server: viser.ViserServer) -> dict[str, Any]:
+    """The node registry of viser's server-side scene (what browsers will receive)."""
+    return dict(server.scene._handle_from_node_name)
+
+
+def robot(robot_id: str, x: float, status: str = "idle", **extra: Any) -> RobotInfo:
+    return RobotInfo.model_validate(
+        {"id": robot_id, "status": status, "pose": {"x": x, "y": 2.0, "yaw_rad": 0.0}, **extra}
+    )
+
+
+def test_map_builds_floor_walls_stations_and_areas(
+    server: viser.ViserServer, small_map: HospitalMap
+) -> None:
+    scene = FleetScene(server)
+    scene.build_map(small_map)
+    names = scene.node_names()
+    assert "/map/floor" in names
+    walls = sorted(n for n in names if n.startswith("/map/walls/"))
+    assert len(walls) == 4  # one closed rectangle of four segments
+    stations = {n.split("/")[3] for n in names if n.startswith("/map/stations/")}
+    assert stations == {"Depot", "Ward A bed 1", "Radiology", "Lab"}
+    assert {"/map/areas/0", "/map/areas/1"} <= names
+    assert names <= set(server_nodes(server))
+    floor = scene.map_nodes["/map/floor"]
+    assert (floor.render_width, floor.render_height) == (12.0, 8.0)
+    assert tuple(floor.position) == pytest.approx((6.0, 4.0, 0.0))
+    label = scene.map_nodes["/map/stations/Lab/label"]
+    assert label.text == "Lab (destination)"
+    assert tuple(label.position[:2]) == pytest.approx((9.0, 5.0))
+
+
+def test_a_wall_box_spans_its_segment(server: viser.ViserServer, small_map: HospitalMap) -> None:
+    scene = FleetScene(server)
+    scene.build_map(small_map)
+    south = scene.map_nodes["/map/walls/wall_0_0"]  # (0, 0) -> (12, 0)
+    assert tuple(south.dimensions) == pytest.approx((12.15, 0.15, 1.2))
+    assert tuple(south.position) == pytest.approx((6.0, 0.0, 0.6))
+    east = scene.map_nodes["/map/walls/wall_0_1"]  # (12, 0) -> (12, 8): yawed 90 degrees
+    assert tuple(east.wxyz) == pytest.approx((np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)))
+
+
+def test_robots_get_body_wheels_heading_and_label(
+    server: viser.ViserServer, small_map: HospitalMap
+) -> None:
+    view = FleetView()
+    view.set_map(small_map)
+    view.load_robots([robot("tow-01", 2.0), robot("tow-02", 5.0, "estopped")], now_s=0.0)
+    scene = FleetScene(server)
+    scene.build_map(small_map)
+    scene.sync(view, now_s=0.0)
+    names = scene.node_names()
+    for rid in ("tow-01", "tow-02"):
+        base = f"/robots/{rid}"
+        expected = {base, f"{base}/body", f"{base}/heading", f"{base}/label", f"{base}/mode_light"}
+        expected |= {f"{base}/wheel_{i}" for i in range(1, 5)}
+        assert expected <= names
+        assert f"/paths/{rid}/trail" in names
+    assert names <= set(server_nodes(server))
+    a, b = scene.avatars["tow-01"], scene.avatars["tow-02"]
+    assert tuple(a.root.position) == pytest.approx((2.0, 2.0, 0.0))
+    assert tuple(b.parts["body"].color) == ROBOT_STATUS_RGB["estopped"]
+    assert b.label.text == "tow-02 · estopped"
+    # the front-left wheel is wheel 1: +x forward, +y left (DESIGN.md)
+    assert tuple(a.parts["wheel_1"].position[:2]) == pytest.approx((0.20, 0.18))
+
+
+def test_moves_are_smoothed_then_reach_the_reported_pose(server: viser.ViserServer) -> None:
+    view = FleetView()
+    view.load_robots([robot("a", 2.0)], now_s=0.0)
+    scene = FleetScene(server)
+    scene.sync(view, now_s=0.0)
+    view.load_robots([robot("a", 2.5)], now_s=0.1)
+    scene.sync(view, now_s=1 / 15)
+    x_after_one_frame = scene.avatars["a"].root.position[0]
+    assert 2.0 < x_after_one_frame < 2.5  # glides, does not jump
+    for k in range(2, 30):
+        scene.sync(view, now_s=k / 15)
+    assert scene.avatars["a"].root.position[0] == pytest.approx(2.5, abs=0.003)
+    view.load_robots([robot("a", 9.0)], now_s=3.0)  # a 6.5 m jump snaps at once
+    scene.sync(view, now_s=2.1)
+    assert scene.avatars["a"].root.position[0] == pytest.approx(9.0)
+
+
+def test_robots_gone_from_the_view_leave_the_scene(server: viser.ViserServer) -> None:
+    view = FleetView()
+    view.load_robots([robot("a", 1.0), robot("b", 3.0)], now_s=0.0)
+    scene = FleetScene(server)
+    scene.sync(view, now_s=0.0)
+    view.load_robots([robot("b", 3.0)], now_s=0.1)
+    scene.sync(view, now_s=0.1)
+    assert set(scene.avatars) == {"b"}
+    assert not any(n.startswith(("/robots/a", "/paths/a/")) for n in server_nodes(server))
+
+
+def test_overlays_follow_telemetry(server: viser.ViserServer, small_map: HospitalMap) -> None:
+    view = FleetView()
+    view.set_map(small_map)
+    view.load_robots([robot("a", 4.0)], now_s=0.0)
+    telemetry = {
+        "robot_id": "a",
+        "pose": {"x": 4.0, "y": 2.0, "yaw_rad": 0.0},
+        "waypoints": [[4.2, 2.0], [4.4, 2.0], [4.6, 2.0]],
+        "arc": [[9.0, 2.0], [9.7, 2.3], [10.0, 3.0]],
+        "route": [{"color": "blue", "start": "Ward A bed 1", "end": "Radiology"}],
+    }
+    view.apply_event({"type": "robot.telemetry", "seq": 1, "data": telemetry}, now_s=0.0)
+    scene = FleetScene(server)
+    scene.build_map(small_map)
+    scene.sync(view, now_s=0.0)
+    avatar = scene.avatars["a"]
+    assert avatar.waypoints.visible and np.asarray(avatar.waypoints.points)[:, 0] == pytest.approx(
+        [4.2, 4.4, 4.6], abs=1e-2
+    )
+    assert avatar.arc.visible and np.asarray(avatar.arc.points).shape == (2, 2, 3)
+    leg = avatar.route_nodes[0]
+    pts = np.asarray(leg.points)
+    assert tuple(leg.colors) == (30, 90, 220)  # the blue lane's tape colour
+    assert pts[0, 0, :2] == pytest.approx((4.0, 2.0), abs=0.02)
+    assert pts[-1, 1, :2] == pytest.approx((10.0, 6.0), abs=0.02)
+    # the agent drops its waypoints (lane lost): the overlay hides
+    view.apply_event(
+        {"type": "robot.telemetry", "seq": 2, "data": {"robot_id": "a", "waypoints": []}}, now_s=0.1
+    )
+    scene.sync(view, now_s=0.1)
+    assert not avatar.waypoints.visible and not avatar.arc.visible and avatar.route_nodes == []
+
+
+def test_chairs_wait_at_pickup_then_ride_on_the_robot(
+    server: viser.ViserServer, small_map: HospitalMap
+) -> None:
+    view = FleetView()
+    view.set_map(small_map)
+    view.load_robots([robot("a", 1.5, ride_id="r1")], now_s=0.0)
+    queued = {
+        "id": "r1",
+        "status": "queued",
+        "pickup": "Ward A bed 1",
+        "destination": "Radiology",
+        "robot_id": "a",
+        "created_at": "2025-01-01T10:00:00Z",
+        "updated_at": "2025-01-01T10:00:00Z",
+    }
+    view.load_rides([RideInfo.model_validate(queued)])
+    scene = FleetScene(server)
+    scene.build_map(small_map)
+    scene.sync(view, now_s=0.0)
+    chair = scene.waiting["r1"]
+    assert chair.root.visible and chair.model == "standard-18"
+    assert chair.root.position[0] == pytest.approx(4.0 - WHEELCHAIR_CATALOG["standard-18"].l_v_m)
+    assert {"/waiting/r1/seat", "/waiting/r1/caster_left"} <= set(server_nodes(server))
+    assert not scene.avatars["a"].chair.root.visible
+
+    towing = dict(queued, status="towing", updated_at="2025-01-01T10:04:00Z")
+    view.load_rides([RideInfo.model_validate(towing)])
+    scene.sync(view, now_s=0.1)
+    assert "r1" not in scene.waiting
+    docked = scene.avatars["a"].chair
+    assert docked.root.visible
+    assert tuple(docked.root.position) == pytest.approx(
+        (-WHEELCHAIR_CATALOG["standard-18"].l_v_m, 0.0, 0.0)
+    )
+
+
+def test_trail_node_keeps_its_size_while_the_robot_moves(server: viser.ViserServer) -> None:
+    view = FleetView()
+    scene = FleetScene(server)
+    for k in range(20):
+        view.load_robots([robot("a", 1.0 + 0.1 * k)], now_s=float(k))
+        scene.sync(view, now_s=float(k))
+    trail = scene.avatars["a"].trail
+    seg = np.asarray(trail.points)
+    assert seg.shape == (view.trail_spec.max_points - 1, 2, 3)
+    # the first 19 segments trace x = 1.0 .. 2.9; the rest collapse on the newest point
+    assert seg[0, 0, 0] == pytest.approx(1.0, abs=1e-3) and seg[18, 1, 0] == pytest.approx(
+        2.9, abs=1e-3
+    )
+    assert np.allclose(seg[19:, :, 0], 2.9, atol=1e-3)
+    colors = np.asarray(trail.colors)
+    floor = np.array(scene.floor_rgb)
+    # the newest segment is far from the floor colour, the oldest closer to it
+    assert np.abs(colors[18, 1] - floor).sum() > np.abs(colors[0, 0] - floor).sum()

@@ -1,0 +1,164 @@
+"""The dashboard process: a viser server fed by a ``FleetSync`` of the dispatcher.
+
+One asyncio loop owns the ``FleetView``: the event pump writes it, the render loop
+reads it at ``render_hz`` and pushes changes to the scene and the GUI. viser serves
+browsers from its own thread; GUI callbacks come in on viser's worker threads and
+reach the dispatcher through ``LoopActions``, which runs each call on the loop.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import sys
+import time
+from collections.abc import Coroutine
+from typing import Any, TypeVar
+
+import viser
+
+from web.client import DispatcherClient, DispatcherError, DispatcherUnreachable, FleetSync
+from web.fleet_view import FleetView
+from web.gui import FleetGui
+from web.models import RideInfo, RideRequest, RobotAction
+from web.scene import FleetScene
+
+log = logging.getLogger(__name__)
+
+RENDER_HZ = 15.0  # [Hz] scene refresh; browsers interpolate nothing, so >= 10 looks smooth
+ACTION_TIMEOUT_S = 10.0  # [s] a GUI action waiting longer reports the dispatcher as unreachable
+T = TypeVar("T")
+
+
+class LoopActions:
+    """``FleetActions`` for GUI threads: each call runs on the dashboard's loop."""
+
+    def __init__(
+        self, loop: asyncio.AbstractEventLoop, client: DispatcherClient, view: FleetView
+    ) -> None:
+        self.loop = loop
+        self.client = client
+        self.view = view
+
+    def _run(self, coro: Coroutine[Any, Any, T]) -> T:
+        future = asyncio.run_coroutine_threadsafe(coro, self.loop)
+        try:
+            return future.result(timeout=ACTION_TIMEOUT_S)
+        except TimeoutError:
+            future.cancel()
+            raise DispatcherUnreachable(
+                f"no answer from the dispatcher within {ACTION_TIMEOUT_S:.0f} s"
+            ) from None
+        except DispatcherError:
+            raise
+        except Exception as exc:  # a bug must reach the log, not kill the GUI thread
+            log.exception("dashboard action failed")
+            raise DispatcherError(f"unexpected error: {exc}") from None
+
+    def create_ride(self, request: RideRequest) -> RideInfo:
+        async def create() -> RideInfo:
+            ride = await self.client.create_ride(request)
+            self.view.load_rides([ride])
+            return ride
+
+        return self._run(create())
+
+    def command_robot(self, robot_id: str, action: RobotAction) -> None:
+        self._run(self.client.command_robot(robot_id, action))
+
+
+class Dashboard:
+    """Everything one dashboard process runs; ``serve`` until cancelled."""
+
+    def __init__(
+        self,
+        api_url: str,
+        *,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        staff_token: str | None,
+        admin_token: str | None = None,
+        render_hz: float = RENDER_HZ,
+        snapshot_every_s: float = 10.0,
+    ) -> None:
+        self.client = DispatcherClient(api_url, token=staff_token, admin_token=admin_token)
+        self.view = FleetView()
+        self.sync = FleetSync(self.client, self.view, snapshot_every_s=snapshot_every_s)
+        self.render_period_s = 1.0 / render_hz
+        self.host = host
+        self.port = port
+        self.is_admin = admin_token is not None
+        self.server: viser.ViserServer | None = None
+        self.scene: FleetScene | None = None
+        self.gui: FleetGui | None = None
+        self.frames = 0
+
+    @property
+    def url(self) -> str:
+        port = self.server.get_port() if self.server is not None else self.port
+        return f"http://{self.host}:{port}"
+
+    def _start_viser(self, loop: asyncio.AbstractEventLoop) -> None:
+        # viser prints its banner on stdout; our stdout is for results, so send it to stderr.
+        with contextlib.redirect_stdout(sys.stderr):
+            self.server = viser.ViserServer(host=self.host, port=self.port, label="TowFleet")
+        self.server.gui.set_panel_label("TowFleet")
+        actions = LoopActions(loop, self.client, self.view)
+        self.gui = FleetGui(self.server, actions, is_admin=self.is_admin)
+        self.scene = FleetScene(self.server, on_robot_click=self.gui.select_robot)
+
+    async def serve(self, ready: asyncio.Event | None = None) -> None:
+        """Run the viser server, the dispatcher sync and the render loop until cancelled."""
+        self._start_viser(asyncio.get_running_loop())
+        sync_task = asyncio.create_task(self.sync.run(), name="fleet-sync")
+        if ready is not None:
+            ready.set()
+        try:
+            await self._render_loop()
+        finally:
+            sync_task.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await sync_task
+            await self.client.aclose()
+            if self.server is not None:
+                self.server.stop()
+
+    async def _render_loop(self) -> None:
+        assert self.scene is not None and self.gui is not None
+        built_revision = 0
+        while True:
+            started = time.monotonic()
+            if self.view.map is not None and self.view.map_revision != built_revision:
+                self.scene.build_map(self.view.map)
+                self.gui.set_map(self.view.map)
+                built_revision = self.view.map_revision
+            self.scene.sync(self.view, now_s=started)
+            self.gui.refresh(self.view, now_s=started)
+            self.frames += 1
+            elapsed = time.monotonic() - started
+            await asyncio.sleep(max(0.0, self.render_period_s - elapsed))
+
+
+def run_dashboard(
+    api_url: str,
+    *,
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    staff_token: str | None,
+    admin_token: str | None = None,
+) -> None:
+    """Serve the dashboard until Ctrl-C."""
+    dashboard = Dashboard(
+        api_url, host=host, port=port, staff_token=staff_token, admin_token=admin_token
+    )
+
+    async def main() -> None:
+        ready = asyncio.Event()
+        task = asyncio.create_task(dashboard.serve(ready))
+        await ready.wait()
+        print(f"towfleet dashboard: {dashboard.url} (dispatcher {api_url})", file=sys.stderr)
+        await task
+
+    with contextlib.suppress(KeyboardInterrupt):
+        asyncio.run(main())

@@ -1,0 +1,324 @@
+"""One robot in the 3D scene: its body and wheels, heading, docked chair, and the
+overlays of what its agent is doing (waypoints, virtual arc, planned route, trail).
+
+Nodes are created once; each refresh sends only what changed (a pose that moved,
+a colour that changed), so 20 robots at 15 Hz cost a few small messages per frame.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import viser
+
+from protocol.geometry import Pose2D, wrap_angle
+from protocol.hospital_map import HospitalMap
+from protocol.robot import DEFAULT_WHEELCHAIR, WHEELCHAIR_CATALOG, RobotSpec, WheelchairModel
+from web.fleet_view import Trail
+from web.models import RobotInfo, Telemetry, finite_points
+from web.parts import (
+    BoxPart,
+    CylinderPart,
+    Part,
+    chair_in_robot,
+    polyline_segments,
+    robot_parts,
+    wheelchair_parts,
+    yaw_quat,
+)
+from web.route import arrow_marks, fade_colors, resolve_leg
+from web.status import RGB, robot_mode_rgb, robot_status_rgb, stable_rgb
+
+POSE_TAU_S = 0.08  # [s] display smoothing of reported poses (first-order lag)
+SNAP_DISTANCE_M = 1.0  # [m] farther jumps are shown at once, not glided
+POSE_EPS_M = 0.002  # [m] smaller moves are not sent to browsers
+YAW_EPS_RAD = 0.003
+TRAIL_REFRESH_S = 0.5  # [s] the fade changes slowly; resend the trail at 2 Hz
+WAYPOINT_RGB: RGB = (230, 0, 200)
+ARC_RGB: RGB = (0, 190, 255)
+Z_TRAIL_M, Z_ROUTE_M, Z_WAYPOINT_M = 0.006, 0.03, 0.05  # overlay heights above the floor
+
+
+def smooth_pose(shown: Pose2D, target: Pose2D, *, dt_s: float, tau_s: float) -> Pose2D:
+    """One step of a first-order lag toward the reported pose:
+    p <- p + a (p* - p), a = 1 - exp(-dt / tau), yaw through its wrapped difference.
+    Jumps beyond ``SNAP_DISTANCE_M`` snap."""
+    if shown.distance_to(target) > SNAP_DISTANCE_M or tau_s <= 0:
+        return target
+    a = 1.0 - math.exp(-max(dt_s, 0.0) / tau_s)
+    return Pose2D(
+        shown.x_m + a * (target.x_m - shown.x_m),
+        shown.y_m + a * (target.y_m - shown.y_m),
+        wrap_angle(shown.yaw_rad + a * wrap_angle(target.yaw_rad - shown.yaw_rad)),
+    )
+
+
+def add_parts(scene: viser.SceneApi, prefix: str, parts: list[Part]) -> dict[str, Any]:
+    """Create one node per primitive under ``prefix``; returns them by part name."""
+    out: dict[str, Any] = {}
+    for part in parts:
+        name = f"{prefix}/{part.name}"
+        if isinstance(part, BoxPart):
+            out[part.name] = scene.add_box(
+                name, part.rgb, part.dimensions_m, position=part.position_m, wxyz=part.wxyz
+            )
+        elif isinstance(part, CylinderPart):
+            out[part.name] = scene.add_cylinder(
+                name,
+                part.radius_m,
+                part.height_m,
+                part.rgb,
+                radial_segments=20,
+                position=part.position_m,
+                wxyz=part.wxyz,
+            )
+    return out
+
+
+class ChairNode:
+    """A wheelchair drawn under ``name``; its geometry follows the model."""
+
+    def __init__(self, scene: viser.SceneApi, name: str) -> None:
+        self.scene = scene
+        self.root = scene.add_frame(name, show_axes=False, visible=False)
+        self.model: str | None = None
+        self.parts: dict[str, Any] = {}
+
+    def show(self, model: WheelchairModel, pose: Pose2D) -> None:
+        if model.name != self.model:
+            for node in self.parts.values():
+                node.remove()
+            self.parts = add_parts(self.scene, self.root.name, wheelchair_parts(model))
+            self.model = model.name
+        self.root.position = (pose.x_m, pose.y_m, 0.0)
+        self.root.wxyz = yaw_quat(pose.yaw_rad)
+        if not self.root.visible:
+            self.root.visible = True
+
+    def hide(self) -> None:
+        if self.root.visible:
+            self.root.visible = False
+
+    def remove(self) -> None:
+        self.root.remove()
+
+
+class RobotAvatar:
+    def __init__(
+        self,
+        scene: viser.SceneApi,
+        robot_id: str,
+        *,
+        spec: RobotSpec,
+        on_click: Callable[[str], None] | None = None,
+    ) -> None:
+        self.scene = scene
+        self.robot_id = robot_id
+        self.spec = spec
+        self.prefix = f"/robots/{robot_id}"
+        self.root = scene.add_frame(self.prefix, show_axes=False)
+        self.parts = add_parts(
+            scene, self.prefix, robot_parts(spec.drive, spec.camera, body_rgb=(150, 150, 150))
+        )
+        deck_top_m = spec.drive.wheel_radius_m + 0.12
+        self.mode_light = scene.add_box(
+            f"{self.prefix}/mode_light",
+            (60, 60, 60),
+            (0.14, 0.14, 0.03),
+            position=(0.0, 0.0, deck_top_m + 0.015),
+        )
+        self.heading = scene.add_arrows(
+            f"{self.prefix}/heading",
+            np.array([[[0.1, 0.0, deck_top_m + 0.04], [0.55, 0.0, deck_top_m + 0.04]]]),
+            (255, 255, 255),
+            shaft_radius=0.015,
+            head_radius=0.045,
+            head_length=0.1,
+        )
+        self.label = scene.add_label(
+            f"{self.prefix}/label", robot_id, position=(0.0, 0.0, 0.9), anchor="bottom-center"
+        )
+        self.chair = ChairNode(scene, f"{self.prefix}/chair")
+        paths = f"/paths/{robot_id}"
+        self.trail_rgb = stable_rgb(robot_id)
+        self.waypoints = scene.add_point_cloud(
+            f"{paths}/waypoints",
+            np.zeros((1, 3)),
+            WAYPOINT_RGB,
+            point_size=0.09,
+            point_shape="circle",
+            visible=False,
+        )
+        self.arc = scene.add_line_segments(
+            f"{paths}/arc", np.zeros((1, 2, 3)), ARC_RGB, thickness=0.04, visible=False
+        )
+        self.route_nodes: list[Any] = []
+        self.route_key: Any = None
+        self.trail_capacity = 0
+        self.trail: Any = None
+        self.shown: Pose2D | None = None
+        self.sent: dict[str, Any] = {}
+        self._trail_sent_s = -math.inf
+        if on_click is not None:
+            self.parts["body"].on_click(lambda _event: on_click(robot_id))
+
+    def _changed(self, key: str, value: Any) -> bool:
+        old = self.sent.get(key, _MISSING)
+        same = (
+            isinstance(old, np.ndarray)
+            and isinstance(value, np.ndarray)
+            and old.shape == value.shape
+            and np.array_equal(old, value)
+        ) or (not isinstance(value, np.ndarray) and old == value)
+        if same:
+            return False
+        self.sent[key] = value
+        return True
+
+    def update(
+        self,
+        robot: RobotInfo,
+        *,
+        pose: Pose2D | None,
+        telemetry: Telemetry | None,
+        docked_chair: str | None,
+        trail: Trail | None,
+        hmap: HospitalMap | None,
+        floor_rgb: RGB,
+        now_s: float,
+        dt_s: float,
+    ) -> None:
+        self._update_body(robot, pose, telemetry, dt_s)
+        self._update_chair(docked_chair)
+        self._update_overlays(telemetry, hmap)
+        if trail is not None and now_s - self._trail_sent_s >= TRAIL_REFRESH_S:
+            self._update_trail(trail, floor_rgb, now_s)
+            self._trail_sent_s = now_s
+
+    def _update_body(
+        self, robot: RobotInfo, pose: Pose2D | None, tel: Telemetry | None, dt_s: float
+    ) -> None:
+        if self._changed("visible", pose is not None):
+            self.root.visible = pose is not None
+        if pose is not None:
+            self.shown = (
+                pose
+                if self.shown is None
+                else smooth_pose(self.shown, pose, dt_s=dt_s, tau_s=POSE_TAU_S)
+            )
+            last = self.sent.get("pose")
+            if last is None or (
+                last.distance_to(self.shown) > POSE_EPS_M
+                or abs(wrap_angle(last.yaw_rad - self.shown.yaw_rad)) > YAW_EPS_RAD
+            ):
+                self.sent["pose"] = self.shown
+                self.root.position = (self.shown.x_m, self.shown.y_m, 0.0)
+                self.root.wxyz = yaw_quat(self.shown.yaw_rad)
+        if self._changed("status", robot.status):
+            self.parts["body"].color = robot_status_rgb(robot.status)
+        mode = (tel.mode if tel is not None and tel.mode else None) or robot.mode
+        if self._changed("mode", mode):
+            self.mode_light.color = robot_mode_rgb(mode)
+        text = f"{robot.label} · {robot.status}" + (f" · {mode}" if mode else "")
+        if self._changed("label", text):
+            self.label.text = text
+
+    def _update_chair(self, model_name: str | None) -> None:
+        """An unknown model name still shows a chair: the default one."""
+        if model_name is None:
+            self.chair.hide()
+            return
+        model = WHEELCHAIR_CATALOG.get(model_name, WHEELCHAIR_CATALOG[DEFAULT_WHEELCHAIR])
+        self.chair.show(model, chair_in_robot(model))
+
+    def _update_overlays(self, tel: Telemetry | None, hmap: HospitalMap | None) -> None:
+        wps = finite_points(tel.waypoints) if tel is not None else []
+        points = np.array([[x, y, Z_WAYPOINT_M] for x, y in wps], dtype=np.float32)
+        if self._changed("waypoints", points):
+            if len(points):
+                self.waypoints.points = points
+            self.waypoints.visible = bool(len(points))
+        arc = finite_points(tel.arc) if tel is not None else []
+        segments = polyline_segments(np.array(arc), Z_WAYPOINT_M).astype(np.float32)
+        if self._changed("arc", segments):
+            if len(segments):
+                self.arc.points = segments
+            self.arc.visible = bool(len(segments))
+        route = tuple(tel.route) if tel is not None else ()
+        if route != self.route_key:
+            self.route_key = route
+            self._rebuild_route(route, hmap)
+
+    def _rebuild_route(self, route: tuple[Any, ...], hmap: HospitalMap | None) -> None:
+        """Routes change only when re-planned, so their nodes are simply recreated."""
+        for node in self.route_nodes:
+            node.remove()
+        self.route_nodes = []
+        base = f"/paths/{self.robot_id}/route"
+        for i, leg in enumerate(route):
+            drawn = resolve_leg(hmap, leg)
+            if drawn is None:
+                continue
+            seg = polyline_segments(drawn.points, Z_ROUTE_M)
+            self.route_nodes.append(
+                self.scene.add_line_segments(f"{base}/leg_{i}", seg, drawn.rgb, thickness=0.12)
+            )
+            marks = arrow_marks(drawn.points)
+            if len(marks):
+                z = np.full((len(marks), 2, 1), Z_ROUTE_M + 0.02)
+                r, g, b = drawn.rgb
+                dark = (int(r * 0.6), int(g * 0.6), int(b * 0.6))
+                self.route_nodes.append(
+                    self.scene.add_arrows(
+                        f"{base}/arrows_{i}",
+                        np.concatenate([marks, z], axis=2),
+                        dark,
+                        shaft_radius=0.02,
+                        head_radius=0.06,
+                        head_length=0.1,
+                    )
+                )
+
+    def _update_trail(self, trail: Trail, floor_rgb: RGB, now_s: float) -> None:
+        """The trail is one fixed-size segment array (unused slots collapse onto the
+        newest point) so that each refresh is a same-shape update, not a new node."""
+        trail.prune(now_s)
+        capacity = max(1, trail.spec.max_points - 1)
+        xy = trail.xy()
+        seg = np.zeros((capacity, 2, 3), dtype=np.float32)
+        colors = np.zeros((capacity, 2, 3), dtype=np.uint8)
+        if len(xy):
+            seg[:, :, :2] = xy[-1]
+            colors[:] = floor_rgb
+        used = polyline_segments(xy, Z_TRAIL_M)
+        if len(used):
+            fade = fade_colors(self.trail_rgb, floor_rgb, trail.fade(now_s))
+            seg[: len(used)] = used
+            colors[: len(used), 0] = fade[:-1]
+            colors[: len(used), 1] = fade[1:]
+        seg[:, :, 2] = Z_TRAIL_M
+        if self.trail is None or capacity != self.trail_capacity:
+            if self.trail is not None:
+                self.trail.remove()
+            self.trail = self.scene.add_line_segments(
+                f"/paths/{self.robot_id}/trail", seg, colors, thickness=0.05
+            )
+            self.trail_capacity = capacity
+            return
+        moved = self._changed("trail", seg)
+        faded = self._changed("trail_colors", colors)
+        if moved or faded:
+            self.trail.points = seg
+            self.trail.colors = colors
+
+    def remove(self) -> None:
+        self.root.remove()
+        for node in (self.waypoints, self.arc, self.trail, *self.route_nodes):
+            if node is not None:
+                node.remove()
+
+
+_MISSING = object()

@@ -1,0 +1,303 @@
+"""A small async client of the dispatcher's public API, and the loop that keeps a
+``FleetView`` current through dispatcher restarts.
+
+Errors::
+
+    DispatcherError             anything the dashboard shows as a one-line reason
+    ├── DispatcherUnreachable   connection refused, DNS, timeout
+    └── ApiError                the dispatcher answered 4xx/5xx (status, reason)
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import random
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+from urllib.parse import quote, urlsplit, urlunsplit
+
+import httpx
+import websockets
+from pydantic import TypeAdapter, ValidationError
+from websockets.asyncio.client import ClientConnection, connect
+
+from protocol.hospital_map import HospitalMap, MapError, parse_map
+from web.fleet_view import FleetView
+from web.models import RideInfo, RideRequest, RobotAction, RobotInfo
+
+log = logging.getLogger(__name__)
+
+API_PREFIX = "/api/v1"
+MAX_EVENT_BYTES = 8 * 1024 * 1024  # telemetry carries two small JPEGs
+_ROBOTS = TypeAdapter(list[RobotInfo])
+_RIDES = TypeAdapter(list[RideInfo])
+
+
+class DispatcherError(Exception):
+    """A failure talking to the dispatcher, with a reason a person can act on."""
+
+    def __init__(self, reason: str) -> None:
+        super().__init__(reason)
+        self.reason = reason
+
+
+class DispatcherUnreachable(DispatcherError):
+    """No answer: the dispatcher is down, restarting, or the URL is wrong."""
+
+
+class ApiError(DispatcherError):
+    """The dispatcher answered with an error status."""
+
+    def __init__(self, status_code: int, reason: str) -> None:
+        super().__init__(f"HTTP {status_code}: {reason}")
+        self.status_code = status_code
+        self.detail = reason
+
+
+def error_reason(body: Any) -> str:
+    """The human part of an error body: FastAPI's ``detail`` string, or its
+    validation-error list joined as ``field: message``."""
+    detail = body.get("detail", body) if isinstance(body, dict) else body
+    if isinstance(detail, list):
+        parts = []
+        for err in detail:
+            if isinstance(err, dict):
+                loc = [str(p) for p in err.get("loc", []) if p not in ("body", "query", "path")]
+                parts.append(f"{'.'.join(loc) or 'request'}: {err.get('msg', err)}")
+            else:
+                parts.append(str(err))
+        return "; ".join(parts) or "invalid request"
+    if isinstance(detail, dict):
+        return str(detail.get("message") or detail.get("reason") or json.dumps(detail))
+    return str(detail)
+
+
+class DispatcherClient:
+    """REST calls of ``/api/v1``; ``token`` for reads and staff actions, ``admin_token``
+    for robot commands."""
+
+    def __init__(
+        self,
+        api_url: str,
+        *,
+        token: str | None,
+        admin_token: str | None = None,
+        timeout_s: float = 5.0,
+        transport: httpx.AsyncBaseTransport | None = None,
+    ) -> None:
+        parts = urlsplit(api_url)
+        if parts.scheme not in ("http", "https") or not parts.netloc:
+            raise ValueError(f"api_url must be http(s)://host[:port], got {api_url!r}")
+        self.api_url = api_url.rstrip("/")
+        self.token = token
+        self.admin_token = admin_token
+        self._http = httpx.AsyncClient(
+            base_url=self.api_url + API_PREFIX, timeout=timeout_s, transport=transport
+        )
+
+    async def aclose(self) -> None:
+        await self._http.aclose()
+
+    async def __aenter__(self) -> DispatcherClient:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.aclose()
+
+    def events_url(self) -> str:
+        """``ws(s)://host/api/v1/events?token=...`` (browsers cannot set WS headers,
+        so the stream takes the token in the query)."""
+        parts = urlsplit(self.api_url)
+        scheme = "wss" if parts.scheme == "https" else "ws"
+        query = f"token={quote(self.token, safe='')}" if self.token else ""
+        return urlunsplit((scheme, parts.netloc, parts.path + API_PREFIX + "/events", query, ""))
+
+    async def _request(self, method: str, path: str, *, token: str | None, **kwargs: Any) -> Any:
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        try:
+            resp = await self._http.request(method, path, headers=headers, **kwargs)
+        except httpx.TimeoutException:
+            raise DispatcherUnreachable(f"the dispatcher at {self.api_url} timed out") from None
+        except httpx.TransportError as exc:
+            raise DispatcherUnreachable(
+                f"cannot reach the dispatcher at {self.api_url}: {exc or type(exc).__name__}"
+            ) from None
+        try:
+            body = resp.json() if resp.content else None
+        except json.JSONDecodeError:
+            body = resp.text
+        if resp.status_code >= 400:
+            raise ApiError(resp.status_code, error_reason(body) or resp.reason_phrase)
+        return body
+
+    async def read_map(self) -> HospitalMap:
+        body = await self._request("GET", "/map", token=self.token)
+        try:
+            return parse_map(body, source=f"{self.api_url}{API_PREFIX}/map")
+        except MapError as exc:
+            raise DispatcherError(str(exc)) from None
+
+    async def read_robots(self) -> list[RobotInfo]:
+        body = await self._request("GET", "/robots", token=self.token)
+        items = body.get("items", body) if isinstance(body, dict) else body
+        return _parse(_ROBOTS, items, "GET /robots")
+
+    async def read_rides(self, *, limit: int = 100, status: str | None = None) -> list[RideInfo]:
+        params: dict[str, Any] = {"limit": limit}
+        if status:
+            params["status"] = status
+        body = await self._request("GET", "/rides", token=self.token, params=params)
+        items = body.get("items", []) if isinstance(body, dict) else body
+        return _parse(_RIDES, items, "GET /rides")
+
+    async def create_ride(self, request: RideRequest) -> RideInfo:
+        body = await self._request(
+            "POST", "/rides", token=self.token, json=request.model_dump(exclude_none=True)
+        )
+        return _parse(TypeAdapter(RideInfo), body, "POST /rides")
+
+    async def command_robot(self, robot_id: str, action: RobotAction) -> Any:
+        if self.admin_token is None:
+            raise DispatcherError(f"{action} needs an admin token (--admin-token)")
+        path = f"/robots/{quote(robot_id, safe='')}/{action}"
+        return await self._request("POST", path, token=self.admin_token)
+
+
+def _parse(adapter: TypeAdapter[Any], body: Any, what: str) -> Any:
+    try:
+        return adapter.validate_python(body)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        where = ".".join(str(p) for p in err["loc"])
+        raise DispatcherError(f"{what}: unexpected answer at {where}: {err['msg']}") from None
+
+
+@dataclass
+class Backoff:
+    """Exponential reconnect delay: d_k = min(max_s, initial_s * factor^k), each
+    stretched by a random factor in [1 - jitter, 1 + jitter] so that many dashboards
+    do not hammer a restarting dispatcher in lockstep."""
+
+    initial_s: float = 0.25
+    factor: float = 2.0
+    max_s: float = 8.0
+    jitter: float = 0.2
+    attempt: int = 0
+
+    def next_delay_s(self, rng: random.Random | None = None) -> float:
+        base = min(self.max_s, self.initial_s * self.factor**self.attempt)
+        self.attempt += 1
+        spread = (rng or random).uniform(1.0 - self.jitter, 1.0 + self.jitter)
+        return base * spread
+
+    def reset(self) -> None:
+        self.attempt = 0
+
+
+class FleetSync:
+    """Keeps a ``FleetView`` in step with the dispatcher, reconnecting by itself.
+
+    One session: open the event stream, fetch the map and the robot and ride
+    snapshots, then apply events as they come, refetching the snapshots every
+    ``snapshot_every_s`` and whenever the stream shows a gap. When the stream drops
+    (the dispatcher restarts), wait ``Backoff`` and start a new session.
+    """
+
+    def __init__(
+        self,
+        client: DispatcherClient,
+        view: FleetView,
+        *,
+        backoff: Backoff | None = None,
+        snapshot_every_s: float = 10.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.client = client
+        self.view = view
+        self.backoff = backoff or Backoff()
+        self.snapshot_every_s = snapshot_every_s
+        self.clock = clock
+        self.sessions = 0
+        self._last_snapshot_s = -float("inf")
+
+    async def run(self) -> None:
+        """Run until cancelled."""
+        while True:
+            try:
+                await self._session()
+            except (DispatcherError, OSError, websockets.WebSocketException) as exc:
+                self._mark_down(exc)
+            except TimeoutError:
+                self._mark_down(DispatcherUnreachable("timed out opening the event stream"))
+            await asyncio.sleep(self.backoff.next_delay_s())
+
+    def _mark_down(self, exc: BaseException) -> None:
+        reason = exc.reason if isinstance(exc, DispatcherError) else _describe(exc)
+        link = self.view.link
+        link.state = "reconnecting"
+        link.detail = reason
+        link.attempts += 1
+        log.info("dispatcher link down: %s", reason)
+
+    async def _session(self) -> None:
+        async with connect(
+            self.client.events_url(), open_timeout=5, ping_interval=10, max_size=MAX_EVENT_BYTES
+        ) as ws:
+            self.view.start_stream()
+            await self.resync(with_map=True)
+            self.sessions += 1
+            self.backoff.reset()
+            self.view.link.state = "live"
+            self.view.link.detail = self.client.api_url
+            self.view.link.attempts = 0
+            await self._pump(ws)
+        raise DispatcherUnreachable("the dispatcher closed the event stream")
+
+    async def resync(self, *, with_map: bool = False) -> None:
+        """Refetch the REST snapshots (and the map) into the view."""
+        if with_map or self.view.map is None:
+            self.view.set_map(await self.client.read_map())
+        robots = await self.client.read_robots()
+        rides = await self.client.read_rides()
+        self.view.load_robots(robots, now_s=self.clock())
+        self.view.load_rides(rides)
+        self.view.gap_detected = False
+        self._last_snapshot_s = self.clock()
+
+    async def _pump(self, ws: ClientConnection) -> None:
+        while True:
+            wait_s = max(0.05, self._last_snapshot_s + self.snapshot_every_s - self.clock())
+            try:
+                raw = await asyncio.wait_for(ws.recv(), timeout=wait_s)
+            except TimeoutError:
+                raw = None
+            if raw is not None:
+                self._apply(raw)
+            due = self.clock() - self._last_snapshot_s >= self.snapshot_every_s
+            if due or self.view.gap_detected:
+                await self.resync()
+
+    def _apply(self, raw: str | bytes) -> None:
+        try:
+            message = json.loads(raw)
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            self.view.rejected.append("event: not JSON")
+            return
+        if not isinstance(message, dict):
+            self.view.rejected.append("event: not a JSON object")
+            return
+        self.view.apply_event(message, now_s=self.clock())
+
+
+def _describe(exc: BaseException) -> str:
+    if isinstance(exc, websockets.InvalidStatus):
+        code = exc.response.status_code
+        hint = " (check the token)" if code in (401, 403) else ""
+        return f"the event stream was refused with HTTP {code}{hint}"
+    if isinstance(exc, websockets.ConnectionClosed):
+        return "the dispatcher closed the event stream"
+    return f"cannot reach the dispatcher: {exc or type(exc).__name__}"

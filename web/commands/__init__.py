@@ -1,0 +1,1 @@
+"""``towfleet`` subcommands of the dashboard."""

@@ -1,0 +1,185 @@
+"""The per-robot detail panel: status, camera thumbnail, lane mask, cross-track plot,
+and (for admins) pause / resume / e-stop / release.
+
+One panel shows the robot picked in its dropdown (or clicked in the 3D view);
+images are decoded only when the agent sent new ones.
+"""
+
+from __future__ import annotations
+
+import base64
+import binascii
+from collections.abc import Callable
+from html import escape
+
+import cv2
+import numpy as np
+import viser
+from numpy.typing import NDArray
+
+from web.fleet_view import FleetView
+from web.models import RobotAction, Telemetry
+from web.status import css_rgb, robot_status_rgb
+
+NO_ROBOT = "(no robot)"
+THUMB_SHAPE = (120, 160)  # (rows, cols) of the placeholder image
+ADMIN_ACTIONS: tuple[tuple[RobotAction, str, str], ...] = (
+    ("pause", "Pause", "orange"),
+    ("resume", "Resume", "green"),
+    ("estop", "E-STOP", "red"),
+    ("release", "Release e-stop", "gray"),
+)
+
+
+def decode_jpeg_b64(data: str | None) -> NDArray[np.uint8] | None:
+    """An RGB image from base64 JPEG (or PNG) bytes; None when absent or corrupt."""
+    if not data:
+        return None
+    try:
+        raw = base64.b64decode(data, validate=True)
+    except (binascii.Error, ValueError):
+        return None
+    img = cv2.imdecode(np.frombuffer(raw, dtype=np.uint8), cv2.IMREAD_COLOR)
+    if img is None:
+        return None
+    return np.asarray(cv2.cvtColor(img, cv2.COLOR_BGR2RGB), dtype=np.uint8)
+
+
+def placeholder(text: str) -> NDArray[np.uint8]:
+    img = np.full((*THUMB_SHAPE, 3), 225, dtype=np.uint8)
+    cv2.putText(
+        img,
+        text,
+        (8, THUMB_SHAPE[0] // 2),
+        cv2.FONT_HERSHEY_SIMPLEX,
+        0.42,
+        (90, 90, 90),
+        1,
+        cv2.LINE_AA,
+    )
+    return img
+
+
+def robot_summary_html(view: FleetView, robot_id: str) -> str:
+    robot = view.robots.get(robot_id)
+    if robot is None:
+        return "<i>no robot selected</i>"
+    pose = view.poses.get(robot_id)
+    where = (
+        "unknown"
+        if pose is None
+        else f"({pose.x_m:.2f}, {pose.y_m:.2f}) m, {np.degrees(pose.yaw_rad):.0f}°"
+    )
+    seen = robot.last_seen_at.strftime("%H:%M:%S") if robot.last_seen_at else "never"
+    rows = [
+        (
+            "Status",
+            f'<b style="color:{css_rgb(robot_status_rgb(robot.status))}">{escape(robot.status)}</b>',
+        ),
+        ("Connected", "yes" if robot.connected else "no"),
+        ("Mode", escape(robot.mode or "–")),
+        ("Battery", "–" if robot.battery_soc is None else f"{100 * robot.battery_soc:.0f} %"),
+        ("Ride", escape(robot.ride_id or "–")),
+        ("Pose", where),
+        ("Last seen", seen),
+    ]
+    body = "".join(
+        f"<tr><td style='color:#666;padding-right:8px'>{k}</td><td>{v}</td></tr>" for k, v in rows
+    )
+    return f"<div style='font-size:12px'><b>{escape(robot.label)}</b> <span style='color:#888'>{escape(robot.id)}</span><table>{body}</table></div>"
+
+
+class RobotPanel:
+    """Built inside the caller's current GUI container."""
+
+    def __init__(
+        self,
+        gui: viser.GuiApi,
+        *,
+        command: Callable[[str, RobotAction], str] | None,
+    ) -> None:
+        self.command = command
+        self.robot_dropdown = gui.add_dropdown("Robot", (NO_ROBOT,))
+        self.summary = gui.add_html("<i>no robot selected</i>")
+        self.camera = gui.add_image(placeholder("no camera image"), label="Camera", format="jpeg")
+        self.mask = gui.add_image(placeholder("no lane mask"), label="Lane mask", format="png")
+        self.plot = gui.add_uplot(
+            (np.zeros(1), np.zeros(1)),
+            (
+                {"label": "t [s]"},
+                {"label": "cross-track [cm]", "stroke": "#1f6feb", "width": 1.5},
+            ),
+            title="Cross-track error",
+            scales={"x": {"time": False}},
+            aspect=1.8,
+        )
+        self.buttons: dict[RobotAction, viser.GuiButtonHandle] = {}
+        self.result = gui.add_html("")
+        if command is not None:
+            for action, label, color in ADMIN_ACTIONS:
+                button = gui.add_button(label, color=color)  # type: ignore[arg-type]
+                button.on_click(self._on_action(action))
+                self.buttons[action] = button
+        self._tried_images: dict[str, str | None] = {"camera": None, "mask": None}
+
+    @property
+    def selected(self) -> str | None:
+        value = self.robot_dropdown.value
+        return None if value == NO_ROBOT else value
+
+    def select(self, robot_id: str) -> None:
+        if robot_id in self.robot_dropdown.options:
+            self.robot_dropdown.value = robot_id  # type: ignore[misc]  # viser's setter
+
+    def _on_action(self, action: RobotAction) -> Callable[[viser.GuiEvent], None]:
+        def handler(event: viser.GuiEvent) -> None:
+            self.run_action(action, event.client)
+
+        return handler
+
+    def run_action(self, action: RobotAction, client: viser.ClientHandle | None = None) -> str:
+        """Send one admin command for the selected robot; the outcome is shown, not raised."""
+        robot_id = self.selected
+        if robot_id is None or self.command is None:
+            message = "select a robot first" if robot_id is None else "needs an admin token"
+        else:
+            message = self.command(robot_id, action)
+        self.result.content = escape(message)
+        if client is not None:
+            client.add_notification(
+                f"{action} {robot_id or ''}".strip(), message, auto_close_seconds=5
+            )
+        return message
+
+    def refresh(self, view: FleetView, *, now_s: float) -> None:
+        ids = view.robot_ids()
+        options = tuple(ids) or (NO_ROBOT,)
+        if tuple(self.robot_dropdown.options) != options:
+            keep = self.robot_dropdown.value if self.robot_dropdown.value in options else options[0]
+            self.robot_dropdown.options = options
+            self.robot_dropdown.value = keep  # type: ignore[misc]
+        robot_id = self.selected
+        self.summary.content = (
+            robot_summary_html(view, robot_id) if robot_id else "<i>no robot selected</i>"
+        )
+        tel = view.telemetry.get(robot_id) if robot_id else None
+        self._refresh_images(tel)
+        series = view.cross_track.get(robot_id) if robot_id else None
+        t, d = (
+            series.arrays(now_s)
+            if series is not None and len(series)
+            else (np.zeros(1), np.zeros(1))
+        )
+        self.plot.data = (t, 100.0 * d)
+
+    def _refresh_images(self, tel: Telemetry | None) -> None:
+        """Decode only data not tried before; a missing or corrupt image shows a placeholder."""
+        for key, handle, data, empty in (
+            ("camera", self.camera, tel.thumbnail_jpeg_b64 if tel else None, "no camera image"),
+            ("mask", self.mask, tel.mask_jpeg_b64 if tel else None, "no lane mask"),
+        ):
+            if data == self._tried_images[key]:
+                continue
+            self._tried_images[key] = data
+            image = decode_jpeg_b64(data)
+            handle.image = image if image is not None else placeholder(empty)

@@ -1,0 +1,187 @@
+"""The 3D fleet scene: the floor from the map, then every robot and waiting chair.
+
+``FleetScene.build_map`` draws the static part once per map (floor texture,
+walls, station and area labels); ``FleetScene.sync`` runs at the render rate and
+moves what the ``FleetView`` says moved. All messages of one sync are grouped with
+``server.atomic()`` so a browser never shows half an update. Scene state lives on
+the viser server, so every browser that connects sees the same fleet.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import viser
+
+from protocol.hospital_map import HospitalMap
+from protocol.robot import WHEELCHAIR_CATALOG, RobotSpec
+from web.avatar import ChairNode, RobotAvatar, add_parts
+from web.fleet_view import FleetView
+from web.floor import STATION_KIND_RGB, render_floor
+from web.parts import wall_boxes
+from web.status import RGB
+
+FLOOR_JPEG_QUALITY = 88
+
+
+class FleetScene:
+    """Owns every scene node the dashboard creates; ``nodes`` maps names to handles."""
+
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        *,
+        spec: RobotSpec | None = None,
+        on_robot_click: Callable[[str], None] | None = None,
+    ) -> None:
+        self.server = server
+        self.scene = server.scene
+        self.spec = spec or RobotSpec()
+        self.on_robot_click = on_robot_click
+        self.map: HospitalMap | None = None
+        self.map_nodes: dict[str, Any] = {}
+        self.avatars: dict[str, RobotAvatar] = {}
+        self.waiting: dict[str, ChairNode] = {}
+        self.floor_rgb: RGB = (206, 204, 197)
+        self._last_sync_s: float | None = None
+        self.scene.set_up_direction("+z")
+
+    # -- static map -----------------------------------------------------------
+    def build_map(self, hmap: HospitalMap) -> None:
+        """(Re)draw the floor, walls and labels; robots stay, their overlays are redrawn."""
+        for node in self.map_nodes.values():
+            node.remove()
+        self.map_nodes = {}
+        self.map = hmap
+        self.floor_rgb = hmap.floor.tile_rgb
+        width_m, height_m = hmap.floor.size_m
+        floor = render_floor(hmap)
+        self._add(
+            "/map/floor",
+            self.scene.add_image(
+                "/map/floor",
+                floor.rgb,
+                render_width=width_m,
+                render_height=height_m,
+                format="jpeg",
+                jpeg_quality=FLOOR_JPEG_QUALITY,
+                position=(width_m / 2, height_m / 2, 0.0),
+                cast_shadow=False,
+            ),
+        )
+        for i, wall in enumerate(hmap.walls):
+            for name, node in add_parts(
+                self.scene, "/map/walls", list(wall_boxes(wall, i))
+            ).items():
+                self._add(f"/map/walls/{name}", node)
+        for st in hmap.stations:
+            self._add_station(st.name, st.kind, st.pose.x, st.pose.y)
+        for i, area in enumerate(hmap.areas):
+            cx, cy = np.asarray(area.polygon, dtype=np.float64).mean(axis=0)
+            name = f"/map/areas/{i}"
+            self._add(
+                name,
+                self.scene.add_label(
+                    name,
+                    area.name,
+                    position=(float(cx), float(cy), 1.6),
+                    font_screen_scale=1.3,
+                    anchor="center-center",
+                ),
+            )
+        for avatar in self.avatars.values():
+            avatar.route_key = None
+        self._aim_camera(width_m, height_m)
+
+    def _add(self, name: str, node: Any) -> None:
+        self.map_nodes[name] = node
+
+    def _add_station(self, name: str, kind: str, x: float, y: float) -> None:
+        base = f"/map/stations/{name}"
+        self._add(
+            f"{base}/marker",
+            self.scene.add_cylinder(
+                f"{base}/marker",
+                0.12,
+                0.02,
+                STATION_KIND_RGB.get(kind, (0, 0, 0)),
+                position=(x, y, 0.01),
+                cast_shadow=False,
+            ),
+        )
+        self._add(
+            f"{base}/label",
+            self.scene.add_label(
+                f"{base}/label",
+                f"{name} ({kind})",
+                position=(x, y, 0.35),
+                font_screen_scale=0.85,
+                anchor="bottom-center",
+            ),
+        )
+
+    def _aim_camera(self, width_m: float, height_m: float) -> None:
+        """Look at the floor's centre from the south, high enough to see it all."""
+        cam = self.server.initial_camera
+        span = max(width_m, height_m)
+        cam.look_at = (width_m / 2, height_m / 2, 0.0)
+        cam.position = (width_m / 2, height_m / 2 - 0.75 * span, 0.8 * span)
+        cam.up = (0.0, 0.0, 1.0)
+
+    # -- live state -----------------------------------------------------------
+    def sync(self, view: FleetView, *, now_s: float) -> None:
+        """Bring robots, overlays and waiting chairs in line with ``view``."""
+        dt_s = 0.0 if self._last_sync_s is None else now_s - self._last_sync_s
+        self._last_sync_s = now_s
+        with self.server.atomic():
+            for gone in set(self.avatars) - set(view.robots):
+                self.avatars.pop(gone).remove()
+            for robot_id, robot in view.robots.items():
+                avatar = self.avatars.get(robot_id)
+                if avatar is None:
+                    avatar = RobotAvatar(
+                        self.scene, robot_id, spec=self.spec, on_click=self.on_robot_click
+                    )
+                    self.avatars[robot_id] = avatar
+                avatar.update(
+                    robot,
+                    pose=view.poses.get(robot_id),
+                    telemetry=view.telemetry.get(robot_id),
+                    docked_chair=view.docked_chair(robot_id),
+                    trail=view.trails.get(robot_id),
+                    hmap=view.map,
+                    floor_rgb=self.floor_rgb,
+                    now_s=now_s,
+                    dt_s=dt_s,
+                )
+            self._sync_waiting(view)
+
+    def _sync_waiting(self, view: FleetView) -> None:
+        """A chair at the pickup station of every ride still waiting for its robot."""
+        wanted = view.waiting_chairs()
+        for ride_id in set(self.waiting) - set(wanted):
+            self.waiting.pop(ride_id).remove()
+        for ride_id, (pose, model) in wanted.items():
+            node = self.waiting.get(ride_id)
+            if node is None:
+                node = self.waiting[ride_id] = ChairNode(self.scene, f"/waiting/{ride_id}")
+            node.show(WHEELCHAIR_CATALOG[model], pose)
+
+    def node_names(self) -> set[str]:
+        """Every node this scene created and still holds (map, robots, chairs)."""
+        names = set(self.map_nodes)
+        for avatar in self.avatars.values():
+            names.add(avatar.root.name)
+            names |= {node.name for node in avatar.parts.values()}
+            names |= {avatar.heading.name, avatar.label.name, avatar.mode_light.name}
+            names |= {avatar.waypoints.name, avatar.arc.name}
+            names |= {node.name for node in avatar.route_nodes}
+            names |= {node.name for node in avatar.chair.parts.values()}
+            if avatar.trail is not None:
+                names.add(avatar.trail.name)
+        for chair in self.waiting.values():
+            names.add(chair.root.name)
+            names |= {node.name for node in chair.parts.values()}
+        return names
