@@ -1,0 +1,145 @@
+"""``CornerLatch``: freeze image updates through a corner (paper Sec. 3.1.2).
+
+"Once the intersection is detected and the arc is generated, the camera stops
+the image update, and the vehicle follows the set of waypoints extracted from
+the very last image. The waypoint extraction process resumes when the camera
+recognizes a straight line without an intersection."
+
+States and transitions (anything else raises):
+
+    TRACKING --corner seen--------------------------------> FROZEN
+    TRACKING --no corner----------------------------------> TRACKING
+    FROZEN   --straight lane along the exit, or past T2---> TRACKING
+    FROZEN   --anything else------------------------------> FROZEN
+
+Two guards go beyond the paper's sentence, both to keep the arc from being
+dropped half way: the straight lane must run along the frozen exit direction
+(within ``release_heading_tol_rad``) and start near the exit line (within
+``release_offset_m``); mid-arc the camera sees the exit tape at an angle. Past
+the exit tangent point T2 any corner-free lane releases, so a curve that
+follows a corner cannot hold the freeze for ever.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+from typing import Literal
+
+import numpy as np
+
+from protocol.geometry import FloatArray, Pose2D, wrap_angle
+from robot_agent.vision.corners import fit_line
+from robot_agent.vision.pipeline import LaneObservation
+
+
+class LatchState(Enum):
+    TRACKING = "tracking"
+    FROZEN = "frozen"
+
+
+LatchInput = Literal["corner", "regular", "release", "hold"]
+LatchEvent = Literal["none", "froze", "released"]
+
+_TRANSITIONS: dict[tuple[LatchState, LatchInput], LatchState] = {
+    (LatchState.TRACKING, "corner"): LatchState.FROZEN,
+    (LatchState.TRACKING, "regular"): LatchState.TRACKING,
+    (LatchState.FROZEN, "release"): LatchState.TRACKING,
+    (LatchState.FROZEN, "hold"): LatchState.FROZEN,
+}
+
+
+class LatchTransitionError(RuntimeError):
+    """An input the current latch state does not accept (a programming error)."""
+
+
+@dataclass(frozen=True, slots=True)
+class LatchOutput:
+    state: LatchState
+    event: LatchEvent
+    waypoints_g: FloatArray | None  # a new waypoint set in G (restart at i = 1), None: keep
+
+
+@dataclass(frozen=True, slots=True)
+class _Frozen:
+    waypoints_g: FloatArray
+    vertex_g: FloatArray
+    exit_dir_g: FloatArray
+    t2_g: FloatArray
+
+
+class CornerLatch:
+    """Decides, frame by frame, whether the image may replace the waypoints."""
+
+    def __init__(
+        self,
+        *,
+        release_heading_tol_rad: float = math.radians(25.0),
+        release_offset_m: float = 0.10,
+    ) -> None:
+        self.release_heading_tol_rad = release_heading_tol_rad
+        self.release_offset_m = release_offset_m
+        self.state = LatchState.TRACKING
+        self._frozen: _Frozen | None = None
+
+    @property
+    def frozen_waypoints_g(self) -> FloatArray | None:
+        return None if self._frozen is None else self._frozen.waypoints_g
+
+    def reset(self) -> None:
+        self.state = LatchState.TRACKING
+        self._frozen = None
+
+    def _step(self, symbol: LatchInput) -> None:
+        try:
+            self.state = _TRANSITIONS[(self.state, symbol)]
+        except KeyError:
+            raise LatchTransitionError(
+                f"corner latch in state {self.state.value} cannot take {symbol!r}"
+            ) from None
+
+    def update(self, obs: LaneObservation, g_T_c1: Pose2D) -> LatchOutput:
+        """Feed one observation with the camera pose ``G_T_C1`` it was taken at."""
+        if self.state is LatchState.TRACKING:
+            if obs.corner is not None:
+                self._step("corner")
+                corner = obs.corner
+                rot = Pose2D(0.0, 0.0, g_T_c1.yaw_rad)
+                self._frozen = _Frozen(
+                    g_T_c1.apply(corner.waypoints),
+                    g_T_c1.apply(corner.vertex)[0],
+                    rot.apply(corner.exit_dir)[0],
+                    g_T_c1.apply(corner.arc.end)[0],
+                )
+                return LatchOutput(self.state, "froze", self._frozen.waypoints_g)
+            self._step("regular")
+            fresh = g_T_c1.apply(obs.waypoints_c1) if obs.lane_found else None
+            return LatchOutput(self.state, "none", fresh)
+        if self._releases(obs, g_T_c1):
+            self._step("release")
+            self._frozen = None
+            return LatchOutput(self.state, "released", g_T_c1.apply(obs.waypoints_c1))
+        self._step("hold")
+        return LatchOutput(self.state, "none", None)
+
+    def _releases(self, obs: LaneObservation, g_T_c1: Pose2D) -> bool:
+        frozen = self._frozen
+        if frozen is None or not obs.lane_found or obs.corner is not None:
+            return False
+        camera_g = np.array([g_T_c1.x_m, g_T_c1.y_m])
+        if float((camera_g - frozen.t2_g) @ frozen.exit_dir_g) > 0.0:
+            return True  # past the arc: the freeze has done its job
+        if not obs.straight:
+            return False
+        centreline_g = g_T_c1.apply(obs.centreline_c1)
+        _, direction, _ = fit_line(centreline_g)
+        off_heading = wrap_angle(
+            math.atan2(direction[1], direction[0])
+            - math.atan2(frozen.exit_dir_g[1], frozen.exit_dir_g[0])
+        )
+        rel = centreline_g[0] - frozen.vertex_g
+        offset = abs(float(frozen.exit_dir_g[0] * rel[1] - frozen.exit_dir_g[1] * rel[0]))
+        return abs(off_heading) <= self.release_heading_tol_rad and offset <= (
+            self.release_offset_m
+        )

@@ -1,0 +1,191 @@
+"""The lane-tracing vision pipeline of the paper's Algorithm 1, one camera frame at a time.
+
+perspectiveTransform -> K-means quantisation -> RGB to HSV -> hue-range
+binarisation -> findContour -> extractWaypoints (plus corner detection and
+the virtual arc). Output is in C1 metres; ``frames`` takes it to G and
+``CornerLatch`` decides whether the frame may update the waypoints.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from protocol.geometry import FloatArray
+from protocol.robot import CameraSpec
+from robot_agent.vision.bev import BevTransform, UInt8Image
+from robot_agent.vision.centreline import Branch, Junction, Trace, trace_centreline
+from robot_agent.vision.contours import lane_blob
+from robot_agent.vision.corners import Corner, detect_corner, is_straight
+from robot_agent.vision.lane_mask import LaneColor, clean_mask, lane_mask, palette_lane_flags
+from robot_agent.vision.quantize import FastQuantizer, ReferenceQuantizer, lut_index
+from robot_agent.vision.settings import VisionSettings
+from robot_agent.vision.waypoints import circle_waypoints
+
+QuantizerKind = Literal["fast", "reference"]
+
+
+@dataclass(frozen=True, slots=True)
+class StageTimings:
+    """Wall time of each stage of one ``process`` call, milliseconds."""
+
+    bev_ms: float
+    quantize_ms: float
+    mask_ms: float
+    contours_ms: float
+    centreline_ms: float
+    waypoints_ms: float
+
+    @property
+    def total_ms(self) -> float:
+        return (
+            self.bev_ms
+            + self.quantize_ms
+            + self.mask_ms
+            + self.contours_ms
+            + self.centreline_ms
+            + self.waypoints_ms
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class LaneObservation:
+    """What one frame says about the followed lane, in the camera frame C1 (metres)."""
+
+    lane_found: bool
+    bev_bgr: UInt8Image  # the rectified floor, rows x cols x 3
+    mask: UInt8Image  # followed-colour pixels after morphology, 0/255, BEV shape
+    centreline_c1: FloatArray  # (N, 2) from the near edge outward; at a corner via the vertex
+    waypoints_c1: FloatArray  # (N, 2) spacing r; at a corner entry -> arc -> exit
+    corner: Corner | None
+    junctions: tuple[Junction, ...]
+    straight: bool  # one straight piece with no corner or junction (releases the freeze)
+    timings: StageTimings
+
+
+class LanePerception:
+    """Runs the pipeline on successive frames; keeps the quantiser's warm start and the
+    lane's last lateral position (where to look first in the next frame)."""
+
+    def __init__(
+        self,
+        camera: CameraSpec,
+        settings: VisionSettings | None = None,
+        *,
+        quantizer: QuantizerKind = "fast",
+    ) -> None:
+        self.settings = settings or VisionSettings()
+        self.camera = camera
+        self.bev = BevTransform.build(camera, self.settings.grid())
+        self.quantizer_kind: QuantizerKind = quantizer
+        self._fast = FastQuantizer(self.settings.kmeans())
+        self._reference = ReferenceQuantizer(self.settings.kmeans())
+        self._mask_lut: tuple[int, LaneColor, NDArray[np.uint8]] | None = None
+        self._expected_y_m = 0.0
+
+    def reset(self) -> None:
+        """Forget the warm start and the lane position (a new mission, a relocated robot)."""
+        self._fast.reset()
+        self._mask_lut = None
+        self._expected_y_m = 0.0
+
+    def process(
+        self, image_bgr: UInt8Image, color: LaneColor, *, branch: Branch = "straight"
+    ) -> LaneObservation:
+        """One camera frame (H x W x 3 BGR uint8) to the followed lane's observation."""
+        t0 = time.perf_counter()
+        bev = self.bev.warp(image_bgr)
+        t1 = time.perf_counter()
+        raw, t2 = self._binarize(bev, color)
+        mask = clean_mask(raw, self.settings.morph_kernel_px)
+        t3 = time.perf_counter()
+        grid = self.settings.grid()
+        blob = lane_blob(
+            mask,
+            grid,
+            expected_y_m=self._expected_y_m,
+            min_area_px=self.settings.min_blob_area_px(),
+        )
+        t4 = time.perf_counter()
+        if blob is None:
+            self._expected_y_m = 0.0
+            return self._nothing(bev, mask, (t0, t1, t2, t3, t4))
+        trace = trace_centreline(
+            blob.mask, grid, blob.start_c1, branch=branch, settings=self.settings.trace()
+        )
+        t5 = time.perf_counter()
+        self._expected_y_m = float(blob.start_c1[1])
+        return self._extract(bev, mask, trace, (t0, t1, t2, t3, t4, t5))
+
+    def _binarize(self, bev: UInt8Image, color: LaneColor) -> tuple[UInt8Image, float]:
+        """Quantise and binarise; returns the raw mask and the time quantisation ended."""
+        if self.quantizer_kind == "reference":
+            quantized = self._reference.quantize(bev)
+            t = time.perf_counter()
+            return lane_mask(quantized.image(), color, kernel_px=1), t
+        self._fast.fit(bev)
+        t = time.perf_counter()
+        table = self._color_table(color)
+        return table[lut_index(bev, self.settings.fast_lut_bits)], t
+
+    def _color_table(self, color: LaneColor) -> NDArray[np.uint8]:
+        """Colour bin -> 0/255 lane flag: the LUT's centroid index composed with the
+        HSV hue test of that centroid, rebuilt when the LUT or the colour changes."""
+        version = self._fast.lut_version
+        if self._mask_lut is not None and self._mask_lut[:2] == (version, color):
+            return self._mask_lut[2]
+        flags = palette_lane_flags(self._fast.palette_bgr, color)
+        table = flags[self._fast.lut]
+        self._mask_lut = (version, color, table)
+        return table
+
+    def _extract(
+        self, bev: UInt8Image, mask: UInt8Image, trace: Trace, marks: tuple[float, ...]
+    ) -> LaneObservation:
+        s = self.settings
+        corner = detect_corner(trace.points_c1, s.r_m, s.corner())
+        if corner is not None:
+            centreline = np.vstack([corner.entry_points, corner.vertex, corner.exit_points])
+            waypoints = corner.waypoints
+        else:
+            centreline = trace.points_c1
+            waypoints = circle_waypoints(centreline, s.r_m, max_points=s.max_waypoints)
+        straight = (
+            corner is None
+            and not trace.junctions
+            and is_straight(
+                centreline,
+                tolerance_m=s.straight_tolerance_m,
+                min_length_m=s.straight_min_length_m,
+            )
+        )
+        found = len(waypoints) >= 2
+        end = time.perf_counter()
+        return LaneObservation(
+            found,
+            bev,
+            mask,
+            centreline,
+            waypoints,
+            corner,
+            trace.junctions,
+            straight,
+            _timings((*marks, end)),
+        )
+
+    def _nothing(
+        self, bev: UInt8Image, mask: UInt8Image, marks: tuple[float, ...]
+    ) -> LaneObservation:
+        empty = np.zeros((0, 2))
+        t = (*marks, marks[-1], marks[-1])
+        return LaneObservation(False, bev, mask, empty, empty, None, (), False, _timings(t))
+
+
+def _timings(t: tuple[float, ...]) -> StageTimings:
+    ms = [1000.0 * (b - a) for a, b in itertools.pairwise(t)]
+    return StageTimings(*ms)

@@ -1,0 +1,119 @@
+"""Every lane-tracing vision parameter in one settings object, with working defaults.
+
+``VisionSettings`` is a pydantic-settings model: values come from arguments or
+``TOWFLEET_VISION_*`` environment variables, are validated (a bad value names
+the field) and frozen. It hands each stage its own small frozen settings.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pydantic import Field, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from robot_agent.vision.bev import BevGrid
+from robot_agent.vision.centreline import TraceSettings
+from robot_agent.vision.corners import CornerSettings
+from robot_agent.vision.quantize import KMeansSettings
+
+
+class VisionSettings(BaseSettings):
+    """Parameters of Algorithm 1's image side; defaults suit the shipped maps."""
+
+    model_config = SettingsConfigDict(env_prefix="TOWFLEET_VISION_", frozen=True, extra="forbid")
+
+    # BEV (Eq. 1). 5 mm puts 10 pixels across a 5 cm tape; every pixel stays
+    # inside the 640x480 image for the default D435i mount (0.40 m, 40 deg).
+    bev_resolution_m: float = Field(default=0.005, gt=0.0005, le=0.05)
+    bev_x_min_m: float = Field(default=0.25, gt=0, description="near edge, ahead of C1")
+    bev_x_max_m: float = Field(default=1.10, gt=0, description="far edge, ahead of C1")
+    bev_half_width_m: float = Field(default=0.29, gt=0, description="lateral extent each side")
+
+    # K-means colour quantisation
+    kmeans_k: int = Field(default=8, ge=2, le=32, description="number of colour regions")
+    kmeans_max_iter: int = Field(default=10, ge=1)
+    kmeans_epsilon: float = Field(default=1.0, gt=0)
+    kmeans_attempts: int = Field(default=10, ge=1)
+    kmeans_seed: int = 0
+    fast_subsample: int = Field(default=8, ge=1, description="fit on every n-th BEV pixel")
+    fast_warm_iter: int = Field(default=3, ge=1)
+    fast_refit_ratio: float = Field(default=1.5, gt=1.0)
+    fast_refit_attempts: int = Field(default=3, ge=1)
+    fast_lut_bits: int = Field(default=5, ge=3, le=7)
+    fast_lut_tolerance: float = Field(default=2.0, ge=0)
+
+    # HSV binarisation (OpenCV units: hue 0..179, s and v 0..255)
+    hue_margin: int = Field(
+        default=8, ge=1, le=45, description="half width of a calibrated hue range"
+    )
+    s_min: int = Field(default=90, ge=0, le=255)
+    v_min: int = Field(default=50, ge=0, le=255)
+    morph_kernel_px: int = Field(default=3, ge=1, le=15)
+    min_blob_area_m2: float = Field(default=0.0015, ge=0, description="smaller blobs are specks")
+
+    # centreline and waypoints
+    lane_width_m: float = Field(default=0.05, gt=0)
+    trace_step_m: float = Field(default=0.08, gt=0)
+    r_m: float = Field(default=0.10, gt=0, description="waypoint spacing r")
+    max_waypoints: int = Field(default=10, ge=1, description="the paper's N for a regular lane")
+
+    # corners, the virtual arc and the freeze
+    r_arc_m: float = Field(default=0.5, gt=0, description="radius of the virtual arc")
+    corner_min_turn_deg: float = Field(default=60.0, gt=0, lt=150)
+    corner_max_bend_m: float = Field(default=0.26, gt=0)
+    exit_extension_m: float = Field(default=0.4, ge=0)
+    snap_right_angle_deg: float = Field(
+        default=12.0, ge=0, le=30, description="corners within this of 90 deg are taken as square"
+    )
+    straight_tolerance_m: float = Field(default=0.015, gt=0)
+    straight_min_length_m: float = Field(default=0.3, gt=0)
+
+    @model_validator(mode="after")
+    def _extent(self) -> VisionSettings:
+        if self.bev_x_max_m <= self.bev_x_min_m:
+            raise ValueError(
+                f"bev_x_max_m ({self.bev_x_max_m}) must exceed bev_x_min_m ({self.bev_x_min_m})"
+            )
+        if self.trace_step_m <= self.lane_width_m / 2:
+            raise ValueError("trace_step_m must exceed half of lane_width_m")
+        return self
+
+    def grid(self) -> BevGrid:
+        return BevGrid(
+            self.bev_resolution_m,
+            self.bev_x_min_m,
+            self.bev_x_max_m,
+            -self.bev_half_width_m,
+            self.bev_half_width_m,
+        )
+
+    def kmeans(self) -> KMeansSettings:
+        return KMeansSettings(
+            k=self.kmeans_k,
+            max_iter=self.kmeans_max_iter,
+            epsilon=self.kmeans_epsilon,
+            attempts=self.kmeans_attempts,
+            seed=self.kmeans_seed,
+            subsample=self.fast_subsample,
+            warm_iter=self.fast_warm_iter,
+            refit_ratio=self.fast_refit_ratio,
+            refit_attempts=self.fast_refit_attempts,
+            lut_bits=self.fast_lut_bits,
+            lut_tolerance=self.fast_lut_tolerance,
+        )
+
+    def trace(self) -> TraceSettings:
+        return TraceSettings(step_m=self.trace_step_m, lane_width_m=self.lane_width_m)
+
+    def corner(self) -> CornerSettings:
+        return CornerSettings(
+            r_arc_m=self.r_arc_m,
+            min_turn_rad=math.radians(self.corner_min_turn_deg),
+            max_bend_length_m=self.corner_max_bend_m,
+            exit_extension_m=self.exit_extension_m,
+            snap_right_angle_rad=math.radians(self.snap_right_angle_deg),
+        )
+
+    def min_blob_area_px(self) -> float:
+        return self.min_blob_area_m2 / self.bev_resolution_m**2
