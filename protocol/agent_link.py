@@ -51,6 +51,19 @@ MAX_TRAJECTORY_POINTS = 2000  # per edge (a point every ~0.25 m: 500 m of lane)
 MAX_WAYPOINTS = 64  # per telemetry polyline
 MAX_ERRORS = 16  # per state
 ROBOT_ID_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$"
+LINK_PATH = "/api/v1/agents/{robot_id}/link"  # the dispatcher's WebSocket endpoint
+
+# WebSocket close codes (RFC 6455 leaves 4000-4999 to applications); docs/agent-link.md.
+CLOSE_NORMAL = 1000  # the agent said "offline", or the dispatcher let it go
+CLOSE_GOING_AWAY = 1001  # the dispatcher is shutting down: reconnect with backoff
+CLOSE_INTERNAL_ERROR = 1011  # the dispatcher could not apply an event: reconnect, replay it
+CLOSE_PROTOCOL_ERROR = 4400  # no valid hello, or a hello for another robot
+CLOSE_UNAUTHENTICATED = 4401  # no valid bearer token
+CLOSE_FORBIDDEN = 4403  # valid token, but not an agent token of this robot
+CLOSE_HEARTBEAT_TIMEOUT = 4408  # nothing received for the heartbeat timeout
+CLOSE_REPLACED = 4409  # a newer link of the same robot took over
+CLOSE_BY_DISPATCHER = 4410  # closed on purpose (robot out of service, token revoked)
+FATAL_CLOSE_CODES = frozenset({CLOSE_PROTOCOL_ERROR, CLOSE_UNAUTHENTICATED, CLOSE_FORBIDDEN})
 
 RobotId = Annotated[str, Field(pattern=ROBOT_ID_PATTERN, description="the robot's id")]
 Identifier = Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.:-]{0,63}$")]
