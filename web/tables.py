@@ -128,11 +128,15 @@ def summary_html(view: FleetView) -> str:
     for robot in view.robots.values():
         counts[robot.status] = counts.get(robot.status, 0) + 1
     fleet = ", ".join(f"{n} {escape(s)}" for s, n in sorted(counts.items())) or "no robots"
-    active = len(view.active_rides())
     return (
         f'<div style="font-size:12px">{_link_badge(view.link)} '
-        f"{len(view.robots)} robots ({fleet}) · {active} active rides</div>"
+        f"{_count(len(view.robots), 'robot')} ({fleet}) · "
+        f"{_count(len(view.active_rides()), 'active ride')}</div>"
     )
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" + ("" if n == 1 else "s")
 
 
 def _link_badge(link: LinkStatus) -> str:

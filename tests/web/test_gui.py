@@ -1,0 +1,174 @@
+"""The control panel: the ride form posts what is selected and shows refusals,
+admin buttons exist only for admins, the robot panel shows camera, mask and plot."""
+
+from __future__ import annotations
+
+import base64
+import contextlib
+import io
+from collections.abc import Iterator
+from datetime import UTC, datetime
+
+import cv2
+import numpy as np
+import pytest
+import viser
+
+from protocol.hospital_map import HospitalMap
+from tests.web.fake_dispatcher import free_port
+from web.client import ApiError, DispatcherUnreachable
+from web.fleet_view import FleetView
+from web.gui import FleetGui, station_choices
+from web.models import RideInfo, RideRequest, RobotAction
+
+
+class RecordingActions:
+    def __init__(self, error: Exception | None = None) -> None:
+        self.error = error
+        self.rides: list[RideRequest] = []
+        self.commands: list[tuple[str, RobotAction]] = []
+
+    def create_ride(self, request: RideRequest) -> RideInfo:
+        if self.error is not None:
+            raise self.error
+        self.rides.append(request)
+        return RideInfo(
+            id="0123456789abcdef",
+            status="queued",
+            pickup=request.pickup,
+            destination=request.destination,
+            created_at=datetime(2025, 1, 1, tzinfo=UTC),
+        )
+
+    def command_robot(self, robot_id: str, action: RobotAction) -> None:
+        if self.error is not None:
+            raise self.error
+        self.commands.append((robot_id, action))
+
+
+@pytest.fixture
+def server() -> Iterator[viser.ViserServer]:
+    with contextlib.redirect_stdout(io.StringIO()):
+        srv = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    yield srv
+    srv.stop()
+
+
+def test_station_choices_offer_pickups_first_and_no_depots(small_map: HospitalMap) -> None:
+    pickups, destinations = station_choices(small_map)
+    assert pickups == ("Ward A bed 1", "Radiology", "Lab")
+    assert destinations == ("Radiology", "Lab", "Ward A bed 1")
+
+
+def test_request_form_posts_the_selected_ride(
+    server: viser.ViserServer, small_map: HospitalMap
+) -> None:
+    actions = RecordingActions()
+    gui = FleetGui(server, actions, is_admin=False)
+    assert gui.request_button.disabled  # no map yet: nothing to request
+    gui.set_map(small_map)
+    assert not gui.request_button.disabled
+    assert (gui.pickup.value, gui.destination.value) == ("Ward A bed 1", "Radiology")
+    gui.destination.value = "Lab"
+    gui.priority.value = "urgent"
+    gui.wheelchair.value = "bariatric-22"
+    message = gui.submit_ride()
+    assert actions.rides == [
+        RideRequest(
+            pickup="Ward A bed 1",
+            destination="Lab",
+            priority="urgent",
+            wheelchair_model="bariatric-22",
+        )
+    ]
+    assert message == "ride 01234567 queued: Ward A bed 1 → Lab"
+    assert "color:green" in gui.request_result.content
+
+
+def test_refused_ride_shows_the_dispatcher_reason(
+    server: viser.ViserServer, small_map: HospitalMap
+) -> None:
+    actions = RecordingActions(ApiError(422, "destination: must differ from pickup"))
+    gui = FleetGui(server, actions, is_admin=False)
+    gui.set_map(small_map)
+    message = gui.submit_ride()
+    assert message == "ride refused: HTTP 422: destination: must differ from pickup"
+    assert "color:red" in gui.request_result.content
+    assert "must differ from pickup" in gui.request_result.content
+
+
+def test_admin_buttons_only_for_admins(server: viser.ViserServer) -> None:
+    assert FleetGui(server, RecordingActions(), is_admin=False).robot_panel.buttons == {}
+    admin = FleetGui(server, RecordingActions(), is_admin=True)
+    assert set(admin.robot_panel.buttons) == {"pause", "resume", "estop", "release"}
+
+
+def test_admin_actions_go_to_the_selected_robot(server: viser.ViserServer) -> None:
+    actions = RecordingActions()
+    gui = FleetGui(server, actions, is_admin=True)
+    panel = gui.robot_panel
+    assert panel.run_action("estop") == "select a robot first"
+    view = FleetView()
+    view.apply_event({"type": "robot.updated", "data": {"id": "tow-02", "status": "busy"}}, now_s=0)
+    gui.refresh(view, now_s=0.0)
+    assert panel.selected == "tow-02"
+    assert panel.run_action("estop") == "estop sent to tow-02"
+    assert actions.commands == [("tow-02", "estop")]
+    actions.error = DispatcherUnreachable("cannot reach the dispatcher at http://x")
+    assert (
+        panel.run_action("pause") == "pause tow-02 refused: cannot reach the dispatcher at http://x"
+    )
+
+
+def _jpeg_b64(image: np.ndarray) -> str:
+    ok, buf = cv2.imencode(".jpg", image)
+    assert ok
+    return base64.b64encode(buf.tobytes()).decode()
+
+
+def test_robot_panel_shows_thumbnail_mask_and_cross_track(server: viser.ViserServer) -> None:
+    gui = FleetGui(server, RecordingActions(), is_admin=False)
+    view = FleetView()
+    view.apply_event(
+        {"type": "robot.updated", "data": {"id": "a", "status": "busy", "name": "Tow A"}}, now_s=0
+    )
+    frame_bgr = np.zeros((48, 64, 3), dtype=np.uint8)
+    frame_bgr[:] = (255, 0, 0)  # pure blue in OpenCV's BGR
+    mask = np.zeros((48, 64, 3), dtype=np.uint8)
+    mask[:, 20:40] = 255
+    for k, d in enumerate([0.01, -0.02, 0.03]):
+        telemetry = {
+            "robot_id": "a",
+            "cross_track_m": d,
+            "thumbnail_jpeg_b64": _jpeg_b64(frame_bgr),
+        }
+        telemetry["mask_jpeg_b64"] = _jpeg_b64(mask)
+        view.apply_event({"type": "robot.telemetry", "data": telemetry}, now_s=float(k))
+    assert gui.refresh(view, now_s=2.0)
+    assert not gui.refresh(view, now_s=2.1)  # tables refresh at 2 Hz, not every frame
+    panel = gui.robot_panel
+    camera = panel.camera.image
+    assert (
+        camera.shape == (48, 64, 3) and camera[24, 32, 2] > 200 and camera[24, 32, 0] < 50
+    )  # shown as RGB
+    assert panel.mask.image[24, 30, 0] > 200 and panel.mask.image[24, 5, 0] < 50
+    t, d_cm = panel.plot.data
+    assert list(t) == [-2.0, -1.0, 0.0]
+    assert list(d_cm) == pytest.approx([1.0, -2.0, 3.0])
+    assert "Tow A" in panel.summary.content and "busy" in panel.summary.content
+
+
+def test_corrupt_thumbnail_shows_a_placeholder(server: viser.ViserServer) -> None:
+    gui = FleetGui(server, RecordingActions(), is_admin=False)
+    view = FleetView()
+    view.apply_event({"type": "robot.updated", "data": {"id": "a"}}, now_s=0)
+    view.apply_event(
+        {
+            "type": "robot.telemetry",
+            "data": {"robot_id": "a", "thumbnail_jpeg_b64": "bm90IGEganBlZw=="},
+        },
+        now_s=0,
+    )
+    gui.refresh(view, now_s=1.0)
+    image = gui.robot_panel.camera.image
+    assert image.shape[:2] == (120, 160) and int(image[5, 5, 0]) == 225
