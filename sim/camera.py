@@ -1,0 +1,123 @@
+"""The D435i RGB camera C1 of the simulator: floor raster -> 640x480 BGR frame.
+
+One warp per frame. The pixel -> floor relation is a product of fixed and
+per-frame 3x3 matrices (``sim.render.ground``):
+
+    raster px = S  G_T_R(pose)  H_img->R  [u, v, 1]^T
+
+H_img->R (intrinsics and mount) is precomputed, G_T_R is the robot pose (paper
+Eq. 4), S the raster's metres -> pixels scale (``sim.floor``). Their product is
+handed to ``cv2.warpPerspective`` with ``WARP_INVERSE_MAP`` (it maps output
+pixels to source pixels), bilinear. We chose this over ``cv2.remap`` with
+precomputed maps because the maps would change with every pose: recomputing
+them costs more than warpPerspective's own vectorised per-row projection, and
+the homography is exact (no map quantisation beyond OpenCV's 1/32 px).
+
+After the warp, in order: specular glare (added light), motion blur (the
+exposure integrates the glare too), exposure and white balance gains, sensor
+noise. World-fixed lighting (light pools, wall occlusion, shadows) is already
+baked into the floor variant the warp reads.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from protocol.geometry import Pose2D
+from protocol.hospital_map import HospitalMap
+from protocol.robot import CameraSpec
+from sim.floor import FloorRaster, cached_floor
+from sim.lighting import (
+    LightingPreset,
+    bake_lighting,
+    light_positions,
+    lighting_params,
+)
+from sim.render.arrays import u8
+from sim.render.effects import (
+    ColourDrift,
+    NoiseBank,
+    SpecularGlare,
+    blur_vectors,
+    frame_key,
+    motion_blur,
+)
+from sim.render.ground import GroundGeometry
+
+OUTSIDE_FLOOR_BGR = (38, 40, 42)  # what the camera sees past the raster's edge
+
+
+class CameraRenderer:
+    """Renders what camera C1 sees from a true robot pose, with seeded disturbances.
+
+    ``render`` is a pure function of (seed, t_s, pose, twist): the same inputs
+    give byte-identical frames.
+    """
+
+    def __init__(
+        self,
+        hospital: HospitalMap,
+        camera: CameraSpec,
+        *,
+        lighting: LightingPreset = "nominal",
+        seed: int = 0,
+        floor: FloorRaster | None = None,
+    ) -> None:
+        self.params = lighting_params(lighting)
+        self.lighting = lighting
+        self.seed = seed
+        self.camera = camera
+        self.geometry = GroundGeometry.from_camera(camera)
+        self.floor = floor if floor is not None else cached_floor(hospital)
+        self._source = self.floor.variant(
+            ("lighting", self.params.bake_key),
+            lambda: bake_lighting(self.floor.image, hospital, self.params),
+        )
+        self._s_img = self.floor.world_to_px_matrix()
+        self._size = (camera.width_px, camera.height_px)
+        self._glare = SpecularGlare(light_positions(hospital), self.geometry, self.params)
+        self._noise = NoiseBank((camera.height_px, camera.width_px), self.params.noise_sigma, seed)
+        self._drift = ColourDrift.seeded(self.params, seed)
+
+    def image_to_raster(self, robot_pose: Pose2D) -> NDArray[np.float64]:
+        """The 3x3 M = S G_T_R H_img->R taking frame pixels to raster pixels."""
+        return self._s_img @ robot_pose.matrix() @ self.geometry.img_to_r
+
+    def render(
+        self,
+        robot_pose: Pose2D,
+        *,
+        t_s: float = 0.0,
+        twist_r: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    ) -> NDArray[np.uint8]:
+        """The BGR frame (height x width x 3) at the true ``robot_pose`` in G.
+
+        ``twist_r`` = (v_x, v_y, w_z) in R (m/s, m/s, rad/s) sets the motion blur;
+        ``t_s`` drives the exposure and white-balance drift.
+        """
+        frame = u8(
+            cv2.warpPerspective(
+                self._source,
+                self.image_to_raster(robot_pose),
+                self._size,
+                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                borderMode=cv2.BORDER_CONSTANT,
+                borderValue=OUTSIDE_FLOOR_BGR,
+            )
+        )
+        self._glare.apply(frame, robot_pose)
+        frame = motion_blur(frame, blur_vectors(self.geometry, twist_r, self.params.exposure_s))
+        cv2.transform(frame, self._drift.matrix(t_s), dst=frame)
+        self._noise.apply(frame, frame_key(self.seed, t_s, robot_pose, twist_r))
+        return frame
+
+    def project_ground_point(self, robot_pose: Pose2D, xy_m: NDArray) -> NDArray[np.float64]:
+        """(N, 2) floor points in G -> (N, 2) pixels (u, v); NaN if not in the frame."""
+        xy_r = robot_pose.inverse().apply(np.asarray(xy_m, np.float64).reshape(-1, 2))
+        return self.geometry.ground_to_pixels(xy_r)
+
+    def pixels_to_ground(self, robot_pose: Pose2D, uv_px: NDArray) -> NDArray[np.float64]:
+        """(N, 2) pixels -> (N, 2) floor points in G (every pixel sees the floor)."""
+        return robot_pose.apply(self.geometry.pixels_to_ground(uv_px))

@@ -1,0 +1,281 @@
+"""Per-frame camera disturbances: specular glare, motion blur, exposure/WB drift, noise.
+
+Each is cheap enough for a 3 ms frame budget: glare adds small precomputed
+sprites, blur is one small ``filter2D`` per image band and only when the blur
+is at least a pixel long, gain and white balance are one ``cv2.transform``,
+and noise is a window of a precomputed noise image at a seeded offset.
+All are pure functions of (seed, t_s, pose, twist), so frames are reproducible.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import struct
+from dataclasses import dataclass
+from functools import lru_cache
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from protocol.geometry import Pose2D
+from sim.lighting import CEILING_HEIGHT_M, LIGHT_PANEL_RADIUS_M, LightingParams
+from sim.render.ground import GroundGeometry
+
+FLOOR_ROUGHNESS_RAD = 0.04  # [rad] spread of the glossy floor's specular lobe
+GLARE_ELONGATION = 2.0  # glare spots on a floor stretch toward the viewer (image v)
+FRESNEL_F0 = 0.04  # normal-incidence reflectance of vinyl
+FRESNEL_RATIO_MAX = 3.0  # cap on the grazing-angle brightening of glare
+SPRITE_SIGMAS_PX = (3.0, 4.5, 6.5, 9.0, 13.0, 18.0, 26.0, 36.0, 50.0)
+AXIS_TOLERANCE_PX = 2.5  # [px] streaks this thin along one image axis use a box filter
+BLUR_BANDS = 4  # image row bands with their own blur kernel (blur grows toward the bottom)
+NOISE_PAD_PX = 32  # noise windows are picked from a (H + 2 pad) x (W + 2 pad) image
+DRIFT_TERMS = 3  # sinusoids per drifting channel
+DRIFT_PERIOD_S = (8.0, 120.0)  # [s] range of drift periods
+
+
+def frame_key(seed: int, t_s: float, pose: Pose2D, twist: tuple[float, float, float]) -> int:
+    """A 64-bit digest of everything a frame depends on (picks its noise window)."""
+    packed = struct.pack("<q7d", seed, t_s, pose.x_m, pose.y_m, pose.yaw_rad, *twist)
+    return int.from_bytes(hashlib.blake2b(packed, digest_size=8).digest(), "little")
+
+
+class SpecularGlare:
+    """Reflections of the ceiling lights in the glossy floor.
+
+    For the optical centre c at height h and a light L at ceiling height H, the
+    mirror point on the floor is m = c + (L - c) h / (h + H): the spot moves with
+    the camera, as real floor glare does. Its angular radius is
+    alpha = sqrt((r_L / D)^2 + sigma_r^2) (panel size r_L at path length D, floor
+    roughness sigma_r); its peak scales with Schlick's Fresnel term F(theta) / F0
+    and with the share of the lobe the panel fills, (r_L / D)^2 / alpha^2.
+    """
+
+    def __init__(self, lights_xy: NDArray, geometry: GroundGeometry, params: LightingParams):
+        self._lights = np.asarray(lights_xy, np.float64).reshape(-1, 2)
+        self._geometry = geometry
+        self._peak = params.specular_peak
+        self._sprites = {s: _glare_sprite(s) for s in SPRITE_SIGMAS_PX}
+        self._focal_px = float(geometry.k[0, 0])
+        self._lobe_ref = _lobe_share(CEILING_HEIGHT_M + float(geometry.t_r[2]))
+
+    def spots(self, robot_pose: Pose2D) -> list[tuple[float, float, float, float]]:
+        """(u, v, sigma_px, peak) of every glare spot that reaches the image."""
+        if self._peak <= 0 or len(self._lights) == 0:
+            return []
+        g = self._geometry
+        h, big_h = float(g.t_r[2]), CEILING_HEIGHT_M
+        cam = robot_pose.apply(g.t_r[:2])[0]
+        offset = self._lights - cam
+        mirror_g = cam + offset * (h / (h + big_h))
+        uv = project_unbounded(g, robot_pose.inverse().apply(mirror_g))
+        path_m = np.sqrt((offset**2).sum(axis=1) + (h + big_h) ** 2)
+        alpha = np.sqrt((LIGHT_PANEL_RADIUS_M / path_m) ** 2 + FLOOR_ROUGHNESS_RAD**2)
+        sigma = self._focal_px * alpha / 2.0
+        reach = 3.0 * GLARE_ELONGATION * sigma
+        ok = (
+            np.isfinite(uv[:, 0])
+            & (uv[:, 0] > -reach)
+            & (uv[:, 0] < g.width_px + reach)
+            & (uv[:, 1] > -reach)
+            & (uv[:, 1] < g.height_px + reach)
+        )
+        cos_t = (h + big_h) / path_m
+        fresnel = FRESNEL_F0 + (1 - FRESNEL_F0) * (1 - cos_t) ** 5
+        peak = self._peak * np.minimum(fresnel / FRESNEL_F0, FRESNEL_RATIO_MAX)
+        peak *= _lobe_share(path_m) / self._lobe_ref
+        return [
+            (float(uv[i, 0]), float(uv[i, 1]), float(sigma[i]), float(peak[i]))
+            for i in np.nonzero(ok)[0]
+        ]
+
+    def apply(self, image: NDArray[np.uint8], robot_pose: Pose2D) -> None:
+        """Add the glare spots to ``image`` in place (saturating at 255)."""
+        for u, v, sigma, peak in self.spots(robot_pose):
+            _add_sprite(image, self._sprites[_nearest_sigma(sigma)], u, v, peak)
+
+
+def _nearest_sigma(sigma_px: float) -> float:
+    """The sprite size closest to ``sigma_px`` on a log scale."""
+    return min(SPRITE_SIGMAS_PX, key=lambda s: abs(math.log(s / sigma_px)))
+
+
+def _lobe_share(path_m: NDArray | float) -> NDArray:
+    src = (LIGHT_PANEL_RADIUS_M / np.asarray(path_m)) ** 2
+    return src / (src + FLOOR_ROUGHNESS_RAD**2)
+
+
+def _glare_sprite(sigma_px: float) -> NDArray[np.float32]:
+    """A unit-peak Gaussian, GLARE_ELONGATION times taller than wide, +-3 sigma, 3 channels."""
+    hw = math.ceil(3 * sigma_px)
+    hh = math.ceil(3 * sigma_px * GLARE_ELONGATION)
+    x = np.arange(-hw, hw + 1, dtype=np.float32) / sigma_px
+    y = np.arange(-hh, hh + 1, dtype=np.float32) / (sigma_px * GLARE_ELONGATION)
+    spot = np.exp(-0.5 * (y[:, None] ** 2 + x[None, :] ** 2)).astype(np.float32)
+    return np.ascontiguousarray(np.repeat(spot[:, :, None], 3, axis=2))
+
+
+def _add_sprite(
+    image: NDArray[np.uint8], sprite: NDArray[np.float32], u: float, v: float, peak: float
+) -> None:
+    sh, sw = sprite.shape[:2]
+    top, left = round(v) - sh // 2, round(u) - sw // 2
+    y0, x0 = max(0, top), max(0, left)
+    y1, x1 = min(image.shape[0], top + sh), min(image.shape[1], left + sw)
+    if y1 <= y0 or x1 <= x0:
+        return
+    patch = cv2.convertScaleAbs(sprite[y0 - top : y1 - top, x0 - left : x1 - left], alpha=peak)
+    roi = image[y0:y1, x0:x1]
+    cv2.add(roi, patch, dst=roi)
+
+
+def project_unbounded(geometry: GroundGeometry, xy_r: NDArray) -> NDArray[np.float64]:
+    """Floor points in R -> pixels (u, v) without the image-bounds test; NaN behind."""
+    xy = np.asarray(xy_r, np.float64).reshape(-1, 2)
+    p_c = (np.column_stack([xy, np.zeros(len(xy))]) - geometry.t_r) @ geometry.r_rc
+    uv = np.full((len(xy), 2), np.nan)
+    front = p_c[:, 2] > 1e-9
+    proj = p_c[front] @ geometry.k.T
+    uv[front] = proj[:, :2] / proj[:, 2:3]
+    return uv
+
+
+def blur_vectors(
+    geometry: GroundGeometry, twist_r: tuple[float, float, float], exposure_s: float
+) -> list[tuple[int, int, float, float]]:
+    """Per row band (row0, row1, du, dv): image motion during the exposure.
+
+    A floor point p (in R) moves relative to the robot at
+    p_dot = -(v + omega x p) = (-v_x + w_z p_y, -v_y - w_z p_x); the streak is the
+    image of p -/+ p_dot T/2 at the band's centre pixel.
+    """
+    vx, vy, wz = twist_r
+    h, w = geometry.height_px, geometry.width_px
+    edges = np.linspace(0, h, BLUR_BANDS + 1).round().astype(int)
+    centres = np.column_stack([np.full(BLUR_BANDS, (w - 1) / 2), (edges[:-1] + edges[1:] - 1) / 2])
+    p = geometry.pixels_to_ground(centres)
+    half = np.column_stack([-vx + wz * p[:, 1], -vy - wz * p[:, 0]]) * (exposure_s / 2)
+    streak = project_unbounded(geometry, p + half) - project_unbounded(geometry, p - half)
+    return [
+        (int(edges[i]), int(edges[i + 1]), float(streak[i, 0]), float(streak[i, 1]))
+        for i in range(BLUR_BANDS)
+    ]
+
+
+@lru_cache(maxsize=256)
+def line_kernel(du_q: float, dv_q: float) -> NDArray[np.float32]:
+    """A normalised streak kernel from -d/2 to +d/2, samples splatted bilinearly."""
+    length = math.hypot(du_q, dv_q)
+    n = max(2, math.ceil(length) + 1)
+    t = np.linspace(-0.5, 0.5, n)
+    xs, ys = t * du_q, t * dv_q
+    rx, ry = math.ceil(abs(du_q) / 2) + 1, math.ceil(abs(dv_q) / 2) + 1
+    kernel = np.zeros((2 * ry + 1, 2 * rx + 1), np.float64)
+    for x, y in zip(xs + rx, ys + ry, strict=True):
+        x0, y0 = math.floor(x), math.floor(y)
+        fx, fy = x - x0, y - y0
+        kernel[y0, x0] += (1 - fx) * (1 - fy)
+        kernel[y0, x0 + 1] += fx * (1 - fy)
+        kernel[y0 + 1, x0] += (1 - fx) * fy
+        kernel[y0 + 1, x0 + 1] += fx * fy
+    kernel[kernel < 1e-3 * kernel.max()] = 0.0  # fewer taps, same look
+    # the splat is point-symmetric about (ry, rx), so a symmetric crop keeps the
+    # anchor at the centre, where filter2D expects it
+    rows, cols = np.nonzero(kernel.sum(axis=1))[0], np.nonzero(kernel.sum(axis=0))[0]
+    kernel = kernel[rows.min() : rows.max() + 1, cols.min() : cols.max() + 1]
+    return (kernel / kernel.sum()).astype(np.float32)
+
+
+def motion_blur(
+    image: NDArray[np.uint8], bands: list[tuple[int, int, float, float]]
+) -> NDArray[np.uint8]:
+    """Blur each band along its streak if it is >= 1 px long; else return ``image``.
+
+    A streak whose shorter image-axis extent is at most ``AXIS_TOLERANCE_PX`` is
+    a separable box (``cv2.blur``, cost independent of length) of the odd sizes
+    nearest |du| x |dv|: at that width a box and a line look alike. Any other
+    direction is a ``filter2D`` with the splatted line kernel.
+    """
+    if all(math.hypot(du, dv) < 1.0 for _, _, du, dv in bands):
+        return image
+    out = image.copy()
+    h = image.shape[0]
+    for r0, r1, du, dv in bands:
+        if math.hypot(du, dv) < 1.0:
+            continue
+        if min(abs(du), abs(dv)) <= AXIS_TOLERANCE_PX:
+            ksize = (_odd(abs(du)), _odd(abs(dv)))
+            margin = ksize[1] // 2
+            a, b = max(0, r0 - margin), min(h, r1 + margin)
+            blurred = cv2.blur(image[a:b], ksize, borderType=cv2.BORDER_REPLICATE)
+        else:
+            kernel = line_kernel(round(du * 2) / 2, round(dv * 2) / 2)
+            margin = kernel.shape[0] // 2
+            a, b = max(0, r0 - margin), min(h, r1 + margin)
+            blurred = cv2.filter2D(image[a:b], -1, kernel, borderType=cv2.BORDER_REPLICATE)
+        out[r0:r1] = blurred[r0 - a : r0 - a + (r1 - r0)]
+    return out
+
+
+def _odd(length_px: float) -> int:
+    """The odd box length nearest ``length_px`` (odd keeps the box centred)."""
+    return 2 * round((length_px - 1) / 2) + 1 if length_px > 1 else 1
+
+
+class NoiseBank:
+    """Zero-mean Gaussian sensor noise, one image cut into windows by a frame key.
+
+    Stored as its positive and negative parts (uint8) so a frame pays two
+    saturating adds; (2 pad + 1)^2 windows make repeats rare and unstructured.
+    """
+
+    def __init__(self, shape_hw: tuple[int, int], sigma: float, seed: int) -> None:
+        h, w = shape_hw[0] + 2 * NOISE_PAD_PX, shape_hw[1] + 2 * NOISE_PAD_PX
+        noise = np.random.default_rng([seed, 20]).normal(0.0, sigma, (h, w, 3))
+        noise = np.clip(np.round(noise), -255, 255)
+        self._pos = np.maximum(noise, 0).astype(np.uint8)
+        self._neg = np.maximum(-noise, 0).astype(np.uint8)
+        self._shape = shape_hw
+        self.sigma = sigma
+
+    def apply(self, image: NDArray[np.uint8], key: int) -> None:
+        if self.sigma <= 0:
+            return
+        span = 2 * NOISE_PAD_PX + 1
+        dy, dx = key % span, (key // span) % span
+        h, w = self._shape
+        cv2.add(image, self._pos[dy : dy + h, dx : dx + w], dst=image)
+        cv2.subtract(image, self._neg[dy : dy + h, dx : dx + w], dst=image)
+
+
+@dataclass(frozen=True)
+class ColourDrift:
+    """Exposure and white balance over time, per channel c in (B, G, R):
+
+    g_c(t) = g0 wb_c exp(a_e s_0(t) + a_wb s_c(t)),  s_k(t) = sum_j sin(2 pi f_kj t + phi_kj) / sqrt(J/2)
+
+    (unit RMS; periods log-uniform in ``DRIFT_PERIOD_S``, phases seeded).
+    """
+
+    params: LightingParams
+    freqs_hz: NDArray[np.float64]  # (4, J): exposure, then B, G, R
+    phases_rad: NDArray[np.float64]
+
+    @classmethod
+    def seeded(cls, params: LightingParams, seed: int) -> ColourDrift:
+        rng = np.random.default_rng([seed, 30])
+        lo, hi = np.log(DRIFT_PERIOD_S)
+        periods = np.exp(rng.uniform(lo, hi, (4, DRIFT_TERMS)))
+        return cls(params, 1.0 / periods, rng.uniform(0, 2 * math.pi, (4, DRIFT_TERMS)))
+
+    def gains_bgr(self, t_s: float) -> NDArray[np.float64]:
+        s = np.sin(2 * math.pi * self.freqs_hz * t_s + self.phases_rad).sum(axis=1)
+        s /= math.sqrt(DRIFT_TERMS / 2)
+        p = self.params
+        log_gain = p.exposure_drift * s[0] + p.wb_drift * s[1:]
+        return p.exposure_gain * np.array(p.wb_bgr) * np.exp(log_gain)
+
+    def matrix(self, t_s: float) -> NDArray[np.float32]:
+        """The 3x3 ``cv2.transform`` matrix (diagonal: no channel crosstalk)."""
+        return np.diag(self.gains_bgr(t_s)).astype(np.float32)
