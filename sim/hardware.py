@@ -43,7 +43,7 @@ class SimHardware:
 
     def read_camera(self) -> CameraFrame | None:
         """The newest frame not yet returned (30 Hz by default), or None."""
-        return self._world.render_camera(self._robot_id)
+        return self._robot.camera.read()
 
     def read_pose(self) -> PoseReading:
         """The T265's newest ``G_T_C2`` reading (it drifts with distance)."""

@@ -67,7 +67,7 @@ class RobotBody:
     def __init__(self, spec: MecanumSpec, pose: Pose2D) -> None:
         self.spec = spec
         self.kinematics = MecanumKinematics(spec)
-        self.pose: Pose = (pose.x_m, pose.y_m, pose.yaw_rad)
+        self.pose: Pose = (pose.x_m, pose.y_m, wrap_angle(pose.yaw_rad))
         self.wheel_radps: Wheels = (0.0, 0.0, 0.0, 0.0)
         self.command_radps: Wheels = (0.0, 0.0, 0.0, 0.0)
         self.twist: Twist = (0.0, 0.0, 0.0)  # applied twist of the last step, in R

@@ -63,6 +63,17 @@ class CouplingFault:
     chair_y_m: float
 
 
+@dataclass(frozen=True, slots=True)
+class Undocked:
+    """The pads released a chair normally; it stands where the robot left it."""
+
+    t_s: float
+    robot_id: str
+    chair_id: str
+    chair_x_m: float
+    chair_y_m: float
+
+
 def towing_allocation(l_v_m: float) -> FloatArray:
     """A of xdot_R = A c_w, c_w = (v_w, omega_w) (DESIGN.md, paper Eq. 8 corrected)."""
     return np.array([[1.0, 0.0], [0.0, l_v_m], [0.0, 1.0]])
@@ -146,6 +157,10 @@ class Coupling:
 
     def release(self) -> None:
         self.chair.docked_to = None
+
+    def undocked(self, t_s: float) -> Undocked:
+        x, y, _ = self.chair.pose
+        return Undocked(t_s, self.robot_id, self.chair.chair_id, x, y)
 
     def fault(self, t_s: float) -> CouplingFault:
         x, y, _ = self.chair.pose

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import random
 
-from protocol.geometry import Pose2D
+from protocol.geometry import Pose2D, wrap_angle
 from protocol.robot import WheelchairModel
 from sim.robot_body import Pose
 
@@ -68,7 +68,7 @@ class Wheelchair:
         self.chair_id = chair_id
         self.model = model
         self.true_model = manufactured_model(model, random.Random(seed), tolerance_m)
-        self.pose: Pose = (pose.x_m, pose.y_m, pose.yaw_rad)
+        self.pose: Pose = (pose.x_m, pose.y_m, wrap_angle(pose.yaw_rad))
         self.occupant_mass_kg = occupant_mass_kg
         self.brakes_on = brakes_on
         self.docked_to: str | None = None
@@ -101,7 +101,7 @@ class Wheelchair:
     def swing_front(self, lateral_m: float) -> None:
         """Yaw W about its origin so the caster midpoint moves ``lateral_m`` along W's y."""
         x, y, yaw = self.pose
-        self.pose = (x, y, yaw + lateral_m / self.true_model.caster_offset_m)
+        self.pose = (x, y, wrap_angle(yaw + lateral_m / self.true_model.caster_offset_m))
 
     def shift(self, dx_m: float, dy_m: float) -> None:
         """Translate W in G (the chair rolled or was pushed)."""

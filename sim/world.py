@@ -15,25 +15,23 @@ from __future__ import annotations
 
 import math
 import random
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap, Lane
 from protocol.robot import WHEELCHAIR_CATALOG, RobotSpec
-from robot_agent.hardware import CameraFrame
 from sim.battery import Battery, BatteryDepleted, parked_on_charger
+from sim.camera_feed import CameraFeed
 from sim.clock import DEFAULT_DT_S, SimClock
 from sim.docking import DockFault, DockingMechanism, DockOutcome
 from sim.mecanum import Twist
 from sim.pose_sensor import PoseSensor
 from sim.robot_body import RobotBody
-from sim.towing import Coupling, CouplingFault, CouplingLimits
+from sim.towing import Coupling, CouplingFault, CouplingLimits, Undocked
 from sim.truth import GroundTruth, MotionTracker
 from sim.wheelchair import DEFAULT_OCCUPANT_KG, DEFAULT_TOLERANCE_M, Wheelchair
 
 if TYPE_CHECKING:
-    from sim.camera import CameraRenderer
     from sim.lighting import LightingPreset
 
 NEARBY_M = 2.0  # [m] chairs farther than this from a robot cannot touch its deck
@@ -43,28 +41,7 @@ class WorldError(ValueError):
     """A request the world cannot honour, with the offending name or value."""
 
 
-@dataclass(frozen=True, slots=True)
-class Undocked:
-    """The pads released a chair normally; it stands where the robot left it."""
-
-    t_s: float
-    robot_id: str
-    chair_id: str
-    chair_x_m: float
-    chair_y_m: float
-
-
 SimEvent = DockOutcome | DockFault | CouplingFault | Undocked | BatteryDepleted
-
-
-@dataclass(frozen=True, slots=True)
-class CameraCapture:
-    """The instant the shutter fired: true pose and twist, rendered when read."""
-
-    pose: Pose2D
-    twist_r: Twist
-    t_s: float
-    seq: int
 
 
 class SimRobot:
@@ -79,6 +56,7 @@ class SimRobot:
         seeds: list[int],
         dt_s: float,
         state_of_charge: float,
+        camera: CameraFeed,
     ) -> None:
         self.robot_id = robot_id
         self.spec = spec
@@ -94,10 +72,7 @@ class SimRobot:
         self.battery = Battery(spec, state_of_charge=state_of_charge)
         self.tracker = MotionTracker(dt_s)
         self.coupling: Coupling | None = None
-        self.camera_seed = seeds[2]
-        self.camera_next_s = 0.0
-        self.camera_seq = 0
-        self.camera_pending: CameraCapture | None = None
+        self.camera = camera
         self.depleted_reported = False
         self.wheel_travel_seen_m = 0.0
 
@@ -141,7 +116,6 @@ class World:
         self._chairs: dict[str, Wheelchair] = {}
         self._lanes = {lane.id: lane for lane in hospital.lanes}
         self._chargers = [(s.pose.x, s.pose.y) for s in hospital.stations if s.kind == "charger"]
-        self._renderers: dict[str, CameraRenderer] = {}
 
     # --- population -------------------------------------------------------------------
     @property
@@ -158,6 +132,13 @@ class World:
             raise WorldError(f"robot_id: a robot {robot_id!r} already exists")
         self._check_on_floor(f"robot {robot_id!r}", pose)
         seeds = [self._seed_for("robot", robot_id, part) for part in ("pose", "dock", "camera")]
+        camera = CameraFeed(
+            self.hospital,
+            self.spec.camera,
+            camera_hz=self.camera_hz,
+            lighting=self.lighting,
+            seed=seeds[2],
+        )
         try:
             robot = SimRobot(
                 robot_id,
@@ -166,11 +147,12 @@ class World:
                 seeds=seeds,
                 dt_s=self.dt_s,
                 state_of_charge=state_of_charge,
+                camera=camera,
             )
         except ValueError as exc:
             raise WorldError(f"robot {robot_id!r}: {exc}") from exc
-        robot.camera_next_s = self.t_s
         self._robots[robot_id] = robot
+        camera.start(pose, self.t_s)
         return robot
 
     def place_wheelchair(
@@ -305,10 +287,8 @@ class World:
         robot.pose_sensor.update(body.pose, t)
         self._step_battery(robot, dt, twist)
         self._track(robot, twist)
-        if t + 1e-9 >= robot.camera_next_s:
-            robot.camera_pending = CameraCapture(body.pose2d(), twist, t, robot.camera_seq)
-            robot.camera_seq += 1
-            robot.camera_next_s = max(robot.camera_next_s + 1.0 / self.camera_hz, t)
+        if robot.camera.due(t):
+            robot.camera.shutter(body.pose2d(), twist, t)
 
     def _carry(self, robot: SimRobot, dt: float, t: float) -> None:
         """Move the coupled chair with the robot, or let it tear loose."""
@@ -335,8 +315,7 @@ class World:
         elif coupling is not None and not dock.clamped:
             coupling.release()
             robot.coupling = None
-            x, y, _ = coupling.chair.pose
-            self.events.append(Undocked(t, robot.robot_id, coupling.chair.chair_id, x, y))
+            self.events.append(coupling.undocked(t))
         elif coupling is not None:
             coupling.refresh(robot.body.pose)
 
@@ -383,25 +362,3 @@ class World:
         robot.tracker.update(
             (c * ux - s * uy, s * ux + c * uy), heading, "robot" if coupling is None else "seat"
         )
-
-    # --- camera -----------------------------------------------------------------------
-    def render_camera(self, robot_id: str) -> CameraFrame | None:
-        """Render the robot's newest unread shutter capture, or None if there is none."""
-        robot = self.robot(robot_id)
-        capture = robot.camera_pending
-        if capture is None:
-            return None
-        robot.camera_pending = None
-        image = self._renderer(robot).render(capture.pose, t_s=capture.t_s, twist_r=capture.twist_r)
-        return CameraFrame(image=image, stamp_s=capture.t_s, seq=capture.seq)
-
-    def _renderer(self, robot: SimRobot) -> CameraRenderer:
-        renderer = self._renderers.get(robot.robot_id)
-        if renderer is None:
-            from sim.camera import CameraRenderer  # cv2 and the floor raster: only on demand
-
-            renderer = CameraRenderer(
-                self.hospital, self.spec.camera, lighting=self.lighting, seed=robot.camera_seed
-            )
-            self._renderers[robot.robot_id] = renderer
-        return renderer

@@ -18,7 +18,8 @@ from kinematic_world import (
 from protocol.geometry import Pose2D
 from sim.docking import DockFault, DockOutcome, caster_geometry
 from sim.hardware import SimHardware
-from sim.world import Undocked, World
+from sim.towing import Undocked
+from sim.world import World
 
 ROBOT_POSE = Pose2D(10.0, 6.0, 0.0)
 

@@ -1,0 +1,86 @@
+"""One robot's D435i stream: the shutter fires at ``camera_hz``, the frame renders when read.
+
+At each shutter instant the feed keeps the true pose and twist (a few floats);
+the image is rendered by ``sim.camera.CameraRenderer`` only if and when the
+agent reads it, and only the newest capture is kept (a slow reader skips
+frames, as with a real camera's latest-frame queue). Headless runs that never
+read the camera therefore pay nothing for it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from protocol.geometry import Pose2D
+from protocol.hospital_map import HospitalMap
+from protocol.robot import CameraSpec
+from robot_agent.hardware import CameraFrame
+from sim.mecanum import Twist
+
+if TYPE_CHECKING:
+    from sim.camera import CameraRenderer
+    from sim.lighting import LightingPreset
+
+
+@dataclass(frozen=True, slots=True)
+class CameraCapture:
+    """The instant the shutter fired: true pose and twist, rendered when read."""
+
+    pose: Pose2D
+    twist_r: Twist
+    t_s: float
+    seq: int
+
+
+class CameraFeed:
+    def __init__(
+        self,
+        hospital: HospitalMap,
+        camera: CameraSpec,
+        *,
+        camera_hz: float,
+        lighting: LightingPreset,
+        seed: int,
+    ) -> None:
+        self._hospital = hospital
+        self._camera = camera
+        self._period_s = 1.0 / camera_hz
+        self._lighting: LightingPreset = lighting
+        self.seed = seed
+        self._renderer: CameraRenderer | None = None
+        self._next_s = 0.0
+        self._seq = 0
+        self.pending: CameraCapture | None = None
+
+    def start(self, pose: Pose2D, t_s: float) -> None:
+        """The camera is streaming from ``t_s``: take the first capture now."""
+        self._next_s = t_s
+        self.shutter(pose, (0.0, 0.0, 0.0), t_s)
+
+    def due(self, t_s: float) -> bool:
+        return t_s + 1e-9 >= self._next_s
+
+    def shutter(self, pose: Pose2D, twist_r: Twist, t_s: float) -> None:
+        """Keep this instant's true pose and twist as the newest frame."""
+        self.pending = CameraCapture(pose, twist_r, t_s, self._seq)
+        self._seq += 1
+        self._next_s = max(self._next_s + self._period_s, t_s)
+
+    def read(self) -> CameraFrame | None:
+        """Render the newest unread capture, or None if there is none."""
+        capture = self.pending
+        if capture is None:
+            return None
+        self.pending = None
+        image = self.renderer().render(capture.pose, t_s=capture.t_s, twist_r=capture.twist_r)
+        return CameraFrame(image=image, stamp_s=capture.t_s, seq=capture.seq)
+
+    def renderer(self) -> CameraRenderer:
+        if self._renderer is None:
+            from sim.camera import CameraRenderer  # cv2 and the floor raster: only on demand
+
+            self._renderer = CameraRenderer(
+                self._hospital, self._camera, lighting=self._lighting, seed=self.seed
+            )
+        return self._renderer
