@@ -260,10 +260,10 @@ class DockingMechanism:
         geo = caster_geometry(robot_pose, chair)
         if geo.mid_x_m < self.ramp_x_m:
             return self._rolled_off(t_s, chair)
-        if self._capture_failure_on_deck(geo) is not None:
-            reason = f"the casters slid off the deck sideways: {self._capture_failure_on_deck(geo)}"
+        slid = self._capture_failure_on_deck(geo)
+        if slid is not None:
             self.deck_chair = None
-            return [self._miss(t_s, chair, reason)]
+            return [self._miss(t_s, chair, f"the casters slid off the deck sideways: {slid}")]
         if geo.mid_x_m > geo.rest_x_m:
             # reversing further pushes the chair back: the stopper holds the casters
             push = geo.mid_x_m - geo.rest_x_m
