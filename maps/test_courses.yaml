@@ -16,7 +16,7 @@ areas:
   polygon: [[1.0, 8.0], [11.0, 8.0], [11.0, 13.0], [1.0, 13.0]]
 - name: t-junction
   kind: other
-  polygon: [[17.0, 7.95], [29.0, 7.95], [29.0, 14.05], [17.0, 14.05]]
+  polygon: [[17.0, 6.95], [29.0, 6.95], [29.0, 14.05], [17.0, 14.05]]
 - name: left-90
   kind: other
   polygon: [[1.0, 16.0], [8.0, 16.0], [8.0, 23.0], [1.0, 23.0]]
@@ -74,7 +74,7 @@ lanes:
   path:
   - [18.0, 12.95]
   - [23.0, 12.95]
-  - [23.0, 8.95]
+  - [23.0, 7.95]
 - id: t-junction-yellow
   color: yellow
   rgb: [235, 185, 20]
@@ -137,7 +137,7 @@ stations:
 - name: t-junction-end
   kind: destination
   lane: t-junction-red
-  pose: {x: 23.0, y: 9.95, yaw_rad: -1.570796}
+  pose: {x: 23.0, y: 8.95, yaw_rad: -1.570796}
   area: t-junction
 - name: left-90-start
   kind: pickup
@@ -161,23 +161,24 @@ stations:
   area: right-90
 fiducial_dictionary: DICT_4X4_50
 fiducials:
-- {id: 0, x: 3.6, y: 3.27, yaw_rad: 0.0, size_m: 0.15}
-- {id: 1, x: 11.6, y: 3.27, yaw_rad: 0.0, size_m: 0.15}
-- {id: 2, x: 19.6, y: 3.37, yaw_rad: 0.0, size_m: 0.15}
-- {id: 3, x: 27.6, y: 3.87, yaw_rad: 0.0, size_m: 0.15}
-- {id: 4, x: 3.6, y: 9.28, yaw_rad: 0.0, size_m: 0.15}
-- {id: 5, x: 9.6, y: 12.28, yaw_rad: 0.0, size_m: 0.15}
-- {id: 6, x: 19.6, y: 12.67, yaw_rad: 0.0, size_m: 0.15}
-- {id: 7, x: 23.27, y: 9.35, yaw_rad: -1.570796, size_m: 0.15}
-- {id: 8, x: 3.6, y: 17.28, yaw_rad: 0.0, size_m: 0.15}
-- {id: 9, x: 7.27, y: 21.6, yaw_rad: 1.570796, size_m: 0.15}
-- {id: 10, x: 19.6, y: 22.28, yaw_rad: 0.0, size_m: 0.15}
-- {id: 11, x: 23.27, y: 17.4, yaw_rad: -1.570796, size_m: 0.15}
-- {id: 12, x: 5.4394, y: 9.5676, yaw_rad: 0.0, size_m: 0.15}
-- {id: 13, x: 6.1646, y: 11.8283, yaw_rad: 1.570796, size_m: 0.15}
-- {id: 14, x: 23.0, y: 13.33, yaw_rad: 0.0, size_m: 0.15}
-- {id: 15, x: 7.198, y: 16.802, yaw_rad: 0.0, size_m: 0.15}
-- {id: 16, x: 23.198, y: 22.198, yaw_rad: 0.0, size_m: 0.15}
+- {id: 0, x: 3.9, y: 3.27, yaw_rad: 0.0, size_m: 0.15}
+- {id: 1, x: 11.9, y: 3.27, yaw_rad: 0.0, size_m: 0.15}
+- {id: 2, x: 19.9, y: 3.37, yaw_rad: 0.0, size_m: 0.15}
+- {id: 3, x: 27.9, y: 3.87, yaw_rad: 0.0, size_m: 0.15}
+- {id: 4, x: 3.9, y: 9.28, yaw_rad: 0.0, size_m: 0.15}
+- {id: 5, x: 9.9, y: 12.28, yaw_rad: 0.0, size_m: 0.15}
+- {id: 6, x: 19.9, y: 12.67, yaw_rad: 0.0, size_m: 0.15}
+- {id: 7, x: 23.27, y: 8.05, yaw_rad: -1.570796, size_m: 0.15}
+- {id: 8, x: 3.9, y: 17.28, yaw_rad: 0.0, size_m: 0.15}
+- {id: 9, x: 7.27, y: 21.9, yaw_rad: 1.570796, size_m: 0.15}
+- {id: 10, x: 19.9, y: 22.28, yaw_rad: 0.0, size_m: 0.15}
+- {id: 11, x: 23.27, y: 17.1, yaw_rad: -1.570796, size_m: 0.15}
+- {id: 12, x: 4.75, y: 9.28, yaw_rad: 0.0, size_m: 0.15}
+- {id: 13, x: 6.28, y: 10.25, yaw_rad: 1.570796, size_m: 0.15}
+- {id: 14, x: 7.25, y: 12.28, yaw_rad: 0.0, size_m: 0.15}
+- {id: 15, x: 23.0, y: 13.33, yaw_rad: 0.0, size_m: 0.15}
+- {id: 16, x: 7.198, y: 16.802, yaw_rad: 0.0, size_m: 0.15}
+- {id: 17, x: 23.198, y: 22.198, yaw_rad: 0.0, size_m: 0.15}
 courses:
 - name: straight
   lane: straight-red

@@ -83,7 +83,7 @@ def add_courses(b: MapBuilder) -> None:
         b,
         "t-junction",
         {
-            "t-junction-red": ("red", [V(18.0, 12.95), V(23.0, 12.95), V(23.0, 8.95)]),
+            "t-junction-red": ("red", [V(18.0, 12.95), V(23.0, 12.95), V(23.0, 7.95)]),
             "t-junction-yellow": ("yellow", [V(18.0, 13.05), V(28.0, 13.05)]),
         },
         "t-junction-red",

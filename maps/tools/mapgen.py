@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from protocol.geometry import FloatArray, wrap_angle
+from protocol.geometry import FloatArray, fillet_tangent_length, wrap_angle
 from protocol.hospital_map import Lane, MapError, StationKind, heading_at, parse_map
 
 SPACING_M = 0.10  # [m] centre-to-centre distance of side-by-side tapes
@@ -31,7 +31,7 @@ TAG_SEARCH_STEP_M = 0.01  # [m]
 CORNER_MIN_TURN_RAD = math.radians(25.0)  # a vertex turning less is not a corner
 MEET_DISTANCE_M = 0.15  # [m] a lane end this close to another lane's inner part meets it
 END_ZONE_M = 0.5  # [m] lane ends this close to another lane's end start/stop as one bundle
-STATION_TAG_AHEAD_M = 0.6  # [m] a station's tag lies this far ahead of the docking pose
+STATION_TAG_AHEAD_M = 0.9  # [m] a station's tag lies this far ahead of its docking pose, in view
 JUNCTION_MERGE_M = 0.6  # [m] corners of one bundle closer than this share one tag
 
 # Saturated floor-tape colours whose hues lie far apart (red wraps around hue 0).
@@ -265,15 +265,22 @@ def junction_points(lanes: Sequence[Lane]) -> list[tuple[FloatArray, float]]:
 
 
 def _corners(lane: Lane) -> list[tuple[FloatArray, float]]:
+    """A sharp corner's anchor is its vertex, seen alike from both sides. A rounded one
+    gets two, its tangent points, each seen by a robot about to enter the curve."""
     pts = np.array([[v.x, v.y] for v in lane.path])
     out = []
     for i in range(1, len(pts) - 1):
-        a_in = math.atan2(*(pts[i] - pts[i - 1])[::-1])
-        a_out = math.atan2(*(pts[i + 1] - pts[i])[::-1])
-        if abs(wrap_angle(a_out - a_in)) >= CORNER_MIN_TURN_RAD:
-            line = lane.centreline
-            foot = line[int(np.argmin(np.hypot(*(line - pts[i]).T)))]
-            out.append((foot, a_in))
+        d_in, d_out = pts[i] - pts[i - 1], pts[i + 1] - pts[i]
+        a_in, a_out = math.atan2(d_in[1], d_in[0]), math.atan2(d_out[1], d_out[0])
+        if abs(wrap_angle(a_out - a_in)) < CORNER_MIN_TURN_RAD:
+            continue
+        radius = lane.path[i].arc_radius_m
+        if radius is None:
+            out.append((pts[i], a_in))
+            continue
+        t = fillet_tangent_length(pts[i - 1], pts[i], pts[i + 1], radius)
+        out.append((pts[i] - t * d_in / np.linalg.norm(d_in), a_in))
+        out.append((pts[i] + t * d_out / np.linalg.norm(d_out), a_out))
     return out
 
 
