@@ -20,6 +20,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "stations": ("cli.stations", "list the stations of a hospital map"),
     "snapshot": ("sim.commands.snapshot", "render the camera frame a robot would see"),
     "bench": ("cli.bench", "benchmarks that print JSON"),
+    "serve": ("server.commands.serve", "run the dispatcher: REST API, event stream, agent link"),
+    "tokens": ("server.commands.tokens", "create, list or revoke API bearer tokens"),
     "dashboard": ("web.commands.dashboard", "serve the 3D fleet dashboard of a dispatcher"),
 }
 

@@ -1,0 +1,77 @@
+"""Request dependencies as ``Annotated`` aliases: the dispatcher, sessions, principals.
+
+``SessionDep`` opens a read session for the request (the agent-link route uses it
+with ``server.security.authenticate_token``). ``StaffDep`` admits staff and
+admin tokens, ``AdminDep`` admin only; both answer 401 without a valid token and
+403 for the wrong role.
+"""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from typing import Annotated
+
+from fastapi import Depends, HTTPException, Request, status
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from sqlalchemy.ext.asyncio import AsyncSession
+
+from server.domain.errors import Forbidden, Unauthenticated
+from server.security import Principal, Role, authenticate_token, require_role
+from server.services.dispatcher import Dispatcher
+
+_bearer = HTTPBearer(auto_error=False, description="a token from `towfleet tokens create`")
+
+
+def get_dispatcher(request: Request) -> Dispatcher:
+    return request.app.state.dispatcher  # type: ignore[no-any-return]
+
+
+DispatcherDep = Annotated[Dispatcher, Depends(get_dispatcher)]
+
+
+async def get_session(dispatcher: DispatcherDep) -> AsyncIterator[AsyncSession]:
+    async with dispatcher.db.read() as session:
+        yield session
+
+
+SessionDep = Annotated[AsyncSession, Depends(get_session)]
+
+
+async def get_principal(
+    dispatcher: DispatcherDep,
+    credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
+) -> Principal:
+    token = credentials.credentials if credentials is not None else None
+    try:
+        return await dispatcher.authenticate(token)
+    except Unauthenticated as exc:
+        raise HTTPException(
+            status.HTTP_401_UNAUTHORIZED, exc.reason, headers={"WWW-Authenticate": "Bearer"}
+        ) from exc
+
+
+PrincipalDep = Annotated[Principal, Depends(get_principal)]
+
+
+def _requiring(*roles: Role):  # type: ignore[no-untyped-def]
+    def dependency(principal: PrincipalDep) -> Principal:
+        try:
+            return require_role(principal, *roles)
+        except Forbidden as exc:
+            raise HTTPException(status.HTTP_403_FORBIDDEN, exc.reason) from exc
+
+    return dependency
+
+
+StaffDep = Annotated[Principal, Depends(_requiring("staff"))]
+AdminDep = Annotated[Principal, Depends(_requiring("admin"))]
+
+__all__ = [
+    "AdminDep",
+    "DispatcherDep",
+    "PrincipalDep",
+    "SessionDep",
+    "StaffDep",
+    "authenticate_token",
+    "get_session",
+]

@@ -1,0 +1,41 @@
+"""Liveness, readiness and Prometheus metrics (no token: for load balancers and scrapers)."""
+
+from __future__ import annotations
+
+import logging
+
+from fastapi import APIRouter, Response, status
+from prometheus_client import CONTENT_TYPE_LATEST
+
+from server.api.deps import DispatcherDep
+
+router = APIRouter(tags=["health"])
+log = logging.getLogger("towfleet.api")
+
+
+@router.get("/healthz")
+async def read_health() -> dict[str, str]:
+    """The process answers."""
+    return {"status": "ok"}
+
+
+@router.get("/readyz", responses={503: {"description": "database unreachable"}})
+async def read_readiness(dispatcher: DispatcherDep, response: Response) -> dict[str, str]:
+    """Ready to serve: the database answers and the map is loaded."""
+    try:
+        await dispatcher.db.ping()
+    except Exception as exc:  # any driver error means "not ready", never a 500
+        log.warning("readiness: database unreachable: %s", type(exc).__name__)
+        response.status_code = status.HTTP_503_SERVICE_UNAVAILABLE
+        return {"status": "unavailable", "database": "unreachable"}
+    return {
+        "status": "ready",
+        "database": dispatcher.db.dialect,
+        "map": dispatcher.floor.hospital.name,
+    }
+
+
+@router.get("/metrics", response_class=Response)
+async def read_metrics(dispatcher: DispatcherDep) -> Response:
+    """Prometheus text format."""
+    return Response(await dispatcher.refresh_metrics(), media_type=CONTENT_TYPE_LATEST)

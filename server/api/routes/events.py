@@ -1,0 +1,85 @@
+"""``WS /api/v1/events``: ride and robot changes as JSON envelopes, for dashboards.
+
+Each text frame is ``{"type", "seq", "at", "data"}`` with type ``ride.updated``,
+``robot.updated`` (data: the RidePublic / RobotPublic) or ``robot.telemetry``
+(the agent's latest pose, waypoints, arc, thumbnail, cross-track error).
+Authenticate with ``?token=`` (browsers cannot set headers on a WebSocket) or
+``Authorization: Bearer``; staff or admin. ``?since=SEQ`` replays kept events
+after SEQ; ``?types=ride.updated,robot.updated`` filters.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+
+from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+
+from server.domain.errors import Forbidden, Unauthenticated
+from server.security import require_role
+from server.services.events import Subscription
+
+router = APIRouter(tags=["events"])
+CLOSE_UNAUTHENTICATED = 4401
+CLOSE_FORBIDDEN = 4403
+CLOSE_TOO_SLOW = 4408
+EVENT_TYPES = frozenset({"ride.updated", "robot.updated", "robot.telemetry"})
+
+
+def _token(websocket: WebSocket) -> str | None:
+    header = websocket.headers.get("authorization", "")
+    scheme, _, value = header.partition(" ")
+    if scheme.lower() == "bearer" and value.strip():
+        return value.strip()
+    return websocket.query_params.get("token") or None
+
+
+def _types(raw: str | None) -> frozenset[str] | None:
+    if not raw:
+        return None
+    wanted = frozenset(t.strip() for t in raw.split(",") if t.strip())
+    return wanted & EVENT_TYPES or None
+
+
+@router.websocket("/events")
+async def stream_events(websocket: WebSocket) -> None:
+    dispatcher = websocket.app.state.dispatcher
+    await websocket.accept()
+    try:
+        principal = await dispatcher.authenticate(_token(websocket))
+        require_role(principal, "staff")
+    except (Unauthenticated, Forbidden) as exc:
+        code = CLOSE_UNAUTHENTICATED if isinstance(exc, Unauthenticated) else CLOSE_FORBIDDEN
+        await websocket.close(code, exc.reason[:120])
+        return
+    since_raw = websocket.query_params.get("since")
+    since = int(since_raw) if since_raw and since_raw.isdecimal() else None
+    sub = dispatcher.bus.subscribe(since=since, types=_types(websocket.query_params.get("types")))
+    reader = asyncio.create_task(_drain(websocket, sub))
+    try:
+        await _pump(websocket, sub)
+    finally:
+        reader.cancel()
+        sub.close()
+
+
+async def _pump(websocket: WebSocket, sub: Subscription) -> None:
+    try:
+        async for event in sub:
+            await websocket.send_text(event.text)
+        if sub.overflowed:
+            await websocket.close(
+                CLOSE_TOO_SLOW, f"fell behind; reconnect with since={sub.last_seq}"
+            )
+    except (WebSocketDisconnect, RuntimeError, OSError):
+        return
+
+
+async def _drain(websocket: WebSocket, sub: Subscription) -> None:
+    """Read (and ignore) client frames; a client's close ends the subscription at once."""
+    with contextlib.suppress(WebSocketDisconnect, RuntimeError, OSError):
+        while True:
+            message = await websocket.receive()
+            if message["type"] == "websocket.disconnect":
+                break
+    sub.close()

@@ -1,0 +1,84 @@
+"""Ride requests: create, list, read with history, cancel (staff or admin)."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Header, HTTPException, Query, Response, status
+
+from protocol.states import RidePriority, RideStatus
+from server.api.deps import DispatcherDep, StaffDep
+from server.api.errors import responses
+from server.schemas import RideCreate, RideDetail, RidePage, RidePublic
+from server.services.rides import MAX_PAGE, RideFilter, parse_ride_id
+
+router = APIRouter(prefix="/rides", tags=["rides"])
+
+IdempotencyKey = Annotated[
+    str | None,
+    Header(
+        alias="Idempotency-Key",
+        min_length=1,
+        max_length=128,
+        pattern=r"^[\x21-\x7e]+$",
+        description="retrying with the same key returns the first ride instead of a new one",
+    ),
+]
+_ERRORS = responses(401, 403)
+
+
+@router.post(
+    "",
+    status_code=status.HTTP_201_CREATED,
+    response_model=RidePublic,
+    responses=responses(401, 403, 422),
+)
+async def create_ride(
+    body: RideCreate,
+    principal: StaffDep,
+    dispatcher: DispatcherDep,
+    response: Response,
+    idempotency_key: IdempotencyKey = None,
+) -> RidePublic:
+    """Queue a ride from ``pickup`` to ``destination``; urgent rides are served first."""
+    created = await dispatcher.create_ride(
+        body, principal=principal, idempotency_key=idempotency_key
+    )
+    response.headers["Location"] = f"/api/v1/rides/{created.ride.id}"
+    if created.replayed:
+        response.headers["Idempotent-Replayed"] = "true"
+    return created.ride
+
+
+@router.get("", response_model=RidePage, responses=_ERRORS)
+async def list_rides(
+    _principal: StaffDep,
+    dispatcher: DispatcherDep,
+    status_: Annotated[list[RideStatus] | None, Query(alias="status")] = None,
+    priority: RidePriority | None = None,
+    robot_id: Annotated[str | None, Query(max_length=64)] = None,
+    limit: Annotated[int, Query(ge=1, le=MAX_PAGE)] = 50,
+    cursor: Annotated[str | None, Query(max_length=64)] = None,
+) -> RidePage:
+    """Rides, newest first; repeat ``status`` to match several."""
+    where = RideFilter(statuses=status_ or (), priority=priority, robot_id=robot_id)
+    return await dispatcher.rides.list(where, limit=limit, cursor=cursor)
+
+
+@router.get("/{ride_id}", response_model=RideDetail, responses=responses(401, 403, 404))
+async def read_ride(ride_id: str, _principal: StaffDep, dispatcher: DispatcherDep) -> RideDetail:
+    """One ride with its transitions (who, when, why), oldest first."""
+    ride = await dispatcher.rides.read(parse_ride_id(ride_id))
+    if ride is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"ride {ride_id} not found")
+    return ride
+
+
+@router.post(
+    "/{ride_id}/cancel",
+    response_model=RidePublic,
+    responses=responses(401, 403, 404, 409),
+)
+async def cancel_ride(ride_id: str, principal: StaffDep, dispatcher: DispatcherDep) -> RidePublic:
+    """Cancel a ride that is not towing yet (409 with the reason otherwise)."""
+    return await dispatcher.cancel_ride(parse_ride_id(ride_id), actor=principal.actor)

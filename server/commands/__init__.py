@@ -1,0 +1,1 @@
+"""`towfleet serve`, `towfleet tokens`, `towfleet bench api`."""

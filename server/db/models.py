@@ -1,0 +1,161 @@
+"""Database tables. API schemas live in ``server.api.schemas``, never here.
+
+Invariant enforced by the database itself: a robot holds at most one active ride
+(partial unique index ``uq_rides_one_active_robot`` over the statuses in
+``protocol.states.ACTIVE_RIDE_STATUSES``), on SQLite and PostgreSQL alike.
+"""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+
+from sqlalchemy import (
+    DateTime,
+    Float,
+    ForeignKey,
+    Index,
+    Integer,
+    SmallInteger,
+    String,
+    TypeDecorator,
+    text,
+)
+from sqlalchemy.engine import Dialect
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
+
+from protocol.states import ACTIVE_RIDE_STATUSES
+
+
+def utcnow() -> datetime:
+    return datetime.now(UTC)
+
+
+class UTCDateTime(TypeDecorator[datetime]):
+    """A timezone-aware UTC timestamp; SQLite stores it naive, we read it back aware."""
+
+    impl = DateTime(timezone=True)
+    cache_ok = True
+
+    def process_bind_param(self, value: datetime | None, dialect: Dialect) -> datetime | None:
+        if value is None:
+            return None
+        if value.tzinfo is None:
+            raise ValueError("naive datetime given; use datetime.now(UTC)")
+        return (
+            value.astimezone(UTC)
+            if dialect.name == "postgresql"
+            else value.astimezone(UTC).replace(tzinfo=None)
+        )
+
+    def process_result_value(self, value: datetime | None, dialect: Dialect) -> datetime | None:
+        if value is None:
+            return None
+        return value.replace(tzinfo=UTC) if value.tzinfo is None else value.astimezone(UTC)
+
+
+class Base(DeclarativeBase):
+    pass
+
+
+# Literal SQL for the partial index; the same text works on SQLite and PostgreSQL.
+ACTIVE_STATUS_SQL = "status IN ({})".format(", ".join(f"'{s.value}'" for s in ACTIVE_RIDE_STATUSES))
+
+
+class Robot(Base):
+    __tablename__ = "robots"
+
+    id: Mapped[str] = mapped_column(String(64), primary_key=True)
+    name: Mapped[str] = mapped_column(String(128))
+    status: Mapped[str] = mapped_column(String(16), default="offline")
+    status_reason: Mapped[str | None] = mapped_column(String(500))
+    # Copy of the one active ride's id (the rides index guarantees there is at most one).
+    ride_id: Mapped[int | None] = mapped_column(Integer)
+    charger: Mapped[str | None] = mapped_column(String(64))
+    battery_soc: Mapped[float | None] = mapped_column(Float)
+    pose_x_m: Mapped[float | None] = mapped_column(Float)
+    pose_y_m: Mapped[float | None] = mapped_column(Float)
+    pose_yaw_rad: Mapped[float | None] = mapped_column(Float)
+    mode: Mapped[str | None] = mapped_column(String(32))
+    speed_mps: Mapped[float | None] = mapped_column(Float)
+    cross_track_m: Mapped[float | None] = mapped_column(Float)
+    last_seen_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+    updated_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow, onupdate=utcnow)
+
+
+class Ride(Base):
+    __tablename__ = "rides"
+    __table_args__ = (
+        Index("ix_rides_queue", "status", "priority_rank", "id"),
+        Index(
+            "uq_rides_one_active_robot",
+            "robot_id",
+            unique=True,
+            sqlite_where=text(ACTIVE_STATUS_SQL),
+            postgresql_where=text(ACTIVE_STATUS_SQL),
+        ),
+    )
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    status: Mapped[str] = mapped_column(String(16), default="queued")
+    priority: Mapped[str] = mapped_column(String(8))
+    priority_rank: Mapped[int] = mapped_column(SmallInteger)
+    pickup: Mapped[str] = mapped_column(String(64))
+    destination: Mapped[str] = mapped_column(String(64))
+    wheelchair_model: Mapped[str | None] = mapped_column(String(64))
+    patient_ref: Mapped[str | None] = mapped_column(String(64))
+    robot_id: Mapped[str | None] = mapped_column(ForeignKey("robots.id"), index=True)
+    failure_reason: Mapped[str | None] = mapped_column(String(500))
+    order_id: Mapped[str | None] = mapped_column(String(64))
+    # OrderMarks of the current order (server.services.orders): where dock and undock are.
+    dock_node_index: Mapped[int | None] = mapped_column(Integer)
+    dock_node_id: Mapped[str | None] = mapped_column(String(64))
+    undock_node_index: Mapped[int | None] = mapped_column(Integer)
+    undock_node_id: Mapped[str | None] = mapped_column(String(64))
+    towing_distance_m: Mapped[float | None] = mapped_column(Float)
+    idempotency_key: Mapped[str | None] = mapped_column(String(128), unique=True)
+    request_hash: Mapped[str | None] = mapped_column(String(64))
+    created_by: Mapped[str] = mapped_column(String(64))
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+    updated_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow, onupdate=utcnow)
+
+
+class AuditEntry(Base):
+    """One row per state transition of a ride or a robot: who, when, from, to, why."""
+
+    __tablename__ = "audit_log"
+    __table_args__ = (Index("ix_audit_entity", "entity", "entity_id", "id"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    entity: Mapped[str] = mapped_column(String(8))
+    entity_id: Mapped[str] = mapped_column(String(64))
+    from_status: Mapped[str | None] = mapped_column(String(16))
+    to_status: Mapped[str] = mapped_column(String(16))
+    actor: Mapped[str] = mapped_column(String(80))
+    reason: Mapped[str | None] = mapped_column(String(500))
+    at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+
+
+class ApiToken(Base):
+    """A bearer token; only its SHA-256 is stored, the token itself is shown once."""
+
+    __tablename__ = "api_tokens"
+
+    id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    token_hash: Mapped[str] = mapped_column(String(64), unique=True)
+    role: Mapped[str] = mapped_column(String(8))
+    robot_id: Mapped[str | None] = mapped_column(String(64))
+    label: Mapped[str | None] = mapped_column(String(128))
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+    revoked_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
+
+
+class AgentEventMark(Base):
+    """Highest agent event seq applied per robot and agent session (exactly-once events)."""
+
+    __tablename__ = "agent_event_marks"
+
+    robot_id: Mapped[str] = mapped_column(String(64), primary_key=True)
+    agent_session: Mapped[str] = mapped_column(String(64))
+    seq: Mapped[int] = mapped_column(Integer)
+    updated_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow, onupdate=utcnow)

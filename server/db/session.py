@@ -1,0 +1,152 @@
+"""The database handle: URL normalisation, engine, read/write sessions, migrations.
+
+``Database.write()`` is the one way to change data. On SQLite it also takes an
+in-process lock, because SQLite has a single writer and its busy handler sleeps
+in steps of up to 100 ms: queueing writers on an ``asyncio.Lock`` keeps p99
+latency low and makes read-modify-write sequences (assignment) serial. On
+PostgreSQL writes run concurrently and the services lock rows instead
+(``SELECT ... FOR UPDATE``).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import re
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from pathlib import Path
+from typing import Any
+
+from sqlalchemy import event, text
+from sqlalchemy.engine import Connection, make_url
+from sqlalchemy.exc import ArgumentError
+from sqlalchemy.ext.asyncio import (
+    AsyncEngine,
+    AsyncSession,
+    async_sessionmaker,
+    create_async_engine,
+)
+
+MIGRATIONS_INI = Path(__file__).with_name("alembic.ini")
+_SCHEMA_NAME = re.compile(r"^[a-z_][a-z0-9_]{0,62}$")
+
+
+class DatabaseUrlError(ValueError):
+    """A database URL the service cannot use; the message names the setting."""
+
+
+def normalize_database_url(url: str) -> str:
+    """Map the plain forms to their async drivers.
+
+    ``sqlite:///PATH`` -> ``sqlite+aiosqlite:///PATH`` and ``postgresql://...`` (or
+    ``postgres://``) -> ``postgresql+asyncpg://...``; explicit async forms pass through.
+    """
+    raw = url.strip()
+    if raw.startswith("postgres://"):
+        raw = "postgresql://" + raw.removeprefix("postgres://")
+    try:
+        parsed = make_url(raw)
+    except ArgumentError:
+        raise DatabaseUrlError(
+            f"database URL {url!r} is not a URL; use sqlite:///PATH or "
+            "postgresql://USER@HOST:PORT/DB"
+        ) from None
+    backend, _, driver = parsed.drivername.partition("+")
+    wanted = {"sqlite": "aiosqlite", "postgresql": "asyncpg"}.get(backend)
+    if wanted is None:
+        raise DatabaseUrlError(
+            f"database URL scheme {parsed.drivername!r} is not supported; "
+            "use sqlite:///PATH or postgresql://USER@HOST:PORT/DB"
+        )
+    if driver and driver != wanted:
+        raise DatabaseUrlError(
+            f"database URL driver {driver!r} is not async; drop it (the service picks {wanted})"
+        )
+    if backend == "sqlite" and parsed.database in (None, "", ":memory:"):
+        raise DatabaseUrlError("a SQLite database URL needs a file path: sqlite:///PATH")
+    return parsed.set(drivername=f"{backend}+{wanted}").render_as_string(hide_password=False)
+
+
+def _sqlite_pragmas(dbapi_conn: Any, _record: Any) -> None:
+    cur = dbapi_conn.cursor()
+    # WAL: readers never block the writer; NORMAL sync is durable across process crashes.
+    cur.execute("PRAGMA journal_mode=WAL")
+    cur.execute("PRAGMA synchronous=NORMAL")
+    cur.execute("PRAGMA foreign_keys=ON")
+    cur.execute("PRAGMA busy_timeout=5000")
+    cur.close()
+
+
+class Database:
+    """An async engine plus the sessions the services use."""
+
+    def __init__(self, url: str, *, schema: str | None = None, echo: bool = False) -> None:
+        self.url = normalize_database_url(url)
+        self.dialect = make_url(self.url).get_backend_name()
+        if schema is not None and not _SCHEMA_NAME.match(schema):
+            raise DatabaseUrlError(f"database schema {schema!r} must match {_SCHEMA_NAME.pattern}")
+        self.schema = schema if self.dialect == "postgresql" else None
+        self.engine: AsyncEngine = create_async_engine(
+            self.url, echo=echo, **self._engine_options()
+        )
+        if self.dialect == "sqlite":
+            event.listen(self.engine.sync_engine, "connect", _sqlite_pragmas)
+        self.sessions = async_sessionmaker(self.engine, expire_on_commit=False)
+        self._write_lock = asyncio.Lock() if self.dialect == "sqlite" else None
+
+    def _engine_options(self) -> dict[str, Any]:
+        if self.dialect == "sqlite":
+            db_path = make_url(self.url).database
+            if db_path:
+                Path(db_path).parent.mkdir(parents=True, exist_ok=True)
+            return {"pool_size": 8, "max_overflow": 8}
+        options: dict[str, Any] = {"pool_size": 10, "max_overflow": 10, "pool_pre_ping": True}
+        if self.schema:
+            options["connect_args"] = {"server_settings": {"search_path": self.schema}}
+        return options
+
+    @property
+    def serializes_writes(self) -> bool:
+        return self._write_lock is not None
+
+    @asynccontextmanager
+    async def read(self) -> AsyncIterator[AsyncSession]:
+        async with self.sessions() as session:
+            yield session
+
+    @asynccontextmanager
+    async def write(self) -> AsyncIterator[AsyncSession]:
+        """A transaction committed on exit, rolled back on error."""
+        if self._write_lock is None:
+            async with self.sessions.begin() as session:
+                yield session
+            return
+        async with self._write_lock, self.sessions.begin() as session:
+            yield session
+
+    async def migrate(self) -> None:
+        """Apply the Alembic migrations up to head (idempotent, safe to run at each start)."""
+        async with self.engine.begin() as conn:
+            if self.dialect == "postgresql":
+                # Two processes starting together (serve + tokens create) take turns.
+                await conn.execute(text("SELECT pg_advisory_xact_lock(4711471147)"))
+                if self.schema:
+                    await conn.execute(text(f'CREATE SCHEMA IF NOT EXISTS "{self.schema}"'))
+            await conn.run_sync(_upgrade_to_head)
+
+    async def ping(self) -> None:
+        async with self.engine.connect() as conn:
+            await conn.execute(text("SELECT 1"))
+
+    async def dispose(self) -> None:
+        await self.engine.dispose()
+
+
+def _upgrade_to_head(connection: Connection) -> None:
+    from alembic import command
+    from alembic.config import Config
+
+    config = Config(str(MIGRATIONS_INI))
+    config.set_main_option("script_location", str(MIGRATIONS_INI.parent / "migrations"))
+    config.attributes["connection"] = connection
+    command.upgrade(config, "head")

@@ -1,0 +1,1 @@
+"""The dispatcher's domain: lifecycles (states and their transition tables) and errors."""

@@ -1,0 +1,139 @@
+"""Bearer tokens and roles.
+
+A token reads ``tft_<id>_<secret>``: the database row is found by the public
+``id`` and the SHA-256 of the whole token is compared with ``hmac.compare_digest``,
+so lookup time never depends on the secret. Only the hash is stored; the token is
+shown once by ``towfleet tokens create``. The optional bootstrap admin token from
+the settings is stored the same way under the id ``bootstrap``.
+
+Roles: ``staff`` (rides, reading the fleet), ``admin`` (everything staff may do,
+plus robots and configuration), ``agent`` (its own robot's link only).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import re
+import secrets
+from dataclasses import dataclass
+from typing import Literal, get_args
+
+from sqlalchemy import delete, select
+from sqlalchemy.ext.asyncio import AsyncSession
+
+from server.db.models import ApiToken, utcnow
+from server.domain.errors import Forbidden, InvalidRequest, Unauthenticated
+
+Role = Literal["staff", "admin", "agent"]
+ROLES: tuple[Role, ...] = get_args(Role)
+BOOTSTRAP_TOKEN_ID = "bootstrap"
+MIN_BOOTSTRAP_LENGTH = 24  # [chars] a guessable bootstrap token would open the whole fleet
+_TOKEN = re.compile(r"^tft_([a-z0-9]{12})_[A-Za-z0-9_-]{43}$")
+ROBOT_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
+
+
+@dataclass(frozen=True, slots=True)
+class Principal:
+    """Who is calling: the token's role, its robot (agents only) and its id for audits."""
+
+    role: Role
+    robot_id: str | None
+    token_id: str
+
+    @property
+    def actor(self) -> str:
+        """How the audit log names this caller (never the token itself)."""
+        return f"{self.role}:{self.robot_id}" if self.role == "agent" else f"token:{self.token_id}"
+
+
+def hash_token(token: str) -> str:
+    return hashlib.sha256(token.encode("utf-8")).hexdigest()
+
+
+def generate_token() -> tuple[str, str]:
+    """A new ``(token_id, token)``; 32 random bytes make the secret unguessable."""
+    token_id = secrets.token_hex(6)
+    return token_id, f"tft_{token_id}_{secrets.token_urlsafe(32)}"
+
+
+async def create_token(
+    session: AsyncSession, *, role: str, robot_id: str | None = None, label: str | None = None
+) -> tuple[ApiToken, str]:
+    """Store a new token's hash; return the row and the token (shown once, never stored)."""
+    if role not in ROLES:
+        raise InvalidRequest("role", f"unknown role {role!r}; use one of {', '.join(ROLES)}")
+    if role == "agent" and not robot_id:
+        raise InvalidRequest("robot", "an agent token needs --robot ID")
+    if role != "agent" and robot_id:
+        raise InvalidRequest("robot", f"a {role} token is not tied to a robot; drop --robot")
+    if robot_id is not None and not ROBOT_ID.match(robot_id):
+        raise InvalidRequest("robot", f"robot id {robot_id!r} must match {ROBOT_ID.pattern}")
+    token_id, token = generate_token()
+    row = ApiToken(id=token_id, token_hash=hash_token(token), role=role, robot_id=robot_id)
+    row.label = label
+    session.add(row)
+    await session.flush()
+    return row, token
+
+
+async def store_bootstrap_token(session: AsyncSession, token: str | None) -> None:
+    """Make the settings' bootstrap admin token valid (or remove it when unset)."""
+    await session.execute(delete(ApiToken).where(ApiToken.id == BOOTSTRAP_TOKEN_ID))
+    if token is None:
+        return
+    if len(token) < MIN_BOOTSTRAP_LENGTH:
+        raise InvalidRequest(
+            "TOWFLEET_BOOTSTRAP_ADMIN_TOKEN",
+            f"the bootstrap admin token must be at least {MIN_BOOTSTRAP_LENGTH} characters",
+        )
+    session.add(
+        ApiToken(
+            id=BOOTSTRAP_TOKEN_ID, token_hash=hash_token(token), role="admin", label="bootstrap"
+        )
+    )
+
+
+async def authenticate_token(session: AsyncSession, token: str | None) -> Principal:
+    """The principal a bearer token stands for; ``Unauthenticated`` if it is not valid."""
+    if not token or len(token) > 256:
+        raise Unauthenticated("a valid bearer token is required")
+    match = _TOKEN.match(token)
+    token_id = match.group(1) if match else BOOTSTRAP_TOKEN_ID
+    row = await session.get(ApiToken, token_id)
+    if row is None or row.revoked_at is not None:
+        raise Unauthenticated("a valid bearer token is required")
+    if not hmac.compare_digest(row.token_hash, hash_token(token)):
+        raise Unauthenticated("a valid bearer token is required")
+    return Principal(role=row.role, robot_id=row.robot_id, token_id=row.id)  # type: ignore[arg-type]
+
+
+async def revoke_token(session: AsyncSession, token_id: str) -> bool:
+    row = await session.get(ApiToken, token_id)
+    if row is None or row.revoked_at is not None:
+        return False
+    row.revoked_at = utcnow()
+    return True
+
+
+async def list_tokens(session: AsyncSession) -> list[ApiToken]:
+    return list((await session.scalars(select(ApiToken).order_by(ApiToken.created_at))).all())
+
+
+def require_role(principal: Principal, *roles: Role) -> Principal:
+    """``Forbidden`` unless the principal has one of ``roles`` (admin implies staff)."""
+    allowed = set(roles) | ({"admin"} if "staff" in roles else set())
+    if principal.role not in allowed:
+        raise Forbidden(
+            f"this needs the {' or '.join(sorted(allowed))} role; the token is {principal.role}"
+        )
+    return principal
+
+
+def require_agent_for(principal: Principal, robot_id: str) -> Principal:
+    """An agent token may only open its own robot's link."""
+    if principal.role != "agent":
+        raise Forbidden(f"the agent link needs an agent token; the token is {principal.role}")
+    if principal.robot_id != robot_id:
+        raise Forbidden(f"this agent token belongs to robot {principal.robot_id}, not {robot_id}")
+    return principal

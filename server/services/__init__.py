@@ -1,0 +1,1 @@
+"""The dispatcher's services: rides, robots, assignment, charging, agent link, events, audit."""

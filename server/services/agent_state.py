@@ -1,0 +1,219 @@
+"""Reconciling the agent's ~5 Hz state with the stored robot and ride.
+
+Flags (e-stop, pause, fatal errors) act on their *changes*: the dispatcher's own
+pause is recorded before the agent's next state shows it, and acting on levels
+would flip the robot back and forth. Order progress acts on its level: the ride
+moves forward to the phase the agent reports (``server.services.progress``).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+from protocol.agent_link import State
+from protocol.states import RideStatus, RobotStatus
+from server.db.models import Ride, Robot, utcnow
+from server.db.session import Database
+from server.domain.errors import RouteUnavailable
+from server.services.charging import charge_complete
+from server.services.dispatch_link import OrderSender
+from server.services.events import EventBus
+from server.services.fleet import Fleet
+from server.services.orders import (
+    instant_action,
+    marks_of,
+    new_order_id,
+    ride_phase,
+    set_order,
+    towing_resume_order,
+)
+from server.services.planning import FloorPlan
+from server.services.progress import abort_ride, advance
+from server.services.robots import resumed_status
+from server.services.transitions import move_robot
+from server.services.unit import Unit, unit_of_work
+from server.services.views import LiveRobot
+
+log = logging.getLogger("towfleet.dispatcher")
+B = RobotStatus
+PERSIST_INTERVAL_S = 2.0  # [s] live pose/battery written to the robots table at most this often
+Flags = tuple[bool, bool, frozenset[str]]
+
+
+@dataclass
+class StateReconciler:
+    db: Database
+    bus: EventBus
+    fleet: Fleet
+    floor: FloorPlan
+    sender: OrderSender
+    charge_until_soc: float
+    _cancelled: dict[str, set[str]] = field(default_factory=dict)
+
+    def forget(self, robot_id: str) -> None:
+        """A new link: stray orders may be cancelled again."""
+        self._cancelled.pop(robot_id, None)
+
+    async def apply_state(self, robot_id: str, state: State) -> None:
+        live = self.fleet.live_of(robot_id)
+        flags: Flags = (
+            state.estopped,
+            state.paused,
+            frozenset(e.code for e in state.errors if e.level == "fatal"),
+        )
+        previous, live.flags = live.flags, flags
+        async with self.db.read() as session:
+            robot = await session.get(Robot, robot_id)
+            ride = await session.get(Ride, robot.ride_id) if robot and robot.ride_id else None
+        if robot is None:
+            return
+        due = time.monotonic() - live.persisted_monotonic >= PERSIST_INTERVAL_S
+        if not (due or previous != flags or self._progress_due(robot, ride, state, live)):
+            await self._cancel_stray(robot, ride, state)
+            return
+        async with unit_of_work(self.db, self.bus) as unit:
+            robot = await unit.session.get(Robot, robot_id, with_for_update=unit.locks_rows)
+            if robot is None:
+                return
+            ride = await unit.session.get(Ride, robot.ride_id) if robot.ride_id else None
+            self._persist(robot, live)
+            await self._flags(unit, robot, ride, previous, flags, state)
+            if ride is not None and RideStatus(ride.status).holds_robot:
+                await self._progress(unit, robot, ride, state, live)
+        await self._cancel_stray(robot, ride, state)
+
+    def _progress_due(self, robot: Robot, ride: Ride | None, state: State, live: LiveRobot) -> bool:
+        if robot.status == B.CHARGING and charge_complete(
+            state.battery_soc, charge_until_soc=self.charge_until_soc
+        ):
+            return True
+        if ride is None or not RideStatus(ride.status).holds_robot:
+            return False
+        if live.resume_ride_id == ride.id:
+            return True
+        if state.order_id != ride.order_id:
+            return False
+        phase = ride_phase(marks_of(ride), state.last_node_index, mode=state.mode)
+        return (phase or RideStatus.TO_PICKUP) != RideStatus(ride.status)
+
+    def _persist(self, robot: Robot, live: LiveRobot) -> None:
+        live.persisted_monotonic = time.monotonic()
+        if live.pose is not None:
+            robot.pose_x_m, robot.pose_y_m, robot.pose_yaw_rad = live.pose
+        robot.battery_soc = live.battery_soc
+        robot.mode = live.mode
+        robot.speed_mps = live.speed_mps
+        robot.cross_track_m = live.cross_track_m
+        robot.last_seen_at = live.last_seen_at or utcnow()
+
+    async def _flags(
+        self,
+        unit: Unit,
+        robot: Robot,
+        ride: Ride | None,
+        previous: Flags | None,
+        flags: Flags,
+        state: State,
+    ) -> None:
+        estopped, paused, fatal = flags
+        was_estopped, was_paused, was_fatal = previous or (False, False, frozenset())
+        actor = f"robot:{robot.id}"
+        status = RobotStatus(robot.status)
+        new_fatal = fatal - was_fatal
+        if new_fatal and status not in (B.FAULT, B.OUT_OF_SERVICE):
+            why = "; ".join(e.message for e in state.errors if e.code in new_fatal)
+            move_robot(unit, self.fleet, robot, B.FAULT, actor=actor, reason=why)
+            if ride is not None:
+                await abort_ride(unit, self.fleet, ride, robot, actor=actor, reason=why)
+            return
+        if estopped and status not in (B.ESTOPPED, B.OFFLINE):
+            move_robot(
+                unit, self.fleet, robot, B.ESTOPPED, actor=actor, reason="e-stop on the robot"
+            )
+        elif was_estopped and not estopped and status is B.ESTOPPED:
+            move_robot(
+                unit,
+                self.fleet,
+                robot,
+                B.PAUSED,
+                actor=actor,
+                reason="e-stop released on the robot",
+            )
+        elif paused and not was_paused and status in (B.IDLE, B.BUSY, B.CHARGING):
+            move_robot(unit, self.fleet, robot, B.PAUSED, actor=actor, reason="paused on the robot")
+        elif was_paused and not paused and status is B.PAUSED:
+            move_robot(
+                unit,
+                self.fleet,
+                robot,
+                resumed_status(robot),
+                actor=actor,
+                reason="resumed on the robot",
+            )
+        elif status is B.CHARGING and charge_complete(
+            state.battery_soc, charge_until_soc=self.charge_until_soc
+        ):
+            move_robot(
+                unit,
+                self.fleet,
+                robot,
+                B.IDLE,
+                actor=actor,
+                reason=f"charged to {state.battery_soc:.0%}",
+            )
+            if state.order_id and state.order_id.startswith("charge-"):
+                action = instant_action("cancel", order_id=state.order_id, reason="charged")
+                robot_id = robot.id
+                unit.later(lambda: self.sender.action(robot_id, action))
+
+    async def _progress(
+        self, unit: Unit, robot: Robot, ride: Ride, state: State, live: LiveRobot
+    ) -> None:
+        actor = f"robot:{robot.id}"
+        if live.resume_ride_id == ride.id and state.order_id != ride.order_id:
+            live.resume_ride_id = None
+            await self._resume_towing(unit, robot, ride, state)
+            return
+        if state.order_id != ride.order_id:
+            return
+        phase = ride_phase(marks_of(ride), state.last_node_index, mode=state.mode)
+        where = f"node {state.last_node_id}" if state.last_node_id else "the start"
+        advance(unit, ride, phase or RideStatus.TO_PICKUP, actor=actor, reason=f"agent at {where}")
+
+    async def _resume_towing(self, unit: Unit, robot: Robot, ride: Ride, state: State) -> None:
+        """The agent lost a towing order (it restarted): re-plan from its pose to the end."""
+        try:
+            route = self.floor.route_from_pose(
+                state.pose.x_m, state.pose.y_m, ride.destination, mode="towing"
+            )
+        except RouteUnavailable as exc:
+            await abort_ride(
+                unit,
+                self.fleet,
+                ride,
+                robot,
+                actor="dispatcher",
+                reason=f"cannot resume towing: {exc}",
+            )
+            return
+        order_id = new_order_id("ride", ride.id)
+        order = towing_resume_order(self.floor.hospital, order_id=order_id, towing=route)
+        set_order(ride, order)
+        robot_id = robot.id
+        unit.later(lambda: self.sender.order(robot_id, order))
+
+    async def _cancel_stray(self, robot: Robot, ride: Ride | None, state: State) -> None:
+        """Cancel, once, an order the agent runs that belongs to no ride and no charge."""
+        order_id = state.order_id
+        if order_id is None or (ride is not None and order_id == ride.order_id):
+            return
+        if robot.charger is not None and order_id.startswith("charge-"):
+            return
+        sent = self._cancelled.setdefault(robot.id, set())
+        if order_id in sent:
+            return
+        sent.add(order_id)
+        action = instant_action("cancel", order_id=order_id, reason="no ride holds this order")
+        await self.sender.action(robot.id, action)

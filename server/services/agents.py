@@ -1,0 +1,229 @@
+"""The dispatcher's side of the agent link: implements ``server.link.listener.AgentListener``.
+
+Reports become live telemetry (memory, relayed to dashboards), durable facts
+(events: committed before the hub acknowledges them) and status reconciliation:
+on reconnect the agent's own order progress decides where its ride stands.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from datetime import UTC, datetime
+from typing import Any
+
+from protocol.agent_link import Event, Hello, OrderProgress, State, Telemetry
+from protocol.states import RideStatus, RobotStatus
+from server.db.models import Ride, Robot
+from server.services.agent_state import StateReconciler
+from server.services.dispatch_link import OrderSender
+from server.services.events import EventBus
+from server.services.fleet import Fleet
+from server.services.orders import arrival_phase, marks_of, ride_phase
+from server.services.progress import (
+    abort_ride,
+    advance,
+    effective_phase,
+    fail_ride,
+    finish_ride,
+    stall,
+)
+from server.services.robots import ensure_robot, resumed_status
+from server.services.transitions import move_robot
+from server.services.unit import Unit, unit_of_work
+
+log = logging.getLogger("towfleet.dispatcher")
+B = RobotStatus
+FAULT_EVENTS = frozenset({"lane_lost", "coupling_fault", "order_failed"})
+
+
+def robot_actor(robot_id: str) -> str:
+    return f"robot:{robot_id}"
+
+
+class AgentListenerService:
+    def __init__(
+        self,
+        *,
+        db: Any,
+        bus: EventBus,
+        fleet: Fleet,
+        sender: OrderSender,
+        reconciler: StateReconciler,
+        wake: Callable[[], None],
+    ) -> None:
+        self.db = db
+        self.bus = bus
+        self.fleet = fleet
+        self.sender = sender
+        self.reconciler = reconciler
+        self.wake = wake
+
+    async def on_connect(self, robot_id: str, hello: Hello) -> None:
+        """Online again: status from the table, the ride reconciled with ``hello.progress``."""
+        live = self.fleet.live_of(robot_id)
+        live.last_seen_monotonic = time.monotonic()
+        live.last_seen_at = datetime.now(UTC)
+        live.flags = None
+        actor = robot_actor(robot_id)
+        async with unit_of_work(self.db, self.bus) as unit:
+            robot = await ensure_robot(unit, robot_id, name=None, actor=actor)
+            robot.last_seen_at = live.last_seen_at
+            if robot.status == B.OFFLINE:
+                move_robot(
+                    unit,
+                    self.fleet,
+                    robot,
+                    resumed_status(robot),
+                    actor=actor,
+                    reason="agent connected",
+                )
+            ride = await unit.session.get(Ride, robot.ride_id) if robot.ride_id else None
+            if ride is not None:
+                await self._reconcile(unit, robot, ride, hello.progress)
+        self.reconciler.forget(robot_id)
+        self.wake()
+
+    async def _reconcile(
+        self, unit: Unit, robot: Robot, ride: Ride, progress: OrderProgress | None
+    ) -> None:
+        actor = robot_actor(robot.id)
+        if progress is not None and progress.order_id == ride.order_id:
+            if progress.status == "finished":
+                await finish_ride(unit, self.fleet, ride, robot, actor=actor)
+            elif progress.status in ("failed", "cancelled"):
+                await abort_ride(
+                    unit,
+                    self.fleet,
+                    ride,
+                    robot,
+                    actor=actor,
+                    reason=f"order {progress.status} on the robot",
+                )
+            else:
+                phase = ride_phase(marks_of(ride), progress.last_node_index, mode=None)
+                advance(
+                    unit,
+                    ride,
+                    phase or RideStatus.TO_PICKUP,
+                    actor=actor,
+                    reason=f"agent at node {progress.last_node_id}",
+                )
+            return
+        # The agent does not know the ride's order (it restarted, or never got it).
+        phase = await effective_phase(unit, ride)
+        if phase.patient_on_board:
+            self.fleet.live_of(robot.id).resume_ride_id = ride.id
+        else:
+            await abort_ride(
+                unit, self.fleet, ride, robot, actor=actor, reason="the agent lost the ride's order"
+            )
+
+    async def on_disconnect(self, robot_id: str) -> None:
+        async with unit_of_work(self.db, self.bus) as unit:
+            robot = await unit.session.get(Robot, robot_id)
+            if robot is None:
+                return
+            ride = await unit.session.get(Ride, robot.ride_id) if robot.ride_id else None
+            stall(
+                unit,
+                self.fleet,
+                robot,
+                ride,
+                actor=robot_actor(robot_id),
+                reason="agent link closed",
+            )
+            live = self.fleet.live.get(robot_id)
+            if live is not None and live.last_seen_at is not None:
+                robot.last_seen_at = live.last_seen_at
+
+    async def on_state(self, robot_id: str, state: State) -> None:
+        live = self.fleet.live_of(robot_id)
+        live.last_seen_monotonic = time.monotonic()
+        live.last_seen_at = datetime.now(UTC)
+        live.pose = (state.pose.x_m, state.pose.y_m, state.pose.yaw_rad)
+        live.battery_soc = state.battery_soc
+        live.mode = state.mode
+        live.speed_mps = state.speed_mps
+        live.cross_track_m = state.cross_track_m
+        self.bus.publish("robot.telemetry", live.telemetry_data())
+        await self.reconciler.apply_state(robot_id, state)
+
+    async def on_telemetry(self, robot_id: str, telemetry: Telemetry) -> None:
+        live = self.fleet.live_of(robot_id)
+        live.extras = {
+            "waypoints": [list(p) for p in telemetry.waypoints],
+            "arc": [list(p) for p in telemetry.virtual_arc] or None,
+            "thumbnail_jpeg_b64": telemetry.camera_jpeg_b64,
+            "mask_png_b64": telemetry.lane_mask_png_b64,
+        }
+        self.bus.publish("robot.telemetry", live.telemetry_data())
+
+    async def on_event(self, robot_id: str, event: Event) -> None:
+        """Apply one event durably (the hub acknowledges it after this returns)."""
+        actor = robot_actor(robot_id)
+        async with unit_of_work(self.db, self.bus) as unit:
+            robot = await ensure_robot(unit, robot_id, name=None, actor=actor)
+            ride = await unit.session.get(Ride, robot.ride_id) if robot.ride_id else None
+            if event.kind in FAULT_EVENTS or event.kind == "coupling_fault":
+                reason = _fault_reason(event)
+                if robot.status not in (B.FAULT, B.OFFLINE):
+                    move_robot(unit, self.fleet, robot, B.FAULT, actor=actor, reason=reason)
+                if ride is not None and _same_order(event, ride):
+                    await abort_ride(unit, self.fleet, ride, robot, actor=actor, reason=reason)
+                return
+            if ride is None or not _same_order(event, ride):
+                log.info(
+                    "robot %s: %s event for order %s ignored", robot_id, event.kind, event.order_id
+                )
+                return
+            await self._ride_event(unit, robot, ride, event, actor)
+        self.wake()
+
+    async def _ride_event(
+        self, unit: Unit, robot: Robot, ride: Ride, event: Event, actor: str
+    ) -> None:
+        if event.kind == "arrived":
+            phase = arrival_phase(marks_of(ride), event.node_id)
+            if phase is not None:
+                where = event.station or event.node_id
+                advance(unit, ride, phase, actor=actor, reason=f"arrived at {where}")
+        elif event.kind == "docked":
+            advance(unit, ride, RideStatus.TOWING, actor=actor, reason=f"docked at {ride.pickup}")
+        elif event.kind == "dock_failed":
+            fail_ride(
+                unit,
+                self.fleet,
+                ride,
+                robot,
+                actor=actor,
+                reason=f"docking failed at {ride.pickup}: {event.reason}",
+            )
+        elif event.kind == "completed":
+            await finish_ride(unit, self.fleet, ride, robot, actor=actor)
+        elif event.kind == "cancelled":
+            await abort_ride(
+                unit,
+                self.fleet,
+                ride,
+                robot,
+                actor=actor,
+                reason=event.reason or "cancelled on the robot",
+            )
+
+
+def _same_order(event: Event, ride: Ride) -> bool:
+    return event.order_id is None or event.order_id == ride.order_id
+
+
+def _fault_reason(event: Event) -> str:
+    text = {
+        "lane_lost": "lane lost",
+        "coupling_fault": "coupling fault",
+        "order_failed": "order failed",
+    }
+    base = text.get(event.kind, event.kind)
+    if event.pose is not None:
+        base += f" at ({event.pose.x_m:.2f}, {event.pose.y_m:.2f})"
+    return f"{base}: {event.reason}" if event.reason else base

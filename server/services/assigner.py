@@ -1,0 +1,197 @@
+"""The assignment and charging passes: queued rides -> idle robots -> orders on the link.
+
+One pass: read the idle, connected robots (cheap, no write lock when there are
+none); send those below the charge threshold to charge; then, in one write
+transaction, give the queued rides (urgent first, then oldest) to robots with
+``plan_assignments``; after the commit send each robot its order. A robot whose
+link dropped in between gets its ride back in the queue.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass
+
+from sqlalchemy import select
+
+from protocol.agent_link import Order
+from protocol.states import RideStatus, RobotStatus
+from server.db.models import Ride, Robot
+from server.db.session import Database
+from server.domain.errors import DomainError, RouteUnavailable
+from server.services.assignment import EnergyModel, RideNeed, RobotCandidate, plan_assignments
+from server.services.audit import DISPATCHER_ACTOR
+from server.services.charging import needs_charge
+from server.services.dispatch_link import OrderSender
+from server.services.events import EventBus
+from server.services.fleet import Fleet
+from server.services.metrics import Metrics
+from server.services.orders import new_order_id, ride_order, set_order
+from server.services.planning import FloorPlan
+from server.services.progress import abort_ride
+from server.services.robots import RobotService
+from server.services.transitions import attach_ride
+from server.services.unit import Unit, unit_of_work
+
+log = logging.getLogger("towfleet.dispatcher")
+QUEUE_WINDOW = 100  # queued rides looked at per pass (urgent first, oldest first)
+
+
+@dataclass(frozen=True, slots=True)
+class Dispatch:
+    ride_id: int
+    robot_id: str
+    order: Order
+
+
+class Assigner:
+    def __init__(
+        self,
+        *,
+        db: Database,
+        bus: EventBus,
+        floor: FloorPlan,
+        fleet: Fleet,
+        robots: RobotService,
+        sender: OrderSender,
+        energy: EnergyModel,
+        metrics: Metrics,
+        charge_below_soc: float,
+    ) -> None:
+        self.db = db
+        self.bus = bus
+        self.floor = floor
+        self.fleet = fleet
+        self.robots = robots
+        self.sender = sender
+        self.energy = energy
+        self.metrics = metrics
+        self.charge_below_soc = charge_below_soc
+
+    async def run_pass(self) -> list[Dispatch]:
+        start = time.perf_counter()
+        idle = await self._idle_robots()
+        ready = [
+            r
+            for r in idle
+            if not needs_charge(self.fleet.soc_of(r), charge_below_soc=self.charge_below_soc)
+        ]
+        await self._send_low_to_charge([r for r in idle if r not in ready])
+        dispatches = await self._assign([r.id for r in ready]) if ready else []
+        for d in dispatches:
+            if not await self.sender.order(d.robot_id, d.order):
+                await self._requeue(d, "the robot's link dropped before the order was sent")
+        self.metrics.assignment_seconds.observe(time.perf_counter() - start)
+        return dispatches
+
+    async def _idle_robots(self) -> list[Robot]:
+        async with self.db.read() as session:
+            rows = (
+                await session.scalars(
+                    select(Robot).where(
+                        Robot.status == RobotStatus.IDLE.value, Robot.ride_id.is_(None)
+                    )
+                )
+            ).all()
+        return [
+            r
+            for r in rows
+            if self.fleet.connected(r.id)
+            and self.fleet.pose_of(r) is not None
+            and self.fleet.soc_of(r) is not None
+        ]
+
+    async def _send_low_to_charge(self, robots: list[Robot]) -> None:
+        # One at a time: each reads the chargers the previous ones have just taken.
+        for robot in robots:
+            try:
+                await self.robots.send_to_charge(robot.id, actor=DISPATCHER_ACTOR)
+            except DomainError as exc:
+                log.info("robot %s low on battery, not sent to charge: %s", robot.id, exc.reason)
+
+    async def _assign(self, robot_ids: list[str]) -> list[Dispatch]:
+        async with unit_of_work(self.db, self.bus) as unit:
+            robots = await self._lock_robots(unit, robot_ids)
+            rides = await self._lock_queue(unit)
+            if not robots or not rides:
+                return []
+            candidates = [self._candidate(r, {ride.pickup for ride in rides}) for r in robots]
+            needs = [
+                RideNeed(
+                    ride.id,
+                    ride.pickup,
+                    ride.towing_distance_m or 0.0,
+                    self.floor.charger_distance_m(ride.destination),
+                )
+                for ride in rides
+            ]
+            by_ride = {ride.id: ride for ride in rides}
+            by_robot = {robot.id: robot for robot in robots}
+            dispatches = []
+            for choice in plan_assignments(needs, candidates, self.energy):
+                dispatch = self._dispatch(unit, by_ride[choice.ride_id], by_robot[choice.robot_id])
+                if dispatch is not None:
+                    dispatches.append(dispatch)
+        return dispatches
+
+    async def _lock_robots(self, unit: Unit, robot_ids: list[str]) -> list[Robot]:
+        query = select(Robot).where(
+            Robot.id.in_(robot_ids), Robot.status == RobotStatus.IDLE.value, Robot.ride_id.is_(None)
+        )
+        if unit.locks_rows:
+            query = query.with_for_update(skip_locked=True)
+        return list((await unit.session.scalars(query.order_by(Robot.id))).all())
+
+    async def _lock_queue(self, unit: Unit) -> list[Ride]:
+        query = (
+            select(Ride)
+            .where(Ride.status == RideStatus.QUEUED.value)
+            .order_by(Ride.priority_rank, Ride.id)
+            .limit(QUEUE_WINDOW)
+        )
+        if unit.locks_rows:
+            query = query.with_for_update(skip_locked=True)
+        return list((await unit.session.scalars(query)).all())
+
+    def _candidate(self, robot: Robot, pickups: set[str]) -> RobotCandidate:
+        pose = self.fleet.pose_of(robot)
+        soc = self.fleet.soc_of(robot) or 0.0
+        distances = (
+            {p: self.floor.distance_from_pose_m(pose[0], pose[1], p) for p in pickups}
+            if pose is not None
+            else {p: math.inf for p in pickups}
+        )
+        return RobotCandidate(robot.id, soc, distances)
+
+    def _dispatch(self, unit: Unit, ride: Ride, robot: Robot) -> Dispatch | None:
+        pose = self.fleet.pose_of(robot)
+        assert pose is not None
+        try:
+            to_pickup = self.floor.route_from_pose(pose[0], pose[1], ride.pickup, mode="any")
+            towing = self.floor.route(ride.pickup, ride.destination, mode="towing")
+        except RouteUnavailable as exc:
+            log.warning("ride %s not given to %s: %s", ride.id, robot.id, exc.reason)
+            return None
+        order = ride_order(
+            self.floor.hospital,
+            order_id=new_order_id("ride", ride.id),
+            to_pickup=to_pickup,
+            towing=towing,
+            wheelchair_model=ride.wheelchair_model,
+        )
+        attach_ride(unit, self.fleet, ride, robot, actor=DISPATCHER_ACTOR)
+        set_order(ride, order)
+        self.fleet.live_of(robot.id).docked_model = ride.wheelchair_model
+        return Dispatch(ride.id, robot.id, order)
+
+    async def _requeue(self, dispatch: Dispatch, reason: str) -> None:
+        async with unit_of_work(self.db, self.bus) as unit:
+            ride = await unit.session.get(Ride, dispatch.ride_id, with_for_update=unit.locks_rows)
+            robot = await unit.session.get(
+                Robot, dispatch.robot_id, with_for_update=unit.locks_rows
+            )
+            if ride is None or ride.order_id != dispatch.order.order_id:
+                return
+            await abort_ride(unit, self.fleet, ride, robot, actor=DISPATCHER_ACTOR, reason=reason)

@@ -1,0 +1,249 @@
+"""The dispatcher: wires the services together and runs the background loop.
+
+``Dispatcher`` is what the API routes call and what the agent-link hub reports
+to (``self.listener`` implements ``server.link.listener.AgentListener``). Its
+loop wakes on every new ride, freed robot or agent report, and at least every
+``assignment_interval_s``: watchdog (silent robots -> offline, rides stalled),
+charging, assignment.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import time
+from collections import Counter
+from datetime import timedelta
+
+from sqlalchemy import func, select
+
+from protocol.hospital_map import HospitalMap
+from protocol.robot import RobotSpec
+from protocol.states import RideStatus, RobotStatus
+from server.db.models import Ride, Robot, utcnow
+from server.db.session import Database
+from server.link import LinkHub, LinkSettings
+from server.schemas import RideCreate, RidePublic, RobotPublic
+from server.security import Principal, authenticate_token, store_bootstrap_token
+from server.services.agent_state import StateReconciler
+from server.services.agents import AgentListenerService
+from server.services.assigner import Assigner
+from server.services.assignment import EnergyModel
+from server.services.audit import DISPATCHER_ACTOR
+from server.services.dispatch_link import OrderSender
+from server.services.event_marks import DbEventSeqStore
+from server.services.events import EventBus
+from server.services.fleet import Fleet
+from server.services.metrics import Metrics
+from server.services.orders import instant_action
+from server.services.planning import FloorPlan
+from server.services.progress import abort_ride, stall, status_before_stall
+from server.services.rides import Created, RideService
+from server.services.robots import Command, RobotService
+from server.services.unit import unit_of_work
+from server.settings import Settings
+
+log = logging.getLogger("towfleet.dispatcher")
+
+
+class Dispatcher:
+    def __init__(self, settings: Settings, hospital: HospitalMap, *, db: Database) -> None:
+        self.settings = settings
+        self.db = db
+        self.bus = EventBus()
+        self.metrics = Metrics()
+        self.fleet = Fleet()
+        self.floor = FloorPlan(hospital, transfer_cost_m=settings.transfer_cost_m)
+        self.sender = OrderSender(self.fleet, self.metrics)
+        bus, floor, fleet = self.bus, self.floor, self.fleet
+        self.rides = RideService(db=db, bus=bus, floor=floor, fleet=fleet)
+        self.robots = RobotService(db=db, bus=bus, floor=floor, fleet=fleet, sender=self.sender)
+        self.reconciler = StateReconciler(
+            db=db,
+            bus=bus,
+            fleet=fleet,
+            floor=floor,
+            sender=self.sender,
+            charge_until_soc=settings.charge_until_soc,
+        )
+        self.listener = AgentListenerService(
+            db=db,
+            bus=self.bus,
+            fleet=self.fleet,
+            sender=self.sender,
+            reconciler=self.reconciler,
+            wake=self.wake,
+        )
+        self.assigner = Assigner(
+            db=db,
+            bus=bus,
+            floor=floor,
+            fleet=fleet,
+            robots=self.robots,
+            sender=self.sender,
+            energy=EnergyModel.from_spec(
+                RobotSpec.model_validate({}), margin_soc=settings.battery_margin_soc
+            ),
+            metrics=self.metrics,
+            charge_below_soc=settings.charge_below_soc,
+        )
+        self.hub = LinkHub(
+            self.listener,
+            db.read,
+            settings=LinkSettings.from_settings(settings),
+            seq_store=DbEventSeqStore(db),
+        )
+        self.fleet.link = self.hub
+        self._wake = asyncio.Event()
+        self._task: asyncio.Task[None] | None = None
+        self._started = time.monotonic()
+
+    # -- life cycle -----------------------------------------------------------------------
+
+    async def start(self, *, run_loop: bool = True) -> None:
+        """Migrate the schema, install the bootstrap token, start the loop."""
+        await self.db.migrate()
+        token = self.settings.bootstrap_admin_token
+        async with self.db.write() as session:
+            await store_bootstrap_token(session, token.get_secret_value() if token else None)
+        self._started = time.monotonic()
+        if run_loop:
+            self._task = asyncio.create_task(self._loop(), name="towfleet-dispatcher")
+
+    async def stop(self) -> None:
+        if self._task is not None:
+            self._task.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._task
+            self._task = None
+        await self.hub.close_all()
+        self.bus.close_all()
+        await self.db.dispose()
+
+    def wake(self) -> None:
+        self._wake.set()
+
+    async def _loop(self) -> None:
+        while True:
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(self._wake.wait(), self.settings.assignment_interval_s)
+            self._wake.clear()
+            try:
+                await self.tick()
+            except Exception:
+                log.exception("dispatcher pass failed; retrying")
+                await asyncio.sleep(0.5)
+
+    async def tick(self) -> None:
+        """One pass: watchdog, then charging and assignment."""
+        await self.watchdog()
+        await self.assigner.run_pass()
+
+    # -- what the routes call -------------------------------------------------------------
+
+    async def authenticate(self, token: str | None) -> Principal:
+        async with self.db.read() as session:
+            return await authenticate_token(session, token)
+
+    async def create_ride(
+        self, body: RideCreate, *, principal: Principal, idempotency_key: str | None
+    ) -> Created:
+        created = await self.rides.create(
+            body, principal=principal, idempotency_key=idempotency_key
+        )
+        if not created.replayed:
+            self.metrics.rides_created.labels(body.priority).inc()
+            self.wake()
+        return created
+
+    async def cancel_ride(self, ride_id: int, *, actor: str) -> RidePublic:
+        ride, robot_id, order_id = await self.rides.cancel(ride_id, actor=actor)
+        if robot_id is not None:
+            # The ride's order must stop on the robot; if the link is down, the robot's
+            # next state (showing the order) is answered with a cancel then.
+            action = instant_action("cancel", order_id=order_id, reason="ride cancelled")
+            await self.sender.action(robot_id, action)
+            self.wake()
+        return ride
+
+    async def command_robot(self, robot_id: str, command: Command, *, actor: str) -> RobotPublic:
+        robot = await self.robots.command(robot_id, command, actor=actor)
+        self.wake()
+        return robot
+
+    # -- watchdog -------------------------------------------------------------------------
+
+    async def watchdog(self) -> None:
+        """Robots without a link past the timeout: offline, rides stalled (then re-queued)."""
+        timeout_s = self.settings.heartbeat_timeout_s
+        if time.monotonic() - self._started >= timeout_s:
+            await self._mark_silent()
+        await self._requeue_stalled()
+
+    async def _mark_silent(self) -> None:
+        quiet = (RobotStatus.OFFLINE.value, RobotStatus.OUT_OF_SERVICE.value)
+        async with self.db.read() as session:
+            ids = (await session.scalars(select(Robot.id).where(Robot.status.not_in(quiet)))).all()
+        for robot_id in ids:
+            if self.fleet.connected(robot_id):
+                continue
+            async with unit_of_work(self.db, self.bus) as unit:
+                robot = await unit.session.get(Robot, robot_id, with_for_update=unit.locks_rows)
+                if robot is None or self.fleet.connected(robot_id):
+                    continue
+                ride = await unit.session.get(Ride, robot.ride_id) if robot.ride_id else None
+                stall(
+                    unit,
+                    self.fleet,
+                    robot,
+                    ride,
+                    actor=DISPATCHER_ACTOR,
+                    reason=f"no agent link for {self.settings.heartbeat_timeout_s:g} s",
+                )
+
+    async def _requeue_stalled(self) -> None:
+        cutoff = utcnow() - timedelta(seconds=self.settings.stall_requeue_s)
+        async with self.db.read() as session:
+            ids = (
+                await session.scalars(
+                    select(Ride.id).where(
+                        Ride.status == RideStatus.STALLED.value, Ride.updated_at < cutoff
+                    )
+                )
+            ).all()
+        for ride_id in ids:
+            async with unit_of_work(self.db, self.bus) as unit:
+                ride = await unit.session.get(Ride, ride_id, with_for_update=unit.locks_rows)
+                if ride is None or ride.status != RideStatus.STALLED.value:
+                    continue
+                if (await status_before_stall(unit, ride)).patient_on_board:
+                    continue  # a patient is on board: people must attend; never re-queue
+                robot = await unit.session.get(Robot, ride.robot_id) if ride.robot_id else None
+                await abort_ride(
+                    unit,
+                    self.fleet,
+                    ride,
+                    robot,
+                    actor=DISPATCHER_ACTOR,
+                    reason=f"robot silent for {self.settings.stall_requeue_s:g} s",
+                )
+            self.wake()
+
+    # -- metrics --------------------------------------------------------------------------
+
+    async def refresh_metrics(self) -> bytes:
+        async with self.db.read() as session:
+            rides = dict(
+                (await session.execute(select(Ride.status, func.count()).group_by(Ride.status)))
+                .tuples()
+                .all()
+            )
+            robots = Counter((await session.scalars(select(Robot.status))).all())
+        self.metrics.set_counts(self.metrics.rides_by_status, rides, [s.value for s in RideStatus])
+        self.metrics.set_counts(
+            self.metrics.robots_by_status, dict(robots), [s.value for s in RobotStatus]
+        )
+        self.metrics.agents_connected.set(len(self.hub.connected_robots()))
+        self.metrics.event_subscribers.set(self.bus.subscriber_count)
+        return self.metrics.render()

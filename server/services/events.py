@@ -1,0 +1,110 @@
+"""In-process event bus behind ``WS /api/v1/events``.
+
+Each event gets a sequence number; the last ``history`` events are kept so a
+client that reconnects with ``since=SEQ`` misses nothing. A subscriber that falls
+more than ``queue_size`` events behind is cut off (its stream ends with
+``overflowed`` set) rather than slowing the dispatcher down.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+from collections import deque
+from collections.abc import AsyncIterator
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from typing import Any, Literal
+
+EventType = Literal["ride.updated", "robot.updated", "robot.telemetry"]
+
+
+@dataclass(frozen=True, slots=True)
+class Event:
+    type: EventType
+    seq: int
+    at: datetime
+    data: dict[str, Any]
+
+    def envelope(self) -> dict[str, Any]:
+        return {"type": self.type, "seq": self.seq, "at": self.at.isoformat(), "data": self.data}
+
+    @property
+    def text(self) -> str:
+        return json.dumps(self.envelope(), separators=(",", ":"), default=str)
+
+
+@dataclass(eq=False)
+class Subscription:
+    """One subscriber's queue; iterate it to receive events in ``seq`` order."""
+
+    bus: EventBus
+    types: frozenset[str] | None
+    queue: asyncio.Queue[Event | None] = field(default_factory=asyncio.Queue)
+    overflowed: bool = False
+    last_seq: int = 0
+
+    def offer(self, event: Event) -> None:
+        if self.types is not None and event.type not in self.types:
+            return
+        if self.queue.qsize() >= self.bus.queue_size:
+            self.overflowed = True
+            self.bus.unsubscribe(self)
+            self.queue.put_nowait(None)
+            return
+        self.queue.put_nowait(event)
+
+    def close(self) -> None:
+        self.bus.unsubscribe(self)
+        self.queue.put_nowait(None)
+
+    async def __aiter__(self) -> AsyncIterator[Event]:
+        while (event := await self.queue.get()) is not None:
+            self.last_seq = event.seq
+            yield event
+
+
+class EventBus:
+    def __init__(self, *, history: int = 1000, queue_size: int = 512) -> None:
+        self.queue_size = queue_size
+        self._seq = 0
+        self._history: deque[Event] = deque(maxlen=history)
+        self._subscribers: set[Subscription] = set()
+
+    @property
+    def last_seq(self) -> int:
+        return self._seq
+
+    @property
+    def subscriber_count(self) -> int:
+        return len(self._subscribers)
+
+    def publish(self, type_: EventType, data: dict[str, Any]) -> Event:
+        """Number the event, keep it in the history, hand it to every subscriber."""
+        self._seq += 1
+        event = Event(type=type_, seq=self._seq, at=datetime.now(UTC), data=data)
+        # Telemetry is high-rate and only the latest matters: keep it out of the replay.
+        if type_ != "robot.telemetry":
+            self._history.append(event)
+        for sub in list(self._subscribers):
+            sub.offer(event)
+        return event
+
+    def subscribe(
+        self, *, since: int | None = None, types: frozenset[str] | None = None
+    ) -> Subscription:
+        """A new subscription, first replaying kept events with ``seq > since``."""
+        sub = Subscription(bus=self, types=types)
+        if since is not None:
+            for event in self._history:
+                if event.seq > since:
+                    sub.offer(event)
+        self._subscribers.add(sub)
+        return sub
+
+    def unsubscribe(self, sub: Subscription) -> None:
+        self._subscribers.discard(sub)
+
+    def close_all(self) -> None:
+        for sub in list(self._subscribers):
+            sub.close()

@@ -1,0 +1,91 @@
+"""The dispatcher's view of the floor: station checks and cached lane routes.
+
+Wraps ``server.routing.RoutePlanner`` so the services speak in domain errors
+(``UnknownStation``, ``RouteUnavailable``) and never plan the same station pair
+twice: station-to-station routes depend only on the map, which is fixed while
+the service runs.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+from protocol.hospital_map import HospitalMap, Station
+from protocol.robot import WHEELCHAIR_CATALOG
+from server.domain.errors import InvalidRequest, RouteUnavailable, UnknownStation
+from server.routing import Route, RouteError, RouteMode, RoutePlanner
+
+
+class FloorPlan:
+    def __init__(self, hospital: HospitalMap, *, transfer_cost_m: float) -> None:
+        self.hospital = hospital
+        self.transfer_cost_m = transfer_cost_m
+        self.planner = RoutePlanner(hospital)
+        self._stations = {st.name: st for st in hospital.stations}
+        self.chargers = sorted(st.name for st in hospital.stations if st.kind == "charger")
+        self._route = lru_cache(maxsize=4096)(self._plan_uncached)
+
+    def station(self, name: str, *, field: str) -> Station:
+        """The station called ``name``; ``UnknownStation`` names the field and the station."""
+        try:
+            return self._stations[name]
+        except KeyError:
+            raise UnknownStation(field, name, sorted(self._stations)) from None
+
+    def _plan_uncached(self, start: str, goal: str, mode: RouteMode) -> Route:
+        return self.planner.plan(start, goal, mode=mode, transfer_cost_m=self.transfer_cost_m)
+
+    def route(
+        self,
+        start: str,
+        goal: str,
+        *,
+        mode: RouteMode,
+        start_field: str = "pickup",
+        goal_field: str = "destination",
+    ) -> Route:
+        """Route between two known stations; ``RouteUnavailable`` (422) when none exists."""
+        self.station(start, field=start_field)
+        self.station(goal, field=goal_field)
+        if start == goal:
+            raise InvalidRequest(goal_field, f"{goal_field} is the same station as {start_field}")
+        try:
+            return self._route(start, goal, mode)
+        except RouteError as exc:
+            raise RouteUnavailable(goal_field, exc.reason) from exc
+
+    def route_from_pose(self, x_m: float, y_m: float, goal: str, *, mode: RouteMode) -> Route:
+        try:
+            return self.planner.plan_from_pose(
+                x_m, y_m, goal, mode=mode, transfer_cost_m=self.transfer_cost_m
+            )
+        except RouteError as exc:
+            raise RouteUnavailable("pose", exc.reason) from exc
+
+    def distance_from_pose_m(self, x_m: float, y_m: float, goal: str) -> float:
+        """Lane-route distance from a floor position to a station; inf if unreachable."""
+        try:
+            return self.route_from_pose(x_m, y_m, goal, mode="any").distance_m
+        except RouteUnavailable:
+            return math.inf
+
+    def charger_distance_m(self, station: str) -> float:
+        """Distance from a station to its nearest charger along lanes; inf if none."""
+        best = math.inf
+        for charger in self.chargers:
+            if charger == station:
+                return 0.0
+            try:
+                best = min(best, self._route(station, charger, "any").distance_m)
+            except RouteError:
+                continue
+        return best
+
+
+def check_wheelchair_model(model: str | None) -> None:
+    if model is not None and model not in WHEELCHAIR_CATALOG:
+        known = ", ".join(sorted(WHEELCHAIR_CATALOG))
+        raise InvalidRequest(
+            "wheelchair_model", f"unknown wheelchair model {model!r} (known: {known})"
+        )

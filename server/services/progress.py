@@ -1,0 +1,113 @@
+"""How agent reports move a ride along its lifecycle. Applying a report twice is harmless.
+
+Reports can arrive late or twice (replayed events, a state sent before an event),
+so a ride only ever moves forward along
+
+    assigned -> to_pickup -> docking -> towing -> undocking -> completed
+
+stepping through (and auditing) every state in between; a report for an earlier
+phase is ignored. A stalled ride resumes at the phase the agent reports.
+"""
+
+from __future__ import annotations
+
+from sqlalchemy import select
+
+from protocol.states import RideStatus, RobotStatus
+from server.db.models import AuditEntry, Ride, Robot
+from server.services.fleet import Fleet
+from server.services.transitions import detach_ride, move_ride, move_robot
+from server.services.unit import Unit
+
+R = RideStatus
+FORWARD: tuple[RideStatus, ...] = (
+    R.ASSIGNED,
+    R.TO_PICKUP,
+    R.DOCKING,
+    R.TOWING,
+    R.UNDOCKING,
+    R.COMPLETED,
+)
+_RANK = {status: i for i, status in enumerate(FORWARD)}
+
+
+async def status_before_stall(unit: Unit, ride: Ride) -> RideStatus:
+    """The phase a stalled ride was in when its robot went silent."""
+    row = await unit.session.scalar(
+        select(AuditEntry.from_status)
+        .where(
+            AuditEntry.entity == "ride",
+            AuditEntry.entity_id == str(ride.id),
+            AuditEntry.to_status == R.STALLED.value,
+        )
+        .order_by(AuditEntry.id.desc())
+        .limit(1)
+    )
+    return RideStatus(row) if row else R.ASSIGNED
+
+
+async def effective_phase(unit: Unit, ride: Ride) -> RideStatus:
+    status = RideStatus(ride.status)
+    return await status_before_stall(unit, ride) if status is R.STALLED else status
+
+
+def advance(unit: Unit, ride: Ride, target: RideStatus, *, actor: str, reason: str) -> bool:
+    """Move ``ride`` forward to ``target`` through every phase between; False if stale."""
+    current = RideStatus(ride.status)
+    if target not in _RANK or current.is_terminal:
+        return False
+    if current is R.STALLED:
+        move_ride(unit, ride, target, actor=actor, reason=f"resumed: {reason}")
+        return True
+    if current not in _RANK or _RANK[target] <= _RANK[current]:
+        return False
+    for step in FORWARD[_RANK[current] + 1 : _RANK[target] + 1]:
+        move_ride(unit, ride, step, actor=actor, reason=reason)
+    return True
+
+
+async def finish_ride(
+    unit: Unit, fleet: Fleet, ride: Ride, robot: Robot | None, *, actor: str
+) -> None:
+    """The agent completed the ride's order: completed, robot free again."""
+    done = advance(unit, ride, R.COMPLETED, actor=actor, reason="order completed")
+    if done and robot is not None and robot.ride_id == ride.id:
+        detach_ride(unit, fleet, robot, actor=actor, reason=f"ride {ride.id} completed")
+
+
+async def abort_ride(
+    unit: Unit, fleet: Fleet, ride: Ride, robot: Robot | None, *, actor: str, reason: str
+) -> RideStatus:
+    """The robot cannot go on: re-queue the ride before pickup, fail it once towing.
+
+    Returns the ride's new status. The robot is released from the ride either way.
+    """
+    if RideStatus(ride.status).is_terminal:
+        return RideStatus(ride.status)
+    phase = await effective_phase(unit, ride)
+    target = R.FAILED if phase.patient_on_board else R.QUEUED
+    why = reason if target is R.FAILED else f"re-queued: {reason}"
+    move_ride(unit, ride, target, actor=actor, reason=why)
+    if robot is not None and robot.ride_id == ride.id:
+        detach_ride(unit, fleet, robot, actor=actor, reason=f"ride {ride.id}: {reason}")
+    return target
+
+
+def fail_ride(
+    unit: Unit, fleet: Fleet, ride: Ride, robot: Robot | None, *, actor: str, reason: str
+) -> None:
+    if RideStatus(ride.status).is_terminal:
+        return
+    move_ride(unit, ride, R.FAILED, actor=actor, reason=reason)
+    if robot is not None and robot.ride_id == ride.id:
+        detach_ride(unit, fleet, robot, actor=actor, reason=f"ride {ride.id} failed")
+
+
+def stall(
+    unit: Unit, fleet: Fleet, robot: Robot, ride: Ride | None, *, actor: str, reason: str
+) -> None:
+    """The robot went silent: offline (unless out of service), its ride stalled."""
+    if RobotStatus(robot.status) not in (RobotStatus.OFFLINE, RobotStatus.OUT_OF_SERVICE):
+        move_robot(unit, fleet, robot, RobotStatus.OFFLINE, actor=actor, reason=reason)
+    if ride is not None and RideStatus(ride.status).holds_robot and ride.status != R.STALLED:
+        move_ride(unit, ride, R.STALLED, actor=actor, reason=reason)

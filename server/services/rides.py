@@ -1,0 +1,208 @@
+"""Ride requests: create (idempotent), list, read, cancel."""
+
+from __future__ import annotations
+
+import base64
+import binascii
+import hashlib
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
+
+from protocol.states import RideStatus
+from server.db.models import Ride, Robot, utcnow
+from server.db.session import Database
+from server.domain.errors import IdempotencyKeyReused, InvalidRequest, NotFound
+from server.schemas import RideCreate, RideDetail, RidePage, RidePublic
+from server.security import Principal
+from server.services.audit import history, record_transition
+from server.services.events import EventBus
+from server.services.fleet import Fleet
+from server.services.planning import FloorPlan, check_wheelchair_model
+from server.services.transitions import detach_ride, move_ride
+from server.services.unit import Unit, unit_of_work
+from server.services.views import ride_detail, ride_public
+
+PRIORITY_RANK = {"urgent": 0, "normal": 1}
+MAX_PAGE = 200
+
+
+@dataclass(frozen=True, slots=True)
+class RideFilter:
+    statuses: Sequence[RideStatus] = ()
+    priority: str | None = None
+    robot_id: str | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Created:
+    ride: RidePublic
+    replayed: bool
+
+
+def request_fingerprint(body: RideCreate) -> str:
+    canonical = json.dumps(body.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(canonical.encode()).hexdigest()
+
+
+def encode_cursor(ride_id: int) -> str:
+    return base64.urlsafe_b64encode(f"ride:{ride_id}".encode()).decode().rstrip("=")
+
+
+def decode_cursor(cursor: str) -> int:
+    try:
+        text = base64.urlsafe_b64decode(cursor + "=" * (-len(cursor) % 4)).decode()
+        kind, _, value = text.partition(":")
+        if kind != "ride":
+            raise ValueError(kind)
+        return int(value)
+    except (binascii.Error, UnicodeDecodeError, ValueError):
+        raise InvalidRequest("cursor", "not a cursor returned by this API") from None
+
+
+def parse_ride_id(text: str) -> int:
+    """Ride ids are opaque strings to clients; ours are decimal integers."""
+    if not text.isdecimal() or len(text) > 18:
+        raise NotFound("ride", text)
+    return int(text)
+
+
+class RideService:
+    def __init__(self, *, db: Database, bus: EventBus, floor: FloorPlan, fleet: Fleet) -> None:
+        self.db = db
+        self.bus = bus
+        self.floor = floor
+        self.fleet = fleet
+
+    def validate(self, body: RideCreate) -> float:
+        """Check stations, model and route; return the towing distance [m]."""
+        self.floor.station(body.pickup, field="pickup")
+        self.floor.station(body.destination, field="destination")
+        check_wheelchair_model(body.wheelchair_model)
+        return self.floor.route(body.pickup, body.destination, mode="towing").distance_m
+
+    async def create(
+        self, body: RideCreate, *, principal: Principal, idempotency_key: str | None
+    ) -> Created:
+        """Queue a ride. A retried request with the same key returns the first ride."""
+        towing_m = self.validate(body)
+        fingerprint = request_fingerprint(body)
+        if idempotency_key is not None:
+            earlier = await self._find_by_key(idempotency_key, fingerprint)
+            if earlier is not None:
+                return Created(earlier, replayed=True)
+        try:
+            async with unit_of_work(self.db, self.bus) as unit:
+                ride = self._insert(unit, body, principal, towing_m, idempotency_key, fingerprint)
+                await unit.session.flush()
+                record_transition(
+                    unit.session,
+                    entity="ride",
+                    entity_id=ride.id,
+                    from_status=None,
+                    to_status=RideStatus.QUEUED,
+                    actor=principal.actor,
+                    reason=f"{body.priority} ride requested",
+                )
+                unit.emit(
+                    "ride.updated", str(ride.id), lambda: ride_public(ride).model_dump(mode="json")
+                )
+        except IntegrityError:
+            # Two requests with one key raced (PostgreSQL): the loser returns the winner's ride.
+            if idempotency_key is None:
+                raise
+            earlier = await self._find_by_key(idempotency_key, fingerprint)
+            if earlier is None:
+                raise
+            return Created(earlier, replayed=True)
+        return Created(ride_public(ride), replayed=False)
+
+    def _insert(
+        self,
+        unit: Unit,
+        body: RideCreate,
+        principal: Principal,
+        towing_m: float,
+        key: str | None,
+        fingerprint: str,
+    ) -> Ride:
+        now = utcnow()
+        ride = Ride(
+            status=RideStatus.QUEUED.value,
+            priority=body.priority,
+            priority_rank=PRIORITY_RANK[body.priority],
+            pickup=body.pickup,
+            destination=body.destination,
+            wheelchair_model=body.wheelchair_model,
+            patient_ref=body.patient_ref,
+            towing_distance_m=towing_m,
+            idempotency_key=key,
+            request_hash=fingerprint,
+            created_by=principal.actor,
+            created_at=now,
+            updated_at=now,
+        )
+        unit.session.add(ride)
+        return ride
+
+    async def _find_by_key(self, key: str, fingerprint: str) -> RidePublic | None:
+        async with self.db.read() as session:
+            ride = await session.scalar(select(Ride).where(Ride.idempotency_key == key))
+        if ride is None:
+            return None
+        if ride.request_hash != fingerprint:
+            raise IdempotencyKeyReused(key, ride.id)
+        return ride_public(ride)
+
+    async def list(self, where: RideFilter, *, limit: int, cursor: str | None) -> RidePage:
+        """Newest first; ``next_cursor`` continues after the last item."""
+        query = select(Ride).order_by(Ride.id.desc()).limit(limit + 1)
+        if where.statuses:
+            query = query.where(Ride.status.in_([s.value for s in where.statuses]))
+        if where.priority is not None:
+            query = query.where(Ride.priority == where.priority)
+        if where.robot_id is not None:
+            query = query.where(Ride.robot_id == where.robot_id)
+        if cursor is not None:
+            query = query.where(Ride.id < decode_cursor(cursor))
+        async with self.db.read() as session:
+            rows = list((await session.scalars(query)).all())
+        more = len(rows) > limit
+        rows = rows[:limit]
+        return RidePage(
+            items=[ride_public(r) for r in rows],
+            next_cursor=encode_cursor(rows[-1].id) if more and rows else None,
+        )
+
+    async def read(self, ride_id: int) -> RideDetail | None:
+        async with self.db.read() as session:
+            ride = await session.get(Ride, ride_id)
+            if ride is None:
+                return None
+            return ride_detail(ride, await history(session, "ride", ride.id))
+
+    async def cancel(
+        self, ride_id: int, *, actor: str
+    ) -> tuple[RidePublic, str | None, str | None]:
+        """Cancel a ride not yet towing; returns it and the robot and order to stop."""
+        async with unit_of_work(self.db, self.bus) as unit:
+            ride = await self.lock_ride(unit, ride_id)
+            robot_id = ride.robot_id if RideStatus(ride.status).holds_robot else None
+            order_id = ride.order_id
+            move_ride(unit, ride, RideStatus.CANCELLED, actor=actor, reason="cancelled by staff")
+            if robot_id is not None:
+                robot = await unit.session.get(Robot, robot_id, with_for_update=unit.locks_rows)
+                if robot is not None and robot.ride_id == ride.id:
+                    detach_ride(
+                        unit, self.fleet, robot, actor=actor, reason=f"ride {ride.id} cancelled"
+                    )
+        return ride_public(ride), robot_id, order_id
+
+    async def lock_ride(self, unit: Unit, ride_id: int) -> Ride:
+        ride = await unit.session.get(Ride, ride_id, with_for_update=unit.locks_rows)
+        if ride is None:
+            raise NotFound("ride", ride_id)
+        return ride

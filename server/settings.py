@@ -1,0 +1,97 @@
+"""The dispatcher's configuration: one ``Settings`` object read from ``TOWFLEET_*``.
+
+Every field is an environment variable named ``TOWFLEET_<FIELD>`` (for example
+``TOWFLEET_DATABASE_URL``); ``towfleet serve`` flags override them. The table in
+docs/api.md lists them all. Secrets have no default value.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Literal
+
+from pydantic import Field, SecretStr, field_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_MAP = REPO_ROOT / "maps" / "demo_hospital.yaml"
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="TOWFLEET_", extra="ignore")
+
+    host: str = Field(default="127.0.0.1", description="address `towfleet serve` listens on")
+    port: int = Field(
+        default=8000, ge=1, le=65535, description="TCP port `towfleet serve` listens on"
+    )
+    database_url: str | None = Field(
+        default=None,
+        description="sqlite:///PATH or postgresql://USER@HOST:PORT/DB; "
+        "default: a SQLite file in the data folder",
+    )
+    database_schema: str | None = Field(
+        default=None, description="PostgreSQL schema for the tables (default: the search_path)"
+    )
+    data_dir: Path = Field(
+        default=Path("data"), description="folder of the default SQLite database"
+    )
+    map_path: Path = Field(default=DEFAULT_MAP, description="hospital map file (YAML or JSON)")
+    bootstrap_admin_token: SecretStr | None = Field(
+        default=None, description="an admin bearer token accepted at start (store it as a secret)"
+    )
+    cors_origins: Annotated[list[str], NoDecode] = Field(
+        default_factory=list,
+        description="comma-separated browser origins allowed by CORS; empty: CORS closed",
+    )
+    max_body_bytes: int = Field(
+        default=65_536, ge=1_024, description="largest accepted request body"
+    )
+    heartbeat_timeout_s: float = Field(
+        default=5.0, gt=0, description="an agent silent this long is offline and its ride stalled"
+    )
+    stall_requeue_s: float = Field(
+        default=120.0,
+        gt=0,
+        description="a ride stalled before pickup this long goes back to the queue",
+    )
+    battery_margin_soc: float = Field(
+        default=0.10, ge=0, le=1, description="state of charge kept in reserve beyond a ride's need"
+    )
+    charge_below_soc: float = Field(
+        default=0.25, ge=0, le=1, description="idle robots below this state of charge go to charge"
+    )
+    charge_until_soc: float = Field(
+        default=0.95,
+        ge=0,
+        le=1,
+        description="a charging robot is idle again from this state of charge",
+    )
+    transfer_cost_m: float = Field(
+        default=5.0, ge=0, description="route-planning cost of changing lanes, in metres"
+    )
+    standalone_speed_mps: float = Field(
+        default=0.6, gt=0, description="robot speed without a wheelchair, for ETAs"
+    )
+    towing_speed_mps: float = Field(default=0.5, gt=0, description="towing speed, for ETAs")
+    assignment_interval_s: float = Field(
+        default=1.0, gt=0, description="longest wait between two assignment passes"
+    )
+    log_level: Literal["critical", "error", "warning", "info", "debug"] = Field(
+        default="info", description="log level of the service"
+    )
+    access_log: bool = Field(
+        default=True, description="log one line per HTTP request (tokens redacted)"
+    )
+
+    @field_validator("cors_origins", mode="before")
+    @classmethod
+    def _split_origins(cls, value: object) -> object:
+        if isinstance(value, str):
+            return [part.strip() for part in value.split(",") if part.strip()]
+        return value
+
+    def resolved_database_url(self) -> str:
+        """The configured URL, or the default SQLite file under ``data_dir``."""
+        if self.database_url:
+            return self.database_url
+        return f"sqlite:///{(self.data_dir / 'towfleet.db').as_posix()}"
