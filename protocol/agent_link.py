@@ -454,7 +454,8 @@ def _describe(err: Any, msg_type: str) -> tuple[str, str]:
     value = err.get("input")
     if not isinstance(value, dict | list):
         shown = json.dumps(value, default=str)
-        reason += f" (got {shown[:60] + '...' if len(shown) > 60 else shown})"
+        if len(shown) <= 60:  # a long value (an image) would drown the reason
+            reason += f" (got {shown})"
     return where, reason
 
 

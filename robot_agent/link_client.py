@@ -130,6 +130,7 @@ class AgentLinkClient:
         self.settings = settings or LinkClientSettings()
         self.errors: deque[LinkError] = deque(maxlen=20)  # error frames, for diagnostics
         self.connections = 0  # successful links so far (1 + reconnects)
+        self.last_close: tuple[int, str] | None = None  # (code, reason) of the last close
         self._token = token
         self._handler = handler
         self._agent_version = agent_version
@@ -229,6 +230,7 @@ class AgentLinkClient:
                 return await self._session(ws)
         except ConnectionClosed as exc:
             code, reason = (exc.rcvd.code, exc.rcvd.reason) if exc.rcvd else (1006, "")
+            self.last_close = (code, reason)
             if code in FATAL_CLOSE_CODES:
                 raise LinkClosedError(code, reason) from None
             log.info("agent link closed (%d %s)", code, reason)
@@ -290,6 +292,7 @@ class AgentLinkClient:
                     "dispatcher silent for %.1f s; reconnecting", self.settings.silence_timeout_s
                 )
                 await ws.close(4408, "dispatcher silent")
+                self.last_close = (4408, "dispatcher silent")
                 return
             try:
                 message = parse_message(raw)
