@@ -29,6 +29,7 @@ LinkState = Literal["connecting", "live", "reconnecting"]
 
 MAX_FINISHED_RIDES = 100  # finished rides kept for the ride table, newest first
 CROSS_TRACK_WINDOW_S = 60.0  # [s] history shown in the cross-track plot
+TELEMETRY_FRESH_S = 2.0  # [s] while the agent streams, its pose beats the REST row's
 
 
 @dataclass(frozen=True, slots=True)
@@ -125,6 +126,7 @@ class FleetView:
     robots: dict[str, RobotInfo] = field(default_factory=dict)
     rides: dict[str, RideInfo] = field(default_factory=dict)
     telemetry: dict[str, Telemetry] = field(default_factory=dict)
+    telemetry_at_s: dict[str, float] = field(default_factory=dict)
     poses: dict[str, Pose2D] = field(default_factory=dict)
     trails: dict[str, Trail] = field(default_factory=dict)
     cross_track: dict[str, TimeSeries] = field(default_factory=dict)
@@ -218,10 +220,15 @@ class FleetView:
 
     # -- state updates -----------------------------------------------------------
     def _put_robot(self, robot: RobotInfo, *, now_s: float) -> None:
+        """Store a robot row. Its pose only moves the robot when no telemetry came in
+        the last ``TELEMETRY_FRESH_S``: a row can be older than the agent's stream."""
         self.robots[robot.id] = robot
+        fresh = now_s - self.telemetry_at_s.get(robot.id, -math.inf) < TELEMETRY_FRESH_S
+        if fresh:
+            return
         if robot.pose is not None:
             self._move(robot.id, robot.pose.pose(), now_s=now_s)
-        if robot.cross_track_m is not None and robot.id not in self.telemetry:
+        if robot.cross_track_m is not None:
             self._series(robot.id).add(now_s, robot.cross_track_m)
 
     def _put_ride(self, ride: RideInfo) -> bool:
@@ -233,6 +240,7 @@ class FleetView:
 
     def _put_telemetry(self, tel: Telemetry, *, now_s: float) -> None:
         self.telemetry[tel.robot_id] = tel
+        self.telemetry_at_s[tel.robot_id] = now_s
         if tel.pose is not None:
             self._move(tel.robot_id, tel.pose.pose(), now_s=now_s)
         if tel.cross_track_m is not None:
@@ -248,7 +256,8 @@ class FleetView:
         return self.cross_track.setdefault(robot_id, TimeSeries())
 
     def _forget_robot(self, robot_id: str) -> None:
-        for table in (self.robots, self.telemetry, self.poses, self.trails, self.cross_track):
+        tables = (self.robots, self.telemetry, self.telemetry_at_s, self.poses, self.trails)
+        for table in (*tables, self.cross_track):
             table.pop(robot_id, None)
 
     def _trim_finished(self) -> None:

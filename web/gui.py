@@ -22,7 +22,7 @@ from web.client import DispatcherError
 from web.fleet_view import FleetView
 from web.models import Priority, RideInfo, RideRequest, RobotAction
 from web.robot_panel import RobotPanel
-from web.tables import fleet_table_html, rides_table_html, short_id, summary_html
+from web.tables import BLOCK_STYLE, fleet_table_html, rides_table_html, short_id, summary_html
 
 TABLE_REFRESH_S = 0.5  # [s] tables and the detail panel refresh at 2 Hz
 NO_STATION = "(no stations in the map)"
@@ -116,7 +116,9 @@ class FleetGui:
 
     def _report(self, client: viser.ClientHandle | None, ok: bool, message: str) -> str:
         color: Literal["green", "red"] = "green" if ok else "red"
-        self.request_result.content = f"<span style='color:{color}'>{escape(message)}</span>"
+        self.request_result.content = (
+            f"<div style='{BLOCK_STYLE};color:{color}'>{escape(message)}</div>"
+        )
         if client is not None:
             title = "Ride requested" if ok else "Ride not requested"
             client.add_notification(title, message, color=color, auto_close_seconds=6)

@@ -28,7 +28,7 @@ AXLE_ALONG_Y: Quat = (math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0)
 
 WALL_HEIGHT_M = 1.2  # [m] walls are drawn waist-high so robots behind them stay visible
 WALL_RGB: RGB = (196, 199, 206)
-WHEEL_RGB: RGB = (40, 40, 40)
+WHEEL_RGB: RGB = (55, 55, 60)
 CHAIR_FRAME_RGB: RGB = (70, 80, 95)
 CHAIR_SEAT_RGB: RGB = (35, 95, 160)
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import base64
 import binascii
+import math
 from collections.abc import Callable
 from html import escape
 
@@ -20,8 +21,10 @@ from numpy.typing import NDArray
 from web.fleet_view import FleetView
 from web.models import RobotAction, Telemetry
 from web.status import css_rgb, robot_status_rgb
+from web.tables import BLOCK_STYLE
 
 NO_ROBOT = "(no robot)"
+KEY_STYLE = "color:#666;padding-right:8px"
 THUMB_SHAPE = (120, 160)  # (rows, cols) of the placeholder image
 ADMIN_ACTIONS: tuple[tuple[RobotAction, str, str], ...] = (
     ("pause", "Pause", "orange"),
@@ -61,32 +64,31 @@ def placeholder(text: str) -> NDArray[np.uint8]:
 
 
 def robot_summary_html(view: FleetView, robot_id: str) -> str:
+    """Name, status (and why), link, mode, battery, ride, pose and last contact."""
     robot = view.robots.get(robot_id)
     if robot is None:
         return "<i>no robot selected</i>"
     pose = view.poses.get(robot_id)
-    where = (
-        "unknown"
-        if pose is None
-        else f"({pose.x_m:.2f}, {pose.y_m:.2f}) m, {np.degrees(pose.yaw_rad):.0f}°"
-    )
-    seen = robot.last_seen_at.strftime("%H:%M:%S") if robot.last_seen_at else "never"
+    where = "unknown"
+    if pose is not None:
+        where = f"({pose.x_m:.2f}, {pose.y_m:.2f}) m, {math.degrees(pose.yaw_rad):.0f}°"
+    status_color = css_rgb(robot_status_rgb(robot.status))
+    status = f'<b style="color:{status_color}">{escape(robot.status)}</b>'
+    if robot.status_reason:
+        status += f" ({escape(robot.status_reason)})"
+    battery = "–" if robot.battery_soc is None else f"{100 * robot.battery_soc:.0f} %"
     rows = [
-        (
-            "Status",
-            f'<b style="color:{css_rgb(robot_status_rgb(robot.status))}">{escape(robot.status)}</b>',
-        ),
+        ("Status", status),
         ("Connected", "yes" if robot.connected else "no"),
         ("Mode", escape(robot.mode or "–")),
-        ("Battery", "–" if robot.battery_soc is None else f"{100 * robot.battery_soc:.0f} %"),
+        ("Battery", battery),
         ("Ride", escape(robot.ride_id or "–")),
         ("Pose", where),
-        ("Last seen", seen),
+        ("Last seen", robot.last_seen_at.strftime("%H:%M:%S") if robot.last_seen_at else "never"),
     ]
-    body = "".join(
-        f"<tr><td style='color:#666;padding-right:8px'>{k}</td><td>{v}</td></tr>" for k, v in rows
-    )
-    return f"<div style='font-size:12px'><b>{escape(robot.label)}</b> <span style='color:#888'>{escape(robot.id)}</span><table>{body}</table></div>"
+    body = "".join(f"<tr><td style='{KEY_STYLE}'>{k}</td><td>{v}</td></tr>" for k, v in rows)
+    title = f"<b>{escape(robot.label)}</b> <span style='color:#888'>{escape(robot.id)}</span>"
+    return f"<div style='{BLOCK_STYLE}'>{title}<table>{body}</table></div>"
 
 
 class RobotPanel:
@@ -144,7 +146,7 @@ class RobotPanel:
             message = "select a robot first" if robot_id is None else "needs an admin token"
         else:
             message = self.command(robot_id, action)
-        self.result.content = escape(message)
+        self.result.content = f"<div style='{BLOCK_STYLE}'>{escape(message)}</div>"
         if client is not None:
             client.add_notification(
                 f"{action} {robot_id or ''}".strip(), message, auto_close_seconds=5

@@ -17,6 +17,7 @@ from web.status import css_rgb, ride_status_rgb, robot_status_rgb
 TABLE_STYLE = "width:100%;border-collapse:collapse;font-size:12px;line-height:1.35"
 CELL_STYLE = "padding:2px 4px;border-bottom:1px solid #e3e3e3;text-align:left"
 HEAD_STYLE = CELL_STYLE + ";font-weight:600;color:#555"
+BLOCK_STYLE = "padding:0 0.75em;font-size:12px"  # viser's HTML blocks have no side margin
 LOW_BATTERY_SOC = 0.2  # below this the battery cell turns red
 
 
@@ -47,7 +48,8 @@ def _table(head: list[str], rows: list[str], empty: str) -> str:
         rows = [
             f'<tr><td colspan="{len(head)}" style="{CELL_STYLE};color:#888">{escape(empty)}</td></tr>'
         ]
-    return f'<table style="{TABLE_STYLE}"><thead><tr>{cells}</tr></thead><tbody>{"".join(rows)}</tbody></table>'
+    table = f'<table style="{TABLE_STYLE}"><thead><tr>{cells}</tr></thead><tbody>{"".join(rows)}</tbody></table>'
+    return f'<div style="{BLOCK_STYLE}">{table}</div>'
 
 
 def _td(content: str, *, title: str | None = None, extra: str = "") -> str:
@@ -129,7 +131,7 @@ def summary_html(view: FleetView) -> str:
         counts[robot.status] = counts.get(robot.status, 0) + 1
     fleet = ", ".join(f"{n} {escape(s)}" for s, n in sorted(counts.items())) or "no robots"
     return (
-        f'<div style="font-size:12px">{_link_badge(view.link)} '
+        f'<div style="{BLOCK_STYLE}">{_link_badge(view.link)} '
         f"{_count(len(view.robots), 'robot')} ({fleet}) · "
         f"{_count(len(view.active_rides()), 'active ride')}</div>"
     )

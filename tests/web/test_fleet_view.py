@@ -235,3 +235,21 @@ def test_active_rides_put_urgent_first_then_oldest() -> None:
     view.apply_event(event("ride.updated", None, ride("done", "completed")), now_s=0)
     assert [r.id for r in view.active_rides()] == ["urg", "old", "new"]
     assert [r.id for r in view.recent_finished_rides(5)] == ["done"]
+
+
+def test_a_snapshot_row_does_not_pull_a_streaming_robot_back() -> None:
+    from web.models import RobotInfo
+
+    view = FleetView()
+    view.apply_event(
+        event("robot.telemetry", 1, {"robot_id": "a", "pose": {"x": 5.0, "y": 2.0, "yaw_rad": 0}}),
+        now_s=10.0,
+    )
+    row = RobotInfo.model_validate(
+        robot("a", x=4.0, status="busy")
+    )  # written before that telemetry
+    view.load_robots([row], now_s=10.5)
+    assert view.robots["a"].status == "busy"
+    assert view.poses["a"].x_m == 5.0
+    view.load_robots([row], now_s=13.0)  # the agent went quiet: the row's pose is all we have
+    assert view.poses["a"].x_m == 4.0
