@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from protocol.geometry import project_onto_polyline
@@ -46,6 +46,15 @@ def test_check_mode_reports_a_stale_file(map_tools: Tools, tmp_path: Path) -> No
 def _lane(path: list[Any], mapgen: ModuleType, lane_id: str) -> Lane:
     raw = [mapgen._vertex(v) for v in path]
     return Lane.model_validate({"id": lane_id, "color": "red", "rgb": [200, 30, 40], "path": raw})
+
+
+def _self_clearance_m(line: np.ndarray) -> float:
+    """Closest approach of two parts of a polyline more than 2 m apart along it."""
+    pts = line[::10]
+    s = np.arange(len(pts)) * 0.1
+    far = np.abs(s[:, None] - s[None, :]) > 2.0
+    d = np.hypot(pts[:, None, 0] - pts[None, :, 0], pts[:, None, 1] - pts[None, :, 1])
+    return float(d[far].min()) if far.any() else np.inf
 
 
 turn_deg = st.one_of(st.floats(20.0, 100.0), st.floats(-100.0, -20.0))
@@ -92,6 +101,7 @@ def test_offset_of_a_rounded_lane_is_concentric(
     mapgen = map_tools("mapgen")
     ref_path = [mapgen.V(x, y, r) for x, y, r in points]
     ref = _lane(ref_path, mapgen, "ref")
+    assume(_self_clearance_m(ref.centreline) > 1.0)  # a curl-back would be nearer elsewhere
     off = _lane(mapgen.offset_path(ref_path, offset_m), mapgen, "off")
     signed = np.array([project_onto_polyline(ref.centreline, p)[0] for p in off.centreline[::7]])
     assert np.allclose(signed, offset_m, atol=2e-3)
