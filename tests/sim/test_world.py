@@ -123,3 +123,14 @@ def test_seat_motion_is_tracked_while_towing() -> None:
     assert math.hypot(motion.lateral_accel_mps2, motion.longitudinal_accel_mps2) == pytest.approx(
         0.25 * r, rel=0.03
     )
+
+
+def test_a_chair_can_leave_the_floor_but_not_from_a_robot_deck() -> None:
+    world, chair = docked_world()
+    with pytest.raises(WorldError, match=r"chair_id: wheelchair 'chair-1' is on a robot's deck"):
+        world.remove_wheelchair(chair)
+    parked = world.place_wheelchair("transport-compact", Pose2D(3.0, 3.0, 0.0))
+    world.remove_wheelchair(parked)
+    assert world.chair_ids == [chair]
+    with pytest.raises(WorldError, match=r"unknown wheelchair 'chair-2' \(known: chair-1\)"):
+        world.wheelchair(parked)
