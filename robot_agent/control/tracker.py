@@ -1,0 +1,278 @@
+"""One lane-tracking step for any controller: waypoints, speed, limits, allocation, wheels.
+
+The shared pipeline behind every ``Controller`` (paper Algorithm 1's inner loop):
+
+1. advance the waypoint index by the paper's rule (``progress``) and, for
+   steering, past waypoints closer than ``advance_lookahead_m`` (``target``);
+2. plan the speed: curvature and wheel-speed limits at the waypoints ahead, a
+   stop at the last waypoint (never drive past what the camera has seen) and at
+   an optional stop distance, S-curves within the jerk limit (speed_profile.py);
+3. let the controller steer at that speed;
+4. apply the same limits to every controller: |omega| <= omega_max,
+   |v_w omega_w| <= a_lat_max when towing, and the yaw-acceleration limit;
+5. allocate (towing: xdot_R = A c_w; standalone: the course and yaw rate),
+   convert to wheel speeds and saturate uniformly (mecanum.py).
+
+When every waypoint has been used (or the visual servo sees no lane) the robot
+stops and the status is ``lane_lost`` until new waypoints arrive.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from protocol.geometry import FloatArray
+from protocol.robot import MecanumSpec
+from robot_agent.control.allocation import towing_twist
+from robot_agent.control.blended_stanley import advance_index
+from robot_agent.control.interface import (
+    ChassisCommand,
+    Controller,
+    DriveMode,
+    LaneObservation,
+    TrackingState,
+    TrackingTarget,
+)
+from robot_agent.control.limits import limit_yaw_rate
+from robot_agent.control.mecanum import saturate_twist
+from robot_agent.control.speed_profile import (
+    SpeedConstraint,
+    SpeedPlanner,
+    SpeedStep,
+    curvature_speed_limit,
+    lane_curvature,
+    towing_wheel_speed_limit,
+)
+from robot_agent.settings import AgentSettings
+
+TrackerStatus = Literal["tracking", "stopping", "stopped", "lane_lost"]
+
+
+@dataclass(frozen=True, slots=True)
+class TrackerOutput:
+    """Everything one step decided, for the drive and for the logs."""
+
+    wheel_radps: FloatArray  # (4,) FL, FR, RL, RR
+    twist: FloatArray  # (3,) body twist in R after every limit
+    command: ChassisCommand  # after the shared limits (speed and yaw rate as driven)
+    status: TrackerStatus
+    target_index: int
+    progress_index: int
+    accel_mps2: float
+    lateral_accel_mps2: float  # v_w * omega_w of the seat (towing), 0 standalone
+    saturation_scale: float
+
+
+class LaneTracker:
+    """Holds the waypoints, the indices and the speed state between control steps."""
+
+    def __init__(
+        self,
+        controller: Controller,
+        settings: AgentSettings,
+        *,
+        mode: DriveMode,
+        drive: MecanumSpec,
+        l_v_m: float = 0.0,
+    ) -> None:
+        if mode == "towing" and l_v_m <= 0.0:
+            raise ValueError(f"towing needs the chair's l_v_m > 0, got {l_v_m}")
+        self.controller = controller
+        self.mode: DriveMode = mode
+        self._s = settings
+        self._drive = drive
+        self._l_v = l_v_m
+        self._planner = SpeedPlanner(
+            accel_max_mps2=settings.accel_long_max_mps2,
+            jerk_max_mps3=settings.jerk_max_mps3,
+            brake_plan_fraction=settings.brake_plan_fraction,
+            stop_tolerance_m=settings.stop_tolerance_m,
+        )
+        self._waypoints = np.zeros((0, 2))
+        self._yaws = np.zeros(0)
+        self._kappa = np.zeros(0)
+        self._progress = 0
+        self._target = 0
+        self._omega = 0.0
+        self._demand_cap_mps = math.inf
+
+    @property
+    def waypoints_g(self) -> FloatArray:
+        return self._waypoints
+
+    @property
+    def speed_mps(self) -> float:
+        return self._planner.speed_mps
+
+    def set_waypoints(self, waypoints_g: FloatArray, lane_yaw_rad: FloatArray) -> None:
+        """A new waypoint list (a fresh image): Algorithm 1 restarts at its first point."""
+        pts = np.asarray(waypoints_g, dtype=np.float64).reshape(-1, 2)
+        yaws = np.asarray(lane_yaw_rad, dtype=np.float64).reshape(-1)
+        if len(yaws) != len(pts):
+            raise ValueError(f"{len(pts)} waypoints but {len(yaws)} lane directions")
+        self._waypoints, self._yaws = pts, yaws
+        self._kappa = lane_curvature(pts, yaws)
+        self._progress = self._target = 0
+
+    def step(
+        self,
+        state: TrackingState,
+        dt_s: float,
+        *,
+        lane: LaneObservation | None = None,
+        stop_distance_m: float | None = None,
+    ) -> TrackerOutput:
+        """One control step from the estimated state; ``stop_distance_m`` along the path."""
+        if state.mode != self.mode:
+            raise ValueError(f"tracker is in {self.mode} mode but the state is {state.mode}")
+        lost = self._update_indices(state) if self.controller.uses_waypoints else lane is None
+        constraints = [] if lost else self._constraints(state)
+        if stop_distance_m is not None:
+            constraints.append(SpeedConstraint(stop_distance_m, 0.0))
+        cruise = 0.0 if lost else min(self._cruise_speed(), self._demand_cap_mps)
+        plan = self._planner.step(constraints, cruise, dt_s)
+        if lost or (plan.speed_mps == 0.0 and self._stop_reached(stop_distance_m)):
+            raw = ChassisCommand(plan.speed_mps, 0.0)
+        else:
+            target = TrackingTarget(
+                self._waypoints,
+                self._yaws,
+                min(self._target, len(self._waypoints) - 1),
+                plan.speed_mps,
+                lane,
+            )
+            raw = self.controller.compute(state, target, dt_s)
+        return self._drive_command(
+            raw, plan.accel_mps2, dt_s, self._status(lost, plan, stop_distance_m)
+        )
+
+    def _update_indices(self, state: TrackingState) -> bool:
+        """Advance both indices; True when every waypoint has been used (lane lost)."""
+        if len(self._waypoints) == 0:
+            return True
+        ref = state.reference_pose
+        xy = np.array([ref.x_m, ref.y_m])
+        self._progress = advance_index(
+            xy, self._waypoints, self._yaws, self._progress, lookahead_m=0.0
+        )
+        self._target = advance_index(
+            xy,
+            self._waypoints,
+            self._yaws,
+            max(self._target, self._progress),
+            lookahead_m=self._lookahead_m(),
+        )
+        return self._progress >= len(self._waypoints)
+
+    def _constraints(self, state: TrackingState) -> list[SpeedConstraint]:
+        """Curvature limits at the waypoints ahead and a stop at the last one."""
+        if not self.controller.uses_waypoints:
+            return []
+        ref = state.reference_pose
+        i = self._progress
+        pts, yaws = self._waypoints, self._yaws
+        rel = pts[i] - np.array([ref.x_m, ref.y_m])
+        first = max(float(rel @ np.array([math.cos(yaws[i]), math.sin(yaws[i])])), 0.0)
+        seg = np.linalg.norm(np.diff(pts[i:], axis=0), axis=1)
+        dist = first + np.concatenate([[0.0], np.cumsum(seg)])
+        limits = self._curvature_limits(self._kappa[max(i - 1, 0) :])
+        out = [SpeedConstraint(0.0, float(limits[0]))]  # the segment being driven now
+        offset = 1 if i > 0 else 0
+        for k, d in enumerate(dist):
+            half_segment = 0.5 * float(seg[k - 1]) if k > 0 else 0.0
+            out.append(
+                SpeedConstraint(max(float(d) - half_segment, 0.0), float(limits[k + offset]))
+            )
+        out.append(SpeedConstraint(float(dist[-1]), 0.0))
+        return out
+
+    def _curvature_limits(self, kappa: FloatArray) -> FloatArray:
+        s = self._s
+        limit = curvature_speed_limit(
+            kappa, accel_lat_max_mps2=s.accel_lat_max_mps2, speed_max_mps=self._cruise_speed()
+        )
+        if self.mode == "towing":
+            d = self._drive
+            wheel = towing_wheel_speed_limit(
+                kappa,
+                l_v_m=self._l_v,
+                lever_m=d.half_wheelbase_m + d.half_track_m,
+                wheel_radius_m=d.wheel_radius_m,
+                wheel_max_radps=d.max_wheel_speed_radps * s.wheel_speed_margin,
+            )
+            limit = np.minimum(limit, wheel)
+        return limit
+
+    def _lookahead_m(self) -> float:
+        s = self._s
+        if self.mode == "towing":
+            return s.towing_advance_lookahead_m
+        return s.standalone_advance_lookahead_m
+
+    def _cruise_speed(self) -> float:
+        s = self._s
+        return s.towing_speed_max_mps if self.mode == "towing" else s.standalone_speed_max_mps
+
+    def _stop_reached(self, stop_distance_m: float | None) -> bool:
+        return stop_distance_m is not None and stop_distance_m <= self._s.stop_tolerance_m
+
+    def _status(self, lost: bool, plan: SpeedStep, stop_distance_m: float | None) -> TrackerStatus:
+        if lost:
+            return "lane_lost"
+        if self._stop_reached(stop_distance_m) and self._planner.speed_mps == 0.0:
+            return "stopped"
+        braking = plan.braking_for
+        if stop_distance_m is not None and braking is not None and braking.speed_mps == 0.0:
+            return "stopping"
+        return "tracking"
+
+    def _drive_command(
+        self, raw: ChassisCommand, accel_mps2: float, dt_s: float, status: TrackerStatus
+    ) -> TrackerOutput:
+        """Shared limits, allocation and wheel saturation (steps 4-5 of the module doc)."""
+        s = self._s
+        towing = self.mode == "towing"
+        omega = limit_yaw_rate(
+            raw.yaw_rate_radps,
+            raw.speed_mps,
+            previous_radps=self._omega,
+            dt_s=dt_s,
+            yaw_rate_max_radps=s.yaw_rate_max_radps,
+            yaw_accel_max_radps2=s.yaw_accel_max_radps2,
+            accel_lat_max_mps2=s.accel_lat_max_mps2 if towing else math.inf,
+        )
+        # A demand above the lateral limit slows the next steps (smoothly, by the planner).
+        kappa_demand = abs(raw.yaw_rate_radps) / max(raw.speed_mps, 1e-3)
+        self._demand_cap_mps = (
+            math.sqrt(s.accel_lat_max_mps2 / kappa_demand)
+            if towing and kappa_demand > 0
+            else math.inf
+        )
+        v = raw.speed_mps
+        if towing:
+            twist = towing_twist(v, omega, self._l_v)
+        else:
+            twist = np.array([v * math.cos(raw.course_rad), v * math.sin(raw.course_rad), omega])
+        wheels = saturate_twist(twist, self._drive)
+        if wheels.scale < 1.0:
+            self._planner.cap(v * wheels.scale)
+        self._omega = omega * wheels.scale
+        v_out = v * wheels.scale
+        command = ChassisCommand(
+            v_out, self._omega, raw.course_rad, raw.heading_error_rad, raw.cross_track_m
+        )
+        return TrackerOutput(
+            wheel_radps=wheels.wheel_radps,
+            twist=wheels.twist,
+            command=command,
+            status=status,
+            target_index=self._target,
+            progress_index=self._progress,
+            accel_mps2=accel_mps2,
+            lateral_accel_mps2=v_out * self._omega if towing else 0.0,
+            saturation_scale=wheels.scale,
+        )
