@@ -13,9 +13,10 @@ precomputed maps because the maps would change with every pose: recomputing
 them costs more than warpPerspective's own vectorised per-row projection, and
 the homography is exact (no map quantisation beyond OpenCV's 1/32 px).
 
-After the warp, in order: specular glare (added light), motion blur (the
-exposure integrates the glare too), exposure and white balance gains, sensor
-noise. World-fixed lighting (light pools, wall occlusion, shadows) is already
+After the warp, in order: exposure and white-balance gains (one
+``cv2.transform``), specular glare (added light, scaled by the exposure gain
+and saturating, as a reflection that floods the sensor does), motion blur
+(the exposure integrates the glare too), sensor noise. World-fixed lighting (light pools, wall occlusion, shadows) is already
 baked into the floor variant the warp reads.
 """
 
@@ -38,6 +39,7 @@ from sim.lighting import (
 from sim.render.arrays import u8
 from sim.render.effects import (
     ColourDrift,
+    GlareSpot,
     NoiseBank,
     SpecularGlare,
     blur_vectors,
@@ -107,11 +109,17 @@ class CameraRenderer:
                 borderValue=OUTSIDE_FLOOR_BGR,
             )
         )
-        self._glare.apply(frame, robot_pose)
+        gains = self._drift.gains_bgr(t_s)
+        cv2.transform(frame, np.diag(gains).astype(np.float32), dst=frame)
+        # glare after the gains, so a reflection that floods the sensor stays 255
+        self._glare.apply(frame, robot_pose, gain=float(gains.mean()))
         frame = motion_blur(frame, blur_vectors(self.geometry, twist_r, self.params.exposure_s))
-        cv2.transform(frame, self._drift.matrix(t_s), dst=frame)
         self._noise.apply(frame, frame_key(self.seed, t_s, robot_pose, twist_r))
         return frame
+
+    def glare_spots(self, robot_pose: Pose2D) -> list[GlareSpot]:
+        """The ceiling-light reflections in the frame at ``robot_pose`` (ground truth)."""
+        return self._glare.spots(robot_pose)
 
     def project_ground_point(self, robot_pose: Pose2D, xy_m: NDArray) -> NDArray[np.float64]:
         """(N, 2) floor points in G -> (N, 2) pixels (u, v); NaN if not in the frame."""

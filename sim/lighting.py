@@ -68,7 +68,7 @@ PRESET_PARAMS: dict[str, LightingParams] = {
     "nominal": LightingParams(
         exposure_gain=1.0, exposure_drift=0.02, wb_bgr=(1.0, 1.0, 1.0), wb_drift=0.01,
         noise_sigma=2.0, exposure_s=0.010, pool_gain=0.10, wall_occlusion=0.10,
-        specular_peak=30.0, shadow_density_per_m2=0.0, shadow_depth=0.0,
+        specular_peak=20.0, shadow_density_per_m2=0.0, shadow_depth=0.0,
     ),
     # a dim ward at night: half the gain, longer shutter, warm (tungsten) cast
     "dim": LightingParams(

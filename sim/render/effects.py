@@ -41,6 +41,16 @@ def frame_key(seed: int, t_s: float, pose: Pose2D, twist: tuple[float, float, fl
     return int.from_bytes(hashlib.blake2b(packed, digest_size=8).digest(), "little")
 
 
+@dataclass(frozen=True)
+class GlareSpot:
+    """One reflection of a ceiling light in the frame (centre may be just outside)."""
+
+    u_px: float
+    v_px: float
+    sigma_px: float  # horizontal spread; the spot is GLARE_ELONGATION times taller
+    peak: float  # [8-bit levels] added at the centre, before the exposure gain
+
+
 class SpecularGlare:
     """Reflections of the ceiling lights in the glossy floor.
 
@@ -60,8 +70,8 @@ class SpecularGlare:
         self._focal_px = float(geometry.k[0, 0])
         self._lobe_ref = _lobe_share(CEILING_HEIGHT_M + float(geometry.t_r[2]))
 
-    def spots(self, robot_pose: Pose2D) -> list[tuple[float, float, float, float]]:
-        """(u, v, sigma_px, peak) of every glare spot that reaches the image."""
+    def spots(self, robot_pose: Pose2D) -> list[GlareSpot]:
+        """Every glare spot that reaches the image, before the exposure gain."""
         if self._peak <= 0 or len(self._lights) == 0:
             return []
         g = self._geometry
@@ -86,14 +96,15 @@ class SpecularGlare:
         peak = self._peak * np.minimum(fresnel / FRESNEL_F0, FRESNEL_RATIO_MAX)
         peak *= _lobe_share(path_m) / self._lobe_ref
         return [
-            (float(uv[i, 0]), float(uv[i, 1]), float(sigma[i]), float(peak[i]))
+            GlareSpot(float(uv[i, 0]), float(uv[i, 1]), float(sigma[i]), float(peak[i]))
             for i in np.nonzero(ok)[0]
         ]
 
-    def apply(self, image: NDArray[np.uint8], robot_pose: Pose2D) -> None:
-        """Add the glare spots to ``image`` in place (saturating at 255)."""
-        for u, v, sigma, peak in self.spots(robot_pose):
-            _add_sprite(image, self._sprites[_nearest_sigma(sigma)], u, v, peak)
+    def apply(self, image: NDArray[np.uint8], robot_pose: Pose2D, *, gain: float = 1.0) -> None:
+        """Add the glare spots, times the exposure ``gain``, in place (saturating at 255)."""
+        for spot in self.spots(robot_pose):
+            sprite = self._sprites[_nearest_sigma(spot.sigma_px)]
+            _add_sprite(image, sprite, spot.u_px, spot.v_px, spot.peak * gain)
 
 
 def _nearest_sigma(sigma_px: float) -> float:
@@ -275,7 +286,3 @@ class ColourDrift:
         p = self.params
         log_gain = p.exposure_drift * s[0] + p.wb_drift * s[1:]
         return p.exposure_gain * np.array(p.wb_bgr) * np.exp(log_gain)
-
-    def matrix(self, t_s: float) -> NDArray[np.float32]:
-        """The 3x3 ``cv2.transform`` matrix (diagonal: no channel crosstalk)."""
-        return np.diag(self.gains_bgr(t_s)).astype(np.float32)
