@@ -85,3 +85,11 @@ def test_fast_path_matches_numpy_and_round_trips(vx: float, vy: float, wz: float
     np.testing.assert_allclose(wheels, k.m @ [vx, vy, wz], atol=1e-12)
     np.testing.assert_allclose(k.twist(wheels), [vx, vy, wz], atol=1e-9)
     assert k.slip_mps(wheels, k.twist(wheels)) < 1e-9
+
+
+@pytest.mark.parametrize("spec", SPECS)
+def test_the_agents_hand_written_m_matches_the_geometry(spec: MecanumSpec) -> None:
+    """The agent types M from DESIGN.md; the simulator derives it: they must agree."""
+    from robot_agent.control.mecanum import inverse_matrix
+
+    np.testing.assert_allclose(inverse_matrix(spec), wheel_jacobian(spec), atol=1e-12)

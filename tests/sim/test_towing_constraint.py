@@ -121,3 +121,13 @@ def test_towing_a_braked_chair_skids_and_tears_loose() -> None:
     drive(world, "r1", (twist[0], twist[1], twist[2]), 3.0)
     faults = [e for e in world.events if isinstance(e, CouplingFault)]
     assert len(faults) == 1 and "braked main wheels" in faults[0].reason
+
+
+@pytest.mark.parametrize("l_v", [0.58, 0.71])
+def test_the_agents_towing_allocation_is_admissible_in_the_simulator(l_v: float) -> None:
+    """The agent's A must give zero slip under the simulator's constraint (Eq. 1)."""
+    from robot_agent.control.allocation import allocation_matrix, towing_twist
+
+    np.testing.assert_allclose(allocation_matrix(l_v), towing_allocation(l_v))
+    twist = towing_twist(0.6, -0.45, l_v)
+    assert abs(np.dot(constraint_row((-l_v, 0.0, 0.0)), twist)) < 1e-12
