@@ -336,10 +336,13 @@ def _check_fiducials(m: HospitalMap) -> list[str]:
         for lane in m.lanes:
             gap = tape_clearance_m(lane, f)
             if gap < FIDUCIAL_TAPE_CLEARANCE_M:
-                how = f"overlaps by {-gap:.3f} m" if gap < 0 else f"is only {gap:.3f} m from"
+                tape = f"the tape of lane {lane.id!r}"
+                how = (
+                    f"overlaps {tape} by {-gap:.3f} m" if gap < 0 else f"is {gap:.3f} m from {tape}"
+                )
                 out.append(
-                    f"fiducials[{i}]: tag {f.id} at ({f.x}, {f.y}) {how} the tape of lane "
-                    f"{lane.id!r}; keep at least {FIDUCIAL_TAPE_CLEARANCE_M} m clear"
+                    f"fiducials[{i}]: tag {f.id} at ({f.x}, {f.y}) {how}; "
+                    f"keep at least {FIDUCIAL_TAPE_CLEARANCE_M} m clear"
                 )
     return out
 
@@ -401,20 +404,27 @@ _MAX_PROBLEM_LINES = 12
 
 def _describe(err: ErrorDetails) -> list[str]:
     """One line per problem: ``field.path: reason (got value)``."""
-    where = _format_location(tuple(err["loc"]))
+    loc = tuple(err["loc"])
+    where = _format_location(loc)
     msg = str(err["msg"]).removeprefix("Value error, ")
+    if err["type"] == "missing" and loc and isinstance(loc[-1], int):
+        return [f"{_format_location(loc[:-1])}: too few items (got {_shown(err['input'])})"]
     if err["type"] == "missing":
         return [f"{where}: required field is missing"]
+    if err["type"] == "model_type" and err.get("ctx", {}).get("class_name") == "Vertex":
+        msg = "a vertex is [x, y] or {x: .., y: .., arc_radius_m: ..}"
     if err["type"] == "extra_forbidden":
         allowed = _allowed_fields(tuple(err["loc"]))
         return [f"{where}: unknown field" + (f" (allowed: {allowed})" if allowed else "")]
     value = err.get("input")
     if isinstance(value, dict):  # a model-level rule: its message names the fields itself
         return [_join(where, line) for line in msg.splitlines()]
+    return [f"{where}: {msg} (got {_shown(value)})"]
+
+
+def _shown(value: Any) -> str:
     shown = json.dumps(value, default=str)
-    if len(shown) > 80:
-        shown = shown[:77] + "..."
-    return [f"{where}: {msg} (got {shown})"]
+    return shown if len(shown) <= 80 else shown[:77] + "..."
 
 
 def _join(where: str, line: str) -> str:
