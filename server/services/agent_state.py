@@ -180,7 +180,9 @@ class StateReconciler:
             return
         phase = ride_phase(marks_of(ride), state.last_node_index, mode=state.mode)
         where = f"node {state.last_node_id}" if state.last_node_id else "the start"
-        advance(unit, ride, phase or RideStatus.TO_PICKUP, actor=actor, reason=f"agent at {where}")
+        await advance(
+            unit, ride, phase or RideStatus.TO_PICKUP, actor=actor, reason=f"agent at {where}"
+        )
 
     async def _resume_towing(self, unit: Unit, robot: Robot, ride: Ride, state: State) -> None:
         """The agent lost a towing order (it restarted): re-plan from its pose to the end."""

@@ -103,7 +103,7 @@ class AgentListenerService:
                 )
             else:
                 phase = ride_phase(marks_of(ride), progress.last_node_index, mode=None)
-                advance(
+                await advance(
                     unit,
                     ride,
                     phase or RideStatus.TO_PICKUP,
@@ -188,9 +188,11 @@ class AgentListenerService:
             phase = arrival_phase(marks_of(ride), event.node_id)
             if phase is not None:
                 where = event.station or event.node_id
-                advance(unit, ride, phase, actor=actor, reason=f"arrived at {where}")
+                await advance(unit, ride, phase, actor=actor, reason=f"arrived at {where}")
         elif event.kind == "docked":
-            advance(unit, ride, RideStatus.TOWING, actor=actor, reason=f"docked at {ride.pickup}")
+            await advance(
+                unit, ride, RideStatus.TOWING, actor=actor, reason=f"docked at {ride.pickup}"
+            )
         elif event.kind == "dock_failed":
             fail_ride(
                 unit,

@@ -51,12 +51,19 @@ async def effective_phase(unit: Unit, ride: Ride) -> RideStatus:
     return await status_before_stall(unit, ride) if status is R.STALLED else status
 
 
-def advance(unit: Unit, ride: Ride, target: RideStatus, *, actor: str, reason: str) -> bool:
-    """Move ``ride`` forward to ``target`` through every phase between; False if stale."""
+async def advance(unit: Unit, ride: Ride, target: RideStatus, *, actor: str, reason: str) -> bool:
+    """Move ``ride`` forward to ``target`` through every phase between; False if stale.
+
+    A stalled ride resumes at ``target`` but never before the phase it stalled in: a
+    hello's progress cannot tell docking from towing at the pickup node, the audit can.
+    """
     current = RideStatus(ride.status)
     if target not in _RANK or current.is_terminal:
         return False
     if current is R.STALLED:
+        before = await status_before_stall(unit, ride)
+        if before in _RANK and _RANK[before] > _RANK[target]:
+            target = before
         move_ride(unit, ride, target, actor=actor, reason=f"resumed: {reason}")
         return True
     if current not in _RANK or _RANK[target] <= _RANK[current]:
@@ -70,7 +77,7 @@ async def finish_ride(
     unit: Unit, fleet: Fleet, ride: Ride, robot: Robot | None, *, actor: str
 ) -> None:
     """The agent completed the ride's order: completed, robot free again."""
-    done = advance(unit, ride, R.COMPLETED, actor=actor, reason="order completed")
+    done = await advance(unit, ride, R.COMPLETED, actor=actor, reason="order completed")
     if done and robot is not None and robot.ride_id == ride.id:
         detach_ride(unit, fleet, robot, actor=actor, reason=f"ride {ride.id} completed")
 

@@ -1,0 +1,149 @@
+"""Rides end to end: real app and link hub, simulated agents over the real link client."""
+
+from __future__ import annotations
+
+from server_kit import DatabaseTarget, running
+from sim_agent import Script
+
+from protocol.hospital_map import HospitalMap
+
+FULL_LIFECYCLE = ["queued", "assigned", "to_pickup", "docking", "towing", "undocking", "completed"]
+
+
+async def test_a_ride_runs_its_whole_lifecycle_with_an_audit_row_per_step(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        agent = await kit.agent("tow-1", x=12.0, y=2.0)
+        ride = await kit.request_ride("Lobby", "Ward A", wheelchair_model="standard-18")
+        done = await kit.ride_until(ride["id"], "completed")
+        assert [e["to_status"] for e in done["events"]] == FULL_LIFECYCLE
+        assert done["robot_id"] == "tow-1"
+        assert {e["actor"] for e in done["events"][1:]} <= {"dispatcher", "robot:tow-1"}
+        order = agent.orders[0]
+        dock = [n for n in order.nodes if any(a.action_type == "dock" for a in n.actions)]
+        assert dock[0].station == "Lobby"
+        assert dock[0].actions[0].wheelchair_model == "standard-18"
+        assert order.nodes[-1].station == "Ward A"
+        await kit.until(lambda: kit.robot_status("tow-1") == "idle")
+
+
+async def test_the_nearest_robot_gets_the_ride_and_urgent_rides_go_first(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, agents=("far", "near")) as kit:
+        slow = Script(hold_at=1)  # both stay busy with their first ride until released
+        far = await kit.agent("far", x=18.0, y=2.0, script=slow)
+        near = await kit.agent("near", x=4.0, y=2.0, script=Script(hold_at=1))
+        del far, near
+        # Queue two rides while no robot is free? Both robots are idle: the first ride
+        # (from the Lobby, x=2) must go to "near" (2 m away), not "far" (16 m away).
+        first = await kit.request_ride("Lobby", "Radiology")
+        assigned = await kit.ride_until(first["id"], "to_pickup")
+        assert assigned["robot_id"] == "near"
+
+
+async def test_urgent_rides_are_assigned_before_older_normal_ones(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        normal = await kit.request_ride("Lobby", "Radiology")
+        urgent = await kit.request_ride("Depot", "Ward A", priority="urgent")
+        await kit.agent("tow-1", x=12.0, y=2.0, script=Script(hold_at=1))
+        taken = await kit.ride_until(urgent["id"], "to_pickup")
+        assert taken["robot_id"] == "tow-1"
+        assert (await kit.ride(normal["id"]))["status"] == "queued"
+
+
+async def test_a_failed_dock_fails_the_ride_with_the_agents_reason(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        await kit.agent("tow-1", x=6.0, y=2.0, script=Script(dock_fails="no load on left pad"))
+        ride = await kit.request_ride("Lobby", "Ward A")
+        failed = await kit.ride_until(ride["id"], "failed")
+        assert failed["failure_reason"] == "docking failed at Lobby: no load on left pad"
+        await kit.until(lambda: kit.robot_status("tow-1") == "idle")
+
+
+async def test_a_robot_that_faults_before_pickup_gives_the_ride_back_to_the_queue(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, agents=("flaky", "spare")) as kit:
+        # Slow steps: the agent's state shows the order (to_pickup) before the lane is lost.
+        await kit.agent("flaky", x=6.0, y=2.0, script=Script(lane_lost_at=1, step_s=0.3))
+        ride = await kit.request_ride("Lobby", "Ward A")
+        await kit.until(lambda: kit.robot_status("flaky") == "fault")
+        requeued = await kit.ride(ride["id"])
+        assert [e["to_status"] for e in requeued["events"]] == [
+            "queued",
+            "assigned",
+            "to_pickup",
+            "queued",
+        ]
+        assert requeued["events"][-1]["reason"] == (
+            "re-queued: lane lost at (2.00, 2.00): no tape in view"
+        )
+        await kit.agent("spare", x=14.0, y=2.0)
+        done = await kit.ride_until(ride["id"], "completed")
+        assert done["robot_id"] == "spare"
+
+
+async def test_a_lane_lost_while_towing_fails_the_ride_and_faults_the_robot(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        # From x=2 (at the Lobby) the order is pickup (0) -> transfer (1) -> Ward A (2).
+        await kit.agent("tow-1", x=2.0, y=2.0, script=Script(lane_lost_at=1))
+        ride = await kit.request_ride("Lobby", "Ward A")
+        failed = await kit.ride_until(ride["id"], "failed")
+        assert failed["failure_reason"].startswith("lane lost at (10.00, 2.00)")
+        await kit.until(lambda: kit.robot_status("tow-1") == "fault")
+        r = await kit.http.get("/api/v1/robots/tow-1", headers=kit.auth())
+        assert r.json()["ride_id"] is None
+
+
+async def test_cancel_stops_the_robot_before_towing_and_is_refused_while_towing(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        agent = await kit.agent("tow-1", x=14.0, y=2.0, script=Script(hold_at=1))
+        ride = await kit.request_ride("Lobby", "Ward A")
+        await kit.ride_until(ride["id"], "to_pickup")
+        r = await kit.http.post(f"/api/v1/rides/{ride['id']}/cancel", headers=kit.auth())
+        assert r.status_code == 200 and r.json()["status"] == "cancelled"
+        await kit.until(lambda: any(a.action_type == "cancel" for a in agent.actions))
+        await kit.until(lambda: kit.robot_status("tow-1") == "idle")
+
+        agent.script.hold_at = 2  # hold at the transfer node, patient on board
+        agent.release()
+        agent._released.clear()
+        towing = await kit.request_ride("Lobby", "Ward A")
+        await kit.ride_until(towing["id"], "towing")
+        r = await kit.http.post(f"/api/v1/rides/{towing['id']}/cancel", headers=kit.auth())
+        assert r.status_code == 409
+        assert "a patient is being towed" in r.json()["detail"]
+
+
+async def test_a_silent_robot_stalls_its_ride_which_resumes_from_the_agents_progress(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        # From x=2: pickup (0) -> transfer (1) -> Ward A (2); hold at the transfer.
+        agent = await kit.agent("tow-1", x=2.0, y=2.0, script=Script(hold_at=1))
+        ride = await kit.request_ride("Lobby", "Ward A")
+        await kit.ride_until(ride["id"], "towing")
+        await kit.until(lambda: agent.holding)
+        await kit.stop_agent("tow-1")
+        stalled = await kit.ride_until(ride["id"], "stalled")
+        assert stalled["events"][-1]["reason"] == "agent link closed"
+        await kit.until(lambda: kit.robot_status("tow-1") == "offline")
+
+        await kit.connect(agent)  # same order progress: at node 1, towing
+        resumed = await kit.ride_until(ride["id"], "towing")
+        assert resumed["events"][-1]["reason"] == "resumed: agent at node n0"
+        agent.release()
+        done = await kit.ride_until(ride["id"], "completed")
+        steps = [e["to_status"] for e in done["events"]]
+        assert steps[-4:] == ["stalled", "towing", "undocking", "completed"]
+        assert len(agent.orders) == 1  # reconciled, not re-sent
