@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Callable, Sequence
 
@@ -23,6 +24,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "serve": ("server.commands.serve", "run the dispatcher: REST API, event stream, agent link"),
     "tokens": ("server.commands.tokens", "create, list or revoke API bearer tokens"),
     "dashboard": ("web.commands.dashboard", "serve the 3D fleet dashboard of a dispatcher"),
+    "agent-link-client": (
+        "robot_agent.commands.link_test_client",
+        "a scripted fake robot on the agent link (test the dispatcher without an agent)",
+    ),
 }
 
 
@@ -59,6 +64,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:
+        # the reader went away (``towfleet stations | head``): exit quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":
