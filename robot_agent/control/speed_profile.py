@@ -117,6 +117,31 @@ def braking_speed_limit(constraints: list[SpeedConstraint], accel_mps2: float) -
     return limit
 
 
+def waypoint_constraints(
+    distances_m: FloatArray,
+    limits_mps: FloatArray,
+    *,
+    current_limit_mps: float = math.inf,
+    stop_at_end: bool = True,
+) -> list[SpeedConstraint]:
+    """Constraints for the waypoints ahead: the k-th limit holds from waypoint k-1 on.
+
+    ``distances_m[k]`` is the along-path distance to the k-th waypoint ahead and
+    ``limits_mps[k]`` its speed limit. A waypoint's curvature describes the segments
+    on both sides of it, so its limit starts one waypoint early (for the first one:
+    now, together with ``current_limit_mps``, the limit of the waypoint just passed).
+    With ``stop_at_end`` the robot stops at the last waypoint: it never drives past
+    what it has seen (paper Algorithm 1: v_w = 0 once every waypoint is used).
+    """
+    dist = np.asarray(distances_m, dtype=np.float64)
+    lim = np.asarray(limits_mps, dtype=np.float64)
+    out = [SpeedConstraint(0.0, float(min(current_limit_mps, lim[0])))]
+    out.extend(SpeedConstraint(float(d), float(v)) for d, v in zip(dist[:-1], lim[1:], strict=True))
+    if stop_at_end:
+        out.append(SpeedConstraint(float(dist[-1]), 0.0))
+    return out
+
+
 def s_curve(
     speed_mps: float, accel_mps2: float, end_speed_mps: float, decel_mps2: float, jerk_mps3: float
 ) -> JerkProfile | None:

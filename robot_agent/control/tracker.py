@@ -28,7 +28,7 @@ import numpy as np
 from protocol.geometry import FloatArray
 from protocol.robot import MecanumSpec
 from robot_agent.control.allocation import towing_twist
-from robot_agent.control.blended_stanley import advance_index
+from robot_agent.control.blended_stanley import advance_index, waypoint_passed
 from robot_agent.control.interface import (
     ChassisCommand,
     Controller,
@@ -46,6 +46,7 @@ from robot_agent.control.speed_profile import (
     curvature_speed_limit,
     lane_curvature,
     towing_wheel_speed_limit,
+    waypoint_constraints,
 )
 from robot_agent.settings import AgentSettings
 
@@ -159,6 +160,16 @@ class LaneTracker:
         self._progress = advance_index(
             xy, self._waypoints, self._yaws, self._progress, lookahead_m=0.0
         )
+        last = len(self._waypoints) - 1
+        stopped_on_last = (
+            self._progress == last
+            and self._planner.speed_mps == 0.0
+            and waypoint_passed(
+                xy, self._waypoints[last], float(self._yaws[last]), self._s.stop_tolerance_m
+            )
+        )
+        if stopped_on_last:
+            self._progress = last + 1  # halted on the last line: every waypoint is used
         self._target = advance_index(
             xy,
             self._waypoints,
@@ -178,17 +189,10 @@ class LaneTracker:
         rel = pts[i] - np.array([ref.x_m, ref.y_m])
         first = max(float(rel @ np.array([math.cos(yaws[i]), math.sin(yaws[i])])), 0.0)
         seg = np.linalg.norm(np.diff(pts[i:], axis=0), axis=1)
-        dist = first + np.concatenate([[0.0], np.cumsum(seg)])
-        limits = self._curvature_limits(self._kappa[max(i - 1, 0) :])
-        out = [SpeedConstraint(0.0, float(limits[0]))]  # the segment being driven now
-        offset = 1 if i > 0 else 0
-        for k, d in enumerate(dist):
-            half_segment = 0.5 * float(seg[k - 1]) if k > 0 else 0.0
-            out.append(
-                SpeedConstraint(max(float(d) - half_segment, 0.0), float(limits[k + offset]))
-            )
-        out.append(SpeedConstraint(float(dist[-1]), 0.0))
-        return out
+        distances = first + np.concatenate([[0.0], np.cumsum(seg)])
+        limits = self._curvature_limits(self._kappa)
+        current = float(limits[i - 1]) if i > 0 else math.inf
+        return waypoint_constraints(distances, limits[i:], current_limit_mps=current)
 
     def _curvature_limits(self, kappa: FloatArray) -> FloatArray:
         s = self._s

@@ -157,7 +157,8 @@ def run_lane(
         trace.heading_error_rad.append(wrap_angle(ref_pose.yaw_rad - lane_yaw))
         trace.outputs.append(out)
         trace.twists.append(twist)
-        if travelled >= distance_m or out.status in ("stopped", "lane_lost"):
+        halted = out.status in ("stopped", "lane_lost") and out.command.speed_mps == 0.0
+        if travelled >= distance_m or halted:
             break
     return trace
 
