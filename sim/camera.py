@@ -16,8 +16,9 @@ the homography is exact (no map quantisation beyond OpenCV's 1/32 px).
 After the warp, in order: exposure and white-balance gains (one
 ``cv2.transform``), specular glare (added light, scaled by the exposure gain
 and saturating, as a reflection that floods the sensor does), motion blur
-(the exposure integrates the glare too), sensor noise. World-fixed lighting (light pools, wall occlusion, shadows) is already
-baked into the floor variant the warp reads.
+(the exposure integrates the glare too), sensor noise. World-fixed lighting
+(light pools, wall occlusion, shadows) is already baked into the floor
+variant the warp reads.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from sim.lighting import (
     LightingPreset,
     bake_lighting,
     light_positions,
+    light_strengths,
     lighting_params,
 )
 from sim.render.arrays import u8
@@ -79,7 +81,12 @@ class CameraRenderer:
         )
         self._s_img = self.floor.world_to_px_matrix()
         self._size = (camera.width_px, camera.height_px)
-        self._glare = SpecularGlare(light_positions(hospital), self.geometry, self.params)
+        self._glare = SpecularGlare(
+            light_positions(hospital),
+            self.geometry,
+            self.params,
+            strengths=light_strengths(hospital),
+        )
         self._noise = NoiseBank((camera.height_px, camera.width_px), self.params.noise_sigma, seed)
         self._drift = ColourDrift.seeded(self.params, seed)
 

@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from protocol.hospital_map import HospitalMap
+from sim.render.seeding import rng_for
 from sim.render.tape import draw_fiducial, draw_lane, draw_wall
 from sim.render.tiles import draw_stains, tile_albedo
 
@@ -51,8 +52,8 @@ class FloorRaster:
         start = time.perf_counter()
         spec = hospital.floor
         shape = (math.ceil(spec.size_m[1] / m_per_px), math.ceil(spec.size_m[0] / m_per_px))
-        image = tile_albedo(shape, m_per_px, spec, np.random.default_rng([spec.seed, 0]))
-        draw_stains(image, m_per_px, spec, np.random.default_rng([spec.seed, 1]))
+        image = tile_albedo(shape, m_per_px, spec, rng_for(spec.seed, 0))
+        draw_stains(image, m_per_px, spec, rng_for(spec.seed, 1))
         _draw_map_features(image, hospital, world_to_px_matrix(spec.size_m[1], m_per_px), m_per_px)
         return cls(image, m_per_px, spec.size_m, build_s=time.perf_counter() - start)
 
@@ -99,10 +100,10 @@ def _draw_map_features(
     """Tapes over the tiles, then fiducials, then the walls' baseboards on top."""
     seed = hospital.floor.seed
     for i, lane in enumerate(hospital.lanes):
-        draw_lane(image, lane, _apply(s, lane.centreline), m_per_px, seed + i)
+        draw_lane(image, lane, _apply(s, lane.centreline), m_per_px, rng_for(seed, 100 + i))
     for fiducial in hospital.fiducials:
         draw_fiducial(image, fiducial, hospital.fiducial_dictionary, s, m_per_px)
-    rng = np.random.default_rng([seed, 2])
+    rng = rng_for(seed, 2)
     for wall in hospital.walls:
         draw_wall(image, _apply(s, np.array(wall.points)), wall.thickness_m / m_per_px, rng)
 

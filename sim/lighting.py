@@ -11,7 +11,8 @@ by ``LightingParams.bake_key``): the illumination field
     E(x, y) = (1 - g/2 + g P(x, y)) (1 - o exp(-d_wall / 0.25 m)) (1 - S(x, y))
 
 with P in [0, 1] the sum of Gaussian light pools under the ceiling lights
-(``floor.lights`` grid, sigma ``POOL_SIGMA_M``), g the pool gain, d_wall the
+(``floor.lights`` grid, sigma ``POOL_SIGMA_M``, each light with its own seeded
+strength, a few off), g the pool gain, d_wall the
 distance to the nearest wall (o: occlusion of the ceiling by walls) and S the
 soft shadows of carts, beds and people (seeded, harsh preset only). E is built
 at 5 cm per pixel (penumbrae are wider than that) and upsampled.
@@ -29,6 +30,7 @@ from numpy.typing import NDArray
 
 from protocol.hospital_map import HospitalMap
 from sim.render.arrays import f32, u8
+from sim.render.seeding import rng_for
 
 LightingPreset = Literal["nominal", "dim", "glare", "harsh"]
 LIGHTING_PRESETS: tuple[str, ...] = get_args(LightingPreset)
@@ -38,6 +40,7 @@ LIGHT_PANEL_RADIUS_M = 0.3  # [m] half-size of a 60 cm ceiling panel
 POOL_SIGMA_M = 0.9  # [m] spread of the diffuse light pool under one light
 WALL_OCCLUSION_M = 0.25  # [m] decay length of the darkening next to walls
 FIELD_M_PER_PX = 0.05  # [m] resolution of the baked illumination field
+LIGHT_OFF_FRACTION = 0.08  # share of ceiling lights that are switched off or broken
 FIELD_SCALE = 128.0  # illumination 1.0 <-> 128 in the uint8 multiplier
 
 
@@ -111,31 +114,43 @@ def light_positions(hospital: HospitalMap) -> NDArray[np.float64]:
     return np.column_stack([gx.ravel(), gy.ravel()])
 
 
+def light_strengths(hospital: HospitalMap) -> NDArray[np.float64]:
+    """Relative output of each light of ``light_positions`` (seeded by ``floor.seed``).
+
+    Fixtures age differently and some are off: U(0.6, 1.0), ``LIGHT_OFF_FRACTION``
+    of them 0. The same numbers drive the pools and the glare, so they agree.
+    """
+    n = len(light_positions(hospital))
+    rng = rng_for(hospital.floor.seed, 11)
+    strength = rng.uniform(0.6, 1.0, n)
+    strength[rng.random(n) < LIGHT_OFF_FRACTION] = 0.0
+    return strength
+
+
 def illumination_field(hospital: HospitalMap, params: LightingParams) -> NDArray[np.float32]:
     """E at ``FIELD_M_PER_PX``, row 0 at y = max (the raster's convention)."""
     spec = hospital.floor
-    cols = math.ceil(spec.size_m[0] / FIELD_M_PER_PX)
-    rows = math.ceil(spec.size_m[1] / FIELD_M_PER_PX)
-    x = (np.arange(cols) + 0.5) * FIELD_M_PER_PX
-    y = spec.size_m[1] - (np.arange(rows) + 0.5) * FIELD_M_PER_PX
-    lights = light_positions(hospital)
-    # the pools of a lights grid are separable: sum_ij g(x - x_i) g(y - y_j)
-    px = _gaussian_sum(x, np.unique(lights[:, 0]))
-    py = _gaussian_sum(y, np.unique(lights[:, 1]))
-    pools = np.outer(py, px)
-    pools /= max(float(pools.max()), 1e-9)
+    shape = (math.ceil(spec.size_m[1] / FIELD_M_PER_PX), math.ceil(spec.size_m[0] / FIELD_M_PER_PX))
+    pools = _light_pools(hospital, shape)
     field = (1.0 - params.pool_gain / 2 + params.pool_gain * pools).astype(np.float32)
     if params.wall_occlusion > 0 and hospital.walls:
-        d_wall_m = _distance_to_walls(hospital, (rows, cols))
+        d_wall_m = _distance_to_walls(hospital, shape)
         field *= 1.0 - params.wall_occlusion * np.exp(-d_wall_m / WALL_OCCLUSION_M)
     if params.shadow_density_per_m2 > 0:
-        field *= 1.0 - _shadow_mask(hospital, params, (rows, cols))
+        field *= 1.0 - _shadow_mask(hospital, params, shape)
     return field
 
 
-def _gaussian_sum(samples: NDArray, centres: NDArray) -> NDArray:
-    d = samples[:, None] - centres[None, :]
-    return np.exp(-0.5 * (d / POOL_SIGMA_M) ** 2).sum(axis=1)
+def _light_pools(hospital: HospitalMap, shape: tuple[int, int]) -> NDArray[np.float32]:
+    """P: each light's strength as an impulse, Gaussian-blurred to POOL_SIGMA_M, max 1."""
+    impulses = np.zeros(shape, np.float32)
+    size_y = hospital.floor.size_m[1]
+    lights = light_positions(hospital)
+    cols = np.clip((lights[:, 0] / FIELD_M_PER_PX).astype(int), 0, shape[1] - 1)
+    rows = np.clip(((size_y - lights[:, 1]) / FIELD_M_PER_PX).astype(int), 0, shape[0] - 1)
+    np.add.at(impulses, (rows, cols), light_strengths(hospital).astype(np.float32))
+    pools = f32(cv2.GaussianBlur(impulses, (0, 0), POOL_SIGMA_M / FIELD_M_PER_PX))
+    return pools / max(float(pools.max()), 1e-9)
 
 
 def _field_px(points_m: NDArray, size_y_m: float) -> NDArray[np.int32]:
@@ -161,7 +176,7 @@ def _shadow_mask(
     hospital: HospitalMap, params: LightingParams, shape: tuple[int, int]
 ) -> NDArray[np.float32]:
     """Soft shadows of furniture and people: rotated boxes and discs, blurred edges."""
-    rng = np.random.default_rng([hospital.floor.seed, 10])
+    rng = rng_for(hospital.floor.seed, 10)
     width_m, height_m = hospital.floor.size_m
     mask = np.zeros(shape, np.float32)
     for _ in range(int(rng.poisson(params.shadow_density_per_m2 * width_m * height_m))):

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from protocol.geometry import Pose2D
 from sim.lighting import CEILING_HEIGHT_M, LIGHT_PANEL_RADIUS_M, LightingParams
 from sim.render.ground import GroundGeometry
+from sim.render.seeding import SEED_MODULUS, rng_for
 
 FLOOR_ROUGHNESS_RAD = 0.04  # [rad] spread of the glossy floor's specular lobe
 GLARE_ELONGATION = 2.0  # glare spots on a floor stretch toward the viewer (image v)
@@ -37,7 +38,7 @@ DRIFT_PERIOD_S = (8.0, 120.0)  # [s] range of drift periods
 
 def frame_key(seed: int, t_s: float, pose: Pose2D, twist: tuple[float, float, float]) -> int:
     """A 64-bit digest of everything a frame depends on (picks its noise window)."""
-    packed = struct.pack("<q7d", seed, t_s, pose.x_m, pose.y_m, pose.yaw_rad, *twist)
+    packed = struct.pack("<Q7d", seed % SEED_MODULUS, t_s, pose.x_m, pose.y_m, pose.yaw_rad, *twist)
     return int.from_bytes(hashlib.blake2b(packed, digest_size=8).digest(), "little")
 
 
@@ -62,8 +63,17 @@ class SpecularGlare:
     and with the share of the lobe the panel fills, (r_L / D)^2 / alpha^2.
     """
 
-    def __init__(self, lights_xy: NDArray, geometry: GroundGeometry, params: LightingParams):
-        self._lights = np.asarray(lights_xy, np.float64).reshape(-1, 2)
+    def __init__(
+        self,
+        lights_xy: NDArray,
+        geometry: GroundGeometry,
+        params: LightingParams,
+        *,
+        strengths: NDArray | None = None,
+    ) -> None:
+        lights = np.asarray(lights_xy, np.float64).reshape(-1, 2)
+        power = np.ones(len(lights)) if strengths is None else np.asarray(strengths, np.float64)
+        self._lights, self._power = lights[power > 0], power[power > 0]
         self._geometry = geometry
         self._peak = params.specular_peak
         self._sprites = {s: _glare_sprite(s) for s in SPRITE_SIGMAS_PX}
@@ -93,7 +103,7 @@ class SpecularGlare:
         )
         cos_t = (h + big_h) / path_m
         fresnel = FRESNEL_F0 + (1 - FRESNEL_F0) * (1 - cos_t) ** 5
-        peak = self._peak * np.minimum(fresnel / FRESNEL_F0, FRESNEL_RATIO_MAX)
+        peak = self._peak * self._power * np.minimum(fresnel / FRESNEL_F0, FRESNEL_RATIO_MAX)
         peak *= _lobe_share(path_m) / self._lobe_ref
         return [
             GlareSpot(float(uv[i, 0]), float(uv[i, 1]), float(sigma[i]), float(peak[i]))
@@ -117,28 +127,30 @@ def _lobe_share(path_m: NDArray | float) -> NDArray:
     return src / (src + FLOOR_ROUGHNESS_RAD**2)
 
 
-def _glare_sprite(sigma_px: float) -> NDArray[np.float32]:
-    """A unit-peak Gaussian, GLARE_ELONGATION times taller than wide, +-3 sigma, 3 channels."""
+def _glare_sprite(sigma_px: float) -> NDArray[np.uint8]:
+    """A Gaussian of peak 255, GLARE_ELONGATION times taller than wide, +-3 sigma, 3 channels."""
     hw = math.ceil(3 * sigma_px)
     hh = math.ceil(3 * sigma_px * GLARE_ELONGATION)
     x = np.arange(-hw, hw + 1, dtype=np.float32) / sigma_px
     y = np.arange(-hh, hh + 1, dtype=np.float32) / (sigma_px * GLARE_ELONGATION)
-    spot = np.exp(-0.5 * (y[:, None] ** 2 + x[None, :] ** 2)).astype(np.float32)
-    return np.ascontiguousarray(np.repeat(spot[:, :, None], 3, axis=2))
+    spot = np.exp(-0.5 * (y[:, None] ** 2 + x[None, :] ** 2))
+    spot_u8 = np.round(255.0 * spot).astype(np.uint8)
+    return np.ascontiguousarray(np.repeat(spot_u8[:, :, None], 3, axis=2))
 
 
 def _add_sprite(
-    image: NDArray[np.uint8], sprite: NDArray[np.float32], u: float, v: float, peak: float
+    image: NDArray[np.uint8], sprite: NDArray[np.uint8], u: float, v: float, peak: float
 ) -> None:
+    """image += sprite * peak / 255 over their overlap, saturating (one addWeighted)."""
     sh, sw = sprite.shape[:2]
     top, left = round(v) - sh // 2, round(u) - sw // 2
     y0, x0 = max(0, top), max(0, left)
     y1, x1 = min(image.shape[0], top + sh), min(image.shape[1], left + sw)
     if y1 <= y0 or x1 <= x0:
         return
-    patch = cv2.convertScaleAbs(sprite[y0 - top : y1 - top, x0 - left : x1 - left], alpha=peak)
     roi = image[y0:y1, x0:x1]
-    cv2.add(roi, patch, dst=roi)
+    patch = sprite[y0 - top : y1 - top, x0 - left : x1 - left]
+    cv2.addWeighted(roi, 1.0, patch, peak / 255.0, 0.0, dst=roi)
 
 
 def project_unbounded(geometry: GroundGeometry, xy_r: NDArray) -> NDArray[np.float64]:
@@ -243,7 +255,7 @@ class NoiseBank:
 
     def __init__(self, shape_hw: tuple[int, int], sigma: float, seed: int) -> None:
         h, w = shape_hw[0] + 2 * NOISE_PAD_PX, shape_hw[1] + 2 * NOISE_PAD_PX
-        noise = np.random.default_rng([seed, 20]).normal(0.0, sigma, (h, w, 3))
+        noise = rng_for(seed, 20).normal(0.0, sigma, (h, w, 3))
         noise = np.clip(np.round(noise), -255, 255)
         self._pos = np.maximum(noise, 0).astype(np.uint8)
         self._neg = np.maximum(-noise, 0).astype(np.uint8)
@@ -275,7 +287,7 @@ class ColourDrift:
 
     @classmethod
     def seeded(cls, params: LightingParams, seed: int) -> ColourDrift:
-        rng = np.random.default_rng([seed, 30])
+        rng = rng_for(seed, 30)
         lo, hi = np.log(DRIFT_PERIOD_S)
         periods = np.exp(rng.uniform(lo, hi, (4, DRIFT_TERMS)))
         return cls(params, 1.0 / periods, rng.uniform(0, 2 * math.pi, (4, DRIFT_TERMS)))

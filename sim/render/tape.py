@@ -143,10 +143,13 @@ def composite_band(
 
 
 def draw_lane(
-    image: NDArray[np.uint8], lane: Lane, centre_px: NDArray, m_per_px: float, seed: int
+    image: NDArray[np.uint8],
+    lane: Lane,
+    centre_px: NDArray,
+    m_per_px: float,
+    rng: np.random.Generator,
 ) -> None:
     """Tape of ``lane.width_m`` in ``lane.rgb`` with grain and worn patches."""
-    rng = np.random.default_rng(seed)
     mask, origin = band_coverage(image.shape[:2], centre_px, lane.width_m / m_per_px)
     rows, cols = np.nonzero(mask)
     wear = _value_noise(rows, cols, mask.shape, TAPE_WEAR_CELL_PX, rng)

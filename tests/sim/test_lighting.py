@@ -22,14 +22,30 @@ from sim.lighting import (
     bake_lighting,
     illumination_field,
     light_positions,
+    light_strengths,
     lighting_params,
 )
 from sim.render.effects import ColourDrift
 
-# lights on the default 3 m grid from (1.5, 1.5); robot at (0.5, 1.5) facing +x puts
-# the optical centre at (0.76, 1.5): the light at (4.5, 1.5) is mirrored at
-# 0.76 + 3.74 * 0.4 / (0.4 + 2.8) = 1.2275 m, 0.47 m ahead of the lens
-GLARE_POSE = Pose2D(0.5, 1.5, 0.0)
+CAMERA_TO_MIRROR = 0.4 / (0.4 + 2.8)  # h / (h + H): lens at 0.40 m, ceiling at 2.8 m
+
+
+def strongest_light(hospital: HospitalMap) -> np.ndarray:
+    """The brightest light with x >= 4.5 m (room for the robot 4 m behind it)."""
+    lights, power = light_positions(hospital), light_strengths(hospital)
+    power = np.where(lights[:, 0] >= 4.5, power, -1.0)
+    return lights[int(np.argmax(power))]
+
+
+def glare_pose(hospital: HospitalMap) -> tuple[Pose2D, np.ndarray]:
+    """Robot 4 m behind the light facing it, and the light's mirror point on the floor.
+
+    The optical centre is 0.26 m ahead of the robot centre, so 3.74 m from the light;
+    the mirror point is 3.74 m * h / (h + H) = 0.47 m ahead of the lens.
+    """
+    light = strongest_light(hospital)
+    pose = Pose2D(float(light[0]) - 4.0, float(light[1]), 0.0)
+    return pose, np.array([light[0] - 4.0 + 0.26 + 3.74 * CAMERA_TO_MIRROR, light[1]])
 
 
 @pytest.fixture(scope="module")
@@ -86,17 +102,17 @@ def test_dim_is_darker_and_warmer_than_nominal(hospital: HospitalMap, floor: Flo
 
 
 def test_glare_raises_the_brightest_pixels(hospital: HospitalMap, floor: FloorRaster) -> None:
-    nominal = grey(renderer(hospital, floor, "nominal").render(GLARE_POSE))
+    pose, mirror = glare_pose(hospital)
+    nominal = grey(renderer(hospital, floor, "nominal").render(pose))
     glare_renderer = renderer(hospital, floor, "glare")
-    glare = grey(glare_renderer.render(GLARE_POSE))
+    glare = grey(glare_renderer.render(pose))
     assert glare.max() >= 250
     # nominal has faint reflections too; glare floods whole blobs of the sensor
     assert (glare >= 250).sum() > 1000
     assert (nominal >= 250).sum() < 0.02 * (glare >= 250).sum()
     assert np.percentile(glare, 99.5) > np.percentile(nominal, 99.5) + 20
-    # the brightest spot sits at the mirror point of the light at (4.5, 1.5)
-    expected = glare_renderer.project_ground_point(GLARE_POSE, np.array([[1.2275, 1.5]]))[0]
-    u, v = np.round(expected).astype(int)
+    # the spot sits on the light's mirror point, 0.47 m ahead of the lens
+    u, v = np.round(glare_renderer.project_ground_point(pose, mirror[None, :])[0]).astype(int)
     assert glare[v - 8 : v + 9, u - 8 : u + 9].min() >= 245
     assert nominal[v - 8 : v + 9, u - 8 : u + 9].max() < 250
 
@@ -105,17 +121,23 @@ def test_glare_moves_with_the_camera_not_with_the_floor(
     hospital: HospitalMap, floor: FloorRaster
 ) -> None:
     r = renderer(hospital, floor, "glare")
-    near = Pose2D(0.6, 1.5, 0.0)  # 10 cm further on
-    spot = {
-        pose: next(s for s in r.glare_spots(pose) if abs(s.u_px - 319.5) < 1)
-        for pose in (GLARE_POSE, near)
-    }
-    ground = {
-        pose: r.pixels_to_ground(pose, np.array([[s.u_px, s.v_px]]))[0] for pose, s in spot.items()
-    }
+    pose, _ = glare_pose(hospital)
+    near = Pose2D(pose.x_m + 0.1, pose.y_m, 0.0)  # 10 cm further on
+    spot = {p: next(s for s in r.glare_spots(p) if abs(s.u_px - 319.5) < 1) for p in (pose, near)}
+    ground = {p: r.pixels_to_ground(p, np.array([[s.u_px, s.v_px]]))[0] for p, s in spot.items()}
     # m = c + (L - c) h / (h + H): the spot slides 10 cm * (1 - 0.125) on the floor,
     # so it lags the robot by only 1.25 cm while the floor itself slides back 10 cm
-    assert ground[near][0] - ground[GLARE_POSE][0] == pytest.approx(0.0875, abs=1e-6)
+    assert ground[near][0] - ground[pose][0] == pytest.approx(0.0875, abs=1e-6)
+
+
+def test_lights_differ_and_some_are_off(hospital: HospitalMap) -> None:
+    big = parse_map({**hospital.model_dump(), "floor": {"size_m": [60.0, 60.0], "seed": 4}})
+    power = light_strengths(big)
+    assert len(power) == 20 * 20
+    assert 0.02 < (power == 0).mean() < 0.15
+    lit = power[power > 0]
+    assert lit.min() >= 0.6 and lit.max() <= 1.0 and lit.std() > 0.05
+    np.testing.assert_array_equal(power, light_strengths(big))  # seeded, stable
 
 
 def test_light_pools_and_wall_occlusion_shape_the_illumination(hospital: HospitalMap) -> None:
@@ -125,7 +147,8 @@ def test_light_pools_and_wall_occlusion_shape_the_illumination(hospital: Hospita
     def at(x: float, y: float) -> float:
         return float(field[int((6.0 - y) / 0.05), int(x / 0.05)])
 
-    assert at(4.5, 1.5) > 1.15 * at(3.0, 3.0)  # under a light vs between four
+    light = strongest_light(hospital)
+    assert at(*light) > 1.15 * at(3.0, 3.0)  # under a light vs between four
     assert at(3.0, 5.8) < 0.95 * at(3.0, 5.0)  # the foot of the wall is darker
 
 
