@@ -64,6 +64,14 @@ class LoopActions:
 
         return self._run(create())
 
+    def cancel_ride(self, ride_id: str) -> RideInfo:
+        async def cancel() -> RideInfo:
+            ride = await self.client.cancel_ride(ride_id)
+            self.view.load_rides([ride])
+            return ride
+
+        return self._run(cancel())
+
     def command_robot(self, robot_id: str, action: RobotAction) -> None:
         self._run(self.client.command_robot(robot_id, action))
 
@@ -131,7 +139,7 @@ class Dashboard:
             started = time.monotonic()
             if self.view.map is not None and self.view.map_revision != built_revision:
                 self.scene.build_map(self.view.map)
-                self.gui.set_map(self.view.map)
+                self.gui.rides.set_map(self.view.map)
                 built_revision = self.view.map_revision
             self.scene.sync(self.view, now_s=started)
             self.gui.refresh(self.view, now_s=started)

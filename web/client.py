@@ -35,6 +35,7 @@ API_PREFIX = "/api/v1"
 MAX_EVENT_BYTES = 8 * 1024 * 1024  # telemetry carries two small JPEGs
 _ROBOTS = TypeAdapter(list[RobotInfo])
 _RIDES = TypeAdapter(list[RideInfo])
+STAFF_ACTIONS: frozenset[RobotAction] = frozenset({"pause", "estop"})
 
 
 class DispatcherError(Exception):
@@ -59,8 +60,10 @@ class ApiError(DispatcherError):
 
 
 def error_reason(body: Any) -> str:
-    """The human part of an error body: FastAPI's ``detail`` string, or its
-    validation-error list joined as ``field: message``."""
+    """The human part of an error body: the dispatcher's one-line ``message``, else
+    FastAPI's ``detail`` string, or its validation-error list joined as ``field: message``."""
+    if isinstance(body, dict) and isinstance(body.get("message"), str) and body["message"]:
+        return str(body["message"])
     detail = body.get("detail", body) if isinstance(body, dict) else body
     if isinstance(detail, list):
         parts = []
@@ -161,10 +164,19 @@ class DispatcherClient:
         return _parse(TypeAdapter(RideInfo), body, "POST /rides")
 
     async def command_robot(self, robot_id: str, action: RobotAction) -> Any:
-        if self.admin_token is None:
+        """Staff may stop a robot (pause, estop); restarting it needs the admin token."""
+        token = self.token if action in STAFF_ACTIONS else self.admin_token
+        if token is None:
             raise DispatcherError(f"{action} needs an admin token (--admin-token)")
         path = f"/robots/{quote(robot_id, safe='')}/{action}"
-        return await self._request("POST", path, token=self.admin_token)
+        return await self._request("POST", path, token=token)
+
+    async def cancel_ride(self, ride_id: str) -> RideInfo:
+        """Cancel a ride that is not towing yet; a 409 carries the dispatcher's reason."""
+        body = await self._request(
+            "POST", f"/rides/{quote(ride_id, safe='')}/cancel", token=self.token
+        )
+        return _parse(TypeAdapter(RideInfo), body, "POST /rides/{id}/cancel")
 
 
 def _parse(adapter: TypeAdapter[Any], body: Any, what: str) -> Any:

@@ -120,10 +120,17 @@ class Telemetry(_Wire):
     mode: str | None = None
     speed_mps: float | None = None
     waypoints: list[XY] = []
-    arc: list[XY] | None = None
+    arc: list[XY] | None = Field(None, validation_alias=AliasChoices("arc", "virtual_arc"))
     route: list[RouteLeg] = Field([], validation_alias=AliasChoices("route", "route_legs", "legs"))
-    thumbnail_jpeg_b64: str | None = None
-    mask_jpeg_b64: str | None = None
+    thumbnail_jpeg_b64: str | None = Field(
+        None, validation_alias=AliasChoices("thumbnail_jpeg_b64", "camera_jpeg_b64")
+    )
+    mask_b64: str | None = Field(
+        None,
+        validation_alias=AliasChoices("mask_png_b64", "mask_jpeg_b64", "lane_mask_png_b64"),
+        description="the binary lane mask, PNG or JPEG",
+    )
+    battery_soc: float | None = None
     cross_track_m: float | None = None
     wheelchair: WheelchairTelemetry | None = None
 

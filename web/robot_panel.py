@@ -1,5 +1,5 @@
-"""The per-robot detail panel: status, camera thumbnail, lane mask, cross-track plot,
-and (for admins) pause / resume / e-stop / release.
+"""The per-robot detail panel: status, e-stop and pause (resume and release for
+admins), camera thumbnail, lane mask and the cross-track error plot.
 
 One panel shows the robot picked in its dropdown (or clicked in the 3D view);
 images are decoded only when the agent sent new ones.
@@ -12,6 +12,7 @@ import binascii
 import math
 from collections.abc import Callable
 from html import escape
+from typing import Literal
 
 import cv2
 import numpy as np
@@ -26,11 +27,14 @@ from web.tables import BLOCK_STYLE
 NO_ROBOT = "(no robot)"
 KEY_STYLE = "color:#666;padding-right:8px"
 THUMB_SHAPE = (120, 160)  # (rows, cols) of the placeholder image
-ADMIN_ACTIONS: tuple[tuple[RobotAction, str, str], ...] = (
-    ("pause", "Pause", "orange"),
-    ("resume", "Resume", "green"),
-    ("estop", "E-STOP", "red"),
-    ("release", "Release e-stop", "gray"),
+# (action, button label, colour, admin only). The dispatcher lets staff stop a
+# robot (the people next to it must always be able to); restarting it is admin's.
+ButtonColor = Literal["red", "orange", "green", "gray"]  # a subset of viser's colours
+ROBOT_ACTIONS: tuple[tuple[RobotAction, str, ButtonColor, bool], ...] = (
+    ("estop", "E-STOP", "red", False),
+    ("pause", "Pause", "orange", False),
+    ("resume", "Resume", "green", True),
+    ("release", "Release e-stop", "gray", True),
 )
 
 
@@ -98,11 +102,20 @@ class RobotPanel:
         self,
         gui: viser.GuiApi,
         *,
-        command: Callable[[str, RobotAction], str] | None,
+        command: Callable[[str, RobotAction], str],
+        is_admin: bool,
     ) -> None:
         self.command = command
         self.robot_dropdown = gui.add_dropdown("Robot", (NO_ROBOT,))
         self.summary = gui.add_html("<i>no robot selected</i>")
+        self.buttons: dict[RobotAction, viser.GuiButtonHandle] = {}
+        for action, label, color, admin_only in ROBOT_ACTIONS:
+            if admin_only and not is_admin:
+                continue
+            button = gui.add_button(label, color=color)
+            button.on_click(self._on_action(action))
+            self.buttons[action] = button
+        self.result = gui.add_html("")
         self.camera = gui.add_image(placeholder("no camera image"), label="Camera", format="jpeg")
         self.mask = gui.add_image(placeholder("no lane mask"), label="Lane mask", format="png")
         self.plot = gui.add_uplot(
@@ -115,13 +128,6 @@ class RobotPanel:
             scales={"x": {"time": False}},
             aspect=1.8,
         )
-        self.buttons: dict[RobotAction, viser.GuiButtonHandle] = {}
-        self.result = gui.add_html("")
-        if command is not None:
-            for action, label, color in ADMIN_ACTIONS:
-                button = gui.add_button(label, color=color)  # type: ignore[arg-type]
-                button.on_click(self._on_action(action))
-                self.buttons[action] = button
         self._tried_images: dict[str, str | None] = {"camera": None, "mask": None}
 
     @property
@@ -142,10 +148,7 @@ class RobotPanel:
     def run_action(self, action: RobotAction, client: viser.ClientHandle | None = None) -> str:
         """Send one admin command for the selected robot; the outcome is shown, not raised."""
         robot_id = self.selected
-        if robot_id is None or self.command is None:
-            message = "select a robot first" if robot_id is None else "needs an admin token"
-        else:
-            message = self.command(robot_id, action)
+        message = "select a robot first" if robot_id is None else self.command(robot_id, action)
         self.result.content = f"<div style='{BLOCK_STYLE}'>{escape(message)}</div>"
         if client is not None:
             client.add_notification(
@@ -178,7 +181,7 @@ class RobotPanel:
         """Decode only data not tried before; a missing or corrupt image shows a placeholder."""
         for key, handle, data, empty in (
             ("camera", self.camera, tel.thumbnail_jpeg_b64 if tel else None, "no camera image"),
-            ("mask", self.mask, tel.mask_jpeg_b64 if tel else None, "no lane mask"),
+            ("mask", self.mask, tel.mask_b64 if tel else None, "no lane mask"),
         ):
             if data == self._tried_images[key]:
                 continue

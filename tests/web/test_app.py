@@ -6,26 +6,25 @@ import argparse
 import asyncio
 import contextlib
 import io
-from collections.abc import AsyncIterator, Iterator
+from collections.abc import AsyncIterator
+from pathlib import Path
+from typing import Any
 
+import httpx
 import pytest
 
 from cli.errors import CliError
-from tests.web.fake_dispatcher import ADMIN, STAFF, FakeDispatcher, free_port
-from tests.web.maps import small_map_document
+from protocol.hospital_map import HospitalMap
+from tests.web.live_dispatcher import LiveDispatcher, free_port, live_dispatcher
 from tests.web.test_sync import wait_for
 from web.app import Dashboard
 from web.commands.dashboard import check_args, configure
 
 
 @pytest.fixture
-def dispatcher() -> Iterator[FakeDispatcher]:
-    fake = FakeDispatcher(small_map_document())
-    fake.add_robot("tow-01", 1.5, 2.0)
-    fake.add_robot("tow-02", 3.0, 5.0)
-    fake.start()
-    yield fake
-    fake.stop()
+async def live(tmp_path: Path, small_map: HospitalMap) -> AsyncIterator[LiveDispatcher]:
+    async with live_dispatcher(tmp_path, small_map, agents=("tow-01", "tow-02")) as dispatcher:
+        yield dispatcher
 
 
 @contextlib.asynccontextmanager
@@ -42,9 +41,19 @@ async def serving(dashboard: Dashboard) -> AsyncIterator[Dashboard]:
             await task
 
 
-async def test_dashboard_shows_the_fleet_and_requests_rides(dispatcher: FakeDispatcher) -> None:
+async def rides_of(live: LiveDispatcher) -> list[dict[str, Any]]:
+    async with httpx.AsyncClient(base_url=live.url) as http:
+        auth = {"Authorization": f"Bearer {live.tokens['staff']}"}
+        r = await http.get("/api/v1/rides", headers=auth)
+        assert r.status_code == 200, r.text
+        return list(r.json()["items"])
+
+
+async def test_dashboard_shows_the_fleet_and_requests_rides(live: LiveDispatcher) -> None:
+    await live.park("tow-01", 1.5, 2.0)
+    tow_02 = await live.park("tow-02", 9.0, 5.0)
     dashboard = Dashboard(
-        dispatcher.url, port=free_port(), staff_token=STAFF, admin_token=ADMIN, render_hz=30
+        live.url, port=free_port(), staff_token=live.tokens["staff"], render_hz=30
     )
     async with serving(dashboard):
         scene, gui = dashboard.scene, dashboard.gui
@@ -52,51 +61,81 @@ async def test_dashboard_shows_the_fleet_and_requests_rides(dispatcher: FakeDisp
         await wait_for(lambda: set(scene.avatars) == {"tow-01", "tow-02"})
         await wait_for(lambda: "/map/floor" in scene.map_nodes)
         await wait_for(lambda: "tow-02" in gui.fleet_table.content)
-        assert gui.pickup.value == "Ward A bed 1"
+        assert gui.rides.pickup.value == "Ward A bed 1"
 
         # the form is submitted from a viser worker thread, as a browser click would be
-        message = await asyncio.to_thread(gui.submit_ride)
-        (ride,) = dispatcher.rides.values()
-        assert message.startswith(f"ride {ride['id'][:8]} queued")
-        assert ride["pickup"] == "Ward A bed 1" and ride["destination"] == "Radiology"
-        await wait_for(lambda: ride["id"][:8] in gui.rides_table.content)
-        await wait_for(lambda: ride["id"] in scene.waiting)  # the chair waits at pickup
+        message = await asyncio.to_thread(gui.rides.submit_ride)
+        (ride,) = await rides_of(live)
+        assert message.startswith(f"ride {ride['id']} ")
+        assert (ride["pickup"], ride["destination"]) == ("Ward A bed 1", "Radiology")
+        await wait_for(lambda: f'data-ride-id="{ride["id"]}"' in gui.rides_table.content)
 
-        gui.destination.value = "Ward A bed 1"  # type: ignore[misc]  # viser's setter
-        refused = await asyncio.to_thread(gui.submit_ride)
-        assert refused == "ride refused: HTTP 422: destination: must differ from pickup"
-        assert len(dispatcher.rides) == 1
+        gui.rides.destination.value = "Ward A bed 1"  # type: ignore[misc]  # viser's setter
+        refused = await asyncio.to_thread(gui.rides.submit_ride)
+        assert (
+            refused
+            == "ride refused: HTTP 422: destination: destination is the same station as pickup"
+        )
+        assert len(await rides_of(live)) == 1
 
-        panel = gui.robot_panel
-        panel.select("tow-02")
-        assert await asyncio.to_thread(panel.run_action, "pause") == "pause sent to tow-02"
-        assert dispatcher.commands == [("tow-02", "pause")]
+        # staff may stop a robot: the dispatcher relays the e-stop to the agent
+        gui.robot_panel.select("tow-02")
+        assert (
+            await asyncio.to_thread(gui.robot_panel.run_action, "estop") == "estop sent to tow-02"
+        )
+        await wait_for(lambda: "estop" in tow_02.actions)
+        await wait_for(lambda: dashboard.view.robots["tow-02"].status == "estopped")
+        # releasing it needs the admin token this dashboard was not given
+        released = await asyncio.to_thread(gui.robot_panel.run_action, "release")
+        assert released == "release tow-02 refused: release needs an admin token (--admin-token)"
 
 
-async def test_dashboard_keeps_serving_while_the_dispatcher_is_down() -> None:
-    port = free_port()  # nothing listens here yet
+async def test_rides_can_be_cancelled_from_the_dashboard(live: LiveDispatcher) -> None:
     dashboard = Dashboard(
-        f"http://127.0.0.1:{port}", port=free_port(), staff_token=STAFF, render_hz=30
+        live.url, port=free_port(), staff_token=live.tokens["staff"], render_hz=30
     )
     async with serving(dashboard):
-        await wait_for(lambda: dashboard.view.link.attempts >= 1)
+        gui = dashboard.gui
+        assert gui is not None
+        await wait_for(
+            lambda: dashboard.view.link.state == "live" and dashboard.view.map is not None
+        )
+        await wait_for(lambda: not gui.rides.request_button.disabled)
+        await asyncio.to_thread(gui.rides.submit_ride)  # no robot: the ride stays queued
+        await wait_for(lambda: not gui.rides.cancel_button.disabled)
+        message = await asyncio.to_thread(gui.rides.cancel_selected)
+        (ride,) = await rides_of(live)
+        assert message == f"ride {ride['id']} cancelled"
+        assert ride["status"] == "cancelled"
+
+
+async def test_dashboard_keeps_serving_while_the_dispatcher_is_down(
+    tmp_path: Path, small_map: HospitalMap
+) -> None:
+    live = LiveDispatcher(tmp_path, small_map, agents=("tow-09",))
+    await live.make_tokens()  # the database exists; nothing listens on live.port yet
+    dashboard = Dashboard(
+        live.url, port=free_port(), staff_token=live.tokens["staff"], render_hz=30
+    )
+    async with serving(dashboard):
         scene, gui = dashboard.scene, dashboard.gui
         assert scene is not None and gui is not None
+        await wait_for(lambda: dashboard.view.link.attempts >= 1)
         await wait_for(lambda: "reconnecting" in gui.summary.content)
         frames = dashboard.frames
         await asyncio.sleep(0.2)
         assert dashboard.frames > frames  # the render loop runs on
-        message = await asyncio.to_thread(gui.submit_ride)
+        message = await asyncio.to_thread(gui.rides.submit_ride)
         assert message == "the map has no stations to ride between"
 
-        late = FakeDispatcher(small_map_document(), port=port)
-        late.add_robot("tow-09", 2.0, 2.0)
-        await asyncio.to_thread(late.start)
+        await live.start()
         try:
+            await live.park("tow-09", 2.0, 2.0)
             await wait_for(lambda: "tow-09" in scene.avatars, timeout_s=15)
             assert dashboard.view.link.state == "live"
+            assert "/map/floor" in scene.map_nodes
         finally:
-            await asyncio.to_thread(late.stop)
+            await live.close()
 
 
 def _args(*argv: str) -> argparse.Namespace:

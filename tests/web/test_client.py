@@ -58,6 +58,12 @@ def test_error_reason_reads_fastapi_bodies() -> None:
         == "pickup: Field required; priority: Input should be 'normal' or 'urgent'"
     )
     assert error_reason({"detail": "no robot can reach Lab"}) == "no robot can reach Lab"
+    # the dispatcher adds a one-line summary to its 422s; that is what a person reads
+    dispatcher_422 = {
+        "detail": [{"loc": ["body", "pickup"], "msg": "unknown"}],
+        "message": "pickup: unknown station 'Ward Z'",
+    }
+    assert error_reason(dispatcher_422) == "pickup: unknown station 'Ward Z'"
     assert error_reason("Bad Gateway") == "Bad Gateway"
 
 
@@ -106,7 +112,7 @@ async def test_unreachable_dispatcher_is_one_clear_error() -> None:
     await client.aclose()
 
 
-async def test_robot_commands_need_and_use_the_admin_token() -> None:
+async def test_stopping_uses_the_staff_token_restarting_the_admin_one() -> None:
     paths: list[tuple[str, str]] = []
 
     def handler(request: httpx.Request) -> httpx.Response:
@@ -114,11 +120,15 @@ async def test_robot_commands_need_and_use_the_admin_token() -> None:
         return httpx.Response(200, json={"status": "accepted"})
 
     staff_only = client_with(handler)
-    with pytest.raises(DispatcherError, match="estop needs an admin token"):
-        await staff_only.command_robot("tow-01", "estop")
+    with pytest.raises(DispatcherError, match="release needs an admin token"):
+        await staff_only.command_robot("tow-01", "release")
+    await staff_only.command_robot("tow-01", "estop")  # anyone on staff may stop a robot
     admin = client_with(handler, admin="root")
-    await admin.command_robot("tow/01", "estop")
-    assert paths == [("/api/v1/robots/tow%2F01/estop", "Bearer root")]
+    await admin.command_robot("tow/01", "release")
+    assert paths == [
+        ("/api/v1/robots/tow-01/estop", "Bearer s3cret"),
+        ("/api/v1/robots/tow%2F01/release", "Bearer root"),
+    ]
     await staff_only.aclose()
     await admin.aclose()
 

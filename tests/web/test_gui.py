@@ -15,11 +15,12 @@ import pytest
 import viser
 
 from protocol.hospital_map import HospitalMap
-from tests.web.fake_dispatcher import free_port
+from tests.web.live_dispatcher import free_port
 from web.client import ApiError, DispatcherUnreachable
 from web.fleet_view import FleetView
-from web.gui import FleetGui, station_choices
+from web.gui import FleetGui
 from web.models import RideInfo, RideRequest, RobotAction
+from web.ride_panel import station_choices
 
 
 class RecordingActions:
@@ -27,6 +28,7 @@ class RecordingActions:
         self.error = error
         self.rides: list[RideRequest] = []
         self.commands: list[tuple[str, RobotAction]] = []
+        self.cancelled: list[str] = []
 
     def create_ride(self, request: RideRequest) -> RideInfo:
         if self.error is not None:
@@ -37,6 +39,18 @@ class RecordingActions:
             status="queued",
             pickup=request.pickup,
             destination=request.destination,
+            created_at=datetime(2025, 1, 1, tzinfo=UTC),
+        )
+
+    def cancel_ride(self, ride_id: str) -> RideInfo:
+        if self.error is not None:
+            raise self.error
+        self.cancelled.append(ride_id)
+        return RideInfo(
+            id=ride_id,
+            status="cancelled",
+            pickup="A",
+            destination="B",
             created_at=datetime(2025, 1, 1, tzinfo=UTC),
         )
 
@@ -65,14 +79,14 @@ def test_request_form_posts_the_selected_ride(
 ) -> None:
     actions = RecordingActions()
     gui = FleetGui(server, actions, is_admin=False)
-    assert gui.request_button.disabled  # no map yet: nothing to request
-    gui.set_map(small_map)
-    assert not gui.request_button.disabled
-    assert (gui.pickup.value, gui.destination.value) == ("Ward A bed 1", "Radiology")
-    gui.destination.value = "Lab"
-    gui.priority.value = "urgent"
-    gui.wheelchair.value = "bariatric-22"
-    message = gui.submit_ride()
+    assert gui.rides.request_button.disabled  # no map yet: nothing to request
+    gui.rides.set_map(small_map)
+    assert not gui.rides.request_button.disabled
+    assert (gui.rides.pickup.value, gui.rides.destination.value) == ("Ward A bed 1", "Radiology")
+    gui.rides.destination.value = "Lab"
+    gui.rides.priority.value = "urgent"
+    gui.rides.wheelchair.value = "bariatric-22"
+    message = gui.rides.submit_ride()
     assert actions.rides == [
         RideRequest(
             pickup="Ward A bed 1",
@@ -82,7 +96,7 @@ def test_request_form_posts_the_selected_ride(
         )
     ]
     assert message == "ride 01234567 queued: Ward A bed 1 → Lab"
-    assert "color:green" in gui.request_result.content
+    assert "color:green" in gui.rides.request_result.content
 
 
 def test_refused_ride_shows_the_dispatcher_reason(
@@ -90,17 +104,19 @@ def test_refused_ride_shows_the_dispatcher_reason(
 ) -> None:
     actions = RecordingActions(ApiError(422, "destination: must differ from pickup"))
     gui = FleetGui(server, actions, is_admin=False)
-    gui.set_map(small_map)
-    message = gui.submit_ride()
+    gui.rides.set_map(small_map)
+    message = gui.rides.submit_ride()
     assert message == "ride refused: HTTP 422: destination: must differ from pickup"
-    assert "color:red" in gui.request_result.content
-    assert "must differ from pickup" in gui.request_result.content
+    assert "color:red" in gui.rides.request_result.content
+    assert "must differ from pickup" in gui.rides.request_result.content
 
 
-def test_admin_buttons_only_for_admins(server: viser.ViserServer) -> None:
-    assert FleetGui(server, RecordingActions(), is_admin=False).robot_panel.buttons == {}
+def test_staff_can_stop_robots_only_admins_restart_them(server: viser.ViserServer) -> None:
+    staff = FleetGui(server, RecordingActions(), is_admin=False)
+    assert set(staff.robot_panel.buttons) == {"estop", "pause"}
     admin = FleetGui(server, RecordingActions(), is_admin=True)
-    assert set(admin.robot_panel.buttons) == {"pause", "resume", "estop", "release"}
+    assert set(admin.robot_panel.buttons) == {"estop", "pause", "resume", "release"}
+    assert admin.robot_panel.buttons["estop"].color == "red"
 
 
 def test_admin_actions_go_to_the_selected_robot(server: viser.ViserServer) -> None:
@@ -126,6 +142,12 @@ def _jpeg_b64(image: np.ndarray) -> str:
     return base64.b64encode(buf.tobytes()).decode()
 
 
+def _png_b64(image: np.ndarray) -> str:
+    ok, buf = cv2.imencode(".png", image)
+    assert ok
+    return base64.b64encode(buf.tobytes()).decode()
+
+
 def test_robot_panel_shows_thumbnail_mask_and_cross_track(server: viser.ViserServer) -> None:
     gui = FleetGui(server, RecordingActions(), is_admin=False)
     view = FleetView()
@@ -142,7 +164,7 @@ def test_robot_panel_shows_thumbnail_mask_and_cross_track(server: viser.ViserSer
             "cross_track_m": d,
             "thumbnail_jpeg_b64": _jpeg_b64(frame_bgr),
         }
-        telemetry["mask_jpeg_b64"] = _jpeg_b64(mask)
+        telemetry["mask_png_b64"] = _png_b64(mask)  # the dispatcher relays the mask as PNG
         view.apply_event({"type": "robot.telemetry", "data": telemetry}, now_s=float(k))
     assert gui.refresh(view, now_s=2.0)
     assert not gui.refresh(view, now_s=2.1)  # tables refresh at 2 Hz, not every frame
@@ -172,3 +194,47 @@ def test_corrupt_thumbnail_shows_a_placeholder(server: viser.ViserServer) -> Non
     gui.refresh(view, now_s=1.0)
     image = gui.robot_panel.camera.image
     assert image.shape[:2] == (120, 160) and int(image[5, 5, 0]) == 225
+
+
+def test_cancel_offers_only_rides_without_a_patient_on_board(server: viser.ViserServer) -> None:
+    actions = RecordingActions()
+    gui = FleetGui(server, actions, is_admin=False)
+    view = FleetView()
+    for rid, status in (
+        ("11", "queued"),
+        ("12", "towing"),
+        ("13", "to_pickup"),
+        ("14", "completed"),
+    ):
+        ride = {
+            "id": rid,
+            "status": status,
+            "pickup": "Lab",
+            "destination": "Radiology",
+            "created_at": f"2025-01-01T10:{rid}:00Z",
+        }
+        view.apply_event({"type": "ride.updated", "data": ride}, now_s=0)
+    gui.refresh(view, now_s=0.0)
+    panel = gui.rides
+    assert panel.cancel_choice.options == (
+        "11 · queued · Lab → Radiology",
+        "13 · to_pickup · Lab → Radiology",
+    )
+    assert not panel.cancel_button.disabled
+    panel.cancel_choice.value = "13 · to_pickup · Lab → Radiology"  # type: ignore[misc]
+    assert panel.cancel_selected() == "ride 13 cancelled"
+    assert actions.cancelled == ["13"]
+    actions.error = ApiError(409, "ride 11 is docking; it can no longer be cancelled")
+    panel.cancel_choice.value = "11 · queued · Lab → Radiology"  # type: ignore[misc]
+    assert (
+        panel.cancel_selected()
+        == "ride 11 not cancelled: HTTP 409: ride 11 is docking; it can no longer be cancelled"
+    )
+    assert "color:red" in panel.cancel_result.content
+
+
+def test_cancel_is_disabled_without_cancellable_rides(server: viser.ViserServer) -> None:
+    gui = FleetGui(server, RecordingActions(), is_admin=False)
+    gui.refresh(FleetView(), now_s=0.0)
+    assert gui.rides.cancel_button.disabled
+    assert gui.rides.cancel_selected() == "no ride selected"

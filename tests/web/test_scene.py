@@ -13,7 +13,7 @@ import viser
 
 from protocol.hospital_map import HospitalMap
 from protocol.robot import WHEELCHAIR_CATALOG
-from tests.web.fake_dispatcher import free_port
+from tests.web.live_dispatcher import free_port
 from web.fleet_view import FleetView
 from web.models import RideInfo, RobotInfo
 from web.scene import FleetScene

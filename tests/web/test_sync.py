@@ -1,17 +1,19 @@
-"""FleetSync against a dispatcher on loopback: snapshot, events, and reconnecting by
-itself when the dispatcher goes away and comes back."""
+"""FleetSync against the real dispatcher on loopback (SQLite in a tmp folder):
+snapshot, events, and reconnecting by itself when the dispatcher restarts."""
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
 import time
-from collections.abc import AsyncIterator, Callable, Iterator
+from collections.abc import AsyncIterator, Callable
+from pathlib import Path
 
+import httpx
 import pytest
 
-from tests.web.fake_dispatcher import STAFF, FakeDispatcher
-from tests.web.maps import small_map_document
+from protocol.hospital_map import HospitalMap
+from tests.web.live_dispatcher import LiveDispatcher, live_dispatcher
 from web.client import Backoff, DispatcherClient, FleetSync
 from web.fleet_view import FleetView
 
@@ -25,19 +27,16 @@ async def wait_for(predicate: Callable[[], bool], timeout_s: float = 10.0) -> No
 
 
 @pytest.fixture
-def dispatcher() -> Iterator[FakeDispatcher]:
-    fake = FakeDispatcher(small_map_document())
-    fake.add_robot("tow-01", 1.5, 2.0)
-    fake.start()
-    yield fake
-    with contextlib.suppress(AssertionError):
-        fake.stop()
+async def live(tmp_path: Path, small_map: HospitalMap) -> AsyncIterator[LiveDispatcher]:
+    async with live_dispatcher(tmp_path, small_map, agents=("tow-01", "tow-02")) as dispatcher:
+        yield dispatcher
 
 
 @contextlib.asynccontextmanager
-async def running_sync(url: str, token: str = STAFF) -> AsyncIterator[FleetSync]:
+async def running_sync(url: str, token: str) -> AsyncIterator[FleetSync]:
     client = DispatcherClient(url, token=token)
-    sync = FleetSync(client, FleetView(), backoff=Backoff(initial_s=0.05, max_s=0.4, jitter=0.0))
+    backoff = Backoff(initial_s=0.05, max_s=0.4, jitter=0.0)
+    sync = FleetSync(client, FleetView(), backoff=backoff, snapshot_every_s=5.0)
     task = asyncio.create_task(sync.run())
     try:
         yield sync
@@ -48,50 +47,56 @@ async def running_sync(url: str, token: str = STAFF) -> AsyncIterator[FleetSync]
         await client.aclose()
 
 
-async def test_snapshot_then_events_reach_the_view(dispatcher: FakeDispatcher) -> None:
-    async with running_sync(dispatcher.url) as sync:
+async def test_snapshot_then_events_reach_the_view(live: LiveDispatcher) -> None:
+    agent = await live.park("tow-01", 1.5, 2.0)
+    async with running_sync(live.url, live.tokens["staff"]) as sync:
         view = sync.view
-        await wait_for(lambda: view.link.state == "live" and dispatcher.subscribers() == 1)
+        await wait_for(lambda: view.link.state == "live")
         assert view.map is not None and view.map.name == "web-test-floor"
-        assert set(view.robots) == {"tow-01"}
-        pose = {"x": 3.25, "y": 2.0, "yaw_rad": 0.5}
-        await asyncio.to_thread(
-            dispatcher.publish,
-            "robot.telemetry",
-            {"robot_id": "tow-01", "pose": pose, "cross_track_m": 0.02},
+        await wait_for(lambda: "tow-01" in view.poses)
+        assert view.poses["tow-01"].x_m == pytest.approx(1.5)
+        agent.x = 3.25  # the agent's next state frames carry the move
+        await wait_for(lambda: view.poses["tow-01"].x_m == pytest.approx(3.25))
+        await live.send_telemetry(
+            "tow-01", waypoints=[(3.5, 2.0), (3.75, 2.0)], virtual_arc=[(4, 2), (4.2, 2.1)]
         )
-        await wait_for(lambda: view.poses["tow-01"].x_m == 3.25)
-        assert view.poses["tow-01"].yaw_rad == pytest.approx(0.5)
-        assert len(view.cross_track["tow-01"]) == 1
+        await wait_for(lambda: view.telemetry["tow-01"].waypoints == [(3.5, 2.0), (3.75, 2.0)])
+        assert view.telemetry["tow-01"].arc == [(4.0, 2.0), (4.2, 2.1)]
+        assert view.robots["tow-01"].connected
 
 
-async def test_reconnects_after_the_dispatcher_restarts(dispatcher: FakeDispatcher) -> None:
-    async with running_sync(dispatcher.url) as sync:
+async def test_reconnects_after_the_dispatcher_restarts(live: LiveDispatcher) -> None:
+    await live.park("tow-01", 1.5, 2.0)
+    async with running_sync(live.url, live.tokens["staff"]) as sync:
         view = sync.view
-        await wait_for(lambda: view.link.state == "live" and dispatcher.subscribers() == 1)
+        await wait_for(lambda: view.link.state == "live" and "tow-01" in view.robots)
         assert sync.sessions == 1
 
-        await asyncio.to_thread(dispatcher.stop)
+        await live.stop()
         await wait_for(lambda: view.link.state == "reconnecting")
         await wait_for(lambda: view.link.attempts >= 2)  # it keeps trying while the server is down
-        assert "reach" in view.link.detail or "closed" in view.link.detail
+        assert "cannot reach the dispatcher" in view.link.detail
 
-        dispatcher.add_robot("tow-02", 4.0, 2.0)  # the restarted dispatcher knows a new robot
-        await asyncio.to_thread(dispatcher.start)
+        await live.start()  # a new process on the same port and database
         await wait_for(lambda: view.link.state == "live" and sync.sessions == 2)
-        assert set(view.robots) == {"tow-01", "tow-02"}
         assert view.link.attempts == 0
+        assert "tow-01" in view.robots  # read back from the database
 
-        # seq restarts at 1 after the restart: the new session must not drop it as stale
-        await wait_for(lambda: dispatcher.subscribers() == 1)
-        moved = {"robot_id": "tow-02", "pose": {"x": 5.0, "y": 2.0, "yaw_rad": 0.0}}
-        await asyncio.to_thread(dispatcher.publish, "robot.telemetry", moved)
-        await wait_for(lambda: view.poses["tow-02"].x_m == 5.0)
+        # seq starts over in the new process: its first events must not be dropped as stale
+        async with httpx.AsyncClient(base_url=live.url) as http:
+            auth = {"Authorization": f"Bearer {live.tokens['admin']}"}
+            r = await http.post(
+                "/api/v1/robots", json={"id": "tow-07", "name": "Tow 7"}, headers=auth
+            )
+            assert r.status_code == 201, r.text
+        await wait_for(lambda: "tow-07" in view.robots, timeout_s=3.0)  # before any snapshot is due
+        assert view.robots["tow-07"].name == "Tow 7"
 
 
-async def test_refused_token_is_reported_and_retried(dispatcher: FakeDispatcher) -> None:
-    async with running_sync(dispatcher.url, token="wrong") as sync:
+async def test_a_refused_token_is_reported_and_retried(live: LiveDispatcher) -> None:
+    async with running_sync(live.url, "tft_000000000000_" + "x" * 43) as sync:
         await wait_for(lambda: sync.view.link.attempts >= 2)
         assert sync.view.link.state == "reconnecting"
+        assert sync.view.link.detail.startswith("HTTP 401: ")
         assert sync.sessions == 0
         assert sync.view.robots == {}

@@ -1,0 +1,159 @@
+"""The Rides tab's controls: request a ride, cancel one that is not towing yet.
+
+Callbacks run on viser's worker threads and reach the dispatcher through the
+``FleetActions`` the app provides; every outcome (a 422 or 409 reason included)
+is shown under the form and as a notification to the person who clicked.
+"""
+
+from __future__ import annotations
+
+from html import escape
+from typing import Literal, Protocol
+
+import viser
+from pydantic import ValidationError
+
+from protocol.hospital_map import HospitalMap
+from protocol.robot import DEFAULT_WHEELCHAIR, WHEELCHAIR_CATALOG
+from web.client import DispatcherError
+from web.fleet_view import FleetView
+from web.models import Priority, RideInfo, RideRequest, RobotAction
+from web.status import ride_has_patient
+from web.tables import BLOCK_STYLE, short_id
+
+NO_STATION = "(no stations in the map)"
+NO_RIDE = "(no ride to cancel)"
+PRIORITIES: tuple[Priority, ...] = ("normal", "urgent")
+
+
+class FleetActions(Protocol):
+    """What the GUI may ask of the dispatcher; each raises ``DispatcherError``."""
+
+    def create_ride(self, request: RideRequest) -> RideInfo: ...
+
+    def cancel_ride(self, ride_id: str) -> RideInfo: ...
+
+    def command_robot(self, robot_id: str, action: RobotAction) -> None: ...
+
+
+def station_choices(hmap: HospitalMap) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(pickup options, destination options). Patients are fetched from pickup
+    stations and from destinations (the ride back), and taken to either; the
+    map's own kind comes first in each list. Depots and chargers are not offered."""
+    pickups = [s.name for s in hmap.stations if s.kind == "pickup"]
+    destinations = [s.name for s in hmap.stations if s.kind == "destination"]
+    return tuple(pickups + destinations), tuple(destinations + pickups)
+
+
+def cancellable_rides(view: FleetView) -> dict[str, str]:
+    """Dropdown label -> ride id for rides the dispatcher can still cancel (no
+    patient on board yet)."""
+    return {
+        f"{short_id(r.id)} · {r.status} · {r.pickup} → {r.destination}": r.id
+        for r in view.active_rides()
+        if not ride_has_patient(r.status)
+    }
+
+
+class RidePanel:
+    """Built inside the caller's current GUI container."""
+
+    def __init__(self, gui: viser.GuiApi, actions: FleetActions) -> None:
+        self.actions = actions
+        with gui.add_folder("Request ride"):
+            self.pickup = gui.add_dropdown("Pickup", (NO_STATION,))
+            self.destination = gui.add_dropdown("Destination", (NO_STATION,))
+            self.priority = gui.add_dropdown("Priority", PRIORITIES, initial_value="normal")
+            self.wheelchair = gui.add_dropdown(
+                "Wheelchair", tuple(WHEELCHAIR_CATALOG), initial_value=DEFAULT_WHEELCHAIR
+            )
+            self.request_button = gui.add_button(
+                "Request ride", icon=viser.Icon.SEND, disabled=True
+            )
+            self.request_result = gui.add_html("")
+        with gui.add_folder("Cancel a ride", expand_by_default=False):
+            self.cancel_choice = gui.add_dropdown("Ride", (NO_RIDE,))
+            self.cancel_button = gui.add_button("Cancel ride", color="red", disabled=True)
+            self.cancel_result = gui.add_html("")
+        self._cancel_ids: dict[str, str] = {}
+
+        @self.request_button.on_click
+        def _(event: viser.GuiEvent) -> None:
+            self.submit_ride(event.client)
+
+        @self.cancel_button.on_click
+        def _(event: viser.GuiEvent) -> None:
+            self.cancel_selected(event.client)
+
+    def set_map(self, hmap: HospitalMap) -> None:
+        pickups, destinations = station_choices(hmap)
+        for dropdown, options in ((self.pickup, pickups), (self.destination, destinations)):
+            dropdown.options = options or (NO_STATION,)
+            dropdown.value = dropdown.options[0]  # type: ignore[misc]  # viser's setter
+        if len(destinations) > 1 and self.destination.value == self.pickup.value:
+            self.destination.value = destinations[1]  # type: ignore[misc]
+        self.request_button.disabled = not (pickups and destinations)
+
+    def submit_ride(self, client: viser.ClientHandle | None = None) -> str:
+        """Post the form as a ride; returns (and shows) what happened. The button is
+        disabled while the request is out, so a double click asks only once."""
+        try:
+            request = RideRequest(
+                pickup=self.pickup.value,
+                destination=self.destination.value,
+                priority=self.priority.value,  # type: ignore[arg-type]
+                wheelchair_model=self.wheelchair.value,
+            )
+        except ValidationError as exc:
+            return self._report(client, False, f"invalid form: {exc.errors()[0]['msg']}")
+        if NO_STATION in (request.pickup, request.destination):
+            return self._report(client, False, "the map has no stations to ride between")
+        self.request_button.disabled = True
+        try:
+            ride = self.actions.create_ride(request)
+        except DispatcherError as exc:
+            return self._report(client, False, f"ride refused: {exc.reason}")
+        finally:
+            self.request_button.disabled = False
+        text = f"ride {short_id(ride.id)} {ride.status}: {ride.pickup} → {ride.destination}"
+        return self._report(client, True, text)
+
+    def cancel_selected(self, client: viser.ClientHandle | None = None) -> str:
+        ride_id = self._cancel_ids.get(self.cancel_choice.value)
+        if ride_id is None:
+            message, ok = "no ride selected", False
+        else:
+            try:
+                ride = self.actions.cancel_ride(ride_id)
+            except DispatcherError as exc:
+                message, ok = f"ride {short_id(ride_id)} not cancelled: {exc.reason}", False
+            else:
+                message, ok = f"ride {short_id(ride.id)} {ride.status}", True
+        _show(self.cancel_result, ok, message)
+        if client is not None:
+            client.add_notification("Cancel ride", message, color=_color(ok), auto_close_seconds=6)
+        return message
+
+    def _report(self, client: viser.ClientHandle | None, ok: bool, message: str) -> str:
+        _show(self.request_result, ok, message)
+        if client is not None:
+            title = "Ride requested" if ok else "Ride not requested"
+            client.add_notification(title, message, color=_color(ok), auto_close_seconds=6)
+        return message
+
+    def refresh(self, view: FleetView) -> None:
+        self._cancel_ids = cancellable_rides(view)
+        options = tuple(self._cancel_ids) or (NO_RIDE,)
+        if tuple(self.cancel_choice.options) != options:
+            keep = self.cancel_choice.value if self.cancel_choice.value in options else options[0]
+            self.cancel_choice.options = options
+            self.cancel_choice.value = keep  # type: ignore[misc]
+        self.cancel_button.disabled = not self._cancel_ids
+
+
+def _color(ok: bool) -> Literal["green", "red"]:
+    return "green" if ok else "red"
+
+
+def _show(handle: viser.GuiHtmlHandle, ok: bool, message: str) -> None:
+    handle.content = f"<div style='{BLOCK_STYLE};color:{_color(ok)}'>{escape(message)}</div>"
