@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
+import yaml
 
+from cli.main import main as cli_main
 from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap, load_map, parse_map
 from protocol.robot import CameraSpec
@@ -227,3 +230,83 @@ def test_blur_grows_toward_the_bottom_and_vanishes_when_slow() -> None:
 def test_unknown_lighting_preset_names_the_known_ones(hospital: HospitalMap) -> None:
     with pytest.raises(ValueError, match=r"'sunny'.*nominal, dim, glare, harsh"):
         CameraRenderer(hospital, CameraSpec(), lighting="sunny")  # type: ignore[arg-type]
+
+
+@pytest.fixture
+def map_file(tmp_path: Path) -> Path:
+    path = tmp_path / "unit.yaml"
+    data = junction_map().model_dump(mode="json", exclude_defaults=True)
+    data["stations"] = [
+        {
+            "name": "Bay 1",
+            "kind": "pickup",
+            "lane": "red",
+            "pose": {"x": 1.0, "y": 3.0, "yaw_rad": 0},
+        }
+    ]
+    path.write_text(yaml.safe_dump(data), encoding="utf-8")
+    return path
+
+
+def test_snapshot_writes_the_frame_at_a_station(map_file: Path, tmp_path: Path) -> None:
+    out = tmp_path / "bay.png"
+    assert (
+        cli_main(["snapshot", "--map", str(map_file), "--station", "Bay 1", "--out", str(out)]) == 0
+    )
+    frame = cv2.imread(str(out))
+    assert frame is not None and frame.shape == (480, 640, 3)
+    renderer = CameraRenderer(load_map(map_file), CameraSpec(), seed=0)
+    assert np.array_equal(frame, renderer.render(Pose2D(1.0, 3.0, 0.0)))
+
+
+def test_snapshot_all_stations_lists_the_files(
+    map_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out_dir = tmp_path / "snaps"
+    argv = ["snapshot", "--map", str(map_file), "--all-stations", "--lighting", "dim"]
+    assert cli_main([*argv, "--out", str(out_dir)]) == 0
+    written = out_dir / "bay-1_dim.png"
+    assert written.is_file()
+    assert f"{written}\tBay 1" in capsys.readouterr().out
+
+
+def test_snapshot_unknown_station_lists_the_known_ones(
+    map_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = [
+        "snapshot",
+        "--map",
+        str(map_file),
+        "--station",
+        "Bay 9",
+        "--out",
+        str(tmp_path / "x.png"),
+    ]
+    assert cli_main(argv) == 2
+    err = capsys.readouterr().err
+    assert "unknown station 'Bay 9'" in err and "known stations: 'Bay 1'" in err
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("pose", ["1,2", "a,b,c", "1,2,3,4"])
+def test_snapshot_bad_pose_states_the_form(
+    map_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], pose: str
+) -> None:
+    argv = ["snapshot", "--map", str(map_file), f"--pose={pose}", "--out", str(tmp_path / "x.png")]
+    assert cli_main(argv) == 2
+    assert f"--pose: expected X,Y,YAW in metres and radians, e.g. 12.5,3,1.57; got '{pose}'" in (
+        capsys.readouterr().err
+    )
+
+
+def test_bench_render_prints_the_figures(
+    map_file: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert cli_main(["bench", "render", "--map", str(map_file), "--frames", "12", "--json"]) == 0
+    captured = capsys.readouterr()
+    result = json.loads(captured.out)
+    assert result["frames"] == 4 * 12
+    assert set(result["per_preset_ms_p50"]) == {"nominal", "dim", "glare", "harsh"}
+    assert 0 < result["render_ms_p50"] <= result["render_ms_p90"]
+    assert result["floor_build_s"] > 0
+    assert "bench render: harsh (4/4)" in captured.err
