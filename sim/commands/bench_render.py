@@ -33,6 +33,8 @@ from sim.render.effects import blur_vectors
 DEFAULT_MAP = Path(__file__).resolve().parents[2] / "maps" / "demo_hospital.yaml"
 WARMUP_FRAMES = 10
 
+Samples = list[tuple[Pose2D, tuple[float, float, float]]]  # (pose in G, twist in R)
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
@@ -61,9 +63,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(run=run_bench_render)
 
 
-def sample_poses(
-    hospital: HospitalMap, n: int, seed: int
-) -> list[tuple[Pose2D, tuple[float, float, float]]]:
+def sample_poses(hospital: HospitalMap, n: int, seed: int) -> Samples:
     """``n`` (pose, twist) pairs of a robot following the map's lanes."""
     rng = np.random.default_rng(seed)
     lengths = np.array([lane.length_m for lane in hospital.lanes])
@@ -89,9 +89,7 @@ def _percentile_ms(times_ns: list[int], q: float) -> float:
     return round(float(np.percentile(np.array(times_ns) / 1e6, q)), 3)
 
 
-def _time_preset(
-    renderer: CameraRenderer, samples: list[tuple[Pose2D, tuple[float, float, float]]]
-) -> list[int]:
+def _time_preset(renderer: CameraRenderer, samples: Samples) -> list[int]:
     for pose, twist in samples[:WARMUP_FRAMES]:
         renderer.render(pose, twist_r=twist)
     times = []
@@ -100,6 +98,31 @@ def _time_preset(
         renderer.render(pose, t_s=k / 30.0, twist_r=twist)
         times.append(time.perf_counter_ns() - start)
     return times
+
+
+def _bench_preset(
+    hospital: HospitalMap, floor: FloorRaster, preset: str, samples: Samples, seed: int
+) -> tuple[list[int], dict[str, float]]:
+    """Frame times (ns) of one preset and its summary: p50, p90, setup, blurred share."""
+    start = time.perf_counter()
+    lighting = cast(LightingPreset, preset)
+    renderer = CameraRenderer(hospital, CameraSpec(), lighting=lighting, seed=seed, floor=floor)
+    setup_s = time.perf_counter() - start
+    times = _time_preset(renderer, samples)
+    exposure_s = renderer.params.exposure_s
+    blurred = sum(
+        any(
+            math.hypot(du, dv) >= 1
+            for *_, du, dv in blur_vectors(renderer.geometry, tw, exposure_s)
+        )
+        for _, tw in samples
+    )
+    return times, {
+        "p50": _percentile_ms(times, 50),
+        "p90": _percentile_ms(times, 90),
+        "setup_s": round(setup_s, 3),
+        "blurred_fraction": round(blurred / len(samples), 3),
+    }
 
 
 def run_bench_render(args: argparse.Namespace) -> int:
@@ -115,35 +138,17 @@ def run_bench_render(args: argparse.Namespace) -> int:
     print(f"bench render: building the floor of {hospital.name!r} ...", file=sys.stderr)
     floor = FloorRaster.from_map(hospital)
     samples = sample_poses(hospital, args.frames, args.seed)
-    camera = CameraSpec()
     all_times: list[int] = []
     per_preset: dict[str, dict[str, float]] = {}
     for i, preset in enumerate(LIGHTING_PRESETS, start=1):
-        start = time.perf_counter()
-        renderer = CameraRenderer(
-            hospital, camera, lighting=cast(LightingPreset, preset), seed=args.seed, floor=floor
-        )
-        bake_s = time.perf_counter() - start
-        times = _time_preset(renderer, samples)
+        times, per_preset[preset] = _bench_preset(hospital, floor, preset, samples, args.seed)
         all_times += times
-        blurred = sum(
-            any(
-                math.hypot(du, dv) >= 1
-                for *_, du, dv in blur_vectors(renderer.geometry, tw, renderer.params.exposure_s)
-            )
-            for _, tw in samples
-        )
-        per_preset[preset] = {
-            "p50": _percentile_ms(times, 50),
-            "p90": _percentile_ms(times, 90),
-            "setup_s": round(bake_s, 3),
-            "blurred_fraction": round(blurred / len(samples), 3),
-        }
         print(
             f"bench render: {preset} ({i}/{len(LIGHTING_PRESETS)}) {args.frames} frames, "
             f"p50 {per_preset[preset]['p50']} ms",
             file=sys.stderr,
         )
+    camera = CameraSpec()
     result = {
         "bench": "render",
         "map": hospital.name,

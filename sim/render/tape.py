@@ -208,40 +208,53 @@ def draw_fiducial(
 ) -> None:
     """Warp the marker onto the floor at its pose; ``size_m`` is the black square's side.
 
-    Patch column a, row b (marker +x right, +y up as printed) maps to
-    p = c + (a' - 1/2) S e_x + (1/2 - b') S e_y with a' = (a + 1/2)/n, S the side
-    with the quiet border, e_x = (cos yaw, sin yaw), e_y = (-sin yaw, cos yaw).
+    The patch (with its quiet border, side S) is pre-shrunk with INTER_AREA to
+    about twice the raster scale, then placed by one affine warp.
     """
-    patch = fiducial_patch(dictionary_name, fiducial.id)
     dictionary = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, dictionary_name))
     modules = dictionary.markerSize + 2
     side_m = fiducial.size_m * (modules + 2 * QUIET_MODULES) / modules
-    n_px = max(4, round(side_m / m_per_px * 2))  # pre-shrink to 2x the final scale
+    n_px = max(4, round(side_m / m_per_px * 2))
+    patch = fiducial_patch(dictionary_name, fiducial.id)
     patch = u8(cv2.resize(patch, (n_px, n_px), interpolation=cv2.INTER_AREA))
+    _blend_affine(image, patch, _patch_affine(fiducial, side_m, n_px, world_to_px))
+
+
+def _patch_affine(fiducial: Fiducial, side_m: float, n_px: int, world_to_px: NDArray) -> NDArray:
+    """2x3 affine from patch pixels (a, b) to raster pixels.
+
+    Patch column a runs along the marker's +x = e_x = (cos yaw, sin yaw), row b
+    along -e_y (rows go down the printed marker), pixel centres at (k + 1/2) S / n
+    from the patch corner: p(a, b) = c + (a + 1/2 - n/2) d e_x - (b + 1/2 - n/2) d e_y
+    with d = S / n; then the raster's own affine S_px (``world_to_px``).
+    """
     c, s = math.cos(fiducial.yaw_rad), math.sin(fiducial.yaw_rad)
-    ex, ey = np.array([c, s]) * side_m / n_px, np.array([-s, c]) * side_m / n_px
-    origin = np.array([fiducial.x, fiducial.y]) + (-0.5 * n_px + 0.5) * ex + (0.5 * n_px - 0.5) * ey
-    # patch (a, b) -> world: origin + a ex - b ey -> raster via the affine world_to_px
+    step = side_m / n_px
+    ex, ey = np.array([c, s]) * step, np.array([-s, c]) * step
+    origin = np.array([fiducial.x, fiducial.y]) + (0.5 - n_px / 2) * (ex - ey)
     world = np.column_stack([ex, -ey, origin])
-    affine = world_to_px[:2, :2] @ world + np.column_stack([np.zeros((2, 2)), world_to_px[:2, 2]])
-    corners = cv2.transform(
-        np.array([[[0, 0], [n_px, 0], [0, n_px], [n_px, n_px]]], np.float64), affine
-    )[0]
+    return world_to_px[:2, :2] @ world + np.column_stack([np.zeros((2, 2)), world_to_px[:2, 2]])
+
+
+def _blend_affine(image: NDArray[np.uint8], patch: NDArray[np.uint8], affine: NDArray) -> None:
+    """Composite a grey patch into ``image`` through ``affine``, antialiased at its edge."""
+    n = patch.shape[0]
+    corners = cv2.transform(np.array([[[0, 0], [n, 0], [0, n], [n, n]]], np.float64), affine)[0]
     h, w = image.shape[:2]
     x0, y0 = np.maximum(np.floor(corners.min(axis=0)).astype(int) - 1, 0)
     x1, y1 = np.minimum(np.ceil(corners.max(axis=0)).astype(int) + 2, [w, h])
     if x1 <= x0 or y1 <= y0:
         return
-    affine[:, 2] -= [x0, y0]
+    local = affine.copy()
+    local[:, 2] -= [x0, y0]
     size = (int(x1 - x0), int(y1 - y0))
     # replicate the (white) quiet border outward so partly covered edge pixels
     # blend floor with white, not with black
     warped = cv2.warpAffine(
-        patch, affine, size, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+        patch, local, size, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
     )
-    cover = cv2.warpAffine(np.full_like(patch, 255), affine, size, flags=cv2.INTER_LINEAR)
+    cover = cv2.warpAffine(np.full_like(patch, 255), local, size, flags=cv2.INTER_LINEAR)
     a = cover.astype(np.float32)[:, :, None] / 255.0
     roi = image[y0:y1, x0:x1].astype(np.float32)
-    image[y0:y1, x0:x1] = (roi * (1 - a) + warped.astype(np.float32)[:, :, None] * a).astype(
-        np.uint8
-    )
+    blended = roi * (1 - a) + warped.astype(np.float32)[:, :, None] * a
+    image[y0:y1, x0:x1] = blended.astype(np.uint8)
