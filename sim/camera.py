@@ -31,13 +31,7 @@ from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap
 from protocol.robot import CameraSpec
 from sim.floor import FloorRaster, cached_floor
-from sim.lighting import (
-    LightingPreset,
-    bake_lighting,
-    light_positions,
-    light_strengths,
-    lighting_params,
-)
+from sim.lighting import LightingPreset, light_positions, light_strengths, lighting_params
 from sim.render.arrays import u8
 from sim.render.effects import (
     ColourDrift,
@@ -49,6 +43,7 @@ from sim.render.effects import (
     motion_blur,
 )
 from sim.render.ground import GroundGeometry
+from sim.render.illumination import bake_lighting
 
 OUTSIDE_FLOOR_BGR = (38, 40, 42)  # what the camera sees past the raster's edge
 

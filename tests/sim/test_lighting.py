@@ -19,13 +19,12 @@ from sim.lighting import (
     LIGHTING_PRESETS,
     PRESET_PARAMS,
     LightingPreset,
-    bake_lighting,
-    illumination_field,
     light_positions,
     light_strengths,
     lighting_params,
 )
 from sim.render.effects import ColourDrift
+from sim.render.illumination import bake_lighting, illumination_field
 
 CAMERA_TO_MIRROR = 0.4 / (0.4 + 2.8)  # h / (h + H): lens at 0.40 m, ceiling at 2.8 m
 
