@@ -267,6 +267,9 @@ class State(_Message):
     robot_id: RobotId
     order_id: Identifier | None = None
     order_update_id: int | None = Field(default=None, ge=0)
+    order_status: OrderStatus | None = Field(
+        default=None, description="of order_id, which stays reported until the next order"
+    )
     last_node_id: Identifier | None = None
     last_node_index: int | None = Field(default=None, ge=0)
     edge_distance_done_m: float = Field(default=0.0, ge=0)
