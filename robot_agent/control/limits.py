@@ -27,13 +27,17 @@ def limit_yaw_rate(
     yaw_rate_max_radps: float,
     yaw_accel_max_radps2: float,
     accel_lat_max_mps2: float,
+    jerk_lat_max_mps3: float,
 ) -> float:
     """Clip omega to +-min(omega_max, a_lat / v), then rate-limit it against the last step.
 
-    The magnitude bound is applied again after the rate limit, so a speed increase
-    can never leave the previous omega above the lateral-acceleration bound.
+    The rate limit is min(alpha_max, j_lat / v): at constant speed the seat's lateral
+    jerk d(v omega)/dt = v domega/dt then stays within j_lat. The magnitude bound is
+    applied again after the rate limit, so a speed increase can never leave the
+    previous omega above the lateral-acceleration bound.
     """
     bound = min(yaw_rate_max_radps, lateral_yaw_rate_limit(speed_mps, accel_lat_max_mps2))
     wanted = min(max(omega_radps, -bound), bound)
-    limited = rate_limit(wanted, previous_radps, yaw_accel_max_radps2, dt_s)
+    rate = min(yaw_accel_max_radps2, lateral_yaw_rate_limit(speed_mps, jerk_lat_max_mps3))
+    limited = rate_limit(wanted, previous_radps, rate, dt_s)
     return min(max(limited, -bound), bound)

@@ -9,7 +9,8 @@ The shared pipeline behind every ``Controller`` (paper Algorithm 1's inner loop)
    an optional stop distance, S-curves within the jerk limit (speed_profile.py);
 3. let the controller steer at that speed;
 4. apply the same limits to every controller: |omega| <= omega_max,
-   |v_w omega_w| <= a_lat_max when towing, and the yaw-acceleration limit;
+   |v_w omega_w| <= a_lat_max when towing, and the yaw-acceleration limit
+   (with |v_w domega_w/dt| <= j_max when towing: the seat's lateral jerk);
 5. allocate (towing: xdot_R = A c_w; standalone: the course and yaw rate),
    convert to wheel speeds and saturate uniformly (mecanum.py).
 
@@ -248,6 +249,7 @@ class LaneTracker:
             yaw_rate_max_radps=s.yaw_rate_max_radps,
             yaw_accel_max_radps2=s.yaw_accel_max_radps2,
             accel_lat_max_mps2=s.accel_lat_max_mps2 if towing else math.inf,
+            jerk_lat_max_mps3=s.jerk_max_mps3 if towing else math.inf,
         )
         # A demand above the lateral limit slows the next steps (smoothly, by the planner).
         kappa_demand = abs(raw.yaw_rate_radps) / max(raw.speed_mps, 1e-3)

@@ -57,9 +57,15 @@ def test_seat_lateral_acceleration_stays_within_the_limit(controller: str) -> No
         yaw_offset_rad=math.radians(15.0),
         distance_m=5.0,
     )
+    cfg = AgentSettings()
     lateral = [abs(o.twist[0] * o.twist[2]) for o in trace.outputs]  # v_w * omega_w
-    assert max(lateral) <= AgentSettings().accel_lat_max_mps2 + 1e-9
+    assert max(lateral) <= cfg.accel_lat_max_mps2 + 1e-9
     assert max(lateral) > 0.3  # the curve is tight enough to need the limit
+    # the speed-times-yaw-acceleration part of the lateral jerk stays within j_max
+    omega = np.array([o.twist[2] for o in trace.outputs])
+    speed = np.array([o.twist[0] for o in trace.outputs])
+    lateral_jerk = np.abs(speed[1:] * np.diff(omega)) / cfg.control_dt_s
+    assert float(np.max(lateral_jerk)) <= cfg.jerk_max_mps3 + 1e-6
 
 
 def test_lane_lost_with_every_waypoint_used_stops_at_the_last_one() -> None:
