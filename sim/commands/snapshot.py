@@ -16,6 +16,8 @@ import sys
 from pathlib import Path
 
 import cv2
+import numpy as np
+from numpy.typing import NDArray
 
 from cli.errors import CliError
 from protocol.geometry import Pose2D
@@ -86,9 +88,9 @@ def _station_pose(hospital: HospitalMap, name: str, map_path: Path) -> Pose2D:
         raise CliError(f"unknown station {name!r} in {map_path}; known stations: {known}") from None
 
 
-def _write(path: Path, image: object) -> None:
+def _write(path: Path, image: NDArray[np.uint8]) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    if not cv2.imwrite(str(path), image):  # type: ignore[call-overload]
+    if not cv2.imwrite(str(path), image):
         raise CliError(f"--out: could not write {path}")
 
 
