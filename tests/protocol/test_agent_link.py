@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import base64
 import json
+import re
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -14,6 +16,7 @@ from protocol.agent_link import (
     MAX_MESSAGE_BYTES,
     MAX_THUMBNAIL_BYTES,
     MAX_WAYPOINTS,
+    MESSAGE_TYPES,
     Ack,
     Connection,
     Event,
@@ -218,3 +221,11 @@ def test_state_round_trip_keeps_every_number(
         cross_track_m=cte,
     )
     assert parse_message(encode_message(state)) == state
+
+
+def test_every_json_example_in_the_protocol_document_is_a_valid_message() -> None:
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "agent-link.md").read_text()
+    blocks = re.findall(r"```json\n(.*?)```", doc, flags=re.DOTALL)
+    assert len(blocks) >= 10
+    types = {parse_message(block).type for block in blocks}
+    assert types == set(MESSAGE_TYPES)  # the document shows every message type
