@@ -20,6 +20,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -37,6 +38,7 @@ from server.routing.contacts import (
 TRANSFER_SPACING_M = 2.0  # [m] transfer points along a shared stretch
 MERGE_M = 0.005  # [m] points on one lane closer than this become one node
 CORNER_MIN_RAD = math.radians(25.0)  # [rad] a vertex turning less than this is "straight"
+COARSE_STRIDE = 10  # samples per coarse point (10 cm) for fast projections
 
 EdgeKind = Literal["lane", "transfer"]
 
@@ -69,6 +71,36 @@ class LaneGeometry:
     @property
     def length_m(self) -> float:
         return float(self.s_m[-1])
+
+    @cached_property
+    def _bounds(self) -> tuple[FloatArray, FloatArray]:
+        return self.points.min(axis=0), self.points.max(axis=0)
+
+    @cached_property
+    def _coarse(self) -> FloatArray:
+        """Every 10th sample (10 cm): chords stray < 1 mm from arcs of radius >= 1.25 m."""
+        idx = np.unique(
+            np.append(np.arange(0, len(self.points), COARSE_STRIDE), len(self.points) - 1)
+        )
+        return self.points[idx]
+
+    def near(self, xy: FloatArray, margin_m: float) -> bool:
+        """Whether ``xy`` lies in the lane's bounding box grown by ``margin_m`` (cheap prefilter)."""
+        lo, hi = self._bounds
+        return bool(np.all(xy >= lo - margin_m) and np.all(xy <= hi + margin_m))
+
+    def project(self, xy: FloatArray) -> tuple[float, float, float]:
+        """``project_onto_polyline`` on the centreline: coarse search, then a 1 cm refinement.
+
+        The coarse pass finds s to within a sample spacing; the exact projection
+        then runs on the 1 cm samples within 0.3 m of it only.
+        """
+        _, s_coarse, _ = project_onto_polyline(self._coarse, xy)
+        lo = int(np.searchsorted(self.s_m, s_coarse - 0.3))
+        hi = int(np.searchsorted(self.s_m, s_coarse + 0.3)) + 1
+        lo, hi = max(0, min(lo, len(self.points) - 2)), min(len(self.points), max(hi, lo + 2))
+        gap, s_local, heading = project_onto_polyline(self.points[lo:hi], xy)
+        return gap, float(self.s_m[lo]) + s_local, heading
 
     def xy(self, s_m: float) -> tuple[float, float]:
         p = point_at(self.points, self.s_m, s_m)

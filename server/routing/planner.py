@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from protocol.geometry import project_onto_polyline
 from protocol.hospital_map import HospitalMap, StationKind
 from server.routing.contacts import SIDE_BY_SIDE_M
 from server.routing.errors import RouteError
@@ -154,10 +153,17 @@ class RoutePlanner:
     def _snap(self, x_m: float, y_m: float, max_offset_m: float) -> _Overlay:
         if not (math.isfinite(x_m) and math.isfinite(y_m)):
             raise RouteError(f"position ({x_m}, {y_m}) is not a finite point")
+        xy = np.array([x_m, y_m])
         feet = {
-            gid: project_onto_polyline(geo.points, np.array([x_m, y_m]))
+            gid: geo.project(xy)
             for gid, geo in self.graph.geometry.items()
+            if geo.near(xy, max_offset_m)
         }
+        if not feet:
+            raise RouteError(
+                f"position ({x_m:.2f}, {y_m:.2f}) is more than {max_offset_m} m from every lane; "
+                "a robot must be near a lane to be routed"
+            )
         nearest = min(feet, key=lambda gid: abs(feet[gid][0]))
         offset = abs(feet[nearest][0])
         if offset > max_offset_m:
@@ -169,8 +175,10 @@ class RoutePlanner:
         overlay.base = self._entry(overlay, nearest, feet[nearest][1])
         foot = self.graph.geometry[nearest].xy(feet[nearest][1])
         for gid, geo in self.graph.geometry.items():
-            gap, s, _ = project_onto_polyline(geo.points, np.array(foot))
-            if gid != nearest and abs(gap) <= self.graph.within_m:
+            if gid == nearest or not geo.near(np.array(foot), self.graph.within_m):
+                continue
+            gap, s, _ = geo.project(np.array(foot))
+            if abs(gap) <= self.graph.within_m:
                 other = self._entry(overlay, gid, s)
                 overlay.edges.setdefault(overlay.base, []).append(Edge(other, "transfer", abs(gap)))
         return overlay

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+import pytest
 import routing_maps as maps
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from protocol.geometry import project_onto_polyline
 from protocol.hospital_map import HospitalMap
 from server.routing import Route, RouteError, RoutePlanner
 
@@ -81,3 +84,18 @@ def test_routes_are_connected_and_modes_agree(hospital: HospitalMap, data: st.Da
     assert alone.distance_m + 5.0 * alone.transfers <= (
         towing.distance_m + 5.0 * towing.transfers + 0.02
     )
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(0.0, 1.0), st.floats(-1.0, 1.0), st.floats(0.3, 3.0))
+def test_fast_projection_matches_the_exact_one(t: float, offset_m: float, radius_m: float) -> None:
+    hospital = maps.rounded_corner(radius_m)
+    geo = RoutePlanner(hospital).graph.geometry["teal"]
+    foot = geo.points[int(t * (len(geo.points) - 1))]
+    xy = foot + np.array([offset_m * 0.7, -offset_m * 0.7])
+    gap, s, _ = geo.project(xy)
+    exact_gap, exact_s, _ = project_onto_polyline(geo.points, xy)
+    assert abs(gap) == pytest.approx(abs(exact_gap), abs=1e-6)
+    # Equal distance may be reached at two feet near the corner; then both must be that far.
+    if abs(s - exact_s) > 1e-6:
+        assert math.dist(geo.xy(s), xy) == pytest.approx(math.dist(geo.xy(exact_s), xy), abs=1e-3)
