@@ -1,0 +1,109 @@
+"""Shared helpers of the mission tests: a corridor floor, a chair at its station, a loop."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+from protocol.geometry import Pose2D
+from protocol.hospital_map import HospitalMap
+from protocol.robot import WHEELCHAIR_CATALOG
+from robot_agent.hardware import Hardware
+from robot_agent.mission.docking import DockingSequence
+from robot_agent.mission.motion import Drive
+from robot_agent.mission.settings import MissionSettings
+from robot_agent.settings import AgentSettings
+from sim.hardware import SimHardware
+from sim.world import World
+
+STATION = Pose2D(10.0, 6.0, 0.0)  # the docking pose of "ward" on the corridor map
+CONTROL_DT_S = 0.02
+
+
+def corridor_map() -> HospitalMap:
+    """30 x 12 m floor with one straight red lane along y = 6 and a station on it."""
+    return HospitalMap.model_validate(
+        {
+            "format_version": 1,
+            "name": "mission corridor",
+            "floor": {"size_m": [30.0, 12.0]},
+            "lanes": [{"id": "red", "color": "red", "rgb": [200, 30, 30], "path": [[1, 6], [29, 6]]}],
+            "stations": [
+                {"name": "ward", "kind": "pickup", "lane": "red",
+                 "pose": {"x": STATION.x_m, "y": STATION.y_m, "yaw_rad": 0.0}},
+            ],
+        }
+    )  # fmt: skip
+
+
+def chair_pose(
+    station: Pose2D,
+    model: str,
+    *,
+    lateral_m: float = 0.0,
+    yaw_rad: float = 0.0,
+    back_m: float = 0.0,
+) -> Pose2D:
+    """W of a chair waiting at ``station``: docked pose, moved left/back, yawed about the casters."""
+    m = WHEELCHAIR_CATALOG[model]
+    mid_x = m.caster_offset_m - m.l_v_m - back_m  # caster midpoint in the station frame
+    return station.compose(
+        Pose2D(
+            mid_x - math.cos(yaw_rad) * m.caster_offset_m,
+            lateral_m - math.sin(yaw_rad) * m.caster_offset_m,
+            yaw_rad,
+        )
+    )
+
+
+def raw_robot_pose(hw: Hardware, world: World) -> Pose2D:
+    """The robot's pose from the T265 reading alone (G_T_C2 * C2_T_R)."""
+    return hw.read_pose().g_T_c2.compose(world.spec.pose_sensor.robot_T_c2().inverse())
+
+
+def control_loop(
+    world: World, step: Callable[[float], bool], *, max_s: float, dt_s: float = CONTROL_DT_S
+) -> None:
+    """Call ``step(dt)`` every control period, stepping the world between; until it returns True."""
+    per_tick = round(dt_s / world.dt_s)
+    while world.t_s < max_s:
+        if step(dt_s):
+            return
+        for _ in range(per_tick):
+            world.step()
+    raise AssertionError(f"not done after {max_s} s of simulated time")
+
+
+def dock_at_station(
+    model: str = "standard-18",
+    *,
+    lateral_m: float = 0.0,
+    yaw_rad: float = 0.0,
+    brakes_on: bool = False,
+    order_model: str | None = None,
+    seed: int = 0,
+    settings: MissionSettings | None = None,
+) -> tuple[World, SimHardware, DockingSequence]:
+    """A robot 2 m ahead of the station facing away, a chair waiting; run the docking."""
+    world = World(corridor_map(), seed=seed)
+    world.add_robot("r1", STATION.compose(Pose2D(2.0, 0.0, math.pi)))
+    world.place_wheelchair(
+        model, chair_pose(STATION, model, lateral_m=lateral_m, yaw_rad=yaw_rad), brakes_on=brakes_on
+    )
+    hw = SimHardware(world, "r1")
+    sequence = DockingSequence(
+        STATION,
+        hardware=hw,
+        drive=Drive(hw, world.spec.drive),
+        robot=world.spec,
+        agent=AgentSettings(),
+        settings=settings or MissionSettings(),
+        wheelchair_model=order_model,
+    )
+
+    def step(dt_s: float) -> bool:
+        sequence.step(raw_robot_pose(hw, world), dt_s)
+        return sequence.done
+
+    control_loop(world, step, max_s=400.0)
+    return world, hw, sequence
