@@ -141,7 +141,7 @@ class AgentLinkClient:
         self._send_lock = asyncio.Lock()
         self._flush_lock = asyncio.Lock()
         self._connected = asyncio.Event()
-        self._closing = False
+        self._closing = asyncio.Event()
 
     # -- public -------------------------------------------------------------------------
 
@@ -192,25 +192,28 @@ class AgentLinkClient:
         return await self._try_send(telemetry)
 
     async def close(self) -> None:
-        """Say "offline", close the link and make ``run()`` return."""
-        self._closing = True
+        """Say "offline" (if the link is up), close it and make ``run()`` return."""
+        self._closing.set()
         ws = self._ws
-        if ws is not None:
+        if ws is None:
+            return
+        if self.connected:  # before the hello's ack a goodbye would be a protocol error
             await self._try_send(Connection(robot_id=self.robot_id, state="offline"))
-            with contextlib.suppress(Exception):
-                await ws.close(1000, "agent shutting down")
+        with contextlib.suppress(Exception):
+            await ws.close(1000, "agent shutting down")
 
     async def run(self) -> None:
         """Connect, serve, reconnect with backoff; returns after ``close()``."""
         backoff_s = self.settings.backoff_initial_s
-        while not self._closing:
+        while not self._closing.is_set():
             linked = await self._connect_once()
-            if self._closing:
+            if self._closing.is_set():
                 break
             backoff_s = self.settings.backoff_initial_s if linked else backoff_s
             wait_s = backoff_s * random.uniform(0.8, 1.2)  # jitter: robots do not stampede
             log.info("agent link down; reconnecting in %.1f s", wait_s)
-            await asyncio.sleep(wait_s)
+            with contextlib.suppress(TimeoutError):  # close() cuts the wait short
+                await asyncio.wait_for(self._closing.wait(), wait_s)
             backoff_s = min(self.settings.backoff_max_s, backoff_s * 2.0)
 
     # -- one connection -----------------------------------------------------------------
@@ -255,6 +258,9 @@ class AgentLinkClient:
         ack = await asyncio.wait_for(self._first_ack(ws), self.settings.open_timeout_s)
         self._drop_acked(ack)
         self._sent_upto = ack.up_to_seq
+        if self._closing.is_set():  # close() came during the handshake
+            await ws.close(1000, "agent shutting down")
+            return True
         self._connected.set()
         self.connections += 1
         log.info("agent link up (%s), replaying %d events", self.url, len(self._buffer))

@@ -203,3 +203,18 @@ def test_a_bad_dispatcher_url_is_refused_naming_it() -> None:
         AgentLinkClient("ftp://x", "r1", "t", AgentSide())
     client = AgentLinkClient("http://127.0.0.1:8000", "r7", "t", AgentSide())
     assert client.url == "ws://127.0.0.1:8000/api/v1/agents/r7/link"
+
+
+async def test_close_cuts_a_reconnect_wait_short() -> None:
+    slow = LinkClientSettings(backoff_initial_s=5.0, open_timeout_s=0.5)
+    client = AgentLinkClient(
+        "ws://127.0.0.1:9", "r1", "t", AgentSide(), settings=slow
+    )  # nothing listens
+    task = asyncio.create_task(client.run())
+    await asyncio.sleep(0.3)  # refused, now waiting ~5 s before the next attempt
+    assert not client.connected
+    loop = asyncio.get_running_loop()
+    started = loop.time()
+    await client.close()
+    await asyncio.wait_for(task, 2.0)
+    assert loop.time() - started < 1.0
