@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from protocol.geometry import Pose2D
 from sim.lighting import CEILING_HEIGHT_M, LIGHT_PANEL_RADIUS_M, LightingParams
+from sim.render.arrays import u8
 from sim.render.ground import GroundGeometry
 from sim.render.seeding import SEED_MODULUS, rng_for
 
@@ -30,6 +31,7 @@ FRESNEL_F0 = 0.04  # normal-incidence reflectance of vinyl
 FRESNEL_RATIO_MAX = 3.0  # cap on the grazing-angle brightening of glare
 SPRITE_SIGMAS_PX = (3.0, 4.5, 6.5, 9.0, 13.0, 18.0, 26.0, 36.0, 50.0)
 AXIS_TOLERANCE_PX = 2.5  # [px] streaks this thin along one image axis use a box filter
+FILTER2D_DFT_AREA = 130  # kernel area at which cv2.filter2D (8-bit) switches to a DFT
 BLUR_BANDS = 4  # image row bands with their own blur kernel (blur grows toward the bottom)
 NOISE_PAD_PX = 32  # noise windows are picked from a (H + 2 pad) x (W + 2 pad) image
 DRIFT_TERMS = 3  # sinusoids per drifting channel
@@ -188,26 +190,28 @@ def blur_vectors(
 
 @lru_cache(maxsize=256)
 def line_kernel(du_q: float, dv_q: float) -> NDArray[np.float32]:
-    """A normalised streak kernel from -d/2 to +d/2, samples splatted bilinearly."""
-    length = math.hypot(du_q, dv_q)
-    n = max(2, math.ceil(length) + 1)
-    t = np.linspace(-0.5, 0.5, n)
-    xs, ys = t * du_q, t * dv_q
-    rx, ry = math.ceil(abs(du_q) / 2) + 1, math.ceil(abs(dv_q) / 2) + 1
-    kernel = np.zeros((2 * ry + 1, 2 * rx + 1), np.float64)
-    for x, y in zip(xs + rx, ys + ry, strict=True):
-        x0, y0 = math.floor(x), math.floor(y)
-        fx, fy = x - x0, y - y0
-        kernel[y0, x0] += (1 - fx) * (1 - fy)
-        kernel[y0, x0 + 1] += fx * (1 - fy)
-        kernel[y0 + 1, x0] += (1 - fx) * fy
-        kernel[y0 + 1, x0 + 1] += fx * fy
-    kernel[kernel < 1e-3 * kernel.max()] = 0.0  # fewer taps, same look
-    # the splat is point-symmetric about (ry, rx), so a symmetric crop keeps the
-    # anchor at the centre, where filter2D expects it
-    rows, cols = np.nonzero(kernel.sum(axis=1))[0], np.nonzero(kernel.sum(axis=0))[0]
-    kernel = kernel[rows.min() : rows.max() + 1, cols.min() : cols.max() + 1]
-    return (kernel / kernel.sum()).astype(np.float32)
+    """A normalised streak kernel from -d/2 to +d/2, one tap per pixel of its major axis.
+
+    Tap k sits at k along the major axis and round(k minor / major) across it;
+    its weight is the overlap of [k - 1/2, k + 1/2] with the box [-L/2, L/2],
+    L = |major|, so the streak has its exact length. Point-symmetric, so the
+    anchor is the centre as filter2D expects, with about half the taps of an
+    antialiased line (filter2D's cost is per tap).
+    """
+    vertical = abs(dv_q) >= abs(du_q)
+    major, minor = (dv_q, du_q) if vertical else (du_q, dv_q)
+    half = abs(major) / 2
+    h = max(1, math.ceil(half - 0.5))
+    k = np.arange(-h, h + 1)
+    weight = np.clip(np.minimum(k + 0.5, half) - np.maximum(k - 0.5, -half), 0.0, 1.0)
+    across = np.round(k * (minor / abs(major))).astype(int) * int(np.sign(major))
+    r = int(np.abs(across).max())
+    kernel = np.zeros((2 * h + 1, 2 * r + 1) if vertical else (2 * r + 1, 2 * h + 1), np.float32)
+    if vertical:
+        kernel[k + h, across + r] = weight
+    else:
+        kernel[across + r, k + h] = weight
+    return kernel / kernel.sum()
 
 
 def motion_blur(
@@ -216,9 +220,12 @@ def motion_blur(
     """Blur each band along its streak if it is >= 1 px long; else return ``image``.
 
     A streak whose shorter image-axis extent is at most ``AXIS_TOLERANCE_PX`` is
-    a separable box (``cv2.blur``, cost independent of length) of the odd sizes
-    nearest |du| x |dv|: at that width a box and a line look alike. Any other
-    direction is a ``filter2D`` with the splatted line kernel.
+    a separable box (``cv2.blur``, cost independent of length): at that width a
+    box and a line look alike. Any other direction is a ``filter2D`` with the
+    line kernel; a long one runs at 1/2 (or 1/4) resolution so its kernel stays
+    under ``FILTER2D_DFT_AREA`` taps of bounding box, where OpenCV switches to a
+    DFT that costs ten times more. The floor raster's detail is coarser than
+    two image pixels, so the round trip loses nothing a streak that long keeps.
     """
     if all(math.hypot(du, dv) < 1.0 for _, _, du, dv in bands):
         return image
@@ -227,18 +234,44 @@ def motion_blur(
     for r0, r1, du, dv in bands:
         if math.hypot(du, dv) < 1.0:
             continue
-        if min(abs(du), abs(dv)) <= AXIS_TOLERANCE_PX:
-            ksize = (_odd(abs(du)), _odd(abs(dv)))
-            margin = ksize[1] // 2
-            a, b = max(0, r0 - margin), min(h, r1 + margin)
-            blurred = cv2.blur(image[a:b], ksize, borderType=cv2.BORDER_REPLICATE)
-        else:
-            kernel = line_kernel(round(du * 2) / 2, round(dv * 2) / 2)
-            margin = kernel.shape[0] // 2
-            a, b = max(0, r0 - margin), min(h, r1 + margin)
-            blurred = cv2.filter2D(image[a:b], -1, kernel, borderType=cv2.BORDER_REPLICATE)
-        out[r0:r1] = blurred[r0 - a : r0 - a + (r1 - r0)]
+        margin = math.ceil(max(abs(du), abs(dv)) / 2) + 2
+        a, b = max(0, r0 - margin), min(h, r1 + margin)
+        out[r0:r1] = _blur_band(image[a:b], du, dv)[r0 - a : r0 - a + (r1 - r0)]
     return out
+
+
+def _blur_band(band: NDArray[np.uint8], du: float, dv: float) -> NDArray[np.uint8]:
+    if min(abs(du), abs(dv)) <= AXIS_TOLERANCE_PX:
+        return u8(cv2.blur(band, _box_size(du, dv), borderType=cv2.BORDER_REPLICATE))
+    scale = 1
+    while line_kernel(_half_px(du / scale), _half_px(dv / scale)).size >= FILTER2D_DFT_AREA:
+        scale *= 2
+    kernel = line_kernel(_half_px(du / scale), _half_px(dv / scale))
+    if scale == 1:
+        return u8(cv2.filter2D(band, -1, kernel, borderType=cv2.BORDER_REPLICATE))
+    h, w = band.shape[:2]
+    small = cv2.resize(band, (w // scale, max(1, h // scale)), interpolation=cv2.INTER_AREA)
+    small = cv2.filter2D(small, -1, kernel, borderType=cv2.BORDER_REPLICATE)
+    return u8(cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR))
+
+
+def _half_px(length_px: float) -> float:
+    """Streak components quantised to 1/2 px, so kernels repeat (and stay cached)."""
+    return round(length_px * 2) / 2
+
+
+def _box_size(du: float, dv: float) -> tuple[int, int]:
+    """(width, height) of the box for a near-axis streak (du, dv).
+
+    A mostly vertical streak (the common case: driving forward) gets a box at
+    least 3 px wide: OpenCV's box filter has a fast path for widths 3 and 5 that
+    is ~3x faster than width 1, and +-1 px across the streak is within the
+    axis tolerance and invisible on the floor raster's soft detail.
+    """
+    width, height = _odd(abs(du)), _odd(abs(dv))
+    if height > width:
+        width = max(width, 3)
+    return (width, height)
 
 
 def _odd(length_px: float) -> int:

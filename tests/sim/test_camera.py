@@ -216,6 +216,30 @@ def test_forward_motion_streaks_vertically(nominal: CameraRenderer) -> None:
     assert dv < 0.85 * du  # measured 0.77
 
 
+@pytest.mark.parametrize(
+    "streak",
+    [(0.0, 9.0), (9.0, 0.0), (4.0, 6.0), (10.0, 14.0), (-16.0, 22.0), (30.0, -20.0)],
+)
+def test_motion_blur_smears_a_dot_along_its_streak(streak: tuple[float, float]) -> None:
+    # box paths, a full-resolution line kernel, and the half/quarter-resolution ones
+    du, dv = streak
+    image = np.zeros((160, 200, 3), np.uint8)
+    image[78:83, 98:103] = 255  # a 5 x 5 dot centred on (100, 80)
+    weight = motion_blur(image, [(0, 160, du, dv)])[:, :, 1].astype(np.float64)
+    ys, xs = np.mgrid[:160, :200]
+    total = weight.sum()
+    assert total == pytest.approx(25 * 255, rel=0.01)  # light is conserved
+    cu, cv = (weight * xs).sum() / total, (weight * ys).sum() / total
+    assert (cu, cv) == pytest.approx((100.0, 80.0), abs=0.2)  # and not shifted
+    d = np.stack([xs - cu, ys - cv]).reshape(2, -1)
+    var, axes = np.linalg.eigh((d * weight.ravel()) @ d.T / total)
+    along = math.degrees(math.atan2(axes[1, 1], axes[0, 1])) % 180
+    assert along == pytest.approx(math.degrees(math.atan2(dv, du)) % 180, abs=3.0)
+    # a box of length L has std L / sqrt(12); the dot adds its own 2 px^2
+    expected_std = math.sqrt(math.hypot(du, dv) ** 2 / 12 + 2.0)
+    assert math.sqrt(var[1]) == pytest.approx(expected_std, rel=0.06)
+
+
 def test_blur_grows_toward_the_bottom_and_vanishes_when_slow() -> None:
     geometry = GroundGeometry.from_camera(CameraSpec())
     bands = blur_vectors(geometry, (1.0, 0.0, 0.0), 0.010)
