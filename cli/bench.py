@@ -11,6 +11,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     "render": ("sim.commands.bench_render", "camera renderer milliseconds per frame"),
     "vision": ("robot_agent.commands.bench_vision", "lane-tracing vision fps, fast vs reference"),
     "sim-step": ("sim.bench_step", "simulator microseconds per step, towing ride real-time factor"),
+    "dashboard": ("web.commands.bench_dashboard", "dashboard ms per frame and bytes/s to a browser"),
 }
 
 

@@ -130,7 +130,8 @@ class Dashboard:
                 await sync_task
             await self.client.aclose()
             if self.server is not None:
-                self.server.stop()
+                with contextlib.redirect_stdout(sys.stderr):  # viser says goodbye on stdout
+                    self.server.stop()
 
     async def _render_loop(self) -> None:
         assert self.scene is not None and self.gui is not None

@@ -29,17 +29,18 @@ from web.parts import (
     wheelchair_parts,
     yaw_quat,
 )
-from web.route import arrow_marks, fade_colors, resolve_leg
+from web.route import arrow_marks, resolve_leg
 from web.status import RGB, robot_mode_rgb, robot_status_rgb, stable_rgb
+from web.trail_nodes import TrailNodes
 
 POSE_TAU_S = 0.08  # [s] display smoothing of reported poses (first-order lag)
 SNAP_DISTANCE_M = 1.0  # [m] farther jumps are shown at once, not glided
 POSE_EPS_M = 0.002  # [m] smaller moves are not sent to browsers
 YAW_EPS_RAD = 0.003
-TRAIL_REFRESH_S = 0.5  # [s] the fade changes slowly; resend the trail at 2 Hz
+TRAIL_REFRESH_S = 1.0  # [s] the fade changes slowly; refresh it at 1 Hz
 WAYPOINT_RGB: RGB = (230, 0, 200)
 ARC_RGB: RGB = (0, 190, 255)
-Z_TRAIL_M, Z_ROUTE_M, Z_WAYPOINT_M = 0.006, 0.03, 0.05  # overlay heights above the floor
+Z_ROUTE_M, Z_WAYPOINT_M = 0.03, 0.05  # [m] overlay heights above the floor
 
 
 def smooth_pose(shown: Pose2D, target: Pose2D, *, dt_s: float, tau_s: float) -> Pose2D:
@@ -85,6 +86,7 @@ class ChairNode:
         self.scene = scene
         self.root = scene.add_frame(name, show_axes=False, visible=False)
         self.model: str | None = None
+        self.pose: Pose2D | None = None
         self.parts: dict[str, Any] = {}
 
     def show(self, model: WheelchairModel, pose: Pose2D) -> None:
@@ -93,8 +95,10 @@ class ChairNode:
                 node.remove()
             self.parts = add_parts(self.scene, self.root.name, wheelchair_parts(model))
             self.model = model.name
-        self.root.position = (pose.x_m, pose.y_m, 0.0)
-        self.root.wxyz = yaw_quat(pose.yaw_rad)
+        if pose != self.pose:
+            self.root.position = (pose.x_m, pose.y_m, 0.0)
+            self.root.wxyz = yaw_quat(pose.yaw_rad)
+            self.pose = pose
         if not self.root.visible:
             self.root.visible = True
 
@@ -143,7 +147,6 @@ class RobotAvatar:
         )
         self.chair = ChairNode(scene, f"{self.prefix}/chair")
         paths = f"/paths/{robot_id}"
-        self.trail_rgb = stable_rgb(robot_id)
         self.waypoints = scene.add_point_cloud(
             f"{paths}/waypoints",
             np.zeros((1, 3)),
@@ -157,8 +160,8 @@ class RobotAvatar:
         )
         self.route_nodes: list[Any] = []
         self.route_key: Any = None
-        self.trail_capacity = 0
-        self.trail: Any = None
+        self.trail = TrailNodes(scene, f"{paths}/trail", stable_rgb(robot_id))
+        self._trail_added = 0
         self.shown: Pose2D | None = None
         self.sent: dict[str, Any] = {}
         self._trail_sent_s = -math.inf
@@ -194,9 +197,12 @@ class RobotAvatar:
         self._update_body(robot, pose, telemetry, dt_s)
         self._update_chair(docked_chair)
         self._update_overlays(telemetry, hmap)
-        if trail is not None and now_s - self._trail_sent_s >= TRAIL_REFRESH_S:
-            self._update_trail(trail, floor_rgb, now_s)
-            self._trail_sent_s = now_s
+        # a trail is resent when it grew, and at least every TRAIL_REFRESH_S for its fade
+        if trail is not None and (
+            trail.added != self._trail_added or now_s - self._trail_sent_s >= TRAIL_REFRESH_S
+        ):
+            self.trail.update(trail, floor_rgb, now_s)
+            self._trail_sent_s, self._trail_added = now_s, trail.added
 
     def _update_body(
         self, robot: RobotInfo, pose: Pose2D | None, tel: Telemetry | None, dt_s: float
@@ -282,43 +288,11 @@ class RobotAvatar:
                     )
                 )
 
-    def _update_trail(self, trail: Trail, floor_rgb: RGB, now_s: float) -> None:
-        """The trail is one fixed-size segment array (unused slots collapse onto the
-        newest point) so that each refresh is a same-shape update, not a new node."""
-        trail.prune(now_s)
-        capacity = max(1, trail.spec.max_points - 1)
-        xy = trail.xy()
-        seg = np.zeros((capacity, 2, 3), dtype=np.float32)
-        colors = np.zeros((capacity, 2, 3), dtype=np.uint8)
-        if len(xy):
-            seg[:, :, :2] = xy[-1]
-            colors[:] = floor_rgb
-        used = polyline_segments(xy, Z_TRAIL_M)
-        if len(used):
-            fade = fade_colors(self.trail_rgb, floor_rgb, trail.fade(now_s))
-            seg[: len(used)] = used
-            colors[: len(used), 0] = fade[:-1]
-            colors[: len(used), 1] = fade[1:]
-        seg[:, :, 2] = Z_TRAIL_M
-        if self.trail is None or capacity != self.trail_capacity:
-            if self.trail is not None:
-                self.trail.remove()
-            self.trail = self.scene.add_line_segments(
-                f"/paths/{self.robot_id}/trail", seg, colors, thickness=0.05
-            )
-            self.trail_capacity = capacity
-            return
-        moved = self._changed("trail", seg)
-        faded = self._changed("trail_colors", colors)
-        if moved or faded:
-            self.trail.points = seg
-            self.trail.colors = colors
-
     def remove(self) -> None:
         self.root.remove()
-        for node in (self.waypoints, self.arc, self.trail, *self.route_nodes):
-            if node is not None:
-                node.remove()
+        for node in (self.waypoints, self.arc, *self.route_nodes):
+            node.remove()
+        self.trail.remove()
 
 
 _MISSING = object()

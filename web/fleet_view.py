@@ -45,6 +45,7 @@ class Trail:
     def __init__(self, spec: TrailSpec = TrailSpec()) -> None:
         self.spec = spec
         self._points: deque[tuple[float, float, float]] = deque(maxlen=spec.max_points)
+        self.added = 0  # points ever added: point j of xy() is number first_index + j
 
     def add(self, now_s: float, x_m: float, y_m: float) -> bool:
         """Append a point unless the robot has not moved ``min_step_m``; a jump of
@@ -58,6 +59,7 @@ class Trail:
             if step_m > 2.0:
                 self._points.clear()
         self._points.append((now_s, x_m, y_m))
+        self.added += 1
         return True
 
     def prune(self, now_s: float) -> None:
@@ -66,6 +68,12 @@ class Trail:
 
     def __len__(self) -> int:
         return len(self._points)
+
+    @property
+    def first_index(self) -> int:
+        """The running number of the oldest kept point; stable while points age out,
+        so the scene can cut the trail into chunks that do not shift."""
+        return self.added - len(self._points)
 
     def xy(self) -> FloatArray:
         """(N, 2) positions, oldest first."""

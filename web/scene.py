@@ -179,8 +179,7 @@ class FleetScene:
             names |= {avatar.waypoints.name, avatar.arc.name}
             names |= {node.name for node in avatar.route_nodes}
             names |= {node.name for node in avatar.chair.parts.values()}
-            if avatar.trail is not None:
-                names.add(avatar.trail.name)
+            names |= {node.name for node in avatar.trail.nodes.values()}
         for chair in self.waiting.values():
             names.add(chair.root.name)
             names |= {node.name for node in chair.parts.values()}

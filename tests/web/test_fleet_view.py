@@ -253,3 +253,11 @@ def test_a_snapshot_row_does_not_pull_a_streaming_robot_back() -> None:
     assert view.poses["a"].x_m == 5.0
     view.load_robots([row], now_s=13.0)  # the agent went quiet: the row's pose is all we have
     assert view.poses["a"].x_m == 4.0
+
+
+def test_trail_point_numbers_survive_ageing() -> None:
+    trail = Trail(TrailSpec(max_points=5, max_age_s=100.0, min_step_m=0.01))
+    for i in range(8):
+        trail.add(float(i), 0.1 * i, 0.0)
+    assert trail.added == 8 and trail.first_index == 3  # points 3..7 are kept
+    assert trail.xy()[0, 0] == pytest.approx(0.3)

@@ -85,7 +85,6 @@ def test_robots_get_body_wheels_heading_and_label(
         expected = {base, f"{base}/body", f"{base}/heading", f"{base}/label", f"{base}/mode_light"}
         expected |= {f"{base}/wheel_{i}" for i in range(1, 5)}
         assert expected <= names
-        assert f"/paths/{rid}/trail" in names
     assert names <= set(server_nodes(server))
     a, b = scene.avatars["tow-01"], scene.avatars["tow-02"]
     assert tuple(a.root.position) == pytest.approx((2.0, 2.0, 0.0))
@@ -192,21 +191,36 @@ def test_chairs_wait_at_pickup_then_ride_on_the_robot(
     )
 
 
-def test_trail_node_keeps_its_size_while_the_robot_moves(server: viser.ViserServer) -> None:
+def test_trail_is_drawn_in_chunks_that_fade(server: viser.ViserServer) -> None:
     view = FleetView()
     scene = FleetScene(server)
     for k in range(20):
         view.load_robots([robot("a", 1.0 + 0.1 * k)], now_s=float(k))
         scene.sync(view, now_s=float(k))
     trail = scene.avatars["a"].trail
-    seg = np.asarray(trail.points)
-    assert seg.shape == (view.trail_spec.max_points - 1, 2, 3)
-    # the first 19 segments trace x = 1.0 .. 2.9; the rest collapse on the newest point
-    assert seg[0, 0, 0] == pytest.approx(1.0, abs=1e-3) and seg[18, 1, 0] == pytest.approx(
+    assert set(trail.nodes) == {0, 1}  # points 0-15 and 16-19
+    assert {"/paths/a/trail/0", "/paths/a/trail/1"} <= set(server_nodes(server))
+    old, new = np.asarray(trail.nodes[0].points), np.asarray(trail.nodes[1].points)
+    assert old.shape == (16, 2, 3)  # 16 points and the link to the next chunk
+    assert old[0, 0, 0] == pytest.approx(1.0, abs=1e-3) and old[-1, 1, 0] == pytest.approx(
+        2.6, abs=1e-3
+    )
+    assert new[0, 0, 0] == pytest.approx(2.6, abs=1e-3) and new[-1, 1, 0] == pytest.approx(
         2.9, abs=1e-3
     )
-    assert np.allclose(seg[19:, :, 0], 2.9, atol=1e-3)
-    colors = np.asarray(trail.colors)
     floor = np.array(scene.floor_rgb)
-    # the newest segment is far from the floor colour, the oldest closer to it
-    assert np.abs(colors[18, 1] - floor).sum() > np.abs(colors[0, 0] - floor).sum()
+    old_rgb, new_rgb = np.asarray(trail.nodes[0].colors), np.asarray(trail.nodes[1].colors)
+    assert np.abs(old_rgb - floor).sum() < np.abs(new_rgb - floor).sum()  # older is fainter
+
+
+def test_a_moving_robot_resends_only_its_newest_trail_chunk(server: viser.ViserServer) -> None:
+    view = FleetView()
+    scene = FleetScene(server)
+    for k in range(40):
+        view.load_robots([robot("a", 1.0 + 0.1 * k)], now_s=k * 0.01)
+        scene.sync(view, now_s=k * 0.01)
+    nodes = scene.avatars["a"].trail
+    view.load_robots([robot("a", 5.0)], now_s=0.41)
+    trail = view.trails["a"]
+    assert nodes.update(trail, scene.floor_rgb, now_s=0.41) == 1  # chunk 2 grew, 0 and 1 did not
+    assert nodes.update(trail, scene.floor_rgb, now_s=0.41) == 0
