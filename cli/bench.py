@@ -12,6 +12,8 @@ BENCHES: dict[str, tuple[str, str]] = {
     "vision": ("robot_agent.commands.bench_vision", "lane-tracing vision fps, fast vs reference"),
     "sim-step": ("sim.bench_step", "simulator microseconds per step, towing ride real-time factor"),
     "dashboard": ("web.commands.bench_dashboard", "dashboard ms per frame and bytes/s to a browser"),
+    "routing": ("server.routing.bench", "lane-graph build and colour-route planning milliseconds"),
+    "link": ("server.link.bench", "agent-link hub: robots served, state rate, event latency"),
 }
 
 
