@@ -42,6 +42,7 @@ from protocol.agent_link import (
     Pose,
     RobotMode,
     State,
+    Telemetry,
 )
 from robot_agent.link_client import AgentLinkClient, LinkClosedError
 
@@ -106,6 +107,16 @@ class ScriptedRobot:
             estopped=self.estopped,
             driving=self.speed_mps > 0,
         )
+
+    def telemetry(self, *, points: int = 8, spacing_m: float = 0.25) -> Telemetry | None:
+        """The next lane points ahead, like the real agent's waypoints (None when not driving)."""
+        o = self.order
+        if o is None or self.speed_mps == 0.0 or self.node_index >= len(o.edges):
+            return None
+        trajectory, cum = _polyline(o.edges[self.node_index])
+        ahead = [self.edge_done_m + spacing_m * (k + 1) for k in range(points)]
+        waypoints = [_pose_at(trajectory, cum, s) for s in ahead if s <= cum[-1]]
+        return Telemetry(robot_id=self.robot_id, waypoints=[(p.x_m, p.y_m) for p in waypoints])
 
     def current_progress(self) -> OrderProgress | None:
         o = self.order
@@ -398,7 +409,7 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--url: {exc}") from None
     robot.client = client
     try:
-        asyncio.run(_serve(client, args.duration_s))
+        asyncio.run(_serve(robot, client, args.duration_s))
     except LinkClosedError as exc:
         raise CliError(
             f"the dispatcher refused robot {args.robot!r} ({exc.code}): {exc.reason}"
@@ -406,12 +417,24 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-async def _serve(client: AgentLinkClient, duration_s: float | None) -> None:
+async def _serve(robot: ScriptedRobot, client: AgentLinkClient, duration_s: float | None) -> None:
     task = asyncio.create_task(client.run())
+    extras = asyncio.create_task(_send_telemetry(robot, client))
     try:
         await asyncio.wait_for(asyncio.shield(task), duration_s)
     except TimeoutError:
         pass
     finally:
+        extras.cancel()
         await client.close()
         await task
+
+
+async def _send_telemetry(
+    robot: ScriptedRobot, client: AgentLinkClient, period_s: float = 1.0
+) -> None:
+    while True:
+        await asyncio.sleep(period_s)
+        telemetry = robot.telemetry()
+        if telemetry is not None:
+            await client.send_telemetry(telemetry)

@@ -244,3 +244,19 @@ async def test_the_command_runs_a_robot_from_a_map_station(
     lobby = load_map(REPO / "maps" / "demo_hospital.yaml").station("lobby-1").pose
     assert states[-1].pose == Pose(x_m=lobby.x, y_m=lobby.y, yaw_rad=lobby.yaw_rad)
     assert "agent link up" in err.decode()
+
+
+async def test_telemetry_shows_the_lane_points_ahead(
+    dispatcher: LoopbackDispatcher, tokens: Tokens, listener: RecordingListener
+) -> None:
+    async with fake_robot(dispatcher, tokens.r1) as robot:
+        assert robot.telemetry() is None  # idle: nothing to show
+        await dispatcher.hub.send_order("r1", ride())
+        await listener.wait_for(lambda: robot.speed_mps > 0 and robot.mode == "towing", 10.0)
+        telemetry = robot.telemetry()
+        here = (robot.pose.x_m, robot.pose.y_m)
+    assert telemetry is not None and 2 <= len(telemetry.waypoints) <= 8
+    first = math.dist(here, telemetry.waypoints[0])
+    assert 0.17 <= first <= 0.25 + 1e-6  # 0.25 m along the lane (shorter across a corner)
+    # Every point is on the green U: on x = 1, y = 9 or x = 19.
+    assert all(min(abs(x - 1), abs(y - 9), abs(x - 19)) < 1e-6 for x, y in telemetry.waypoints)
