@@ -6,6 +6,11 @@ cross-track and yaw error, and a moving twist (0.2-1.0 m/s forward, a little
 sideways, turning up to ~0.6 rad/s), so motion blur is exercised as in use.
 Every preset renders the same poses. The floor raster is built once; each
 preset's lighting bake is timed separately and excluded from the frame times.
+
+``render_ms_*`` are wall-clock times; on a machine shared with other work they
+include time the core was taken away, so ``render_cpu_ms_*`` (the rendering
+thread's CPU time) and the 1-minute load average before and after are
+reported beside them.
 """
 
 from __future__ import annotations
@@ -13,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -89,26 +95,32 @@ def _percentile_ms(times_ns: list[int], q: float) -> float:
     return round(float(np.percentile(np.array(times_ns) / 1e6, q)), 3)
 
 
-def _time_preset(renderer: CameraRenderer, samples: Samples) -> list[int]:
+def _time_preset(renderer: CameraRenderer, samples: Samples) -> tuple[list[int], list[int]]:
+    """Wall-clock and thread-CPU nanoseconds per frame.
+
+    With one OpenCV thread all the work runs on the calling thread, so its CPU
+    time is the frame's cost without the time other processes held the core.
+    """
     for pose, twist in samples[:WARMUP_FRAMES]:
         renderer.render(pose, twist_r=twist)
-    times = []
+    wall, cpu = [], []
     for k, (pose, twist) in enumerate(samples):
-        start = time.perf_counter_ns()
+        start, start_cpu = time.perf_counter_ns(), time.thread_time_ns()
         renderer.render(pose, t_s=k / 30.0, twist_r=twist)
-        times.append(time.perf_counter_ns() - start)
-    return times
+        cpu.append(time.thread_time_ns() - start_cpu)
+        wall.append(time.perf_counter_ns() - start)
+    return wall, cpu
 
 
 def _bench_preset(
     hospital: HospitalMap, floor: FloorRaster, preset: str, samples: Samples, seed: int
-) -> tuple[list[int], dict[str, float]]:
-    """Frame times (ns) of one preset and its summary: p50, p90, setup, blurred share."""
+) -> tuple[list[int], list[int], dict[str, float]]:
+    """Frame times (ns, wall and CPU) of one preset and its summary."""
     start = time.perf_counter()
     lighting = cast(LightingPreset, preset)
     renderer = CameraRenderer(hospital, CameraSpec(), lighting=lighting, seed=seed, floor=floor)
     setup_s = time.perf_counter() - start
-    times = _time_preset(renderer, samples)
+    wall, cpu = _time_preset(renderer, samples)
     exposure_s = renderer.params.exposure_s
     blurred = sum(
         any(
@@ -117,12 +129,17 @@ def _bench_preset(
         )
         for _, tw in samples
     )
-    return times, {
-        "p50": _percentile_ms(times, 50),
-        "p90": _percentile_ms(times, 90),
-        "setup_s": round(setup_s, 3),
-        "blurred_fraction": round(blurred / len(samples), 3),
-    }
+    return (
+        wall,
+        cpu,
+        {
+            "p50": _percentile_ms(wall, 50),
+            "p90": _percentile_ms(wall, 90),
+            "cpu_p50": _percentile_ms(cpu, 50),
+            "setup_s": round(setup_s, 3),
+            "blurred_fraction": round(blurred / len(samples), 3),
+        },
+    )
 
 
 def run_bench_render(args: argparse.Namespace) -> int:
@@ -139,10 +156,13 @@ def run_bench_render(args: argparse.Namespace) -> int:
     floor = FloorRaster.from_map(hospital)
     samples = sample_poses(hospital, args.frames, args.seed)
     all_times: list[int] = []
+    all_cpu: list[int] = []
     per_preset: dict[str, dict[str, float]] = {}
+    load_before = os.getloadavg()[0]
     for i, preset in enumerate(LIGHTING_PRESETS, start=1):
-        times, per_preset[preset] = _bench_preset(hospital, floor, preset, samples, args.seed)
-        all_times += times
+        wall, cpu, per_preset[preset] = _bench_preset(hospital, floor, preset, samples, args.seed)
+        all_times += wall
+        all_cpu += cpu
         print(
             f"bench render: {preset} ({i}/{len(LIGHTING_PRESETS)}) {args.frames} frames, "
             f"p50 {per_preset[preset]['p50']} ms",
@@ -157,12 +177,16 @@ def run_bench_render(args: argparse.Namespace) -> int:
         "render_ms_p50": _percentile_ms(all_times, 50),
         "render_ms_p90": _percentile_ms(all_times, 90),
         "render_ms_mean": round(float(np.mean(all_times)) / 1e6, 3),
+        "render_cpu_ms_p50": _percentile_ms(all_cpu, 50),
+        "render_cpu_ms_p90": _percentile_ms(all_cpu, 90),
         "per_preset_ms_p50": {p: v["p50"] for p, v in per_preset.items()},
         "per_preset": per_preset,
         "floor_build_s": round(floor.build_s, 3),
         "floor_px": list(floor.shape_px),
         "m_per_px": floor.m_per_px,
         "cv2_threads": cv2.getNumThreads(),
+        "cpu_count": os.cpu_count(),
+        "load_average_1min": [round(load_before, 2), round(os.getloadavg()[0], 2)],
         "opencv": cv2.__version__,
     }
     print(json.dumps(result) if args.json else json.dumps(result, indent=2))

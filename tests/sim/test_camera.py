@@ -332,5 +332,7 @@ def test_bench_render_prints_the_figures(
     assert result["frames"] == 4 * 12
     assert set(result["per_preset_ms_p50"]) == {"nominal", "dim", "glare", "harsh"}
     assert 0 < result["render_ms_p50"] <= result["render_ms_p90"]
+    assert 0 < result["render_cpu_ms_p50"] <= result["render_cpu_ms_p90"]
+    assert result["cv2_threads"] == 1 and len(result["load_average_1min"]) == 2
     assert result["floor_build_s"] > 0
     assert "bench render: harsh (4/4)" in captured.err
