@@ -71,11 +71,11 @@ class MissionSettings(BaseSettings):
         default=0.015, gt=0, description="corner fit residual above this: a misdetection"
     )
     tag_view_margin_m: float = Field(
-        default=0.12, ge=0, description="tags predicted this far inside the view are expected"
+        default=0.04, ge=0, description="tags predicted this far inside the view are expected"
     )
     tag_roi_margin_px: int = Field(default=24, ge=0, description="detection window padding")
     tag_missing_frames: int = Field(
-        default=6, ge=1, description="frames a tag is expected but unseen before it is missing"
+        default=5, ge=1, description="frames a tag is expected but unseen before it is missing"
     )
     correction_rate_mps: float = Field(
         default=0.05, gt=0, description="how fast a fix may move the estimate while driving"

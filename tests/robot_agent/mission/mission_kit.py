@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+import numpy as np
+
 from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap
 from protocol.robot import WHEELCHAIR_CATALOG
@@ -107,3 +109,45 @@ def dock_at_station(
 
     control_loop(world, step, max_s=400.0)
     return world, hw, sequence
+
+
+def drive_polyline(
+    world: World,
+    robot_id: str,
+    path_xy: np.ndarray,
+    *,
+    speed_mps: float = 0.8,
+    on_tick: Callable[[], None] | None = None,
+    dt_s: float = CONTROL_DT_S,
+) -> None:
+    """Test-only ideal driver: pure pursuit on the TRUE pose along ``path_xy``, facing
+    along the path (so the camera looks ahead), until the end is within 5 cm."""
+    hw = SimHardware(world, robot_id)
+    m = world.robot(robot_id).body.kinematics.m
+    lookahead_m = 0.4
+    end = path_xy[-1]
+
+    def step(dt: float) -> bool:
+        pose = world.truth.robot_pose(robot_id)
+        p = np.array([pose.x_m, pose.y_m])
+        if np.linalg.norm(end - p) < 0.05:
+            hw.set_wheel_speeds(np.zeros(4))
+            return True
+        i = int(np.argmin(np.linalg.norm(path_xy - p, axis=1)))
+        ahead = path_xy[i:]
+        far = np.nonzero(np.linalg.norm(ahead - p, axis=1) >= lookahead_m)[0]
+        goal = ahead[far[0]] if len(far) else end
+        direction = (goal - p) / max(float(np.linalg.norm(goal - p)), 1e-9)
+        speed = min(speed_mps, 1.5 * float(np.linalg.norm(end - p)) + 0.05)
+        heading = math.atan2(direction[1], direction[0])
+        wz = 2.0 * math.atan2(math.sin(heading - pose.yaw_rad), math.cos(heading - pose.yaw_rad))
+        c, s = math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)
+        v = direction * speed
+        hw.set_wheel_speeds(m @ np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1], wz]))
+        if on_tick is not None:
+            on_tick()
+        return False
+
+    control_loop(
+        world, step, max_s=world.t_s + 10.0 * len(path_xy) * 0.01 / speed_mps + 60.0, dt_s=dt_s
+    )
