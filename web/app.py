@@ -1,9 +1,10 @@
 """The dashboard process: a viser server fed by a ``FleetSync`` of the dispatcher.
 
 One asyncio loop owns the ``FleetView``: the event pump writes it, the render loop
-reads it at ``render_hz`` and pushes changes to the scene and the GUI. viser serves
-browsers from its own thread; GUI callbacks come in on viser's worker threads and
-reach the dispatcher through ``LoopActions``, which runs each call on the loop.
+reads it at ``render_hz`` and pushes changes to the shared scene and to each
+browser's control panel. viser serves browsers from its own thread; GUI callbacks
+come in on viser's worker threads and reach the dispatcher through ``LoopActions``,
+which runs each call on the loop.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import asyncio
 import contextlib
 import logging
 import sys
+import threading
 import time
 from collections.abc import Coroutine
 from typing import Any, TypeVar
@@ -77,7 +79,11 @@ class LoopActions:
 
 
 class Dashboard:
-    """Everything one dashboard process runs; ``serve`` until cancelled."""
+    """Everything one dashboard process runs; ``serve`` until cancelled.
+
+    The 3D scene is shared by every browser; each browser session gets its own
+    control panel (``guis``, by viser client id), built when it connects.
+    """
 
     def __init__(
         self,
@@ -99,7 +105,9 @@ class Dashboard:
         self.is_admin = admin_token is not None
         self.server: viser.ViserServer | None = None
         self.scene: FleetScene | None = None
-        self.gui: FleetGui | None = None
+        self.guis: dict[int, FleetGui] = {}
+        self._guis_lock = threading.Lock()
+        self._actions: LoopActions | None = None
         self.frames = 0
 
     @property
@@ -111,10 +119,27 @@ class Dashboard:
         # viser prints its banner on stdout; our stdout is for results, so send it to stderr.
         with contextlib.redirect_stdout(sys.stderr):
             self.server = viser.ViserServer(host=self.host, port=self.port, label="TowFleet")
-        self.server.gui.set_panel_label("TowFleet")
-        actions = LoopActions(loop, self.client, self.view)
-        self.gui = FleetGui(self.server, actions, is_admin=self.is_admin)
-        self.scene = FleetScene(self.server, on_robot_click=self.gui.select_robot)
+        self._actions = LoopActions(loop, self.client, self.view)
+        self.scene = FleetScene(self.server, on_robot_click=self._select_robot)
+        self.server.on_client_connect(self._open_session)
+        self.server.on_client_disconnect(self._close_session)
+
+    def _open_session(self, client: viser.ClientHandle) -> None:
+        """A browser connected (on a viser worker thread): give it its control panel."""
+        assert self._actions is not None
+        gui = FleetGui(client.gui, self._actions, is_admin=self.is_admin)
+        with self._guis_lock:
+            self.guis[client.client_id] = gui
+
+    def _close_session(self, client: viser.ClientHandle) -> None:
+        with self._guis_lock:
+            self.guis.pop(client.client_id, None)
+
+    def _select_robot(self, robot_id: str, client_id: int) -> None:
+        with self._guis_lock:
+            gui = self.guis.get(client_id)
+        if gui is not None:
+            gui.select_robot(robot_id)
 
     async def serve(self, ready: asyncio.Event | None = None) -> None:
         """Run the viser server, the dispatcher sync and the render loop until cancelled."""
@@ -134,16 +159,22 @@ class Dashboard:
                     self.server.stop()
 
     async def _render_loop(self) -> None:
-        assert self.scene is not None and self.gui is not None
+        assert self.scene is not None
         built_revision = 0
         while True:
             started = time.monotonic()
-            if self.view.map is not None and self.view.map_revision != built_revision:
-                self.scene.build_map(self.view.map)
-                self.gui.rides.set_map(self.view.map)
+            hmap = self.view.map
+            if hmap is not None and self.view.map_revision != built_revision:
+                self.scene.build_map(hmap)
                 built_revision = self.view.map_revision
             self.scene.sync(self.view, now_s=started)
-            self.gui.refresh(self.view, now_s=started)
+            with self._guis_lock:
+                guis = list(self.guis.values())
+            for gui in guis:
+                if hmap is not None and gui.map_revision != built_revision:
+                    gui.rides.set_map(hmap)
+                    gui.map_revision = built_revision
+                gui.refresh(self.view, now_s=started)
             self.frames += 1
             elapsed = time.monotonic() - started
             await asyncio.sleep(max(0.0, self.render_period_s - elapsed))

@@ -29,7 +29,7 @@ from web.parts import (
     wheelchair_parts,
     yaw_quat,
 )
-from web.route import arrow_marks, resolve_leg
+from web.route import add_route_nodes
 from web.status import RGB, robot_mode_rgb, robot_status_rgb, stable_rgb
 from web.trail_nodes import TrailNodes
 
@@ -117,7 +117,7 @@ class RobotAvatar:
         robot_id: str,
         *,
         spec: RobotSpec,
-        on_click: Callable[[str], None] | None = None,
+        on_click: Callable[[str, int], None] | None = None,
     ) -> None:
         self.scene = scene
         self.robot_id = robot_id
@@ -166,7 +166,7 @@ class RobotAvatar:
         self.sent: dict[str, Any] = {}
         self._trail_sent_s = -math.inf
         if on_click is not None:
-            self.parts["body"].on_click(lambda _event: on_click(robot_id))
+            self.parts["body"].on_click(lambda event: on_click(robot_id, event.client_id))
 
     def _changed(self, key: str, value: Any) -> bool:
         old = self.sent.get(key, _MISSING)
@@ -263,30 +263,9 @@ class RobotAvatar:
         for node in self.route_nodes:
             node.remove()
         self.route_nodes = []
-        base = f"/paths/{self.robot_id}/route"
-        for i, leg in enumerate(route):
-            drawn = resolve_leg(hmap, leg)
-            if drawn is None:
-                continue
-            seg = polyline_segments(drawn.points, Z_ROUTE_M)
-            self.route_nodes.append(
-                self.scene.add_line_segments(f"{base}/leg_{i}", seg, drawn.rgb, thickness=0.12)
-            )
-            marks = arrow_marks(drawn.points)
-            if len(marks):
-                z = np.full((len(marks), 2, 1), Z_ROUTE_M + 0.02)
-                r, g, b = drawn.rgb
-                dark = (int(r * 0.6), int(g * 0.6), int(b * 0.6))
-                self.route_nodes.append(
-                    self.scene.add_arrows(
-                        f"{base}/arrows_{i}",
-                        np.concatenate([marks, z], axis=2),
-                        dark,
-                        shaft_radius=0.02,
-                        head_radius=0.06,
-                        head_length=0.1,
-                    )
-                )
+        self.route_nodes = add_route_nodes(
+            self.scene, f"/paths/{self.robot_id}/route", route, hmap, z_m=Z_ROUTE_M
+        )
 
     def remove(self) -> None:
         self.root.remove()

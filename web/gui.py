@@ -1,8 +1,9 @@
 """The dashboard's control panel: a one-line summary, then three tabs — the fleet
 table, rides (request / cancel and the ride table), and the robot detail panel.
 
-GUI state lives on the viser server, so every browser sees the same tables; the
-tables are redrawn at 2 Hz from the ``FleetView``.
+The app builds one panel per browser session (``ClientHandle.gui``), so two
+people filling in the ride form, or looking at different robots, do not move
+each other's controls; the 3D scene is shared. Tables redraw at 2 Hz.
 """
 
 from __future__ import annotations
@@ -24,9 +25,9 @@ __all__ = ["TABLE_REFRESH_S", "FleetActions", "FleetGui"]
 
 
 class FleetGui:
-    def __init__(self, server: viser.ViserServer, actions: FleetActions, *, is_admin: bool) -> None:
+    def __init__(self, gui: viser.GuiApi, actions: FleetActions, *, is_admin: bool) -> None:
         self.actions = actions
-        gui = server.gui
+        self.map_revision = 0  # of the map the ride form offers
         gui.configure_theme(
             control_width="large", show_share_button=False, brand_color=(31, 111, 235)
         )

@@ -7,13 +7,17 @@ map's lane centreline so a leg given by its ends still follows the tape's curves
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+import viser
 
 from protocol.geometry import FloatArray, project_onto_polyline
 from protocol.hospital_map import HospitalMap, Lane
 from web.models import RouteLeg, finite_points
+from web.parts import polyline_segments
 from web.status import RGB, stable_rgb
 
 ARROW_SPACING_M = 1.5  # [m] direction chevrons along a drawn route leg
@@ -121,3 +125,43 @@ def fade_colors(base_rgb: RGB, floor_rgb: RGB, weights: FloatArray) -> FloatArra
     floor = np.asarray(floor_rgb, dtype=np.float64)
     w = np.clip(np.asarray(weights, dtype=np.float64), 0.0, 1.0)[:, None]
     return np.round(floor + w * (base - floor))
+
+
+def add_route_nodes(
+    scene: viser.SceneApi,
+    base: str,
+    legs: Sequence[RouteLeg],
+    hmap: HospitalMap | None,
+    *,
+    z_m: float,
+    thickness_m: float = 0.12,
+) -> list[Any]:
+    """Draw route legs under ``base``: a band in each lane's colour, raised ``z_m``
+    above the floor so it reads apart from the tape, with darker direction arrows.
+    Returns the created nodes (the caller removes them when the route changes)."""
+    nodes: list[Any] = []
+    for i, leg in enumerate(legs):
+        drawn = resolve_leg(hmap, leg)
+        if drawn is None:
+            continue
+        seg = polyline_segments(drawn.points, z_m)
+        nodes.append(
+            scene.add_line_segments(f"{base}/leg_{i}", seg, drawn.rgb, thickness=thickness_m)
+        )
+        marks = arrow_marks(drawn.points)
+        if len(marks):
+            z = np.full((len(marks), 2, 1), z_m + 0.02)
+            r, g, b = drawn.rgb
+            dark = (int(r * 0.6), int(g * 0.6), int(b * 0.6))
+            arrows = np.concatenate([marks, z], axis=2)
+            nodes.append(
+                scene.add_arrows(
+                    f"{base}/arrows_{i}",
+                    arrows,
+                    dark,
+                    shaft_radius=0.02,
+                    head_radius=0.06,
+                    head_length=0.1,
+                )
+            )
+    return nodes

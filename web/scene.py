@@ -34,7 +34,7 @@ class FleetScene:
         server: viser.ViserServer,
         *,
         spec: RobotSpec | None = None,
-        on_robot_click: Callable[[str], None] | None = None,
+        on_robot_click: Callable[[str, int], None] | None = None,
     ) -> None:
         self.server = server
         self.scene = server.scene

@@ -19,6 +19,8 @@ from tests.web.live_dispatcher import LiveDispatcher, free_port, live_dispatcher
 from tests.web.test_sync import wait_for
 from web.app import Dashboard
 from web.commands.dashboard import check_args, configure
+from web.gui import FleetGui
+from web.probe import ViserProbe
 
 
 @pytest.fixture
@@ -41,6 +43,21 @@ async def serving(dashboard: Dashboard) -> AsyncIterator[Dashboard]:
             await task
 
 
+@contextlib.asynccontextmanager
+async def browser_session(dashboard: Dashboard) -> AsyncIterator[FleetGui]:
+    """A viser client connects, as a browser tab would; yields its control panel."""
+    assert dashboard.server is not None
+    before = set(dashboard.guis)
+    probe = ViserProbe(dashboard.server.get_port())
+    await asyncio.to_thread(probe.__enter__)
+    try:
+        await wait_for(lambda: len(set(dashboard.guis) - before) == 1)
+        (client_id,) = set(dashboard.guis) - before
+        yield dashboard.guis[client_id]
+    finally:
+        await asyncio.to_thread(probe.__exit__)
+
+
 async def rides_of(live: LiveDispatcher) -> list[dict[str, Any]]:
     async with httpx.AsyncClient(base_url=live.url) as http:
         auth = {"Authorization": f"Bearer {live.tokens['staff']}"}
@@ -55,9 +72,9 @@ async def test_dashboard_shows_the_fleet_and_requests_rides(live: LiveDispatcher
     dashboard = Dashboard(
         live.url, port=free_port(), staff_token=live.tokens["staff"], render_hz=30
     )
-    async with serving(dashboard):
-        scene, gui = dashboard.scene, dashboard.gui
-        assert scene is not None and gui is not None
+    async with serving(dashboard), browser_session(dashboard) as gui:
+        scene = dashboard.scene
+        assert scene is not None
         await wait_for(lambda: set(scene.avatars) == {"tow-01", "tow-02"})
         await wait_for(lambda: "/map/floor" in scene.map_nodes)
         await wait_for(lambda: "tow-02" in gui.fleet_table.content)
@@ -94,9 +111,7 @@ async def test_rides_can_be_cancelled_from_the_dashboard(live: LiveDispatcher) -
     dashboard = Dashboard(
         live.url, port=free_port(), staff_token=live.tokens["staff"], render_hz=30
     )
-    async with serving(dashboard):
-        gui = dashboard.gui
-        assert gui is not None
+    async with serving(dashboard), browser_session(dashboard) as gui:
         await wait_for(
             lambda: dashboard.view.link.state == "live" and dashboard.view.map is not None
         )
@@ -117,9 +132,9 @@ async def test_dashboard_keeps_serving_while_the_dispatcher_is_down(
     dashboard = Dashboard(
         live.url, port=free_port(), staff_token=live.tokens["staff"], render_hz=30
     )
-    async with serving(dashboard):
-        scene, gui = dashboard.scene, dashboard.gui
-        assert scene is not None and gui is not None
+    async with serving(dashboard), browser_session(dashboard) as gui:
+        scene = dashboard.scene
+        assert scene is not None
         await wait_for(lambda: dashboard.view.link.attempts >= 1)
         await wait_for(lambda: "reconnecting" in gui.summary.content)
         frames = dashboard.frames
@@ -136,6 +151,26 @@ async def test_dashboard_keeps_serving_while_the_dispatcher_is_down(
             assert "/map/floor" in scene.map_nodes
         finally:
             await live.close()
+
+
+async def test_each_browser_has_its_own_control_panel(live: LiveDispatcher) -> None:
+    dashboard = Dashboard(
+        live.url, port=free_port(), staff_token=live.tokens["staff"], render_hz=30
+    )
+    async with serving(dashboard), browser_session(dashboard) as first:
+        async with browser_session(dashboard) as second:
+            assert first is not second and len(dashboard.guis) == 2
+            await wait_for(lambda: second.rides.pickup.value == "Ward A bed 1")
+            first.rides.pickup.value = "Radiology"  # type: ignore[misc]  # viser's setter
+            await asyncio.sleep(0.1)
+            assert second.rides.pickup.value == "Ward A bed 1"  # not moved by the other nurse
+            assert "0 active rides" in second.summary.content
+            first.rides.destination.value = "Lab"  # type: ignore[misc]
+            message = await asyncio.to_thread(first.rides.submit_ride)
+            assert "Radiology → Lab" in message
+            # the ride shows in both tables: the fleet state is shared
+            await wait_for(lambda: "1 active ride" in second.summary.content)
+        await wait_for(lambda: len(dashboard.guis) == 1)  # the second tab closed
 
 
 def _args(*argv: str) -> argparse.Namespace:

@@ -78,7 +78,7 @@ def test_request_form_posts_the_selected_ride(
     server: viser.ViserServer, small_map: HospitalMap
 ) -> None:
     actions = RecordingActions()
-    gui = FleetGui(server, actions, is_admin=False)
+    gui = FleetGui(server.gui, actions, is_admin=False)
     assert gui.rides.request_button.disabled  # no map yet: nothing to request
     gui.rides.set_map(small_map)
     assert not gui.rides.request_button.disabled
@@ -103,7 +103,7 @@ def test_refused_ride_shows_the_dispatcher_reason(
     server: viser.ViserServer, small_map: HospitalMap
 ) -> None:
     actions = RecordingActions(ApiError(422, "destination: must differ from pickup"))
-    gui = FleetGui(server, actions, is_admin=False)
+    gui = FleetGui(server.gui, actions, is_admin=False)
     gui.rides.set_map(small_map)
     message = gui.rides.submit_ride()
     assert message == "ride refused: HTTP 422: destination: must differ from pickup"
@@ -112,16 +112,16 @@ def test_refused_ride_shows_the_dispatcher_reason(
 
 
 def test_staff_can_stop_robots_only_admins_restart_them(server: viser.ViserServer) -> None:
-    staff = FleetGui(server, RecordingActions(), is_admin=False)
+    staff = FleetGui(server.gui, RecordingActions(), is_admin=False)
     assert set(staff.robot_panel.buttons) == {"estop", "pause"}
-    admin = FleetGui(server, RecordingActions(), is_admin=True)
+    admin = FleetGui(server.gui, RecordingActions(), is_admin=True)
     assert set(admin.robot_panel.buttons) == {"estop", "pause", "resume", "release"}
     assert admin.robot_panel.buttons["estop"].color == "red"
 
 
 def test_admin_actions_go_to_the_selected_robot(server: viser.ViserServer) -> None:
     actions = RecordingActions()
-    gui = FleetGui(server, actions, is_admin=True)
+    gui = FleetGui(server.gui, actions, is_admin=True)
     panel = gui.robot_panel
     assert panel.run_action("estop") == "select a robot first"
     view = FleetView()
@@ -149,7 +149,7 @@ def _png_b64(image: np.ndarray) -> str:
 
 
 def test_robot_panel_shows_thumbnail_mask_and_cross_track(server: viser.ViserServer) -> None:
-    gui = FleetGui(server, RecordingActions(), is_admin=False)
+    gui = FleetGui(server.gui, RecordingActions(), is_admin=False)
     view = FleetView()
     view.apply_event(
         {"type": "robot.updated", "data": {"id": "a", "status": "busy", "name": "Tow A"}}, now_s=0
@@ -181,7 +181,7 @@ def test_robot_panel_shows_thumbnail_mask_and_cross_track(server: viser.ViserSer
 
 
 def test_corrupt_thumbnail_shows_a_placeholder(server: viser.ViserServer) -> None:
-    gui = FleetGui(server, RecordingActions(), is_admin=False)
+    gui = FleetGui(server.gui, RecordingActions(), is_admin=False)
     view = FleetView()
     view.apply_event({"type": "robot.updated", "data": {"id": "a"}}, now_s=0)
     view.apply_event(
@@ -198,7 +198,7 @@ def test_corrupt_thumbnail_shows_a_placeholder(server: viser.ViserServer) -> Non
 
 def test_cancel_offers_only_rides_without_a_patient_on_board(server: viser.ViserServer) -> None:
     actions = RecordingActions()
-    gui = FleetGui(server, actions, is_admin=False)
+    gui = FleetGui(server.gui, actions, is_admin=False)
     view = FleetView()
     for rid, status in (
         ("11", "queued"),
@@ -234,7 +234,7 @@ def test_cancel_offers_only_rides_without_a_patient_on_board(server: viser.Viser
 
 
 def test_cancel_is_disabled_without_cancellable_rides(server: viser.ViserServer) -> None:
-    gui = FleetGui(server, RecordingActions(), is_admin=False)
+    gui = FleetGui(server.gui, RecordingActions(), is_admin=False)
     gui.refresh(FleetView(), now_s=0.0)
     assert gui.rides.cancel_button.disabled
     assert gui.rides.cancel_selected() == "no ride selected"

@@ -11,21 +11,18 @@ frame budget at the render rate, and bytes and messages per second to a browser.
 from __future__ import annotations
 
 import argparse
-import asyncio
 import contextlib
 import io
 import json
 import math
 import statistics
 import sys
-import threading
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import viser
-from websockets.asyncio.client import connect
 
 from cli.errors import CliError
 from protocol.hospital_map import HospitalMap, MapError, load_map
@@ -33,6 +30,7 @@ from web.client import DispatcherError
 from web.fleet_view import FleetView
 from web.gui import FleetGui
 from web.models import RideInfo, RideRequest, RobotAction
+from web.probe import ViserProbe
 from web.scene import FleetScene
 
 DEFAULT_MAP = Path(__file__).resolve().parents[2] / "maps" / "demo_hospital.yaml"
@@ -97,34 +95,6 @@ def telemetry(hmap: HospitalMap, k: int, t_s: float) -> dict[str, Any]:
     }
 
 
-class BrowserProbe:
-    """A loopback viser client on its own thread that counts received bytes."""
-
-    def __init__(self, port: int) -> None:
-        self.port = port
-        self.bytes = 0
-        self.messages = 0
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=lambda: asyncio.run(self._run()), daemon=True)
-
-    async def _run(self) -> None:
-        url = f"ws://127.0.0.1:{self.port}"
-        async with connect(url, subprotocols=[f"viser-v{viser.__version__}"], max_size=None) as ws:  # type: ignore[list-item]
-            while not self._stop.is_set():
-                with contextlib.suppress(TimeoutError):
-                    frame = await asyncio.wait_for(ws.recv(), timeout=0.1)
-                    self.bytes += len(frame)
-                    self.messages += 1
-
-    def __enter__(self) -> BrowserProbe:
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self._stop.set()
-        self._thread.join(5)
-
-
 def run_bench(hmap: HospitalMap, *, robots: int, seconds: float, hz: float) -> dict[str, Any]:
     with contextlib.redirect_stdout(io.StringIO()):
         server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
@@ -141,7 +111,7 @@ def run_bench(hmap: HospitalMap, *, robots: int, seconds: float, hz: float) -> d
             }
             view.apply_event({"type": "robot.updated", "data": robot}, now_s=0.0)
         scene = FleetScene(server)
-        gui = FleetGui(server, NoDispatcher(), is_admin=True)
+        gui = FleetGui(server.gui, NoDispatcher(), is_admin=True)
         scene.build_map(hmap)
         gui.rides.set_map(hmap)
         return _frames(server, view, scene, gui, hmap, robots=robots, seconds=seconds, hz=hz)
@@ -164,7 +134,7 @@ def _frames(
     frames = max(1, round(seconds * hz))
     per_telemetry = max(1, round(hz / TELEMETRY_HZ))
     costs_ms: list[float] = []
-    with BrowserProbe(server.get_port()) as probe:
+    with ViserProbe(server.get_port()) as probe:
         time.sleep(0.5)  # the probe receives the initial scene first; counted apart
         start_bytes, start_msgs = probe.bytes, probe.messages
         wall0 = time.perf_counter()
