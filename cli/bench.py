@@ -9,9 +9,13 @@ from collections.abc import Sequence
 # kind -> (module, one-line help); each module exposes configure(parser)
 BENCHES: dict[str, tuple[str, str]] = {
     "render": ("sim.commands.bench_render", "camera renderer milliseconds per frame"),
+    "api": ("server.commands.bench_api", "dispatcher ride creations per second vs bare FastAPI"),
     "vision": ("robot_agent.commands.bench_vision", "lane-tracing vision fps, fast vs reference"),
     "sim-step": ("sim.bench_step", "simulator microseconds per step, towing ride real-time factor"),
-    "dashboard": ("web.commands.bench_dashboard", "dashboard ms per frame and bytes/s to a browser"),
+    "dashboard": (
+        "web.commands.bench_dashboard",
+        "dashboard ms per frame and bytes/s to a browser",
+    ),
     "routing": ("server.routing.bench", "lane-graph build and colour-route planning milliseconds"),
     "link": ("server.link.bench", "agent-link hub: robots served, state rate, event latency"),
 }
