@@ -16,6 +16,7 @@ import sys
 import threading
 import time
 from collections.abc import Coroutine
+from concurrent.futures import Future
 from typing import Any, TypeVar
 
 import viser
@@ -23,7 +24,7 @@ import viser
 from web.client import DispatcherClient, DispatcherError, DispatcherUnreachable, FleetSync
 from web.fleet_view import FleetView
 from web.gui import FleetGui
-from web.models import RideInfo, RideRequest, RobotAction
+from web.models import RideInfo, RideRequest, RobotAction, RoutePreview
 from web.scene import FleetScene
 
 log = logging.getLogger(__name__)
@@ -77,6 +78,12 @@ class LoopActions:
     def command_robot(self, robot_id: str, action: RobotAction) -> None:
         self._run(self.client.command_robot(robot_id, action))
 
+    def preview_route(self, pickup: str, destination: str) -> Future[RoutePreview]:
+        """Non-blocking: dropdown callbacks may run on the loop's own thread."""
+        return asyncio.run_coroutine_threadsafe(
+            self.client.preview_route(pickup, destination), self.loop
+        )
+
 
 class Dashboard:
     """Everything one dashboard process runs; ``serve`` until cancelled.
@@ -127,7 +134,7 @@ class Dashboard:
     def _open_session(self, client: viser.ClientHandle) -> None:
         """A browser connected (on a viser worker thread): give it its control panel."""
         assert self._actions is not None
-        gui = FleetGui(client.gui, self._actions, is_admin=self.is_admin)
+        gui = FleetGui(client.gui, self._actions, is_admin=self.is_admin, scene=client.scene)
         with self._guis_lock:
             self.guis[client.client_id] = gui
 

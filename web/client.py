@@ -27,7 +27,7 @@ from websockets.asyncio.client import ClientConnection, connect
 
 from protocol.hospital_map import HospitalMap, MapError, parse_map
 from web.fleet_view import FleetView
-from web.models import RideInfo, RideRequest, RobotAction, RobotInfo
+from web.models import RideInfo, RideRequest, RobotAction, RobotInfo, RoutePreview
 
 log = logging.getLogger(__name__)
 
@@ -162,6 +162,12 @@ class DispatcherClient:
             "POST", "/rides", token=self.token, json=request.model_dump(exclude_none=True)
         )
         return _parse(TypeAdapter(RideInfo), body, "POST /rides")
+
+    async def preview_route(self, pickup: str, destination: str) -> RoutePreview:
+        """The towing route between two stations (422 with the reason if there is none)."""
+        params = {"from": pickup, "to": destination, "mode": "towing"}
+        body = await self._request("GET", "/routes/preview", token=self.token, params=params)
+        return _parse(TypeAdapter(RoutePreview), body, "GET /routes/preview")
 
     async def command_robot(self, robot_id: str, action: RobotAction) -> Any:
         """Staff may stop a robot (pause, estop); restarting it needs the admin token."""

@@ -25,7 +25,14 @@ __all__ = ["TABLE_REFRESH_S", "FleetActions", "FleetGui"]
 
 
 class FleetGui:
-    def __init__(self, gui: viser.GuiApi, actions: FleetActions, *, is_admin: bool) -> None:
+    def __init__(
+        self,
+        gui: viser.GuiApi,
+        actions: FleetActions,
+        *,
+        is_admin: bool,
+        scene: viser.SceneApi | None = None,
+    ) -> None:
         self.actions = actions
         self.map_revision = 0  # of the map the ride form offers
         gui.configure_theme(
@@ -36,7 +43,7 @@ class FleetGui:
         with tabs.add_tab("Fleet", icon=viser.Icon.ROBOT):
             self.fleet_table = gui.add_html("")
         with tabs.add_tab("Rides", icon=viser.Icon.WHEELCHAIR):
-            self.rides = RidePanel(gui, actions)
+            self.rides = RidePanel(gui, actions, scene=scene)
             self.rides_table = gui.add_html("")
         with tabs.add_tab("Robot", icon=viser.Icon.INFO_CIRCLE):
             self.robot_panel = RobotPanel(gui, command=self._command, is_admin=is_admin)

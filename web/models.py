@@ -106,6 +106,23 @@ class RouteLeg(_Wire):
     end: str | XY | None = Field(None, validation_alias=AliasChoices("end", "end_xy"))
 
 
+class RoutePreview(_Wire):
+    """``GET /api/v1/routes/preview``: the lanes a ride would follow, with its ETA."""
+
+    distance_m: float
+    eta_s: float
+    transfers: int = 0
+    legs: list[RouteLeg] = []
+
+    def summary(self) -> str:
+        """'38 m, about 1 min 16 s, 1 lane change: red → blue'."""
+        minutes, seconds = divmod(round(self.eta_s), 60)
+        eta = f"{minutes} min {seconds:02d} s" if minutes else f"{seconds} s"
+        changes = f"{self.transfers} lane change" + ("" if self.transfers == 1 else "s")
+        colours = " → ".join(leg.color or leg.lane or "?" for leg in self.legs)
+        return f"{self.distance_m:.0f} m, about {eta}, {changes}: {colours}"
+
+
 class WheelchairTelemetry(_Wire):
     docked: bool = False
     model: str | None = None

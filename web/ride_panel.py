@@ -7,8 +7,9 @@ is shown under the form and as a notification to the person who clicked.
 
 from __future__ import annotations
 
+from concurrent.futures import CancelledError, Future
 from html import escape
-from typing import Literal, Protocol
+from typing import Any, Literal, Protocol
 
 import viser
 from pydantic import ValidationError
@@ -17,13 +18,15 @@ from protocol.hospital_map import HospitalMap
 from protocol.robot import DEFAULT_WHEELCHAIR, WHEELCHAIR_CATALOG
 from web.client import DispatcherError
 from web.fleet_view import FleetView
-from web.models import Priority, RideInfo, RideRequest, RobotAction
+from web.models import Priority, RideInfo, RideRequest, RobotAction, RouteLeg, RoutePreview
+from web.route import add_route_nodes
 from web.status import ride_has_patient
 from web.tables import BLOCK_STYLE, short_id
 
 NO_STATION = "(no stations in the map)"
 NO_RIDE = "(no ride to cancel)"
 PRIORITIES: tuple[Priority, ...] = ("normal", "urgent")
+PREVIEW_Z_M = 0.08  # [m] the previewed route floats above the robots' own routes
 
 
 class FleetActions(Protocol):
@@ -34,6 +37,10 @@ class FleetActions(Protocol):
     def cancel_ride(self, ride_id: str) -> RideInfo: ...
 
     def command_robot(self, robot_id: str, action: RobotAction) -> None: ...
+
+    def preview_route(self, pickup: str, destination: str) -> Future[RoutePreview]:
+        """Non-blocking; the future fails with ``DispatcherError``."""
+        ...
 
 
 def station_choices(hmap: HospitalMap) -> tuple[tuple[str, ...], tuple[str, ...]]:
@@ -56,10 +63,17 @@ def cancellable_rides(view: FleetView) -> dict[str, str]:
 
 
 class RidePanel:
-    """Built inside the caller's current GUI container."""
+    """Built inside the caller's current GUI container. ``scene`` (the session's
+    own scene) shows the previewed route to this browser only."""
 
-    def __init__(self, gui: viser.GuiApi, actions: FleetActions) -> None:
+    def __init__(
+        self, gui: viser.GuiApi, actions: FleetActions, *, scene: viser.SceneApi | None = None
+    ) -> None:
         self.actions = actions
+        self.scene = scene
+        self.hmap: HospitalMap | None = None
+        self._preview_key: tuple[str, str] | None = None
+        self.preview_nodes: list[Any] = []
         with gui.add_folder("Request ride"):
             self.pickup = gui.add_dropdown("Pickup", (NO_STATION,))
             self.destination = gui.add_dropdown("Destination", (NO_STATION,))
@@ -67,6 +81,7 @@ class RidePanel:
             self.wheelchair = gui.add_dropdown(
                 "Wheelchair", tuple(WHEELCHAIR_CATALOG), initial_value=DEFAULT_WHEELCHAIR
             )
+            self.route_info = gui.add_html("")
             self.request_button = gui.add_button(
                 "Request ride", icon=viser.Icon.SEND, disabled=True
             )
@@ -85,7 +100,11 @@ class RidePanel:
         def _(event: viser.GuiEvent) -> None:
             self.cancel_selected(event.client)
 
+        self.pickup.on_update(lambda _event: self.request_preview())
+        self.destination.on_update(lambda _event: self.request_preview())
+
     def set_map(self, hmap: HospitalMap) -> None:
+        self.hmap = hmap
         pickups, destinations = station_choices(hmap)
         for dropdown, options in ((self.pickup, pickups), (self.destination, destinations)):
             dropdown.options = options or (NO_STATION,)
@@ -117,6 +136,41 @@ class RidePanel:
             self.request_button.disabled = False
         text = f"ride {short_id(ride.id)} {ride.status}: {ride.pickup} → {ride.destination}"
         return self._report(client, True, text)
+
+    def request_preview(self) -> None:
+        """Ask the dispatcher for the route between the chosen stations; the answer
+        is shown when it comes (an older answer than the latest request is dropped)."""
+        key = (self.pickup.value, self.destination.value)
+        self._preview_key = key
+        if NO_STATION in key or key[0] == key[1]:
+            self._show_preview("", [])
+            return
+        future = self.actions.preview_route(*key)
+        future.add_done_callback(lambda done: self._preview_done(key, done))
+
+    def _preview_done(self, key: tuple[str, str], future: Future[RoutePreview]) -> None:
+        if key != self._preview_key:
+            return
+        try:
+            preview = future.result()
+        except DispatcherError as exc:
+            self._show_preview(
+                f"<span style='color:#c62828'>no route: {escape(exc.reason)}</span>", []
+            )
+            return
+        except CancelledError:
+            return
+        self._show_preview(f"Route: {escape(preview.summary())}", preview.legs)
+
+    def _show_preview(self, html: str, legs: list[RouteLeg]) -> None:
+        self.route_info.content = f"<div style='{BLOCK_STYLE}'>{html}</div>" if html else ""
+        if self.scene is None:
+            return
+        for node in self.preview_nodes:
+            node.remove()
+        self.preview_nodes = add_route_nodes(
+            self.scene, "/preview", legs, self.hmap, z_m=PREVIEW_Z_M, thickness_m=0.2
+        )
 
     def cancel_selected(self, client: viser.ClientHandle | None = None) -> str:
         ride_id = self._cancel_ids.get(self.cancel_choice.value)

@@ -79,6 +79,9 @@ async def test_dashboard_shows_the_fleet_and_requests_rides(live: LiveDispatcher
         await wait_for(lambda: "/map/floor" in scene.map_nodes)
         await wait_for(lambda: "tow-02" in gui.fleet_table.content)
         assert gui.rides.pickup.value == "Ward A bed 1"
+        # the dispatcher's route preview for the chosen stations, drawn for this session
+        await wait_for(lambda: "Route: " in gui.rides.route_info.content)
+        assert "0 lane changes: blue" in gui.rides.route_info.content
 
         # the form is submitted from a viser worker thread, as a browser click would be
         message = await asyncio.to_thread(gui.rides.submit_ride)

@@ -7,6 +7,7 @@ import base64
 import contextlib
 import io
 from collections.abc import Iterator
+from concurrent.futures import Future
 from datetime import UTC, datetime
 
 import cv2
@@ -19,13 +20,16 @@ from tests.web.live_dispatcher import free_port
 from web.client import ApiError, DispatcherUnreachable
 from web.fleet_view import FleetView
 from web.gui import FleetGui
-from web.models import RideInfo, RideRequest, RobotAction
+from web.models import RideInfo, RideRequest, RobotAction, RoutePreview
 from web.ride_panel import station_choices
 
 
 class RecordingActions:
     def __init__(self, error: Exception | None = None) -> None:
         self.error = error
+        self.previews: list[tuple[str, str]] = []
+        self.pending: list[Future[RoutePreview]] = []
+        self.hold_previews = False
         self.rides: list[RideRequest] = []
         self.commands: list[tuple[str, RobotAction]] = []
         self.cancelled: list[str] = []
@@ -58,6 +62,25 @@ class RecordingActions:
         if self.error is not None:
             raise self.error
         self.commands.append((robot_id, action))
+
+    def preview_route(self, pickup: str, destination: str) -> Future[RoutePreview]:
+        self.previews.append((pickup, destination))
+        future: Future[RoutePreview] = Future()
+        self.pending.append(future)
+        if not self.hold_previews:
+            self.answer(future, pickup, destination)
+        return future
+
+    def answer(self, future: Future[RoutePreview], pickup: str, destination: str) -> None:
+        if self.error is not None:
+            future.set_exception(self.error)
+            return
+        leg = {"lane_id": "blue-main", "color": "blue", "start_xy": [4, 2], "end_xy": [10, 6]}
+        future.set_result(
+            RoutePreview.model_validate(
+                {"distance_m": 10.57, "eta_s": 21.1, "transfers": 0, "legs": [leg]}
+            )
+        )
 
 
 @pytest.fixture
@@ -238,3 +261,47 @@ def test_cancel_is_disabled_without_cancellable_rides(server: viser.ViserServer)
     gui.refresh(FleetView(), now_s=0.0)
     assert gui.rides.cancel_button.disabled
     assert gui.rides.cancel_selected() == "no ride selected"
+
+
+def test_choosing_stations_previews_the_route(
+    server: viser.ViserServer, small_map: HospitalMap
+) -> None:
+    actions = RecordingActions()
+    gui = FleetGui(server.gui, actions, is_admin=False, scene=server.scene)
+    gui.rides.set_map(small_map)
+    assert actions.previews[-1] == ("Ward A bed 1", "Radiology")
+    assert "Route: 11 m, about 21 s, 0 lane changes: blue" in gui.rides.route_info.content
+    band, arrows = gui.rides.preview_nodes
+    assert band.name == "/preview/leg_0" and tuple(band.colors) == (30, 90, 220)
+    assert arrows.name == "/preview/arrows_0"
+    gui.rides.destination.value = "Ward A bed 1"  # type: ignore[misc]  # same as pickup: no route
+    assert actions.previews[-1] != ("Ward A bed 1", "Ward A bed 1")
+    assert gui.rides.route_info.content == "" and gui.rides.preview_nodes == []
+
+
+def test_route_preview_shows_why_there_is_none(
+    server: viser.ViserServer, small_map: HospitalMap
+) -> None:
+    actions = RecordingActions(
+        ApiError(422, "destination: no towing route from Ward A bed 1 to Lab")
+    )
+    gui = FleetGui(server.gui, actions, is_admin=False)
+    gui.rides.set_map(small_map)
+    assert "no route: HTTP 422: destination: no towing route" in gui.rides.route_info.content
+
+
+def test_a_late_preview_answer_does_not_replace_a_newer_one(
+    server: viser.ViserServer, small_map: HospitalMap
+) -> None:
+    actions = RecordingActions()
+    actions.hold_previews = True
+    gui = FleetGui(server.gui, actions, is_admin=False)
+    gui.rides.set_map(small_map)
+    gui.rides.destination.value = "Lab"  # type: ignore[misc]
+    newest = actions.pending[-1]
+    actions.error = ApiError(422, "destination: no towing route")
+    actions.answer(newest, "Ward A bed 1", "Lab")
+    actions.error = None
+    for older in actions.pending[:-1]:
+        actions.answer(older, "Ward A bed 1", "Radiology")  # answers arriving out of order
+    assert "no towing route" in gui.rides.route_info.content

@@ -18,6 +18,7 @@ import math
 import statistics
 import sys
 import time
+from concurrent.futures import Future
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +30,7 @@ from protocol.hospital_map import HospitalMap, MapError, load_map
 from web.client import DispatcherError
 from web.fleet_view import FleetView
 from web.gui import FleetGui
-from web.models import RideInfo, RideRequest, RobotAction
+from web.models import RideInfo, RideRequest, RobotAction, RoutePreview
 from web.probe import ViserProbe
 from web.scene import FleetScene
 
@@ -49,6 +50,11 @@ class NoDispatcher:
 
     def command_robot(self, robot_id: str, action: RobotAction) -> None:
         raise DispatcherError("benchmark: no dispatcher")
+
+    def preview_route(self, pickup: str, destination: str) -> Future[RoutePreview]:
+        future: Future[RoutePreview] = Future()
+        future.set_exception(DispatcherError("benchmark: no dispatcher"))
+        return future
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
