@@ -20,14 +20,28 @@ class AgentSettings(BaseSettings):
     model_config = SettingsConfigDict(env_prefix="TOWFLEET_AGENT_", extra="forbid", frozen=True)
 
     # Loop rates.
-    control_rate_hz: float = Field(default=50.0, gt=0, description="control loop rate")
+    control_rate_hz: float = Field(
+        default=100.0, gt=0, description="control loop rate (>= 50 Hz; the simulator steps at 100)"
+    )
     camera_rate_hz: float = Field(
-        default=20.0, gt=0, description="camera frames processed per second (15-30 on the D435i)"
+        default=30.0, gt=0, description="at most this many camera frames processed per second"
     )
 
     # Comfort limits for a seated patient (docs/control.md).
     accel_long_max_mps2: float = Field(
         default=0.5, gt=0, description="longitudinal acceleration and braking limit"
+    )
+    lateral_plan_fraction: float = Field(
+        default=0.8,
+        gt=0,
+        le=1,
+        description="share of accel_lat_max the speed plan uses on curves (the rest: transitions)",
+    )
+    seat_position_fraction: float = Field(
+        default=0.5,
+        ge=0,
+        le=1,
+        description="the occupant between the main axle (0) and the casters (1)",
     )
     accel_lat_max_mps2: float = Field(
         default=0.5, gt=0, description="seat lateral acceleration limit, |v_w * omega_w|"
@@ -36,6 +50,12 @@ class AgentSettings(BaseSettings):
     yaw_rate_max_radps: float = Field(default=1.0, gt=0, description="|omega| limit in every mode")
     yaw_accel_max_radps2: float = Field(
         default=2.5, gt=0, description="rate limit on the commanded omega (every controller)"
+    )
+
+    yaw_jerk_max_radps3: float = Field(
+        default=8.0,
+        gt=0,
+        description="limit on the change of domega/dt (the seat is ahead of the axle)",
     )
 
     # Speeds.
@@ -76,8 +96,27 @@ class AgentSettings(BaseSettings):
     standalone_heading_gain_per_s: float = Field(
         default=2.0, gt=0, description="standalone: wz = gain * (lane direction + offset - yaw)"
     )
+    standalone_course_rate_max_radps: float = Field(
+        default=3.0, gt=0, description="standalone: how fast the direction of travel may turn"
+    )
+    standalone_course_accel_max_radps2: float = Field(
+        default=30.0, gt=0, description="standalone: and how fast that turn rate may change"
+    )
     standalone_heading_offset_rad: float = Field(
         default=0.0, ge=-math.pi, le=math.pi, description="standalone: face this far off the lane"
+    )
+
+    # Waypoint memory between frames (control/waypoint_memory.py).
+    curve_prediction_m: float = Field(
+        default=1.5,
+        ge=0,
+        description="extend a curving path this far along its end curvature (0: never)",
+    )
+    curve_prediction_min_curvature_per_m: float = Field(
+        default=0.25, gt=0, description="only paths ending tighter than this are extended"
+    )
+    curve_fit_length_m: float = Field(
+        default=0.8, gt=0, description="longest arc at the path's end the curvature is fitted on"
     )
 
     # Classic Stanley (Hoffmann et al. 2007).

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from protocol.geometry import FloatArray, wrap_angle
+from robot_agent.control.limits import jerk_limited_step
 
 
 @dataclass(frozen=True, slots=True)
@@ -215,28 +216,10 @@ def cruise_step(
     accel_max_mps2: float,
     jerk_mps3: float,
 ) -> tuple[float, float]:
-    """One jerk-limited step toward a target speed, never overshooting it.
-
-    The next acceleration a' is the largest one from which ramping back to zero at
-    j_max still ends at the target: v + (a + a') dt / 2 + a'^2 / (2 j) = v_target
-    (trapezoidal speed update; the discrete ramp-down adds exactly a'^2 / (2 j)).
-    """
-    gap = target_mps - speed_mps
-    step = jerk_mps3 * dt_s
-    if abs(gap) <= step * dt_s and abs(accel_mps2) <= step:
-        return max(target_mps, 0.0), 0.0  # within one jerk step of the target: settle
-    sign = 1.0 if gap > 0.0 or (gap == 0.0 and accel_mps2 < 0.0) else -1.0
-    room, along = abs(gap), sign * accel_mps2  # work in the direction of the gap
-    disc = dt_s * dt_s / 4.0 + 2.0 * (room - along * dt_s / 2.0) / jerk_mps3
-    best = jerk_mps3 * (-dt_s / 2.0 + math.sqrt(disc)) if disc >= 0.0 else -math.inf
-    chosen = min(best, accel_max_mps2, along + step)
-    chosen = max(chosen, along - step, -accel_max_mps2)
-    accel = sign * chosen
-    speed = speed_mps + 0.5 * (accel_mps2 + accel) * dt_s
-    if (speed - target_mps) * sign > 0.0:
-        speed = target_mps  # would cross the target: land on it
-        if abs(accel) <= step:
-            accel = 0.0
+    """One jerk-limited step toward a target speed, never overshooting it or reversing."""
+    speed, accel = jerk_limited_step(
+        speed_mps, accel_mps2, target_mps, dt_s, rate_max=accel_max_mps2, jerk_max=jerk_mps3
+    )
     return max(speed, 0.0), accel
 
 

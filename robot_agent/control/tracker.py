@@ -26,7 +26,7 @@ from typing import Literal
 
 import numpy as np
 
-from protocol.geometry import FloatArray
+from protocol.geometry import FloatArray, wrap_angle
 from protocol.robot import MecanumSpec
 from robot_agent.control.allocation import towing_twist
 from robot_agent.control.blended_stanley import advance_index, waypoint_passed
@@ -38,7 +38,7 @@ from robot_agent.control.interface import (
     TrackingState,
     TrackingTarget,
 )
-from robot_agent.control.limits import limit_yaw_rate
+from robot_agent.control.limits import limit_yaw_rate, shape_course
 from robot_agent.control.mecanum import saturate_twist
 from robot_agent.control.speed_profile import (
     SpeedConstraint,
@@ -65,7 +65,7 @@ class TrackerOutput:
     target_index: int
     progress_index: int
     accel_mps2: float
-    lateral_accel_mps2: float  # v_w * omega_w of the seat (towing), 0 standalone
+    lateral_accel_mps2: float  # seat: v_w omega_w + d domega_w/dt (towing), 0 standalone
     saturation_scale: float
 
 
@@ -80,6 +80,7 @@ class LaneTracker:
         mode: DriveMode,
         drive: MecanumSpec,
         l_v_m: float = 0.0,
+        seat_offset_m: float = 0.0,
     ) -> None:
         if mode == "towing" and l_v_m <= 0.0:
             raise ValueError(f"towing needs the chair's l_v_m > 0, got {l_v_m}")
@@ -88,6 +89,7 @@ class LaneTracker:
         self._s = settings
         self._drive = drive
         self._l_v = l_v_m
+        self._seat_m = seat_offset_m
         self._planner = SpeedPlanner(
             accel_max_mps2=settings.accel_long_max_mps2,
             jerk_max_mps3=settings.jerk_max_mps3,
@@ -100,11 +102,18 @@ class LaneTracker:
         self._progress = 0
         self._target = 0
         self._omega = 0.0
+        self._omega_rate = 0.0
+        self._course_g: float | None = None  # shaped direction of travel in G (standalone)
+        self._course_rate = 0.0
         self._demand_cap_mps = math.inf
 
     @property
     def waypoints_g(self) -> FloatArray:
         return self._waypoints
+
+    @property
+    def lane_yaw_rad(self) -> FloatArray:
+        return self._yaws
 
     @property
     def speed_mps(self) -> float:
@@ -149,7 +158,11 @@ class LaneTracker:
             )
             raw = self.controller.compute(state, target, dt_s)
         return self._drive_command(
-            raw, plan.accel_mps2, dt_s, self._status(lost, plan, stop_distance_m)
+            raw,
+            plan.accel_mps2,
+            dt_s,
+            self._status(lost, plan, stop_distance_m),
+            state.robot_pose.yaw_rad,
         )
 
     def _update_indices(self, state: TrackingState) -> bool:
@@ -198,7 +211,9 @@ class LaneTracker:
     def _curvature_limits(self, kappa: FloatArray) -> FloatArray:
         s = self._s
         limit = curvature_speed_limit(
-            kappa, accel_lat_max_mps2=s.accel_lat_max_mps2, speed_max_mps=self._cruise_speed()
+            kappa,
+            accel_lat_max_mps2=s.accel_lat_max_mps2 * s.lateral_plan_fraction,
+            speed_max_mps=self._cruise_speed(),
         )
         if self.mode == "towing":
             d = self._drive
@@ -236,40 +251,28 @@ class LaneTracker:
         return "tracking"
 
     def _drive_command(
-        self, raw: ChassisCommand, accel_mps2: float, dt_s: float, status: TrackerStatus
+        self,
+        raw: ChassisCommand,
+        accel_mps2: float,
+        dt_s: float,
+        status: TrackerStatus,
+        yaw_rad: float,
     ) -> TrackerOutput:
         """Shared limits, allocation and wheel saturation (steps 4-5 of the module doc)."""
-        s = self._s
         towing = self.mode == "towing"
-        omega = limit_yaw_rate(
-            raw.yaw_rate_radps,
-            raw.speed_mps,
-            previous_radps=self._omega,
-            dt_s=dt_s,
-            yaw_rate_max_radps=s.yaw_rate_max_radps,
-            yaw_accel_max_radps2=s.yaw_accel_max_radps2,
-            accel_lat_max_mps2=s.accel_lat_max_mps2 if towing else math.inf,
-            jerk_lat_max_mps3=s.jerk_max_mps3 if towing else math.inf,
-        )
-        # A demand above the lateral limit slows the next steps (smoothly, by the planner).
-        kappa_demand = abs(raw.yaw_rate_radps) / max(raw.speed_mps, 1e-3)
-        self._demand_cap_mps = (
-            math.sqrt(s.accel_lat_max_mps2 / kappa_demand)
-            if towing and kappa_demand > 0
-            else math.inf
-        )
+        omega, course = self._shape(raw, dt_s, yaw_rad)
         v = raw.speed_mps
         if towing:
             twist = towing_twist(v, omega, self._l_v)
         else:
-            twist = np.array([v * math.cos(raw.course_rad), v * math.sin(raw.course_rad), omega])
+            twist = np.array([v * math.cos(course), v * math.sin(course), omega])
         wheels = saturate_twist(twist, self._drive)
         if wheels.scale < 1.0:
             self._planner.cap(v * wheels.scale)
         self._omega = omega * wheels.scale
         v_out = v * wheels.scale
         command = ChassisCommand(
-            v_out, self._omega, raw.course_rad, raw.heading_error_rad, raw.cross_track_m
+            v_out, self._omega, course, raw.heading_error_rad, raw.cross_track_m
         )
         return TrackerOutput(
             wheel_radps=wheels.wheel_radps,
@@ -279,6 +282,47 @@ class LaneTracker:
             target_index=self._target,
             progress_index=self._progress,
             accel_mps2=accel_mps2,
-            lateral_accel_mps2=v_out * self._omega if towing else 0.0,
+            lateral_accel_mps2=(
+                v_out * self._omega + self._seat_m * self._omega_rate if towing else 0.0
+            ),
             saturation_scale=wheels.scale,
         )
+
+    def _shape(self, raw: ChassisCommand, dt_s: float, yaw_rad: float) -> tuple[float, float]:
+        """The yaw rate after the shared limits, and (standalone) the shaped course in R."""
+        s = self._s
+        towing = self.mode == "towing"
+        omega, self._omega_rate = limit_yaw_rate(
+            raw.yaw_rate_radps,
+            raw.speed_mps,
+            previous_radps=self._omega,
+            previous_rate_radps2=self._omega_rate,
+            dt_s=dt_s,
+            yaw_rate_max_radps=s.yaw_rate_max_radps,
+            yaw_accel_max_radps2=s.yaw_accel_max_radps2,
+            yaw_jerk_max_radps3=s.yaw_jerk_max_radps3,
+            accel_lat_max_mps2=s.accel_lat_max_mps2 if towing else math.inf,
+            jerk_lat_max_mps3=s.jerk_max_mps3 if towing else math.inf,
+            seat_offset_m=self._seat_m if towing else 0.0,
+        )
+        # A demand above the lateral limit slows the next steps (smoothly, by the planner).
+        kappa_demand = abs(raw.yaw_rate_radps) / max(raw.speed_mps, 1e-3)
+        self._demand_cap_mps = (
+            math.sqrt(s.accel_lat_max_mps2 * s.lateral_plan_fraction / kappa_demand)
+            if towing and kappa_demand > 0
+            else math.inf
+        )
+        if towing or raw.speed_mps == 0.0:
+            self._course_g = None  # nothing to shape: the chair rolls forward, or at rest
+            return omega, raw.course_rad
+        target = yaw_rad + raw.course_rad
+        previous = target if self._course_g is None else self._course_g
+        self._course_g, self._course_rate = shape_course(
+            target,
+            previous,
+            self._course_rate if self._course_g is not None else 0.0,
+            dt_s,
+            rate_max_radps=s.standalone_course_rate_max_radps,
+            accel_max_radps2=s.standalone_course_accel_max_radps2,
+        )
+        return omega, wrap_angle(self._course_g - yaw_rad)

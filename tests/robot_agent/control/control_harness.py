@@ -26,14 +26,14 @@ L_V_M = 0.64  # [m] standard-18 wheelchair
 DRIVE = MecanumSpec()
 
 
-def straight_lane(length_m: float = 8.0, step_m: float = 0.005) -> tuple[FloatArray, FloatArray]:
+def straight_lane(length_m: float = 8.0, step_m: float = 0.02) -> tuple[FloatArray, FloatArray]:
     """A lane along +x from the origin: dense points and their directions."""
     x = np.arange(0.0, length_m + step_m, step_m)
     return np.column_stack([x, np.zeros_like(x)]), np.zeros_like(x)
 
 
 def arc_lane(
-    radius_m: float, lead_in_m: float = 1.0, arc_length_m: float = 8.0, step_m: float = 0.005
+    radius_m: float, lead_in_m: float = 1.0, arc_length_m: float = 8.0, step_m: float = 0.01
 ) -> tuple[FloatArray, FloatArray]:
     """A straight lead-in along +x, then a left arc of ``radius_m``."""
     lead = np.arange(0.0, lead_in_m, step_m)

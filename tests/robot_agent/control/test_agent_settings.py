@@ -13,7 +13,8 @@ def test_every_setting_has_a_default_and_a_description() -> None:
     for name, field in AgentSettings.model_fields.items():
         assert field.description, f"{name} has no description"
         assert getattr(cfg, name) is not None
-    assert cfg.control_dt_s == pytest.approx(0.02)
+    assert cfg.control_rate_hz >= 50.0  # issue 3: control at 50 Hz or more
+    assert cfg.control_dt_s == pytest.approx(1.0 / cfg.control_rate_hz)
     assert 15.0 <= cfg.camera_rate_hz <= 30.0
 
 
@@ -21,10 +22,10 @@ def test_environment_overrides_use_the_towfleet_agent_prefix(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     monkeypatch.setenv("TOWFLEET_AGENT_JERK_MAX_MPS3", "0.7")
-    monkeypatch.setenv("TOWFLEET_AGENT_CONTROL_RATE_HZ", "100")
+    monkeypatch.setenv("TOWFLEET_AGENT_CONTROL_RATE_HZ", "50")
     cfg = AgentSettings()
     assert cfg.jerk_max_mps3 == 0.7
-    assert cfg.control_dt_s == pytest.approx(0.01)
+    assert cfg.control_dt_s == pytest.approx(0.02)
 
 
 def test_a_bad_value_names_the_field(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -42,4 +43,4 @@ def test_camera_may_not_outpace_the_control_loop() -> None:
     with pytest.raises(
         ValidationError, match=r"camera_rate_hz \(60.0\) must not exceed control_rate_hz \(50.0\)"
     ):
-        AgentSettings(camera_rate_hz=60.0)
+        AgentSettings(camera_rate_hz=60.0, control_rate_hz=50.0)

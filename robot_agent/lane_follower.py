@@ -1,0 +1,307 @@
+"""The lane-following loop of paper Algorithm 1, against the ``Hardware`` protocol.
+
+Call ``LaneFollower.tick()`` at the control rate (50 Hz by default) of the robot's
+clock. Each tick:
+
+1. reads the pose sensor (G_T_C2, paper Eq. 4) into a short history and derives
+   the robot pose G_T_R and, towing, the chair pose G_T_W;
+2. if a new camera frame is due (at most ``camera_rate_hz``), runs the vision
+   pipeline on it, takes its waypoints from C1 to G with the pose AT THE FRAME'S
+   STAMP (Eq. 2-3), lets the corner latch decide whether the frame may update
+   the waypoints (frozen through a virtual arc), and merges them into the held
+   path (control/waypoint_memory.py);
+3. runs one ``LaneTracker`` step (controller, speed profile, limits, allocation,
+   mecanum) and sends the wheel speeds.
+
+With every waypoint used and no new lane in view the robot stops and the status
+is ``lane_lost`` (Algorithm 1: v_w = 0); a new frame with the lane resumes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Literal, Protocol
+
+import numpy as np
+
+from protocol.geometry import FloatArray, Pose2D, wrap_angle
+from protocol.robot import RobotSpec, WheelchairModel
+from robot_agent.control.allocation import chair_pose_from_robot
+from robot_agent.control.controllers import make_controller
+from robot_agent.control.interface import (
+    ControllerName,
+    DriveMode,
+    LaneObservation,
+    TrackingState,
+)
+from robot_agent.control.mecanum import body_twist
+from robot_agent.control.tracker import LaneTracker, TrackerOutput
+from robot_agent.control.visual_servo import lane_observation_from_waypoints
+from robot_agent.control.waypoint_memory import (
+    along_path_distance,
+    extend_along_curvature,
+    lane_directions,
+    merge_waypoints,
+)
+from robot_agent.hardware import CameraFrame, Hardware
+from robot_agent.settings import AgentSettings
+from robot_agent.vision import frames
+from robot_agent.vision.lane_mask import LaneColor
+from robot_agent.vision.latch import CornerLatch, LatchEvent
+from robot_agent.vision.pipeline import LaneObservation as VisionObservation
+from robot_agent.vision.pipeline import LanePerception
+
+FollowerStatus = Literal["searching", "tracking", "stopping", "stopped", "lane_lost"]
+KEEP_BEHIND_M = 0.3  # [m] held waypoints this far behind the reference still serve Stanley
+MEMORY_SPACING = 0.7  # held waypoints are thinned to this share of the frame's spacing
+MIN_FRESH_WAYPOINTS = 3  # a lane glimpsed at the edge of the view (2 points) is not taken
+STOP_REACH_M = 0.05  # [m] a stop point this far past the seen path is "not seen yet"
+
+
+class Perception(Protocol):
+    """What the follower needs of the vision pipeline (``LanePerception``)."""
+
+    def process(self, image_bgr: np.ndarray, color: LaneColor) -> VisionObservation: ...
+
+
+@dataclass(frozen=True, slots=True)
+class StopAtPoint:
+    """Stop when the reference point (chair axle towing, robot centre standalone)
+    reaches the foot of this G point on the followed lane (a station)."""
+
+    x_m: float
+    y_m: float
+
+
+@dataclass(frozen=True, slots=True)
+class StopAfterDistance:
+    """Stop after the reference point has travelled this far (wheel odometry)."""
+
+    distance_m: float
+
+
+StopCondition = StopAtPoint | StopAfterDistance
+
+
+@dataclass(frozen=True, slots=True)
+class FollowerStep:
+    """One control tick, for the caller's logs (trajectory CSV, plots)."""
+
+    t_s: float
+    status: FollowerStatus
+    robot_pose: Pose2D  # estimated G_T_R
+    chair_pose: Pose2D | None  # estimated G_T_W (towing)
+    measured_twist: FloatArray  # (3,) from the wheel encoders, in R
+    tracker: TrackerOutput
+    frame_processed: bool
+    latch_event: LatchEvent
+    travelled_m: float
+
+
+class PoseHistory:
+    """The last second of pose readings, for looking up the pose at a frame's stamp."""
+
+    def __init__(self, span_s: float = 1.0) -> None:
+        self._span_s = span_s
+        self._items: deque[tuple[float, Pose2D]] = deque()
+
+    def add(self, stamp_s: float, pose: Pose2D) -> None:
+        if self._items and stamp_s <= self._items[-1][0]:
+            return  # the same reading again
+        self._items.append((stamp_s, pose))
+        while self._items and self._items[0][0] < stamp_s - self._span_s:
+            self._items.popleft()
+
+    def at(self, stamp_s: float) -> Pose2D:
+        """Linear interpolation (yaw through the wrapped difference), clamped at the ends."""
+        if not self._items:
+            raise LookupError("no pose reading yet")
+        items = self._items
+        if stamp_s <= items[0][0]:
+            return items[0][1]
+        for (t0, p0), (t1, p1) in zip(items, list(items)[1:], strict=False):
+            if t0 <= stamp_s <= t1:
+                u = (stamp_s - t0) / (t1 - t0)
+                return Pose2D(
+                    p0.x_m + u * (p1.x_m - p0.x_m),
+                    p0.y_m + u * (p1.y_m - p0.y_m),
+                    wrap_angle(p0.yaw_rad + u * wrap_angle(p1.yaw_rad - p0.yaw_rad)),
+                )
+        return items[-1][1]
+
+
+class LaneFollower:
+    """Follows one coloured lane, towing a chair or standalone, until told to stop."""
+
+    def __init__(
+        self,
+        hardware: Hardware,
+        robot: RobotSpec,
+        color: LaneColor,
+        *,
+        mode: DriveMode,
+        controller: ControllerName = "paper",
+        wheelchair: WheelchairModel | None = None,
+        settings: AgentSettings | None = None,
+        perception: Perception | None = None,
+        stop: StopCondition | None = None,
+    ) -> None:
+        if (mode == "towing") != (wheelchair is not None):
+            raise ValueError("towing needs the docked wheelchair model; standalone takes none")
+        self._hw = hardware
+        self._robot = robot
+        self._color = color
+        self._s = settings or AgentSettings()
+        self._l_v = wheelchair.l_v_m if wheelchair is not None else 0.0
+        self.tracker = LaneTracker(
+            make_controller(controller, self._s),
+            self._s,
+            mode=mode,
+            drive=robot.drive,
+            l_v_m=self._l_v,
+            seat_offset_m=(
+                self._s.seat_position_fraction * wheelchair.caster_offset_m
+                if wheelchair is not None
+                else 0.0
+            ),
+        )
+        self._perception: Perception = perception or LanePerception(robot.camera)
+        self._latch = CornerLatch()
+        self._c2_T_c1 = frames.c2_T_c1(robot)
+        self._c2_T_r = robot.pose_sensor.robot_T_c2().inverse()
+        self._poses = PoseHistory()
+        self._stop = stop
+        self._lane: LaneObservation | None = None
+        self._last_t: float | None = None
+        self._next_frame_s = -math.inf
+        self._seen_lane = False
+        self._travelled_m = 0.0
+        self.lane_lost_events = 0
+        self.frames_processed = 0
+        self.last_observation: VisionObservation | None = None
+        self._status: FollowerStatus = "searching"
+
+    @property
+    def settings(self) -> AgentSettings:
+        return self._s
+
+    @property
+    def status(self) -> FollowerStatus:
+        return self._status
+
+    @property
+    def stop(self) -> StopCondition | None:
+        """Where to stop; may be moved between ticks (e.g. by a localisation fix)."""
+        return self._stop
+
+    @stop.setter
+    def stop(self, stop: StopCondition | None) -> None:
+        self._stop = stop
+
+    @property
+    def done(self) -> bool:
+        """Stopped at the stop condition, or halted with the lane lost."""
+        return self._status == "stopped" or (
+            self._status == "lane_lost" and self.tracker.speed_mps == 0.0
+        )
+
+    def tick(self) -> FollowerStep:
+        """One control step at the hardware's current time."""
+        now = self._hw.now_s()
+        dt = self._s.control_dt_s if self._last_t is None else max(now - self._last_t, 1e-6)
+        self._last_t = now
+        reading = self._hw.read_pose()
+        self._poses.add(reading.stamp_s, reading.g_T_c2)
+        robot_pose = reading.g_T_c2.compose(self._c2_T_r)
+        chair = chair_pose_from_robot(robot_pose, self._l_v) if self._l_v > 0 else None
+        ref = robot_pose if chair is None else chair
+        processed, event = self._camera(np.array([ref.x_m, ref.y_m]))
+        twist = body_twist(self._hw.read_wheel_speeds(), self._robot.drive)
+        speed = float(twist[0]) if chair is not None else float(math.hypot(twist[0], twist[1]))
+        self._travelled_m += abs(speed) * dt
+        state = TrackingState(robot_pose, chair, speed)
+        out = self.tracker.step(
+            state, dt, lane=self._lane, stop_distance_m=self._stop_distance(ref)
+        )
+        self._hw.set_wheel_speeds(out.wheel_radps)
+        self._update_status(out)
+        return FollowerStep(
+            now, self._status, robot_pose, chair, twist, out, processed, event, self._travelled_m
+        )
+
+    def _camera(self, reference_xy: FloatArray) -> tuple[bool, LatchEvent]:
+        """Process a new frame if one is due; returns (processed, latch event)."""
+        frame = self._hw.read_camera()
+        if frame is None or frame.stamp_s < self._next_frame_s - 1e-6:
+            return False, "none"
+        # due times advance by whole periods, so a faster camera is decimated to the rate
+        period = self._s.camera_period_s
+        if math.isfinite(self._next_frame_s):
+            self._next_frame_s = max(self._next_frame_s + period, frame.stamp_s - period / 2)
+        else:
+            self._next_frame_s = frame.stamp_s + period
+        self.frames_processed += 1
+        obs = self._perception.process(frame.image, self._color)
+        self.last_observation = obs
+        self._lane = lane_observation_from_waypoints(obs.waypoints_c1) if obs.lane_found else None
+        if not self.tracker.controller.uses_waypoints:
+            self._seen_lane |= obs.lane_found
+            return True, "none"
+        g_T_c1 = frames.g_T_c1(self._pose_at(frame), self._c2_T_c1)
+        latch = self._latch.update(obs, g_T_c1)
+        fresh = latch.waypoints_g
+        if fresh is not None and len(fresh) >= MIN_FRESH_WAYPOINTS:
+            self._take_waypoints(np.asarray(fresh, dtype=np.float64), reference_xy)
+        return True, latch.event
+
+    def _pose_at(self, frame: CameraFrame) -> Pose2D:
+        try:
+            return self._poses.at(frame.stamp_s)
+        except LookupError:
+            return self._hw.read_pose().g_T_c2
+
+    def _take_waypoints(self, fresh_g: FloatArray, reference_xy: FloatArray) -> None:
+        s = self._s
+        spacing = float(np.median(np.linalg.norm(np.diff(fresh_g, axis=0), axis=1)))
+        merged, yaws = merge_waypoints(
+            self.tracker.waypoints_g,
+            self.tracker.lane_yaw_rad,
+            fresh_g,
+            lane_directions(fresh_g),
+            reference_xy,
+            keep_behind_m=KEEP_BEHIND_M,
+            min_spacing_m=MEMORY_SPACING * spacing,
+        )
+        merged, yaws = extend_along_curvature(
+            merged,
+            yaws,
+            fit_length_m=s.curve_fit_length_m,
+            extend_m=s.curve_prediction_m,
+            spacing_m=max(spacing, 0.02),
+            min_curvature_per_m=s.curve_prediction_min_curvature_per_m,
+        )
+        self.tracker.set_waypoints(merged, yaws)
+        self._seen_lane = True
+
+    def _stop_distance(self, ref: Pose2D) -> float | None:
+        stop = self._stop
+        if stop is None:
+            return None
+        if isinstance(stop, StopAfterDistance):
+            return stop.distance_m - self._travelled_m
+        return along_path_distance(
+            self.tracker.waypoints_g,
+            np.array([ref.x_m, ref.y_m]),
+            np.array([stop.x_m, stop.y_m]),
+            reach_m=STOP_REACH_M,
+        )
+
+    def _update_status(self, out: TrackerOutput) -> None:
+        if out.status == "lane_lost" and not self._seen_lane:
+            self._status = "searching"
+            return
+        if out.status == "lane_lost" and self._status != "lane_lost":
+            self.lane_lost_events += 1
+        self._status = out.status

@@ -1,0 +1,206 @@
+"""The lane-following loop against the simulator's Hardware: towing, standalone, lane lost.
+
+These drive the real pipeline (rendered camera frames, the vision pipeline, the
+drifting pose sensor) on the shipped test-course map; the truth comes from the
+simulator, which the agent never sees.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from protocol.geometry import Pose2D
+from protocol.hospital_map import HospitalMap, load_map
+from protocol.robot import WHEELCHAIR_CATALOG, RobotSpec
+from robot_agent.hardware import CameraFrame, PoseReading
+from robot_agent.lane_follower import (
+    LaneFollower,
+    PoseHistory,
+    StopAfterDistance,
+    StopAtPoint,
+)
+from robot_agent.vision.lane_mask import LaneColor, calibrate
+from robot_agent.vision.pipeline import LaneObservation, StageTimings
+from robot_agent.vision.settings import VisionSettings
+from sim.hardware import SimHardware
+from sim.world import World
+
+MAP_PATH = Path(__file__).resolve().parents[2] / "maps" / "test_courses.yaml"
+CHAIR = WHEELCHAIR_CATALOG["standard-18"]
+
+
+@pytest.fixture(scope="module")
+def courses() -> HospitalMap:
+    return load_map(MAP_PATH)
+
+
+def _colour(hospital: HospitalMap, lane_id: str) -> LaneColor:
+    rgb = {lane.color: lane.rgb for lane in hospital.lanes}
+    colours = calibrate(rgb, max_margin=VisionSettings().hue_margin)  # type: ignore[arg-type]
+    return colours[hospital.lane(lane_id).color]
+
+
+def _dock(world: World, hw: SimHardware) -> None:
+    """Reverse onto the chair until the stopper closes, expand until the pads load."""
+    back = np.array([-1.0, -1.0, -1.0, -1.0]) * 0.08 / world.spec.drive.wheel_radius_m
+    hw.set_wheel_speeds(back)
+    for _ in range(600):
+        world.step()
+        if hw.read_dock().stopper_closed:
+            break
+    hw.set_wheel_speeds(np.zeros(4))
+    world.run(0.3)
+    hw.command_expander("expand")
+    for _ in range(600):
+        world.step()
+        dock = hw.read_dock()
+        if (dock.left_load_n + dock.right_load_n) / 2 >= world.spec.dock.load_threshold_n:
+            break
+    hw.command_expander("hold")
+    world.step()
+
+
+def _run(world: World, follower: LaneFollower, max_s: float) -> None:
+    while world.t_s < max_s and not follower.done:
+        follower.tick()
+        world.run(follower_dt(follower))
+
+
+def follower_dt(follower: LaneFollower) -> float:
+    return 1.0 / follower.settings.control_rate_hz
+
+
+def test_tows_the_straight_course_and_stops_the_chair_at_the_station(courses: HospitalMap) -> None:
+    start = next(s for s in courses.stations if s.name == "straight-start").pose
+    end = next(s for s in courses.stations if s.name == "straight-end").pose
+    world = World(courses, seed=3)
+    robot = Pose2D(start.x + CHAIR.l_v_m + 0.10, start.y, 0.0)  # 10 cm to reverse onto the chair
+    world.add_robot("r1", robot)
+    world.place_wheelchair(CHAIR.name, Pose2D(start.x, start.y, 0.0), chair_id="c1")
+    hw = SimHardware(world, "r1")
+    _dock(world, hw)
+    assert world.truth.towed_chair("r1") == "c1", world.events
+    follower = LaneFollower(
+        hw,
+        world.spec,
+        _colour(courses, "straight-red"),
+        mode="towing",
+        wheelchair=CHAIR,
+        stop=StopAtPoint(end.x, end.y),
+    )
+    errors = []
+    lateral = []
+    while world.t_s < 40.0 and not follower.done:
+        follower.tick()
+        world.run(follower_dt(follower))
+        errors.append(world.truth.cross_track_error_m("r1", "straight-red"))
+        lateral.append(world.truth.motion("r1").lateral_accel_mps2)
+    assert follower.status == "stopped"
+    chair = world.truth.chair_pose("c1")
+    # the stop is measured on drifting-pose waypoints: a few cm of T265 drift over 7 m
+    assert math.hypot(chair.x_m - end.x, chair.y_m - end.y) < 0.10
+    rms = float(np.sqrt(np.mean(np.square(errors[100:]))))
+    assert rms < 0.01 and float(np.max(np.abs(errors))) < 0.03
+    assert float(np.max(np.abs(lateral))) <= 0.5 + 0.05
+    assert follower.lane_lost_events == 0
+    assert not [e for e in world.events if type(e).__name__ == "CouplingFault"]
+
+
+def test_standalone_stops_where_the_tape_ends_and_reports_lane_lost(courses: HospitalMap) -> None:
+    world = World(courses, seed=4)
+    world.add_robot("r1", Pose2D(9.0, 3.0, 0.0))  # the straight tape ends at x = 12
+    follower = LaneFollower(
+        SimHardware(world, "r1"),
+        world.spec,
+        _colour(courses, "straight-red"),
+        mode="standalone",
+        stop=StopAfterDistance(10.0),  # further than the tape goes
+    )
+    _run(world, follower, 30.0)
+    assert follower.status == "lane_lost" and follower.done
+    assert follower.lane_lost_events == 1
+    assert world.truth.robot_pose("r1").x_m == pytest.approx(12.0, abs=0.06)
+
+
+class _StillHardware:
+    """A robot standing still with a camera that delivers a frame every step."""
+
+    def __init__(self, fps: float) -> None:
+        self.t = 0.0
+        self.period = 1.0 / fps
+        self.seq = 0
+        self.commands: list[np.ndarray] = []
+
+    def now_s(self) -> float:
+        return self.t
+
+    def read_camera(self) -> CameraFrame | None:
+        self.seq += 1
+        return CameraFrame(np.zeros((4, 4, 3), np.uint8), self.t, self.seq)
+
+    def read_pose(self) -> PoseReading:
+        return PoseReading(Pose2D(1.0, 2.0, 0.0), self.t)
+
+    def read_wheel_speeds(self) -> np.ndarray:
+        return np.zeros(4)
+
+    def set_wheel_speeds(self, wheel_radps: np.ndarray) -> None:
+        self.commands.append(np.asarray(wheel_radps))
+
+
+class _BlindPerception:
+    calls = 0
+
+    def process(self, image_bgr: np.ndarray, color: LaneColor) -> LaneObservation:
+        self.calls += 1
+        empty = np.zeros((0, 2))
+        return LaneObservation(
+            False,
+            image_bgr,
+            image_bgr[:, :, 0],
+            empty,
+            empty,
+            None,
+            (),
+            False,
+            StageTimings(0, 0, 0, 0, 0, 0),
+        )
+
+
+def test_frames_are_processed_at_most_at_the_camera_rate_and_no_lane_means_searching() -> None:
+    hw = _StillHardware(fps=100.0)
+    blind = _BlindPerception()
+    follower = LaneFollower(
+        hw,  # type: ignore[arg-type]
+        RobotSpec(),
+        LaneColor.named("red"),
+        mode="standalone",
+        perception=blind,
+    )
+    for _ in range(100):  # one second at 100 Hz
+        step = follower.tick()
+        hw.t += 0.01
+    assert 29 <= blind.calls <= 31  # camera_rate_hz = 30
+    assert step.status == "searching" and not follower.done
+    assert all(np.all(c == 0.0) for c in hw.commands)
+
+
+def test_towing_needs_the_wheelchair_model() -> None:
+    with pytest.raises(ValueError, match="towing needs the docked wheelchair model"):
+        LaneFollower(_StillHardware(30.0), RobotSpec(), LaneColor.named("red"), mode="towing")  # type: ignore[arg-type]
+
+
+def test_pose_history_interpolates_across_the_yaw_wrap() -> None:
+    history = PoseHistory()
+    history.add(0.0, Pose2D(0.0, 0.0, math.radians(179.0)))
+    history.add(0.1, Pose2D(1.0, 0.0, math.radians(-179.0)))
+    mid = history.at(0.05)
+    assert mid.x_m == pytest.approx(0.5)
+    assert abs(math.cos(mid.yaw_rad - math.pi)) == pytest.approx(1.0)
+    assert history.at(-1.0).x_m == 0.0 and history.at(5.0).x_m == 1.0
+    with pytest.raises(LookupError, match="no pose reading yet"):
+        PoseHistory().at(0.0)
