@@ -225,7 +225,7 @@ class RobotAvatar:
                 self.root.wxyz = yaw_quat(self.shown.yaw_rad)
         if self._changed("status", robot.status):
             self.parts["body"].color = robot_status_rgb(robot.status)
-        mode = (tel.mode if tel is not None and tel.mode else None) or robot.mode
+        mode = (tel.mode if tel is not None else None) or robot.mode
         if self._changed("mode", mode):
             self.mode_light.color = robot_mode_rgb(mode)
         text = f"{robot.label} · {robot.status}" + (f" · {mode}" if mode else "")

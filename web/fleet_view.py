@@ -117,6 +117,17 @@ class TimeSeries:
         return len(self._samples)
 
 
+@dataclass(frozen=True, slots=True)
+class LiveFigures:
+    """A robot's latest numbers: the agent's telemetry where it sent them, else the
+    dispatcher's robot row (telemetry is newer; rows are refetched every few seconds)."""
+
+    mode: str | None
+    battery_soc: float | None
+    speed_mps: float | None
+    cross_track_m: float | None
+
+
 @dataclass
 class LinkStatus:
     """The dashboard's connection to the dispatcher, shown in the GUI."""
@@ -286,6 +297,21 @@ class FleetView:
     def recent_finished_rides(self, limit: int) -> list[RideInfo]:
         done = [r for r in self.rides.values() if ride_is_terminal(r.status)]
         return sorted(done, key=RideInfo.version_time, reverse=True)[:limit]
+
+    def live_figures(self, robot_id: str) -> LiveFigures:
+        robot = self.robots.get(robot_id)
+        tel = self.telemetry.get(robot_id)
+
+        def pick(name: str) -> Any:
+            value = getattr(tel, name, None) if tel is not None else None
+            return value if value is not None else getattr(robot, name, None)
+
+        return LiveFigures(
+            mode=pick("mode"),
+            battery_soc=pick("battery_soc"),
+            speed_mps=pick("speed_mps"),
+            cross_track_m=pick("cross_track_m"),
+        )
 
     def docked_chair(self, robot_id: str) -> str | None:
         """The wheelchair model docked on a robot, or None. The agent's telemetry

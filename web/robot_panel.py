@@ -80,11 +80,12 @@ def robot_summary_html(view: FleetView, robot_id: str) -> str:
     status = f'<b style="color:{status_color}">{escape(robot.status)}</b>'
     if robot.status_reason:
         status += f" ({escape(robot.status_reason)})"
-    battery = "–" if robot.battery_soc is None else f"{100 * robot.battery_soc:.0f} %"
+    live = view.live_figures(robot_id)
+    battery = "–" if live.battery_soc is None else f"{100 * live.battery_soc:.0f} %"
     rows = [
         ("Status", status),
         ("Connected", "yes" if robot.connected else "no"),
-        ("Mode", escape(robot.mode or "–")),
+        ("Mode", escape(live.mode or "–")),
         ("Battery", battery),
         ("Ride", escape(robot.ride_id or "–")),
         ("Pose", where),

@@ -66,22 +66,16 @@ def _battery(soc: float | None) -> str:
 
 
 def _robot_row(robot: RobotInfo, view: FleetView, selected: str | None) -> str:
-    tel = view.telemetry.get(robot.id)
-    mode = (tel.mode if tel is not None else None) or robot.mode or "–"
-    speed = tel.speed_mps if tel is not None and tel.speed_mps is not None else robot.speed_mps
-    xtrack = (
-        tel.cross_track_m
-        if tel is not None and tel.cross_track_m is not None
-        else robot.cross_track_m
-    )
+    live = view.live_figures(robot.id)
+    speed, xtrack = live.speed_mps, live.cross_track_m
     dim = "" if robot.connected else ";color:#999"
     mark = ";background:#eef4ff" if robot.id == selected else ""
     return (
         f'<tr data-robot-id="{escape(robot.id)}">'
         + _td(escape(robot.label), title=robot.id, extra=dim + mark)
         + _td(_badge(robot.status, robot_status_rgb(robot.status)))
-        + _td(escape(mode), extra=dim)
-        + _td(_battery(robot.battery_soc))
+        + _td(escape(live.mode or "–"), extra=dim)
+        + _td(_battery(live.battery_soc))
         + _td(escape(short_id(robot.ride_id)) or "–", title=robot.ride_id)
         + _td("–" if speed is None else f"{speed:.2f} m/s")
         + _td("–" if xtrack is None else f"{100 * xtrack:+.1f} cm")

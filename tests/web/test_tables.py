@@ -46,12 +46,14 @@ def test_fleet_table_lists_every_robot_with_its_numbers() -> None:
         "speed_mps": 0.456,
         "cross_track_m": -0.0234,
         "mode": "towing",
+        "battery_soc": 0.61,
     }
     view.apply_event(_event("robot.telemetry", telemetry), now_s=0)
     html = fleet_table_html(view, selected="tow-1")
     assert _rows(html, "data-robot-id") == ["tow-1", "tow-2", "tow-0"]  # sorted by name
     row = html.split('data-robot-id="tow-1"')[1].split("</tr>")[0]
-    assert "0.46 m/s" in row and "-2.3 cm" in row and "towing" in row and "45 %" in row
+    # the agent's telemetry (61 %) is newer than the robot row (45 %)
+    assert "0.46 m/s" in row and "-2.3 cm" in row and "towing" in row and "61 %" in row
     assert "#eef4ff" in row  # the selected robot is highlighted
     low = html.split('data-robot-id="tow-0"')[1].split("</tr>")[0]
     assert "15 %" in low and "#c62828" in low  # low battery in red
