@@ -111,6 +111,9 @@ class ChairNode:
 
 
 class RobotAvatar:
+    """Body nodes live under ``/robots/{id}`` (moved as one frame); overlays in G
+    under ``/paths/{id}``."""
+
     def __init__(
         self,
         scene: viser.SceneApi,
@@ -123,9 +126,19 @@ class RobotAvatar:
         self.robot_id = robot_id
         self.spec = spec
         self.prefix = f"/robots/{robot_id}"
+        self._add_body()
+        self._add_overlays(f"/paths/{robot_id}")
+        self.shown: Pose2D | None = None
+        self.sent: dict[str, Any] = {}
+        if on_click is not None:
+            self.parts["body"].on_click(lambda event: on_click(robot_id, event.client_id))
+
+    def _add_body(self) -> None:
+        scene, spec = self.scene, self.spec
         self.root = scene.add_frame(self.prefix, show_axes=False)
+        grey: RGB = (150, 150, 150)  # until the first status arrives
         self.parts = add_parts(
-            scene, self.prefix, robot_parts(spec.drive, spec.camera, body_rgb=(150, 150, 150))
+            scene, self.prefix, robot_parts(spec.drive, spec.camera, body_rgb=grey)
         )
         deck_top_m = spec.drive.wheel_radius_m + 0.12
         self.mode_light = scene.add_box(
@@ -134,20 +147,22 @@ class RobotAvatar:
             (0.14, 0.14, 0.03),
             position=(0.0, 0.0, deck_top_m + 0.015),
         )
+        arrow = np.array([[[0.1, 0.0, deck_top_m + 0.04], [0.55, 0.0, deck_top_m + 0.04]]])
         self.heading = scene.add_arrows(
             f"{self.prefix}/heading",
-            np.array([[[0.1, 0.0, deck_top_m + 0.04], [0.55, 0.0, deck_top_m + 0.04]]]),
+            arrow,
             (255, 255, 255),
             shaft_radius=0.015,
             head_radius=0.045,
             head_length=0.1,
         )
         self.label = scene.add_label(
-            f"{self.prefix}/label", robot_id, position=(0.0, 0.0, 0.9), anchor="bottom-center"
+            f"{self.prefix}/label", self.robot_id, position=(0.0, 0.0, 0.9), anchor="bottom-center"
         )
         self.chair = ChairNode(scene, f"{self.prefix}/chair")
-        paths = f"/paths/{robot_id}"
-        self.waypoints = scene.add_point_cloud(
+
+    def _add_overlays(self, paths: str) -> None:
+        self.waypoints = self.scene.add_point_cloud(
             f"{paths}/waypoints",
             np.zeros((1, 3)),
             WAYPOINT_RGB,
@@ -155,18 +170,14 @@ class RobotAvatar:
             point_shape="circle",
             visible=False,
         )
-        self.arc = scene.add_line_segments(
+        self.arc = self.scene.add_line_segments(
             f"{paths}/arc", np.zeros((1, 2, 3)), ARC_RGB, thickness=0.04, visible=False
         )
         self.route_nodes: list[Any] = []
         self.route_key: Any = None
-        self.trail = TrailNodes(scene, f"{paths}/trail", stable_rgb(robot_id))
+        self.trail = TrailNodes(self.scene, f"{paths}/trail", stable_rgb(self.robot_id))
         self._trail_added = 0
-        self.shown: Pose2D | None = None
-        self.sent: dict[str, Any] = {}
         self._trail_sent_s = -math.inf
-        if on_click is not None:
-            self.parts["body"].on_click(lambda event: on_click(robot_id, event.client_id))
 
     def _changed(self, key: str, value: Any) -> bool:
         old = self.sent.get(key, _MISSING)

@@ -73,7 +73,7 @@ def _robot_row(robot: RobotInfo, view: FleetView, selected: str | None) -> str:
     return (
         f'<tr data-robot-id="{escape(robot.id)}">'
         + _td(escape(robot.label), title=robot.id, extra=dim + mark)
-        + _td(_badge(robot.status, robot_status_rgb(robot.status)))
+        + _td(_badge(robot.status, robot_status_rgb(robot.status)), title=robot.status_reason)
         + _td(escape(live.mode or "–"), extra=dim)
         + _td(_battery(live.battery_soc))
         + _td(escape(short_id(robot.ride_id)) or "–", title=robot.ride_id)
