@@ -21,6 +21,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "stations": ("cli.stations", "list the stations of a hospital map"),
     "snapshot": ("sim.commands.snapshot", "render the camera frame a robot would see"),
     "trace": ("sim.commands.trace", "lane tracing alone on one lane, judged by the simulator"),
+    "simulate": ("sim.harness.simulate", "one complete simulated ride: pickup, dock, tow, return"),
     "bench": ("cli.bench", "benchmarks that print JSON"),
     "serve": ("server.commands.serve", "run the dispatcher: REST API, event stream, agent link"),
     "tokens": ("server.commands.tokens", "create, list or revoke API bearer tokens"),

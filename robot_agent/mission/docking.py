@@ -150,6 +150,12 @@ class DockingSequence:
             handler(pose, dock, dt_s)
         return self.phase
 
+    def resume(self) -> None:
+        """After a pause: moves restart from rest, an interrupted expansion goes on."""
+        self._mover.reset()
+        if self.phase is DockPhase.EXPAND:
+            self._hw.command_expander("expand")
+
     def abort(self, reason: str) -> None:
         """Stop where it stands (cancel, e-stop): wheels zero, pads retract."""
         self._drive.stop()

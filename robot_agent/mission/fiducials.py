@@ -119,10 +119,19 @@ class FiducialDetector:
         return out
 
     def detect(
-        self, image_bgr: NDArray[np.uint8], g_T_c1: Pose2D, expected: list[Fiducial]
+        self,
+        image_bgr: NDArray[np.uint8],
+        g_T_c1: Pose2D,
+        expected: list[Fiducial],
+        *,
+        uncertainty_m: float = 0.0,
     ) -> list[TagSighting]:
-        """Decode the tags in the window around the expected ones; map tags only."""
-        window = self._window(g_T_c1, expected)
+        """Decode the tags in the window around the expected ones; map tags only.
+
+        The window grows with the estimate's uncertainty (3 sigma on the floor), so a
+        drifted estimate still finds the tag that will correct it.
+        """
+        window = self._window(g_T_c1, expected, 3.0 * uncertainty_m)
         if window is None:
             return []
         u0, v0, u1, v1 = window
@@ -143,18 +152,22 @@ class FiducialDetector:
                 out.append(sighting)
         return out
 
-    def _window(self, g_T_c1: Pose2D, expected: list[Fiducial]) -> tuple[int, int, int, int] | None:
+    def _window(
+        self, g_T_c1: Pose2D, expected: list[Fiducial], slack_m: float
+    ) -> tuple[int, int, int, int] | None:
         if not expected:
             return None
         pts = []
         c1_T_g = g_T_c1.inverse()
         for tag in expected:
-            half = tag.size_m / 2.0 * QUIET_ZONE_SCALE
+            half = tag.size_m / 2.0 * QUIET_ZONE_SCALE + slack_m
             square = Pose2D(tag.x, tag.y, tag.yaw_rad).apply(CORNERS_UNIT * half)
             pts.append(project_ground_points(self.camera, c1_T_g.apply(square)))
         uv = np.vstack(pts)
         if not np.all(np.isfinite(uv)):
-            return None
+            uv = uv[np.all(np.isfinite(uv), axis=1)]
+            if len(uv) == 0:
+                return None
         pad = self._s.tag_roi_margin_px
         u0 = max(0, int(np.floor(uv[:, 0].min())) - pad)
         v0 = max(0, int(np.floor(uv[:, 1].min())) - pad)

@@ -34,6 +34,8 @@ from robot_agent.hardware import CameraFrame, PoseReading
 from robot_agent.mission.fiducials import FiducialDetector, TagSighting
 from robot_agent.mission.settings import MissionSettings
 
+MISSING_SIGMA_M = 0.15  # [m] above this the estimate may just be looking in the wrong place
+
 
 class RawPoseHistory:
     """The last seconds of raw robot poses, looked up at a camera frame's stamp."""
@@ -176,11 +178,12 @@ class Localization:
         expected = self.detector.expected(g_T_c1)
         if not expected:
             return []
-        sightings = self.detector.detect(frame.image, g_T_c1, expected)
+        sightings = self.detector.detect(frame.image, g_T_c1, expected, uncertainty_m=self.sigma_m)
         found = {s.tag_id for s in sightings}
-        for tag in expected:
-            if tag.id not in found:
-                self._note_unseen(tag.id)
+        if self.sigma_m <= MISSING_SIGMA_M:  # only a confident estimate can call a tag missing
+            for tag in expected:
+                if tag.id not in found:
+                    self._note_unseen(tag.id)
         return [self._apply(s, raw_then, frame.stamp_s) for s in sightings]
 
     def _note_unseen(self, tag_id: int) -> None:

@@ -151,3 +151,72 @@ def drive_polyline(
     control_loop(
         world, step, max_s=world.t_s + 10.0 * len(path_xy) * 0.01 / speed_mps + 60.0, dt_s=dt_s
     )
+
+
+def ride_corridor_map() -> HospitalMap:
+    """A straight red lane along y = 6: a depot at x = 3, a pickup at x = 10 and an
+    x-ray room at x = 5, both facing west (the robot tows westward)."""
+    return HospitalMap.model_validate(
+        {
+            "format_version": 1,
+            "name": "ride corridor",
+            "floor": {"size_m": [24.0, 12.0]},
+            "lanes": [{"id": "red", "color": "red", "rgb": [200, 30, 40], "path": [[1, 6], [23, 6]]}],
+            "stations": [
+                {"name": "depot", "kind": "depot", "lane": "red",
+                 "pose": {"x": 3.0, "y": 6.0, "yaw_rad": 0.0}},
+                {"name": "ward", "kind": "pickup", "lane": "red",
+                 "pose": {"x": 10.0, "y": 6.0, "yaw_rad": math.pi}},
+                {"name": "xray", "kind": "destination", "lane": "red",
+                 "pose": {"x": 5.0, "y": 6.0, "yaw_rad": math.pi}},
+            ],
+            "fiducials": [
+                {"id": 1, "x": 9.1, "y": 6.27, "yaw_rad": math.pi},
+                {"id": 2, "x": 4.1, "y": 6.27, "yaw_rad": math.pi},
+            ],
+        }
+    )  # fmt: skip
+
+
+class CorridorRide:
+    """The ride corridor with one robot at the depot, an executor and a waiting chair."""
+
+    def __init__(self, *, seed: int = 1, model: str = "standard-18") -> None:
+        from robot_agent.mission.executor import MissionExecutor
+        from server.link.orders import ride_order
+        from server.routing import plan_route
+        from sim.harness.ride_world import RideWorld
+
+        self.hospital = ride_corridor_map()
+        self.world = World(self.hospital, seed=seed, camera_hz=15.0)
+        self.world.add_robot("r1", Pose2D(3.0, 6.0, 0.0))
+        self.hw = SimHardware(self.world, "r1")
+        self.executor = MissionExecutor(
+            self.hw,
+            self.hospital,
+            self.world.spec,
+            agent=AgentSettings(control_rate_hz=50.0, camera_rate_hz=30.0),
+        )
+        h = self.hospital
+        self.order = ride_order(
+            f"ride-{seed}",
+            hospital=h,
+            to_pickup=plan_route(h, "depot", "ward", mode="any"),
+            pickup="ward",
+            towing=plan_route(h, "ward", "xray", mode="towing"),
+            destination="xray",
+            wheelchair_model=model,
+        )
+        self.rides = RideWorld(self.world, seed=seed)
+        self.placement = self.rides.on_order(self.order)
+        self.executor.accept_order(self.order)
+
+    def run_until(self, done: Callable[[], bool], *, max_s: float) -> None:
+        def step(dt: float) -> bool:
+            self.executor.tick()
+            return done()
+
+        control_loop(self.world, step, max_s=self.world.t_s + max_s)
+
+    def kinds(self) -> list[str]:
+        return [e.kind for e in self.executor.events]

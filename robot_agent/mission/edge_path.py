@@ -1,0 +1,58 @@
+"""An order edge's lane as a polyline in G: progress along it and points at a distance.
+
+The dispatcher sends each edge's lane centre points (``OrderEdge.trajectory``,
+start to end, about every 0.25 m); the agent measures how far its reference point
+(the robot centre, or the chair's axle when towing) has come by projecting it
+onto that polyline, and places stop points on it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from protocol.agent_link import OrderEdge, OrderNode
+from protocol.geometry import FloatArray, project_onto_polyline
+
+
+class EdgePath:
+    """The lane points of one edge in travel order, with their arc lengths."""
+
+    def __init__(self, points: FloatArray) -> None:
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        if len(pts) < 2:
+            raise ValueError(f"an edge path needs at least two points, got {len(pts)}")
+        self.points = pts
+        self.s_m = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+
+    @classmethod
+    def of(cls, edge: OrderEdge, start: OrderNode, end: OrderNode) -> EdgePath:
+        if len(edge.trajectory) >= 2:
+            return cls(np.array(edge.trajectory, dtype=np.float64))
+        a, b = start.position, end.position
+        return cls(np.array([[a.x_m, a.y_m], [b.x_m, b.y_m]]))
+
+    @property
+    def length_m(self) -> float:
+        return float(self.s_m[-1])
+
+    def progress_m(self, xy: tuple[float, float]) -> float:
+        """Arc length of the foot of ``xy`` on the path (0 at the start)."""
+        _, s, _ = project_onto_polyline(self.points, np.array(xy, dtype=np.float64))
+        return s
+
+    def cross_track_m(self, xy: tuple[float, float]) -> float:
+        return project_onto_polyline(self.points, np.array(xy, dtype=np.float64))[0]
+
+    def point_at(self, s_m: float) -> tuple[float, float]:
+        s = min(max(s_m, 0.0), self.length_m)
+        return (
+            float(np.interp(s, self.s_m, self.points[:, 0])),
+            float(np.interp(s, self.s_m, self.points[:, 1])),
+        )
+
+    def heading_at(self, s_m: float) -> float:
+        i = int(np.clip(np.searchsorted(self.s_m, s_m, side="right") - 1, 0, len(self.points) - 2))
+        d = self.points[i + 1] - self.points[i]
+        return math.atan2(float(d[1]), float(d[0]))

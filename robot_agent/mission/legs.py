@@ -1,0 +1,329 @@
+"""Driving a run of order edges: lane following from one stop to the next.
+
+A run is the edges from a node where the robot stands to the next node where it
+must stop (a station with actions, or the order's end); the nodes between are
+transfers. At a transfer the robot brakes to a stop on the node (within the
+comfort limits, as the dispatcher's ETA assumes: ``TRANSFER_TIME_S``), then
+follows the next lane's colour with a fresh follower: new waypoints, a new
+corner latch, so an arc frozen on the old tape is never driven on.
+
+The lane follower (``robot_agent.lane_follower``) steers in the pose sensor's own
+frame O; the run's stop point lives in G (a station, or the pre-dock pose ahead
+of a waiting chair) and is handed to the follower in O through the current
+fiducial correction every tick, so a fix moves the stop, not the lane.
+A standalone run first lines the robot up with its first lane (a turn in place
+so the camera looks along the travel direction).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Literal
+
+from protocol.agent_link import Order, OrderEdge
+from protocol.geometry import FloatArray, Pose2D
+from protocol.hospital_map import HospitalMap
+from protocol.robot import RobotSpec, WheelchairModel
+from robot_agent.control.point_to_pose import PointToPoseController, PoseLimits
+from robot_agent.hardware import (
+    BatteryReading,
+    CameraFrame,
+    DockSensors,
+    ExpanderCommand,
+    Hardware,
+    PoseReading,
+)
+from robot_agent.lane_follower import FollowerStep, LaneFollower, StopAtPoint
+from robot_agent.mission.edge_path import EdgePath
+from robot_agent.mission.localization import Localization
+from robot_agent.mission.motion import Drive
+from robot_agent.mission.settings import MissionSettings
+from robot_agent.settings import AgentSettings
+from robot_agent.vision.lane_mask import LaneColor
+from robot_agent.vision.pipeline import LanePerception
+from robot_agent.vision.settings import VisionSettings
+
+RunStatus = Literal["lining_up", "driving", "arrived", "lane_lost"]
+TRANSFER_REACH_M = 1.0  # [m] waypoints ending this close to a transfer node reached it
+STOP_HORIZON_M = 2.5  # [m] along the edge: the stop is handed to the follower within this
+MAX_RECOVERIES = 2  # re-acquisitions from standstill per edge before lane_lost
+SEARCH_TIMEOUT_S = 6.0  # [s] no lane in view this long at the start of a run: lost
+LINE_UP_TOLERANCE_RAD = math.radians(8.0)
+
+
+class FrameTap:
+    """A ``Hardware`` that passes everything through and keeps the last camera frame."""
+
+    def __init__(self, hardware: Hardware) -> None:
+        self.inner = hardware
+        self.last_frame: CameraFrame | None = None
+
+    def take_frame(self) -> CameraFrame | None:
+        frame, self.last_frame = self.last_frame, None
+        return frame
+
+    def read_camera(self) -> CameraFrame | None:
+        frame = self.inner.read_camera()
+        if frame is not None:
+            self.last_frame = frame
+        return frame
+
+    def now_s(self) -> float:
+        return self.inner.now_s()
+
+    def read_pose(self) -> PoseReading:
+        return self.inner.read_pose()
+
+    def read_wheel_speeds(self) -> FloatArray:
+        return self.inner.read_wheel_speeds()
+
+    def set_wheel_speeds(self, wheel_radps: FloatArray) -> None:
+        self.inner.set_wheel_speeds(wheel_radps)
+
+    def read_dock(self) -> DockSensors:
+        return self.inner.read_dock()
+
+    def command_expander(self, command: ExpanderCommand) -> None:
+        self.inner.command_expander(command)
+
+    def read_battery(self) -> BatteryReading:
+        return self.inner.read_battery()
+
+
+def lane_color(hospital: HospitalMap, edge: OrderEdge, vision: VisionSettings) -> LaneColor:
+    """The colour to follow on an edge, calibrated from the map's tape RGB."""
+    try:
+        lane = hospital.lane(edge.lane_id)
+    except KeyError:
+        return LaneColor.named(edge.color)
+    return LaneColor.from_rgb(lane.color, lane.rgb, hue_margin=vision.hue_margin)
+
+
+def run_end(order: Order, first_edge: int) -> int:
+    """Index of the node where the run starting with ``first_edge`` must stop."""
+    for i in range(first_edge + 1, len(order.nodes)):
+        node = order.nodes[i]
+        if node.kind != "transfer" or node.actions:
+            return i
+    return len(order.nodes) - 1
+
+
+class LegRunner:
+    """Follows edges ``first_edge`` .. up to the run's end node, stopping at ``stop_g``."""
+
+    def __init__(
+        self,
+        order: Order,
+        first_edge: int,
+        *,
+        tap: FrameTap,
+        localization: Localization,
+        hospital: HospitalMap,
+        robot: RobotSpec,
+        agent: AgentSettings,
+        settings: MissionSettings,
+        vision: VisionSettings,
+        perception: LanePerception,
+        stop_g: tuple[float, float],
+        chair: WheelchairModel | None,
+    ) -> None:
+        self.order = order
+        self.edge_index = first_edge
+        self._first = first_edge
+        self.end_node = run_end(order, first_edge)
+        self._tap, self._loc, self._hospital = tap, localization, hospital
+        self._robot, self._agent, self._s, self._vision = robot, agent, settings, vision
+        self._perception = perception
+        self._stop_g = stop_g
+        self._chair = chair
+        self.paths = [
+            EdgePath.of(order.edges[i], order.nodes[i], order.nodes[i + 1])
+            for i in range(first_edge, self.end_node)
+        ]
+        self.status: RunStatus = "driving" if chair is not None else "lining_up"
+        self.follower: LaneFollower | None = None
+        self.last_step: FollowerStep | None = None  # the follower's latest tick, for logs
+        self.speed_mps = 0.0
+        self.lane_losses = 0
+        self._search_s = 0.0
+        self._recoveries = 0
+        self._drive = Drive(tap, robot.drive)
+        limits = dataclasses.replace(
+            PoseLimits.from_settings(agent),
+            position_tolerance_m=0.03,
+            yaw_tolerance_rad=math.radians(2.0),
+        )
+        self._line_up = PointToPoseController(limits)
+        if self.status == "driving":
+            self._start_follower()
+
+    # --- where the run stands ---------------------------------------------------------
+
+    @property
+    def edge(self) -> OrderEdge:
+        return self.order.edges[self.edge_index]
+
+    def _path_of(self, edge_index: int) -> EdgePath:
+        return self.paths[edge_index - self._first]
+
+    def reference_xy(self) -> tuple[float, float]:
+        """The steered point in G: the chair's axle when towing, else the robot centre."""
+        pose = self._loc.robot_pose
+        if self._chair is not None:
+            pose = pose.compose(Pose2D(-self._chair.l_v_m, 0.0, 0.0))
+        return pose.x_m, pose.y_m
+
+    def edge_done_m(self) -> float:
+        return self._path_of(self.edge_index).progress_m(self.reference_xy())
+
+    def cross_track_m(self) -> float:
+        return self._path_of(self.edge_index).cross_track_m(self.reference_xy())
+
+    def remaining_m(self) -> float:
+        """Along the remaining edges to the stop point."""
+        ref = self.reference_xy()
+        last = self._path_of(self.end_node - 1)
+        here = self._path_of(self.edge_index)
+        stop_s = last.progress_m(self._stop_g)
+        rest = sum(p.length_m for p in self.paths[self.edge_index - self._first + 1 :])
+        if here is last:
+            return stop_s - here.progress_m(ref)
+        return here.length_m - here.progress_m(ref) + rest - (last.length_m - stop_s)
+
+    # --- driving ----------------------------------------------------------------------
+
+    def stop_within(self, distance_m: float) -> None:
+        """Stop ``distance_m`` ahead on the current edge (a cancel with a patient on board)."""
+        path = self._path_of(self.edge_index)
+        self._stop_g = path.point_at(path.progress_m(self.reference_xy()) + distance_m)
+        self.end_node = self.edge_index + 1
+        self.paths = self.paths[: self.end_node - self._first]
+
+    def restart(self) -> None:
+        """After an external stop (pause, e-stop, watchdog): plan again from standstill."""
+        self._line_up.reset()
+        if self.follower is not None:
+            self._start_follower()
+
+    def step(self, dt_s: float) -> RunStatus:
+        if self.status == "lining_up":
+            self._step_line_up(dt_s)
+        elif self.status == "driving":
+            self._step_follow(dt_s)
+        return self.status
+
+    def _step_line_up(self, dt_s: float) -> None:
+        pose = self._loc.robot_pose
+        path = self._path_of(self.edge_index)
+        s = path.progress_m((pose.x_m, pose.y_m))
+        heading = path.heading_at(min(s + 0.05, path.length_m))
+        x, y = path.point_at(s)
+        out = self._line_up.step(pose, Pose2D(x, y, heading), dt_s)
+        if out.reached or (
+            abs(out.yaw_error_rad) < LINE_UP_TOLERANCE_RAD and out.distance_m < 0.05
+        ):
+            self._drive.stop()
+            self.status = "driving"
+            self._start_follower()
+        else:
+            self._drive.twist(out.twist)
+
+    def _start_follower(self) -> None:
+        self._perception.reset()
+        self.follower = LaneFollower(
+            self._tap,
+            self._robot,
+            lane_color(self._hospital, self.edge, self._vision),
+            mode=self.edge.drive_mode,
+            wheelchair=self._chair,
+            settings=self._agent,
+            perception=self._perception,
+        )
+        self._search_s = 0.0
+        self._update_stop()
+
+    def _step_follow(self, dt_s: float) -> None:
+        follower = self.follower
+        assert follower is not None
+        self._update_stop()
+        step = follower.tick()
+        self.last_step = step
+        self.speed_mps = abs(float(step.tracker.command.speed_mps))
+        at_end = step.status == "stopped" or (
+            follower.done
+            and step.status == "lane_lost"
+            # the tape may simply end at the stop (a station or transfer at a lane's end)
+            and abs(self._to_edge_stop_m()) <= self._end_tolerance_m()
+        )
+        if at_end:
+            if self.edge_index == self.end_node - 1:
+                self.status = "arrived"
+            else:
+                self._transfer()
+        elif follower.done and step.status == "lane_lost":
+            self._lost()
+        elif step.status == "searching":
+            self._search_s += dt_s
+            if self._search_s > SEARCH_TIMEOUT_S:
+                self._lost()
+
+    def _transfer(self) -> None:
+        """On to the next lane's colour, from standstill."""
+        self.edge_index += 1
+        self._recoveries = 0
+        if self._chair is None:  # standalone: face the new lane first
+            self.follower = None
+            self._line_up.reset()
+            self.status = "lining_up"
+        else:
+            self._start_follower()
+
+    def _lost(self) -> None:
+        """Waypoints used up: near a transfer, take the next lane (it runs alongside);
+        else look again from standstill (fresh perception and corner latch) before
+        giving up; reported as lane_lost only if that fails too."""
+        near_transfer = self.edge_index < self.end_node - 1 and (
+            abs(self._to_edge_stop_m()) <= TRANSFER_REACH_M
+        )
+        if near_transfer:
+            self._transfer()
+            return
+        self.lane_losses += 1
+        if self._recoveries < MAX_RECOVERIES:
+            self._recoveries += 1
+            self._start_follower()
+        else:
+            self.status = "lane_lost"
+
+    def _end_tolerance_m(self) -> float:
+        """A transfer is reached where the old tape ends; a station needs the stop itself."""
+        return (
+            self._s.arrive_tolerance_m if self.edge_index == self.end_node - 1 else TRANSFER_REACH_M
+        )
+
+    def _edge_stop_g(self) -> tuple[float, float]:
+        """The current edge's stop: the run's stop on the last edge, else its end node."""
+        if self.edge_index == self.end_node - 1:
+            return self._stop_g
+        node = self.order.nodes[self.edge_index + 1]
+        return node.position.x_m, node.position.y_m
+
+    def _to_edge_stop_m(self) -> float:
+        path = self._path_of(self.edge_index)
+        return path.progress_m(self._edge_stop_g()) - path.progress_m(self.reference_xy())
+
+    def _update_stop(self) -> None:
+        follower = self.follower
+        if follower is None:
+            return
+        stop: StopAtPoint | None = None
+        # the follower projects a stop onto the lane it sees: hand it over only once the
+        # stop lies on this stretch, or a stop 10 m away across a corner would land here
+        if self._to_edge_stop_m() <= STOP_HORIZON_M:
+            stop = StopAtPoint(*self._loc.to_odom(self._edge_stop_g()))
+        set_stop = getattr(follower, "set_stop", None)
+        if callable(set_stop):
+            set_stop(stop)
+        else:  # no public stop setter yet: the follower reads this every tick
+            follower._stop = stop
