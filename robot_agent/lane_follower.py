@@ -234,10 +234,11 @@ class LaneFollower:
     def _camera(self, reference_xy: FloatArray) -> tuple[bool, LatchEvent]:
         """Process a new frame if one is due; returns (processed, latch event)."""
         frame = self._hw.read_camera()
-        if frame is None or frame.stamp_s < self._next_frame_s - 1e-6:
+        period = self._s.camera_period_s
+        # a quarter period of slack: stamps quantised to a simulator step may land early
+        if frame is None or frame.stamp_s < self._next_frame_s - period / 4:
             return False, "none"
         # due times advance by whole periods, so a faster camera is decimated to the rate
-        period = self._s.camera_period_s
         if math.isfinite(self._next_frame_s):
             self._next_frame_s = max(self._next_frame_s + period, frame.stamp_s - period / 2)
         else:
@@ -278,7 +279,8 @@ class LaneFollower:
             merged,
             yaws,
             fit_length_m=s.curve_fit_length_m,
-            extend_m=s.curve_prediction_m,
+            # only a towed chair's camera loses tight arcs; standalone it sees them
+            extend_m=s.curve_prediction_m if self.tracker.mode == "towing" else 0.0,
             spacing_m=max(spacing, 0.02),
             min_curvature_per_m=s.curve_prediction_min_curvature_per_m,
         )

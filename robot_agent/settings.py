@@ -94,7 +94,7 @@ class AgentSettings(BaseSettings):
         default=0.0, ge=0, description="standalone: the same; 0 is the paper's rule"
     )
     standalone_heading_gain_per_s: float = Field(
-        default=2.0, gt=0, description="standalone: wz = gain * (lane direction + offset - yaw)"
+        default=4.0, gt=0, description="standalone: wz = gain * (lane direction + offset - yaw)"
     )
     standalone_course_rate_max_radps: float = Field(
         default=3.0, gt=0, description="standalone: how fast the direction of travel may turn"
@@ -110,7 +110,7 @@ class AgentSettings(BaseSettings):
     curve_prediction_m: float = Field(
         default=1.5,
         ge=0,
-        description="extend a curving path this far along its end curvature (0: never)",
+        description="towing: extend a curving path this far along its end curvature (0: never)",
     )
     curve_prediction_min_curvature_per_m: float = Field(
         default=0.25, gt=0, description="only paths ending tighter than this are extended"
