@@ -13,6 +13,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     "api": ("server.commands.bench_api", "dispatcher ride creations per second vs bare FastAPI"),
     "vision": ("robot_agent.commands.bench_vision", "lane-tracing vision fps, fast vs reference"),
     "sim-step": ("sim.bench_step", "simulator microseconds per step, towing ride real-time factor"),
+    "rides": ("sim.harness.bench_rides", "N seeded random complete rides: success rate, stop error"),
     "dashboard": (
         "web.commands.bench_dashboard",
         "dashboard ms per frame and bytes/s to a browser",

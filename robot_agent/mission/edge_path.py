@@ -56,3 +56,23 @@ class EdgePath:
         i = int(np.clip(np.searchsorted(self.s_m, s_m, side="right") - 1, 0, len(self.points) - 2))
         d = self.points[i + 1] - self.points[i]
         return math.atan2(float(d[1]), float(d[0]))
+
+
+def lane_beyond(
+    centreline: FloatArray, end_s_m: float, direction: int, extra_m: float
+) -> FloatArray:
+    """The lane's points past arc length ``end_s_m`` in the travel direction, up to ``extra_m``."""
+    pts = np.asarray(centreline, dtype=np.float64)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    if direction > 0:
+        keep = (s > end_s_m + 1e-6) & (s <= end_s_m + extra_m)
+        return pts[keep]
+    keep = (s < end_s_m - 1e-6) & (s >= end_s_m - extra_m)
+    return pts[keep][::-1]
+
+
+def joined(path: EdgePath, more: FloatArray) -> EdgePath:
+    """``path`` continued by the points ``more``."""
+    if len(more) == 0:
+        return path
+    return EdgePath(np.vstack([path.points, more]))

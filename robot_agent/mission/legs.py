@@ -22,7 +22,7 @@ import math
 from typing import Literal
 
 from protocol.agent_link import Order, OrderEdge
-from protocol.geometry import FloatArray, Pose2D
+from protocol.geometry import FloatArray, Pose2D, wrap_angle
 from protocol.hospital_map import HospitalMap
 from protocol.robot import RobotSpec, WheelchairModel
 from robot_agent.control.point_to_pose import PointToPoseController, PoseLimits
@@ -35,7 +35,7 @@ from robot_agent.hardware import (
     PoseReading,
 )
 from robot_agent.lane_follower import FollowerStep, LaneFollower, StopAtPoint
-from robot_agent.mission.edge_path import EdgePath
+from robot_agent.mission.edge_path import EdgePath, joined, lane_beyond
 from robot_agent.mission.localization import Localization
 from robot_agent.mission.motion import Drive
 from robot_agent.mission.settings import MissionSettings
@@ -47,6 +47,7 @@ from robot_agent.vision.settings import VisionSettings
 RunStatus = Literal["lining_up", "driving", "arrived", "lane_lost"]
 TRANSFER_REACH_M = 1.0  # [m] waypoints ending this close to a transfer node reached it
 STOP_HORIZON_M = 2.5  # [m] along the edge: the stop is handed to the follower within this
+TRANSFER_OVERRUN_M = 1.2  # [m] follow the old tape this far past a corner transfer
 MAX_RECOVERIES = 2  # re-acquisitions from standstill per edge before lane_lost
 SEARCH_TIMEOUT_S = 6.0  # [s] no lane in view this long at the start of a run: lost
 LINE_UP_TOLERANCE_RAD = math.radians(8.0)
@@ -141,6 +142,9 @@ class LegRunner:
             EdgePath.of(order.edges[i], order.nodes[i], order.nodes[i + 1])
             for i in range(first_edge, self.end_node)
         ]
+        self._transfer_stops: dict[int, tuple[float, float]] = {}
+        for i in range(first_edge, self.end_node - 1):
+            self._plan_transfer(i)
         self.status: RunStatus = "driving" if chair is not None else "lining_up"
         self.follower: LaneFollower | None = None
         self.last_step: FollowerStep | None = None  # the follower's latest tick, for logs
@@ -302,12 +306,45 @@ class LegRunner:
             self._s.arrive_tolerance_m if self.edge_index == self.end_node - 1 else TRANSFER_REACH_M
         )
 
+    def _plan_transfer(self, k: int) -> None:
+        """Where to change lanes after edge ``k``: at the node, or further along.
+
+        A transfer node often sits where the old tape turns a corner to join the
+        bundle the new tape runs in (the route leaves the old lane at its corner
+        vertex). If the old tape goes on in the new lane's direction, the robot
+        follows it ``TRANSFER_OVERRUN_M`` past the node, where both tapes run side
+        by side, instead of stopping in the middle of the corner's arc.
+        """
+        edge, nxt = self.order.edges[k], self.order.edges[k + 1]
+        node = self.order.nodes[k + 1]
+        stop = (node.position.x_m, node.position.y_m)
+        try:
+            lane = self._hospital.lane(edge.lane_id)
+        except KeyError:
+            self._transfer_stops[k] = stop
+            return
+        beyond = lane_beyond(
+            lane.centreline, edge.end_s_m, edge.direction, TRANSFER_OVERRUN_M + 0.3
+        )
+        next_path = EdgePath.of(nxt, node, self.order.nodes[k + 2])
+        if len(beyond) >= 2 and next_path.length_m > TRANSFER_OVERRUN_M + 0.2:
+            extended = joined(self._path_of(k), beyond)
+            s_over = self._path_of(k).length_m + TRANSFER_OVERRUN_M
+            here = extended.point_at(s_over)
+            there = next_path.point_at(TRANSFER_OVERRUN_M)
+            turn = wrap_angle(
+                extended.heading_at(s_over) - next_path.heading_at(TRANSFER_OVERRUN_M)
+            )
+            if math.dist(here, there) < 0.3 and abs(turn) < math.radians(20.0):
+                self.paths[k - self._first] = extended
+                stop = here
+        self._transfer_stops[k] = stop
+
     def _edge_stop_g(self) -> tuple[float, float]:
-        """The current edge's stop: the run's stop on the last edge, else its end node."""
+        """The current edge's stop: the run's stop on the last edge, else its transfer."""
         if self.edge_index == self.end_node - 1:
             return self._stop_g
-        node = self.order.nodes[self.edge_index + 1]
-        return node.position.x_m, node.position.y_m
+        return self._transfer_stops[self.edge_index]
 
     def _to_edge_stop_m(self) -> float:
         path = self._path_of(self.edge_index)
