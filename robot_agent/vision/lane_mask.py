@@ -31,7 +31,7 @@ DEFAULT_HUES: dict[str, tuple[int, int]] = {
     "blue": (108, 16),
     "purple": (145, 16),
 }
-DEFAULT_S_MIN = 90  # [0..255] minimum saturation of a lane pixel
+DEFAULT_S_MIN = 60  # [0..255] minimum saturation of a lane colour (after white balance)
 DEFAULT_V_MIN = 50  # [0..255] minimum value (brightness) of a lane pixel
 
 
@@ -182,3 +182,12 @@ def lane_mask(quantized_bgr: UInt8Image, color: LaneColor, *, kernel_px: int) ->
     """The paper's steps on an image: BGR -> HSV -> hue-range binarisation -> morphology."""
     hsv = np.asarray(cv2.cvtColor(quantized_bgr, cv2.COLOR_BGR2HSV), np.uint8)
     return clean_mask(binarize_hsv(hsv, color), kernel_px)
+
+
+def mask_iou(a: UInt8Image, b: UInt8Image) -> float | None:
+    """Intersection over union of two binary masks; None when both are empty."""
+    on_a, on_b = a > 0, b > 0
+    union = int(np.count_nonzero(on_a | on_b))
+    if union == 0:
+        return None
+    return int(np.count_nonzero(on_a & on_b)) / union

@@ -22,8 +22,9 @@ from robot_agent.vision.bev import BevTransform, UInt8Image
 from robot_agent.vision.centreline import Branch, Junction, Trace, trace_centreline
 from robot_agent.vision.contours import lane_blob
 from robot_agent.vision.corners import Corner, detect_corner, is_straight
-from robot_agent.vision.lane_mask import LaneColor, clean_mask, lane_mask, palette_lane_flags
-from robot_agent.vision.quantize import FastQuantizer, ReferenceQuantizer, lut_index
+from robot_agent.vision.lane_mask import LaneColor, clean_mask, lane_mask
+from robot_agent.vision.palette import LanePalette, lane_palette
+from robot_agent.vision.quantize import FastQuantizer, ReferenceQuantizer
 from robot_agent.vision.settings import VisionSettings
 from robot_agent.vision.waypoints import circle_waypoints
 
@@ -69,8 +70,8 @@ class LaneObservation:
 
 
 class LanePerception:
-    """Runs the pipeline on successive frames; keeps the quantiser's warm start and the
-    lane's last lateral position (where to look first in the next frame)."""
+    """Runs the pipeline on successive frames; keeps the lane's last lateral position
+    (where to look first in the next frame) and the colour-bin table buffer."""
 
     def __init__(
         self,
@@ -85,13 +86,13 @@ class LanePerception:
         self.quantizer_kind: QuantizerKind = quantizer
         self._fast = FastQuantizer(self.settings.kmeans())
         self._reference = ReferenceQuantizer(self.settings.kmeans())
-        self._mask_lut: tuple[int, LaneColor, NDArray[np.uint8]] | None = None
+        n_bins = 1 << (3 * self.settings.fast_lut_bits)
+        self._table = np.zeros(n_bins, np.uint8)  # colour bin -> 0/255 verdict
+        self._doubt = np.zeros(n_bins, bool)  # colour bins decided per pixel
         self._expected_y_m = 0.0
 
     def reset(self) -> None:
-        """Forget the warm start and the lane position (a new mission, a relocated robot)."""
-        self._fast.reset()
-        self._mask_lut = None
+        """Forget the lane position (a new mission, a relocated robot)."""
         self._expected_y_m = 0.0
 
     def process(
@@ -123,26 +124,48 @@ class LanePerception:
         return self._extract(bev, mask, trace, (t0, t1, t2, t3, t4, t5))
 
     def _binarize(self, bev: UInt8Image, color: LaneColor) -> tuple[UInt8Image, float]:
-        """Quantise and binarise; returns the raw mask and the time quantisation ended."""
-        if self.quantizer_kind == "reference":
-            quantized = self._reference.quantize(bev)
-            t = time.perf_counter()
-            return lane_mask(quantized.image(), color, kernel_px=1), t
-        self._fast.fit(bev)
-        t = time.perf_counter()
-        table = self._color_table(color)
-        return table[lut_index(bev, self.settings.fast_lut_bits)], t
+        """Quantise and binarise; returns the raw mask and the time quantisation ended.
 
-    def _color_table(self, color: LaneColor) -> NDArray[np.uint8]:
-        """Colour bin -> 0/255 lane flag: the LUT's centroid index composed with the
-        HSV hue test of that centroid, rebuilt when the LUT or the colour changes."""
-        version = self._fast.lut_version
-        if self._mask_lut is not None and self._mask_lut[:2] == (version, color):
-            return self._mask_lut[2]
-        flags = palette_lane_flags(self._fast.palette_bgr, color)
-        table = flags[self._fast.lut]
-        self._mask_lut = (version, color, table)
-        return table
+        Reference: the paper's steps on the image (re-quantised BEV -> HSV ->
+        inRange). Fast: the same verdict per occupied colour bin, looked up by
+        every pixel (each quantised pixel is one of k colours, so k HSV tests
+        decide the whole image).
+        """
+        if self.quantizer_kind == "reference":
+            q = self._reference.quantize(bev)
+            t = time.perf_counter()
+            palette = self._lane_palette(q.palette_bgr, q.counts, color)
+            image = palette.requantize(bev.reshape(-1, 3)).reshape(bev.shape)
+            return lane_mask(image, color, kernel_px=1), t
+        index = self._fast.fit(bev)
+        t = time.perf_counter()
+        hist = self._fast.histogram
+        assert hist is not None  # set by fit
+        palette = self._lane_palette(self._fast.palette_bgr, self._fast.counts, color)
+        verdict, margin = palette.classify_with_margin(hist.mean_bgr)
+        self._table[hist.occupied] = verdict
+        mask = self._table[index]
+        # a bin's pixels lie within its diagonal of the bin mean (scaled by the white
+        # balance gains); where the verdict could change inside the bin, decide per pixel
+        doubtful = hist.occupied[margin < 2.0 * self._bin_reach(palette)]
+        if len(doubtful):
+            self._doubt[doubtful] = True
+            pixels = np.flatnonzero(self._doubt[index])
+            self._doubt[doubtful] = False
+            mask[pixels] = palette.classify(bev.reshape(-1, 3)[pixels])
+        return mask.reshape(bev.shape[:2]), t
+
+    def _bin_reach(self, palette: LanePalette) -> float:
+        """Largest distance (balanced colour units) of a pixel from its bin's mean."""
+        side = float(1 << (8 - self.settings.fast_lut_bits)) - 1.0
+        return side * float(np.linalg.norm(palette.gains_bgr))
+
+    def _lane_palette(
+        self, palette_bgr: NDArray[np.uint8], counts: NDArray[np.int64], color: LaneColor
+    ) -> LanePalette:
+        s = self.settings
+        floor_bgr = (s.floor_rgb[2], s.floor_rgb[1], s.floor_rgb[0]) if s.white_balance else None
+        return lane_palette(palette_bgr, counts, color, floor_bgr=floor_bgr, max_gain=s.wb_max_gain)
 
     def _extract(
         self, bev: UInt8Image, mask: UInt8Image, trace: Trace, marks: tuple[float, ...]

@@ -36,18 +36,24 @@ class VisionSettings(BaseSettings):
     kmeans_epsilon: float = Field(default=1.0, gt=0)
     kmeans_attempts: int = Field(default=10, ge=1)
     kmeans_seed: int = 0
-    fast_subsample: int = Field(default=8, ge=1, description="fit on every n-th BEV pixel")
-    fast_warm_iter: int = Field(default=3, ge=1)
-    fast_refit_ratio: float = Field(default=1.5, gt=1.0)
-    fast_refit_attempts: int = Field(default=3, ge=1)
+    kmeans_seed_min_fraction: float = Field(
+        default=0.001, ge=0, lt=0.2, description="share of pixels a colour needs to seed a cluster"
+    )
     fast_lut_bits: int = Field(default=5, ge=3, le=7)
-    fast_lut_tolerance: float = Field(default=2.0, ge=0)
 
-    # HSV binarisation (OpenCV units: hue 0..179, s and v 0..255)
+    # white balance against the floor, mixed tape/floor clusters dissolved
+    # (``palette``), then HSV binarisation (OpenCV units: hue 0..179, s and v
+    # 0..255). Balanced floor and glare stay below s_min; shadowed or glare-
+    # bleached tape stays above it.
+    white_balance: bool = True
+    floor_rgb: tuple[int, int, int] = Field(
+        default=(206, 204, 197), description="the map's floor tile colour (floor.tile_rgb)"
+    )
+    wb_max_gain: float = Field(default=1.5, ge=1.0, le=4.0)
     hue_margin: int = Field(
         default=8, ge=1, le=45, description="half width of a calibrated hue range"
     )
-    s_min: int = Field(default=90, ge=0, le=255)
+    s_min: int = Field(default=60, ge=0, le=255)
     v_min: int = Field(default=50, ge=0, le=255)
     morph_kernel_px: int = Field(default=3, ge=1, le=15)
     min_blob_area_m2: float = Field(default=0.0015, ge=0, description="smaller blobs are specks")
@@ -95,12 +101,8 @@ class VisionSettings(BaseSettings):
             epsilon=self.kmeans_epsilon,
             attempts=self.kmeans_attempts,
             seed=self.kmeans_seed,
-            subsample=self.fast_subsample,
-            warm_iter=self.fast_warm_iter,
-            refit_ratio=self.fast_refit_ratio,
-            refit_attempts=self.fast_refit_attempts,
+            seed_min_fraction=self.kmeans_seed_min_fraction,
             lut_bits=self.fast_lut_bits,
-            lut_tolerance=self.fast_lut_tolerance,
         )
 
     def trace(self) -> TraceSettings:

@@ -1,0 +1,1 @@
+"""``towfleet`` subcommands that drive the robot agent (each exposes ``configure(parser)``)."""
