@@ -16,6 +16,7 @@ import hashlib
 import hmac
 import re
 import secrets
+import time
 from dataclasses import dataclass
 from typing import Literal, get_args
 
@@ -137,3 +138,35 @@ def require_agent_for(principal: Principal, robot_id: str) -> Principal:
     if principal.robot_id != robot_id:
         raise Forbidden(f"this agent token belongs to robot {principal.robot_id}, not {robot_id}")
     return principal
+
+
+class TokenCache:
+    """Principals of recently verified tokens, keyed by the token's SHA-256.
+
+    Saves a database round trip per request. A revoked token keeps working for at
+    most ``ttl_s`` on a dispatcher that saw it just before (revocation is rare,
+    requests are not).
+    """
+
+    def __init__(self, *, ttl_s: float = 10.0, max_entries: int = 10_000) -> None:
+        self.ttl_s = ttl_s
+        self.max_entries = max_entries
+        self._entries: dict[str, tuple[Principal, float]] = {}
+
+    def get(self, token: str) -> Principal | None:
+        key = hash_token(token)
+        hit = self._entries.get(key)
+        if hit is None:
+            return None
+        if hit[1] < time.monotonic():
+            del self._entries[key]
+            return None
+        return hit[0]
+
+    def put(self, token: str, principal: Principal) -> None:
+        if len(self._entries) >= self.max_entries:
+            self._entries.clear()  # bounded memory; the next requests simply re-verify
+        self._entries[hash_token(token)] = (principal, time.monotonic() + self.ttl_s)
+
+    def clear(self) -> None:
+        self._entries.clear()

@@ -39,6 +39,9 @@ class Settings(BaseSettings):
     bootstrap_admin_token: SecretStr | None = Field(
         default=None, description="an admin bearer token accepted at start (store it as a secret)"
     )
+    token_cache_ttl_s: float = Field(
+        default=10.0, ge=0, description="how long a verified token is trusted without a lookup"
+    )
     cors_origins: Annotated[list[str], NoDecode] = Field(
         default_factory=list,
         description="comma-separated browser origins allowed by CORS; empty: CORS closed",

@@ -22,7 +22,8 @@ from server.services.dispatcher import Dispatcher
 _bearer = HTTPBearer(auto_error=False, description="a token from `towfleet tokens create`")
 
 
-def get_dispatcher(request: Request) -> Dispatcher:
+async def get_dispatcher(request: Request) -> Dispatcher:
+    # async: a plain ``def`` dependency would cost a thread-pool hop on every request
     return request.app.state.dispatcher  # type: ignore[no-any-return]
 
 
@@ -54,7 +55,7 @@ PrincipalDep = Annotated[Principal, Depends(get_principal)]
 
 
 def _requiring(*roles: Role):  # type: ignore[no-untyped-def]
-    def dependency(principal: PrincipalDep) -> Principal:
+    async def dependency(principal: PrincipalDep) -> Principal:
         try:
             return require_role(principal, *roles)
         except Forbidden as exc:

@@ -25,7 +25,7 @@ from server.db.models import Ride, Robot, utcnow
 from server.db.session import Database
 from server.link import LinkHub, LinkSettings
 from server.schemas import RideCreate, RidePublic, RobotPublic
-from server.security import Principal, authenticate_token, store_bootstrap_token
+from server.security import Principal, TokenCache, authenticate_token, store_bootstrap_token
 from server.services.agent_state import StateReconciler
 from server.services.agents import AgentListenerService
 from server.services.assigner import Assigner
@@ -45,6 +45,7 @@ from server.services.unit import unit_of_work
 from server.settings import Settings
 
 log = logging.getLogger("towfleet.dispatcher")
+WAKE_COALESCE_S = 0.005  # [s] wait after a wake-up so one pass serves a burst of changes
 
 
 class Dispatcher:
@@ -95,6 +96,7 @@ class Dispatcher:
             seq_store=DbEventSeqStore(db),
         )
         self.fleet.link = self.hub
+        self.tokens = TokenCache(ttl_s=settings.token_cache_ttl_s)
         self._wake = asyncio.Event()
         self._task: asyncio.Task[None] | None = None
         self._started = time.monotonic()
@@ -125,26 +127,44 @@ class Dispatcher:
         self._wake.set()
 
     async def _loop(self) -> None:
+        interval_s = self.settings.assignment_interval_s
+        last_watchdog = 0.0
         while True:
             with contextlib.suppress(TimeoutError):
-                await asyncio.wait_for(self._wake.wait(), self.settings.assignment_interval_s)
+                await asyncio.wait_for(self._wake.wait(), interval_s)
+            # A burst of new rides wakes the loop once, not once per ride.
+            await asyncio.sleep(WAKE_COALESCE_S)
             self._wake.clear()
             try:
-                await self.tick()
+                if time.monotonic() - last_watchdog >= interval_s:
+                    last_watchdog = time.monotonic()
+                    await self.watchdog()
+                await self.assign()
             except Exception:
                 log.exception("dispatcher pass failed; retrying")
                 await asyncio.sleep(0.5)
 
+    async def assign(self) -> None:
+        """Charging and assignment, skipped outright while no agent is connected."""
+        if self.hub.connected_robots():
+            await self.assigner.run_pass()
+
     async def tick(self) -> None:
-        """One pass: watchdog, then charging and assignment."""
+        """One full pass: watchdog, then charging and assignment."""
         await self.watchdog()
-        await self.assigner.run_pass()
+        await self.assign()
 
     # -- what the routes call -------------------------------------------------------------
 
     async def authenticate(self, token: str | None) -> Principal:
+        """The token's principal (cached for ``token_cache_ttl_s``); ``Unauthenticated``."""
+        if token and (hit := self.tokens.get(token)) is not None:
+            return hit
         async with self.db.read() as session:
-            return await authenticate_token(session, token)
+            principal = await authenticate_token(session, token)
+        assert token is not None  # authenticate_token refused a missing token
+        self.tokens.put(token, principal)
+        return principal
 
     async def create_ride(
         self, body: RideCreate, *, principal: Principal, idempotency_key: str | None

@@ -10,23 +10,22 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from sqlalchemy import select
-from sqlalchemy.exc import IntegrityError
 
 from protocol.states import RideStatus
-from server.db.models import Ride, Robot, utcnow
+from server.db.models import Ride, Robot
 from server.db.session import Database
-from server.domain.errors import IdempotencyKeyReused, InvalidRequest, NotFound
+from server.domain.errors import InvalidRequest, NotFound
 from server.schemas import RideCreate, RideDetail, RidePage, RidePublic
 from server.security import Principal
-from server.services.audit import history, record_transition
+from server.services.audit import history
 from server.services.events import EventBus
 from server.services.fleet import Fleet
 from server.services.planning import FloorPlan, check_wheelchair_model
+from server.services.ride_intake import Created, PendingRide, RideIntake
 from server.services.transitions import detach_ride, move_ride
 from server.services.unit import Unit, unit_of_work
 from server.services.views import ride_detail, ride_public
 
-PRIORITY_RANK = {"urgent": 0, "normal": 1}
 MAX_PAGE = 200
 
 
@@ -35,12 +34,6 @@ class RideFilter:
     statuses: Sequence[RideStatus] = ()
     priority: str | None = None
     robot_id: str | None = None
-
-
-@dataclass(frozen=True, slots=True)
-class Created:
-    ride: RidePublic
-    replayed: bool
 
 
 def request_fingerprint(body: RideCreate) -> str:
@@ -76,6 +69,7 @@ class RideService:
         self.bus = bus
         self.floor = floor
         self.fleet = fleet
+        self.intake = RideIntake(db, bus)
 
     def validate(self, body: RideCreate) -> float:
         """Check stations, model and route; return the towing distance [m]."""
@@ -88,74 +82,14 @@ class RideService:
         self, body: RideCreate, *, principal: Principal, idempotency_key: str | None
     ) -> Created:
         """Queue a ride. A retried request with the same key returns the first ride."""
-        towing_m = self.validate(body)
-        fingerprint = request_fingerprint(body)
-        if idempotency_key is not None:
-            earlier = await self._find_by_key(idempotency_key, fingerprint)
-            if earlier is not None:
-                return Created(earlier, replayed=True)
-        try:
-            async with unit_of_work(self.db, self.bus) as unit:
-                ride = self._insert(unit, body, principal, towing_m, idempotency_key, fingerprint)
-                await unit.session.flush()
-                record_transition(
-                    unit.session,
-                    entity="ride",
-                    entity_id=ride.id,
-                    from_status=None,
-                    to_status=RideStatus.QUEUED,
-                    actor=principal.actor,
-                    reason=f"{body.priority} ride requested",
-                )
-                unit.emit(
-                    "ride.updated", str(ride.id), lambda: ride_public(ride).model_dump(mode="json")
-                )
-        except IntegrityError:
-            # Two requests with one key raced (PostgreSQL): the loser returns the winner's ride.
-            if idempotency_key is None:
-                raise
-            earlier = await self._find_by_key(idempotency_key, fingerprint)
-            if earlier is None:
-                raise
-            return Created(earlier, replayed=True)
-        return Created(ride_public(ride), replayed=False)
-
-    def _insert(
-        self,
-        unit: Unit,
-        body: RideCreate,
-        principal: Principal,
-        towing_m: float,
-        key: str | None,
-        fingerprint: str,
-    ) -> Ride:
-        now = utcnow()
-        ride = Ride(
-            status=RideStatus.QUEUED.value,
-            priority=body.priority,
-            priority_rank=PRIORITY_RANK[body.priority],
-            pickup=body.pickup,
-            destination=body.destination,
-            wheelchair_model=body.wheelchair_model,
-            patient_ref=body.patient_ref,
-            towing_distance_m=towing_m,
-            idempotency_key=key,
-            request_hash=fingerprint,
-            created_by=principal.actor,
-            created_at=now,
-            updated_at=now,
+        pending = PendingRide(
+            body=body,
+            actor=principal.actor,
+            towing_m=self.validate(body),
+            key=idempotency_key,
+            fingerprint=request_fingerprint(body),
         )
-        unit.session.add(ride)
-        return ride
-
-    async def _find_by_key(self, key: str, fingerprint: str) -> RidePublic | None:
-        async with self.db.read() as session:
-            ride = await session.scalar(select(Ride).where(Ride.idempotency_key == key))
-        if ride is None:
-            return None
-        if ride.request_hash != fingerprint:
-            raise IdempotencyKeyReused(key, ride.id)
-        return ride_public(ride)
+        return await self.intake.submit(pending)
 
     async def list(self, where: RideFilter, *, limit: int, cursor: str | None) -> RidePage:
         """Newest first; ``next_cursor`` continues after the last item."""

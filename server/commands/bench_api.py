@@ -1,0 +1,308 @@
+"""``towfleet bench api``: ride creations per second through the whole stack.
+
+One command sets everything up: a migrated database (a temporary SQLite file, or
+a fresh schema on ``--database-url``), the dispatcher served by uvicorn on
+loopback in its own process, and 50 concurrent httpx clients in this process
+posting rides with a staff token. The baseline is a bare FastAPI endpoint
+(same body model, no auth, no database) served the same way, so
+``ratio_vs_baseline`` says how much of the framework's speed the service keeps.
+Prints one JSON object; progress goes to stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import json
+import os
+import secrets
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import AsyncIterator, Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+from fastapi import FastAPI
+
+from cli.errors import CliError
+from protocol.hospital_map import HospitalMap, MapError, load_map
+from server.commands.serve import shown_url
+from server.db.session import Database, DatabaseUrlError
+from server.schemas import RideCreate
+from server.security import create_token
+from server.settings import DEFAULT_MAP, REPO_ROOT
+
+READY_TIMEOUT_S = 60.0  # [s] a loaded CI machine can be slow to import and migrate
+
+
+def baseline_app() -> FastAPI:
+    """The bare endpoint the service is compared with: validate the body, answer 201."""
+    app = FastAPI()
+    counter = iter(range(1, 1 << 62))
+
+    @app.post("/api/v1/rides", status_code=201)
+    async def create_ride(body: RideCreate) -> dict[str, Any]:
+        return {"id": str(next(counter)), "status": "queued", **body.model_dump()}
+
+    @app.get("/readyz")
+    async def ready() -> dict[str, str]:
+        return {"status": "ready"}
+
+    return app
+
+
+def ride_pairs(hospital: HospitalMap, *, count: int = 8) -> list[tuple[str, str]]:
+    """Pickup -> destination pairs the dispatcher accepts (towing route exists)."""
+    from server.services.planning import FloorPlan
+
+    floor = FloorPlan(hospital, transfer_cost_m=5.0)
+    pickups = [s.name for s in hospital.stations if s.kind == "pickup"]
+    goals = [s.name for s in hospital.stations if s.kind == "destination"]
+    pairs = []
+    for a in pickups:
+        for b in goals:
+            with contextlib.suppress(Exception):
+                floor.route(a, b, mode="towing")
+                pairs.append((a, b))
+            if len(pairs) >= count:
+                return pairs
+    if not pairs:
+        raise CliError(f"map {hospital.name!r} has no pickup -> destination route to ride")
+    return pairs
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@contextlib.contextmanager
+def _serve(args: list[str], env: dict[str, str]) -> Iterator[subprocess.Popen[bytes]]:
+    proc = subprocess.Popen(
+        [sys.executable, *args],
+        env={**os.environ, **env},
+        cwd=REPO_ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    try:
+        yield proc
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+async def _wait_ready(url: str, proc: subprocess.Popen[bytes]) -> None:
+    deadline = time.monotonic() + READY_TIMEOUT_S
+    async with httpx.AsyncClient() as client:
+        while time.monotonic() < deadline:
+            if proc.poll() is not None:
+                err = (proc.stderr.read() if proc.stderr else b"").decode(errors="replace")
+                raise CliError(f"the server exited at start: {err.strip().splitlines()[-1:]}")
+            with contextlib.suppress(httpx.HTTPError):
+                if (await client.get(f"{url}/readyz")).status_code == 200:
+                    return
+            await asyncio.sleep(0.1)
+    raise CliError(f"the server at {url} was not ready within {READY_TIMEOUT_S:g} s")
+
+
+async def _load(
+    url: str, token: str | None, pairs: list[tuple[str, str]], *, requests: int, concurrency: int
+) -> tuple[float, np.ndarray, int]:
+    """(wall seconds, latencies in ms, non-201 answers) for ``requests`` POSTs.
+
+    Each simulated client has its own keep-alive connection (its own httpx client):
+    one shared pool of 50 connections costs the load generator more CPU than the
+    server spends on a request.
+    """
+    headers = {"Authorization": f"Bearer {token}"} if token else {}
+    latencies: list[float] = []
+    errors = 0
+    next_index = iter(range(requests))
+
+    async def worker() -> None:
+        nonlocal errors
+        limits = httpx.Limits(max_connections=1, max_keepalive_connections=1)
+        async with httpx.AsyncClient(base_url=url, limits=limits, timeout=30.0) as client:
+            for i in next_index:
+                pickup, destination = pairs[i % len(pairs)]
+                body = {
+                    "pickup": pickup,
+                    "destination": destination,
+                    "priority": "urgent" if i % 10 == 0 else "normal",
+                }
+                start = time.perf_counter()
+                r = await client.post("/api/v1/rides", json=body, headers=headers)
+                latencies.append((time.perf_counter() - start) * 1e3)
+                errors += r.status_code != 201
+
+    start = time.perf_counter()
+    await asyncio.gather(*(worker() for _ in range(concurrency)))
+    return time.perf_counter() - start, np.array(latencies), errors
+
+
+@contextlib.asynccontextmanager
+async def _database(url: str | None) -> AsyncIterator[tuple[str, str | None, str]]:
+    """(url, schema, staff token) of a fresh migrated database; removed afterwards."""
+    with tempfile.TemporaryDirectory(prefix="towfleet-bench-") as tmp:
+        target = url or f"sqlite:///{Path(tmp) / 'bench.db'}"
+        schema = f"towfleet_bench_{secrets.token_hex(4)}" if target.startswith("postgres") else None
+        try:
+            db = Database(target, schema=schema)
+        except DatabaseUrlError as exc:
+            raise CliError(f"--database-url: {exc}") from None
+        try:
+            await db.migrate()
+            async with db.write() as session:
+                _, token = await create_token(session, role="staff", label="bench")
+        except CliError:
+            raise
+        except Exception as exc:
+            raise CliError(f"database {shown_url(target)}: {str(exc).splitlines()[0]}") from None
+        try:
+            yield target, schema, token
+        finally:
+            if schema is not None:
+                from sqlalchemy import text
+
+                async with db.engine.begin() as conn:
+                    await conn.execute(text(f'DROP SCHEMA IF EXISTS "{schema}" CASCADE'))
+            await db.dispose()
+
+
+def _cpu_s(pid: int) -> float | None:
+    """User + system CPU seconds of a process so far (Linux /proc; None elsewhere)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _summary(
+    wall_s: float, latencies_ms: np.ndarray, count: int, server_cpu_s: float | None
+) -> dict[str, float | None]:
+    """Throughput and latency; CPU per request says what a quiet machine would reach."""
+    return {
+        "per_s": round(count / wall_s, 1),
+        "p50_ms": round(float(np.percentile(latencies_ms, 50)), 2),
+        "p99_ms": round(float(np.percentile(latencies_ms, 99)), 2),
+        "server_cpu_ms": None if server_cpu_s is None else round(server_cpu_s / count * 1e3, 3),
+    }
+
+
+async def _measure(
+    url: str,
+    token: str | None,
+    pairs: list[tuple[str, str]],
+    proc: subprocess.Popen[bytes],
+    args: argparse.Namespace,
+    what: str,
+) -> tuple[dict[str, float | None], int]:
+    await _wait_ready(url, proc)
+    print(f"bench api: {what}: warming up ({args.warmup} requests)", file=sys.stderr)
+    await _load(url, token, pairs, requests=args.warmup, concurrency=args.concurrency)
+    print(
+        f"bench api: {what}: {args.requests} requests, {args.concurrency} clients", file=sys.stderr
+    )
+    cpu_before, client_before = _cpu_s(proc.pid), time.process_time()
+    wall, lat, errors = await _load(
+        url, token, pairs, requests=args.requests, concurrency=args.concurrency
+    )
+    cpu_after = _cpu_s(proc.pid)
+    summary = _summary(
+        wall,
+        lat,
+        args.requests,
+        None if cpu_before is None or cpu_after is None else cpu_after - cpu_before,
+    )
+    summary["client_cpu_ms"] = round((time.process_time() - client_before) / args.requests * 1e3, 3)
+    return summary, errors
+
+
+async def _bench(
+    args: argparse.Namespace, hospital_path: Path, pairs: list[tuple[str, str]]
+) -> dict[str, Any]:
+    async with _database(args.database_url) as (db_url, schema, token):
+        port = _free_port()
+        env = {
+            "TOWFLEET_DATABASE_URL": db_url,
+            "TOWFLEET_MAP_PATH": str(hospital_path),
+            "TOWFLEET_ACCESS_LOG": "false",
+            "TOWFLEET_LOG_LEVEL": "warning",
+            **({"TOWFLEET_DATABASE_SCHEMA": schema} if schema else {}),
+        }
+        with _serve(["-m", "cli.main", "serve", "--port", str(port)], env) as proc:
+            service, errors = await _measure(
+                f"http://127.0.0.1:{port}", token, pairs, proc, args, "dispatcher"
+            )
+    port = _free_port()
+    baseline_cmd = [
+        "-m",
+        "uvicorn",
+        "server.commands.bench_api:baseline_app",
+        "--factory",
+        "--port",
+        str(port),
+        "--log-level",
+        "warning",
+        "--no-access-log",
+    ]
+    with _serve(baseline_cmd, {}) as proc:
+        baseline, _ = await _measure(
+            f"http://127.0.0.1:{port}", None, pairs, proc, args, "baseline"
+        )
+    return {
+        "rides_per_s": service["per_s"],
+        "p50_ms": service["p50_ms"],
+        "p99_ms": service["p99_ms"],
+        "baseline_rps": baseline["per_s"],
+        "baseline_p99_ms": baseline["p99_ms"],
+        "server_cpu_ms_per_ride": service["server_cpu_ms"],
+        "baseline_server_cpu_ms": baseline["server_cpu_ms"],
+        "client_cpu_ms_per_request": service["client_cpu_ms"],
+        "ratio_vs_baseline": round(float(service["per_s"] or 0) / float(baseline["per_s"] or 1), 3),
+        "database": "postgresql" if db_url.startswith("postgres") else "sqlite",
+        "concurrency": args.concurrency,
+        "requests": args.requests,
+        "errors": errors,
+        "cpu_count": os.cpu_count(),
+    }
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--json", action="store_true", help="print the result as JSON (default)")
+    parser.add_argument(
+        "--database-url", help="run on this database (a fresh schema on PostgreSQL)"
+    )
+    parser.add_argument(
+        "--map", type=Path, default=DEFAULT_MAP, help="hospital map (default: demo)"
+    )
+    parser.add_argument("--requests", type=int, default=4000, help="measured ride requests")
+    parser.add_argument("--warmup", type=int, default=500, help="requests before measuring")
+    parser.add_argument("--concurrency", type=int, default=50, help="concurrent clients")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.requests < 1 or args.concurrency < 1 or args.warmup < 0:
+        raise CliError("--requests and --concurrency must be at least 1, --warmup at least 0")
+    try:
+        hospital = load_map(args.map)
+    except MapError as exc:
+        raise CliError(str(exc)) from None
+    result = asyncio.run(_bench(args, args.map.resolve(), ride_pairs(hospital)))
+    print(json.dumps(result))
+    return 0

@@ -1,0 +1,195 @@
+"""Group commit of ride requests: the requests that arrive together share one transaction.
+
+At most one batch is being written at a time; requests arriving meanwhile wait
+for the next one. At low load a batch holds one request and adds no delay; under
+load the per-transaction cost (BEGIN, COMMIT, a thread hop per statement on
+SQLite) is paid once per batch instead of once per ride. A request that cannot
+be written does not fail its neighbours: a failed batch is retried one by one.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
+
+from protocol.states import RideStatus
+from server.db.models import Ride, utcnow
+from server.db.session import Database
+from server.domain.errors import IdempotencyKeyReused
+from server.schemas import RideCreate, RidePublic
+from server.services.audit import record_transition
+from server.services.events import EventBus
+from server.services.unit import Unit, unit_of_work
+from server.services.views import ride_public
+
+log = logging.getLogger("towfleet.dispatcher")
+PRIORITY_RANK = {"urgent": 0, "normal": 1}
+MAX_BATCH = 128  # rides per transaction
+
+
+@dataclass(frozen=True, slots=True)
+class Created:
+    ride: RidePublic
+    replayed: bool
+
+
+@dataclass(eq=False)
+class PendingRide:
+    body: RideCreate
+    actor: str
+    towing_m: float
+    key: str | None
+    fingerprint: str
+    future: asyncio.Future[Created] = field(
+        default_factory=lambda: asyncio.get_running_loop().create_future()
+    )
+
+
+def _new_ride(item: PendingRide) -> Ride:
+    now = utcnow()
+    body = item.body
+    return Ride(
+        status=RideStatus.QUEUED.value,
+        priority=body.priority,
+        priority_rank=PRIORITY_RANK[body.priority],
+        pickup=body.pickup,
+        destination=body.destination,
+        wheelchair_model=body.wheelchair_model,
+        patient_ref=body.patient_ref,
+        towing_distance_m=item.towing_m,
+        idempotency_key=item.key,
+        request_hash=item.fingerprint,
+        created_by=item.actor,
+        created_at=now,
+        updated_at=now,
+    )
+
+
+def _replay(ride: Ride, item: PendingRide) -> Created:
+    """The earlier ride of this key, or ``IdempotencyKeyReused`` if the body differs."""
+    if ride.request_hash != item.fingerprint:
+        raise IdempotencyKeyReused(item.key or "", ride.id)
+    return Created(ride_public(ride), replayed=True)
+
+
+class RideIntake:
+    def __init__(self, db: Database, bus: EventBus, *, max_batch: int = MAX_BATCH) -> None:
+        self.db = db
+        self.bus = bus
+        self.max_batch = max_batch
+        self._pending: list[PendingRide] = []
+        self._writer: asyncio.Task[None] | None = None
+
+    async def submit(self, item: PendingRide) -> Created:
+        self._pending.append(item)
+        if self._writer is None or self._writer.done():
+            self._writer = asyncio.create_task(self._drain())
+        # shield: a client that hangs up does not cancel a write its neighbours share
+        return await asyncio.shield(item.future)
+
+    async def _drain(self) -> None:
+        while self._pending:
+            batch = self._pending[: self.max_batch]
+            del self._pending[: self.max_batch]
+            try:
+                await self._write_batch(batch)
+            except BaseException as exc:  # never leave a request waiting forever
+                for item in batch:
+                    if not item.future.done():
+                        item.future.set_exception(exc)
+                if not isinstance(exc, Exception):
+                    raise
+
+    async def _write_batch(self, batch: list[PendingRide]) -> None:
+        try:
+            outcomes = await self._write(batch)
+        except Exception as exc:
+            if len(batch) > 1:
+                log.warning("a batch of %d rides failed (%s); writing one by one", len(batch), exc)
+                for item in batch:
+                    await self._write_batch([item])
+                return
+            batch[0].future.set_exception(await self._after_failure(batch[0], exc))
+            return
+        for item, outcome in zip(batch, outcomes, strict=True):
+            if isinstance(outcome, Exception):
+                item.future.set_exception(outcome)
+            else:
+                item.future.set_result(outcome)
+
+    async def _after_failure(self, item: PendingRide, exc: Exception) -> Exception:
+        """A key another process inserted first (PostgreSQL): answer with its ride."""
+        if not isinstance(exc, IntegrityError) or item.key is None:
+            return exc
+        async with self.db.read() as session:
+            ride = await session.scalar(select(Ride).where(Ride.idempotency_key == item.key))
+        if ride is None:
+            return exc
+        try:
+            item.future.set_result(_replay(ride, item))
+        except IdempotencyKeyReused as reused:
+            return reused
+        return exc
+
+    async def _write(self, batch: list[PendingRide]) -> list[Created | Exception]:
+        async with unit_of_work(self.db, self.bus) as unit:
+            earlier = await self._earlier(unit, batch)
+            outcomes: list[Ride | Created | Exception] = []
+            new: dict[str, Ride] = {}
+            for item in batch:
+                if item.key is not None and item.key in earlier:
+                    outcomes.append(_replay_or_error(earlier[item.key], item))
+                elif item.key is not None and item.key in new:
+                    outcomes.append(_replay_or_error(new[item.key], item))
+                else:
+                    ride = _new_ride(item)
+                    unit.session.add(ride)
+                    outcomes.append(ride)
+                    if item.key is not None:
+                        new[item.key] = ride
+            await unit.session.flush()
+            self._audit(unit, batch, outcomes)
+        return [
+            Created(ride_public(o), replayed=False) if isinstance(o, Ride) else o for o in outcomes
+        ]
+
+    async def _earlier(self, unit: Unit, batch: list[PendingRide]) -> dict[str, Ride]:
+        keys = {item.key for item in batch if item.key is not None}
+        if not keys:
+            return {}
+        rows = await unit.session.scalars(select(Ride).where(Ride.idempotency_key.in_(keys)))
+        return {ride.idempotency_key: ride for ride in rows if ride.idempotency_key}
+
+    def _audit(
+        self, unit: Unit, batch: list[PendingRide], outcomes: list[Ride | Created | Exception]
+    ) -> None:
+        for item, outcome in zip(batch, outcomes, strict=True):
+            if not isinstance(outcome, Ride):
+                continue
+            record_transition(
+                unit.session,
+                entity="ride",
+                entity_id=outcome.id,
+                from_status=None,
+                to_status=RideStatus.QUEUED,
+                actor=item.actor,
+                reason=f"{item.body.priority} ride requested",
+            )
+            unit.emit("ride.updated", str(outcome.id), _renderer(outcome))
+
+
+def _renderer(ride: Ride) -> Callable[[], dict[str, Any]]:
+    return lambda: ride_public(ride).model_dump(mode="json")
+
+
+def _replay_or_error(ride: Ride, item: PendingRide) -> Created | Exception:
+    try:
+        return _replay(ride, item)
+    except IdempotencyKeyReused as exc:
+        return exc
