@@ -37,6 +37,12 @@ class AgentSettings(BaseSettings):
         le=1,
         description="share of accel_lat_max the speed plan uses on curves (the rest: transitions)",
     )
+    lateral_limit_margin: float = Field(
+        default=0.95,
+        gt=0,
+        le=1,
+        description="the limiter holds the seat to this share of accel_lat_max (motor lag)",
+    )
     seat_position_fraction: float = Field(
         default=0.5,
         ge=0,

@@ -301,7 +301,9 @@ class LaneTracker:
             yaw_rate_max_radps=s.yaw_rate_max_radps,
             yaw_accel_max_radps2=s.yaw_accel_max_radps2,
             yaw_jerk_max_radps3=s.yaw_jerk_max_radps3,
-            accel_lat_max_mps2=s.accel_lat_max_mps2 if towing else math.inf,
+            accel_lat_max_mps2=s.accel_lat_max_mps2 * s.lateral_limit_margin
+            if towing
+            else math.inf,
             jerk_lat_max_mps3=s.jerk_max_mps3 if towing else math.inf,
             seat_offset_m=self._seat_m if towing else 0.0,
         )
