@@ -22,6 +22,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "snapshot": ("sim.commands.snapshot", "render the camera frame a robot would see"),
     "trace": ("sim.commands.trace", "lane tracing alone on one lane, judged by the simulator"),
     "simulate": ("sim.harness.simulate", "one complete simulated ride: pickup, dock, tow, return"),
+    "agent": ("robot_agent.commands.agent", "run one robot agent against a simulated robot"),
     "bench": ("cli.bench", "benchmarks that print JSON"),
     "serve": ("server.commands.serve", "run the dispatcher: REST API, event stream, agent link"),
     "tokens": ("server.commands.tokens", "create, list or revoke API bearer tokens"),

@@ -88,7 +88,7 @@ def run_bench_rides(args: argparse.Namespace) -> int:
             ride = future.result()
             results.append(ride)
             _log(ride, len(results), args.count)
-    results.sort(key=lambda r: int(r["seed"]))  # type: ignore[call-overload]
+    results.sort(key=lambda r: _num(r, "seed"))
     summary = summarize(results, wall_s=time.perf_counter() - start, workers=args.workers)
     print(json.dumps(summary) if args.json else json.dumps(summary, indent=2))
     return 0
@@ -103,11 +103,18 @@ def _log(ride: dict[str, object], done: int, total: int) -> None:
     )
 
 
+def _num(ride: dict[str, object], key: str) -> float:
+    value = ride[key]
+    if not isinstance(value, int | float):
+        raise TypeError(f"{key}: expected a number, got {value!r}")
+    return float(value)
+
+
 def summarize(rides: list[dict[str, object]], *, wall_s: float, workers: int) -> dict[str, object]:
     done = [r for r in rides if r["completed"]]
-    stops = [float(r["stop_error_m"]) for r in rides if r["stop_error_m"] is not None]  # type: ignore[arg-type]
-    rms = [float(r["cross_track_rms_m"]) for r in done]  # type: ignore[arg-type]
-    sim_s = sum(float(r["sim_time_s"]) for r in rides)  # type: ignore[arg-type]
+    stops = [_num(r, "stop_error_m") for r in rides if r["stop_error_m"] is not None]
+    rms = [_num(r, "cross_track_rms_m") for r in done]
+    sim_s = sum(_num(r, "sim_time_s") for r in rides)
     return {
         "rides": len(rides),
         "completed": len(done),
@@ -116,12 +123,11 @@ def summarize(rides: list[dict[str, object]], *, wall_s: float, workers: int) ->
         "p95_stop_error_m": round(float(np.percentile(stops, 95)), 4) if stops else None,
         "cross_track_rms_m": round(float(np.sqrt(np.mean(np.square(rms)))), 4) if rms else None,
         "docking_attempts_mean": round(
-            statistics.mean(int(r["docking_attempts"]) for r in rides),
-            2,  # type: ignore[call-overload]
+            statistics.mean(_num(r, "docking_attempts") for r in rides), 2
         ),
-        "lane_losses": sum(int(r["lane_losses"]) for r in rides),  # type: ignore[call-overload]
-        "coupling_faults": sum(int(r["coupling_faults"]) for r in rides),  # type: ignore[call-overload]
-        "chairs_outside_capture": sum(bool(r["chair_outside_capture"]) for r in rides),
+        "lane_losses": round(sum(_num(r, "lane_losses") for r in rides)),
+        "coupling_faults": round(sum(_num(r, "coupling_faults") for r in rides)),
+        "chairs_outside_capture": sum(1 for r in rides if r["chair_outside_capture"]),
         "sim_time_s": round(sim_s, 1),
         "wall_time_s": round(wall_s, 1),
         "workers": workers,
