@@ -30,7 +30,7 @@ from web.parts import (
     yaw_quat,
 )
 from web.route import add_route_nodes
-from web.status import RGB, robot_mode_rgb, robot_status_rgb, stable_rgb
+from web.status import RGB, robot_has_order, robot_mode_rgb, robot_status_rgb, stable_rgb
 from web.trail_nodes import TrailNodes
 
 POSE_TAU_S = 0.08  # [s] display smoothing of reported poses (first-order lag)
@@ -38,6 +38,7 @@ SNAP_DISTANCE_M = 1.0  # [m] farther jumps are shown at once, not glided
 POSE_EPS_M = 0.002  # [m] smaller moves are not sent to browsers
 YAW_EPS_RAD = 0.003
 TRAIL_REFRESH_S = 1.0  # [s] the fade changes slowly; refresh it at 1 Hz
+HALO_RADIUS_M = 0.7  # [m]
 WAYPOINT_RGB: RGB = (230, 0, 200)
 ARC_RGB: RGB = (0, 190, 255)
 Z_ROUTE_M, Z_WAYPOINT_M = 0.03, 0.05  # [m] overlay heights above the floor
@@ -159,6 +160,16 @@ class RobotAvatar:
         self.label = scene.add_label(
             f"{self.prefix}/label", self.robot_id, position=(0.0, 0.0, 0.9), anchor="bottom-center"
         )
+        # a flat disc in the status colour: robots stay findable in the floor's overview
+        self.halo = scene.add_cylinder(
+            f"{self.prefix}/halo",
+            HALO_RADIUS_M,
+            0.004,
+            grey,
+            opacity=0.45,
+            position=(0.0, 0.0, 0.004),
+            cast_shadow=False,
+        )
         self.chair = ChairNode(scene, f"{self.prefix}/chair")
 
     def _add_overlays(self, paths: str) -> None:
@@ -171,7 +182,12 @@ class RobotAvatar:
             visible=False,
         )
         self.arc = self.scene.add_line_segments(
-            f"{paths}/arc", np.zeros((1, 2, 3)), ARC_RGB, thickness=0.04, visible=False
+            f"{paths}/arc",
+            np.zeros((1, 2, 3)),
+            ARC_RGB,
+            thickness=4.0,
+            thickness_units="screen",
+            visible=False,
         )
         self.route_nodes: list[Any] = []
         self.route_key: Any = None
@@ -207,7 +223,7 @@ class RobotAvatar:
     ) -> None:
         self._update_body(robot, pose, telemetry, dt_s)
         self._update_chair(docked_chair)
-        self._update_overlays(telemetry, hmap)
+        self._update_overlays(telemetry, hmap, show_route=robot_has_order(robot.status))
         # a trail is resent when it grew, and at least every TRAIL_REFRESH_S for its fade
         if trail is not None and (
             trail.added != self._trail_added or now_s - self._trail_sent_s >= TRAIL_REFRESH_S
@@ -236,6 +252,7 @@ class RobotAvatar:
                 self.root.wxyz = yaw_quat(self.shown.yaw_rad)
         if self._changed("status", robot.status):
             self.parts["body"].color = robot_status_rgb(robot.status)
+            self.halo.color = robot_status_rgb(robot.status)
         mode = (tel.mode if tel is not None else None) or robot.mode
         if self._changed("mode", mode):
             self.mode_light.color = robot_mode_rgb(mode)
@@ -251,7 +268,11 @@ class RobotAvatar:
         model = WHEELCHAIR_CATALOG.get(model_name, WHEELCHAIR_CATALOG[DEFAULT_WHEELCHAIR])
         self.chair.show(model, chair_in_robot(model))
 
-    def _update_overlays(self, tel: Telemetry | None, hmap: HospitalMap | None) -> None:
+    def _update_overlays(
+        self, tel: Telemetry | None, hmap: HospitalMap | None, *, show_route: bool
+    ) -> None:
+        """Waypoints and arc as the agent sends them; the route only while the robot
+        has an order (a faulted robot's last route is history, not a plan)."""
         wps = finite_points(tel.waypoints) if tel is not None else []
         points = np.array([[x, y, Z_WAYPOINT_M] for x, y in wps], dtype=np.float32)
         if self._changed("waypoints", points):
@@ -264,7 +285,7 @@ class RobotAvatar:
             if len(segments):
                 self.arc.points = segments
             self.arc.visible = bool(len(segments))
-        route = tuple(tel.route) if tel is not None else ()
+        route = tuple(tel.route) if tel is not None and show_route else ()
         if route != self.route_key:
             self.route_key = route
             self._rebuild_route(route, hmap)

@@ -169,7 +169,7 @@ class RidePanel:
         for node in self.preview_nodes:
             node.remove()
         self.preview_nodes = add_route_nodes(
-            self.scene, "/preview", legs, self.hmap, z_m=PREVIEW_Z_M, thickness_m=0.2
+            self.scene, "/preview", legs, self.hmap, z_m=PREVIEW_Z_M, width_px=9.0
         )
 
     def cancel_selected(self, client: viser.ClientHandle | None = None) -> str:

@@ -21,6 +21,9 @@ from web.parts import polyline_segments
 from web.status import RGB, stable_rgb
 
 ARROW_SPACING_M = 1.5  # [m] direction chevrons along a drawn route leg
+# Overlays are drawn in screen pixels: a 5 cm tape is a hairline in the floor's
+# overview, and a route band must stay readable from there.
+ROUTE_WIDTH_PX = 5.0
 
 
 @dataclass(frozen=True)
@@ -134,10 +137,11 @@ def add_route_nodes(
     hmap: HospitalMap | None,
     *,
     z_m: float,
-    thickness_m: float = 0.12,
+    width_px: float = ROUTE_WIDTH_PX,
 ) -> list[Any]:
-    """Draw route legs under ``base``: a band in each lane's colour, raised ``z_m``
-    above the floor so it reads apart from the tape, with darker direction arrows.
+    """Draw route legs under ``base``: a band ``width_px`` wide in each lane's colour,
+    raised ``z_m`` above the floor so it reads apart from the tape, with darker
+    direction arrows.
     Returns the created nodes (the caller removes them when the route changes)."""
     nodes: list[Any] = []
     for i, leg in enumerate(legs):
@@ -146,7 +150,9 @@ def add_route_nodes(
             continue
         seg = polyline_segments(drawn.points, z_m)
         nodes.append(
-            scene.add_line_segments(f"{base}/leg_{i}", seg, drawn.rgb, thickness=thickness_m)
+            scene.add_line_segments(
+                f"{base}/leg_{i}", seg, drawn.rgb, thickness=width_px, thickness_units="screen"
+            )
         )
         marks = arrow_marks(drawn.points)
         if len(marks):

@@ -127,7 +127,7 @@ class FleetScene:
         cam = self.server.initial_camera
         span = max(width_m, height_m)
         cam.look_at = (width_m / 2, height_m / 2, 0.0)
-        cam.position = (width_m / 2, height_m / 2 - 0.75 * span, 0.8 * span)
+        cam.position = (width_m / 2, height_m / 2 - 0.55 * span, 0.6 * span)
         cam.up = (0.0, 0.0, 1.0)
 
     # -- live state -----------------------------------------------------------
@@ -176,6 +176,7 @@ class FleetScene:
             names.add(avatar.root.name)
             names |= {node.name for node in avatar.parts.values()}
             names |= {avatar.heading.name, avatar.label.name, avatar.mode_light.name}
+            names.add(avatar.halo.name)
             names |= {avatar.waypoints.name, avatar.arc.name}
             names |= {node.name for node in avatar.route_nodes}
             names |= {node.name for node in avatar.chair.parts.values()}

@@ -57,6 +57,16 @@ RIDE_STATUS_RGB: dict[str, RGB] = {
 }
 
 
+# Robots in these states are executing (or holding) an order, so its route is live.
+ROBOT_WITH_ORDER = frozenset(
+    {RobotStatus.BUSY, RobotStatus.CHARGING, RobotStatus.PAUSED, RobotStatus.ESTOPPED}
+)
+
+
+def robot_has_order(status: str) -> bool:
+    return status in ROBOT_WITH_ORDER
+
+
 def robot_status_rgb(status: str) -> RGB:
     return ROBOT_STATUS_RGB.get(status, UNKNOWN_RGB)
 

@@ -25,7 +25,7 @@ from web.status import RGB
 CHUNK_POINTS = 16
 FADE_LEVELS = 12
 Z_TRAIL_M = 0.006  # [m] just above the floor texture
-TRAIL_THICKNESS_M = 0.05
+TRAIL_WIDTH_PX = 3.0  # screen pixels, readable from the floor's overview
 
 
 @dataclass(frozen=True)
@@ -81,7 +81,11 @@ class TrailNodes:
             node = self.nodes.get(number)
             if node is None:
                 self.nodes[number] = self.scene.add_line_segments(
-                    f"{self.prefix}/{number}", seg, color, thickness=TRAIL_THICKNESS_M
+                    f"{self.prefix}/{number}",
+                    seg,
+                    color,
+                    thickness=TRAIL_WIDTH_PX,
+                    thickness_units="screen",
                 )
             else:
                 old_seg, old_color = self._sent[number]

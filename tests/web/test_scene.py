@@ -125,7 +125,7 @@ def test_robots_gone_from_the_view_leave_the_scene(server: viser.ViserServer) ->
 def test_overlays_follow_telemetry(server: viser.ViserServer, small_map: HospitalMap) -> None:
     view = FleetView()
     view.set_map(small_map)
-    view.load_robots([robot("a", 4.0)], now_s=0.0)
+    view.load_robots([robot("a", 4.0, "busy")], now_s=0.0)
     telemetry = {
         "robot_id": "a",
         "pose": {"x": 4.0, "y": 2.0, "yaw_rad": 0.0},
@@ -147,10 +147,11 @@ def test_overlays_follow_telemetry(server: viser.ViserServer, small_map: Hospita
     assert tuple(leg.colors) == (30, 90, 220)  # the blue lane's tape colour
     assert pts[0, 0, :2] == pytest.approx((4.0, 2.0), abs=0.02)
     assert pts[-1, 1, :2] == pytest.approx((10.0, 6.0), abs=0.02)
-    # the agent drops its waypoints (lane lost): the overlay hides
-    view.apply_event(
-        {"type": "robot.telemetry", "seq": 2, "data": {"robot_id": "a", "waypoints": []}}, now_s=0.1
-    )
+    # the lane is lost: the agent drops its waypoints and the dispatcher marks a fault;
+    # the last route stays in the telemetry but is no longer a plan
+    lost = dict(telemetry, waypoints=[], arc=None)
+    view.apply_event({"type": "robot.telemetry", "seq": 2, "data": lost}, now_s=0.1)
+    view.load_robots([robot("a", 4.0, "fault")], now_s=0.1)
     scene.sync(view, now_s=0.1)
     assert not avatar.waypoints.visible and not avatar.arc.visible and avatar.route_nodes == []
 
