@@ -158,7 +158,7 @@ class TokenCache:
         hit = self._entries.get(key)
         if hit is None:
             return None
-        if hit[1] < time.monotonic():
+        if hit[1] <= time.monotonic():
             del self._entries[key]
             return None
         return hit[0]

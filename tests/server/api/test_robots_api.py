@@ -1,0 +1,125 @@
+"""Robots: registration, reads, and operator commands reaching the simulated agent."""
+
+from __future__ import annotations
+
+from server_kit import DatabaseTarget, Kit, running
+from sim_agent import Script
+
+from protocol.hospital_map import HospitalMap
+
+ROBOT_FIELDS = {
+    "id",
+    "name",
+    "status",
+    "status_reason",
+    "connected",
+    "battery_soc",
+    "pose",
+    "mode",
+    "speed_mps",
+    "cross_track_m",
+    "ride_id",
+    "last_seen_at",
+}
+
+
+async def _command(kit: Kit, robot_id: str, command: str, role: str = "admin") -> dict[str, object]:
+    r = await kit.http.post(f"/api/v1/robots/{robot_id}/{command}", headers=kit.auth(role))
+    return {"code": r.status_code, **r.json()}
+
+
+async def test_registering_and_reading_robots(database: DatabaseTarget, ward: HospitalMap) -> None:
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        r = await kit.http.post(
+            "/api/v1/robots", json={"id": "tow-9", "name": "Tow 9"}, headers=kit.auth("admin")
+        )
+        assert r.status_code == 201
+        assert r.json()["status"] == "offline" and r.json()["connected"] is False
+        renamed = await kit.http.post(
+            "/api/v1/robots", json={"id": "tow-9", "name": "Tow Nine"}, headers=kit.auth("admin")
+        )
+        assert renamed.status_code == 200 and renamed.json()["name"] == "Tow Nine"
+        bad = await kit.http.post(
+            "/api/v1/robots", json={"id": "../x", "name": "x"}, headers=kit.auth("admin")
+        )
+        assert bad.status_code == 422 and bad.json()["detail"][0]["loc"] == ["body", "id"]
+        await kit.agent("tow-1", x=6.0, y=2.0, soc=0.8)
+        robots = (await kit.http.get("/api/v1/robots", headers=kit.auth())).json()
+        assert [r["id"] for r in robots] == ["tow-1", "tow-9"]
+        live = robots[0]
+        assert set(live) == ROBOT_FIELDS
+        assert live["connected"] is True and live["status"] == "idle"
+        assert live["pose"] == {"x": 6.0, "y": 2.0, "yaw_rad": 0.0}
+        assert live["battery_soc"] == 0.8
+        missing = await kit.http.get("/api/v1/robots/nope", headers=kit.auth())
+        assert missing.status_code == 404 and missing.json()["detail"] == "robot nope not found"
+        offline = await _command(kit, "tow-9", "pause", role="staff")
+        assert offline["code"] == 409
+        assert offline["detail"] == "robot tow-9 is not connected; the command cannot be delivered"
+
+
+async def test_pause_estop_release_resume_reach_the_agent_and_follow_the_table(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        agent = await kit.agent("tow-1", x=6.0, y=2.0)
+        paused = await _command(kit, "tow-1", "pause", role="staff")
+        assert paused["status"] == "paused" and agent.paused
+        estopped = await _command(kit, "tow-1", "estop", role="staff")
+        assert estopped["status"] == "estopped" and agent.estopped
+        refused = await _command(kit, "tow-1", "resume")
+        assert refused["code"] == 409
+        assert refused["detail"] == "robot tow-1 is estopped, not paused; nothing to resume"
+        released = await _command(kit, "tow-1", "release")
+        assert released["status"] == "paused" and not agent.estopped
+        resumed = await _command(kit, "tow-1", "resume")
+        assert resumed["status"] == "idle" and not agent.paused
+        kinds = [a.action_type for a in agent.actions]
+        assert kinds == ["pause", "estop", "release_estop", "resume"]
+
+
+async def test_an_e_stop_pressed_on_the_robot_shows_in_the_fleet(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        agent = await kit.agent("tow-1", x=6.0, y=2.0)
+        agent.estopped = True
+        await kit.until(lambda: kit.robot_status("tow-1") == "estopped")
+        robot = (await kit.http.get("/api/v1/robots/tow-1", headers=kit.auth())).json()
+        assert robot["status_reason"] == "e-stop on the robot"
+
+
+async def test_service_changes_and_charging(database: DatabaseTarget, ward: HospitalMap) -> None:
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        agent = await kit.agent("tow-1", x=12.0, y=2.0, script=Script(hold_at=1))
+        ride = await kit.request_ride("Lobby", "Ward A")
+        await kit.ride_until(ride["id"], "to_pickup")
+        busy = await _command(kit, "tow-1", "out-of-service")
+        assert busy["code"] == 409
+        assert busy["detail"] == f"robot tow-1 holds ride {ride['id']}; cancel or finish it first"
+        await kit.http.post(f"/api/v1/rides/{ride['id']}/cancel", headers=kit.auth())
+        await kit.until(lambda: kit.robot_status("tow-1") == "idle")
+        out = await _command(kit, "tow-1", "out-of-service")
+        assert out["status"] == "out_of_service"
+        back = await _command(kit, "tow-1", "in-service")
+        assert back["status"] == "idle"
+        agent.script.hold_at = None
+        charging = await _command(kit, "tow-1", "charge")
+        assert charging["status"] == "charging"
+        charge = agent.orders[-1]
+        assert charge.nodes[-1].station == "Charger 2"  # 12 m right, 2 up the green lane
+        assert [a.action_type for a in charge.nodes[-1].actions] == ["charge"]
+
+
+async def test_a_low_idle_robot_goes_to_charge_and_is_idle_again_once_charged(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        agent = await kit.agent("tow-1", x=6.0, y=2.0, soc=0.1, script=Script(charge_per_step=0.3))
+        await kit.until(lambda: kit.robot_status("tow-1") == "charging")
+        assert agent.orders[-1].nodes[-1].station == "Charger 1"  # 1 m away on blue
+        await kit.until(lambda: kit.robot_status("tow-1") == "idle")
+        robot = (await kit.http.get("/api/v1/robots/tow-1", headers=kit.auth())).json()
+        assert robot["status_reason"].startswith("charged to ")
+        assert robot["battery_soc"] >= 0.95
+        await kit.until(lambda: any(a.action_type == "cancel" for a in agent.actions))

@@ -1,0 +1,130 @@
+"""Bearer tokens: only hashes stored, constant-time check, roles, bootstrap, revocation."""
+
+from __future__ import annotations
+
+import pytest
+from server_kit import DatabaseTarget
+from sqlalchemy import select
+
+from server.db.models import ApiToken
+from server.domain.errors import Forbidden, InvalidRequest, Unauthenticated
+from server.security import (
+    Principal,
+    TokenCache,
+    authenticate_token,
+    create_token,
+    hash_token,
+    require_agent_for,
+    require_role,
+    revoke_token,
+    store_bootstrap_token,
+)
+
+
+async def test_a_token_is_stored_as_its_hash_and_authenticates_to_its_role(
+    database: DatabaseTarget,
+) -> None:
+    db = database.database()
+    try:
+        await db.migrate()
+        async with db.write() as session:
+            row, token = await create_token(session, role="agent", robot_id="tow-7", label="bay 3")
+        assert token.startswith(f"tft_{row.id}_") and len(token) == 4 + 12 + 1 + 43
+        async with db.read() as session:
+            stored = (await session.scalars(select(ApiToken))).all()
+            assert [t.token_hash for t in stored] == [hash_token(token)]
+            assert all(token not in (t.token_hash, t.id, t.label) for t in stored)
+            principal = await authenticate_token(session, token)
+        assert principal == Principal(role="agent", robot_id="tow-7", token_id=row.id)
+        assert principal.actor == "agent:tow-7"
+    finally:
+        await db.dispose()
+
+
+async def test_wrong_missing_and_revoked_tokens_are_unauthenticated(
+    database: DatabaseTarget,
+) -> None:
+    db = database.database()
+    try:
+        await db.migrate()
+        async with db.write() as session:
+            row, token = await create_token(session, role="staff")
+        forged = token[:-4] + ("AAAA" if not token.endswith("AAAA") else "BBBB")
+        async with db.read() as session:
+            for bad in (None, "", forged, "tft_000000000000_" + "x" * 43, "x" * 300):
+                with pytest.raises(Unauthenticated, match="a valid bearer token is required"):
+                    await authenticate_token(session, bad)
+        async with db.write() as session:
+            assert await revoke_token(session, row.id)
+        async with db.read() as session:
+            with pytest.raises(Unauthenticated):
+                await authenticate_token(session, token)
+    finally:
+        await db.dispose()
+
+
+async def test_the_bootstrap_admin_token_works_until_it_is_unset(
+    database: DatabaseTarget,
+) -> None:
+    db = database.database()
+    secret = "bootstrap-" + "s" * 30
+    try:
+        await db.migrate()
+        async with db.write() as session:
+            await store_bootstrap_token(session, secret)
+        async with db.read() as session:
+            assert (await authenticate_token(session, secret)).role == "admin"
+        async with db.write() as session:
+            await store_bootstrap_token(session, None)
+        async with db.read() as session:
+            with pytest.raises(Unauthenticated):
+                await authenticate_token(session, secret)
+        async with db.write() as session:
+            with pytest.raises(InvalidRequest, match="at least 24 characters"):
+                await store_bootstrap_token(session, "short")
+    finally:
+        await db.dispose()
+
+
+def test_roles_admin_may_do_what_staff_may_agents_only_their_robot() -> None:
+    staff = Principal("staff", None, "s1")
+    admin = Principal("admin", None, "a1")
+    agent = Principal("agent", "tow-1", "g1")
+    assert require_role(admin, "staff") is admin
+    with pytest.raises(Forbidden, match="needs the admin role; the token is staff"):
+        require_role(staff, "admin")
+    with pytest.raises(Forbidden, match="the token is agent"):
+        require_role(agent, "staff")
+    assert require_agent_for(agent, "tow-1") is agent
+    with pytest.raises(Forbidden, match="belongs to robot tow-1, not tow-2"):
+        require_agent_for(agent, "tow-2")
+
+
+def test_token_creation_checks_the_role_and_robot(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import asyncio
+
+    async def attempt(**kwargs: object) -> None:
+        db = DatabaseTarget(f"sqlite:///{tmp_path / 't.db'}").database()
+        try:
+            await db.migrate()
+            async with db.write() as session:
+                await create_token(session, **kwargs)  # type: ignore[arg-type]
+        finally:
+            await db.dispose()
+
+    with pytest.raises(InvalidRequest, match="an agent token needs --robot ID"):
+        asyncio.run(attempt(role="agent"))
+    with pytest.raises(InvalidRequest, match="a staff token is not tied to a robot"):
+        asyncio.run(attempt(role="staff", robot_id="r1"))
+    with pytest.raises(InvalidRequest, match="unknown role 'root'"):
+        asyncio.run(attempt(role="root"))
+
+
+def test_the_token_cache_expires_entries() -> None:
+    cache = TokenCache(ttl_s=0.0)
+    cache.put("t", Principal("staff", None, "s"))
+    assert cache.get("t") is None
+    cache = TokenCache(ttl_s=60.0)
+    cache.put("t", Principal("staff", None, "s"))
+    assert cache.get("t") == Principal("staff", None, "s")
+    assert cache.get("other") is None
