@@ -36,6 +36,7 @@ from robot_agent.control.interface import (
     LaneObservation,
     TrackingState,
 )
+from robot_agent.control.lane_prior import LanePrior
 from robot_agent.control.mecanum import body_twist
 from robot_agent.control.tracker import LaneTracker, TrackerOutput
 from robot_agent.control.visual_servo import lane_observation_from_waypoints
@@ -147,7 +148,11 @@ class LaneFollower:
         settings: AgentSettings | None = None,
         perception: Perception | None = None,
         stop: StopCondition | None = None,
+        lane_prior_g: FloatArray | None = None,
     ) -> None:
+        """``lane_prior_g``: the followed lane's centreline from the map (N x 2 in G,
+        either direction), continued beyond the seen path when towing
+        (``AgentSettings.use_lane_prior``; control/lane_prior.py)."""
         if (mode == "towing") != (wheelchair is not None):
             raise ValueError("towing needs the docked wheelchair model; standalone takes none")
         self._hw = hardware
@@ -173,6 +178,18 @@ class LaneFollower:
         self._c2_T_r = robot.pose_sensor.robot_T_c2().inverse()
         self._poses = PoseHistory()
         self._stop = stop
+        self.lane_prior = (
+            LanePrior(
+                lane_prior_g,
+                fit_length_m=self._s.lane_prior_fit_length_m,
+                max_residual_m=self._s.lane_prior_max_residual_m,
+                max_offset_m=self._s.lane_prior_max_offset_m,
+                extend_m=self._s.lane_prior_extend_m,
+            )
+            # only a towed chair's camera loses the lane on arcs; standalone it sees them
+            if lane_prior_g is not None and self._s.use_lane_prior and mode == "towing"
+            else None
+        )
         self._lane: LaneObservation | None = None
         self._last_t: float | None = None
         self._next_frame_s = -math.inf
@@ -254,7 +271,12 @@ class LaneFollower:
         latch = self._latch.update(obs, g_T_c1)
         fresh = latch.waypoints_g
         if fresh is not None and len(fresh) >= MIN_FRESH_WAYPOINTS:
-            self._take_waypoints(np.asarray(fresh, dtype=np.float64), reference_xy)
+            fresh_g = np.asarray(fresh, dtype=np.float64)
+            # a corner's waypoints hold the virtual arc, not the lane: not for the prior
+            seen_lane = latch.event != "froze"
+            if self.lane_prior is not None and seen_lane:
+                self.lane_prior.observe(fresh_g)
+            self._take_waypoints(fresh_g, reference_xy, use_prior=seen_lane)
         return True, latch.event
 
     def _pose_at(self, frame: CameraFrame) -> Pose2D:
@@ -263,7 +285,9 @@ class LaneFollower:
         except LookupError:
             return self._hw.read_pose().g_T_c2
 
-    def _take_waypoints(self, fresh_g: FloatArray, reference_xy: FloatArray) -> None:
+    def _take_waypoints(
+        self, fresh_g: FloatArray, reference_xy: FloatArray, *, use_prior: bool
+    ) -> None:
         s = self._s
         spacing = float(np.median(np.linalg.norm(np.diff(fresh_g, axis=0), axis=1)))
         merged, yaws = merge_waypoints(
@@ -275,13 +299,23 @@ class LaneFollower:
             keep_behind_m=KEEP_BEHIND_M,
             min_spacing_m=MEMORY_SPACING * spacing,
         )
+        spacing = max(spacing, 0.02)
+        extended = (
+            self.lane_prior.extend(merged, yaws, spacing_m=spacing)
+            if self.lane_prior is not None and use_prior
+            else None
+        )
+        if extended is not None:
+            self.tracker.set_waypoints(*extended)
+            self._seen_lane = True
+            return
         merged, yaws = extend_along_curvature(
             merged,
             yaws,
             fit_length_m=s.curve_fit_length_m,
             # only a towed chair's camera loses tight arcs; standalone it sees them
             extend_m=s.curve_prediction_m if self.tracker.mode == "towing" else 0.0,
-            spacing_m=max(spacing, 0.02),
+            spacing_m=spacing,
             min_curvature_per_m=s.curve_prediction_min_curvature_per_m,
         )
         self.tracker.set_waypoints(merged, yaws)

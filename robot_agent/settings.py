@@ -125,6 +125,26 @@ class AgentSettings(BaseSettings):
         default=0.8, gt=0, description="longest arc at the path's end the curvature is fitted on"
     )
 
+    # Map prior of the lane shape (control/lane_prior.py).
+    use_lane_prior: bool = Field(
+        default=True,
+        description="towing: continue the seen path along the map lane, registered to it",
+    )
+    lane_prior_extend_m: float = Field(
+        default=2.0, ge=0, description="continue the seen path this far along the prior"
+    )
+    lane_prior_fit_length_m: float = Field(
+        default=1.0, gt=0, description="the prior is registered on this much seen lane"
+    )
+    lane_prior_max_residual_m: float = Field(
+        default=0.015, gt=0, description="a registration worse than this r.m.s. is not used"
+    )
+    lane_prior_max_offset_m: float = Field(
+        default=0.3,
+        gt=0,
+        description="nor one that moves the map lane further than this (the pose drift bound)",
+    )
+
     # Classic Stanley (Hoffmann et al. 2007).
     stanley_gain_per_s: float = Field(
         default=2.0, gt=0, description="k in atan(k e / (k_soft + v))"

@@ -51,6 +51,7 @@ class TraceOptions:
     camera_hz: float = 30.0
     time_limit_s: float = 240.0
     record: bool = False  # keep every control step (for --trajectory and --plot)
+    lane_prior: bool = True  # give the agent the map's lane centreline (False: vision only)
 
 
 @dataclass(frozen=True, slots=True)
@@ -118,6 +119,7 @@ def run_trace(
         wheelchair=model,
         settings=settings,
         stop=_stop_point(course, model),
+        lane_prior_g=_lane_prior(course) if options.lane_prior else None,
     )
     run = _Run(hospital_world, course, follower, options, settings)
     run.loop(progress)
@@ -139,6 +141,12 @@ def _model(options: TraceOptions) -> WheelchairModel | None:
 def _color(course: CourseSpec) -> LaneColor:
     lane = course.lane
     return LaneColor.from_rgb(lane.color, lane.rgb, hue_margin=VisionSettings().hue_margin)
+
+
+def _lane_prior(course: CourseSpec) -> np.ndarray:
+    """The course lane's centreline from the map, in the direction of travel."""
+    pts = course.lane.centreline
+    return pts if course.direction > 0 else pts[::-1].copy()
 
 
 def _stop_point(course: CourseSpec, model: WheelchairModel | None) -> StopAtPoint:

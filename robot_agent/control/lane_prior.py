@@ -1,0 +1,267 @@
+"""A map prior of the lane shape, registered to what the camera saw.
+
+Towing, the camera sees the floor 0.48-1.41 m ahead of the robot centre and only
+0.31 m either side at its near edge, so on a 1.25 m arc the tape leaves the view
+for most of the turn. The robot carries the hospital map, whose lane centreline
+(``Lane.centreline``, metres in G) gives the shape of the lane beyond the view.
+The agent's G is the drifting pose sensor's, so the map lane is first
+*registered* to the seen waypoints: a rigid transform ``agent_T_map`` fitted by
+point-to-line ICP,
+
+    min over (dx, dy, dphi)   sum_i rho( n_i . (q_i' - f_i) ) + lambda |(dx, dy, dphi)|^2,
+    q_i' = R(dphi) (q_i - c) + c + (dx, dy),   q_i = agent_T_map^-1 p_i,
+
+p_i the seen waypoints (agent G), f_i and n_i the nearest prior sample and its
+normal, c the centroid of the q_i, rho the Huber loss. The damping lambda keeps
+what the points do not constrain (the shift along a straight lane) at the last
+estimate, so the registration carries over from frame to frame and picks up the
+along-lane shift as soon as a curve is in view. A fit whose r.m.s. residual
+exceeds a gate is rejected (the camera followed something else, or the map is
+wrong) and the prior is not used.
+
+Vision stays primary: the prior only *continues* the seen path beyond its last
+point (``continue_along_prior``), up to a sharp taped corner, where the vision's
+own virtual arc takes over (paper Sec. 3.1.2).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from protocol.geometry import FloatArray, Pose2D
+
+PRIOR_STEP_M = 0.02  # [m] the prior is resampled to this spacing (sagitta on R 1.25 m: 0.04 mm)
+SHARP_TURN_RAD = math.radians(20.0)  # a vertex turning more than this is a taped corner
+HUBER_M = 0.01  # [m] residuals beyond this count linearly (a glimpse at the view's edge)
+DAMPING = 1e-3  # lambda, relative to the number of points (m^2 per point)
+
+
+@dataclass(frozen=True, slots=True)
+class PriorRegistration:
+    """One fit of the map lane to the seen waypoints."""
+
+    agent_T_map: Pose2D  # maps map points into the agent's (drifting) G
+    residual_rms_m: float  # of the seen points to the registered prior
+    offset_m: float  # the farthest the fit moves a seen point from the map's own frame
+    points: int
+    accepted: bool
+
+
+class PriorPolyline:
+    """The followed lane's centreline resampled to ``PRIOR_STEP_M``, with its tangents
+    and the arc lengths of its sharp (taped, unrounded) corners."""
+
+    def __init__(self, centreline_g: FloatArray) -> None:
+        pts = np.asarray(centreline_g, dtype=np.float64).reshape(-1, 2)
+        if len(pts) < 2:
+            raise ValueError(f"lane_prior_g needs at least two points, got {len(pts)}")
+        chords = np.diff(pts, axis=0)
+        lengths = np.linalg.norm(chords, axis=1)
+        keep = np.concatenate([[True], lengths > 1e-9])
+        pts = pts[keep]
+        chords = np.diff(pts, axis=0)
+        lengths = np.linalg.norm(chords, axis=1)
+        s = np.concatenate([[0.0], np.cumsum(lengths)])
+        turn = np.abs(np.angle(np.exp(1j * np.diff(np.arctan2(chords[:, 1], chords[:, 0])))))
+        self.sharp_s_m = s[1:-1][turn > SHARP_TURN_RAD]
+        self.length_m = float(s[-1])
+        n = max(2, math.ceil(self.length_m / PRIOR_STEP_M) + 1)
+        self.s_m = np.linspace(0.0, self.length_m, n)
+        self.points = np.column_stack(
+            [np.interp(self.s_m, s, pts[:, 0]), np.interp(self.s_m, s, pts[:, 1])]
+        )
+        d = np.gradient(self.points, axis=0)
+        self.heading_rad = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+
+    def reversed(self) -> PriorPolyline:
+        return PriorPolyline(self.points[::-1])
+
+    def nearest(self, points: FloatArray, window: slice | None = None) -> FloatArray:
+        """Index of the nearest sample to each point, searched within ``window``."""
+        q = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        lo = 0 if window is None else window.indices(len(self.points))[0]
+        d2 = ((q[:, None, :] - self.points[None, window or slice(None), :]) ** 2).sum(axis=2)
+        return lo + np.argmin(d2, axis=1)
+
+
+def register_prior(
+    prior: PriorPolyline,
+    seen_g: FloatArray,
+    *,
+    initial: Pose2D,
+    max_residual_m: float,
+    max_offset_m: float = 0.3,
+    window: slice | None = None,
+    iterations: int = 6,
+) -> PriorRegistration:
+    """Point-to-line ICP of the prior onto the seen waypoints (module docstring).
+
+    Accepted when the r.m.s. point-to-line residual is within ``max_residual_m`` and
+    the fit puts no seen point more than ``max_offset_m`` from where the map itself
+    (the identity) would: that bounds the pose drift the prior may absorb (about
+    1 cm per sqrt(m) driven, reset by the fiducials), so a prior slid along the lane
+    to fit a tape the map does not have is refused.
+    """
+    p = np.asarray(seen_g, dtype=np.float64).reshape(-1, 2)
+    transform = initial
+    for _ in range(iterations):
+        q = transform.inverse().apply(p)
+        idx = prior.nearest(q, window)
+        normal = np.column_stack([-np.sin(prior.heading_rad[idx]), np.cos(prior.heading_rad[idx])])
+        r = np.sum((q - prior.points[idx]) * normal, axis=1)
+        c = q.mean(axis=0)
+        rel = q - c
+        # d r_i / d(dx, dy, dphi): the normal, and the normal . J (q_i - c), J = 90 deg
+        jac = np.column_stack([normal, normal[:, 0] * -rel[:, 1] + normal[:, 1] * rel[:, 0]])
+        w = np.minimum(1.0, HUBER_M / np.maximum(np.abs(r), 1e-12))
+        h = (jac * w[:, None]).T @ jac + DAMPING * len(p) * np.eye(3)
+        dx, dy, dphi = np.linalg.solve(h, -(jac * w[:, None]).T @ r)
+        co, si = math.cos(dphi), math.sin(dphi)
+        # q' = R(dphi)(q - c) + c + d  ==  correction.apply(q)
+        correction = Pose2D(
+            c[0] - (co * c[0] - si * c[1]) + dx, c[1] - (si * c[0] + co * c[1]) + dy, dphi
+        )
+        transform = transform.compose(correction.inverse())
+        if math.hypot(dx, dy) < 1e-5 and abs(dphi) < 1e-5:
+            break
+    q = transform.inverse().apply(p)
+    idx = prior.nearest(q, window)
+    normal = np.column_stack([-np.sin(prior.heading_rad[idx]), np.cos(prior.heading_rad[idx])])
+    residual = float(np.sqrt(np.mean(np.sum((q - prior.points[idx]) * normal, axis=1) ** 2)))
+    offset = float(np.max(np.linalg.norm(q - p, axis=1)))
+    accepted = residual <= max_residual_m and offset <= max_offset_m
+    return PriorRegistration(transform, residual, offset, len(p), accepted)
+
+
+def orient_prior(prior: PriorPolyline, seen_g: FloatArray) -> PriorPolyline:
+    """The prior in the direction of travel: reversed when the seen waypoints
+    (ordered from the near edge of the view outward) run against it."""
+    p = np.asarray(seen_g, dtype=np.float64).reshape(-1, 2)
+    idx = prior.nearest(p[[0, -1]])
+    return prior if idx[1] >= idx[0] else prior.reversed()
+
+
+def continue_along_prior(
+    points_g: FloatArray,
+    lane_yaw_rad: FloatArray,
+    prior: PriorPolyline,
+    agent_T_map: Pose2D,
+    *,
+    extend_m: float,
+    spacing_m: float,
+    window: slice | None = None,
+) -> tuple[FloatArray, FloatArray]:
+    """The path, then the registered prior beyond its last point, ``extend_m`` long.
+
+    The continuation starts at the foot of the path's last point on the prior and
+    stops at the prior's end or ``spacing_m`` short of its next sharp corner (the
+    vision builds the virtual arc there), so a lane that ends still ends.
+    """
+    pts = np.asarray(points_g, dtype=np.float64).reshape(-1, 2)
+    yaws = np.asarray(lane_yaw_rad, dtype=np.float64).reshape(-1)
+    if len(pts) == 0 or extend_m <= 0.0:
+        return pts, yaws
+    end_map = agent_T_map.inverse().apply(pts[-1:])
+    s0 = float(prior.s_m[int(prior.nearest(end_map, window)[0])])
+    s_stop = min(prior.length_m, s0 + extend_m)
+    ahead = prior.sharp_s_m[prior.sharp_s_m > s0 + 1e-9]
+    if len(ahead):
+        s_stop = min(s_stop, float(ahead[0]) - spacing_m)
+    s = s0 + spacing_m * np.arange(1, int(max(s_stop - s0, 0.0) / spacing_m) + 1)
+    if len(s) == 0:
+        return pts, yaws
+    xy = np.column_stack(
+        [np.interp(s, prior.s_m, prior.points[:, 0]), np.interp(s, prior.s_m, prior.points[:, 1])]
+    )
+    heading = np.interp(s, prior.s_m, prior.heading_rad) + agent_T_map.yaw_rad
+    return np.vstack([pts, agent_T_map.apply(xy)]), np.concatenate([yaws, heading])
+
+
+class LanePrior:
+    """The registration state of one followed lane's map prior across frames.
+
+    ``observe`` takes each frame's seen waypoints (agent G, near edge first) and
+    re-fits ``agent_T_map`` on the seen centreline's last ``fit_length_m``, starting
+    from the last accepted fit; ``extend`` continues a path along the prior while
+    the latest fit is accepted.
+    """
+
+    def __init__(
+        self,
+        centreline_g: FloatArray,
+        *,
+        fit_length_m: float,
+        max_residual_m: float,
+        max_offset_m: float,
+        extend_m: float,
+        fit_frames: int = 10,
+        window_m: tuple[float, float] = (2.0, 4.0),
+    ) -> None:
+        self._prior = PriorPolyline(centreline_g)
+        self._oriented = False
+        self._fit_length_m = fit_length_m
+        self._max_residual_m = max_residual_m
+        self._max_offset_m = max_offset_m
+        self._extend_m = extend_m
+        self._seen: deque[FloatArray] = deque(maxlen=fit_frames)
+        self._transform = Pose2D()
+        self._window_m = window_m
+        self._centre: int | None = None  # prior index near the newest seen point
+        self.registration: PriorRegistration | None = None
+        self.rejected_fits = 0
+
+    def observe(self, seen_g: FloatArray) -> PriorRegistration:
+        """Register the prior to the recent seen waypoints, this frame's included."""
+        pts = np.asarray(seen_g, dtype=np.float64).reshape(-1, 2)
+        if len(pts) < 2:
+            raise ValueError(f"a seen lane needs at least two waypoints, got {len(pts)}")
+        if not self._oriented:
+            self._prior = orient_prior(self._prior, pts)
+            self._oriented = True
+        self._seen.append(pts)
+        recent = np.vstack(list(self._seen))
+        recent = recent[np.linalg.norm(recent - pts[-1], axis=1) <= self._fit_length_m]
+        fit = register_prior(
+            self._prior,
+            recent,
+            initial=self._transform,
+            max_residual_m=self._max_residual_m,
+            max_offset_m=self._max_offset_m,
+            window=self._window(),
+        )
+        self.registration = fit
+        if fit.accepted:
+            self._transform = fit.agent_T_map
+            end = fit.agent_T_map.inverse().apply(pts[-1:])
+            self._centre = int(self._prior.nearest(end, self._window())[0])
+        else:
+            self.rejected_fits += 1
+        return fit
+
+    def extend(
+        self, points_g: FloatArray, lane_yaw_rad: FloatArray, *, spacing_m: float
+    ) -> tuple[FloatArray, FloatArray] | None:
+        """The path continued along the prior; None while the latest fit is rejected."""
+        if self.registration is None or not self.registration.accepted:
+            return None
+        return continue_along_prior(
+            points_g,
+            lane_yaw_rad,
+            self._prior,
+            self._transform,
+            extend_m=self._extend_m,
+            spacing_m=spacing_m,
+            window=self._window(),
+        )
+
+    def _window(self) -> slice | None:
+        """Prior samples from 2 m behind to 4 m ahead of the newest seen point: keeps the
+        search cheap and a lane passing near itself from matching its other part."""
+        if self._centre is None:
+            return None
+        behind, ahead = (int(m / PRIOR_STEP_M) for m in self._window_m)
+        return slice(max(0, self._centre - behind), self._centre + ahead + 1)
