@@ -21,6 +21,8 @@ import dataclasses
 import math
 from typing import Literal
 
+import numpy as np
+
 from protocol.agent_link import Order, OrderEdge
 from protocol.geometry import FloatArray, Pose2D, wrap_angle
 from protocol.hospital_map import HospitalMap
@@ -44,9 +46,12 @@ from robot_agent.vision.lane_mask import LaneColor
 from robot_agent.vision.pipeline import LanePerception
 from robot_agent.vision.settings import VisionSettings
 
-RunStatus = Literal["lining_up", "driving", "arrived", "lane_lost"]
+RunStatus = Literal["lining_up", "driving", "pivoting", "arrived", "lane_lost"]
 TRANSFER_REACH_M = 1.0  # [m] waypoints ending this close to a transfer node reached it
 STOP_HORIZON_M = 2.5  # [m] along the edge: the stop is handed to the follower within this
+PIVOT_RATE_RADPS = 0.3  # [rad/s] a towed chair turning on the spot
+PIVOT_ACCEL_RADPS2 = 0.3
+PIVOT_TOLERANCE_RAD = math.radians(2.0)
 TRANSFER_OVERRUN_M = 1.2  # [m] follow the old tape this far past a corner transfer
 MAX_RECOVERIES = 2  # re-acquisitions from standstill per edge before lane_lost
 SEARCH_TIMEOUT_S = 6.0  # [s] no lane in view this long at the start of a run: lost
@@ -143,6 +148,7 @@ class LegRunner:
             for i in range(first_edge, self.end_node)
         ]
         self._transfer_stops: dict[int, tuple[float, float]] = {}
+        self._turning_transfers: set[int] = set()  # the new lane leaves the old one at an angle
         for i in range(first_edge, self.end_node - 1):
             self._plan_transfer(i)
         self.status: RunStatus = "driving" if chair is not None else "lining_up"
@@ -152,6 +158,7 @@ class LegRunner:
         self.lane_losses = 0
         self._search_s = 0.0
         self._recoveries = 0
+        self._pivot_omega = 0.0
         self._drive = Drive(tap, robot.drive)
         limits = dataclasses.replace(
             PoseLimits.from_settings(agent),
@@ -215,6 +222,8 @@ class LegRunner:
             self._step_line_up(dt_s)
         elif self.status == "driving":
             self._step_follow(dt_s)
+        elif self.status == "pivoting":
+            self._step_pivot(dt_s)
         return self.status
 
     def _step_line_up(self, dt_s: float) -> None:
@@ -263,6 +272,9 @@ class LegRunner:
         if at_end:
             if self.edge_index == self.end_node - 1:
                 self.status = "arrived"
+            elif self._chair is not None and self.edge_index in self._turning_transfers:
+                self.follower = None
+                self.status = "pivoting"
             else:
                 self._transfer()
         elif follower.done and step.status == "lane_lost":
@@ -271,6 +283,29 @@ class LegRunner:
             self._search_s += dt_s
             if self._search_s > SEARCH_TIMEOUT_S:
                 self._lost()
+
+    def _step_pivot(self, dt_s: float) -> None:
+        """Towing: turn the chair on the spot about its main axle to face the next lane.
+
+        c_w = (0, omega_w) gives xdot_R = A c_w = (0, l_v omega_w, omega_w): the robot
+        swings around the axle, the chair's wheels roll in opposite directions, nobody
+        slides. omega_w = k e, capped at PIVOT_RATE_RADPS and rate-limited.
+        """
+        assert self._chair is not None
+        k = self.edge_index + 1
+        path = self._path_of(k)
+        heading = path.heading_at(min(0.3, path.length_m))
+        error = wrap_angle(heading - self._loc.robot_pose.yaw_rad)
+        if abs(error) < PIVOT_TOLERANCE_RAD:
+            self._drive.stop()
+            self._pivot_omega = 0.0
+            self._transfer()
+            return
+        wanted = max(-PIVOT_RATE_RADPS, min(PIVOT_RATE_RADPS, 1.5 * error))
+        step = PIVOT_ACCEL_RADPS2 * dt_s
+        self._pivot_omega = max(self._pivot_omega - step, min(self._pivot_omega + step, wanted))
+        l_v = self._chair.l_v_m
+        self._drive.twist(np.array([0.0, l_v * self._pivot_omega, self._pivot_omega]))
 
     def _transfer(self) -> None:
         """On to the next lane's colour, from standstill."""
@@ -281,12 +316,14 @@ class LegRunner:
             self._line_up.reset()
             self.status = "lining_up"
         else:
+            self.status = "driving"
             self._start_follower()
 
     def _lost(self) -> None:
         """Waypoints used up: near a transfer, take the next lane (it runs alongside);
-        else look again from standstill (fresh perception and corner latch) before
-        giving up; reported as lane_lost only if that fails too."""
+        else look again from standstill (fresh perception and corner latch; standalone,
+        first lined up with the edge's lane from the order) before giving up; reported
+        as lane_lost only if that fails too."""
         near_transfer = self.edge_index < self.end_node - 1 and (
             abs(self._to_edge_stop_m()) <= TRANSFER_REACH_M
         )
@@ -294,17 +331,23 @@ class LegRunner:
             self._transfer()
             return
         self.lane_losses += 1
-        if self._recoveries < MAX_RECOVERIES:
-            self._recoveries += 1
-            self._start_follower()
-        else:
+        if self._recoveries >= MAX_RECOVERIES:
             self.status = "lane_lost"
+            return
+        self._recoveries += 1
+        if self._chair is None:  # standalone: turn to face the lane the map says is here
+            self.follower = None
+            self._line_up.reset()
+            self.status = "lining_up"
+        else:
+            self._start_follower()
 
     def _end_tolerance_m(self) -> float:
-        """A transfer is reached where the old tape ends; a station needs the stop itself."""
-        return (
-            self._s.arrive_tolerance_m if self.edge_index == self.end_node - 1 else TRANSFER_REACH_M
-        )
+        """A transfer is reached where the old tape ends; a station needs the stop itself,
+        and so does a towed chair that must pivot onto a lane turning away there."""
+        last = self.edge_index == self.end_node - 1
+        pivot = self._chair is not None and self.edge_index in self._turning_transfers
+        return self._s.arrive_tolerance_m if last or pivot else TRANSFER_REACH_M
 
     def _plan_transfer(self, k: int) -> None:
         """Where to change lanes after edge ``k``: at the node, or further along.
@@ -338,7 +381,10 @@ class LegRunner:
             if math.dist(here, there) < 0.3 and abs(turn) < math.radians(20.0):
                 self.paths[k - self._first] = extended
                 stop = here
+                self._transfer_stops[k] = stop
+                return
         self._transfer_stops[k] = stop
+        self._turning_transfers.add(k)
 
     def _edge_stop_g(self) -> tuple[float, float]:
         """The current edge's stop: the run's stop on the last edge, else its transfer."""
