@@ -9,11 +9,18 @@ from collections.abc import Sequence
 # kind -> (module, one-line help); each module exposes configure(parser)
 BENCHES: dict[str, tuple[str, str]] = {
     "render": ("sim.commands.bench_render", "camera renderer milliseconds per frame"),
-    "tracking": ("sim.commands.bench_tracking", "every test course x controller x lighting x chair"),
+    "tracking": (
+        "sim.commands.bench_tracking",
+        "every test course x controller x lighting x chair",
+    ),
     "api": ("server.commands.bench_api", "dispatcher ride creations per second vs bare FastAPI"),
     "vision": ("robot_agent.commands.bench_vision", "lane-tracing vision fps, fast vs reference"),
     "sim-step": ("sim.bench_step", "simulator microseconds per step, towing ride real-time factor"),
-    "rides": ("sim.harness.bench_rides", "N seeded random complete rides: success rate, stop error"),
+    "rides": (
+        "sim.harness.bench_rides",
+        "N seeded random complete rides: success rate, stop error",
+    ),
+    "fleet": ("sim.harness.bench_fleet", "N live agents on one floor with a real dispatcher: RTF"),
     "dashboard": (
         "web.commands.bench_dashboard",
         "dashboard ms per frame and bytes/s to a browser",
