@@ -25,6 +25,7 @@ from robot_agent.vision.bev import BevGrid, UInt8Image
 
 Branch = Literal["left", "straight", "right"]
 BRANCH_SPLIT_RAD = math.radians(40.0)  # runs beyond this off the heading are side branches
+GAP_FAN_RAD = math.radians(30.0)  # where the tape may go on beyond a gap
 
 
 @dataclass(frozen=True, slots=True)
@@ -32,11 +33,11 @@ class TraceSettings:
     step_m: float = 0.08
     lane_width_m: float = 0.05
     max_turn_rad: float = math.radians(105.0)
-    samples: int = 141  # across the fan: 1.5 degrees apart
+    samples: int = 106  # across the fan: 2 degrees apart
     min_run_fraction: float = 0.4  # runs narrower than this share of a tape crossing are noise
     wide_run_factor: float = 1.7  # runs wider than this many crossings are merged branches
     max_points: int = 40
-    gap_steps: int = 3  # a gap in the tape up to this many steps long is bridged
+    gap_steps: int = 4  # a gap in the tape shorter than this many steps is bridged
 
 
 @dataclass(frozen=True, slots=True)
@@ -79,6 +80,7 @@ class _Fan:
         self.s = settings
         self.offsets = np.linspace(-settings.max_turn_rad, settings.max_turn_rad, settings.samples)
         self.d_rad = float(self.offsets[1] - self.offsets[0])
+        self._cos, self._sin = np.cos(self.offsets), np.sin(self.offsets)
 
     def crossing_rad(self, radius_m: float) -> float:
         """Angular width of a straight tape crossing a circle of ``radius_m`` at right angles."""
@@ -88,10 +90,12 @@ class _Fan:
         self, p: NDArray[np.float64], heading: float, radius_m: float
     ) -> NDArray[np.float32]:
         """Blob value (0..1) on the circle around ``p`` at the fan angles; -1 outside the BEV."""
-        a = heading + self.offsets
         g = self.grid
-        rows = (g.x_max_m - (p[0] + radius_m * np.cos(a))) / g.resolution_m
-        cols = (g.y_max_m - (p[1] + radius_m * np.sin(a))) / g.resolution_m
+        # cos(h + o) = cos h cos o - sin h sin o: the fan's own angles are precomputed
+        ch, sh = math.cos(heading), math.sin(heading)
+        scale = radius_m / g.resolution_m
+        rows = (g.x_max_m - p[0]) / g.resolution_m - scale * (ch * self._cos - sh * self._sin)
+        cols = (g.y_max_m - p[1]) / g.resolution_m - scale * (sh * self._cos + ch * self._sin)
         outside = (rows < 0) | (rows > g.rows - 1) | (cols < 0) | (cols > g.cols - 1)
         values = cv2.remap(
             self.blob,
@@ -101,7 +105,7 @@ class _Fan:
             borderMode=cv2.BORDER_CONSTANT,
             borderValue=0,
         )
-        out = values.reshape(-1).astype(np.float32) / 255.0
+        out = values.reshape(-1) * np.float32(1.0 / 255.0)
         out[outside] = -1.0
         return out
 
@@ -229,7 +233,8 @@ def trace_centreline(
             bridged = _bridge_gap(fan, points[-1], heading)
             if bridged is None:
                 break
-            points.append(bridged)
+            points.append(bridged[0])
+            heading = bridged[1]
             continue
         past_first = bool(junctions) and _far_from(junctions[0], points[-1], settings.step_m)
         want: Branch = "straight" if past_first else branch
@@ -249,21 +254,26 @@ def trace_centreline(
     return Trace(np.array(points), tuple(junctions))
 
 
-def _bridge_gap(fan: _Fan, p: NDArray[np.float64], heading: float) -> NDArray[np.float64] | None:
-    """Look straight ahead past a gap (glare washing out the tape, a worn patch).
-
-    Samples the blob at ``gap_steps`` points along the heading and jumps to the
-    first that is on the tape; the next regular step re-centres on the lane.
+def _bridge_gap(
+    fan: _Fan, p: NDArray[np.float64], heading: float
+) -> tuple[NDArray[np.float64], float] | None:
+    """Look past a gap (glare washing out the tape, a worn patch): circles of 2, 3, ...
+    ``gap_steps`` steps, within ``GAP_FAN_RAD`` of the heading; the nearest tape
+    crossing to straight on wins. Returns the new point and heading.
     """
     s = fan.s
-    ahead = np.arange(1, s.gap_steps + 1) * s.step_m
-    pts = p + np.outer(ahead, [math.cos(heading), math.sin(heading)])
-    g = fan.grid
-    rows = ((g.x_max_m - pts[:, 0]) / g.resolution_m).astype(np.float32).reshape(1, -1)
-    cols = ((g.y_max_m - pts[:, 1]) / g.resolution_m).astype(np.float32).reshape(1, -1)
-    values = cv2.remap(fan.blob, cols, rows, cv2.INTER_LINEAR, borderValue=0).reshape(-1)
-    hit = np.flatnonzero(values > 127)
-    return pts[int(hit[0])] if len(hit) else None
+    for k in range(2, s.gap_steps + 1):
+        radius = k * s.step_m
+        values = fan.sample(p, heading, radius)
+        runs = fan.runs(values, radius)
+        if runs is None:
+            return None  # the circle leaves the BEV: the lane is followed up to here
+        ahead = [r for r in runs if abs(r.centre_rad) <= GAP_FAN_RAD]
+        if ahead:
+            offset = min(ahead, key=lambda r: abs(r.centre_rad)).centre_rad
+            direction = heading + offset
+            return p + radius * np.array([math.cos(direction), math.sin(direction)]), direction
+    return None
 
 
 def _far_from(junction: Junction, p: NDArray[np.float64], step_m: float) -> bool:

@@ -9,6 +9,7 @@ centre when there is none.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -31,6 +32,7 @@ class LaneBlob:
     mask: UInt8Image
     contour: Contour
     start_c1: NDArray[np.float64]  # (2,) centre of the blob's lowest row, C1 metres
+    start_heading_rad: float  # direction the tape leaves the start in, C1
     area_px: float
 
 
@@ -63,7 +65,12 @@ def lowest_row_centre(blob: UInt8Image, expected_col: float) -> tuple[float, flo
 
 
 def lane_blob(
-    mask: UInt8Image, grid: BevGrid, *, expected_y_m: float, min_area_px: float
+    mask: UInt8Image,
+    grid: BevGrid,
+    *,
+    expected_y_m: float,
+    min_area_px: float,
+    reach_m: float = 0.08,
 ) -> LaneBlob | None:
     """The followed lane's blob, holes filled (glare can punch holes in the tape)."""
     contours = find_blobs(mask, min_area_px=min_area_px)
@@ -75,6 +82,30 @@ def lane_blob(
     cv2.drawContours(chosen, [best], 0, 255, thickness=cv2.FILLED)
     start_rc = lowest_row_centre(chosen, float(expected_rc[1]))
     start_c1 = grid.bev_to_c1(np.array(start_rc))[0]
+    heading = start_heading(chosen, start_rc, grid, reach_m=reach_m)
     filled = np.zeros_like(mask)
     cv2.drawContours(filled, contours, -1, 255, thickness=cv2.FILLED)
-    return LaneBlob(filled, best, start_c1, float(cv2.contourArea(best)))
+    return LaneBlob(filled, best, start_c1, heading, float(cv2.contourArea(best)))
+
+
+def start_heading(
+    blob: UInt8Image, start_rc: tuple[float, float], grid: BevGrid, *, reach_m: float
+) -> float:
+    """Direction (C1) from the start to the centroid of the blob within ``reach_m`` of it.
+
+    A tape entering the view at a slant leaves the start at that slant; the
+    tracer starts looking there, and a gap right after the start is bridged
+    along it rather than straight ahead.
+    """
+    reach = reach_m / grid.resolution_m
+    r0, c0 = start_rc
+    top = max(0, int(r0 - reach))
+    rows, cols = np.nonzero(blob[top : int(r0) + 1])
+    rows = rows + top
+    near = (rows - r0) ** 2 + (cols - c0) ** 2 <= reach * reach
+    if np.count_nonzero(near) < 2:
+        return 0.0
+    d_row, d_col = float(rows[near].mean() - r0), float(cols[near].mean() - c0)
+    if math.hypot(d_row, d_col) < 1.0:
+        return 0.0
+    return math.atan2(-d_col, -d_row)  # C1 x runs against rows, y against columns

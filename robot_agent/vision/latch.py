@@ -13,11 +13,13 @@ States and transitions (anything else raises):
     FROZEN   --anything else------------------------------> FROZEN
 
 Two guards go beyond the paper's sentence, both to keep the arc from being
-dropped half way: the straight lane must run along the frozen exit direction
-(within ``release_heading_tol_rad``) and start near the exit line (within
-``release_offset_m``); mid-arc the camera sees the exit tape at an angle. Past
-the exit tangent point T2 any corner-free lane releases, so a curve that
-follows a corner cannot hold the freeze for ever.
+dropped half way ("discordant waypoints that compel the robot to relocate
+immediately to the lane center", as the paper warns): mid-arc the camera
+already sees the exit tape as a straight line, so the camera must also have
+turned onto the exit (heading within ``release_heading_tol_rad`` of it), and
+the tape must start on the exit line (within ``release_offset_m``). Past the
+exit tangent point T2 any corner-free lane releases, so a curve that follows
+a corner cannot hold the freeze for ever.
 """
 
 from __future__ import annotations
@@ -30,7 +32,6 @@ from typing import Literal
 import numpy as np
 
 from protocol.geometry import FloatArray, Pose2D, wrap_angle
-from robot_agent.vision.corners import fit_line
 from robot_agent.vision.pipeline import LaneObservation
 
 
@@ -132,14 +133,8 @@ class CornerLatch:
             return True  # past the arc: the freeze has done its job
         if not obs.straight:
             return False
-        centreline_g = g_T_c1.apply(obs.centreline_c1)
-        _, direction, _ = fit_line(centreline_g)
-        off_heading = wrap_angle(
-            math.atan2(direction[1], direction[0])
-            - math.atan2(frozen.exit_dir_g[1], frozen.exit_dir_g[0])
-        )
-        rel = centreline_g[0] - frozen.vertex_g
+        # the camera has turned onto the exit, and the straight tape it sees is the exit's
+        turned = wrap_angle(g_T_c1.yaw_rad - math.atan2(frozen.exit_dir_g[1], frozen.exit_dir_g[0]))
+        rel = g_T_c1.apply(obs.centreline_c1[:1])[0] - frozen.vertex_g
         offset = abs(float(frozen.exit_dir_g[0] * rel[1] - frozen.exit_dir_g[1] * rel[0]))
-        return abs(off_heading) <= self.release_heading_tol_rad and offset <= (
-            self.release_offset_m
-        )
+        return abs(turned) <= self.release_heading_tol_rad and offset <= self.release_offset_m

@@ -7,7 +7,8 @@ Two steps between K-means and the HSV test, shared by both quantisers:
    gain_c = (t_c / mean(t)) / (f_c / mean(f)). Only the colour cast of the
    lighting and of the camera's white balance is removed, not brightness, so
    hues land where calibration put them and glare (added white light) stays
-   unsaturated.
+   unsaturated. Clipped glare is the exception (balancing tints it), so a lane
+   centroid must also be saturated as seen.
 2. Mixed-pixel clusters dissolved. Pixels on a tape edge are part tape, part
    floor; their colours lie on the segment from the floor centroid F to the
    tape's main centroid T. K-means often spends a cluster or two on them, and
@@ -76,6 +77,13 @@ class LanePalette:
         return np.clip(np.rint(c[np.argmin(d2, axis=1)]), 0, 255).astype(np.uint8)
 
 
+def saturation(palette_bgr: NDArray[np.uint8]) -> NDArray[np.float64]:
+    """HSV saturation (0..255) of each colour: 255 (max - min) / max."""
+    pal = palette_bgr.astype(np.float64)
+    top = pal.max(axis=1)
+    return np.where(top > 0, 255.0 * (top - pal.min(axis=1)) / np.maximum(top, 1.0), 0.0)
+
+
 def floor_gains(
     palette_bgr: NDArray[np.uint8],
     counts: NDArray[np.int64],
@@ -127,7 +135,9 @@ def lane_palette(
     if floor_bgr is not None:
         gains = floor_gains(palette_bgr, counts, floor_bgr, max_gain=max_gain)
     balanced = np.clip(np.rint(palette_bgr * gains), 0, 255).astype(np.uint8)
-    lane = palette_lane_flags(balanced, color) > 0
+    # glare is (partly) clipped light: balancing it tints it, and a yellowish tint
+    # passes for a yellow tape; a tape is saturated before balancing too
+    lane = (palette_lane_flags(balanced, color) > 0) & (saturation(palette_bgr) >= color.s_min)
     centres = balanced.astype(np.float64)
     keep = ~mixed_clusters(centres, counts, lane)
     return LanePalette(gains, centres, lane, keep)

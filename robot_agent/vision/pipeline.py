@@ -111,13 +111,19 @@ class LanePerception:
             grid,
             expected_y_m=self._expected_y_m,
             min_area_px=self.settings.min_blob_area_px(),
+            reach_m=self.settings.trace_step_m,
         )
         t4 = time.perf_counter()
         if blob is None:
             self._expected_y_m = 0.0
             return self._nothing(bev, mask, (t0, t1, t2, t3, t4))
         trace = trace_centreline(
-            blob.mask, grid, blob.start_c1, branch=branch, settings=self.settings.trace()
+            blob.mask,
+            grid,
+            blob.start_c1,
+            heading_rad=blob.start_heading_rad,
+            branch=branch,
+            settings=self.settings.trace(),
         )
         t5 = time.perf_counter()
         self._expected_y_m = float(blob.start_c1[1])

@@ -78,20 +78,44 @@ class ColourHistogram:
 
 def lut_index(bev: UInt8Image, bits: int) -> NDArray[np.int32]:
     """Flat table index ``(b >> m) << 2n | (g >> m) << n | (r >> m)``, m = 8 - n."""
-    shift = 8 - bits
-    q = (bev >> shift).astype(np.int32)
-    return (q[..., 0] << (2 * bits)) | (q[..., 1] << bits) | q[..., 2]
+    q = (bev >> (8 - bits)).reshape(-1, 3)
+    index = q[:, 0].astype(np.int32) << (2 * bits)
+    index += q[:, 1].astype(np.int32) << bits
+    index += q[:, 2]
+    return index.reshape(bev.shape[:-1])
 
 
 def colour_histogram(bev: UInt8Image, bits: int) -> ColourHistogram:
-    """Bin every pixel's colour; per occupied bin its pixel count and mean colour."""
+    """Bin every pixel's colour; per occupied bin its pixel count and mean colour.
+
+    A bin's channel sum is below 255 * 2^15 < 2^23 while the frame has fewer than
+    2^15 pixels, so two sums (or a sum and the count, weight 2^23 per pixel) share
+    one float64 exactly: two weighted ``bincount`` passes instead of four.
+    """
     n_bins = 1 << (3 * bits)
     index = lut_index(bev, bits).reshape(-1)
+    channels = bev.reshape(-1, 3).T.astype(np.float64)
+    if len(index) >= 1 << 15:
+        return _histogram_unpacked(index, channels, n_bins)
+    shift = float(1 << 23)
+    bg = np.bincount(index, weights=channels[0] + channels[1] * shift, minlength=n_bins)
+    rn = np.bincount(index, weights=channels[2] + shift, minlength=n_bins)
+    occupied = np.flatnonzero(rn > 0)
+    bg, rn = bg[occupied], rn[occupied]
+    g = np.floor(bg / shift)
+    count = np.floor(rn / shift)
+    means = np.column_stack([bg - g * shift, g, rn - count * shift]) / count[:, None]
+    return ColourHistogram(index, occupied, means, count)
+
+
+def _histogram_unpacked(
+    index: NDArray[np.int32], channels: NDArray[np.float64], n_bins: int
+) -> ColourHistogram:
+    """The same histogram with one ``bincount`` per quantity (large frames)."""
     hist = np.bincount(index, minlength=n_bins)
-    occupied = np.flatnonzero(hist)
+    occupied = np.flatnonzero(hist > 0)
     count = hist[occupied].astype(np.float64)
-    pixels = bev.reshape(-1, 3)
-    sums = [np.bincount(index, weights=pixels[:, c], minlength=n_bins)[occupied] for c in range(3)]
+    sums = [np.bincount(index, weights=ch, minlength=n_bins)[occupied] for ch in channels]
     return ColourHistogram(index, occupied, np.column_stack(sums) / count[:, None], count)
 
 

@@ -72,7 +72,7 @@ class VisionSettings(BaseSettings):
     snap_right_angle_deg: float = Field(
         default=12.0, ge=0, le=30, description="corners within this of 90 deg are taken as square"
     )
-    straight_tolerance_m: float = Field(default=0.015, gt=0)
+    straight_tolerance_m: float = Field(default=0.01, gt=0)
     straight_min_length_m: float = Field(default=0.3, gt=0)
 
     @model_validator(mode="after")

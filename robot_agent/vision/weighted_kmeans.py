@@ -47,16 +47,18 @@ def lloyd(x: Points, w: Points, centres: Points, *, max_iter: int, epsilon: floa
     """
     c = np.array(centres, dtype=np.float64)
     k = len(c)
-    wx = x * w[:, None]
+    wx = (x * w[:, None]).T.copy()  # (3, B) rows for bincount
     labels, d2 = assign(x, c)
     for _ in range(max_iter):
-        member = np.zeros((k, len(x)))
-        member[labels, np.arange(len(x))] = 1.0
-        mass = member @ w
-        new = np.divide(member @ wx, mass[:, None], out=c.copy(), where=mass[:, None] > 0)
-        for j in np.flatnonzero(mass == 0):
+        mass = np.bincount(labels, weights=w, minlength=k)
+        new = c.copy()
+        filled = mass > 0
+        for ch in range(3):
+            sums = np.bincount(labels, weights=wx[ch], minlength=k)
+            new[filled, ch] = sums[filled] / mass[filled]
+        for empty in np.flatnonzero(~filled):
             far = int(np.argmax(w * d2))
-            new[j] = x[far]
+            new[empty] = x[far]
             d2[far] = 0.0
         shift = float(np.sqrt(((new - c) ** 2).sum(axis=1)).max())
         c = new

@@ -1,0 +1,97 @@
+"""K-means quantisers: the fast one reproduces the reference's lane mask, glare included."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from vision_scenes import Plan, hsv_bgr, straight
+
+from protocol.robot import CameraSpec
+from robot_agent.vision.lane_mask import LaneColor, mask_iou
+from robot_agent.vision.pipeline import LanePerception
+from robot_agent.vision.quantize import (
+    FastQuantizer,
+    KMeansSettings,
+    ReferenceQuantizer,
+    _histogram_unpacked,
+    colour_histogram,
+    lut_index,
+)
+from robot_agent.vision.weighted_kmeans import lloyd, maximin_seeds
+
+YELLOW, BLUE, RED = hsv_bgr(28), hsv_bgr(110), hsv_bgr(178)
+
+
+def _glare_frame(seed: int) -> np.ndarray:
+    plan = (
+        Plan(CameraSpec())
+        .lane(straight(0.013, 0.05), YELLOW)
+        .lane(straight(0.113, 0.05), BLUE)
+        .lane(straight(-0.087, 0.05), RED)
+        .glare((0.62, 0.03), 0.10, 0.8)
+        .glare((0.95, -0.2), 0.06, 0.9)
+    )
+    return plan.render(noise=3.0, seed=seed)
+
+
+@pytest.mark.parametrize("color", ["yellow", "red"])
+def test_fast_mask_matches_reference_under_glare(color: str) -> None:
+    camera = CameraSpec()
+    fast = LanePerception(camera, quantizer="fast")
+    reference = LanePerception(camera, quantizer="reference")
+    ious = []
+    for seed in range(3):
+        image = _glare_frame(seed)
+        a = fast.process(image, LaneColor.named(color))
+        b = reference.process(image, LaneColor.named(color))
+        assert a.lane_found and b.lane_found
+        iou = mask_iou(a.mask, b.mask)
+        assert iou is not None
+        ious.append(iou)
+    assert min(ious) >= 0.97, f"fast vs reference mask IoU {ious}"
+
+
+def test_histogram_is_exact() -> None:
+    rng = np.random.default_rng(1)
+    bev = rng.integers(0, 256, (60, 50, 3), dtype=np.uint8)
+    packed = colour_histogram(bev, 5)
+    plain = _histogram_unpacked(
+        lut_index(bev, 5).reshape(-1), bev.reshape(-1, 3).T.astype(np.float64), 1 << 15
+    )
+    assert np.array_equal(packed.occupied, plain.occupied)
+    assert np.array_equal(packed.count, plain.count)
+    assert np.allclose(packed.mean_bgr, plain.mean_bgr, atol=1e-9)
+    assert packed.count.sum() == 60 * 50
+
+
+def test_weighted_lloyd_equals_lloyd_on_repeated_points() -> None:
+    rng = np.random.default_rng(2)
+    x = rng.uniform(0, 255, (40, 3))
+    w = rng.integers(1, 6, 40).astype(float)
+    seeds = maximin_seeds(x, w, 4, min_weight=1.0)
+    weighted = lloyd(x, w, seeds, max_iter=50, epsilon=1e-9)
+    repeated = lloyd(np.repeat(x, w.astype(int), axis=0), np.ones(int(w.sum())), seeds,
+                     max_iter=50, epsilon=1e-9)  # fmt: skip
+    assert np.allclose(weighted.centres, repeated.centres)
+    assert weighted.sse == pytest.approx(repeated.sse)
+
+
+def test_maximin_seeds_take_every_distinct_colour() -> None:
+    colours = np.array([[200.0, 200, 200], [20, 180, 230], [200, 90, 30], [40, 30, 200]])
+    x = np.vstack([colours + d for d in (0.0, 1.0, -1.0)])
+    w = np.array([1000, 50, 50, 50] * 3, dtype=float)
+    seeds = maximin_seeds(x, w, 4, min_weight=10.0)
+    nearest = np.abs(seeds[:, None, :] - colours[None]).sum(axis=2).argmin(axis=1)
+    assert sorted(nearest.tolist()) == [0, 1, 2, 3]
+
+
+def test_both_quantisers_find_the_tape_colour() -> None:
+    image = _glare_frame(0)
+    bev = LanePerception(CameraSpec()).bev.warp(image)
+    settings = KMeansSettings()
+    for q in (FastQuantizer(settings), ReferenceQuantizer(settings)):
+        result = q.quantize(bev)
+        assert result.labels.shape == bev.shape[:2]
+        assert result.counts.sum() == bev.shape[0] * bev.shape[1]
+        distance = np.abs(result.palette_bgr.astype(int) - np.array(BLUE)).sum(axis=1)
+        assert distance.min() < 40, f"{type(q).__name__} has no cluster near the blue tape"
