@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 from pathlib import Path
 
@@ -35,7 +36,7 @@ def test_poses_stream_like_a_camera_in_clips_along_the_course() -> None:
     for clip in clips:
         speed = clip[0][1]
         assert SPEED_RANGE_MPS[0] <= speed <= SPEED_RANGE_MPS[1]
-        steps = [a[0].distance_to(b[0]) for a, b in zip(clip[:-1], clip[1:], strict=True)]
+        steps = [a[0].distance_to(b[0]) for a, b in itertools.pairwise(clip)]
         assert np.allclose(steps, speed / CAMERA_RATE_HZ, rtol=0.05), "one camera period apart"
         dts = np.diff([t for _, _, t in clip])
         assert np.allclose(dts, 1.0 / CAMERA_RATE_HZ)
