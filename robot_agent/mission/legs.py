@@ -64,6 +64,7 @@ class FrameTap:
     def __init__(self, hardware: Hardware) -> None:
         self.inner = hardware
         self.last_frame: CameraFrame | None = None
+        self.frames_read = 0
 
     def take_frame(self) -> CameraFrame | None:
         frame, self.last_frame = self.last_frame, None
@@ -73,6 +74,7 @@ class FrameTap:
         frame = self.inner.read_camera()
         if frame is not None:
             self.last_frame = frame
+            self.frames_read += 1
         return frame
 
     def now_s(self) -> float:
