@@ -27,6 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "serve": ("server.commands.serve", "run the dispatcher: REST API, event stream, agent link"),
     "tokens": ("server.commands.tokens", "create, list or revoke API bearer tokens"),
     "dashboard": ("web.commands.dashboard", "serve the 3D fleet dashboard of a dispatcher"),
+    "demo": ("web.commands.demo", "dispatcher, simulated robots and dashboard on this machine"),
     "agent-link-client": (
         "robot_agent.commands.link_test_client",
         "a scripted fake robot on the agent link (test the dispatcher without an agent)",

@@ -12,6 +12,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
+import signal
 import sys
 import threading
 import time
@@ -203,9 +204,14 @@ def run_dashboard(
     async def main() -> None:
         ready = asyncio.Event()
         task = asyncio.create_task(dashboard.serve(ready))
+        # explicit handlers: a process started in the background inherits SIGINT
+        # ignored, and SIGTERM (docker stop) must shut down as cleanly as Ctrl-C
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, task.cancel)
         await ready.wait()
         print(f"towfleet dashboard: {dashboard.url} (dispatcher {api_url})", file=sys.stderr)
-        await task
+        with contextlib.suppress(asyncio.CancelledError):
+            await task
 
-    with contextlib.suppress(KeyboardInterrupt):
-        asyncio.run(main())
+    asyncio.run(main())

@@ -100,8 +100,12 @@ class RidePanel:
         def _(event: viser.GuiEvent) -> None:
             self.cancel_selected(event.client)
 
-        self.pickup.on_update(lambda _event: self.request_preview())
-        self.destination.on_update(lambda _event: self.request_preview())
+        # the route is drawn only once the person picks a station (event.client set);
+        # the form's first defaults must not paint a route nobody asked about
+        self.pickup.on_update(lambda event: self.request_preview(draw=event.client is not None))
+        self.destination.on_update(
+            lambda event: self.request_preview(draw=event.client is not None)
+        )
 
     def set_map(self, hmap: HospitalMap) -> None:
         self.hmap = hmap
@@ -134,21 +138,25 @@ class RidePanel:
             return self._report(client, False, f"ride refused: {exc.reason}")
         finally:
             self.request_button.disabled = False
+        self._show_preview("", [])  # the robot's own route takes over from the preview
         text = f"ride {short_id(ride.id)} {ride.status}: {ride.pickup} → {ride.destination}"
         return self._report(client, True, text)
 
-    def request_preview(self) -> None:
+    def request_preview(self, *, draw: bool = True) -> None:
         """Ask the dispatcher for the route between the chosen stations; the answer
-        is shown when it comes (an older answer than the latest request is dropped)."""
+        is shown (and, with ``draw``, drawn in this session's scene) when it comes.
+        An answer older than the latest request is dropped."""
         key = (self.pickup.value, self.destination.value)
         self._preview_key = key
         if NO_STATION in key or key[0] == key[1]:
             self._show_preview("", [])
             return
         future = self.actions.preview_route(*key)
-        future.add_done_callback(lambda done: self._preview_done(key, done))
+        future.add_done_callback(lambda done: self._preview_done(key, done, draw=draw))
 
-    def _preview_done(self, key: tuple[str, str], future: Future[RoutePreview]) -> None:
+    def _preview_done(
+        self, key: tuple[str, str], future: Future[RoutePreview], *, draw: bool
+    ) -> None:
         if key != self._preview_key:
             return
         try:
@@ -160,7 +168,7 @@ class RidePanel:
             return
         except CancelledError:
             return
-        self._show_preview(f"Route: {escape(preview.summary())}", preview.legs)
+        self._show_preview(f"Route: {escape(preview.summary())}", preview.legs if draw else [])
 
     def _show_preview(self, html: str, legs: list[RouteLeg]) -> None:
         self.route_info.content = f"<div style='{BLOCK_STYLE}'>{html}</div>" if html else ""

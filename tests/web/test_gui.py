@@ -271,9 +271,13 @@ def test_choosing_stations_previews_the_route(
     gui.rides.set_map(small_map)
     assert actions.previews[-1] == ("Ward A bed 1", "Radiology")
     assert "Route: 11 m, about 21 s, 0 lane changes: blue" in gui.rides.route_info.content
+    assert gui.rides.preview_nodes == []  # the form's defaults are described, not drawn
+    gui.rides.request_preview(draw=True)  # what a person choosing a station triggers
     band, arrows = gui.rides.preview_nodes
     assert band.name == "/preview/leg_0" and tuple(band.colors) == (30, 90, 220)
     assert arrows.name == "/preview/arrows_0"
+    gui.rides.submit_ride()
+    assert gui.rides.preview_nodes == []  # the ride's robot now shows its own route
     gui.rides.destination.value = "Ward A bed 1"  # type: ignore[misc]  # same as pickup: no route
     assert actions.previews[-1] != ("Ward A bed 1", "Ward A bed 1")
     assert gui.rides.route_info.content == "" and gui.rides.preview_nodes == []

@@ -1,0 +1,226 @@
+"""``towfleet demo`` end to end, in a real browser: Debian's headless Chromium
+(never a downloaded one) against the demo's dashboard, real agents on the link.
+
+One demo serves the whole module (starting it and drawing the first WebGL frame in
+software take most of the time); the last test stops it with Ctrl-C. Skipped when
+/usr/bin/chromium is missing (``.ci/run`` installs it).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import AsyncIterator, Awaitable, Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import httpx
+import numpy as np
+import pytest
+import pytest_asyncio
+
+from tests.web.live_dispatcher import free_port
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--use-gl=angle",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+ROBOTS = ("tow-01", "tow-02")
+REPO = Path(__file__).resolve().parents[2]
+
+pytestmark = [
+    pytest.mark.skipif(not CHROMIUM.exists(), reason=f"{CHROMIUM} is not installed"),
+    pytest.mark.asyncio(loop_scope="module"),
+]
+
+
+@dataclass
+class Demo:
+    process: subprocess.Popen[str]
+    data_dir: Path
+    api_url: str
+    dashboard_url: str
+    staff_token: str
+    banner: list[str]
+    stderr_path: Path
+
+    def auth(self) -> dict[str, str]:
+        return {"Authorization": f"Bearer {self.staff_token}"}
+
+
+def _read_banner(process: subprocess.Popen[str], timeout_s: float) -> list[str]:
+    """stdout lines up to 'Ctrl-C stops everything.', read on a thread so a hung
+    demo fails the test instead of blocking it."""
+    lines: list[str] = []
+    done = threading.Event()
+
+    def read() -> None:
+        assert process.stdout is not None
+        for line in process.stdout:
+            lines.append(line.rstrip("\n"))
+            if line.startswith("Ctrl-C stops everything"):
+                break
+        done.set()
+
+    threading.Thread(target=read, daemon=True).start()
+    if not done.wait(timeout_s):
+        raise AssertionError(f"the demo printed no banner in {timeout_s:.0f} s: {lines}")
+    return lines
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Demo]:
+    folder = tmp_path_factory.mktemp("demo")
+    api_port, dashboard_port = free_port(), free_port()
+    stderr_path = folder / "demo.stderr"
+    args = ["--robots", str(len(ROBOTS)), "--data-dir", str(folder / "data"),
+            "--api-port", str(api_port), "--dashboard-port", str(dashboard_port),
+            "--camera-hz", "5"]  # fmt: skip
+    with stderr_path.open("w") as err:
+        process = subprocess.Popen(
+            [sys.executable, "-m", "cli.main", "demo", *args],
+            cwd=REPO,
+            stdout=subprocess.PIPE,
+            stderr=err,
+            text=True,
+        )
+    try:
+        banner = _read_banner(process, timeout_s=150)
+        token = next(line.split()[-1] for line in banner if "staff token" in line)
+        yield Demo(
+            process,
+            folder / "data",
+            f"http://127.0.0.1:{api_port}",
+            f"http://127.0.0.1:{dashboard_port}",
+            token,
+            banner,
+            stderr_path,
+        )
+    finally:
+        if process.poll() is None:
+            process.send_signal(signal.SIGINT)
+            process.wait(60)
+
+
+@pytest_asyncio.fixture(scope="module", loop_scope="module")
+async def page(demo: Demo) -> AsyncIterator[Any]:
+    from playwright.async_api import async_playwright
+
+    async with async_playwright() as pw:
+        browser = await pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        try:
+            tab = await browser.new_page(viewport={"width": 1024, "height": 640})
+            await tab.goto(demo.dashboard_url)
+            yield tab
+        finally:
+            await browser.close()
+
+
+async def eventually(check: Callable[[], Awaitable[bool]], timeout_s: float = 45.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not await check():
+        if time.monotonic() > deadline:
+            raise AssertionError("condition not reached in time")
+        await asyncio.sleep(0.25)
+
+
+def canvas_stats(png: bytes) -> tuple[float, int]:
+    """(grey-level standard deviation, distinct quantised colours) of a screenshot."""
+    img = cv2.imdecode(np.frombuffer(png, dtype=np.uint8), cv2.IMREAD_COLOR)
+    assert img is not None
+    grey = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
+    return float(grey.std()), len(np.unique((img // 32).reshape(-1, 3), axis=0))
+
+
+async def test_the_demo_prints_its_addresses_and_connects_every_robot(demo: Demo) -> None:
+    assert any(line.split()[:2] == ["dashboard", demo.dashboard_url] for line in demo.banner)
+    assert any(line.split()[:2] == ["API", demo.api_url] for line in demo.banner)
+    async with httpx.AsyncClient(base_url=demo.api_url, headers=demo.auth()) as http:
+        robots = (await http.get("/api/v1/robots")).json()
+    assert sorted(r["id"] for r in robots) == list(ROBOTS)
+    assert all(r["connected"] for r in robots)
+    # robots wake up at the depot, then at the chargers: depot (45.5, 31.5), charger-1 (45.5, 21.5)
+    poses = {r["id"]: (r["pose"]["x"], r["pose"]["y"]) for r in robots}
+    assert poses["tow-01"] == pytest.approx((45.5, 31.5), abs=0.3)
+    assert poses["tow-02"] == pytest.approx((45.5, 21.5), abs=0.3)
+
+
+async def test_the_scene_renders_and_the_fleet_table_lists_every_robot(
+    demo: Demo, page: Any, tmp_path: Path
+) -> None:
+    await page.wait_for_selector(f'[data-robot-id="{ROBOTS[-1]}"]', timeout=90_000)
+    listed = await page.locator("[data-robot-id]").evaluate_all(
+        "rows => rows.map(r => r.dataset.robotId)"
+    )
+    assert sorted(listed) == list(ROBOTS)
+    box = await page.locator("canvas").first.bounding_box()
+
+    async def scene_drawn() -> bool:
+        # a clip of the page, not an element screenshot: those wait on a busy canvas
+        png = await page.screenshot(clip=box, path=str(tmp_path / "scene.png"))
+        std, colours = canvas_stats(png)
+        return std > 12.0 and colours > 20  # a blank (or one-colour) canvas has neither
+
+    await eventually(scene_drawn)
+    if target := os.environ.get("TOWFLEET_SCREENSHOT"):  # for docs/img, on request
+        await asyncio.sleep(float(os.environ.get("TOWFLEET_SCREENSHOT_DELAY_S", "0")))
+        await page.screenshot(path=target)
+
+
+async def test_the_request_form_creates_a_ride_in_the_dispatcher(demo: Demo, page: Any) -> None:
+    await page.get_by_role("tab", name="Rides").click()
+    await page.get_by_label("Pickup").click()
+    await page.get_by_role("option", name="ward-a-1", exact=True).click()
+    await page.get_by_label("Destination").click()
+    await page.get_by_role("option", name="lab-1", exact=True).click()
+    await page.get_by_label("Priority").click()
+    await page.get_by_role("option", name="urgent").click()
+    await page.get_by_role("button", name="Request ride").click()
+
+    async def rides() -> list[dict[str, Any]]:
+        async with httpx.AsyncClient(base_url=demo.api_url, headers=demo.auth()) as http:
+            return list((await http.get("/api/v1/rides")).json()["items"])
+
+    async def ride_stored() -> bool:
+        return any(r["pickup"] == "ward-a-1" for r in await rides())
+
+    await eventually(ride_stored)
+    ride = next(r for r in await rides() if r["pickup"] == "ward-a-1")
+    assert (ride["destination"], ride["priority"]) == ("lab-1", "urgent")
+    await page.get_by_text(f"ride {ride['id']} ").first.wait_for(timeout=15_000)
+
+
+async def test_ctrl_c_stops_everything_and_leaves_the_database_consistent(demo: Demo) -> None:
+    demo.process.send_signal(signal.SIGINT)
+    assert demo.process.wait(60) == 0
+    stderr = demo.stderr_path.read_text()
+    assert "towfleet demo: stopping" in stderr and "stopped; the database is" in stderr
+    assert (
+        "Application shutdown complete" in (demo.data_dir / "logs" / "dispatcher.log").read_text()
+    )
+    with httpx.Client() as http:
+        for url in (demo.api_url, demo.dashboard_url):
+            with pytest.raises(httpx.ConnectError):
+                http.get(url, timeout=2)
+    db = sqlite3.connect(demo.data_dir / "towfleet.db")
+    try:
+        assert db.execute("PRAGMA integrity_check").fetchone() == ("ok",)
+        stored = db.execute("SELECT pickup, destination FROM rides").fetchall()
+    finally:
+        db.close()
+    assert ("ward-a-1", "lab-1") in stored  # the ride the browser requested survived
