@@ -40,6 +40,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--wheelchairs", nargs="*", default=list(WHEELCHAIRS))
     parser.add_argument("--mode", choices=("towing", "standalone"), default="towing")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--no-lane-prior",
+        dest="lane_prior",
+        action="store_false",
+        help="vision only: no map lane shape for the agent (the paper's method)",
+    )
     parser.add_argument("--jobs", type=int, default=2, help="worker processes")
     parser.add_argument("--plot", type=Path, metavar="PNG", help="bar chart of rms per run")
     parser.set_defaults(run=run)
@@ -58,8 +64,11 @@ def _one(job: dict[str, Any]) -> dict[str, Any]:
         wheelchair=job["wheelchair"],
         lighting=job["lighting"],
         seed=job["seed"],
+        lane_prior=job["lane_prior"],
     )
-    labels = {k: job[k] for k in ("course", "controller", "lighting", "wheelchair", "mode")}
+    labels = {
+        k: job[k] for k in ("course", "controller", "lighting", "wheelchair", "mode", "lane_prior")
+    }
     try:
         result = run_trace(course, options)
     except TraceError as exc:
@@ -88,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
             "wheelchair": w,
             "mode": args.mode,
             "seed": args.seed,
+            "lane_prior": args.lane_prior,
         }
         for c, k, li, w in itertools.product(
             courses, args.controllers, args.lighting, args.wheelchairs

@@ -27,6 +27,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--lighting", choices=PRESETS, default="nominal")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--camera-hz", type=float, default=30.0)
+    parser.add_argument(
+        "--no-lane-prior",
+        dest="lane_prior",
+        action="store_false",
+        help="vision only: do not give the agent the map's lane shape (the paper's method)",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--plot", type=Path, metavar="PNG", help="write a figure")
     parser.add_argument("--trajectory", type=Path, metavar="CSV", help="write every step")
@@ -53,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         camera_hz=args.camera_hz,
         record=bool(args.plot or args.trajectory),
+        lane_prior=args.lane_prior,
     )
     try:
         result = run_trace(course, options, progress=_progress_bar(course.name))
@@ -72,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _labels(options: object) -> dict[str, object]:
     return {
-        k: getattr(options, k) for k in ("mode", "controller", "wheelchair", "lighting", "seed")
+        k: getattr(options, k)
+        for k in ("mode", "controller", "wheelchair", "lighting", "seed", "lane_prior")
     }
 
 

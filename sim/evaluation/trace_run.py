@@ -119,7 +119,7 @@ def run_trace(
         wheelchair=model,
         settings=settings,
         stop=_stop_point(course, model),
-        lane_prior_g=_lane_prior(course) if options.lane_prior else None,
+        lane_prior_g=course_lane_prior(course) if options.lane_prior else None,
     )
     run = _Run(hospital_world, course, follower, options, settings)
     run.loop(progress)
@@ -143,7 +143,7 @@ def _color(course: CourseSpec) -> LaneColor:
     return LaneColor.from_rgb(lane.color, lane.rgb, hue_margin=VisionSettings().hue_margin)
 
 
-def _lane_prior(course: CourseSpec) -> np.ndarray:
+def course_lane_prior(course: CourseSpec) -> np.ndarray:
     """The course lane's centreline from the map, in the direction of travel."""
     pts = course.lane.centreline
     return pts if course.direction > 0 else pts[::-1].copy()

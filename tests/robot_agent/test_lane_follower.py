@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from protocol.geometry import Pose2D
+from protocol.geometry import FloatArray, Pose2D, fillet_polyline, project_onto_polyline
 from protocol.hospital_map import HospitalMap, load_map
 from protocol.robot import WHEELCHAIR_CATALOG, RobotSpec
 from robot_agent.hardware import CameraFrame, PoseReading
@@ -23,6 +23,8 @@ from robot_agent.lane_follower import (
     StopAfterDistance,
     StopAtPoint,
 )
+from robot_agent.settings import AgentSettings
+from robot_agent.vision import frames
 from robot_agent.vision.lane_mask import LaneColor, calibrate
 from robot_agent.vision.pipeline import LaneObservation, StageTimings
 from robot_agent.vision.settings import VisionSettings
@@ -204,3 +206,68 @@ def test_pose_history_interpolates_across_the_yaw_wrap() -> None:
     assert history.at(-1.0).x_m == 0.0 and history.at(5.0).x_m == 1.0
     with pytest.raises(LookupError, match="no pose reading yet"):
         PoseHistory().at(0.0)
+
+
+class _ScriptedPerception:
+    """Sees the same waypoints (given in C1) in every frame."""
+
+    def __init__(self, waypoints_c1: FloatArray) -> None:
+        self.waypoints_c1 = waypoints_c1
+
+    def process(self, image_bgr: np.ndarray, color: LaneColor) -> LaneObservation:
+        pts = self.waypoints_c1
+        return LaneObservation(
+            True,
+            image_bgr,
+            image_bgr[:, :, 0],
+            pts,
+            pts,
+            None,
+            (),
+            False,
+            StageTimings(0, 0, 0, 0, 0, 0),
+        )
+
+
+def _curving_lane_follower(*, use_prior: bool) -> tuple[LaneFollower, FloatArray, FloatArray]:
+    """A towing follower at rest whose camera sees the straight lead-in of a lane that
+    turns left (R 1.25 m) just beyond the view; the map lane is 2 cm off (drift)."""
+    robot = RobotSpec()
+    g_T_c1 = frames.g_T_c1(Pose2D(1.0, 2.0, 0.0), frames.c2_T_c1(robot))
+    x0, y0 = g_T_c1.x_m, g_T_c1.y_m  # the camera looks along +x (yaw 0)
+    lane_g = fillet_polyline(
+        np.array([[x0 - 3.0, y0], [x0 + 2.25, y0], [x0 + 2.25, y0 + 4.0]]), [None, 1.25, None], 0.01
+    )
+    seen_g = np.column_stack([x0 + np.arange(0.3, 0.31 + 0.15 * 4, 0.15), np.full(5, y0)])
+    follower = LaneFollower(
+        _StillHardware(30.0),  # type: ignore[arg-type]
+        robot,
+        LaneColor.named("red"),
+        mode="towing",
+        wheelchair=CHAIR,
+        perception=_ScriptedPerception(g_T_c1.inverse().apply(seen_g)),
+        settings=AgentSettings(use_lane_prior=use_prior),
+        lane_prior_g=lane_g + np.array([0.0, 0.02]),
+    )
+    follower.tick()
+    return follower, lane_g, seen_g
+
+
+def test_towing_continues_the_seen_lane_along_the_registered_map_prior() -> None:
+    follower, lane_g, seen_g = _curving_lane_follower(use_prior=True)
+    assert follower.lane_prior is not None and follower.lane_prior.registration is not None
+    assert follower.lane_prior.registration.accepted
+    path = follower.tracker.waypoints_g
+    beyond = path[len(seen_g) :]
+    # 2 m of prior beyond the last seen waypoint, through the arc the camera cannot see
+    assert len(beyond) >= 12
+    assert float(np.max(beyond[:, 1])) - seen_g[-1, 1] > 0.5
+    # registered: on the lane the camera sees, not on the map's 2 cm offset copy
+    errors = [abs(project_onto_polyline(lane_g, p)[0]) for p in beyond]
+    assert max(errors) < 0.005
+
+
+def test_without_the_prior_the_path_ends_where_the_camera_saw_the_lane() -> None:
+    follower, _, seen_g = _curving_lane_follower(use_prior=False)
+    assert follower.lane_prior is None
+    np.testing.assert_allclose(follower.tracker.waypoints_g, seen_g, atol=1e-9)

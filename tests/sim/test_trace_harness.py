@@ -115,3 +115,30 @@ def test_unknown_wheelchair_is_named(courses) -> None:  # type: ignore[no-untype
     course = resolve_course(courses, course="straight")
     with pytest.raises(TraceError, match="unknown model 'rocket'"):
         run_trace(course, TraceOptions(wheelchair="rocket"))
+
+
+def test_the_lane_prior_is_the_course_lane_in_the_direction_of_travel(courses) -> None:  # type: ignore[no-untyped-def]
+    from sim.evaluation.course import CourseSpec
+    from sim.evaluation.trace_run import course_lane_prior
+
+    course = resolve_course(courses, course="s-curve")
+    np.testing.assert_array_equal(course_lane_prior(course), course.lane.centreline)
+    back = CourseSpec(courses, "back", course.lane, course.end, course.start)
+    assert back.direction == -1
+    np.testing.assert_array_equal(course_lane_prior(back)[0], course.lane.centreline[-1])
+
+
+def test_no_lane_prior_flags_reach_the_trace_options() -> None:
+    import argparse
+
+    from sim.commands import bench_tracking, trace
+
+    parser = argparse.ArgumentParser()
+    trace.configure(parser)
+    base = ["--map", str(COURSES), "--course", "s-curve"]
+    assert parser.parse_args(base).lane_prior is True
+    assert parser.parse_args([*base, "--no-lane-prior"]).lane_prior is False
+    assert TraceOptions().lane_prior is True
+    bench = argparse.ArgumentParser()
+    bench_tracking.configure(bench)
+    assert bench.parse_args(["--no-lane-prior"]).lane_prior is False
