@@ -26,6 +26,8 @@ from robot_agent.vision.settings import VisionSettings
 if TYPE_CHECKING:
     from robot_agent.mission.executor import MissionExecutor
 
+IDLE_LOOK_MOVE_M = 0.01  # [m] not lane following: look for tags again after this much motion
+IDLE_LOOK_PERIOD_S = 1.0  # [s] or this often while standing
 SAFE_STOP_M = 0.6  # [m] a cancel with a patient stops this far ahead, clear of the node
 
 
@@ -57,6 +59,7 @@ class Activities:
         self.runner: Activity | None = None
         self.node: NodeWork | None = None
         self.holding = False
+        self._last_look: tuple[Pose2D, float] | None = None
 
     # --- starting things ----------------------------------------------------------------
 
@@ -254,11 +257,21 @@ class Activities:
         ex = self.ex
         frame = ex.hw.take_frame()
         idle_camera = frame is None and not isinstance(self.runner, LegRunner)
-        if idle_camera and ex.localization.expected_tags():
+        if idle_camera and self._worth_a_look() and ex.localization.expected_tags():
             ex.hw.read_camera()
             frame = ex.hw.take_frame()
+            if frame is not None:
+                self._last_look = (ex.localization.raw_robot_pose, frame.stamp_s)
         if frame is not None:
             ex.localization.process_frame(frame)
+
+    def _worth_a_look(self) -> bool:
+        """Not driving: a new frame only helps once the robot moved, or every second."""
+        if self._last_look is None:
+            return True
+        pose, stamp = self._last_look
+        moved = pose.distance_to(self.ex.localization.raw_robot_pose) > IDLE_LOOK_MOVE_M
+        return moved or self.ex.hw.now_s() - stamp > IDLE_LOOK_PERIOD_S
 
     def edge_done_m(self) -> float:
         runner = self.runner

@@ -34,6 +34,11 @@ from robot_agent.hardware import CameraFrame, PoseReading
 from robot_agent.mission.fiducials import FiducialDetector, TagSighting
 from robot_agent.mission.settings import MissionSettings
 
+
+def _same_place(a: Pose2D, b: Pose2D) -> bool:
+    return a.distance_to(b) < 0.01 and abs(wrap_angle(a.yaw_rad - b.yaw_rad)) < 0.005
+
+
 MISSING_SIGMA_M = 0.15  # [m] above this the estimate may just be looking in the wrong place
 
 
@@ -109,6 +114,7 @@ class Localization:
             ]
         )
         self._cov_p_yaw = 0.0  # position-yaw covariance (isotropic model), m rad
+        self._expected_cache: tuple[Pose2D, list[Fiducial]] | None = None
         self._raw_robot: Pose2D | None = None
         self.fixes: list[TagFix] = []
         self.seen: dict[int, float] = {}  # tag id -> last time it gave an accepted fix
@@ -161,10 +167,16 @@ class Localization:
     # --- fiducials --------------------------------------------------------------------
 
     def expected_tags(self) -> list[Fiducial]:
-        """Tags the estimate says are inside the camera's view now."""
+        """Tags the estimate says are inside the camera's view now (cached while still)."""
         if not self._s.tags_enabled or self._raw_robot is None:
             return []
-        return self.detector.expected(self.robot_pose.compose(self._r_T_c1))
+        pose = self.robot_pose
+        cached = self._expected_cache
+        if cached is not None and _same_place(cached[0], pose):
+            return cached[1]
+        tags = self.detector.expected(pose.compose(self._r_T_c1))
+        self._expected_cache = (pose, tags)
+        return tags
 
     def process_frame(self, frame: CameraFrame) -> list[TagFix]:
         """Detect the tags expected in this frame and apply their fixes."""
