@@ -18,6 +18,14 @@ from urllib.parse import urlsplit
 
 from cli.errors import CliError
 
+# Every environment variable the dashboard reads (docker-compose.yml is checked against it).
+ENVIRONMENT = (
+    "TOWFLEET_API_URL",
+    "TOWFLEET_DASHBOARD_HOST",
+    "TOWFLEET_DASHBOARD_PORT",
+    "TOWFLEET_STAFF_TOKEN",
+    "TOWFLEET_ADMIN_TOKEN",
+)
 DEFAULT_API_URL = "http://127.0.0.1:8000"
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8080
