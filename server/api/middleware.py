@@ -73,7 +73,7 @@ class BodySizeLimit:
 
 
 class RequestMetrics:
-    """Count requests and time them per route template (never per raw path)."""
+    """Count requests and time them per handler (``create_ride``), never per raw path."""
 
     def __init__(self, app: ASGIApp, *, metrics: Metrics) -> None:
         self.app = app
@@ -101,6 +101,6 @@ class RequestMetrics:
 
 
 def _route_of(scope: Scope) -> str:
-    route = scope.get("route")
-    path = getattr(route, "path", None)
-    return path if isinstance(path, str) else "unmatched"
+    """The matched route's handler name: bounded label values, one per endpoint."""
+    name = getattr(scope.get("route"), "name", None)
+    return name if isinstance(name, str) else "unmatched"

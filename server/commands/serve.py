@@ -140,6 +140,9 @@ def run(args: argparse.Namespace) -> int:
         log_config=log_config(settings.log_level),
         access_log=settings.access_log,
         ws_max_size=1024 * 1024,
+        # Agent frames are small JSON at 5 Hz or JPEG thumbnails: deflate costs more CPU
+        # than the hospital LAN saves.
+        ws_per_message_deflate=False,
         timeout_graceful_shutdown=5,
     )
     return 0

@@ -99,7 +99,10 @@ class Database:
             db_path = make_url(self.url).database
             if db_path:
                 Path(db_path).parent.mkdir(parents=True, exist_ok=True)
-            return {"pool_size": 8, "max_overflow": 8}
+            # Every session here ends in COMMIT or ROLLBACK itself, and pysqlite opens no
+            # transaction for a SELECT: the pool's reset-on-return ROLLBACK would only cost
+            # one more round trip to the aiosqlite thread per session.
+            return {"pool_size": 8, "max_overflow": 8, "pool_reset_on_return": None}
         options: dict[str, Any] = {"pool_size": 10, "max_overflow": 10, "pool_pre_ping": True}
         if self.schema:
             options["connect_args"] = {"server_settings": {"search_path": self.schema}}

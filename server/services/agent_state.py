@@ -64,12 +64,16 @@ class StateReconciler:
             frozenset(e.code for e in state.errors if e.level == "fatal"),
         )
         previous, live.flags = live.flags, flags
+        due = time.monotonic() - live.persisted_monotonic >= PERSIST_INTERVAL_S
+        signature = self._signature(state, flags, live)
+        if signature == live.signature and not due:
+            return  # nothing the dispatcher acts on has changed since the last state
+        live.signature = signature
         async with self.db.read() as session:
             robot = await session.get(Robot, robot_id)
             ride = await session.get(Ride, robot.ride_id) if robot and robot.ride_id else None
         if robot is None:
             return
-        due = time.monotonic() - live.persisted_monotonic >= PERSIST_INTERVAL_S
         if not (due or previous != flags or self._progress_due(robot, ride, state, live)):
             await self._cancel_stray(robot, ride, state)
             return
@@ -83,6 +87,18 @@ class StateReconciler:
             if ride is not None and RideStatus(ride.status).holds_robot:
                 await self._progress(unit, robot, ride, state, live)
         await self._cancel_stray(robot, ride, state)
+
+    def _signature(self, state: State, flags: Flags, live: LiveRobot) -> tuple[object, ...]:
+        """What, in a state, can change the stored robot or ride (5 Hz states mostly repeat)."""
+        charged = charge_complete(state.battery_soc, charge_until_soc=self.charge_until_soc)
+        return (
+            state.order_id,
+            state.last_node_index,
+            state.mode,
+            flags,
+            charged,
+            live.resume_ride_id,
+        )
 
     def _progress_due(self, robot: Robot, ride: Ride | None, state: State, live: LiveRobot) -> bool:
         if robot.status == B.CHARGING and charge_complete(

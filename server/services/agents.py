@@ -18,6 +18,7 @@ from protocol.states import RideStatus, RobotStatus
 from server.db.models import Ride, Robot
 from server.services.agent_state import StateReconciler
 from server.services.dispatch_link import OrderSender
+from server.services.event_marks import DbEventSeqStore
 from server.services.events import EventBus
 from server.services.fleet import Fleet
 from server.services.orders import arrival_phase, marks_of, ride_phase
@@ -51,6 +52,7 @@ class AgentListenerService:
         fleet: Fleet,
         sender: OrderSender,
         reconciler: StateReconciler,
+        marks: DbEventSeqStore,
         wake: Callable[[], None],
     ) -> None:
         self.db = db
@@ -58,6 +60,7 @@ class AgentListenerService:
         self.fleet = fleet
         self.sender = sender
         self.reconciler = reconciler
+        self.marks = marks
         self.wake = wake
 
     async def on_connect(self, robot_id: str, hello: Hello) -> None:
@@ -66,6 +69,7 @@ class AgentListenerService:
         live.last_seen_monotonic = time.monotonic()
         live.last_seen_at = datetime.now(UTC)
         live.flags = None
+        live.signature = None
         actor = robot_actor(robot_id)
         async with unit_of_work(self.db, self.bus) as unit:
             robot = await ensure_robot(unit, robot_id, name=None, actor=actor)
@@ -162,24 +166,30 @@ class AgentListenerService:
 
     async def on_event(self, robot_id: str, event: Event) -> None:
         """Apply one event durably (the hub acknowledges it after this returns)."""
-        actor = robot_actor(robot_id)
         async with unit_of_work(self.db, self.bus) as unit:
-            robot = await ensure_robot(unit, robot_id, name=None, actor=actor)
-            ride = await unit.session.get(Ride, robot.ride_id) if robot.ride_id else None
-            if event.kind in FAULT_EVENTS or event.kind == "coupling_fault":
-                reason = _fault_reason(event)
-                if robot.status not in (B.FAULT, B.OFFLINE):
-                    move_robot(unit, self.fleet, robot, B.FAULT, actor=actor, reason=reason)
-                if ride is not None and _same_order(event, ride):
-                    await abort_ride(unit, self.fleet, ride, robot, actor=actor, reason=reason)
-                return
-            if ride is None or not _same_order(event, ride):
-                log.info(
-                    "robot %s: %s event for order %s ignored", robot_id, event.kind, event.order_id
-                )
-                return
-            await self._ride_event(unit, robot, ride, event, actor)
+            # The mark commits with the event's effects: applied exactly once, even across a crash.
+            await self.marks.record(unit.session, robot_id, event.agent_session, event.seq)
+            await self._apply_event(unit, robot_id, event)
+        self.marks.remember(robot_id, event.agent_session, event.seq)
         self.wake()
+
+    async def _apply_event(self, unit: Unit, robot_id: str, event: Event) -> None:
+        actor = robot_actor(robot_id)
+        robot = await ensure_robot(unit, robot_id, name=None, actor=actor)
+        ride = await unit.session.get(Ride, robot.ride_id) if robot.ride_id else None
+        if event.kind in FAULT_EVENTS:
+            reason = _fault_reason(event)
+            if robot.status not in (B.FAULT, B.OFFLINE):
+                move_robot(unit, self.fleet, robot, B.FAULT, actor=actor, reason=reason)
+            if ride is not None and _same_order(event, ride):
+                await abort_ride(unit, self.fleet, ride, robot, actor=actor, reason=reason)
+            return
+        if ride is None or not _same_order(event, ride):
+            log.info(
+                "robot %s: %s event for order %s ignored", robot_id, event.kind, event.order_id
+            )
+            return
+        await self._ride_event(unit, robot, ride, event, actor)
 
     async def _ride_event(
         self, unit: Unit, robot: Robot, ride: Ride, event: Event, actor: str

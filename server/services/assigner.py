@@ -1,10 +1,11 @@
 """The assignment and charging passes: queued rides -> idle robots -> orders on the link.
 
-One pass: read the idle, connected robots (cheap, no write lock when there are
-none); send those below the charge threshold to charge; then, in one write
-transaction, give the queued rides (urgent first, then oldest) to robots with
-``plan_assignments``; after the commit send each robot its order. A robot whose
-link dropped in between gets its ride back in the queue.
+One pass reads the idle, connected robots; sends those below the charge
+threshold to charge; plans the rest against the queue (urgent first, then
+oldest) with ``plan_assignments``, routes included, outside any lock; then, in
+one short write transaction, re-checks that each robot is still idle and each
+ride still queued and attaches them; after the commit it sends the orders. A
+robot whose link dropped in between gets its ride back in the queue.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from server.services.planning import FloorPlan
 from server.services.progress import abort_ride
 from server.services.robots import RobotService
 from server.services.transitions import attach_ride
-from server.services.unit import Unit, unit_of_work
+from server.services.unit import unit_of_work
 
 log = logging.getLogger("towfleet.dispatcher")
 QUEUE_WINDOW = 100  # queued rides looked at per pass (urgent first, oldest first)
@@ -44,6 +45,7 @@ class Dispatch:
     ride_id: int
     robot_id: str
     order: Order
+    wheelchair_model: str | None
 
 
 class Assigner:
@@ -73,13 +75,15 @@ class Assigner:
     async def run_pass(self) -> list[Dispatch]:
         start = time.perf_counter()
         idle = await self._idle_robots()
-        ready = [
+        low = [
             r
             for r in idle
-            if not needs_charge(self.fleet.soc_of(r), charge_below_soc=self.charge_below_soc)
+            if needs_charge(self.fleet.soc_of(r), charge_below_soc=self.charge_below_soc)
         ]
-        await self._send_low_to_charge([r for r in idle if r not in ready])
-        dispatches = await self._assign([r.id for r in ready]) if ready else []
+        await self._send_low_to_charge(low)
+        ready = [r for r in idle if r not in low]
+        planned = self._plan(ready, await self._queue()) if ready else []
+        dispatches = await self._commit(planned) if planned else []
         for d in dispatches:
             if not await self.sender.order(d.robot_id, d.order):
                 await self._requeue(d, "the robot's link dropped before the order was sent")
@@ -88,13 +92,10 @@ class Assigner:
 
     async def _idle_robots(self) -> list[Robot]:
         async with self.db.read() as session:
-            rows = (
-                await session.scalars(
-                    select(Robot).where(
-                        Robot.status == RobotStatus.IDLE.value, Robot.ride_id.is_(None)
-                    )
-                )
-            ).all()
+            query = select(Robot).where(
+                Robot.status == RobotStatus.IDLE.value, Robot.ride_id.is_(None)
+            )
+            rows = (await session.scalars(query.order_by(Robot.id))).all()
         return [
             r
             for r in rows
@@ -102,6 +103,16 @@ class Assigner:
             and self.fleet.pose_of(r) is not None
             and self.fleet.soc_of(r) is not None
         ]
+
+    async def _queue(self) -> list[Ride]:
+        async with self.db.read() as session:
+            query = (
+                select(Ride)
+                .where(Ride.status == RideStatus.QUEUED.value)
+                .order_by(Ride.priority_rank, Ride.id)
+                .limit(QUEUE_WINDOW)
+            )
+            return list((await session.scalars(query)).all())
 
     async def _send_low_to_charge(self, robots: list[Robot]) -> None:
         # One at a time: each reads the chargers the previous ones have just taken.
@@ -111,49 +122,40 @@ class Assigner:
             except DomainError as exc:
                 log.info("robot %s low on battery, not sent to charge: %s", robot.id, exc.reason)
 
-    async def _assign(self, robot_ids: list[str]) -> list[Dispatch]:
-        async with unit_of_work(self.db, self.bus) as unit:
-            robots = await self._lock_robots(unit, robot_ids)
-            rides = await self._lock_queue(unit)
-            if not robots or not rides:
-                return []
-            candidates = [self._candidate(r, {ride.pickup for ride in rides}) for r in robots]
-            needs = [
-                RideNeed(
-                    ride.id,
-                    ride.pickup,
-                    ride.towing_distance_m or 0.0,
-                    self.floor.charger_distance_m(ride.destination),
+    def _plan(self, robots: list[Robot], rides: list[Ride]) -> list[Dispatch]:
+        """Who takes what, with the order each robot will get (no database access)."""
+        if not rides:
+            return []
+        pickups = {ride.pickup for ride in rides}
+        candidates = [self._candidate(r, pickups) for r in robots]
+        needs = [
+            RideNeed(
+                ride.id,
+                ride.pickup,
+                ride.towing_distance_m or 0.0,
+                self.floor.charger_distance_m(ride.destination),
+            )
+            for ride in rides
+        ]
+        by_ride = {ride.id: ride for ride in rides}
+        poses = {robot.id: self.fleet.pose_of(robot) for robot in robots}
+        planned = []
+        for choice in plan_assignments(needs, candidates, self.energy):
+            ride, pose = by_ride[choice.ride_id], poses[choice.robot_id]
+            assert pose is not None
+            try:
+                order = ride_order(
+                    self.floor.hospital,
+                    order_id=new_order_id("ride", ride.id),
+                    to_pickup=self.floor.route_from_pose(pose[0], pose[1], ride.pickup, mode="any"),
+                    towing=self.floor.route(ride.pickup, ride.destination, mode="towing"),
+                    wheelchair_model=ride.wheelchair_model,
                 )
-                for ride in rides
-            ]
-            by_ride = {ride.id: ride for ride in rides}
-            by_robot = {robot.id: robot for robot in robots}
-            dispatches = []
-            for choice in plan_assignments(needs, candidates, self.energy):
-                dispatch = self._dispatch(unit, by_ride[choice.ride_id], by_robot[choice.robot_id])
-                if dispatch is not None:
-                    dispatches.append(dispatch)
-        return dispatches
-
-    async def _lock_robots(self, unit: Unit, robot_ids: list[str]) -> list[Robot]:
-        query = select(Robot).where(
-            Robot.id.in_(robot_ids), Robot.status == RobotStatus.IDLE.value, Robot.ride_id.is_(None)
-        )
-        if unit.locks_rows:
-            query = query.with_for_update(skip_locked=True)
-        return list((await unit.session.scalars(query.order_by(Robot.id))).all())
-
-    async def _lock_queue(self, unit: Unit) -> list[Ride]:
-        query = (
-            select(Ride)
-            .where(Ride.status == RideStatus.QUEUED.value)
-            .order_by(Ride.priority_rank, Ride.id)
-            .limit(QUEUE_WINDOW)
-        )
-        if unit.locks_rows:
-            query = query.with_for_update(skip_locked=True)
-        return list((await unit.session.scalars(query)).all())
+            except RouteUnavailable as exc:
+                log.warning("ride %s not given to %s: %s", ride.id, choice.robot_id, exc.reason)
+                continue
+            planned.append(Dispatch(ride.id, choice.robot_id, order, ride.wheelchair_model))
+        return planned
 
     def _candidate(self, robot: Robot, pickups: set[str]) -> RobotCandidate:
         pose = self.fleet.pose_of(robot)
@@ -165,26 +167,25 @@ class Assigner:
         )
         return RobotCandidate(robot.id, soc, distances)
 
-    def _dispatch(self, unit: Unit, ride: Ride, robot: Robot) -> Dispatch | None:
-        pose = self.fleet.pose_of(robot)
-        assert pose is not None
-        try:
-            to_pickup = self.floor.route_from_pose(pose[0], pose[1], ride.pickup, mode="any")
-            towing = self.floor.route(ride.pickup, ride.destination, mode="towing")
-        except RouteUnavailable as exc:
-            log.warning("ride %s not given to %s: %s", ride.id, robot.id, exc.reason)
-            return None
-        order = ride_order(
-            self.floor.hospital,
-            order_id=new_order_id("ride", ride.id),
-            to_pickup=to_pickup,
-            towing=towing,
-            wheelchair_model=ride.wheelchair_model,
-        )
-        attach_ride(unit, self.fleet, ride, robot, actor=DISPATCHER_ACTOR)
-        set_order(ride, order)
-        self.fleet.live_of(robot.id).docked_model = ride.wheelchair_model
-        return Dispatch(ride.id, robot.id, order)
+    async def _commit(self, planned: list[Dispatch]) -> list[Dispatch]:
+        """Attach the planned pairs that are still free (the rides index backs this up)."""
+        done = []
+        async with unit_of_work(self.db, self.bus) as unit:
+            lock = unit.locks_rows
+            for d in planned:
+                robot = await unit.session.get(Robot, d.robot_id, with_for_update=lock)
+                ride = await unit.session.get(Ride, d.ride_id, with_for_update=lock)
+                if robot is None or ride is None:
+                    continue
+                if robot.status != RobotStatus.IDLE.value or robot.ride_id is not None:
+                    continue
+                if ride.status != RideStatus.QUEUED.value:
+                    continue
+                attach_ride(unit, self.fleet, ride, robot, actor=DISPATCHER_ACTOR)
+                set_order(ride, d.order)
+                self.fleet.live_of(robot.id).docked_model = d.wheelchair_model
+                done.append(d)
+        return done
 
     async def _requeue(self, dispatch: Dispatch, reason: str) -> None:
         async with unit_of_work(self.db, self.bus) as unit:

@@ -68,12 +68,14 @@ class Dispatcher:
             sender=self.sender,
             charge_until_soc=settings.charge_until_soc,
         )
+        self.event_marks = DbEventSeqStore(db)
         self.listener = AgentListenerService(
             db=db,
             bus=self.bus,
             fleet=self.fleet,
             sender=self.sender,
             reconciler=self.reconciler,
+            marks=self.event_marks,
             wake=self.wake,
         )
         self.assigner = Assigner(
@@ -93,7 +95,7 @@ class Dispatcher:
             self.listener,
             db.read,
             settings=LinkSettings.from_settings(settings),
-            seq_store=DbEventSeqStore(db),
+            seq_store=self.event_marks,
         )
         self.fleet.link = self.hub
         self.tokens = TokenCache(ttl_s=settings.token_cache_ttl_s)

@@ -14,12 +14,12 @@ class Metrics:
         self.registry = CollectorRegistry()
         r = self.registry
         self.requests = Counter(
-            "towfleet_http_requests", "HTTP requests", ["method", "route", "status"], registry=r
+            "towfleet_http_requests", "HTTP requests", ["method", "handler", "status"], registry=r
         )
         self.latency = Histogram(
             "towfleet_http_request_duration_seconds",
             "HTTP request duration",
-            ["route"],
+            ["handler"],
             buckets=_LATENCY_BUCKETS_S,
             registry=r,
         )
@@ -45,9 +45,9 @@ class Metrics:
         )
         self.orders_sent = Counter("towfleet_orders_sent", "orders sent to agents", registry=r)
 
-    def observe_request(self, method: str, route: str, status: int, seconds: float) -> None:
-        self.requests.labels(method, route, str(status)).inc()
-        self.latency.labels(route).observe(seconds)
+    def observe_request(self, method: str, handler: str, status: int, seconds: float) -> None:
+        self.requests.labels(method, handler, str(status)).inc()
+        self.latency.labels(handler).observe(seconds)
 
     def set_counts(self, gauge: Gauge, counts: Mapping[str, int], names: list[str]) -> None:
         for name in names:

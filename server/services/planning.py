@@ -16,6 +16,8 @@ from protocol.robot import WHEELCHAIR_CATALOG
 from server.domain.errors import InvalidRequest, RouteUnavailable, UnknownStation
 from server.routing import Route, RouteError, RouteMode, RoutePlanner
 
+POSE_GRID_M = 0.02  # [m] positions this close share a cached route distance
+
 
 class FloorPlan:
     def __init__(self, hospital: HospitalMap, *, transfer_cost_m: float) -> None:
@@ -25,6 +27,7 @@ class FloorPlan:
         self._stations = {st.name: st for st in hospital.stations}
         self.chargers = sorted(st.name for st in hospital.stations if st.kind == "charger")
         self._route = lru_cache(maxsize=4096)(self._plan_uncached)
+        self._pose_distance = lru_cache(maxsize=8192)(self._pose_distance_uncached)
 
     def station(self, name: str, *, field: str) -> Station:
         """The station called ``name``; ``UnknownStation`` names the field and the station."""
@@ -64,11 +67,22 @@ class FloorPlan:
             raise RouteUnavailable("pose", exc.reason) from exc
 
     def distance_from_pose_m(self, x_m: float, y_m: float, goal: str) -> float:
-        """Lane-route distance from a floor position to a station; inf if unreachable."""
+        """Lane-route distance from a floor position to a station; inf if unreachable.
+
+        Cached on the position rounded to ``POSE_GRID_M``: idle robots stand still,
+        so each assignment pass re-asks the same questions.
+        """
+        key = (round(x_m / POSE_GRID_M), round(y_m / POSE_GRID_M), goal)
+        return self._pose_distance(key)
+
+    def _pose_distance_uncached(self, key: tuple[int, int, str]) -> float:
         try:
-            return self.route_from_pose(x_m, y_m, goal, mode="any").distance_m
+            route = self.route_from_pose(
+                key[0] * POSE_GRID_M, key[1] * POSE_GRID_M, key[2], mode="any"
+            )
         except RouteUnavailable:
             return math.inf
+        return route.distance_m
 
     def charger_distance_m(self, station: str) -> float:
         """Distance from a station to its nearest charger along lanes; inf if none."""

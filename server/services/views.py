@@ -27,6 +27,7 @@ class LiveRobot:
     # (estopped, paused, fatal error codes) of the last state; None right after connecting
     flags: tuple[bool, bool, frozenset[str]] | None = None
     resume_ride_id: int | None = None  # a towing ride whose order the agent lost
+    signature: tuple[object, ...] | None = None  # of the last state acted on
     route: list[dict[str, Any]] = field(default_factory=list)  # current order's lanes
     extras: dict[str, Any] = field(default_factory=dict)  # last telemetry message
     docked_model: str | None = None

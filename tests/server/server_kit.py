@@ -26,7 +26,7 @@ from server.services.dispatcher import Dispatcher
 from server.settings import Settings
 
 FAST_CLIENT = LinkClientSettings(
-    state_rate_hz=20.0, heartbeat_interval_s=0.2, backoff_initial_s=0.05, backoff_max_s=0.3
+    state_rate_hz=5.0, heartbeat_interval_s=0.2, backoff_initial_s=0.05, backoff_max_s=0.3
 )
 
 
