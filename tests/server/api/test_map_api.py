@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 from server_kit import DatabaseTarget, running
@@ -27,7 +28,7 @@ async def test_map_stations_and_lanes(database: DatabaseTarget, ward: HospitalMa
         assert (blue["color"], blue["rgb"], blue["width_m"]) == ("blue", [30, 90, 200], 0.05)
         points = blue["points"]
         assert points[0] == [1.0, 2.0] and points[-1] == [19.0, 2.0]
-        steps = [math.dist(a, b) for a, b in zip(points, points[1:], strict=False)]
+        steps = [math.dist(a, b) for a, b in itertools.pairwise(points)]
         assert max(steps) <= 0.1 + 1e-6 and len(points) == 181  # 18 m every 0.1 m
 
 
