@@ -185,6 +185,8 @@ class Activities:
         ex = self.ex
         phase = seq.step(ex.localization.robot_pose, dt_s)
         node = self.node.node if self.node else None
+        if seq.result is not None:
+            ex.dock_results.append(seq.result)
         if phase is DockPhase.DOCKED and seq.result is not None:
             ex.chair = seq.result.model
             ex.event("docked", node_id=node.node_id if node else None,

@@ -212,7 +212,8 @@ class DockingSequence:
 
     def _expand(self, pose: Pose2D, dock: DockSensors, dt_s: float) -> None:
         self._drive.stop()
-        self._note_contact(dock)
+        if self._note_contact(dock) and self._stop_at_first_contact(pose, dock):
+            return
         mean = (dock.left_load_n + dock.right_load_n) / 2.0
         if mean >= self._dock.load_threshold_n:
             self._hw.command_expander("hold")
@@ -237,9 +238,10 @@ class DockingSequence:
                 f"load {mean:.0f} N after {self._s.dock_expand_timeout_s:.0f} s"
             )
 
-    def _note_contact(self, dock: DockSensors) -> None:
+    def _note_contact(self, dock: DockSensors) -> bool:
+        """Record the first pad contact; True on the step it happens."""
         if self._contact is not None:
-            return
+            return False
         touch = self._s.dock_contact_load_n
         left, right = dock.left_load_n > touch, dock.right_load_n > touch
         if left or right:
@@ -247,6 +249,31 @@ class DockingSequence:
                 "both" if left and right else ("left" if left else "right")
             )
             self._contact = PadContact(pad_span_m(self._dock, dock.expander_position_m), side)
+            return True
+        return False
+
+    def _stop_at_first_contact(self, pose: Pose2D, dock: DockSensors) -> bool:
+        """One pad touched first: with the chair's model known, the contact span says how
+        far off centre the casters sit (dock_estimates Eq. 2) before the pads have pushed
+        anything. Off by more than the centring tolerance: hold, back out and realign
+        sideways by that much instead of letting the pads swing the chair crooked."""
+        model, contact = self._known_model, self._contact
+        if model is None or contact is None or contact.side == "both":
+            return False
+        inner = model.caster_spacing_m - self._s.caster_tyre_width_m
+        magnitude = max(0.0, (inner - contact.span_m) / 2.0)
+        offset = magnitude if contact.side == "right" else -magnitude
+        if magnitude <= self._s.dock_centring_tolerance_m:
+            return False
+        self._hw.command_expander("hold")
+        self._realigned_to = pose.compose(Pose2D(0.0, offset, 0.0))
+        self._end_attempt(
+            "off_centre",
+            dock,
+            f"chair off centre: the {contact.side} pad touched first, casters "
+            f"{offset * 100:+.1f} cm off; realigning before the pads push it",
+        )
+        return True
 
     def _verify(self, pose: Pose2D, dock: DockSensors, dt_s: float) -> None:
         self._drive.stop()

@@ -22,6 +22,7 @@ from protocol.hospital_map import HospitalMap
 from protocol.robot import RobotSpec, WheelchairModel
 from robot_agent.hardware import Hardware
 from robot_agent.mission.activities import Activities, NodeWork
+from robot_agent.mission.docking import DockResult
 from robot_agent.mission.events import ExecutorStatus, MissionError, MissionEvent
 from robot_agent.mission.instant_actions import Brake, Flags, cancel_policy
 from robot_agent.mission.legs import FrameTap, LegRunner
@@ -65,6 +66,7 @@ class MissionExecutor:
         self.node_index = 0
         self.chair: WheelchairModel | None = None  # the chair on the pads: a patient on board
         self.events: list[MissionEvent] = []
+        self.dock_results: list[DockResult] = []  # every finished docking, for reports
         self.errors: dict[str, MissionError] = {}
         self._brake = Brake(
             self.hw,

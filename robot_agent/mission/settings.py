@@ -45,10 +45,10 @@ class MissionSettings(BaseSettings):
     )
     dock_max_offset_m: float = Field(default=0.10, gt=0, description="largest realignment")
     dock_centring_tolerance_m: float = Field(
-        default=0.02, gt=0, description="caster offset at first pad contact accepted as centred"
+        default=0.01, gt=0, description="caster offset at first pad contact accepted as centred"
     )
     dock_max_chair_yaw_rad: float = Field(
-        default=math.radians(3.0), gt=0, description="chair yaw on the pads accepted for towing"
+        default=math.radians(2.0), gt=0, description="chair yaw on the pads accepted for towing"
     )
     caster_tyre_width_m: float = Field(
         default=0.05, gt=0, description="assumed caster tyre width (model identification)"

@@ -243,9 +243,7 @@ class RideRunner:
         report = self.report
         runner = ex.work.runner
         phase = ex.work.phase()
-        docking = getattr(runner, "attempts", None)
-        if docking is not None:
-            report.docking_attempts = max(report.docking_attempts, len(docking))
+        report.docking_attempts = sum(len(r.attempts) for r in ex.dock_results)
         report._ticks += 1
         if isinstance(runner, LegRunner):
             report.lane_losses = max(report.lane_losses, runner.lane_losses)

@@ -133,3 +133,26 @@ def test_undocking_retracts_before_driving_away() -> None:
     assert world.truth.towed_chair("r1") is None
     assert world.truth.chair_pose("chair-1").distance_to(end) > 0.9
     assert STATION.distance_to(start) < 0.02
+
+
+def test_known_model_realigns_at_the_first_pad_contact_before_pushing_the_chair() -> None:
+    world, _, seq = dock_at_station("standard-18", lateral_m=0.04, order_model="standard-18")
+    assert seq.result is not None and seq.result.success, seq.result.reason
+    first = seq.attempts[0]
+    assert first.outcome == "off_centre" and "the right pad touched first" in first.reason
+    assert abs(seq.attempts[1].lateral_offset_m - 0.04) < 0.025  # moved toward the chair
+    assert abs(relative_chair(world).yaw_rad) < math.radians(1.0)  # never swung crooked
+
+
+def test_a_braked_chair_still_fails_with_the_brakes_hint_after_realigning() -> None:
+    # centred within millimetres is not enough: a chair that cannot slide ends uneven
+    world, hw, seq = dock_at_station(
+        "standard-18", lateral_m=0.04, brakes_on=True, order_model="standard-18"
+    )
+    assert seq.result is not None and not seq.result.success
+    control_loop(world, lambda dt: hw.read_dock().expander_position_m < 0.002, max_s=world.t_s + 10)
+    outcomes = [a.outcome for a in seq.attempts]
+    assert outcomes == ["off_centre", "asymmetric_load", "asymmetric_load"], outcomes
+    assert abs(seq.attempts[-1].lateral_offset_m - 0.04) < 0.015  # it did find the chair
+    assert seq.result.reason.endswith("release its parking brakes")
+    assert world.truth.towed_chair("r1") is None
