@@ -17,7 +17,6 @@ import sys
 import threading
 import time
 from collections.abc import AsyncIterator, Awaitable, Callable, Iterator
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -49,49 +48,49 @@ pytestmark = [
 ]
 
 
-@dataclass
 class Demo:
-    process: subprocess.Popen[str]
-    data_dir: Path
-    api_url: str
-    dashboard_url: str
-    staff_token: str
-    banner: list[str]
-    stderr_path: Path
+    """A running ``towfleet demo``; its banner is read on a thread as it comes, so the
+    browser can load the dashboard while the robots are still connecting."""
 
-    def auth(self) -> dict[str, str]:
-        return {"Authorization": f"Bearer {self.staff_token}"}
+    def __init__(
+        self, process: subprocess.Popen[str], folder: Path, api_port: int, dashboard_port: int
+    ) -> None:
+        self.process = process
+        self.data_dir = folder / "data"
+        self.stderr_path = folder / "demo.stderr"
+        self.api_url = f"http://127.0.0.1:{api_port}"
+        self.dashboard_url = f"http://127.0.0.1:{dashboard_port}"
+        self._lines: list[str] = []
+        self._banner_done = threading.Event()
+        threading.Thread(target=self._read_banner, daemon=True).start()
 
-
-def _read_banner(process: subprocess.Popen[str], timeout_s: float) -> list[str]:
-    """stdout lines up to 'Ctrl-C stops everything.', read on a thread so a hung
-    demo fails the test instead of blocking it."""
-    lines: list[str] = []
-    done = threading.Event()
-
-    def read() -> None:
-        assert process.stdout is not None
-        for line in process.stdout:
-            lines.append(line.rstrip("\n"))
+    def _read_banner(self) -> None:
+        assert self.process.stdout is not None
+        for line in self.process.stdout:
+            self._lines.append(line.rstrip("\n"))
             if line.startswith("Ctrl-C stops everything"):
                 break
-        done.set()
+        self._banner_done.set()
 
-    threading.Thread(target=read, daemon=True).start()
-    if not done.wait(timeout_s):
-        raise AssertionError(f"the demo printed no banner in {timeout_s:.0f} s: {lines}")
-    return lines
+    def banner(self, timeout_s: float = 150.0) -> list[str]:
+        """stdout up to 'Ctrl-C stops everything.' (printed once every robot is connected)."""
+        if not self._banner_done.wait(timeout_s):
+            raise AssertionError(f"the demo printed no banner in {timeout_s:.0f} s: {self._lines}")
+        return self._lines
+
+    def auth(self) -> dict[str, str]:
+        token = next(line.split()[-1] for line in self.banner() if "staff token" in line)
+        return {"Authorization": f"Bearer {token}"}
 
 
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Demo]:
     folder = tmp_path_factory.mktemp("demo")
     api_port, dashboard_port = free_port(), free_port()
-    stderr_path = folder / "demo.stderr"
     args = ["--robots", str(len(ROBOTS)), "--data-dir", str(folder / "data"),
             "--api-port", str(api_port), "--dashboard-port", str(dashboard_port),
             "--camera-hz", "5"]  # fmt: skip
-    with stderr_path.open("w") as err:
+    with (folder / "demo.stderr").open("w") as err:
         process = subprocess.Popen(
             [sys.executable, "-m", "cli.main", "demo", *args],
             cwd=REPO,
@@ -100,17 +99,7 @@ def demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Demo]:
             text=True,
         )
     try:
-        banner = _read_banner(process, timeout_s=150)
-        token = next(line.split()[-1] for line in banner if "staff token" in line)
-        yield Demo(
-            process,
-            folder / "data",
-            f"http://127.0.0.1:{api_port}",
-            f"http://127.0.0.1:{dashboard_port}",
-            token,
-            banner,
-            stderr_path,
-        )
+        yield Demo(process, folder, api_port, dashboard_port)
     finally:
         if process.poll() is None:
             process.send_signal(signal.SIGINT)
@@ -119,8 +108,19 @@ def demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Demo]:
 
 @pytest_asyncio.fixture(scope="module", loop_scope="module")
 async def page(demo: Demo) -> AsyncIterator[Any]:
+    """The dashboard in Chromium, opened as soon as it answers (before the robots
+    have connected: drawing the first frame in software is the slow part)."""
     from playwright.async_api import async_playwright
 
+    async def dashboard_up() -> bool:
+        assert demo.process.poll() is None, demo.stderr_path.read_text()
+        async with httpx.AsyncClient() as http:
+            try:
+                return (await http.get(demo.dashboard_url, timeout=2)).status_code == 200
+            except httpx.HTTPError:
+                return False
+
+    await eventually(dashboard_up, timeout_s=120)
     async with async_playwright() as pw:
         browser = await pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         try:
@@ -147,9 +147,12 @@ def canvas_stats(png: bytes) -> tuple[float, int]:
     return float(grey.std()), len(np.unique((img // 32).reshape(-1, 3), axis=0))
 
 
-async def test_the_demo_prints_its_addresses_and_connects_every_robot(demo: Demo) -> None:
-    assert any(line.split()[:2] == ["dashboard", demo.dashboard_url] for line in demo.banner)
-    assert any(line.split()[:2] == ["API", demo.api_url] for line in demo.banner)
+async def test_the_demo_prints_its_addresses_and_connects_every_robot(
+    demo: Demo, page: Any
+) -> None:
+    banner = await asyncio.to_thread(demo.banner)  # meanwhile the page is loading
+    assert any(line.split()[:2] == ["dashboard", demo.dashboard_url] for line in banner)
+    assert any(line.split()[:2] == ["API", demo.api_url] for line in banner)
     async with httpx.AsyncClient(base_url=demo.api_url, headers=demo.auth()) as http:
         robots = (await http.get("/api/v1/robots")).json()
     assert sorted(r["id"] for r in robots) == list(ROBOTS)

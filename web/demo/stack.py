@@ -159,6 +159,12 @@ class DemoStack:
         )  # fmt: skip
         self._wait_http(dispatcher, f"{plan.api_url}/readyz", timeout_s=60)
         self.progress(f"dispatcher ready at {plan.api_url} ({time.monotonic() - t0:.1f} s)")
+        dashboard = self._spawn(
+            "dashboard",
+            ["dashboard", "--api-url", plan.api_url, "--host", plan.host,
+             "--port", str(plan.dashboard_port)],
+            {"TOWFLEET_STAFF_TOKEN": tokens.staff, "TOWFLEET_ADMIN_TOKEN": tokens.admin},
+        )  # fmt: skip
         for k, (rid, station) in enumerate(
             zip(robot_ids(plan.robots), start_stations(self.hmap, plan.robots), strict=True)
         ):
@@ -170,12 +176,6 @@ class DemoStack:
                 {"TOWFLEET_AGENT_TOKEN": tokens.agents[rid]},
             )  # fmt: skip
             self.progress(f"agent {rid} starting at {station}")
-        dashboard = self._spawn(
-            "dashboard",
-            ["dashboard", "--api-url", plan.api_url, "--host", plan.host,
-             "--port", str(plan.dashboard_port)],
-            {"TOWFLEET_STAFF_TOKEN": tokens.staff, "TOWFLEET_ADMIN_TOKEN": tokens.admin},
-        )  # fmt: skip
         self._wait_http(dashboard, plan.dashboard_url, timeout_s=60)
         self.progress(f"dashboard ready at {plan.dashboard_url}")
         self._wait_robots(tokens.staff, timeout_s=120)
