@@ -5,7 +5,8 @@ SQLite in a temporary folder) and N robot agents, each with its full stack
 (vision at the camera rate, control, fiducials, mission executor) and its own
 real agent link, on ONE shared simulated floor (one ``World``). The agents run
 in this process on one asyncio loop; the dispatcher has the other core. Staff
-requests keep about one ride per two robots open. The floor runs unpaced (as
+requests keep a ride open at every pickup (the demo map has seven, so at most
+seven robots tow at once; the others drive to their pickups, to chargers, or idle). The floor runs unpaced (as
 fast as the agents allow), so ``real_time_factor`` says whether this fleet
 could run in real time on this machine: simulated seconds per wall second.
 """
@@ -195,17 +196,18 @@ async def _drive(
     pickups = [s.name for s in hospital.stations if s.kind == "pickup"]
     destinations = [s.name for s in hospital.stations if s.kind == "destination"]
     ride_ids: list[str] = []
+    open_at: dict[str, str] = {}  # pickup -> ride id still open there
     dt = agents[0].executor.agent.control_dt_s
     start_sim, start_wall = floor.world.t_s, time.perf_counter()
-    next_ride_s, last_log = 0.0, 0.0
+    next_check_s, last_log = 0.0, 0.0
     tick_s = 0.0
+    driving_samples: list[int] = []
     while floor.world.t_s - start_sim < args.sim_seconds:
-        if floor.world.t_s >= next_ride_s and len(ride_ids) < len(agents) // 2 + 1:
-            body = {"pickup": rng.choice(pickups), "destination": rng.choice(destinations)}
-            r = await staff.post("/api/v1/rides", json=body)
-            if r.status_code == 201:
-                ride_ids.append(str(r.json()["id"]))
-            next_ride_s = floor.world.t_s + 5.0
+        if floor.world.t_s >= next_check_s:
+            # keep a ride open at every pickup (at most one robot per two, at least one)
+            await _refill(staff, open_at, ride_ids, pickups, destinations, rng, len(agents))
+            driving_samples.append(sum(a.executor.status().driving for a in agents))
+            next_check_s = floor.world.t_s + 2.0
         t0 = time.perf_counter()
         for agent in agents:
             agent.tick()
@@ -229,11 +231,38 @@ async def _drive(
         "frames_processed_per_robot_per_sim_s": round(frames / (len(agents) * sim_s), 2),
         "agent_tick_share_of_wall": round(tick_s / wall, 3),
         "rides_requested": len(ride_ids),
+        "robots_driving_mean": round(float(np.mean(driving_samples)), 1)
+        if driving_samples
+        else 0.0,
         "ride_statuses": statuses,
         "connected_at_end": sum(a.client.connected for a in agents),
         "limited_by": "one core runs every agent's camera render + vision + control (GIL); "
         "the dispatcher has the other",
     }
+
+
+async def _refill(
+    staff: httpx.AsyncClient,
+    open_at: dict[str, str],
+    ride_ids: list[str],
+    pickups: list[str],
+    destinations: list[str],
+    rng: random.Random,
+    robots: int,
+) -> None:
+    for pickup, ride_id in list(open_at.items()):
+        r = await staff.get(f"/api/v1/rides/{ride_id}")
+        if r.status_code == 200 and r.json()["status"] in ("completed", "failed", "cancelled"):
+            del open_at[pickup]
+    limit = min(len(pickups), max(1, robots))
+    for pickup in pickups:
+        if len(open_at) >= limit or pickup in open_at:
+            continue
+        body = {"pickup": pickup, "destination": rng.choice(destinations)}
+        r = await staff.post("/api/v1/rides", json=body)
+        if r.status_code == 201:
+            open_at[pickup] = str(r.json()["id"])
+            ride_ids.append(open_at[pickup])
 
 
 def _frames(agent: RobotAgent) -> int:
