@@ -99,6 +99,16 @@ class FrameTap:
         return self.inner.read_battery()
 
 
+def lane_prior(hospital: HospitalMap, edge: OrderEdge) -> FloatArray | None:
+    """The edge's lane centreline from the map, in the direction of travel (towing
+    uses it beyond the camera's view, ``robot_agent/control/lane_prior.py``)."""
+    try:
+        lane = hospital.lane(edge.lane_id)
+    except KeyError:
+        return None
+    return lane.centreline[:: edge.direction]
+
+
 def lane_color(hospital: HospitalMap, edge: OrderEdge, vision: VisionSettings) -> LaneColor:
     """The colour to follow on an edge, calibrated from the map's tape RGB."""
     try:
@@ -254,6 +264,7 @@ class LegRunner:
             wheelchair=self._chair,
             settings=self._agent,
             perception=self._perception,
+            lane_prior_g=lane_prior(self._hospital, self.edge),
         )
         self._search_s = 0.0
         self._update_stop()
