@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import Field, SecretStr, field_validator
+from pydantic import AliasChoices, Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -35,7 +35,12 @@ class Settings(BaseSettings):
     data_dir: Path = Field(
         default=Path("data"), description="folder of the default SQLite database"
     )
-    map_path: Path = Field(default=DEFAULT_MAP, description="hospital map file (YAML or JSON)")
+    map_path: Path = Field(
+        default=DEFAULT_MAP,
+        # TOWFLEET_MAP, like the --map flag; map_path for keyword construction
+        validation_alias=AliasChoices("TOWFLEET_MAP", "map_path"),
+        description="hospital map file (YAML or JSON)",
+    )
     bootstrap_admin_token: SecretStr | None = Field(
         default=None, description="an admin bearer token accepted at start (store it as a secret)"
     )

@@ -239,7 +239,7 @@ async def _bench(
         port = _free_port()
         env = {
             "TOWFLEET_DATABASE_URL": db_url,
-            "TOWFLEET_MAP_PATH": str(hospital_path),
+            "TOWFLEET_MAP": str(hospital_path),
             "TOWFLEET_ACCESS_LOG": "false",
             "TOWFLEET_LOG_LEVEL": "warning",
             **({"TOWFLEET_DATABASE_SCHEMA": schema} if schema else {}),

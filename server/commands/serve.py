@@ -104,7 +104,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "default: data/towfleet.db)",
     )
     parser.add_argument(
-        "--map", dest="map_path", type=Path, help="hospital map (TOWFLEET_MAP_PATH)"
+        "--map",
+        dest="map_path",
+        type=Path,
+        help="hospital map (TOWFLEET_MAP, default maps/demo_hospital.yaml)",
     )
     parser.add_argument(
         "--data-dir", type=Path, help="folder of the default SQLite file (TOWFLEET_DATA_DIR)"

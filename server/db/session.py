@@ -11,6 +11,7 @@ PostgreSQL writes run concurrently and the services lock rows instead
 from __future__ import annotations
 
 import asyncio
+import fcntl
 import re
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -128,7 +129,23 @@ class Database:
             yield session
 
     async def migrate(self) -> None:
-        """Apply the Alembic migrations up to head (idempotent, safe to run at each start)."""
+        """Apply the Alembic migrations up to head (idempotent, safe to run at each start).
+
+        Processes starting together take turns: an advisory lock on PostgreSQL, a lock
+        file beside the database on SQLite (whose DDL alembic cannot run in a transaction).
+        """
+        if self.dialect != "sqlite":
+            await self._migrate()
+            return
+        lock_path = Path(f"{make_url(self.url).database}.migrate-lock")
+        with lock_path.open("a") as lock:
+            await asyncio.to_thread(fcntl.flock, lock.fileno(), fcntl.LOCK_EX)
+            try:
+                await self._migrate()
+            finally:
+                fcntl.flock(lock.fileno(), fcntl.LOCK_UN)
+
+    async def _migrate(self) -> None:
         async with self.engine.begin() as conn:
             if self.dialect == "postgresql":
                 # Two processes starting together (serve + tokens create) take turns.

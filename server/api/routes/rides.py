@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Header, HTTPException, Query, Response, status
+from fastapi import APIRouter, Header, HTTPException, Path, Query, Response, status
 
 from protocol.states import RidePriority, RideStatus
 from server.api.deps import DispatcherDep, StaffDep
@@ -25,6 +25,7 @@ IdempotencyKey = Annotated[
     ),
 ]
 _ERRORS = responses(401, 403)
+RideId = Annotated[str, Path(max_length=32, description="opaque ride id")]
 
 
 @router.post(
@@ -66,7 +67,7 @@ async def list_rides(
 
 
 @router.get("/{ride_id}", response_model=RideDetail, responses=responses(401, 403, 404))
-async def read_ride(ride_id: str, _principal: StaffDep, dispatcher: DispatcherDep) -> RideDetail:
+async def read_ride(ride_id: RideId, _principal: StaffDep, dispatcher: DispatcherDep) -> RideDetail:
     """One ride with its transitions (who, when, why), oldest first."""
     ride = await dispatcher.rides.read(parse_ride_id(ride_id))
     if ride is None:
@@ -79,6 +80,8 @@ async def read_ride(ride_id: str, _principal: StaffDep, dispatcher: DispatcherDe
     response_model=RidePublic,
     responses=responses(401, 403, 404, 409),
 )
-async def cancel_ride(ride_id: str, principal: StaffDep, dispatcher: DispatcherDep) -> RidePublic:
+async def cancel_ride(
+    ride_id: RideId, principal: StaffDep, dispatcher: DispatcherDep
+) -> RidePublic:
     """Cancel a ride that is not towing yet (409 with the reason otherwise)."""
     return await dispatcher.cancel_ride(parse_ride_id(ride_id), actor=principal.actor)

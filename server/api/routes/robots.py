@@ -6,7 +6,9 @@ around it); resuming, releasing an e-stop, charging and service changes are admi
 
 from __future__ import annotations
 
-from fastapi import APIRouter, HTTPException, Response, status
+from typing import Annotated
+
+from fastapi import APIRouter, HTTPException, Path, Response, status
 
 from server.api.deps import AdminDep, DispatcherDep, StaffDep
 from server.api.errors import responses
@@ -16,6 +18,7 @@ from server.services.robots import Command
 router = APIRouter(prefix="/robots", tags=["robots"])
 _ERRORS = responses(401, 403)
 _COMMAND_ERRORS = responses(401, 403, 404, 409)
+RobotId = Annotated[str, Path(max_length=64, description="robot id")]
 
 
 @router.get("", response_model=list[RobotPublic], responses=_ERRORS)
@@ -35,7 +38,9 @@ async def create_robot(
 
 
 @router.get("/{robot_id}", response_model=RobotPublic, responses=responses(401, 403, 404))
-async def read_robot(robot_id: str, _principal: StaffDep, dispatcher: DispatcherDep) -> RobotPublic:
+async def read_robot(
+    robot_id: RobotId, _principal: StaffDep, dispatcher: DispatcherDep
+) -> RobotPublic:
     robot = await dispatcher.robots.read(robot_id)
     if robot is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"robot {robot_id} not found")
@@ -49,27 +54,31 @@ async def _command(
 
 
 @router.post("/{robot_id}/pause", response_model=RobotPublic, responses=_COMMAND_ERRORS)
-async def pause_robot(robot_id: str, principal: StaffDep, dispatcher: DispatcherDep) -> RobotPublic:
+async def pause_robot(
+    robot_id: RobotId, principal: StaffDep, dispatcher: DispatcherDep
+) -> RobotPublic:
     """Stop driving and hold (the ride, if any, is kept)."""
     return await _command(dispatcher, robot_id, "pause", principal.actor)
 
 
 @router.post("/{robot_id}/resume", response_model=RobotPublic, responses=_COMMAND_ERRORS)
 async def resume_robot(
-    robot_id: str, principal: AdminDep, dispatcher: DispatcherDep
+    robot_id: RobotId, principal: AdminDep, dispatcher: DispatcherDep
 ) -> RobotPublic:
     return await _command(dispatcher, robot_id, "resume", principal.actor)
 
 
 @router.post("/{robot_id}/estop", response_model=RobotPublic, responses=_COMMAND_ERRORS)
-async def estop_robot(robot_id: str, principal: StaffDep, dispatcher: DispatcherDep) -> RobotPublic:
+async def estop_robot(
+    robot_id: RobotId, principal: StaffDep, dispatcher: DispatcherDep
+) -> RobotPublic:
     """Emergency stop: motors off until an admin releases it."""
     return await _command(dispatcher, robot_id, "estop", principal.actor)
 
 
 @router.post("/{robot_id}/release", response_model=RobotPublic, responses=_COMMAND_ERRORS)
 async def release_robot(
-    robot_id: str, principal: AdminDep, dispatcher: DispatcherDep
+    robot_id: RobotId, principal: AdminDep, dispatcher: DispatcherDep
 ) -> RobotPublic:
     """Release an e-stop; the robot stays paused until resumed."""
     return await _command(dispatcher, robot_id, "release", principal.actor)
@@ -77,7 +86,7 @@ async def release_robot(
 
 @router.post("/{robot_id}/charge", response_model=RobotPublic, responses=_COMMAND_ERRORS)
 async def charge_robot(
-    robot_id: str, principal: AdminDep, dispatcher: DispatcherDep
+    robot_id: RobotId, principal: AdminDep, dispatcher: DispatcherDep
 ) -> RobotPublic:
     """Send an idle robot to its nearest free charger."""
     return await _command(dispatcher, robot_id, "charge", principal.actor)
@@ -85,14 +94,14 @@ async def charge_robot(
 
 @router.post("/{robot_id}/out-of-service", response_model=RobotPublic, responses=_COMMAND_ERRORS)
 async def take_robot_out_of_service(
-    robot_id: str, principal: AdminDep, dispatcher: DispatcherDep
+    robot_id: RobotId, principal: AdminDep, dispatcher: DispatcherDep
 ) -> RobotPublic:
     return await _command(dispatcher, robot_id, "out-of-service", principal.actor)
 
 
 @router.post("/{robot_id}/in-service", response_model=RobotPublic, responses=_COMMAND_ERRORS)
 async def put_robot_in_service(
-    robot_id: str, principal: AdminDep, dispatcher: DispatcherDep
+    robot_id: RobotId, principal: AdminDep, dispatcher: DispatcherDep
 ) -> RobotPublic:
     """Back in service after out_of_service or a fault."""
     return await _command(dispatcher, robot_id, "in-service", principal.actor)
