@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from server_kit import DatabaseTarget, running
-from sim_agent import Script
+from sim_agent import Script, SimAgent
 
 from protocol.hospital_map import HospitalMap
 
@@ -147,3 +147,47 @@ async def test_a_silent_robot_stalls_its_ride_which_resumes_from_the_agents_prog
         steps = [e["to_status"] for e in done["events"]]
         assert steps[-4:] == ["stalled", "towing", "undocking", "completed"]
         assert len(agent.orders) == 1  # reconciled, not re-sent
+
+
+async def test_an_agent_that_lost_its_order_while_towing_gets_the_rest_of_the_ride(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        before = await kit.agent("tow-1", x=2.0, y=2.0, script=Script(hold_at=1))
+        ride = await kit.request_ride("Lobby", "Ward A")
+        await kit.ride_until(ride["id"], "towing")
+        await kit.until(lambda: before.holding)
+        await kit.stop_agent("tow-1")
+        await kit.ride_until(ride["id"], "stalled")
+        # The agent process restarts: same robot, same place, no memory of its order.
+        restarted = SimAgent("tow-1", x=before.x, y=before.y, mode="towing")
+        kit.agents["tow-1"] = restarted
+        await kit.connect(restarted)
+        done = await kit.ride_until(ride["id"], "completed")
+        resumed = restarted.orders[0]
+        assert [a.action_type for n in resumed.nodes for a in n.actions] == ["undock"]
+        assert {e.drive_mode for e in resumed.edges} == {"towing"}
+        assert resumed.nodes[-1].station == "Ward A"
+        steps = [e["to_status"] for e in done["events"]]
+        after_stall = steps[steps.index("stalled") + 1 :]
+        assert after_stall[-2:] == ["undocking", "completed"]
+        assert set(after_stall) <= {"towing", "undocking", "completed"}  # never re-queued
+
+
+async def test_an_order_of_a_ride_cancelled_while_the_robot_was_away_is_cancelled_on_return(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        agent = await kit.agent("tow-1", x=14.0, y=2.0, script=Script(hold_at=1))
+        ride = await kit.request_ride("Lobby", "Ward A")
+        await kit.ride_until(ride["id"], "to_pickup")
+        order_id = agent.orders[0].order_id
+        await kit.stop_agent("tow-1")
+        await kit.ride_until(ride["id"], "stalled")
+        r = await kit.http.post(f"/api/v1/rides/{ride['id']}/cancel", headers=kit.auth())
+        assert r.json()["status"] == "cancelled"
+        await kit.connect(agent)  # still holding the cancelled ride's order
+        await kit.until(lambda: any(a.order_id == order_id for a in agent.actions))
+        cancel = next(a for a in agent.actions if a.order_id == order_id)
+        assert (cancel.action_type, cancel.reason) == ("cancel", "no ride holds this order")
+        await kit.until(lambda: kit.robot_status("tow-1") == "idle")
