@@ -16,7 +16,8 @@ Two steps between K-means and the HSV test, shared by both quantisers:
    threshold it falls, differs between equally good clusterings: the mask
    edge moves by a whole pixel column along a straight tape. Centroids inside
    the tube around F-T (projection 3-97 %, within 18 % of |T - F| of the
-   segment) are therefore removed and their pixels re-quantised to the nearest
+   segment, fewer pixels than T: a bigger cluster there is a floor shade) are
+   therefore removed and their pixels re-quantised to the nearest
    remaining centroid, which puts the tape edge at half coverage, midway
    between T and F, for any clustering.
 """
@@ -31,8 +32,35 @@ from numpy.typing import NDArray
 
 from robot_agent.vision.lane_mask import LaneColor, palette_lane_flags
 
-MIX_MARGIN = 0.03  # projections within this of F or T belong to them, not to the mix
+Points = NDArray[np.float64]
+
+MIX_MARGIN = 0.03  # projections within this of F or T are shades of them, not mixes
 MIX_TUBE = 0.18  # tube radius around F-T as a share of |T - F|
+
+
+@dataclass(frozen=True, slots=True)
+class MixAxis:
+    """The segment from the floor centroid F to the tape centroid T (balanced BGR)."""
+
+    floor: NDArray[np.float64]
+    tape: NDArray[np.float64]
+
+    @property
+    def length(self) -> float:
+        return float(np.linalg.norm(self.tape - self.floor))
+
+    def coordinates(
+        self, x: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Projection a (0 at F, 1 at T) and distance from the segment's line, both in
+        units of |T - F|."""
+        d = self.tape - self.floor
+        a = (x - self.floor) @ d / float(d @ d)
+        off = np.linalg.norm(self.floor + a[:, None] * d - x, axis=1) / self.length
+        return a, off
+
+    def inside(self, a: NDArray[np.float64], off: NDArray[np.float64]) -> NDArray[np.bool_]:
+        return (a > MIX_MARGIN) & (a < 1.0 - MIX_MARGIN) & (off < MIX_TUBE)
 
 
 @dataclass(frozen=True, slots=True)
@@ -43,6 +71,7 @@ class LanePalette:
     centres_bgr: NDArray[np.float64]  # (k, 3) balanced centroid colours
     lane: NDArray[np.bool_]  # (k,) the HSV test of each balanced centroid
     keep: NDArray[np.bool_]  # (k,) False for dissolved mixed-pixel clusters
+    axis: MixAxis | None  # floor-tape segment, None when no tape or no floor colour
 
     def classify(self, colours_bgr: NDArray[Any]) -> NDArray[np.uint8]:
         """0/255 per raw colour: the HSV verdict of its nearest kept centroid."""
@@ -51,9 +80,14 @@ class LanePalette:
     def classify_with_margin(
         self, colours_bgr: NDArray[Any]
     ) -> tuple[NDArray[np.uint8], NDArray[np.float64]]:
-        """Verdicts, and how much nearer (colour units) the winning side's nearest
-        centroid is than the other side's: a colour within half that distance of
-        this one gets the same verdict (triangle inequality)."""
+        """Verdicts, and a distance (colour units) within which a colour gets the same
+        verdict (triangle inequality on the nearest-centroid rule and the tube rule).
+
+        A colour is lane if its nearest kept centroid passes the HSV test, except
+        inside the floor-tape tube, where it is lane past half way from F to T:
+        mixed pixels are decided by F and T alone, whichever other cluster
+        (glare-bleached tape, say) happens to lie near them.
+        """
         x = np.asarray(colours_bgr, np.float64).reshape(-1, 3) * self.gains_bgr
         kept = np.flatnonzero(self.keep)
         c = self.centres_bgr[kept]
@@ -63,18 +97,50 @@ class LanePalette:
         inf = np.full(len(x), np.inf)
         d_lane = d[:, lane].min(axis=1) if lane.any() else inf
         d_other = d[:, ~lane].min(axis=1) if (~lane).any() else inf
-        verdict = np.where(d_lane < d_other, 255, 0).astype(np.uint8)
+        is_lane = d_lane < d_other
         margin = np.abs(d_lane - d_other)
-        return verdict, np.where(np.isfinite(margin), margin, np.inf)
+        margin = np.where(np.isfinite(margin), margin, np.inf) / 2.0  # both distances move
+        if self.axis is not None:
+            is_lane, margin = self._tube_rule(x, is_lane, margin)
+        return np.where(is_lane, 255, 0).astype(np.uint8), margin
+
+    def _tube_rule(
+        self, x: NDArray[np.float64], nearest_lane: NDArray[np.bool_], nearest_margin: Points
+    ) -> tuple[NDArray[np.bool_], Points]:
+        """Apply the tube rule and bound how far a colour may move without a new verdict.
+
+        a and off change by at most |dx| / |T - F|. Inside the tube the verdict
+        holds while a stays on its side of 1/2 and x stays inside; outside, while
+        the nearest-centroid verdict holds and x stays outside. Where both rules
+        agree, crossing the tube wall changes nothing: both rules holding suffices.
+        """
+        assert self.axis is not None
+        length = self.axis.length
+        a, off = self.axis.coordinates(x)
+        tube = self.axis.inside(a, off)
+        by_tube = a >= 0.5
+        wall = length * np.minimum.reduce(
+            [np.abs(a - MIX_MARGIN), np.abs(a - 1.0 + MIX_MARGIN), np.abs(off - MIX_TUBE)]
+        )
+        half = length * np.abs(a - 0.5)
+        own = np.where(tube, np.minimum(half, wall), np.minimum(nearest_margin, wall))
+        both = np.where(by_tube == nearest_lane, np.minimum(half, nearest_margin), 0.0)
+        return np.where(tube, by_tube, nearest_lane), np.maximum(own, both)
 
     def requantize(self, colours_bgr: NDArray[Any]) -> NDArray[np.uint8]:
-        """The balanced colour of each raw colour's nearest kept centroid (the image the
-        paper's HSV step reads)."""
+        """The balanced colour each raw colour is quantised to (the image the paper's
+        HSV step reads): its nearest kept centroid, or F or T inside the tube."""
         x = np.asarray(colours_bgr, np.float64).reshape(-1, 3) * self.gains_bgr
         kept = np.flatnonzero(self.keep)
         c = self.centres_bgr[kept]
         d2 = (x * x).sum(axis=1)[:, None] - 2.0 * (x @ c.T) + (c * c).sum(axis=1)
-        return np.clip(np.rint(c[np.argmin(d2, axis=1)]), 0, 255).astype(np.uint8)
+        out = c[np.argmin(d2, axis=1)]
+        if self.axis is not None:
+            a, off = self.axis.coordinates(x)
+            tube = self.axis.inside(a, off)
+            ends = np.where((a >= 0.5)[:, None], self.axis.tape, self.axis.floor)
+            out = np.where(tube[:, None], ends, out)
+        return np.clip(np.rint(out), 0, 255).astype(np.uint8)
 
 
 def saturation(palette_bgr: NDArray[np.uint8]) -> NDArray[np.float64]:
@@ -102,24 +168,28 @@ def floor_gains(
     return np.clip(gains, 1.0 / max_gain, max_gain)
 
 
+def mix_axis(
+    centres_bgr: NDArray[np.float64], counts: NDArray[np.int64], lane: NDArray[np.bool_]
+) -> tuple[MixAxis | None, int]:
+    """The floor-tape segment: most populous lane centroid T, most populous other F."""
+    if not lane.any() or lane.all():
+        return None, -1
+    lanes, others = np.flatnonzero(lane), np.flatnonzero(~lane)
+    t_index = int(lanes[np.argmax(counts[lanes])])
+    axis = MixAxis(centres_bgr[others[np.argmax(counts[others])]], centres_bgr[t_index])
+    return (axis if axis.length > 1e-6 else None), t_index
+
+
 def mixed_clusters(
     centres_bgr: NDArray[np.float64], counts: NDArray[np.int64], lane: NDArray[np.bool_]
 ) -> NDArray[np.bool_]:
     """True for centroids inside the tube between the floor F and the tape T (step 2)."""
-    mixed = np.zeros(len(centres_bgr), dtype=bool)
-    if not lane.any() or lane.all():
-        return mixed
-    lanes, others = np.flatnonzero(lane), np.flatnonzero(~lane)
-    t = centres_bgr[lanes[np.argmax(counts[lanes])]]
-    f = centres_bgr[others[np.argmax(counts[others])]]
-    d = t - f
-    length2 = float(d @ d)
-    if length2 < 1e-9:
-        return mixed
-    a = (centres_bgr - f) @ d / length2
-    off = np.linalg.norm(f + a[:, None] * d - centres_bgr, axis=1) / np.sqrt(length2)
-    mixed = (a > MIX_MARGIN) & (a < 1.0 - MIX_MARGIN) & (off < MIX_TUBE)
-    return mixed
+    axis, t_index = mix_axis(centres_bgr, counts, lane)
+    if axis is None:
+        return np.zeros(len(centres_bgr), dtype=bool)
+    a, off = axis.coordinates(centres_bgr)
+    # edge pixels are fewer than the tape's own: a bigger cluster is a floor shade
+    return axis.inside(a, off) & (counts < counts[t_index])
 
 
 def lane_palette(
@@ -140,4 +210,4 @@ def lane_palette(
     lane = (palette_lane_flags(balanced, color) > 0) & (saturation(palette_bgr) >= color.s_min)
     centres = balanced.astype(np.float64)
     keep = ~mixed_clusters(centres, counts, lane)
-    return LanePalette(gains, centres, lane, keep)
+    return LanePalette(gains, centres, lane, keep, mix_axis(centres, counts, lane)[0])

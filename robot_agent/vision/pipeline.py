@@ -153,7 +153,7 @@ class LanePerception:
         mask = self._table[index]
         # a bin's pixels lie within its diagonal of the bin mean (scaled by the white
         # balance gains); where the verdict could change inside the bin, decide per pixel
-        doubtful = hist.occupied[margin < 2.0 * self._bin_reach(palette)]
+        doubtful = hist.occupied[margin < self._bin_reach(palette)]
         if len(doubtful):
             self._doubt[doubtful] = True
             pixels = np.flatnonzero(self._doubt[index])
