@@ -133,56 +133,30 @@ class StateReconciler:
         flags: Flags,
         state: State,
     ) -> None:
-        estopped, paused, fatal = flags
-        was_estopped, was_paused, was_fatal = previous or (False, False, frozenset())
         actor = f"robot:{robot.id}"
-        status = RobotStatus(robot.status)
-        new_fatal = fatal - was_fatal
-        if new_fatal and status not in (B.FAULT, B.OUT_OF_SERVICE):
+        new_fatal = flags[2] - (previous[2] if previous else frozenset())
+        if new_fatal and robot.status not in (B.FAULT, B.OUT_OF_SERVICE):
             why = "; ".join(e.message for e in state.errors if e.code in new_fatal)
             move_robot(unit, self.fleet, robot, B.FAULT, actor=actor, reason=why)
             if ride is not None:
                 await abort_ride(unit, self.fleet, ride, robot, actor=actor, reason=why)
             return
-        if estopped and status not in (B.ESTOPPED, B.OFFLINE):
-            move_robot(
-                unit, self.fleet, robot, B.ESTOPPED, actor=actor, reason="e-stop on the robot"
-            )
-        elif was_estopped and not estopped and status is B.ESTOPPED:
-            move_robot(
-                unit,
-                self.fleet,
-                robot,
-                B.PAUSED,
-                actor=actor,
-                reason="e-stop released on the robot",
-            )
-        elif paused and not was_paused and status in (B.IDLE, B.BUSY, B.CHARGING):
-            move_robot(unit, self.fleet, robot, B.PAUSED, actor=actor, reason="paused on the robot")
-        elif was_paused and not paused and status is B.PAUSED:
-            move_robot(
-                unit,
-                self.fleet,
-                robot,
-                resumed_status(robot),
-                actor=actor,
-                reason="resumed on the robot",
-            )
-        elif status is B.CHARGING and charge_complete(
+        change = stop_flag_change(robot, previous, flags)
+        if change is not None:
+            move_robot(unit, self.fleet, robot, change[0], actor=actor, reason=change[1])
+        elif robot.status == B.CHARGING and charge_complete(
             state.battery_soc, charge_until_soc=self.charge_until_soc
         ):
-            move_robot(
-                unit,
-                self.fleet,
-                robot,
-                B.IDLE,
-                actor=actor,
-                reason=f"charged to {state.battery_soc:.0%}",
-            )
-            if state.order_id and state.order_id.startswith("charge-"):
-                action = instant_action("cancel", order_id=state.order_id, reason="charged")
-                robot_id = robot.id
-                unit.later(lambda: self.sender.action(robot_id, action))
+            self._charged(unit, robot, state)
+
+    def _charged(self, unit: Unit, robot: Robot, state: State) -> None:
+        """Charged enough: idle again, and the charge order (still running) is ended."""
+        reason = f"charged to {state.battery_soc:.0%}"
+        move_robot(unit, self.fleet, robot, B.IDLE, actor=f"robot:{robot.id}", reason=reason)
+        if state.order_id and state.order_id.startswith("charge-"):
+            action = instant_action("cancel", order_id=state.order_id, reason="charged")
+            robot_id = robot.id
+            unit.later(lambda: self.sender.action(robot_id, action))
 
     async def _progress(
         self, unit: Unit, robot: Robot, ride: Ride, state: State, live: LiveRobot
@@ -235,3 +209,21 @@ class StateReconciler:
         sent.add(order_id)
         action = instant_action("cancel", order_id=order_id, reason="no ride holds this order")
         await self.sender.action(robot.id, action)
+
+
+def stop_flag_change(
+    robot: Robot, previous: Flags | None, flags: Flags
+) -> tuple[RobotStatus, str] | None:
+    """The status an e-stop or pause switched on the robot itself implies (changes only)."""
+    estopped, paused, _ = flags
+    was_estopped, was_paused, _ = previous or (False, False, frozenset())
+    status = RobotStatus(robot.status)
+    if estopped and status not in (B.ESTOPPED, B.OFFLINE):
+        return B.ESTOPPED, "e-stop on the robot"
+    if was_estopped and not estopped and status is B.ESTOPPED:
+        return B.PAUSED, "e-stop released on the robot"
+    if paused and not was_paused and status in (B.IDLE, B.BUSY, B.CHARGING):
+        return B.PAUSED, "paused on the robot"
+    if was_paused and not paused and status is B.PAUSED:
+        return resumed_status(robot), "resumed on the robot"
+    return None

@@ -92,14 +92,9 @@ class RobotService:
         async with unit_of_work(self.db, self.bus) as unit:
             robot = await lock_robot(unit, robot_id)
             had_charger = robot.charger is not None
-            move_robot(
-                unit,
-                self.fleet,
-                robot,
-                self._target(robot, command),
-                actor=actor,
-                reason=f"{command} by {actor}",
-            )
+            # The agent's next state may have recorded the change already ("paused on the
+            # robot"); then there is nothing left to do (move_robot is a no-op at target).
+            move_robot(unit, self.fleet, robot, target, actor=actor, reason=f"{command} by {actor}")
         if command == "out-of-service" and had_charger:
             await self._cancel_charging(robot_id)
         return self.fleet.view(robot)
