@@ -21,12 +21,10 @@ Undocking retracts first and drives away only once the pads hold nothing.
 from __future__ import annotations
 
 import dataclasses
-import enum
-from dataclasses import dataclass
 from typing import Literal
 
 from protocol.geometry import Pose2D
-from protocol.robot import WHEELCHAIR_CATALOG, RobotSpec, WheelchairModel
+from protocol.robot import WHEELCHAIR_CATALOG, RobotSpec
 from robot_agent.control.point_to_pose import PointToPoseController, PoseLimits
 from robot_agent.hardware import DockSensors, Hardware
 from robot_agent.mission.dock_estimates import (
@@ -37,48 +35,13 @@ from robot_agent.mission.dock_estimates import (
     realigned_target,
     search_offset_m,
 )
+from robot_agent.mission.dock_types import AttemptOutcome, DockAttempt, DockPhase, DockResult
 from robot_agent.mission.motion import Drive
 from robot_agent.mission.settings import MissionSettings
 from robot_agent.settings import AgentSettings
 
 RETRACTED_M = 0.002  # [m] pad travel counted as fully retracted by the agent
 ASYMMETRIC_RETRIES = 2  # asymmetric grips in a row after which realigning is pointless
-AttemptOutcome = Literal[
-    "engaged", "casters_missed", "asymmetric_load", "off_centre", "end_of_travel_without_load"
-]
-
-
-class DockPhase(enum.Enum):
-    ALIGN = "align"
-    REVERSE = "reverse"
-    SETTLE = "settle"
-    EXPAND = "expand"
-    VERIFY = "verify"
-    RETRACT = "retract"
-    DOCKED = "docked"
-    FAILED = "failed"
-
-
-@dataclass(frozen=True, slots=True)
-class DockAttempt:
-    """One try: where the robot aimed (station frame) and what the sensors said."""
-
-    index: int
-    lateral_offset_m: float
-    yaw_offset_rad: float
-    outcome: AttemptOutcome
-    left_load_n: float
-    right_load_n: float
-    reason: str
-
-
-@dataclass(frozen=True, slots=True)
-class DockResult:
-    success: bool
-    attempts: tuple[DockAttempt, ...]
-    reason: str  # what happened, for the docked / dock_failed event
-    model: WheelchairModel | None  # the chair on the pads (catalog), None on failure
-    grip: GripEstimate | None
 
 
 def dock_pose_limits(agent: AgentSettings, settings: MissionSettings) -> PoseLimits:

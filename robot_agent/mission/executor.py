@@ -24,8 +24,9 @@ from robot_agent.hardware import Hardware
 from robot_agent.mission.activities import Activities, NodeWork
 from robot_agent.mission.docking import DockResult
 from robot_agent.mission.events import ExecutorStatus, MissionError, MissionEvent
+from robot_agent.mission.frame_tap import FrameTap
 from robot_agent.mission.instant_actions import Brake, Flags, cancel_policy
-from robot_agent.mission.legs import FrameTap, LegRunner
+from robot_agent.mission.legs import LegRunner
 from robot_agent.mission.localization import Localization
 from robot_agent.mission.motion import Drive
 from robot_agent.mission.settings import MissionSettings

@@ -28,16 +28,9 @@ from protocol.geometry import FloatArray, Pose2D, wrap_angle
 from protocol.hospital_map import HospitalMap
 from protocol.robot import RobotSpec, WheelchairModel
 from robot_agent.control.point_to_pose import PointToPoseController, PoseLimits
-from robot_agent.hardware import (
-    BatteryReading,
-    CameraFrame,
-    DockSensors,
-    ExpanderCommand,
-    Hardware,
-    PoseReading,
-)
 from robot_agent.lane_follower import FollowerStep, LaneFollower, StopAtPoint
 from robot_agent.mission.edge_path import EdgePath, joined, lane_beyond
+from robot_agent.mission.frame_tap import FrameTap
 from robot_agent.mission.localization import Localization
 from robot_agent.mission.motion import Drive
 from robot_agent.mission.settings import MissionSettings
@@ -56,47 +49,6 @@ TRANSFER_OVERRUN_M = 1.2  # [m] follow the old tape this far past a corner trans
 MAX_RECOVERIES = 2  # re-acquisitions from standstill per edge before lane_lost
 SEARCH_TIMEOUT_S = 6.0  # [s] no lane in view this long at the start of a run: lost
 LINE_UP_TOLERANCE_RAD = math.radians(8.0)
-
-
-class FrameTap:
-    """A ``Hardware`` that passes everything through and keeps the last camera frame."""
-
-    def __init__(self, hardware: Hardware) -> None:
-        self.inner = hardware
-        self.last_frame: CameraFrame | None = None
-        self.frames_read = 0
-
-    def take_frame(self) -> CameraFrame | None:
-        frame, self.last_frame = self.last_frame, None
-        return frame
-
-    def read_camera(self) -> CameraFrame | None:
-        frame = self.inner.read_camera()
-        if frame is not None:
-            self.last_frame = frame
-            self.frames_read += 1
-        return frame
-
-    def now_s(self) -> float:
-        return self.inner.now_s()
-
-    def read_pose(self) -> PoseReading:
-        return self.inner.read_pose()
-
-    def read_wheel_speeds(self) -> FloatArray:
-        return self.inner.read_wheel_speeds()
-
-    def set_wheel_speeds(self, wheel_radps: FloatArray) -> None:
-        self.inner.set_wheel_speeds(wheel_radps)
-
-    def read_dock(self) -> DockSensors:
-        return self.inner.read_dock()
-
-    def command_expander(self, command: ExpanderCommand) -> None:
-        self.inner.command_expander(command)
-
-    def read_battery(self) -> BatteryReading:
-        return self.inner.read_battery()
 
 
 def lane_prior(hospital: HospitalMap, edge: OrderEdge) -> FloatArray | None:
@@ -264,10 +216,15 @@ class LegRunner:
             wheelchair=self._chair,
             settings=self._agent,
             perception=self._perception,
-            lane_prior_g=lane_prior(self._hospital, self.edge),
+            lane_prior_g=self._prior_in_odom(),
         )
         self._search_s = 0.0
         self._update_stop()
+
+    def _prior_in_odom(self) -> FloatArray | None:
+        """The map's lane for the follower, in ITS frame: the pose sensor's frame O."""
+        prior = lane_prior(self._hospital, self.edge)
+        return None if prior is None else self._loc.g_T_o.inverse().apply(prior)
 
     def _step_follow(self, dt_s: float) -> None:
         follower = self.follower
