@@ -116,6 +116,7 @@ class Dashboard:
         self.guis: dict[int, FleetGui] = {}
         self._guis_lock = threading.Lock()
         self._actions: LoopActions | None = None
+        self._built_revision = 0
         self.frames = 0
 
     @property
@@ -167,25 +168,34 @@ class Dashboard:
                     self.server.stop()
 
     async def _render_loop(self) -> None:
-        assert self.scene is not None
-        built_revision = 0
+        failures: set[str] = set()
         while True:
             started = time.monotonic()
-            hmap = self.view.map
-            if hmap is not None and self.view.map_revision != built_revision:
-                self.scene.build_map(hmap)
-                built_revision = self.view.map_revision
-            self.scene.sync(self.view, now_s=started)
-            with self._guis_lock:
-                guis = list(self.guis.values())
-            for gui in guis:
-                if hmap is not None and gui.map_revision != built_revision:
-                    gui.rides.set_map(hmap)
-                    gui.map_revision = built_revision
-                gui.refresh(self.view, now_s=started)
+            try:
+                self._render_frame(started)
+            except Exception as exc:  # one bad frame must not take the dashboard down
+                if repr(exc) not in failures:  # log each distinct failure once
+                    failures.add(repr(exc))
+                    log.exception("dashboard frame failed")
             self.frames += 1
             elapsed = time.monotonic() - started
             await asyncio.sleep(max(0.0, self.render_period_s - elapsed))
+
+    def _render_frame(self, now_s: float) -> None:
+        """Rebuild the map if it changed, move the scene, refresh every session's panel."""
+        assert self.scene is not None
+        hmap = self.view.map
+        if hmap is not None and self.view.map_revision != self._built_revision:
+            self.scene.build_map(hmap)
+            self._built_revision = self.view.map_revision
+        self.scene.sync(self.view, now_s=now_s)
+        with self._guis_lock:
+            guis = list(self.guis.values())
+        for gui in guis:
+            if hmap is not None and gui.map_revision != self._built_revision:
+                gui.rides.set_map(hmap)
+                gui.map_revision = self._built_revision
+            gui.refresh(self.view, now_s=now_s)
 
 
 def run_dashboard(

@@ -251,6 +251,9 @@ class FleetSync:
                 self._mark_down(exc)
             except TimeoutError:
                 self._mark_down(DispatcherUnreachable("timed out opening the event stream"))
+            except Exception as exc:  # a bug must reach the log, and the link must retry
+                log.exception("dispatcher sync failed")
+                self._mark_down(DispatcherError(f"internal error: {exc!r}"))
             await asyncio.sleep(self.backoff.next_delay_s())
 
     def _mark_down(self, exc: BaseException) -> None:

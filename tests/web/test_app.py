@@ -204,3 +204,23 @@ def test_command_errors_name_the_flag(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("TOWFLEET_DASHBOARD_PORT", "eighty")
     with pytest.raises(CliError, match="TOWFLEET_DASHBOARD_PORT='eighty' is not a port number"):
         check_args(_args("--token", "t"))
+
+
+async def test_a_failing_frame_is_logged_once_and_rendering_goes_on(
+    live: LiveDispatcher, caplog: pytest.LogCaptureFixture
+) -> None:
+    dashboard = Dashboard(
+        live.url, port=free_port(), staff_token=live.tokens["staff"], render_hz=30
+    )
+    async with serving(dashboard):
+        scene = dashboard.scene
+        assert scene is not None
+
+        def broken_sync(*args: object, **kwargs: object) -> None:
+            raise RuntimeError("scene exploded")
+
+        scene.sync = broken_sync  # type: ignore[method-assign]
+        frames = dashboard.frames
+        await wait_for(lambda: dashboard.frames > frames + 5)
+    failures = [r for r in caplog.records if r.getMessage() == "dashboard frame failed"]
+    assert len(failures) == 1 and "scene exploded" in str(failures[0].exc_info[1])  # type: ignore[index]
