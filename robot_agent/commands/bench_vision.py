@@ -7,13 +7,18 @@ a forward twist so motion blur is exercised. Each frame goes through the fast
 pipeline and through the reference one (plain ``cv2.kmeans`` over every BEV
 pixel, as the paper describes), both single-threaded. Reported:
 
-- ``fps``: 1000 / median milliseconds of the fast ``LanePerception.process``
-  (the whole call, BEV warp to waypoints); ``reference_fps`` likewise;
-  ``speedup`` = their ratio.
+- ``fps``: 1000 / median wall-clock milliseconds of the fast
+  ``LanePerception.process`` (the whole call, BEV warp to waypoints);
+  ``reference_fps`` likewise; ``speedup`` = their ratio. ``fps_cpu`` and
+  friends use the thread's CPU time instead, which other processes sharing
+  the cores do not inflate (the 1-minute load average is reported beside).
 - ``mask_iou_vs_reference``: mean over frames of the IoU of the two lane masks
   (frames where both are empty are left out and counted), and per preset its
   mean and minimum.
 - ``stage_ms``: median milliseconds of each stage, both pipelines.
+
+Timings are taken over the frames in which the reference pipeline finds a
+lane (``timed_frames``); frames of bare floor are counted, not timed.
 
 Rendering is not timed. Progress goes to stderr, the JSON object to stdout.
 """
@@ -23,6 +28,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import statistics
 import sys
 import time
@@ -75,25 +81,38 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 @dataclass
 class _Tally:
-    """Per-frame results of one pipeline or one comparison."""
+    """Per-frame timings of one pipeline, kept for frames with a lane in view.
+
+    A frame without tape (a pose past a corner looking at bare floor) skips
+    tracing and would flatter the figures, so it is counted but not timed.
+    """
 
     total_ms: list[float] = field(default_factory=list)
+    cpu_ms: list[float] = field(default_factory=list)
     stages: dict[str, list[float]] = field(default_factory=lambda: {s: [] for s in STAGES})
+    frames: int = 0
     found: int = 0
 
-    def add(self, obs: LaneObservation, total_ms: float) -> None:
+    def add(self, obs: LaneObservation, total_ms: float, cpu_ms: float, *, timed: bool) -> None:
+        self.frames += 1
+        self.found += int(obs.lane_found)
+        if not timed:
+            return
         self.total_ms.append(total_ms)
+        self.cpu_ms.append(cpu_ms)
         for stage in STAGES:
             self.stages[stage].append(getattr(obs.timings, stage))
-        self.found += int(obs.lane_found)
 
     def summary(self) -> dict[str, Any]:
         t = np.array(self.total_ms)
         return {
+            "timed_frames": len(t),
             "median_ms": round(float(np.median(t)), 4),
             "mean_ms": round(float(t.mean()), 4),
             "p95_ms": round(float(np.percentile(t, 95)), 4),
-            "lane_found_rate": round(self.found / len(t), 4),
+            "cpu_median_ms": round(float(np.median(self.cpu_ms)), 4),
+            "cpu_mean_ms": round(float(np.mean(self.cpu_ms)), 4),
+            "lane_found_rate": round(self.found / max(1, self.frames), 4),
             "stage_ms": {s: round(statistics.median(v), 4) for s, v in self.stages.items()},
         }
 
@@ -133,10 +152,13 @@ def _xy(hospital: HospitalMap, station: str) -> np.ndarray:
     return np.array([pose.x, pose.y])
 
 
-def _timed(perception: LanePerception, image: np.ndarray, color: LaneColor) -> tuple[Any, float]:
-    t0 = time.perf_counter()
+def _timed(
+    perception: LanePerception, image: np.ndarray, color: LaneColor
+) -> tuple[LaneObservation, float, float]:
+    """The observation, wall-clock ms and this thread's CPU ms of one ``process`` call."""
+    t0, c0 = time.perf_counter(), time.thread_time()
     obs = perception.process(image, color)
-    return obs, 1000.0 * (time.perf_counter() - t0)
+    return obs, 1000.0 * (time.perf_counter() - t0), 1000.0 * (time.thread_time() - c0)
 
 
 def bench_preset(
@@ -157,21 +179,23 @@ def bench_preset(
     ious: list[float] = []
     for course in hospital.courses:
         color = colors[hospital.lane(course.lane).color]
-        fast = LanePerception(camera, VisionSettings(), quantizer="fast")
-        reference = LanePerception(camera, VisionSettings(), quantizer="reference")
+        settings = VisionSettings(floor_rgb=hospital.floor.tile_rgb)
+        fast = LanePerception(camera, settings, quantizer="fast")
+        reference = LanePerception(camera, settings, quantizer="reference")
         for pose, speed, t_s in course_poses(hospital, course, args.frames, rng):
             image = renderer.render(pose, t_s=t_s, twist_r=(speed, 0.0, 0.0))
-            obs_fast, ms_fast = _timed(fast, image, color)
-            obs_ref, ms_ref = _timed(reference, image, color)
-            tallies[0].add(obs_fast, ms_fast)
-            tallies[1].add(obs_ref, ms_ref)
+            obs_fast, ms_fast, cpu_fast = _timed(fast, image, color)
+            obs_ref, ms_ref, cpu_ref = _timed(reference, image, color)
+            in_view = obs_ref.lane_found  # the paper's pipeline sees a lane here
+            tallies[0].add(obs_fast, ms_fast, cpu_fast, timed=in_view)
+            tallies[1].add(obs_ref, ms_ref, cpu_ref, timed=in_view)
             iou = mask_iou(obs_fast.mask, obs_ref.mask)
             if iou is not None:
                 ious.append(iou)
         print(
             f"bench vision: {preset:8s} {course.name:12s} {args.frames} frames, "
-            f"fast {statistics.median(tallies[0].total_ms[-args.frames :]):.2f} ms, "
-            f"reference {statistics.median(tallies[1].total_ms[-args.frames :]):.1f} ms",
+            f"fast {statistics.median(tallies[0].total_ms[-args.frames :] or [0.0]):.2f} ms, "
+            f"reference {statistics.median(tallies[1].total_ms[-args.frames :] or [0.0]):.1f} ms",
             file=sys.stderr,
         )
     return ious
@@ -231,7 +255,7 @@ def _result(
         "map": str(args.map),
         "courses": [c.name for c in hospital.courses],
         "presets": list(by_preset),
-        "frames": len(tallies[0].total_ms),
+        "frames": tallies[0].frames,
         "threads": 1,
         "bev_px": [grid.rows, grid.cols],
         "bev_resolution_m": grid.resolution_m,
@@ -239,6 +263,11 @@ def _result(
         "fps": round(1000.0 / fast["median_ms"], 1),
         "reference_fps": round(1000.0 / ref["median_ms"], 2),
         "speedup": round(ref["median_ms"] / fast["median_ms"], 2),
+        # the same from the thread's CPU time: what one core costs on a shared machine
+        "fps_cpu": round(1000.0 / fast["cpu_median_ms"], 1),
+        "reference_fps_cpu": round(1000.0 / ref["cpu_median_ms"], 2),
+        "speedup_cpu": round(ref["cpu_median_ms"] / fast["cpu_median_ms"], 2),
+        "load_average_1min": round(os.getloadavg()[0], 2),
         "mask_iou_vs_reference": round(float(np.mean(ious)), 4) if ious else None,
         "mask_iou_by_preset": by_preset,
         "fast": fast,

@@ -1,4 +1,4 @@
-"""The quantised palette as the lane test sees it: white balance and mixed-pixel clusters.
+"""The quantised palette as the lane test sees it: white balance and mixed tape/floor pixels.
 
 Two steps between K-means and the HSV test, shared by both quantisers:
 
@@ -17,9 +17,11 @@ Two steps between K-means and the HSV test, shared by both quantisers:
    edge moves by a whole pixel column along a straight tape. Centroids inside
    the tube around F-T (projection 3-97 %, within 18 % of |T - F| of the
    segment, fewer pixels than T: a bigger cluster there is a floor shade) are
-   therefore removed and their pixels re-quantised to the nearest
-   remaining centroid, which puts the tape edge at half coverage, midway
-   between T and F, for any clustering.
+   therefore removed, and every colour inside the tube is quantised to F or
+   T, whichever is nearer: the tape edge sits at half coverage for any
+   clustering, whatever other cluster (glare-bleached tape, say) lies close.
+   Measured on the test courses this lifts the fast-vs-reference mask IoU
+   from about 0.96 to about 0.98.
 """
 
 from __future__ import annotations

@@ -148,11 +148,11 @@ class LanePerception:
         hist = self._fast.histogram
         assert hist is not None  # set by fit
         palette = self._lane_palette(self._fast.palette_bgr, self._fast.counts, color)
-        verdict, margin = palette.classify_with_margin(hist.mean_bgr)
+        verdict, margin = palette.classify_with_margin(hist.colour_bgr)
         self._table[hist.occupied] = verdict
         mask = self._table[index]
-        # a bin's pixels lie within its diagonal of the bin mean (scaled by the white
-        # balance gains); where the verdict could change inside the bin, decide per pixel
+        # a bin's pixels lie within half its diagonal of the bin centre (scaled by the
+        # white balance gains); where the verdict could change inside, decide per pixel
         doubtful = hist.occupied[margin < self._bin_reach(palette)]
         if len(doubtful):
             self._doubt[doubtful] = True
@@ -162,9 +162,9 @@ class LanePerception:
         return mask.reshape(bev.shape[:2]), t
 
     def _bin_reach(self, palette: LanePalette) -> float:
-        """Largest distance (balanced colour units) of a pixel from its bin's mean."""
-        side = float(1 << (8 - self.settings.fast_lut_bits)) - 1.0
-        return side * float(np.linalg.norm(palette.gains_bgr))
+        """Largest distance (balanced colour units) of a pixel from its bin's centre."""
+        half_side = (float(1 << (8 - self.settings.fast_lut_bits)) - 1.0) / 2.0
+        return half_side * float(np.linalg.norm(palette.gains_bgr))
 
     def _lane_palette(
         self, palette_bgr: NDArray[np.uint8], counts: NDArray[np.int64], color: LaneColor

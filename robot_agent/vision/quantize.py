@@ -11,10 +11,10 @@ tape colour in view, the floor, glare and shadow each start with a cluster:
   (``KMEANS_PP_CENTERS``, seeded RNG), the most compact result wins. The
   correctness reference and the benchmark baseline.
 - ``FastQuantizer``: the same seeds and Lloyd iterations run on the frame's
-  colour histogram (each occupied 15-bit colour bin once: its mean colour,
-  weighted by its pixel count, which is K-means over every pixel at the cost
-  of the distinct colours), then every pixel takes its bin's label through a
-  lookup table.
+  colour histogram (each occupied 15-bit colour bin once: its centre colour,
+  weighted by its pixel count, which is K-means over every pixel, each moved
+  by at most 3.5 units per channel, at the cost of the distinct colours), then
+  every pixel takes its bin's label through a lookup table.
 
 Why not a pixel subsample with a warm start from the previous frame (tried
 first): the tape's mixed edge pixels are ~5 % of a BEV and form a continuum of
@@ -72,7 +72,7 @@ class ColourHistogram:
 
     index: NDArray[np.int32]  # (pixels,) bin of each pixel
     occupied: NDArray[np.intp]  # (B,) occupied bins
-    mean_bgr: NDArray[np.float64]  # (B, 3) mean colour of each occupied bin
+    colour_bgr: NDArray[np.float64]  # (B, 3) centre colour of each occupied bin
     count: NDArray[np.float64]  # (B,) pixels in each occupied bin
 
 
@@ -86,43 +86,27 @@ def lut_index(bev: UInt8Image, bits: int) -> NDArray[np.int32]:
 
 
 def colour_histogram(bev: UInt8Image, bits: int) -> ColourHistogram:
-    """Bin every pixel's colour; per occupied bin its pixel count and mean colour.
+    """Bin every pixel's colour: the occupied bins, their centres and pixel counts.
 
-    A bin's channel sum is below 255 * 2^15 < 2^23 while the frame has fewer than
-    2^15 pixels, so two sums (or a sum and the count, weight 2^23 per pixel) share
-    one float64 exactly: two weighted ``bincount`` passes instead of four.
+    A pixel is at most (2^(8 - bits) - 1) / 2 units per channel from its bin's
+    centre (3.5 for 5 bits), well inside the spread of any colour cluster.
     """
     n_bins = 1 << (3 * bits)
     index = lut_index(bev, bits).reshape(-1)
-    channels = bev.reshape(-1, 3).T.astype(np.float64)
-    if len(index) >= 1 << 15:
-        return _histogram_unpacked(index, channels, n_bins)
-    shift = float(1 << 23)
-    bg = np.bincount(index, weights=channels[0] + channels[1] * shift, minlength=n_bins)
-    rn = np.bincount(index, weights=channels[2] + shift, minlength=n_bins)
-    occupied = np.flatnonzero(rn > 0)
-    bg, rn = bg[occupied], rn[occupied]
-    g = np.floor(bg / shift)
-    count = np.floor(rn / shift)
-    means = np.column_stack([bg - g * shift, g, rn - count * shift]) / count[:, None]
-    return ColourHistogram(index, occupied, means, count)
-
-
-def _histogram_unpacked(
-    index: NDArray[np.int32], channels: NDArray[np.float64], n_bins: int
-) -> ColourHistogram:
-    """The same histogram with one ``bincount`` per quantity (large frames)."""
     hist = np.bincount(index, minlength=n_bins)
     occupied = np.flatnonzero(hist > 0)
-    count = hist[occupied].astype(np.float64)
-    sums = [np.bincount(index, weights=ch, minlength=n_bins)[occupied] for ch in channels]
-    return ColourHistogram(index, occupied, np.column_stack(sums) / count[:, None], count)
+    mask, step = (1 << bits) - 1, 1 << (8 - bits)
+    levels = np.column_stack(
+        [(occupied >> (2 * bits)) & mask, (occupied >> bits) & mask, occupied & mask]
+    )
+    centres = levels * float(step) + (step - 1) / 2.0
+    return ColourHistogram(index, occupied, centres, hist[occupied].astype(np.float64))
 
 
 def seed_palette(hist: ColourHistogram, settings: KMeansSettings) -> NDArray[np.float64]:
     """The k deterministic seeds both quantisers start from (``maximin_seeds``)."""
     min_weight = max(2.0, settings.seed_min_fraction * float(hist.count.sum()))
-    return maximin_seeds(hist.mean_bgr, hist.count, settings.k, min_weight=min_weight)
+    return maximin_seeds(hist.colour_bgr, hist.count, settings.k, min_weight=min_weight)
 
 
 def _palette(centres: NDArray[np.floating]) -> NDArray[np.uint8]:
@@ -180,7 +164,7 @@ class FastQuantizer:
         s = self.settings
         hist = colour_histogram(bev, s.lut_bits)
         fit = lloyd(
-            hist.mean_bgr,
+            hist.colour_bgr,
             hist.count,
             seed_palette(hist, s),
             max_iter=s.max_iter,

@@ -1,14 +1,14 @@
 """K-means on weighted points: Lloyd's algorithm and k-means++ seeding (pure numpy).
 
 The fast quantiser clusters a colour histogram: each occupied bin is one point
-x_b (the mean colour of its pixels) with weight w_b (its pixel count). The
-objective is the pixels' own sum of squared errors,
+x_b (its centre colour) with weight w_b (its pixel count). The objective is
+the pixels' sum of squared errors with each pixel moved to its bin centre,
 
     SSE = sum_b w_b min_j |x_b - c_j|^2,
 
 and each Lloyd step sets c_j = sum_{b in j} w_b x_b / sum_{b in j} w_b, which is
-the pixels' mean: K-means over every pixel, computed per distinct colour
-(exactly so while all pixels of a bin share a cluster).
+the mean of those pixels: K-means over every pixel, computed per distinct
+colour bin.
 """
 
 from __future__ import annotations

@@ -13,7 +13,6 @@ from robot_agent.vision.quantize import (
     FastQuantizer,
     KMeansSettings,
     ReferenceQuantizer,
-    _histogram_unpacked,
     colour_histogram,
     lut_index,
 )
@@ -51,17 +50,15 @@ def test_fast_mask_matches_reference_under_glare(color: str) -> None:
     assert min(ious) >= 0.97, f"fast vs reference mask IoU {ious}"
 
 
-def test_histogram_is_exact() -> None:
+def test_histogram_counts_every_pixel_near_its_bin_centre() -> None:
     rng = np.random.default_rng(1)
     bev = rng.integers(0, 256, (60, 50, 3), dtype=np.uint8)
-    packed = colour_histogram(bev, 5)
-    plain = _histogram_unpacked(
-        lut_index(bev, 5).reshape(-1), bev.reshape(-1, 3).T.astype(np.float64), 1 << 15
-    )
-    assert np.array_equal(packed.occupied, plain.occupied)
-    assert np.array_equal(packed.count, plain.count)
-    assert np.allclose(packed.mean_bgr, plain.mean_bgr, atol=1e-9)
-    assert packed.count.sum() == 60 * 50
+    hist = colour_histogram(bev, 5)
+    assert hist.count.sum() == 60 * 50
+    assert np.array_equal(hist.occupied, np.unique(lut_index(bev, 5)))
+    # each pixel lies within 3.5 units per channel of its bin's centre
+    pos = np.searchsorted(hist.occupied, hist.index)
+    assert np.abs(bev.reshape(-1, 3) - hist.colour_bgr[pos]).max() <= 3.5
 
 
 def test_weighted_lloyd_equals_lloyd_on_repeated_points() -> None:
