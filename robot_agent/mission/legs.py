@@ -9,8 +9,9 @@ corner latch, so an arc frozen on the old tape is never driven on.
 
 The lane follower (``robot_agent.lane_follower``) steers in the pose sensor's own
 frame O; the run's stop point lives in G (a station, or the pre-dock pose ahead
-of a waiting chair) and is handed to the follower in O through the current
-fiducial correction every tick, so a fix moves the stop, not the lane.
+of a waiting chair). Every tick the distance left to it is measured along the
+order's lane with the fiducial-corrected pose and handed to the follower as a
+distance still to travel, so a fix moves the stop, not the lane.
 A standalone run first lines the robot up with its first lane (a turn in place
 so the camera looks along the travel direction).
 """
@@ -28,7 +29,7 @@ from protocol.geometry import FloatArray, Pose2D, wrap_angle
 from protocol.hospital_map import HospitalMap
 from protocol.robot import RobotSpec, WheelchairModel
 from robot_agent.control.point_to_pose import PointToPoseController, PoseLimits
-from robot_agent.lane_follower import FollowerStep, LaneFollower, StopAtPoint
+from robot_agent.lane_follower import FollowerStep, LaneFollower, StopAfterDistance
 from robot_agent.mission.edge_path import EdgePath, joined, lane_beyond
 from robot_agent.mission.frame_tap import FrameTap
 from robot_agent.mission.localization import Localization
@@ -370,11 +371,16 @@ class LegRunner:
         follower = self.follower
         if follower is None:
             return
-        stop: StopAtPoint | None = None
-        # the follower projects a stop onto the lane it sees: hand it over only once the
-        # stop lies on this stretch, or a stop 10 m away across a corner would land here
-        if self._to_edge_stop_m() <= STOP_HORIZON_M:
-            stop = StopAtPoint(*self._loc.to_odom(self._edge_stop_g()))
+        stop: StopAfterDistance | None = None
+        # The distance left is measured here, along the order's lane in G with the
+        # fiducial-corrected pose, and handed over as "stop after this much more travel"
+        # (the follower's wheel odometry). A point would be projected onto the waypoints
+        # the follower holds, which may start ahead of the steered point or, far away,
+        # land on a corner's other leg. Only within STOP_HORIZON_M: the plan needs no more.
+        remaining = self._to_edge_stop_m()
+        if remaining <= STOP_HORIZON_M:
+            travelled = self.last_step.travelled_m if self.last_step is not None else 0.0
+            stop = StopAfterDistance(travelled + max(0.0, remaining))
         set_stop = getattr(follower, "set_stop", None)
         if callable(set_stop):
             set_stop(stop)
