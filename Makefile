@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/towfleet demo
+	$(BIN)/towfleet demo --auto-rides
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
