@@ -20,11 +20,16 @@ from server.security import Principal, Role, authenticate_token, require_role
 from server.services.dispatcher import Dispatcher
 
 _bearer = HTTPBearer(auto_error=False, description="a token from `towfleet tokens create`")
+BearerDep = Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]
+
+
+def get_dispatcher_of(request: Request) -> Dispatcher:
+    return request.app.state.dispatcher  # type: ignore[no-any-return]
 
 
 async def get_dispatcher(request: Request) -> Dispatcher:
     # async: a plain ``def`` dependency would cost a thread-pool hop on every request
-    return request.app.state.dispatcher  # type: ignore[no-any-return]
+    return get_dispatcher_of(request)
 
 
 DispatcherDep = Annotated[Dispatcher, Depends(get_dispatcher)]
@@ -38,26 +43,29 @@ async def get_session(dispatcher: DispatcherDep) -> AsyncIterator[AsyncSession]:
 SessionDep = Annotated[AsyncSession, Depends(get_session)]
 
 
-async def get_principal(
-    dispatcher: DispatcherDep,
-    credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
-) -> Principal:
-    token = credentials.credentials if credentials is not None else None
+async def _authenticate(request: Request, token: str | None) -> Principal:
     try:
-        return await dispatcher.authenticate(token)
+        return await get_dispatcher_of(request).authenticate(token)
     except Unauthenticated as exc:
         raise HTTPException(
             status.HTTP_401_UNAUTHORIZED, exc.reason, headers={"WWW-Authenticate": "Bearer"}
         ) from exc
 
 
+async def get_principal(request: Request, credentials: BearerDep) -> Principal:
+    return await _authenticate(request, credentials.credentials if credentials else None)
+
+
 PrincipalDep = Annotated[Principal, Depends(get_principal)]
 
 
 def _requiring(*roles: Role):  # type: ignore[no-untyped-def]
-    async def dependency(principal: PrincipalDep) -> Principal:
+    # One flat dependency per role (not principal -> dispatcher -> bearer): FastAPI's
+    # dependency solving is a measurable share of a ride request.
+    async def dependency(request: Request, credentials: BearerDep) -> Principal:
+        token = credentials.credentials if credentials else None
         try:
-            return require_role(principal, *roles)
+            return require_role(await _authenticate(request, token), *roles)
         except Forbidden as exc:
             raise HTTPException(status.HTTP_403_FORBIDDEN, exc.reason) from exc
 

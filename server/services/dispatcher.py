@@ -101,6 +101,7 @@ class Dispatcher:
         self.tokens = TokenCache(ttl_s=settings.token_cache_ttl_s)
         self._wake = asyncio.Event()
         self._task: asyncio.Task[None] | None = None
+        self._stopping = False
         self._started = time.monotonic()
 
     # -- life cycle -----------------------------------------------------------------------
@@ -116,6 +117,7 @@ class Dispatcher:
             self._task = asyncio.create_task(self._loop(), name="towfleet-dispatcher")
 
     async def stop(self) -> None:
+        self._stopping = True
         if self._task is not None:
             self._task.cancel()
             with contextlib.suppress(asyncio.CancelledError):
@@ -131,9 +133,12 @@ class Dispatcher:
     async def _loop(self) -> None:
         interval_s = self.settings.assignment_interval_s
         last_watchdog = 0.0
-        while True:
+        while not self._stopping:
+            # asyncio.timeout, not wait_for: on Python 3.11 wait_for can swallow the
+            # cancellation that stops this loop when the event fires at the same moment.
             with contextlib.suppress(TimeoutError):
-                await asyncio.wait_for(self._wake.wait(), interval_s)
+                async with asyncio.timeout(interval_s):
+                    await self._wake.wait()
             # A burst of new rides wakes the loop once, not once per ride.
             await asyncio.sleep(WAKE_COALESCE_S)
             self._wake.clear()
