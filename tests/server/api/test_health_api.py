@@ -26,3 +26,22 @@ async def test_health_readiness_and_metrics(database: DatabaseTarget, ward: Hosp
         assert samples[("towfleet_rides", (("status", "queued"),))] == 3.0
         created = (("handler", "create_ride"), ("method", "POST"), ("status", "201"))
         assert samples[("towfleet_http_requests_total", created)] == 3.0
+
+
+async def test_cors_is_closed_unless_origins_are_configured(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    preflight = {"Origin": "https://dash.hospital.example", "Access-Control-Request-Method": "POST"}
+    async with running(database, ward) as kit:
+        r = await kit.http.options("/api/v1/rides", headers=preflight)
+        assert "access-control-allow-origin" not in r.headers
+    async with running(database, ward, cors_origins=["https://dash.hospital.example"]) as kit:
+        r = await kit.http.options(
+            "/api/v1/rides",
+            headers={**preflight, "Access-Control-Request-Headers": "authorization"},
+        )
+        assert r.headers["access-control-allow-origin"] == "https://dash.hospital.example"
+        other = await kit.http.options(
+            "/api/v1/rides", headers={**preflight, "Origin": "https://evil.example"}
+        )
+        assert "access-control-allow-origin" not in other.headers

@@ -1,0 +1,32 @@
+"""Settings from TOWFLEET_* environment variables."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from server.settings import DEFAULT_MAP, Settings
+
+
+def test_environment_variables_configure_the_service(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("TOWFLEET_PORT", "9100")
+    monkeypatch.setenv("TOWFLEET_CORS_ORIGINS", "https://a.example, https://b.example")
+    monkeypatch.setenv("TOWFLEET_MAP", "maps/other.yaml")
+    monkeypatch.setenv("TOWFLEET_BOOTSTRAP_ADMIN_TOKEN", "s3cret-" + "x" * 30)
+    monkeypatch.setenv("TOWFLEET_DATA_DIR", "/var/lib/towfleet")
+    settings = Settings()
+    assert settings.port == 9100
+    assert settings.cors_origins == ["https://a.example", "https://b.example"]
+    assert settings.map_path == Path("maps/other.yaml")
+    assert settings.resolved_database_url() == "sqlite:////var/lib/towfleet/towfleet.db"
+    assert "s3cret" not in repr(settings)  # a secret never shows in logs or tracebacks
+
+
+def test_defaults_are_closed_and_local(monkeypatch: pytest.MonkeyPatch) -> None:
+    for name in ("TOWFLEET_CORS_ORIGINS", "TOWFLEET_BOOTSTRAP_ADMIN_TOKEN", "TOWFLEET_MAP"):
+        monkeypatch.delenv(name, raising=False)
+    settings = Settings()
+    assert settings.host == "127.0.0.1" and settings.cors_origins == []
+    assert settings.bootstrap_admin_token is None
+    assert settings.map_path == DEFAULT_MAP and DEFAULT_MAP.name == "demo_hospital.yaml"
