@@ -16,7 +16,7 @@ import numpy as np
 
 from protocol.geometry import FloatArray, Pose2D
 from protocol.hospital_map import Wall
-from protocol.robot import CameraSpec, MecanumSpec, WheelchairModel
+from protocol.robot import CameraSpec, DockSpec, MecanumSpec, WheelchairModel
 
 RGB = tuple[int, int, int]
 Quat = tuple[float, float, float, float]
@@ -167,6 +167,14 @@ def chair_waiting_at(station_pose: Pose2D, model: WheelchairModel) -> Pose2D:
     """``G_T_W`` of a chair parked for pickup: where it will be once the robot docks
     at the station pose, ``G_T_R * R_T_W``."""
     return station_pose.compose(chair_in_robot(model))
+
+
+def fits_expander(model: WheelchairModel, dock: DockSpec) -> bool:
+    """Whether the Expander's pads can reach this chair's casters (paper Sec. 2.2.2):
+    the casters must sit no wider apart than the pads' span at the end of travel.
+    (The pads press the casters' inner faces, a tyre width closer; this test leaves
+    that margin to the agent.)"""
+    return model.caster_spacing_m <= dock.expander_max_span_m
 
 
 def wall_boxes(wall: Wall, index: int, *, height_m: float = WALL_HEIGHT_M) -> list[BoxPart]:

@@ -15,10 +15,11 @@ import viser
 from pydantic import ValidationError
 
 from protocol.hospital_map import HospitalMap
-from protocol.robot import DEFAULT_WHEELCHAIR, WHEELCHAIR_CATALOG
+from protocol.robot import DEFAULT_WHEELCHAIR, WHEELCHAIR_CATALOG, DockSpec
 from web.client import DispatcherError
 from web.fleet_view import FleetView
 from web.models import Priority, RideInfo, RideRequest, RobotAction, RouteLeg, RoutePreview
+from web.parts import fits_expander
 from web.route import add_route_nodes
 from web.status import ride_has_patient
 from web.tables import BLOCK_STYLE, short_id
@@ -52,6 +53,18 @@ def station_choices(hmap: HospitalMap) -> tuple[tuple[str, ...], tuple[str, ...]
     return tuple(pickups + destinations), tuple(destinations + pickups)
 
 
+def dock_warning(model_name: str, dock: DockSpec) -> str:
+    """'' for a chair the robots can dock, else why they cannot (the dispatcher takes
+    the ride anyway; it would fail at the pickup with that reason)."""
+    model = WHEELCHAIR_CATALOG.get(model_name)
+    if model is None or fits_expander(model, dock):
+        return ""
+    return (
+        f"{model.name}: casters {model.caster_spacing_m:.2f} m apart, wider than the "
+        f"Expander reaches ({dock.expander_max_span_m:.2f} m); the robot cannot dock it"
+    )
+
+
 def cancellable_rides(view: FleetView) -> dict[str, str]:
     """Dropdown label -> ride id for rides the dispatcher can still cancel (no
     patient on board yet)."""
@@ -71,6 +84,7 @@ class RidePanel:
     ) -> None:
         self.actions = actions
         self.scene = scene
+        self.dock = DockSpec()  # the fleet's docking mechanism (protocol.robot defaults)
         self.hmap: HospitalMap | None = None
         self._preview_key: tuple[str, str] | None = None
         self.preview_nodes: list[Any] = []
@@ -81,6 +95,7 @@ class RidePanel:
             self.wheelchair = gui.add_dropdown(
                 "Wheelchair", tuple(WHEELCHAIR_CATALOG), initial_value=DEFAULT_WHEELCHAIR
             )
+            self.chair_info = gui.add_html("")
             self.route_info = gui.add_html("")
             self.request_button = gui.add_button(
                 "Request ride", icon=viser.Icon.SEND, disabled=True
@@ -102,6 +117,7 @@ class RidePanel:
 
         # the route is drawn only once the person picks a station (event.client set);
         # the form's first defaults must not paint a route nobody asked about
+        self.wheelchair.on_update(lambda _event: self._check_chair())
         self.pickup.on_update(lambda event: self.request_preview(draw=event.client is not None))
         self.destination.on_update(
             lambda event: self.request_preview(draw=event.client is not None)
@@ -141,6 +157,12 @@ class RidePanel:
         self._show_preview("", [])  # the robot's own route takes over from the preview
         text = f"ride {short_id(ride.id)} {ride.status}: {ride.pickup} → {ride.destination}"
         return self._report(client, True, text)
+
+    def _check_chair(self) -> None:
+        warning = dock_warning(self.wheelchair.value, self.dock)
+        self.chair_info.content = (
+            f"<div style='{BLOCK_STYLE};color:#b26a00'>{escape(warning)}</div>" if warning else ""
+        )
 
     def request_preview(self, *, draw: bool = True) -> None:
         """Ask the dispatcher for the route between the chosen stations; the answer

@@ -21,6 +21,7 @@ from web.client import DispatcherClient
 from web.commands.demo import DEFAULT_MAP, banner, check_args, configure
 from web.demo.auto_rides import AutoRides, AutoRideSpec, choose_ride
 from web.demo.stack import DemoError, DemoPlan, DemoTokens, create_token, robot_ids, start_stations
+from web.models import RideRequest
 
 
 def _args(tmp_path: Path, *argv: str) -> argparse.Namespace:
@@ -93,8 +94,16 @@ def test_auto_rides_are_seeded_and_avoid_busy_pickups(small_map: HospitalMap) ->
         and ride.destination in ("Radiology", "Lab")
     )
     assert choose_ride(small_map, random.Random(0), busy={"Ward A bed 1"}) is None
+
+    def draw(rng: random.Random) -> RideRequest:
+        ride = choose_ride(small_map, rng, busy=set())
+        assert ride is not None
+        return ride
+
+    models = {draw(random.Random(k)).wheelchair_model for k in range(60)}
+    assert models == {"bariatric-22", "standard-18", "transport-compact"}
     rng = random.Random(1)
-    urgent = sum(choose_ride(small_map, rng, busy=set()).priority == "urgent" for _ in range(2000))  # type: ignore[union-attr]
+    urgent = sum(draw(rng).priority == "urgent" for _ in range(2000))
     assert 0.12 < urgent / 2000 < 0.18
 
 
@@ -130,9 +139,9 @@ async def test_auto_rides_ask_only_while_robots_are_free(small_map: HospitalMap)
     rides = AutoRides(free, small_map, robots=2, seed=0, report=reports.append)
     assert await rides.tick()
     (body,) = posted
-    assert body["pickup"] == "Ward A bed 1" and body["wheelchair_model"] in (
-        "bariatric-22", "extra-wide-26", "standard-18", "transport-compact",
-    )  # fmt: skip
+    # never the extra-wide chair: its casters are wider than the Expander reaches
+    assert body["pickup"] == "Ward A bed 1"
+    assert body["wheelchair_model"] in ("bariatric-22", "standard-18", "transport-compact")
     urgent = " URGENT" if body["priority"] == "urgent" else ""
     model = body["wheelchair_model"]
     assert reports == [f"auto ride 7{urgent}: Ward A bed 1 → {body['destination']} ({model})"]

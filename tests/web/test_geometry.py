@@ -11,11 +11,18 @@ from hypothesis import strategies as st
 
 from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap
-from protocol.robot import WHEELCHAIR_CATALOG, CameraSpec, MecanumSpec
+from protocol.robot import WHEELCHAIR_CATALOG, CameraSpec, DockSpec, MecanumSpec
 from web.avatar import smooth_pose
 from web.floor import render_floor
 from web.models import RouteLeg
-from web.parts import chair_in_robot, chair_waiting_at, robot_parts, wheelchair_parts, yaw_quat
+from web.parts import (
+    chair_in_robot,
+    chair_waiting_at,
+    fits_expander,
+    robot_parts,
+    wheelchair_parts,
+    yaw_quat,
+)
 from web.route import arrow_marks, fade_colors, lane_between, resolve_leg
 
 angles = st.floats(min_value=-10.0, max_value=10.0, allow_nan=False)
@@ -128,3 +135,10 @@ def test_floor_texture_draws_lanes_in_their_colour(small_map: HospitalMap) -> No
     assert at(6.0, 5.0) == (215, 40, 40)  # on the red tape
     assert at(10.0, 4.5) == (30, 90, 220)  # the blue lane after its corner, heading +y
     assert at(6.0, 3.6) != (30, 90, 220)  # off the tape
+
+
+def test_only_chairs_within_the_expander_span_fit() -> None:
+    dock = DockSpec()  # pads span 0.56 m at the end of travel
+    fits = {name for name, m in WHEELCHAIR_CATALOG.items() if fits_expander(m, dock)}
+    assert fits == {"standard-18", "transport-compact", "bariatric-22"}  # 0.40, 0.34, 0.50 m
+    assert fits_expander(WHEELCHAIR_CATALOG["extra-wide-26"], DockSpec(expander_max_span_m=0.7))

@@ -309,3 +309,15 @@ def test_a_late_preview_answer_does_not_replace_a_newer_one(
     for older in actions.pending[:-1]:
         actions.answer(older, "Ward A bed 1", "Radiology")  # answers arriving out of order
     assert "no towing route" in gui.rides.route_info.content
+
+
+def test_a_chair_too_wide_for_the_expander_is_flagged(server: viser.ViserServer) -> None:
+    gui = FleetGui(server.gui, RecordingActions(), is_admin=False)
+    assert gui.rides.chair_info.content == ""
+    gui.rides.wheelchair.value = "extra-wide-26"  # type: ignore[misc]  # viser's setter
+    assert (
+        "casters 0.62 m apart, wider than the Expander reaches (0.56 m)"
+        in gui.rides.chair_info.content
+    )
+    gui.rides.wheelchair.value = "bariatric-22"  # type: ignore[misc]
+    assert gui.rides.chair_info.content == ""

@@ -14,12 +14,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from protocol.hospital_map import HospitalMap
-from protocol.robot import WHEELCHAIR_CATALOG
+from protocol.robot import WHEELCHAIR_CATALOG, DockSpec
 from web.client import DispatcherClient, DispatcherError
 from web.models import RideRequest
+from web.parts import fits_expander
 from web.status import ride_is_terminal
 
 URGENT_SHARE = 0.15  # one ride in about seven is urgent
+DOCKABLE = sorted(n for n, m in WHEELCHAIR_CATALOG.items() if fits_expander(m, DockSpec()))
 
 
 @dataclass(frozen=True)
@@ -29,8 +31,9 @@ class AutoRideSpec:
 
 
 def choose_ride(hmap: HospitalMap, rng: random.Random, *, busy: set[str]) -> RideRequest | None:
-    """A ride from a pickup no open ride is using to a destination; None if every
-    pickup is taken (or the map has no pickup or no destination station)."""
+    """A ride from a pickup no open ride is using to a destination, with a chair the
+    robots can dock (a demo shows rides, not the one model that never fits); None if
+    every pickup is taken (or the map has no pickup or no destination station)."""
     pickups = [s.name for s in hmap.stations if s.kind == "pickup" and s.name not in busy]
     destinations = [s.name for s in hmap.stations if s.kind == "destination"]
     if not pickups or not destinations:
@@ -39,7 +42,7 @@ def choose_ride(hmap: HospitalMap, rng: random.Random, *, busy: set[str]) -> Rid
         pickup=rng.choice(pickups),
         destination=rng.choice(destinations),
         priority="urgent" if rng.random() < URGENT_SHARE else "normal",
-        wheelchair_model=rng.choice(sorted(WHEELCHAIR_CATALOG)),
+        wheelchair_model=rng.choice(DOCKABLE),
     )
 
 
