@@ -34,11 +34,14 @@ from robot_agent.hardware import Hardware
 from robot_agent.link_client import AgentLinkClient, LinkClientSettings
 from robot_agent.mission.events import MissionEvent
 from robot_agent.mission.executor import MissionExecutor
+from robot_agent.mission.legs import LegRunner
 from robot_agent.mission.settings import MissionSettings
 from robot_agent.mission.watchdog import ControlWatchdog
 from robot_agent.settings import AgentSettings
+from robot_agent.telemetry import build_telemetry
 
 log = logging.getLogger("towfleet.agent")
+TELEMETRY_PERIOD_S = 1.0  # [s] dashboard extras (waypoints, thumbnails) at about 1 Hz
 OrderListener = Callable[[Order], None]
 EventListener = Callable[[MissionEvent], None]
 
@@ -91,6 +94,7 @@ class RobotAgent:
         self._running = True
         self._link: asyncio.Task[None] | None = None
         self._sender: asyncio.Task[None] | None = None
+        self._telemetry: asyncio.Task[None] | None = None
 
     # --- LinkHandler ------------------------------------------------------------------
 
@@ -150,6 +154,9 @@ class RobotAgent:
         self.watchdog.start()
         self._link = asyncio.create_task(self.client.run(), name=f"link-{self.robot_id}")
         self._sender = asyncio.create_task(self._send_events(), name=f"events-{self.robot_id}")
+        self._telemetry = asyncio.create_task(
+            self._send_telemetry(), name=f"telemetry-{self.robot_id}"
+        )
 
     def check_link(self) -> None:
         """Raise the link's fatal error (a bad token, a wrong robot) if it ended with one."""
@@ -161,6 +168,8 @@ class RobotAgent:
         self.watchdog.close()
         if self._sender is not None:
             self._sender.cancel()
+        if self._telemetry is not None:
+            self._telemetry.cancel()
         await self.client.close()
         if self._link is not None:
             with contextlib.suppress(asyncio.CancelledError, Exception):
@@ -180,6 +189,21 @@ class RobotAgent:
 
     def stop(self) -> None:
         self._running = False
+
+    async def _send_telemetry(self) -> None:
+        """Best effort, about once a second while the link is up (never buffered)."""
+        while True:
+            await asyncio.sleep(TELEMETRY_PERIOD_S)
+            if not self.client.connected:
+                continue
+            runner = self.executor.work.runner
+            follower = runner.follower if isinstance(runner, LegRunner) else None
+            try:
+                telemetry = build_telemetry(self.robot_id, follower)
+            except ValueError as exc:  # a thumbnail the protocol refuses: skip this one
+                log.debug("robot %s: telemetry skipped: %s", self.robot_id, exc)
+                continue
+            await self.client.send_telemetry(telemetry)
 
     async def _send_events(self) -> None:
         """One consumer: events are numbered and sent in the order they happened."""

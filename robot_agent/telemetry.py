@@ -1,0 +1,53 @@
+"""Dashboard extras at about 1 Hz: held waypoints, the rectified camera view, the lane mask.
+
+Best effort and never needed to run a ride (``protocol.agent_link.Telemetry``):
+built from what the active lane follower already holds, encoded small enough
+for the link's thumbnail bound.
+"""
+
+from __future__ import annotations
+
+import base64
+
+import cv2
+import numpy as np
+
+from protocol.agent_link import MAX_THUMBNAIL_BYTES, MAX_WAYPOINTS, Telemetry
+from robot_agent.lane_follower import LaneFollower
+
+THUMB_WIDTH_PX = 160  # the dashboard shows thumbnails about this wide
+JPEG_QUALITY = 70
+
+
+def build_telemetry(robot_id: str, follower: LaneFollower | None) -> Telemetry:
+    """What the robot is following now; empty when it is not following a lane."""
+    if follower is None:
+        return Telemetry(robot_id=robot_id)
+    held = np.asarray(follower.tracker.waypoints_g, dtype=np.float64).reshape(-1, 2)
+    if len(held) > MAX_WAYPOINTS:
+        held = held[np.linspace(0, len(held) - 1, MAX_WAYPOINTS).round().astype(int)]
+    obs = follower.last_observation
+    camera = mask = None
+    if obs is not None:
+        camera = _encode(obs.bev_bgr, ".jpg", [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
+        mask = _encode(obs.mask, ".png", [])
+    return Telemetry(
+        robot_id=robot_id,
+        waypoints=[(round(float(x), 3), round(float(y), 3)) for x, y in held],
+        camera_jpeg_b64=camera,
+        lane_mask_png_b64=mask,
+    )
+
+
+def _encode(image: np.ndarray, ext: str, params: list[int]) -> str | None:
+    """A thumbnail (the BEV is drawn forward-up); None if it will not fit the bound."""
+    if image.size == 0:
+        return None
+    view = np.ascontiguousarray(image)
+    scale = THUMB_WIDTH_PX / view.shape[1]
+    size = (THUMB_WIDTH_PX, max(1, round(view.shape[0] * scale)))
+    small = cv2.resize(view, size, interpolation=cv2.INTER_AREA)
+    ok, data = cv2.imencode(ext, small, params)
+    if not ok or len(data) > MAX_THUMBNAIL_BYTES:
+        return None
+    return base64.b64encode(data.tobytes()).decode("ascii")

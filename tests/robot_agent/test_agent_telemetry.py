@@ -1,0 +1,60 @@
+"""Telemetry for the dashboard: what a following robot holds, within the link's bounds."""
+
+from __future__ import annotations
+
+import base64
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from protocol.agent_link import MAX_WAYPOINTS, encode_message, parse_message
+from protocol.hospital_map import load_map
+from protocol.robot import RobotSpec
+from robot_agent.lane_follower import LaneFollower
+from robot_agent.telemetry import THUMB_WIDTH_PX, build_telemetry
+from robot_agent.vision.lane_mask import LaneColor
+from sim.evaluation import resolve_course
+from sim.hardware import SimHardware
+from sim.world import World
+
+COURSES = Path(__file__).resolve().parents[2] / "maps" / "test_courses.yaml"
+
+
+def _following(seconds: float) -> LaneFollower:
+    hospital = load_map(COURSES)
+    course = resolve_course(hospital, course="straight")
+    world = World(hospital, seed=1)
+    world.add_robot("r1", course.start_pose())
+    hw = SimHardware(world, "r1")
+    lane = course.lane
+    follower = LaneFollower(
+        hw, RobotSpec(), LaneColor.from_rgb(lane.color, lane.rgb, hue_margin=10), mode="standalone"
+    )
+    ticks = round(follower.settings.control_dt_s / world.dt_s)
+    for _ in range(round(seconds / follower.settings.control_dt_s)):
+        follower.tick()
+        for _ in range(ticks):
+            world.step()
+    return follower
+
+
+def test_an_idle_robot_sends_empty_telemetry() -> None:
+    t = build_telemetry("r1", None)
+    assert t.waypoints == [] and t.camera_jpeg_b64 is None and t.lane_mask_png_b64 is None
+
+
+def test_a_following_robot_sends_waypoints_on_the_lane_and_thumbnails() -> None:
+    follower = _following(1.5)
+    t = build_telemetry("r1", follower)
+    again = parse_message(encode_message(t))  # the link accepts it as sent
+    assert again == t
+    assert 3 <= len(t.waypoints) <= MAX_WAYPOINTS
+    ys = np.array([p[1] for p in t.waypoints])
+    lane_y = load_map(COURSES).lane("straight-red").path[0].y
+    assert np.max(np.abs(ys - lane_y)) < 0.05  # held waypoints lie on the tape
+    assert t.camera_jpeg_b64 is not None and t.lane_mask_png_b64 is not None
+    jpeg = cv2.imdecode(np.frombuffer(base64.b64decode(t.camera_jpeg_b64), np.uint8), 1)
+    mask = cv2.imdecode(np.frombuffer(base64.b64decode(t.lane_mask_png_b64), np.uint8), 0)
+    assert jpeg.shape[1] == THUMB_WIDTH_PX and mask.shape[1] == THUMB_WIDTH_PX
+    assert (mask > 0).mean() > 0.02  # the followed tape shows in the mask
