@@ -56,5 +56,6 @@ def test_a_following_robot_sends_waypoints_on_the_lane_and_thumbnails() -> None:
     assert t.camera_jpeg_b64 is not None and t.lane_mask_png_b64 is not None
     jpeg = cv2.imdecode(np.frombuffer(base64.b64decode(t.camera_jpeg_b64), np.uint8), 1)
     mask = cv2.imdecode(np.frombuffer(base64.b64decode(t.lane_mask_png_b64), np.uint8), 0)
+    assert jpeg is not None and mask is not None
     assert jpeg.shape[1] == THUMB_WIDTH_PX and mask.shape[1] == THUMB_WIDTH_PX
-    assert (mask > 0).mean() > 0.02  # the followed tape shows in the mask
+    assert float(np.mean(mask > 0)) > 0.02  # the followed tape shows in the mask
