@@ -57,6 +57,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--camera-hz", type=float, default=15.0, metavar="HZ")
     parser.add_argument("--lighting", default="nominal")
     parser.add_argument(
+        "--careful-porters",
+        action="store_true",
+        help="chairs always parked within the ramp's capture (no outliers)",
+    )
+    parser.add_argument(
         "--state-hz",
         type=float,
         default=5.0,
@@ -87,7 +92,8 @@ def run_agent(args: argparse.Namespace) -> int:
         raise CliError(f"--start: unknown station {args.start!r}")
     try:
         floor = SimFloor(hospital, seed=args.seed, lighting=args.lighting,
-                         camera_hz=args.camera_hz, speed=args.speed)  # fmt: skip
+                         camera_hz=args.camera_hz, speed=args.speed,
+                         chair_outliers=not args.careful_porters)  # fmt: skip
     except ValueError as exc:
         raise CliError(str(exc)) from exc
     hw = floor.add_robot(args.robot_id, args.start)

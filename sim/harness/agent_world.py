@@ -35,13 +35,15 @@ class SimFloor:
         lighting: LightingPreset = "nominal",
         camera_hz: float = 15.0,
         speed: float = 1.0,
+        chair_outliers: bool = True,
     ) -> None:
         if speed < 0:
             raise ValueError(f"speed: {speed} must be >= 0 (0: as fast as possible)")
         self.world = World(hospital, seed=seed, lighting=lighting, camera_hz=camera_hz)
-        self.rides = RideWorld(self.world, seed=seed)
+        self.rides = RideWorld(self.world, seed=seed, outliers=chair_outliers)
         self.speed = speed
         self._carrying: dict[str, str] = {}  # robot id -> chair id of its ride
+        self._orders_seen: set[str] = set()
         self._wall0: float | None = None
         self._sim0 = 0.0
         self.steps = 0
@@ -55,6 +57,11 @@ class SimFloor:
 
     def order_hook(self, robot_id: str) -> Callable[[Order], None]:
         def on_order(order: Order) -> None:
+            # a dispatcher re-sends the order it believes current after a reconnect: the
+            # chair for it already waits (or sits on the robot's deck)
+            if order.order_id in self._orders_seen:
+                return
+            self._orders_seen.add(order.order_id)
             placement = self.rides.on_order(order)
             if placement is not None:
                 self._carrying[robot_id] = placement.chair_id

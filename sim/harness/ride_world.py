@@ -61,13 +61,14 @@ def nominal_chair_pose(station_pose: Pose2D, model: str) -> Pose2D:
     return station_pose.compose(Pose2D(-WHEELCHAIR_CATALOG[model].l_v_m, 0.0, 0.0))
 
 
-def placement_error(rng: random.Random) -> tuple[float, float, float]:
-    """(lateral m, yaw rad, along m) of a porter's parking, module docstring."""
+def placement_error(rng: random.Random, *, outliers: bool = True) -> tuple[float, float, float]:
+    """(lateral m, yaw rad, along m) of a porter's parking, module docstring; without
+    ``outliers`` every chair lands within the ramp's capture (careful porters)."""
     lateral = rng.gauss(0.0, LATERAL_SIGMA_M)
     yaw = rng.gauss(0.0, YAW_SIGMA_RAD)
-    if rng.random() < P_LATERAL_OUTLIER:
+    if rng.random() < P_LATERAL_OUTLIER and outliers:
         lateral = rng.choice((-1.0, 1.0)) * rng.uniform(0.055, 0.08)
-    if rng.random() < P_YAW_OUTLIER:
+    if rng.random() < P_YAW_OUTLIER and outliers:
         yaw = rng.choice((-1.0, 1.0)) * math.radians(rng.uniform(9.0, 11.0))
     along = max(-0.05, min(0.05, rng.gauss(0.0, ALONG_SIGMA_M)))
     return lateral, yaw, along
@@ -76,7 +77,9 @@ def placement_error(rng: random.Random) -> tuple[float, float, float]:
 class RideWorld:
     """Places a chair at the pickup of every ride order a robot receives."""
 
-    def __init__(self, world: World, *, seed: int, model: str | None = None) -> None:
+    def __init__(
+        self, world: World, *, seed: int, model: str | None = None, outliers: bool = True
+    ) -> None:
         if model is not None and model not in WHEELCHAIR_CATALOG:
             raise ValueError(
                 f"wheelchair: unknown model {model!r} (known: {', '.join(WHEELCHAIR_CATALOG)})"
@@ -84,12 +87,13 @@ class RideWorld:
         self.world = world
         self._rng = random.Random(f"ride-world:{seed}")
         self._model = model
+        self._outliers = outliers
         self.placements: list[ChairPlacement] = []
 
     def place(self, station: str, *, model: str | None = None) -> ChairPlacement:
         st = self.world.hospital.station(station)
         name = model or self._model or self._rng.choice(grippable_models(self.world.spec))
-        lateral, yaw, along = placement_error(self._rng)
+        lateral, yaw, along = placement_error(self._rng, outliers=self._outliers)
         m = WHEELCHAIR_CATALOG[name]
         # yaw about the caster midpoint, so the casters' lateral offset is ``lateral``
         mid = Pose2D(m.caster_offset_m - m.l_v_m - along, lateral, yaw)

@@ -130,7 +130,7 @@ class Fleet:
         self._spawn(robot, ["agent", "--dispatcher", self.url, "--robot-id", robot,
                             "--token", self.tokens[robot], "--map", str(self.map_path),
                             "--start", f"depot-{lane}", "--speed", str(self.speed),
-                            "--seed", str(ord(lane)), "--state-hz", "4"])  # fmt: skip
+                            "--seed", str(ord(lane)), "--state-hz", "4", "--careful-porters"])  # fmt: skip
 
     def kill(self, name: str) -> None:
         proc = self.procs.pop(name)

@@ -96,7 +96,10 @@ def test_a_killed_agent_stalls_its_ride_and_the_others_carry_on(
         lambda: all(fleet.ride(rides[x])["status"] in DONE for x in ("b", "c")),
         timeout_s=150,
     )
-    assert [fleet.ride(rides[x])["status"] for x in ("b", "c")] == ["completed", "completed"]
+    others = [fleet.ride(rides[x]) for x in ("b", "c")]
+    assert [r["status"] for r in others] == ["completed", "completed"], [
+        r["failure_reason"] for r in others
+    ]
     # the ride with the patient stays stalled: nobody re-queues a patient on board
     assert fleet.ride(rides["a"])["status"] == "stalled"
     fleet.stalled_ride = rides["a"]  # type: ignore[attr-defined]

@@ -95,3 +95,24 @@ def test_bench_summary_counts_and_percentiles() -> None:
                               "robot_start": "depot", "pickup": "ward", "destination": "xray",
                               "wheelchair": "standard-18", "lighting": "nominal"}]  # fmt: skip
     assert s["aggregate_real_time_factor"] == 40.0 and s["lane_losses"] == 3
+
+
+def test_a_resent_order_does_not_place_a_second_chair_under_the_robot() -> None:
+    from sim.harness.agent_world import SimFloor
+
+    floor = SimFloor(HospitalMap.model_validate(CORRIDOR), seed=4, speed=0.0)
+    floor.world.add_robot("r1", Pose2D(3.0, 6.0, 0.0))
+    h = floor.world.hospital
+    order = ride_order(
+        "o1",
+        hospital=h,
+        to_pickup=plan_route(h, "depot", "ward", mode="any"),
+        pickup="ward",
+        towing=plan_route(h, "ward", "xray", mode="towing"),
+        destination="xray",
+    )
+    hook = floor.order_hook("r1")
+    hook(order)
+    first = list(floor.world.chair_ids)
+    hook(order)  # the dispatcher re-sends it after a reconnect
+    assert floor.world.chair_ids == first and len(first) == 1
