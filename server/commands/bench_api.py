@@ -3,8 +3,9 @@
 One command sets everything up: a migrated database (a temporary SQLite file, or
 a fresh schema on ``--database-url``), the dispatcher served by uvicorn on
 loopback in its own process, and 50 concurrent httpx clients in this process
-posting rides with a staff token. The baseline is a bare FastAPI endpoint
-(same body model, no auth, no database) served the same way, so
+posting rides with a staff token: capacity from a closed loop, latency from an
+open loop at ``--rate`` (see ``bench_load``). The baseline is a bare FastAPI
+endpoint (same body model, no auth, no database) served the same way, so
 ``ratio_vs_baseline`` says how much of the framework's speed the service keeps.
 Prints one JSON object; progress goes to stderr.
 """
@@ -14,6 +15,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
+import functools
 import json
 import os
 import secrets
@@ -22,15 +24,16 @@ import sys
 import tempfile
 import time
 from collections.abc import AsyncIterator, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import httpx
-import numpy as np
 from fastapi import FastAPI
 
 from cli.errors import CliError
 from protocol.hospital_map import HospitalMap, MapError, load_map
+from server.commands.bench_load import LoadResult, closed_loop, open_loop
 from server.commands.serve import shown_url
 from server.db.session import Database, DatabaseUrlError
 from server.schemas import RideCreate
@@ -118,41 +121,6 @@ async def _wait_ready(url: str, proc: subprocess.Popen[bytes]) -> None:
     raise CliError(f"the server at {url} was not ready within {READY_TIMEOUT_S:g} s")
 
 
-async def _load(
-    url: str, token: str | None, pairs: list[tuple[str, str]], *, requests: int, concurrency: int
-) -> tuple[float, np.ndarray, int]:
-    """(wall seconds, latencies in ms, non-201 answers) for ``requests`` POSTs.
-
-    Each simulated client has its own keep-alive connection (its own httpx client):
-    one shared pool of 50 connections costs the load generator more CPU than the
-    server spends on a request.
-    """
-    headers = {"Authorization": f"Bearer {token}"} if token else {}
-    latencies: list[float] = []
-    errors = 0
-    next_index = iter(range(requests))
-
-    async def worker() -> None:
-        nonlocal errors
-        limits = httpx.Limits(max_connections=1, max_keepalive_connections=1)
-        async with httpx.AsyncClient(base_url=url, limits=limits, timeout=30.0) as client:
-            for i in next_index:
-                pickup, destination = pairs[i % len(pairs)]
-                body = {
-                    "pickup": pickup,
-                    "destination": destination,
-                    "priority": "urgent" if i % 10 == 0 else "normal",
-                }
-                start = time.perf_counter()
-                r = await client.post("/api/v1/rides", json=body, headers=headers)
-                latencies.append((time.perf_counter() - start) * 1e3)
-                errors += r.status_code != 201
-
-    start = time.perf_counter()
-    await asyncio.gather(*(worker() for _ in range(concurrency)))
-    return time.perf_counter() - start, np.array(latencies), errors
-
-
 @contextlib.asynccontextmanager
 async def _database(url: str | None) -> AsyncIterator[tuple[str, str | None, str]]:
     """(url, schema, staff token) of a fresh migrated database; removed afterwards."""
@@ -191,50 +159,42 @@ def _cpu_s(pid: int) -> float | None:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def _summary(
-    wall_s: float, latencies_ms: np.ndarray, count: int, server_cpu_s: float | None
-) -> dict[str, float | None]:
-    """Throughput and latency; CPU per request says what a quiet machine would reach."""
-    return {
-        "per_s": round(count / wall_s, 1),
-        "p50_ms": round(float(np.percentile(latencies_ms, 50)), 2),
-        "p99_ms": round(float(np.percentile(latencies_ms, 99)), 2),
-        "server_cpu_ms": None if server_cpu_s is None else round(server_cpu_s / count * 1e3, 3),
-    }
+@dataclass(frozen=True)
+class Measured:
+    capacity: LoadResult
+    at_rate: LoadResult
+    server_cpu_ms: float | None
+    client_cpu_ms: float
 
 
 async def _measure(
-    url: str,
-    token: str | None,
-    pairs: list[tuple[str, str]],
-    proc: subprocess.Popen[bytes],
-    args: argparse.Namespace,
-    what: str,
-) -> tuple[dict[str, float | None], int]:
+    url: str, token: str | None, proc: subprocess.Popen[bytes], args: argparse.Namespace, what: str
+) -> Measured:
+    """Warm up, then capacity (closed loop) and latency at ``--rate`` (open loop)."""
     await _wait_ready(url, proc)
-    print(f"bench api: {what}: warming up ({args.warmup} requests)", file=sys.stderr)
-    await _load(url, token, pairs, requests=args.warmup, concurrency=args.concurrency)
-    print(
-        f"bench api: {what}: {args.requests} requests, {args.concurrency} clients", file=sys.stderr
-    )
+    headers = {"Authorization": f"Bearer {token}"} if token else {}
+    n, pairs = args.concurrency, args.pairs
+    say = functools.partial(print, file=sys.stderr)
+    say(f"bench api: {what}: warming up ({args.warmup} requests)")
+    await closed_loop(url, headers, pairs, requests=args.warmup, concurrency=n)
+    say(f"bench api: {what}: capacity, {args.requests} requests from {n} clients")
     cpu_before, client_before = _cpu_s(proc.pid), time.process_time()
-    wall, lat, errors = await _load(
-        url, token, pairs, requests=args.requests, concurrency=args.concurrency
+    capacity = await closed_loop(url, headers, pairs, requests=args.requests, concurrency=n)
+    cpu_after, client_after = _cpu_s(proc.pid), time.process_time()
+    say(f"bench api: {what}: latency at {args.rate:g} rides/s, {args.requests} requests")
+    at_rate = await open_loop(
+        url, headers, pairs, requests=args.requests, concurrency=n, rate_per_s=args.rate
     )
-    cpu_after = _cpu_s(proc.pid)
-    summary = _summary(
-        wall,
-        lat,
-        args.requests,
-        None if cpu_before is None or cpu_after is None else cpu_after - cpu_before,
+    server_cpu = None if cpu_before is None or cpu_after is None else cpu_after - cpu_before
+    return Measured(
+        capacity,
+        at_rate,
+        None if server_cpu is None else server_cpu / args.requests * 1e3,
+        (client_after - client_before) / args.requests * 1e3,
     )
-    summary["client_cpu_ms"] = round((time.process_time() - client_before) / args.requests * 1e3, 3)
-    return summary, errors
 
 
-async def _bench(
-    args: argparse.Namespace, hospital_path: Path, pairs: list[tuple[str, str]]
-) -> dict[str, Any]:
+async def _bench(args: argparse.Namespace, hospital_path: Path) -> dict[str, Any]:
     async with _database(args.database_url) as (db_url, schema, token):
         port = _free_port()
         env = {
@@ -245,9 +205,7 @@ async def _bench(
             **({"TOWFLEET_DATABASE_SCHEMA": schema} if schema else {}),
         }
         with _serve(["-m", "cli.main", "serve", "--port", str(port)], env) as proc:
-            service, errors = await _measure(
-                f"http://127.0.0.1:{port}", token, pairs, proc, args, "dispatcher"
-            )
+            service = await _measure(f"http://127.0.0.1:{port}", token, proc, args, "dispatcher")
     port = _free_port()
     baseline_cmd = [
         "-m",
@@ -261,23 +219,32 @@ async def _bench(
         "--no-access-log",
     ]
     with _serve(baseline_cmd, {}) as proc:
-        baseline, _ = await _measure(
-            f"http://127.0.0.1:{port}", None, pairs, proc, args, "baseline"
-        )
+        baseline = await _measure(f"http://127.0.0.1:{port}", None, proc, args, "baseline")
+    return _report(args, db_url, service, baseline)
+
+
+def _report(
+    args: argparse.Namespace, db_url: str, service: Measured, baseline: Measured
+) -> dict[str, Any]:
+    def ms(x: float | None) -> float | None:
+        return None if x is None else round(x, 3)
+
     return {
-        "rides_per_s": service["per_s"],
-        "p50_ms": service["p50_ms"],
-        "p99_ms": service["p99_ms"],
-        "baseline_rps": baseline["per_s"],
-        "baseline_p99_ms": baseline["p99_ms"],
-        "server_cpu_ms_per_ride": service["server_cpu_ms"],
-        "baseline_server_cpu_ms": baseline["server_cpu_ms"],
-        "client_cpu_ms_per_request": service["client_cpu_ms"],
-        "ratio_vs_baseline": round(float(service["per_s"] or 0) / float(baseline["per_s"] or 1), 3),
+        "rides_per_s": round(service.capacity.per_s, 1),
+        "p50_ms": ms(service.at_rate.percentile_ms(50)),
+        "p99_ms": ms(service.at_rate.percentile_ms(99)),
+        "latency_rate_per_s": args.rate,
+        "achieved_rate_per_s": round(service.at_rate.per_s, 1),
+        "baseline_rps": round(baseline.capacity.per_s, 1),
+        "baseline_p99_ms": ms(baseline.at_rate.percentile_ms(99)),
+        "ratio_vs_baseline": round(service.capacity.per_s / baseline.capacity.per_s, 3),
+        "server_cpu_ms_per_ride": ms(service.server_cpu_ms),
+        "baseline_server_cpu_ms": ms(baseline.server_cpu_ms),
+        "client_cpu_ms_per_request": ms(service.client_cpu_ms),
         "database": "postgresql" if db_url.startswith("postgres") else "sqlite",
         "concurrency": args.concurrency,
         "requests": args.requests,
-        "errors": errors,
+        "errors": service.capacity.errors + service.at_rate.errors,
         "cpu_count": os.cpu_count(),
     }
 
@@ -293,16 +260,22 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--requests", type=int, default=4000, help="measured ride requests")
     parser.add_argument("--warmup", type=int, default=500, help="requests before measuring")
     parser.add_argument("--concurrency", type=int, default=50, help="concurrent clients")
+    parser.add_argument(
+        "--rate", type=float, default=500.0, help="offered rides/s for the latency run (open loop)"
+    )
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.requests < 1 or args.concurrency < 1 or args.warmup < 0:
-        raise CliError("--requests and --concurrency must be at least 1, --warmup at least 0")
+    if args.requests < 1 or args.concurrency < 1 or args.warmup < 0 or args.rate <= 0:
+        raise CliError(
+            "--requests and --concurrency must be at least 1, --warmup at least 0, --rate > 0"
+        )
     try:
         hospital = load_map(args.map)
     except MapError as exc:
         raise CliError(str(exc)) from None
-    result = asyncio.run(_bench(args, args.map.resolve(), ride_pairs(hospital)))
+    args.pairs = ride_pairs(hospital)
+    result = asyncio.run(_bench(args, args.map.resolve()))
     print(json.dumps(result))
     return 0

@@ -45,7 +45,9 @@ def test_bench_api_prints_one_json_object_with_the_promised_fields(
     assert result["ratio_vs_baseline"] == pytest.approx(
         result["rides_per_s"] / result["baseline_rps"], abs=1e-3
     )
-    assert "bench api: dispatcher: 60 requests, 4 clients" in out.err
+    assert result["latency_rate_per_s"] == 100.0
+    assert "bench api: dispatcher: capacity, 60 requests from 4 clients" in out.err
+    assert "bench api: baseline: latency at 100 rides/s, 60 requests" in out.err
 
 
 def test_bench_api_refuses_a_missing_map(
