@@ -27,6 +27,8 @@ def test_bench_api_prints_one_json_object_with_the_promised_fields(
         "5",
         "--concurrency",
         "4",
+        "--rate",
+        "100",
     ]
     assert main(args) == 0
     out = capsys.readouterr()
