@@ -96,7 +96,12 @@ def plot_ride(
         mask = np.array([p == phase for p in phases])
         if mask.any():
             ax.scatter(x[mask], y[mask], s=1.5, color=color, label=phase)
+    width, height = hospital.floor.size_m
+    ax.set_xlim(0.0, width)
+    ax.set_ylim(0.0, height)
     ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
     ax.set_title(title)
     ax.legend(loc="upper right", markerscale=6, fontsize=8)
     step = np.hypot(np.diff(x, prepend=x[:1]), np.diff(y, prepend=y[:1]))
