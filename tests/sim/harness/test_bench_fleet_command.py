@@ -1,0 +1,32 @@
+"""``towfleet bench fleet`` end to end at a tiny size: a real dispatcher, two live agents."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+
+import pytest
+
+from cli.main import main
+
+pytestmark = pytest.mark.timeout(180)
+
+
+def test_two_agents_on_one_floor_report_the_fleet_figures() -> None:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = main(["bench", "fleet", "--robots", "2", "--sim-seconds", "4", "--json"])
+    assert code == 0
+    result = json.loads(out.getvalue())
+    assert result["robots"] == 2 and result["camera_hz"] == 15.0
+    assert result["sim_seconds"] == pytest.approx(4.0, abs=0.05)
+    assert result["real_time_factor"] > 0.0
+    assert result["connected_at_end"] == 2  # both agents held their links to the dispatcher
+    assert result["rides_requested"] == 2  # one ride per robot while the pickups allow
+    assert sum(result["ride_statuses"].values()) == 2
+
+
+def test_too_many_robots_for_the_map_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "fleet", "--robots", "500", "--sim-seconds", "1"]) == 2
+    assert "--robots 500: the map has room for" in capsys.readouterr().err
