@@ -62,6 +62,11 @@ class Settings(BaseSettings):
         gt=0,
         description="a ride stalled before pickup this long goes back to the queue",
     )
+    stall_fail_s: float = Field(
+        default=60.0,
+        gt=0,
+        description="a ride stalled with a patient on board this long fails, so staff attend",
+    )
     battery_margin_soc: float = Field(
         default=0.10, ge=0, le=1, description="state of charge kept in reserve beyond a ride's need"
     )

@@ -38,7 +38,7 @@ from server.services.fleet import Fleet
 from server.services.metrics import Metrics
 from server.services.orders import instant_action
 from server.services.planning import FloorPlan
-from server.services.progress import abort_ride, stall, status_before_stall
+from server.services.progress import resolve_stall, stall
 from server.services.rides import Created, RideService
 from server.services.robots import Command, RobotService
 from server.services.unit import unit_of_work
@@ -206,7 +206,7 @@ class Dispatcher:
         timeout_s = self.settings.heartbeat_timeout_s
         if time.monotonic() - self._started >= timeout_s:
             await self._mark_silent()
-        await self._requeue_stalled()
+        await self._resolve_stalled()
 
     async def _mark_silent(self) -> None:
         quiet = (RobotStatus.OFFLINE.value, RobotStatus.OUT_OF_SERVICE.value)
@@ -229,31 +229,28 @@ class Dispatcher:
                     reason=f"no agent link for {self.settings.heartbeat_timeout_s:g} s",
                 )
 
-    async def _requeue_stalled(self) -> None:
-        cutoff = utcnow() - timedelta(seconds=self.settings.stall_requeue_s)
+    async def _resolve_stalled(self) -> None:
+        """Stalled too long: back to the queue before pickup, failed with a patient on board."""
+        settings = self.settings
+        cutoff = utcnow() - timedelta(seconds=min(settings.stall_requeue_s, settings.stall_fail_s))
         async with self.db.read() as session:
-            ids = (
-                await session.scalars(
-                    select(Ride.id).where(
-                        Ride.status == RideStatus.STALLED.value, Ride.updated_at < cutoff
-                    )
-                )
-            ).all()
+            query = select(Ride.id).where(
+                Ride.status == RideStatus.STALLED.value, Ride.updated_at < cutoff
+            )
+            ids = (await session.scalars(query)).all()
         for ride_id in ids:
             async with unit_of_work(self.db, self.bus) as unit:
                 ride = await unit.session.get(Ride, ride_id, with_for_update=unit.locks_rows)
                 if ride is None or ride.status != RideStatus.STALLED.value:
                     continue
-                if (await status_before_stall(unit, ride)).patient_on_board:
-                    continue  # a patient is on board: people must attend; never re-queue
                 robot = await unit.session.get(Robot, ride.robot_id) if ride.robot_id else None
-                await abort_ride(
+                await resolve_stall(
                     unit,
                     self.fleet,
                     ride,
                     robot,
-                    actor=DISPATCHER_ACTOR,
-                    reason=f"robot silent for {self.settings.stall_requeue_s:g} s",
+                    requeue_after_s=settings.stall_requeue_s,
+                    fail_after_s=settings.stall_fail_s,
                 )
             self.wake()
 

@@ -14,7 +14,8 @@ from __future__ import annotations
 from sqlalchemy import select
 
 from protocol.states import RideStatus, RobotStatus
-from server.db.models import AuditEntry, Ride, Robot
+from server.db.models import AuditEntry, Ride, Robot, utcnow
+from server.services.audit import DISPATCHER_ACTOR
 from server.services.fleet import Fleet
 from server.services.transitions import detach_ride, move_ride, move_robot
 from server.services.unit import Unit
@@ -118,3 +119,39 @@ def stall(
         move_robot(unit, fleet, robot, RobotStatus.OFFLINE, actor=actor, reason=reason)
     if ride is not None and RideStatus(ride.status).holds_robot and ride.status != R.STALLED:
         move_ride(unit, ride, R.STALLED, actor=actor, reason=reason)
+
+
+async def resolve_stall(
+    unit: Unit,
+    fleet: Fleet,
+    ride: Ride,
+    robot: Robot | None,
+    *,
+    requeue_after_s: float,
+    fail_after_s: float,
+) -> RideStatus | None:
+    """A ride stalled long enough: re-queued before pickup, failed once a patient is on board.
+
+    The failure names the robot and where it was last seen, so staff can go to the
+    patient. Returns the new status, or None while the ride may still wait.
+    """
+    stalled_s = (utcnow() - ride.updated_at).total_seconds()
+    before = await status_before_stall(unit, ride)
+    robot_id = ride.robot_id or "?"
+    if not before.patient_on_board:
+        if stalled_s < requeue_after_s:
+            return None
+        reason = f"robot {robot_id} silent for {stalled_s:.0f} s"
+        return await abort_ride(unit, fleet, ride, robot, actor=DISPATCHER_ACTOR, reason=reason)
+    if stalled_s < fail_after_s:
+        return None
+    where = ""
+    pose = fleet.pose_of(robot) if robot is not None else None
+    if pose is not None:
+        where = f", last seen at ({pose[0]:.1f}, {pose[1]:.1f})"
+    reason = (
+        f"robot {robot_id} silent for {stalled_s:.0f} s while {before.value} with a patient"
+        f"{where}; staff must attend the patient"
+    )
+    fail_ride(unit, fleet, ride, robot, actor=DISPATCHER_ACTOR, reason=reason)
+    return RideStatus.FAILED

@@ -191,3 +191,29 @@ async def test_an_order_of_a_ride_cancelled_while_the_robot_was_away_is_cancelle
         cancel = next(a for a in agent.actions if a.order_id == order_id)
         assert (cancel.action_type, cancel.reason) == ("cancel", "no ride holds this order")
         await kit.until(lambda: kit.robot_status("tow-1") == "idle")
+
+
+async def test_a_ride_stalled_too_long_is_failed_with_a_patient_on_board_else_requeued(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(
+        database, ward, agents=("tow-1", "tow-2"), stall_fail_s=0.6, stall_requeue_s=0.6
+    ) as kit:
+        towing = await kit.agent("tow-1", x=2.0, y=2.0, script=Script(hold_at=1))
+        ride = await kit.request_ride("Lobby", "Ward A")
+        await kit.ride_until(ride["id"], "towing")
+        await kit.until(lambda: towing.holding)
+        await kit.stop_agent("tow-1")
+        failed = await kit.ride_until(ride["id"], "failed")
+        assert failed["failure_reason"].startswith("robot tow-1 silent for ")
+        assert failed["failure_reason"].endswith(
+            "while towing with a patient, last seen at (2.0, 2.0); staff must attend the patient"
+        )
+        fetching = await kit.agent("tow-2", x=14.0, y=2.0, script=Script(hold_at=1))
+        second = await kit.request_ride("Lobby", "Radiology")
+        await kit.ride_until(second["id"], "to_pickup")
+        await kit.until(lambda: fetching.holding)
+        await kit.stop_agent("tow-2")
+        requeued = await kit.ride_until(second["id"], "queued")
+        assert requeued["events"][-1]["reason"].startswith("re-queued: robot tow-2 silent for ")
+        assert requeued["robot_id"] is None
