@@ -34,7 +34,15 @@ async def serving(dashboard: Dashboard) -> AsyncIterator[Dashboard]:
     ready = asyncio.Event()
     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
         task = asyncio.create_task(dashboard.serve(ready))
-        await ready.wait()
+        waiter = asyncio.create_task(ready.wait())
+        # a dashboard that dies while starting (its port taken) fails here, never hangs
+        done, _ = await asyncio.wait({task, waiter}, timeout=60, return_when="FIRST_COMPLETED")
+        if task in done:
+            task.result()
+        if waiter not in done:
+            waiter.cancel()
+            task.cancel()
+            raise AssertionError("the dashboard did not start within 60 s")
     try:
         yield dashboard
     finally:
