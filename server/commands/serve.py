@@ -12,8 +12,9 @@ import asyncio
 import copy
 import logging
 import re
+import socket
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import uvicorn
 from pydantic import ValidationError
@@ -23,6 +24,9 @@ from cli.errors import CliError
 from protocol.hospital_map import HospitalMap, MapError, load_map
 from server.db.session import Database, DatabaseUrlError
 from server.settings import Settings
+
+if TYPE_CHECKING:  # the tokens command imports this module and needs none of the service
+    from server.services.dispatcher import Dispatcher
 
 _TOKEN_IN_TEXT = re.compile(r"(token=)[^&\s\"']+|(Bearer\s+)[A-Za-z0-9._~+/=-]+", re.IGNORECASE)
 
@@ -46,6 +50,22 @@ def log_config(level: str) -> dict[str, Any]:
         handler.setdefault("filters", []).append("redact_tokens")
     config["loggers"]["towfleet"] = {"handlers": ["default"], "level": level.upper()}
     return config
+
+
+class DispatcherServer(uvicorn.Server):
+    """uvicorn that tells the dispatcher it is stopping before closing the agents' links.
+
+    uvicorn closes every open connection before the app's lifespan shutdown; without
+    this, each agent link it closes would look like a robot going silent.
+    """
+
+    def __init__(self, config: uvicorn.Config, *, dispatcher: Dispatcher) -> None:
+        super().__init__(config)
+        self.dispatcher = dispatcher
+
+    async def shutdown(self, sockets: list[socket.socket] | None = None) -> None:
+        self.dispatcher.begin_shutdown()
+        await super().shutdown(sockets)
 
 
 def settings_from(overrides: dict[str, Any]) -> Settings:
@@ -135,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
     )
     hospital = prepare(settings)
     app = create_app(settings, hospital=hospital)
-    uvicorn.run(
+    config = uvicorn.Config(
         app,
         host=settings.host,
         port=settings.port,
@@ -148,4 +168,5 @@ def run(args: argparse.Namespace) -> int:
         ws_per_message_deflate=False,
         timeout_graceful_shutdown=5,
     )
+    DispatcherServer(config, dispatcher=app.state.dispatcher).run()
     return 0

@@ -62,6 +62,8 @@ class AgentListenerService:
         self.reconciler = reconciler
         self.marks = marks
         self.wake = wake
+        # Set while the dispatcher stops: links it closes itself are not robots going silent.
+        self.shutting_down = False
 
     async def on_connect(self, robot_id: str, hello: Hello) -> None:
         """Online again: status from the table, the ride reconciled with ``hello.progress``."""
@@ -125,6 +127,8 @@ class AgentListenerService:
             )
 
     async def on_disconnect(self, robot_id: str) -> None:
+        if self.shutting_down:
+            return  # the agents reconnect to the next dispatcher, which reconciles them
         async with unit_of_work(self.db, self.bus) as unit:
             robot = await unit.session.get(Robot, robot_id)
             if robot is None:

@@ -116,8 +116,13 @@ class Dispatcher:
         if run_loop:
             self._task = asyncio.create_task(self._loop(), name="towfleet-dispatcher")
 
-    async def stop(self) -> None:
+    def begin_shutdown(self) -> None:
+        """From now on, closed agent links are the dispatcher's doing, not silent robots."""
         self._stopping = True
+        self.listener.shutting_down = True
+
+    async def stop(self) -> None:
+        self.begin_shutdown()
         if self._task is not None:
             self._task.cancel()
             with contextlib.suppress(asyncio.CancelledError):

@@ -20,6 +20,7 @@ from sim_agent import Script, SimAgent
 from protocol.hospital_map import HospitalMap
 from robot_agent.link_client import AgentLinkClient, LinkClientSettings
 from server.app import create_app
+from server.commands.serve import DispatcherServer
 from server.db.session import Database
 from server.security import create_token
 from server.services.dispatcher import Dispatcher
@@ -179,7 +180,7 @@ async def running(
     config = uvicorn.Config(
         app, host="127.0.0.1", port=port, log_level="warning", ws_ping_interval=None
     )
-    server = uvicorn.Server(config)
+    server = DispatcherServer(config, dispatcher=app.state.dispatcher)
     task = asyncio.create_task(server.serve())
     while not server.started:
         if task.done():
@@ -190,11 +191,12 @@ async def running(
     try:
         yield kit
     finally:
+        # The dispatcher stops first, as in production: agents outlive it and reconnect.
+        server.should_exit = True
+        await asyncio.wait_for(task, 10.0)
         for client, agent_task in kit._tasks:
             await client.close()
             agent_task.cancel()
         for agent in kit.agents.values():
             agent.stop()
         await http.aclose()
-        server.should_exit = True
-        await asyncio.wait_for(task, 10.0)

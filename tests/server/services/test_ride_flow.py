@@ -6,6 +6,7 @@ from server_kit import DatabaseTarget, running
 from sim_agent import Script, SimAgent
 
 from protocol.hospital_map import HospitalMap
+from server.db.models import Ride, Robot
 
 FULL_LIFECYCLE = ["queued", "assigned", "to_pickup", "docking", "towing", "undocking", "completed"]
 
@@ -217,3 +218,22 @@ async def test_a_ride_stalled_too_long_is_failed_with_a_patient_on_board_else_re
         requeued = await kit.ride_until(second["id"], "queued")
         assert requeued["events"][-1]["reason"].startswith("re-queued: robot tow-2 silent for ")
         assert requeued["robot_id"] is None
+
+
+async def test_a_graceful_shutdown_does_not_mark_rides_stalled(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        agent = await kit.agent("tow-1", x=2.0, y=2.0, script=Script(hold_at=1))
+        ride = await kit.request_ride("Lobby", "Ward A")
+        await kit.ride_until(ride["id"], "towing")
+        await kit.until(lambda: agent.holding)
+    db = database.database()
+    try:
+        async with db.read() as session:
+            stored = await session.get(Ride, int(ride["id"]))
+            robot = await session.get(Robot, "tow-1")
+        assert stored is not None and stored.status == "towing"
+        assert robot is not None and robot.status == "busy" and robot.ride_id == stored.id
+    finally:
+        await db.dispose()
