@@ -1,22 +1,21 @@
-"""Request dependencies as ``Annotated`` aliases: the dispatcher, sessions, principals.
+"""Request dependencies as ``Annotated`` aliases: the dispatcher and the caller's role.
 
-``SessionDep`` opens a read session for the request (the agent-link route uses it
-with ``server.security.authenticate_token``). ``StaffDep`` admits staff and
-admin tokens, ``AdminDep`` admin only; both answer 401 without a valid token and
-403 for the wrong role.
+``StaffDep`` admits staff and admin tokens, ``AdminDep`` admin only; both answer
+401 without a valid token and 403 for the wrong role. Database sessions are
+opened by the services (``Database.read`` / ``write``), which own their
+transactions, so routes take no session.
 """
 
 from __future__ import annotations
 
-from collections.abc import AsyncIterator
+from collections.abc import Awaitable, Callable
 from typing import Annotated
 
 from fastapi import Depends, HTTPException, Request, status
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
-from sqlalchemy.ext.asyncio import AsyncSession
 
 from server.domain.errors import Forbidden, Unauthenticated
-from server.security import Principal, Role, authenticate_token, require_role
+from server.security import Principal, Role, require_role
 from server.services.dispatcher import Dispatcher
 
 _bearer = HTTPBearer(auto_error=False, description="a token from `towfleet tokens create`")
@@ -35,14 +34,6 @@ async def get_dispatcher(request: Request) -> Dispatcher:
 DispatcherDep = Annotated[Dispatcher, Depends(get_dispatcher)]
 
 
-async def get_session(dispatcher: DispatcherDep) -> AsyncIterator[AsyncSession]:
-    async with dispatcher.db.read() as session:
-        yield session
-
-
-SessionDep = Annotated[AsyncSession, Depends(get_session)]
-
-
 async def _authenticate(request: Request, token: str | None) -> Principal:
     try:
         return await get_dispatcher_of(request).authenticate(token)
@@ -52,14 +43,10 @@ async def _authenticate(request: Request, token: str | None) -> Principal:
         ) from exc
 
 
-async def get_principal(request: Request, credentials: BearerDep) -> Principal:
-    return await _authenticate(request, credentials.credentials if credentials else None)
+RoleCheck = Callable[[Request, HTTPAuthorizationCredentials | None], Awaitable[Principal]]
 
 
-PrincipalDep = Annotated[Principal, Depends(get_principal)]
-
-
-def _requiring(*roles: Role):  # type: ignore[no-untyped-def]
+def _requiring(*roles: Role) -> RoleCheck:
     # One flat dependency per role (not principal -> dispatcher -> bearer): FastAPI's
     # dependency solving is a measurable share of a ride request.
     async def dependency(request: Request, credentials: BearerDep) -> Principal:
@@ -75,12 +62,4 @@ def _requiring(*roles: Role):  # type: ignore[no-untyped-def]
 StaffDep = Annotated[Principal, Depends(_requiring("staff"))]
 AdminDep = Annotated[Principal, Depends(_requiring("admin"))]
 
-__all__ = [
-    "AdminDep",
-    "DispatcherDep",
-    "PrincipalDep",
-    "SessionDep",
-    "StaffDep",
-    "authenticate_token",
-    "get_session",
-]
+__all__ = ["AdminDep", "DispatcherDep", "StaffDep"]
