@@ -131,9 +131,7 @@ def _run_all(jobs: list[dict[str, Any]], workers: int) -> list[dict[str, Any]]:
 
 def _table(runs: list[dict[str, Any]]) -> None:
     head = f"{'course':<11}{'controller':<13}{'light':<8}{'chair':<13}{'done':<6}"
-    head += "".join(
-        f"{f.replace('cross_track_', 'xt_').replace('_m', ''):>11}" for f in TABLE_FIELDS
-    )
+    head += "".join(f"{title:>11}" for title in TABLE_FIELDS.values())
     print(head, file=sys.stderr)
     for r in runs:
         cells = "".join(
