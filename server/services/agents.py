@@ -11,11 +11,11 @@ import logging
 import time
 from collections.abc import Callable
 from datetime import UTC, datetime
-from typing import Any
 
 from protocol.agent_link import Event, Hello, OrderProgress, State, Telemetry
 from protocol.states import RideStatus, RobotStatus
 from server.db.models import Ride, Robot
+from server.db.session import Database
 from server.services.agent_state import StateReconciler
 from server.services.dispatch_link import OrderSender
 from server.services.event_marks import DbEventSeqStore
@@ -47,7 +47,7 @@ class AgentListenerService:
     def __init__(
         self,
         *,
-        db: Any,
+        db: Database,
         bus: EventBus,
         fleet: Fleet,
         sender: OrderSender,
@@ -73,6 +73,10 @@ class AgentListenerService:
         live.flags = None
         live.signature = None
         actor = robot_actor(robot_id)
+        # Events the agent will replay now carry the reasons; let them settle the ride.
+        replaying = hello.last_event_seq > await self.marks.last_applied(
+            robot_id, hello.agent_session
+        )
         async with unit_of_work(self.db, self.bus) as unit:
             robot = await ensure_robot(unit, robot_id, name=None, actor=actor)
             robot.last_seen_at = live.last_seen_at
@@ -87,15 +91,23 @@ class AgentListenerService:
                 )
             ride = await unit.session.get(Ride, robot.ride_id) if robot.ride_id else None
             if ride is not None:
-                await self._reconcile(unit, robot, ride, hello.progress)
+                await self._reconcile(unit, robot, ride, hello.progress, replaying=replaying)
         self.reconciler.forget(robot_id)
         self.wake()
 
     async def _reconcile(
-        self, unit: Unit, robot: Robot, ride: Ride, progress: OrderProgress | None
+        self,
+        unit: Unit,
+        robot: Robot,
+        ride: Ride,
+        progress: OrderProgress | None,
+        *,
+        replaying: bool,
     ) -> None:
         actor = robot_actor(robot.id)
         if progress is not None and progress.order_id == ride.order_id:
+            if progress.status != "executing" and progress.status != "paused" and replaying:
+                return  # finished or failed: the replayed events say how, with the reason
             if progress.status == "finished":
                 await finish_ride(unit, self.fleet, ride, robot, actor=actor)
             elif progress.status in ("failed", "cancelled"):

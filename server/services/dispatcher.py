@@ -38,7 +38,7 @@ from server.services.fleet import Fleet
 from server.services.metrics import Metrics
 from server.services.orders import instant_action
 from server.services.planning import FloorPlan
-from server.services.progress import resolve_stall, stall
+from server.services.progress import KEEP_WHEN_SILENT, resolve_stall, stall
 from server.services.rides import Created, RideService
 from server.services.robots import Command, RobotService
 from server.services.unit import unit_of_work
@@ -214,7 +214,7 @@ class Dispatcher:
         await self._resolve_stalled()
 
     async def _mark_silent(self) -> None:
-        quiet = (RobotStatus.OFFLINE.value, RobotStatus.OUT_OF_SERVICE.value)
+        quiet = [status.value for status in KEEP_WHEN_SILENT]
         async with self.db.read() as session:
             ids = (await session.scalars(select(Robot.id).where(Robot.status.not_in(quiet)))).all()
         for robot_id in ids:

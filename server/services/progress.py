@@ -30,6 +30,7 @@ FORWARD: tuple[RideStatus, ...] = (
     R.COMPLETED,
 )
 _RANK = {status: i for i, status in enumerate(FORWARD)}
+KEEP_WHEN_SILENT = frozenset({RobotStatus.OFFLINE, RobotStatus.OUT_OF_SERVICE, RobotStatus.FAULT})
 
 
 async def status_before_stall(unit: Unit, ride: Ride) -> RideStatus:
@@ -114,8 +115,12 @@ def fail_ride(
 def stall(
     unit: Unit, fleet: Fleet, robot: Robot, ride: Ride | None, *, actor: str, reason: str
 ) -> None:
-    """The robot went silent: offline (unless out of service), its ride stalled."""
-    if RobotStatus(robot.status) not in (RobotStatus.OFFLINE, RobotStatus.OUT_OF_SERVICE):
+    """The robot went silent: offline, its ride stalled.
+
+    A robot out of service or in fault keeps that status (with ``connected`` false):
+    it must not come back as idle just because its agent reconnects.
+    """
+    if RobotStatus(robot.status) not in KEEP_WHEN_SILENT:
         move_robot(unit, fleet, robot, RobotStatus.OFFLINE, actor=actor, reason=reason)
     if ride is not None and RideStatus(ride.status).holds_robot and ride.status != R.STALLED:
         move_ride(unit, ride, R.STALLED, actor=actor, reason=reason)

@@ -102,6 +102,12 @@ async def test_a_lane_lost_while_towing_fails_the_ride_and_faults_the_robot(
         await kit.until(lambda: kit.robot_status("tow-1") == "fault")
         r = await kit.http.get("/api/v1/robots/tow-1", headers=kit.auth())
         assert r.json()["ride_id"] is None
+        # A fault outlives the link: reconnecting does not make the robot idle again.
+        agent = kit.agents["tow-1"]
+        await kit.stop_agent("tow-1")
+        await kit.connect(agent)
+        r = await kit.http.get("/api/v1/robots/tow-1", headers=kit.auth())
+        assert (r.json()["status"], r.json()["connected"]) == ("fault", True)
 
 
 async def test_cancel_stops_the_robot_before_towing_and_is_refused_while_towing(
