@@ -13,17 +13,16 @@ import asyncio
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
-from sqlalchemy import select
+from sqlalchemy import Table, insert, select
 from sqlalchemy.exc import IntegrityError
 
 from protocol.states import RideStatus
-from server.db.models import Ride, utcnow
+from server.db.models import AuditEntry, Ride, utcnow
 from server.db.session import Database
 from server.domain.errors import IdempotencyKeyReused
 from server.schemas import RideCreate, RidePublic
-from server.services.audit import record_transition
 from server.services.events import EventBus
 from server.services.unit import Unit, unit_of_work
 from server.services.views import ride_public
@@ -31,6 +30,8 @@ from server.services.views import ride_public
 log = logging.getLogger("towfleet.dispatcher")
 PRIORITY_RANK = {"urgent": 0, "normal": 1}
 MAX_BATCH = 128  # rides per transaction
+RIDES = cast(Table, Ride.__table__)
+AUDIT = cast(Table, AuditEntry.__table__)
 
 
 @dataclass(frozen=True, slots=True)
@@ -51,23 +52,40 @@ class PendingRide:
     )
 
 
-def _new_ride(item: PendingRide) -> Ride:
+def _row(item: PendingRide) -> dict[str, Any]:
+    """The ``rides`` row of a new request (inserted with SQLAlchemy Core, in bulk)."""
     now = utcnow()
     body = item.body
-    return Ride(
-        status=RideStatus.QUEUED.value,
-        priority=body.priority,
-        priority_rank=PRIORITY_RANK[body.priority],
-        pickup=body.pickup,
-        destination=body.destination,
-        wheelchair_model=body.wheelchair_model,
-        patient_ref=body.patient_ref,
-        towing_distance_m=item.towing_m,
-        idempotency_key=item.key,
-        request_hash=item.fingerprint,
-        created_by=item.actor,
-        created_at=now,
-        updated_at=now,
+    return {
+        "status": RideStatus.QUEUED.value,
+        "priority": body.priority,
+        "priority_rank": PRIORITY_RANK[body.priority],
+        "pickup": body.pickup,
+        "destination": body.destination,
+        "wheelchair_model": body.wheelchair_model,
+        "patient_ref": body.patient_ref,
+        "towing_distance_m": item.towing_m,
+        "idempotency_key": item.key,
+        "request_hash": item.fingerprint,
+        "created_by": item.actor,
+        "created_at": now,
+        "updated_at": now,
+    }
+
+
+def _public(ride_id: int, row: dict[str, Any]) -> RidePublic:
+    return RidePublic(
+        id=str(ride_id),
+        status=RideStatus.QUEUED,
+        pickup=row["pickup"],
+        destination=row["destination"],
+        priority=row["priority"],
+        wheelchair_model=row["wheelchair_model"],
+        patient_ref=row["patient_ref"],
+        robot_id=None,
+        failure_reason=None,
+        created_at=row["created_at"],
+        updated_at=row["updated_at"],
     )
 
 
@@ -138,54 +156,83 @@ class RideIntake:
         return exc
 
     async def _write(self, batch: list[PendingRide]) -> list[Created | Exception]:
+        """One transaction: a bulk INSERT of the new rides, one of their audit rows.
+
+        Core inserts rather than ORM objects: the unit of work's bookkeeping per object
+        cost more than the database itself.
+        """
         async with unit_of_work(self.db, self.bus) as unit:
             earlier = await self._earlier(unit, batch)
-            outcomes: list[Ride | Created | Exception] = []
-            new: dict[str, Ride] = {}
+            rows: list[dict[str, Any]] = []
+            slots: list[int | Created | Exception] = []  # row index, or the answer itself
+            by_key: dict[str, int] = {}
             for item in batch:
                 if item.key is not None and item.key in earlier:
-                    outcomes.append(_replay_or_error(earlier[item.key], item))
-                elif item.key is not None and item.key in new:
-                    outcomes.append(_replay_or_error(new[item.key], item))
+                    slots.append(_replay_or_error(earlier[item.key], item))
+                elif item.key is not None and item.key in by_key:
+                    slots.append(-1 - by_key[item.key])  # a repeat inside this batch
                 else:
-                    ride = _new_ride(item)
-                    unit.session.add(ride)
-                    outcomes.append(ride)
                     if item.key is not None:
-                        new[item.key] = ride
-            await unit.session.flush()
-            self._audit(unit, batch, outcomes)
+                        by_key[item.key] = len(rows)
+                    slots.append(len(rows))
+                    rows.append(_row(item))
+            ids = await self._insert(unit, rows)
+            await self._audit(unit, rows, ids)
         return [
-            Created(ride_public(o), replayed=False) if isinstance(o, Ride) else o for o in outcomes
+            self._answer(slot, item, rows, ids) for slot, item in zip(slots, batch, strict=True)
         ]
+
+    async def _insert(self, unit: Unit, rows: list[dict[str, Any]]) -> list[int]:
+        if not rows:
+            return []
+        statement = insert(RIDES).returning(RIDES.c.id, sort_by_parameter_order=True)
+        return list((await unit.session.execute(statement, rows)).scalars().all())
+
+    def _answer(
+        self,
+        slot: int | Created | Exception,
+        item: PendingRide,
+        rows: list[dict[str, Any]],
+        ids: list[int],
+    ) -> Created | Exception:
+        if not isinstance(slot, int):
+            return slot
+        if slot >= 0:
+            return Created(_public(ids[slot], rows[slot]), replayed=False)
+        first = -1 - slot
+        if rows[first]["request_hash"] != item.fingerprint:
+            return IdempotencyKeyReused(item.key or "", ids[first])
+        return Created(_public(ids[first], rows[first]), replayed=True)
 
     async def _earlier(self, unit: Unit, batch: list[PendingRide]) -> dict[str, Ride]:
         keys = {item.key for item in batch if item.key is not None}
         if not keys:
             return {}
-        rows = await unit.session.scalars(select(Ride).where(Ride.idempotency_key.in_(keys)))
-        return {ride.idempotency_key: ride for ride in rows if ride.idempotency_key}
+        found = await unit.session.scalars(select(Ride).where(Ride.idempotency_key.in_(keys)))
+        return {ride.idempotency_key: ride for ride in found if ride.idempotency_key}
 
-    def _audit(
-        self, unit: Unit, batch: list[PendingRide], outcomes: list[Ride | Created | Exception]
-    ) -> None:
-        for item, outcome in zip(batch, outcomes, strict=True):
-            if not isinstance(outcome, Ride):
-                continue
-            record_transition(
-                unit.session,
-                entity="ride",
-                entity_id=outcome.id,
-                from_status=None,
-                to_status=RideStatus.QUEUED,
-                actor=item.actor,
-                reason=f"{item.body.priority} ride requested",
-            )
-            unit.emit("ride.updated", str(outcome.id), _renderer(outcome))
+    async def _audit(self, unit: Unit, rows: list[dict[str, Any]], ids: list[int]) -> None:
+        """The audit rows commit with the rides; the events leave after the commit."""
+        audit = [
+            {
+                "entity": "ride",
+                "entity_id": str(ride_id),
+                "from_status": None,
+                "to_status": RideStatus.QUEUED.value,
+                "actor": row["created_by"],
+                "reason": f"{row['priority']} ride requested",
+                "at": row["created_at"],
+            }
+            for row, ride_id in zip(rows, ids, strict=True)
+        ]
+        if audit:
+            await unit.session.execute(insert(AUDIT), audit)
+        for row, ride_id in zip(rows, ids, strict=True):
+            unit.emit("ride.updated", str(ride_id), _renderer(ride_id, row))
 
 
-def _renderer(ride: Ride) -> Callable[[], dict[str, Any]]:
-    return lambda: ride_public(ride).model_dump(mode="json")
+def _renderer(ride_id: int, row: dict[str, Any]) -> Callable[[], dict[str, Any]]:
+    return lambda: _public(ride_id, row).model_dump(mode="json")
 
 
 def _replay_or_error(ride: Ride, item: PendingRide) -> Created | Exception:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import asyncio
+
 from server_kit import DatabaseTarget, running
 
 from protocol.hospital_map import HospitalMap
@@ -140,3 +142,23 @@ async def test_bodies_over_the_limit_are_refused_with_413(
         r = await kit.http.post("/api/v1/rides", json=huge, headers=kit.auth())
         assert r.status_code == 413
         assert r.json()["detail"] == "request body larger than 2048 bytes"
+
+
+async def test_concurrent_retries_with_one_key_create_one_ride(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward) as kit:
+        body = {"pickup": "Depot", "destination": "Radiology"}
+        headers = {**kit.auth(), "Idempotency-Key": "burst-1"}
+        same = await asyncio.gather(
+            *(kit.http.post("/api/v1/rides", json=body, headers=headers) for _ in range(8))
+        )
+        assert [a.status_code for a in same] == [201] * 8
+        assert len({a.json()["id"] for a in same}) == 1
+        assert sum(a.headers.get("idempotent-replayed") == "true" for a in same) == 7
+        other = {**body, "priority": "urgent"}
+        assert (
+            await kit.http.post("/api/v1/rides", json=other, headers=headers)
+        ).status_code == 422
+        page = (await kit.http.get("/api/v1/rides", headers=kit.auth())).json()
+        assert [r["id"] for r in page["items"]] == [same[0].json()["id"]]
