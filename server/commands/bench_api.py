@@ -252,16 +252,24 @@ def _report(
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the result as JSON (default)")
     parser.add_argument(
-        "--database-url", help="run on this database (a fresh schema on PostgreSQL)"
+        "--database-url", metavar="URL", help="run on this database (a fresh schema on PostgreSQL)"
     )
     parser.add_argument(
-        "--map", type=Path, default=DEFAULT_MAP, help="hospital map (default: demo)"
+        "--map", metavar="FILE", type=Path, default=DEFAULT_MAP, help="hospital map (default: demo)"
     )
-    parser.add_argument("--requests", type=int, default=4000, help="measured ride requests")
-    parser.add_argument("--warmup", type=int, default=500, help="requests before measuring")
-    parser.add_argument("--concurrency", type=int, default=50, help="concurrent clients")
+    parser.add_argument("--requests", metavar="N", type=int, default=4000, help="requests per run")
     parser.add_argument(
-        "--rate", type=float, default=500.0, help="offered rides/s for the latency run (open loop)"
+        "--warmup", metavar="N", type=int, default=500, help="requests before measuring"
+    )
+    parser.add_argument(
+        "--concurrency", metavar="N", type=int, default=50, help="concurrent clients"
+    )
+    parser.add_argument(
+        "--rate",
+        metavar="PER_S",
+        type=float,
+        default=500.0,
+        help="offered rides/s for the latency run (open loop)",
     )
     parser.set_defaults(run=run)
 

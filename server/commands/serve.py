@@ -116,21 +116,30 @@ def prepare(settings: Settings) -> HospitalMap:
 
 def configure(parser: argparse.ArgumentParser) -> None:
     env = "environment variable"
-    parser.add_argument("--host", help=f"listen address ({env} TOWFLEET_HOST, default 127.0.0.1)")
-    parser.add_argument("--port", type=int, help="TCP port (TOWFLEET_PORT, default 8000)")
+    parser.add_argument(
+        "--host", metavar="HOST", help=f"listen address ({env} TOWFLEET_HOST, default 127.0.0.1)"
+    )
+    parser.add_argument(
+        "--port", metavar="PORT", type=int, help="TCP port (TOWFLEET_PORT, default 8000)"
+    )
     parser.add_argument(
         "--database-url",
+        metavar="URL",
         help="sqlite:///PATH or postgresql://USER@HOST:PORT/DB (TOWFLEET_DATABASE_URL; "
         "default: data/towfleet.db)",
     )
     parser.add_argument(
         "--map",
         dest="map_path",
+        metavar="FILE",
         type=Path,
         help="hospital map (TOWFLEET_MAP, default maps/demo_hospital.yaml)",
     )
     parser.add_argument(
-        "--data-dir", type=Path, help="folder of the default SQLite file (TOWFLEET_DATA_DIR)"
+        "--data-dir",
+        metavar="DIR",
+        type=Path,
+        help="folder of the default SQLite file (TOWFLEET_DATA_DIR)",
     )
     parser.add_argument(
         "--log-level",

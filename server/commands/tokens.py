@@ -24,14 +24,19 @@ def configure(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="tokens_command", metavar="ACTION", required=True)
     create = sub.add_parser("create", help="create a token and print it once")
     create.add_argument("--role", required=True, choices=ROLES)
-    create.add_argument("--robot", help="the robot id an agent token is for (agent role only)")
-    create.add_argument("--label", help="a note to recognise the token by (no secrets)")
+    create.add_argument(
+        "--robot", metavar="ID", help="the robot id an agent token is for (agent role only)"
+    )
+    create.add_argument(
+        "--label", metavar="TEXT", help="a note to recognise the token by (no secrets)"
+    )
     listing = sub.add_parser("list", help="list tokens (ids, roles, never the tokens)")
     revoke = sub.add_parser("revoke", help="revoke a token by its id")
     revoke.add_argument("token_id")
     for p in (create, listing, revoke):
         p.add_argument(
             "--database-url",
+            metavar="URL",
             help="sqlite:///PATH or postgresql://USER@HOST:PORT/DB (TOWFLEET_DATABASE_URL)",
         )
     create.set_defaults(run=run_create)
