@@ -22,6 +22,7 @@ from server.domain.errors import (
     NotFound,
     Unauthenticated,
 )
+from server.schemas import Problem
 
 _STATUS: list[tuple[type[DomainError], int]] = [
     (NotFound, status.HTTP_404_NOT_FOUND),
@@ -82,8 +83,6 @@ def install_error_handlers(app: FastAPI) -> None:
 
 def responses(*codes: int) -> dict[int | str, dict[str, Any]]:
     """OpenAPI ``responses`` for error statuses, each documented with its body model."""
-    from server.schemas import Problem
-
     text = {
         401: "missing or invalid bearer token",
         403: "the token's role may not do this",

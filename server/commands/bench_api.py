@@ -38,6 +38,7 @@ from server.commands.serve import shown_url
 from server.db.session import Database, DatabaseUrlError
 from server.schemas import RideCreate
 from server.security import create_token
+from server.services.planning import FloorPlan
 from server.settings import DEFAULT_MAP, REPO_ROOT
 
 READY_TIMEOUT_S = 60.0  # [s] a loaded CI machine can be slow to import and migrate
@@ -61,8 +62,6 @@ def baseline_app() -> FastAPI:
 
 def ride_pairs(hospital: HospitalMap, *, count: int = 8) -> list[tuple[str, str]]:
     """Pickup -> destination pairs the dispatcher accepts (towing route exists)."""
-    from server.services.planning import FloorPlan
-
     floor = FloorPlan(hospital, transfer_cost_m=5.0)
     pickups = [s.name for s in hospital.stations if s.kind == "pickup"]
     goals = [s.name for s in hospital.stations if s.kind == "destination"]

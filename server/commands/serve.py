@@ -150,7 +150,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from server.app import create_app
+    from server.app import create_app  # the whole service: only when serving, not for tokens
 
     settings = settings_from(
         {

@@ -163,6 +163,7 @@ class Database:
 
 
 def _upgrade_to_head(connection: Connection) -> None:
+    # Imported here: alembic is only needed at start-up, not by every importer of Database.
     from alembic import command
     from alembic.config import Config
 
