@@ -27,6 +27,7 @@ from server.services.unit import Unit, unit_of_work
 from server.services.views import ride_detail, ride_public
 
 MAX_PAGE = 200
+MAX_RIDE_ID = 2**31 - 1  # rides.id is a 32-bit INTEGER on PostgreSQL
 
 
 @dataclass(frozen=True, slots=True)
@@ -49,8 +50,10 @@ def decode_cursor(cursor: str) -> int:
     try:
         text = base64.urlsafe_b64decode(cursor + "=" * (-len(cursor) % 4)).decode()
         kind, _, value = text.partition(":")
-        if kind != "ride":
+        if kind != "ride" or not (value.isascii() and value.isdigit()):
             raise ValueError(kind)
+        if int(value) > MAX_RIDE_ID:
+            raise ValueError(value)
         return int(value)
     except (binascii.Error, UnicodeDecodeError, ValueError):
         raise InvalidRequest("cursor", "not a cursor returned by this API") from None
@@ -58,7 +61,7 @@ def decode_cursor(cursor: str) -> int:
 
 def parse_ride_id(text: str) -> int:
     """Ride ids are opaque strings to clients; ours are decimal integers."""
-    if not text.isdecimal() or len(text) > 18:
+    if not (text.isascii() and text.isdigit()) or len(text) > 10 or int(text) > MAX_RIDE_ID:
         raise NotFound("ride", text)
     return int(text)
 

@@ -67,7 +67,7 @@ def move_robot(
         reason=reason,
     )
     robot.status = target.value
-    robot.status_reason = reason
+    robot.status_reason = None if reason is None else reason[:500]
     robot.updated_at = utcnow()
     if target in _DROPS_CHARGER:
         robot.charger = None

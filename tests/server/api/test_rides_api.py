@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import base64
 
 from server_kit import DatabaseTarget, running
 
@@ -130,8 +131,12 @@ async def test_listing_filters_and_pages_newest_first(
         assert bad.status_code == 422 and bad.json()["message"].startswith("cursor:")
         missing = await kit.http.get("/api/v1/rides/99999", headers=kit.auth())
         assert missing.status_code == 404 and missing.json()["detail"] == "ride 99999 not found"
-        odd = await kit.http.get("/api/v1/rides/abc", headers=kit.auth())
-        assert odd.status_code == 404 and odd.json()["detail"] == "ride abc not found"
+        for odd in ("abc", "99999999999", "٣"):
+            r = await kit.http.get(f"/api/v1/rides/{odd}", headers=kit.auth())
+            assert r.status_code == 404 and r.json()["detail"] == f"ride {odd} not found"
+        huge = base64.urlsafe_b64encode(b"ride:99999999999").decode()
+        r = await kit.http.get(f"/api/v1/rides?cursor={huge}", headers=kit.auth())
+        assert r.status_code == 422
 
 
 async def test_bodies_over_the_limit_are_refused_with_413(
