@@ -261,6 +261,9 @@ class DockingSequence:
         self, pose: Pose2D, dock: DockSensors, grip: GripEstimate, left: float, right: float
     ) -> None:
         loads = f"left pad {left:.0f} N, right pad {right:.0f} N"
+        if self._known_model is None:
+            # identified from the pad span: from now on a first contact tells the offset
+            self._known_model = grip.model
         if abs(left - right) > self._dock.asymmetry_limit_n:
             self._realigned_to = realigned_target(pose, grip)
             self._end_attempt(

@@ -163,9 +163,12 @@ class Fleet:
     def _headers(self, role: str) -> dict[str, str]:
         return {"Authorization": f"Bearer {self.tokens[role]}"}
 
-    def create_ride(self, pickup: str, destination: str) -> str:
-        r = httpx.post(f"{self.url}/api/v1/rides", json={"pickup": pickup, "destination": destination},
-                       headers=self._headers("staff"), timeout=10)  # fmt: skip
+    def create_ride(self, pickup: str, destination: str, model: str = "standard-18") -> str:
+        """A staff request; the porter names the chair model, as the ride form asks."""
+        body = {"pickup": pickup, "destination": destination, "wheelchair_model": model}
+        r = httpx.post(
+            f"{self.url}/api/v1/rides", json=body, headers=self._headers("staff"), timeout=10
+        )
         assert r.status_code == 201, r.text
         return str(r.json()["id"])
 
