@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import Literal
 
 from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
 
 from protocol.agent_link import InstantActionType
 from protocol.states import RobotStatus
@@ -55,6 +56,13 @@ class RobotService:
 
     async def register(self, body: RobotCreate, *, actor: str) -> tuple[RobotPublic, bool]:
         """Add a robot (offline until its agent connects); an existing id is renamed."""
+        try:
+            return await self._register(body, actor=actor)
+        except IntegrityError:
+            # Its agent connected (and registered it) at the same moment: rename that row.
+            return await self._register(body, actor=actor)
+
+    async def _register(self, body: RobotCreate, *, actor: str) -> tuple[RobotPublic, bool]:
         async with unit_of_work(self.db, self.bus) as unit:
             robot = await unit.session.get(Robot, body.id)
             created = robot is None
