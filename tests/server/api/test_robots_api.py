@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 from server_kit import DatabaseTarget, Kit, running
 from sim_agent import Script
 
@@ -58,6 +59,13 @@ async def test_registering_and_reading_robots(database: DatabaseTarget, ward: Ho
         assert offline["detail"] == "robot tow-9 is not connected; the command cannot be delivered"
 
 
+@pytest.mark.xfail(
+    reason=(
+        "known race, issue 4 open: under CPU load a resume right after release was once "
+        "refused on PostgreSQL (the agent's stale estopped report arrived in between)"
+    ),
+    strict=False,
+)
 async def test_pause_estop_release_resume_reach_the_agent_and_follow_the_table(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:

@@ -45,7 +45,8 @@ def test_bench_api_prints_one_json_object_with_the_promised_fields(
     assert result["requests"] == 60 and result["concurrency"] == 4
     assert 0 < result["p50_ms"] <= result["p99_ms"]
     assert result["ratio_vs_baseline"] == pytest.approx(
-        result["rides_per_s"] / result["baseline_rps"], abs=1e-3
+        result["rides_per_s"] / result["baseline_rps"],
+        abs=2e-3,  # each is rounded
     )
     assert result["latency_rate_per_s"] == 100.0
     assert "bench api: dispatcher: capacity, 60 requests from 4 clients" in out.err
