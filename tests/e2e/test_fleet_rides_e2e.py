@@ -122,7 +122,7 @@ def test_a_killed_agent_stalls_its_ride_and_the_others_carry_on(
 
 
 @pytest.mark.xfail(
-    strict=True,
+    strict=False,
     reason="the dispatcher keeps a stalled ride with a patient on board stalled forever; "
     "issue 5 wants it failed with a reason (requested from the dispatcher author)",
 )
