@@ -134,6 +134,15 @@ class FiducialDetector:
         window = self._window(g_T_c1, expected, 3.0 * uncertainty_m)
         if window is None:
             return []
+        return self._detect_in(image_bgr, window)
+
+    def detect_anywhere(self, image_bgr: NDArray[np.uint8]) -> list[TagSighting]:
+        """Every map tag in the whole frame (a lost estimate cannot predict where)."""
+        return self._detect_in(image_bgr, (0, 0, self.camera.width_px, self.camera.height_px))
+
+    def _detect_in(
+        self, image_bgr: NDArray[np.uint8], window: tuple[int, int, int, int]
+    ) -> list[TagSighting]:
         u0, v0, u1, v1 = window
         grey = cv2.cvtColor(image_bgr[v0:v1, u0:u1], cv2.COLOR_BGR2GRAY)
         self.frames_searched += 1

@@ -39,6 +39,8 @@ def _same_place(a: Pose2D, b: Pose2D) -> bool:
     return a.distance_to(b) < 0.01 and abs(wrap_angle(a.yaw_rad - b.yaw_rad)) < 0.005
 
 
+LOST_SIGMA_M = 0.10  # [m] above this, frames with no tag expected are searched whole
+LOST_SEARCH_EVERY = 5  # ... every fifth one (a full-frame search costs a few ms)
 MISSING_SIGMA_M = 0.15  # [m] above this the estimate may just be looking in the wrong place
 
 
@@ -115,6 +117,7 @@ class Localization:
         )
         self._cov_p_yaw = 0.0  # position-yaw covariance (isotropic model), m rad
         self._expected_cache: tuple[Pose2D, list[Fiducial]] | None = None
+        self._frames = 0
         self._raw_robot: Pose2D | None = None
         self.fixes: list[TagFix] = []
         self.seen: dict[int, float] = {}  # tag id -> last time it gave an accepted fix
@@ -188,7 +191,12 @@ class Localization:
             return []
         g_T_c1 = self.g_T_o.compose(raw_then).compose(self._r_T_c1)
         expected = self.detector.expected(g_T_c1)
+        self._frames += 1
         if not expected:
+            if self.sigma_m > LOST_SIGMA_M and self._frames % LOST_SEARCH_EVERY == 0:
+                # too uncertain to predict where a tag is: look for any, in the whole frame
+                anywhere = self.detector.detect_anywhere(frame.image)
+                return [self._apply(s, raw_then, frame.stamp_s) for s in anywhere]
             return []
         sightings = self.detector.detect(frame.image, g_T_c1, expected, uncertainty_m=self.sigma_m)
         found = {s.tag_id for s in sightings}

@@ -145,3 +145,20 @@ def test_missing_tags_are_reported_and_the_rest_still_anchor_the_pose(demo, dead
     assert final < 0.10 < dead_reckoning[1]
     rms = float(np.sqrt(np.mean(errors**2)))
     assert rms < 0.5 * float(np.sqrt(np.mean(dead_reckoning[0] ** 2)))
+
+
+def test_a_lost_estimate_finds_a_tag_anywhere_in_the_frame(demo: HospitalMap) -> None:
+    # 45 cm off and unsure of it: the tag is not where the estimate would look for it
+    settings = MissionSettings(initial_sigma_m=0.3)
+    world, loc, fixes = station_fix(demo, demo, "cardiology-2", Pose2D(0.0, 0.45, 0.0), settings)
+    frames = 1
+    while not fixes and frames < 12:
+        for _ in range(7):
+            world.step()
+        loc.update_pose(SimHardware(world, "r1").read_pose())
+        frame = SimHardware(world, "r1").read_camera()
+        assert frame is not None
+        fixes = loc.process_frame(frame)
+        frames += 1
+    assert [(f.tag_id, f.accepted) for f in fixes] == [(12, True)]
+    assert loc.robot_pose.distance_to(world.truth.robot_pose("r1")) < 0.03
