@@ -55,6 +55,14 @@ class MapError(ValueError):
 class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
+    def __eq__(self, other: object) -> bool:
+        """Field by field: pydantic's fast ``__dict__`` check would compare cached arrays."""
+        if type(other) is not type(self):
+            return NotImplemented
+        return all(getattr(self, f) == getattr(other, f) for f in type(self).model_fields)
+
+    __hash__ = BaseModel.__hash__
+
 
 def _check_rgb(value: tuple[int, int, int]) -> tuple[int, int, int]:
     if any(not 0 <= c <= 255 for c in value):

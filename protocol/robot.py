@@ -85,7 +85,12 @@ class PoseSensorSpec(_Frozen):
 
 
 class DockSpec(_Frozen):
-    """The docking mechanism: ramp, stopper and Expander (paper Sec. 2.2.2)."""
+    """The docking mechanism: ramp, stopper and Expander (paper Sec. 2.2.2).
+
+    Where the casters rest against the stopper is a property of the chair (its
+    caster forks), so each catalog model's ``l_v_m`` carries it: the caster axles
+    rest at ``caster_offset_m - l_v_m`` along R x.
+    """
 
     ramp_capture_lateral_m: float = Field(0.05, gt=0, description="max caster-centre offset")
     ramp_capture_yaw_rad: float = Field(math.radians(8.0), gt=0)
@@ -96,7 +101,6 @@ class DockSpec(_Frozen):
     load_threshold_n: float = Field(120.0, gt=0, description="mean pad load that ends expansion")
     load_cell_noise_n: float = Field(3.0, ge=0)
     asymmetry_limit_n: float = Field(60.0, gt=0, description="max left/right load difference")
-    stopper_x_m: float = Field(-0.20, description="stopper position along R x (rear of robot)")
 
 
 class RobotSpec(_Frozen):

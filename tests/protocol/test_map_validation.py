@@ -168,3 +168,14 @@ def test_parse_map_names_its_source(tiny_map: dict[str, Any]) -> None:
     tiny_map["lanes"][1]["width_m"] = 2.0
     with pytest.raises(MapError, match=r"^dispatcher upload: invalid map\n  lanes\[1\]\.width_m"):
         parse_map(tiny_map, "dispatcher upload")
+
+
+def test_maps_compare_by_value_after_their_centrelines_are_cached(
+    tiny_map: dict[str, Any],
+) -> None:
+    a, b = parse_map(tiny_map, source="a.yaml"), parse_map(tiny_map, source="b.yaml")
+    assert a.lanes[0].length_m == pytest.approx(b.lanes[0].length_m)  # caches the arrays
+    assert a == b
+    assert a.lanes[0] == b.lanes[0]
+    assert a != a.model_copy(update={"name": "other"})
+    assert len({a.stations[0], b.stations[0]}) == 1
