@@ -30,6 +30,7 @@ from protocol.geometry import FloatArray, Pose2D, wrap_angle
 from protocol.robot import RobotSpec, WheelchairModel
 from robot_agent.control.allocation import chair_pose_from_robot
 from robot_agent.control.controllers import make_controller
+from robot_agent.control.hitch import HitchEstimator
 from robot_agent.control.interface import (
     ControllerName,
     DriveMode,
@@ -149,12 +150,18 @@ class LaneFollower:
         perception: Perception | None = None,
         stop: StopCondition | None = None,
         lane_prior_g: FloatArray | None = None,
+        hitch: HitchEstimator | None = None,
     ) -> None:
         """``lane_prior_g``: the followed lane's centreline from the map (N x 2 in G,
         either direction), continued beyond the seen path when towing
-        (``AgentSettings.use_lane_prior``; control/lane_prior.py)."""
+        (``AgentSettings.use_lane_prior``; control/lane_prior.py). ``hitch``: towing,
+        the estimate of where the chair sits on the pads (control/hitch.py), fed with
+        every pose reading and shared by the followers of one tow; None: a straight grip
+        at l_v."""
         if (mode == "towing") != (wheelchair is not None):
             raise ValueError("towing needs the docked wheelchair model; standalone takes none")
+        if hitch is not None and mode != "towing":
+            raise ValueError("a hitch estimate is for towing; standalone takes none")
         self._hw = hardware
         self._robot = robot
         self._color = color
@@ -178,6 +185,7 @@ class LaneFollower:
         self._c2_T_r = robot.pose_sensor.robot_T_c2().inverse()
         self._poses = PoseHistory()
         self._stop = stop
+        self._hitch = hitch
         self.lane_prior = (
             LanePrior(
                 lane_prior_g,
@@ -209,6 +217,11 @@ class LaneFollower:
         return self._status
 
     @property
+    def virtual_arc_g(self) -> FloatArray | None:
+        """The corner's virtual arc while the image is frozen through it, else None."""
+        return self._latch.frozen_arc_g
+
+    @property
     def stop(self) -> StopCondition | None:
         """Where to stop; may be moved between ticks (e.g. by a localisation fix)."""
         return self._stop
@@ -216,6 +229,29 @@ class LaneFollower:
     @stop.setter
     def stop(self, stop: StopCondition | None) -> None:
         self._stop = stop
+
+    def set_stop(self, stop: StopCondition | None) -> None:
+        """Same as assigning ``stop``."""
+        self._stop = stop
+
+    @property
+    def color(self) -> LaneColor:
+        """The lane colour followed."""
+        return self._color
+
+    @color.setter
+    def color(self, color: LaneColor) -> None:
+        """Follow another colour from the next frame on. The held waypoints stay (they
+        lead onto the new tape); the corner latch starts afresh, so an arc frozen on
+        the old tape is not held until the new one releases it."""
+        if color != self._color:
+            self._color = color
+            self._latch.reset()
+
+    @property
+    def hitch(self) -> HitchEstimator | None:
+        """Towing: the chair's pose on the pads as estimated (None: straight at l_v)."""
+        return self._hitch
 
     @property
     def done(self) -> bool:
@@ -232,7 +268,7 @@ class LaneFollower:
         reading = self._hw.read_pose()
         self._poses.add(reading.stamp_s, reading.g_T_c2)
         robot_pose = reading.g_T_c2.compose(self._c2_T_r)
-        chair = chair_pose_from_robot(robot_pose, self._l_v) if self._l_v > 0 else None
+        chair = self._chair_pose(reading.stamp_s, robot_pose)
         ref = robot_pose if chair is None else chair
         processed, event = self._camera(np.array([ref.x_m, ref.y_m]))
         twist = body_twist(self._hw.read_wheel_speeds(), self._robot.drive)
@@ -247,6 +283,16 @@ class LaneFollower:
         return FollowerStep(
             now, self._status, robot_pose, chair, twist, out, processed, event, self._travelled_m
         )
+
+    def _chair_pose(self, stamp_s: float, robot_pose: Pose2D) -> Pose2D | None:
+        """G_T_W towing (None standalone); a hitch estimate also steers the allocation."""
+        if self._l_v <= 0.0:
+            return None
+        if self._hitch is None:
+            return chair_pose_from_robot(robot_pose, self._l_v)
+        r_t_w = self._hitch.update(stamp_s, robot_pose)
+        self.tracker.set_hitch(r_t_w)
+        return robot_pose.compose(r_t_w)
 
     def _camera(self, reference_xy: FloatArray) -> tuple[bool, LatchEvent]:
         """Process a new frame if one is due; returns (processed, latch event)."""

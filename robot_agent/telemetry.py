@@ -1,4 +1,5 @@
-"""Dashboard extras at about 1 Hz: held waypoints, the rectified camera view, the lane mask.
+"""Dashboard extras at about 1 Hz: held waypoints, the virtual arc of a corner being
+taken, the rectified camera view, the lane mask.
 
 Best effort and never needed to run a ride (``protocol.agent_link.Telemetry``):
 built from what the active lane follower already holds, encoded small enough
@@ -23,9 +24,8 @@ def build_telemetry(robot_id: str, follower: LaneFollower | None) -> Telemetry:
     """What the robot is following now; empty when it is not following a lane."""
     if follower is None:
         return Telemetry(robot_id=robot_id)
-    held = np.asarray(follower.tracker.waypoints_g, dtype=np.float64).reshape(-1, 2)
-    if len(held) > MAX_WAYPOINTS:
-        held = held[np.linspace(0, len(held) - 1, MAX_WAYPOINTS).round().astype(int)]
+    held = _polyline(follower.tracker.waypoints_g)
+    arc = follower.virtual_arc_g
     obs = follower.last_observation
     camera = mask = None
     if obs is not None:
@@ -33,10 +33,19 @@ def build_telemetry(robot_id: str, follower: LaneFollower | None) -> Telemetry:
         mask = _encode(obs.mask, ".png", [])
     return Telemetry(
         robot_id=robot_id,
-        waypoints=[(round(float(x), 3), round(float(y), 3)) for x, y in held],
+        waypoints=held,
+        virtual_arc=_polyline(arc) if arc is not None else [],
         camera_jpeg_b64=camera,
         lane_mask_png_b64=mask,
     )
+
+
+def _polyline(points: np.ndarray) -> list[tuple[float, float]]:
+    """At most ``MAX_WAYPOINTS`` points, evenly picked, in millimetres' precision."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if len(pts) > MAX_WAYPOINTS:
+        pts = pts[np.linspace(0, len(pts) - 1, MAX_WAYPOINTS).round().astype(int)]
+    return [(round(float(x), 3), round(float(y), 3)) for x, y in pts]
 
 
 def _encode(image: np.ndarray, ext: str, params: list[int]) -> str | None:

@@ -34,6 +34,8 @@ import numpy as np
 from protocol.geometry import FloatArray, Pose2D, wrap_angle
 from robot_agent.vision.pipeline import LaneObservation
 
+ARC_DISPLAY_STEP_M = 0.05  # [m] sampling of the arc kept for display
+
 
 class LatchState(Enum):
     TRACKING = "tracking"
@@ -68,6 +70,7 @@ class _Frozen:
     vertex_g: FloatArray
     exit_dir_g: FloatArray
     t2_g: FloatArray
+    arc_g: FloatArray  # the virtual arc itself, T1 -> T2, for the dashboard
 
 
 class CornerLatch:
@@ -87,6 +90,11 @@ class CornerLatch:
     @property
     def frozen_waypoints_g(self) -> FloatArray | None:
         return None if self._frozen is None else self._frozen.waypoints_g
+
+    @property
+    def frozen_arc_g(self) -> FloatArray | None:
+        """The virtual arc being followed (N x 2 in G, T1 -> T2), None outside a corner."""
+        return None if self._frozen is None else self._frozen.arc_g
 
     def reset(self) -> None:
         self.state = LatchState.TRACKING
@@ -112,6 +120,7 @@ class CornerLatch:
                     g_T_c1.apply(corner.vertex)[0],
                     rot.apply(corner.exit_dir)[0],
                     g_T_c1.apply(corner.arc.end)[0],
+                    g_T_c1.apply(corner.arc.points(ARC_DISPLAY_STEP_M)),
                 )
                 return LatchOutput(self.state, "froze", self._frozen.waypoints_g)
             self._step("regular")

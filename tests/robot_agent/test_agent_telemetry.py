@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+from collections.abc import Callable
 from pathlib import Path
 
 import cv2
@@ -21,9 +22,14 @@ from sim.world import World
 COURSES = Path(__file__).resolve().parents[2] / "maps" / "test_courses.yaml"
 
 
-def _following(seconds: float) -> LaneFollower:
+def _following(
+    seconds: float,
+    course_name: str = "straight",
+    *,
+    until: Callable[[LaneFollower], bool] = lambda f: False,
+) -> LaneFollower:
     hospital = load_map(COURSES)
-    course = resolve_course(hospital, course="straight")
+    course = resolve_course(hospital, course=course_name)
     world = World(hospital, seed=1)
     world.add_robot("r1", course.start_pose())
     hw = SimHardware(world, "r1")
@@ -36,6 +42,8 @@ def _following(seconds: float) -> LaneFollower:
         follower.tick()
         for _ in range(ticks):
             world.step()
+        if until(follower):
+            break
     return follower
 
 
@@ -59,3 +67,20 @@ def test_a_following_robot_sends_waypoints_on_the_lane_and_thumbnails() -> None:
     assert jpeg is not None and mask is not None
     assert jpeg.shape[1] == THUMB_WIDTH_PX and mask.shape[1] == THUMB_WIDTH_PX
     assert float(np.mean(mask > 0)) > 0.02  # the followed tape shows in the mask
+
+
+def test_a_robot_in_a_corner_sends_the_virtual_arc_apart_from_its_waypoints() -> None:
+    """left-90: tape (2, 17) -> (7, 17) -> (7, 22); the arc of r_arc = 0.5 m is tangent
+    to both legs, so its centre is (6.5, 17.5) and it runs from (6.5, 17) to (7, 17.5)."""
+    follower = _following(14.0, "left-90", until=lambda f: f.virtual_arc_g is not None)
+    t = build_telemetry("r1", follower)
+    assert t.virtual_arc, "no virtual arc while driving through the corner"
+    assert parse_message(encode_message(t)) == t
+    arc = np.array(t.virtual_arc)
+    radius = np.linalg.norm(arc - np.array([6.5, 17.5]), axis=1)
+    assert 3 <= len(arc) <= MAX_WAYPOINTS
+    assert np.max(np.abs(radius - 0.5)) < 0.08  # on the fillet, within the pose/vision error
+    assert (
+        np.linalg.norm(arc[0] - [6.5, 17.0]) < 0.1 and np.linalg.norm(arc[-1] - [7.0, 17.5]) < 0.1
+    )
+    assert len(t.waypoints) > len(arc) // 4  # the waypoints still come as well
