@@ -26,10 +26,10 @@ from typing import Literal
 
 import numpy as np
 
-from protocol.geometry import FloatArray, wrap_angle
+from protocol.geometry import FloatArray, Pose2D, wrap_angle
 from protocol.robot import MecanumSpec
-from robot_agent.control.allocation import towing_twist
 from robot_agent.control.blended_stanley import advance_index, waypoint_passed
+from robot_agent.control.hitch import hitched_towing_twist, straight_hitch
 from robot_agent.control.interface import (
     ChassisCommand,
     Controller,
@@ -90,6 +90,7 @@ class LaneTracker:
         self._drive = drive
         self._l_v = l_v_m
         self._seat_m = seat_offset_m
+        self._hitch = straight_hitch(l_v_m)  # R_T_W of the gripped chair (towing)
         self._planner = SpeedPlanner(
             accel_max_mps2=settings.accel_long_max_mps2,
             jerk_max_mps3=settings.jerk_max_mps3,
@@ -118,6 +119,15 @@ class LaneTracker:
     @property
     def speed_mps(self) -> float:
         return self._planner.speed_mps
+
+    @property
+    def hitch(self) -> Pose2D:
+        """R_T_W the towing allocation assumes (control/hitch.py); straight by default."""
+        return self._hitch
+
+    def set_hitch(self, r_t_w: Pose2D) -> None:
+        """Where the chair sits on the pads (a crooked grip: ``HitchEstimator``)."""
+        self._hitch = r_t_w
 
     def set_waypoints(self, waypoints_g: FloatArray, lane_yaw_rad: FloatArray) -> None:
         """A new waypoint list (a fresh image): Algorithm 1 restarts at its first point."""
@@ -263,7 +273,7 @@ class LaneTracker:
         omega, course = self._shape(raw, dt_s, yaw_rad)
         v = raw.speed_mps
         if towing:
-            twist = towing_twist(v, omega, self._l_v)
+            twist = hitched_towing_twist(v, omega, self._hitch)
         else:
             twist = np.array([v * math.cos(course), v * math.sin(course), omega])
         wheels = saturate_twist(twist, self._drive)

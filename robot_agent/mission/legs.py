@@ -22,14 +22,19 @@ import dataclasses
 import math
 from typing import Literal
 
-import numpy as np
-
 from protocol.agent_link import Order, OrderEdge
 from protocol.geometry import FloatArray, Pose2D, wrap_angle
 from protocol.hospital_map import HospitalMap
 from protocol.robot import RobotSpec, WheelchairModel
+from robot_agent.control.hitch import (
+    HitchEstimator,
+    hitch_from_grip,
+    hitched_towing_twist,
+    straight_hitch,
+)
 from robot_agent.control.point_to_pose import PointToPoseController, PoseLimits
 from robot_agent.lane_follower import FollowerStep, LaneFollower, StopAfterDistance
+from robot_agent.mission.dock_estimates import GripEstimate
 from robot_agent.mission.edge_path import EdgePath, joined, lane_beyond
 from robot_agent.mission.frame_tap import FrameTap
 from robot_agent.mission.localization import Localization
@@ -71,6 +76,16 @@ def lane_color(hospital: HospitalMap, edge: OrderEdge, vision: VisionSettings) -
     return LaneColor.from_rgb(lane.color, lane.rgb, hue_margin=vision.hue_margin)
 
 
+def _hitch_estimator(chair: WheelchairModel, grip: GripEstimate | None) -> HitchEstimator:
+    """The tow's hitch estimate, starting from the docking's view of the chair on the pads."""
+    prior = (
+        straight_hitch(chair.l_v_m)
+        if grip is None
+        else hitch_from_grip(chair.l_v_m, chair.caster_offset_m, grip.offset_m, grip.chair_yaw_rad)
+    )
+    return HitchEstimator(prior, caster_offset_m=chair.caster_offset_m)
+
+
 def run_end(order: Order, first_edge: int) -> int:
     """Index of the node where the run starting with ``first_edge`` must stop."""
     for i in range(first_edge + 1, len(order.nodes)):
@@ -98,7 +113,10 @@ class LegRunner:
         perception: LanePerception,
         stop_g: tuple[float, float],
         chair: WheelchairModel | None,
+        grip: GripEstimate | None = None,
     ) -> None:
+        """``grip``: towing, the docking's estimate of the chair on the pads (the prior
+        of the hitch estimate, control/hitch.py); None: gripped straight."""
         self.order = order
         self.edge_index = first_edge
         self._first = first_edge
@@ -108,6 +126,7 @@ class LegRunner:
         self._perception = perception
         self._stop_g = stop_g
         self._chair = chair
+        self.hitch = None if chair is None else _hitch_estimator(chair, grip)
         self.paths = [
             EdgePath.of(order.edges[i], order.nodes[i], order.nodes[i + 1])
             for i in range(first_edge, self.end_node)
@@ -146,8 +165,8 @@ class LegRunner:
     def reference_xy(self) -> tuple[float, float]:
         """The steered point in G: the chair's axle when towing, else the robot centre."""
         pose = self._loc.robot_pose
-        if self._chair is not None:
-            pose = pose.compose(Pose2D(-self._chair.l_v_m, 0.0, 0.0))
+        if self.hitch is not None:
+            pose = pose.compose(self.hitch.r_t_w)
         return pose.x_m, pose.y_m
 
     def edge_done_m(self) -> float:
@@ -218,7 +237,10 @@ class LegRunner:
             settings=self._agent,
             perception=self._perception,
             lane_prior_g=self._prior_in_odom(),
+            hitch=self.hitch,
         )
+        if self.hitch is not None:
+            self.hitch.restart()  # the pose may have jumped (a restart after a pause)
         self._search_s = 0.0
         self._update_stop()
 
@@ -266,7 +288,8 @@ class LegRunner:
         k = self.edge_index + 1
         path = self._path_of(k)
         heading = path.heading_at(min(0.3, path.length_m))
-        error = wrap_angle(heading - self._loc.robot_pose.yaw_rad)
+        hitch = self.hitch.r_t_w if self.hitch is not None else straight_hitch(self._chair.l_v_m)
+        error = wrap_angle(heading - self._loc.robot_pose.yaw_rad - hitch.yaw_rad)
         if abs(error) < PIVOT_TOLERANCE_RAD:
             self._drive.stop()
             self._pivot_omega = 0.0
@@ -275,8 +298,8 @@ class LegRunner:
         wanted = max(-PIVOT_RATE_RADPS, min(PIVOT_RATE_RADPS, 1.5 * error))
         step = PIVOT_ACCEL_RADPS2 * dt_s
         self._pivot_omega = max(self._pivot_omega - step, min(self._pivot_omega + step, wanted))
-        l_v = self._chair.l_v_m
-        self._drive.twist(np.array([0.0, l_v * self._pivot_omega, self._pivot_omega]))
+        # Eq. (1) of control/hitch.py with v_w = 0: the robot swings about the chair's axle
+        self._drive.twist(hitched_towing_twist(0.0, self._pivot_omega, hitch))
 
     def _transfer(self) -> None:
         """On to the next lane's colour, from standstill."""
@@ -381,8 +404,4 @@ class LegRunner:
         if remaining <= STOP_HORIZON_M:
             travelled = self.last_step.travelled_m if self.last_step is not None else 0.0
             stop = StopAfterDistance(travelled + max(0.0, remaining))
-        set_stop = getattr(follower, "set_stop", None)
-        if callable(set_stop):
-            set_stop(stop)
-        else:  # no public stop setter yet: the follower reads this every tick
-            follower._stop = stop
+        follower.stop = stop
