@@ -118,6 +118,7 @@ class Activities:
             perception=self.perception,
             stop_g=self._stop_point(end),
             chair=ex.chair,
+            grip=ex.dock_results[-1].grip if ex.chair is not None and ex.dock_results else None,
         )
 
     def _stop_point(self, node: OrderNode) -> tuple[float, float]:
