@@ -34,6 +34,7 @@ from sim.floor import FloorRaster, cached_floor
 from sim.lighting import LightingPreset, light_positions, light_strengths, lighting_params
 from sim.render.arrays import u8
 from sim.render.effects import (
+    BlurBands,
     ColourDrift,
     GlareSpot,
     NoiseBank,
@@ -84,6 +85,7 @@ class CameraRenderer:
         )
         self._noise = NoiseBank((camera.height_px, camera.width_px), self.params.noise_sigma, seed)
         self._drift = ColourDrift.seeded(self.params, seed)
+        self._blur_bands = BlurBands.of(self.geometry)
 
     def image_to_raster(self, robot_pose: Pose2D) -> NDArray[np.float64]:
         """The 3x3 M = S G_T_R H_img->R taking frame pixels to raster pixels."""
@@ -115,7 +117,10 @@ class CameraRenderer:
         cv2.transform(frame, np.diag(gains).astype(np.float32), dst=frame)
         # glare after the gains, so a reflection that floods the sensor stays 255
         self._glare.apply(frame, robot_pose, gain=float(gains.mean()))
-        frame = motion_blur(frame, blur_vectors(self.geometry, twist_r, self.params.exposure_s))
+        streaks = blur_vectors(
+            self.geometry, twist_r, self.params.exposure_s, bands=self._blur_bands
+        )
+        frame = motion_blur(frame, streaks)
         self._noise.apply(frame, frame_key(self.seed, t_s, robot_pose, twist_r))
         return frame
 

@@ -79,13 +79,23 @@ class SpecularGlare:
         self._geometry = geometry
         self._peak = params.specular_peak
         self._sprites = {s: _glare_sprite(s) for s in SPRITE_SIGMAS_PX}
+        self._log_sigmas = np.log(np.array(SPRITE_SIGMAS_PX))
         self._focal_px = float(geometry.k[0, 0])
         self._lobe_ref = _lobe_share(CEILING_HEIGHT_M + float(geometry.t_r[2]))
 
     def spots(self, robot_pose: Pose2D) -> list[GlareSpot]:
         """Every glare spot that reaches the image, before the exposure gain."""
+        u, v, sigma, peak = self._spot_arrays(robot_pose)
+        return [
+            GlareSpot(float(u[i]), float(v[i]), float(sigma[i]), float(peak[i]))
+            for i in range(len(u))
+        ]
+
+    def _spot_arrays(self, robot_pose: Pose2D) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """(u, v, sigma, peak) of every spot that reaches the image (``spots``'s fields)."""
         if self._peak <= 0 or len(self._lights) == 0:
-            return []
+            empty = np.zeros(0)
+            return empty, empty, empty, empty
         g = self._geometry
         h, big_h = float(g.t_r[2]), CEILING_HEIGHT_M
         cam = robot_pose.apply(g.t_r[:2])[0]
@@ -103,25 +113,22 @@ class SpecularGlare:
             & (uv[:, 1] > -reach)
             & (uv[:, 1] < g.height_px + reach)
         )
-        cos_t = (h + big_h) / path_m
+        cos_t = (h + big_h) / path_m[ok]
         fresnel = FRESNEL_F0 + (1 - FRESNEL_F0) * (1 - cos_t) ** 5
-        peak = self._peak * self._power * np.minimum(fresnel / FRESNEL_F0, FRESNEL_RATIO_MAX)
-        peak *= _lobe_share(path_m) / self._lobe_ref
-        return [
-            GlareSpot(float(uv[i, 0]), float(uv[i, 1]), float(sigma[i]), float(peak[i]))
-            for i in np.nonzero(ok)[0]
-        ]
+        peak = self._peak * self._power[ok] * np.minimum(fresnel / FRESNEL_F0, FRESNEL_RATIO_MAX)
+        peak *= _lobe_share(path_m[ok]) / self._lobe_ref
+        return uv[ok, 0], uv[ok, 1], sigma[ok], peak
 
     def apply(self, image: NDArray[np.uint8], robot_pose: Pose2D, *, gain: float = 1.0) -> None:
         """Add the glare spots, times the exposure ``gain``, in place (saturating at 255)."""
-        for spot in self.spots(robot_pose):
-            sprite = self._sprites[_nearest_sigma(spot.sigma_px)]
-            _add_sprite(image, sprite, spot.u_px, spot.v_px, spot.peak * gain)
-
-
-def _nearest_sigma(sigma_px: float) -> float:
-    """The sprite size closest to ``sigma_px`` on a log scale."""
-    return min(SPRITE_SIGMAS_PX, key=lambda s: abs(math.log(s / sigma_px)))
+        u, v, sigma, peak = self._spot_arrays(robot_pose)
+        if len(u) == 0:
+            return
+        # the sprite size closest to each spot's sigma on a log scale (one argmin for all)
+        nearest = np.abs(np.log(sigma)[:, None] - self._log_sigmas[None, :]).argmin(axis=1)
+        for i, j in enumerate(nearest.tolist()):
+            sprite = self._sprites[SPRITE_SIGMAS_PX[j]]
+            _add_sprite(image, sprite, float(u[i]), float(v[i]), float(peak[i]) * gain)
 
 
 def _lobe_share(path_m: NDArray | float) -> NDArray:
@@ -166,24 +173,48 @@ def project_unbounded(geometry: GroundGeometry, xy_r: NDArray) -> NDArray[np.flo
     return uv
 
 
+@dataclass(frozen=True)
+class BlurBands:
+    """The row bands of ``blur_vectors`` and the floor point (in R) seen at each band's
+    centre pixel: fixed by the camera, so a renderer computes them once."""
+
+    edges: tuple[int, ...]  # BLUR_BANDS + 1 row edges
+    centres_r: NDArray[np.float64]  # (BLUR_BANDS, 2)
+
+    @classmethod
+    def of(cls, geometry: GroundGeometry) -> BlurBands:
+        h, w = geometry.height_px, geometry.width_px
+        edges = np.linspace(0, h, BLUR_BANDS + 1).round().astype(int)
+        centres = np.column_stack(
+            [np.full(BLUR_BANDS, (w - 1) / 2), (edges[:-1] + edges[1:] - 1) / 2]
+        )
+        return cls(tuple(int(e) for e in edges), geometry.pixels_to_ground(centres))
+
+
 def blur_vectors(
-    geometry: GroundGeometry, twist_r: tuple[float, float, float], exposure_s: float
+    geometry: GroundGeometry,
+    twist_r: tuple[float, float, float],
+    exposure_s: float,
+    *,
+    bands: BlurBands | None = None,
 ) -> list[tuple[int, int, float, float]]:
     """Per row band (row0, row1, du, dv): image motion during the exposure.
 
     A floor point p (in R) moves relative to the robot at
     p_dot = -(v + omega x p) = (-v_x + w_z p_y, -v_y - w_z p_x); the streak is the
-    image of p -/+ p_dot T/2 at the band's centre pixel.
+    image of p -/+ p_dot T/2 at the band's centre pixel. ``bands``: the camera's
+    precomputed ``BlurBands`` (computed here if not given).
     """
     vx, vy, wz = twist_r
-    h, w = geometry.height_px, geometry.width_px
-    edges = np.linspace(0, h, BLUR_BANDS + 1).round().astype(int)
-    centres = np.column_stack([np.full(BLUR_BANDS, (w - 1) / 2), (edges[:-1] + edges[1:] - 1) / 2])
-    p = geometry.pixels_to_ground(centres)
+    if vx == 0.0 and vy == 0.0 and wz == 0.0:
+        edges = bands.edges if bands is not None else BlurBands.of(geometry).edges
+        return [(edges[i], edges[i + 1], 0.0, 0.0) for i in range(BLUR_BANDS)]
+    b = bands if bands is not None else BlurBands.of(geometry)
+    p = b.centres_r
     half = np.column_stack([-vx + wz * p[:, 1], -vy - wz * p[:, 0]]) * (exposure_s / 2)
     streak = project_unbounded(geometry, p + half) - project_unbounded(geometry, p - half)
     return [
-        (int(edges[i]), int(edges[i + 1]), float(streak[i, 0]), float(streak[i, 1]))
+        (b.edges[i], b.edges[i + 1], float(streak[i, 0]), float(streak[i, 1]))
         for i in range(BLUR_BANDS)
     ]
 

@@ -17,7 +17,14 @@ from protocol.hospital_map import HospitalMap, load_map, parse_map
 from protocol.robot import CameraSpec
 from sim.camera import OUTSIDE_FLOOR_BGR, CameraRenderer
 from sim.floor import FloorRaster
-from sim.render.effects import blur_vectors, motion_blur
+from sim.render.effects import (
+    SPRITE_SIGMAS_PX,
+    BlurBands,
+    _add_sprite,
+    _glare_sprite,
+    blur_vectors,
+    motion_blur,
+)
 from sim.render.ground import GroundGeometry
 
 TEST_COURSES = Path(__file__).resolve().parents[2] / "maps" / "test_courses.yaml"
@@ -249,6 +256,35 @@ def test_blur_grows_toward_the_bottom_and_vanishes_when_slow() -> None:
     slow = blur_vectors(geometry, (0.05, 0.0, 0.0), 0.010)
     image = np.zeros((480, 640, 3), np.uint8)
     assert motion_blur(image, slow) is image  # under a pixel: no filtering at all
+
+
+@pytest.mark.parametrize("twist", [(0.8, 0.0, 0.1), (0.3, 0.3, -0.5), (0.0, 0.0, 0.0)])
+def test_precomputed_blur_bands_give_the_same_streaks(twist: tuple[float, float, float]) -> None:
+    geometry = GroundGeometry.from_camera(CameraSpec())
+    bands = BlurBands.of(geometry)
+    assert bands.edges == (0, 120, 240, 360, 480)
+    assert blur_vectors(geometry, twist, 0.010, bands=bands) == blur_vectors(geometry, twist, 0.010)
+    if twist == (0.0, 0.0, 0.0):
+        assert all(du == 0.0 and dv == 0.0 for *_, du, dv in blur_vectors(geometry, twist, 0.01))
+
+
+def test_glare_is_added_once_per_spot_from_the_nearest_sprite(
+    hospital: HospitalMap, floor: FloorRaster
+) -> None:
+    """``apply`` draws exactly the spots ``glare_spots`` lists, each from the sprite
+    nearest its size on a log scale."""
+    renderer = CameraRenderer(hospital, CameraSpec(), lighting="glare", floor=floor)
+    glare = renderer._glare
+    pose = Pose2D(4.0, 3.0, 0.3)
+    spots = renderer.glare_spots(pose)
+    assert spots  # the glare preset has reflections in view
+    image = np.full((480, 640, 3), 40, np.uint8)
+    glare.apply(image, pose, gain=1.1)
+    expected = np.full((480, 640, 3), 40, np.uint8)
+    for spot in spots:
+        size = min(SPRITE_SIGMAS_PX, key=lambda s: abs(math.log(s / spot.sigma_px)))
+        _add_sprite(expected, _glare_sprite(size), spot.u_px, spot.v_px, spot.peak * 1.1)
+    assert np.array_equal(image, expected)
 
 
 def test_unknown_lighting_preset_names_the_known_ones(hospital: HospitalMap) -> None:
