@@ -3,15 +3,20 @@
 The requests arrive while the robots already take and finish rides, so creation,
 assignment and completion interleave. The test follows the fleet until
 ``SERVED`` rides are done (12 per robot), then checks every assignment so far.
+
+On a loaded machine a link can time out (everything here shares one event loop)
+and a ride goes back to the queue, later to another robot: a holding is read
+from the audit (the robot named by the ``assigned`` row, until the ride is
+re-queued or ends), never from the ride's robot at the end.
 """
 
 from __future__ import annotations
 
 import asyncio
 import itertools
+import re
 from collections import defaultdict
 
-import pytest
 from server_kit import DatabaseTarget, running
 from sim_agent import Script
 from sqlalchemy import func, select
@@ -23,16 +28,37 @@ ROBOTS = ("r1", "r2", "r3", "r4", "r5")
 RIDES = 200
 SERVED = 60
 ACTIVE = ["assigned", "to_pickup", "docking", "towing", "undocking", "stalled"]
+RELEASES = {"queued", "completed", "failed", "cancelled"}  # the ride no longer holds a robot
+Holding = tuple[int, int, int]  # (audit id of the assignment, audit id of its end, ride id)
 
 
-@pytest.mark.xfail(
-    reason=(
-        "issue 4 open: in the last clean-clone run on PostgreSQL the set of assigned robots "
-        "held an unknown id '?' besides r1..r5 (seen after the registration-rename change); "
-        "investigate"
-    ),
-    strict=False,
-)
+def holdings(rows: list[AuditEntry]) -> tuple[dict[str, list[Holding]], dict[int, str | None]]:
+    """Robot -> its holdings, from ride audit rows in id order; and each ride's robot now.
+
+    A ride's robot now: the one holding it, the last one for a completed ride, none
+    for a queued one.
+    """
+    held: dict[str, list[Holding]] = defaultdict(list)
+    open_now: dict[int, tuple[str, int]] = {}
+    robot_of: dict[int, str | None] = {}
+    for row in rows:
+        ride_id = int(row.entity_id)
+        if row.to_status == "assigned":
+            match = re.fullmatch(r"robot (\S+)", row.reason or "")
+            assert match is not None, f"assignment row {row.id} names no robot: {row.reason!r}"
+            assert ride_id not in open_now, f"ride {ride_id} assigned twice (row {row.id})"
+            open_now[ride_id] = (match[1], row.id)
+        elif row.to_status in RELEASES and ride_id in open_now:
+            robot_id, start = open_now.pop(ride_id)
+            held[robot_id].append((start, row.id, ride_id))
+            robot_of[ride_id] = None if row.to_status == "queued" else robot_id
+    end = rows[-1].id + 1  # still running: open to the end
+    for ride_id, (robot_id, start) in open_now.items():
+        held[robot_id].append((start, end, ride_id))
+        robot_of[ride_id] = robot_id
+    return held, robot_of
+
+
 async def test_200_concurrent_requests_never_give_a_robot_two_rides(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
@@ -86,23 +112,21 @@ async def test_200_concurrent_requests_never_give_a_robot_two_rides(
             ).all()
         assert {str(i) for i in rides} == ids  # none lost, none added
         assert {r.status for r in rides.values()} <= {"queued", "completed", *ACTIVE}
-        spans: dict[int, list[int]] = defaultdict(list)
-        for row in rows:
-            if row.to_status in ("assigned", "completed"):
-                spans[int(row.entity_id)].append(row.id)
-        by_robot: dict[str, list[tuple[int, int]]] = defaultdict(list)
-        for ride_id, marks in spans.items():
-            end = marks[1] if len(marks) > 1 else rows[-1].id + 1  # still running: open span
-            by_robot[rides[ride_id].robot_id or "?"].append((marks[0], end))
-        assert set(by_robot) == set(ROBOTS)  # every robot worked
+        by_robot, robot_of = holdings(list(rows))
+        assert set(by_robot) == set(ROBOTS)  # every robot worked, and only these
         for robot_id, intervals in by_robot.items():
             intervals.sort()
-            for (_, end), (start, _) in itertools.pairwise(intervals):
-                assert end < start, f"robot {robot_id} held two rides at once"
+            for (_, end, first), (start, _, second) in itertools.pairwise(intervals):
+                assert end < start, f"robot {robot_id} held rides {first} and {second} at once"
+        for ride in rides.values():
+            assert ride.robot_id == robot_of.get(ride.id), (ride.id, ride.status)
         # Urgent first: once every request is in, no normal ride is assigned while an
-        # urgent one waits (audit row ids order the events).
-        all_in = max(row.id for row in rows if row.to_status == "queued")
-        assigned_at = {i: marks[0] for i, marks in spans.items()}
+        # urgent one waits (audit row ids order the events; a ride's first assignment).
+        all_in = max(row.id for row in rows if row.to_status == "queued" and not row.from_status)
+        assigned_at: dict[int, int] = {}
+        for row in rows:
+            if row.to_status == "assigned":
+                assigned_at.setdefault(int(row.entity_id), row.id)
         never = rows[-1].id + 1
         for ride_id, at in assigned_at.items():
             if at < all_in or rides[ride_id].priority != "normal":
