@@ -89,7 +89,7 @@ class HitchEstimator:
         prior: Pose2D,
         *,
         caster_offset_m: float,
-        prior_m: float = 0.3,
+        prior_m: float = 0.1,
         memory_m: float = 6.0,
     ) -> None:
         self._c = caster_offset_m

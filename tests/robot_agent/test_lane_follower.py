@@ -16,6 +16,7 @@ import pytest
 from protocol.geometry import FloatArray, Pose2D, fillet_polyline, project_onto_polyline
 from protocol.hospital_map import HospitalMap, load_map
 from protocol.robot import WHEELCHAIR_CATALOG, RobotSpec
+from robot_agent.control.hitch import HitchEstimator, straight_hitch
 from robot_agent.hardware import CameraFrame, PoseReading
 from robot_agent.lane_follower import (
     LaneFollower,
@@ -29,6 +30,7 @@ from robot_agent.vision.lane_mask import LaneColor, calibrate
 from robot_agent.vision.pipeline import LaneObservation, StageTimings
 from robot_agent.vision.settings import VisionSettings
 from sim.hardware import SimHardware
+from sim.towing import CouplingFault
 from sim.world import World
 
 MAP_PATH = Path(__file__).resolve().parents[2] / "maps" / "test_courses.yaml"
@@ -271,3 +273,60 @@ def test_without_the_prior_the_path_ends_where_the_camera_saw_the_lane() -> None
     follower, _, seen_g = _curving_lane_follower(use_prior=False)
     assert follower.lane_prior is None
     np.testing.assert_allclose(follower.tracker.waypoints_g, seen_g, atol=1e-9)
+
+
+def _crooked_tow(
+    courses: HospitalMap, *, estimate_hitch: bool
+) -> tuple[World, LaneFollower, FloatArray]:
+    """Dock onto a chair parked 5 deg yawed about its casters, tow 4 m of the straight;
+    returns the true slip speed of the chair's axle along itself at every tick."""
+    start = next(s for s in courses.stations if s.name == "straight-start").pose
+    world = World(courses, seed=5)
+    world.add_robot("r1", Pose2D(start.x + CHAIR.l_v_m + 0.10, start.y, 0.0))
+    yaw, c = math.radians(5.0), CHAIR.caster_offset_m
+    mid_x = start.x + c  # the casters where a straight chair would have them
+    world.place_wheelchair(
+        CHAIR.name,
+        Pose2D(mid_x - c * math.cos(yaw), start.y - c * math.sin(yaw), yaw),
+        chair_id="c1",
+    )
+    hw = SimHardware(world, "r1")
+    _dock(world, hw)
+    assert world.truth.towed_chair("r1") == "c1", world.events
+    follower = LaneFollower(
+        hw,
+        world.spec,
+        _colour(courses, "straight-red"),
+        mode="towing",
+        wheelchair=CHAIR,
+        stop=StopAfterDistance(4.0),
+        hitch=HitchEstimator(straight_hitch(CHAIR.l_v_m), caster_offset_m=c)
+        if estimate_hitch
+        else None,
+    )
+    slip = []
+    while world.t_s < 25.0 and not follower.done:
+        follower.tick()
+        world.run(follower_dt(follower))
+        slip.append(world.truth.motion("r1").chair_slip_mps)
+    return world, follower, np.abs(np.array(slip))
+
+
+def test_a_chair_gripped_crooked_tows_without_tearing_out_of_the_pads(
+    courses: HospitalMap,
+) -> None:
+    world, follower, slip = _crooked_tow(courses, estimate_hitch=True)
+    assert not [e for e in world.events if isinstance(e, CouplingFault)]
+    assert follower.status == "stopped"
+    assert follower.hitch is not None
+    assert math.degrees(follower.hitch.yaw_rad) == pytest.approx(5.0, abs=1.0)
+    # converged within the first metres: the second half of the tow hardly slips
+    assert float(slip[len(slip) // 2 :].max()) < 0.01
+
+
+def test_a_crooked_chair_towed_as_if_straight_slides_its_axle(courses: HospitalMap) -> None:
+    """What the hitch estimate removes: A c_w shoves the axle sideways at about
+    v sin(5 deg), 5 cm/s at cruise, which tears the casters out within metres."""
+    _world, follower, slip = _crooked_tow(courses, estimate_hitch=False)
+    assert follower.hitch is None
+    assert float(np.median(slip[len(slip) // 2 :])) > 0.03
