@@ -142,8 +142,19 @@ class RobotAgent:
 
     def tick(self) -> None:
         """One control period: the executor, then its events to the outbox."""
+        self.step()
+        self.flush_events()
+
+    def step(self) -> None:
+        """The executor's control tick alone. It touches no asyncio object, so a fleet
+        harness may run several agents' steps in worker threads (their OpenCV work
+        releases the GIL) while the event loop waits; ``flush_events`` then runs on
+        the loop's thread."""
         self.executor.tick()
         self.ticks += 1
+
+    def flush_events(self) -> None:
+        """The executor's new events to the listeners and the link's outbox (loop thread)."""
         for event in self.executor.drain_events():
             for listener in self.event_listeners:
                 listener(event)

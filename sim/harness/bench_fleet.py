@@ -4,11 +4,15 @@ A real dispatcher (``towfleet serve`` under uvicorn, a subprocess on loopback,
 SQLite in a temporary folder) and N robot agents, each with its full stack
 (vision at the camera rate, control, fiducials, mission executor) and its own
 real agent link, on ONE shared simulated floor (one ``World``). The agents run
-in this process on one asyncio loop; the dispatcher has the other core. Staff
-requests keep a ride open at every pickup (the demo map has seven, so at most
-seven robots tow at once; the others drive to their pickups, to chargers, or idle). The floor runs unpaced (as
-fast as the agents allow), so ``real_time_factor`` says whether this fleet
-could run in real time on this machine: simulated seconds per wall second.
+in this process: one asyncio loop for the links, their control ticks on
+``--threads`` worker threads (``AgentStepper``). Staff (``FleetStaff``) keep a
+chair waiting at every pickup whose last chair has left, up to one open ride per
+robot, so the robots are kept busy; the JSON says how many drove on average and
+how many were in each ride phase. The floor runs unpaced (as fast as the agents
+allow), so ``real_time_factor`` says whether this fleet could run in real time on
+this machine: simulated seconds per wall second. ``cpu_real_time_factor`` is
+simulated seconds per CPU second of this process (the agents), which other work
+on the machine does not change.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import httpx
@@ -40,6 +45,8 @@ from sim.harness.simulate import DEFAULT_MAP, load_hospital
 
 REPO = Path(__file__).resolve().parents[2]
 SPACING_M = 3.0  # [m] robots start this far apart along the lanes
+AT_PICKUP = ("queued", "assigned", "to_pickup", "docking")  # the ride's chair waits there
+ACTIVE = (*AT_PICKUP, "towing", "undocking", "stalled")  # ride statuses not yet ended
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -48,6 +55,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--camera-hz", type=float, default=15.0, metavar="HZ")
     parser.add_argument("--map", type=Path, default=DEFAULT_MAP, metavar="FILE")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=2,
+        metavar="N",
+        help="worker threads stepping the agents (default 2; 1: all on the event loop's thread)",
+    )
     parser.add_argument("--json", action="store_true", help="one compact JSON line")
     parser.set_defaults(run=run_bench_fleet)
 
@@ -119,6 +133,8 @@ def start_dispatcher(
 def run_bench_fleet(args: argparse.Namespace) -> int:
     if args.robots < 1 or args.sim_seconds <= 0:
         raise CliError("--robots must be >= 1 and --sim-seconds > 0")
+    if not 1 <= args.threads <= 16:
+        raise CliError(f"--threads: {args.threads} must be in 1..16")
     hospital = load_hospital(args.map)
     poses = start_poses(hospital, args.robots)
     with tempfile.TemporaryDirectory(prefix="towfleet-fleet-") as tmp:
@@ -185,6 +201,125 @@ async def _wait_connected(agents: list[RobotAgent]) -> None:
         await asyncio.sleep(0.2)
 
 
+class FleetStaff:
+    """Staff keeping the fleet busy: a chair waiting at every pickup whose last chair has
+    left it, and no more open rides than robots (every robot can have one).
+
+    A ride holds its pickup while it is queued, assigned, driving to it or docking, and
+    for one more check once it is towing (the towed chair clears the pad first); then
+    the next chair may be put there.
+    """
+
+    def __init__(
+        self,
+        staff: httpx.AsyncClient,
+        hospital: HospitalMap,
+        *,
+        robots: int,
+        seed: int,
+    ) -> None:
+        self.staff = staff
+        self.pickups = [s.name for s in hospital.stations if s.kind == "pickup"]
+        self.destinations = [s.name for s in hospital.stations if s.kind == "destination"]
+        self.robots = robots
+        self.rng = random.Random(f"fleet:{seed}")
+        self.ride_ids: list[str] = []
+        self._holding: dict[str, str] = {}  # pickup -> ride id whose chair may still be there
+        self._left: set[str] = set()  # rides seen past their pickup once
+
+    async def refill(self) -> None:
+        active = await self._active_rides()
+        for pickup, ride_id in list(self._holding.items()):
+            status = active.get(ride_id)
+            if status in AT_PICKUP:
+                continue
+            if status is not None and ride_id not in self._left:
+                self._left.add(ride_id)  # towing: free the pad at the next check
+                continue
+            del self._holding[pickup]
+        for pickup in self.pickups:
+            if len(active) >= self.robots or pickup in self._holding:
+                continue
+            body = {"pickup": pickup, "destination": self.rng.choice(self.destinations)}
+            r = await self.staff.post("/api/v1/rides", json=body)
+            if r.status_code == 201:
+                ride_id = str(r.json()["id"])
+                self._holding[pickup] = ride_id
+                self.ride_ids.append(ride_id)
+                active[ride_id] = "queued"
+
+    async def _active_rides(self) -> dict[str, str]:
+        """Ride id -> status of every ride not yet ended (one list request per page)."""
+        params: list[tuple[str, str | int | float | bool | None]] = [("status", s) for s in ACTIVE]
+        params.append(("limit", 200))
+        out: dict[str, str] = {}
+        cursor: str | None = None
+        while True:
+            page = params + ([("cursor", cursor)] if cursor else [])
+            r = await self.staff.get("/api/v1/rides", params=page)
+            if r.status_code != 200:
+                raise CliError(f"listing rides failed: HTTP {r.status_code} {r.text[:200]}")
+            body = r.json()
+            out.update({str(item["id"]): str(item["status"]) for item in body["items"]})
+            cursor = body.get("next_cursor")
+            if not cursor:
+                return out
+
+
+class PhaseCounter:
+    """How many robots were in each ride phase (``MissionExecutor.work.phase``), on average."""
+
+    def __init__(self) -> None:
+        self.samples = 0
+        self.totals: dict[str, int] = {}
+        self.driving = 0
+
+    def sample(self, agents: list[RobotAgent]) -> None:
+        self.samples += 1
+        for agent in agents:
+            phase = agent.executor.work.phase()
+            self.totals[phase] = self.totals.get(phase, 0) + 1
+            self.driving += agent.executor.status().driving
+
+    def means(self) -> dict[str, float]:
+        n = max(self.samples, 1)
+        return {k: round(v / n, 2) for k, v in sorted(self.totals.items())}
+
+    def driving_mean(self) -> float:
+        return round(self.driving / max(self.samples, 1), 2)
+
+
+class AgentStepper:
+    """Every agent's control tick, on ``threads`` threads: each worker ticks one share of
+    the agents in turn. The world is not stepped meanwhile and the event loop is blocked,
+    so no order or instant action reaches an executor mid-tick; the events then go out
+    on the loop's thread. The OpenCV work (render, BEV, morphology, ArUco) releases the
+    GIL, so two threads use both cores for it; the Python around it takes turns."""
+
+    def __init__(self, agents: list[RobotAgent], threads: int) -> None:
+        self.agents = agents
+        self._shares = [agents[i::threads] for i in range(threads)]
+        self._pool = ThreadPoolExecutor(threads, "fleet-agents") if threads > 1 else None
+
+    def step(self) -> None:
+        if self._pool is None:
+            _step_share(self.agents)
+        else:
+            for _ in self._pool.map(_step_share, self._shares):
+                pass
+        for agent in self.agents:
+            agent.flush_events()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
+
+
+def _step_share(agents: list[RobotAgent]) -> None:
+    for agent in agents:
+        agent.step()
+
+
 async def _drive(
     args: argparse.Namespace,
     floor: SimFloor,
@@ -192,77 +327,58 @@ async def _drive(
     staff: httpx.AsyncClient,
     hospital: HospitalMap,
 ) -> dict[str, object]:
-    rng = random.Random(f"fleet:{args.seed}")
-    pickups = [s.name for s in hospital.stations if s.kind == "pickup"]
-    destinations = [s.name for s in hospital.stations if s.kind == "destination"]
-    ride_ids: list[str] = []
-    open_at: dict[str, str] = {}  # pickup -> ride id still open there
+    fleet_staff = FleetStaff(staff, hospital, robots=len(agents), seed=args.seed)
+    phases = PhaseCounter()
     dt = agents[0].executor.agent.control_dt_s
-    start_sim, start_wall = floor.world.t_s, time.perf_counter()
-    next_check_s, last_log = 0.0, 0.0
+    stepper = AgentStepper(agents, args.threads)
+    start_sim, start_wall, start_cpu = floor.world.t_s, time.perf_counter(), time.process_time()
+    next_check_s, next_sample_s, last_log = 0.0, 0.0, 0.0
     tick_s = 0.0
-    driving_samples: list[int] = []
-    while floor.world.t_s - start_sim < args.sim_seconds:
-        if floor.world.t_s >= next_check_s:
-            # keep a ride open at every pickup (at most one robot per two, at least one)
-            await _refill(staff, open_at, ride_ids, pickups, destinations, rng, len(agents))
-            driving_samples.append(sum(a.executor.status().driving for a in agents))
-            next_check_s = floor.world.t_s + 2.0
-        t0 = time.perf_counter()
-        for agent in agents:
-            agent.tick()
-        tick_s += time.perf_counter() - t0
-        await floor.advance(dt)
-        wall = time.perf_counter() - start_wall
-        if wall - last_log > 2.0:
-            last_log = wall
-            done = floor.world.t_s - start_sim
-            print(f"\rfleet: {done:6.1f} / {args.sim_seconds:g} s simulated, "
-                  f"rtf {done / wall:.2f}", end="", file=sys.stderr, flush=True)  # fmt: skip
+    try:
+        while floor.world.t_s - start_sim < args.sim_seconds:
+            if floor.world.t_s >= next_check_s:
+                await fleet_staff.refill()
+                next_check_s = floor.world.t_s + 2.0
+            if floor.world.t_s >= next_sample_s:
+                phases.sample(agents)
+                next_sample_s = floor.world.t_s + 0.5
+            t0 = time.perf_counter()
+            stepper.step()
+            tick_s += time.perf_counter() - t0
+            await floor.advance(dt)
+            wall = time.perf_counter() - start_wall
+            if wall - last_log > 2.0:
+                last_log = wall
+                done = floor.world.t_s - start_sim
+                print(f"\rfleet: {done:6.1f} / {args.sim_seconds:g} s simulated, "
+                      f"rtf {done / wall:.2f}", end="", file=sys.stderr, flush=True)  # fmt: skip
+    finally:
+        stepper.close()
     wall = time.perf_counter() - start_wall
+    cpu = time.process_time() - start_cpu
     sim_s = floor.world.t_s - start_sim
     print(file=sys.stderr)
     frames = sum(_frames(a) for a in agents)
-    statuses = await _ride_statuses(staff, ride_ids)
+    statuses = await _ride_statuses(staff, fleet_staff.ride_ids)
     return {
         "sim_seconds": round(sim_s, 1),
         "wall_seconds": round(wall, 1),
         "real_time_factor": round(sim_s / wall, 3),
+        "agent_threads": args.threads,
+        "agents_cpu_s": round(cpu, 1),
+        "cpu_real_time_factor": round(sim_s / max(cpu, 1e-9), 3),
         "frames_processed_per_robot_per_sim_s": round(frames / (len(agents) * sim_s), 2),
         "agent_tick_share_of_wall": round(tick_s / wall, 3),
-        "rides_requested": len(ride_ids),
-        "robots_driving_mean": round(float(np.mean(driving_samples)), 1)
-        if driving_samples
-        else 0.0,
+        "rides_requested": len(fleet_staff.ride_ids),
+        "robots_driving_mean": phases.driving_mean(),
+        "robots_by_phase_mean": phases.means(),
         "ride_statuses": statuses,
         "connected_at_end": sum(a.client.connected for a in agents),
-        "limited_by": "one core runs every agent's camera render + vision + control (GIL); "
-        "the dispatcher has the other",
+        "load_average_1min": round(os.getloadavg()[0], 2),
+        "limited_by": "every agent's camera render + vision + control in this process "
+        "(worker threads overlap only the OpenCV work, which releases the GIL); "
+        "the dispatcher is a subprocess",
     }
-
-
-async def _refill(
-    staff: httpx.AsyncClient,
-    open_at: dict[str, str],
-    ride_ids: list[str],
-    pickups: list[str],
-    destinations: list[str],
-    rng: random.Random,
-    robots: int,
-) -> None:
-    for pickup, ride_id in list(open_at.items()):
-        r = await staff.get(f"/api/v1/rides/{ride_id}")
-        if r.status_code == 200 and r.json()["status"] in ("completed", "failed", "cancelled"):
-            del open_at[pickup]
-    limit = min(len(pickups), max(1, robots))
-    for pickup in pickups:
-        if len(open_at) >= limit or pickup in open_at:
-            continue
-        body = {"pickup": pickup, "destination": rng.choice(destinations)}
-        r = await staff.post("/api/v1/rides", json=body)
-        if r.status_code == 201:
-            open_at[pickup] = str(r.json()["id"])
-            ride_ids.append(open_at[pickup])
 
 
 def _frames(agent: RobotAgent) -> int:

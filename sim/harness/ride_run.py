@@ -74,6 +74,7 @@ class RideReport:
     rows: list[tuple[str, StepRow]] = field(default_factory=list)
     tag_fixes: int = 0
     setup_s: float = 0.0
+    cpu_time_s: float = 0.0  # this process's CPU time over the ride, every thread
     _ticks: int = 0
 
     def summary(self) -> dict[str, object]:
@@ -92,6 +93,8 @@ class RideReport:
             "sim_time_s": round(self.sim_time_s, 2),
             "wall_time_s": round(self.wall_time_s, 2),
             "real_time_factor": round(self.sim_time_s / wall, 2),
+            "cpu_time_s": round(self.cpu_time_s, 2),
+            "cpu_real_time_factor": round(self.sim_time_s / max(self.cpu_time_s, 1e-9), 2),
             "distance_m": round(self.distance_m, 2),
             "cross_track_rms_m": round(float(np.sqrt(np.mean(xt**2))), 4),
             "cross_track_max_m": round(float(xt.max()), 4),
@@ -181,7 +184,7 @@ class RideRunner:
 
     def run(self, progress: Progress | None = None) -> RideReport:
         self.report.setup_s = self.warm_up()
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         order = self.ride_order()
         self.report.chair = self.rides.on_order(order)
         self.executor.accept_order(order)
@@ -194,6 +197,7 @@ class RideRunner:
                 self.report.completed, self.report.outcome = True, "completed"
         self.report.sim_time_s = self.world.t_s
         self.report.wall_time_s = time.perf_counter() - start
+        self.report.cpu_time_s = time.process_time() - start_cpu
         self.report.tag_fixes = sum(f.accepted for f in self.executor.localization.fixes)
         return self.report
 

@@ -57,6 +57,10 @@ def test_a_corridor_ride_completes_with_every_field(ride) -> None:  # type: igno
     assert 14.0 < summary["distance_m"] < 25.0
     assert summary["real_time_factor"] > 1.0
     assert summary["cross_track_max_m"] < 0.05
+    # CPU time of the ride: the figure other work on the machine does not inflate
+    assert summary["cpu_time_s"] > 0.0
+    cpu_rtf = summary["sim_time_s"] / summary["cpu_time_s"]
+    assert summary["cpu_real_time_factor"] == pytest.approx(cpu_rtf, rel=0.02)
 
 
 def test_the_trajectory_has_trace_columns_and_every_ride_phase(ride) -> None:  # type: ignore[no-untyped-def]
