@@ -4,7 +4,8 @@ An order is a chain node - edge - node - ... (VDA 5050): one edge per route leg,
 a ``transfer`` node where one leg hands over to the next lane, and a
 ``station`` node with its actions (dock, undock, charge) where a segment ends.
 A ride is two segments: drive alone to the pickup and dock, tow to the
-destination and undock.
+destination and undock. A return order is one segment with no action: drive
+alone back to the depot (or a parking station) after the undock.
 """
 
 from __future__ import annotations
@@ -184,4 +185,11 @@ def charge_order(order_id: str, *, hospital: HospitalMap, route: Route, charger:
     """Drive alone to ``charger`` and start charging there."""
     return build_order(
         order_id, [OrderSegment(route, "standalone", charger, ("charge",))], hospital=hospital
+    )
+
+
+def return_order(order_id: str, *, hospital: HospitalMap, route: Route, station: str) -> Order:
+    """Drive alone back to ``station`` (the depot, or a free parking spot) and stop there."""
+    return build_order(
+        order_id, [OrderSegment(route, "standalone", station, ())], hospital=hospital
     )

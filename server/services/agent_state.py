@@ -18,6 +18,7 @@ from server.db.models import Ride, Robot, utcnow
 from server.db.session import Database
 from server.domain.errors import RouteUnavailable
 from server.services.charging import charge_complete
+from server.services.commanded import Flags, read_flags
 from server.services.dispatch_link import OrderSender
 from server.services.events import EventBus
 from server.services.fleet import Fleet
@@ -39,7 +40,6 @@ from server.services.views import LiveRobot
 log = logging.getLogger("towfleet.dispatcher")
 B = RobotStatus
 PERSIST_INTERVAL_S = 2.0  # [s] live pose/battery written to the robots table at most this often
-Flags = tuple[bool, bool, frozenset[str]]
 
 
 @dataclass
@@ -58,12 +58,15 @@ class StateReconciler:
 
     async def apply_state(self, robot_id: str, state: State) -> None:
         live = self.fleet.live_of(robot_id)
-        flags: Flags = (
+        reported: Flags = (
             state.estopped,
             state.paused,
             frozenset(e.code for e in state.errors if e.level == "fatal"),
         )
-        previous, live.flags = live.flags, flags
+        # A state sent before the agent took an operator's command must not undo it.
+        reading = read_flags(live.flags, reported, live.commanded, now_monotonic=time.monotonic())
+        live.commanded, flags = reading.pending, reading.flags
+        previous, live.flags = reading.previous, flags
         due = time.monotonic() - live.persisted_monotonic >= PERSIST_INTERVAL_S
         signature = self._signature(state, flags, live)
         if signature == live.signature and not due:
@@ -83,7 +86,7 @@ class StateReconciler:
                 return
             ride = await unit.session.get(Ride, robot.ride_id) if robot.ride_id else None
             self._persist(robot, live)
-            await self._flags(unit, robot, ride, previous, flags, state)
+            await self._flags(unit, robot, ride, previous, flags, state, stale=reading.stale)
             if ride is not None and RideStatus(ride.status).holds_robot:
                 await self._progress(unit, robot, ride, state, live)
         await self._cancel_stray(robot, ride, state)
@@ -132,6 +135,8 @@ class StateReconciler:
         previous: Flags | None,
         flags: Flags,
         state: State,
+        *,
+        stale: bool,
     ) -> None:
         actor = f"robot:{robot.id}"
         new_fatal = flags[2] - (previous[2] if previous else frozenset())
@@ -141,7 +146,7 @@ class StateReconciler:
             if ride is not None:
                 await abort_ride(unit, self.fleet, ride, robot, actor=actor, reason=why)
             return
-        change = stop_flag_change(robot, previous, flags)
+        change = None if stale else stop_flag_change(robot, previous, flags)
         if change is not None:
             move_robot(unit, self.fleet, robot, change[0], actor=actor, reason=change[1])
         elif robot.status == B.CHARGING and charge_complete(
@@ -197,12 +202,14 @@ class StateReconciler:
         unit.later(lambda: self.sender.order(robot_id, order))
 
     async def _cancel_stray(self, robot: Robot, ride: Ride | None, state: State) -> None:
-        """Cancel, once, an order the agent runs that belongs to no ride and no charge."""
+        """Cancel, once, an order the agent runs that belongs to no ride, charge or return."""
         order_id = state.order_id
         if order_id is None or (ride is not None and order_id == ride.order_id):
             return
         if robot.charger is not None and order_id.startswith("charge-"):
             return
+        if order_id.startswith("return-"):
+            return  # on its way home (server.services.homing); a ride order replaces it
         sent = self._cancelled.setdefault(robot.id, set())
         if order_id in sent:
             return

@@ -4,7 +4,8 @@
 to (``self.listener`` implements ``server.link.listener.AgentListener``). Its
 loop wakes on every new ride, freed robot or agent report, and at least every
 ``assignment_interval_s``: watchdog (silent robots -> offline, rides stalled),
-charging, assignment.
+charging, assignment, and robots left idle away from home sent back
+(``server.services.homing``).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from server.services.dispatch_link import OrderSender
 from server.services.event_marks import DbEventSeqStore
 from server.services.events import EventBus
 from server.services.fleet import Fleet
+from server.services.homing import Homing
 from server.services.metrics import Metrics
 from server.services.orders import instant_action
 from server.services.planning import FloorPlan
@@ -91,6 +93,7 @@ class Dispatcher:
             metrics=self.metrics,
             charge_below_soc=settings.charge_below_soc,
         )
+        self.homing = Homing(db=db, floor=floor, fleet=fleet, sender=self.sender)
         self.hub = LinkHub(
             self.listener,
             db.read,
@@ -157,9 +160,11 @@ class Dispatcher:
                 await asyncio.sleep(0.5)
 
     async def assign(self) -> None:
-        """Charging and assignment, skipped outright while no agent is connected."""
+        """Charging, assignment, then idle robots home; skipped while no agent is connected."""
         if self.hub.connected_robots():
+            idle = await self.homing.idle_ids()
             await self.assigner.run_pass()
+            await self.homing.run_pass(candidates=idle)
 
     async def tick(self) -> None:
         """One full pass: watchdog, then charging and assignment."""

@@ -11,6 +11,8 @@ the dock and which the undock action (``OrderMarks``, stored on the ride), so th
     index == undock         -> undocking
 
 A towing order re-sent after the agent lost its order has no dock node (dock = -1).
+Return orders (``return-<robot>-<hex>``, ``server.services.homing``) belong to no
+ride: the robot is idle while it drives one, and a ride order replaces it.
 """
 
 from __future__ import annotations
@@ -80,6 +82,11 @@ def towing_resume_order(hospital: HospitalMap, *, order_id: str, towing: Route) 
 
 def charge_order(hospital: HospitalMap, *, order_id: str, route: Route) -> Order:
     return link_orders.charge_order(order_id, hospital=hospital, route=route, charger=route.goal)
+
+
+def return_order(hospital: HospitalMap, *, order_id: str, route: Route) -> Order:
+    """Back home after a ride; the robot stays idle (assignable) while it drives."""
+    return link_orders.return_order(order_id, hospital=hospital, route=route, station=route.goal)
 
 
 def instant_action(
