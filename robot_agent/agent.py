@@ -9,7 +9,8 @@ executor keeps driving its order. State goes out at the client's rate.
 The control loop advances by a ``Stepper``: ``RealTimeStepper`` sleeps one
 control period (a real robot's hardware runs on its own); a simulator passes
 one that steps its world instead (``sim.harness.agent_world``). The watchdog
-thread stops the wheels if this loop ever stops ticking.
+thread stops the wheels if this loop ever stops ticking while the robot's clock
+(``Hardware.now_s``) runs on.
 """
 
 from __future__ import annotations
@@ -82,7 +83,9 @@ class RobotAgent:
         self.hardware = hardware
         self.settings = settings or MissionSettings()
         timeout = watchdog_timeout_s or self.settings.watchdog_timeout_s
-        self.watchdog = ControlWatchdog(hardware, timeout_s=timeout)
+        # On the robot's own clock: a real robot's runs on without the loop; a simulated
+        # one stands still while its process is descheduled, so CPU load never trips it.
+        self.watchdog = ControlWatchdog(hardware, timeout_s=timeout, clock=hardware.now_s)
         self.executor = MissionExecutor(
             hardware, hospital, robot, agent=agent, settings=self.settings, watchdog=self.watchdog
         )

@@ -106,8 +106,6 @@ def run_agent(args: argparse.Namespace) -> int:
         token=args.token,
         agent=AgentSettings(control_rate_hz=50.0, camera_rate_hz=2.0 * args.camera_hz),
         link=LinkClientSettings(state_rate_hz=args.state_hz, backoff_max_s=2.0),
-        # the simulated robot stands still while the process is descheduled
-        watchdog_timeout_s=5.0,
     )
     floor.attach(agent)
     try:

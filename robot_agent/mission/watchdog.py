@@ -5,6 +5,12 @@ quarter of the timeout; once ``timeout_s`` passes without a feed it commands zer
 wheel speeds itself (the motor controllers then brake at their own limit) and
 counts a trip. The loop sees ``take_trip()`` on its next tick and restarts its
 motion plans from standstill. The thread never drives: it can only stop.
+
+``clock`` is the robot's time (``RobotAgent`` passes ``Hardware.now_s``): on a
+real robot the wall clock, on a simulated one the world's clock, which stands
+still when the process is descheduled, so a loaded CPU never cuts the wheels of
+a robot that is not moving without control (a cut while towing can tear the
+casters out of the pads).
 """
 
 from __future__ import annotations

@@ -25,11 +25,15 @@ import yaml
 REPO = Path(__file__).resolve().parents[2]
 TOWFLEET = [sys.executable, "-m", "cli.main"]
 LANES = {"a": 3.0, "b": 7.0, "c": 11.0}  # three separate lanes: one robot each
+DEPOT_X_M = 3.0  # every lane's depot
+# A ride stalled with a patient on board fails after this long (TOWFLEET_STALL_FAIL_S):
+# long enough that it visibly stays stalled, short enough to watch it fail.
+STALL_FAIL_S = 15.0
 
 
 def e2e_map() -> dict[str, Any]:
-    """Three straight lanes, 4 m apart. Each: depot and charger at the west end, facing
-    east; a pickup at x = 30 and a destination at x = 15, both facing west (a robot
+    """Three straight lanes, 4 m apart. Each: depot (x = 3) and charger (x = 5) at the
+    west end, facing east; a pickup at x = 30 and a destination at x = 15, both facing west (a robot
     comes from the west, tows westward), a tag beside each stop."""
     lanes, stations, tags = [], [], []
     rgb = {"a": [200, 30, 40], "b": [25, 90, 200], "c": [20, 150, 70]}
@@ -96,7 +100,8 @@ class Fleet:
         self.map_path.write_text(yaml.safe_dump(e2e_map(), sort_keys=False))
         self.db_url = f"sqlite:///{self.folder / 'dispatcher.db'}"
         self.env = {**os.environ, "PYTHONPATH": str(REPO), "TOWFLEET_HEARTBEAT_TIMEOUT_S": "3",
-                    "TOWFLEET_STALL_REQUEUE_S": "600", "TOWFLEET_ASSIGNMENT_INTERVAL_S": "0.5",
+                    "TOWFLEET_STALL_REQUEUE_S": "600", "TOWFLEET_STALL_FAIL_S": str(STALL_FAIL_S),
+                    "TOWFLEET_ASSIGNMENT_INTERVAL_S": "0.5",
                     "TOWFLEET_DATA_DIR": str(self.folder), "TOWFLEET_ACCESS_LOG": "false"}  # fmt: skip
 
     @property

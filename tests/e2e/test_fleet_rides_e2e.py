@@ -2,19 +2,21 @@
 
 Staff create rides over HTTP; every agent runs its full stack against its own
 simulated robot, faster than real time. The dispatcher is killed with SIGKILL
-mid-ride and restarted: every ride still completes. Then one agent is killed
-mid-tow: its ride stalls and fails with a reason, its robot shows offline,
-and the other robots carry on.
+mid-ride and restarted: every ride still completes, and every robot drives
+back to its depot. Then one agent is killed mid-tow: its ride stalls (a patient
+on board is never re-queued) and fails with a reason after STALL_FAIL_S, its
+robot shows offline, and the other robots carry on.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Iterator
+from datetime import datetime
 from pathlib import Path
 
 import pytest
-from e2e_kit import LANES, Fleet, wait_for
+from e2e_kit import DEPOT_X_M, LANES, STALL_FAIL_S, Fleet, wait_for
 
 pytestmark = pytest.mark.timeout(420)
 DONE = ("completed", "failed", "cancelled")
@@ -45,14 +47,6 @@ def statuses(fleet: Fleet, rides: list[str]) -> list[str]:
     return [fleet.ride(r)["status"] for r in rides]
 
 
-@pytest.mark.xfail(
-    reason=(
-        "known defect, issue 5 open: the agents run paced at 4x real time; on a machine loaded "
-        "past its two cores they fall behind and a ride can fail (seen at load average 10); "
-        "passes on a quiet machine"
-    ),
-    strict=False,
-)
 def test_five_rides_complete_through_a_dispatcher_crash(fleet: Fleet) -> None:
     lanes = ["a", "b", "c", "a", "b"]
     rides = [fleet.create_ride(f"pickup-{x}", f"dest-{x}") for x in lanes]
@@ -79,16 +73,24 @@ def test_five_rides_complete_through_a_dispatcher_crash(fleet: Fleet) -> None:
         phases = [e["to_status"] for e in ride["events"] if e["to_status"] != "stalled"]
         assert phases == ["queued", "assigned", "to_pickup", "docking", "towing",
                           "undocking", "completed"], phases  # fmt: skip
+    # after its last ride every robot drives home to its depot, idle on the way
+    try:
+        wait_for("every robot back at its depot", lambda: all_home(fleet), timeout_s=90)
+    except AssertionError:
+        print(fleet.robots())
+        raise
 
 
-@pytest.mark.xfail(
-    reason=(
-        "known defect, issue 5 open: under CPU load one of the surviving robots can tear its "
-        "coupling while towing ('the casters left the pads while towing'), so its ride fails; "
-        "passes on a quiet machine"
-    ),
-    strict=False,
-)
+def all_home(fleet: Fleet) -> bool:
+    robots = fleet.robots()
+    return all(
+        robots[f"robot-{x}"]["status"] == "idle"
+        and abs(robots[f"robot-{x}"]["pose"]["x"] - DEPOT_X_M) < 0.5
+        and abs(robots[f"robot-{x}"]["pose"]["y"] - y) < 0.3
+        for x, y in LANES.items()
+    )
+
+
 def test_a_killed_agent_stalls_its_ride_and_the_others_carry_on(
     fleet: Fleet,
 ) -> None:
@@ -117,19 +119,33 @@ def test_a_killed_agent_stalls_its_ride_and_the_others_carry_on(
         r["failure_reason"] for r in others
     ]
     # the ride with the patient stays stalled: nobody re-queues a patient on board
-    assert fleet.ride(rides["a"])["status"] == "stalled"
+    # (it fails STALL_FAIL_S after the stall, checked with the audit times below)
+    after = after_stall(fleet.ride(rides["a"]))
+    assert [e["to_status"] for e in after] in ([], ["failed"]), after
     fleet.stalled_ride = rides["a"]  # type: ignore[attr-defined]
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="the dispatcher keeps a stalled ride with a patient on board stalled forever; "
-    "issue 5 wants it failed with a reason (requested from the dispatcher author)",
-)
+def after_stall(ride: dict[str, object]) -> list[dict[str, str]]:
+    events: list[dict[str, str]] = ride["events"]  # type: ignore[assignment]
+    stalls = [i for i, e in enumerate(events) if e["to_status"] == "stalled"]
+    assert stalls, [e["to_status"] for e in events]
+    return events[stalls[-1] + 1 :]
+
+
+def at(event: dict[str, str]) -> datetime:
+    return datetime.fromisoformat(event["at"])
+
+
 def test_the_stalled_towing_ride_fails_with_a_reason(fleet: Fleet) -> None:
     ride_id = getattr(fleet, "stalled_ride", None)
     assert ride_id is not None, "runs after the killed-agent test"
     wait_for("the stalled ride failed", lambda: fleet.ride(ride_id)["status"] == "failed",
-             timeout_s=30)  # fmt: skip
-    reason = fleet.ride(ride_id)["failure_reason"] or ""
-    assert "silent" in reason or "link" in reason, reason
+             timeout_s=STALL_FAIL_S + 30)  # fmt: skip
+    ride = fleet.ride(ride_id)
+    reason = ride["failure_reason"] or ""
+    assert "robot robot-a silent for" in reason and "staff must attend the patient" in reason
+    events = ride["events"]
+    stalled = next(e for e in reversed(events) if e["to_status"] == "stalled")
+    assert [e["to_status"] for e in after_stall(ride)] == ["failed"]
+    waited_s = (at(events[-1]) - at(stalled)).total_seconds()
+    assert STALL_FAIL_S <= waited_s < STALL_FAIL_S + 10, waited_s

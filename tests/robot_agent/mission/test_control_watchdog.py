@@ -67,3 +67,24 @@ def test_the_watchdog_thread_stops_a_robot_whose_loop_hangs() -> None:
 def test_timeout_must_be_positive() -> None:
     with pytest.raises(ValueError, match="timeout_s must be positive"):
         ControlWatchdog(SimHardware(moving_robot()[0], "r1"), timeout_s=0.0)
+
+
+def test_the_agents_watchdog_runs_on_the_robots_clock_not_the_wall_clock() -> None:
+    from robot_agent.agent import RobotAgent
+
+    world, hw = moving_robot()
+    agent = RobotAgent("r1", hw, world.hospital, world.spec,
+                       dispatcher_url="http://127.0.0.1:9", token="t")  # fmt: skip
+    dog = agent.watchdog
+    dog.feed()
+    dog.start()
+    try:
+        time.sleep(4 * dog.timeout_s)  # descheduled: wall time passes, the robot's does not
+        assert dog.trips == 0 and world.truth.motion("r1").speed_mps > 0.4
+        world.run(2 * dog.timeout_s)  # the robot's clock runs on without the loop
+        time.sleep(dog.timeout_s)
+        assert dog.trips == 1
+        world.run(0.5)
+        assert world.truth.motion("r1").speed_mps < 1e-3
+    finally:
+        dog.close()
