@@ -71,6 +71,7 @@ class AgentListenerService:
         live.last_seen_monotonic = time.monotonic()
         live.last_seen_at = datetime.now(UTC)
         live.flags = None
+        live.commanded = None  # a new link's states are newer than any command before it
         live.signature = None
         actor = robot_actor(robot_id)
         # Events the agent will replay now carry the reasons; let them settle the ride.

@@ -7,6 +7,7 @@ leaves the database claiming a state the robot does not know about.
 
 from __future__ import annotations
 
+import time
 from typing import Literal
 
 from sqlalchemy import select
@@ -21,6 +22,7 @@ from server.domain.lifecycle import check_robot
 from server.schemas import RobotCreate, RobotPublic
 from server.services.audit import record_transition
 from server.services.charging import nearest_free_charger
+from server.services.commanded import Commanded
 from server.services.dispatch_link import OrderSender
 from server.services.events import EventBus
 from server.services.fleet import Fleet
@@ -134,7 +136,12 @@ class RobotService:
         return B.IDLE if self.fleet.connected(robot.id) else B.OFFLINE
 
     async def _send_action(self, robot: Robot, action: InstantActionType, *, reason: str) -> None:
+        # Set before sending: states the agent sent before it took the action must not
+        # undo it (server.services.commanded), whether they arrive before or after our write.
+        live = self.fleet.live_of(robot.id)
+        live.commanded = Commanded.of(action, now_monotonic=time.monotonic())
         if not await self.sender.action(robot.id, instant_action(action, reason=reason[:500])):
+            live.commanded = None
             raise RobotUnreachable(robot.id)
 
     async def _cancel_charging(self, robot_id: str) -> None:

@@ -9,6 +9,7 @@ from typing import Any
 from protocol.states import RideStatus, RobotStatus
 from server.db.models import AuditEntry, Ride, Robot
 from server.schemas import PosePublic, RideDetail, RideEventPublic, RidePublic, RobotPublic
+from server.services.commanded import Commanded
 
 
 @dataclass
@@ -26,6 +27,7 @@ class LiveRobot:
     persisted_monotonic: float = 0.0
     # (estopped, paused, fatal error codes) of the last state; None right after connecting
     flags: tuple[bool, bool, frozenset[str]] | None = None
+    commanded: Commanded | None = None  # an operator's stop command not yet shown by a state
     resume_ride_id: int | None = None  # a towing ride whose order the agent lost
     signature: tuple[object, ...] | None = None  # of the last state acted on
     route: list[dict[str, Any]] = field(default_factory=list)  # current order's lanes

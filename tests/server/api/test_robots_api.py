@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
-import pytest
+import asyncio
+
 from server_kit import DatabaseTarget, Kit, running
 from sim_agent import Script
 
+from protocol.agent_link import InstantAction
 from protocol.hospital_map import HospitalMap
+from server.services.commanded import ACK_TIMEOUT_S
 
 ROBOT_FIELDS = {
     "id",
@@ -59,13 +62,6 @@ async def test_registering_and_reading_robots(database: DatabaseTarget, ward: Ho
         assert offline["detail"] == "robot tow-9 is not connected; the command cannot be delivered"
 
 
-@pytest.mark.xfail(
-    reason=(
-        "known race, issue 4 open: under CPU load a resume right after release was once "
-        "refused on PostgreSQL (the agent's stale estopped report arrived in between)"
-    ),
-    strict=False,
-)
 async def test_pause_estop_release_resume_reach_the_agent_and_follow_the_table(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
@@ -84,6 +80,64 @@ async def test_pause_estop_release_resume_reach_the_agent_and_follow_the_table(
         assert resumed["status"] == "idle" and not agent.paused
         kinds = [a.action_type for a in agent.actions]
         assert kinds == ["pause", "estop", "release_estop", "resume"]
+
+
+async def test_states_sent_before_the_agent_took_a_release_do_not_undo_it(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    """The race a loaded machine showed, made certain: the agent sits on the release.
+
+    Until it applies it, every state it sends still says e-stopped; the dispatcher
+    (forced to act on each) keeps the operator's release, and a resume goes through.
+    """
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        agent = await kit.agent("tow-1", x=6.0, y=2.0)
+        assert (await _command(kit, "tow-1", "estop", role="staff"))["status"] == "estopped"
+        gate = asyncio.Event()
+        take = agent.on_instant_action
+
+        async def slow_release(action: InstantAction) -> None:
+            if action.action_type == "release_estop":
+                await gate.wait()
+            await take(action)
+
+        agent.on_instant_action = slow_release  # type: ignore[method-assign]
+        released = await _command(kit, "tow-1", "release")
+        assert released["status"] == "paused" and agent.estopped
+        live = kit.dispatcher.fleet.live_of("tow-1")
+        for _ in range(3):  # three stale states, each acted on in full
+            seen = live.last_seen_monotonic
+            live.persisted_monotonic = 0.0
+            await kit.until(lambda seen=seen: live.last_seen_monotonic != seen)
+        assert kit.robot_status("tow-1") == "paused"
+        resumed = await _command(kit, "tow-1", "resume")
+        assert resumed["code"] == 200 and resumed["status"] == "idle"
+        gate.set()
+        await kit.until(lambda: not agent.estopped and not agent.paused)
+        await asyncio.sleep(0.5)  # the agent's states now show both commands
+        robot = (await kit.http.get("/api/v1/robots/tow-1", headers=kit.auth())).json()
+        assert robot["status"] == "idle" and robot["status_reason"].startswith("resume by token:")
+
+
+async def test_a_robot_that_does_not_take_a_release_shows_e_stopped_again(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        agent = await kit.agent("tow-1", x=6.0, y=2.0)
+        assert (await _command(kit, "tow-1", "estop", role="staff"))["status"] == "estopped"
+        take = agent.on_instant_action
+
+        async def ignore_release(action: InstantAction) -> None:
+            if action.action_type != "release_estop":
+                await take(action)
+
+        agent.on_instant_action = ignore_release  # type: ignore[method-assign]
+        assert (await _command(kit, "tow-1", "release"))["status"] == "paused"
+        await kit.until(
+            lambda: kit.robot_status("tow-1") == "estopped", timeout_s=ACK_TIMEOUT_S + 5
+        )
+        robot = (await kit.http.get("/api/v1/robots/tow-1", headers=kit.auth())).json()
+        assert robot["status_reason"] == "e-stop on the robot"
 
 
 async def test_an_e_stop_pressed_on_the_robot_shows_in_the_fleet(
