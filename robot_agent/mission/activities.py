@@ -16,6 +16,13 @@ from typing import TYPE_CHECKING
 
 from protocol.agent_link import NodeAction, OrderNode, RobotMode
 from protocol.geometry import Pose2D
+from protocol.robot import WHEELCHAIR_CATALOG
+from robot_agent.mission.detour import (
+    ChairDetour,
+    approaches_from_behind,
+    detour_waypoints,
+    short_stop,
+)
 from robot_agent.mission.docking import DockingSequence, DockPhase
 from robot_agent.mission.legs import LegRunner, run_end
 from robot_agent.mission.states import MissionState
@@ -48,7 +55,7 @@ class Timed:
     remaining_s: float
 
 
-Activity = LegRunner | DockingSequence | UndockingSequence | Timed
+Activity = LegRunner | ChairDetour | DockingSequence | UndockingSequence | Timed
 
 
 class Activities:
@@ -60,6 +67,7 @@ class Activities:
         self.node: NodeWork | None = None
         self.holding = False
         self._last_look: tuple[Pose2D, float] | None = None
+        self._detour_at: str | None = None  # dock node reached from behind its chair
 
     # --- starting things ----------------------------------------------------------------
 
@@ -79,15 +87,12 @@ class Activities:
         ex = self.ex
         if action.action_type == "dock":
             ex.set_state(MissionState.DOCKING)
-            self.runner = DockingSequence(
-                station_pose(work.node),
-                hardware=ex.hw,
-                drive=ex.drive,
-                robot=ex.robot,
-                agent=ex.agent,
-                settings=ex.settings,
-                wheelchair_model=action.wheelchair_model,
-            )
+            if self._detour_at == work.node.node_id:
+                self._detour_at = None
+                self.runner = self._detour(work.node, action)
+                work.queue.appendleft(action)  # the docking itself once round the chair
+            else:
+                self.runner = self._docking(work.node, action)
         elif action.action_type == "undock":
             ex.set_state(MissionState.UNDOCKING)
             self.runner = UndockingSequence(
@@ -99,6 +104,26 @@ class Activities:
         else:
             ex.set_state(MissionState.WAITING)
             self.runner = Timed("stop", action.duration_s)
+
+    def _docking(self, node: OrderNode, action: NodeAction) -> DockingSequence:
+        ex = self.ex
+        return DockingSequence(
+            station_pose(node),
+            hardware=ex.hw,
+            drive=ex.drive,
+            robot=ex.robot,
+            agent=ex.agent,
+            settings=ex.settings,
+            wheelchair_model=action.wheelchair_model,
+        )
+
+    def _detour(self, node: OrderNode, action: NodeAction) -> ChairDetour:
+        ex = self.ex
+        chair = WHEELCHAIR_CATALOG.get(action.wheelchair_model or "")
+        corners = detour_waypoints(node, ex.robot, chair, approach_m=ex.settings.dock_approach_m,
+                                   floor_size_m=ex.hospital.floor.size_m)  # fmt: skip
+        timeout_s = ex.settings.dock_move_timeout_s
+        return ChairDetour(corners, drive=ex.drive, agent=ex.agent, timeout_s=timeout_s)
 
     def drive_from(self, node_index: int) -> None:
         ex = self.ex
@@ -126,7 +151,16 @@ class Activities:
         if node.kind != "station":
             return node.position.x_m, node.position.y_m
         pose = station_pose(node)
-        if any(a.action_type == "dock" for a in node.actions):
+        dock = next((a for a in node.actions if a.action_type == "dock"), None)
+        order = self.ex.order
+        index = next((i for i, n in enumerate(order.nodes) if n is node), -1) if order else -1
+        if dock is not None and order is not None and approaches_from_behind(order, index):
+            # along the station's yaw the chair is in the way: stop short, go round it
+            self._detour_at = node.node_id
+            chair = WHEELCHAIR_CATALOG.get(dock.wheelchair_model or "")
+            short = short_stop(node, self.ex.robot, chair)
+            return short.x_m, short.y_m
+        if dock is not None:
             pose = pose.compose(Pose2D(self.ex.settings.dock_approach_m, 0.0, 0.0))
         elif self.ex.chair is not None:
             pose = pose.compose(Pose2D(-self.ex.chair.l_v_m, 0.0, 0.0))  # the chair's axle
@@ -138,6 +172,8 @@ class Activities:
         runner = self.runner
         if isinstance(runner, LegRunner):
             self._step_run(runner, dt_s)
+        elif isinstance(runner, ChairDetour):
+            self._step_detour(runner, dt_s)
         elif isinstance(runner, DockingSequence):
             self._step_dock(runner, dt_s)
         elif isinstance(runner, UndockingSequence):
@@ -181,6 +217,13 @@ class Activities:
             fatal_code="coupling_fault",
         )
         return True
+
+    def _step_detour(self, detour: ChairDetour, dt_s: float) -> None:
+        if detour.step(self.ex.localization.robot_pose, dt_s):
+            self._next_action()  # the dock action, put back in front of the queue
+        elif detour.failed:
+            self.runner = None
+            self.ex.fail("dock_failed", detour.reason())
 
     def _step_dock(self, seq: DockingSequence, dt_s: float) -> None:
         ex = self.ex
@@ -229,7 +272,7 @@ class Activities:
 
     def restart(self) -> None:
         runner = self.runner
-        if isinstance(runner, LegRunner):
+        if isinstance(runner, LegRunner | ChairDetour):
             runner.restart()
         elif isinstance(runner, DockingSequence):
             runner.resume()
