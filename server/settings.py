@@ -57,6 +57,12 @@ class Settings(BaseSettings):
     heartbeat_timeout_s: float = Field(
         default=5.0, gt=0, description="an agent silent this long is offline and its ride stalled"
     )
+    command_ack_timeout_s: float = Field(
+        default=3.0,
+        gt=0,
+        description="an operator's pause, resume, e-stop or release outweighs agent states "
+        "contradicting it until one shows it, at most this long",
+    )
     stall_requeue_s: float = Field(
         default=120.0,
         gt=0,

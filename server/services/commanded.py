@@ -7,7 +7,7 @@ release would put the robot back to ``estopped`` and refuse the next resume).
 So the command is authoritative until a state shows the flag it sets: a state
 that contradicts it is read with the commanded value, and no stop-flag change
 is derived from it. A robot that has not shown the flag after
-``ACK_TIMEOUT_S`` did not take the command; from then on its reports win again
+``timeout_s`` (``TOWFLEET_COMMAND_ACK_TIMEOUT_S``) did not take the command; from then on its reports win again
 (read as a change from the commanded flags, so the status follows them at once).
 """
 
@@ -17,7 +17,6 @@ from dataclasses import dataclass
 
 from protocol.agent_link import InstantActionType
 
-ACK_TIMEOUT_S = 3.0  # [s] longest a command outweighs reports that contradict it
 Flags = tuple[bool, bool, frozenset[str]]  # (estopped, paused, fatal error codes)
 
 # instant action -> (estopped, paused) it sets; None: that flag is not its business
@@ -39,12 +38,14 @@ class Commanded:
     until_monotonic: float
 
     @classmethod
-    def of(cls, action: InstantActionType, *, now_monotonic: float) -> Commanded | None:
+    def of(
+        cls, action: InstantActionType, *, now_monotonic: float, timeout_s: float
+    ) -> Commanded | None:
         """The expectation an instant action creates; None for one that sets no flag."""
         sets = _SETS.get(action)
         if sets is None:
             return None
-        return cls(action, sets[0], sets[1], now_monotonic + ACK_TIMEOUT_S)
+        return cls(action, sets[0], sets[1], now_monotonic + timeout_s)
 
     def shown_by(self, flags: Flags) -> bool:
         """True once a reported state has the flag the command sets."""

@@ -61,7 +61,14 @@ class Dispatcher:
         self.sender = OrderSender(self.fleet, self.metrics)
         bus, floor, fleet = self.bus, self.floor, self.fleet
         self.rides = RideService(db=db, bus=bus, floor=floor, fleet=fleet)
-        self.robots = RobotService(db=db, bus=bus, floor=floor, fleet=fleet, sender=self.sender)
+        self.robots = RobotService(
+            db=db,
+            bus=bus,
+            floor=floor,
+            fleet=fleet,
+            sender=self.sender,
+            command_ack_timeout_s=settings.command_ack_timeout_s,
+        )
         self.reconciler = StateReconciler(
             db=db,
             bus=bus,

@@ -48,8 +48,16 @@ _ACTIONS: dict[str, InstantActionType | None] = {
 
 class RobotService:
     def __init__(
-        self, *, db: Database, bus: EventBus, floor: FloorPlan, fleet: Fleet, sender: OrderSender
+        self,
+        *,
+        db: Database,
+        bus: EventBus,
+        floor: FloorPlan,
+        fleet: Fleet,
+        sender: OrderSender,
+        command_ack_timeout_s: float = 3.0,
     ) -> None:
+        self.command_ack_timeout_s = command_ack_timeout_s  # server.services.commanded
         self.db = db
         self.bus = bus
         self.floor = floor
@@ -139,7 +147,9 @@ class RobotService:
         # Set before sending: states the agent sent before it took the action must not
         # undo it (server.services.commanded), whether they arrive before or after our write.
         live = self.fleet.live_of(robot.id)
-        live.commanded = Commanded.of(action, now_monotonic=time.monotonic())
+        live.commanded = Commanded.of(
+            action, now_monotonic=time.monotonic(), timeout_s=self.command_ack_timeout_s
+        )
         if not await self.sender.action(robot.id, instant_action(action, reason=reason[:500])):
             live.commanded = None
             raise RobotUnreachable(robot.id)

@@ -9,7 +9,6 @@ from sim_agent import Script
 
 from protocol.agent_link import InstantAction
 from protocol.hospital_map import HospitalMap
-from server.services.commanded import ACK_TIMEOUT_S
 
 ROBOT_FIELDS = {
     "id",
@@ -90,7 +89,7 @@ async def test_states_sent_before_the_agent_took_a_release_do_not_undo_it(
     Until it applies it, every state it sends still says e-stopped; the dispatcher
     (forced to act on each) keeps the operator's release, and a resume goes through.
     """
-    async with running(database, ward, agents=("tow-1",)) as kit:
+    async with running(database, ward, agents=("tow-1",), command_ack_timeout_s=60.0) as kit:
         agent = await kit.agent("tow-1", x=6.0, y=2.0)
         assert (await _command(kit, "tow-1", "estop", role="staff"))["status"] == "estopped"
         gate = asyncio.Event()
@@ -122,7 +121,7 @@ async def test_states_sent_before_the_agent_took_a_release_do_not_undo_it(
 async def test_a_robot_that_does_not_take_a_release_shows_e_stopped_again(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
-    async with running(database, ward, agents=("tow-1",)) as kit:
+    async with running(database, ward, agents=("tow-1",), command_ack_timeout_s=0.5) as kit:
         agent = await kit.agent("tow-1", x=6.0, y=2.0)
         assert (await _command(kit, "tow-1", "estop", role="staff"))["status"] == "estopped"
         take = agent.on_instant_action
@@ -133,9 +132,7 @@ async def test_a_robot_that_does_not_take_a_release_shows_e_stopped_again(
 
         agent.on_instant_action = ignore_release  # type: ignore[method-assign]
         assert (await _command(kit, "tow-1", "release"))["status"] == "paused"
-        await kit.until(
-            lambda: kit.robot_status("tow-1") == "estopped", timeout_s=ACK_TIMEOUT_S + 5
-        )
+        await kit.until(lambda: kit.robot_status("tow-1") == "estopped", timeout_s=5.0)
         robot = (await kit.http.get("/api/v1/robots/tow-1", headers=kit.auth())).json()
         assert robot["status_reason"] == "e-stop on the robot"
 
