@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import functools
 import logging
 import signal
 import sys
 import threading
 import time
-from collections.abc import Coroutine
+from collections.abc import Callable, Coroutine
 from concurrent.futures import Future
 from typing import Any, TypeVar
 
@@ -31,8 +32,32 @@ from web.scene import FleetScene
 log = logging.getLogger(__name__)
 
 RENDER_HZ = 15.0  # [Hz] scene refresh; browsers interpolate nothing, so >= 10 looks smooth
+FRAME_TIMEOUT_S = 30.0  # [s] a frame not run by viser's loop by then is reported as stuck
 ACTION_TIMEOUT_S = 10.0  # [s] a GUI action waiting longer reports the dispatcher as unreachable
 T = TypeVar("T")
+
+
+def run_on_viser_loop(server: viser.ViserServer, frame: Callable[[], T], *, timeout_s: float) -> T:
+    """Run ``frame`` on viser's own event loop and wait for it.
+
+    viser queues each scene or GUI update from the calling thread and pokes its
+    loop's ``asyncio.Event`` from there too; from any other thread that races the
+    browsers' senders waiting on the event ("deque mutated during iteration",
+    seen with two browsers), aborting a frame half sent. On viser's loop it cannot.
+    The caller blocks meanwhile, so the frame reads a ``FleetView`` nobody writes."""
+    done: Future[T] = Future()
+
+    def run() -> None:
+        try:
+            done.set_result(frame())
+        except BaseException as exc:  # re-raised in the caller
+            done.set_exception(exc)
+
+    server.get_event_loop().call_soon_threadsafe(run)
+    try:
+        return done.result(timeout=timeout_s)
+    except TimeoutError:
+        raise RuntimeError(f"viser's loop did not run the frame within {timeout_s:.0f} s") from None
 
 
 class LoopActions:
@@ -172,7 +197,12 @@ class Dashboard:
         while True:
             started = time.monotonic()
             try:
-                self._render_frame(started)
+                assert self.server is not None
+                run_on_viser_loop(
+                    self.server,
+                    functools.partial(self._render_frame, started),
+                    timeout_s=FRAME_TIMEOUT_S,
+                )
             except Exception as exc:  # one bad frame must not take the dashboard down
                 if repr(exc) not in failures:  # log each distinct failure once
                     failures.add(repr(exc))

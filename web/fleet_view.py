@@ -128,6 +128,18 @@ class LiveFigures:
     cross_track_m: float | None
 
 
+@dataclass(frozen=True, slots=True)
+class CameraImages:
+    """The last camera thumbnail and lane mask an agent sent (base64, as received).
+
+    Agents send them only while following a lane; docking or charging, the panel
+    keeps showing the last ones, with their age."""
+
+    camera_b64: str | None
+    mask_b64: str | None
+    at_s: float  # [s] when they arrived (FleetView's clock)
+
+
 @dataclass
 class LinkStatus:
     """The dashboard's connection to the dispatcher, shown in the GUI."""
@@ -146,6 +158,7 @@ class FleetView:
     rides: dict[str, RideInfo] = field(default_factory=dict)
     telemetry: dict[str, Telemetry] = field(default_factory=dict)
     telemetry_at_s: dict[str, float] = field(default_factory=dict)
+    images: dict[str, CameraImages] = field(default_factory=dict)
     poses: dict[str, Pose2D] = field(default_factory=dict)
     trails: dict[str, Trail] = field(default_factory=dict)
     cross_track: dict[str, TimeSeries] = field(default_factory=dict)
@@ -260,6 +273,8 @@ class FleetView:
     def _put_telemetry(self, tel: Telemetry, *, now_s: float) -> None:
         self.telemetry[tel.robot_id] = tel
         self.telemetry_at_s[tel.robot_id] = now_s
+        if tel.thumbnail_jpeg_b64 or tel.mask_b64:
+            self.images[tel.robot_id] = CameraImages(tel.thumbnail_jpeg_b64, tel.mask_b64, now_s)
         if tel.pose is not None:
             self._move(tel.robot_id, tel.pose.pose(), now_s=now_s)
         if tel.cross_track_m is not None:
@@ -276,7 +291,7 @@ class FleetView:
 
     def _forget_robot(self, robot_id: str) -> None:
         tables = (self.robots, self.telemetry, self.telemetry_at_s, self.poses, self.trails)
-        for table in (*tables, self.cross_track):
+        for table in (*tables, self.cross_track, self.images):
             table.pop(robot_id, None)
 
     def _trim_finished(self) -> None:

@@ -19,14 +19,15 @@ import numpy as np
 import viser
 from numpy.typing import NDArray
 
-from web.fleet_view import FleetView
-from web.models import RobotAction, Telemetry
+from web.fleet_view import CameraImages, FleetView
+from web.models import RobotAction
 from web.status import css_rgb, robot_status_rgb
 from web.tables import BLOCK_STYLE
 
 NO_ROBOT = "(no robot)"
 KEY_STYLE = "color:#666;padding-right:8px"
 THUMB_SHAPE = (120, 160)  # (rows, cols) of the placeholder image
+IMAGES_LIVE_S = 3.0  # [s] older camera images are labelled with their age
 # (action, button label, colour, admin only). The dispatcher lets staff stop a
 # robot (the people next to it must always be able to); restarting it is admin's.
 ButtonColor = Literal["red", "orange", "green", "gray"]  # a subset of viser's colours
@@ -96,6 +97,20 @@ def robot_summary_html(view: FleetView, robot_id: str) -> str:
     return f"<div style='{BLOCK_STYLE}'>{title}<table>{body}</table></div>"
 
 
+def images_age_html(images: CameraImages | None, *, now_s: float) -> str:
+    """'live', or how old the last images are (agents send them only while following a lane)."""
+    if images is None:
+        text = "Camera: no image yet (sent while the robot follows a lane)"
+    else:
+        age_s = max(0.0, now_s - images.at_s)
+        text = (
+            "Camera: live"
+            if age_s <= IMAGES_LIVE_S
+            else f"Camera: last image {age_s:.0f} s ago (not following a lane now)"
+        )
+    return f"<div style='{BLOCK_STYLE};color:#666'>{text}</div>"
+
+
 class RobotPanel:
     """Built inside the caller's current GUI container."""
 
@@ -117,6 +132,7 @@ class RobotPanel:
             button.on_click(self._on_action(action))
             self.buttons[action] = button
         self.result = gui.add_html("")
+        self.images_age = gui.add_html(images_age_html(None, now_s=0.0))
         self.camera = gui.add_image(placeholder("no camera image"), label="Camera", format="jpeg")
         self.mask = gui.add_image(placeholder("no lane mask"), label="Lane mask", format="png")
         self.plot = gui.add_uplot(
@@ -168,8 +184,9 @@ class RobotPanel:
         self.summary.content = (
             robot_summary_html(view, robot_id) if robot_id else "<i>no robot selected</i>"
         )
-        tel = view.telemetry.get(robot_id) if robot_id else None
-        self._refresh_images(tel)
+        images = view.images.get(robot_id) if robot_id else None
+        self._refresh_images(images)
+        self.images_age.content = images_age_html(images, now_s=now_s)
         series = view.cross_track.get(robot_id) if robot_id else None
         t, d = (
             series.arrays(now_s)
@@ -178,11 +195,11 @@ class RobotPanel:
         )
         self.plot.data = (t, 100.0 * d)
 
-    def _refresh_images(self, tel: Telemetry | None) -> None:
+    def _refresh_images(self, images: CameraImages | None) -> None:
         """Decode only data not tried before; a missing or corrupt image shows a placeholder."""
         for key, handle, data, empty in (
-            ("camera", self.camera, tel.thumbnail_jpeg_b64 if tel else None, "no camera image"),
-            ("mask", self.mask, tel.mask_b64 if tel else None, "no lane mask"),
+            ("camera", self.camera, images.camera_b64 if images else None, "no camera image"),
+            ("mask", self.mask, images.mask_b64 if images else None, "no lane mask"),
         ):
             if data == self._tried_images[key]:
                 continue

@@ -47,6 +47,10 @@ class FleetScene:
         self.floor_rgb: RGB = (206, 204, 197)
         self._last_sync_s: float | None = None
         self.scene.set_up_direction("+z")
+        # No image-based lighting: viser's default HDRI made every frame cost about a
+        # second in software WebGL (0.8 -> 39 animation frames/s for the bare map,
+        # web/browser_bench.py); the default lights shade the boxes well enough.
+        self.scene.configure_environment_map(None)
 
     # -- static map -----------------------------------------------------------
     def build_map(self, hmap: HospitalMap) -> None:

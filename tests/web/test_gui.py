@@ -201,6 +201,26 @@ def test_robot_panel_shows_thumbnail_mask_and_cross_track(server: viser.ViserSer
     assert list(t) == [-2.0, -1.0, 0.0]
     assert list(d_cm) == pytest.approx([1.0, -2.0, 3.0])
     assert "Tow A" in panel.summary.content and "busy" in panel.summary.content
+    assert "Camera: live" in panel.images_age.content
+
+
+def test_robot_panel_keeps_the_last_images_while_the_agent_sends_none(
+    server: viser.ViserServer,
+) -> None:
+    """Docking or charging, agents send no images: the last ones stay, with their age."""
+    gui = FleetGui(server.gui, RecordingActions(), is_admin=False)
+    view = FleetView()
+    view.apply_event({"type": "robot.updated", "data": {"id": "a"}}, now_s=0)
+    frame = np.full((48, 64, 3), (0, 0, 255), dtype=np.uint8)  # red in BGR
+    tel = {"robot_id": "a", "thumbnail_jpeg_b64": _jpeg_b64(frame)}
+    view.apply_event({"type": "robot.telemetry", "data": tel}, now_s=1.0)
+    view.apply_event(
+        {"type": "robot.telemetry", "data": {"robot_id": "a", "mode": "docking"}}, now_s=5.0
+    )
+    gui.refresh(view, now_s=13.0)
+    panel = gui.robot_panel
+    assert panel.camera.image.shape == (48, 64, 3) and panel.camera.image[24, 32, 0] > 200
+    assert "last image 12 s ago" in panel.images_age.content
 
 
 def test_corrupt_thumbnail_shows_a_placeholder(server: viser.ViserServer) -> None:

@@ -6,18 +6,27 @@ frame runs the dashboard's real ``FleetScene.sync`` and ``FleetGui.refresh``
 against a viser server. A loopback WebSocket client counts what one browser would
 receive. Prints one JSON object: milliseconds per frame (median, p95, max), the
 frame budget at the render rate, and bytes and messages per second to a browser.
+
+``--browsers N`` opens N headless Chromium pages instead (``web/browser_bench.py``),
+each with its own control panel as in the dashboard, and reports what the pages
+counted themselves: scene updates received and animation frames drawn per second,
+the median over the pages, and each page.
 """
 
 from __future__ import annotations
 
 import argparse
+import asyncio
 import contextlib
+import functools
 import io
 import json
 import math
 import statistics
 import sys
+import threading
 import time
+from collections.abc import Iterator
 from concurrent.futures import Future
 from pathlib import Path
 from typing import Any
@@ -27,6 +36,8 @@ import viser
 
 from cli.errors import CliError
 from protocol.hospital_map import HospitalMap, MapError, load_map
+from web.app import FRAME_TIMEOUT_S, run_on_viser_loop
+from web.browser_bench import CHROMIUM, BrowserBenchError, measure_pages, summarise
 from web.client import DispatcherError
 from web.fleet_view import FleetView
 from web.gui import FleetGui
@@ -64,6 +75,20 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--hz", type=float, default=15.0, help="render rate (default %(default)s)")
     parser.add_argument("--map", type=Path, default=DEFAULT_MAP, help="hospital map file")
+    parser.add_argument(
+        "--browsers",
+        type=int,
+        default=0,
+        metavar="N",
+        help="measure in N headless Chromium pages instead of a loopback client (default 0)",
+    )
+    parser.add_argument(
+        "--chromium",
+        type=Path,
+        default=CHROMIUM,
+        metavar="PATH",
+        help="the system's Chromium for --browsers (default %(default)s)",
+    )
     parser.set_defaults(run=run)
 
 
@@ -101,13 +126,15 @@ def telemetry(hmap: HospitalMap, k: int, t_s: float) -> dict[str, Any]:
     }
 
 
-def run_bench(hmap: HospitalMap, *, robots: int, seconds: float, hz: float) -> dict[str, Any]:
-    with contextlib.redirect_stdout(io.StringIO()):
-        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    try:
-        view = FleetView()
-        view.set_map(hmap)
-        view.load_robots([], now_s=0.0)
+class SyntheticFleet:
+    """The benchmark's fleet: telemetry into a ``FleetView``, then the dashboard's
+    real ``FleetScene.sync`` and ``FleetGui.refresh`` (for each browser's panel)."""
+
+    def __init__(self, server: viser.ViserServer, hmap: HospitalMap, *, robots: int, hz: float):
+        self.server, self.hmap, self.robots, self.hz = server, hmap, robots, hz
+        self.view = FleetView()
+        self.view.set_map(hmap)
+        self.view.load_robots([], now_s=0.0)
         for k in range(robots):
             robot = {
                 "id": f"bench-{k:02d}",
@@ -115,65 +142,120 @@ def run_bench(hmap: HospitalMap, *, robots: int, seconds: float, hz: float) -> d
                 "status": "busy",
                 "connected": True,
             }
-            view.apply_event({"type": "robot.updated", "data": robot}, now_s=0.0)
-        scene = FleetScene(server)
-        gui = FleetGui(server.gui, NoDispatcher(), is_admin=True)
-        scene.build_map(hmap)
-        gui.rides.set_map(hmap)
-        return _frames(server, view, scene, gui, hmap, robots=robots, seconds=seconds, hz=hz)
+            self.view.apply_event({"type": "robot.updated", "data": robot}, now_s=0.0)
+        self.scene = FleetScene(server)
+        self.scene.build_map(hmap)
+        self.guis: list[FleetGui] = []
+        self._lock = threading.Lock()
+        self.costs_ms: list[float] = []
+        self._per_telemetry = max(1, round(hz / TELEMETRY_HZ))
+
+    def add_gui(self, gui: viser.GuiApi) -> None:
+        """A control panel of its own, as the dashboard gives every browser."""
+        panel = FleetGui(gui, NoDispatcher(), is_admin=True)
+        panel.rides.set_map(self.hmap)
+        with self._lock:
+            self.guis.append(panel)
+
+    def frame(self, f: int) -> None:
+        t_s = f / self.hz
+        if f % self._per_telemetry == 0:
+            for k in range(self.robots):
+                event = {"type": "robot.telemetry", "data": telemetry(self.hmap, k, t_s)}
+                self.view.apply_event(event, now_s=t_s)
+        tick = time.perf_counter()
+        self.scene.sync(self.view, now_s=t_s)
+        with self._lock:
+            guis = list(self.guis)
+        for gui in guis:
+            gui.refresh(self.view, now_s=t_s)
+        self.costs_ms.append(1000 * (time.perf_counter() - tick))
+
+    def run_until(self, stop: threading.Event) -> None:
+        """Frames at ``hz`` in real time until ``stop`` is set."""
+        wall0, f = time.perf_counter(), 0
+        while not stop.is_set():
+            run_on_viser_loop(
+                self.server, functools.partial(self.frame, f), timeout_s=FRAME_TIMEOUT_S
+            )
+            f += 1
+            time.sleep(max(0.0, wall0 + f / self.hz - time.perf_counter()))
+
+    def frame_figures(self) -> dict[str, Any]:
+        costs = sorted(self.costs_ms)
+        return {
+            "bench": "dashboard",
+            "robots": self.robots,
+            "render_hz": self.hz,
+            "frames": len(costs),
+            "frame_ms_median": round(statistics.median(costs), 3),
+            "frame_ms_p95": round(costs[int(0.95 * (len(costs) - 1))], 3),
+            "frame_ms_max": round(costs[-1], 3),
+            "frame_budget_used": round(statistics.median(costs) * self.hz / 1000, 4),
+        }
+
+
+@contextlib.contextmanager
+def _viser_server() -> Iterator[viser.ViserServer]:
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        yield server
     finally:
         with contextlib.redirect_stdout(sys.stderr):  # viser says goodbye on stdout
             server.stop()
 
 
-def _frames(
-    server: viser.ViserServer,
-    view: FleetView,
-    scene: FleetScene,
-    gui: FleetGui,
-    hmap: HospitalMap,
-    *,
-    robots: int,
-    seconds: float,
-    hz: float,
-) -> dict[str, Any]:
-    frames = max(1, round(seconds * hz))
-    per_telemetry = max(1, round(hz / TELEMETRY_HZ))
-    costs_ms: list[float] = []
-    with ViserProbe(server.get_port()) as probe:
-        time.sleep(0.5)  # the probe receives the initial scene first; counted apart
-        start_bytes, start_msgs = probe.bytes, probe.messages
-        wall0 = time.perf_counter()
-        for f in range(frames):
-            t_s = f / hz
-            if f % per_telemetry == 0:
-                for k in range(robots):
-                    event = {"type": "robot.telemetry", "data": telemetry(hmap, k, t_s)}
-                    view.apply_event(event, now_s=t_s)
-            tick = time.perf_counter()
-            scene.sync(view, now_s=t_s)
-            gui.refresh(view, now_s=t_s)
-            costs_ms.append(1000 * (time.perf_counter() - tick))
-            if f % round(hz) == 0:
-                print(f"bench dashboard: frame {f}/{frames}", file=sys.stderr)
-            time.sleep(max(0.0, wall0 + (f + 1) / hz - time.perf_counter()))
-        time.sleep(0.3)
-        elapsed_s = time.perf_counter() - wall0
-        live_bytes, live_msgs = probe.bytes - start_bytes, probe.messages - start_msgs
-    costs = sorted(costs_ms)
+def run_bench(hmap: HospitalMap, *, robots: int, seconds: float, hz: float) -> dict[str, Any]:
+    """One loopback probe in the place of a browser: what it receives per second."""
+    with _viser_server() as server:
+        fleet = SyntheticFleet(server, hmap, robots=robots, hz=hz)
+        fleet.add_gui(server.gui)
+        frames = max(1, round(seconds * hz))
+        with ViserProbe(server.get_port()) as probe:
+            time.sleep(0.5)  # the probe receives the initial scene first; counted apart
+            start_bytes, start_msgs = probe.bytes, probe.messages
+            wall0 = time.perf_counter()
+            for f in range(frames):
+                run_on_viser_loop(
+                    server, functools.partial(fleet.frame, f), timeout_s=FRAME_TIMEOUT_S
+                )
+                if f % round(hz) == 0:
+                    print(f"bench dashboard: frame {f}/{frames}", file=sys.stderr)
+                time.sleep(max(0.0, wall0 + (f + 1) / hz - time.perf_counter()))
+            time.sleep(0.3)
+            elapsed_s = time.perf_counter() - wall0
+            live_bytes, live_msgs = probe.bytes - start_bytes, probe.messages - start_msgs
     return {
-        "bench": "dashboard",
-        "robots": robots,
-        "render_hz": hz,
-        "frames": frames,
-        "frame_ms_median": round(statistics.median(costs), 3),
-        "frame_ms_p95": round(costs[int(0.95 * (len(costs) - 1))], 3),
-        "frame_ms_max": round(costs[-1], 3),
-        "frame_budget_used": round(statistics.median(costs) * hz / 1000, 4),
+        **fleet.frame_figures(),
         "browser_initial_bytes": start_bytes,
         "browser_bytes_per_s": round(live_bytes / elapsed_s),
         "browser_frames_per_s": round(live_msgs / elapsed_s, 1),
     }
+
+
+def run_browsers(
+    hmap: HospitalMap, *, robots: int, seconds: float, hz: float, browsers: int, chromium: Path
+) -> dict[str, Any]:
+    """N headless Chromium pages on the moving fleet, each measured in the page."""
+    with _viser_server() as server:
+        fleet = SyntheticFleet(server, hmap, robots=robots, hz=hz)
+        server.on_client_connect(lambda client: fleet.add_gui(client.gui))
+        stop = threading.Event()
+        driver = threading.Thread(target=fleet.run_until, args=(stop,), daemon=True)
+        driver.start()
+        try:
+            print(f"bench dashboard: opening {browsers} Chromium pages", file=sys.stderr)
+            url = f"http://127.0.0.1:{server.get_port()}"
+            rates = asyncio.run(
+                measure_pages(url, browsers=browsers, seconds=seconds, chromium=chromium)
+            )
+        except BrowserBenchError as exc:
+            raise CliError(str(exc)) from None
+        finally:
+            stop.set()
+            driver.join(5)
+    return {**fleet.frame_figures(), **summarise(rates)}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -181,10 +263,24 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--robots must be 1..200, got {args.robots}")
     if args.hz <= 0 or args.seconds <= 0:
         raise CliError("--hz and --seconds must be positive")
+    if not 0 <= args.browsers <= 8:
+        raise CliError(f"--browsers must be 0..8, got {args.browsers}")
+    if args.browsers and not args.chromium.exists():
+        raise CliError(f"--chromium: {args.chromium} does not exist (apt install chromium)")
     try:
         hmap = load_map(args.map)
     except MapError as exc:
         raise CliError(str(exc)) from None
-    result = run_bench(hmap, robots=args.robots, seconds=args.seconds, hz=args.hz)
+    if args.browsers:
+        result = run_browsers(
+            hmap,
+            robots=args.robots,
+            seconds=args.seconds,
+            hz=args.hz,
+            browsers=args.browsers,
+            chromium=args.chromium,
+        )
+    else:
+        result = run_bench(hmap, robots=args.robots, seconds=args.seconds, hz=args.hz)
     print(json.dumps(result))
     return 0
