@@ -70,6 +70,7 @@ class AgentListenerService:
         live = self.fleet.live_of(robot_id)
         live.last_seen_monotonic = time.monotonic()
         live.last_seen_at = datetime.now(UTC)
+        live.order_id = hello.progress.order_id if hello.progress else None
         live.flags = None
         live.commanded = None  # a new link's states are newer than any command before it
         live.signature = None
@@ -166,6 +167,7 @@ class AgentListenerService:
         live.pose = (state.pose.x_m, state.pose.y_m, state.pose.yaw_rad)
         live.battery_soc = state.battery_soc
         live.mode = state.mode
+        live.order_id = state.order_id
         live.speed_mps = state.speed_mps
         live.cross_track_m = state.cross_track_m
         self.bus.publish("robot.telemetry", live.telemetry_data())
@@ -194,6 +196,12 @@ class AgentListenerService:
         actor = robot_actor(robot_id)
         robot = await ensure_robot(unit, robot_id, name=None, actor=actor)
         ride = await unit.session.get(Ride, robot.ride_id) if robot.ride_id else None
+        if event.kind == "order_failed" and self._refused(robot_id, event):
+            # Refused (busy with another order, e-stopped): the robot is fine, the ride waits.
+            if ride is not None and _same_order(event, ride):
+                why = f"order {event.order_id} refused by the robot: {event.reason}"
+                await abort_ride(unit, self.fleet, ride, robot, actor=actor, reason=why)
+            return
         if event.kind in FAULT_EVENTS:
             reason = _fault_reason(event)
             if robot.status not in (B.FAULT, B.OFFLINE):
@@ -240,6 +248,16 @@ class AgentListenerService:
                 actor=actor,
                 reason=event.reason or "cancelled on the robot",
             )
+
+    def _refused(self, robot_id: str, event: Event) -> bool:
+        """An order the robot never ran: its states show another order (or none).
+
+        A failure of the order it runs comes after states showing that order (they
+        go over the same link, in order), so only a refused order fails unseen.
+        """
+        return (
+            event.order_id is not None and event.order_id != self.fleet.live_of(robot_id).order_id
+        )
 
 
 def _same_order(event: Event, ride: Ride) -> bool:

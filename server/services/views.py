@@ -22,6 +22,7 @@ class LiveRobot:
     pose: tuple[float, float, float] | None = None  # (x [m], y [m], yaw [rad])
     battery_soc: float | None = None
     mode: str | None = None
+    order_id: str | None = None  # the order the agent's last state (or hello) says it runs
     speed_mps: float | None = None
     cross_track_m: float | None = None
     persisted_monotonic: float = 0.0

@@ -1,0 +1,71 @@
+"""``order_failed``: a refused order re-queues its ride; a failing order faults the robot."""
+
+from __future__ import annotations
+
+from server_kit import DatabaseTarget, running
+from sim_agent import Script
+from sqlalchemy import select
+
+from protocol.agent_link import Order
+from protocol.hospital_map import HospitalMap
+from server.db.models import AuditEntry
+
+BUSY = "busy with order 'charge-tow-1-7'; cancel it first"
+
+
+async def test_an_order_the_robot_refuses_re_queues_the_ride_and_leaves_the_robot_idle(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        agent = await kit.agent("tow-1", x=12.0, y=2.0)
+        take = agent.on_order
+        refused: list[str] = []
+
+        async def refuse_once(order: Order) -> None:
+            if refused:
+                await take(order)
+                return
+            refused.append(order.order_id)
+            assert agent.client is not None
+            await agent.client.send_event("order_failed", order_id=order.order_id, reason=BUSY)
+
+        agent.on_order = refuse_once  # type: ignore[method-assign]
+        ride = await kit.request_ride("Lobby", "Ward A")
+        done = await kit.ride_until(ride["id"], "completed")
+        steps = [(e["to_status"], e["reason"]) for e in done["events"]]
+        assert steps[:4] == [
+            ("queued", "normal ride requested"),
+            ("assigned", "robot tow-1"),
+            ("queued", f"re-queued: order {refused[0]} refused by the robot: {BUSY}"),
+            ("assigned", "robot tow-1"),
+        ]
+        assert steps[-1][0] == "completed"
+        async with kit.dispatcher.db.read() as session:
+            robot_steps = (
+                await session.scalars(
+                    select(AuditEntry.to_status).where(
+                        AuditEntry.entity == "robot", AuditEntry.entity_id == "tow-1"
+                    )
+                )
+            ).all()
+        assert "fault" not in robot_steps
+
+
+async def test_a_failure_of_the_order_the_robot_runs_faults_it(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        agent = await kit.agent("tow-1", x=12.0, y=2.0, script=Script(hold_at=1))
+        ride = await kit.request_ride("Lobby", "Ward A")
+        await kit.ride_until(ride["id"], "to_pickup")
+        live = kit.dispatcher.fleet.live_of("tow-1")
+        assert agent.order is not None
+        order_id = agent.order.order_id
+        await kit.until(lambda: live.order_id == order_id)  # its states show the order
+        assert agent.client is not None
+        await agent.client.send_event("order_failed", order_id=order_id, reason="pads stuck")
+        await kit.until(lambda: kit.robot_status("tow-1") == "fault")
+        robot = (await kit.http.get("/api/v1/robots/tow-1", headers=kit.auth())).json()
+        assert robot["status_reason"] == "order failed: pads stuck"
+        requeued = await kit.ride_until(ride["id"], "queued")
+        assert requeued["events"][-1]["reason"] == "re-queued: order failed: pads stuck"
