@@ -43,6 +43,7 @@ from robot_agent.control.tracker import LaneTracker, TrackerOutput
 from robot_agent.control.visual_servo import lane_observation_from_waypoints
 from robot_agent.control.waypoint_memory import (
     along_path_distance,
+    before_end,
     extend_along_curvature,
     lane_directions,
     merge_waypoints,
@@ -54,12 +55,15 @@ from robot_agent.vision.lane_mask import LaneColor
 from robot_agent.vision.latch import CornerLatch, LatchEvent
 from robot_agent.vision.pipeline import LaneObservation as VisionObservation
 from robot_agent.vision.pipeline import LanePerception
+from robot_agent.vision.waypoints import circle_waypoints
 
 FollowerStatus = Literal["searching", "tracking", "stopping", "stopped", "lane_lost"]
 KEEP_BEHIND_M = 0.3  # [m] held waypoints this far behind the reference still serve Stanley
 MEMORY_SPACING = 0.7  # held waypoints are thinned to this share of the frame's spacing
 MIN_FRESH_WAYPOINTS = 3  # a lane glimpsed at the edge of the view (2 points) is not taken
 STOP_REACH_M = 0.05  # [m] a stop point this far past the seen path is "not seen yet"
+END_CORNER_M = 0.4  # [m] a corner seen this close to the path end is the end's corner
+END_FRAME_MARGIN_M = 0.05  # [m] a frame starting this close to the path end adds nothing
 
 
 class Perception(Protocol):
@@ -85,6 +89,18 @@ class StopAfterDistance:
 
 
 StopCondition = StopAtPoint | StopAfterDistance
+
+
+@dataclass(frozen=True, slots=True)
+class PathEnd:
+    """The followed path ends at this point of the tape (the follower's frame), reached
+    travelling along ``yaw_rad``: a transfer where the route leaves the tape, which may
+    turn a corner here or go on. Seen waypoints beyond it are dropped, and a corner
+    seen at it is not rounded by a virtual arc (the robot must stop on the vertex)."""
+
+    x_m: float
+    y_m: float
+    yaw_rad: float
 
 
 @dataclass(frozen=True, slots=True)
@@ -186,6 +202,7 @@ class LaneFollower:
         self._poses = PoseHistory()
         self._stop = stop
         self._hitch = hitch
+        self._path_end: PathEnd | None = None
         self.lane_prior = (
             LanePrior(
                 lane_prior_g,
@@ -247,6 +264,16 @@ class LaneFollower:
         if color != self._color:
             self._color = color
             self._latch.reset()
+
+    @property
+    def path_end(self) -> PathEnd | None:
+        """Where the followed path must end (None: wherever the tape leads); may be
+        moved between ticks (a localisation fix). Applies to frames taken from then on."""
+        return self._path_end
+
+    @path_end.setter
+    def path_end(self, end: PathEnd | None) -> None:
+        self._path_end = end
 
     @property
     def hitch(self) -> HitchEstimator | None:
@@ -314,16 +341,50 @@ class LaneFollower:
             self._seen_lane |= obs.lane_found
             return True, "none"
         g_T_c1 = frames.g_T_c1(self._pose_at(frame), self._c2_T_c1)
-        latch = self._latch.update(obs, g_T_c1)
-        fresh = latch.waypoints_g
+        fresh: FloatArray | None = self._end_corner_waypoints(obs, g_T_c1)
+        event: LatchEvent = "none"  # the latch never freezes on the end's corner
+        if fresh is None:
+            latch = self._latch.update(obs, g_T_c1)
+            fresh, event = latch.waypoints_g, latch.event
+        if fresh is not None:
+            fresh = self._before_end(np.asarray(fresh, dtype=np.float64), frame_start=True)
         if fresh is not None and len(fresh) >= MIN_FRESH_WAYPOINTS:
-            fresh_g = np.asarray(fresh, dtype=np.float64)
+            fresh_g = fresh
             # a corner's waypoints hold the virtual arc, not the lane: not for the prior
-            seen_lane = latch.event != "froze"
+            seen_lane = event != "froze"
             if self.lane_prior is not None and seen_lane:
                 self.lane_prior.observe(fresh_g)
             self._take_waypoints(fresh_g, reference_xy, use_prior=seen_lane)
-        return True, latch.event
+        return True, event
+
+    def _end_corner_waypoints(self, obs: VisionObservation, g_T_c1: Pose2D) -> FloatArray | None:
+        """A corner seen at the path end: the entry line up to its vertex (G), no arc."""
+        end, corner = self._path_end, obs.corner
+        if end is None or corner is None:
+            return None
+        vertex = g_T_c1.apply(corner.vertex.reshape(1, 2))[0]
+        if math.hypot(vertex[0] - end.x_m, vertex[1] - end.y_m) > END_CORNER_M:
+            return None
+        entry = np.vstack([corner.entry_points, corner.vertex.reshape(1, 2)])
+        spacing = float(np.median(np.linalg.norm(np.diff(obs.waypoints_c1, axis=0), axis=1)))
+        points = circle_waypoints(entry, max(spacing, 0.02))
+        if len(points) and float(np.linalg.norm(points[-1] - corner.vertex)) > 0.01:
+            points = np.vstack([points, corner.vertex.reshape(1, 2)])
+        return g_T_c1.apply(points)
+
+    def _before_end(self, points_g: FloatArray, *, frame_start: bool = False) -> FloatArray | None:
+        """The points before the path end (all without one); None when a frame's first
+        point is already at the end (the view has passed it: nothing to add)."""
+        end = self._path_end
+        if end is None or len(points_g) == 0:
+            return points_g
+        xy = np.array([end.x_m, end.y_m])
+        if (
+            frame_start
+            and before_end(points_g[:1], xy, end.yaw_rad, margin_m=END_FRAME_MARGIN_M) == 0
+        ):
+            return None
+        return points_g[: before_end(points_g, xy, end.yaw_rad)]
 
     def _pose_at(self, frame: CameraFrame) -> Pose2D:
         try:
@@ -352,8 +413,7 @@ class LaneFollower:
             else None
         )
         if extended is not None:
-            self.tracker.set_waypoints(*extended)
-            self._seen_lane = True
+            self._set_path(*extended)
             return
         merged, yaws = extend_along_curvature(
             merged,
@@ -364,7 +424,13 @@ class LaneFollower:
             spacing_m=spacing,
             min_curvature_per_m=s.curve_prediction_min_curvature_per_m,
         )
-        self.tracker.set_waypoints(merged, yaws)
+        self._set_path(merged, yaws)
+
+    def _set_path(self, points_g: FloatArray, yaws: FloatArray) -> None:
+        """Hand the path to the tracker, cut at the path end (predictions may pass it)."""
+        kept = self._before_end(points_g)
+        n = len(points_g) if kept is None else len(kept)
+        self.tracker.set_waypoints(points_g[:n], yaws[:n])
         self._seen_lane = True
 
     def _stop_distance(self, ref: Pose2D) -> float | None:

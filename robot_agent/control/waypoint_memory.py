@@ -179,3 +179,30 @@ def along_path_distance(
         return None
     _, s_from, _ = project_onto_polyline(pts, np.asarray(from_xy, dtype=np.float64))
     return s_to - s_from
+
+
+def before_end(
+    points: FloatArray,
+    end_xy: FloatArray,
+    end_yaw_rad: float,
+    *,
+    margin_m: float = 0.0,
+    lateral_m: float = 0.05,
+    near_m: float = 0.30,
+) -> int:
+    """How many leading points lie before a path end the robot must stop on.
+
+    The end is a point on the tape with the tape's direction arriving there. A point
+    ends the prefix once it is past the line through the end across that direction
+    (more than ``-margin_m`` along), or within ``near_m`` of that line but more than
+    ``lateral_m`` to the side: the tape turning a corner at the end, or the view
+    reaching a tape beyond it.
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    d = np.array([math.cos(end_yaw_rad), math.sin(end_yaw_rad)])
+    rel = pts - np.asarray(end_xy, dtype=np.float64).reshape(2)
+    along = rel @ d
+    lateral = np.abs(rel[:, 0] * d[1] - rel[:, 1] * d[0])
+    beyond = (along > -margin_m) | ((along > -near_m) & (lateral > lateral_m))
+    hits = np.flatnonzero(beyond)
+    return int(hits[0]) if len(hits) else len(pts)

@@ -22,6 +22,8 @@ import dataclasses
 import math
 from typing import Literal
 
+import numpy as np
+
 from protocol.agent_link import Order, OrderEdge
 from protocol.geometry import FloatArray, Pose2D, wrap_angle
 from protocol.hospital_map import HospitalMap
@@ -33,7 +35,7 @@ from robot_agent.control.hitch import (
     straight_hitch,
 )
 from robot_agent.control.point_to_pose import PointToPoseController, PoseLimits
-from robot_agent.lane_follower import FollowerStep, LaneFollower, StopAfterDistance
+from robot_agent.lane_follower import FollowerStep, LaneFollower, PathEnd, StopAfterDistance
 from robot_agent.mission.dock_estimates import GripEstimate
 from robot_agent.mission.edge_path import EdgePath, joined, lane_beyond
 from robot_agent.mission.frame_tap import FrameTap
@@ -55,6 +57,7 @@ TRANSFER_OVERRUN_M = 1.2  # [m] follow the old tape this far past a corner trans
 MAX_RECOVERIES = 2  # re-acquisitions from standstill per edge before lane_lost
 SEARCH_TIMEOUT_S = 6.0  # [s] no lane in view this long at the start of a run: lost
 LINE_UP_TOLERANCE_RAD = math.radians(8.0)
+CORNER_TURN_RAD = math.radians(30.0)  # the old tape turning this much at a node is a corner
 
 
 def lane_prior(hospital: HospitalMap, edge: OrderEdge) -> FloatArray | None:
@@ -84,6 +87,19 @@ def _hitch_estimator(chair: WheelchairModel, grip: GripEstimate | None) -> Hitch
         else hitch_from_grip(chair.l_v_m, chair.caster_offset_m, grip.offset_m, grip.chair_yaw_rad)
     )
     return HitchEstimator(prior, caster_offset_m=chair.caster_offset_m)
+
+
+def _turns_at_node(path: EdgePath, beyond: FloatArray) -> bool:
+    """The old tape turns a corner (over CORNER_TURN_RAD) right after the edge's end."""
+    if len(beyond) == 0:
+        return False
+    end = path.points[-1]
+    far = beyond[np.linalg.norm(beyond - end, axis=1) >= 0.1]
+    if len(far) == 0:
+        return False
+    d = far[0] - end
+    turn = wrap_angle(math.atan2(float(d[1]), float(d[0])) - path.heading_at(path.length_m))
+    return abs(turn) > CORNER_TURN_RAD
 
 
 def run_end(order: Order, first_edge: int) -> int:
@@ -133,6 +149,7 @@ class LegRunner:
         ]
         self._transfer_stops: dict[int, tuple[float, float]] = {}
         self._turning_transfers: set[int] = set()  # the new lane leaves the old one at an angle
+        self._corner_transfers: set[int] = set()  # ... where the old tape turns a corner
         for i in range(first_edge, self.end_node - 1):
             self._plan_transfer(i)
         self.status: RunStatus = "driving" if chair is not None else "lining_up"
@@ -263,19 +280,24 @@ class LegRunner:
             and abs(self._to_edge_stop_m()) <= self._end_tolerance_m()
         )
         if at_end:
-            if self.edge_index == self.end_node - 1:
-                self.status = "arrived"
-            elif self._chair is not None and self.edge_index in self._turning_transfers:
-                self.follower = None
-                self.status = "pivoting"
-            else:
-                self._transfer()
+            self._end_edge()
         elif follower.done and step.status == "lane_lost":
             self._lost()
         elif step.status == "searching":
             self._search_s += dt_s
             if self._search_s > SEARCH_TIMEOUT_S:
                 self._lost()
+
+    def _end_edge(self) -> None:
+        """At the current edge's stop: arrived, or on to the next lane (towing into a
+        lane that turns away: pivot first)."""
+        if self.edge_index == self.end_node - 1:
+            self.status = "arrived"
+        elif self._chair is not None and self.edge_index in self._turning_transfers:
+            self.follower = None
+            self.status = "pivoting"
+        else:
+            self._transfer()
 
     def _step_pivot(self, dt_s: float) -> None:
         """Towing: turn the chair on the spot about its main axle to face the next lane.
@@ -322,7 +344,7 @@ class LegRunner:
             abs(self._to_edge_stop_m()) <= TRANSFER_REACH_M
         )
         if near_transfer:
-            self._transfer()
+            self._end_edge()  # a towed chair still pivots onto a lane that turns away
             return
         self.lane_losses += 1
         if self._recoveries >= MAX_RECOVERIES:
@@ -379,6 +401,8 @@ class LegRunner:
                 return
         self._transfer_stops[k] = stop
         self._turning_transfers.add(k)
+        if _turns_at_node(self._path_of(k), beyond):
+            self._corner_transfers.add(k)
 
     def _edge_stop_g(self) -> tuple[float, float]:
         """The current edge's stop: the run's stop on the last edge, else its transfer."""
@@ -405,3 +429,17 @@ class LegRunner:
             travelled = self.last_step.travelled_m if self.last_step is not None else 0.0
             stop = StopAfterDistance(travelled + max(0.0, remaining))
         follower.stop = stop
+        follower.path_end = self._path_end_in_odom()
+
+    def _path_end_in_odom(self) -> PathEnd | None:
+        """A transfer onto a lane that turns away where the old tape turns a corner too:
+        the followed path ends on the node (the follower's frame O), so the corner is not
+        rounded off by a virtual arc that leaves the chair off the node, facing along the
+        old tape's exit; the turn onto the new lane happens on the node."""
+        k = self.edge_index
+        if k not in self._corner_transfers:
+            return None
+        x, y = self._transfer_stops[k]
+        path = self._path_of(k)
+        end = self._loc.g_T_o.inverse().compose(Pose2D(x, y, path.heading_at(path.length_m)))
+        return PathEnd(end.x_m, end.y_m, end.yaw_rad)

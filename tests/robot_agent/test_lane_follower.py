@@ -20,6 +20,7 @@ from robot_agent.control.hitch import HitchEstimator, straight_hitch
 from robot_agent.hardware import CameraFrame, PoseReading
 from robot_agent.lane_follower import (
     LaneFollower,
+    PathEnd,
     PoseHistory,
     StopAfterDistance,
     StopAtPoint,
@@ -330,3 +331,48 @@ def test_a_crooked_chair_towed_as_if_straight_slides_its_axle(courses: HospitalM
     _world, follower, slip = _crooked_tow(courses, estimate_hitch=False)
     assert follower.hitch is None
     assert float(np.median(slip[len(slip) // 2 :])) > 0.03
+
+
+def _tow_to_corner(courses: HospitalMap, *, end_at_vertex: bool) -> tuple[World, LaneFollower]:
+    """Tow the left-90 course's 4 m lead-in towards its taped corner at (7, 17)."""
+    start = next(s for s in courses.stations if s.name == "left-90-start").pose
+    world = World(courses, seed=2)
+    world.add_robot("r1", Pose2D(start.x + CHAIR.l_v_m + 0.10, start.y, 0.0))
+    world.place_wheelchair(CHAIR.name, Pose2D(start.x, start.y, 0.0), chair_id="c1")
+    hw = SimHardware(world, "r1")
+    _dock(world, hw)
+    follower = LaneFollower(
+        hw,
+        world.spec,
+        _colour(courses, "left-90-red"),
+        mode="towing",
+        wheelchair=CHAIR,
+        stop=StopAfterDistance(7.0 - start.x),
+    )
+    if end_at_vertex:
+        follower.path_end = PathEnd(7.0, 17.0, 0.0)
+    _run(world, follower, 30.0)
+    return world, follower
+
+
+def test_a_path_end_on_a_taped_corner_stops_the_chair_on_the_vertex(
+    courses: HospitalMap,
+) -> None:
+    """A transfer at a corner vertex: the chair stops on the node still facing along the
+    entry (the lane it pivots onto leaves there), not rounded off along a virtual arc."""
+    world, follower = _tow_to_corner(courses, end_at_vertex=True)
+    assert follower.done
+    chair = world.truth.chair_pose("c1")
+    assert math.hypot(chair.x_m - 7.0, chair.y_m - 17.0) < 0.06, chair
+    assert abs(math.degrees(chair.yaw_rad)) < 8.0, chair
+    assert float(np.max(follower.tracker.waypoints_g[:, 0])) <= 7.0 + 0.03
+
+
+def test_without_a_path_end_the_chair_rounds_the_corner_off(courses: HospitalMap) -> None:
+    """What the path end changes: the 0.5 m virtual arc takes the chair off the node,
+    turned towards the corner's exit."""
+    world, _ = _tow_to_corner(courses, end_at_vertex=False)
+    chair = world.truth.chair_pose("c1")
+    assert (
+        math.hypot(chair.x_m - 7.0, chair.y_m - 17.0) > 0.15 or math.degrees(chair.yaw_rad) > 30.0
+    )

@@ -9,6 +9,7 @@ import pytest
 
 from robot_agent.control.waypoint_memory import (
     along_path_distance,
+    before_end,
     end_curvature,
     extend_along_curvature,
     lane_directions,
@@ -109,3 +110,19 @@ def test_along_path_distance_and_points_not_seen_yet() -> None:
     assert along_path_distance(
         pts, np.zeros(2), np.array([2.03, 0.0]), reach_m=0.05
     ) == pytest.approx(2.0)
+
+
+def test_before_end_keeps_the_entry_and_drops_a_corner_exit_or_a_tape_going_on() -> None:
+    entry = np.column_stack([np.arange(0.0, 1.01, 0.1), np.zeros(11)])  # east to (1, 0)
+    exit_left = np.column_stack([np.full(5, 1.0), np.arange(0.1, 0.51, 0.1)])  # north
+    going_on = np.column_stack([np.arange(1.1, 1.6, 0.1), np.zeros(5)])
+    end = np.array([1.0, 0.0])
+    # the vertex itself is the last point kept
+    assert before_end(np.vstack([entry, exit_left]), end, 0.0) == 11
+    assert before_end(np.vstack([entry, going_on]), end, 0.0) == 11
+    # an exit seen 2 cm short of the end (drift) is to the side: dropped all the same
+    early_exit = exit_left - np.array([0.02, 0.0])
+    assert before_end(np.vstack([entry[:10], early_exit]), end, 0.0) == 10
+    # a frame that starts at the end (the view has passed it) keeps nothing with a margin
+    assert before_end(going_on, end, 0.0, margin_m=0.05) == 0
+    assert before_end(entry, end, math.pi) == 0  # travelling the other way: all beyond
