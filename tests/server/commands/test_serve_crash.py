@@ -126,7 +126,8 @@ async def test_kill_9_mid_ride_loses_and_duplicates_nothing(database: DatabaseTa
             assert steps[-2:] == ["undocking", "completed"]
             assert steps.count("completed") == 1 and steps.count("assigned") == 1
             assert set(steps[5:-2]) <= {"stalled", "towing"}
-            assert len(agent.orders) == 3  # the first order survived the crash; no re-send
+            # the first order survived the crash; no re-send (a return home may follow)
+            assert len([o for o in agent.orders if o.order_id.startswith("ride-")]) == 3
     finally:
         await client.close()
         if link is not None:

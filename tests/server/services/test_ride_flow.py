@@ -153,7 +153,8 @@ async def test_a_silent_robot_stalls_its_ride_which_resumes_from_the_agents_prog
         done = await kit.ride_until(ride["id"], "completed")
         steps = [e["to_status"] for e in done["events"]]
         assert steps[-4:] == ["stalled", "towing", "undocking", "completed"]
-        assert len(agent.orders) == 1  # reconciled, not re-sent
+        # reconciled, not re-sent (a return home may follow the ride)
+        assert len([o for o in agent.orders if o.order_id.startswith("ride-")]) == 1
 
 
 async def test_an_agent_that_lost_its_order_while_towing_gets_the_rest_of_the_ride(
