@@ -27,18 +27,9 @@ import pytest
 import pytest_asyncio
 
 from tests.web.live_dispatcher import free_port
+from tests.web.viser_wire import SceneWire
+from web.browser_bench import CHROMIUM, CHROMIUM_ARGS
 
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--use-gl=angle",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
 ROBOTS = ("tow-01", "tow-02")
 REPO = Path(__file__).resolve().parents[2]
 
@@ -106,8 +97,14 @@ def demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Demo]:
             process.wait(60)
 
 
+@pytest.fixture(scope="module")
+def wire() -> SceneWire:
+    """The scene as the browser received it over viser's WebSocket."""
+    return SceneWire()
+
+
 @pytest_asyncio.fixture(scope="module", loop_scope="module")
-async def page(demo: Demo) -> AsyncIterator[Any]:
+async def page(demo: Demo, wire: SceneWire) -> AsyncIterator[Any]:
     """The dashboard in Chromium, opened as soon as it answers (before the robots
     have connected: drawing the first frame in software is the slow part)."""
     from playwright.async_api import async_playwright
@@ -125,6 +122,7 @@ async def page(demo: Demo) -> AsyncIterator[Any]:
         browser = await pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         try:
             tab = await browser.new_page(viewport={"width": 1024, "height": 640})
+            tab.on("websocket", lambda ws: ws.on("framereceived", wire.feed))
             await tab.goto(demo.dashboard_url)
             yield tab
         finally:
@@ -180,9 +178,6 @@ async def test_the_scene_renders_and_the_fleet_table_lists_every_robot(
         return std > 12.0 and colours > 20  # a blank (or one-colour) canvas has neither
 
     await eventually(scene_drawn)
-    if target := os.environ.get("TOWFLEET_SCREENSHOT"):  # for docs/img, on request
-        await asyncio.sleep(float(os.environ.get("TOWFLEET_SCREENSHOT_DELAY_S", "0")))
-        await page.screenshot(path=target)
 
 
 async def test_the_request_form_creates_a_ride_in_the_dispatcher(demo: Demo, page: Any) -> None:
@@ -208,6 +203,85 @@ async def test_the_request_form_creates_a_ride_in_the_dispatcher(demo: Demo, pag
     await page.get_by_text(f"ride {ride['id']} ").first.wait_for(timeout=15_000)
 
 
+# Draws each of the robot panel's images (camera, then lane mask) on a canvas: size,
+# grey-level spread and the share of saturated pixels (tapes are coloured, the
+# "no camera image" placeholder is grey).
+IMAGE_STATS_JS = """
+imgs => imgs.map(img => {
+  const c = document.createElement("canvas");
+  c.width = img.naturalWidth; c.height = img.naturalHeight;
+  const g = c.getContext("2d"); g.drawImage(img, 0, 0);
+  const d = g.getImageData(0, 0, c.width, c.height).data;
+  let n = 0, sum = 0, sum2 = 0, coloured = 0;
+  for (let i = 0; i < d.length; i += 4) {
+    const y = (d[i] + d[i + 1] + d[i + 2]) / 3;
+    sum += y; sum2 += y * y; n += 1;
+    if (Math.max(d[i], d[i + 1], d[i + 2]) - Math.min(d[i], d[i + 1], d[i + 2]) > 60) coloured += 1;
+  }
+  const mean = sum / n;
+  return {w: c.width, h: c.height, std: Math.sqrt(sum2 / n - mean * mean), coloured: coloured / n};
+})
+"""
+
+
+async def test_the_robot_panel_and_the_scene_show_what_the_agent_follows(
+    demo: Demo, page: Any, wire: SceneWire
+) -> None:
+    """The robot with the browser's ride drives along a lane: its panel shows the
+    agent's camera thumbnail and lane mask, and the scene its overlays."""
+    async with httpx.AsyncClient(base_url=demo.api_url, headers=demo.auth()) as http:
+
+        async def assigned() -> str | None:
+            items = (await http.get("/api/v1/rides")).json()["items"]
+            return next((r["robot_id"] for r in items if r["pickup"] == "ward-a-1"), None)
+
+        robot_id: str | None = None
+
+        async def has_robot() -> bool:
+            nonlocal robot_id
+            robot_id = await assigned()
+            return robot_id is not None
+
+        await eventually(has_robot)
+    assert robot_id in ROBOTS
+    await page.get_by_role("tab", name="Robot").click()
+    await page.get_by_label("Robot", exact=True).click()
+    await page.get_by_role("option", name=robot_id, exact=True).click()
+    await page.get_by_text("Camera: live").wait_for(timeout=30_000)
+    images = page.locator('img[src^="blob:"]')
+    camera, mask = await images.evaluate_all(IMAGE_STATS_JS)
+    # the agent's bird's-eye view: 160 px wide and taller than the 160 x 120 placeholder
+    assert camera["w"] == 160 and camera["h"] > 120, camera
+    assert camera["std"] > 10 and camera["coloured"] > 0.005, camera  # tapes, not a blank
+    assert mask["w"] == 160 and mask["std"] > 20, mask  # white tape on black
+
+    paths = f"/paths/{robot_id}"
+
+    def overlays() -> dict[str, Any]:
+        nodes = wire.under(paths)
+        return {
+            "waypoints": nodes.get(f"{paths}/waypoints"),
+            "legs": [n for name, n in nodes.items() if "/route/leg" in name and n.visible],
+            "trail": [n for name, n in nodes.items() if "/trail/" in name and n.visible],
+        }
+
+    async def drawn() -> bool:
+        o = overlays()
+        wps = o["waypoints"]
+        return bool(wps and wps.visible and wps.points >= 3 and o["legs"] and o["trail"])
+
+    await eventually(drawn, timeout_s=20)
+    o = overlays()
+    assert o["waypoints"].type == "PointCloudMessage"
+    assert all(leg.type == "LineSegmentsMessage" and leg.points >= 2 for leg in o["legs"])
+    assert sum(chunk.points for chunk in o["trail"]) >= 2  # segments of where it has been
+    arc = wire.nodes[f"{paths}/arc"]  # drawn apart, as a line, whenever a corner is taken
+    assert arc.type == "LineSegmentsMessage" and (not arc.visible or arc.points >= 2)
+    if target := os.environ.get("TOWFLEET_SCREENSHOT"):  # docs/img, on request: panel open
+        await asyncio.sleep(float(os.environ.get("TOWFLEET_SCREENSHOT_DELAY_S", "0")))
+        await page.screenshot(path=target)
+
+
 async def test_ctrl_c_stops_everything_and_leaves_the_database_consistent(demo: Demo) -> None:
     demo.process.send_signal(signal.SIGINT)
     assert demo.process.wait(60) == 0
@@ -224,6 +298,16 @@ async def test_ctrl_c_stops_everything_and_leaves_the_database_consistent(demo: 
     try:
         assert db.execute("PRAGMA integrity_check").fetchone() == ("ok",)
         stored = db.execute("SELECT pickup, destination FROM rides").fetchall()
+        robots = db.execute("SELECT id, status, ride_id FROM robots").fetchall()
+        open_rides = db.execute(
+            "SELECT id, robot_id FROM rides WHERE robot_id IS NOT NULL"
+            " AND status NOT IN ('completed', 'cancelled', 'failed')"
+        ).fetchall()
     finally:
         db.close()
     assert ("ward-a-1", "lab-1") in stored  # the ride the browser requested survived
+    # every agent said goodbye, and robots and their open rides still point at each other
+    assert sorted((rid, status) for rid, status, _ in robots) == [(r, "offline") for r in ROBOTS]
+    assert {ride_id: robot for ride_id, robot in open_rides} == {
+        ride: rid for rid, _, ride in robots if ride is not None
+    }

@@ -69,6 +69,7 @@ class NoDispatcher:
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--json", action="store_true", help="print the result as JSON (default)")
     parser.add_argument("--robots", type=int, default=20, help="fleet size (default %(default)s)")
     parser.add_argument(
         "--seconds", type=float, default=10.0, help="simulated time (default %(default)s)"
