@@ -21,6 +21,7 @@ from pydantic import ValidationError
 from sqlalchemy.engine import make_url
 
 from cli.errors import CliError
+from protocol.agent_link import MAX_MESSAGE_BYTES
 from protocol.hospital_map import HospitalMap, MapError, load_map
 from server.db.session import Database, DatabaseUrlError
 from server.settings import Settings
@@ -31,14 +32,25 @@ if TYPE_CHECKING:  # the tokens command imports this module and needs none of th
 _TOKEN_IN_TEXT = re.compile(r"(token=)[^&\s\"']+|(Bearer\s+)[A-Za-z0-9._~+/=-]+", re.IGNORECASE)
 
 
+def redact_tokens(text: str) -> str:
+    return _TOKEN_IN_TEXT.sub(lambda m: (m.group(1) or m.group(2)) + "***", text)
+
+
 class RedactTokens(logging.Filter):
-    """Blank out ``?token=...`` and bearer tokens in any log line (access logs included)."""
+    """Blank out ``?token=...`` and bearer tokens in any log line (access logs included).
+
+    The arguments are redacted one by one, keeping their number: uvicorn's access
+    formatter unpacks exactly five (client, method, path with query, version, status).
+    """
 
     def filter(self, record: logging.LogRecord) -> bool:
+        if isinstance(record.msg, str):
+            record.msg = redact_tokens(record.msg)
+        if isinstance(record.args, tuple):
+            record.args = tuple(redact_tokens(a) if isinstance(a, str) else a for a in record.args)
         message = record.getMessage()
-        redacted = _TOKEN_IN_TEXT.sub(lambda m: (m.group(1) or m.group(2)) + "***", message)
-        if redacted != message:
-            record.msg, record.args = redacted, ()
+        if _TOKEN_IN_TEXT.search(message) and "***" not in message:
+            record.msg, record.args = redact_tokens(message), ()  # a token inside a non-str arg
         return True
 
 
@@ -164,18 +176,25 @@ def run(args: argparse.Namespace) -> int:
     )
     hospital = prepare(settings)
     app = create_app(settings, hospital=hospital)
-    config = uvicorn.Config(
-        app,
-        host=settings.host,
-        port=settings.port,
-        log_level=settings.log_level,
-        log_config=log_config(settings.log_level),
-        access_log=settings.access_log,
-        ws_max_size=1024 * 1024,
-        # Agent frames are small JSON at 5 Hz or JPEG thumbnails: deflate costs more CPU
-        # than the hospital LAN saves.
-        ws_per_message_deflate=False,
-        timeout_graceful_shutdown=5,
-    )
+    config = uvicorn_config(app, settings, log_config=log_config(settings.log_level))
     DispatcherServer(config, dispatcher=app.state.dispatcher).run()
     return 0
+
+
+def uvicorn_config(app: Any, settings: Settings, **overrides: Any) -> uvicorn.Config:
+    """How the dispatcher is served (the tests' loopback server uses it too)."""
+    options: dict[str, Any] = {
+        "host": settings.host,
+        "port": settings.port,
+        "log_level": settings.log_level,
+        "access_log": settings.access_log,
+        # The largest frame the agent link accepts (a state with two 64 KiB thumbnails
+        # is far below it); a bigger one is closed with 1009 before it is read whole.
+        "ws_max_size": MAX_MESSAGE_BYTES,
+        # Agent frames are small JSON at 5 Hz or JPEG thumbnails: deflate costs more CPU
+        # than the hospital LAN saves.
+        "ws_per_message_deflate": False,
+        "timeout_graceful_shutdown": 5,
+    }
+    options.update(overrides)
+    return uvicorn.Config(app, **options)

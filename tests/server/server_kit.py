@@ -14,13 +14,12 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import httpx
-import uvicorn
 from sim_agent import Script, SimAgent
 
 from protocol.hospital_map import HospitalMap
 from robot_agent.link_client import AgentLinkClient, LinkClientSettings
 from server.app import create_app
-from server.commands.serve import DispatcherServer
+from server.commands.serve import DispatcherServer, uvicorn_config
 from server.db.session import Database
 from server.security import create_token
 from server.services.dispatcher import Dispatcher
@@ -177,8 +176,8 @@ async def running(
     options.update(settings)
     app = create_app(Settings(**options), hospital=hospital)
     port = free_port()
-    config = uvicorn.Config(
-        app, host="127.0.0.1", port=port, log_level="warning", ws_ping_interval=None
+    config = uvicorn_config(
+        app, app.state.dispatcher.settings, port=port, log_level="warning", ws_ping_interval=None
     )
     server = DispatcherServer(config, dispatcher=app.state.dispatcher)
     task = asyncio.create_task(server.serve())
