@@ -275,6 +275,14 @@ class LaneFollower:
     def path_end(self, end: PathEnd | None) -> None:
         self._path_end = end
 
+    def guide(self, points_g: FloatArray) -> None:
+        """Follow this path (the follower's frame, N x 2 in travel order) until the
+        camera sees the lane again: a lost lane brought back into view from the map.
+        Frames with the lane merge into it as usual."""
+        pts = np.asarray(points_g, dtype=np.float64).reshape(-1, 2)
+        if len(pts) >= 2:
+            self._set_path(pts, lane_directions(pts))
+
     @property
     def hitch(self) -> HitchEstimator | None:
         """Towing: the chair's pose on the pads as estimated (None: straight at l_v)."""

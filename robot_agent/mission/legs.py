@@ -57,6 +57,7 @@ TRANSFER_OVERRUN_M = 1.2  # [m] follow the old tape this far past a corner trans
 MAX_RECOVERIES = 2  # re-acquisitions from standstill per edge before lane_lost
 SEARCH_TIMEOUT_S = 6.0  # [s] no lane in view this long at the start of a run: lost
 LINE_UP_TOLERANCE_RAD = math.radians(8.0)
+GUIDE_LENGTH_M = 3.0  # [m] of the order's lane handed to a towing follower that lost it
 CORNER_TURN_RAD = math.radians(30.0)  # the old tape turning this much at a node is a corner
 
 
@@ -355,8 +356,24 @@ class LegRunner:
             self.follower = None
             self._line_up.reset()
             self.status = "lining_up"
-        else:
+        else:  # towing: follow the order's lane on the corrected pose until it is in view
             self._start_follower()
+            self._guide_from_map()
+
+    def _guide_from_map(self) -> None:
+        """Hand the follower the order's lane ahead of the chair (in its frame O): a towed
+        chair cannot turn on the spot to look for the tape, and past a corner rounded
+        too wide the tape is beside the camera's view, not in it."""
+        follower = self.follower
+        if follower is None:
+            return
+        path = self._path_of(self.edge_index)
+        here = path.progress_m(self.reference_xy())
+        s = np.arange(max(0.0, here - 0.2), min(path.length_m, here + GUIDE_LENGTH_M), 0.1)
+        if len(s) < 2:
+            return
+        points = np.array([path.point_at(float(v)) for v in s])
+        follower.guide(self._loc.g_T_o.inverse().apply(points))
 
     def _end_tolerance_m(self) -> float:
         """A transfer is reached where the old tape ends; a station needs the stop itself,

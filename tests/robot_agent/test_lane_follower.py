@@ -376,3 +376,43 @@ def test_without_a_path_end_the_chair_rounds_the_corner_off(courses: HospitalMap
     assert (
         math.hypot(chair.x_m - 7.0, chair.y_m - 17.0) > 0.15 or math.degrees(chair.yaw_rad) > 30.0
     )
+
+
+def _tow_lane_out_of_view(courses: HospitalMap, *, guided: bool) -> tuple[World, LaneFollower]:
+    """A chair 0.15 m beside the straight lane and yawed 25 deg away from it: the camera,
+    1.15 m ahead of the axle, looks 0.6 m beside the tape. Tow 3 m."""
+    world = World(courses, seed=4)
+    yaw = math.radians(25.0)
+    chair = Pose2D(3.0, 3.15, yaw)
+    world.place_wheelchair(CHAIR.name, chair, chair_id="c1")
+    world.add_robot("r1", chair.compose(Pose2D(CHAIR.l_v_m + 0.10, 0.0, 0.0)))
+    hw = SimHardware(world, "r1")
+    _dock(world, hw)
+    assert world.truth.towed_chair("r1") == "c1", world.events
+    follower = LaneFollower(
+        hw,
+        world.spec,
+        _colour(courses, "straight-red"),
+        mode="towing",
+        wheelchair=CHAIR,
+        stop=StopAfterDistance(3.0),
+    )
+    if guided:  # the map's lane ahead, as the mission hands it over after a lane loss
+        follower.guide(np.column_stack([np.arange(3.0, 6.05, 0.1), np.full(31, 3.0)]))
+    _run(world, follower, 20.0)
+    return world, follower
+
+
+def test_a_towed_chair_guided_by_the_map_lane_brings_the_tape_back_into_view(
+    courses: HospitalMap,
+) -> None:
+    world, follower = _tow_lane_out_of_view(courses, guided=True)
+    assert follower.status == "stopped"
+    assert follower.last_observation is not None and follower.last_observation.lane_found
+    assert abs(world.truth.cross_track_error_m("r1", "straight-red")) < 0.03
+
+
+def test_without_a_guide_the_towed_chair_never_finds_the_tape(courses: HospitalMap) -> None:
+    world, follower = _tow_lane_out_of_view(courses, guided=False)
+    assert follower.status == "searching" and follower.frames_processed > 100
+    assert world.truth.chair_pose("c1").x_m == pytest.approx(3.0, abs=0.05)
