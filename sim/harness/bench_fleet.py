@@ -179,7 +179,8 @@ async def _fleet(
         )
         floor.attach(agent)
         agents.append(agent)
-    floor.world.robot(robots[0]).camera.renderer()  # the floor raster, once, before timing
+    for robot_id in robots:  # the floor raster (once) and every camera model, before timing
+        floor.world.robot(robot_id).camera.renderer()
     for agent in agents:
         agent.start_link()
     await _wait_connected(agents)
