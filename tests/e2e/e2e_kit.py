@@ -99,7 +99,7 @@ class Fleet:
         self.map_path = self.folder / "e2e.yaml"
         self.map_path.write_text(yaml.safe_dump(e2e_map(), sort_keys=False))
         self.db_url = f"sqlite:///{self.folder / 'dispatcher.db'}"
-        self.env = {**os.environ, "PYTHONPATH": str(REPO), "TOWFLEET_HEARTBEAT_TIMEOUT_S": "3",
+        self.env = {**os.environ, "PYTHONPATH": str(REPO), "TOWFLEET_HEARTBEAT_TIMEOUT_S": "5",
                     "TOWFLEET_STALL_REQUEUE_S": "600", "TOWFLEET_STALL_FAIL_S": str(STALL_FAIL_S),
                     "TOWFLEET_ASSIGNMENT_INTERVAL_S": "0.5",
                     "TOWFLEET_DATA_DIR": str(self.folder), "TOWFLEET_ACCESS_LOG": "false"}  # fmt: skip

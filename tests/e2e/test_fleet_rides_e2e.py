@@ -18,7 +18,10 @@ from pathlib import Path
 import pytest
 from e2e_kit import DEPOT_X_M, LANES, STALL_FAIL_S, Fleet, wait_for
 
-pytestmark = pytest.mark.timeout(420)
+# Generous waits: on a machine loaded far past its two cores the paced agents fall
+# behind real time (a ride takes longer, its outcome is the same); quiet, the
+# file takes about 3 minutes.
+pytestmark = pytest.mark.timeout(900)
 DONE = ("completed", "failed", "cancelled")
 
 
@@ -51,14 +54,14 @@ def test_five_rides_complete_through_a_dispatcher_crash(fleet: Fleet) -> None:
     lanes = ["a", "b", "c", "a", "b"]
     rides = [fleet.create_ride(f"pickup-{x}", f"dest-{x}") for x in lanes]
     try:
-        wait_for("a ride towing", lambda: "towing" in statuses(fleet, rides), timeout_s=120)
+        wait_for("a ride towing", lambda: "towing" in statuses(fleet, rides), timeout_s=240)
         fleet.kill("dispatcher")  # SIGKILL: no shutdown, no goodbye
         time.sleep(2.0)  # the agents keep driving their orders without a dispatcher
         fleet.start_dispatcher()
         wait_for(
             "all five rides done",
             lambda: all(s in DONE for s in statuses(fleet, rides)),
-            timeout_s=240,
+            timeout_s=360,
         )
     except AssertionError:
         print(fleet.logs())
@@ -75,7 +78,7 @@ def test_five_rides_complete_through_a_dispatcher_crash(fleet: Fleet) -> None:
                           "undocking", "completed"], phases  # fmt: skip
     # after its last ride every robot drives home to its depot, idle on the way
     try:
-        wait_for("every robot back at its depot", lambda: all_home(fleet), timeout_s=90)
+        wait_for("every robot back at its depot", lambda: all_home(fleet), timeout_s=120)
     except AssertionError:
         print(fleet.robots())
         raise
@@ -97,10 +100,10 @@ def test_a_killed_agent_stalls_its_ride_and_the_others_carry_on(
     wait_for(
         "idle robots",
         lambda: all(r["status"] == "idle" for r in fleet.robots().values()),
-        timeout_s=60,
+        timeout_s=120,
     )
     rides = {x: fleet.create_ride(f"pickup-{x}", f"dest-{x}") for x in LANES}
-    wait_for("robot-a towing", lambda: fleet.ride(rides["a"])["status"] == "towing", timeout_s=120)
+    wait_for("robot-a towing", lambda: fleet.ride(rides["a"])["status"] == "towing", timeout_s=240)
     fleet.kill("robot-a")
     wait_for(
         "the ride stalled", lambda: fleet.ride(rides["a"])["status"] == "stalled", timeout_s=30
@@ -112,7 +115,7 @@ def test_a_killed_agent_stalls_its_ride_and_the_others_carry_on(
     wait_for(
         "the others done",
         lambda: all(fleet.ride(rides[x])["status"] in DONE for x in ("b", "c")),
-        timeout_s=150,
+        timeout_s=300,
     )
     others = [fleet.ride(rides[x]) for x in ("b", "c")]
     assert [r["status"] for r in others] == ["completed", "completed"], [
