@@ -12,6 +12,7 @@ from __future__ import annotations
 import asyncio
 import statistics
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -138,15 +139,17 @@ async def measure_pages(
     return [_rates(a, b) for a, b in zip(first, last, strict=True)]
 
 
+def _median(values: Iterable[float]) -> float:
+    return round(statistics.median(values), 2)
+
+
 def summarise(rates: list[PageRates]) -> dict[str, Any]:
     """Medians over the pages, and each page's figures."""
     return {
         "browsers": len(rates),
-        "browser_scene_updates_per_s_median": statistics.median(
-            r.scene_updates_per_s for r in rates
-        ),
-        "browser_animation_fps_median": statistics.median(r.animation_fps for r in rates),
-        "browser_kbytes_per_s_median": statistics.median(r.kbytes_per_s for r in rates),
+        "browser_scene_updates_per_s_median": _median(r.scene_updates_per_s for r in rates),
+        "browser_animation_fps_median": _median(r.animation_fps for r in rates),
+        "browser_kbytes_per_s_median": _median(r.kbytes_per_s for r in rates),
         "pages": [
             {"scene_updates_per_s": r.scene_updates_per_s, "animation_fps": r.animation_fps}
             for r in rates
