@@ -42,6 +42,7 @@ HALO_RADIUS_M = 0.7  # [m]
 WAYPOINT_RGB: RGB = (230, 0, 200)
 ARC_RGB: RGB = (0, 190, 255)
 Z_ROUTE_M, Z_WAYPOINT_M = 0.03, 0.05  # [m] overlay heights above the floor
+Z_ARC_M = 0.10  # [m] the arc's line above the 9 cm waypoint dots that run along it
 
 
 def smooth_pose(shown: Pose2D, target: Pose2D, *, dt_s: float, tau_s: float) -> Pose2D:
@@ -280,7 +281,7 @@ class RobotAvatar:
                 self.waypoints.points = points
             self.waypoints.visible = bool(len(points))
         arc = finite_points(tel.arc) if tel is not None else []
-        segments = polyline_segments(np.array(arc), Z_WAYPOINT_M).astype(np.float32)
+        segments = polyline_segments(np.array(arc), Z_ARC_M).astype(np.float32)
         if self._changed("arc", segments):
             if len(segments):
                 self.arc.points = segments

@@ -14,6 +14,7 @@ import viser
 from protocol.hospital_map import HospitalMap
 from protocol.robot import WHEELCHAIR_CATALOG
 from tests.web.live_dispatcher import free_port
+from web.avatar import ARC_RGB, WAYPOINT_RGB
 from web.fleet_view import FleetView
 from web.models import RideInfo, RobotInfo
 from web.scene import FleetScene
@@ -142,6 +143,10 @@ def test_overlays_follow_telemetry(server: viser.ViserServer, small_map: Hospita
         [4.2, 4.4, 4.6], abs=1e-2
     )
     assert avatar.arc.visible and np.asarray(avatar.arc.points).shape == (2, 2, 3)
+    # drawn apart from the waypoint dots: its own colour, above them
+    arc_z = np.asarray(avatar.arc.points)[:, :, 2]
+    assert np.all(arc_z > np.asarray(avatar.waypoints.points)[:, 2].max() + 0.04)
+    assert tuple(np.asarray(avatar.arc.colors).reshape(-1, 3)[0]) == ARC_RGB != WAYPOINT_RGB
     leg = avatar.route_nodes[0]
     pts = np.asarray(leg.points)
     assert tuple(leg.colors) == (30, 90, 220)  # the blue lane's tape colour
