@@ -224,6 +224,20 @@ imgs => imgs.map(img => {
 """
 
 
+# Pixels of the cross-track series' colour in the robot panel's uPlot canvas (a line
+# across it: hundreds; the single point of an empty series: a dot of a few).
+PLOT_PIXELS_JS = """
+c => {
+  const d = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
+  let n = 0;
+  for (let i = 0; i < d.length; i += 4) {
+    if (Math.abs(d[i] - 31) < 40 && Math.abs(d[i + 1] - 111) < 40 && d[i + 2] > 190) n += 1;
+  }
+  return n;
+}
+"""
+
+
 async def test_the_robot_panel_and_the_scene_show_what_the_agent_follows(
     demo: Demo, page: Any, wire: SceneWire
 ) -> None:
@@ -254,6 +268,11 @@ async def test_the_robot_panel_and_the_scene_show_what_the_agent_follows(
     assert camera["w"] == 160 and camera["h"] > 120, camera
     assert camera["std"] > 10 and camera["coloured"] > 0.005, camera  # tapes, not a blank
     assert mask["w"] == 160 and mask["std"] > 20, mask  # white tape on black
+
+    async def plotted() -> bool:  # the cross-track series, drawn in its blue (#1f6feb)
+        return bool(await page.locator(".uplot canvas").first.evaluate(PLOT_PIXELS_JS) > 150)
+
+    await eventually(plotted, timeout_s=10)
 
     paths = f"/paths/{robot_id}"
 
