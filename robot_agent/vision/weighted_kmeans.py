@@ -28,15 +28,23 @@ class KMeansFit:
     sse: float
 
 
-def assign(x: Points, centres: Points) -> tuple[NDArray[np.intp], Points]:
+def assign(x: Points, centres: Points, x2: Points | None = None) -> tuple[NDArray[np.intp], Points]:
     """Nearest centre of each point and its squared distance.
 
     |x - c|^2 = |x|^2 - 2 x.c + |c|^2: a (B, 3) x (3, k) product instead of a
-    (B, k, 3) temporary.
+    (B, k, 3) temporary. ``x2``, the points' |x|^2, may be passed in when the
+    same points are assigned repeatedly.
     """
-    d2 = (x * x).sum(axis=1)[:, None] - 2.0 * (x @ centres.T) + (centres * centres).sum(axis=1)
+    d2 = _distances(x, centres, x2)
     labels = np.argmin(d2, axis=1)
-    return labels, np.maximum(d2[np.arange(len(x)), labels], 0.0)
+    # the row minimum is the entry argmin picked
+    return labels, np.maximum(d2.min(axis=1), 0.0)
+
+
+def _distances(x: Points, centres: Points, x2: Points | None) -> Points:
+    if x2 is None:
+        x2 = (x * x).sum(axis=1)
+    return x2[:, None] - 2.0 * (x @ centres.T) + (centres * centres).sum(axis=1)
 
 
 def lloyd(x: Points, w: Points, centres: Points, *, max_iter: int, epsilon: float) -> KMeansFit:
@@ -44,28 +52,38 @@ def lloyd(x: Points, w: Points, centres: Points, *, max_iter: int, epsilon: floa
 
     A centre left without points takes the point that contributes most to the
     error (OpenCV's rule for empty clusters, weighted).
+
+    One ``bincount`` per step sums the weights and the three weighted channels
+    of every cluster: label l of channel row r goes to bin r k + l, and each
+    bin adds its points in the same order as a bincount of that row alone.
     """
     c = np.array(centres, dtype=np.float64)
     k = len(c)
-    wx = (x * w[:, None]).T.copy()  # (3, B) rows for bincount
-    labels, d2 = assign(x, c)
+    x2 = (x * x).sum(axis=1)
+    rows = np.concatenate([w, (x * w[:, None]).T.reshape(-1)])  # w, then w x per channel
+    offsets = np.repeat(np.arange(4) * k, len(x))
+    d2 = _distances(x, c, x2)
+    labels = np.argmin(d2, axis=1)
     for _ in range(max_iter):
-        mass = np.bincount(labels, weights=w, minlength=k)
+        sums = np.bincount(np.tile(labels, 4) + offsets, weights=rows, minlength=4 * k)
+        sums = sums.reshape(4, k)
+        mass = sums[0]
         new = c.copy()
         filled = mass > 0
-        for ch in range(3):
-            sums = np.bincount(labels, weights=wx[ch], minlength=k)
-            new[filled, ch] = sums[filled] / mass[filled]
-        for empty in np.flatnonzero(~filled):
-            far = int(np.argmax(w * d2))
-            new[empty] = x[far]
-            d2[far] = 0.0
+        new[filled] = (sums[1:, filled] / mass[filled]).T
+        if not filled.all():
+            nearest = np.maximum(d2.min(axis=1), 0.0)
+            for empty in np.flatnonzero(~filled):
+                far = int(np.argmax(w * nearest))
+                new[empty] = x[far]
+                nearest[far] = 0.0
         shift = float(np.sqrt(((new - c) ** 2).sum(axis=1)).max())
         c = new
-        labels, d2 = assign(x, c)
+        d2 = _distances(x, c, x2)
+        labels = np.argmin(d2, axis=1)
         if shift <= epsilon:
             break
-    return KMeansFit(c, labels, float((w * d2).sum()))
+    return KMeansFit(c, labels, float((w * np.maximum(d2.min(axis=1), 0.0)).sum()))
 
 
 def maximin_seeds(x: Points, w: Points, k: int, *, min_weight: float) -> Points:
