@@ -54,6 +54,11 @@ def create_app(
         version="1.0.0",
         description=DESCRIPTION,
         lifespan=lifespan,
+        # FastAPI's native OpenTelemetry asks the global providers on every request
+        # (about 7 % of a ride request's CPU); only when asked for.
+        telemetry=None
+        if settings.opentelemetry
+        else {"tracing": False, "metrics": False, "logs": False},
     )
     app.state.dispatcher = dispatcher
     app.state.link_hub = dispatcher.hub

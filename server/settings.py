@@ -95,6 +95,11 @@ class Settings(BaseSettings):
     assignment_interval_s: float = Field(
         default=1.0, gt=0, description="longest wait between two assignment passes"
     )
+    opentelemetry: bool = Field(
+        default=False,
+        description="FastAPI's native OpenTelemetry spans, metrics and logs, "
+        "to the globally configured providers",
+    )
     log_level: Literal["critical", "error", "warning", "info", "debug"] = Field(
         default="info", description="log level of the service"
     )

@@ -2,7 +2,7 @@
 
 One command sets everything up: a migrated database (a temporary SQLite file, or
 a fresh schema on ``--database-url``), the dispatcher served by uvicorn on
-loopback in its own process, and 50 concurrent httpx clients in this process
+loopback in its own process, and 50 concurrent keep-alive clients in this process
 posting rides with a staff token: capacity from a closed loop, latency from an
 open loop at ``--rate`` (see ``bench_load``). The baseline is a bare FastAPI
 endpoint (same body model, no auth, no database) served the same way, so
@@ -33,7 +33,14 @@ from fastapi import FastAPI
 
 from cli.errors import CliError
 from protocol.hospital_map import HospitalMap, MapError, load_map
-from server.commands.bench_load import LoadResult, closed_loop, open_loop
+from server.commands.bench_load import (
+    LoadClientError,
+    LoadResult,
+    RideRequests,
+    closed_loop,
+    open_clients,
+    open_loop,
+)
 from server.commands.serve import shown_url
 from server.db.session import Database, DatabaseUrlError
 from server.schemas import RideCreate
@@ -162,7 +169,8 @@ def _cpu_s(pid: int) -> float | None:
 class Measured:
     capacity: LoadResult
     at_rate: LoadResult
-    server_cpu_ms: float | None
+    server_cpu_ms: float | None  # per request, closed loop (requests arrive in bursts)
+    server_cpu_at_rate_ms: float | None  # per request, open loop (spread out: small batches)
     client_cpu_ms: float
 
 
@@ -172,25 +180,36 @@ async def _measure(
     """Warm up, then capacity (closed loop) and latency at ``--rate`` (open loop)."""
     await _wait_ready(url, proc)
     headers = {"Authorization": f"Bearer {token}"} if token else {}
-    n, pairs = args.concurrency, args.pairs
+    n, requests = args.concurrency, RideRequests(url, headers, args.pairs)
     say = functools.partial(print, file=sys.stderr)
     say(f"bench api: {what}: warming up ({args.warmup} requests)")
-    await closed_loop(url, headers, pairs, requests=args.warmup, concurrency=n)
-    say(f"bench api: {what}: capacity, {args.requests} requests from {n} clients")
-    cpu_before, client_before = _cpu_s(proc.pid), time.process_time()
-    capacity = await closed_loop(url, headers, pairs, requests=args.requests, concurrency=n)
-    cpu_after, client_after = _cpu_s(proc.pid), time.process_time()
-    say(f"bench api: {what}: latency at {args.rate:g} rides/s, {args.requests} requests")
-    at_rate = await open_loop(
-        url, headers, pairs, requests=args.requests, concurrency=n, rate_per_s=args.rate
-    )
-    server_cpu = None if cpu_before is None or cpu_after is None else cpu_after - cpu_before
+    clients = await open_clients(url, n, requests)
+    try:
+        await closed_loop(clients, requests, count=args.warmup)
+        say(f"bench api: {what}: capacity, {args.requests} requests from {n} clients")
+        cpu_before, client_before = _cpu_s(proc.pid), time.process_time()
+        capacity = await closed_loop(clients, requests, count=args.requests)
+        cpu_after, client_after = _cpu_s(proc.pid), time.process_time()
+        say(f"bench api: {what}: latency at {args.rate:g} rides/s, {args.requests} requests")
+        rate_before = _cpu_s(proc.pid)
+        at_rate = await open_loop(clients, requests, count=args.requests, rate_per_s=args.rate)
+        rate_after = _cpu_s(proc.pid)
+    except (LoadClientError, OSError, asyncio.IncompleteReadError) as exc:
+        raise CliError(f"bench api: {what} at {url}: {exc}") from None
+    finally:
+        for client in clients:
+            await client.close()
     return Measured(
         capacity,
         at_rate,
-        None if server_cpu is None else server_cpu / args.requests * 1e3,
+        _per_request_ms(cpu_before, cpu_after, args.requests),
+        _per_request_ms(rate_before, rate_after, args.requests),
         (client_after - client_before) / args.requests * 1e3,
     )
+
+
+def _per_request_ms(before: float | None, after: float | None, requests: int) -> float | None:
+    return None if before is None or after is None else (after - before) / requests * 1e3
 
 
 async def _bench(args: argparse.Namespace, hospital_path: Path) -> dict[str, Any]:
@@ -238,6 +257,7 @@ def _report(
         "baseline_p99_ms": ms(baseline.at_rate.percentile_ms(99)),
         "ratio_vs_baseline": round(service.capacity.per_s / baseline.capacity.per_s, 3),
         "server_cpu_ms_per_ride": ms(service.server_cpu_ms),
+        "server_cpu_ms_per_ride_at_rate": ms(service.server_cpu_at_rate_ms),
         "baseline_server_cpu_ms": ms(baseline.server_cpu_ms),
         "client_cpu_ms_per_request": ms(service.client_cpu_ms),
         "database": "postgresql" if db_url.startswith("postgres") else "sqlite",

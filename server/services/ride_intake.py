@@ -46,7 +46,7 @@ class PendingRide:
     actor: str
     towing_m: float
     key: str | None
-    fingerprint: str
+    fingerprint: str | None  # of the body, when ``key`` is given
     future: asyncio.Future[Created] = field(
         default_factory=lambda: asyncio.get_running_loop().create_future()
     )
@@ -177,9 +177,11 @@ class RideIntake:
                     slots.append(len(rows))
                     rows.append(_row(item))
             ids = await self._insert(unit, rows)
-            await self._audit(unit, rows, ids)
+            publics = [_public(i, row) for i, row in zip(ids, rows, strict=True)]
+            await self._audit(unit, rows, ids, publics)
         return [
-            self._answer(slot, item, rows, ids) for slot, item in zip(slots, batch, strict=True)
+            self._answer(slot, item, rows, ids, publics)
+            for slot, item in zip(slots, batch, strict=True)
         ]
 
     async def _insert(self, unit: Unit, rows: list[dict[str, Any]]) -> list[int]:
@@ -194,15 +196,16 @@ class RideIntake:
         item: PendingRide,
         rows: list[dict[str, Any]],
         ids: list[int],
+        publics: list[RidePublic],
     ) -> Created | Exception:
         if not isinstance(slot, int):
             return slot
         if slot >= 0:
-            return Created(_public(ids[slot], rows[slot]), replayed=False)
+            return Created(publics[slot], replayed=False)
         first = -1 - slot
         if rows[first]["request_hash"] != item.fingerprint:
             return IdempotencyKeyReused(item.key or "", ids[first])
-        return Created(_public(ids[first], rows[first]), replayed=True)
+        return Created(publics[first], replayed=True)
 
     async def _earlier(self, unit: Unit, batch: list[PendingRide]) -> dict[str, Ride]:
         keys = {item.key for item in batch if item.key is not None}
@@ -211,7 +214,13 @@ class RideIntake:
         found = await unit.session.scalars(select(Ride).where(Ride.idempotency_key.in_(keys)))
         return {ride.idempotency_key: ride for ride in found if ride.idempotency_key}
 
-    async def _audit(self, unit: Unit, rows: list[dict[str, Any]], ids: list[int]) -> None:
+    async def _audit(
+        self,
+        unit: Unit,
+        rows: list[dict[str, Any]],
+        ids: list[int],
+        publics: list[RidePublic],
+    ) -> None:
         """The audit rows commit with the rides; the events leave after the commit."""
         audit = [
             {
@@ -227,12 +236,12 @@ class RideIntake:
         ]
         if audit:
             await unit.session.execute(insert(AUDIT), audit)
-        for row, ride_id in zip(rows, ids, strict=True):
-            unit.emit("ride.updated", str(ride_id), _renderer(ride_id, row))
+        for ride_id, public in zip(ids, publics, strict=True):
+            unit.emit("ride.updated", str(ride_id), _renderer(public))
 
 
-def _renderer(ride_id: int, row: dict[str, Any]) -> Callable[[], dict[str, Any]]:
-    return lambda: _public(ride_id, row).model_dump(mode="json")
+def _renderer(public: RidePublic) -> Callable[[], dict[str, Any]]:
+    return lambda: public.model_dump(mode="json")
 
 
 def _replay_or_error(ride: Ride, item: PendingRide) -> Created | Exception:

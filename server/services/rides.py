@@ -90,7 +90,8 @@ class RideService:
             actor=principal.actor,
             towing_m=self.validate(body),
             key=idempotency_key,
-            fingerprint=request_fingerprint(body),
+            # Only a keyed request can be replayed; the hash is what a retry is checked against.
+            fingerprint=request_fingerprint(body) if idempotency_key is not None else None,
         )
         return await self.intake.submit(pending)
 

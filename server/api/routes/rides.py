@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Header, HTTPException, Path, Query, Response, status
+from fastapi import APIRouter, Header, HTTPException, Path, Query, Request, Response, status
 
 from protocol.states import RidePriority, RideStatus
-from server.api.deps import DispatcherDep, StaffDep
+from server.api.deps import DispatcherDep, StaffDep, get_dispatcher_of
 from server.api.errors import responses
 from server.schemas import RideCreate, RideDetail, RidePage, RidePublic
 from server.services.rides import MAX_PAGE, RideFilter, parse_ride_id
@@ -37,18 +37,24 @@ RideId = Annotated[str, Path(max_length=32, description="opaque ride id")]
 async def create_ride(
     body: RideCreate,
     principal: StaffDep,
-    dispatcher: DispatcherDep,
-    response: Response,
+    request: Request,
     idempotency_key: IdempotencyKey = None,
-) -> RidePublic:
+) -> Response:
     """Queue a ride from ``pickup`` to ``destination``; urgent rides are served first."""
-    created = await dispatcher.create_ride(
+    # The hottest endpoint: the dispatcher straight from the app (one dependency fewer)
+    # and the answer encoded once by pydantic, not validated again by FastAPI.
+    created = await get_dispatcher_of(request).create_ride(
         body, principal=principal, idempotency_key=idempotency_key
     )
-    response.headers["Location"] = f"/api/v1/rides/{created.ride.id}"
+    headers = {"Location": f"/api/v1/rides/{created.ride.id}"}
     if created.replayed:
-        response.headers["Idempotent-Replayed"] = "true"
-    return created.ride
+        headers["Idempotent-Replayed"] = "true"
+    return Response(
+        created.ride.model_dump_json(),
+        status_code=status.HTTP_201_CREATED,
+        media_type="application/json",
+        headers=headers,
+    )
 
 
 @router.get("", response_model=RidePage, responses=_ERRORS)
