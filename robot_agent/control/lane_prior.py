@@ -76,6 +76,9 @@ class PriorPolyline:
         )
         d = np.gradient(self.points, axis=0)
         self.heading_rad = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+        # left normal of each sample, and the coordinates as contiguous rows for ``nearest``
+        self.normals = np.column_stack([-np.sin(self.heading_rad), np.cos(self.heading_rad)])
+        self._xs, self._ys = self.points[:, 0].copy(), self.points[:, 1].copy()
 
     def reversed(self) -> PriorPolyline:
         return PriorPolyline(self.points[::-1])
@@ -84,8 +87,14 @@ class PriorPolyline:
         """Index of the nearest sample to each point, searched within ``window``."""
         q = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         lo = 0 if window is None else window.indices(len(self.points))[0]
-        d2 = ((q[:, None, :] - self.points[None, window or slice(None), :]) ** 2).sum(axis=2)
-        return lo + np.argmin(d2, axis=1)
+        part = window or slice(None)
+        # one (N, W) array per axis, not an (N, W, 2) temporary; same sums as over the pair
+        dx = q[:, 0:1] - self._xs[part]
+        dy = q[:, 1:2] - self._ys[part]
+        dx *= dx
+        dy *= dy
+        dx += dy
+        return lo + np.argmin(dx, axis=1)
 
 
 def register_prior(
@@ -111,7 +120,7 @@ def register_prior(
     for _ in range(iterations):
         q = transform.inverse().apply(p)
         idx = prior.nearest(q, window)
-        normal = np.column_stack([-np.sin(prior.heading_rad[idx]), np.cos(prior.heading_rad[idx])])
+        normal = prior.normals[idx]
         r = np.sum((q - prior.points[idx]) * normal, axis=1)
         c = q.mean(axis=0)
         rel = q - c
@@ -130,7 +139,7 @@ def register_prior(
             break
     q = transform.inverse().apply(p)
     idx = prior.nearest(q, window)
-    normal = np.column_stack([-np.sin(prior.heading_rad[idx]), np.cos(prior.heading_rad[idx])])
+    normal = prior.normals[idx]
     residual = float(np.sqrt(np.mean(np.sum((q - prior.points[idx]) * normal, axis=1) ** 2)))
     offset = float(np.max(np.linalg.norm(q - p, axis=1)))
     accepted = residual <= max_residual_m and offset <= max_offset_m
