@@ -19,7 +19,10 @@ already sees the exit tape as a straight line, so the camera must also have
 turned onto the exit (heading within ``release_heading_tol_rad`` of it), and
 the tape must start on the exit line (within ``release_offset_m``). Past the
 exit tangent point T2 any corner-free lane releases, so a curve that follows
-a corner cannot hold the freeze for ever.
+a corner cannot hold the freeze for ever, but only with the camera over the
+exit (within ``past_offset_m`` of its line): a towed chair's camera leads the
+axle by 1.15 m and swings wide of a tight arc, past T2 along the exit while
+still far beside it, where the edge of the view shows the exit tape slanted.
 """
 
 from __future__ import annotations
@@ -81,9 +84,11 @@ class CornerLatch:
         *,
         release_heading_tol_rad: float = math.radians(25.0),
         release_offset_m: float = 0.10,
+        past_offset_m: float = 0.30,
     ) -> None:
         self.release_heading_tol_rad = release_heading_tol_rad
         self.release_offset_m = release_offset_m
+        self.past_offset_m = past_offset_m
         self.state = LatchState.TRACKING
         self._frozen: _Frozen | None = None
 
@@ -138,8 +143,10 @@ class CornerLatch:
         if frozen is None or not obs.lane_found or obs.corner is not None:
             return False
         camera_g = np.array([g_T_c1.x_m, g_T_c1.y_m])
-        if float((camera_g - frozen.t2_g) @ frozen.exit_dir_g) > 0.0:
-            return True  # past the arc: the freeze has done its job
+        rel_t2 = camera_g - frozen.t2_g
+        beside = abs(float(frozen.exit_dir_g[0] * rel_t2[1] - frozen.exit_dir_g[1] * rel_t2[0]))
+        if float(rel_t2 @ frozen.exit_dir_g) > 0.0 and beside <= self.past_offset_m:
+            return True  # past the arc, over the exit: the freeze has done its job
         if not obs.straight:
             return False
         # the camera has turned onto the exit, and the straight tape it sees is the exit's

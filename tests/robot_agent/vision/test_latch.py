@@ -91,3 +91,24 @@ def test_lost_lane_while_tracking_keeps_the_last_waypoints() -> None:
 def test_illegal_transition_raises() -> None:
     with pytest.raises(LatchTransitionError, match="tracking cannot take 'release'"):
         CornerLatch()._step("release")
+
+
+def test_past_the_exit_tangent_point_but_beside_the_exit_stays_frozen() -> None:
+    """A towed chair's camera swinging wide of the arc passes T2 along the exit while
+    half a metre beside it; the slanted tape at the edge of its view must not release."""
+    perception, camera = LanePerception(CameraSpec()), LaneColor.named("red")
+    pose = Pose2D(2.1, 1.0, 0.0)
+    seen = perception.process(_frame(pose), camera)
+    wide = Pose2D(3.5, 1.0 + R_ARC + 0.1, math.radians(135.0))  # 0.5 m east of the exit
+    obs = perception.process(_frame(wide), camera)
+    assert obs.lane_found and obs.corner is None
+    unbounded = CornerLatch(past_offset_m=math.inf)  # past T2 anywhere (the old rule)
+    assert unbounded.update(seen, pose).event == "froze"
+    assert unbounded.update(obs, wide).event == "released"
+    latch = CornerLatch()
+    assert latch.update(seen, pose).event == "froze"
+    out = latch.update(obs, wide)
+    assert out.state is LatchState.FROZEN and out.waypoints_g is None
+    # over the exit line, the same lane releases
+    over = Pose2D(3.05, 1.0 + R_ARC + 0.1, math.pi / 2)
+    assert latch.update(perception.process(_frame(over), camera), over).event == "released"
