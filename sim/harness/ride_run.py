@@ -10,6 +10,7 @@ on the simulator's side, never shown to the agent.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import random
 import time
@@ -28,7 +29,7 @@ from robot_agent.mission.settings import MissionSettings
 from robot_agent.mission.states import MissionState
 from robot_agent.settings import AgentSettings
 from server.link.orders import OrderSegment, build_order, ride_order
-from server.routing import plan_route, plan_route_from_pose
+from server.routing import Route, RouteError, plan_route, plan_route_from_pose
 from sim.evaluation.trace_run import StepRow
 from sim.hardware import SimHardware
 from sim.harness.ride_world import ChairPlacement, RideWorld
@@ -169,11 +170,22 @@ class RideRunner:
         )
 
     def return_order(self) -> Order:
-        """Back to the depot from where the agent says it is (as the dispatcher would)."""
+        """Back home from where the agent says it is: the nearest reachable depot, else charger."""
         pose = self.executor.robot_pose()
-        depot = next(s.name for s in self.hospital.stations if s.kind == "depot")
-        route = plan_route_from_pose(self.hospital, pose.x_m, pose.y_m, depot, mode="any")
-        segment = OrderSegment(route, "standalone", depot, ())
+        routes: list[tuple[int, float, str, Route]] = []
+        for rank, kind in enumerate(("depot", "charger")):
+            for home in (s.name for s in self.hospital.stations if s.kind == kind):
+                with contextlib.suppress(RouteError):
+                    route = plan_route_from_pose(
+                        self.hospital, pose.x_m, pose.y_m, home, mode="any"
+                    )
+                    routes.append((rank, route.distance_m, home, route))
+        if not routes:
+            raise RouteError(
+                f"no lane connects ({pose.x_m:.2f}, {pose.y_m:.2f}) to a depot or charger"
+            )
+        _, _, home, route = min(routes, key=lambda r: r[:2])
+        segment = OrderSegment(route, "standalone", home, ())
         return build_order(f"return-{self.request.seed}", [segment], hospital=self.hospital)
 
     def warm_up(self) -> float:
