@@ -81,6 +81,7 @@ class _Fan:
         self.offsets = np.linspace(-settings.max_turn_rad, settings.max_turn_rad, settings.samples)
         self.d_rad = float(self.offsets[1] - self.offsets[0])
         self._cos, self._sin = np.cos(self.offsets), np.sin(self.offsets)
+        self._on = np.zeros(settings.samples + 2, np.int8)  # on/off of the samples, 0-padded
 
     def crossing_rad(self, radius_m: float) -> float:
         """Angular width of a straight tape crossing a circle of ``radius_m`` at right angles."""
@@ -112,8 +113,11 @@ class _Fan:
     def runs(self, values: NDArray[np.float32], radius_m: float) -> list[_Run] | None:
         """Tape crossings on the circle; None if one is cut by the BEV edge (its centre
         would be biased toward the inside, so the lane is only followed up to there)."""
-        on = np.concatenate([[0], (values > 0.5).astype(np.int8), [0]])
-        edges = np.flatnonzero(np.diff(on))
+        on = self._on
+        on[1:-1] = values > 0.5
+        edges = np.flatnonzero(on[1:] != on[:-1])
+        if len(edges) == 0:
+            return []
         min_width = self.s.min_run_fraction * self.crossing_rad(radius_m)
         out = []
         for lo, end in zip(edges[0::2], edges[1::2], strict=True):
@@ -221,37 +225,41 @@ def trace_centreline(
     straight when they can (the route names one turn at a time).
     """
     fan = _Fan(blob, grid, settings)
-    points = [np.asarray(start_c1, np.float64)]
+    points = np.empty((max(1, settings.max_points), 2))  # the first n rows: the trace
+    points[0] = start_c1
+    n = 1
     junctions: list[Junction] = []
     heading = heading_rad
     for _ in range(settings.max_points - 1):
-        values = fan.sample(points[-1], heading, settings.step_m)
+        values = fan.sample(points[n - 1], heading, settings.step_m)
         runs = fan.runs(values, settings.step_m)
         if runs is None:
             break
         if not runs:
-            bridged = _bridge_gap(fan, points[-1], heading)
+            bridged = _bridge_gap(fan, points[n - 1], heading)
             if bridged is None:
                 break
-            points.append(bridged[0])
+            points[n] = bridged[0]
+            n += 1
             heading = bridged[1]
             continue
-        past_first = bool(junctions) and _far_from(junctions[0], points[-1], settings.step_m)
+        past_first = bool(junctions) and _far_from(junctions[0], points[n - 1], settings.step_m)
         want: Branch = "straight" if past_first else branch
-        offset, sides = _choose(fan, points[-1], heading, values, runs, want)
+        offset, sides = _choose(fan, points[n - 1], heading, values, runs, want)
         if sides is not None and len(sides) > 1:
             taken = None if offset is None else _kind(offset)
-            here = Junction((float(points[-1][0]), float(points[-1][1])), sides, taken)
-            if not junctions or _far_from(junctions[-1], points[-1], settings.step_m):
+            here = Junction((float(points[n - 1][0]), float(points[n - 1][1])), sides, taken)
+            if not junctions or _far_from(junctions[-1], points[n - 1], settings.step_m):
                 junctions.append(here)
         if offset is None:
             break
         heading += offset
-        nxt = points[-1] + settings.step_m * np.array([math.cos(heading), math.sin(heading)])
-        if _revisits(points, nxt, settings.step_m):
+        nxt = points[n - 1] + settings.step_m * np.array([math.cos(heading), math.sin(heading)])
+        if _revisits(points[:n], nxt, settings.step_m):
             break
-        points.append(nxt)
-    return Trace(np.array(points), tuple(junctions))
+        points[n] = nxt
+        n += 1
+    return Trace(points[:n].copy(), tuple(junctions))
 
 
 def _bridge_gap(
@@ -281,9 +289,9 @@ def _far_from(junction: Junction, p: NDArray[np.float64], step_m: float) -> bool
     return math.hypot(p[0] - junction.point_c1[0], p[1] - junction.point_c1[1]) > 2.0 * step_m
 
 
-def _revisits(points: list[NDArray[np.float64]], p: NDArray[np.float64], step_m: float) -> bool:
+def _revisits(points: NDArray[np.float64], p: NDArray[np.float64], step_m: float) -> bool:
     """True if ``p`` comes back onto the traced part (a loop of tape, a U-turn in view)."""
     if len(points) < 3:
         return False
-    earlier = np.array(points[:-2])
-    return bool(np.min(np.hypot(*(earlier - p).T)) < 0.5 * step_m)
+    earlier = points[:-2] - p
+    return bool(np.min(np.hypot(earlier[:, 0], earlier[:, 1])) < 0.5 * step_m)

@@ -150,13 +150,13 @@ class LanePerception:
         palette = self._lane_palette(self._fast.palette_bgr, self._fast.counts, color)
         verdict, margin = palette.classify_with_margin(hist.colour_bgr)
         self._table[hist.occupied] = verdict
-        mask = self._table[index]
+        mask = np.take(self._table, index)  # take: a faster gather than fancy indexing
         # a bin's pixels lie within half its diagonal of the bin centre (scaled by the
         # white balance gains); where the verdict could change inside, decide per pixel
         doubtful = hist.occupied[margin < self._bin_reach(palette)]
         if len(doubtful):
             self._doubt[doubtful] = True
-            pixels = np.flatnonzero(self._doubt[index])
+            pixels = np.flatnonzero(np.take(self._doubt, index))
             self._doubt[doubtful] = False
             mask[pixels] = palette.classify(bev.reshape(-1, 3)[pixels])
         return mask.reshape(bev.shape[:2]), t

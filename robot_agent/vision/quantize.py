@@ -179,4 +179,5 @@ class FastQuantizer:
 
     def quantize(self, bev: UInt8Image) -> Quantized:
         index = self.fit(bev)
-        return Quantized(self._lut[index].reshape(bev.shape[:2]), self.palette_bgr, self.counts)
+        labels = np.take(self._lut, index).reshape(bev.shape[:2])
+        return Quantized(labels, self.palette_bgr, self.counts)

@@ -100,9 +100,10 @@ def maximin_seeds(x: Points, w: Points, k: int, *, min_weight: float) -> Points:
         eligible = np.arange(len(x))
     first = int(eligible[np.argmax(w[eligible])])
     seeds = [x[first]]
-    d2 = ((x[eligible] - x[first]) ** 2).sum(axis=1)
+    candidates = x[eligible]
+    d2 = ((candidates - x[first]) ** 2).sum(axis=1)
     for _ in range(1, k):
         nxt = int(np.argmax(d2))
-        seeds.append(x[eligible[nxt]])
-        d2 = np.minimum(d2, ((x[eligible] - x[eligible[nxt]]) ** 2).sum(axis=1))
+        seeds.append(candidates[nxt])
+        np.minimum(d2, ((candidates - candidates[nxt]) ** 2).sum(axis=1), out=d2)
     return np.array(seeds)
