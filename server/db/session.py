@@ -13,13 +13,13 @@ from __future__ import annotations
 import asyncio
 import fcntl
 import re
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
-from sqlalchemy import event, text
-from sqlalchemy.engine import Connection, make_url
+from sqlalchemy import create_engine, event, text
+from sqlalchemy.engine import Connection, Engine, make_url
 from sqlalchemy.exc import ArgumentError
 from sqlalchemy.ext.asyncio import (
     AsyncEngine,
@@ -29,6 +29,7 @@ from sqlalchemy.ext.asyncio import (
 )
 
 MIGRATIONS_INI = Path(__file__).with_name("alembic.ini")
+T = TypeVar("T")
 _SCHEMA_NAME = re.compile(r"^[a-z_][a-z0-9_]{0,62}$")
 
 
@@ -94,6 +95,7 @@ class Database:
             event.listen(self.engine.sync_engine, "connect", _sqlite_pragmas)
         self.sessions = async_sessionmaker(self.engine, expire_on_commit=False)
         self._write_lock = asyncio.Lock() if self.dialect == "sqlite" else None
+        self._sync_engine: Engine | None = None  # SQLite: for ``run_write`` (made on first use)
 
     def _engine_options(self) -> dict[str, Any]:
         if self.dialect == "sqlite":
@@ -128,6 +130,30 @@ class Database:
         async with self._write_lock, self.sessions.begin() as session:
             yield session
 
+    async def run_write(self, fn: Callable[[Connection], T]) -> T:
+        """Run ``fn`` on a plain connection in one transaction, committed on return.
+
+        For a write of several statements on a hot path. On SQLite, aiosqlite takes
+        a hop to its thread and back for every cursor, execute, fetch and close
+        (eight per ride request), which cost more CPU than SQLite itself; here the
+        whole transaction is one hop to a worker thread, serialised with the other
+        writers. On PostgreSQL it runs on the async connection (asyncpg, no threads).
+        """
+        if self._write_lock is None:
+            async with self.engine.begin() as conn:
+                return await conn.run_sync(fn)
+        async with self._write_lock:
+            return await asyncio.to_thread(self._run_sync_write, fn)
+
+    def _run_sync_write(self, fn: Callable[[Connection], T]) -> T:
+        if self._sync_engine is None:
+            url = make_url(self.url).set(drivername="sqlite")
+            engine = create_engine(url, pool_size=1, max_overflow=0)
+            event.listen(engine, "connect", _sqlite_pragmas)
+            self._sync_engine = engine
+        with self._sync_engine.begin() as conn:
+            return fn(conn)
+
     async def migrate(self) -> None:
         """Apply the Alembic migrations up to head (idempotent, safe to run at each start).
 
@@ -160,6 +186,9 @@ class Database:
 
     async def dispose(self) -> None:
         await self.engine.dispose()
+        if self._sync_engine is not None:
+            self._sync_engine.dispose()
+            self._sync_engine = None
 
 
 def _upgrade_to_head(connection: Connection) -> None:

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import asyncio
 import logging
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, cast
 
-from sqlalchemy import Table, insert, select
+from sqlalchemy import Row, Table, insert, select
+from sqlalchemy.engine import Connection
 from sqlalchemy.exc import IntegrityError
 
 from protocol.states import RideStatus
@@ -24,7 +24,6 @@ from server.db.session import Database
 from server.domain.errors import IdempotencyKeyReused
 from server.schemas import RideCreate, RidePublic
 from server.services.events import EventBus
-from server.services.unit import Unit, unit_of_work
 from server.services.views import ride_public
 
 log = logging.getLogger("towfleet.dispatcher")
@@ -89,11 +88,11 @@ def _public(ride_id: int, row: dict[str, Any]) -> RidePublic:
     )
 
 
-def _replay(ride: Ride, item: PendingRide) -> Created:
+def _replay(ride: Ride | Row[Any], item: PendingRide) -> Created:
     """The earlier ride of this key, or ``IdempotencyKeyReused`` if the body differs."""
     if ride.request_hash != item.fingerprint:
         raise IdempotencyKeyReused(item.key or "", ride.id)
-    return Created(ride_public(ride), replayed=True)
+    return Created(ride_public(ride), replayed=True)  # type: ignore[arg-type]  # a Row reads alike
 
 
 class RideIntake:
@@ -156,95 +155,95 @@ class RideIntake:
         return exc
 
     async def _write(self, batch: list[PendingRide]) -> list[Created | Exception]:
-        """One transaction: a bulk INSERT of the new rides, one of their audit rows.
-
-        Core inserts rather than ORM objects: the unit of work's bookkeeping per object
-        cost more than the database itself.
-        """
-        async with unit_of_work(self.db, self.bus) as unit:
-            earlier = await self._earlier(unit, batch)
-            rows: list[dict[str, Any]] = []
-            slots: list[int | Created | Exception] = []  # row index, or the answer itself
-            by_key: dict[str, int] = {}
-            for item in batch:
-                if item.key is not None and item.key in earlier:
-                    slots.append(_replay_or_error(earlier[item.key], item))
-                elif item.key is not None and item.key in by_key:
-                    slots.append(-1 - by_key[item.key])  # a repeat inside this batch
-                else:
-                    if item.key is not None:
-                        by_key[item.key] = len(rows)
-                    slots.append(len(rows))
-                    rows.append(_row(item))
-            ids = await self._insert(unit, rows)
-            publics = [_public(i, row) for i, row in zip(ids, rows, strict=True)]
-            await self._audit(unit, rows, ids, publics)
-        return [
-            self._answer(slot, item, rows, ids, publics)
-            for slot, item in zip(slots, batch, strict=True)
-        ]
-
-    async def _insert(self, unit: Unit, rows: list[dict[str, Any]]) -> list[int]:
-        if not rows:
-            return []
-        statement = insert(RIDES).returning(RIDES.c.id, sort_by_parameter_order=True)
-        return list((await unit.session.execute(statement, rows)).scalars().all())
-
-    def _answer(
-        self,
-        slot: int | Created | Exception,
-        item: PendingRide,
-        rows: list[dict[str, Any]],
-        ids: list[int],
-        publics: list[RidePublic],
-    ) -> Created | Exception:
-        if not isinstance(slot, int):
-            return slot
-        if slot >= 0:
-            return Created(publics[slot], replayed=False)
-        first = -1 - slot
-        if rows[first]["request_hash"] != item.fingerprint:
-            return IdempotencyKeyReused(item.key or "", ids[first])
-        return Created(publics[first], replayed=True)
-
-    async def _earlier(self, unit: Unit, batch: list[PendingRide]) -> dict[str, Ride]:
-        keys = {item.key for item in batch if item.key is not None}
-        if not keys:
-            return {}
-        found = await unit.session.scalars(select(Ride).where(Ride.idempotency_key.in_(keys)))
-        return {ride.idempotency_key: ride for ride in found if ride.idempotency_key}
-
-    async def _audit(
-        self,
-        unit: Unit,
-        rows: list[dict[str, Any]],
-        ids: list[int],
-        publics: list[RidePublic],
-    ) -> None:
-        """The audit rows commit with the rides; the events leave after the commit."""
-        audit = [
-            {
-                "entity": "ride",
-                "entity_id": str(ride_id),
-                "from_status": None,
-                "to_status": RideStatus.QUEUED.value,
-                "actor": row["created_by"],
-                "reason": f"{row['priority']} ride requested",
-                "at": row["created_at"],
-            }
-            for row, ride_id in zip(rows, ids, strict=True)
-        ]
-        if audit:
-            await unit.session.execute(insert(AUDIT), audit)
-        for ride_id, public in zip(ids, publics, strict=True):
-            unit.emit("ride.updated", str(ride_id), _renderer(public))
+        """One transaction (one hop to SQLite's thread), then the events of the new rides."""
+        answers, publics = await self.db.run_write(lambda conn: _write_batch_sync(conn, batch))
+        for public in publics:
+            self.bus.publish("ride.updated", public.model_dump(mode="json"))
+        return answers
 
 
-def _renderer(public: RidePublic) -> Callable[[], dict[str, Any]]:
-    return lambda: public.model_dump(mode="json")
+def _write_batch_sync(
+    conn: Connection, batch: list[PendingRide]
+) -> tuple[list[Created | Exception], list[RidePublic]]:
+    """A bulk INSERT of the new rides and one of their audit rows; the answer to each request.
+
+    Core inserts rather than ORM objects: the unit of work's bookkeeping per object
+    cost more than the database itself.
+    """
+    earlier = _earlier(conn, batch)
+    rows: list[dict[str, Any]] = []
+    slots: list[int | Created | Exception] = []  # row index, or the answer itself
+    by_key: dict[str, int] = {}
+    for item in batch:
+        if item.key is not None and item.key in earlier:
+            slots.append(_replay_or_error(earlier[item.key], item))
+        elif item.key is not None and item.key in by_key:
+            slots.append(-1 - by_key[item.key])  # a repeat inside this batch
+        else:
+            if item.key is not None:
+                by_key[item.key] = len(rows)
+            slots.append(len(rows))
+            rows.append(_row(item))
+    ids = _insert(conn, rows)
+    publics = [_public(i, row) for i, row in zip(ids, rows, strict=True)]
+    _audit(conn, rows, ids)
+    answers = [
+        _answer(slot, item, rows, ids, publics) for slot, item in zip(slots, batch, strict=True)
+    ]
+    return answers, publics
 
 
-def _replay_or_error(ride: Ride, item: PendingRide) -> Created | Exception:
+def _insert(conn: Connection, rows: list[dict[str, Any]]) -> list[int]:
+    if not rows:
+        return []
+    statement = insert(RIDES).returning(RIDES.c.id, sort_by_parameter_order=True)
+    return list(conn.execute(statement, rows).scalars().all())
+
+
+def _answer(
+    slot: int | Created | Exception,
+    item: PendingRide,
+    rows: list[dict[str, Any]],
+    ids: list[int],
+    publics: list[RidePublic],
+) -> Created | Exception:
+    if not isinstance(slot, int):
+        return slot
+    if slot >= 0:
+        return Created(publics[slot], replayed=False)
+    first = -1 - slot
+    if rows[first]["request_hash"] != item.fingerprint:
+        return IdempotencyKeyReused(item.key or "", ids[first])
+    return Created(publics[first], replayed=True)
+
+
+def _earlier(conn: Connection, batch: list[PendingRide]) -> dict[str, Row[Any]]:
+    keys = {item.key for item in batch if item.key is not None}
+    if not keys:
+        return {}
+    found = conn.execute(select(RIDES).where(RIDES.c.idempotency_key.in_(keys)))
+    return {row.idempotency_key: row for row in found if row.idempotency_key}
+
+
+def _audit(conn: Connection, rows: list[dict[str, Any]], ids: list[int]) -> None:
+    """The audit rows commit with the rides (the events leave after the commit)."""
+    audit = [
+        {
+            "entity": "ride",
+            "entity_id": str(ride_id),
+            "from_status": None,
+            "to_status": RideStatus.QUEUED.value,
+            "actor": row["created_by"],
+            "reason": f"{row['priority']} ride requested",
+            "at": row["created_at"],
+        }
+        for row, ride_id in zip(rows, ids, strict=True)
+    ]
+    if audit:
+        conn.execute(insert(AUDIT), audit)
+
+
+def _replay_or_error(ride: Row[Any], item: PendingRide) -> Created | Exception:
     try:
         return _replay(ride, item)
     except IdempotencyKeyReused as exc:
