@@ -82,6 +82,9 @@ class _Fan:
         self.d_rad = float(self.offsets[1] - self.offsets[0])
         self._cos, self._sin = np.cos(self.offsets), np.sin(self.offsets)
         self._on = np.zeros(settings.samples + 2, np.int8)  # on/off of the samples, 0-padded
+        # the grid's figures, read on every sample (rows and cols are computed properties)
+        self._res, self._x_max, self._y_max = grid.resolution_m, grid.x_max_m, grid.y_max_m
+        self._last_row, self._last_col = grid.rows - 1, grid.cols - 1
 
     def crossing_rad(self, radius_m: float) -> float:
         """Angular width of a straight tape crossing a circle of ``radius_m`` at right angles."""
@@ -91,13 +94,16 @@ class _Fan:
         self, p: NDArray[np.float64], heading: float, radius_m: float
     ) -> NDArray[np.float32]:
         """Blob value (0..1) on the circle around ``p`` at the fan angles; -1 outside the BEV."""
-        g = self.grid
+        res = self._res
         # cos(h + o) = cos h cos o - sin h sin o: the fan's own angles are precomputed
         ch, sh = math.cos(heading), math.sin(heading)
-        scale = radius_m / g.resolution_m
-        rows = (g.x_max_m - p[0]) / g.resolution_m - scale * (ch * self._cos - sh * self._sin)
-        cols = (g.y_max_m - p[1]) / g.resolution_m - scale * (sh * self._cos + ch * self._sin)
-        outside = (rows < 0) | (rows > g.rows - 1) | (cols < 0) | (cols > g.cols - 1)
+        scale = radius_m / res
+        rows = (self._x_max - float(p[0])) / res - scale * (ch * self._cos - sh * self._sin)
+        cols = (self._y_max - float(p[1])) / res - scale * (sh * self._cos + ch * self._sin)
+        outside = rows < 0
+        outside |= rows > self._last_row
+        outside |= cols < 0
+        outside |= cols > self._last_col
         values = cv2.remap(
             self.blob,
             cols.astype(np.float32).reshape(1, -1),
@@ -115,7 +121,7 @@ class _Fan:
         would be biased toward the inside, so the lane is only followed up to there)."""
         on = self._on
         on[1:-1] = values > 0.5
-        edges = np.flatnonzero(on[1:] != on[:-1])
+        edges = (on[1:] != on[:-1]).nonzero()[0]
         if len(edges) == 0:
             return []
         min_width = self.s.min_run_fraction * self.crossing_rad(radius_m)

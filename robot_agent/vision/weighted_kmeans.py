@@ -61,11 +61,11 @@ def lloyd(x: Points, w: Points, centres: Points, *, max_iter: int, epsilon: floa
     k = len(c)
     x2 = (x * x).sum(axis=1)
     rows = np.concatenate([w, (x * w[:, None]).T.reshape(-1)])  # w, then w x per channel
-    offsets = np.repeat(np.arange(4) * k, len(x))
+    offsets = (np.arange(4) * k)[:, None]  # row r's bins start at r k
     d2 = _distances(x, c, x2)
     labels = np.argmin(d2, axis=1)
     for _ in range(max_iter):
-        sums = np.bincount(np.tile(labels, 4) + offsets, weights=rows, minlength=4 * k)
+        sums = np.bincount((labels + offsets).ravel(), weights=rows, minlength=4 * k)
         sums = sums.reshape(4, k)
         mass = sums[0]
         new = c.copy()
