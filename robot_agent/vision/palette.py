@@ -26,7 +26,7 @@ Two steps between K-means and the HSV test, shared by both quantisers:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -46,19 +46,30 @@ class MixAxis:
 
     floor: NDArray[np.float64]
     tape: NDArray[np.float64]
+    # T - F, |T - F|^2 and |T - F|, set once: every frame asks for them per colour batch
+    _d: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+    _dd: float = field(init=False, repr=False, compare=False)
+    _length: float = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        d = self.tape - self.floor
+        object.__setattr__(self, "_d", d)
+        object.__setattr__(self, "_dd", float(d @ d))
+        object.__setattr__(self, "_length", float(np.linalg.norm(d)))
 
     @property
     def length(self) -> float:
-        return float(np.linalg.norm(self.tape - self.floor))
+        return self._length
 
     def coordinates(
         self, x: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Projection a (0 at F, 1 at T) and distance from the segment's line, both in
         units of |T - F|."""
-        d = self.tape - self.floor
-        a = (x - self.floor) @ d / float(d @ d)
-        off = np.linalg.norm(self.floor + a[:, None] * d - x, axis=1) / self.length
+        d = self._d
+        a = (x - self.floor) @ d / self._dd
+        v = self.floor + a[:, None] * d - x
+        off = np.sqrt((v * v).sum(axis=1)) / self._length  # np.linalg.norm's own sum
         return a, off
 
     def inside(self, a: NDArray[np.float64], off: NDArray[np.float64]) -> NDArray[np.bool_]:
@@ -74,6 +85,26 @@ class LanePalette:
     lane: NDArray[np.bool_]  # (k,) the HSV test of each balanced centroid
     keep: NDArray[np.bool_]  # (k,) False for dissolved mixed-pixel clusters
     axis: MixAxis | None  # floor-tape segment, None when no tape or no floor colour
+    # the kept centroids, their |c|^2 and the columns of the lane / other ones, set
+    # once: each frame classifies its colour bins and then its doubtful pixels
+    _kept: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+    _kept_c2: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+    _lane_cols: NDArray[np.intp] = field(init=False, repr=False, compare=False)
+    _other_cols: NDArray[np.intp] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        kept = np.flatnonzero(self.keep)
+        c = self.centres_bgr[kept]
+        lane = self.lane[kept]
+        object.__setattr__(self, "_kept", c)
+        object.__setattr__(self, "_kept_c2", (c * c).sum(axis=1))
+        object.__setattr__(self, "_lane_cols", np.flatnonzero(lane))
+        object.__setattr__(self, "_other_cols", np.flatnonzero(~lane))
+
+    def _d2(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Squared distance of each colour to each kept centroid."""
+        c = self._kept
+        return (x * x).sum(axis=1)[:, None] - 2.0 * (x @ c.T) + self._kept_c2
 
     def classify(self, colours_bgr: NDArray[Any]) -> NDArray[np.uint8]:
         """0/255 per raw colour: the HSV verdict of its nearest kept centroid."""
@@ -91,14 +122,11 @@ class LanePalette:
         (glare-bleached tape, say) happens to lie near them.
         """
         x = np.asarray(colours_bgr, np.float64).reshape(-1, 3) * self.gains_bgr
-        kept = np.flatnonzero(self.keep)
-        c = self.centres_bgr[kept]
-        d2 = (x * x).sum(axis=1)[:, None] - 2.0 * (x @ c.T) + (c * c).sum(axis=1)
-        d = np.sqrt(np.maximum(d2, 0.0))
-        lane = self.lane[kept]
+        d = np.sqrt(np.maximum(self._d2(x), 0.0))
         inf = np.full(len(x), np.inf)
-        d_lane = d[:, lane].min(axis=1) if lane.any() else inf
-        d_other = d[:, ~lane].min(axis=1) if (~lane).any() else inf
+        lane, other = self._lane_cols, self._other_cols
+        d_lane = d[:, lane].min(axis=1) if len(lane) else inf
+        d_other = d[:, other].min(axis=1) if len(other) else inf
         is_lane = d_lane < d_other
         margin = np.abs(d_lane - d_other)
         margin = np.where(np.isfinite(margin), margin, np.inf) / 2.0  # both distances move
@@ -133,10 +161,7 @@ class LanePalette:
         """The balanced colour each raw colour is quantised to (the image the paper's
         HSV step reads): its nearest kept centroid, or F or T inside the tube."""
         x = np.asarray(colours_bgr, np.float64).reshape(-1, 3) * self.gains_bgr
-        kept = np.flatnonzero(self.keep)
-        c = self.centres_bgr[kept]
-        d2 = (x * x).sum(axis=1)[:, None] - 2.0 * (x @ c.T) + (c * c).sum(axis=1)
-        out = c[np.argmin(d2, axis=1)]
+        out = self._kept[np.argmin(self._d2(x), axis=1)]
         if self.axis is not None:
             a, off = self.axis.coordinates(x)
             tube = self.axis.inside(a, off)

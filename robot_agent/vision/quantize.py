@@ -28,6 +28,7 @@ Starting both from the same seeds makes them converge to the same split.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import cv2
 import numpy as np
@@ -70,19 +71,24 @@ class Quantized:
 class ColourHistogram:
     """The occupied colour bins of a frame: what K-means needs of its pixels."""
 
-    index: NDArray[np.int32]  # (pixels,) bin of each pixel
+    index: NDArray[np.integer[Any]]  # (pixels,) bin of each pixel (``lut_index``)
     occupied: NDArray[np.intp]  # (B,) occupied bins
     colour_bgr: NDArray[np.float64]  # (B, 3) centre colour of each occupied bin
     count: NDArray[np.float64]  # (B,) pixels in each occupied bin
 
 
-def lut_index(bev: UInt8Image, bits: int) -> NDArray[np.int32]:
-    """Flat table index ``(b >> m) << 2n | (g >> m) << n | (r >> m)``, m = 8 - n."""
-    q = (bev >> (8 - bits)).reshape(-1, 3)
-    index = q[:, 0].astype(np.int32) << (2 * bits)
-    index += q[:, 1].astype(np.int32) << bits
-    index += q[:, 2]
-    return index.reshape(bev.shape[:-1])
+def lut_index(bev: UInt8Image, bits: int) -> NDArray[np.integer[Any]]:
+    """Flat table index ``(b >> m) << 2n | (g >> m) << n | (r >> m)``, m = 8 - n.
+
+    uint16 when the index fits (n <= 5): half the memory traffic of int32 for the
+    histogram and the table lookups.
+    """
+    dtype: type[np.uint16] | type[np.int32] = np.uint16 if 3 * bits <= 16 else np.int32
+    q: NDArray[np.integer[Any]] = (bev >> (8 - bits)).astype(dtype)
+    index = q[..., 0] << (2 * bits)
+    index |= q[..., 1] << bits
+    index |= q[..., 2]
+    return index
 
 
 def colour_histogram(bev: UInt8Image, bits: int) -> ColourHistogram:
@@ -159,7 +165,7 @@ class FastQuantizer:
         """Bin -> centroid index, valid for every bin present in the last fitted frame."""
         return self._lut
 
-    def fit(self, bev: UInt8Image) -> NDArray[np.int32]:
+    def fit(self, bev: UInt8Image) -> NDArray[np.integer[Any]]:
         """Cluster ``bev``'s colours and relabel its bins; returns each pixel's bin."""
         s = self.settings
         hist = colour_histogram(bev, s.lut_bits)
