@@ -29,7 +29,7 @@ from web.parts import (
     wheelchair_parts,
     yaw_quat,
 )
-from web.route import add_route_nodes
+from web.route import RouteNodes
 from web.status import RGB, robot_has_order, robot_mode_rgb, robot_status_rgb, stable_rgb
 from web.trail_nodes import TrailNodes
 
@@ -174,6 +174,7 @@ class RobotAvatar:
         self.chair = ChairNode(scene, f"{self.prefix}/chair")
 
     def _add_overlays(self, paths: str) -> None:
+        self.paths_root = self.scene.add_frame(paths, show_axes=False)
         self.waypoints = self.scene.add_point_cloud(
             f"{paths}/waypoints",
             np.zeros((1, 3)),
@@ -190,7 +191,7 @@ class RobotAvatar:
             thickness_units="screen",
             visible=False,
         )
-        self.route_nodes: list[Any] = []
+        self.route = RouteNodes(self.scene, f"{paths}/route")
         self.route_key: Any = None
         self.trail = TrailNodes(self.scene, f"{paths}/trail", stable_rgb(self.robot_id))
         self._trail_added = 0
@@ -292,19 +293,12 @@ class RobotAvatar:
             self._rebuild_route(route, hmap)
 
     def _rebuild_route(self, route: tuple[Any, ...], hmap: HospitalMap | None) -> None:
-        """Routes change only when re-planned, so their nodes are simply recreated."""
-        for node in self.route_nodes:
-            node.remove()
-        self.route_nodes = []
-        self.route_nodes = add_route_nodes(
-            self.scene, f"/paths/{self.robot_id}/route", route, hmap, z_m=Z_ROUTE_M
-        )
+        """Routes change only when re-planned; their two nodes are updated in place."""
+        self.route.show(route, hmap, z_m=Z_ROUTE_M)
 
     def remove(self) -> None:
         self.root.remove()
-        for node in (self.waypoints, self.arc, *self.route_nodes):
-            node.remove()
-        self.trail.remove()
+        self.paths_root.remove()  # and with it the waypoints, arc, route and trail
 
 
 _MISSING = object()

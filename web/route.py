@@ -130,6 +130,79 @@ def fade_colors(base_rgb: RGB, floor_rgb: RGB, weights: FloatArray) -> FloatArra
     return np.round(floor + w * (base - floor))
 
 
+def chevrons(marks: FloatArray) -> FloatArray:
+    """(M, 2, 2) arrows (tail, head) -> (2M, 2, 2) segments of a chevron ">" each:
+    from 0.12 m either side of the tail to the head."""
+    marks = np.asarray(marks, dtype=np.float64).reshape(-1, 2, 2)
+    tails, heads = marks[:, 0], marks[:, 1]
+    d = heads - tails
+    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+    side = np.column_stack([-d[:, 1], d[:, 0]]) * 0.12
+    left = np.stack([tails + side, heads], axis=1)
+    right = np.stack([tails - side, heads], axis=1)
+    return np.stack([left, right], axis=1).reshape(-1, 2, 2)
+
+
+@dataclass(frozen=True)
+class RouteGeometry:
+    """Every leg of a route, its band and its direction chevrons, as one batch of
+    line segments: a route is one scene node (one draw call) however many legs."""
+
+    segments: np.ndarray  # (N, 2, 3) float32
+    rgb: np.ndarray  # (N, 2, 3) uint8: the band in its lane's colour, chevrons darker
+
+
+def route_geometry(
+    legs: Sequence[RouteLeg], hmap: HospitalMap | None, *, z_m: float
+) -> RouteGeometry:
+    """Route legs as a band ``z_m`` above the floor, so it reads apart from the tape,
+    with chevrons in the travel direction 2 cm above it, 0.6 times the lane colour."""
+    segs: list[FloatArray] = []
+    rgbs: list[np.ndarray] = []
+    for leg in legs:
+        drawn = resolve_leg(hmap, leg)
+        if drawn is None:
+            continue
+        band = polyline_segments(drawn.points, z_m)
+        marks = chevrons(arrow_marks(drawn.points))
+        marks_3d = np.concatenate([marks, np.full((len(marks), 2, 1), z_m + 0.02)], axis=2)
+        lane = np.array(drawn.rgb, dtype=np.float64)
+        for seg, rgb in ((band, lane), (marks_3d, lane * 0.6)):
+            segs.append(seg)
+            rgbs.append(np.broadcast_to(rgb.astype(np.uint8), seg.shape))
+    if not segs:
+        return RouteGeometry(np.zeros((0, 2, 3), np.float32), np.zeros((0, 2, 3), np.uint8))
+    return RouteGeometry(np.concatenate(segs).astype(np.float32), np.concatenate(rgbs))
+
+
+class RouteNodes:
+    """A route drawn as the one node ``{base}/legs``; ``show`` updates it in place and
+    hides it while there is nothing to draw."""
+
+    def __init__(self, scene: viser.SceneApi, base: str, *, width_px: float = ROUTE_WIDTH_PX):
+        placeholder = np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, 0.01]]], dtype=np.float32)
+        self.legs = scene.add_line_segments(
+            f"{base}/legs",
+            placeholder,
+            (0, 0, 0),
+            thickness=width_px,
+            thickness_units="screen",
+            visible=False,
+        )
+
+    @property
+    def nodes(self) -> list[Any]:
+        return [self.legs]
+
+    def show(self, legs: Sequence[RouteLeg], hmap: HospitalMap | None, *, z_m: float) -> None:
+        geo = route_geometry(legs, hmap, z_m=z_m)
+        if len(geo.segments):
+            self.legs.points = geo.segments
+            self.legs.colors = geo.rgb
+        if self.legs.visible != bool(len(geo.segments)):
+            self.legs.visible = bool(len(geo.segments))
+
+
 def add_route_nodes(
     scene: viser.SceneApi,
     base: str,
@@ -139,35 +212,13 @@ def add_route_nodes(
     z_m: float,
     width_px: float = ROUTE_WIDTH_PX,
 ) -> list[Any]:
-    """Draw route legs under ``base``: a band ``width_px`` wide in each lane's colour,
-    raised ``z_m`` above the floor so it reads apart from the tape, with darker
-    direction arrows.
-    Returns the created nodes (the caller removes them when the route changes)."""
-    nodes: list[Any] = []
-    for i, leg in enumerate(legs):
-        drawn = resolve_leg(hmap, leg)
-        if drawn is None:
-            continue
-        seg = polyline_segments(drawn.points, z_m)
-        nodes.append(
-            scene.add_line_segments(
-                f"{base}/leg_{i}", seg, drawn.rgb, thickness=width_px, thickness_units="screen"
-            )
-        )
-        marks = arrow_marks(drawn.points)
-        if len(marks):
-            z = np.full((len(marks), 2, 1), z_m + 0.02)
-            r, g, b = drawn.rgb
-            dark = (int(r * 0.6), int(g * 0.6), int(b * 0.6))
-            arrows = np.concatenate([marks, z], axis=2)
-            nodes.append(
-                scene.add_arrows(
-                    f"{base}/arrows_{i}",
-                    arrows,
-                    dark,
-                    shaft_radius=0.02,
-                    head_radius=0.06,
-                    head_length=0.1,
-                )
-            )
-    return nodes
+    """Draw route legs under ``base`` as one node, ``legs``: a band ``width_px`` wide
+    in each lane's colour with chevrons in the travel direction. Returns the created
+    nodes (none for nothing to draw; the caller removes them when the route changes)."""
+    geo = route_geometry(legs, hmap, z_m=z_m)
+    if not len(geo.segments):
+        return []
+    node = scene.add_line_segments(
+        f"{base}/legs", geo.segments, geo.rgb, thickness=width_px, thickness_units="screen"
+    )
+    return [node]

@@ -187,7 +187,7 @@ class FleetScene:
             names |= {avatar.heading.name, avatar.label.name, avatar.mode_light.name}
             names.add(avatar.halo.name)
             names |= {avatar.waypoints.name, avatar.arc.name}
-            names |= {node.name for node in avatar.route_nodes}
+            names |= {node.name for node in avatar.route.nodes}
             names |= {node.name for node in avatar.chair.parts.values()}
             names |= {node.name for node in avatar.trail.nodes.values()}
         for chair in self.waiting.values():

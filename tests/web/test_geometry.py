@@ -23,7 +23,7 @@ from web.parts import (
     wheelchair_parts,
     yaw_quat,
 )
-from web.route import arrow_marks, fade_colors, lane_between, resolve_leg
+from web.route import arrow_marks, chevrons, fade_colors, lane_between, resolve_leg
 
 angles = st.floats(min_value=-10.0, max_value=10.0, allow_nan=False)
 
@@ -105,6 +105,13 @@ def test_arrow_marks_are_spaced_along_the_path() -> None:
     assert marks[:, 0, 0] == pytest.approx([0.75, 2.25, 3.75, 5.25])
     assert marks[:, 1, 0] - marks[:, 0, 0] == pytest.approx([0.25] * 4)
     assert len(arrow_marks(np.array([[0.0, 0.0], [0.2, 0.0]]))) == 0
+
+
+def test_a_chevron_points_along_its_arrow() -> None:
+    marks = np.array([[[1.0, 0.0], [1.0, 0.25]]])  # heading +y
+    left, right = chevrons(marks)
+    assert left[0] == pytest.approx((0.88, 0.0)) and right[0] == pytest.approx((1.12, 0.0))
+    assert left[1] == pytest.approx((1.0, 0.25)) and right[1] == pytest.approx((1.0, 0.25))
 
 
 def test_fade_runs_from_robot_colour_to_floor() -> None:

@@ -293,9 +293,10 @@ def test_choosing_stations_previews_the_route(
     assert "Route: 11 m, about 21 s, 0 lane changes: blue" in gui.rides.route_info.content
     assert gui.rides.preview_nodes == []  # the form's defaults are described, not drawn
     gui.rides.request_preview(draw=True)  # what a person choosing a station triggers
-    band, arrows = gui.rides.preview_nodes
-    assert band.name == "/preview/leg_0" and tuple(band.colors) == (30, 90, 220)
-    assert arrows.name == "/preview/arrows_0"
+    (band,) = gui.rides.preview_nodes  # band and chevrons: one node
+    assert band.name == "/preview/legs"
+    colours = {tuple(c) for c in np.asarray(band.colors).reshape(-1, 3)}
+    assert colours == {(30, 90, 220), (18, 54, 132)}  # the blue tape, its chevrons darker
     gui.rides.submit_ride()
     assert gui.rides.preview_nodes == []  # the ride's robot now shows its own route
     gui.rides.destination.value = "Ward A bed 1"  # type: ignore[misc]  # same as pickup: no route

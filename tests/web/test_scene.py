@@ -147,9 +147,14 @@ def test_overlays_follow_telemetry(server: viser.ViserServer, small_map: Hospita
     arc_z = np.asarray(avatar.arc.points)[:, :, 2]
     assert np.all(arc_z > np.asarray(avatar.waypoints.points)[:, 2].max() + 0.04)
     assert tuple(np.asarray(avatar.arc.colors).reshape(-1, 3)[0]) == ARC_RGB != WAYPOINT_RGB
-    leg = avatar.route_nodes[0]
+    leg = avatar.route.legs  # every leg in one node, each segment in its lane's colour
     pts = np.asarray(leg.points)
-    assert tuple(leg.colors) == (30, 90, 220)  # the blue lane's tape colour
+    assert leg.visible
+    rgb = np.asarray(leg.colors)[:, 0]
+    band = np.all(rgb == (30, 90, 220), axis=1)  # the blue lane's tape colour
+    assert band.any() and np.all(rgb[~band] == (18, 54, 132))  # chevrons: darker
+    assert np.all(pts[~band, :, 2] > pts[band, :, 2].max() + 0.015)  # and above the band
+    pts = pts[band]
     assert pts[0, 0, :2] == pytest.approx((4.0, 2.0), abs=0.02)
     assert pts[-1, 1, :2] == pytest.approx((10.0, 6.0), abs=0.02)
     # the lane is lost: the agent drops its waypoints and the dispatcher marks a fault;
@@ -158,7 +163,8 @@ def test_overlays_follow_telemetry(server: viser.ViserServer, small_map: Hospita
     view.apply_event({"type": "robot.telemetry", "seq": 2, "data": lost}, now_s=0.1)
     view.load_robots([robot("a", 4.0, "fault")], now_s=0.1)
     scene.sync(view, now_s=0.1)
-    assert not avatar.waypoints.visible and not avatar.arc.visible and avatar.route_nodes == []
+    assert not avatar.waypoints.visible and not avatar.arc.visible
+    assert not avatar.route.legs.visible
 
 
 def test_chairs_wait_at_pickup_then_ride_on_the_robot(
@@ -197,36 +203,44 @@ def test_chairs_wait_at_pickup_then_ride_on_the_robot(
     )
 
 
-def test_trail_is_drawn_in_chunks_that_fade(server: viser.ViserServer) -> None:
+def test_trail_is_one_fading_node_and_a_head_since_its_last_refresh(
+    server: viser.ViserServer,
+) -> None:
     view = FleetView()
     scene = FleetScene(server)
     for k in range(20):
         view.load_robots([robot("a", 1.0 + 0.1 * k)], now_s=float(k))
         scene.sync(view, now_s=float(k))
     trail = scene.avatars["a"].trail
-    assert set(trail.nodes) == {0, 1}  # points 0-15 and 16-19
-    assert {"/paths/a/trail/0", "/paths/a/trail/1"} <= set(server_nodes(server))
-    old, new = np.asarray(trail.nodes[0].points), np.asarray(trail.nodes[1].points)
-    assert old.shape == (16, 2, 3)  # 16 points and the link to the next chunk
-    assert old[0, 0, 0] == pytest.approx(1.0, abs=1e-3) and old[-1, 1, 0] == pytest.approx(
-        2.6, abs=1e-3
-    )
-    assert new[0, 0, 0] == pytest.approx(2.6, abs=1e-3) and new[-1, 1, 0] == pytest.approx(
-        2.9, abs=1e-3
-    )
+    assert {"/paths/a/trail/body", "/paths/a/trail/head"} <= set(server_nodes(server))
+    body = trail.nodes["body"]  # refreshed every second: all 20 points, one node
+    pts = np.asarray(body.points)
+    assert body.visible and pts.shape == (19, 2, 3)
+    assert pts[0, 0, 0] == pytest.approx(1.0, abs=1e-3)
+    assert pts[-1, 1, 0] == pytest.approx(2.9, abs=1e-3)
+    assert not trail.nodes["head"].visible
     floor = np.array(scene.floor_rgb)
-    old_rgb, new_rgb = np.asarray(trail.nodes[0].colors), np.asarray(trail.nodes[1].colors)
-    assert np.abs(old_rgb - floor).sum() < np.abs(new_rgb - floor).sum()  # older is fainter
+    rgb = np.asarray(body.colors).astype(int)
+    assert rgb.shape == (19, 2, 3)
+    assert np.abs(rgb[0, 0] - floor).sum() < np.abs(rgb[-1, 1] - floor).sum()  # older is fainter
 
 
-def test_a_moving_robot_resends_only_its_newest_trail_chunk(server: viser.ViserServer) -> None:
+def test_a_moving_robot_resends_only_its_trail_head(server: viser.ViserServer) -> None:
     view = FleetView()
     scene = FleetScene(server)
-    for k in range(40):
-        view.load_robots([robot("a", 1.0 + 0.1 * k)], now_s=k * 0.01)
-        scene.sync(view, now_s=k * 0.01)
+    for k in range(40):  # 20 frames a second: the body was last refreshed at 1.0 s
+        view.load_robots([robot("a", 1.0 + 0.1 * k)], now_s=k * 0.05)
+        scene.sync(view, now_s=k * 0.05)
     nodes = scene.avatars["a"].trail
-    view.load_robots([robot("a", 5.0)], now_s=0.41)
+    view.load_robots([robot("a", 5.0)], now_s=1.96)
     trail = view.trails["a"]
-    assert nodes.update(trail, scene.floor_rgb, now_s=0.41) == 1  # chunk 2 grew, 0 and 1 did not
-    assert nodes.update(trail, scene.floor_rgb, now_s=0.41) == 0
+    assert nodes.update(trail, scene.floor_rgb, now_s=1.96) == 1  # the head grew, not the body
+    assert nodes.update(trail, scene.floor_rgb, now_s=1.96) == 0
+    body, head = (np.asarray(nodes.nodes[part].points) for part in ("body", "head"))
+    assert (len(body), len(head)) == (20, 20)  # 41 points: no gap, no overlap
+    assert head[0, 0, 0] == pytest.approx(body[-1, 1, 0])
+    assert head[-1, 1, 0] == pytest.approx(5.0)
+    # a second later the body takes the whole trail again and the head is hidden
+    assert nodes.update(trail, scene.floor_rgb, now_s=2.5) == 2
+    assert np.asarray(nodes.nodes["body"].points).shape == (40, 2, 3)
+    assert not nodes.nodes["head"].visible
