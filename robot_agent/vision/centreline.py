@@ -80,34 +80,41 @@ class _Fan:
         self.s = settings
         self.offsets = np.linspace(-settings.max_turn_rad, settings.max_turn_rad, settings.samples)
         self.d_rad = float(self.offsets[1] - self.offsets[0])
-        self._cos, self._sin = np.cos(self.offsets), np.sin(self.offsets)
+        cos, sin = np.cos(self.offsets), np.sin(self.offsets)
+        # rows: cos(h + o) = cos h cos o - sin h sin o; cols: sin(h + o) likewise
+        self._cs, self._sc = np.vstack([cos, sin]), np.vstack([-sin, cos])
+        self._crossing: dict[float, float] = {}
         self._on = np.zeros(settings.samples + 2, np.int8)  # on/off of the samples, 0-padded
         # the grid's figures, read on every sample (rows and cols are computed properties)
         self._res, self._x_max, self._y_max = grid.resolution_m, grid.x_max_m, grid.y_max_m
-        self._last_row, self._last_col = grid.rows - 1, grid.cols - 1
+        self._last = np.array([[grid.rows - 1], [grid.cols - 1]], np.float64)
 
     def crossing_rad(self, radius_m: float) -> float:
         """Angular width of a straight tape crossing a circle of ``radius_m`` at right angles."""
-        return 2.0 * math.asin(min(1.0, self.s.lane_width_m / (2.0 * radius_m)))
+        width = self._crossing.get(radius_m)
+        if width is None:
+            width = 2.0 * math.asin(min(1.0, self.s.lane_width_m / (2.0 * radius_m)))
+            self._crossing[radius_m] = width
+        return width
 
     def sample(
         self, p: NDArray[np.float64], heading: float, radius_m: float
     ) -> NDArray[np.float32]:
         """Blob value (0..1) on the circle around ``p`` at the fan angles; -1 outside the BEV."""
         res = self._res
-        # cos(h + o) = cos h cos o - sin h sin o: the fan's own angles are precomputed
         ch, sh = math.cos(heading), math.sin(heading)
         scale = radius_m / res
-        rows = (self._x_max - float(p[0])) / res - scale * (ch * self._cos - sh * self._sin)
-        cols = (self._y_max - float(p[1])) / res - scale * (sh * self._cos + ch * self._sin)
-        outside = rows < 0
-        outside |= rows > self._last_row
-        outside |= cols < 0
-        outside |= cols > self._last_col
+        # row 0: rows (C1 x runs against them), row 1: cols; the fan's angles precomputed
+        centre = np.array(
+            [[(self._x_max - float(p[0])) / res], [(self._y_max - float(p[1])) / res]]
+        )
+        rc = centre - scale * (ch * self._cs + sh * self._sc)
+        outside = ((rc < 0) | (rc > self._last)).any(axis=0)
+        maps = rc.astype(np.float32)
         values = cv2.remap(
             self.blob,
-            cols.astype(np.float32).reshape(1, -1),
-            rows.astype(np.float32).reshape(1, -1),
+            maps[1].reshape(1, -1),
+            maps[0].reshape(1, -1),
             cv2.INTER_LINEAR,
             borderMode=cv2.BORDER_CONSTANT,
             borderValue=0,
