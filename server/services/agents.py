@@ -170,7 +170,8 @@ class AgentListenerService:
         live.order_id = state.order_id
         live.speed_mps = state.speed_mps
         live.cross_track_m = state.cross_track_m
-        self.bus.publish("robot.telemetry", live.telemetry_data())
+        # the thumbnails went out with the telemetry that brought them
+        self.bus.publish("robot.telemetry", live.telemetry_data(images=False))
         await self.reconciler.apply_state(robot_id, state)
 
     async def on_telemetry(self, robot_id: str, telemetry: Telemetry) -> None:

@@ -11,6 +11,8 @@ from server.db.models import AuditEntry, Ride, Robot
 from server.schemas import PosePublic, RideDetail, RideEventPublic, RidePublic, RobotPublic
 from server.services.commanded import Commanded
 
+IMAGE_FIELDS = frozenset({"thumbnail_jpeg_b64", "mask_png_b64"})  # of LiveRobot.extras
+
 
 @dataclass
 class LiveRobot:
@@ -35,8 +37,12 @@ class LiveRobot:
     extras: dict[str, Any] = field(default_factory=dict)  # last telemetry message
     docked_model: str | None = None
 
-    def telemetry_data(self) -> dict[str, Any]:
-        """The ``robot.telemetry`` event payload (dashboard fields, see web/models.py)."""
+    def telemetry_data(self, *, images: bool = True) -> dict[str, Any]:
+        """The ``robot.telemetry`` event payload (dashboard fields, see web/models.py).
+
+        ``images=False`` leaves out the camera thumbnail and lane mask (about 6 kB):
+        a dashboard keeps the last ones it got, so they are sent only with the
+        telemetry message that brought them, not with every 5 Hz state."""
         pose = self.pose
         data: dict[str, Any] = {
             "robot_id": self.robot_id,
@@ -48,7 +54,13 @@ class LiveRobot:
             "route": self.route,
             "wheelchair": {"docked": self.mode == "towing", "model": self.docked_model},
         }
-        data.update({k: v for k, v in self.extras.items() if v is not None})
+        data.update(
+            {
+                k: v
+                for k, v in self.extras.items()
+                if v is not None and (images or k not in IMAGE_FIELDS)
+            }
+        )
         return data
 
 
