@@ -211,7 +211,12 @@ def mixed_clusters(
     centres_bgr: NDArray[np.float64], counts: NDArray[np.int64], lane: NDArray[np.bool_]
 ) -> NDArray[np.bool_]:
     """True for centroids inside the tube between the floor F and the tape T (step 2)."""
-    axis, t_index = mix_axis(centres_bgr, counts, lane)
+    return _inside_tube(centres_bgr, counts, *mix_axis(centres_bgr, counts, lane))
+
+
+def _inside_tube(
+    centres_bgr: NDArray[np.float64], counts: NDArray[np.int64], axis: MixAxis | None, t_index: int
+) -> NDArray[np.bool_]:
     if axis is None:
         return np.zeros(len(centres_bgr), dtype=bool)
     a, off = axis.coordinates(centres_bgr)
@@ -236,5 +241,6 @@ def lane_palette(
     # passes for a yellow tape; a tape is saturated before balancing too
     lane = (palette_lane_flags(balanced, color) > 0) & (saturation(palette_bgr) >= color.s_min)
     centres = balanced.astype(np.float64)
-    keep = ~mixed_clusters(centres, counts, lane)
-    return LanePalette(gains, centres, lane, keep, mix_axis(centres, counts, lane)[0])
+    axis, t_index = mix_axis(centres, counts, lane)
+    keep = ~_inside_tube(centres, counts, axis, t_index)
+    return LanePalette(gains, centres, lane, keep, axis)
