@@ -92,3 +92,25 @@ def test_both_quantisers_find_the_tape_colour() -> None:
         assert result.counts.sum() == bev.shape[0] * bev.shape[1]
         distance = np.abs(result.palette_bgr.astype(int) - np.array(BLUE)).sum(axis=1)
         assert distance.min() < 40, f"{type(q).__name__} has no cluster near the blue tape"
+
+
+@pytest.mark.parametrize("bits", [4, 5, 6])
+def test_lut_index_packs_the_kept_bits_of_b_g_r(bits: int) -> None:
+    rng = np.random.default_rng(2)
+    bev = rng.integers(0, 256, (7, 9, 3), dtype=np.uint8)
+    q = bev.astype(np.int64) >> (8 - bits)
+    expected = (q[..., 0] << (2 * bits)) | (q[..., 1] << bits) | q[..., 2]
+    index = lut_index(bev, bits)
+    assert index.shape == (7, 9)
+    assert np.array_equal(index.astype(np.int64), expected)
+    assert int(index.max()) < 1 << (3 * bits)
+
+
+def test_weighted_lloyd_refills_an_empty_cluster_with_the_worst_fitted_point() -> None:
+    x = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [100.0, 0.0, 0.0], [101.0, 0.0, 0.0]])
+    w = np.array([1.0, 1.0, 5.0, 1.0])
+    # the third seed is nearest to no point: it takes the point of largest w d^2
+    seeds = np.array([[0.5, 0.0, 0.0], [50.0, 0.0, 0.0], [500.0, 0.0, 0.0]])
+    fit = lloyd(x, w, seeds, max_iter=10, epsilon=0.01)
+    assert sorted(np.bincount(fit.labels, minlength=3).tolist()) == [1, 1, 2]
+    assert fit.sse == pytest.approx(0.5, abs=1e-9)  # only the 0/1 pair is shared
