@@ -11,8 +11,10 @@ dispatcher be exercised before the real agent exists. Scripts:
 
 Rules it follows (docs/agent-link.md, "Orders"): a repeated (order_id,
 order_update_id) is ignored; a higher update of the running order continues from
-the last node reached; another order while one runs is refused with
-order_failed; release_estop leaves the robot paused until resume.
+the last node reached; another order supersedes the running one, as on the
+real agent, unless the robot is e-stopped or has a patient on board and the new
+order does not tow (then order_failed); release_estop leaves the robot paused
+until resume.
 """
 
 from __future__ import annotations
@@ -141,12 +143,19 @@ class ScriptedRobot:
             if order.order_update_id > current.order_update_id:
                 await self._update(order)
             return  # the same order again (a resend after a reconnect): nothing to do
-        if self.estopped or (current is not None and self.status in ("executing", "paused")):
-            busy = "e-stopped" if self.estopped else f"busy with order {current.order_id!r}"  # type: ignore[union-attr]
+        if self.estopped:
             await self._emit(
-                "order_failed", order_id=order.order_id, reason=f"{busy}; cancel it first"
+                "order_failed", order_id=order.order_id, reason="e-stopped; cancel it first"
             )
             return
+        if self.docked and order.edges and order.edges[0].drive_mode != "towing":
+            reason = f"order {order.order_id} refused: a patient is on board and it does not tow"
+            await self._emit("order_failed", order_id=order.order_id, reason=reason)
+            return
+        if current is not None and self.status in ("executing", "paused"):
+            log.info("%s: order %s superseded", self.robot_id, current.order_id)
+            if self._task is not None:
+                self._task.cancel()
         log.info("%s: order %s: %d edges", self.robot_id, order.order_id, len(order.edges))
         self.order, self.node_index, self.edge_done_m = order, 0, 0.0
         self.status, self.errors, self.charging = "executing", [], False

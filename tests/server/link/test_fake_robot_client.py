@@ -191,25 +191,38 @@ async def test_estop_release_leaves_the_robot_paused(
     assert [(e.order_id, e.reason) for e in failed] == [("ride-2", "e-stopped; cancel it first")]
 
 
-async def test_a_resent_order_is_ignored_and_cancel_stops_it(
+async def test_a_resent_order_is_ignored_and_another_supersedes_it(
     dispatcher: LoopbackDispatcher, tokens: Tokens, listener: RecordingListener
 ) -> None:
     order = ride()
     async with fake_robot(dispatcher, tokens.r1) as robot:
         await dispatcher.hub.send_order("r1", order)
         await dispatcher.hub.send_order("r1", order)  # e.g. resent after a reconnect
-        await dispatcher.hub.send_order("r1", ride("ride-2"))
-        await listener.wait_for(lambda: any(e.kind == "order_failed" for e in events(listener)))
+        await listener.wait_for(lambda: robot.order is not None and robot.speed_mps > 0)
+        await dispatcher.hub.send_order("r1", ride("ride-2"))  # e.g. a ride for a robot going home
+        await listener.wait_for(
+            lambda: robot.order is not None and robot.order.order_id == "ride-2"
+        )
         await dispatcher.hub.send_instant_action(
-            "r1", InstantAction(action_id="c", action_type="cancel", order_id="ride-1")
+            "r1", InstantAction(action_id="c", action_type="cancel", order_id="ride-2")
         )
         await listener.wait_for(lambda: any(e.kind == "cancelled" for e in events(listener)))
         assert robot.current_state().order_status == "cancelled"
-    failed = [e for e in events(listener) if e.kind == "order_failed"]
-    assert [(e.order_id, e.reason) for e in failed] == [
-        ("ride-2", "busy with order 'ride-1'; cancel it first")
-    ]
-    assert [e.order_id for e in events(listener) if e.kind == "cancelled"] == ["ride-1"]
+    assert not [e for e in events(listener) if e.kind == "order_failed"]
+    assert [e.order_id for e in events(listener) if e.kind == "cancelled"] == ["ride-2"]
+
+
+async def test_with_a_patient_on_board_an_order_that_does_not_tow_is_refused(
+    dispatcher: LoopbackDispatcher, tokens: Tokens, listener: RecordingListener
+) -> None:
+    async with fake_robot(dispatcher, tokens.r1) as robot:
+        await dispatcher.hub.send_order("r1", ride())
+        await listener.wait_for(lambda: robot.docked)
+        await dispatcher.hub.send_order("r1", ride("ride-2"))  # starts with a standalone leg
+        await listener.wait_for(lambda: any(e.kind == "order_failed" for e in events(listener)))
+        assert robot.order is not None and robot.order.order_id == "ride-1"
+    failed = [(e.order_id, e.reason) for e in events(listener) if e.kind == "order_failed"]
+    assert failed == [("ride-2", "order ride-2 refused: a patient is on board and it does not tow")]
 
 
 async def test_the_command_exits_2_naming_the_refusal(dispatcher: LoopbackDispatcher) -> None:
