@@ -13,6 +13,7 @@ bilinearly through Eq. 1.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Literal
@@ -71,6 +72,21 @@ class _Run:
         return "straight"
 
 
+@functools.lru_cache(maxsize=8)
+def _fan_angles(
+    max_turn_rad: float, samples: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The fan's sample angles, [cos; sin] and [-sin; cos] of them (read-only, shared:
+    they depend on the settings only, the tracer runs every frame)."""
+    offsets = np.linspace(-max_turn_rad, max_turn_rad, samples)
+    cos, sin = np.cos(offsets), np.sin(offsets)
+    # rows: cos(h + o) = cos h cos o - sin h sin o; cols: sin(h + o) likewise
+    out = offsets, np.vstack([cos, sin]), np.vstack([-sin, cos])
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
 class _Fan:
     """Precomputed sample angles of the forward fan and the blob sampler."""
 
@@ -78,11 +94,8 @@ class _Fan:
         self.blob = blob
         self.grid = grid
         self.s = settings
-        self.offsets = np.linspace(-settings.max_turn_rad, settings.max_turn_rad, settings.samples)
+        self.offsets, self._cs, self._sc = _fan_angles(settings.max_turn_rad, settings.samples)
         self.d_rad = float(self.offsets[1] - self.offsets[0])
-        cos, sin = np.cos(self.offsets), np.sin(self.offsets)
-        # rows: cos(h + o) = cos h cos o - sin h sin o; cols: sin(h + o) likewise
-        self._cs, self._sc = np.vstack([cos, sin]), np.vstack([-sin, cos])
         self._crossing: dict[float, float] = {}
         self._on = np.zeros(settings.samples + 2, np.int8)  # on/off of the samples, 0-padded
         # the grid's figures, read on every sample (rows and cols are computed properties)
@@ -109,7 +122,8 @@ class _Fan:
             [[(self._x_max - float(p[0])) / res], [(self._y_max - float(p[1])) / res]]
         )
         rc = centre - scale * (ch * self._cs + sh * self._sc)
-        outside = ((rc < 0) | (rc > self._last)).any(axis=0)
+        off = (rc < 0) | (rc > self._last)
+        outside = off[0] | off[1]
         maps = rc.astype(np.float32)
         values = cv2.remap(
             self.blob,
@@ -307,4 +321,4 @@ def _revisits(points: NDArray[np.float64], p: NDArray[np.float64], step_m: float
     if len(points) < 3:
         return False
     earlier = points[:-2] - p
-    return bool(np.min(np.hypot(earlier[:, 0], earlier[:, 1])) < 0.5 * step_m)
+    return bool(np.hypot(earlier[:, 0], earlier[:, 1]).min() < 0.5 * step_m)
