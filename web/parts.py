@@ -207,3 +207,28 @@ def polyline_segments(points: FloatArray, z_m: float) -> FloatArray:
         return np.zeros((0, 2, 3))
     xyz = np.column_stack([pts, np.full(len(pts), z_m)])
     return np.stack([xyz[:-1], xyz[1:]], axis=1)
+
+
+def simplified(points: FloatArray, tolerance_m: float) -> np.ndarray:
+    """Indices of the points a polyline keeps when every dropped point lies within
+    ``tolerance_m`` of the segment between its kept neighbours (Ramer-Douglas-Peucker,
+    distance to the segment, so a path that doubles back keeps its turn). The ends
+    are always kept. Fewer segments are fewer vertices for every browser to draw."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    n = len(pts)
+    keep = np.zeros(n, dtype=bool)
+    keep[[0, -1] if n else []] = True
+    stack = [(0, n - 1)] if n > 2 else []
+    while stack:
+        i, j = stack.pop()
+        a, ab = pts[i], pts[j] - pts[i]
+        rel = pts[i + 1 : j] - a
+        length2 = float(ab @ ab)
+        t = np.clip(rel @ ab / length2, 0.0, 1.0) if length2 > 1e-18 else np.zeros(len(rel))
+        dist = np.linalg.norm(rel - t[:, None] * ab, axis=1)
+        k = int(np.argmax(dist))
+        if dist[k] > tolerance_m:
+            m = i + 1 + k
+            keep[m] = True
+            stack.extend(span for span in ((i, m), (m, j)) if span[1] - span[0] > 1)
+    return np.nonzero(keep)[0]

@@ -17,13 +17,14 @@ import viser
 from protocol.geometry import FloatArray, project_onto_polyline
 from protocol.hospital_map import HospitalMap, Lane
 from web.models import RouteLeg, finite_points
-from web.parts import polyline_segments
+from web.parts import polyline_segments, simplified
 from web.status import RGB, stable_rgb
 
 ARROW_SPACING_M = 1.5  # [m] direction chevrons along a drawn route leg
 # Overlays are drawn in screen pixels: a 5 cm tape is a hairline in the floor's
 # overview, and a route band must stay readable from there.
 ROUTE_WIDTH_PX = 5.0
+SIMPLIFY_M = 0.01  # [m] centreline points within 1 cm of a straight run are not drawn
 
 
 @dataclass(frozen=True)
@@ -163,7 +164,7 @@ def route_geometry(
         drawn = resolve_leg(hmap, leg)
         if drawn is None:
             continue
-        band = polyline_segments(drawn.points, z_m)
+        band = polyline_segments(drawn.points[simplified(drawn.points, SIMPLIFY_M)], z_m)
         marks = chevrons(arrow_marks(drawn.points))
         marks_3d = np.concatenate([marks, np.full((len(marks), 2, 1), z_m + 0.02)], axis=2)
         lane = np.array(drawn.rgb, dtype=np.float64)

@@ -18,7 +18,7 @@ import viser
 
 from protocol.geometry import FloatArray
 from web.fleet_view import Trail
-from web.parts import polyline_segments
+from web.parts import polyline_segments, simplified
 from web.route import fade_colors
 from web.status import RGB
 
@@ -26,13 +26,18 @@ FADE_LEVELS = 12  # the fade is quantised so unchanged colours are not resent
 BODY_REFRESH_S = 1.0  # [s] the fade changes slowly; the whole trail is resent at 1 Hz
 Z_TRAIL_M = 0.006  # [m] just above the floor texture
 TRAIL_WIDTH_PX = 3.0  # screen pixels, readable from the floor's overview
+SIMPLIFY_M = 0.01  # [m] points within 1 cm of a straight run are not drawn
 
 Segments = tuple[np.ndarray, np.ndarray]  # (N, 2, 3) float32 points, (N, 2, 3) uint8 colours
 
 
 def trail_segments(xy: FloatArray, fade: FloatArray, rgb: RGB, floor_rgb: RGB) -> Segments:
     """Line segments of a polyline with a colour per point: c = floor + w (rgb - floor),
-    w the point's fade quantised to ``FADE_LEVELS`` steps."""
+    w the point's fade quantised to ``FADE_LEVELS`` steps. Points within ``SIMPLIFY_M``
+    of a straight run are dropped (the colour runs on smoothly between the kept ones).
+    """
+    keep = simplified(xy, SIMPLIFY_M)
+    xy, fade = np.asarray(xy)[keep], np.asarray(fade)[keep]
     seg = polyline_segments(xy, Z_TRAIL_M).astype(np.float32)
     if len(seg) == 0:
         return seg, np.zeros((0, 2, 3), dtype=np.uint8)

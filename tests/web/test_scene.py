@@ -34,10 +34,17 @@ def server_nodes(server: viser.ViserServer) -> dict[str, Any]:
     return dict(server.scene._handle_from_node_name)
 
 
-def robot(robot_id: str, x: float, status: str = "idle", **extra: Any) -> RobotInfo:
+def robot(
+    robot_id: str, x: float, status: str = "idle", *, y: float = 2.0, **extra: Any
+) -> RobotInfo:
     return RobotInfo.model_validate(
-        {"id": robot_id, "status": status, "pose": {"x": x, "y": 2.0, "yaw_rad": 0.0}, **extra}
+        {"id": robot_id, "status": status, "pose": {"x": x, "y": y, "yaw_rad": 0.0}, **extra}
     )
+
+
+def zigzag_y(k: int) -> float:
+    """A path that swerves 5 cm every point: no point of its trail is simplified away."""
+    return 2.0 + 0.05 * (k % 2)
 
 
 def test_map_builds_floor_walls_stations_and_areas(
@@ -209,7 +216,7 @@ def test_trail_is_one_fading_node_and_a_head_since_its_last_refresh(
     view = FleetView()
     scene = FleetScene(server)
     for k in range(20):
-        view.load_robots([robot("a", 1.0 + 0.1 * k)], now_s=float(k))
+        view.load_robots([robot("a", 1.0 + 0.1 * k, y=zigzag_y(k))], now_s=float(k))
         scene.sync(view, now_s=float(k))
     trail = scene.avatars["a"].trail
     assert {"/paths/a/trail/body", "/paths/a/trail/head"} <= set(server_nodes(server))
@@ -229,7 +236,7 @@ def test_a_moving_robot_resends_only_its_trail_head(server: viser.ViserServer) -
     view = FleetView()
     scene = FleetScene(server)
     for k in range(40):  # 20 frames a second: the body was last refreshed at 1.0 s
-        view.load_robots([robot("a", 1.0 + 0.1 * k)], now_s=k * 0.05)
+        view.load_robots([robot("a", 1.0 + 0.1 * k, y=zigzag_y(k))], now_s=k * 0.05)
         scene.sync(view, now_s=k * 0.05)
     nodes = scene.avatars["a"].trail
     view.load_robots([robot("a", 5.0)], now_s=1.96)
@@ -244,3 +251,9 @@ def test_a_moving_robot_resends_only_its_trail_head(server: viser.ViserServer) -
     assert nodes.update(trail, scene.floor_rgb, now_s=2.5) == 2
     assert np.asarray(nodes.nodes["body"].points).shape == (40, 2, 3)
     assert not nodes.nodes["head"].visible
+    # a straight run is drawn as one segment, its colour fading along it
+    for k in range(40):
+        view.load_robots([robot("a", 5.0 + 0.1 * k)], now_s=3.0 + k * 0.05)
+    assert nodes.update(view.trails["a"], scene.floor_rgb, now_s=6.0) == 1  # the body
+    straight = np.asarray(nodes.nodes["body"].points)
+    assert len(straight) < 45 and straight[-1, 1, :2] == pytest.approx((8.9, 2.0), abs=1e-3)
