@@ -83,8 +83,11 @@ def lane_blob(
     start_rc = lowest_row_centre(chosen, float(expected_rc[1]))
     start_c1 = grid.bev_to_c1(np.array(start_rc))[0]
     heading = start_heading(chosen, start_rc, grid, reach_m=reach_m)
-    filled = np.zeros_like(mask)
-    cv2.drawContours(filled, contours, -1, 255, thickness=cv2.FILLED)
+    if len(contours) == 1:  # the usual frame: every blob is the chosen one
+        filled = chosen
+    else:
+        filled = np.zeros_like(mask)
+        cv2.drawContours(filled, contours, -1, 255, thickness=cv2.FILLED)
     return LaneBlob(filled, best, start_c1, heading, float(cv2.contourArea(best)))
 
 
