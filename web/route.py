@@ -20,7 +20,7 @@ from web.models import RouteLeg, finite_points
 from web.parts import polyline_segments, simplified
 from web.status import RGB, stable_rgb
 
-ARROW_SPACING_M = 1.5  # [m] direction chevrons along a drawn route leg
+ARROW_SPACING_M = 3.0  # [m] direction chevrons along a drawn route leg (each is 2 segments)
 # Overlays are drawn in screen pixels: a 5 cm tape is a hairline in the floor's
 # overview, and a route band must stay readable from there.
 ROUTE_WIDTH_PX = 5.0
