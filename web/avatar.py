@@ -29,7 +29,7 @@ from web.parts import (
     wheelchair_parts,
     yaw_quat,
 )
-from web.route import RouteNodes
+from web.route import RouteNodes, fade_colors
 from web.status import RGB, robot_has_order, robot_mode_rgb, robot_status_rgb, stable_rgb
 from web.trail_nodes import TrailNodes
 
@@ -39,6 +39,7 @@ POSE_EPS_M = 0.002  # [m] smaller moves are not sent to browsers
 YAW_EPS_RAD = 0.003
 TRAIL_REFRESH_S = 1.0  # [s] the fade changes slowly; refresh it at 1 Hz
 HALO_RADIUS_M = 0.7  # [m]
+HALO_TINT = 0.45  # the halo's colour: floor + 0.45 (status colour - floor)
 WAYPOINT_RGB: RGB = (230, 0, 200)
 ARC_RGB: RGB = (0, 190, 255)
 Z_ROUTE_M, Z_WAYPOINT_M = 0.03, 0.05  # [m] overlay heights above the floor
@@ -161,13 +162,14 @@ class RobotAvatar:
         self.label = scene.add_label(
             f"{self.prefix}/label", self.robot_id, position=(0.0, 0.0, 0.9), anchor="bottom-center"
         )
-        # a flat disc in the status colour: robots stay findable in the floor's overview
+        # a flat disc in the status colour: robots stay findable in the floor's overview.
+        # Opaque, tinted toward the floor: a see-through disc this size cost software
+        # WebGL a fifth of its frame rate with 20 robots (5.6 -> 7.0 frames/s hidden).
         self.halo = scene.add_cylinder(
             f"{self.prefix}/halo",
             HALO_RADIUS_M,
             0.004,
             grey,
-            opacity=0.45,
             position=(0.0, 0.0, 0.004),
             cast_shadow=False,
         )
@@ -223,7 +225,7 @@ class RobotAvatar:
         now_s: float,
         dt_s: float,
     ) -> None:
-        self._update_body(robot, pose, telemetry, dt_s)
+        self._update_body(robot, pose, telemetry, dt_s, floor_rgb)
         self._update_chair(docked_chair)
         self._update_overlays(telemetry, hmap, show_route=robot_has_order(robot.status))
         # a trail is resent when it grew, and at least every TRAIL_REFRESH_S for its fade
@@ -234,7 +236,12 @@ class RobotAvatar:
             self._trail_sent_s, self._trail_added = now_s, trail.added
 
     def _update_body(
-        self, robot: RobotInfo, pose: Pose2D | None, tel: Telemetry | None, dt_s: float
+        self,
+        robot: RobotInfo,
+        pose: Pose2D | None,
+        tel: Telemetry | None,
+        dt_s: float,
+        floor_rgb: RGB,
     ) -> None:
         if self._changed("visible", pose is not None):
             self.root.visible = pose is not None
@@ -252,9 +259,11 @@ class RobotAvatar:
                 self.sent["pose"] = self.shown
                 self.root.position = (self.shown.x_m, self.shown.y_m, 0.0)
                 self.root.wxyz = yaw_quat(self.shown.yaw_rad)
-        if self._changed("status", robot.status):
-            self.parts["body"].color = robot_status_rgb(robot.status)
-            self.halo.color = robot_status_rgb(robot.status)
+        if self._changed("status", (robot.status, floor_rgb)):
+            status_rgb = robot_status_rgb(robot.status)
+            self.parts["body"].color = status_rgb
+            tint = fade_colors(status_rgb, floor_rgb, np.array([HALO_TINT]))[0]
+            self.halo.color = (int(tint[0]), int(tint[1]), int(tint[2]))
         mode = (tel.mode if tel is not None else None) or robot.mode
         if self._changed("mode", mode):
             self.mode_light.color = robot_mode_rgb(mode)

@@ -98,6 +98,10 @@ def test_robots_get_body_wheels_heading_and_label(
     assert tuple(a.root.position) == pytest.approx((2.0, 2.0, 0.0))
     assert tuple(b.parts["body"].color) == ROBOT_STATUS_RGB["estopped"]
     assert b.label.text == "tow-02 · estopped"
+    # the halo: opaque, the status colour 45 % of the way from the floor's
+    floor, red = np.array(scene.floor_rgb), np.array(ROBOT_STATUS_RGB["estopped"])
+    assert b.halo.opacity is None
+    assert np.abs(np.array(b.halo.color) - (floor + 0.45 * (red - floor))).max() <= 0.5
     # the front-left wheel is wheel 1: +x forward, +y left (DESIGN.md)
     assert tuple(a.parts["wheel_1"].position[:2]) == pytest.approx((0.20, 0.18))
 
