@@ -60,6 +60,18 @@ def smooth_pose(shown: Pose2D, target: Pose2D, *, dt_s: float, tau_s: float) -> 
     )
 
 
+def flat_arrow(
+    tail_m: float, tip_m: float, *, z_m: float, shaft_w_m: float = 0.03, head_w_m: float = 0.09
+) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices, faces) of a flat arrow along +x at height ``z_m``: a shaft
+    ``shaft_w_m`` wide and a head ``head_w_m`` wide, 0.1 m long, ending at ``tip_m``."""
+    neck, hs, hh = tip_m - 0.1, shaft_w_m / 2, head_w_m / 2
+    xy = [(tail_m, -hs), (neck, -hs), (neck, hs), (tail_m, hs), (neck, -hh), (tip_m, 0), (neck, hh)]
+    vertices = np.array([(x, y, z_m) for x, y in xy], dtype=np.float32)
+    faces = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6]], dtype=np.uint32)
+    return vertices, faces
+
+
 def add_parts(scene: viser.SceneApi, prefix: str, parts: list[Part]) -> dict[str, Any]:
     """Create one node per primitive under ``prefix``; returns them by part name."""
     out: dict[str, Any] = {}
@@ -75,7 +87,7 @@ def add_parts(scene: viser.SceneApi, prefix: str, parts: list[Part]) -> dict[str
                 part.radius_m,
                 part.height_m,
                 part.rgb,
-                radial_segments=20,
+                radial_segments=12,
                 position=part.position_m,
                 wxyz=part.wxyz,
             )
@@ -150,14 +162,14 @@ class RobotAvatar:
             (0.14, 0.14, 0.03),
             position=(0.0, 0.0, deck_top_m + 0.015),
         )
-        arrow = np.array([[[0.1, 0.0, deck_top_m + 0.04], [0.55, 0.0, deck_top_m + 0.04]]])
-        self.heading = scene.add_arrows(
+        # a flat arrow (7 vertices) from 0.1 m to 0.55 m ahead: as readable from above
+        # as a round one, and far fewer vertices for a software rasteriser
+        self.heading = scene.add_mesh_simple(
             f"{self.prefix}/heading",
-            arrow,
-            (255, 255, 255),
-            shaft_radius=0.015,
-            head_radius=0.045,
-            head_length=0.1,
+            *flat_arrow(0.1, 0.55, z_m=deck_top_m + 0.04),
+            color=(255, 255, 255),
+            side="double",
+            cast_shadow=False,
         )
         self.label = scene.add_label(
             f"{self.prefix}/label", self.robot_id, position=(0.0, 0.0, 0.9), anchor="bottom-center"

@@ -102,6 +102,10 @@ def test_robots_get_body_wheels_heading_and_label(
     floor, red = np.array(scene.floor_rgb), np.array(ROBOT_STATUS_RGB["estopped"])
     assert b.halo.opacity is None
     assert np.abs(np.array(b.halo.color) - (floor + 0.45 * (red - floor))).max() <= 0.5
+    # the heading arrow points forward (+x), above the deck, its tip 0.55 m ahead
+    tip = np.asarray(a.heading.vertices)
+    assert tip[:, 0].max() == pytest.approx(0.55) and tip[:, 0].min() == pytest.approx(0.1)
+    assert np.all(tip[:, 2] > 0.2) and tuple(a.heading.color) == (255, 255, 255)
     # the front-left wheel is wheel 1: +x forward, +y left (DESIGN.md)
     assert tuple(a.parts["wheel_1"].position[:2]) == pytest.approx((0.20, 0.18))
 
