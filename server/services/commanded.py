@@ -24,7 +24,9 @@ _SETS: dict[str, tuple[bool | None, bool | None]] = {
     "pause": (None, True),
     "resume": (None, False),
     "estop": (True, None),
-    "release_estop": (False, None),
+    # the agent stays paused after a release (a resume is needed): a state still showing the
+    # robot running is older than the pause and the e-stop, not an answer to the release
+    "release_estop": (False, True),
 }
 
 

@@ -76,7 +76,7 @@ async def test_pause_estop_release_resume_reach_the_agent_and_follow_the_table(
         released = await _command(kit, "tow-1", "release")
         assert released["status"] == "paused" and not agent.estopped
         resumed = await _command(kit, "tow-1", "resume")
-        assert resumed["status"] == "idle" and not agent.paused
+        assert resumed.get("status") == "idle" and not agent.paused, resumed
         kinds = [a.action_type for a in agent.actions]
         assert kinds == ["pause", "estop", "release_estop", "resume"]
 

@@ -45,3 +45,11 @@ def test_each_command_sets_only_its_own_flag_and_fatal_errors_pass_through() -> 
     assert estop.shown_by((True, False, NONE)) and not estop.shown_by((False, True, NONE))
     assert Commanded.of("cancel", now_monotonic=0.0, timeout_s=TIMEOUT_S) is None
     assert read_flags(None, RELEASED, None, now_monotonic=0.0).flags == RELEASED
+
+
+def test_a_state_from_before_the_pause_does_not_end_a_release() -> None:
+    """Pause, e-stop, release, and then a state sent before the pause arrives (a backlog)."""
+    release = Commanded.of("release_estop", now_monotonic=100.0, timeout_s=TIMEOUT_S)
+    running = (False, False, NONE)
+    reading = read_flags(RELEASED, running, release, now_monotonic=100.3)
+    assert reading.stale and reading.pending is release and reading.flags == RELEASED
