@@ -103,13 +103,18 @@ async def test_200_concurrent_requests_never_give_a_robot_two_rides(
         assert overlaps == []
         assert done >= SERVED
 
+        # The fleet keeps going while we read: a ride whose audit grew between two reads of
+        # the audit moved while its row was read, so it is left out of the robot comparison.
+        ride_audit = select(AuditEntry).where(AuditEntry.entity == "ride").order_by(AuditEntry.id)
         async with kit.dispatcher.db.read() as session:
+            rows = (await session.scalars(ride_audit)).all()
             rides = {r.id: r for r in (await session.scalars(select(Ride))).all()}
-            rows = (
-                await session.scalars(
-                    select(AuditEntry).where(AuditEntry.entity == "ride").order_by(AuditEntry.id)
-                )
-            ).all()
+            seen = {row.id for row in rows}
+            moving = {
+                int(row.entity_id)
+                for row in (await session.scalars(ride_audit)).all()
+                if row.id not in seen
+            }
         assert {str(i) for i in rides} == ids  # none lost, none added
         assert {r.status for r in rides.values()} <= {"queued", "completed", *ACTIVE}
         by_robot, robot_of = holdings(list(rows))
@@ -119,7 +124,9 @@ async def test_200_concurrent_requests_never_give_a_robot_two_rides(
             for (_, end, first), (start, _, second) in itertools.pairwise(intervals):
                 assert end < start, f"robot {robot_id} held rides {first} and {second} at once"
         for ride in rides.values():
-            assert ride.robot_id == robot_of.get(ride.id), (ride.id, ride.status)
+            if ride.id not in moving:
+                assert ride.robot_id == robot_of.get(ride.id), (ride.id, ride.status)
+        assert len(moving) < RIDES // 4  # most rides are compared
         # Urgent first: once every request is in, no normal ride is assigned while an
         # urgent one waits (audit row ids order the events; a ride's first assignment).
         all_in = max(row.id for row in rows if row.to_status == "queued" and not row.from_status)
