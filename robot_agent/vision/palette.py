@@ -22,6 +22,14 @@ Two steps between K-means and the HSV test, shared by both quantisers:
    clustering, whatever other cluster (glare-bleached tape, say) lies close.
    Measured on the test courses this lifts the fast-vs-reference mask IoU
    from about 0.96 to about 0.98.
+   The tube holds mixes, not floor shades. A shadowed floor is the floor
+   under less light, k F with 0 <= k < 1, on the segment from black to F; for
+   a dark tape that segment runs close beside F-T (the tape is darker than
+   the floor more than it is coloured), and under harsh light a shade at
+   k ~ 0.5 lies inside the tube past half way, so the tube rule called it
+   tape: half a frame of shadowed floor passed for purple (``bench rides``
+   seed 2195, the trace turned into it). A colour nearer the shade segment
+   0-F than the mix segment F-T is a shade and is outside the tube.
 """
 
 from __future__ import annotations
@@ -72,8 +80,19 @@ class MixAxis:
         off = np.sqrt((v * v).sum(axis=1)) / self._length  # np.linalg.norm's own sum
         return a, off
 
-    def inside(self, a: NDArray[np.float64], off: NDArray[np.float64]) -> NDArray[np.bool_]:
-        return (a > MIX_MARGIN) & (a < 1.0 - MIX_MARGIN) & (off < MIX_TUBE)
+    def shade_offset(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Distance from the floor's shades k F (0 <= k <= 1), in units of |T - F|."""
+        f = self.floor
+        k = np.clip(x @ f / max(float(f @ f), 1e-9), 0.0, 1.0)
+        v = k[:, None] * f - x
+        return np.sqrt((v * v).sum(axis=1)) / self._length
+
+    def inside(
+        self, a: NDArray[np.float64], off: NDArray[np.float64], shade: NDArray[np.float64]
+    ) -> NDArray[np.bool_]:
+        """Mixes: projected between F and T, near the segment, and nearer it than the
+        floor's shades."""
+        return (a > MIX_MARGIN) & (a < 1.0 - MIX_MARGIN) & (off < MIX_TUBE) & (off < shade)
 
 
 @dataclass(frozen=True, slots=True)
@@ -147,10 +166,17 @@ class LanePalette:
         assert self.axis is not None
         length = self.axis.length
         a, off = self.axis.coordinates(x)
-        tube = self.axis.inside(a, off)
+        shade = self.axis.shade_offset(x)
+        tube = self.axis.inside(a, off, shade)
         by_tube = a >= 0.5
+        # off - shade changes by up to twice |dx| / |T - F|: half of it is the distance
         wall = length * np.minimum.reduce(
-            [np.abs(a - MIX_MARGIN), np.abs(a - 1.0 + MIX_MARGIN), np.abs(off - MIX_TUBE)]
+            [
+                np.abs(a - MIX_MARGIN),
+                np.abs(a - 1.0 + MIX_MARGIN),
+                np.abs(off - MIX_TUBE),
+                np.abs(off - shade) / 2.0,
+            ]
         )
         half = length * np.abs(a - 0.5)
         own = np.where(tube, np.minimum(half, wall), np.minimum(nearest_margin, wall))
@@ -164,7 +190,7 @@ class LanePalette:
         out = self._kept[np.argmin(self._d2(x), axis=1)]
         if self.axis is not None:
             a, off = self.axis.coordinates(x)
-            tube = self.axis.inside(a, off)
+            tube = self.axis.inside(a, off, self.axis.shade_offset(x))
             ends = np.where((a >= 0.5)[:, None], self.axis.tape, self.axis.floor)
             out = np.where(tube[:, None], ends, out)
         return np.clip(np.rint(out), 0, 255).astype(np.uint8)
@@ -221,7 +247,8 @@ def _inside_tube(
         return np.zeros(len(centres_bgr), dtype=bool)
     a, off = axis.coordinates(centres_bgr)
     # edge pixels are fewer than the tape's own: a bigger cluster is a floor shade
-    return axis.inside(a, off) & (counts < counts[t_index])
+    inside = axis.inside(a, off, axis.shade_offset(centres_bgr))
+    return inside & (counts < counts[t_index])
 
 
 def lane_palette(
