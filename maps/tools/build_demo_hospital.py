@@ -25,6 +25,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from protocol.hospital_map import StationKind
+
 from .mapgen import SPACING_M, MapBuilder, V, offset_path
 
 FLOOR_M = (50.0, 34.0)
@@ -109,8 +111,16 @@ def add_lanes(b: MapBuilder) -> None:
     b.lane("red-depot", "red", [V(red_bay_x, 26.0), V(red_bay_x, 31.5), V(47.5, 31.5)])
 
 
+Row = tuple[str, str, tuple[float, float], str]  # name, lane, (x, y) [m], area
+
+
+def _stations(b: MapBuilder, kind: StationKind, rows: list[Row], *, reverse: bool = False) -> None:
+    for name, lane, at, area in rows:
+        b.station(name, kind, lane, at, area=area, reverse=reverse)
+
+
 def add_stations(b: MapBuilder) -> None:
-    for name, lane, at, area in [
+    pickups: list[Row] = [
         ("lobby-1", "red-radiology", (6.1, 4.5), "lobby"),
         ("lobby-2", "blue-lab", (6.0, 8.0), "lobby"),
         ("lobby-3", "yellow-cardiology", (5.9, 11.5), "lobby"),
@@ -118,21 +128,46 @@ def add_stations(b: MapBuilder) -> None:
         ("ward-a-2", "green-ward-a", (20.0, 24.0), "ward-a"),
         ("ward-b-1", "purple-ward-b", (33.5, 29.0), "ward-b"),
         ("ward-b-2", "purple-ward-b", (31.0, 24.0), "ward-b"),
-    ]:
-        b.station(name, "pickup", lane, at, area=area)
-    for name, lane, at, area in [
+    ]
+    destinations: list[Row] = [
         ("radiology-1", "red-radiology", (18.0, 12.0), "radiology"),
         ("radiology-2", "red-radiology", (15.5, 8.0), "radiology"),
         ("lab-1", "blue-lab", (28.0, 10.5), "lab"),
         ("lab-2", "blue-lab", (28.0, 6.0), "lab"),
         ("cardiology-1", "yellow-cardiology", (38.0, 12.5), "cardiology"),
         ("cardiology-2", "yellow-cardiology", (41.5, 9.0), "cardiology"),
-    ]:
-        b.station(name, "destination", lane, at, area=area)
+    ]
+    _stations(b, "pickup", pickups)
+    _stations(b, "destination", destinations)
     b.station("charger-1", "charger", "green-ward-a", (45.5, 21.5), area="depot")
     b.station("charger-2", "charger", "purple-ward-b", (45.5, 25.0), area="depot")
     b.station("charger-3", "charger", "yellow-depot", (45.5, 28.5), area="depot")
     b.station("depot", "depot", "red-depot", (45.5, 31.5), area="depot")
+
+
+def add_waiting_bays(b: MapBuilder) -> None:
+    """Thirteen more pickups, so a fleet of twenty can each hold a ride at once (issue 5):
+    on the straight parts of the lanes, 1.75-2.5 m from their neighbours, facing the way
+    out as every pickup does (a department's towards the corridor, against its lane)."""
+    ward_and_lobby: list[Row] = [
+        ("lobby-4", "yellow-cardiology", (5.9, 6.25), "lobby"),
+        ("lobby-5", "red-radiology", (6.1, 9.75), "lobby"),
+        ("lobby-6", "blue-lab", (6.0, 13.25), "lobby"),
+        ("ward-a-3", "green-ward-a", (18.5, 29.0), "ward-a"),
+        ("ward-a-4", "green-ward-a", (20.0, 26.5), "ward-a"),
+        ("ward-a-5", "green-ward-a", (20.0, 21.5), "ward-a"),
+        ("ward-b-3", "purple-ward-b", (31.0, 26.5), "ward-b"),
+        ("ward-b-4", "purple-ward-b", (31.0, 21.5), "ward-b"),
+    ]
+    departments: list[Row] = [
+        ("radiology-3", "red-radiology", (18.0, 14.3), "radiology"),
+        ("radiology-4", "red-radiology", (18.0, 9.7), "radiology"),
+        ("lab-3", "blue-lab", (28.0, 13.9), "lab"),
+        ("lab-4", "blue-lab", (28.0, 8.25), "lab"),
+        ("cardiology-3", "yellow-cardiology", (38.0, 14.6), "cardiology"),
+    ]
+    _stations(b, "pickup", ward_and_lobby)
+    _stations(b, "pickup", departments, reverse=True)
 
 
 def _wall_with_doors(b: MapBuilder, y: float, x0: float, x1: float, doors: list[float]) -> None:
@@ -172,4 +207,6 @@ def build() -> dict[str, Any]:
     add_walls_and_areas(b)
     add_lanes(b)
     add_stations(b)
+    b.lay_tags()  # the first floor plan's tags keep their ids and places
+    add_waiting_bays(b)
     return b.build()

@@ -108,6 +108,9 @@ class MapBuilder:
         self.lanes: dict[str, Lane] = {}
         self.stations: list[dict[str, Any]] = []
         self.courses: list[dict[str, Any]] = []
+        self.fiducials: list[dict[str, Any]] = []
+        self._tagged_stations = 0  # stations[:n] have their tags
+        self._tagged_junctions: list[FloatArray] = []
 
     def lane(self, lane_id: str, color: str, path: Sequence[V]) -> None:
         raw = {
@@ -151,8 +154,26 @@ class MapBuilder:
             {"name": name, "lane": lane_id, "start": start, "end": end, "description": description}
         )
 
+    def lay_tags(self) -> None:
+        """Tags for the stations and junctions added since the last call, numbered after
+        the tags already laid and placed around them.
+
+        A floor that gains stations keeps its tags: laying them again would renumber and
+        move every one of them (new prints, new logs). ``build`` calls this once more.
+        """
+        stations = self.stations[self._tagged_stations :]
+        junctions = [
+            (p, heading)
+            for p, heading in junction_points(list(self.lanes.values()))
+            if all(float(np.hypot(*(p - q))) >= JUNCTION_MERGE_M for q in self._tagged_junctions)
+        ]
+        self.fiducials += FiducialPlacer(self).place(stations, junctions)
+        self._tagged_stations = len(self.stations)
+        self._tagged_junctions += [p for p, _ in junctions]
+
     def build(self) -> dict[str, Any]:
         """The map as plain data, validated by ``protocol.hospital_map.parse_map``."""
+        self.lay_tags()
         data: dict[str, Any] = {
             "format_version": 1,
             "name": self.name,
@@ -162,7 +183,7 @@ class MapBuilder:
             "lanes": [self._lane_data(lane) for lane in self.lanes.values()],
             "stations": self.stations,
             "fiducial_dictionary": "DICT_4X4_50",
-            "fiducials": FiducialPlacer(self).place(),
+            "fiducials": self.fiducials,
             "courses": self.courses,
         }
         if not data["courses"]:
@@ -187,7 +208,7 @@ class MapBuilder:
 
 
 class FiducialPlacer:
-    """Puts one tag beside every station and every corner or meeting point of lanes.
+    """Puts one tag beside each given station and each corner or meeting point of lanes.
 
     A station's anchor lies ``STATION_TAG_AHEAD_M`` ahead of its docking pose, so the
     camera sees the tag while approaching and once docked; a junction's anchor is the
@@ -195,26 +216,29 @@ class FiducialPlacer:
     (sideways for a station, in one of eight directions at a junction) where its centre is at
     least ``TAG_TAPE_DISTANCE_M`` from every tape centre, clear of walls, of other tags
     and inside the floor: right beside the outermost tape, where the front camera sees it.
+    Tags the builder has already laid keep their places and ids.
     """
 
     def __init__(self, builder: MapBuilder) -> None:
         self.lanes = list(builder.lanes.values())
-        self.stations = builder.stations
         self.samples = np.vstack([lane.centreline for lane in self.lanes])
         self.walls = [np.array(w["points"], dtype=np.float64) for w in builder.walls]
         self.size_m = tuple(builder.floor["size_m"])
-        self.placed: list[FloatArray] = []
+        self.placed = [np.array([tag["x"], tag["y"]]) for tag in builder.fiducials]
+        self.first_id = len(builder.fiducials)
 
-    def place(self) -> list[dict[str, Any]]:
+    def place(
+        self, stations: list[dict[str, Any]], junctions: list[tuple[FloatArray, float]]
+    ) -> list[dict[str, Any]]:
         anchors: list[tuple[FloatArray, float, list[FloatArray]]] = []
-        for st in self.stations:
+        for st in stations:
             p, yaw = np.array([st["pose"]["x"], st["pose"]["y"]]), st["pose"]["yaw_rad"]
             ahead = np.array([math.cos(yaw), math.sin(yaw)])
             left = np.array([-ahead[1], ahead[0]])
             anchors.append((p + STATION_TAG_AHEAD_M * ahead, yaw, [left, -left]))
         diagonals = [np.array([math.cos(a), math.sin(a)]) for a in np.arange(8) * math.pi / 4]
         diagonals = diagonals[1::2] + diagonals[0::2]  # prefer the corner quadrants
-        for p, heading in junction_points(self.lanes):
+        for p, heading in junctions:
             anchors.append((p, _yaw(heading), diagonals))
         tags: list[dict[str, Any]] = []
         for anchor, yaw, directions in anchors:
@@ -224,7 +248,11 @@ class FiducialPlacer:
             self.placed.append(spot)
             tags.append(
                 FlowMap(
-                    id=len(tags), x=_q(spot[0]), y=_q(spot[1]), yaw_rad=yaw, size_m=FIDUCIAL_SIZE_M
+                    id=self.first_id + len(tags),
+                    x=_q(spot[0]),
+                    y=_q(spot[1]),
+                    yaw_rad=yaw,
+                    size_m=FIDUCIAL_SIZE_M,
                 )
             )
         return tags

@@ -86,8 +86,10 @@ def test_stations_by_kind_and_area(demo_map: HospitalMap) -> None:
         assert st.area is not None
         assert _inside(areas[st.area].polygon, st.pose.x, st.pose.y), st.name
         by_kind.setdefault(st.kind, set()).add(areas[st.area].kind)
-    assert by_kind["pickup"] == {"lobby", "ward"}
-    assert {s.area for s in demo_map.stations if s.kind == "pickup"} >= {"ward-a", "ward-b"}
+    assert by_kind["pickup"] == {"lobby", "ward", "radiology", "lab", "cardiology"}
+    pickups = [s for s in demo_map.stations if s.kind == "pickup"]
+    assert {s.area for s in pickups} >= {"ward-a", "ward-b"}
+    assert len(pickups) >= 20  # a fleet of twenty can each hold a ride (bench fleet)
     assert by_kind["destination"] == {"radiology", "cardiology", "lab"}
     assert sum(s.kind == "charger" for s in demo_map.stations) >= 3
     assert by_kind["charger"] == by_kind["depot"] == {"depot"}

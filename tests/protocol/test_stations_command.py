@@ -60,7 +60,7 @@ def test_table_is_aligned_and_counted(capsys: pytest.CaptureFixture[str]) -> Non
         "[deg]",
         "area",
     ]
-    assert lines[-1] == "17 stations"
+    assert lines[-1] == "30 stations"
     lobby = next(line for line in lines if line.startswith("lobby-1 "))
     assert lobby.split() == [
         "lobby-1",
