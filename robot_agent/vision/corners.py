@@ -13,6 +13,19 @@ near V by the arc of radius r_arc tangent to both:
 Waypoints run entry segment -> arc -> exit segment at spacing r. Once an arc
 exists the image updates freeze (``CornerLatch``) until a straight lane with no
 intersection is seen again.
+
+Taped corners are square, and the exit is what the camera measures worst: the
+latch freezes on the first frame that shows the corner, where the exit is a
+stub of two trace points at the far edge of the view. Points there are good to
+about sigma = 1.5 cm across the tape, so an exit seen over a length L fixes its
+angle only to about atan(2 sigma / L): 21 degrees for one 8 cm step. A turn
+within that (and never less than ``snap_right_angle_rad``) of 90 degrees is
+taken as square; its exit fixes the vertex's offset, not the angle:
+
+    tolerance = max(snap_right_angle_rad, atan(2 sigma / L_exit))
+
+(``bench rides`` seed 2195: an exit stub seen 16 degrees off square was frozen
+as it was, and the arc's exit left the tape 18 cm beside it after 0.7 m.)
 """
 
 from __future__ import annotations
@@ -34,6 +47,7 @@ class CornerSettings:
     max_bend_length_m: float = 0.26  # a bend spread over more than this is a curve
     exit_extension_m: float = 0.4  # waypoints continue this far past T2 (or the visible exit)
     snap_right_angle_rad: float = math.radians(12.0)  # turns this close to 90 deg are square
+    exit_point_sigma_m: float = 0.015  # [m] across-tape error of a far exit trace point
     arc_step_m: float = 0.005  # dense sampling of the virtual path before circle intersection
 
 
@@ -154,7 +168,7 @@ def detect_corner(points_c1: FloatArray, r_m: float, settings: CornerSettings) -
     turn = wrap_angle(math.atan2(d_out[1], d_out[0]) - math.atan2(d_in[1], d_in[0]))
     if abs(turn) < settings.min_turn_rad or abs(turn) > math.radians(150.0):
         return None
-    if abs(abs(turn) - math.pi / 2) <= settings.snap_right_angle_rad:
+    if abs(abs(turn) - math.pi / 2) <= snap_tolerance_rad(exit_, settings):
         # taped corners are square; the short exit piece fixes its offset, not its angle
         side = 1.0 if turn > 0 else -1.0
         d_out = side * np.array([-d_in[1], d_in[0]])
@@ -165,6 +179,13 @@ def detect_corner(points_c1: FloatArray, r_m: float, settings: CornerSettings) -
     path = corner_path(pts[0], arc, d_in, d_out, exit_[-1], settings)
     waypoints = circle_waypoints(path, r_m)
     return Corner(vertex, d_in, d_out, turn, arc, waypoints, entry, exit_)
+
+
+def snap_tolerance_rad(exit_points: FloatArray, settings: CornerSettings) -> float:
+    """How far from 90 degrees a turn is still square: max(snap, atan(2 sigma / L_exit))."""
+    length = float(np.hypot(*(exit_points[-1] - exit_points[0])))
+    measured = math.atan2(2.0 * settings.exit_point_sigma_m, max(length, 1e-9))
+    return max(settings.snap_right_angle_rad, measured)
 
 
 def corner_path(

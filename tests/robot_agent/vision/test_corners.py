@@ -77,6 +77,32 @@ def test_detect_corner_finds_vertex_and_turn_from_a_trace() -> None:
     assert abs(corner.arc.radius_m - CornerSettings().r_arc_m) < 1e-12
 
 
+def test_an_exit_stub_at_the_far_edge_is_taken_as_square() -> None:
+    """The trace of the frame where seed 2195's latch froze the corner into purple's
+    westward leg: the exit is two points at the far edge of the view, seen 16 degrees
+    off square. Frozen as measured, the arc's exit left the tape 18 cm beside it."""
+    entry = np.column_stack([0.25 + 0.08 * np.arange(10), np.full(10, 0.01)])
+    stub = np.array([[1.05, 0.007], [1.072, -0.07]])
+    corner = detect_corner(np.vstack([entry, stub]), 0.10, CornerSettings())
+    assert corner is not None
+    assert abs(corner.turn_rad + math.pi / 2) < 1e-9
+    assert abs(float(corner.exit_dir @ corner.entry_dir)) < 1e-9
+    # the stub fixes the exit's offset: its mean lies on the exit line
+    assert _line_distance(stub.mean(axis=0), corner.vertex, corner.exit_dir) < 1e-9
+
+
+def test_a_long_exit_keeps_its_measured_angle() -> None:
+    """Seen over 24 cm the exit's angle is good to ~7 degrees: a 74 degree turn stays one."""
+    entry = np.column_stack([0.25 + 0.08 * np.arange(8), np.zeros(8)])
+    turn = math.radians(-74.0)
+    exit_ = np.array([0.85, 0.0]) + np.outer(
+        0.08 * np.arange(1, 5), [math.cos(turn), math.sin(turn)]
+    )
+    corner = detect_corner(np.vstack([entry, exit_]), 0.10, CornerSettings())
+    assert corner is not None
+    assert abs(math.degrees(corner.turn_rad) + 74.0) < 0.5
+
+
 def test_a_curve_is_not_a_corner() -> None:
     a = np.arange(0.0, math.pi / 2, 0.08 / 1.25)
     curve = np.column_stack([1.25 * np.sin(a), 1.25 * (1 - np.cos(a))])
