@@ -17,15 +17,16 @@ intersection is seen again.
 Taped corners are square, and the exit is what the camera measures worst: the
 latch freezes on the first frame that shows the corner, where the exit is a
 stub of two trace points at the far edge of the view. Points there are good to
-about sigma = 1.5 cm across the tape, so an exit seen over a length L fixes its
-angle only to about atan(2 sigma / L): 21 degrees for one 8 cm step. A turn
-within that (and never less than ``snap_right_angle_rad``) of 90 degrees is
-taken as square; its exit fixes the vertex's offset, not the angle:
+about sigma = 2.5 cm across the tape, so an exit seen over a length L fixes its
+angle only to about atan(2 sigma / L): 32 degrees for one 8 cm step, 17 for
+two. A turn within that (and never less than ``snap_right_angle_rad``) of 90
+degrees is taken as square; its exit fixes the vertex's offset, not the angle:
 
     tolerance = max(snap_right_angle_rad, atan(2 sigma / L_exit))
 
-(``bench rides`` seed 2195: an exit stub seen 16 degrees off square was frozen
-as it was, and the arc's exit left the tape 18 cm beside it after 0.7 m.)
+(``bench rides``: one-step stubs seen 9, 16 (seed 2195) and 23 (seed 1023)
+degrees off square; frozen as measured, the arc's exit left the tape 18 cm
+beside it after 0.7 m and the lane was lost.)
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ class CornerSettings:
     max_bend_length_m: float = 0.26  # a bend spread over more than this is a curve
     exit_extension_m: float = 0.4  # waypoints continue this far past T2 (or the visible exit)
     snap_right_angle_rad: float = math.radians(12.0)  # turns this close to 90 deg are square
-    exit_point_sigma_m: float = 0.015  # [m] across-tape error of a far exit trace point
+    exit_point_sigma_m: float = 0.025  # [m] across-tape error of a far exit trace point
     arc_step_m: float = 0.005  # dense sampling of the virtual path before circle intersection
 
 

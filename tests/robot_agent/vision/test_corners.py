@@ -91,6 +91,14 @@ def test_an_exit_stub_at_the_far_edge_is_taken_as_square() -> None:
     assert _line_distance(stub.mean(axis=0), corner.vertex, corner.exit_dir) < 1e-9
 
 
+def test_seed_1023s_exit_stub_23_degrees_off_is_square_too() -> None:
+    entry = np.array([[0.25 + 0.08 * i, -0.059 - 0.011 * i] for i in range(10)])
+    stub = np.array([[1.043, -0.168], [1.064, -0.246]])
+    corner = detect_corner(np.vstack([entry, stub]), 0.10, CornerSettings())
+    assert corner is not None
+    assert abs(corner.turn_rad + math.pi / 2) < 1e-9
+
+
 def test_a_long_exit_keeps_its_measured_angle() -> None:
     """Seen over 24 cm the exit's angle is good to ~7 degrees: a 74 degree turn stays one."""
     entry = np.column_stack([0.25 + 0.08 * np.arange(8), np.zeros(8)])
