@@ -7,6 +7,7 @@ a colour that changed), so 20 robots at 15 Hz cost a few small messages per fram
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from typing import Any
@@ -18,17 +19,10 @@ from protocol.geometry import Pose2D, wrap_angle
 from protocol.hospital_map import HospitalMap
 from protocol.robot import DEFAULT_WHEELCHAIR, WHEELCHAIR_CATALOG, RobotSpec, WheelchairModel
 from web.fleet_view import Trail
+from web.glb import glb_bytes
+from web.meshes import robot_mesh, wheelchair_mesh
 from web.models import RobotInfo, Telemetry, finite_points
-from web.parts import (
-    BoxPart,
-    CylinderPart,
-    Part,
-    chair_in_robot,
-    polyline_segments,
-    robot_parts,
-    wheelchair_parts,
-    yaw_quat,
-)
+from web.parts import chair_in_robot, polyline_segments, yaw_quat
 from web.route import RouteNodes, fade_colors
 from web.status import RGB, robot_has_order, robot_mode_rgb, robot_status_rgb, stable_rgb
 from web.trail_nodes import TrailNodes
@@ -38,7 +32,6 @@ SNAP_DISTANCE_M = 1.0  # [m] farther jumps are shown at once, not glided
 POSE_EPS_M = 0.002  # [m] smaller moves are not sent to browsers
 YAW_EPS_RAD = 0.003
 TRAIL_REFRESH_S = 1.0  # [s] the fade changes slowly; refresh it at 1 Hz
-HALO_RADIUS_M = 0.7  # [m]
 HALO_TINT = 0.45  # the halo's colour: floor + 0.45 (status colour - floor)
 WAYPOINT_RGB: RGB = (230, 0, 200)
 ARC_RGB: RGB = (0, 190, 255)
@@ -60,55 +53,45 @@ def smooth_pose(shown: Pose2D, target: Pose2D, *, dt_s: float, tau_s: float) -> 
     )
 
 
-def flat_arrow(
-    tail_m: float, tip_m: float, *, z_m: float, shaft_w_m: float = 0.03, head_w_m: float = 0.09
-) -> tuple[np.ndarray, np.ndarray]:
-    """(vertices, faces) of a flat arrow along +x at height ``z_m``: a shaft
-    ``shaft_w_m`` wide and a head ``head_w_m`` wide, 0.1 m long, ending at ``tip_m``."""
-    neck, hs, hh = tip_m - 0.1, shaft_w_m / 2, head_w_m / 2
-    xy = [(tail_m, -hs), (neck, -hs), (neck, hs), (tail_m, hs), (neck, -hh), (tip_m, 0), (neck, hh)]
-    vertices = np.array([(x, y, z_m) for x, y in xy], dtype=np.float32)
-    faces = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6]], dtype=np.uint32)
-    return vertices, faces
+@functools.lru_cache(maxsize=256)
+def robot_glb(spec: RobotSpec, body_rgb: RGB, mode_rgb: RGB, halo_rgb: RGB) -> bytes:
+    """The robot's one mesh in these colours; a fleet shares a few (status, mode) pairs."""
+    mesh = robot_mesh(
+        spec.drive, spec.camera, body_rgb=body_rgb, mode_rgb=mode_rgb, halo_rgb=halo_rgb
+    )
+    return glb_bytes(mesh)
 
 
-def add_parts(scene: viser.SceneApi, prefix: str, parts: list[Part]) -> dict[str, Any]:
-    """Create one node per primitive under ``prefix``; returns them by part name."""
-    out: dict[str, Any] = {}
-    for part in parts:
-        name = f"{prefix}/{part.name}"
-        if isinstance(part, BoxPart):
-            out[part.name] = scene.add_box(
-                name, part.rgb, part.dimensions_m, position=part.position_m, wxyz=part.wxyz
-            )
-        elif isinstance(part, CylinderPart):
-            out[part.name] = scene.add_cylinder(
-                name,
-                part.radius_m,
-                part.height_m,
-                part.rgb,
-                radial_segments=12,
-                position=part.position_m,
-                wxyz=part.wxyz,
-            )
-    return out
+@functools.lru_cache(maxsize=32)
+def wheelchair_glb(model: WheelchairModel) -> bytes:
+    return glb_bytes(wheelchair_mesh(model))
+
+
+def halo_rgb(status_rgb: RGB, floor_rgb: RGB) -> RGB:
+    """The halo's colour: floor + HALO_TINT (status colour - floor), opaque."""
+    tint = fade_colors(status_rgb, floor_rgb, np.array([HALO_TINT]))[0]
+    return (int(tint[0]), int(tint[1]), int(tint[2]))
 
 
 class ChairNode:
-    """A wheelchair drawn under ``name``; its geometry follows the model."""
+    """A wheelchair drawn under ``name``: one mesh of its model, swapped when the
+    model changes."""
 
     def __init__(self, scene: viser.SceneApi, name: str) -> None:
         self.scene = scene
         self.root = scene.add_frame(name, show_axes=False, visible=False)
         self.model: str | None = None
         self.pose: Pose2D | None = None
-        self.parts: dict[str, Any] = {}
+        self.mesh: viser.GlbHandle | None = None
 
     def show(self, model: WheelchairModel, pose: Pose2D) -> None:
         if model.name != self.model:
-            for node in self.parts.values():
-                node.remove()
-            self.parts = add_parts(self.scene, self.root.name, wheelchair_parts(model))
+            if self.mesh is None:
+                self.mesh = self.scene.add_glb(
+                    f"{self.root.name}/model", wheelchair_glb(model), cast_shadow=False
+                )
+            else:
+                self.mesh.glb_data = wheelchair_glb(model)
             self.model = model.name
         if pose != self.pose:
             self.root.position = (pose.x_m, pose.y_m, 0.0)
@@ -146,44 +129,21 @@ class RobotAvatar:
         self.shown: Pose2D | None = None
         self.sent: dict[str, Any] = {}
         if on_click is not None:
-            self.parts["body"].on_click(lambda event: on_click(robot_id, event.client_id))
+            self.body.on_click(lambda event: on_click(robot_id, event.client_id))
 
     def _add_body(self) -> None:
-        scene, spec = self.scene, self.spec
+        """One mesh for all of the robot (deck, wheels, mast, camera, ramp, mode light,
+        heading arrow, halo): one draw call where there were eleven. Its colours are in
+        its vertices; a status or mode change sends a new mesh (a few kB, rare)."""
+        scene = self.scene
         self.root = scene.add_frame(self.prefix, show_axes=False)
         grey: RGB = (150, 150, 150)  # until the first status arrives
-        self.parts = add_parts(
-            scene, self.prefix, robot_parts(spec.drive, spec.camera, body_rgb=grey)
-        )
-        deck_top_m = spec.drive.wheel_radius_m + 0.12
-        self.mode_light = scene.add_box(
-            f"{self.prefix}/mode_light",
-            (60, 60, 60),
-            (0.14, 0.14, 0.03),
-            position=(0.0, 0.0, deck_top_m + 0.015),
-        )
-        # a flat arrow (7 vertices) from 0.1 m to 0.55 m ahead: as readable from above
-        # as a round one, and far fewer vertices for a software rasteriser
-        self.heading = scene.add_mesh_simple(
-            f"{self.prefix}/heading",
-            *flat_arrow(0.1, 0.55, z_m=deck_top_m + 0.04),
-            color=(255, 255, 255),
-            side="double",
-            cast_shadow=False,
+        self.colours: tuple[RGB, RGB, RGB] = (grey, grey, grey)
+        self.body = scene.add_glb(
+            f"{self.prefix}/body", robot_glb(self.spec, *self.colours), cast_shadow=False
         )
         self.label = scene.add_label(
             f"{self.prefix}/label", self.robot_id, position=(0.0, 0.0, 0.9), anchor="bottom-center"
-        )
-        # a flat disc in the status colour: robots stay findable in the floor's overview.
-        # Opaque, tinted toward the floor: a see-through disc this size cost software
-        # WebGL a fifth of its frame rate with 20 robots (5.6 -> 7.0 frames/s hidden).
-        self.halo = scene.add_cylinder(
-            f"{self.prefix}/halo",
-            HALO_RADIUS_M,
-            0.004,
-            grey,
-            position=(0.0, 0.0, 0.004),
-            cast_shadow=False,
         )
         self.chair = ChairNode(scene, f"{self.prefix}/chair")
 
@@ -271,14 +231,12 @@ class RobotAvatar:
                 self.sent["pose"] = self.shown
                 self.root.position = (self.shown.x_m, self.shown.y_m, 0.0)
                 self.root.wxyz = yaw_quat(self.shown.yaw_rad)
-        if self._changed("status", (robot.status, floor_rgb)):
-            status_rgb = robot_status_rgb(robot.status)
-            self.parts["body"].color = status_rgb
-            tint = fade_colors(status_rgb, floor_rgb, np.array([HALO_TINT]))[0]
-            self.halo.color = (int(tint[0]), int(tint[1]), int(tint[2]))
         mode = (tel.mode if tel is not None else None) or robot.mode
-        if self._changed("mode", mode):
-            self.mode_light.color = robot_mode_rgb(mode)
+        status_rgb = robot_status_rgb(robot.status)
+        colours = (status_rgb, robot_mode_rgb(mode), halo_rgb(status_rgb, floor_rgb))
+        if colours != self.colours:
+            self.colours = colours
+            self.body.glb_data = robot_glb(self.spec, *colours)
         text = f"{robot.label} · {robot.status}" + (f" · {mode}" if mode else "")
         if self._changed("label", text):
             self.label.text = text

@@ -44,7 +44,8 @@ class BoxPart:
 
 @dataclass(frozen=True, slots=True)
 class CylinderPart:
-    """A cylinder whose axis is local z before ``wxyz`` is applied."""
+    """A cylinder whose axis is local z before ``wxyz`` is applied, drawn as a prism
+    of ``sides`` faces (a wheel 0.05 m across looks round with 8)."""
 
     name: str
     radius_m: float
@@ -52,6 +53,7 @@ class CylinderPart:
     position_m: Vec3
     rgb: RGB
     wxyz: Quat = IDENTITY
+    sides: int = 8
 
 
 Part = BoxPart | CylinderPart
@@ -134,6 +136,7 @@ def wheelchair_parts(model: WheelchairModel) -> list[Part]:
                 (0.0, sy * model.main_wheel_track_m / 2, r_main),
                 WHEEL_RGB,
                 AXLE_ALONG_Y,
+                sides=12,  # 0.6 m across: 8 sides look square from close by
             )
         )
         parts.append(

@@ -17,13 +17,16 @@ import viser
 
 from protocol.hospital_map import HospitalMap
 from protocol.robot import WHEELCHAIR_CATALOG, RobotSpec
-from web.avatar import ChairNode, RobotAvatar, add_parts
+from web.avatar import ChairNode, RobotAvatar
 from web.fleet_view import FleetView
 from web.floor import STATION_KIND_RGB, render_floor
-from web.parts import wall_boxes
+from web.glb import glb_bytes
+from web.meshes import merged, part_mesh
+from web.parts import WALL_RGB, CylinderPart, wall_boxes
 from web.status import RGB
 
 FLOOR_JPEG_QUALITY = 88
+STATION_MARKER_RADIUS_M = 0.12  # [m]
 
 
 class FleetScene:
@@ -80,13 +83,10 @@ class FleetScene:
                 cast_shadow=False,
             ),
         )
-        for i, wall in enumerate(hmap.walls):
-            for name, node in add_parts(
-                self.scene, "/map/walls", list(wall_boxes(wall, i))
-            ).items():
-                self._add(f"/map/walls/{name}", node)
+        self._add_walls(hmap)
+        self._add_station_markers(hmap)
         for st in hmap.stations:
-            self._add_station(st.name, st.kind, st.pose.x, st.pose.y)
+            self._add_station_label(st.name, st.kind, st.pose.x, st.pose.y)
         for i, area in enumerate(hmap.areas):
             cx, cy = np.asarray(area.polygon, dtype=np.float64).mean(axis=0)
             name = f"/map/areas/{i}"
@@ -107,19 +107,43 @@ class FleetScene:
     def _add(self, name: str, node: Any) -> None:
         self.map_nodes[name] = node
 
-    def _add_station(self, name: str, kind: str, x: float, y: float) -> None:
-        base = f"/map/stations/{name}"
-        self._add(
-            f"{base}/marker",
-            self.scene.add_cylinder(
-                f"{base}/marker",
-                0.12,
+    def _add_walls(self, hmap: HospitalMap) -> None:
+        """Every wall segment in one mesh of one colour: one draw call for the map's walls."""
+        boxes = [box for i, wall in enumerate(hmap.walls) for box in wall_boxes(wall, i)]
+        if boxes:
+            mesh = merged([part_mesh(box) for box in boxes])
+            self._add(
+                "/map/walls",
+                self.scene.add_mesh_simple(
+                    "/map/walls",
+                    mesh.vertices_m,
+                    mesh.faces,
+                    color=WALL_RGB,
+                    flat_shading=True,
+                    cast_shadow=False,
+                ),
+            )
+
+    def _add_station_markers(self, hmap: HospitalMap) -> None:
+        """A disc at every station in its kind's colour, all in one vertex-coloured mesh."""
+        discs = [
+            CylinderPart(
+                st.name,
+                STATION_MARKER_RADIUS_M,
                 0.02,
-                STATION_KIND_RGB.get(kind, (0, 0, 0)),
-                position=(x, y, 0.01),
-                cast_shadow=False,
-            ),
-        )
+                (st.pose.x, st.pose.y, 0.01),
+                STATION_KIND_RGB.get(st.kind, (0, 0, 0)),
+                sides=16,
+            )
+            for st in hmap.stations
+        ]
+        if discs:
+            glb = glb_bytes(merged([part_mesh(disc) for disc in discs]))
+            name = "/map/station_markers"
+            self._add(name, self.scene.add_glb(name, glb, cast_shadow=False))
+
+    def _add_station_label(self, name: str, kind: str, x: float, y: float) -> None:
+        base = f"/map/stations/{name}"
         self._add(
             f"{base}/label",
             self.scene.add_label(
@@ -183,14 +207,14 @@ class FleetScene:
         names = set(self.map_nodes)
         for avatar in self.avatars.values():
             names.add(avatar.root.name)
-            names |= {node.name for node in avatar.parts.values()}
-            names |= {avatar.heading.name, avatar.label.name, avatar.mode_light.name}
-            names.add(avatar.halo.name)
+            names |= {avatar.body.name, avatar.label.name, avatar.chair.root.name}
             names |= {avatar.waypoints.name, avatar.arc.name}
             names |= {node.name for node in avatar.route.nodes}
-            names |= {node.name for node in avatar.chair.parts.values()}
             names |= {node.name for node in avatar.trail.nodes.values()}
+            if avatar.chair.mesh is not None:
+                names.add(avatar.chair.mesh.name)
         for chair in self.waiting.values():
             names.add(chair.root.name)
-            names |= {node.name for node in chair.parts.values()}
+            if chair.mesh is not None:
+                names.add(chair.mesh.name)
         return names

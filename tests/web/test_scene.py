@@ -13,12 +13,15 @@ import viser
 
 from protocol.hospital_map import HospitalMap
 from protocol.robot import WHEELCHAIR_CATALOG
+from tests.web.glb_reader import read_glb
 from tests.web.live_dispatcher import free_port
 from web.avatar import ARC_RGB, WAYPOINT_RGB
 from web.fleet_view import FleetView
+from web.floor import STATION_KIND_RGB
 from web.models import RideInfo, RobotInfo
+from web.parts import CHAIR_SEAT_RGB, WALL_RGB, WHEEL_RGB
 from web.scene import FleetScene
-from web.status import ROBOT_STATUS_RGB
+from web.status import ROBOT_MODE_RGB, ROBOT_STATUS_RGB
 
 
 @pytest.fixture
@@ -53,9 +56,7 @@ def test_map_builds_floor_walls_stations_and_areas(
     scene = FleetScene(server)
     scene.build_map(small_map)
     names = scene.node_names()
-    assert "/map/floor" in names
-    walls = sorted(n for n in names if n.startswith("/map/walls/"))
-    assert len(walls) == 4  # one closed rectangle of four segments
+    assert {"/map/floor", "/map/walls", "/map/station_markers"} <= names
     stations = {n.split("/")[3] for n in names if n.startswith("/map/stations/")}
     assert stations == {"Depot", "Ward A bed 1", "Radiology", "Lab"}
     assert {"/map/areas/0", "/map/areas/1"} <= names
@@ -66,48 +67,93 @@ def test_map_builds_floor_walls_stations_and_areas(
     label = scene.map_nodes["/map/stations/Lab/label"]
     assert label.text == "Lab (destination)"
     assert tuple(label.position[:2]) == pytest.approx((9.0, 5.0))
+    # every station's disc in one mesh, in its kind's colour, centred on the station
+    markers = read_glb(scene.map_nodes["/map/station_markers"].glb_data)
+    lab = markers.where(STATION_KIND_RGB["destination"])
+    assert len(markers.vertices) == 4 * 32 and len(lab) == 2 * 32  # Radiology and Lab
+    lab = lab[np.hypot(lab[:, 0] - 9.0, lab[:, 1] - 5.0) < 0.5]  # Lab's disc alone
+    assert len(lab) == 32 and lab[:, :2].mean(axis=0) == pytest.approx((9.0, 5.0), abs=1e-6)
+    assert np.hypot(lab[:, 0] - 9.0, lab[:, 1] - 5.0) == pytest.approx([0.12] * 32, abs=1e-6)
 
 
-def test_a_wall_box_spans_its_segment(server: viser.ViserServer, small_map: HospitalMap) -> None:
+def test_the_walls_are_one_mesh_of_a_box_per_segment(
+    server: viser.ViserServer, small_map: HospitalMap
+) -> None:
     scene = FleetScene(server)
     scene.build_map(small_map)
-    south = scene.map_nodes["/map/walls/wall_0_0"]  # (0, 0) -> (12, 0)
-    assert tuple(south.dimensions) == pytest.approx((12.15, 0.15, 1.2))
-    assert tuple(south.position) == pytest.approx((6.0, 0.0, 0.6))
-    east = scene.map_nodes["/map/walls/wall_0_1"]  # (12, 0) -> (12, 8): yawed 90 degrees
-    assert tuple(east.wxyz) == pytest.approx((np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)))
+    walls = scene.map_nodes["/map/walls"]
+    boxes = np.asarray(walls.vertices).reshape(-1, 8, 3)  # one closed rectangle of four segments
+    assert len(boxes) == 4 and tuple(walls.color) == WALL_RGB
+    south, east = boxes[0], boxes[1]  # (0, 0) -> (12, 0), then (12, 0) -> (12, 8)
+    assert np.ptp(south, axis=0) == pytest.approx((12.15, 0.15, 1.2), abs=1e-5)
+    assert south.mean(axis=0) == pytest.approx((6.0, 0.0, 0.6), abs=1e-5)
+    assert np.ptp(east, axis=0) == pytest.approx((0.15, 8.15, 1.2), abs=1e-5)  # yawed 90 degrees
+    assert east.mean(axis=0) == pytest.approx((12.0, 4.0, 0.6), abs=1e-5)
 
 
-def test_robots_get_body_wheels_heading_and_label(
+def test_robots_get_body_wheels_heading_mode_colour_and_label(
     server: viser.ViserServer, small_map: HospitalMap
 ) -> None:
     view = FleetView()
     view.set_map(small_map)
-    view.load_robots([robot("tow-01", 2.0), robot("tow-02", 5.0, "estopped")], now_s=0.0)
+    view.load_robots(
+        [robot("tow-01", 2.0, mode="docking"), robot("tow-02", 5.0, "estopped")], now_s=0.0
+    )
     scene = FleetScene(server)
     scene.build_map(small_map)
     scene.sync(view, now_s=0.0)
     names = scene.node_names()
     for rid in ("tow-01", "tow-02"):
         base = f"/robots/{rid}"
-        expected = {base, f"{base}/body", f"{base}/heading", f"{base}/label", f"{base}/mode_light"}
-        expected |= {f"{base}/wheel_{i}" for i in range(1, 5)}
-        assert expected <= names
+        assert {base, f"{base}/body", f"{base}/label"} <= names
+        # the whole robot is one mesh (one draw call): nothing else drawn under its frame
+        drawn = {n for n in server_nodes(server) if n.startswith(f"{base}/")}
+        assert drawn == {f"{base}/body", f"{base}/label", f"{base}/chair"}
     assert names <= set(server_nodes(server))
     a, b = scene.avatars["tow-01"], scene.avatars["tow-02"]
     assert tuple(a.root.position) == pytest.approx((2.0, 2.0, 0.0))
-    assert tuple(b.parts["body"].color) == ROBOT_STATUS_RGB["estopped"]
     assert b.label.text == "tow-02 · estopped"
-    # the halo: opaque, the status colour 45 % of the way from the floor's
+    mesh_a, mesh_b = read_glb(a.body.glb_data), read_glb(b.body.glb_data)
+    # the deck in the status colour, the mode light in the mode colour
+    deck = mesh_b.where(ROBOT_STATUS_RGB["estopped"])
+    assert len(deck) == 8 and np.ptp(deck[:, 0]) == pytest.approx(0.56, abs=0.1)
+    assert len(mesh_a.where(ROBOT_MODE_RGB["docking"])) == 8
+    # the halo: the status colour 45 % of the way from the floor's
     floor, red = np.array(scene.floor_rgb), np.array(ROBOT_STATUS_RGB["estopped"])
-    assert b.halo.opacity is None
-    assert np.abs(np.array(b.halo.color) - (floor + 0.45 * (red - floor))).max() <= 0.5
+    tint = tuple(int(c) for c in np.round(floor + 0.45 * (red - floor)))
+    halo = mesh_b.where(tint)  # type: ignore[arg-type]
+    assert len(halo) == 32 and np.hypot(halo[:, 0], halo[:, 1]).max() == pytest.approx(0.7)
     # the heading arrow points forward (+x), above the deck, its tip 0.55 m ahead
-    tip = np.asarray(a.heading.vertices)
+    tip = mesh_a.where((255, 255, 255))
     assert tip[:, 0].max() == pytest.approx(0.55) and tip[:, 0].min() == pytest.approx(0.1)
-    assert np.all(tip[:, 2] > 0.2) and tuple(a.heading.color) == (255, 255, 255)
+    assert np.all(tip[:, 2] > 0.2)
     # the front-left wheel is wheel 1: +x forward, +y left (DESIGN.md)
-    assert tuple(a.parts["wheel_1"].position[:2]) == pytest.approx((0.20, 0.18))
+    wheels = mesh_a.where(WHEEL_RGB)
+    front_left = wheels[(wheels[:, 0] > 0) & (wheels[:, 1] > 0)]
+    assert len(wheels) == 64 and front_left[:, :2].mean(axis=0) == pytest.approx((0.20, 0.18))
+
+
+def test_a_status_or_mode_change_recolours_the_robot_mesh(server: viser.ViserServer) -> None:
+    view = FleetView()
+    view.load_robots([robot("a", 2.0, "idle", mode="standalone")], now_s=0.0)
+    scene = FleetScene(server)
+    scene.sync(view, now_s=0.0)
+    body = scene.avatars["a"].body
+    idle = body.glb_data
+    assert len(read_glb(idle).where(ROBOT_STATUS_RGB["idle"])) == 8
+    scene.sync(view, now_s=0.1)
+    assert body.glb_data is idle  # nothing changed: nothing resent
+    view.load_robots([robot("a", 2.0, "paused", mode="standalone")], now_s=0.2)
+    scene.sync(view, now_s=0.2)
+    paused = read_glb(body.glb_data)
+    assert len(paused.where(ROBOT_STATUS_RGB["paused"])) == 8
+    assert len(paused.where(ROBOT_STATUS_RGB["idle"])) == 0
+    view.load_robots([robot("a", 2.0, "paused", mode="docking")], now_s=0.3)
+    scene.sync(view, now_s=0.3)
+    docking = read_glb(body.glb_data)
+    assert len(docking.where(ROBOT_MODE_RGB["docking"])) == 8
+    assert len(docking.where(ROBOT_MODE_RGB["standalone"])) == 0
+    assert scene.avatars["a"].body is body  # the same node, its mesh swapped
 
 
 def test_moves_are_smoothed_then_reach_the_reported_pose(server: viser.ViserServer) -> None:
@@ -204,7 +250,10 @@ def test_chairs_wait_at_pickup_then_ride_on_the_robot(
     chair = scene.waiting["r1"]
     assert chair.root.visible and chair.model == "standard-18"
     assert chair.root.position[0] == pytest.approx(4.0 - WHEELCHAIR_CATALOG["standard-18"].l_v_m)
-    assert {"/waiting/r1/seat", "/waiting/r1/caster_left"} <= set(server_nodes(server))
+    assert "/waiting/r1/model" in server_nodes(server)  # the whole chair one mesh
+    seat = read_glb(chair.mesh.glb_data if chair.mesh else b"").where(CHAIR_SEAT_RGB)
+    model = WHEELCHAIR_CATALOG["standard-18"]
+    assert np.ptp(seat[:, 1]) == pytest.approx(model.seat_width_m, abs=1e-6)
     assert not scene.avatars["a"].chair.root.visible
 
     towing = dict(queued, status="towing", updated_at="2025-01-01T10:04:00Z")
