@@ -37,11 +37,13 @@ from robot_agent.control.hitch import (
 from robot_agent.control.point_to_pose import PointToPoseController, PoseLimits
 from robot_agent.lane_follower import FollowerStep, LaneFollower, PathEnd, StopAfterDistance
 from robot_agent.mission.dock_estimates import GripEstimate
-from robot_agent.mission.edge_path import EdgePath, joined, lane_beyond
+from robot_agent.mission.edge_path import EdgePath
 from robot_agent.mission.frame_tap import FrameTap
 from robot_agent.mission.localization import Localization
 from robot_agent.mission.motion import Drive
+from robot_agent.mission.recovery import RecoveryBudget
 from robot_agent.mission.settings import MissionSettings
+from robot_agent.mission.transfers import Pivot, TransferPlan
 from robot_agent.settings import AgentSettings
 from robot_agent.vision.lane_mask import LaneColor
 from robot_agent.vision.pipeline import LanePerception
@@ -50,15 +52,9 @@ from robot_agent.vision.settings import VisionSettings
 RunStatus = Literal["lining_up", "driving", "pivoting", "arrived", "lane_lost"]
 TRANSFER_REACH_M = 1.0  # [m] waypoints ending this close to a transfer node reached it
 STOP_HORIZON_M = 2.5  # [m] along the edge: the stop is handed to the follower within this
-PIVOT_RATE_RADPS = 0.3  # [rad/s] a towed chair turning on the spot
-PIVOT_ACCEL_RADPS2 = 0.3
-PIVOT_TOLERANCE_RAD = math.radians(2.0)
-TRANSFER_OVERRUN_M = 1.2  # [m] follow the old tape this far past a corner transfer
-MAX_RECOVERIES = 2  # re-acquisitions from standstill per edge before lane_lost
 SEARCH_TIMEOUT_S = 6.0  # [s] no lane in view this long at the start of a run: lost
 LINE_UP_TOLERANCE_RAD = math.radians(8.0)
 GUIDE_LENGTH_M = 3.0  # [m] of the order's lane handed to a towing follower that lost it
-CORNER_TURN_RAD = math.radians(30.0)  # the old tape turning this much at a node is a corner
 
 
 def lane_prior(hospital: HospitalMap, edge: OrderEdge) -> FloatArray | None:
@@ -88,19 +84,6 @@ def _hitch_estimator(chair: WheelchairModel, grip: GripEstimate | None) -> Hitch
         else hitch_from_grip(chair.l_v_m, chair.caster_offset_m, grip.offset_m, grip.chair_yaw_rad)
     )
     return HitchEstimator(prior, caster_offset_m=chair.caster_offset_m)
-
-
-def _turns_at_node(path: EdgePath, beyond: FloatArray) -> bool:
-    """The old tape turns a corner (over CORNER_TURN_RAD) right after the edge's end."""
-    if len(beyond) == 0:
-        return False
-    end = path.points[-1]
-    far = beyond[np.linalg.norm(beyond - end, axis=1) >= 0.1]
-    if len(far) == 0:
-        return False
-    d = far[0] - end
-    turn = wrap_angle(math.atan2(float(d[1]), float(d[0])) - path.heading_at(path.length_m))
-    return abs(turn) > CORNER_TURN_RAD
 
 
 def run_end(order: Order, first_edge: int) -> int:
@@ -148,19 +131,17 @@ class LegRunner:
             EdgePath.of(order.edges[i], order.nodes[i], order.nodes[i + 1])
             for i in range(first_edge, self.end_node)
         ]
-        self._transfer_stops: dict[int, tuple[float, float]] = {}
-        self._turning_transfers: set[int] = set()  # the new lane leaves the old one at an angle
-        self._corner_transfers: set[int] = set()  # ... where the old tape turns a corner
-        for i in range(first_edge, self.end_node - 1):
-            self._plan_transfer(i)
+        self._transfers = TransferPlan()
+        for k in range(first_edge, self.end_node - 1):
+            self.paths[k - first_edge] = self._transfers.plan(order, k, self._path_of(k), hospital)
         self.status: RunStatus = "driving" if chair is not None else "lining_up"
         self.follower: LaneFollower | None = None
         self.last_step: FollowerStep | None = None  # the follower's latest tick, for logs
         self.speed_mps = 0.0
         self.lane_losses = 0
         self._search_s = 0.0
-        self._recoveries = 0
-        self._pivot_omega = 0.0
+        self._recoveries = RecoveryBudget()
+        self._pivot = Pivot()
         self._drive = Drive(tap, robot.drive)
         limits = dataclasses.replace(
             PoseLimits.from_settings(agent),
@@ -274,6 +255,12 @@ class LegRunner:
         step = follower.tick()
         self.last_step = step
         self.speed_mps = abs(float(step.tracker.command.speed_mps))
+        obs = follower.last_observation
+        self._recoveries.track(
+            travelled_m=step.travelled_m,
+            tracking=step.status == "tracking",
+            lane_in_view=obs is not None and obs.lane_found,
+        )
         at_end = step.status == "stopped" or (
             follower.done
             and step.status == "lane_lost"
@@ -294,7 +281,7 @@ class LegRunner:
         lane that turns away: pivot first)."""
         if self.edge_index == self.end_node - 1:
             self.status = "arrived"
-        elif self._chair is not None and self.edge_index in self._turning_transfers:
+        elif self._chair is not None and self.edge_index in self._transfers.turning:
             self.follower = None
             self.status = "pivoting"
         else:
@@ -305,7 +292,7 @@ class LegRunner:
 
         c_w = (0, omega_w) gives xdot_R = A c_w = (0, l_v omega_w, omega_w): the robot
         swings around the axle, the chair's wheels roll in opposite directions, nobody
-        slides. omega_w = k e, capped at PIVOT_RATE_RADPS and rate-limited.
+        slides (omega_w: ``transfers.Pivot``).
         """
         assert self._chair is not None
         k = self.edge_index + 1
@@ -313,21 +300,18 @@ class LegRunner:
         heading = path.heading_at(min(0.3, path.length_m))
         hitch = self.hitch.r_t_w if self.hitch is not None else straight_hitch(self._chair.l_v_m)
         error = wrap_angle(heading - self._loc.robot_pose.yaw_rad - hitch.yaw_rad)
-        if abs(error) < PIVOT_TOLERANCE_RAD:
+        omega = self._pivot.step(error, dt_s)
+        if omega is None:
             self._drive.stop()
-            self._pivot_omega = 0.0
             self._transfer()
             return
-        wanted = max(-PIVOT_RATE_RADPS, min(PIVOT_RATE_RADPS, 1.5 * error))
-        step = PIVOT_ACCEL_RADPS2 * dt_s
-        self._pivot_omega = max(self._pivot_omega - step, min(self._pivot_omega + step, wanted))
         # Eq. (1) of control/hitch.py with v_w = 0: the robot swings about the chair's axle
-        self._drive.twist(hitched_towing_twist(0.0, self._pivot_omega, hitch))
+        self._drive.twist(hitched_towing_twist(0.0, omega, hitch))
 
     def _transfer(self) -> None:
         """On to the next lane's colour, from standstill."""
         self.edge_index += 1
-        self._recoveries = 0
+        self._recoveries.reset()
         if self._chair is None:  # standalone: face the new lane first
             self.follower = None
             self._line_up.reset()
@@ -340,7 +324,7 @@ class LegRunner:
         """Waypoints used up: near a transfer, take the next lane (it runs alongside);
         else look again from standstill (fresh perception and corner latch; standalone,
         first lined up with the edge's lane from the order) before giving up; reported
-        as lane_lost only if that fails too."""
+        as lane_lost only if that fails ``MAX_RECOVERIES`` times in a row (mission/recovery.py)."""
         near_transfer = self.edge_index < self.end_node - 1 and (
             abs(self._to_edge_stop_m()) <= TRANSFER_REACH_M
         )
@@ -348,10 +332,9 @@ class LegRunner:
             self._end_edge()  # a towed chair still pivots onto a lane that turns away
             return
         self.lane_losses += 1
-        if self._recoveries >= MAX_RECOVERIES:
+        if not self._recoveries.spend():
             self.status = "lane_lost"
             return
-        self._recoveries += 1
         if self._chair is None:  # standalone: turn to face the lane the map says is here
             self.follower = None
             self._line_up.reset()
@@ -379,53 +362,14 @@ class LegRunner:
         """A transfer is reached where the old tape ends; a station needs the stop itself,
         and so does a towed chair that must pivot onto a lane turning away there."""
         last = self.edge_index == self.end_node - 1
-        pivot = self._chair is not None and self.edge_index in self._turning_transfers
+        pivot = self._chair is not None and self.edge_index in self._transfers.turning
         return self._s.arrive_tolerance_m if last or pivot else TRANSFER_REACH_M
-
-    def _plan_transfer(self, k: int) -> None:
-        """Where to change lanes after edge ``k``: at the node, or further along.
-
-        A transfer node often sits where the old tape turns a corner to join the
-        bundle the new tape runs in (the route leaves the old lane at its corner
-        vertex). If the old tape goes on in the new lane's direction, the robot
-        follows it ``TRANSFER_OVERRUN_M`` past the node, where both tapes run side
-        by side, instead of stopping in the middle of the corner's arc.
-        """
-        edge, nxt = self.order.edges[k], self.order.edges[k + 1]
-        node = self.order.nodes[k + 1]
-        stop = (node.position.x_m, node.position.y_m)
-        try:
-            lane = self._hospital.lane(edge.lane_id)
-        except KeyError:
-            self._transfer_stops[k] = stop
-            return
-        beyond = lane_beyond(
-            lane.centreline, edge.end_s_m, edge.direction, TRANSFER_OVERRUN_M + 0.3
-        )
-        next_path = EdgePath.of(nxt, node, self.order.nodes[k + 2])
-        if len(beyond) >= 2 and next_path.length_m > TRANSFER_OVERRUN_M + 0.2:
-            extended = joined(self._path_of(k), beyond)
-            s_over = self._path_of(k).length_m + TRANSFER_OVERRUN_M
-            here = extended.point_at(s_over)
-            there = next_path.point_at(TRANSFER_OVERRUN_M)
-            turn = wrap_angle(
-                extended.heading_at(s_over) - next_path.heading_at(TRANSFER_OVERRUN_M)
-            )
-            if math.dist(here, there) < 0.3 and abs(turn) < math.radians(20.0):
-                self.paths[k - self._first] = extended
-                stop = here
-                self._transfer_stops[k] = stop
-                return
-        self._transfer_stops[k] = stop
-        self._turning_transfers.add(k)
-        if _turns_at_node(self._path_of(k), beyond):
-            self._corner_transfers.add(k)
 
     def _edge_stop_g(self) -> tuple[float, float]:
         """The current edge's stop: the run's stop on the last edge, else its transfer."""
         if self.edge_index == self.end_node - 1:
             return self._stop_g
-        return self._transfer_stops[self.edge_index]
+        return self._transfers.stops[self.edge_index]
 
     def _to_edge_stop_m(self) -> float:
         path = self._path_of(self.edge_index)
@@ -454,9 +398,9 @@ class LegRunner:
         rounded off by a virtual arc that leaves the chair off the node, facing along the
         old tape's exit; the turn onto the new lane happens on the node."""
         k = self.edge_index
-        if k not in self._corner_transfers:
+        if k not in self._transfers.corners:
             return None
-        x, y = self._transfer_stops[k]
+        x, y = self._transfers.stops[k]
         path = self._path_of(k)
         end = self._loc.g_T_o.inverse().compose(Pose2D(x, y, path.heading_at(path.length_m)))
         return PathEnd(end.x_m, end.y_m, end.yaw_rad)

@@ -1,0 +1,106 @@
+"""Transfers inside a run: where the robot changes lanes, and the towed chair's pivot there.
+
+A transfer node often sits where the old tape turns a corner to join the bundle
+the new tape runs in (the route leaves the old lane at its corner vertex). Per
+transfer after edge k the plan says:
+
+- where to stop: on the node, or ``TRANSFER_OVERRUN_M`` past it along the old
+  tape when that tape goes on in the new lane's direction (both run side by
+  side there, so the robot changes colour without stopping in a corner's arc);
+- whether the new lane turns away (a towed chair must pivot on the node first);
+- whether the old tape turns a corner on the node (the followed path then ends
+  on the node instead of being rounded off by a virtual arc).
+
+The pivot turns the chair on the spot about its main axle: c_w = (0, omega_w),
+omega_w = k e capped at ``PIVOT_RATE_RADPS`` and rate-limited to
+``PIVOT_ACCEL_RADPS2``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from protocol.agent_link import Order
+from protocol.geometry import FloatArray, wrap_angle
+from protocol.hospital_map import HospitalMap
+from robot_agent.mission.edge_path import EdgePath, joined, lane_beyond
+
+PIVOT_RATE_RADPS = 0.3  # [rad/s] a towed chair turning on the spot
+PIVOT_ACCEL_RADPS2 = 0.3  # [rad/s^2]
+PIVOT_GAIN_PER_S = 1.5  # [1/s] omega_w = k e before the caps
+PIVOT_TOLERANCE_RAD = math.radians(2.0)
+TRANSFER_OVERRUN_M = 1.2  # [m] follow the old tape this far past a corner transfer
+CORNER_TURN_RAD = math.radians(30.0)  # the old tape turning this much at a node is a corner
+
+
+def turns_at_node(path: EdgePath, beyond: FloatArray) -> bool:
+    """The old tape turns a corner (over CORNER_TURN_RAD) right after the edge's end."""
+    if len(beyond) == 0:
+        return False
+    end = path.points[-1]
+    far = beyond[np.linalg.norm(beyond - end, axis=1) >= 0.1]
+    if len(far) == 0:
+        return False
+    d = far[0] - end
+    turn = wrap_angle(math.atan2(float(d[1]), float(d[0])) - path.heading_at(path.length_m))
+    return abs(turn) > CORNER_TURN_RAD
+
+
+@dataclass
+class TransferPlan:
+    """The run's transfers, by the index of the edge they end."""
+
+    stops: dict[int, tuple[float, float]] = field(default_factory=dict)
+    turning: set[int] = field(default_factory=set)  # the new lane leaves the old at an angle
+    corners: set[int] = field(default_factory=set)  # ... where the old tape turns a corner
+
+    def plan(self, order: Order, k: int, path: EdgePath, hospital: HospitalMap) -> EdgePath:
+        """Plan the transfer after edge ``k`` (followed along ``path``); returns the path
+        to follow on edge ``k``: ``path``, or it continued past the node (overrun)."""
+        edge, nxt = order.edges[k], order.edges[k + 1]
+        node = order.nodes[k + 1]
+        self.stops[k] = (node.position.x_m, node.position.y_m)
+        try:
+            lane = hospital.lane(edge.lane_id)
+        except KeyError:
+            return path
+        beyond = lane_beyond(
+            lane.centreline, edge.end_s_m, edge.direction, TRANSFER_OVERRUN_M + 0.3
+        )
+        next_path = EdgePath.of(nxt, node, order.nodes[k + 2])
+        if len(beyond) >= 2 and next_path.length_m > TRANSFER_OVERRUN_M + 0.2:
+            extended = joined(path, beyond)
+            s_over = path.length_m + TRANSFER_OVERRUN_M
+            here = extended.point_at(s_over)
+            there = next_path.point_at(TRANSFER_OVERRUN_M)
+            turn = wrap_angle(
+                extended.heading_at(s_over) - next_path.heading_at(TRANSFER_OVERRUN_M)
+            )
+            if math.dist(here, there) < 0.3 and abs(turn) < math.radians(20.0):
+                self.stops[k] = here
+                return extended
+        self.turning.add(k)
+        if turns_at_node(path, beyond):
+            self.corners.add(k)
+        return path
+
+
+class Pivot:
+    """omega_w for a towed chair turning on the spot: k e, capped and rate-limited."""
+
+    def __init__(self) -> None:
+        self.omega_radps = 0.0
+
+    def step(self, error_rad: float, dt_s: float) -> float | None:
+        """The next omega_w toward a heading ``error_rad`` away; None once within
+        ``PIVOT_TOLERANCE_RAD`` (the pivot is done, omega reset)."""
+        if abs(error_rad) < PIVOT_TOLERANCE_RAD:
+            self.omega_radps = 0.0
+            return None
+        wanted = max(-PIVOT_RATE_RADPS, min(PIVOT_RATE_RADPS, PIVOT_GAIN_PER_S * error_rad))
+        step = PIVOT_ACCEL_RADPS2 * dt_s
+        self.omega_radps = max(self.omega_radps - step, min(self.omega_radps + step, wanted))
+        return self.omega_radps
