@@ -3,8 +3,8 @@
 A loss the robot recovered from and then tracked ``clear_after_m`` past, with the
 tape in view, is over: a later loss on the same edge is a new event with a fresh
 budget. Per edge instead, two losses early on a long edge left none for a third
-(``bench rides`` seed 2195: losses at 8 m and 11 m of a 19 m edge, each recovered
-in under 2 s, then a third at 18 m reported as lane_lost without a retry).
+(``bench rides`` seed 2195: losses 1 m and 3 m into a 25 m edge, each recovered
+within 5 s, then a third at 19 m reported as lane_lost without a retry).
 """
 
 from __future__ import annotations

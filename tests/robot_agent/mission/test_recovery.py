@@ -21,13 +21,13 @@ def test_losses_in_a_row_exhaust_the_budget() -> None:
 
 
 def test_seed_2195s_three_losses_on_one_edge_each_get_a_retry() -> None:
-    """Losses at 8 m and 11 m of the edge, each tracked clear of, then one at 18 m."""
+    """Losses 1 m and 3 m into the edge, each tracked clear of, then one at 19 m."""
     budget = RecoveryBudget()
     assert budget.spend()
-    budget.track(travelled_m=2.9, tracking=True, lane_in_view=True)  # 8 m -> 11 m
+    budget.track(travelled_m=2.1, tracking=True, lane_in_view=True)  # 1 m -> 3 m
     assert budget.spend()
-    budget.track(travelled_m=7.0, tracking=True, lane_in_view=True)  # 11 m -> 18 m
-    assert budget.spend(), "a loss 7 m past the last recovery was refused a retry"
+    budget.track(travelled_m=16.0, tracking=True, lane_in_view=True)  # 3 m -> 19 m
+    assert budget.spend(), "a loss 16 m past the last recovery was refused a retry"
 
 
 @pytest.mark.parametrize(
