@@ -5,7 +5,7 @@ SQLite in a temporary folder) and N robot agents, each with its full stack
 (vision at the camera rate, control, fiducials, mission executor) and its own
 real agent link, on ONE shared simulated floor (one ``World``). The agents run
 in this process: one asyncio loop for the links, their control ticks on
-``--threads`` worker threads (``AgentStepper``). Staff (``FleetStaff``) keep a
+``--threads`` threads, the loop's own and ``--threads - 1`` workers (``AgentStepper``). Staff (``FleetStaff``) keep a
 chair waiting at every pickup whose last chair has left, up to one open ride per
 robot, so the robots are kept busy; the JSON says how many drove on average and
 how many were in each ride phase. The floor runs unpaced (as fast as the agents
@@ -27,6 +27,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -60,7 +61,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
         type=int,
         default=2,
         metavar="N",
-        help="worker threads stepping the agents (default 2; 1: all on the event loop's thread)",
+        help="threads stepping the agents (default 2: the event loop's and one worker; "
+        "1: all on the event loop's thread)",
     )
     parser.add_argument("--json", action="store_true", help="one compact JSON line")
     parser.set_defaults(run=run_bench_fleet)
@@ -291,23 +293,27 @@ class PhaseCounter:
 
 
 class AgentStepper:
-    """Every agent's control tick, on ``threads`` threads: each worker ticks one share of
-    the agents in turn. The world is not stepped meanwhile and the event loop is blocked,
-    so no order or instant action reaches an executor mid-tick; the events then go out
-    on the loop's thread. The OpenCV work (render, BEV, morphology, ArUco) releases the
-    GIL, so two threads use both cores for it; the Python around it takes turns."""
+    """Every agent's control tick, on ``threads`` threads: the calling thread and
+    ``threads - 1`` workers each take the next agent not yet ticked until none is left,
+    so a thread that drew idle robots takes more of them while another runs a camera
+    frame. The world is not stepped meanwhile and the event loop is blocked, so no
+    order or instant action reaches an executor mid-tick; the events then go out on the
+    loop's thread. The OpenCV work (render, BEV, morphology, ArUco) releases the GIL,
+    so two threads use both cores for it; the Python around it takes turns."""
 
     def __init__(self, agents: list[RobotAgent], threads: int) -> None:
         self.agents = agents
-        self._shares = [agents[i::threads] for i in range(threads)]
-        self._pool = ThreadPoolExecutor(threads, "fleet-agents") if threads > 1 else None
+        self.threads = threads
+        self._pool = ThreadPoolExecutor(threads - 1, "fleet-agents") if threads > 1 else None
 
     def step(self) -> None:
-        if self._pool is None:
-            _step_share(self.agents)
-        else:
-            for _ in self._pool.map(_step_share, self._shares):
-                pass
+        # one iterator shared by the threads: a list iterator's next() is atomic under the GIL
+        todo = iter(self.agents)
+        pool = self._pool
+        helpers = [pool.submit(_step_all, todo) for _ in range(self.threads - 1)] if pool else []
+        _step_all(todo)
+        for helper in helpers:
+            helper.result()
         for agent in self.agents:
             agent.flush_events()
 
@@ -316,8 +322,8 @@ class AgentStepper:
             self._pool.shutdown()
 
 
-def _step_share(agents: list[RobotAgent]) -> None:
-    for agent in agents:
+def _step_all(todo: Iterator[RobotAgent]) -> None:
+    for agent in todo:
         agent.step()
 
 

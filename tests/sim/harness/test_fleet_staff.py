@@ -55,8 +55,8 @@ async def test_one_waiting_chair_per_pickup_until_its_ride_has_left(
     hospital: HospitalMap,
 ) -> None:
     fake = FakeDispatcher()
-    staff = staff_for(fake, hospital, robots=20)
-    pickups = len(staff.pickups)
+    pickups = sum(s.kind == "pickup" for s in hospital.stations)
+    staff = staff_for(fake, hospital, robots=2 * pickups)
     await staff.refill()
     assert len(fake.rides) == pickups  # every pickup has a chair waiting
     fake.set_status("docking")
@@ -72,25 +72,32 @@ async def test_one_waiting_chair_per_pickup_until_its_ride_has_left(
 
 async def test_no_more_open_rides_than_robots(hospital: HospitalMap) -> None:
     fake = FakeDispatcher()
-    staff = staff_for(fake, hospital, robots=9)
+    pickups = sum(s.kind == "pickup" for s in hospital.stations)
+    staff = staff_for(fake, hospital, robots=pickups + 2)
     await staff.refill()
     fake.set_status("towing")
     await staff.refill()
     await staff.refill()
-    assert len(fake.rides) == 9  # 7 towing + 2 waiting: one ride per robot
+    assert len(fake.rides) == pickups + 2  # one ride per robot: all towing, 2 waiting
     fake.set_status("completed")
     await staff.refill()
     assert sum(r["status"] == "queued" for r in fake.rides.values()) == len(staff.pickups)
 
 
 class FakeAgent:
-    def __init__(self, log: list[tuple[str, int, str]]) -> None:
+    """Logs its steps; the first ``meet.parties`` steps wait for each other at ``meet``, so
+    they pass only if that many threads step agents at the same time."""
+
+    def __init__(self, log: list[tuple[str, int, str]], meet: threading.Barrier) -> None:
         self.log = log
+        self.meet = meet
         self.steps = 0
 
     def step(self) -> None:
         self.steps += 1
         self.log.append(("step", id(self), threading.current_thread().name))
+        if len(self.log) <= self.meet.parties:
+            self.meet.wait(timeout=10.0)
 
     def flush_events(self) -> None:
         self.log.append(("flush", id(self), threading.current_thread().name))
@@ -99,7 +106,8 @@ class FakeAgent:
 @pytest.mark.parametrize("threads", [1, 2, 3])
 def test_every_agent_steps_once_then_flushes_on_the_caller_thread(threads: int) -> None:
     log: list[tuple[str, int, str]] = []
-    agents = [FakeAgent(log) for _ in range(7)]
+    meet = threading.Barrier(threads)
+    agents = [FakeAgent(log, meet) for _ in range(7)]
     stepper = AgentStepper(cast(list[RobotAgent], cast(Any, agents)), threads)
     try:
         stepper.step()
@@ -114,4 +122,5 @@ def test_every_agent_steps_once_then_flushes_on_the_caller_thread(threads: int) 
     assert {e[1] for e in steps} == {id(a) for a in agents}
     assert {e[2] for e in flushes} == {threading.current_thread().name}
     workers = {e[2] for e in steps}
-    assert (workers == {threading.current_thread().name}) == (threads == 1)
+    assert len(workers) == threads  # the caller and threads - 1 workers each took agents
+    assert threading.current_thread().name in workers
