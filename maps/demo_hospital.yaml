@@ -105,7 +105,7 @@ lanes:
   rgb: [130, 50, 160]
   width_m: 0.05
   path:
-  - [35.5, 29.0]
+  - [37.4, 29.0]
   - [31.0, 29.0]
   - [31.0, 17.2]
   - [42.0, 17.2]
@@ -236,48 +236,48 @@ stations:
 - name: ward-a-4
   kind: pickup
   lane: green-ward-a
-  pose: {x: 20.0, y: 26.5, yaw_rad: -1.570796}
+  pose: {x: 20.0, y: 25.75, yaw_rad: -1.570796}
   area: ward-a
 - name: ward-a-5
   kind: pickup
   lane: green-ward-a
   pose: {x: 20.0, y: 21.5, yaw_rad: -1.570796}
   area: ward-a
+- name: ward-a-6
+  kind: pickup
+  lane: green-ward-a
+  pose: {x: 20.0, y: 19.5, yaw_rad: -1.570796}
+  area: ward-a
+- name: ward-a-7
+  kind: pickup
+  lane: green-ward-a
+  pose: {x: 20.0, y: 27.5, yaw_rad: -1.570796}
+  area: ward-a
 - name: ward-b-3
   kind: pickup
   lane: purple-ward-b
-  pose: {x: 31.0, y: 26.5, yaw_rad: -1.570796}
+  pose: {x: 31.0, y: 25.75, yaw_rad: -1.570796}
   area: ward-b
 - name: ward-b-4
   kind: pickup
   lane: purple-ward-b
   pose: {x: 31.0, y: 21.5, yaw_rad: -1.570796}
   area: ward-b
-- name: radiology-3
+- name: ward-b-5
   kind: pickup
-  lane: red-radiology
-  pose: {x: 18.0, y: 14.3, yaw_rad: 1.570796}
-  area: radiology
-- name: radiology-4
+  lane: purple-ward-b
+  pose: {x: 31.0, y: 19.5, yaw_rad: -1.570796}
+  area: ward-b
+- name: ward-b-6
   kind: pickup
-  lane: red-radiology
-  pose: {x: 18.0, y: 9.7, yaw_rad: 1.570796}
-  area: radiology
-- name: lab-3
+  lane: purple-ward-b
+  pose: {x: 31.0, y: 27.5, yaw_rad: -1.570796}
+  area: ward-b
+- name: ward-b-7
   kind: pickup
-  lane: blue-lab
-  pose: {x: 28.0, y: 13.9, yaw_rad: 1.570796}
-  area: lab
-- name: lab-4
-  kind: pickup
-  lane: blue-lab
-  pose: {x: 28.0, y: 8.25, yaw_rad: 1.570796}
-  area: lab
-- name: cardiology-3
-  kind: pickup
-  lane: yellow-cardiology
-  pose: {x: 38.0, y: 14.6, yaw_rad: 1.570796}
-  area: cardiology
+  lane: purple-ward-b
+  pose: {x: 35.3, y: 29.0, yaw_rad: -3.141593}
+  area: ward-b
 fiducial_dictionary: DICT_4X4_50
 fiducials:
 - {id: 0, x: 6.37, y: 5.4, yaw_rad: 1.570796, size_m: 0.15}
@@ -320,12 +320,12 @@ fiducials:
 - {id: 37, x: 6.37, y: 10.65, yaw_rad: 1.570796, size_m: 0.15}
 - {id: 38, x: 6.37, y: 14.15, yaw_rad: 1.570796, size_m: 0.15}
 - {id: 39, x: 19.4, y: 29.28, yaw_rad: 0.0, size_m: 0.15}
-- {id: 40, x: 20.27, y: 25.6, yaw_rad: -1.570796, size_m: 0.15}
+- {id: 40, x: 20.27, y: 24.85, yaw_rad: -1.570796, size_m: 0.15}
 - {id: 41, x: 20.27, y: 20.6, yaw_rad: -1.570796, size_m: 0.15}
-- {id: 42, x: 31.27, y: 25.6, yaw_rad: -1.570796, size_m: 0.15}
-- {id: 43, x: 31.27, y: 20.6, yaw_rad: -1.570796, size_m: 0.15}
-- {id: 44, x: 18.27, y: 15.2, yaw_rad: 1.570796, size_m: 0.15}
-- {id: 45, x: 18.27, y: 10.6, yaw_rad: 1.570796, size_m: 0.15}
-- {id: 46, x: 28.27, y: 14.8, yaw_rad: 1.570796, size_m: 0.15}
-- {id: 47, x: 28.27, y: 9.15, yaw_rad: 1.570796, size_m: 0.15}
-- {id: 48, x: 38.27, y: 15.5, yaw_rad: 1.570796, size_m: 0.15}
+- {id: 42, x: 20.27, y: 18.6, yaw_rad: -1.570796, size_m: 0.15}
+- {id: 43, x: 20.27, y: 26.6, yaw_rad: -1.570796, size_m: 0.15}
+- {id: 44, x: 31.27, y: 24.85, yaw_rad: -1.570796, size_m: 0.15}
+- {id: 45, x: 31.27, y: 20.6, yaw_rad: -1.570796, size_m: 0.15}
+- {id: 46, x: 31.27, y: 18.6, yaw_rad: -1.570796, size_m: 0.15}
+- {id: 47, x: 31.27, y: 26.6, yaw_rad: -1.570796, size_m: 0.15}
+- {id: 48, x: 34.4, y: 29.27, yaw_rad: -3.141593, size_m: 0.15}

@@ -39,6 +39,7 @@ LOBBY_EAST_X = 12.0  # [m] lobby wall; the corridor opens there
 DOOR_M = 2.0  # [m] door width
 SOUTH_DOORS = {"radiology": 18.0, "lab": 28.0, "cardiology": 38.0}  # [m] door centres x
 NORTH_DOORS = {"ward-a": 20.0, "ward-b": 31.0, "depot": 42.05}
+PURPLE_START_X = 37.4  # [m] ward-b's tape starts here, 0.6 m from the depot wall (x = 38)
 
 # corridor slot of each tape, south (-1) to north (+3): a tape leaving southwards
 # must be the southernmost one left at its door, one joining from the north the northernmost
@@ -96,7 +97,7 @@ def add_lanes(b: MapBuilder) -> None:
         "purple-ward-b",
         "purple",
         [
-            V(35.5, 29.0),
+            V(PURPLE_START_X, 29.0),
             V(ward_b, 29.0),
             V(ward_b, slot_y("purple")),
             V(purple_x, slot_y("purple")),
@@ -147,27 +148,26 @@ def add_stations(b: MapBuilder) -> None:
 
 def add_waiting_bays(b: MapBuilder) -> None:
     """Thirteen more pickups, so a fleet of twenty can each hold a ride at once (issue 5):
-    on the straight parts of the lanes, 1.75-2.5 m from their neighbours, facing the way
-    out as every pickup does (a department's towards the corridor, against its lane)."""
-    ward_and_lobby: list[Row] = [
+    on the straight parts of the lobby and ward lanes, 1.75-2.5 m from their neighbours.
+    Like every pickup they face the way out: every destination lies ahead, towards the
+    corridor (a department's pickup would have some of its own department behind it,
+    and a towing robot does not turn round)."""
+    bays: list[Row] = [
         ("lobby-4", "yellow-cardiology", (5.9, 6.25), "lobby"),
         ("lobby-5", "red-radiology", (6.1, 9.75), "lobby"),
         ("lobby-6", "blue-lab", (6.0, 13.25), "lobby"),
         ("ward-a-3", "green-ward-a", (18.5, 29.0), "ward-a"),
-        ("ward-a-4", "green-ward-a", (20.0, 26.5), "ward-a"),
+        ("ward-a-4", "green-ward-a", (20.0, 25.75), "ward-a"),
         ("ward-a-5", "green-ward-a", (20.0, 21.5), "ward-a"),
-        ("ward-b-3", "purple-ward-b", (31.0, 26.5), "ward-b"),
+        ("ward-a-6", "green-ward-a", (20.0, 19.5), "ward-a"),
+        ("ward-a-7", "green-ward-a", (20.0, 27.5), "ward-a"),
+        ("ward-b-3", "purple-ward-b", (31.0, 25.75), "ward-b"),
         ("ward-b-4", "purple-ward-b", (31.0, 21.5), "ward-b"),
+        ("ward-b-5", "purple-ward-b", (31.0, 19.5), "ward-b"),
+        ("ward-b-6", "purple-ward-b", (31.0, 27.5), "ward-b"),
+        ("ward-b-7", "purple-ward-b", (PURPLE_START_X - 2.1, 29.0), "ward-b"),
     ]
-    departments: list[Row] = [
-        ("radiology-3", "red-radiology", (18.0, 14.3), "radiology"),
-        ("radiology-4", "red-radiology", (18.0, 9.7), "radiology"),
-        ("lab-3", "blue-lab", (28.0, 13.9), "lab"),
-        ("lab-4", "blue-lab", (28.0, 8.25), "lab"),
-        ("cardiology-3", "yellow-cardiology", (38.0, 14.6), "cardiology"),
-    ]
-    _stations(b, "pickup", ward_and_lobby)
-    _stations(b, "pickup", departments, reverse=True)
+    _stations(b, "pickup", bays)
 
 
 def _wall_with_doors(b: MapBuilder, y: float, x0: float, x1: float, doors: list[float]) -> None:

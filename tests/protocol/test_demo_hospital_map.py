@@ -12,8 +12,9 @@ import pytest
 from numpy.typing import NDArray
 
 from protocol.geometry import FloatArray, Pose2D, project_onto_polyline, wrap_angle
-from protocol.hospital_map import Fiducial, HospitalMap, Lane, tape_clearance_m
+from protocol.hospital_map import Fiducial, HospitalMap, Lane, heading_at, tape_clearance_m
 from protocol.robot import CameraSpec
+from server.routing import plan_route
 
 SIDE_BY_SIDE_M = 0.10  # [m] centre-to-centre spacing of parallel tapes
 SPACING_TOL_M = 0.005
@@ -86,13 +87,26 @@ def test_stations_by_kind_and_area(demo_map: HospitalMap) -> None:
         assert st.area is not None
         assert _inside(areas[st.area].polygon, st.pose.x, st.pose.y), st.name
         by_kind.setdefault(st.kind, set()).add(areas[st.area].kind)
-    assert by_kind["pickup"] == {"lobby", "ward", "radiology", "lab", "cardiology"}
+    assert by_kind["pickup"] == {"lobby", "ward"}
     pickups = [s for s in demo_map.stations if s.kind == "pickup"]
     assert {s.area for s in pickups} >= {"ward-a", "ward-b"}
     assert len(pickups) >= 20  # a fleet of twenty can each hold a ride (bench fleet)
     assert by_kind["destination"] == {"radiology", "cardiology", "lab"}
     assert sum(s.kind == "charger" for s in demo_map.stations) >= 3
     assert by_kind["charger"] == by_kind["depot"] == {"depot"}
+
+
+def test_every_ride_leaves_its_pickup_the_way_the_pickup_faces(demo_map: HospitalMap) -> None:
+    """A docked robot tows off straight ahead (on its tape or a neighbour beside it):
+    no towing route may start behind it."""
+    pickups = [s for s in demo_map.stations if s.kind == "pickup"]
+    destinations = [s.name for s in demo_map.stations if s.kind == "destination"]
+    for st in pickups:
+        for goal in destinations:
+            first = plan_route(demo_map, st.name, goal, mode="towing").legs[0]
+            lane_heading = heading_at(demo_map.lane(first.lane_id), *first.start_xy)
+            off = lane_heading + (0.0 if first.direction == 1 else math.pi) - st.pose.yaw_rad
+            assert math.cos(off) > 0.9, f"{st.name} -> {goal} leaves backwards"
 
 
 def test_tape_colors_are_distinct_saturated_hues(demo_map: HospitalMap) -> None:
