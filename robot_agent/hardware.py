@@ -7,6 +7,8 @@ docking actuator). The agent never sees ground truth: only these readings.
 
 from __future__ import annotations
 
+import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, Protocol
 
@@ -18,13 +20,46 @@ from protocol.geometry import Pose2D
 ExpanderCommand = Literal["expand", "retract", "hold"]
 
 
-@dataclass(frozen=True, slots=True)
 class CameraFrame:
-    """One D435i RGB frame: ``image`` is H x W x 3 uint8 in BGR order (OpenCV's)."""
+    """One D435i RGB frame: ``image`` is H x W x 3 uint8 in BGR order (OpenCV's).
 
-    image: NDArray[np.uint8]
-    stamp_s: float
-    seq: int
+    A simulator may hand a frame out before its pixels exist (``deferred``): the image
+    is made on first access, once, by whichever thread asks first (the perception
+    worker, usually); a reader arriving meanwhile waits for it.
+    """
+
+    __slots__ = ("_image", "_lock", "_make", "seq", "stamp_s")
+
+    def __init__(self, image: NDArray[np.uint8], stamp_s: float, seq: int) -> None:
+        self._image: NDArray[np.uint8] | None = image
+        self._make: Callable[[], NDArray[np.uint8]] | None = None
+        self._lock: threading.Lock | None = None
+        self.stamp_s = stamp_s
+        self.seq = seq
+
+    @classmethod
+    def deferred(
+        cls, make_image: Callable[[], NDArray[np.uint8]], *, stamp_s: float, seq: int
+    ) -> CameraFrame:
+        """A frame whose image ``make_image()`` renders when first read."""
+        frame = cls(np.empty((0, 0, 3), np.uint8), stamp_s, seq)
+        frame._image, frame._make, frame._lock = None, make_image, threading.Lock()
+        return frame
+
+    @property
+    def image(self) -> NDArray[np.uint8]:
+        image = self._image
+        if image is not None:
+            return image
+        assert self._lock is not None and self._make is not None  # set by ``deferred``
+        with self._lock:
+            if self._image is None:
+                self._image = self._make()
+                self._make = None
+            return self._image
+
+    def __repr__(self) -> str:
+        return f"CameraFrame(stamp_s={self.stamp_s!r}, seq={self.seq!r})"
 
 
 @dataclass(frozen=True, slots=True)

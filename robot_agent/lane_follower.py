@@ -5,11 +5,12 @@ clock. Each tick:
 
 1. reads the pose sensor (G_T_C2, paper Eq. 4) into a short history and derives
    the robot pose G_T_R and, towing, the chair pose G_T_W;
-2. if a new camera frame is due (at most ``camera_rate_hz``), runs the vision
-   pipeline on it, takes its waypoints from C1 to G with the pose AT THE FRAME'S
-   STAMP (Eq. 2-3), lets the corner latch decide whether the frame may update
-   the waypoints (frozen through a virtual arc), and merges them into the held
-   path (control/waypoint_memory.py);
+2. if a new camera frame is due (at most ``camera_rate_hz``), hands it to the
+   vision pipeline on a worker thread (``perception_queue``); a frame's observation
+   is applied ``perception_latency_s`` after its stamp: its waypoints go from C1
+   to G with the pose AT THE FRAME'S STAMP (Eq. 2-3), the corner latch decides
+   whether the frame may update the waypoints (frozen through a virtual arc), and
+   they merge into the held path (control/waypoint_memory.py);
 3. runs one ``LaneTracker`` step (controller, speed profile, limits, allocation,
    mecanum) and sends the wheel speeds.
 
@@ -20,13 +21,12 @@ is ``lane_lost`` (Algorithm 1: v_w = 0); a new frame with the lane resumes.
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
-from typing import Literal, Protocol
+from typing import Literal
 
 import numpy as np
 
-from protocol.geometry import FloatArray, Pose2D, wrap_angle
+from protocol.geometry import FloatArray, Pose2D
 from protocol.robot import RobotSpec, WheelchairModel
 from robot_agent.control.allocation import chair_pose_from_robot
 from robot_agent.control.controllers import make_controller
@@ -43,33 +43,37 @@ from robot_agent.control.tracker import LaneTracker, TrackerOutput
 from robot_agent.control.visual_servo import lane_observation_from_waypoints
 from robot_agent.control.waypoint_memory import (
     along_path_distance,
-    before_end,
     extend_along_curvature,
     lane_directions,
     merge_waypoints,
 )
 from robot_agent.hardware import CameraFrame, Hardware
+from robot_agent.path_end import PathEnd, end_corner_waypoints, points_before_end
+from robot_agent.perception_queue import PerceivedFrame, Perception, PerceptionQueue
+from robot_agent.pose_history import PoseHistory
 from robot_agent.settings import AgentSettings
 from robot_agent.vision import frames
 from robot_agent.vision.lane_mask import LaneColor
 from robot_agent.vision.latch import CornerLatch, LatchEvent
 from robot_agent.vision.pipeline import LaneObservation as VisionObservation
 from robot_agent.vision.pipeline import LanePerception
-from robot_agent.vision.waypoints import circle_waypoints
+
+__all__ = [
+    "FollowerStep",
+    "LaneFollower",
+    "PathEnd",
+    "Perception",
+    "PoseHistory",
+    "StopAfterDistance",
+    "StopAtPoint",
+    "StopCondition",
+]
 
 FollowerStatus = Literal["searching", "tracking", "stopping", "stopped", "lane_lost"]
 KEEP_BEHIND_M = 0.3  # [m] held waypoints this far behind the reference still serve Stanley
 MEMORY_SPACING = 0.7  # held waypoints are thinned to this share of the frame's spacing
 MIN_FRESH_WAYPOINTS = 3  # a lane glimpsed at the edge of the view (2 points) is not taken
 STOP_REACH_M = 0.05  # [m] a stop point this far past the seen path is "not seen yet"
-END_CORNER_M = 0.4  # [m] a corner seen this close to the path end is the end's corner
-END_FRAME_MARGIN_M = 0.05  # [m] a frame starting this close to the path end adds nothing
-
-
-class Perception(Protocol):
-    """What the follower needs of the vision pipeline (``LanePerception``)."""
-
-    def process(self, image_bgr: np.ndarray, color: LaneColor) -> VisionObservation: ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -92,18 +96,6 @@ StopCondition = StopAtPoint | StopAfterDistance
 
 
 @dataclass(frozen=True, slots=True)
-class PathEnd:
-    """The followed path ends at this point of the tape (the follower's frame), reached
-    travelling along ``yaw_rad``: a transfer where the route leaves the tape, which may
-    turn a corner here or go on. Seen waypoints beyond it are dropped, and a corner
-    seen at it is not rounded by a virtual arc (the robot must stop on the vertex)."""
-
-    x_m: float
-    y_m: float
-    yaw_rad: float
-
-
-@dataclass(frozen=True, slots=True)
 class FollowerStep:
     """One control tick, for the caller's logs (trajectory CSV, plots)."""
 
@@ -116,38 +108,6 @@ class FollowerStep:
     frame_processed: bool
     latch_event: LatchEvent
     travelled_m: float
-
-
-class PoseHistory:
-    """The last second of pose readings, for looking up the pose at a frame's stamp."""
-
-    def __init__(self, span_s: float = 1.0) -> None:
-        self._span_s = span_s
-        self._items: deque[tuple[float, Pose2D]] = deque()
-
-    def add(self, stamp_s: float, pose: Pose2D) -> None:
-        if self._items and stamp_s <= self._items[-1][0]:
-            return  # the same reading again
-        self._items.append((stamp_s, pose))
-        while self._items and self._items[0][0] < stamp_s - self._span_s:
-            self._items.popleft()
-
-    def at(self, stamp_s: float) -> Pose2D:
-        """Linear interpolation (yaw through the wrapped difference), clamped at the ends."""
-        if not self._items:
-            raise LookupError("no pose reading yet")
-        items = self._items
-        if stamp_s <= items[0][0]:
-            return items[0][1]
-        for (t0, p0), (t1, p1) in zip(items, list(items)[1:], strict=False):
-            if t0 <= stamp_s <= t1:
-                u = (stamp_s - t0) / (t1 - t0)
-                return Pose2D(
-                    p0.x_m + u * (p1.x_m - p0.x_m),
-                    p0.y_m + u * (p1.y_m - p0.y_m),
-                    wrap_angle(p0.yaw_rad + u * wrap_angle(p1.yaw_rad - p0.yaw_rad)),
-                )
-        return items[-1][1]
 
 
 class LaneFollower:
@@ -195,7 +155,11 @@ class LaneFollower:
                 else 0.0
             ),
         )
-        self._perception: Perception = perception or LanePerception(robot.camera)
+        self._frames = PerceptionQueue(
+            perception or LanePerception(robot.camera),
+            period_s=self._s.camera_period_s,
+            latency_s=self._s.perception_latency_s,
+        )
         self._latch = CornerLatch()
         self._c2_T_c1 = frames.c2_T_c1(robot)
         self._c2_T_r = robot.pose_sensor.robot_T_c2().inverse()
@@ -217,7 +181,6 @@ class LaneFollower:
         )
         self._lane: LaneObservation | None = None
         self._last_t: float | None = None
-        self._next_frame_s = -math.inf
         self._seen_lane = False
         self._travelled_m = 0.0
         self.lane_lost_events = 0
@@ -305,7 +268,7 @@ class LaneFollower:
         robot_pose = reading.g_T_c2.compose(self._c2_T_r)
         chair = self._chair_pose(reading.stamp_s, robot_pose)
         ref = robot_pose if chair is None else chair
-        processed, event = self._camera(np.array([ref.x_m, ref.y_m]))
+        processed, event = self._camera(now, np.array([ref.x_m, ref.y_m]))
         twist = body_twist(self._hw.read_wheel_speeds(), self._robot.drive)
         speed = float(twist[0]) if chair is not None else float(math.hypot(twist[0], twist[1]))
         self._travelled_m += abs(speed) * dt
@@ -329,70 +292,44 @@ class LaneFollower:
         self.tracker.set_hitch(r_t_w)
         return robot_pose.compose(r_t_w)
 
-    def _camera(self, reference_xy: FloatArray) -> tuple[bool, LatchEvent]:
-        """Process a new frame if one is due; returns (processed, latch event)."""
-        frame = self._hw.read_camera()
-        period = self._s.camera_period_s
-        # a quarter period of slack: stamps quantised to a simulator step may land early
-        if frame is None or frame.stamp_s < self._next_frame_s - period / 4:
-            return False, "none"
-        # due times advance by whole periods, so a faster camera is decimated to the rate
-        if math.isfinite(self._next_frame_s):
-            self._next_frame_s = max(self._next_frame_s + period, frame.stamp_s - period / 2)
-        else:
-            self._next_frame_s = frame.stamp_s + period
+    def _camera(self, now_s: float, reference_xy: FloatArray) -> tuple[bool, LatchEvent]:
+        """Hand a new frame to the vision worker if one is due, then apply the frames'
+        observations due by now; returns (one applied, the last latch event)."""
+        self._frames.offer(self._hw.read_camera(), self._color)
+        applied = False
+        event: LatchEvent = "none"
+        for done in self._frames.due(now_s):
+            # taken for the colour followed before a switch: the new tape's latch is fresh
+            if done.color == self._color:
+                applied = True
+                event = self._apply(done, reference_xy) or event
+        return applied, event
+
+    def _apply(self, done: PerceivedFrame, reference_xy: FloatArray) -> LatchEvent | None:
+        """Take one frame's observation; returns its latch event (None: no event)."""
         self.frames_processed += 1
-        obs = self._perception.process(frame.image, self._color)
-        self.last_observation = obs
+        obs = self.last_observation = done.observation
         self._lane = lane_observation_from_waypoints(obs.waypoints_c1) if obs.lane_found else None
         if not self.tracker.controller.uses_waypoints:
             self._seen_lane |= obs.lane_found
-            return True, "none"
-        g_T_c1 = frames.g_T_c1(self._pose_at(frame), self._c2_T_c1)
-        fresh: FloatArray | None = self._end_corner_waypoints(obs, g_T_c1)
+            return None
+        g_T_c1 = frames.g_T_c1(self._pose_at(done.frame), self._c2_T_c1)
+        fresh = end_corner_waypoints(obs, g_T_c1, self._path_end)
         event: LatchEvent = "none"  # the latch never freezes on the end's corner
         if fresh is None:
             latch = self._latch.update(obs, g_T_c1)
             fresh, event = latch.waypoints_g, latch.event
         if fresh is not None:
-            fresh = self._before_end(np.asarray(fresh, dtype=np.float64), frame_start=True)
+            fresh = points_before_end(
+                np.asarray(fresh, dtype=np.float64), self._path_end, frame_start=True
+            )
         if fresh is not None and len(fresh) >= MIN_FRESH_WAYPOINTS:
-            fresh_g = fresh
             # a corner's waypoints hold the virtual arc, not the lane: not for the prior
             seen_lane = event != "froze"
             if self.lane_prior is not None and seen_lane:
-                self.lane_prior.observe(fresh_g)
-            self._take_waypoints(fresh_g, reference_xy, use_prior=seen_lane)
-        return True, event
-
-    def _end_corner_waypoints(self, obs: VisionObservation, g_T_c1: Pose2D) -> FloatArray | None:
-        """A corner seen at the path end: the entry line up to its vertex (G), no arc."""
-        end, corner = self._path_end, obs.corner
-        if end is None or corner is None:
-            return None
-        vertex = g_T_c1.apply(corner.vertex.reshape(1, 2))[0]
-        if math.hypot(vertex[0] - end.x_m, vertex[1] - end.y_m) > END_CORNER_M:
-            return None
-        entry = np.vstack([corner.entry_points, corner.vertex.reshape(1, 2)])
-        spacing = float(np.median(np.linalg.norm(np.diff(obs.waypoints_c1, axis=0), axis=1)))
-        points = circle_waypoints(entry, max(spacing, 0.02))
-        if len(points) and float(np.linalg.norm(points[-1] - corner.vertex)) > 0.01:
-            points = np.vstack([points, corner.vertex.reshape(1, 2)])
-        return g_T_c1.apply(points)
-
-    def _before_end(self, points_g: FloatArray, *, frame_start: bool = False) -> FloatArray | None:
-        """The points before the path end (all without one); None when a frame's first
-        point is already at the end (the view has passed it: nothing to add)."""
-        end = self._path_end
-        if end is None or len(points_g) == 0:
-            return points_g
-        xy = np.array([end.x_m, end.y_m])
-        if (
-            frame_start
-            and before_end(points_g[:1], xy, end.yaw_rad, margin_m=END_FRAME_MARGIN_M) == 0
-        ):
-            return None
-        return points_g[: before_end(points_g, xy, end.yaw_rad)]
+                self.lane_prior.observe(fresh)
+            self._take_waypoints(fresh, reference_xy, use_prior=seen_lane)
+        return None if event == "none" else event
 
     def _pose_at(self, frame: CameraFrame) -> Pose2D:
         try:
@@ -436,7 +373,7 @@ class LaneFollower:
 
     def _set_path(self, points_g: FloatArray, yaws: FloatArray) -> None:
         """Hand the path to the tracker, cut at the path end (predictions may pass it)."""
-        kept = self._before_end(points_g)
+        kept = points_before_end(points_g, self._path_end)
         n = len(points_g) if kept is None else len(kept)
         self.tracker.set_waypoints(points_g[:n], yaws[:n])
         self._seen_lane = True

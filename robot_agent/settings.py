@@ -26,6 +26,15 @@ class AgentSettings(BaseSettings):
     camera_rate_hz: float = Field(
         default=30.0, gt=0, description="at most this many camera frames processed per second"
     )
+    perception_latency_s: float = Field(
+        default=0.066,
+        ge=0,
+        le=0.5,
+        description=(
+            "a frame's lane observation is applied this long after its stamp (the vision "
+            "runs meanwhile on a worker thread); 0: in the tick that reads the frame"
+        ),
+    )
 
     # Comfort limits for a seated patient (docs/control.md).
     accel_long_max_mps2: float = Field(

@@ -2,15 +2,21 @@
 
 At each shutter instant the feed keeps the true pose and twist (a few floats);
 the image is rendered by ``sim.camera.CameraRenderer`` only if and when the
-agent reads it, and only the newest capture is kept (a slow reader skips
-frames, as with a real camera's latest-frame queue). Headless runs that never
-read the camera therefore pay nothing for it.
+agent reads its pixels (``CameraFrame.image`` of a deferred frame: on the thread
+that reads them, the agent's perception worker in a ride), and only the newest
+capture is kept (a slow reader skips frames, as with a real camera's
+latest-frame queue). Headless runs that never read the camera therefore pay
+nothing for it. ``render`` is a pure function of the capture, so the thread that
+renders changes no pixel.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
 
 from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap
@@ -68,13 +74,18 @@ class CameraFeed:
         self._next_s = max(self._next_s + self._period_s, t_s)
 
     def read(self) -> CameraFrame | None:
-        """Render the newest unread capture, or None if there is none."""
+        """The newest unread capture, or None if there is none. Its image renders when
+        first read, on the reader's thread (the agent's perception worker, usually)."""
         capture = self.pending
         if capture is None:
             return None
         self.pending = None
-        image = self.renderer().render(capture.pose, t_s=capture.t_s, twist_r=capture.twist_r)
-        return CameraFrame(image=image, stamp_s=capture.t_s, seq=capture.seq)
+        renderer = self.renderer()
+
+        def render() -> NDArray[np.uint8]:
+            return renderer.render(capture.pose, t_s=capture.t_s, twist_r=capture.twist_r)
+
+        return CameraFrame.deferred(render, stamp_s=capture.t_s, seq=capture.seq)
 
     def renderer(self) -> CameraRenderer:
         if self._renderer is None:

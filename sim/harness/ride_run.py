@@ -76,6 +76,7 @@ class RideReport:
     tag_fixes: int = 0
     setup_s: float = 0.0
     cpu_time_s: float = 0.0  # this process's CPU time over the ride, every thread
+    control_cpu_s: float = 0.0  # of it, the control loop's thread (the rest: vision workers)
     _ticks: int = 0
 
     def summary(self) -> dict[str, object]:
@@ -96,6 +97,7 @@ class RideReport:
             "real_time_factor": round(self.sim_time_s / wall, 2),
             "cpu_time_s": round(self.cpu_time_s, 2),
             "cpu_real_time_factor": round(self.sim_time_s / max(self.cpu_time_s, 1e-9), 2),
+            "control_cpu_s": round(self.control_cpu_s, 2),
             "distance_m": round(self.distance_m, 2),
             "cross_track_rms_m": round(float(np.sqrt(np.mean(xt**2))), 4),
             "cross_track_max_m": round(float(xt.max()), 4),
@@ -197,6 +199,7 @@ class RideRunner:
     def run(self, progress: Progress | None = None) -> RideReport:
         self.report.setup_s = self.warm_up()
         start, start_cpu = time.perf_counter(), time.process_time()
+        start_control = time.thread_time()
         order = self.ride_order()
         self.report.chair = self.rides.on_order(order)
         self.executor.accept_order(order)
@@ -210,6 +213,7 @@ class RideRunner:
         self.report.sim_time_s = self.world.t_s
         self.report.wall_time_s = time.perf_counter() - start
         self.report.cpu_time_s = time.process_time() - start_cpu
+        self.report.control_cpu_s = time.thread_time() - start_control
         self.report.tag_fixes = sum(f.accepted for f in self.executor.localization.fixes)
         return self.report
 

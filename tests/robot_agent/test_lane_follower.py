@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from follower_kit import scripted_observation
 
 from protocol.geometry import FloatArray, Pose2D, fillet_polyline, project_onto_polyline
 from protocol.hospital_map import HospitalMap, load_map
@@ -28,7 +29,7 @@ from robot_agent.lane_follower import (
 from robot_agent.settings import AgentSettings
 from robot_agent.vision import frames
 from robot_agent.vision.lane_mask import LaneColor, calibrate
-from robot_agent.vision.pipeline import LaneObservation, StageTimings
+from robot_agent.vision.pipeline import LaneObservation
 from robot_agent.vision.settings import VisionSettings
 from sim.hardware import SimHardware
 from sim.towing import CouplingFault
@@ -162,18 +163,7 @@ class _BlindPerception:
 
     def process(self, image_bgr: np.ndarray, color: LaneColor) -> LaneObservation:
         self.calls += 1
-        empty = np.zeros((0, 2))
-        return LaneObservation(
-            False,
-            image_bgr,
-            image_bgr[:, :, 0],
-            empty,
-            empty,
-            None,
-            (),
-            False,
-            StageTimings(0, 0, 0, 0, 0, 0),
-        )
+        return scripted_observation(image_bgr, None)
 
 
 def test_frames_are_processed_at_most_at_the_camera_rate_and_no_lane_means_searching() -> None:
@@ -185,11 +175,13 @@ def test_frames_are_processed_at_most_at_the_camera_rate_and_no_lane_means_searc
         LaneColor.named("red"),
         mode="standalone",
         perception=blind,
+        settings=AgentSettings(perception_latency_s=0.0),  # processed in the tick
     )
     for _ in range(100):  # one second at 100 Hz
         step = follower.tick()
         hw.t += 0.01
     assert 29 <= blind.calls <= 31  # camera_rate_hz = 30
+    assert follower.frames_processed == blind.calls
     assert step.status == "searching" and not follower.done
     assert all(np.all(c == 0.0) for c in hw.commands)
 
@@ -218,18 +210,7 @@ class _ScriptedPerception:
         self.waypoints_c1 = waypoints_c1
 
     def process(self, image_bgr: np.ndarray, color: LaneColor) -> LaneObservation:
-        pts = self.waypoints_c1
-        return LaneObservation(
-            True,
-            image_bgr,
-            image_bgr[:, :, 0],
-            pts,
-            pts,
-            None,
-            (),
-            False,
-            StageTimings(0, 0, 0, 0, 0, 0),
-        )
+        return scripted_observation(image_bgr, self.waypoints_c1)
 
 
 def _curving_lane_follower(*, use_prior: bool) -> tuple[LaneFollower, FloatArray, FloatArray]:
@@ -242,8 +223,9 @@ def _curving_lane_follower(*, use_prior: bool) -> tuple[LaneFollower, FloatArray
         np.array([[x0 - 3.0, y0], [x0 + 2.25, y0], [x0 + 2.25, y0 + 4.0]]), [None, 1.25, None], 0.01
     )
     seen_g = np.column_stack([x0 + np.arange(0.3, 0.31 + 0.15 * 4, 0.15), np.full(5, y0)])
+    hw = _StillHardware(30.0)
     follower = LaneFollower(
-        _StillHardware(30.0),  # type: ignore[arg-type]
+        hw,  # type: ignore[arg-type]
         robot,
         LaneColor.named("red"),
         mode="towing",
@@ -252,8 +234,17 @@ def _curving_lane_follower(*, use_prior: bool) -> tuple[LaneFollower, FloatArray
         settings=AgentSettings(use_lane_prior=use_prior),
         lane_prior_g=lane_g + np.array([0.0, 0.02]),
     )
-    follower.tick()
+    _tick_until_a_frame_is_applied(follower, hw)
     return follower, lane_g, seen_g
+
+
+def _tick_until_a_frame_is_applied(follower: LaneFollower, hw: _StillHardware) -> None:
+    """Tick at 100 Hz until the first frame's observation arrives (its latency after)."""
+    follower.tick()
+    while follower.frames_processed == 0:
+        assert hw.t < 1.0, "no observation applied within a second"
+        hw.t += 0.01
+        follower.tick()
 
 
 def test_towing_continues_the_seen_lane_along_the_registered_map_prior() -> None:

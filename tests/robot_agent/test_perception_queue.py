@@ -1,0 +1,165 @@
+"""Frames in flight: the vision worker, the latency of an observation, and a ride that does
+not depend on how fast the worker is."""
+
+from __future__ import annotations
+
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+from follower_kit import scripted_observation
+
+from protocol.geometry import Pose2D
+from protocol.hospital_map import load_map
+from protocol.robot import CameraSpec, RobotSpec
+from robot_agent.hardware import CameraFrame, PoseReading
+from robot_agent.lane_follower import LaneFollower, StopAfterDistance
+from robot_agent.perception_queue import PerceptionQueue
+from robot_agent.settings import AgentSettings
+from robot_agent.vision.lane_mask import LaneColor, calibrate
+from robot_agent.vision.pipeline import LaneObservation, LanePerception
+from robot_agent.vision.settings import VisionSettings
+from sim.hardware import SimHardware
+from sim.world import World
+
+MAP_PATH = Path(__file__).resolve().parents[2] / "maps" / "test_courses.yaml"
+RED = LaneColor.named("red")
+
+
+class _ThreadRecorder:
+    """Sees no lane; notes which thread processed which frame (by its first pixel)."""
+
+    def __init__(self) -> None:
+        self.seen: list[tuple[int, str]] = []
+
+    def process(self, image_bgr: np.ndarray, color: LaneColor) -> LaneObservation:
+        self.seen.append((int(image_bgr[0, 0, 0]), threading.current_thread().name))
+        return scripted_observation(image_bgr, None)
+
+
+def _frame(seq: int, stamp_s: float) -> CameraFrame:
+    return CameraFrame(np.full((2, 2, 3), seq, np.uint8), stamp_s, seq)
+
+
+def test_an_observation_is_due_its_latency_after_the_stamp_and_comes_from_the_worker() -> None:
+    recorder = _ThreadRecorder()
+    queue = PerceptionQueue(recorder, period_s=1 / 15, latency_s=0.066)
+    assert queue.offer(_frame(1, 0.0), RED)
+    assert not queue.offer(_frame(2, 0.02), RED)  # within the period: skipped
+    assert queue.due(0.06) == [] and queue.in_flight == 1
+    assert queue.offer(_frame(3, 0.066), RED)  # the next frame, at the first one's due time
+    done = queue.due(0.066)
+    assert [d.frame.seq for d in done] == [1] and queue.in_flight == 1
+    assert [d.frame.seq for d in queue.due(0.2)] == [3]
+    assert [seq for seq, _ in recorder.seen] == [1, 3]
+    assert all(name.startswith("perception") for _, name in recorder.seen), recorder.seen
+    queue.close()
+
+
+def test_without_latency_the_frame_is_processed_in_the_tick_that_reads_it() -> None:
+    recorder = _ThreadRecorder()
+    queue = PerceptionQueue(recorder, period_s=1 / 30, latency_s=0.0)
+    assert queue.offer(_frame(7, 1.0), RED)
+    assert [d.frame.seq for d in queue.due(1.0)] == [7]
+    assert recorder.seen == [(7, threading.current_thread().name)]
+
+
+def test_a_deferred_frame_renders_once_for_readers_on_two_threads() -> None:
+    calls: list[str] = []
+
+    def render() -> np.ndarray:
+        calls.append(threading.current_thread().name)
+        time.sleep(0.02)  # long enough for the second reader to arrive meanwhile
+        return np.full((3, 4, 3), 9, np.uint8)
+
+    frame = CameraFrame.deferred(render, stamp_s=0.5, seq=4)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        images = list(pool.map(lambda _: frame.image, range(2)))
+    assert len(calls) == 1, calls
+    assert images[0] is images[1] and images[0].shape == (3, 4, 3)
+    assert frame.stamp_s == 0.5 and frame.seq == 4
+
+
+class _SlowPerception:
+    """The real pipeline, 15 ms slower per frame than it is: a loaded worker."""
+
+    def __init__(self, camera: CameraSpec) -> None:
+        self.inner = LanePerception(camera)
+
+    def process(self, image_bgr: np.ndarray, color: LaneColor) -> LaneObservation:
+        time.sleep(0.015)
+        return self.inner.process(image_bgr, color)
+
+
+def _drive_standalone(*, slow_worker: bool) -> list[tuple[float, ...]]:
+    """Follow the straight tape 0.8 m standalone; every tick's wheel command and pose."""
+    hospital = load_map(MAP_PATH)
+    rgb = {lane.color: lane.rgb for lane in hospital.lanes}
+    colours = calibrate(rgb, max_margin=VisionSettings().hue_margin)  # type: ignore[arg-type]
+    world = World(hospital, seed=4)
+    world.add_robot("r1", Pose2D(6.0, 3.02, 0.03))
+    settings = AgentSettings(control_rate_hz=50.0, camera_rate_hz=30.0)
+    follower = LaneFollower(
+        SimHardware(world, "r1"),
+        world.spec,
+        colours[hospital.lane("straight-red").color],
+        mode="standalone",
+        settings=settings,
+        perception=_SlowPerception(world.spec.camera) if slow_worker else None,
+        stop=StopAfterDistance(0.8),
+    )
+    ticks: list[tuple[float, ...]] = []
+    while world.t_s < 10.0 and not follower.done:
+        step = follower.tick()
+        pose = world.truth.robot_pose("r1")
+        ticks.append((step.t_s, *step.tracker.wheel_radps.tolist(), pose.x_m, pose.y_m))
+        world.run(settings.control_dt_s)
+    assert follower.status == "stopped" and follower.frames_processed > 20
+    return ticks
+
+
+def test_the_drive_is_the_same_however_long_the_worker_takes() -> None:
+    fast, slow = _drive_standalone(slow_worker=False), _drive_standalone(slow_worker=True)
+    assert len(fast) == len(slow) > 50
+    first_diff = next((i for i, (a, b) in enumerate(zip(fast, slow, strict=True)) if a != b), None)
+    assert first_diff is None, f"tick {first_diff}: {fast[first_diff]} != {slow[first_diff]}"
+
+
+def test_a_frame_taken_for_the_old_colour_is_not_applied_after_a_switch() -> None:
+    class Hw:
+        t = 0.0
+
+        def now_s(self) -> float:
+            return self.t
+
+        def read_camera(self) -> CameraFrame:
+            return _frame(0, self.t)
+
+        def read_pose(self) -> PoseReading:
+            return PoseReading(Pose2D(0.0, 0.0, 0.0), self.t)
+
+        def read_wheel_speeds(self) -> np.ndarray:
+            return np.zeros(4)
+
+        def set_wheel_speeds(self, wheel_radps: np.ndarray) -> None:
+            pass
+
+    hw, recorder = Hw(), _ThreadRecorder()
+    follower = LaneFollower(
+        hw,  # type: ignore[arg-type]
+        RobotSpec(),
+        RED,
+        mode="standalone",
+        perception=recorder,
+        settings=AgentSettings(perception_latency_s=0.05, camera_rate_hz=10.0),
+    )
+    follower.tick()  # the frame at 0 s goes to the worker for red
+    follower.color = LaneColor.named("green")
+    hw.t = 0.1
+    follower.tick()  # red's observation is due (and dropped); the frame at 0.1 s is for green
+    assert follower.frames_processed == 0 and follower.last_observation is None
+    hw.t = 0.16
+    follower.tick()
+    assert follower.frames_processed == 1 and len(recorder.seen) == 2
