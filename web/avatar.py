@@ -232,11 +232,12 @@ class RobotAvatar:
                 self.root.position = (self.shown.x_m, self.shown.y_m, 0.0)
                 self.root.wxyz = yaw_quat(self.shown.yaw_rad)
         mode = (tel.mode if tel is not None else None) or robot.mode
-        status_rgb = robot_status_rgb(robot.status)
-        colours = (status_rgb, robot_mode_rgb(mode), halo_rgb(status_rgb, floor_rgb))
-        if colours != self.colours:
-            self.colours = colours
-            self.body.glb_data = robot_glb(self.spec, *colours)
+        if self._changed("colours", (robot.status, mode, floor_rgb)):
+            status_rgb = robot_status_rgb(robot.status)
+            colours = (status_rgb, robot_mode_rgb(mode), halo_rgb(status_rgb, floor_rgb))
+            if colours != self.colours:  # two modes may share a colour: no new mesh then
+                self.colours = colours
+                self.body.glb_data = robot_glb(self.spec, *colours)
         text = f"{robot.label} · {robot.status}" + (f" · {mode}" if mode else "")
         if self._changed("label", text):
             self.label.text = text
