@@ -11,11 +11,12 @@ import numpy as np
 import pytest
 import viser
 
+from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap
 from protocol.robot import WHEELCHAIR_CATALOG
 from tests.web.glb_reader import read_glb
 from tests.web.live_dispatcher import free_port
-from web.avatar import ARC_RGB, WAYPOINT_RGB
+from web.avatar import ARC_RGB, WAYPOINT_RGB, ChairNode
 from web.fleet_view import FleetView
 from web.floor import STATION_KIND_RGB
 from web.models import RideInfo, RobotInfo
@@ -265,6 +266,22 @@ def test_chairs_wait_at_pickup_then_ride_on_the_robot(
     assert tuple(docked.root.position) == pytest.approx(
         (-WHEELCHAIR_CATALOG["standard-18"].l_v_m, 0.0, 0.0)
     )
+
+
+def test_a_chair_of_another_model_swaps_its_mesh_in_place(server: viser.ViserServer) -> None:
+    chair = ChairNode(server.scene, "/waiting/r9")
+    standard, wide = WHEELCHAIR_CATALOG["standard-18"], WHEELCHAIR_CATALOG["extra-wide-26"]
+    chair.show(standard, Pose2D(1.0, 2.0, 0.0))
+    mesh = chair.mesh
+    assert mesh is not None and chair.root.visible
+    seat = read_glb(mesh.glb_data).where(CHAIR_SEAT_RGB)
+    assert np.ptp(seat[:, 1]) == pytest.approx(standard.seat_width_m, abs=1e-6)
+    chair.show(wide, Pose2D(1.0, 2.0, 0.0))
+    assert chair.mesh is mesh and chair.model == "extra-wide-26"  # one node, a new mesh
+    seat = read_glb(mesh.glb_data).where(CHAIR_SEAT_RGB)
+    assert np.ptp(seat[:, 1]) == pytest.approx(wide.seat_width_m, abs=1e-6)
+    wheels = read_glb(mesh.glb_data).where(WHEEL_RGB)  # 3 cm tyres on the wider track
+    assert np.ptp(wheels[:, 1]) == pytest.approx(wide.main_wheel_track_m + 0.03, abs=1e-6)
 
 
 def test_trail_is_one_fading_node_and_a_head_since_its_last_refresh(
