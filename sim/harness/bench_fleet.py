@@ -46,6 +46,7 @@ from sim.harness.simulate import DEFAULT_MAP, load_hospital
 
 REPO = Path(__file__).resolve().parents[2]
 SPACING_M = 3.0  # [m] robots start this far apart along the lanes
+STAFF_TIMEOUT_S = 60.0  # [s] a dispatcher sharing a loaded machine may answer late
 AT_PICKUP = ("queued", "assigned", "to_pickup", "docking")  # the ride's chair waits there
 ACTIVE = (*AT_PICKUP, "towing", "undocking", "stalled")  # ride statuses not yet ended
 
@@ -186,7 +187,11 @@ async def _fleet(
     for agent in agents:
         agent.start_link()
     await _wait_connected(agents)
-    staff = httpx.AsyncClient(base_url=url, headers={"Authorization": f"Bearer {tokens['staff']}"})
+    staff = httpx.AsyncClient(
+        base_url=url,
+        headers={"Authorization": f"Bearer {tokens['staff']}"},
+        timeout=STAFF_TIMEOUT_S,
+    )
     try:
         stats = await _drive(args, floor, agents, staff, hospital)
     finally:
