@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from protocol.agent_link import OrderEdge, OrderNode
-from protocol.geometry import FloatArray, project_onto_polyline
+from protocol.geometry import FloatArray
 
 
 class EdgePath:
@@ -25,6 +25,14 @@ class EdgePath:
             raise ValueError(f"an edge path needs at least two points, got {len(pts)}")
         self.points = pts
         self.s_m = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+        # the segments' terms of the projection, computed once: the mission asks for
+        # progress several times a control tick, for the same reference point
+        ab = np.diff(pts, axis=0)
+        self._ax, self._ay = pts[:-1, 0].copy(), pts[:-1, 1].copy()
+        self._abx, self._aby = ab[:, 0].copy(), ab[:, 1].copy()
+        self._len2 = np.maximum(self._abx**2 + self._aby**2, 1e-18)
+        self._seg_m = np.sqrt(self._len2)
+        self._last: tuple[float, float, float, float] | None = None  # x, y, signed d, s
 
     @classmethod
     def of(cls, edge: OrderEdge, start: OrderNode, end: OrderNode) -> EdgePath:
@@ -39,11 +47,28 @@ class EdgePath:
 
     def progress_m(self, xy: tuple[float, float]) -> float:
         """Arc length of the foot of ``xy`` on the path (0 at the start)."""
-        _, s, _ = project_onto_polyline(self.points, np.array(xy, dtype=np.float64))
-        return s
+        return self._project(xy)[1]
 
     def cross_track_m(self, xy: tuple[float, float]) -> float:
-        return project_onto_polyline(self.points, np.array(xy, dtype=np.float64))[0]
+        """Signed distance of ``xy`` from the path (left of travel > 0)."""
+        return self._project(xy)[0]
+
+    def _project(self, xy: tuple[float, float]) -> tuple[float, float]:
+        """(signed distance, arc length) of the closest point, as
+        ``protocol.geometry.project_onto_polyline``: t_i = clip((p - a_i).ab_i / |ab_i|^2)."""
+        x, y = float(xy[0]), float(xy[1])
+        last = self._last
+        if last is not None and last[0] == x and last[1] == y:
+            return last[2], last[3]
+        t = np.clip(((x - self._ax) * self._abx + (y - self._ay) * self._aby) / self._len2, 0, 1)
+        fx, fy = self._ax + t * self._abx, self._ay + t * self._aby
+        i = int(np.argmin((x - fx) ** 2 + (y - fy) ** 2))
+        s = float(self._seg_m[:i].sum() + t[i] * self._seg_m[i])
+        rx, ry = x - float(fx[i]), y - float(fy[i])
+        d = math.hypot(rx, ry)
+        signed = d if self._abx[i] * ry - self._aby[i] * rx >= 0 else -d
+        self._last = (x, y, signed, s)
+        return signed, s
 
     def point_at(self, s_m: float) -> tuple[float, float]:
         s = min(max(s_m, 0.0), self.length_m)
