@@ -1,5 +1,7 @@
 """One robot in the 3D scene: its body and wheels, heading, docked chair, and the
-overlays of what its agent is doing (waypoints, virtual arc, planned route, trail).
+overlays of what its agent is doing (waypoints, virtual arc, planned route), which it
+hands to the fleet-wide overlay nodes (``web.overlays``: one node per kind for the
+whole fleet; the trail is drawn there too, from the ``FleetView``'s trails).
 
 Nodes are created once; each refresh sends only what changed (a pose that moved,
 a colour that changed), so 20 robots at 15 Hz cost a few small messages per frame.
@@ -10,6 +12,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -18,20 +21,18 @@ import viser
 from protocol.geometry import Pose2D, wrap_angle
 from protocol.hospital_map import HospitalMap
 from protocol.robot import DEFAULT_WHEELCHAIR, WHEELCHAIR_CATALOG, RobotSpec, WheelchairModel
-from web.fleet_view import Trail
 from web.glb import glb_bytes
 from web.meshes import robot_mesh, wheelchair_mesh
 from web.models import RobotInfo, Telemetry, finite_points
+from web.overlays import FleetLayer
 from web.parts import chair_in_robot, polyline_segments, yaw_quat
-from web.route import RouteNodes, fade_colors
-from web.status import RGB, robot_has_order, robot_mode_rgb, robot_status_rgb, stable_rgb
-from web.trail_nodes import TrailNodes
+from web.route import fade_colors, route_geometry
+from web.status import RGB, robot_has_order, robot_mode_rgb, robot_status_rgb
 
 POSE_TAU_S = 0.08  # [s] display smoothing of reported poses (first-order lag)
 SNAP_DISTANCE_M = 1.0  # [m] farther jumps are shown at once, not glided
 POSE_EPS_M = 0.002  # [m] smaller moves are not sent to browsers
 YAW_EPS_RAD = 0.003
-TRAIL_REFRESH_S = 1.0  # [s] the fade changes slowly; refresh it at 1 Hz
 HALO_TINT = 0.45  # the halo's colour: floor + 0.45 (status colour - floor)
 WAYPOINT_RGB: RGB = (230, 0, 200)
 ARC_RGB: RGB = (0, 190, 255)
@@ -108,9 +109,22 @@ class ChairNode:
         self.root.remove()
 
 
+@dataclass(frozen=True)
+class OverlayLayers:
+    """The fleet-wide nodes a robot's overlays go to (in G, under ``/paths``)."""
+
+    waypoints: FleetLayer
+    arcs: FleetLayer
+    routes: FleetLayer
+
+    def drop(self, robot_id: str) -> None:
+        for layer in (self.waypoints, self.arcs, self.routes):
+            layer.drop(robot_id)
+
+
 class RobotAvatar:
-    """Body nodes live under ``/robots/{id}`` (moved as one frame); overlays in G
-    under ``/paths/{id}``."""
+    """Body nodes live under ``/robots/{id}`` (moved as one frame); its overlays are
+    its parts of the fleet-wide ``layers``."""
 
     def __init__(
         self,
@@ -118,6 +132,7 @@ class RobotAvatar:
         robot_id: str,
         *,
         spec: RobotSpec,
+        layers: OverlayLayers,
         on_click: Callable[[str, int], None] | None = None,
     ) -> None:
         self.scene = scene
@@ -125,7 +140,8 @@ class RobotAvatar:
         self.spec = spec
         self.prefix = f"/robots/{robot_id}"
         self._add_body()
-        self._add_overlays(f"/paths/{robot_id}")
+        self.layers = layers
+        self.route_key: Any = None
         self.shown: Pose2D | None = None
         self.sent: dict[str, Any] = {}
         if on_click is not None:
@@ -147,30 +163,6 @@ class RobotAvatar:
         )
         self.chair = ChairNode(scene, f"{self.prefix}/chair")
 
-    def _add_overlays(self, paths: str) -> None:
-        self.paths_root = self.scene.add_frame(paths, show_axes=False)
-        self.waypoints = self.scene.add_point_cloud(
-            f"{paths}/waypoints",
-            np.zeros((1, 3)),
-            WAYPOINT_RGB,
-            point_size=0.09,
-            point_shape="circle",
-            visible=False,
-        )
-        self.arc = self.scene.add_line_segments(
-            f"{paths}/arc",
-            np.zeros((1, 2, 3)),
-            ARC_RGB,
-            thickness=4.0,
-            thickness_units="screen",
-            visible=False,
-        )
-        self.route = RouteNodes(self.scene, f"{paths}/route")
-        self.route_key: Any = None
-        self.trail = TrailNodes(self.scene, f"{paths}/trail", stable_rgb(self.robot_id))
-        self._trail_added = 0
-        self._trail_sent_s = -math.inf
-
     def _changed(self, key: str, value: Any) -> bool:
         old = self.sent.get(key, _MISSING)
         same = (
@@ -191,21 +183,13 @@ class RobotAvatar:
         pose: Pose2D | None,
         telemetry: Telemetry | None,
         docked_chair: str | None,
-        trail: Trail | None,
         hmap: HospitalMap | None,
         floor_rgb: RGB,
-        now_s: float,
         dt_s: float,
     ) -> None:
         self._update_body(robot, pose, telemetry, dt_s, floor_rgb)
         self._update_chair(docked_chair)
         self._update_overlays(telemetry, hmap, show_route=robot_has_order(robot.status))
-        # a trail is resent when it grew, and at least every TRAIL_REFRESH_S for its fade
-        if trail is not None and (
-            trail.added != self._trail_added or now_s - self._trail_sent_s >= TRAIL_REFRESH_S
-        ):
-            self.trail.update(trail, floor_rgb, now_s)
-            self._trail_sent_s, self._trail_added = now_s, trail.added
 
     def _update_body(
         self,
@@ -257,28 +241,19 @@ class RobotAvatar:
         has an order (a faulted robot's last route is history, not a plan)."""
         wps = finite_points(tel.waypoints) if tel is not None else []
         points = np.array([[x, y, Z_WAYPOINT_M] for x, y in wps], dtype=np.float32)
-        if self._changed("waypoints", points):
-            if len(points):
-                self.waypoints.points = points
-            self.waypoints.visible = bool(len(points))
+        self.layers.waypoints.put_rgb(self.robot_id, points.reshape(-1, 3), WAYPOINT_RGB)
         arc = finite_points(tel.arc) if tel is not None else []
         segments = polyline_segments(np.array(arc), Z_ARC_M).astype(np.float32)
-        if self._changed("arc", segments):
-            if len(segments):
-                self.arc.points = segments
-            self.arc.visible = bool(len(segments))
+        self.layers.arcs.put_rgb(self.robot_id, segments.reshape(-1, 2, 3), ARC_RGB)
         route = tuple(tel.route) if tel is not None and show_route else ()
-        if route != self.route_key:
+        if route != self.route_key:  # routes change only when re-planned
             self.route_key = route
-            self._rebuild_route(route, hmap)
-
-    def _rebuild_route(self, route: tuple[Any, ...], hmap: HospitalMap | None) -> None:
-        """Routes change only when re-planned; their two nodes are updated in place."""
-        self.route.show(route, hmap, z_m=Z_ROUTE_M)
+            geo = route_geometry(route, hmap, z_m=Z_ROUTE_M)
+            self.layers.routes.put(self.robot_id, geo.segments, geo.rgb)
 
     def remove(self) -> None:
         self.root.remove()
-        self.paths_root.remove()  # and with it the waypoints, arc, route and trail
+        self.layers.drop(self.robot_id)  # its waypoints, arc and route leave the fleet's nodes
 
 
 _MISSING = object()

@@ -20,11 +20,13 @@ from web.models import RouteLeg, finite_points
 from web.parts import polyline_segments, simplified
 from web.status import RGB, stable_rgb
 
-ARROW_SPACING_M = 3.0  # [m] direction chevrons along a drawn route leg (each is 2 segments)
+ARROW_SPACING_M = 5.0  # [m] direction chevrons along a drawn route leg (each is 2 segments)
 # Overlays are drawn in screen pixels: a 5 cm tape is a hairline in the floor's
 # overview, and a route band must stay readable from there.
 ROUTE_WIDTH_PX = 5.0
-SIMPLIFY_M = 0.01  # [m] centreline points within 1 cm of a straight run are not drawn
+# A 5 px band hides a 3 cm bend even in the closest view; every point dropped is two
+# indices fewer for every browser.
+SIMPLIFY_M = 0.03  # [m] centreline points within 3 cm of a straight run are not drawn
 
 
 @dataclass(frozen=True)
@@ -174,34 +176,6 @@ def route_geometry(
     if not segs:
         return RouteGeometry(np.zeros((0, 2, 3), np.float32), np.zeros((0, 2, 3), np.uint8))
     return RouteGeometry(np.concatenate(segs).astype(np.float32), np.concatenate(rgbs))
-
-
-class RouteNodes:
-    """A route drawn as the one node ``{base}/legs``; ``show`` updates it in place and
-    hides it while there is nothing to draw."""
-
-    def __init__(self, scene: viser.SceneApi, base: str, *, width_px: float = ROUTE_WIDTH_PX):
-        placeholder = np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, 0.01]]], dtype=np.float32)
-        self.legs = scene.add_line_segments(
-            f"{base}/legs",
-            placeholder,
-            (0, 0, 0),
-            thickness=width_px,
-            thickness_units="screen",
-            visible=False,
-        )
-
-    @property
-    def nodes(self) -> list[Any]:
-        return [self.legs]
-
-    def show(self, legs: Sequence[RouteLeg], hmap: HospitalMap | None, *, z_m: float) -> None:
-        geo = route_geometry(legs, hmap, z_m=z_m)
-        if len(geo.segments):
-            self.legs.points = geo.segments
-            self.legs.colors = geo.rgb
-        if self.legs.visible != bool(len(geo.segments)):
-            self.legs.visible = bool(len(geo.segments))
 
 
 def add_route_nodes(

@@ -2,7 +2,9 @@
 
 ``FleetScene.build_map`` draws the static part once per map (floor texture,
 walls, station and area labels); ``FleetScene.sync`` runs at the render rate and
-moves what the ``FleetView`` says moved. All messages of one sync are grouped with
+moves what the ``FleetView`` says moved. The robots' overlays are one node per kind
+for the whole fleet (``web.overlays``), each resent at most once a sync and only
+when one of its robots' parts changed. All messages of one sync are grouped with
 ``server.atomic()`` so a browser never shows half an update. Scene state lives on
 the viser server, so every browser that connects sees the same fleet.
 """
@@ -17,13 +19,15 @@ import viser
 
 from protocol.hospital_map import HospitalMap
 from protocol.robot import WHEELCHAIR_CATALOG, RobotSpec
-from web.avatar import ChairNode, RobotAvatar
+from web.avatar import ChairNode, OverlayLayers, RobotAvatar
 from web.fleet_view import FleetView
 from web.floor import STATION_KIND_RGB, render_floor
 from web.glb import glb_bytes
 from web.meshes import merged, part_mesh
+from web.overlays import FleetLayer, FleetTrails
 from web.parts import WALL_RGB, CylinderPart, wall_boxes
-from web.status import RGB
+from web.route import ROUTE_WIDTH_PX
+from web.status import RGB, stable_rgb
 
 FLOOR_JPEG_QUALITY = 88
 STATION_MARKER_RADIUS_M = 0.12  # [m]
@@ -59,6 +63,14 @@ class FleetScene:
         self.scene.add_light_hemisphere(
             "/lights/sky", sky_color=(255, 255, 255), ground_color=(150, 150, 150), intensity=2.0
         )
+        self.layers = OverlayLayers(
+            waypoints=FleetLayer(
+                self.scene, "/paths/waypoints", "points", point_size=0.09, point_shape="circle"
+            ),
+            arcs=FleetLayer(self.scene, "/paths/arcs", "segments", thickness=4.0),
+            routes=FleetLayer(self.scene, "/paths/routes", "segments", thickness=ROUTE_WIDTH_PX),
+        )
+        self.trails = FleetTrails(self.scene, "/paths/trails")
 
     # -- static map -----------------------------------------------------------
     def build_map(self, hmap: HospitalMap) -> None:
@@ -175,7 +187,11 @@ class FleetScene:
                 avatar = self.avatars.get(robot_id)
                 if avatar is None:
                     avatar = RobotAvatar(
-                        self.scene, robot_id, spec=self.spec, on_click=self.on_robot_click
+                        self.scene,
+                        robot_id,
+                        spec=self.spec,
+                        layers=self.layers,
+                        on_click=self.on_robot_click,
                     )
                     self.avatars[robot_id] = avatar
                 avatar.update(
@@ -183,13 +199,23 @@ class FleetScene:
                     pose=view.poses.get(robot_id),
                     telemetry=view.telemetry.get(robot_id),
                     docked_chair=view.docked_chair(robot_id),
-                    trail=view.trails.get(robot_id),
                     hmap=view.map,
                     floor_rgb=self.floor_rgb,
-                    now_s=now_s,
                     dt_s=dt_s,
                 )
+            self._sync_overlays(view, now_s)
             self._sync_waiting(view)
+
+    def _sync_overlays(self, view: FleetView, now_s: float) -> None:
+        """Resend each fleet-wide overlay node whose robots' parts changed this frame."""
+        trails = {
+            rid: (trail, stable_rgb(rid))
+            for rid, trail in view.trails.items()
+            if rid in view.robots
+        }
+        self.trails.sync(trails, self.floor_rgb, now_s)
+        for layer in (self.layers.waypoints, self.layers.arcs, self.layers.routes):
+            layer.flush()
 
     def _sync_waiting(self, view: FleetView) -> None:
         """A chair at the pickup station of every ride still waiting for its robot."""
@@ -205,12 +231,11 @@ class FleetScene:
     def node_names(self) -> set[str]:
         """Every node this scene created and still holds (map, robots, chairs)."""
         names = set(self.map_nodes)
+        layers = (self.layers.waypoints, self.layers.arcs, self.layers.routes)
+        names |= {layer.name for layer in (*layers, *self.trails.layers)}
         for avatar in self.avatars.values():
             names.add(avatar.root.name)
             names |= {avatar.body.name, avatar.label.name, avatar.chair.root.name}
-            names |= {avatar.waypoints.name, avatar.arc.name}
-            names |= {node.name for node in avatar.route.nodes}
-            names |= {node.name for node in avatar.trail.nodes.values()}
             if avatar.chair.mesh is not None:
                 names.add(avatar.chair.mesh.name)
         for chair in self.waiting.values():

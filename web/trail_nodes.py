@@ -1,20 +1,18 @@
-"""A robot's fading trail as two line-segment nodes: the body and the head.
+"""A robot's fading trail cut in two: the body and the head.
 
 Every scene node is a draw call in the browser, and software WebGL draws few of
-them a second, so a trail is at most two nodes whatever its length: the *body*,
+them a second, so the fleet's trails are two nodes whatever their number and
+length (``web.overlays.FleetTrails``): the *body*,
 every point up to its last refresh with a colour per point fading into the floor,
 resent whole at most every ``BODY_REFRESH_S``; and the *head*, the few points added
 since, resent as the robot moves (a handful of segments, so a moving robot costs
 little bandwidth). The head starts at the body's last point, so the drawn trail
-has no gap. Both nodes are updated in place; an empty one is hidden.
+has no gap. This module cuts one robot's trail; the fleet's nodes gather the cuts.
 """
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
-import viser
 
 from protocol.geometry import FloatArray
 from web.fleet_view import Trail
@@ -47,64 +45,35 @@ def trail_segments(xy: FloatArray, fade: FloatArray, rgb: RGB, floor_rgb: RGB) -
     return seg, colors
 
 
-class TrailNodes:
-    """The two nodes of one robot's trail, ``{prefix}/body`` and ``{prefix}/head``."""
+class TrailParts:
+    """One robot's trail cut into its *body* (every point up to the fleet's last
+    refresh) and its *head* (the points added since, starting at the body's last
+    point, so the drawn trail has no gap). It holds segments, not nodes: the fleet's
+    trails are drawn together (``web.overlays.FleetTrails``)."""
 
-    def __init__(self, scene: viser.SceneApi, prefix: str, rgb: RGB) -> None:
-        self.scene = scene
-        self.prefix = prefix
+    def __init__(self, rgb: RGB) -> None:
         self.rgb = rgb
-        self.nodes: dict[str, Any] = {
-            part: scene.add_line_segments(
-                f"{prefix}/{part}",
-                np.zeros((1, 2, 3), dtype=np.float32),
-                rgb,
-                thickness=TRAIL_WIDTH_PX,
-                thickness_units="screen",
-                visible=False,
-            )
-            for part in ("body", "head")
-        }
-        self._sent: dict[str, tuple[bytes, bytes]] = {}
+        empty = np.zeros((0, 2, 3))
+        self.head: Segments = (empty.astype(np.float32), empty.astype(np.uint8))
         self._body_end: int | None = None  # running number of the body's last point
-        self._body_s = -np.inf
+        self._added = -1
 
-    def update(self, trail: Trail, floor_rgb: RGB, now_s: float) -> int:
-        """Bring both nodes in line with the trail; returns how many were (re)sent."""
+    def update(
+        self, trail: Trail, floor_rgb: RGB, now_s: float, *, refresh_body: bool
+    ) -> Segments | None:
+        """Recut the trail; returns the new body when it is to be resent (a refresh,
+        the first call, or a trail that restarted after a jump), else None. A trail
+        that did not grow keeps its head as it was."""
+        if not refresh_body and trail.added == self._added:
+            return None
+        self._added = trail.added
         trail.prune(now_s)
-        xy = trail.xy()
+        xy, fade = trail.xy(), trail.fade(now_s)
         first, last = trail.first_index, trail.added - 1
-        fade = trail.fade(now_s)
-        stale = (
-            self._body_end is None
-            or now_s - self._body_s >= BODY_REFRESH_S
-            or not first <= self._body_end <= last  # the trail restarted after a jump
-        )
-        if stale:
-            self._body_end, self._body_s = last, now_s
-            sent = self._put("body", trail_segments(xy, fade, self.rgb, floor_rgb))
-            return sent + self._put("head", trail_segments(xy[:0], fade[:0], self.rgb, floor_rgb))
-        assert self._body_end is not None
+        if refresh_body or self._body_end is None or not first <= self._body_end <= last:
+            self._body_end = last
+            self.head = trail_segments(xy[:0], fade[:0], self.rgb, floor_rgb)
+            return trail_segments(xy, fade, self.rgb, floor_rgb)
         start = self._body_end - first
-        return self._put("head", trail_segments(xy[start:], fade[start:], self.rgb, floor_rgb))
-
-    def _put(self, part: str, segments: Segments) -> int:
-        seg, colors = segments
-        key = (seg.tobytes(), colors.tobytes())
-        if self._sent.get(part) == key:
-            return 0
-        self._sent[part] = key
-        node = self.nodes[part]
-        if len(seg) == 0:
-            node.visible = False
-            return 1
-        node.points = seg
-        node.colors = colors
-        if not node.visible:
-            node.visible = True
-        return 1
-
-    def remove(self) -> None:
-        for node in self.nodes.values():
-            node.remove()
-        self._sent.clear()
+        self.head = trail_segments(xy[start:], fade[start:], self.rgb, floor_rgb)
+        return None

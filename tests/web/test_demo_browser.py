@@ -274,27 +274,52 @@ async def test_the_robot_panel_and_the_scene_show_what_the_agent_follows(
 
     await eventually(plotted, timeout_s=10)
 
-    paths = f"/paths/{robot_id}"
+    # the fleet's overlays are one node per kind; this robot's part of each is the
+    # points near where the dispatcher reports it
+    async def robot_xy() -> np.ndarray:
+        async with httpx.AsyncClient(base_url=demo.api_url, headers=demo.auth()) as http:
+            robots = (await http.get("/api/v1/robots")).json()
+        pose = next(r["pose"] for r in robots if r["id"] == robot_id)
+        return np.array([pose["x"], pose["y"]])
 
-    def overlays() -> dict[str, Any]:
-        nodes = wire.under(paths)
+    def near(node: Any, xy: np.ndarray, radius_m: float) -> np.ndarray:
+        """The node's 3-vectors within ``radius_m`` of ``xy`` (a segment counts by
+        either end, or by its closest point when it passes by)."""
+        if node is None or not node.visible or node.points == 0:
+            return np.zeros((0, 3))
+        pts = node.xyz
+        if node.type == "LineSegmentsMessage":
+            a, b = pts[0::2, :2], pts[1::2, :2]
+            ab = b - a
+            t = np.clip(((xy - a) * ab).sum(1) / np.maximum((ab * ab).sum(1), 1e-12), 0, 1)
+            close = np.linalg.norm(a + t[:, None] * ab - xy, axis=1) < radius_m
+            return pts.reshape(-1, 2, 3)[close].reshape(-1, 3)
+        return pts[np.linalg.norm(pts[:, :2] - xy, axis=1) < radius_m]
+
+    def overlays(xy: np.ndarray) -> dict[str, Any]:
+        nodes = wire.under("/paths/")
+        trail = [n for name, n in nodes.items() if name.startswith("/paths/trails/")]
         return {
-            "waypoints": nodes.get(f"{paths}/waypoints"),
-            "legs": [n for name, n in nodes.items() if "/route/leg" in name and n.visible],
-            "trail": [n for name, n in nodes.items() if "/trail/" in name and n.visible],
+            "waypoints": nodes.get("/paths/waypoints"),
+            "mine": near(nodes.get("/paths/waypoints"), xy, 3.0),
+            "legs": near(nodes.get("/paths/routes"), xy, 1.5),
+            "trail": sum(len(near(n, xy, 1.5)) for n in trail),
         }
 
     async def drawn() -> bool:
-        o = overlays()
-        wps = o["waypoints"]
-        return bool(wps and wps.visible and wps.points >= 3 and o["legs"] and o["trail"])
+        o = overlays(await robot_xy())
+        return bool(len(o["mine"]) >= 3 and len(o["legs"]) and o["trail"])
 
     await eventually(drawn, timeout_s=20)
-    o = overlays()
+    o = overlays(await robot_xy())
     assert o["waypoints"].type == "PointCloudMessage"
-    assert all(leg.type == "LineSegmentsMessage" and leg.points >= 2 for leg in o["legs"])
-    assert sum(chunk.points for chunk in o["trail"]) >= 2  # segments of where it has been
-    arc = wire.nodes[f"{paths}/arc"]  # drawn apart, as a line, whenever a corner is taken
+    # its waypoints in their colour (one per point in the fleet's cloud)
+    wps = o["waypoints"]
+    mine = np.linalg.norm(wps.xyz[:, :2] - (await robot_xy()), axis=1) < 3.0
+    assert len(wps.rgb) == wps.points and np.all(wps.rgb[mine] == (230, 0, 200))
+    assert wire.nodes["/paths/routes"].type == "LineSegmentsMessage" and len(o["legs"]) >= 2
+    assert o["trail"] >= 2  # segments of where it has been, ending near where it is
+    arc = wire.nodes["/paths/arcs"]  # drawn apart, as a line, whenever a corner is taken
     assert arc.type == "LineSegmentsMessage" and (not arc.visible or arc.points >= 2)
     if target := os.environ.get("TOWFLEET_SCREENSHOT"):  # docs/img, on request: panel open
         await asyncio.sleep(float(os.environ.get("TOWFLEET_SCREENSHOT_DELAY_S", "0")))

@@ -176,13 +176,18 @@ def test_moves_are_smoothed_then_reach_the_reported_pose(server: viser.ViserServ
 
 def test_robots_gone_from_the_view_leave_the_scene(server: viser.ViserServer) -> None:
     view = FleetView()
-    view.load_robots([robot("a", 1.0), robot("b", 3.0)], now_s=0.0)
     scene = FleetScene(server)
-    scene.sync(view, now_s=0.0)
-    view.load_robots([robot("b", 3.0)], now_s=0.1)
-    scene.sync(view, now_s=0.1)
+    for k in range(3):  # both move: each has a trail
+        view.load_robots([robot("a", 1.0 + 0.3 * k), robot("b", 3.0 + 0.3 * k)], now_s=k * 0.1)
+        scene.sync(view, now_s=k * 0.1)
+    trails = scene.trails
+    assert set(trails.body.parts) | set(trails.head.parts) == {"a", "b"}
+    view.load_robots([robot("b", 3.6)], now_s=0.3)
+    scene.sync(view, now_s=0.3)
     assert set(scene.avatars) == {"b"}
-    assert not any(n.startswith(("/robots/a", "/paths/a/")) for n in server_nodes(server))
+    assert not any(n.startswith("/robots/a") for n in server_nodes(server))
+    # its trail left the fleet's trail node; b's stayed
+    assert set(trails.body.parts) | set(trails.head.parts) == {"b"}
 
 
 def test_overlays_follow_telemetry(server: viser.ViserServer, small_map: HospitalMap) -> None:
@@ -200,16 +205,28 @@ def test_overlays_follow_telemetry(server: viser.ViserServer, small_map: Hospita
     scene = FleetScene(server)
     scene.build_map(small_map)
     scene.sync(view, now_s=0.0)
-    avatar = scene.avatars["a"]
-    assert avatar.waypoints.visible and np.asarray(avatar.waypoints.points)[:, 0] == pytest.approx(
+    layers = scene.layers
+    # one node per kind for the whole fleet, each holding this robot's part
+    overlay_nodes = {n for n in server_nodes(server) if n.startswith("/paths/")}
+    assert overlay_nodes == {
+        "/paths/waypoints",
+        "/paths/arcs",
+        "/paths/routes",
+        "/paths/trails",  # a frame: drawn by none
+        "/paths/trails/body",
+        "/paths/trails/head",
+    }
+    waypoints, arc = layers.waypoints.node, layers.arcs.node
+    assert waypoints.visible and np.asarray(waypoints.points)[:, 0] == pytest.approx(
         [4.2, 4.4, 4.6], abs=1e-2
     )
-    assert avatar.arc.visible and np.asarray(avatar.arc.points).shape == (2, 2, 3)
+    assert np.all(np.asarray(waypoints.colors) == WAYPOINT_RGB)  # a colour per point
+    assert arc.visible and np.asarray(arc.points).shape == (2, 2, 3)
     # drawn apart from the waypoint dots: its own colour, above them
-    arc_z = np.asarray(avatar.arc.points)[:, :, 2]
-    assert np.all(arc_z > np.asarray(avatar.waypoints.points)[:, 2].max() + 0.04)
-    assert tuple(np.asarray(avatar.arc.colors).reshape(-1, 3)[0]) == ARC_RGB != WAYPOINT_RGB
-    leg = avatar.route.legs  # every leg in one node, each segment in its lane's colour
+    arc_z = np.asarray(arc.points)[:, :, 2]
+    assert np.all(arc_z > np.asarray(waypoints.points)[:, 2].max() + 0.04)
+    assert tuple(np.asarray(arc.colors).reshape(-1, 3)[0]) == ARC_RGB != WAYPOINT_RGB
+    leg = layers.routes.node  # every leg in one node, each segment in its lane's colour
     pts = np.asarray(leg.points)
     assert leg.visible
     rgb = np.asarray(leg.colors)[:, 0]
@@ -219,14 +236,44 @@ def test_overlays_follow_telemetry(server: viser.ViserServer, small_map: Hospita
     pts = pts[band]
     assert pts[0, 0, :2] == pytest.approx((4.0, 2.0), abs=0.02)
     assert pts[-1, 1, :2] == pytest.approx((10.0, 6.0), abs=0.02)
+    # nothing changed: no node is resent
+    sends = [layer.sends for layer in (layers.waypoints, layers.arcs, layers.routes)]
+    scene.sync(view, now_s=0.05)
+    assert [layer.sends for layer in (layers.waypoints, layers.arcs, layers.routes)] == sends
     # the lane is lost: the agent drops its waypoints and the dispatcher marks a fault;
     # the last route stays in the telemetry but is no longer a plan
     lost = dict(telemetry, waypoints=[], arc=None)
     view.apply_event({"type": "robot.telemetry", "seq": 2, "data": lost}, now_s=0.1)
     view.load_robots([robot("a", 4.0, "fault")], now_s=0.1)
     scene.sync(view, now_s=0.1)
-    assert not avatar.waypoints.visible and not avatar.arc.visible
-    assert not avatar.route.legs.visible
+    assert not waypoints.visible and not arc.visible and not leg.visible
+
+
+def test_the_fleet_s_waypoints_are_one_node_holding_every_robot_s(
+    server: viser.ViserServer,
+) -> None:
+    view = FleetView()
+    view.load_robots([robot(rid, x) for rid, x in (("a", 1.0), ("b", 5.0), ("c", 9.0))], now_s=0)
+    for seq, (rid, x) in enumerate((("a", 1.0), ("b", 5.0), ("c", 9.0))):
+        wps = [[x + 0.2 * k, 2.0] for k in range(1, 4 + seq)]
+        tel = {"robot_id": rid, "pose": {"x": x, "y": 2.0, "yaw_rad": 0.0}, "waypoints": wps}
+        view.apply_event({"type": "robot.telemetry", "seq": seq + 1, "data": tel}, now_s=0.0)
+    scene = FleetScene(server)
+    scene.sync(view, now_s=0.0)
+    node = scene.layers.waypoints.node
+    xs = np.asarray(node.points)[:, 0]
+    assert len(xs) == 3 + 4 + 5  # every robot's waypoints in one point cloud
+    for x, n in ((1.0, 3), (5.0, 4), (9.0, 5)):  # each robot's, near it
+        assert np.sum((xs > x) & (xs < x + 1.1)) == n
+    assert len(np.asarray(node.colors)) == len(xs)
+    # one robot's waypoints change: the node is resent once, with the others untouched
+    sends = scene.layers.waypoints.sends
+    tel = {"robot_id": "b", "pose": {"x": 5.0, "y": 2.0, "yaw_rad": 0.0}, "waypoints": [[5.5, 2.0]]}
+    view.apply_event({"type": "robot.telemetry", "seq": 9, "data": tel}, now_s=0.1)
+    scene.sync(view, now_s=0.1)
+    assert scene.layers.waypoints.sends == sends + 1
+    xs = np.asarray(node.points)[:, 0]
+    assert len(xs) == 3 + 1 + 5 and np.sum((xs > 5.0) & (xs < 6.1)) == 1
 
 
 def test_chairs_wait_at_pickup_then_ride_on_the_robot(
@@ -284,50 +331,67 @@ def test_a_chair_of_another_model_swaps_its_mesh_in_place(server: viser.ViserSer
     assert np.ptp(wheels[:, 1]) == pytest.approx(wide.main_wheel_track_m + 0.03, abs=1e-6)
 
 
-def test_trail_is_one_fading_node_and_a_head_since_its_last_refresh(
+def test_trails_are_one_fading_node_and_a_head_since_its_last_refresh(
     server: viser.ViserServer,
 ) -> None:
     view = FleetView()
     scene = FleetScene(server)
     for k in range(20):
-        view.load_robots([robot("a", 1.0 + 0.1 * k, y=zigzag_y(k))], now_s=float(k))
+        view.load_robots(
+            [
+                robot("a", 1.0 + 0.1 * k, y=zigzag_y(k)),
+                robot("b", 1.0 + 0.1 * k, y=5 + zigzag_y(k)),
+            ],
+            now_s=float(k),
+        )
         scene.sync(view, now_s=float(k))
-    trail = scene.avatars["a"].trail
-    assert {"/paths/a/trail/body", "/paths/a/trail/head"} <= set(server_nodes(server))
-    body = trail.nodes["body"]  # refreshed every second: all 20 points, one node
+    trails = scene.trails
+    assert {"/paths/trails/body", "/paths/trails/head"} <= set(server_nodes(server))
+    body = trails.body.node  # refreshed every second: both robots' 20 points, one node
     pts = np.asarray(body.points)
-    assert body.visible and pts.shape == (19, 2, 3)
-    assert pts[0, 0, 0] == pytest.approx(1.0, abs=1e-3)
-    assert pts[-1, 1, 0] == pytest.approx(2.9, abs=1e-3)
-    assert not trail.nodes["head"].visible
+    assert body.visible and pts.shape == (38, 2, 3)
+    a_pts, a_rgb = trails.body.part("a")
+    assert a_pts.shape == (19, 2, 3) and np.all(np.abs(a_pts[:, :, 1] - 2.025) < 0.03)
+    assert a_pts[0, 0, 0] == pytest.approx(1.0, abs=1e-3)
+    assert a_pts[-1, 1, 0] == pytest.approx(2.9, abs=1e-3)
+    assert not trails.head.node.visible
     floor = np.array(scene.floor_rgb)
-    rgb = np.asarray(body.colors).astype(int)
+    rgb = a_rgb.astype(int)
     assert rgb.shape == (19, 2, 3)
     assert np.abs(rgb[0, 0] - floor).sum() < np.abs(rgb[-1, 1] - floor).sum()  # older is fainter
+    # each robot's trail in its own colour
+    assert not np.array_equal(trails.body.part("b")[1][-1], a_rgb[-1])
 
 
-def test_a_moving_robot_resends_only_its_trail_head(server: viser.ViserServer) -> None:
+def test_a_moving_robot_resends_only_the_trail_heads(server: viser.ViserServer) -> None:
     view = FleetView()
     scene = FleetScene(server)
-    for k in range(40):  # 20 frames a second: the body was last refreshed at 1.0 s
-        view.load_robots([robot("a", 1.0 + 0.1 * k, y=zigzag_y(k))], now_s=k * 0.05)
+    for k in range(40):  # 20 frames a second: the bodies were last refreshed at 1.0 s
+        view.load_robots(
+            [robot("a", 1.0 + 0.1 * k, y=zigzag_y(k)), robot("b", 1.0)], now_s=k * 0.05
+        )
         scene.sync(view, now_s=k * 0.05)
-    nodes = scene.avatars["a"].trail
-    view.load_robots([robot("a", 5.0)], now_s=1.96)
-    trail = view.trails["a"]
-    assert nodes.update(trail, scene.floor_rgb, now_s=1.96) == 1  # the head grew, not the body
-    assert nodes.update(trail, scene.floor_rgb, now_s=1.96) == 0
-    body, head = (np.asarray(nodes.nodes[part].points) for part in ("body", "head"))
+    trails = scene.trails
+    body_sends = trails.body.sends
+    view.load_robots([robot("a", 5.0), robot("b", 1.0)], now_s=1.96)
+    scene.sync(view, now_s=1.96)
+    assert trails.body.sends == body_sends  # the head grew, not the body
+    head_sends = trails.head.sends
+    scene.sync(view, now_s=1.97)
+    assert trails.head.sends == head_sends  # nothing moved: nothing resent
+    body, head = trails.body.part("a")[0], trails.head.part("a")[0]
     assert (len(body), len(head)) == (20, 20)  # 41 points: no gap, no overlap
     assert head[0, 0, 0] == pytest.approx(body[-1, 1, 0])
     assert head[-1, 1, 0] == pytest.approx(5.0)
-    # a second later the body takes the whole trail again and the head is hidden
-    assert nodes.update(trail, scene.floor_rgb, now_s=2.5) == 2
-    assert np.asarray(nodes.nodes["body"].points).shape == (40, 2, 3)
-    assert not nodes.nodes["head"].visible
+    assert len(np.asarray(trails.head.node.points)) == 20  # b stood still: no head
+    # a second later the bodies take the whole trails again and the heads are hidden
+    scene.sync(view, now_s=2.5)
+    assert trails.body.sends == body_sends + 1
+    assert trails.body.part("a")[0].shape == (40, 2, 3)
+    assert not trails.head.node.visible
     # a straight run is drawn as one segment, its colour fading along it
     for k in range(40):
-        view.load_robots([robot("a", 5.0 + 0.1 * k)], now_s=3.0 + k * 0.05)
-    assert nodes.update(view.trails["a"], scene.floor_rgb, now_s=6.0) == 1  # the body
-    straight = np.asarray(nodes.nodes["body"].points)
+        view.load_robots([robot("a", 5.0 + 0.1 * k), robot("b", 1.0)], now_s=3.0 + k * 0.05)
+    scene.sync(view, now_s=6.0)
+    straight = trails.body.part("a")[0]
     assert len(straight) < 45 and straight[-1, 1, :2] == pytest.approx((8.9, 2.0), abs=1e-3)

@@ -1,11 +1,13 @@
 """What a browser's viser WebSocket received, decoded: the scene nodes as the page
 knows them (type, visibility, how many points), so browser tests can assert on
-the overlays with numbers instead of on pixels.
+the overlays with numbers instead of on pixels (where their points are, in what
+colours).
 
 viser's wire format (``viser.infra._infra._message_producer``): 8 bytes msgpack
 length, 8 bytes compressed length, the zstd-compressed msgpack
-``{"messages": [...], "binaryBufferLengths": [...]}``, then the raw arrays; an
-array in a message is ``{"__binary_index": i, "dtype": "<f4"}``.
+``{"messages": [...], "binaryBufferLengths": [...]}``, then the raw arrays, each
+starting on an 8-byte boundary of the frame; an array in a message is
+``{"__binary_index": i, "dtype": "<f4"}``.
 """
 
 from __future__ import annotations
@@ -23,6 +25,15 @@ class WireNode:
     type: str
     visible: bool = True
     points: int = 0  # 3-vectors in its latest ``points`` array (point clouds, segments x 2)
+    xyz: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # those 3-vectors
+    rgb: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.uint8))  # per vector
+
+    def set(self, props: dict[str, Any], buffers: list[np.ndarray]) -> None:
+        if (points := _array(props.get("points"), buffers)) is not None:
+            self.xyz = points.astype(np.float64).reshape(-1, 3)
+            self.points = len(self.xyz)
+        if (colors := _array(props.get("colors"), buffers)) is not None:
+            self.rgb = colors.astype(np.uint8).reshape(-1, 3)
 
 
 @dataclass
@@ -42,11 +53,15 @@ class SceneWire:
             payload[16 : 16 + compressed], max_output_size=size
         )
         decoded = msgspec.msgpack.decode(body)
-        lengths = list(decoded.get("binaryBufferLengths", []))
+        buffers, at = [], 16 + compressed
+        for length in decoded.get("binaryBufferLengths", []):
+            at += (8 - at % 8) % 8
+            buffers.append(np.frombuffer(payload, np.uint8, count=length, offset=at))
+            at += length
         for message in decoded.get("messages", []):
-            self._apply(message, lengths)
+            self._apply(message, buffers)
 
-    def _apply(self, message: dict[str, Any], lengths: list[int]) -> None:
+    def _apply(self, message: dict[str, Any], buffers: list[np.ndarray]) -> None:
         name, kind = message.get("name"), message.get("type", "")
         if not isinstance(name, str):
             return
@@ -55,20 +70,17 @@ class SceneWire:
         elif kind == "SetSceneNodeVisibilityMessage" and name in self.nodes:
             self.nodes[name].visible = bool(message.get("visible"))
         elif kind == "SceneNodeUpdateMessage" and name in self.nodes:
-            points = (message.get("updates") or {}).get("points")
-            if points is not None:
-                self.nodes[name].points = _vectors(points, lengths)
+            self.nodes[name].set(message.get("updates") or {}, buffers)
         elif kind.endswith("Message") and "props" in message:
-            points = message["props"].get("points")
-            self.nodes[name] = WireNode(kind, points=_vectors(points, lengths) if points else 0)
+            self.nodes[name] = WireNode(kind)
+            self.nodes[name].set(message["props"], buffers)
 
     def under(self, prefix: str) -> dict[str, WireNode]:
         return {n: node for n, node in self.nodes.items() if n.startswith(prefix)}
 
 
-def _vectors(array: Any, lengths: list[int]) -> int:
-    """How many 3-vectors an array placeholder holds."""
-    if not isinstance(array, dict) or "__binary_index" not in array:
-        return 0
-    itemsize = np.dtype(array["dtype"]).itemsize
-    return lengths[array["__binary_index"]] // (3 * itemsize)
+def _array(placeholder: Any, buffers: list[np.ndarray]) -> np.ndarray | None:
+    """The array a binary placeholder stands for (None for anything else)."""
+    if not isinstance(placeholder, dict) or "__binary_index" not in placeholder:
+        return None
+    return buffers[placeholder["__binary_index"]].view(np.dtype(placeholder["dtype"]))
