@@ -41,6 +41,7 @@ ROBOT_ID = "sim-1"
 CORNER_CLEARANCE_M = 0.8  # [m] cross-track statistics leave out this much around turns
 MEASURE_EVERY = 5  # cross-track samples every 5th control tick (10 Hz): enough for RMS
 TIME_LIMIT_S = 1800.0  # [s] of simulated time for the whole ride
+DELIVERY_TOLERANCE_M = 0.5  # [m] a chair left farther from the destination was not delivered
 Progress = Callable[[float, str, float], None]  # (fraction done, phase, sim time)
 
 
@@ -203,7 +204,7 @@ class RideRunner:
         order = self.ride_order()
         self.report.chair = self.rides.on_order(order)
         self.executor.accept_order(order)
-        ok = self._drive_order(progress)
+        ok = self._drive_order(progress) and self._delivered()
         if ok:
             self.rides.wheel_away_undocked()
             self.executor.accept_order(self.return_order())
@@ -235,6 +236,18 @@ class RideRunner:
                 frac = min(0.99, self._done_m / max(self._planned_m, 1.0))
                 progress(frac, ex.work.phase(), self.world.t_s)
         self.report.outcome, self.report.reason = "timeout", f"not done after {TIME_LIMIT_S:.0f} s"
+        return False
+
+    def _delivered(self) -> bool:
+        """The towing order ended at the destination: the robot undocked within
+        ``DELIVERY_TOLERANCE_M`` of its docking pose (ground truth). An agent that believes
+        it arrived elsewhere has not delivered the patient, whatever its order says."""
+        error = self.report.stop_error_m
+        if error is not None and error <= DELIVERY_TOLERANCE_M:
+            return True
+        self.report.outcome = "off_target"
+        where = "without undocking" if error is None else f"{error:.2f} m from its docking pose"
+        self.report.reason = f"the order ended {where} at {self.request.destination}"
         return False
 
     def _failed(self) -> None:

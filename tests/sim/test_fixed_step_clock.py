@@ -29,7 +29,16 @@ def test_time_is_an_exact_step_count() -> None:
     for _ in range(100_000):
         clock.tick()
     assert clock.t_s == 1000.0
-    assert clock.real_time_factor() > 20.0  # headless: far faster than real time
+
+
+def test_headless_mode_never_sleeps_and_reports_sim_per_wall_seconds() -> None:
+    wall = FakeWall()
+    clock = SimClock(0.01, wall=wall, sleep=wall.sleep)
+    for _ in range(100):
+        clock.tick()
+        wall.now += 0.001  # each step costs 1 ms of wall time
+    assert wall.slept == 0.0
+    assert clock.real_time_factor() == pytest.approx(10.0)
 
 
 def test_paced_mode_sleeps_to_the_wall_clock() -> None:
@@ -67,8 +76,8 @@ def test_paced_mode_keeps_real_time_on_the_real_wall_clock() -> None:
     for _ in range(50):  # 0.5 s simulated
         clock.tick()
     elapsed = time.perf_counter() - start
-    assert elapsed >= 0.45
-    assert 0.25 < clock.real_time_factor() < 1.2  # loose: the cores are shared
+    assert elapsed >= 0.45  # it slept: it never runs ahead of the wall clock
+    assert clock.real_time_factor() <= 1.0 + 0.01 / elapsed
 
 
 def test_bad_step_and_speed_are_refused() -> None:

@@ -60,3 +60,22 @@ def test_no_home_at_all_names_the_position() -> None:
         RouteError, match=r"no lane connects \(5\.00, 10\.00\) to a depot or charger"
     ):
         runner(doc, "xray-n").return_order()
+
+
+@pytest.mark.parametrize(
+    ("stop_error_m", "delivered", "reason"),
+    [
+        (0.03, True, ""),
+        (0.5, True, ""),
+        (10.27, False, "the order ended 10.27 m from its docking pose at xray-n"),
+        (None, False, "the order ended without undocking at xray-n"),
+    ],
+)
+def test_a_chair_left_away_from_the_destination_is_not_a_delivery(
+    stop_error_m: float | None, delivered: bool, reason: str
+) -> None:
+    ride = runner(two_corridors(), "depot-n")
+    ride.report.stop_error_m = stop_error_m
+    assert ride._delivered() is delivered
+    assert ride.report.reason == reason
+    assert (ride.report.outcome == "off_target") is not delivered

@@ -55,7 +55,8 @@ def test_a_corridor_ride_completes_with_every_field(ride) -> None:  # type: igno
     assert summary["stop_error_m"] < 0.05
     # to the pickup (7 m), tow (5 m), back to the depot (about 2 m) plus docking moves
     assert 14.0 < summary["distance_m"] < 25.0
-    assert summary["real_time_factor"] > 1.0
+    rtf = summary["sim_time_s"] / summary["wall_time_s"]
+    assert summary["real_time_factor"] == pytest.approx(rtf, rel=0.02)
     assert summary["cross_track_max_m"] < 0.05
     # CPU time of the ride: the figure other work on the machine does not inflate
     assert summary["cpu_time_s"] > 0.0
