@@ -34,9 +34,6 @@ PRESETS: tuple[LightingPreset, ...] = get_args(LightingPreset)
 FAILURE_FIELDS = (
     "seed", "outcome", "reason", "robot_start", "pickup", "destination", "wheelchair", "lighting"
 )  # fmt: skip
-FAILURE_FIELDS = (
-    "seed", "outcome", "reason", "robot_start", "pickup", "destination", "wheelchair", "lighting"
-)  # fmt: skip
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
