@@ -22,7 +22,6 @@ misread) is rejected, never applied.
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,6 +32,7 @@ from protocol.robot import RobotSpec
 from robot_agent.hardware import CameraFrame, PoseReading
 from robot_agent.mission.fiducials import FiducialDetector, TagSighting
 from robot_agent.mission.settings import MissionSettings
+from robot_agent.pose_history import PoseHistory
 
 
 def _same_place(a: Pose2D, b: Pose2D) -> bool:
@@ -42,39 +42,6 @@ def _same_place(a: Pose2D, b: Pose2D) -> bool:
 LOST_SIGMA_M = 0.10  # [m] above this, frames with no tag expected are searched whole
 LOST_SEARCH_EVERY = 5  # ... every fifth one (a full-frame search costs a few ms)
 MISSING_SIGMA_M = 0.15  # [m] above this the estimate may just be looking in the wrong place
-
-
-class RawPoseHistory:
-    """The last seconds of raw robot poses, looked up at a camera frame's stamp."""
-
-    def __init__(self, span_s: float) -> None:
-        self._span_s = span_s
-        self._items: deque[tuple[float, Pose2D]] = deque()
-
-    def add(self, stamp_s: float, pose: Pose2D) -> None:
-        if self._items and stamp_s <= self._items[-1][0]:
-            return
-        self._items.append((stamp_s, pose))
-        while self._items[0][0] < stamp_s - self._span_s:
-            self._items.popleft()
-
-    def at(self, stamp_s: float) -> Pose2D:
-        """Linear interpolation between the readings around ``stamp_s`` (clamped)."""
-        if not self._items:
-            raise LookupError("no pose reading yet")
-        before = self._items[0]
-        for item in self._items:
-            if item[0] >= stamp_s:
-                t0, p0 = before
-                t1, p1 = item
-                u = 0.0 if t1 <= t0 else (stamp_s - t0) / (t1 - t0)
-                return Pose2D(
-                    p0.x_m + u * (p1.x_m - p0.x_m),
-                    p0.y_m + u * (p1.y_m - p0.y_m),
-                    wrap_angle(p0.yaw_rad + u * wrap_angle(p1.yaw_rad - p0.yaw_rad)),
-                )
-            before = item
-        return self._items[-1][1]
 
 
 @dataclass(frozen=True, slots=True)
@@ -106,7 +73,7 @@ class Localization:
         self._r_T_c1 = robot.camera.robot_T_c1()
         self._tags = {f.id: f for f in hospital.fiducials}
         self.detector = FiducialDetector(hospital, robot.camera, self._s)
-        self._raw_history = RawPoseHistory(span_s=2.0)
+        self._raw_history = PoseHistory(span_s=2.0)
         self.g_T_o = Pose2D()
         self._var = np.array(
             [
