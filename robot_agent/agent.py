@@ -213,7 +213,8 @@ class RobotAgent:
             runner = self.executor.work.runner
             follower = runner.follower if isinstance(runner, LegRunner) else None
             try:
-                telemetry = build_telemetry(self.robot_id, follower)
+                g_T_o = self.executor.localization.g_T_o
+                telemetry = build_telemetry(self.robot_id, follower, g_T_o=g_T_o)
             except ValueError as exc:  # a thumbnail the protocol refuses: skip this one
                 log.debug("robot %s: telemetry skipped: %s", self.robot_id, exc)
                 continue

@@ -3,7 +3,9 @@ taken, the rectified camera view, the lane mask.
 
 Best effort and never needed to run a ride (``protocol.agent_link.Telemetry``):
 built from what the active lane follower already holds, encoded small enough
-for the link's thumbnail bound.
+for the link's thumbnail bound. The follower steers in the pose sensor's drifting
+frame O; the dashboard draws on the map, so points go out in G (``g_T_o``, the
+localisation's fiducial correction, Eq. 1).
 """
 
 from __future__ import annotations
@@ -14,18 +16,25 @@ import cv2
 import numpy as np
 
 from protocol.agent_link import MAX_THUMBNAIL_BYTES, MAX_WAYPOINTS, Telemetry
+from protocol.geometry import Pose2D
 from robot_agent.lane_follower import LaneFollower
 
 THUMB_WIDTH_PX = 160  # the dashboard shows thumbnails about this wide
 JPEG_QUALITY = 70
 
 
-def build_telemetry(robot_id: str, follower: LaneFollower | None) -> Telemetry:
-    """What the robot is following now; empty when it is not following a lane."""
+def build_telemetry(
+    robot_id: str, follower: LaneFollower | None, *, g_T_o: Pose2D | None = None
+) -> Telemetry:
+    """What the robot is following now; empty when it is not following a lane.
+    ``g_T_o`` takes the follower's points from the pose sensor's frame to the map's."""
     if follower is None:
         return Telemetry(robot_id=robot_id)
-    held = _polyline(follower.tracker.waypoints_g)
+    to_map = g_T_o.apply if g_T_o is not None else np.asarray
+    held = _polyline(to_map(follower.tracker.waypoints_g))
     arc = follower.virtual_arc_g
+    if arc is not None:
+        arc = to_map(arc)
     obs = follower.last_observation
     camera = mask = None
     if obs is not None:

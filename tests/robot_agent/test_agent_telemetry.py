@@ -8,8 +8,10 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pytest
 
 from protocol.agent_link import MAX_WAYPOINTS, encode_message, parse_message
+from protocol.geometry import Pose2D
 from protocol.hospital_map import load_map
 from protocol.robot import RobotSpec
 from robot_agent.lane_follower import LaneFollower
@@ -84,3 +86,18 @@ def test_a_robot_in_a_corner_sends_the_virtual_arc_apart_from_its_waypoints() ->
         np.linalg.norm(arc[0] - [6.5, 17.0]) < 0.1 and np.linalg.norm(arc[-1] - [7.0, 17.5]) < 0.1
     )
     assert len(t.waypoints) > len(arc) // 4  # the waypoints still come as well
+
+
+def test_points_go_out_in_the_map_frame_after_a_localisation_fix() -> None:
+    """The follower steers in the drifting sensor frame O; a fix g_T_o = (0.3, -0.2, 0)
+    moves every sent point by that much, and a quarter turn rotates them about G's origin."""
+    follower = _following(1.5)
+    in_o = np.array(build_telemetry("r1", follower).waypoints)
+    shifted = np.array(build_telemetry("r1", follower, g_T_o=Pose2D(0.3, -0.2, 0.0)).waypoints)
+    assert shifted == approx_points(in_o + np.array([0.3, -0.2]))
+    turned = np.array(build_telemetry("r1", follower, g_T_o=Pose2D(0.0, 0.0, np.pi / 2)).waypoints)
+    assert turned == approx_points(np.column_stack([-in_o[:, 1], in_o[:, 0]]))
+
+
+def approx_points(points: np.ndarray) -> object:
+    return pytest.approx(points, abs=2e-3)  # the link rounds to millimetres
