@@ -45,6 +45,7 @@ class FleetLayer:
                 name, placeholder, (0, 0, 0), thickness_units="screen", visible=False, **style
             )
         self.parts: dict[str, Part] = {}
+        self._rgb: dict[str, RGB] = {}  # the colour of each part put by ``put_rgb``
         self.dirty = False
         self.sends = 0  # how many times the node was resent (for tests and benches)
 
@@ -65,8 +66,13 @@ class FleetLayer:
         return True
 
     def put_rgb(self, robot_id: str, points: np.ndarray, rgb: RGB) -> bool:
-        """A part in one colour."""
+        """A part in one colour (called every frame for every robot, so an unchanged
+        part is told apart before any colour array is built)."""
         points = np.asarray(points, np.float32)
+        old = self.parts.get(robot_id)
+        if old is not None and self._rgb.get(robot_id) == rgb and _same(old[0], points):
+            return False
+        self._rgb[robot_id] = rgb
         return self.put(robot_id, points, np.broadcast_to(np.array(rgb, np.uint8), points.shape))
 
     def drop(self, robot_id: str) -> bool:
@@ -129,6 +135,8 @@ class FleetTrails:
             parts = self.robots.get(robot_id)
             if parts is None:
                 parts = self.robots[robot_id] = TrailParts(rgb)
+            if not parts.changed(trail, refresh_body=refresh):
+                continue  # a robot standing still costs nothing
             if (body := parts.update(trail, floor_rgb, now_s, refresh_body=refresh)) is not None:
                 self._put(self.body, robot_id, body)
             self._put(self.head, robot_id, parts.head)

@@ -61,10 +61,10 @@ class TrailParts:
     def update(
         self, trail: Trail, floor_rgb: RGB, now_s: float, *, refresh_body: bool
     ) -> Segments | None:
-        """Recut the trail; returns the new body when it is to be resent (a refresh,
-        the first call, or a trail that restarted after a jump), else None. A trail
-        that did not grow keeps its head as it was."""
-        if not refresh_body and trail.added == self._added:
+        """Recut the trail (unless it neither grew nor is to be refreshed: see
+        ``changed``); returns the new body when it is to be resent (a refresh, the
+        first call, or a trail that restarted after a jump), else None."""
+        if not self.changed(trail, refresh_body=refresh_body):
             return None
         self._added = trail.added
         trail.prune(now_s)
@@ -77,3 +77,7 @@ class TrailParts:
         start = self._body_end - first
         self.head = trail_segments(xy[start:], fade[start:], self.rgb, floor_rgb)
         return None
+
+    def changed(self, trail: Trail, *, refresh_body: bool) -> bool:
+        """Whether ``update`` would recut: the trail grew, or its body is refreshed."""
+        return refresh_body or trail.added != self._added

@@ -306,17 +306,22 @@ async def test_the_robot_panel_and_the_scene_show_what_the_agent_follows(
             "trail": sum(len(near(n, xy, 1.5)) for n in trail),
         }
 
+    seen: dict[str, Any] = {}
+
     async def drawn() -> bool:
-        o = overlays(await robot_xy())
+        xy = await robot_xy()
+        o = overlays(xy)
+        wps = o["waypoints"]
+        if wps is None or len(wps.rgb) != wps.points:  # colours still on their way
+            return False
+        mine = np.linalg.norm(wps.xyz[:, :2] - xy, axis=1) < 3.0
+        seen.update(o, rgb=wps.rgb[mine].copy())
         return bool(len(o["mine"]) >= 3 and len(o["legs"]) and o["trail"])
 
     await eventually(drawn, timeout_s=20)
-    o = overlays(await robot_xy())
+    o = seen
     assert o["waypoints"].type == "PointCloudMessage"
-    # its waypoints in their colour (one per point in the fleet's cloud)
-    wps = o["waypoints"]
-    mine = np.linalg.norm(wps.xyz[:, :2] - (await robot_xy()), axis=1) < 3.0
-    assert len(wps.rgb) == wps.points and np.all(wps.rgb[mine] == (230, 0, 200))
+    assert np.all(o["rgb"] == (230, 0, 200))  # its waypoints in their colour, one per point
     assert wire.nodes["/paths/routes"].type == "LineSegmentsMessage" and len(o["legs"]) >= 2
     assert o["trail"] >= 2  # segments of where it has been, ending near where it is
     arc = wire.nodes["/paths/arcs"]  # drawn apart, as a line, whenever a corner is taken
