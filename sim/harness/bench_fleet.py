@@ -3,16 +3,18 @@
 A real dispatcher (``towfleet serve`` under uvicorn, a subprocess on loopback,
 SQLite in a temporary folder) and N robot agents, each with its full stack
 (vision at the camera rate, control, fiducials, mission executor) and its own
-real agent link, on ONE shared simulated floor (one ``World``). The agents run
-in this process: one asyncio loop for the links, their control ticks on
-``--threads`` threads, the loop's own and ``--threads - 1`` workers (``AgentStepper``). Staff (``FleetStaff``) keep a
-chair waiting at every pickup whose last chair has left, up to one open ride per
-robot, so the robots are kept busy; the JSON says how many drove on average and
-how many were in each ride phase. The floor runs unpaced (as fast as the agents
-allow), so ``real_time_factor`` says whether this fleet could run in real time on
-this machine: simulated seconds per wall second. ``cpu_real_time_factor`` is
-simulated seconds per CPU second of this process (the agents), which other work
-on the machine does not change.
+real agent link, on one simulated floor. The agents are split by robot over
+``--processes`` shard processes (``sim.harness.fleet_shard``: one interpreter
+runs one thread at a time, and twenty driving robots need both cores) that step
+the floor in lockstep, so every robot shares one simulated clock. Inside a shard
+an asyncio loop runs the links and ``--threads`` threads step the agents. Staff in
+this process (``FleetStaff``) keep a chair waiting at every pickup whose last chair
+has left, up to one open ride per robot, so the robots are kept busy; the JSON says
+how many drove on average and how many were in each ride phase. The floor runs
+unpaced (as fast as the agents allow), so ``real_time_factor`` says whether this
+fleet could run in real time on this machine: simulated seconds per wall second.
+``cpu_real_time_factor`` is simulated seconds per CPU second of the shards (the
+agents and the floor), which other work on the machine does not change.
 """
 
 from __future__ import annotations
@@ -20,16 +22,18 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import multiprocessing
 import os
-import random
+import queue
 import socket
 import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Iterator
-from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from multiprocessing.context import SpawnProcess
 from pathlib import Path
+from typing import Any
 
 import httpx
 import numpy as np
@@ -37,18 +41,15 @@ import numpy as np
 from cli.errors import CliError
 from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap
-from robot_agent.agent import RobotAgent
-from robot_agent.link_client import LinkClientSettings
-from robot_agent.settings import AgentSettings
-from sim.hardware import SimHardware
-from sim.harness.agent_world import SimFloor
+from sim.harness.fleet_shard import ShardPlan, ShardResult, ShardSync, run_shard
+from sim.harness.fleet_staff import FleetStaff
 from sim.harness.simulate import DEFAULT_MAP, load_hospital
 
 REPO = Path(__file__).resolve().parents[2]
 SPACING_M = 3.0  # [m] robots start this far apart along the lanes
 STAFF_TIMEOUT_S = 60.0  # [s] a dispatcher sharing a loaded machine may answer late
-AT_PICKUP = ("queued", "assigned", "to_pickup", "docking")  # the ride's chair waits there
-ACTIVE = (*AT_PICKUP, "towing", "undocking", "stalled")  # ride statuses not yet ended
+STAFF_CHECK_S = 2.0  # [s] simulated time between the staff's looks at the rides
+SHARD_START_S = 180.0  # [s] for the shards to load the map and connect their agents
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -58,12 +59,19 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--map", type=Path, default=DEFAULT_MAP, metavar="FILE")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
-        "--threads",
+        "--processes",
         type=int,
         default=2,
         metavar="N",
-        help="threads stepping the agents (default 2: the event loop's and one worker; "
-        "1: all on the event loop's thread)",
+        help="shard processes the robots are split over (default 2: one per core)",
+    )
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        metavar="N",
+        help="threads stepping each shard's agents (default 1: the shard's event loop's "
+        "thread; more overlap only OpenCV's work, which releases the GIL)",
     )
     parser.add_argument("--json", action="store_true", help="one compact JSON line")
     parser.set_defaults(run=run_bench_fleet)
@@ -138,6 +146,8 @@ def run_bench_fleet(args: argparse.Namespace) -> int:
         raise CliError("--robots must be >= 1 and --sim-seconds > 0")
     if not 1 <= args.threads <= 16:
         raise CliError(f"--threads: {args.threads} must be in 1..16")
+    if not 1 <= args.processes <= 16:
+        raise CliError(f"--processes: {args.processes} must be in 1..16")
     hospital = load_hospital(args.map)
     poses = start_poses(hospital, args.robots)
     with tempfile.TemporaryDirectory(prefix="towfleet-fleet-") as tmp:
@@ -148,7 +158,8 @@ def run_bench_fleet(args: argparse.Namespace) -> int:
         port = free_port()
         dispatcher = start_dispatcher(folder, db_url, args.map, port)
         try:
-            result = asyncio.run(_fleet(args, hospital, poses, robots, tokens, port))
+            plans = shard_plans(args, list(zip(robots, poses, strict=True)), tokens, port)
+            result = asyncio.run(_fleet(args, hospital, plans, tokens["staff"], port))
         finally:
             dispatcher.terminate()
             dispatcher.wait(timeout=20)
@@ -156,245 +167,168 @@ def run_bench_fleet(args: argparse.Namespace) -> int:
     return 0
 
 
+def shard_plans(
+    args: argparse.Namespace,
+    robots: list[tuple[str, Pose2D]],
+    tokens: dict[str, str],
+    port: int,
+) -> list[ShardPlan]:
+    """The robots dealt round-robin over at most ``--processes`` shards."""
+    count = min(args.processes, len(robots))
+    return [
+        ShardPlan(
+            index=k,
+            map_path=Path(args.map).resolve(),
+            seed=args.seed,
+            camera_hz=args.camera_hz,
+            sim_seconds=args.sim_seconds,
+            threads=args.threads,
+            dispatcher_url=f"http://127.0.0.1:{port}",
+            robots=tuple((rid, pose, tokens[rid]) for rid, pose in robots[k::count]),
+        )
+        for k in range(count)
+    ]
+
+
 async def _fleet(
     args: argparse.Namespace,
     hospital: HospitalMap,
-    poses: list[Pose2D],
-    robots: list[str],
-    tokens: dict[str, str],
+    plans: list[ShardPlan],
+    staff_token: str,
     port: int,
 ) -> dict[str, object]:
-    url = f"http://127.0.0.1:{port}"
-    floor = SimFloor(hospital, seed=args.seed, camera_hz=args.camera_hz, speed=0.0)
-    agents = []
-    for robot_id, pose in zip(robots, poses, strict=True):
-        floor.world.add_robot(robot_id, pose)
-        agent = RobotAgent(
-            robot_id,
-            SimHardware(floor.world, robot_id),
-            hospital,
-            floor.world.spec,
-            dispatcher_url=url,
-            token=tokens[robot_id],
-            agent=AgentSettings(control_rate_hz=50.0, camera_rate_hz=2.0 * args.camera_hz),
-            link=LinkClientSettings(state_rate_hz=2.0, backoff_max_s=2.0, silence_timeout_s=30.0),
-            watchdog_timeout_s=30.0,  # unpaced: a loop pass over N agents is long in wall time
-        )
-        floor.attach(agent)
-        agents.append(agent)
-    for robot_id in robots:  # the floor raster (once) and every camera model, before timing
-        floor.world.robot(robot_id).camera.renderer()
-    for agent in agents:
-        agent.start_link()
-    await _wait_connected(agents)
+    ctx = multiprocessing.get_context("spawn")  # a clean interpreter: no inherited loop
+    sync = ShardSync(
+        ctx.Barrier(len(plans) + 1),
+        ctx.Barrier(len(plans)),
+        ctx.Array("d", len(plans)),
+        ctx.Event(),
+    )
+    results = ctx.Queue()
+    procs = [ctx.Process(target=run_shard, args=(p, sync, results), daemon=True) for p in plans]
+    for proc in procs:
+        proc.start()
     staff = httpx.AsyncClient(
-        base_url=url,
-        headers={"Authorization": f"Bearer {tokens['staff']}"},
+        base_url=f"http://127.0.0.1:{port}",
+        headers={"Authorization": f"Bearer {staff_token}"},
         timeout=STAFF_TIMEOUT_S,
     )
     try:
-        stats = await _drive(args, floor, agents, staff, hospital)
+        shards = await _run_shards(args, hospital, sync, results, procs, staff)
+        statuses = await _ride_statuses(staff, shards.staff.ride_ids)
     finally:
+        sync.done.set()
         await staff.aclose()
-        for agent in agents:
-            await agent.close()
-    return {"robots": len(agents), "camera_hz": args.camera_hz, **stats}
+        for proc in procs:
+            proc.join(timeout=20)
+            if proc.is_alive():
+                proc.kill()
+    return fleet_figures(args, shards.results, shards.staff, statuses)
 
 
-async def _wait_connected(agents: list[RobotAgent]) -> None:
-    deadline = time.monotonic() + 60.0
-    while not all(a.client.connected for a in agents):
-        if time.monotonic() > deadline:
-            raise CliError("not every agent connected to the dispatcher within 60 s")
-        await asyncio.sleep(0.2)
+@dataclass(frozen=True)
+class _ShardsRun:
+    results: list[ShardResult]
+    staff: FleetStaff
 
 
-class FleetStaff:
-    """Staff keeping the fleet busy: a chair waiting at every pickup whose last chair has
-    left it, and no more open rides than robots (every robot can have one).
-
-    A ride holds its pickup while it is queued, assigned, driving to it or docking, and
-    for one more check once it is towing (the towed chair clears the pad first); then
-    the next chair may be put there.
-    """
-
-    def __init__(
-        self,
-        staff: httpx.AsyncClient,
-        hospital: HospitalMap,
-        *,
-        robots: int,
-        seed: int,
-    ) -> None:
-        self.staff = staff
-        self.pickups = [s.name for s in hospital.stations if s.kind == "pickup"]
-        self.destinations = [s.name for s in hospital.stations if s.kind == "destination"]
-        self.robots = robots
-        self.rng = random.Random(f"fleet:{seed}")
-        self.ride_ids: list[str] = []
-        self._holding: dict[str, str] = {}  # pickup -> ride id whose chair may still be there
-        self._left: set[str] = set()  # rides seen past their pickup once
-
-    async def refill(self) -> None:
-        active = await self._active_rides()
-        for pickup, ride_id in list(self._holding.items()):
-            status = active.get(ride_id)
-            if status in AT_PICKUP:
-                continue
-            if status is not None and ride_id not in self._left:
-                self._left.add(ride_id)  # towing: free the pad at the next check
-                continue
-            del self._holding[pickup]
-        for pickup in self.pickups:
-            if len(active) >= self.robots or pickup in self._holding:
-                continue
-            body = {"pickup": pickup, "destination": self.rng.choice(self.destinations)}
-            r = await self.staff.post("/api/v1/rides", json=body)
-            if r.status_code == 201:
-                ride_id = str(r.json()["id"])
-                self._holding[pickup] = ride_id
-                self.ride_ids.append(ride_id)
-                active[ride_id] = "queued"
-
-    async def _active_rides(self) -> dict[str, str]:
-        """Ride id -> status of every ride not yet ended (one list request per page)."""
-        params: list[tuple[str, str | int | float | bool | None]] = [("status", s) for s in ACTIVE]
-        params.append(("limit", 200))
-        out: dict[str, str] = {}
-        cursor: str | None = None
-        while True:
-            page = params + ([("cursor", cursor)] if cursor else [])
-            r = await self.staff.get("/api/v1/rides", params=page)
-            if r.status_code != 200:
-                raise CliError(f"listing rides failed: HTTP {r.status_code} {r.text[:200]}")
-            body = r.json()
-            out.update({str(item["id"]): str(item["status"]) for item in body["items"]})
-            cursor = body.get("next_cursor")
-            if not cursor:
-                return out
-
-
-class PhaseCounter:
-    """How many robots were in each ride phase (``MissionExecutor.work.phase``), on average."""
-
-    def __init__(self) -> None:
-        self.samples = 0
-        self.totals: dict[str, int] = {}
-        self.driving = 0
-
-    def sample(self, agents: list[RobotAgent]) -> None:
-        self.samples += 1
-        for agent in agents:
-            phase = agent.executor.work.phase()
-            self.totals[phase] = self.totals.get(phase, 0) + 1
-            self.driving += agent.executor.status().driving
-
-    def means(self) -> dict[str, float]:
-        n = max(self.samples, 1)
-        return {k: round(v / n, 2) for k, v in sorted(self.totals.items())}
-
-    def driving_mean(self) -> float:
-        return round(self.driving / max(self.samples, 1), 2)
-
-
-class AgentStepper:
-    """Every agent's control tick, on ``threads`` threads: the calling thread and
-    ``threads - 1`` workers each take the next agent not yet ticked until none is left,
-    so a thread that drew idle robots takes more of them while another runs a camera
-    frame. The world is not stepped meanwhile and the event loop is blocked, so no
-    order or instant action reaches an executor mid-tick; the events then go out on the
-    loop's thread. The OpenCV work (render, BEV, morphology, ArUco) releases the GIL,
-    so two threads use both cores for it; the Python around it takes turns."""
-
-    def __init__(self, agents: list[RobotAgent], threads: int) -> None:
-        self.agents = agents
-        self.threads = threads
-        self._pool = ThreadPoolExecutor(threads - 1, "fleet-agents") if threads > 1 else None
-
-    def step(self) -> None:
-        # one iterator shared by the threads: a list iterator's next() is atomic under the GIL
-        todo = iter(self.agents)
-        pool = self._pool
-        helpers = [pool.submit(_step_all, todo) for _ in range(self.threads - 1)] if pool else []
-        _step_all(todo)
-        for helper in helpers:
-            helper.result()
-        for agent in self.agents:
-            agent.flush_events()
-
-    def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown()
-
-
-def _step_all(todo: Iterator[RobotAgent]) -> None:
-    for agent in todo:
-        agent.step()
-
-
-async def _drive(
+async def _run_shards(
     args: argparse.Namespace,
-    floor: SimFloor,
-    agents: list[RobotAgent],
-    staff: httpx.AsyncClient,
     hospital: HospitalMap,
-) -> dict[str, object]:
-    fleet_staff = FleetStaff(staff, hospital, robots=len(agents), seed=args.seed)
-    phases = PhaseCounter()
-    dt = agents[0].executor.agent.control_dt_s
-    stepper = AgentStepper(agents, args.threads)
-    start_sim, start_wall, start_cpu = floor.world.t_s, time.perf_counter(), time.process_time()
-    next_check_s, next_sample_s, last_log = 0.0, 0.0, 0.0
-    tick_s = 0.0
+    sync: ShardSync,
+    results: Any,
+    procs: list[SpawnProcess],
+    staff: httpx.AsyncClient,
+) -> _ShardsRun:
+    """Start the shards together, keep the rides coming by the fleet's clock (the slowest
+    shard's), and collect every shard's figures."""
+    fleet_staff = FleetStaff(staff, hospital, robots=args.robots, seed=args.seed)
+    await fleet_staff.refill()  # the first rides wait when the clock starts
     try:
-        while floor.world.t_s - start_sim < args.sim_seconds:
-            if floor.world.t_s >= next_check_s:
-                await fleet_staff.refill()
-                next_check_s = floor.world.t_s + 2.0
-            if floor.world.t_s >= next_sample_s:
-                phases.sample(agents)
-                next_sample_s = floor.world.t_s + 0.5
-            t0 = time.perf_counter()
-            stepper.step()
-            tick_s += time.perf_counter() - t0
-            await floor.advance(dt)
-            wall = time.perf_counter() - start_wall
-            if wall - last_log > 2.0:
-                last_log = wall
-                done = floor.world.t_s - start_sim
-                print(f"\rfleet: {done:6.1f} / {args.sim_seconds:g} s simulated, "
-                      f"rtf {done / wall:.2f}", end="", file=sys.stderr, flush=True)  # fmt: skip
-    finally:
-        stepper.close()
-    wall = time.perf_counter() - start_wall
-    cpu = time.process_time() - start_cpu
-    sim_s = floor.world.t_s - start_sim
+        await asyncio.to_thread(sync.start.wait, SHARD_START_S)
+    except Exception as exc:  # a broken barrier: a shard failed while starting
+        raise CliError(f"a fleet shard did not start: {_first_error(results)}") from exc
+    got: list[ShardResult] = []
+    next_check_s, start_wall, last_log = STAFF_CHECK_S, time.perf_counter(), 0.0
+    while len(got) < len(procs):
+        clock_s = min(sync.clocks_s[:])
+        if clock_s >= next_check_s and clock_s < args.sim_seconds:
+            await fleet_staff.refill()
+            next_check_s = clock_s + STAFF_CHECK_S
+        got.extend(_drain(results))
+        if any(r.error for r in got):
+            raise CliError(f"a fleet shard failed: {next(r.error for r in got if r.error)}")
+        if len(got) < len(procs) and not any(p.is_alive() for p in procs):
+            raise CliError("the fleet shards ended without reporting")
+        wall = time.perf_counter() - start_wall
+        if wall - last_log > 2.0:
+            last_log = wall
+            print(f"\rfleet: {clock_s:6.1f} / {args.sim_seconds:g} s simulated, "
+                  f"rtf {clock_s / wall:.2f}", end="", file=sys.stderr, flush=True)  # fmt: skip
+        await asyncio.sleep(0.05)
     print(file=sys.stderr)
-    frames = sum(_frames(a) for a in agents)
-    statuses = await _ride_statuses(staff, fleet_staff.ride_ids)
+    return _ShardsRun(sorted(got, key=lambda r: r.index), fleet_staff)
+
+
+def _drain(results: Any) -> list[ShardResult]:
+    out: list[ShardResult] = []
+    while True:
+        try:
+            out.append(results.get_nowait())
+        except queue.Empty:
+            return out
+
+
+def _first_error(results: Any) -> str:
+    try:
+        result: ShardResult = results.get(timeout=5.0)
+    except queue.Empty:
+        return "no shard reported (see the lines above)"
+    return result.error or "no error reported"
+
+
+def fleet_figures(
+    args: argparse.Namespace,
+    shards: list[ShardResult],
+    staff: FleetStaff,
+    statuses: dict[str, int],
+) -> dict[str, object]:
+    """The fleet's JSON: the shards' figures summed; the fleet's pace is its slowest shard's."""
+    sim_s = min(r.sim_s for r in shards)
+    wall = max(r.wall_s for r in shards)
+    cpu = sum(r.cpu_s for r in shards)
+    robots = sum(r.robots for r in shards)
+    phases: dict[str, float] = {}
+    for r in shards:  # every shard samples the same clock: its means add up
+        for phase, total in r.phase_totals.items():
+            phases[phase] = phases.get(phase, 0.0) + total / max(r.phase_samples, 1)
     return {
+        "robots": robots,
+        "camera_hz": args.camera_hz,
         "sim_seconds": round(sim_s, 1),
         "wall_seconds": round(wall, 1),
         "real_time_factor": round(sim_s / wall, 3),
+        "processes": len(shards),
         "agent_threads": args.threads,
         "agents_cpu_s": round(cpu, 1),
         "cpu_real_time_factor": round(sim_s / max(cpu, 1e-9), 3),
-        "frames_processed_per_robot_per_sim_s": round(frames / (len(agents) * sim_s), 2),
-        "agent_tick_share_of_wall": round(tick_s / wall, 3),
-        "rides_requested": len(fleet_staff.ride_ids),
-        "robots_driving_mean": phases.driving_mean(),
-        "robots_by_phase_mean": phases.means(),
+        "cpu_s_per_robot_per_sim_s": round(cpu / (robots * sim_s), 4),
+        "frames_processed_per_robot_per_sim_s": round(
+            sum(r.frames for r in shards) / (robots * sim_s), 2
+        ),
+        "agent_tick_share_of_wall": round(max(r.tick_s / r.wall_s for r in shards), 3),
+        "rides_requested": len(staff.ride_ids),
+        "robots_driving_mean": round(
+            sum(r.driving_total / max(r.phase_samples, 1) for r in shards), 2
+        ),
+        "robots_by_phase_mean": {k: round(v, 2) for k, v in sorted(phases.items())},
         "ride_statuses": statuses,
-        "connected_at_end": sum(a.client.connected for a in agents),
+        "connected_at_end": sum(r.connected_at_end for r in shards),
         "load_average_1min": round(os.getloadavg()[0], 2),
-        "limited_by": "every agent's camera render + vision + control in this process "
-        "(worker threads overlap only the OpenCV work, which releases the GIL); "
-        "the dispatcher is a subprocess",
+        "limited_by": "each shard process runs its agents' camera render + vision + "
+        "control on one interpreter (threads overlap only OpenCV's work); the shards wait "
+        "for the slowest at every lockstep barrier; the dispatcher is a subprocess",
     }
-
-
-def _frames(agent: RobotAgent) -> int:
-    return agent.executor.hw.frames_read
 
 
 async def _ride_statuses(staff: httpx.AsyncClient, ride_ids: list[str]) -> dict[str, int]:

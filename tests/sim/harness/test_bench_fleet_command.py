@@ -25,7 +25,8 @@ def test_two_agents_on_one_floor_report_the_fleet_figures() -> None:
     assert result["connected_at_end"] == 2  # both agents held their links to the dispatcher
     assert result["rides_requested"] == 2  # one ride per robot while the pickups allow
     assert sum(result["ride_statuses"].values()) == 2
-    assert result["agent_threads"] == 2  # agents stepped on two worker threads by default
+    assert result["processes"] == 2  # one robot in each of two shard processes by default
+    assert result["agent_threads"] == 1
     assert sum(result["robots_by_phase_mean"].values()) == pytest.approx(2.0)
     assert 0.0 <= result["robots_driving_mean"] <= 2.0
     assert result["agents_cpu_s"] >= 0.0 and result["cpu_real_time_factor"] > 0.0
@@ -34,6 +35,11 @@ def test_two_agents_on_one_floor_report_the_fleet_figures() -> None:
 def test_a_bad_thread_count_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["bench", "fleet", "--robots", "2", "--threads", "0"]) == 2
     assert "--threads: 0 must be in 1..16" in capsys.readouterr().err
+
+
+def test_a_bad_process_count_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "fleet", "--robots", "2", "--processes", "17"]) == 2
+    assert "--processes: 17 must be in 1..16" in capsys.readouterr().err
 
 
 def test_too_many_robots_for_the_map_is_refused(capsys: pytest.CaptureFixture[str]) -> None:

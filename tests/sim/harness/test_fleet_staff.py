@@ -12,7 +12,8 @@ import pytest
 
 from protocol.hospital_map import HospitalMap, load_map
 from robot_agent.agent import RobotAgent
-from sim.harness.bench_fleet import AgentStepper, FleetStaff
+from sim.harness.fleet_shard import AgentStepper
+from sim.harness.fleet_staff import FleetStaff
 
 DEMO_MAP = Path(__file__).resolve().parents[3] / "maps" / "demo_hospital.yaml"
 
