@@ -248,7 +248,7 @@ def line_kernel(du_q: float, dv_q: float) -> NDArray[np.float32]:
 def motion_blur(
     image: NDArray[np.uint8], bands: list[tuple[int, int, float, float]]
 ) -> NDArray[np.uint8]:
-    """Blur each band along its streak if it is >= 1 px long; else return ``image``.
+    """Blur each band whose streak changes it (``_blurs``); if none does, return ``image``.
 
     A streak whose shorter image-axis extent is at most ``AXIS_TOLERANCE_PX`` is
     a separable box (``cv2.blur``, cost independent of length): at that width a
@@ -258,17 +258,26 @@ def motion_blur(
     DFT that costs ten times more. The floor raster's detail is coarser than
     two image pixels, so the round trip loses nothing a streak that long keeps.
     """
-    if all(math.hypot(du, dv) < 1.0 for _, _, du, dv in bands):
+    if not any(_blurs(du, dv) for _, _, du, dv in bands):
         return image
-    out = image.copy()
+    out = np.empty_like(image)  # every row is written below: no copy of the whole frame
     h = image.shape[0]
     for r0, r1, du, dv in bands:
-        if math.hypot(du, dv) < 1.0:
+        if not _blurs(du, dv):
+            out[r0:r1] = image[r0:r1]
             continue
         margin = math.ceil(max(abs(du), abs(dv)) / 2) + 2
         a, b = max(0, r0 - margin), min(h, r1 + margin)
         out[r0:r1] = _blur_band(image[a:b], du, dv)[r0 - a : r0 - a + (r1 - r0)]
     return out
+
+
+def _blurs(du: float, dv: float) -> bool:
+    """Whether the streak (du, dv) changes the band: at least 1 px long and not a
+    1 x 1 box (a near-axis streak under 2 px along both axes rounds to one)."""
+    if math.hypot(du, dv) < 1.0:
+        return False
+    return min(abs(du), abs(dv)) > AXIS_TOLERANCE_PX or _box_size(du, dv) != (1, 1)
 
 
 def _blur_band(band: NDArray[np.uint8], du: float, dv: float) -> NDArray[np.uint8]:

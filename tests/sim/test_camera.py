@@ -258,6 +258,18 @@ def test_blur_grows_toward_the_bottom_and_vanishes_when_slow() -> None:
     assert motion_blur(image, slow) is image  # under a pixel: no filtering at all
 
 
+@pytest.mark.parametrize("streak", [(1.2, 1.3), (-1.9, 0.4), (0.0, 1.99)])
+def test_streaks_whose_box_is_one_pixel_leave_the_band_as_it_is(
+    streak: tuple[float, float],
+) -> None:
+    # over a pixel long, yet under 2 px along both axes: the box rounds to 1 x 1
+    image = np.random.default_rng(5).integers(0, 256, (120, 160, 3), dtype=np.uint8)
+    assert motion_blur(image, [(0, 120, *streak)]) is image
+    blurred = motion_blur(image, [(0, 60, *streak), (60, 120, 0.0, 3.0)])
+    assert np.array_equal(blurred[:60], image[:60])
+    assert not np.array_equal(blurred[60:], image[60:])
+
+
 @pytest.mark.parametrize("twist", [(0.8, 0.0, 0.1), (0.3, 0.3, -0.5), (0.0, 0.0, 0.0)])
 def test_precomputed_blur_bands_give_the_same_streaks(twist: tuple[float, float, float]) -> None:
     geometry = GroundGeometry.from_camera(CameraSpec())
