@@ -27,7 +27,7 @@ import math
 from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -42,6 +42,14 @@ class Perception(Protocol):
     """What the follower needs of the vision pipeline (``LanePerception``)."""
 
     def process(self, image_bgr: np.ndarray, color: LaneColor) -> VisionObservation: ...
+
+
+@runtime_checkable
+class SubmittingPerception(Perception, Protocol):
+    """A pipeline running elsewhere (``ProcessLanePerception``): frames are handed over
+    in order and their observations come back as futures."""
+
+    def submit(self, image_bgr: np.ndarray, color: LaneColor) -> Future[VisionObservation]: ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -116,7 +124,38 @@ class PerceptionQueue:
             return now
         if self._pool is None:
             self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="perception")
+        if isinstance(self._perception, SubmittingPerception):
+            # the thread renders and hands over; the next frame's render may then overlap
+            # this one's vision in the other process
+            observed: Future[VisionObservation] = Future()
+            self._pool.submit(self._hand_over, self._perception, frame, color, observed)
+            return observed
         return self._pool.submit(self._process, frame, color)
 
     def _process(self, frame: CameraFrame, color: LaneColor) -> VisionObservation:
         return self._perception.process(frame.image, color)
+
+    @staticmethod
+    def _hand_over(
+        perception: SubmittingPerception,
+        frame: CameraFrame,
+        color: LaneColor,
+        observed: Future[VisionObservation],
+    ) -> None:
+        try:
+            handed = perception.submit(frame.image, color)
+        except Exception as exc:  # a render or hand-over error reaches due() as the result
+            observed.set_exception(exc)
+            return
+        handed.add_done_callback(lambda done: _settle(observed, done))
+
+
+def _settle(observed: Future[VisionObservation], done: Future[VisionObservation]) -> None:
+    if done.cancelled():  # the child was shut down with the frame still queued
+        observed.cancel()
+        return
+    exc = done.exception()
+    if exc is not None:
+        observed.set_exception(exc)
+    else:
+        observed.set_result(done.result())

@@ -35,6 +35,13 @@ class AgentSettings(BaseSettings):
             "runs meanwhile on a worker thread); 0: in the tick that reads the frame"
         ),
     )
+    perception_process: bool = Field(
+        default=False,
+        description=(
+            "run the lane pipeline in a child process (a second core for vision: threads "
+            "of one interpreter take turns); the observations are the same"
+        ),
+    )
 
     # Comfort limits for a seated patient (docs/control.md).
     accel_long_max_mps2: float = Field(

@@ -27,7 +27,7 @@ from robot_agent.mission.docking import DockingSequence, DockPhase
 from robot_agent.mission.legs import LegRunner, run_end
 from robot_agent.mission.states import MissionState
 from robot_agent.mission.undocking import UndockingSequence, UndockPhase
-from robot_agent.vision.pipeline import LanePerception
+from robot_agent.perception_process import lane_perception
 from robot_agent.vision.settings import VisionSettings
 
 if TYPE_CHECKING:
@@ -62,7 +62,9 @@ class Activities:
     def __init__(self, executor: MissionExecutor, vision: VisionSettings) -> None:
         self.ex = executor
         self.vision = vision
-        self.perception = LanePerception(executor.robot.camera, vision)
+        self.perception = lane_perception(
+            executor.robot.camera, vision, separate_process=executor.agent.perception_process
+        )
         self.runner: Activity | None = None
         self.node: NodeWork | None = None
         self.holding = False

@@ -1,0 +1,126 @@
+"""The lane pipeline in a child process: the same observations and the same drive as in
+this process, frames and resets in order, clear errors, nothing left behind."""
+
+from __future__ import annotations
+
+from multiprocessing import shared_memory
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from protocol.geometry import Pose2D
+from protocol.hospital_map import load_map
+from robot_agent.lane_follower import LaneFollower, StopAfterDistance
+from robot_agent.perception_process import ProcessLanePerception, lane_perception
+from robot_agent.settings import AgentSettings
+from robot_agent.vision.lane_mask import LaneColor, calibrate
+from robot_agent.vision.pipeline import LaneObservation, LanePerception
+from robot_agent.vision.settings import VisionSettings
+from sim.hardware import SimHardware
+from sim.world import World
+
+MAP_PATH = Path(__file__).resolve().parents[2] / "maps" / "test_courses.yaml"
+
+
+def _red() -> LaneColor:
+    hospital = load_map(MAP_PATH)
+    rgb = {lane.color: lane.rgb for lane in hospital.lanes}
+    colours = calibrate(rgb, max_margin=VisionSettings().hue_margin)  # type: ignore[arg-type]
+    return colours[hospital.lane("straight-red").color]
+
+
+def _frames(count: int) -> list[np.ndarray]:
+    """Camera frames along the straight red tape, the robot drifting across it."""
+    world = World(load_map(MAP_PATH), seed=2)
+    robot = world.add_robot("r1", Pose2D(6.0, 3.0, 0.0))
+    renderer = robot.camera.renderer()
+    return [
+        renderer.render(Pose2D(6.0 + 0.05 * k, 3.0 + 0.01 * k, 0.02 * k), t_s=0.1 * k)
+        for k in range(count)
+    ]
+
+
+def _same(a: LaneObservation, b: LaneObservation) -> bool:
+    return (
+        a.lane_found == b.lane_found
+        and np.array_equal(a.waypoints_c1, b.waypoints_c1)
+        and np.array_equal(a.mask, b.mask)
+        and np.array_equal(a.bev_bgr, b.bev_bgr)
+    )
+
+
+def test_the_child_gives_the_observations_of_the_pipeline_here_with_resets_in_order() -> None:
+    red, frames = _red(), _frames(6)
+    here = LanePerception(World(load_map(MAP_PATH)).spec.camera)
+    child = ProcessLanePerception(here.camera)
+    try:
+        expected, got = [], []
+        for k, frame in enumerate(frames):
+            if k == 3:  # a new leg: both forget where the lane was
+                here.reset()
+                child.reset()
+            expected.append(here.process(frame, red))
+        futures = []
+        for k, frame in enumerate(frames):
+            if k == 3:
+                child.reset()  # queued behind the frames already handed over
+            futures.append(child.submit(frame, red))
+        got = [f.result(timeout=60) for f in futures]
+    finally:
+        child.close()
+    assert sum(o.lane_found for o in expected) >= 5
+    mismatch = [k for k, (a, b) in enumerate(zip(expected, got, strict=True)) if not _same(a, b)]
+    assert mismatch == [], f"frames {mismatch} differ between this process and the child"
+
+
+def test_the_drive_is_the_same_with_vision_in_a_child_process() -> None:
+    def drive(separate_process: bool) -> list[tuple[float, ...]]:
+        world = World(load_map(MAP_PATH), seed=4)
+        world.add_robot("r1", Pose2D(6.0, 3.02, 0.03))
+        settings = AgentSettings(control_rate_hz=50.0, camera_rate_hz=30.0)
+        perception = lane_perception(world.spec.camera, separate_process=separate_process)
+        follower = LaneFollower(
+            SimHardware(world, "r1"),
+            world.spec,
+            _red(),
+            mode="standalone",
+            settings=settings,
+            perception=perception,
+            stop=StopAfterDistance(0.8),
+        )
+        ticks: list[tuple[float, ...]] = []
+        while world.t_s < 10.0 and not follower.done:
+            step = follower.tick()
+            pose = world.truth.robot_pose("r1")
+            ticks.append((step.t_s, *step.tracker.wheel_radps.tolist(), pose.x_m, pose.y_m))
+            world.run(settings.control_dt_s)
+        if isinstance(perception, ProcessLanePerception):
+            perception.close()
+        assert follower.status == "stopped" and follower.frames_processed > 20
+        return ticks
+
+    here, child = drive(False), drive(True)
+    assert len(here) == len(child) > 50
+    first_diff = next((i for i, (a, b) in enumerate(zip(here, child, strict=True)) if a != b), None)
+    assert first_diff is None, f"tick {first_diff}: {here[first_diff]} != {child[first_diff]}"
+
+
+def test_a_frame_of_the_wrong_size_is_refused_by_name() -> None:
+    child = ProcessLanePerception(World(load_map(MAP_PATH)).spec.camera)
+    try:
+        with pytest.raises(ValueError, match=r"camera frame: shape \(48, 64, 3\), the camera"):
+            child.submit(np.zeros((48, 64, 3), np.uint8), _red())
+    finally:
+        child.close()
+
+
+def test_closing_stops_the_child_and_frees_the_shared_frames() -> None:
+    child = ProcessLanePerception(World(load_map(MAP_PATH)).spec.camera)
+    child.process(_frames(1)[0], _red())
+    name = child._shm.name
+    processes = list(child._pool._processes.values())  # type: ignore[attr-defined]
+    child.close()
+    assert processes and not any(p.is_alive() for p in processes)
+    with pytest.raises(FileNotFoundError):
+        shared_memory.SharedMemory(name=name)
