@@ -19,9 +19,11 @@ are the ones the in-process pipeline would give, byte for byte.
 from __future__ import annotations
 
 import multiprocessing
+import os
 import weakref
 from concurrent.futures import Future, ProcessPoolExecutor
 from multiprocessing import shared_memory
+from pathlib import Path
 
 import numpy as np
 
@@ -86,6 +88,21 @@ class ProcessLanePerception(LanePerception):
     def close(self) -> None:
         """Stop the child and free the slots (also done when this object is collected)."""
         self._finalizer()
+
+    def child_cpu_s(self) -> float:
+        """CPU seconds the child has used so far (Linux ``/proc``; 0 where it is not)."""
+        processes = getattr(self._pool, "_processes", None) or {}
+        return sum(_cpu_s_of(pid) for pid in processes)
+
+
+def _cpu_s_of(pid: int) -> float:
+    """utime + stime of a live process, from ``/proc/PID/stat`` (fields 14 and 15)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return 0.0
+    fields = stat.rsplit(")", 1)[1].split()  # after the command name, which may hold spaces
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def lane_perception(

@@ -118,6 +118,7 @@ def test_a_frame_of_the_wrong_size_is_refused_by_name() -> None:
 def test_closing_stops_the_child_and_frees_the_shared_frames() -> None:
     child = ProcessLanePerception(World(load_map(MAP_PATH)).spec.camera)
     child.process(_frames(1)[0], _red())
+    assert child.child_cpu_s() > 0.0  # the child's interpreter start and one frame
     name = child._shm.name
     processes = list(child._pool._processes.values())  # type: ignore[attr-defined]
     child.close()
