@@ -22,11 +22,13 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from protocol.geometry import FloatArray
 from robot_agent.vision.bev import BevGrid, UInt8Image
 
 Branch = Literal["left", "straight", "right"]
 BRANCH_SPLIT_RAD = math.radians(40.0)  # runs beyond this off the heading are side branches
 GAP_FAN_RAD = math.radians(30.0)  # where the tape may go on beyond a gap
+Point = tuple[float, float]  # C1 metres
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,35 +74,68 @@ class _Run:
         return "straight"
 
 
+@dataclass(frozen=True, slots=True)
+class _FanGeometry:
+    """What the tracer needs of the settings and the grid, computed once for both (read
+    on every sample; the tracer runs every frame)."""
+
+    offsets: NDArray[np.float64]  # (samples,) sample angles o relative to the heading
+    offset_list: tuple[float, ...]  # the same, indexed one at a time: plain floats
+    basis: FloatArray  # (4, 2 samples): see ``fan_geometry``
+    last: FloatArray  # (2 samples,) the last column and row, interleaved like the samples
+    last_col: float
+    last_row: float
+    res_m: float
+    x_max_m: float
+    y_max_m: float
+
+
 @functools.lru_cache(maxsize=8)
-def _fan_angles(
-    max_turn_rad: float, samples: int
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """The fan's sample angles, [cos; sin] and [-sin; cos] of them (read-only, shared:
-    they depend on the settings only, the tracer runs every frame)."""
-    offsets = np.linspace(-max_turn_rad, max_turn_rad, samples)
+def fan_geometry(settings: TraceSettings, grid: BevGrid) -> _FanGeometry:
+    """The fan's sample angles and the basis that turns one 4-vector into the remap
+    coordinates of every sample.
+
+    A sample at heading h + o on a circle of s pixels around BEV pixel (row, col)
+    = (cr, cc) lies at col = cc - s sin(h + o), row = cr - s cos(h + o) (C1 x runs
+    against the rows, y against the columns), so the interleaved (col, row) pairs are
+    (cc, cr, -s cos h, -s sin h) @ basis, with basis rows (1, 0), (0, 1),
+    (sin o, cos o) and (cos o, -sin o) per sample.
+    """
+    offsets = np.linspace(-settings.max_turn_rad, settings.max_turn_rad, settings.samples)
     cos, sin = np.cos(offsets), np.sin(offsets)
-    # rows: cos(h + o) = cos h cos o - sin h sin o; cols: sin(h + o) likewise
-    out = offsets, np.vstack([cos, sin]), np.vstack([-sin, cos])
-    for a in out:
+    basis = np.zeros((4, 2 * settings.samples))
+    basis[0, 0::2] = 1.0
+    basis[1, 1::2] = 1.0
+    basis[2, 0::2], basis[2, 1::2] = sin, cos
+    basis[3, 0::2], basis[3, 1::2] = cos, -sin
+    last_col, last_row = float(grid.cols - 1), float(grid.rows - 1)
+    last = np.tile([last_col, last_row], settings.samples)
+    for a in (offsets, basis, last):
         a.flags.writeable = False
-    return out
+    return _FanGeometry(
+        offsets,
+        tuple(offsets.tolist()),
+        basis,
+        last,
+        last_col,
+        last_row,
+        grid.resolution_m,
+        grid.x_max_m,
+        grid.y_max_m,
+    )
 
 
 class _Fan:
-    """Precomputed sample angles of the forward fan and the blob sampler."""
+    """The forward fan's blob sampler and tape-crossing finder."""
 
     def __init__(self, blob: UInt8Image, grid: BevGrid, settings: TraceSettings) -> None:
         self.blob = blob
-        self.grid = grid
         self.s = settings
-        self.offsets, self._cs, self._sc = _fan_angles(settings.max_turn_rad, settings.samples)
-        self.d_rad = float(self.offsets[1] - self.offsets[0])
+        self.g = fan_geometry(settings, grid)
+        self.offsets = self.g.offsets
+        self.d_rad = self.g.offset_list[1] - self.g.offset_list[0]
         self._crossing: dict[float, float] = {}
         self._on = np.zeros(settings.samples + 2, np.int8)  # on/off of the samples, 0-padded
-        # the grid's figures, read on every sample (rows and cols are computed properties)
-        self._res, self._x_max, self._y_max = grid.resolution_m, grid.x_max_m, grid.y_max_m
-        self._last = np.array([[grid.rows - 1], [grid.cols - 1]], np.float64)
 
     def crossing_rad(self, radius_m: float) -> float:
         """Angular width of a straight tape crossing a circle of ``radius_m`` at right angles."""
@@ -110,60 +145,68 @@ class _Fan:
             self._crossing[radius_m] = width
         return width
 
-    def sample(
-        self, p: NDArray[np.float64], heading: float, radius_m: float
-    ) -> NDArray[np.float32]:
-        """Blob value (0..1) on the circle around ``p`` at the fan angles; -1 outside the BEV."""
-        res = self._res
-        ch, sh = math.cos(heading), math.sin(heading)
-        scale = radius_m / res
-        # row 0: rows (C1 x runs against them), row 1: cols; the fan's angles precomputed
-        centre = np.array(
-            [[(self._x_max - float(p[0])) / res], [(self._y_max - float(p[1])) / res]]
-        )
-        rc = centre - scale * (ch * self._cs + sh * self._sc)
-        off = (rc < 0) | (rc > self._last)
-        outside = off[0] | off[1]
-        maps = rc.astype(np.float32)
+    def look(
+        self, p: Point, heading: float, radius_m: float
+    ) -> tuple[NDArray[np.float32], list[_Run] | None]:
+        """The blob on the circle around ``p`` (``sample``) and its tape crossings (``runs``)."""
+        values, clipped = self.sample(p, heading, radius_m)
+        return values, self.runs(values, radius_m, clipped=clipped)
+
+    def sample(self, p: Point, heading: float, radius_m: float) -> tuple[NDArray[np.float32], bool]:
+        """Blob value (0..1) on the circle around ``p`` at the fan angles, -1 outside the
+        BEV; and whether any sample is outside. One small product and one remap."""
+        g = self.g
+        row, col = (g.x_max_m - p[0]) / g.res_m, (g.y_max_m - p[1]) / g.res_m
+        scale = radius_m / g.res_m
+        v = np.array([col, row, -scale * math.cos(heading), -scale * math.sin(heading)])
+        cr = v @ g.basis
         values = cv2.remap(
             self.blob,
-            maps[1].reshape(1, -1),
-            maps[0].reshape(1, -1),
+            cr.astype(np.float32).reshape(1, -1, 2),
+            None,
             cv2.INTER_LINEAR,
             borderMode=cv2.BORDER_CONSTANT,
             borderValue=0,
         )
         out = values.reshape(-1) * np.float32(1.0 / 255.0)
+        # the whole circle inside the BEV (the usual step): no sample can be outside
+        if scale <= row <= g.last_row - scale and scale <= col <= g.last_col - scale:
+            return out, False
+        outside = ((cr < 0.0) | (cr > g.last)).reshape(-1, 2).any(axis=1)
         out[outside] = -1.0
-        return out
+        return out, True
 
-    def runs(self, values: NDArray[np.float32], radius_m: float) -> list[_Run] | None:
+    def runs(
+        self, values: NDArray[np.float32], radius_m: float, *, clipped: bool = True
+    ) -> list[_Run] | None:
         """Tape crossings on the circle; None if one is cut by the BEV edge (its centre
-        would be biased toward the inside, so the lane is only followed up to there)."""
+        would be biased toward the inside, so the lane is only followed up to there).
+        ``clipped`` False: no sample is outside the BEV, nothing to check."""
         on = self._on
         on[1:-1] = values > 0.5
-        edges = (on[1:] != on[:-1]).nonzero()[0]
-        if len(edges) == 0:
+        edges = np.flatnonzero(on[1:] != on[:-1]).tolist()
+        if not edges:
             return []
+        vals: list[float] = values.tolist()
         min_width = self.s.min_run_fraction * self.crossing_rad(radius_m)
         out = []
         for lo, end in zip(edges[0::2], edges[1::2], strict=True):
-            hi = int(end) - 1
-            a, b = max(0, int(lo) - 1), min(len(values), hi + 2)  # partial edge samples
-            if float(values[a:b].min()) < 0.0:
+            hi = end - 1
+            # partial edge samples
+            if clipped and min(vals[max(0, lo - 1) : min(len(vals), hi + 2)]) < 0.0:
                 return None
-            right, left = self._edge(values, int(lo), -1), self._edge(values, hi, +1)
+            right, left = self._edge(vals, lo, -1), self._edge(vals, hi, +1)
             if left - right >= min_width:
-                out.append(_Run(int(lo), hi, 0.5 * (right + left), left - right))
+                out.append(_Run(lo, hi, 0.5 * (right + left), left - right))
         return out
 
-    def _edge(self, values: NDArray[np.float32], i: int, side: int) -> float:
+    def _edge(self, values: list[float], i: int, side: int) -> float:
         """Angle where the blob value crosses 0.5 between sample i (on) and i + side (off)."""
         j = i + side
         if j < 0 or j >= len(values):
-            return float(self.offsets[i])
-        t = (float(values[i]) - 0.5) / max(float(values[i] - values[j]), 1e-6)
-        return float(self.offsets[i]) + side * t * self.d_rad
+            return self.g.offset_list[i]
+        t = (values[i] - 0.5) / max(values[i] - values[j], 1e-6)
+        return self.g.offset_list[i] + side * t * self.d_rad
 
     def is_wide(self, run: _Run) -> bool:
         return run.width_rad > self.s.wide_run_factor * self.crossing_rad(self.s.step_m)
@@ -181,26 +224,30 @@ class _Fan:
         w = values[lo : hi + 1]
         return float((w * self.offsets[lo : hi + 1]).sum() / max(float(w.sum()), 1e-9))
 
+    def offset(self, i: int) -> float:
+        """The angle of sample i relative to the heading."""
+        return self.g.offset_list[i]
 
-def _sides(fan: _Fan, p: NDArray[np.float64], heading: float, near: list[_Run]) -> set[Branch]:
+
+def _sides(fan: _Fan, p: Point, heading: float, near: list[_Run]) -> set[Branch]:
     """The ways the tape goes on from here, probed on a circle twice the step.
 
     Near the junction the branches merge into one wide crossing; one step
     further out they are separate. A corner shows a single way out there.
     """
-    far = fan.runs(fan.sample(p, heading, 2.0 * fan.s.step_m), 2.0 * fan.s.step_m)
+    far = fan.look(p, heading, 2.0 * fan.s.step_m)[1]
     if far:
         return {r.kind for r in far}
     kinds = {r.kind for r in near}
     for run in near:
         if fan.is_wide(run):
-            kinds |= {_kind(fan.offsets[run.lo]), _kind(fan.offsets[run.hi])}
+            kinds |= {_kind(fan.offset(run.lo)), _kind(fan.offset(run.hi))}
     return kinds
 
 
 def _choose(
     fan: _Fan,
-    p: NDArray[np.float64],
+    p: Point,
     heading: float,
     values: NDArray[np.float32],
     runs: list[_Run],
@@ -252,46 +299,40 @@ def trace_centreline(
     straight when they can (the route names one turn at a time).
     """
     fan = _Fan(blob, grid, settings)
-    points = np.empty((max(1, settings.max_points), 2))  # the first n rows: the trace
-    points[0] = start_c1
-    n = 1
+    step = settings.step_m
+    points: list[Point] = [(float(start_c1[0]), float(start_c1[1]))]
     junctions: list[Junction] = []
     heading = heading_rad
     for _ in range(settings.max_points - 1):
-        values = fan.sample(points[n - 1], heading, settings.step_m)
-        runs = fan.runs(values, settings.step_m)
+        p = points[-1]
+        values, runs = fan.look(p, heading, step)
         if runs is None:
             break
         if not runs:
-            bridged = _bridge_gap(fan, points[n - 1], heading)
+            bridged = _bridge_gap(fan, p, heading)
             if bridged is None:
                 break
-            points[n] = bridged[0]
-            n += 1
+            points.append(bridged[0])
             heading = bridged[1]
             continue
-        past_first = bool(junctions) and _far_from(junctions[0], points[n - 1], settings.step_m)
+        past_first = bool(junctions) and _far_from(junctions[0], p, step)
         want: Branch = "straight" if past_first else branch
-        offset, sides = _choose(fan, points[n - 1], heading, values, runs, want)
+        offset, sides = _choose(fan, p, heading, values, runs, want)
         if sides is not None and len(sides) > 1:
             taken = None if offset is None else _kind(offset)
-            here = Junction((float(points[n - 1][0]), float(points[n - 1][1])), sides, taken)
-            if not junctions or _far_from(junctions[-1], points[n - 1], settings.step_m):
-                junctions.append(here)
+            if not junctions or _far_from(junctions[-1], p, step):
+                junctions.append(Junction(p, sides, taken))
         if offset is None:
             break
         heading += offset
-        nxt = points[n - 1] + settings.step_m * np.array([math.cos(heading), math.sin(heading)])
-        if _revisits(points[:n], nxt, settings.step_m):
+        nxt = (p[0] + step * math.cos(heading), p[1] + step * math.sin(heading))
+        if _revisits(points, nxt, step):
             break
-        points[n] = nxt
-        n += 1
-    return Trace(points[:n].copy(), tuple(junctions))
+        points.append(nxt)
+    return Trace(np.array(points), tuple(junctions))
 
 
-def _bridge_gap(
-    fan: _Fan, p: NDArray[np.float64], heading: float
-) -> tuple[NDArray[np.float64], float] | None:
+def _bridge_gap(fan: _Fan, p: Point, heading: float) -> tuple[Point, float] | None:
     """Look past a gap (glare washing out the tape, a worn patch): circles of 2, 3, ...
     ``gap_steps`` steps, within ``GAP_FAN_RAD`` of the heading; the nearest tape
     crossing to straight on wins. Returns the new point and heading.
@@ -299,26 +340,25 @@ def _bridge_gap(
     s = fan.s
     for k in range(2, s.gap_steps + 1):
         radius = k * s.step_m
-        values = fan.sample(p, heading, radius)
-        runs = fan.runs(values, radius)
+        runs = fan.look(p, heading, radius)[1]
         if runs is None:
             return None  # the circle leaves the BEV: the lane is followed up to here
         ahead = [r for r in runs if abs(r.centre_rad) <= GAP_FAN_RAD]
         if ahead:
             offset = min(ahead, key=lambda r: abs(r.centre_rad)).centre_rad
             direction = heading + offset
-            return p + radius * np.array([math.cos(direction), math.sin(direction)]), direction
+            return (p[0] + radius * math.cos(direction), p[1] + radius * math.sin(direction)), (
+                direction
+            )
     return None
 
 
-def _far_from(junction: Junction, p: NDArray[np.float64], step_m: float) -> bool:
+def _far_from(junction: Junction, p: Point, step_m: float) -> bool:
     """Steps within two step lengths of a junction still belong to it."""
     return math.hypot(p[0] - junction.point_c1[0], p[1] - junction.point_c1[1]) > 2.0 * step_m
 
 
-def _revisits(points: NDArray[np.float64], p: NDArray[np.float64], step_m: float) -> bool:
+def _revisits(points: list[Point], p: Point, step_m: float) -> bool:
     """True if ``p`` comes back onto the traced part (a loop of tape, a U-turn in view)."""
-    if len(points) < 3:
-        return False
-    earlier = points[:-2] - p
-    return bool(np.hypot(earlier[:, 0], earlier[:, 1]).min() < 0.5 * step_m)
+    near = 0.5 * step_m
+    return any(math.hypot(x - p[0], y - p[1]) < near for x, y in points[:-2])

@@ -31,7 +31,9 @@ beside it after 0.7 m and the lane was lost.)
 
 from __future__ import annotations
 
+import itertools
 import math
+import statistics
 from dataclasses import dataclass
 
 import numpy as np
@@ -85,16 +87,25 @@ class Corner:
 
 
 def fit_line(points: FloatArray) -> tuple[FloatArray, FloatArray, float]:
-    """Least-squares line (centroid, unit direction first->last point, max residual m)."""
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    centroid = pts.mean(axis=0)
-    _, _, vt = np.linalg.svd(pts - centroid)
-    direction = vt[0]
-    if float((pts[-1] - pts[0]) @ direction) < 0:
-        direction = -direction
-    normal = np.array([-direction[1], direction[0]])
-    residual = float(np.abs((pts - centroid) @ normal).max())
-    return centroid, direction, residual
+    """Least-squares line (centroid, unit direction first->last point, max residual m).
+
+    The direction is the principal axis of the points' scatter matrix
+    [[sxx, sxy], [sxy, syy]], at angle theta = atan2(2 sxy, sxx - syy) / 2 (what an
+    SVD of the centred points gives, in plain floats: a trace has a dozen points).
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2).tolist()
+    n = len(pts)
+    cx, cy = sum(p[0] for p in pts) / n, sum(p[1] for p in pts) / n
+    centred = [(x - cx, y - cy) for x, y in pts]
+    sxx = sum(x * x for x, _ in centred)
+    syy = sum(y * y for _, y in centred)
+    sxy = sum(x * y for x, y in centred)
+    theta = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
+    ux, uy = math.cos(theta), math.sin(theta)
+    if (pts[-1][0] - pts[0][0]) * ux + (pts[-1][1] - pts[0][1]) * uy < 0:
+        ux, uy = -ux, -uy
+    residual = max(abs(y * ux - x * uy) for x, y in centred)  # |(p - c) . (-uy, ux)|
+    return np.array([cx, cy]), np.array([ux, uy]), residual
 
 
 def intersect_lines(p1: FloatArray, d1: FloatArray, p2: FloatArray, d2: FloatArray) -> FloatArray:
@@ -119,16 +130,17 @@ def fillet_arc(vertex: FloatArray, d_in: FloatArray, d_out: FloatArray, r_arc_m:
     return Arc(centre, r_arc_m, start, end, turn)
 
 
-def _bends(headings: FloatArray, step_rad: float) -> list[tuple[int, int]]:
+def _bends(headings: list[float], step_rad: float) -> list[tuple[int, int]]:
     """(first, last) indices of consecutive heading changes of at least ``step_rad``."""
-    dh = np.diff(headings)
-    turning = np.abs(dh) >= step_rad
+    dh = [b - a for a, b in itertools.pairwise(headings)]
+    turning = [abs(d) >= step_rad for d in dh]
     out: list[tuple[int, int]] = []
     k = 0
     while k < len(dh):
         if turning[k]:
             j = k
-            while j + 1 < len(dh) and turning[j + 1] and np.sign(dh[j + 1]) == np.sign(dh[k]):
+            # a turning step is never 0: the same sign is the same side of 0
+            while j + 1 < len(dh) and turning[j + 1] and (dh[j + 1] > 0) == (dh[k] > 0):
                 j += 1
             out.append((k, j))
             k = j + 1
@@ -137,22 +149,42 @@ def _bends(headings: FloatArray, step_rad: float) -> list[tuple[int, int]]:
     return out
 
 
+def _unwrap(angles: list[float]) -> list[float]:
+    """``np.unwrap``: each step taken modulo 2 pi into [-pi, pi) (pi for a step of
+    +pi), corrections only for steps of at least pi."""
+    out = angles[:1]
+    correction = 0.0
+    for a, b in itertools.pairwise(angles):
+        d = b - a
+        if abs(d) >= math.pi:
+            wrapped = (d + math.pi) % math.tau - math.pi
+            if wrapped == -math.pi and d > 0:
+                wrapped = math.pi
+            correction += wrapped - d
+        out.append(b + correction)
+    return out
+
+
 def find_bend(points: FloatArray, settings: CornerSettings) -> tuple[int, int] | None:
-    """Point indices (last entry point, first exit point) of the first sharp bend."""
+    """Point indices (last entry point, first exit point) of the first sharp bend.
+
+    Plain floats: this runs on every frame's dozen trace points.
+    """
     if len(points) < 4:
         return None
-    seg = np.diff(points, axis=0)
-    headings = np.unwrap(np.arctan2(seg[:, 1], seg[:, 0]))
-    step_m = float(np.median(np.hypot(*seg.T)))
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2).tolist()
+    seg = [(b[0] - a[0], b[1] - a[1]) for a, b in itertools.pairwise(pts)]
+    headings = _unwrap([math.atan2(dy, dx) for dx, dy in seg])
+    step_m = statistics.median(math.hypot(dx, dy) for dx, dy in seg)
     for a, b in _bends(headings, settings.turn_step_rad):
-        total = float(headings[b + 1] - headings[a])
+        total = headings[b + 1] - headings[a]
         if abs(total) >= settings.min_turn_rad and (b - a + 1) * step_m <= (
             settings.max_bend_length_m
         ):
             # heading change dh[k] happens at point k + 1
             entry_end = a if a >= 1 else a + 1
             exit_start = b + 1
-            if entry_end >= 1 and len(points) - exit_start >= 2:
+            if entry_end >= 1 and len(pts) - exit_start >= 2:
                 return entry_end, exit_start
     return None
 
@@ -222,6 +254,9 @@ def corner_path(
 def is_straight(points: FloatArray, *, tolerance_m: float, min_length_m: float) -> bool:
     """A traced lane that is one straight piece: long enough and within ``tolerance_m``."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    if len(pts) < 2 or float(np.hypot(*(pts[-1] - pts[0]))) < min_length_m:
+    if len(pts) < 2:
+        return False
+    (x0, y0), (x1, y1) = pts[0].tolist(), pts[-1].tolist()
+    if math.hypot(x1 - x0, y1 - y0) < min_length_m:
         return False
     return fit_line(pts)[2] <= tolerance_m

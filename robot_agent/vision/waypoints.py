@@ -14,19 +14,21 @@ import numpy as np
 
 from protocol.geometry import FloatArray
 
+Point = tuple[float, float]
 
-def _exit_parameter(a: FloatArray, b: FloatArray, centre: FloatArray, r: float) -> float | None:
+
+def _exit_parameter(a: Point, b: Point, centre: Point, r: float) -> float | None:
     """Largest t in [0, 1] with |a + t (b - a) - centre| = r, the segment leaving the circle.
 
     Solves |d|^2 t^2 + 2 (f.d) t + |f|^2 - r^2 = 0 with d = b - a, f = a - centre.
     """
-    d = b - a
-    f = a - centre
-    qa = float(d @ d)
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    fx, fy = a[0] - centre[0], a[1] - centre[1]
+    qa = dx * dx + dy * dy
     if qa < 1e-18:
         return None
-    qb = 2.0 * float(f @ d)
-    qc = float(f @ f) - r * r
+    qb = 2.0 * (fx * dx + fy * dy)
+    qc = fx * fx + fy * fy - r * r
     disc = qb * qb - 4.0 * qa * qc
     if disc < 0.0:
         return None
@@ -41,27 +43,32 @@ def circle_waypoints(
 
     Starts at ``centreline[0]``; stops when the circle no longer meets the line
     ahead or after ``max_points`` points (the paper's N; None: as many as fit).
+    Plain floats: a frame's centreline has a dozen points and ten waypoints, where
+    each numpy call would cost more than the arithmetic it does.
     """
     if r_m <= 0:
         raise ValueError(f"waypoint spacing r_m must be positive, got {r_m}")
-    line = np.asarray(centreline, dtype=np.float64).reshape(-1, 2)
-    if len(line) == 0:
+    line: list[Point] = [
+        (x, y) for x, y in np.asarray(centreline, dtype=np.float64).reshape(-1, 2).tolist()
+    ]
+    if not line:
         return np.zeros((0, 2))
     out = [line[0]]
     seg = 0  # the current waypoint lies on segment seg (from line[seg])
-    while (max_points is None or len(out) < max_points) and seg < len(line) - 1:
+    limit = math.inf if max_points is None else max_points
+    while len(out) < limit and seg < len(line) - 1:
         p = out[-1]
         # the first vertex ahead that lies outside the circle bounds the crossing segment
-        dist = np.hypot(*(line[seg + 1 :] - p).T)
-        outside = np.flatnonzero(dist >= r_m)
-        if len(outside) == 0:
+        j = seg + 1
+        while j < len(line) and math.hypot(line[j][0] - p[0], line[j][1] - p[1]) < r_m:
+            j += 1
+        if j == len(line):
             break
-        j = seg + 1 + int(outside[0])  # line[j] is outside, line[j - 1] inside or on
-        start = p if j - 1 == seg else line[j - 1]
+        start = p if j - 1 == seg else line[j - 1]  # line[j - 1] inside or on the circle
         t = _exit_parameter(start, line[j], p, r_m)
         if t is None:
             break
-        out.append(start + t * (line[j] - start))
+        out.append((start[0] + t * (line[j][0] - start[0]), start[1] + t * (line[j][1] - start[1])))
         seg = j - 1
     return np.array(out)
 

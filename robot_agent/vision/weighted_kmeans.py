@@ -13,7 +13,9 @@ colour bin.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -56,34 +58,47 @@ def lloyd(x: Points, w: Points, centres: Points, *, max_iter: int, epsilon: floa
     One ``bincount`` per step sums the weights and the three weighted channels
     of every cluster: label l of channel row r goes to bin r k + l, and each
     bin adds its points in the same order as a bincount of that row alone.
+    A step whose labels equal the previous step's ends the iterations: the
+    next step would rebuild the same centres (shift 0). A histogram has a few
+    hundred points, so each step is a dozen small array operations; the
+    bincount offsets and the points' -2 x are set up once.
     """
     c = np.array(centres, dtype=np.float64)
     k = len(c)
-    x2 = (x * x).sum(axis=1)
+    x2 = (x * x).sum(axis=1)[:, None]
+    m2x = -2.0 * x  # -2 (x c) == (-2 x) c exactly: scaling by 2 commutes with rounding
     rows = np.concatenate([w, (x * w[:, None]).T.reshape(-1)])  # w, then w x per channel
     offsets = (np.arange(4) * k)[:, None]  # row r's bins start at r k
-    d2 = _distances(x, c, x2)
-    labels = np.argmin(d2, axis=1)
+    d2 = x2 + m2x @ c.T + (c * c).sum(axis=1)
+    labels = d2.argmin(axis=1)
     for _ in range(max_iter):
-        sums = np.bincount((labels + offsets).ravel(), weights=rows, minlength=4 * k)
-        sums = sums.reshape(4, k)
+        binned = np.bincount((labels + offsets).ravel(), weights=rows, minlength=4 * k)
+        sums = cast(Points, binned).reshape(4, k)  # float: weighted
         mass = sums[0]
-        new = c.copy()
-        filled = mass > 0
-        new[filled] = (sums[1:, filled] / mass[filled]).T
-        if not filled.all():
-            nearest = np.maximum(d2.min(axis=1), 0.0)
-            for empty in np.flatnonzero(~filled):
-                far = int(np.argmax(w * nearest))
-                new[empty] = x[far]
-                nearest[far] = 0.0
-        shift = float(np.sqrt(((new - c) ** 2).sum(axis=1)).max())
+        new = (sums[1:] / mass).T if mass.all() else _refill(x, w, c, sums, d2)
+        step = new - c
+        shift = math.sqrt(float((step * step).sum(axis=1).max()))
         c = new
-        d2 = _distances(x, c, x2)
-        labels = np.argmin(d2, axis=1)
-        if shift <= epsilon:
+        d2 = x2 + m2x @ c.T + (c * c).sum(axis=1)
+        previous, labels = labels, d2.argmin(axis=1)
+        if shift <= epsilon or (mass.all() and np.array_equal(labels, previous)):
             break
     return KMeansFit(c, labels, float((w * np.maximum(d2.min(axis=1), 0.0)).sum()))
+
+
+def _refill(x: Points, w: Points, c: Points, sums: Points, d2: Points) -> Points:
+    """New centres when some cluster is empty: each empty one takes the point of
+    largest w d^2 (d to its current nearest centre), that point then counting as fitted."""
+    mass = sums[0]
+    new = c.copy()
+    filled = mass > 0
+    new[filled] = (sums[1:, filled] / mass[filled]).T
+    nearest = np.maximum(d2.min(axis=1), 0.0)
+    for empty in np.flatnonzero(~filled):
+        far = int(np.argmax(w * nearest))
+        new[empty] = x[far]
+        nearest[far] = 0.0
+    return new
 
 
 def maximin_seeds(x: Points, w: Points, k: int, *, min_weight: float) -> Points:
