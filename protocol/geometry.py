@@ -145,17 +145,34 @@ def project_onto_polyline(points: FloatArray, point: FloatArray) -> tuple[float,
     Returns (signed distance, arc length s at the foot, lane heading there); the
     distance is positive when the point lies to the left of the travel direction.
     """
-    a = points[:-1]
-    ab = points[1:] - a
-    seg_len2 = np.maximum((ab * ab).sum(axis=1), 1e-18)
-    t = np.clip(((point - a) * ab).sum(axis=1) / seg_len2, 0.0, 1.0)
-    foot = a + t[:, None] * ab
-    dist2 = ((point - foot) ** 2).sum(axis=1)
-    i = int(np.argmin(dist2))
-    seg_lengths = np.sqrt(seg_len2)
-    s = float(seg_lengths[:i].sum() + t[i] * seg_lengths[i])
-    heading = math.atan2(ab[i, 1], ab[i, 0])
-    rel = point - foot[i]
-    cross = ab[i, 0] * rel[1] - ab[i, 1] * rel[0]
-    dist = math.sqrt(float(dist2[i]))
-    return (dist if cross >= 0 else -dist), s, heading
+    return PolylineProjector(points).project(point)
+
+
+class PolylineProjector:
+    """``project_onto_polyline`` for one polyline and many points: the segments' terms
+    a_i, ab_i = b_i - a_i, |ab_i|^2 and |ab_i| are computed once.
+
+    Foot on segment i: t_i = clip((p - a_i).ab_i / |ab_i|^2, 0, 1), f_i = a_i + t_i ab_i;
+    the closest foot wins, s = sum_{k<i} |ab_k| + t_i |ab_i|.
+    """
+
+    def __init__(self, points: FloatArray) -> None:
+        pts = np.asarray(points, dtype=np.float64)
+        self._a = pts[:-1]
+        self._ab = pts[1:] - self._a
+        self._len2 = np.maximum((self._ab * self._ab).sum(axis=1), 1e-18)
+        self._len = np.sqrt(self._len2)
+
+    def project(self, point: FloatArray) -> tuple[float, float, float]:
+        """(signed distance, arc length s at the foot, lane heading there)."""
+        a, ab = self._a, self._ab
+        t = np.minimum(np.maximum(((point - a) * ab).sum(axis=1) / self._len2, 0.0), 1.0)
+        foot = a + t[:, None] * ab
+        dist2 = ((point - foot) ** 2).sum(axis=1)
+        i = int(np.argmin(dist2))
+        s = float(self._len[:i].sum() + t[i] * self._len[i])
+        heading = math.atan2(ab[i, 1], ab[i, 0])
+        rel = point - foot[i]
+        cross = ab[i, 0] * rel[1] - ab[i, 1] * rel[0]
+        dist = math.sqrt(float(dist2[i]))
+        return (dist if cross >= 0 else -dist), s, heading

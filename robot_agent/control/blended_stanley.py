@@ -104,9 +104,14 @@ def advance_index(
     Returns ``len(waypoints_g)`` once every waypoint has been used.
     """
     count = len(waypoints_g)
+    rx, ry = float(reference_xy[0]), float(reference_xy[1])
     while index < count:
         ahead = lookahead_m if index < count - 1 else 0.0
-        if not waypoint_passed(reference_xy, waypoints_g[index], float(lane_yaw_rad[index]), ahead):
+        # waypoint_passed on Python floats (the same sums): this runs twice a control tick
+        yaw = float(lane_yaw_rad[index])
+        point = waypoints_g[index]
+        wx, wy = float(point[0]), float(point[1])
+        if not math.cos(yaw) * (wx - rx) + math.sin(yaw) * (wy - ry) < ahead:
             break
         index += 1
     return index

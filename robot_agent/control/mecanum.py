@@ -66,15 +66,30 @@ def forward_matrix(spec: MecanumSpec) -> FloatArray:
     )
 
 
+_MATRICES: dict[tuple[float, float, float], tuple[FloatArray, FloatArray]] = {}
+
+
+def _matrices(spec: MecanumSpec) -> tuple[FloatArray, FloatArray]:
+    """(M, M+) of this geometry, built once: every control tick and world step needs them."""
+    key = (spec.wheel_radius_m, spec.half_wheelbase_m, spec.half_track_m)
+    pair = _MATRICES.get(key)
+    if pair is None:
+        pair = (inverse_matrix(spec), forward_matrix(spec))
+        for m in pair:
+            m.flags.writeable = False
+        _MATRICES[key] = pair
+    return pair
+
+
 def wheel_speeds(twist: FloatArray, spec: MecanumSpec) -> FloatArray:
     """Omega = M xdot_R for a body twist (vx_mps, vy_mps, wz_radps); returns rad/s."""
-    return inverse_matrix(spec) @ _as_twist(twist)
+    return _matrices(spec)[0] @ _as_twist(twist)
 
 
 def body_twist(wheel_radps: FloatArray, spec: MecanumSpec) -> FloatArray:
     """xdot_R = M+ Omega: the least-squares body twist of four wheel speeds."""
     wheels = np.asarray(wheel_radps, dtype=np.float64).reshape(4)
-    return forward_matrix(spec) @ wheels
+    return _matrices(spec)[1] @ wheels
 
 
 def saturate_twist(twist: FloatArray, spec: MecanumSpec) -> WheelCommand:
@@ -86,7 +101,7 @@ def saturate_twist(twist: FloatArray, spec: MecanumSpec) -> WheelCommand:
     """
     body = _as_twist(twist)
     wheels = wheel_speeds(body, spec)
-    peak = float(np.max(np.abs(wheels)))
+    peak = max(map(abs, wheels.tolist()))  # np.max's overhead is most of this call
     scale = 1.0 if peak <= spec.max_wheel_speed_radps else spec.max_wheel_speed_radps / peak
     return WheelCommand(wheel_radps=wheels * scale, twist=body * scale, scale=scale)
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from protocol.geometry import FloatArray, wrap_angle
+from protocol.geometry import FloatArray
 from robot_agent.control.limits import jerk_limited_step
 
 
@@ -46,15 +46,7 @@ class JerkProfile:
 
     def sample(self, t_s: float) -> tuple[float, float, float]:
         """(distance, speed, accel) after ``t_s``; holds the final speed afterwards."""
-        x, v, a = 0.0, self.speed_mps, self.accel_mps2
-        remaining = t_s
-        for duration, jerk in self.phases:
-            step = min(duration, remaining)
-            x, v, a = _integrate(x, v, a, jerk, step)
-            remaining -= step
-            if remaining <= 0.0:
-                return x, v, a
-        return x + v * remaining, v, 0.0
+        return _sample(self.speed_mps, self.accel_mps2, self.phases, t_s)
 
     @property
     def duration_s(self) -> float:
@@ -65,6 +57,25 @@ class JerkProfile:
         return self.sample(self.duration_s)[0]
 
 
+def _sample(
+    speed_mps: float, accel_mps2: float, phases: tuple[tuple[float, float], ...], t_s: float
+) -> tuple[float, float, float]:
+    """``JerkProfile.sample`` without the object: x += v t + a t^2/2 + j t^3/6 per phase."""
+    x, v, a = 0.0, speed_mps, accel_mps2
+    remaining = t_s
+    for duration, jerk in phases:
+        step = remaining if remaining < duration else duration
+        x, v, a = (
+            x + v * step + a * step * step / 2.0 + jerk * step**3 / 6.0,
+            v + a * step + jerk * step * step / 2.0,
+            a + jerk * step,
+        )
+        remaining -= step
+        if remaining <= 0.0:
+            return x, v, a
+    return x + v * remaining, v, 0.0
+
+
 def lane_curvature(waypoints_g: FloatArray, lane_yaw_rad: FloatArray) -> FloatArray:
     """Signed curvature at each waypoint from the lane directions (central differences)."""
     pts = np.asarray(waypoints_g, dtype=np.float64)
@@ -72,7 +83,7 @@ def lane_curvature(waypoints_g: FloatArray, lane_yaw_rad: FloatArray) -> FloatAr
     if len(pts) < 2:
         return np.zeros(len(pts))
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
-    turn = np.array([wrap_angle(float(d)) for d in np.diff(yaws)])
+    turn = (np.diff(yaws) + math.pi) % (2.0 * math.pi) - math.pi  # wrap_angle, elementwise
     seg_kappa = turn / np.maximum(np.diff(s), 1e-9)  # curvature of each segment
     kappa = np.empty(len(pts))
     kappa[0], kappa[-1] = seg_kappa[0], seg_kappa[-1]
@@ -134,13 +145,28 @@ def waypoint_constraints(
     With ``stop_at_end`` the robot stops at the last waypoint: it never drives past
     what it has seen (paper Algorithm 1: v_w = 0 once every waypoint is used).
     """
-    dist = np.asarray(distances_m, dtype=np.float64)
-    lim = np.asarray(limits_mps, dtype=np.float64)
-    out = [SpeedConstraint(0.0, float(min(current_limit_mps, lim[0])))]
-    out.extend(SpeedConstraint(float(d), float(v)) for d, v in zip(dist[:-1], lim[1:], strict=True))
+    distances, speeds = waypoint_limits(
+        distances_m, limits_mps, current_limit_mps=current_limit_mps, stop_at_end=stop_at_end
+    )
+    return list(map(SpeedConstraint, distances, speeds))
+
+
+def waypoint_limits(
+    distances_m: FloatArray,
+    limits_mps: FloatArray,
+    *,
+    current_limit_mps: float = math.inf,
+    stop_at_end: bool = True,
+) -> tuple[list[float], list[float]]:
+    """``waypoint_constraints`` as two lists, distances and speeds (``SpeedPlanner.step_at``)."""
+    dist: list[float] = np.asarray(distances_m, dtype=np.float64).tolist()
+    lim: list[float] = np.asarray(limits_mps, dtype=np.float64).tolist()
+    distances = [0.0, *dist[:-1]]
+    speeds = [min(current_limit_mps, lim[0]), *lim[1:]]
     if stop_at_end:
-        out.append(SpeedConstraint(float(dist[-1]), 0.0))
-    return out
+        distances.append(dist[-1])
+        speeds.append(0.0)
+    return distances, speeds
 
 
 def s_curve(
@@ -151,6 +177,14 @@ def s_curve(
     Ramp a -> -D, hold -D, ramp -D -> 0; infeasible when the two ramps alone already
     shed more speed than there is to shed.
     """
+    phases = _s_curve_phases(speed_mps, accel_mps2, end_speed_mps, decel_mps2, jerk_mps3)
+    return None if phases is None else JerkProfile(speed_mps, accel_mps2, phases)
+
+
+def _s_curve_phases(
+    speed_mps: float, accel_mps2: float, end_speed_mps: float, decel_mps2: float, jerk_mps3: float
+) -> tuple[tuple[float, float], ...] | None:
+    """The phases of ``s_curve``: t1 = |-D - a| / J, t3 = D / J, t2 = (v1 - v2) / D."""
     t1 = abs(-decel_mps2 - accel_mps2) / jerk_mps3
     j1 = -jerk_mps3 if accel_mps2 > -decel_mps2 else jerk_mps3
     v1 = speed_mps + accel_mps2 * t1 + 0.5 * j1 * t1 * t1
@@ -159,7 +193,18 @@ def s_curve(
     if v1 < v2 - 1e-12:
         return None
     t2 = (v1 - v2) / decel_mps2
-    return JerkProfile(speed_mps, accel_mps2, ((t1, j1), (max(t2, 0.0), 0.0), (t3, jerk_mps3)))
+    return ((t1, j1), (max(t2, 0.0), 0.0), (t3, jerk_mps3))
+
+
+def _s_curve_distance(
+    speed_mps: float, accel_mps2: float, end_speed_mps: float, decel_mps2: float, jerk_mps3: float
+) -> float | None:
+    """``s_curve(...).distance_m`` without building the profile (the planner's inner loop)."""
+    phases = _s_curve_phases(speed_mps, accel_mps2, end_speed_mps, decel_mps2, jerk_mps3)
+    if phases is None:
+        return None
+    duration = phases[0][0] + phases[1][0] + phases[2][0]
+    return _sample(speed_mps, accel_mps2, phases, duration)[0]
 
 
 def solve_s_curve(
@@ -176,33 +221,32 @@ def solve_s_curve(
     shrinks as D grows. If even min(D_f, D_max) needs more room than there is, that
     hardest S-curve is returned (the constraint is then missed as little as possible).
     """
-    v_end = constraint.speed_mps
+    v_end, room = constraint.speed_mps, constraint.distance_m
     if accel_mps2 < 0.0 and speed_mps - v_end < accel_mps2**2 / (2.0 * jerk_mps3):
         return None  # already braking hard enough to undershoot v_end: not binding
     d_feasible = math.sqrt(max(jerk_mps3 * (speed_mps - v_end) + accel_mps2**2 / 2.0, 0.0))
     hi = min(decel_max_mps2, d_feasible)
     if hi <= 1e-9:
         return None
-    hardest = s_curve(speed_mps, accel_mps2, v_end, hi, jerk_mps3)
+    hardest = _s_curve_distance(speed_mps, accel_mps2, v_end, hi, jerk_mps3)
     if hardest is None:
         return None
-    if hardest.distance_m >= constraint.distance_m:
-        return hardest, hi
-    lo = hi
-    while True:  # find a plateau gentle enough to need more room than there is
-        lo /= 2.0
-        gentle = s_curve(speed_mps, accel_mps2, v_end, lo, jerk_mps3)
-        if gentle is not None and gentle.distance_m > constraint.distance_m:
-            break
-        if lo < 1e-6:
-            return None
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
-        profile = s_curve(speed_mps, accel_mps2, v_end, mid, jerk_mps3)
-        if profile is not None and profile.distance_m > constraint.distance_m:
-            lo = mid
-        else:
-            hi = mid
+    if hardest < room:
+        lo = hi
+        while True:  # find a plateau gentle enough to need more room than there is
+            lo /= 2.0
+            gentle = _s_curve_distance(speed_mps, accel_mps2, v_end, lo, jerk_mps3)
+            if gentle is not None and gentle > room:
+                break
+            if lo < 1e-6:
+                return None
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            needed = _s_curve_distance(speed_mps, accel_mps2, v_end, mid, jerk_mps3)
+            if needed is not None and needed > room:
+                lo = mid
+            else:
+                hi = mid
     final = s_curve(speed_mps, accel_mps2, v_end, hi, jerk_mps3)
     return (final, hi) if final is not None else None
 
@@ -265,8 +309,39 @@ class SpeedPlanner:
         could only be met with a plateau of at least ``brake_plan_fraction`` of the
         limit; the S-curve is then re-solved from the current state.
         """
-        reached = [c for c in constraints if c.distance_m <= self._reach(c)]
-        target = min([cruise_mps, *(c.speed_mps for c in reached)])
+        distances = [c.distance_m for c in constraints]
+        speeds = [c.speed_mps for c in constraints]
+        braking = self._advance(distances, speeds, cruise_mps, dt_s)
+        return SpeedStep(
+            self.speed_mps, self.accel_mps2, None if braking is None else constraints[braking]
+        )
+
+    def step_at(
+        self, distances_m: list[float], speeds_mps: list[float], cruise_mps: float, dt_s: float
+    ) -> SpeedStep:
+        """``step`` for the constraints (distances_m[k], speeds_mps[k]), without building
+        them (the tracker's fifty steps a second)."""
+        braking = self._advance(distances_m, speeds_mps, cruise_mps, dt_s)
+        return SpeedStep(
+            self.speed_mps,
+            self.accel_mps2,
+            None if braking is None else SpeedConstraint(distances_m[braking], speeds_mps[braking]),
+        )
+
+    def _advance(
+        self, distances_m: list[float], speeds_mps: list[float], cruise_mps: float, dt_s: float
+    ) -> int | None:
+        """One step of ``step``; returns the index of the constraint braked for, if any."""
+        tolerance = self._stop_tolerance
+        # reached: within its reach (the stop tolerance for a stop, else 0 m)
+        reached = [
+            d <= (tolerance if v == 0.0 else 0.0)
+            for d, v in zip(distances_m, speeds_mps, strict=True)
+        ]
+        target = cruise_mps
+        for v, hit in zip(speeds_mps, reached, strict=True):
+            if hit and v < target:
+                target = v
         v_next, a_next = cruise_step(
             self.speed_mps,
             self.accel_mps2,
@@ -276,17 +351,18 @@ class SpeedPlanner:
             jerk_mps3=self._jerk,
         )
         travelled = 0.5 * (self.speed_mps + v_next) * dt_s
-        braking: SpeedConstraint | None = None
-        for c in constraints:
-            if c in reached or c.speed_mps >= max(self.speed_mps, v_next):
+        braking: int | None = None
+        top = max(self.speed_mps, v_next)
+        for k, hit in enumerate(reached):
+            v_end = speeds_mps[k]
+            if hit or v_end >= top:
                 continue
-            ahead = SpeedConstraint(c.distance_m - travelled, c.speed_mps)
-            if not self._must_brake(v_next, a_next, ahead):
+            if not self._must_brake(v_next, a_next, distances_m[k] - travelled, v_end):
                 continue
             plan = solve_s_curve(
                 self.speed_mps,
                 self.accel_mps2,
-                c,
+                SpeedConstraint(distances_m[k], v_end),
                 decel_max_mps2=self._accel_max,
                 jerk_mps3=self._jerk,
             )
@@ -294,30 +370,22 @@ class SpeedPlanner:
                 continue
             _, v_plan, a_plan = plan[0].sample(dt_s)
             if braking is None or v_plan < v_next:
-                v_next, a_next, braking = v_plan, a_plan, c
+                v_next, a_next, braking = v_plan, a_plan, k
         self.speed_mps, self.accel_mps2 = max(v_next, 0.0), a_next
-        return SpeedStep(self.speed_mps, self.accel_mps2, braking)
+        return braking
 
-    def _reach(self, constraint: SpeedConstraint) -> float:
-        return self._stop_tolerance if constraint.speed_mps == 0.0 else 0.0
-
-    def _must_brake(self, speed: float, accel: float, ahead: SpeedConstraint) -> bool:
-        """True unless an S-curve with a plateau of at most ``brake_from`` still fits."""
-        if ahead.distance_m <= 0.0:
+    def _must_brake(self, speed: float, accel: float, ahead_m: float, end_mps: float) -> bool:
+        """True unless an S-curve to ``end_mps`` with a plateau of at most ``brake_from``
+        still fits in the ``ahead_m`` left."""
+        if ahead_m <= 0.0:
             return True
-        gap = speed - ahead.speed_mps
+        gap = speed - end_mps
         if gap <= 0.0 and accel <= 0.0:
             return False
         if accel < 0.0 and gap < accel * accel / (2.0 * self._jerk):
             return False  # the current deceleration alone already undershoots
         feasible = math.sqrt(max(self._jerk * gap + accel * accel / 2.0, 0.0))
-        plan = s_curve(speed, accel, ahead.speed_mps, min(self._brake_from, feasible), self._jerk)
-        return plan is None or plan.distance_m >= ahead.distance_m
-
-
-def _integrate(x: float, v: float, a: float, jerk: float, t: float) -> tuple[float, float, float]:
-    return (
-        x + v * t + a * t * t / 2.0 + jerk * t**3 / 6.0,
-        v + a * t + jerk * t * t / 2.0,
-        a + jerk * t,
-    )
+        needed = _s_curve_distance(
+            speed, accel, end_mps, min(self._brake_from, feasible), self._jerk
+        )
+        return needed is None or needed >= ahead_m

@@ -41,13 +41,12 @@ from robot_agent.control.interface import (
 from robot_agent.control.limits import limit_yaw_rate, shape_course
 from robot_agent.control.mecanum import saturate_twist
 from robot_agent.control.speed_profile import (
-    SpeedConstraint,
     SpeedPlanner,
     SpeedStep,
     curvature_speed_limit,
     lane_curvature,
     towing_wheel_speed_limit,
-    waypoint_constraints,
+    waypoint_limits,
 )
 from robot_agent.settings import AgentSettings
 
@@ -100,6 +99,9 @@ class LaneTracker:
         self._waypoints = np.zeros((0, 2))
         self._yaws = np.zeros(0)
         self._kappa = np.zeros(0)
+        self._limits = np.zeros(0)  # speed limit at each waypoint (curvature, wheels)
+        # _constraints' terms for the waypoints from the progress index on (that index first)
+        self._ahead: tuple[int, FloatArray, FloatArray, FloatArray, float] | None = None
         self._progress = 0
         self._target = 0
         self._omega = 0.0
@@ -137,6 +139,8 @@ class LaneTracker:
             raise ValueError(f"{len(pts)} waypoints but {len(yaws)} lane directions")
         self._waypoints, self._yaws = pts, yaws
         self._kappa = lane_curvature(pts, yaws)
+        self._limits = self._curvature_limits(self._kappa)
+        self._ahead = None
         self._progress = self._target = 0
 
     def step(
@@ -151,11 +155,12 @@ class LaneTracker:
         if state.mode != self.mode:
             raise ValueError(f"tracker is in {self.mode} mode but the state is {state.mode}")
         lost = self._update_indices(state) if self.controller.uses_waypoints else lane is None
-        constraints = [] if lost else self._constraints(state)
+        distances, speeds = ([], []) if lost else self._constraints(state)
         if stop_distance_m is not None:
-            constraints.append(SpeedConstraint(stop_distance_m, 0.0))
+            distances.append(stop_distance_m)
+            speeds.append(0.0)
         cruise = 0.0 if lost else min(self._cruise_speed(), self._demand_cap_mps)
-        plan = self._planner.step(constraints, cruise, dt_s)
+        plan = self._planner.step_at(distances, speeds, cruise, dt_s)
         if lost or (plan.speed_mps == 0.0 and self._stop_reached(stop_distance_m)):
             raw = ChassisCommand(plan.speed_mps, 0.0)
         else:
@@ -203,20 +208,31 @@ class LaneTracker:
         )
         return self._progress >= len(self._waypoints)
 
-    def _constraints(self, state: TrackingState) -> list[SpeedConstraint]:
-        """Curvature limits at the waypoints ahead and a stop at the last one."""
+    def _constraints(self, state: TrackingState) -> tuple[list[float], list[float]]:
+        """Curvature limits at the waypoints ahead and a stop at the last one, as
+        (distances, speeds) of ``SpeedConstraint`` s."""
         if not self.controller.uses_waypoints:
-            return []
+            return [], []
         ref = state.reference_pose
         i = self._progress
-        pts, yaws = self._waypoints, self._yaws
-        rel = pts[i] - np.array([ref.x_m, ref.y_m])
-        first = max(float(rel @ np.array([math.cos(yaws[i]), math.sin(yaws[i])])), 0.0)
-        seg = np.linalg.norm(np.diff(pts[i:], axis=0), axis=1)
-        distances = first + np.concatenate([[0.0], np.cumsum(seg)])
-        limits = self._curvature_limits(self._kappa)
+        if self._ahead is None or self._ahead[0] != i:
+            self._ahead = (i, *self._waypoints_ahead(i))
+        _, direction, along, limits_ahead, current = self._ahead
+        rel = self._waypoints[i] - np.array([ref.x_m, ref.y_m])
+        first = max(float(rel @ direction), 0.0)
+        return waypoint_limits(first + along, limits_ahead, current_limit_mps=current)
+
+    def _waypoints_ahead(self, i: int) -> tuple[FloatArray, FloatArray, FloatArray, float]:
+        """What ``_constraints`` needs from waypoint i on, fixed until i or the waypoints
+        change: the lane direction at i, the arc length from i to each waypoint ahead,
+        their speed limits and the limit of the waypoint just passed."""
+        yaw = self._yaws[i]
+        direction = np.array([math.cos(yaw), math.sin(yaw)])
+        seg = np.linalg.norm(np.diff(self._waypoints[i:], axis=0), axis=1)
+        along = np.concatenate([[0.0], np.cumsum(seg)])
+        limits = self._limits
         current = float(limits[i - 1]) if i > 0 else math.inf
-        return waypoint_constraints(distances, limits[i:], current_limit_mps=current)
+        return direction, along, limits[i:], current
 
     def _curvature_limits(self, kappa: FloatArray) -> FloatArray:
         s = self._s

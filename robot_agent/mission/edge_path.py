@@ -15,6 +15,8 @@ import numpy as np
 from protocol.agent_link import OrderEdge, OrderNode
 from protocol.geometry import FloatArray
 
+RECENT_POINTS = 4  # projections remembered per path
+
 
 class EdgePath:
     """The lane points of one edge in travel order, with their arc lengths."""
@@ -32,7 +34,9 @@ class EdgePath:
         self._abx, self._aby = ab[:, 0].copy(), ab[:, 1].copy()
         self._len2 = np.maximum(self._abx**2 + self._aby**2, 1e-18)
         self._seg_m = np.sqrt(self._len2)
-        self._last: tuple[float, float, float, float] | None = None  # x, y, signed d, s
+        # the last few points projected, (x, y) -> (signed d, s): a tick asks about the
+        # reference point and the (fixed) stop point in turn
+        self._recent: dict[tuple[float, float], tuple[float, float]] = {}
 
     @classmethod
     def of(cls, edge: OrderEdge, start: OrderNode, end: OrderNode) -> EdgePath:
@@ -57,17 +61,23 @@ class EdgePath:
         """(signed distance, arc length) of the closest point, as
         ``protocol.geometry.project_onto_polyline``: t_i = clip((p - a_i).ab_i / |ab_i|^2)."""
         x, y = float(xy[0]), float(xy[1])
-        last = self._last
-        if last is not None and last[0] == x and last[1] == y:
-            return last[2], last[3]
-        t = np.clip(((x - self._ax) * self._abx + (y - self._ay) * self._aby) / self._len2, 0, 1)
+        known = self._recent.get((x, y))
+        if known is not None:
+            return known
+        # np.minimum/np.maximum: np.clip's own overhead is larger than this whole sum
+        t = np.minimum(
+            np.maximum(((x - self._ax) * self._abx + (y - self._ay) * self._aby) / self._len2, 0.0),
+            1.0,
+        )
         fx, fy = self._ax + t * self._abx, self._ay + t * self._aby
         i = int(np.argmin((x - fx) ** 2 + (y - fy) ** 2))
         s = float(self._seg_m[:i].sum() + t[i] * self._seg_m[i])
         rx, ry = x - float(fx[i]), y - float(fy[i])
         d = math.hypot(rx, ry)
         signed = d if self._abx[i] * ry - self._aby[i] * rx >= 0 else -d
-        self._last = (x, y, signed, s)
+        if len(self._recent) >= RECENT_POINTS:
+            del self._recent[next(iter(self._recent))]  # the oldest entry
+        self._recent[(x, y)] = (signed, s)
         return signed, s
 
     def point_at(self, s_m: float) -> tuple[float, float]:
@@ -78,7 +88,8 @@ class EdgePath:
         )
 
     def heading_at(self, s_m: float) -> float:
-        i = int(np.clip(np.searchsorted(self.s_m, s_m, side="right") - 1, 0, len(self.points) - 2))
+        found = int(np.searchsorted(self.s_m, s_m, side="right")) - 1
+        i = min(max(found, 0), len(self.points) - 2)
         d = self.points[i + 1] - self.points[i]
         return math.atan2(float(d[1]), float(d[0]))
 

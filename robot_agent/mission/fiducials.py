@@ -72,16 +72,6 @@ def _signed_area(poly: FloatArray) -> float:
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
 
-def inside_depth_m(poly: FloatArray, point: FloatArray) -> float:
-    """Signed distance from a point to the nearest edge of a CCW convex polygon (inside > 0)."""
-    a = poly
-    b = np.roll(poly, -1, axis=0)
-    edge = b - a
-    rel = np.asarray(point, dtype=np.float64) - a
-    cross = edge[:, 0] * rel[:, 1] - edge[:, 1] * rel[:, 0]
-    return float(np.min(cross / np.linalg.norm(edge, axis=1)))
-
-
 class FiducialDetector:
     """ArUco detection of the map's tags, only where and when the map says one is."""
 
@@ -95,6 +85,13 @@ class FiducialDetector:
         self._xy = np.array([[f.x, f.y] for f in self._tags]).reshape(-1, 2)
         self._view = view_polygon(camera)
         self._reach_m = float(np.max(np.linalg.norm(self._view, axis=1)))
+        self._view_a = self._view
+        self._view_edge = np.roll(self._view, -1, axis=0) - self._view
+        self._view_edge_m = np.linalg.norm(self._view_edge, axis=1)
+        # how deep inside the view a tag's centre must be for its whole square to be
+        self._margin_m = np.array(
+            [t.size_m / math.sqrt(2.0) + settings.tag_view_margin_m for t in self._tags]
+        )
         dictionary = cv2.aruco.getPredefinedDictionary(
             getattr(cv2.aruco, hospital.fiducial_dictionary)
         )
@@ -110,13 +107,15 @@ class FiducialDetector:
         near = np.hypot(*(self._xy - np.array([g_T_c1.x_m, g_T_c1.y_m])).T) <= self._reach_m + 0.5
         if not np.any(near):
             return []
-        out = []
-        c1 = g_T_c1.inverse().apply(self._xy[near])
-        for tag, p in zip((t for t, n in zip(self._tags, near, strict=True) if n), c1, strict=True):
-            margin = tag.size_m / math.sqrt(2.0) + self._s.tag_view_margin_m
-            if inside_depth_m(self._view, p) >= margin:
-                out.append(tag)
-        return out
+        # each near tag's signed distance to the nearest edge of the (CCW, convex) view,
+        # inside > 0: min over the edges a -> b of ((b - a) x (p - a)) / |b - a|
+        rel = g_T_c1.inverse().apply(self._xy[near])[:, None, :] - self._view_a
+        edge = self._view_edge
+        cross = edge[:, 0] * rel[:, :, 1] - edge[:, 1] * rel[:, :, 0]
+        depth: list[float] = (cross / self._view_edge_m).min(axis=1).tolist()
+        margin: list[float] = self._margin_m[near].tolist()
+        near_tags = (t for t, n in zip(self._tags, near.tolist(), strict=True) if n)
+        return [t for t, d, m in zip(near_tags, depth, margin, strict=True) if d >= m]
 
     def detect(
         self,

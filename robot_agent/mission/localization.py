@@ -128,9 +128,10 @@ class Localization:
             ds = raw.distance_to(self._raw_robot) + turned * spec.mount_x_m  # C2's path
             # var_p' = q_p + 2 c, c' = var_psi, var_psi' = q_psi (per metre): the yaw walk's
             # lever arm makes the position variance grow like d^3 / 3 (pose_sensor model)
-            self._cov_p_yaw += self._var[2] * ds
-            self._var[:2] += (spec.drift_per_m**2 + 2.0 * self._cov_p_yaw) * ds
-            self._var[2] += spec.yaw_drift_rad_per_m**2 * ds
+            var_x, var_y, var_yaw = self._var.tolist()  # Python floats: the same sums, faster
+            self._cov_p_yaw += var_yaw * ds
+            grow = (spec.drift_per_m**2 + 2.0 * self._cov_p_yaw) * ds
+            self._var[:] = (var_x + grow, var_y + grow, var_yaw + spec.yaw_drift_rad_per_m**2 * ds)
         self._raw_robot = raw
         self._raw_history.add(reading.stamp_s, raw)
 

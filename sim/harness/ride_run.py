@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from protocol.agent_link import Order
-from protocol.geometry import project_onto_polyline
+from protocol.geometry import PolylineProjector
 from protocol.hospital_map import HospitalMap
 from robot_agent.control.mecanum import body_twist
 from robot_agent.mission.executor import MissionExecutor
@@ -156,6 +156,7 @@ class RideRunner:
         self._ticks_per_control = max(1, round(self.agent.control_dt_s / self.world.dt_s))
         self._planned_m = 1.0
         self._done_m = 0.0
+        self._projectors: dict[str, PolylineProjector] = {}  # lane id -> true centreline
 
     def ride_order(self) -> Order:
         r = self.request
@@ -305,9 +306,16 @@ class RideRunner:
         near_ends = s_here < CORNER_CLEARANCE_M or edge.distance_m - s_here < CORNER_CLEARANCE_M
         if near_turn or near_ends:
             return
-        self.report.cross_track_m.append(
-            self.world.truth.cross_track_error_m(ROBOT_ID, edge.lane_id)
-        )
+        self.report.cross_track_m.append(self._true_projection(edge.lane_id)[0])
+
+    def _true_projection(self, lane_id: str) -> tuple[float, float, float]:
+        """The reference point (truth) on the lane's true centreline: (signed cross-track,
+        arc length, heading), as ``protocol.geometry.project_onto_polyline``."""
+        projector = self._projectors.get(lane_id)
+        if projector is None:
+            projector = PolylineProjector(self.world.lane(lane_id).centreline)
+            self._projectors[lane_id] = projector
+        return projector.project(np.array(self.world.truth.point_xy(ROBOT_ID, "reference")))
 
     def _row(self, phase: str, runner: object) -> tuple[str, StepRow]:
         """This tick as a ``towfleet trace`` trajectory row, tagged with the ride phase."""
@@ -321,9 +329,7 @@ class RideRunner:
         xt, lane_s = math.nan, math.nan
         status = phase
         if isinstance(runner, LegRunner):
-            lane = self.world.lane(runner.edge.lane_id)
-            ref = truth.point_xy(ROBOT_ID, "reference")
-            xt, lane_s, _ = project_onto_polyline(lane.centreline, np.array(ref))
+            xt, lane_s, _ = self._true_projection(runner.edge.lane_id)
             follower, last = runner.follower, runner.last_step
             if follower is not None and last is not None:
                 status = follower.status
