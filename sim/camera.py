@@ -12,18 +12,19 @@ pixels to source pixels), bilinear. We chose this over ``cv2.remap`` with
 precomputed maps because the maps would change with every pose: recomputing
 them costs more than warpPerspective's own vectorised per-row projection, and
 the homography is exact (no map quantisation beyond OpenCV's 1/32 px).
+``sim.render.floor_warp`` warps only the raster window in view, and applies the
+exposure and white-balance gains to that window (tens of thousands of pixels,
+not the frame's 307 200) unless they would clip there.
 
-After the warp, in order: exposure and white-balance gains (one
-``cv2.transform``), specular glare (added light, scaled by the exposure gain
-and saturating, as a reflection that floods the sensor does), motion blur
-(the exposure integrates the glare too), sensor noise. World-fixed lighting
-(light pools, wall occlusion, shadows) is already baked into the floor
+After the warp and gains, in order: specular glare (added light, scaled by the
+exposure gain and saturating, as a reflection that floods the sensor does),
+motion blur (the exposure integrates the glare too), sensor noise. World-fixed
+lighting (light pools, wall occlusion, shadows) is already baked into the floor
 variant the warp reads.
 """
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 from numpy.typing import NDArray
 
@@ -32,7 +33,6 @@ from protocol.hospital_map import HospitalMap
 from protocol.robot import CameraSpec
 from sim.floor import FloorRaster, cached_floor
 from sim.lighting import LightingPreset, light_positions, light_strengths, lighting_params
-from sim.render.arrays import u8
 from sim.render.effects import (
     BlurBands,
     ColourDrift,
@@ -43,6 +43,7 @@ from sim.render.effects import (
     frame_key,
     motion_blur,
 )
+from sim.render.floor_warp import FloorWarp
 from sim.render.ground import GroundGeometry
 from sim.render.illumination import bake_lighting
 
@@ -76,7 +77,7 @@ class CameraRenderer:
             lambda: bake_lighting(self.floor.image, hospital, self.params),
         )
         self._s_img = self.floor.world_to_px_matrix()
-        self._size = (camera.width_px, camera.height_px)
+        self._warp = FloorWarp(self._source, (camera.width_px, camera.height_px), OUTSIDE_FLOOR_BGR)
         self._glare = SpecularGlare(
             light_positions(hospital),
             self.geometry,
@@ -103,18 +104,8 @@ class CameraRenderer:
         ``twist_r`` = (v_x, v_y, w_z) in R (m/s, m/s, rad/s) sets the motion blur;
         ``t_s`` drives the exposure and white-balance drift.
         """
-        frame = u8(
-            cv2.warpPerspective(
-                self._source,
-                self.image_to_raster(robot_pose),
-                self._size,
-                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                borderMode=cv2.BORDER_CONSTANT,
-                borderValue=OUTSIDE_FLOOR_BGR,
-            )
-        )
         gains = self._drift.gains_bgr(t_s)
-        cv2.transform(frame, np.diag(gains).astype(np.float32), dst=frame)
+        frame = self._warp.render(self.image_to_raster(robot_pose), gains)
         # glare after the gains, so a reflection that floods the sensor stays 255
         self._glare.apply(frame, robot_pose, gain=float(gains.mean()))
         streaks = blur_vectors(
