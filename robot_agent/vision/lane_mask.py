@@ -9,6 +9,7 @@ unsaturated; shadows are dark).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import cv2
@@ -169,11 +170,16 @@ def palette_lane_flags(palette_bgr: NDArray[np.uint8], color: LaneColor) -> NDAr
     return np.where(color.accepts(hsv), 255, 0).astype(np.uint8)
 
 
+@functools.lru_cache(maxsize=4)
+def _ellipse(kernel_px: int) -> UInt8Image:
+    return np.asarray(cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (kernel_px, kernel_px)))
+
+
 def clean_mask(mask: UInt8Image, kernel_px: int) -> UInt8Image:
     """Light morphology: opening drops specks, closing bridges grout across the tape."""
     if kernel_px <= 1:
         return mask
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (kernel_px, kernel_px))
+    kernel = _ellipse(kernel_px)
     opened = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
     return np.asarray(cv2.morphologyEx(opened, cv2.MORPH_CLOSE, kernel), np.uint8)
 

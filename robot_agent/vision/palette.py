@@ -34,6 +34,8 @@ Two steps between K-means and the HSV test, shared by both quantisers:
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -63,7 +65,7 @@ class MixAxis:
         d = self.tape - self.floor
         object.__setattr__(self, "_d", d)
         object.__setattr__(self, "_dd", float(d @ d))
-        object.__setattr__(self, "_length", float(np.linalg.norm(d)))
+        object.__setattr__(self, "_length", math.sqrt(self._dd))  # np.linalg.norm's
 
     @property
     def length(self) -> float:
@@ -96,6 +98,51 @@ class MixAxis:
 
 
 @dataclass(frozen=True, slots=True)
+class _Basis:
+    """What ``LanePalette.classify_with_margin`` needs of the palette, set once per frame.
+
+    Every distance it takes comes from the colour's |x|^2 and one product x @ q:
+    |x - c|^2 = |x|^2 - 2 x.c + |c|^2 for each kept centroid c (lane ones first);
+    for the tube (F, T, d = T - F, L = |d|), a = x.d / L^2 - F.d / L^2,
+    |x - F|^2 = |x|^2 - 2 x.F + |F|^2, the distance from the segment's line
+    sqrt(|x - F|^2 - a^2 L^2), and the distance from the floor's shades k F
+    (k = x.F / |F|^2 clipped to [0, 1]) sqrt(k^2 |F|^2 - 2 k x.F + |x|^2).
+    Both quantisation steps classify a few hundred colours, where the count of
+    array operations, not their size, sets the cost.
+    """
+
+    q: NDArray[np.float64]  # (3, n_kept [+ 2]): -2 c per kept centroid [, d / L^2, -2 F]
+    c2: NDArray[np.float64]  # (n_kept,) |c|^2
+    n_lane: int  # the first n_lane kept centroids pass the HSV test
+    n_kept: int
+    a0: float = 0.0  # F.d / L^2
+    ff: float = 0.0  # |F|^2
+    dd: float = 0.0  # L^2
+    length: float = 0.0  # L
+
+    @classmethod
+    def build(
+        cls, centres: list[list[float]], lane: list[bool], keep: list[bool], axis: MixAxis | None
+    ) -> _Basis:
+        """From the palette as plain lists (eight colours: numpy calls would cost more)."""
+        kept = [c for c, is_lane, k in zip(centres, lane, keep, strict=True) if k and is_lane]
+        n_lane = len(kept)
+        kept += [c for c, is_lane, k in zip(centres, lane, keep, strict=True) if k and not is_lane]
+        c2 = np.array([c[0] * c[0] + c[1] * c[1] + c[2] * c[2] for c in kept])
+        columns = [[-2.0 * v for v in c] for c in kept]
+        if axis is None:
+            return cls(np.array(list(zip(*columns, strict=True))), c2, n_lane, len(kept))
+        f, t = axis.floor.tolist(), axis.tape.tolist()
+        d = [tc - fc for tc, fc in zip(t, f, strict=True)]
+        dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+        ff = f[0] * f[0] + f[1] * f[1] + f[2] * f[2]
+        a0 = (f[0] * d[0] + f[1] * d[1] + f[2] * d[2]) / dd
+        columns += [[v / dd for v in d], [-2.0 * v for v in f]]
+        q = np.array(list(zip(*columns, strict=True)))
+        return cls(q, c2, n_lane, len(kept), a0, ff, dd, axis.length)
+
+
+@dataclass(frozen=True, slots=True)
 class LanePalette:
     """A quantisation's centroids prepared for one lane colour."""
 
@@ -104,30 +151,16 @@ class LanePalette:
     lane: NDArray[np.bool_]  # (k,) the HSV test of each balanced centroid
     keep: NDArray[np.bool_]  # (k,) False for dissolved mixed-pixel clusters
     axis: MixAxis | None  # floor-tape segment, None when no tape or no floor colour
-    # the kept centroids, their |c|^2 and the columns of the lane / other ones, set
-    # once: each frame classifies its colour bins and then its doubtful pixels
-    _kept: NDArray[np.float64] = field(init=False, repr=False, compare=False)
-    _kept_c2: NDArray[np.float64] = field(init=False, repr=False, compare=False)
-    _lane_cols: NDArray[np.intp] = field(init=False, repr=False, compare=False)
-    _other_cols: NDArray[np.intp] = field(init=False, repr=False, compare=False)
+    # set once: each frame classifies its colour bins and then its doubtful pixels
+    _basis: _Basis = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        kept = np.flatnonzero(self.keep)
-        c = self.centres_bgr[kept]
-        lane = self.lane[kept]
-        object.__setattr__(self, "_kept", c)
-        object.__setattr__(self, "_kept_c2", (c * c).sum(axis=1))
-        object.__setattr__(self, "_lane_cols", np.flatnonzero(lane))
-        object.__setattr__(self, "_other_cols", np.flatnonzero(~lane))
-
-    def _d2(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Squared distance of each colour to each kept centroid."""
-        c = self._kept
-        return (x * x).sum(axis=1)[:, None] - 2.0 * (x @ c.T) + self._kept_c2
+        lists = self.centres_bgr.tolist(), self.lane.tolist(), self.keep.tolist()
+        object.__setattr__(self, "_basis", _Basis.build(*lists, self.axis))
 
     def classify(self, colours_bgr: NDArray[Any]) -> NDArray[np.uint8]:
         """0/255 per raw colour: the HSV verdict of its nearest kept centroid."""
-        return self.classify_with_margin(colours_bgr)[0]
+        return self._decide(np.asarray(colours_bgr).reshape(-1, 3) * self.gains_bgr, False)[0]
 
     def classify_with_margin(
         self, colours_bgr: NDArray[Any]
@@ -140,54 +173,81 @@ class LanePalette:
         mixed pixels are decided by F and T alone, whichever other cluster
         (glare-bleached tape, say) happens to lie near them.
         """
-        x = np.asarray(colours_bgr, np.float64).reshape(-1, 3) * self.gains_bgr
-        d = np.sqrt(np.maximum(self._d2(x), 0.0))
-        inf = np.full(len(x), np.inf)
-        lane, other = self._lane_cols, self._other_cols
-        d_lane = d[:, lane].min(axis=1) if len(lane) else inf
-        d_other = d[:, other].min(axis=1) if len(other) else inf
-        is_lane = d_lane < d_other
-        margin = np.abs(d_lane - d_other)
-        margin = np.where(np.isfinite(margin), margin, np.inf) / 2.0  # both distances move
-        if self.axis is not None:
-            is_lane, margin = self._tube_rule(x, is_lane, margin)
-        return np.where(is_lane, 255, 0).astype(np.uint8), margin
+        verdict, margin = self._decide(np.asarray(colours_bgr).reshape(-1, 3) * self.gains_bgr)
+        assert margin is not None
+        return verdict, margin
+
+    def _decide(
+        self, x: Points, with_margin: bool = True
+    ) -> tuple[NDArray[np.uint8], Points | None]:
+        """``classify_with_margin`` of balanced colours x; the margin only if asked for."""
+        b = self._basis
+        if b.n_lane in (0, b.n_kept):  # one verdict for every colour, whatever it is
+            verdict = np.full(len(x), 255 if b.n_lane else 0, np.uint8)
+            return verdict, (np.full(len(x), np.inf) if with_margin else None)
+        x2 = np.einsum("ij,ij->i", x, x)
+        p = x @ b.q
+        # nearest lane and nearest other centroid: min over each block of columns
+        d = np.minimum.reduceat(p[:, : b.n_kept] + b.c2, [0, b.n_lane], axis=1)
+        d += x2[:, None]
+        np.sqrt(np.maximum(d, 0.0, out=d), out=d)
+        nearest = d[:, 0] < d[:, 1]
+        margin = np.abs(d[:, 0] - d[:, 1]) * 0.5 if with_margin else None  # both move
+        if self.axis is None:
+            return nearest.view(np.uint8) * np.uint8(255), margin
+        return self._tube_rule(x2, p[:, b.n_kept], p[:, b.n_kept + 1], nearest, margin)
 
     def _tube_rule(
-        self, x: NDArray[np.float64], nearest_lane: NDArray[np.bool_], nearest_margin: Points
-    ) -> tuple[NDArray[np.bool_], Points]:
+        self,
+        x2: Points,
+        xd: Points,
+        m2xf: Points,
+        nearest_lane: NDArray[np.bool_],
+        nearest_margin: Points | None,
+    ) -> tuple[NDArray[np.uint8], Points | None]:
         """Apply the tube rule and bound how far a colour may move without a new verdict.
 
         a and off change by at most |dx| / |T - F|. Inside the tube the verdict
         holds while a stays on its side of 1/2 and x stays inside; outside, while
         the nearest-centroid verdict holds and x stays outside. Where both rules
         agree, crossing the tube wall changes nothing: both rules holding suffices.
+        Distances here are in colour units (``MixAxis``'s times |T - F|).
         """
-        assert self.axis is not None
-        length = self.axis.length
-        a, off = self.axis.coordinates(x)
-        shade = self.axis.shade_offset(x)
-        tube = self.axis.inside(a, off, shade)
+        b = self._basis
+        a = xd - b.a0
+        half = np.abs(a - 0.5)  # times L: the distance from the half-way plane
+        off = x2 + m2xf  # |x - F|^2 - a^2 L^2
+        off += b.ff
+        off -= b.dd * (a * a)
+        np.sqrt(np.maximum(off, 0.0, out=off), out=off)
+        k = np.clip(m2xf * (-0.5 / max(b.ff, 1e-9)), 0.0, 1.0)
+        shade = k * b.ff + m2xf  # |k F - x|^2 = k (k |F|^2 - 2 x.F) + |x|^2
+        shade *= k
+        shade += x2
+        np.sqrt(np.maximum(shade, 0.0, out=shade), out=shade)
+        radius = MIX_TUBE * b.length
+        # MixAxis.inside: MIX_MARGIN < a < 1 - MIX_MARGIN, i.e. |a - 1/2| < 1/2 - MIX_MARGIN
+        tube = (half < 0.5 - MIX_MARGIN) & (off < radius) & (off < shade)
         by_tube = a >= 0.5
-        # off - shade changes by up to twice |dx| / |T - F|: half of it is the distance
-        wall = length * np.minimum.reduce(
-            [
-                np.abs(a - MIX_MARGIN),
-                np.abs(a - 1.0 + MIX_MARGIN),
-                np.abs(off - MIX_TUBE),
-                np.abs(off - shade) / 2.0,
-            ]
-        )
-        half = length * np.abs(a - 0.5)
+        verdict = np.where(tube, by_tube, nearest_lane).view(np.uint8) * np.uint8(255)
+        if nearest_margin is None:
+            return verdict, None
+        # off - shade changes by up to twice |dx|: half of it is the distance
+        wall = np.abs(half - (0.5 - MIX_MARGIN)) * b.length
+        np.minimum(wall, np.abs(off - radius), out=wall)
+        np.minimum(wall, np.abs(off - shade) * 0.5, out=wall)
+        half *= b.length
         own = np.where(tube, np.minimum(half, wall), np.minimum(nearest_margin, wall))
         both = np.where(by_tube == nearest_lane, np.minimum(half, nearest_margin), 0.0)
-        return np.where(tube, by_tube, nearest_lane), np.maximum(own, both)
+        return verdict, np.maximum(own, both)
 
     def requantize(self, colours_bgr: NDArray[Any]) -> NDArray[np.uint8]:
         """The balanced colour each raw colour is quantised to (the image the paper's
         HSV step reads): its nearest kept centroid, or F or T inside the tube."""
         x = np.asarray(colours_bgr, np.float64).reshape(-1, 3) * self.gains_bgr
-        out = self._kept[np.argmin(self._d2(x), axis=1)]
+        kept = self.centres_bgr[self.keep]
+        d2 = (x * x).sum(axis=1)[:, None] - 2.0 * (x @ kept.T) + (kept * kept).sum(axis=1)
+        out = kept[np.argmin(d2, axis=1)]
         if self.axis is not None:
             a, off = self.axis.coordinates(x)
             tube = self.axis.inside(a, off, self.axis.shade_offset(x))
@@ -196,59 +256,77 @@ class LanePalette:
         return np.clip(np.rint(out), 0, 255).astype(np.uint8)
 
 
-def saturation(palette_bgr: NDArray[np.uint8]) -> NDArray[np.float64]:
+def saturation(palette_bgr: list[list[int]]) -> list[float]:
     """HSV saturation (0..255) of each colour: 255 (max - min) / max."""
-    pal = palette_bgr.astype(np.float64)
-    top = pal.max(axis=1)
-    return np.where(top > 0, 255.0 * (top - pal.min(axis=1)) / np.maximum(top, 1.0), 0.0)
+    out = []
+    for c in palette_bgr:
+        top = max(c)
+        out.append(255.0 * (top - min(c)) / top if top > 0 else 0.0)
+    return out
 
 
 def floor_gains(
-    palette_bgr: NDArray[np.uint8],
-    counts: NDArray[np.int64],
+    palette_bgr: list[list[int]],
+    counts: list[int],
     floor_bgr: tuple[int, int, int],
     *,
     max_gain: float,
-) -> NDArray[np.float64]:
+) -> list[float]:
     """Per-channel gains giving the floor centroid the map's tile chromaticity (step 1)."""
-    pal = palette_bgr.astype(np.float64) + 1.0
-    spread = pal.max(axis=1) - pal.min(axis=1)
-    grey = spread <= 0.4 * pal.max(axis=1)  # saturation below ~100/255
-    pool = np.where(grey, counts, -1) if np.any(grey & (counts > 0)) else counts
-    f = pal[int(np.argmax(pool))]
-    t = np.asarray(floor_bgr, np.float64) + 1.0
-    gains = (t / t.mean()) / (f / f.mean())
-    return np.clip(gains, 1.0 / max_gain, max_gain)
+    pal = [[v + 1.0 for v in c] for c in palette_bgr]
+    grey = [max(c) - min(c) <= 0.4 * max(c) for c in pal]  # saturation below ~100/255
+    pool = counts
+    if any(g and n > 0 for g, n in zip(grey, counts, strict=True)):
+        pool = [n if g else -1 for g, n in zip(grey, counts, strict=True)]
+    f = pal[pool.index(max(pool))]
+    t = [v + 1.0 for v in floor_bgr]
+    t_mean, f_mean = (t[0] + t[1] + t[2]) / 3.0, (f[0] + f[1] + f[2]) / 3.0
+    gains = [(tc / t_mean) / (fc / f_mean) for tc, fc in zip(t, f, strict=True)]
+    return [min(max(g, 1.0 / max_gain), max_gain) for g in gains]
 
 
 def mix_axis(
-    centres_bgr: NDArray[np.float64], counts: NDArray[np.int64], lane: NDArray[np.bool_]
+    centres_bgr: Sequence[Sequence[float]], counts: list[int], lane: list[bool]
 ) -> tuple[MixAxis | None, int]:
     """The floor-tape segment: most populous lane centroid T, most populous other F."""
-    if not lane.any() or lane.all():
+    if not any(lane) or all(lane):
         return None, -1
-    lanes, others = np.flatnonzero(lane), np.flatnonzero(~lane)
-    t_index = int(lanes[np.argmax(counts[lanes])])
-    axis = MixAxis(centres_bgr[others[np.argmax(counts[others])]], centres_bgr[t_index])
+    lanes = [i for i, is_lane in enumerate(lane) if is_lane]
+    others = [i for i, is_lane in enumerate(lane) if not is_lane]
+    t_index = max(lanes, key=counts.__getitem__)  # the first of equals, like argmax
+    f_index = max(others, key=counts.__getitem__)
+    floor, tape = (
+        np.array(centres_bgr[f_index], np.float64),
+        np.array(centres_bgr[t_index], np.float64),
+    )
+    axis = MixAxis(floor, tape)
     return (axis if axis.length > 1e-6 else None), t_index
 
 
-def mixed_clusters(
-    centres_bgr: NDArray[np.float64], counts: NDArray[np.int64], lane: NDArray[np.bool_]
-) -> NDArray[np.bool_]:
-    """True for centroids inside the tube between the floor F and the tape T (step 2)."""
-    return _inside_tube(centres_bgr, counts, *mix_axis(centres_bgr, counts, lane))
-
-
 def _inside_tube(
-    centres_bgr: NDArray[np.float64], counts: NDArray[np.int64], axis: MixAxis | None, t_index: int
-) -> NDArray[np.bool_]:
+    centres_bgr: Sequence[Sequence[float]], counts: list[int], axis: MixAxis | None, t_index: int
+) -> list[bool]:
+    """True for centroids inside the tube between the floor F and the tape T (step 2):
+    ``MixAxis.inside`` of each, and fewer pixels than T."""
     if axis is None:
-        return np.zeros(len(centres_bgr), dtype=bool)
-    a, off = axis.coordinates(centres_bgr)
-    # edge pixels are fewer than the tape's own: a bigger cluster is a floor shade
-    inside = axis.inside(a, off, axis.shade_offset(centres_bgr))
-    return inside & (counts < counts[t_index])
+        return [False] * len(centres_bgr)
+    (fb, fg, fr), (tb, tg, tr) = axis.floor.tolist(), axis.tape.tolist()
+    db, dg, dr = tb - fb, tg - fg, tr - fr
+    dd, ff = db * db + dg * dg + dr * dr, max(fb * fb + fg * fg + fr * fr, 1e-9)
+    out = []
+    for (xb, xg, xr), n in zip(centres_bgr, counts, strict=True):
+        # edge pixels are fewer than the tape's own: a bigger cluster is a floor shade
+        a = ((xb - fb) * db + (xg - fg) * dg + (xr - fr) * dr) / dd
+        if not (MIX_MARGIN < a < 1.0 - MIX_MARGIN and n < counts[t_index]):
+            out.append(False)
+            continue
+        vb, vg, vr = fb + a * db - xb, fg + a * dg - xg, fr + a * dr - xr
+        off = math.sqrt(vb * vb + vg * vg + vr * vr) / axis.length
+        k = min(max((xb * fb + xg * fg + xr * fr) / ff, 0.0), 1.0)
+        vb, vg, vr = k * fb - xb, k * fg - xg, k * fr - xr
+        shade = math.sqrt(vb * vb + vg * vg + vr * vr) / axis.length
+        out.append(off < MIX_TUBE and off < shade)
+    return out
 
 
 def lane_palette(
@@ -259,15 +337,24 @@ def lane_palette(
     floor_bgr: tuple[int, int, int] | None,
     max_gain: float,
 ) -> LanePalette:
-    """Balance (unless ``floor_bgr`` is None), run the HSV test, dissolve mixed clusters."""
-    gains = np.ones(3)
+    """Balance (unless ``floor_bgr`` is None), run the HSV test, dissolve mixed clusters.
+
+    Plain floats for the k centroids (numpy calls on eight colours cost more than
+    their arithmetic); np.rint and round() both round half to even.
+    """
+    raw, n = palette_bgr.tolist(), counts.tolist()
+    gains = [1.0, 1.0, 1.0]
     if floor_bgr is not None:
-        gains = floor_gains(palette_bgr, counts, floor_bgr, max_gain=max_gain)
-    balanced = np.clip(np.rint(palette_bgr * gains), 0, 255).astype(np.uint8)
+        gains = floor_gains(raw, n, floor_bgr, max_gain=max_gain)
+    balanced = [
+        [min(max(round(v * g), 0), 255) for v, g in zip(c, gains, strict=True)] for c in raw
+    ]
+    flags = palette_lane_flags(np.array(balanced, np.uint8), color).tolist()
     # glare is (partly) clipped light: balancing it tints it, and a yellowish tint
     # passes for a yellow tape; a tape is saturated before balancing too
-    lane = (palette_lane_flags(balanced, color) > 0) & (saturation(palette_bgr) >= color.s_min)
-    centres = balanced.astype(np.float64)
-    axis, t_index = mix_axis(centres, counts, lane)
-    keep = ~_inside_tube(centres, counts, axis, t_index)
-    return LanePalette(gains, centres, lane, keep, axis)
+    s_min = color.s_min
+    lane = [f > 0 and s >= s_min for f, s in zip(flags, saturation(raw), strict=True)]
+    axis, t_index = mix_axis(balanced, n, lane)  # integer colours: exact as floats
+    keep = [not inside for inside in _inside_tube(balanced, n, axis, t_index)]
+    centres = np.array(balanced, np.float64)
+    return LanePalette(np.array(gains), centres, np.array(lane), np.array(keep), axis)

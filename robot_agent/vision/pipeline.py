@@ -9,6 +9,7 @@ the virtual arc). Output is in C1 metres; ``frames`` takes it to G and
 from __future__ import annotations
 
 import itertools
+import math
 import time
 from dataclasses import dataclass
 from typing import Literal
@@ -29,6 +30,7 @@ from robot_agent.vision.settings import VisionSettings
 from robot_agent.vision.waypoints import circle_waypoints
 
 QuantizerKind = Literal["fast", "reference"]
+DOUBT = 1  # verdict table entry of a colour bin whose pixels are decided one by one
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,9 +89,15 @@ class LanePerception:
         self._fast = FastQuantizer(self.settings.kmeans())
         self._reference = ReferenceQuantizer(self.settings.kmeans())
         n_bins = 1 << (3 * self.settings.fast_lut_bits)
-        self._table = np.zeros(n_bins, np.uint8)  # colour bin -> 0/255 verdict
-        self._doubt = np.zeros(n_bins, bool)  # colour bins decided per pixel
+        self._table = np.zeros(n_bins, np.uint8)  # colour bin -> 0/255 verdict, or DOUBT
         self._expected_y_m = 0.0
+        # the settings' stage objects, built once (each call builds a new one)
+        s = self.settings
+        self._grid, self._trace, self._corner = s.grid(), s.trace(), s.corner()
+        self._min_blob_px = s.min_blob_area_px()
+        self._floor_bgr = (
+            (s.floor_rgb[2], s.floor_rgb[1], s.floor_rgb[0]) if s.white_balance else None
+        )
 
     def reset(self) -> None:
         """Forget the lane position (a new mission, a relocated robot)."""
@@ -105,12 +113,12 @@ class LanePerception:
         raw, t2 = self._binarize(bev, color)
         mask = clean_mask(raw, self.settings.morph_kernel_px)
         t3 = time.perf_counter()
-        grid = self.settings.grid()
+        grid = self._grid
         blob = lane_blob(
             mask,
             grid,
             expected_y_m=self._expected_y_m,
-            min_area_px=self.settings.min_blob_area_px(),
+            min_area_px=self._min_blob_px,
             reach_m=self.settings.trace_step_m,
         )
         t4 = time.perf_counter()
@@ -123,7 +131,7 @@ class LanePerception:
             blob.start_c1,
             heading_rad=blob.start_heading_rad,
             branch=branch,
-            settings=self.settings.trace(),
+            settings=self._trace,
         )
         t5 = time.perf_counter()
         self._expected_y_m = float(blob.start_c1[1])
@@ -149,35 +157,38 @@ class LanePerception:
         assert hist is not None  # set by fit
         palette = self._lane_palette(self._fast.palette_bgr, self._fast.counts, color)
         verdict, margin = palette.classify_with_margin(hist.colour_bgr)
-        self._table[hist.occupied] = verdict
-        mask = np.take(self._table, index)  # take: a faster gather than fancy indexing
         # a bin's pixels lie within half its diagonal of the bin centre (scaled by the
         # white balance gains); where the verdict could change inside, decide per pixel
-        doubtful = hist.occupied[margin < self._bin_reach(palette)]
-        if len(doubtful):
-            self._doubt[doubtful] = True
-            pixels = np.flatnonzero(np.take(self._doubt, index))
-            self._doubt[doubtful] = False
+        verdict[margin < self._bin_reach(palette)] = DOUBT
+        self._table[hist.occupied] = verdict
+        mask = np.take(self._table, index)  # take: a faster gather than fancy indexing
+        pixels = np.flatnonzero(mask == DOUBT)
+        if len(pixels):
             mask[pixels] = palette.classify(bev.reshape(-1, 3)[pixels])
         return mask.reshape(bev.shape[:2]), t
 
     def _bin_reach(self, palette: LanePalette) -> float:
         """Largest distance (balanced colour units) of a pixel from its bin's centre."""
         half_side = (float(1 << (8 - self.settings.fast_lut_bits)) - 1.0) / 2.0
-        return half_side * float(np.linalg.norm(palette.gains_bgr))
+        gb, gg, gr = palette.gains_bgr.tolist()
+        return half_side * math.sqrt(gb * gb + gg * gg + gr * gr)
 
     def _lane_palette(
         self, palette_bgr: NDArray[np.uint8], counts: NDArray[np.int64], color: LaneColor
     ) -> LanePalette:
-        s = self.settings
-        floor_bgr = (s.floor_rgb[2], s.floor_rgb[1], s.floor_rgb[0]) if s.white_balance else None
-        return lane_palette(palette_bgr, counts, color, floor_bgr=floor_bgr, max_gain=s.wb_max_gain)
+        return lane_palette(
+            palette_bgr,
+            counts,
+            color,
+            floor_bgr=self._floor_bgr,
+            max_gain=self.settings.wb_max_gain,
+        )
 
     def _extract(
         self, bev: UInt8Image, mask: UInt8Image, trace: Trace, marks: tuple[float, ...]
     ) -> LaneObservation:
         s = self.settings
-        corner = detect_corner(trace.points_c1, s.r_m, s.corner())
+        corner = detect_corner(trace.points_c1, s.r_m, self._corner)
         if corner is not None:
             centreline = np.vstack([corner.entry_points, corner.vertex, corner.exit_points])
             waypoints = corner.waypoints

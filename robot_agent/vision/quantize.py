@@ -27,6 +27,7 @@ Starting both from the same seeds makes them converge to the same split.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -35,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_agent.vision.bev import UInt8Image
-from robot_agent.vision.weighted_kmeans import assign, lloyd, maximin_seeds
+from robot_agent.vision.weighted_kmeans import KMeansFit, assign, lloyd, maximin_seeds
 
 
 @dataclass(frozen=True, slots=True)
@@ -81,14 +82,29 @@ def lut_index(bev: UInt8Image, bits: int) -> NDArray[np.integer[Any]]:
     """Flat table index ``(b >> m) << 2n | (g >> m) << n | (r >> m)``, m = 8 - n.
 
     uint16 when the index fits (n <= 5): half the memory traffic of int32 for the
-    histogram and the table lookups.
+    histogram and the table lookups. For n = 5 that is OpenCV's 15-bit BGR555
+    packing of the channels read in the other order (one vectorised pass).
     """
+    if bits == 5:
+        packed = cv2.cvtColor(bev, cv2.COLOR_RGB2BGR555)  # (rows, cols, 2) bytes
+        return np.ascontiguousarray(packed).view(np.uint16).reshape(bev.shape[:2])
     dtype: type[np.uint16] | type[np.int32] = np.uint16 if 3 * bits <= 16 else np.int32
     q: NDArray[np.integer[Any]] = (bev >> (8 - bits)).astype(dtype)
     index = q[..., 0] << (2 * bits)
     index |= q[..., 1] << bits
     index |= q[..., 2]
     return index
+
+
+@functools.lru_cache(maxsize=4)
+def bin_centres(bits: int) -> NDArray[np.float64]:
+    """(2^3n, 3) centre colour (b, g, r) of every bin: level 2^m l + (2^m - 1) / 2.
+
+    Read-only and shared: a frame looks up the few hundred bins it occupies.
+    """
+    centres = _centres(np.arange(1 << (3 * bits)), bits)
+    centres.flags.writeable = False
+    return centres
 
 
 def colour_histogram(bev: UInt8Image, bits: int) -> ColourHistogram:
@@ -101,17 +117,24 @@ def colour_histogram(bev: UInt8Image, bits: int) -> ColourHistogram:
     index = lut_index(bev, bits).reshape(-1)
     hist = np.bincount(index, minlength=n_bins)
     occupied = np.flatnonzero(hist > 0)
+    centres = bin_centres(bits)[occupied] if bits <= 6 else _centres(occupied, bits)
+    return ColourHistogram(index, occupied, centres, hist[occupied].astype(np.float64))
+
+
+def _centres(occupied: NDArray[np.intp], bits: int) -> NDArray[np.float64]:
+    """The centre colours of the given bins (``bin_centres`` looks them up for n <= 6;
+    a table of the 2^21 bins of n = 7 would take 50 MB)."""
     mask, step = (1 << bits) - 1, 1 << (8 - bits)
     levels = np.column_stack(
         [(occupied >> (2 * bits)) & mask, (occupied >> bits) & mask, occupied & mask]
     )
-    centres = levels * float(step) + (step - 1) / 2.0
-    return ColourHistogram(index, occupied, centres, hist[occupied].astype(np.float64))
+    return levels * float(step) + (step - 1) / 2.0
 
 
 def seed_palette(hist: ColourHistogram, settings: KMeansSettings) -> NDArray[np.float64]:
     """The k deterministic seeds both quantisers start from (``maximin_seeds``)."""
-    min_weight = max(2.0, settings.seed_min_fraction * float(hist.count.sum()))
+    pixels = float(hist.index.size)  # the counts' sum
+    min_weight = max(2.0, settings.seed_min_fraction * pixels)
     return maximin_seeds(hist.colour_bgr, hist.count, settings.k, min_weight=min_weight)
 
 
@@ -157,7 +180,7 @@ class FastQuantizer:
         self._lut: NDArray[np.uint8] = np.zeros(1 << (3 * settings.lut_bits), np.uint8)
         self.palette_bgr: NDArray[np.uint8] = np.zeros((settings.k, 3), np.uint8)
         self.counts = np.zeros(settings.k, np.int64)  # pixels per centroid, last fit
-        self.sse = 0.0  # the last fit's sum of squared errors over all pixels
+        self._fit: KMeansFit | None = None
         self.histogram: ColourHistogram | None = None  # the last fitted frame's colours
 
     @property
@@ -180,8 +203,13 @@ class FastQuantizer:
         self.histogram = hist
         self.palette_bgr = _palette(fit.centres)
         self.counts = np.bincount(fit.labels, weights=hist.count, minlength=s.k).astype(np.int64)
-        self.sse = fit.sse
+        self._fit = fit
         return hist.index
+
+    @property
+    def sse(self) -> float:
+        """The last fit's sum of squared errors over all pixels (0 before any fit)."""
+        return 0.0 if self._fit is None else self._fit.sse
 
     def quantize(self, bev: UInt8Image) -> Quantized:
         index = self.fit(bev)

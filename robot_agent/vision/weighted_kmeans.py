@@ -27,7 +27,13 @@ Points = NDArray[np.float64]
 class KMeansFit:
     centres: Points  # (k, 3)
     labels: NDArray[np.intp]  # (B,) nearest centre of each point
-    sse: float
+    d2: Points  # (B, k) squared distance of each point to each centre
+    w: Points  # (B,) the points' weights
+
+    @property
+    def sse(self) -> float:
+        """The weighted sum of squared errors (computed on demand: the pipeline never asks)."""
+        return float((self.w * np.maximum(self.d2.min(axis=1), 0.0)).sum())
 
 
 def assign(x: Points, centres: Points, x2: Points | None = None) -> tuple[NDArray[np.intp], Points]:
@@ -83,7 +89,7 @@ def lloyd(x: Points, w: Points, centres: Points, *, max_iter: int, epsilon: floa
         previous, labels = labels, d2.argmin(axis=1)
         if shift <= epsilon or (mass.all() and np.array_equal(labels, previous)):
             break
-    return KMeansFit(c, labels, float((w * np.maximum(d2.min(axis=1), 0.0)).sum()))
+    return KMeansFit(c, labels, d2, w)
 
 
 def _refill(x: Points, w: Points, c: Points, sums: Points, d2: Points) -> Points:
@@ -101,6 +107,9 @@ def _refill(x: Points, w: Points, c: Points, sums: Points, d2: Points) -> Points
     return new
 
 
+GRAM_MAX_POINTS = 512  # seed candidates up to which one Gram matrix beats k - 1 passes
+
+
 def maximin_seeds(x: Points, w: Points, k: int, *, min_weight: float) -> Points:
     """Deterministic seeds: the most populous colour, then each time the colour farthest
     from every seed so far (Gonzalez's farthest-point rule).
@@ -109,14 +118,30 @@ def maximin_seeds(x: Points, w: Points, k: int, *, min_weight: float) -> Points:
     outliers do not take a cluster; every distinct colour in view (each tape,
     the floor, glare, shadow) does. No random restarts, so two implementations
     seeded from the same image converge to the same clusters.
+
+    Up to ``GRAM_MAX_POINTS`` candidates the squared distances between all of
+    them come first, |a - b|^2 = |a|^2 + |b|^2 - 2 a.b from one product, and each
+    seed then costs a row minimum. On bin centres (multiples of 1/2 below 256)
+    every term is an exact float, so the seeds are those of the direct sums.
     """
     eligible = np.flatnonzero(w >= min_weight)
     if len(eligible) == 0:
         eligible = np.arange(len(x))
-    first = int(eligible[np.argmax(w[eligible])])
-    seeds = [x[first]]
+    first = int(np.argmax(w[eligible]))
     candidates = x[eligible]
-    d2 = ((candidates - x[first]) ** 2).sum(axis=1)
+    if len(candidates) <= GRAM_MAX_POINTS:
+        n2 = np.einsum("ij,ij->i", candidates, candidates)
+        gram = candidates @ (-2.0 * candidates.T)
+        gram += n2
+        gram += n2[:, None]
+        rows = [first]
+        d2 = gram[first].copy()
+        for _ in range(1, k):
+            rows.append(int(np.argmax(d2)))
+            np.minimum(d2, gram[rows[-1]], out=d2)
+        return candidates[rows]
+    seeds = [candidates[first]]
+    d2 = ((candidates - candidates[first]) ** 2).sum(axis=1)
     for _ in range(1, k):
         nxt = int(np.argmax(d2))
         seeds.append(candidates[nxt])

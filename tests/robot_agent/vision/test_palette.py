@@ -17,9 +17,10 @@ import pytest
 from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap, load_map
 from protocol.robot import CameraSpec
-from robot_agent.vision.lane_mask import LaneColor
+from robot_agent.vision.lane_mask import LaneColor, clean_mask
 from robot_agent.vision.palette import LanePalette, lane_palette
 from robot_agent.vision.pipeline import LanePerception
+from robot_agent.vision.quantize import FastQuantizer
 from robot_agent.vision.settings import VisionSettings
 from sim.camera import CameraRenderer
 
@@ -103,3 +104,47 @@ def test_the_harsh_shadow_on_the_purple_lane_is_not_tape() -> None:
     assert obs.corner is None and obs.straight
     # the tape runs along y = 17.2 m: in C1 (heading west, 1 deg off) it stays near y = 0
     assert float(np.abs(obs.centreline_c1[:, 1]).max()) < 0.03
+
+
+def test_a_colour_moved_less_than_its_margin_keeps_its_verdict() -> None:
+    """The margin bounds how far (balanced colour units) a colour may move: the fast
+    pipeline decides a whole colour bin by its centre when the bin fits inside it."""
+    palette = _seed_2195_palette()
+    rng = np.random.default_rng(7)
+    colours = rng.uniform(0.0, 255.0, (4000, 3))
+    # half of them near the floor-tape segment, where the tube rule decides
+    axis = palette.axis
+    assert axis is not None
+    share = rng.uniform(0.0, 1.0, (2000, 1))
+    mixes = (1.0 - share) * axis.floor + share * axis.tape + rng.normal(0.0, 6.0, (2000, 3))
+    colours[:2000] = mixes / palette.gains_bgr
+    verdict, margin = palette.classify_with_margin(colours)
+    assert np.array_equal(verdict, palette.classify(colours))
+    assert 200 < np.count_nonzero(verdict) < 3800, "both verdicts occur"
+    direction = rng.normal(size=colours.shape)
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    finite = np.isfinite(margin)
+    step = np.where(finite, 0.999 * margin, 50.0)[:, None] * direction  # balanced units
+    assert np.array_equal(palette.classify(colours + step / palette.gains_bgr), verdict)
+
+
+def test_the_fast_mask_is_the_per_pixel_verdict_of_every_pixel() -> None:
+    """Bins decided by their centre plus doubtful bins decided pixel by pixel give the
+    mask the palette's verdict on each pixel gives (after the same morphology)."""
+    hospital = _demo_map()
+    lane = hospital.lane("purple-ward-b")
+    camera = CameraSpec()
+    renderer = CameraRenderer(hospital, camera, lighting="harsh", seed=2195)
+    perception = LanePerception(camera)
+    s = perception.settings
+    color = LaneColor.from_rgb(lane.color, lane.rgb, hue_margin=s.hue_margin)
+    for t_s, x_m in ((26.28, 40.31), (27.0, 39.8), (28.0, 39.1)):
+        image = renderer.render(Pose2D(x_m, 17.2, math.radians(-179.0)), t_s=t_s)
+        obs = perception.process(image, color)
+        q = FastQuantizer(s.kmeans()).quantize(obs.bev_bgr)
+        palette = lane_palette(
+            q.palette_bgr, q.counts, color, floor_bgr=FLOOR_BGR, max_gain=s.wb_max_gain
+        )
+        every_pixel = palette.classify(obs.bev_bgr.reshape(-1, 3)).reshape(obs.mask.shape)
+        assert np.array_equal(clean_mask(every_pixel, s.morph_kernel_px), obs.mask)
+        assert 0.03 < float((obs.mask > 0).mean()) < 0.2
