@@ -36,14 +36,13 @@ from sim.lighting import LightingPreset, light_positions, light_strengths, light
 from sim.render.effects import (
     BlurBands,
     ColourDrift,
-    GlareSpot,
     NoiseBank,
-    SpecularGlare,
     blur_vectors,
     frame_key,
     motion_blur,
 )
 from sim.render.floor_warp import FloorWarp
+from sim.render.glare import GlareSpot, SpecularGlare
 from sim.render.ground import GroundGeometry
 from sim.render.illumination import bake_lighting
 

@@ -7,5 +7,7 @@ modules here are their pure-function internals:
 - ``tape``: exact-width lane tape, wall baseboards, ArUco fiducials
 - ``ground``: the image <-> floor homography of a camera mount
 - ``illumination``: the world-fixed light field baked into the floor
-- ``effects``: per-frame glare, motion blur, exposure/WB drift, noise
+- ``floor_warp``: the raster -> frame warp with the exposure and white-balance gains
+- ``glare``: per-frame reflections of the ceiling lights
+- ``effects``: per-frame motion blur, exposure/WB drift, noise
 """

@@ -17,14 +17,8 @@ from protocol.hospital_map import HospitalMap, load_map, parse_map
 from protocol.robot import CameraSpec
 from sim.camera import OUTSIDE_FLOOR_BGR, CameraRenderer
 from sim.floor import FloorRaster
-from sim.render.effects import (
-    SPRITE_SIGMAS_PX,
-    BlurBands,
-    _add_sprite,
-    _glare_sprite,
-    blur_vectors,
-    motion_blur,
-)
+from sim.render.effects import BlurBands, blur_vectors, motion_blur
+from sim.render.glare import SPRITE_SIGMAS_PX, _add_sprite, _glare_sprite
 from sim.render.ground import GroundGeometry
 
 TEST_COURSES = Path(__file__).resolve().parents[2] / "maps" / "test_courses.yaml"
