@@ -21,6 +21,7 @@ import viser
 from protocol.geometry import Pose2D, wrap_angle
 from protocol.hospital_map import HospitalMap
 from protocol.robot import DEFAULT_WHEELCHAIR, WHEELCHAIR_CATALOG, RobotSpec, WheelchairModel
+from protocol.states import RobotStatus
 from web.glb import glb_bytes
 from web.meshes import robot_mesh, wheelchair_mesh
 from web.models import RobotInfo, Telemetry, finite_points
@@ -38,6 +39,7 @@ WAYPOINT_RGB: RGB = (230, 0, 200)
 ARC_RGB: RGB = (0, 190, 255)
 Z_ROUTE_M, Z_WAYPOINT_M = 0.03, 0.05  # [m] overlay heights above the floor
 Z_ARC_M = 0.10  # [m] the arc's line above the 9 cm waypoint dots that run along it
+QUIET_STATUSES = frozenset({RobotStatus.IDLE, RobotStatus.BUSY, RobotStatus.CHARGING})
 
 
 def smooth_pose(shown: Pose2D, target: Pose2D, *, dt_s: float, tau_s: float) -> Pose2D:
@@ -52,6 +54,13 @@ def smooth_pose(shown: Pose2D, target: Pose2D, *, dt_s: float, tau_s: float) -> 
         shown.y_m + a * (target.y_m - shown.y_m),
         wrap_angle(shown.yaw_rad + a * wrap_angle(target.yaw_rad - shown.yaw_rad)),
     )
+
+
+def robot_caption(label: str, status: str) -> str:
+    """The robot's name, and its status only when it wants a look: a working fleet's
+    statuses are its halo colours and the fleet table, twenty of them in words
+    (with the mode, its light's colour) crowded the map."""
+    return label if status in QUIET_STATUSES else f"{label} · {status}"
 
 
 @functools.lru_cache(maxsize=256)
@@ -222,7 +231,7 @@ class RobotAvatar:
             if colours != self.colours:  # two modes may share a colour: no new mesh then
                 self.colours = colours
                 self.body.glb_data = robot_glb(self.spec, *colours)
-        text = f"{robot.label} · {robot.status}" + (f" · {mode}" if mode else "")
+        text = robot_caption(robot.label, robot.status)
         if self._changed("label", text):
             self.label.text = text
 

@@ -38,6 +38,10 @@ class FleetGui:
         gui.configure_theme(
             control_width="large", show_share_button=False, brand_color=(31, 111, 235)
         )
+        # Docked, not floating over the 3D view: software WebGL pays for every pixel
+        # of the canvas each frame, and a docked panel takes its 384 px off the
+        # canvas instead of covering part of the floor (web/scene.py fits the camera).
+        gui.main_panel.dock_right()
         self.summary = gui.add_html(summary_html(FleetView()))
         tabs = gui.add_tab_group()
         with tabs.add_tab("Fleet", icon=viser.Icon.ROBOT):

@@ -11,6 +11,7 @@ the viser server, so every browser that connects sees the same fleet.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -31,6 +32,44 @@ from web.status import RGB, stable_rgb
 
 FLOOR_JPEG_QUALITY = 88
 STATION_MARKER_RADIUS_M = 0.12  # [m]
+# The camera looks at the floor from the south, 60 degrees down: steep enough that
+# the labels of one ward do not stack on each other, shallow enough to see the walls
+# and robots as solids. The control panel is docked to the right, so a 960 x 600
+# window leaves the 3D view about as wide as it is high: the floor is fitted to that.
+CAMERA_ELEVATION_RAD = math.radians(60.0)
+CAMERA_DIRECTION = np.array([0.0, -math.cos(CAMERA_ELEVATION_RAD), math.sin(CAMERA_ELEVATION_RAD)])
+VIEW_ASPECT = 0.95  # width / height of the 3D view the floor must fit in
+VIEW_FILL = 0.92  # of the view's half-width and half-height the floor may use
+
+
+def station_caption(name: str, area_names: list[str]) -> str:
+    """A station's name without the name of the area it is named after ("ward-a-3"
+    in "ward-a" reads "3"): the area's own label says the rest, and seven pickups
+    along a ward no longer print their ward seven times over each other."""
+    prefixes = [a for a in area_names if name.startswith(f"{a}-") and len(name) > len(a) + 1]
+    return name[len(max(prefixes, key=len)) + 1 :] if prefixes else name
+
+
+def fit_distance(
+    points: np.ndarray, direction: np.ndarray, *, fov_rad: float, aspect: float = VIEW_ASPECT
+) -> float:
+    """Smallest distance d along the unit ``direction`` from which a camera looking
+    back at the origin sees every point (relative to the origin) in its view.
+
+    With f = -direction the view axis, r = f x z / |f x z| its right and u = r x f its
+    up, a point p lies at depth d - p . direction and shows when
+    |p . r| <= t_h (d - p . direction) and |p . u| <= t_v (d - p . direction), where
+    t_v = VIEW_FILL tan(fov / 2) (viser's fov is vertical) and t_h = aspect t_v; so
+    d = max over the points of max(|p . r| / t_h, |p . u| / t_v) + p . direction.
+    """
+    forward = -direction
+    right = np.cross(forward, (0.0, 0.0, 1.0))
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    t_v = VIEW_FILL * np.tan(fov_rad / 2)
+    t_h = aspect * t_v
+    need = np.maximum(np.abs(points @ right) / t_h, np.abs(points @ up) / t_v)
+    return float(np.max(need + points @ direction))
 
 
 class FleetScene:
@@ -97,8 +136,9 @@ class FleetScene:
         )
         self._add_walls(hmap)
         self._add_station_markers(hmap)
+        area_names = [area.name for area in hmap.areas]
         for st in hmap.stations:
-            self._add_station_label(st.name, st.kind, st.pose.x, st.pose.y)
+            self._add_station_label(st.name, station_caption(st.name, area_names), st.pose)
         for i, area in enumerate(hmap.areas):
             cx, cy = np.asarray(area.polygon, dtype=np.float64).mean(axis=0)
             name = f"/map/areas/{i}"
@@ -154,25 +194,28 @@ class FleetScene:
             name = "/map/station_markers"
             self._add(name, self.scene.add_glb(name, glb, cast_shadow=False))
 
-    def _add_station_label(self, name: str, kind: str, x: float, y: float) -> None:
+    def _add_station_label(self, name: str, caption: str, pose: Any) -> None:
+        """The station's caption, small, just above its disc (whose colour is its kind)."""
         base = f"/map/stations/{name}"
         self._add(
             f"{base}/label",
             self.scene.add_label(
                 f"{base}/label",
-                f"{name} ({kind})",
-                position=(x, y, 0.35),
-                font_screen_scale=0.85,
+                caption,
+                position=(pose.x, pose.y, 0.35),
+                font_screen_scale=0.8,
                 anchor="bottom-center",
             ),
         )
 
     def _aim_camera(self, width_m: float, height_m: float) -> None:
-        """Look at the floor's centre from the south, high enough to see it all."""
+        """Look at the floor's centre from the south, as close as lets it all show."""
         cam = self.server.initial_camera
-        span = max(width_m, height_m)
-        cam.look_at = (width_m / 2, height_m / 2, 0.0)
-        cam.position = (width_m / 2, height_m / 2 - 0.55 * span, 0.6 * span)
+        centre = np.array([width_m / 2, height_m / 2, 0.0])
+        corners = np.array([[x, y, 0.0] for x in (0.0, width_m) for y in (0.0, height_m)])
+        distance = fit_distance(corners - centre, CAMERA_DIRECTION, fov_rad=cam.fov)
+        cam.look_at = tuple(centre)
+        cam.position = tuple(centre + distance * CAMERA_DIRECTION)
         cam.up = (0.0, 0.0, 1.0)
 
     # -- live state -----------------------------------------------------------

@@ -4,9 +4,6 @@ admin buttons exist only for admins, the robot panel shows camera, mask and plot
 from __future__ import annotations
 
 import base64
-import contextlib
-import io
-from collections.abc import Iterator
 from concurrent.futures import Future
 from datetime import UTC, datetime
 
@@ -16,7 +13,6 @@ import pytest
 import viser
 
 from protocol.hospital_map import HospitalMap
-from tests.web.live_dispatcher import free_port
 from web.client import ApiError, DispatcherUnreachable
 from web.fleet_view import FleetView
 from web.gui import FleetGui
@@ -81,14 +77,6 @@ class RecordingActions:
                 {"distance_m": 10.57, "eta_s": 21.1, "transfers": 0, "legs": [leg]}
             )
         )
-
-
-@pytest.fixture
-def server() -> Iterator[viser.ViserServer]:
-    with contextlib.redirect_stdout(io.StringIO()):
-        srv = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
-    yield srv
-    srv.stop()
 
 
 def test_station_choices_offer_pickups_first_and_no_depots(small_map: HospitalMap) -> None:

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
-import io
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -15,7 +12,6 @@ from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap
 from protocol.robot import WHEELCHAIR_CATALOG
 from tests.web.glb_reader import read_glb
-from tests.web.live_dispatcher import free_port
 from web.avatar import ARC_RGB, WAYPOINT_RGB, ChairNode
 from web.fleet_view import FleetView
 from web.floor import STATION_KIND_RGB
@@ -23,14 +19,6 @@ from web.models import RideInfo, RobotInfo
 from web.parts import CHAIR_SEAT_RGB, WALL_RGB, WHEEL_RGB
 from web.scene import FleetScene
 from web.status import ROBOT_MODE_RGB, ROBOT_STATUS_RGB
-
-
-@pytest.fixture
-def server() -> Iterator[viser.ViserServer]:
-    with contextlib.redirect_stdout(io.StringIO()):
-        srv = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
-    yield srv
-    srv.stop()
 
 
 def server_nodes(server: viser.ViserServer) -> dict[str, Any]:
@@ -66,7 +54,7 @@ def test_map_builds_floor_walls_stations_and_areas(
     assert (floor.render_width, floor.render_height) == (12.0, 8.0)
     assert tuple(floor.position) == pytest.approx((6.0, 4.0, 0.0))
     label = scene.map_nodes["/map/stations/Lab/label"]
-    assert label.text == "Lab (destination)"
+    assert label.text == "Lab"  # the disc's colour says it is a destination
     assert tuple(label.position[:2]) == pytest.approx((9.0, 5.0))
     # every station's disc in one mesh, in its kind's colour, centred on the station
     markers = read_glb(scene.map_nodes["/map/station_markers"].glb_data)
@@ -113,6 +101,7 @@ def test_robots_get_body_wheels_heading_mode_colour_and_label(
     assert names <= set(server_nodes(server))
     a, b = scene.avatars["tow-01"], scene.avatars["tow-02"]
     assert tuple(a.root.position) == pytest.approx((2.0, 2.0, 0.0))
+    assert a.label.text == "tow-01"  # an idle robot's status is its halo's colour
     assert b.label.text == "tow-02 · estopped"
     mesh_a, mesh_b = read_glb(a.body.glb_data), read_glb(b.body.glb_data)
     # the deck in the status colour, the mode light in the mode colour

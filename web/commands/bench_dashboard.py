@@ -4,8 +4,11 @@ A synthetic fleet drives up and down the map's lanes (0.5 m/s, telemetry at 5 Hz
 with waypoints, route and cross-track error, as the dispatcher relays it); each
 frame runs the dashboard's real ``FleetScene.sync`` and ``FleetGui.refresh``
 against a viser server. A loopback WebSocket client counts what one browser would
-receive. Prints one JSON object: milliseconds per frame (median, p95, max), the
-frame budget at the render rate, and bytes and messages per second to a browser.
+receive. Prints one JSON object: milliseconds per frame (median, p95, max: wall
+clock, which includes every other thread and process the two cores run meanwhile),
+the frame thread's own CPU milliseconds (median: what load does not inflate), the
+1-minute load average, the frame budget at the render rate, and bytes and messages
+per second to a browser.
 
 ``--browsers N`` opens N headless Chromium pages instead (``web/browser_bench.py``),
 each with its own control panel as in the dashboard, and reports what the pages
@@ -22,6 +25,7 @@ import functools
 import io
 import json
 import math
+import os
 import statistics
 import sys
 import threading
@@ -148,7 +152,8 @@ class SyntheticFleet:
         self.scene.build_map(hmap)
         self.guis: list[FleetGui] = []
         self._lock = threading.Lock()
-        self.costs_ms: list[float] = []
+        self.costs_ms: list[float] = []  # wall clock: what a frame delays the next by
+        self.cpu_ms: list[float] = []  # the frame's own thread's CPU: what load does not inflate
         self._per_telemetry = max(1, round(hz / TELEMETRY_HZ))
 
     def add_gui(self, gui: viser.GuiApi) -> None:
@@ -164,13 +169,14 @@ class SyntheticFleet:
             for k in range(self.robots):
                 event = {"type": "robot.telemetry", "data": telemetry(self.hmap, k, t_s)}
                 self.view.apply_event(event, now_s=t_s)
-        tick = time.perf_counter()
+        tick, cpu_tick = time.perf_counter(), time.thread_time()
         self.scene.sync(self.view, now_s=t_s)
         with self._lock:
             guis = list(self.guis)
         for gui in guis:
             gui.refresh(self.view, now_s=t_s)
         self.costs_ms.append(1000 * (time.perf_counter() - tick))
+        self.cpu_ms.append(1000 * (time.thread_time() - cpu_tick))
 
     def run_until(self, stop: threading.Event) -> None:
         """Frames at ``hz`` in real time until ``stop`` is set."""
@@ -193,6 +199,8 @@ class SyntheticFleet:
             "frame_ms_p95": round(costs[int(0.95 * (len(costs) - 1))], 3),
             "frame_ms_max": round(costs[-1], 3),
             "frame_budget_used": round(statistics.median(costs) * self.hz / 1000, 4),
+            "frame_cpu_ms_median": round(statistics.median(self.cpu_ms), 3),
+            "load_average_1min": round(os.getloadavg()[0], 2),
         }
 
 
