@@ -45,6 +45,7 @@ from robot_agent.control.waypoint_memory import (
     along_path_distance,
     extend_along_curvature,
     lane_directions,
+    median_spacing,
     merge_waypoints,
 )
 from robot_agent.hardware import CameraFrame, Hardware
@@ -341,7 +342,7 @@ class LaneFollower:
         self, fresh_g: FloatArray, reference_xy: FloatArray, *, use_prior: bool
     ) -> None:
         s = self._s
-        spacing = float(np.median(np.linalg.norm(np.diff(fresh_g, axis=0), axis=1)))
+        spacing = median_spacing(fresh_g)
         merged, yaws = merge_waypoints(
             self.tracker.waypoints_g,
             self.tracker.lane_yaw_rad,

@@ -55,13 +55,12 @@ class SimHardware:
 
     def set_wheel_speeds(self, wheel_radps: NDArray[np.float64]) -> None:
         """Command the four wheel speeds (rad/s); the motors clip and rate-limit them."""
-        values = np.asarray(wheel_radps, dtype=np.float64).reshape(-1)
-        if values.shape != (4,) or not all(math.isfinite(v) for v in values):
+        w: list[float] = np.asarray(wheel_radps, dtype=np.float64).reshape(-1).tolist()
+        if len(w) != 4 or not all(math.isfinite(v) for v in w):
             raise ValueError(
                 f"set_wheel_speeds: expected 4 finite wheel speeds in rad/s "
                 f"(1 FL, 2 FR, 3 RL, 4 RR), got {np.asarray(wheel_radps)!r}"
             )
-        w = values.tolist()
         self._robot.body.command((w[0], w[1], w[2], w[3]))
 
     def read_dock(self) -> DockSensors:

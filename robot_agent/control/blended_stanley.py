@@ -26,15 +26,18 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from protocol.geometry import FloatArray, wrap_angle
+
+
+def _difference(a_xy: FloatArray, b_xy: FloatArray) -> tuple[float, float]:
+    """a - b of two 2D points as Python floats (the same sums as on arrays, cheaper)."""
+    return float(a_xy[0]) - float(b_xy[0]), float(a_xy[1]) - float(b_xy[1])
 
 
 def target_direction(reference_xy: FloatArray, waypoint_xy: FloatArray) -> float:
     """psi_1: the direction from the reference point to the target waypoint."""
-    dx, dy = np.asarray(waypoint_xy, dtype=np.float64) - np.asarray(reference_xy, dtype=np.float64)
-    return math.atan2(float(dy), float(dx))
+    dx, dy = _difference(waypoint_xy, reference_xy)
+    return math.atan2(dy, dx)
 
 
 def cross_track_distance(
@@ -46,8 +49,8 @@ def cross_track_distance(
     the same number without the atan2: the distance from x to the line through
     p_i along the lane, positive when x lies to the RIGHT of the lane.
     """
-    dx, dy = np.asarray(waypoint_xy, dtype=np.float64) - np.asarray(reference_xy, dtype=np.float64)
-    return math.cos(lane_yaw_rad) * float(dy) - math.sin(lane_yaw_rad) * float(dx)
+    dx, dy = _difference(waypoint_xy, reference_xy)
+    return math.cos(lane_yaw_rad) * dy - math.sin(lane_yaw_rad) * dx
 
 
 def blend_weight(cross_track_m: float, blend_distance_m: float) -> float:
@@ -84,8 +87,8 @@ def waypoint_passed(
     lane. ``lookahead_m`` > 0 moves that line back toward the robot, so a waypoint
     closer than the lookahead counts as passed (0 is the paper's rule).
     """
-    dx, dy = np.asarray(waypoint_xy, dtype=np.float64) - np.asarray(reference_xy, dtype=np.float64)
-    along_m = math.cos(lane_yaw_rad) * float(dx) + math.sin(lane_yaw_rad) * float(dy)
+    dx, dy = _difference(waypoint_xy, reference_xy)
+    along_m = math.cos(lane_yaw_rad) * dx + math.sin(lane_yaw_rad) * dy
     return along_m < lookahead_m
 
 
@@ -104,14 +107,9 @@ def advance_index(
     Returns ``len(waypoints_g)`` once every waypoint has been used.
     """
     count = len(waypoints_g)
-    rx, ry = float(reference_xy[0]), float(reference_xy[1])
     while index < count:
         ahead = lookahead_m if index < count - 1 else 0.0
-        # waypoint_passed on Python floats (the same sums): this runs twice a control tick
-        yaw = float(lane_yaw_rad[index])
-        point = waypoints_g[index]
-        wx, wy = float(point[0]), float(point[1])
-        if not math.cos(yaw) * (wx - rx) + math.sin(yaw) * (wy - ry) < ahead:
+        if not waypoint_passed(reference_xy, waypoints_g[index], float(lane_yaw_rad[index]), ahead):
             break
         index += 1
     return index

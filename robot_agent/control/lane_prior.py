@@ -117,6 +117,7 @@ def register_prior(
     """
     p = np.asarray(seen_g, dtype=np.float64).reshape(-1, 2)
     transform = initial
+    damping = DAMPING * len(p) * np.eye(3)
     for _ in range(iterations):
         q = transform.inverse().apply(p)
         idx = prior.nearest(q, window)
@@ -127,8 +128,9 @@ def register_prior(
         # d r_i / d(dx, dy, dphi): the normal, and the normal . J (q_i - c), J = 90 deg
         jac = np.column_stack([normal, normal[:, 0] * -rel[:, 1] + normal[:, 1] * rel[:, 0]])
         w = np.minimum(1.0, HUBER_M / np.maximum(np.abs(r), 1e-12))
-        h = (jac * w[:, None]).T @ jac + DAMPING * len(p) * np.eye(3)
-        dx, dy, dphi = np.linalg.solve(h, -(jac * w[:, None]).T @ r)
+        weighted_t = (jac * w[:, None]).T
+        h = weighted_t @ jac + damping
+        dx, dy, dphi = np.linalg.solve(h, -weighted_t @ r)
         co, si = math.cos(dphi), math.sin(dphi)
         # q' = R(dphi)(q - c) + c + d  ==  correction.apply(q)
         correction = Pose2D(

@@ -23,6 +23,9 @@ import numpy as np
 
 from protocol.geometry import FloatArray, project_onto_polyline
 
+_WINDOW_FRACTIONS = np.linspace(0.1, 1.0, 10)  # end_curvature's fit windows, of fit_length_m
+_sum = np.add.reduce
+
 
 def lane_directions(points: FloatArray) -> FloatArray:
     """Direction of the lane at each waypoint: central differences, one-sided at the ends."""
@@ -33,6 +36,17 @@ def lane_directions(points: FloatArray) -> FloatArray:
     behind = np.vstack([pts[:1], pts[:-1]])
     d = ahead - behind
     return np.arctan2(d[:, 1], d[:, 0])
+
+
+def median_spacing(points: FloatArray) -> float:
+    """The median distance between successive points: ``np.median`` of the chord lengths
+    to the bit (the middle one, or (a + b) / 2 of the two middle ones), without its
+    overhead on a few dozen values."""
+    ordered = sorted(np.linalg.norm(np.diff(points, axis=0), axis=1).tolist())
+    half = len(ordered) // 2
+    if len(ordered) % 2:
+        return ordered[half]
+    return (ordered[half - 1] + ordered[half]) / 2.0
 
 
 def merge_waypoints(
@@ -66,12 +80,15 @@ def merge_waypoints(
         return new_pts, new_yaws
     s_held = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(held_pts, axis=0), axis=1))])
     _, s_new, _ = project_onto_polyline(held_pts, new_pts[0])
-    t_held = np.column_stack([np.cos(held_yaws), np.sin(held_yaws)])
-    along_ref = np.sum((held_pts - np.asarray(reference_xy, dtype=np.float64)) * t_held, axis=1)
+    ref = np.asarray(reference_xy, dtype=np.float64)
+    # along each held point's lane direction t_i: (p_i - ref) . t_i
+    dx, dy = held_pts[:, 0] - ref[0], held_pts[:, 1] - ref[1]
+    along_ref = dx * np.cos(held_yaws) + dy * np.sin(held_yaws)
     kept: list[int] = []
-    for i in np.flatnonzero((s_held < s_new) & (along_ref > -keep_behind_m)):
-        if not kept or s_held[i] - s_held[kept[-1]] >= min_spacing_m:
-            kept.append(int(i))
+    arc: list[float] = s_held.tolist()
+    for i in np.flatnonzero((s_held < s_new) & (along_ref > -keep_behind_m)).tolist():
+        if not kept or arc[i] - arc[kept[-1]] >= min_spacing_m:
+            kept.append(i)
     if not kept:
         return new_pts, new_yaws
     last = held_pts[kept[-1]]
@@ -106,7 +123,7 @@ def end_curvature(
     mid_s = np.cumsum(lengths) - lengths / 2.0
     end_s = float(np.sum(lengths))
     best = _line_fit(mid_s[-2:], angles[-2:])
-    for window in np.linspace(0.1, 1.0, 10) * fit_length_m:
+    for window in _WINDOW_FRACTIONS * fit_length_m:
         use = mid_s >= end_s - window
         if int(np.count_nonzero(use)) < 3:
             continue
@@ -120,11 +137,13 @@ def end_curvature(
 
 def _line_fit(s: FloatArray, a: FloatArray) -> tuple[float, float, float]:
     """Least-squares a = intercept + slope s: (slope, intercept, r.m.s. residual)."""
-    s_mean, a_mean = float(np.mean(s)), float(np.mean(a))
-    spread = float(np.sum((s - s_mean) ** 2))
-    slope = float(np.sum((s - s_mean) * (a - a_mean))) / spread if spread > 0 else 0.0
+    # np.add.reduce(x) / n is np.mean(x) to the bit, without np.mean's overhead
+    n = len(s)
+    s_mean, a_mean = float(_sum(s)) / n, float(_sum(a)) / n
+    spread = float(_sum((s - s_mean) ** 2))
+    slope = float(_sum((s - s_mean) * (a - a_mean))) / spread if spread > 0 else 0.0
     intercept = a_mean - slope * s_mean
-    residual = float(np.sqrt(np.mean((a - intercept - slope * s) ** 2)))
+    residual = math.sqrt(float(_sum((a - intercept - slope * s) ** 2)) / n)
     return slope, intercept, residual
 
 
