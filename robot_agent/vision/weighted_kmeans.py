@@ -43,16 +43,12 @@ def assign(x: Points, centres: Points, x2: Points | None = None) -> tuple[NDArra
     (B, k, 3) temporary. ``x2``, the points' |x|^2, may be passed in when the
     same points are assigned repeatedly.
     """
-    d2 = _distances(x, centres, x2)
+    if x2 is None:
+        x2 = np.einsum("ij,ij->i", x, x)
+    d2 = _distances(x2[:, None], -2.0 * x, centres)
     labels = np.argmin(d2, axis=1)
     # the row minimum is the entry argmin picked
     return labels, np.maximum(d2.min(axis=1), 0.0)
-
-
-def _distances(x: Points, centres: Points, x2: Points | None) -> Points:
-    if x2 is None:
-        x2 = (x * x).sum(axis=1)
-    return x2[:, None] - 2.0 * (x @ centres.T) + (centres * centres).sum(axis=1)
 
 
 def lloyd(x: Points, w: Points, centres: Points, *, max_iter: int, epsilon: float) -> KMeansFit:
@@ -71,25 +67,36 @@ def lloyd(x: Points, w: Points, centres: Points, *, max_iter: int, epsilon: floa
     """
     c = np.array(centres, dtype=np.float64)
     k = len(c)
-    x2 = (x * x).sum(axis=1)[:, None]
+    x2 = np.einsum("ij,ij->i", x, x)[:, None]
     m2x = -2.0 * x  # -2 (x c) == (-2 x) c exactly: scaling by 2 commutes with rounding
     rows = np.concatenate([w, (x * w[:, None]).T.reshape(-1)])  # w, then w x per channel
     offsets = (np.arange(4) * k)[:, None]  # row r's bins start at r k
-    d2 = x2 + m2x @ c.T + (c * c).sum(axis=1)
+    bins = np.empty((4, len(x)), np.intp)
+    d2 = _distances(x2, m2x, c)
     labels = d2.argmin(axis=1)
     for _ in range(max_iter):
-        binned = np.bincount((labels + offsets).ravel(), weights=rows, minlength=4 * k)
+        np.add(labels, offsets, out=bins)
+        binned = np.bincount(bins.ravel(), weights=rows, minlength=4 * k)
         sums = cast(Points, binned).reshape(4, k)  # float: weighted
         mass = sums[0]
-        new = (sums[1:] / mass).T if mass.all() else _refill(x, w, c, sums, d2)
+        filled = bool(mass.all())
+        new = (sums[1:] / mass).T if filled else _refill(x, w, c, sums, d2)
         step = new - c
-        shift = math.sqrt(float((step * step).sum(axis=1).max()))
+        shift = math.sqrt(float(np.einsum("ij,ij->i", step, step).max()))
         c = new
-        d2 = x2 + m2x @ c.T + (c * c).sum(axis=1)
+        d2 = _distances(x2, m2x, c)
         previous, labels = labels, d2.argmin(axis=1)
-        if shift <= epsilon or (mass.all() and np.array_equal(labels, previous)):
+        if shift <= epsilon or (filled and np.array_equal(labels, previous)):
             break
     return KMeansFit(c, labels, d2, w)
+
+
+def _distances(x2: Points, m2x: Points, c: Points) -> Points:
+    """|x - c|^2 = (|x|^2 - 2 x.c) + |c|^2 for every point and centre, (B, k)."""
+    d2 = m2x @ c.T
+    np.add(x2, d2, out=d2)
+    d2 += np.einsum("ij,ij->i", c, c)
+    return d2
 
 
 def _refill(x: Points, w: Points, c: Points, sums: Points, d2: Points) -> Points:
