@@ -10,19 +10,24 @@ a process of its own (``AgentSettings.perception_process``):
     shared memory) --slot--> vision process (BEV ... waypoints) --observation--> due
 
 Frames cross in a ring of shared-memory slots (a 640 x 480 frame is 0.9 MB: a copy,
-not a pickle); the observation comes back pickled (the BEV image and mask, about
-80 kB). The child keeps the pipeline's frame-to-frame state, and one child serves
-the frames and ``reset`` calls in the order they were made, so the observations
-are the ones the in-process pipeline would give, byte for byte.
+not a pickle); the requests and the pickled observations (the BEV image and mask,
+about 80 kB) go over one pipe, read by a thread that settles each frame's future.
+The child keeps the pipeline's frame-to-frame state and serves the frames and
+``reset`` calls in the order they were made, so the observations are the ones the
+in-process pipeline would give, byte for byte. The child is a daemon: it ends with
+``close``, when the object is collected, or with this process.
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import os
+import threading
 import weakref
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import Future
 from multiprocessing import shared_memory
+from multiprocessing.connection import Connection
+from multiprocessing.context import SpawnProcess
 from pathlib import Path
 
 import numpy as np
@@ -34,8 +39,7 @@ from robot_agent.vision.pipeline import LaneObservation, LanePerception
 from robot_agent.vision.settings import VisionSettings
 
 SLOTS = 4  # frames that may be in flight at once (the queue holds at most latency / period + 1)
-
-_worker: tuple[LanePerception, shared_memory.SharedMemory, np.ndarray] | None = None
+STOP_WAIT_S = 5.0  # [s] for the child to end after "stop" before it is terminated
 
 
 class ProcessLanePerception(LanePerception):
@@ -51,15 +55,26 @@ class ProcessLanePerception(LanePerception):
         shape = (camera.height_px, camera.width_px, 3)
         self._shm = shared_memory.SharedMemory(create=True, size=SLOTS * int(np.prod(shape)))
         self._slots: np.ndarray = np.ndarray((SLOTS, *shape), np.uint8, buffer=self._shm.buf)
-        self._pool = ProcessPoolExecutor(
-            max_workers=1,
-            mp_context=multiprocessing.get_context("spawn"),
-            initializer=_start_worker,
-            initargs=(camera, self.settings, self._shm.name, shape),
+        ctx = multiprocessing.get_context("spawn")
+        self._conn, child_end = ctx.Pipe()
+        self._process = ctx.Process(
+            target=_serve,
+            args=(child_end, camera, self.settings, self._shm.name, shape),
+            name="lane-vision",
+            daemon=True,
         )
+        self._process.start()
+        child_end.close()
+        self._send_lock = threading.Lock()
+        self._pending: dict[int, Future[LaneObservation]] = {}
         self._in_slot: list[Future[LaneObservation] | None] = [None] * SLOTS
-        self._next_slot = 0
-        self._finalizer = weakref.finalize(self, _shut_down, self._pool, self._shm)
+        self._seq = 0
+        threading.Thread(
+            target=_settle_replies, args=(self._conn, self._pending), daemon=True
+        ).start()
+        self._finalizer = weakref.finalize(
+            self, _shut_down, self._process, self._conn, self._send_lock, self._shm
+        )
 
     def submit(self, image_bgr: UInt8Image, color: LaneColor) -> Future[LaneObservation]:
         """Copy the frame into the next slot and queue it; the future holds its observation."""
@@ -68,14 +83,16 @@ class ProcessLanePerception(LanePerception):
                 f"camera frame: shape {image_bgr.shape}, the camera spec says "
                 f"{self._slots.shape[1:]}"
             )
-        slot = self._next_slot
-        self._next_slot = (slot + 1) % SLOTS
+        seq, slot = self._seq, self._seq % SLOTS
+        self._seq += 1
         previous = self._in_slot[slot]
         if previous is not None:
             previous.exception()  # the child may still be reading this slot's last frame
         np.copyto(self._slots[slot], image_bgr)
-        future = self._pool.submit(_process_slot, slot, color)
+        future: Future[LaneObservation] = Future()
+        self._pending[seq] = future
         self._in_slot[slot] = future
+        self._send(("frame", seq, slot, color))
         return future
 
     def process(self, image_bgr: UInt8Image, color: LaneColor, **_: object) -> LaneObservation:
@@ -83,7 +100,7 @@ class ProcessLanePerception(LanePerception):
 
     def reset(self) -> None:
         """Forget the lane position, after every frame already submitted."""
-        self._pool.submit(_reset)
+        self._send(("reset",))
 
     def close(self) -> None:
         """Stop the child and free the slots (also done when this object is collected)."""
@@ -91,8 +108,58 @@ class ProcessLanePerception(LanePerception):
 
     def child_cpu_s(self) -> float:
         """CPU seconds the child has used so far (Linux ``/proc``; 0 where it is not)."""
-        processes = getattr(self._pool, "_processes", None) or {}
-        return sum(_cpu_s_of(pid) for pid in processes)
+        pid = self._process.pid
+        return 0.0 if pid is None else _cpu_s_of(pid)
+
+    def _send(self, message: tuple[object, ...]) -> None:
+        if not self._process.is_alive():
+            raise RuntimeError(
+                f"the lane-vision process has ended (exit code {self._process.exitcode})"
+            )
+        with self._send_lock:
+            self._conn.send(message)
+
+
+def lane_perception(
+    camera: CameraSpec, settings: VisionSettings | None = None, *, separate_process: bool
+) -> LanePerception:
+    """The agent's pipeline: in this process, or in a child of its own."""
+    if separate_process:
+        return ProcessLanePerception(camera, settings)
+    return LanePerception(camera, settings)
+
+
+def _settle_replies(conn: Connection, pending: dict[int, Future[LaneObservation]]) -> None:
+    """The parent's reader: each reply settles its frame's future; EOF ends it."""
+    while True:
+        try:
+            seq, observation, error = conn.recv()
+        except (EOFError, OSError):
+            for future in pending.values():
+                future.cancel()
+            return
+        future = pending.pop(seq)
+        if error is not None:
+            future.set_exception(RuntimeError(f"lane vision failed in its process: {error}"))
+        else:
+            future.set_result(observation)
+
+
+def _shut_down(
+    process: SpawnProcess, conn: Connection, lock: threading.Lock, shm: shared_memory.SharedMemory
+) -> None:
+    try:
+        with lock:
+            conn.send(("stop",))
+    except OSError:
+        pass  # the child is gone already
+    process.join(STOP_WAIT_S)
+    if process.is_alive():
+        process.terminate()
+        process.join(STOP_WAIT_S)
+    conn.close()
+    shm.close()
+    shm.unlink()
 
 
 def _cpu_s_of(pid: int) -> float:
@@ -105,38 +172,35 @@ def _cpu_s_of(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def lane_perception(
-    camera: CameraSpec, settings: VisionSettings | None = None, *, separate_process: bool
-) -> LanePerception:
-    """The agent's pipeline: in this process, or in a child of its own."""
-    if separate_process:
-        return ProcessLanePerception(camera, settings)
-    return LanePerception(camera, settings)
-
-
-def _shut_down(pool: ProcessPoolExecutor, shm: shared_memory.SharedMemory) -> None:
-    pool.shutdown(wait=True, cancel_futures=True)
-    shm.close()
-    shm.unlink()
-
-
-def _start_worker(
-    camera: CameraSpec, settings: VisionSettings, shm_name: str, shape: tuple[int, int, int]
+def _serve(
+    conn: Connection,
+    camera: CameraSpec,
+    settings: VisionSettings,
+    shm_name: str,
+    shape: tuple[int, int, int],
 ) -> None:
-    global _worker
+    """The child: frames and resets in order until "stop" or the parent's end."""
     # the parent owns and unlinks the segment; a spawned child shares the parent's
     # resource tracker, where attaching only re-adds the name the parent registered
     shm = shared_memory.SharedMemory(name=shm_name)
     slots: np.ndarray = np.ndarray((SLOTS, *shape), np.uint8, buffer=shm.buf)
-    _worker = (LanePerception(camera, settings), shm, slots)
-
-
-def _process_slot(slot: int, color: LaneColor) -> LaneObservation:
-    assert _worker is not None, "the vision process was not initialised"
-    perception, _, slots = _worker
-    return perception.process(slots[slot], color)
-
-
-def _reset() -> None:
-    assert _worker is not None, "the vision process was not initialised"
-    _worker[0].reset()
+    perception = LanePerception(camera, settings)
+    try:
+        while True:
+            try:
+                message = conn.recv()
+            except EOFError:
+                return
+            if message[0] == "stop":
+                return
+            if message[0] == "reset":
+                perception.reset()
+                continue
+            _, seq, slot, color = message
+            try:
+                conn.send((seq, perception.process(slots[slot], color), None))
+            except Exception as exc:  # the parent's future carries it to the control loop
+                conn.send((seq, None, f"{type(exc).__name__}: {exc}"))
+    finally:
+        del slots
+        shm.close()

@@ -3,6 +3,7 @@ this process, frames and resets in order, clear errors, nothing left behind."""
 
 from __future__ import annotations
 
+import gc
 from multiprocessing import shared_memory
 from pathlib import Path
 
@@ -120,8 +121,18 @@ def test_closing_stops_the_child_and_frees_the_shared_frames() -> None:
     child.process(_frames(1)[0], _red())
     assert child.child_cpu_s() > 0.0  # the child's interpreter start and one frame
     name = child._shm.name
-    processes = list(child._pool._processes.values())  # type: ignore[attr-defined]
+    process = child._process
     child.close()
-    assert processes and not any(p.is_alive() for p in processes)
+    assert not process.is_alive() and process.exitcode == 0  # it ended on "stop"
     with pytest.raises(FileNotFoundError):
         shared_memory.SharedMemory(name=name)
+
+
+def test_dropping_the_pipeline_ends_its_child() -> None:
+    child = ProcessLanePerception(World(load_map(MAP_PATH)).spec.camera)
+    process = child._process
+    assert process.is_alive()
+    del child
+    gc.collect()
+    process.join(10.0)
+    assert not process.is_alive()
