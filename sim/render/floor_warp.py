@@ -46,19 +46,23 @@ class FloorWarp:
         self._size = size_wh
         self._outside = np.array(outside_bgr, np.float64)
         w, h = size_wh
-        # the outermost sample points (pixel centres) of the frame, homogeneous columns
-        self._corners = np.array([[0, w - 1, 0, w - 1], [0, 0, h - 1, h - 1], [1, 1, 1, 1.0]])
+        # the outermost sample points (pixel centres) of the frame
+        self._corner_uv = [(0, 0), (w - 1, 0), (0, h - 1), (w - 1, h - 1)]
 
     def window(self, m: NDArray[np.float64]) -> tuple[int, int, int, int]:
         """(x0, y0, x1, y1): the raster pixels the warp through ``m`` can read, clipped."""
-        hom = m @ self._corners
-        xy = hom[:2] / hom[2]
+        # four points: plain floats beat numpy's per-call overhead here
+        (a, b, c), (d, e, f), (g, h, i) = m.tolist()
+        xs, ys = [], []
+        for u, v in self._corner_uv:
+            w = g * u + h * v + i
+            xs.append((a * u + b * v + c) / w)
+            ys.append((d * u + e * v + f) / w)
         rows, cols = self._source.shape[:2]
         pad = WINDOW_MARGIN_PX
-        x0 = max(0, math.floor(float(xy[0].min())) - pad)
-        y0 = max(0, math.floor(float(xy[1].min())) - pad)
-        x1 = min(cols, math.floor(float(xy[0].max())) + 2 + pad)
-        y1 = min(rows, math.floor(float(xy[1].max())) + 2 + pad)
+        x0, y0 = max(0, math.floor(min(xs)) - pad), max(0, math.floor(min(ys)) - pad)
+        x1 = min(cols, math.floor(max(xs)) + 2 + pad)
+        y1 = min(rows, math.floor(max(ys)) + 2 + pad)
         return x0, y0, x1, y1
 
     def render(self, m: NDArray[np.float64], gains_bgr: NDArray[np.float64]) -> NDArray[np.uint8]:
