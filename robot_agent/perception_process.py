@@ -39,6 +39,7 @@ from robot_agent.vision.pipeline import LaneObservation, LanePerception
 from robot_agent.vision.settings import VisionSettings
 
 SLOTS = 4  # frames that may be in flight at once (the queue holds at most latency / period + 1)
+READY_SEQ = -1  # the child's first reply: its pipeline is built
 STOP_WAIT_S = 5.0  # [s] for the child to end after "stop" before it is terminated
 
 
@@ -69,8 +70,9 @@ class ProcessLanePerception(LanePerception):
         self._pending: dict[int, Future[LaneObservation]] = {}
         self._in_slot: list[Future[LaneObservation] | None] = [None] * SLOTS
         self._seq = 0
+        self._ready = threading.Event()
         threading.Thread(
-            target=_settle_replies, args=(self._conn, self._pending), daemon=True
+            target=_settle_replies, args=(self._conn, self._pending, self._ready), daemon=True
         ).start()
         self._finalizer = weakref.finalize(
             self, _shut_down, self._process, self._conn, self._send_lock, self._shm
@@ -106,6 +108,12 @@ class ProcessLanePerception(LanePerception):
         """Stop the child and free the slots (also done when this object is collected)."""
         self._finalizer()
 
+    def wait_ready(self, timeout_s: float = 60.0) -> None:
+        """Block until the child has started its interpreter and built its pipeline (a
+        harness that times the ride leaves this start-up out)."""
+        if not self._ready.wait(timeout_s):
+            raise RuntimeError(f"the lane-vision process did not start within {timeout_s:g} s")
+
     def child_cpu_s(self) -> float:
         """CPU seconds the child has used so far (Linux ``/proc``; 0 where it is not)."""
         pid = self._process.pid
@@ -129,7 +137,9 @@ def lane_perception(
     return LanePerception(camera, settings)
 
 
-def _settle_replies(conn: Connection, pending: dict[int, Future[LaneObservation]]) -> None:
+def _settle_replies(
+    conn: Connection, pending: dict[int, Future[LaneObservation]], ready: threading.Event
+) -> None:
     """The parent's reader: each reply settles its frame's future; EOF ends it."""
     while True:
         try:
@@ -138,6 +148,9 @@ def _settle_replies(conn: Connection, pending: dict[int, Future[LaneObservation]
             for future in pending.values():
                 future.cancel()
             return
+        if seq == READY_SEQ:
+            ready.set()
+            continue
         future = pending.pop(seq)
         if error is not None:
             future.set_exception(RuntimeError(f"lane vision failed in its process: {error}"))
@@ -185,6 +198,7 @@ def _serve(
     shm = shared_memory.SharedMemory(name=shm_name)
     slots: np.ndarray = np.ndarray((SLOTS, *shape), np.uint8, buffer=shm.buf)
     perception = LanePerception(camera, settings)
+    conn.send((READY_SEQ, None, None))
     try:
         while True:
             try:

@@ -118,8 +118,11 @@ def test_a_frame_of_the_wrong_size_is_refused_by_name() -> None:
 
 def test_closing_stops_the_child_and_frees_the_shared_frames() -> None:
     child = ProcessLanePerception(World(load_map(MAP_PATH)).spec.camera)
+    child.wait_ready()
+    started_s = child.child_cpu_s()
+    assert started_s > 0.0  # the interpreter's start and the pipeline's build
     child.process(_frames(1)[0], _red())
-    assert child.child_cpu_s() > 0.0  # the child's interpreter start and one frame
+    assert child.child_cpu_s() >= started_s
     name = child._shm.name
     process = child._process
     child.close()
