@@ -15,6 +15,7 @@ import math
 from collections.abc import Callable
 from typing import Any
 
+import cv2
 import numpy as np
 import viser
 
@@ -22,8 +23,8 @@ from protocol.hospital_map import HospitalMap
 from protocol.robot import WHEELCHAIR_CATALOG, RobotSpec
 from web.avatar import ChairNode, OverlayLayers, RobotAvatar
 from web.fleet_view import FleetView
-from web.floor import STATION_KIND_RGB, render_floor
-from web.glb import glb_bytes
+from web.floor import STATION_KIND_RGB, FloorImage, render_floor
+from web.glb import LINEAR_MIPMAP_NEAREST, glb_bytes, image_quad_glb
 from web.meshes import merged, part_mesh
 from web.overlays import FleetLayer, FleetTrails
 from web.parts import WALL_RGB, CylinderPart, wall_boxes
@@ -119,21 +120,7 @@ class FleetScene:
         self.map_nodes = {}
         self.map = hmap
         self.floor_rgb = hmap.floor.tile_rgb
-        width_m, height_m = hmap.floor.size_m
-        floor = render_floor(hmap)
-        self._add(
-            "/map/floor",
-            self.scene.add_image(
-                "/map/floor",
-                floor.rgb,
-                render_width=width_m,
-                render_height=height_m,
-                format="jpeg",
-                jpeg_quality=FLOOR_JPEG_QUALITY,
-                position=(width_m / 2, height_m / 2, 0.0),
-                cast_shadow=False,
-            ),
-        )
+        self._add_floor(render_floor(hmap))
         self._add_walls(hmap)
         self._add_station_markers(hmap)
         area_names = [area.name for area in hmap.areas]
@@ -154,10 +141,25 @@ class FleetScene:
             )
         for avatar in self.avatars.values():
             avatar.route_key = None
-        self._aim_camera(width_m, height_m)
+        self._aim_camera(*hmap.floor.size_m)
 
     def _add(self, name: str, node: Any) -> None:
         self.map_nodes[name] = node
+
+    def _add_floor(self, floor: FloorImage) -> None:
+        """The floor texture on one unlit, opaque rectangle (web.glb.image_quad_glb),
+        sampled from the nearest mipmap level: the overview shrinks it about four
+        times, where sampling the full image would speckle the grout and tapes, and
+        blending two levels (viser's image default) costs a third more a frame."""
+        ok, jpeg = cv2.imencode(
+            ".jpg",
+            cv2.cvtColor(floor.rgb, cv2.COLOR_RGB2BGR),
+            [cv2.IMWRITE_JPEG_QUALITY, FLOOR_JPEG_QUALITY],
+        )
+        if not ok:
+            raise RuntimeError("OpenCV could not encode the floor as JPEG")
+        glb = image_quad_glb(jpeg.tobytes(), floor.size_m, min_filter=LINEAR_MIPMAP_NEAREST)
+        self._add("/map/floor", self.scene.add_glb("/map/floor", glb, cast_shadow=False))
 
     def _add_walls(self, hmap: HospitalMap) -> None:
         """Every wall segment in one mesh of one colour: one draw call for the map's walls."""

@@ -1,17 +1,21 @@
-"""How the map is framed and captioned: the initial camera shows the whole floor in
-a view as wide as it is high (the docked control panel's), station labels drop the
-name of the area they are named after, robot labels their routine status."""
+"""How the map is drawn, framed and captioned: the floor is one opaque textured
+rectangle, the initial camera shows the whole floor in a view as wide as it is
+high (the docked control panel's), station labels drop the name of the area they
+are named after, robot labels their routine status."""
 
 from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 import viser
 
 from protocol.hospital_map import HospitalMap
+from tests.web.glb_reader import read_glb_file
 from web.avatar import robot_caption
+from web.floor import render_floor
 from web.scene import (
     CAMERA_DIRECTION,
     VIEW_ASPECT,
@@ -79,3 +83,31 @@ def test_a_robot_label_names_its_status_only_when_it_wants_a_look() -> None:
     assert robot_caption("tow-01", "idle") == "tow-01"
     assert robot_caption("tow-01", "estopped") == "tow-01 · estopped"
     assert robot_caption("tow-01", "offline") == "tow-01 · offline"
+
+
+def test_the_floor_is_one_opaque_unlit_rectangle_showing_the_floor_texture(
+    server: viser.ViserServer, small_map: HospitalMap
+) -> None:
+    scene = FleetScene(server)
+    scene.build_map(small_map)
+    glb = read_glb_file(scene.map_nodes["/map/floor"].glb_data)
+    (primitive,) = glb.gltf["meshes"][0]["primitives"]
+    corners = glb.accessor(primitive["attributes"]["POSITION"])
+    uv = glb.accessor(primitive["attributes"]["TEXCOORD_0"])
+    assert corners.tolist() == [[0, 0, 0], [12, 0, 0], [12, 8, 0], [0, 8, 0]]
+    assert uv.tolist() == [[0, 0], [1, 0], [1, 1], [0, 1]]  # (0, 0): the image's row 0, y = 0
+    # counter-clockwise seen from above: the one side drawn faces the camera
+    a, b, c = corners[glb.accessor(primitive["indices"])[:3]]
+    assert np.cross(b - a, c - a)[2] > 0
+    (material,) = glb.gltf["materials"]
+    assert "KHR_materials_unlit" in material["extensions"]
+    assert material.get("alphaMode", "OPAQUE") == "OPAQUE"
+    assert not material.get("doubleSided", False)
+    (sampler,) = glb.gltf["samplers"]
+    assert sampler["minFilter"] == 9985  # LINEAR_MIPMAP_NEAREST: one level, no blend
+    (image,) = glb.gltf["images"]
+    jpeg = np.frombuffer(glb.view(image["bufferView"]), np.uint8)
+    shown = cv2.cvtColor(cv2.imdecode(jpeg, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+    drawn = render_floor(small_map).rgb
+    assert shown.shape == drawn.shape
+    assert np.abs(shown.astype(int) - drawn).mean() < 3  # JPEG at quality 88

@@ -50,9 +50,6 @@ def test_map_builds_floor_walls_stations_and_areas(
     assert stations == {"Depot", "Ward A bed 1", "Radiology", "Lab"}
     assert {"/map/areas/0", "/map/areas/1"} <= names
     assert names <= set(server_nodes(server))
-    floor = scene.map_nodes["/map/floor"]
-    assert (floor.render_width, floor.render_height) == (12.0, 8.0)
-    assert tuple(floor.position) == pytest.approx((6.0, 4.0, 0.0))
     label = scene.map_nodes["/map/stations/Lab/label"]
     assert label.text == "Lab"  # the disc's colour says it is a destination
     assert tuple(label.position[:2]) == pytest.approx((9.0, 5.0))
