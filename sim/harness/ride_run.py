@@ -262,15 +262,17 @@ class RideRunner:
         self.report.reason = (last.reason or "") if last else ""
 
     def _step_world(self) -> None:
-        before = self.world.truth.robot_pose(ROBOT_ID)
+        body = self.world.robot(ROBOT_ID).body  # ground truth, as ``world.truth`` reads it
+        x0, y0, _ = body.pose
         self.world.step()
-        after = self.world.truth.robot_pose(ROBOT_ID)
-        step = before.distance_to(after)
+        x1, y1, _ = body.pose
+        step = math.hypot(x1 - x0, y1 - y0)  # Pose2D.distance_to without the two poses
         self.report.distance_m += step
         self._done_m += step
-        for event in self.world.drain_events():
-            if isinstance(event, CouplingFault):
-                self.report.coupling_faults += 1
+        if self.world.events:
+            for event in self.world.drain_events():
+                if isinstance(event, CouplingFault):
+                    self.report.coupling_faults += 1
 
     def _after_tick(self) -> None:
         ex = self.executor
