@@ -16,7 +16,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, NamedTuple, cast
 
 import cv2
 import numpy as np
@@ -58,8 +58,7 @@ class Trace:
     junctions: tuple[Junction, ...]
 
 
-@dataclass(frozen=True, slots=True)
-class _Run:
+class _Run(NamedTuple):  # a tuple: a dozen are made per frame
     lo: int  # first sample index
     hi: int  # last sample index, inclusive
     centre_rad: float  # weighted mid-angle relative to the heading
@@ -147,20 +146,22 @@ class _Fan:
 
     def look(
         self, p: Point, heading: float, radius_m: float
-    ) -> tuple[NDArray[np.float32], list[_Run] | None]:
+    ) -> tuple[NDArray[np.uint8], list[_Run] | None]:
         """The blob on the circle around ``p`` (``sample``) and its tape crossings (``runs``)."""
-        values, clipped = self.sample(p, heading, radius_m)
-        return values, self.runs(values, radius_m, clipped=clipped)
+        values, outside = self.sample(p, heading, radius_m)
+        return values, self.runs(values, radius_m, outside)
 
-    def sample(self, p: Point, heading: float, radius_m: float) -> tuple[NDArray[np.float32], bool]:
-        """Blob value (0..1) on the circle around ``p`` at the fan angles, -1 outside the
-        BEV; and whether any sample is outside. One small product and one remap."""
+    def sample(
+        self, p: Point, heading: float, radius_m: float
+    ) -> tuple[NDArray[np.uint8], NDArray[np.bool_] | None]:
+        """Blob value (0..255) on the circle around ``p`` at the fan angles, and which
+        samples are outside the BEV (None: none is). One small product and one remap."""
         g = self.g
         row, col = (g.x_max_m - p[0]) / g.res_m, (g.y_max_m - p[1]) / g.res_m
         scale = radius_m / g.res_m
         v = np.array([col, row, -scale * math.cos(heading), -scale * math.sin(heading)])
         cr = v @ g.basis
-        values = cv2.remap(
+        remapped = cv2.remap(
             self.blob,
             cr.astype(np.float32).reshape(1, -1, 2),
             None,
@@ -168,50 +169,58 @@ class _Fan:
             borderMode=cv2.BORDER_CONSTANT,
             borderValue=0,
         )
-        out = values.reshape(-1) * np.float32(1.0 / 255.0)
+        values = cast("NDArray[np.uint8]", remapped).reshape(-1)
         # the whole circle inside the BEV (the usual step): no sample can be outside
         if scale <= row <= g.last_row - scale and scale <= col <= g.last_col - scale:
-            return out, False
+            return values, None
         outside = ((cr < 0.0) | (cr > g.last)).reshape(-1, 2).any(axis=1)
-        out[outside] = -1.0
-        return out, True
+        return values, cast("NDArray[np.bool_]", outside)
 
     def runs(
-        self, values: NDArray[np.float32], radius_m: float, *, clipped: bool = True
+        self,
+        values: NDArray[np.uint8],
+        radius_m: float,
+        outside: NDArray[np.bool_] | None = None,
     ) -> list[_Run] | None:
         """Tape crossings on the circle; None if one is cut by the BEV edge (its centre
         would be biased toward the inside, so the lane is only followed up to there).
-        ``clipped`` False: no sample is outside the BEV, nothing to check."""
+
+        A sample is on the tape above half the blob value (255 / 2); the run's ends
+        are where the value crosses it, linearly between the last on and first off
+        sample."""
         on = self._on
-        on[1:-1] = values > 0.5
+        np.greater(values, 127, out=on[1:-1])
+        if outside is not None:
+            on[1:-1] &= ~outside
         edges = np.flatnonzero(on[1:] != on[:-1]).tolist()
         if not edges:
             return []
-        vals: list[float] = values.tolist()
+        vals: list[int] = values.tolist()
+        cut = None if outside is None else outside.tolist()
         min_width = self.s.min_run_fraction * self.crossing_rad(radius_m)
         out = []
         for lo, end in zip(edges[0::2], edges[1::2], strict=True):
             hi = end - 1
             # partial edge samples
-            if clipped and min(vals[max(0, lo - 1) : min(len(vals), hi + 2)]) < 0.0:
+            if cut is not None and any(cut[max(0, lo - 1) : hi + 2]):
                 return None
             right, left = self._edge(vals, lo, -1), self._edge(vals, hi, +1)
             if left - right >= min_width:
                 out.append(_Run(lo, hi, 0.5 * (right + left), left - right))
         return out
 
-    def _edge(self, values: list[float], i: int, side: int) -> float:
-        """Angle where the blob value crosses 0.5 between sample i (on) and i + side (off)."""
+    def _edge(self, values: list[int], i: int, side: int) -> float:
+        """Angle where the blob value crosses 127.5 between sample i (on) and i + side (off)."""
         j = i + side
         if j < 0 or j >= len(values):
             return self.g.offset_list[i]
-        t = (values[i] - 0.5) / max(values[i] - values[j], 1e-6)
+        t = (values[i] - 127.5) / (values[i] - values[j])  # on > 127 >= off
         return self.g.offset_list[i] + side * t * self.d_rad
 
     def is_wide(self, run: _Run) -> bool:
         return run.width_rad > self.s.wide_run_factor * self.crossing_rad(self.s.step_m)
 
-    def window_centre(self, values: NDArray[np.float32], run: _Run, branch: Branch) -> float:
+    def window_centre(self, values: NDArray[np.uint8], run: _Run, branch: Branch) -> float:
         """Mid-angle of one tape crossing inside a merged run, on the ``branch`` side."""
         n = max(1, round(self.crossing_rad(self.s.step_m) / self.d_rad))
         if branch == "left":
@@ -221,7 +230,7 @@ class _Fan:
         else:  # straight on: the crossing centred on the current heading
             mid = int(np.argmin(np.abs(self.offsets)))
             lo, hi = max(run.lo, mid - n // 2), min(run.hi, mid + n // 2)
-        w = values[lo : hi + 1]
+        w = values[lo : hi + 1].astype(np.float64)  # the weights' scale cancels
         return float((w * self.offsets[lo : hi + 1]).sum() / max(float(w.sum()), 1e-9))
 
     def offset(self, i: int) -> float:
@@ -249,7 +258,7 @@ def _choose(
     fan: _Fan,
     p: Point,
     heading: float,
-    values: NDArray[np.float32],
+    values: NDArray[np.uint8],
     runs: list[_Run],
     branch: Branch,
 ) -> tuple[float | None, tuple[Branch, ...] | None]:
