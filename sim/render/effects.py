@@ -39,17 +39,6 @@ def frame_key(seed: int, t_s: float, pose: Pose2D, twist: tuple[float, float, fl
     return int.from_bytes(hashlib.blake2b(packed, digest_size=8).digest(), "little")
 
 
-def project_unbounded(geometry: GroundGeometry, xy_r: NDArray) -> NDArray[np.float64]:
-    """Floor points in R -> pixels (u, v) without the image-bounds test; NaN behind."""
-    xy = np.asarray(xy_r, np.float64).reshape(-1, 2)
-    p_c = (np.column_stack([xy, np.zeros(len(xy))]) - geometry.t_r) @ geometry.r_rc
-    uv = np.full((len(xy), 2), np.nan)
-    front = p_c[:, 2] > 1e-9
-    proj = p_c[front] @ geometry.k.T
-    uv[front] = proj[:, :2] / proj[:, 2:3]
-    return uv
-
-
 @dataclass(frozen=True)
 class BlurBands:
     """The row bands of ``blur_vectors`` and the floor point (in R) seen at each band's
@@ -57,6 +46,7 @@ class BlurBands:
 
     edges: tuple[int, ...]  # BLUR_BANDS + 1 row edges
     centres_r: NDArray[np.float64]  # (BLUR_BANDS, 2)
+    r_to_px: tuple[tuple[float, float, float], ...]  # GroundGeometry.r_to_pixels, as floats
 
     @classmethod
     def of(cls, geometry: GroundGeometry) -> BlurBands:
@@ -65,7 +55,8 @@ class BlurBands:
         centres = np.column_stack(
             [np.full(BLUR_BANDS, (w - 1) / 2), (edges[:-1] + edges[1:] - 1) / 2]
         )
-        return cls(tuple(int(e) for e in edges), geometry.pixels_to_ground(centres))
+        r_to_px = tuple((float(a), float(b), float(c)) for a, b, c in geometry.r_to_pixels())
+        return cls(tuple(int(e) for e in edges), geometry.pixels_to_ground(centres), r_to_px)
 
 
 def blur_vectors(
@@ -87,13 +78,23 @@ def blur_vectors(
         edges = bands.edges if bands is not None else BlurBands.of(geometry).edges
         return [(edges[i], edges[i + 1], 0.0, 0.0) for i in range(BLUR_BANDS)]
     b = bands if bands is not None else BlurBands.of(geometry)
-    p = b.centres_r
-    half = np.column_stack([-vx + wz * p[:, 1], -vy - wz * p[:, 0]]) * (exposure_s / 2)
-    streak = project_unbounded(geometry, p + half) - project_unbounded(geometry, p - half)
-    return [
-        (b.edges[i], b.edges[i + 1], float(streak[i, 0]), float(streak[i, 1]))
-        for i in range(BLUR_BANDS)
-    ]
+    out = []
+    # eight points: plain floats beat numpy's per-call overhead here
+    for i, (px, py) in enumerate(b.centres_r.tolist()):
+        hx, hy = (-vx + wz * py) * (exposure_s / 2), (-vy - wz * px) * (exposure_s / 2)
+        u1, v1 = _pixel(b.r_to_px, px + hx, py + hy)
+        u0, v0 = _pixel(b.r_to_px, px - hx, py - hy)
+        out.append((b.edges[i], b.edges[i + 1], u1 - u0, v1 - v0))
+    return out
+
+
+def _pixel(p: tuple[tuple[float, float, float], ...], x: float, y: float) -> tuple[float, float]:
+    """Floor point (x, y) in R -> pixel (u, v) through P; NaN behind the camera."""
+    (a, b, c), (d, e, f), (g, h, i) = p
+    w = g * x + h * y + i
+    if w <= 1e-9:
+        return math.nan, math.nan
+    return (a * x + b * y + c) / w, (d * x + e * y + f) / w
 
 
 @lru_cache(maxsize=256)

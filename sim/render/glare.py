@@ -64,13 +64,7 @@ class SpecularGlare:
         self._focal_px = float(geometry.k[0, 0])
         self._lobe_ref = _lobe_share(CEILING_HEIGHT_M + float(geometry.t_r[2]))
         self._lights_h = np.column_stack([self._lights, np.ones(len(self._lights))])
-        t = geometry.t_r
-        # floor point (x, y, 1) in R -> K R_RC^T (x - t_x, y - t_y, -t_z): the pixel, homogeneous
-        self._r_to_px = (
-            geometry.k
-            @ geometry.r_rc.T
-            @ np.array([[1.0, 0.0, -t[0]], [0.0, 1.0, -t[1]], [0.0, 0.0, -t[2]]])
-        )
+        self._r_to_px = geometry.r_to_pixels()
 
     def spots(self, robot_pose: Pose2D) -> list[GlareSpot]:
         """Every glare spot that reaches the image, before the exposure gain."""

@@ -120,6 +120,13 @@ class GroundGeometry:
         uv[~inside] = np.nan
         return uv
 
+    def r_to_pixels(self) -> FloatArray:
+        """The 3x3 P with P [x, y, 1]^T = K R_RC^T (x - t_x, y - t_y, -t_z)^T: a floor point
+        in R to its homogeneous pixel (no bounds test; the third entry is z_C)."""
+        t = self.t_r
+        drop = np.array([[1.0, 0.0, -t[0]], [0.0, 1.0, -t[1]], [0.0, 0.0, -t[2]]])
+        return self.k @ self.r_rc.T @ drop
+
     def footprint_r(self) -> FloatArray:
         """The floor quadrilateral the image covers, (4, 2) in R: TL, TR, BR, BL."""
         w, h = self.width_px, self.height_px

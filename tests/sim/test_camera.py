@@ -378,3 +378,10 @@ def test_bench_render_prints_the_figures(
     assert result["cv2_threads"] == 1 and len(result["load_average_1min"]) == 2
     assert result["floor_build_s"] > 0
     assert "bench render: harsh (4/4)" in captured.err
+
+
+def test_r_to_pixels_projects_like_ground_to_pixels() -> None:
+    geometry = GroundGeometry.from_camera(CameraSpec())
+    xy = np.array([[0.5, 0.0], [1.0, 0.4], [1.4, -0.7], [0.8, 0.1]])
+    hom = np.column_stack([xy, np.ones(len(xy))]) @ geometry.r_to_pixels().T
+    assert hom[:, :2] / hom[:, 2:3] == pytest.approx(geometry.ground_to_pixels(xy), abs=1e-9)
