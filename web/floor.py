@@ -4,7 +4,8 @@ One image, drawn once per map with OpenCV and shown as a single textured plane,
 is far cheaper for the browser than hundreds of line nodes, and the lanes keep
 their true tape width. Pixel (row, col) covers the floor point
 (x, y) = ((col + 0.5) / k, (row + 0.5) / k) with k the pixels per metre, which is
-exactly how viser lays an image plane's rows along its local +y.
+how ``web.glb.image_quad_glb`` lays the image on the floor's rectangle (texture
+coordinate (0, 0), the first pixel's corner, at the floor's origin).
 """
 
 from __future__ import annotations
