@@ -62,33 +62,43 @@ def lloyd(x: Points, w: Points, centres: Points, *, max_iter: int, epsilon: floa
     bin adds its points in the same order as a bincount of that row alone.
     A step whose labels equal the previous step's ends the iterations: the
     next step would rebuild the same centres (shift 0). A histogram has a few
-    hundred points, so each step is a dozen small array operations; the
-    bincount offsets and the points' -2 x are set up once.
+    hundred points, so each step is a dozen small array operations, and the
+    distances come from one product without broadcasts over the short k axis.
     """
     c = np.array(centres, dtype=np.float64)
     k = len(c)
-    x2 = np.einsum("ij,ij->i", x, x)[:, None]
-    m2x = -2.0 * x  # -2 (x c) == (-2 x) c exactly: scaling by 2 commutes with rounding
+    x2 = np.einsum("ij,ij->i", x, x)
+    # e = |c|^2 - 2 x.c = |x - c|^2 - |x|^2: one product [-2 x, 1] @ [c, |c|^2]^T per
+    # step, and the same nearest centre (|x|^2 is the same for every centre)
+    xa = np.column_stack([-2.0 * x, np.ones(len(x))])
+    ca = np.empty((k, 4))
     rows = np.concatenate([w, (x * w[:, None]).T.reshape(-1)])  # w, then w x per channel
     offsets = (np.arange(4) * k)[:, None]  # row r's bins start at r k
     bins = np.empty((4, len(x)), np.intp)
-    d2 = _distances(x2, m2x, c)
-    labels = d2.argmin(axis=1)
+    e = _excess(xa, ca, c)
+    labels = e.argmin(axis=1)
     for _ in range(max_iter):
         np.add(labels, offsets, out=bins)
         binned = np.bincount(bins.ravel(), weights=rows, minlength=4 * k)
         sums = cast(Points, binned).reshape(4, k)  # float: weighted
         mass = sums[0]
         filled = bool(mass.all())
-        new = (sums[1:] / mass).T if filled else _refill(x, w, c, sums, d2)
+        new = (sums[1:] / mass).T if filled else _refill(x, w, c, sums, e + x2[:, None])
         step = new - c
         shift = math.sqrt(float(np.einsum("ij,ij->i", step, step).max()))
         c = new
-        d2 = _distances(x2, m2x, c)
-        previous, labels = labels, d2.argmin(axis=1)
+        e = _excess(xa, ca, c)
+        previous, labels = labels, e.argmin(axis=1)
         if shift <= epsilon or (filled and np.array_equal(labels, previous)):
             break
-    return KMeansFit(c, labels, d2, w)
+    return KMeansFit(c, labels, e + x2[:, None], w)
+
+
+def _excess(xa: Points, ca: Points, c: Points) -> Points:
+    """|c|^2 - 2 x.c for every point and centre, (B, k); ``ca`` is the (k, 4) buffer."""
+    ca[:, :3] = c
+    ca[:, 3] = np.einsum("ij,ij->i", c, c)
+    return xa @ ca.T
 
 
 def _distances(x2: Points, m2x: Points, c: Points) -> Points:
