@@ -23,6 +23,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import threading
+import time
 import weakref
 from concurrent.futures import Future
 from multiprocessing import shared_memory
@@ -111,8 +112,15 @@ class ProcessLanePerception(LanePerception):
     def wait_ready(self, timeout_s: float = 60.0) -> None:
         """Block until the child has started its interpreter and built its pipeline (a
         harness that times the ride leaves this start-up out)."""
-        if not self._ready.wait(timeout_s):
-            raise RuntimeError(f"the lane-vision process did not start within {timeout_s:g} s")
+        deadline = time.monotonic() + timeout_s
+        while not self._ready.wait(0.1):
+            if not self._process.is_alive():
+                raise RuntimeError(
+                    f"the lane-vision process ended while starting "
+                    f"(exit code {self._process.exitcode}; its error is printed above)"
+                )
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"the lane-vision process did not start within {timeout_s:g} s")
 
     def child_cpu_s(self) -> float:
         """CPU seconds the child has used so far (Linux ``/proc``; 0 where it is not)."""

@@ -27,7 +27,9 @@ from robot_agent.mission.executor import MissionExecutor
 from robot_agent.mission.legs import LegRunner
 from robot_agent.mission.settings import MissionSettings
 from robot_agent.mission.states import MissionState
+from robot_agent.perception_process import ProcessLanePerception
 from robot_agent.settings import AgentSettings
+from robot_agent.vision.pipeline import LanePerception
 from server.link.orders import OrderSegment, build_order, ride_order
 from server.routing import Route, RouteError, plan_route, plan_route_from_pose
 from sim.evaluation.trace_run import StepRow
@@ -76,8 +78,9 @@ class RideReport:
     rows: list[tuple[str, StepRow]] = field(default_factory=list)
     tag_fixes: int = 0
     setup_s: float = 0.0
-    cpu_time_s: float = 0.0  # this process's CPU time over the ride, every thread
-    control_cpu_s: float = 0.0  # of it, the control loop's thread (the rest: vision workers)
+    cpu_time_s: float = 0.0  # CPU time over the ride: every thread, and the vision process
+    control_cpu_s: float = 0.0  # of it, the control loop's thread
+    vision_process_cpu_s: float = 0.0  # of it, the lane-vision child process
     _ticks: int = 0
 
     def summary(self) -> dict[str, object]:
@@ -99,6 +102,7 @@ class RideReport:
             "cpu_time_s": round(self.cpu_time_s, 2),
             "cpu_real_time_factor": round(self.sim_time_s / max(self.cpu_time_s, 1e-9), 2),
             "control_cpu_s": round(self.control_cpu_s, 2),
+            "vision_process_cpu_s": round(self.vision_process_cpu_s, 2),
             "distance_m": round(self.distance_m, 2),
             "cross_track_rms_m": round(float(np.sqrt(np.mean(xt**2))), 4),
             "cross_track_max_m": round(float(xt.max()), 4),
@@ -140,8 +144,11 @@ class RideRunner:
         self.record = record
         # the agent may process up to twice the shutter rate, so it never skips a frame whose
         # stamp lands a simulator step early (stamps are multiples of dt)
+        # the lane pipeline in a child process: vision on a core of its own
         self.agent = agent or AgentSettings(
-            control_rate_hz=50.0, camera_rate_hz=min(50.0, 2.0 * request.camera_hz)
+            control_rate_hz=50.0,
+            camera_rate_hz=min(50.0, 2.0 * request.camera_hz),
+            perception_process=True,
         )
         self.world = World(
             hospital, seed=request.seed, lighting=request.lighting, camera_hz=request.camera_hz
@@ -193,15 +200,33 @@ class RideRunner:
         return build_order(f"return-{self.request.seed}", [segment], hospital=self.hospital)
 
     def warm_up(self) -> float:
-        """Build the floor raster and the renderer (once per map and process); seconds."""
+        """Build the floor raster and the renderer (once per map and process) and wait
+        for the vision process to start; seconds."""
         start = time.perf_counter()
         self.world.robot(ROBOT_ID).camera.renderer()
+        if isinstance(self._perception, ProcessLanePerception):
+            self._perception.wait_ready()
         return time.perf_counter() - start
 
+    @property
+    def _perception(self) -> LanePerception:
+        return self.executor.work.perception
+
+    def _vision_cpu_s(self) -> float:
+        perception = self._perception
+        return perception.child_cpu_s() if isinstance(perception, ProcessLanePerception) else 0.0
+
     def run(self, progress: Progress | None = None) -> RideReport:
+        try:
+            return self._run(progress)
+        finally:
+            if isinstance(self._perception, ProcessLanePerception):
+                self._perception.close()
+
+    def _run(self, progress: Progress | None) -> RideReport:
         self.report.setup_s = self.warm_up()
         start, start_cpu = time.perf_counter(), time.process_time()
-        start_control = time.thread_time()
+        start_control, start_vision = time.thread_time(), self._vision_cpu_s()
         order = self.ride_order()
         self.report.chair = self.rides.on_order(order)
         self.executor.accept_order(order)
@@ -214,7 +239,8 @@ class RideRunner:
                 self.report.completed, self.report.outcome = True, "completed"
         self.report.sim_time_s = self.world.t_s
         self.report.wall_time_s = time.perf_counter() - start
-        self.report.cpu_time_s = time.process_time() - start_cpu
+        self.report.vision_process_cpu_s = self._vision_cpu_s() - start_vision
+        self.report.cpu_time_s = time.process_time() - start_cpu + self.report.vision_process_cpu_s
         self.report.control_cpu_s = time.thread_time() - start_control
         self.report.tag_fixes = sum(f.accepted for f in self.executor.localization.fixes)
         return self.report
