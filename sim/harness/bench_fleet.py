@@ -61,9 +61,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--processes",
         type=int,
-        default=2,
+        default=4,
         metavar="N",
-        help="shard processes the robots are split over (default 2: one per core)",
+        help="shard processes the robots are split over (default 4, two per core: a shard "
+        "waiting at the lockstep barrier leaves its core to another)",
     )
     parser.add_argument(
         "--threads",

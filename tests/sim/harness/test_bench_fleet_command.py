@@ -25,7 +25,7 @@ def test_two_agents_on_one_floor_report_the_fleet_figures() -> None:
     assert result["connected_at_end"] == 2  # both agents held their links to the dispatcher
     assert result["rides_requested"] == 2  # one ride per robot while the pickups allow
     assert sum(result["ride_statuses"].values()) == 2
-    assert result["processes"] == 2  # one robot in each of two shard processes by default
+    assert result["processes"] == 2  # one robot in each shard: no more shards than robots
     assert result["agent_threads"] == 1
     assert sum(result["robots_by_phase_mean"].values()) == pytest.approx(2.0)
     assert 0.0 <= result["robots_driving_mean"] <= 2.0
