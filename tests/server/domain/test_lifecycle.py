@@ -5,7 +5,7 @@ from __future__ import annotations
 import itertools
 
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from protocol.states import ACTIVE_RIDE_STATUSES, RideStatus, RobotStatus
@@ -68,19 +68,37 @@ def test_the_active_statuses_are_those_between_assignment_and_the_end() -> None:
     assert not any(s.holds_robot for s in (R.QUEUED, R.COMPLETED, R.CANCELLED, R.FAILED))
 
 
+# Where the dispatcher lets a stalled ride go (services/progress.py): a ride that stalled
+# with a patient on board resumes at or after the phase it stalled in, or fails; the
+# table alone allows more out of STALLED because it does not know that phase.
+_AFTER_BOARDING = frozenset({R.TOWING, R.UNDOCKING, R.COMPLETED, R.FAILED})
+
+
 @given(st.lists(st.sampled_from(list(RideStatus)), max_size=30))
+@example([R.ASSIGNED, R.STALLED, R.TOWING, R.STALLED, R.QUEUED, R.ASSIGNED])  # found by CI
 def test_no_walk_through_the_table_requeues_a_ride_once_a_patient_is_on_board(
     proposals: list[RideStatus],
 ) -> None:
-    """Apply random proposals, keeping the legal ones: after towing, never queued again."""
-    status, boarded = R.QUEUED, False
+    """Apply random proposals, keeping the legal ones (the table's, and out of STALLED
+    the dispatcher's rule): after towing, never queued, cancelled or sent back again."""
+    status, boarded, stalled_boarded = R.QUEUED, False, False
     for target in proposals:
         if not ride_can(status, target):
             continue
-        if status in (R.TOWING, R.UNDOCKING):
-            boarded = True
-        if boarded and status is not R.STALLED:
+        if status is R.STALLED and stalled_boarded and target not in _AFTER_BOARDING:
+            continue  # the dispatcher never makes this move
+        boarded = boarded or status.patient_on_board
+        if boarded:
             assert target not in (R.QUEUED, R.CANCELLED, R.ASSIGNED, R.TO_PICKUP, R.DOCKING)
+        if target is R.STALLED:
+            stalled_boarded = status.patient_on_board
         status = target
         if status.is_terminal:
             assert RIDE_TRANSITIONS[status] == frozenset()
+
+
+def test_out_of_stalled_the_table_alone_would_requeue_a_ride_that_stalled_towing() -> None:
+    """Why the walk above applies the dispatcher's rule: the table cannot tell where a
+    stalled ride stalled, so that guard lives in services/progress.py."""
+    assert ride_can(R.TOWING, R.STALLED) and ride_can(R.STALLED, R.QUEUED)
+    assert not ride_can(R.TOWING, R.QUEUED)
