@@ -9,16 +9,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from follower_kit import drive_standalone
 
 from protocol.geometry import Pose2D
 from protocol.hospital_map import load_map
-from robot_agent.lane_follower import LaneFollower, StopAfterDistance
 from robot_agent.perception_process import ProcessLanePerception, lane_perception
-from robot_agent.settings import AgentSettings
 from robot_agent.vision.lane_mask import LaneColor, calibrate
 from robot_agent.vision.pipeline import LaneObservation, LanePerception
 from robot_agent.vision.settings import VisionSettings
-from sim.hardware import SimHardware
 from sim.world import World
 
 MAP_PATH = Path(__file__).resolve().parents[2] / "maps" / "test_courses.yaml"
@@ -76,35 +74,19 @@ def test_the_child_gives_the_observations_of_the_pipeline_here_with_resets_in_or
 
 
 def test_the_drive_is_the_same_with_vision_in_a_child_process() -> None:
-    def drive(separate_process: bool) -> list[tuple[float, ...]]:
-        world = World(load_map(MAP_PATH), seed=4)
-        world.add_robot("r1", Pose2D(6.0, 3.02, 0.03))
-        settings = AgentSettings(control_rate_hz=50.0, camera_rate_hz=30.0)
-        perception = lane_perception(world.spec.camera, separate_process=separate_process)
-        follower = LaneFollower(
-            SimHardware(world, "r1"),
-            world.spec,
-            _red(),
-            mode="standalone",
-            settings=settings,
-            perception=perception,
-            stop=StopAfterDistance(0.8),
+    camera = World(load_map(MAP_PATH)).spec.camera
+    child = lane_perception(camera, separate_process=True)
+    assert isinstance(child, ProcessLanePerception)
+    try:
+        here, there = (
+            drive_standalone(lane_perception(camera, separate_process=False)),
+            drive_standalone(child),
         )
-        ticks: list[tuple[float, ...]] = []
-        while world.t_s < 10.0 and not follower.done:
-            step = follower.tick()
-            pose = world.truth.robot_pose("r1")
-            ticks.append((step.t_s, *step.tracker.wheel_radps.tolist(), pose.x_m, pose.y_m))
-            world.run(settings.control_dt_s)
-        if isinstance(perception, ProcessLanePerception):
-            perception.close()
-        assert follower.status == "stopped" and follower.frames_processed > 20
-        return ticks
-
-    here, child = drive(False), drive(True)
-    assert len(here) == len(child) > 50
-    first_diff = next((i for i, (a, b) in enumerate(zip(here, child, strict=True)) if a != b), None)
-    assert first_diff is None, f"tick {first_diff}: {here[first_diff]} != {child[first_diff]}"
+    finally:
+        child.close()
+    assert len(here) == len(there) > 50
+    first_diff = next((i for i, (a, b) in enumerate(zip(here, there, strict=True)) if a != b), None)
+    assert first_diff is None, f"tick {first_diff}: {here[first_diff]} != {there[first_diff]}"
 
 
 def test_a_frame_of_the_wrong_size_is_refused_by_name() -> None:

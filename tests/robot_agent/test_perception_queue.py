@@ -9,19 +9,17 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
-from follower_kit import scripted_observation
+from follower_kit import drive_standalone, scripted_observation
 
 from protocol.geometry import Pose2D
 from protocol.hospital_map import load_map
 from protocol.robot import CameraSpec, RobotSpec
 from robot_agent.hardware import CameraFrame, PoseReading
-from robot_agent.lane_follower import LaneFollower, StopAfterDistance
+from robot_agent.lane_follower import LaneFollower
 from robot_agent.perception_queue import PerceptionQueue
 from robot_agent.settings import AgentSettings
-from robot_agent.vision.lane_mask import LaneColor, calibrate
+from robot_agent.vision.lane_mask import LaneColor
 from robot_agent.vision.pipeline import LaneObservation, LanePerception
-from robot_agent.vision.settings import VisionSettings
-from sim.hardware import SimHardware
 from sim.world import World
 
 MAP_PATH = Path(__file__).resolve().parents[2] / "maps" / "test_courses.yaml"
@@ -93,35 +91,9 @@ class _SlowPerception:
         return self.inner.process(image_bgr, color)
 
 
-def _drive_standalone(*, slow_worker: bool) -> list[tuple[float, ...]]:
-    """Follow the straight tape 0.8 m standalone; every tick's wheel command and pose."""
-    hospital = load_map(MAP_PATH)
-    rgb = {lane.color: lane.rgb for lane in hospital.lanes}
-    colours = calibrate(rgb, max_margin=VisionSettings().hue_margin)  # type: ignore[arg-type]
-    world = World(hospital, seed=4)
-    world.add_robot("r1", Pose2D(6.0, 3.02, 0.03))
-    settings = AgentSettings(control_rate_hz=50.0, camera_rate_hz=30.0)
-    follower = LaneFollower(
-        SimHardware(world, "r1"),
-        world.spec,
-        colours[hospital.lane("straight-red").color],
-        mode="standalone",
-        settings=settings,
-        perception=_SlowPerception(world.spec.camera) if slow_worker else None,
-        stop=StopAfterDistance(0.8),
-    )
-    ticks: list[tuple[float, ...]] = []
-    while world.t_s < 10.0 and not follower.done:
-        step = follower.tick()
-        pose = world.truth.robot_pose("r1")
-        ticks.append((step.t_s, *step.tracker.wheel_radps.tolist(), pose.x_m, pose.y_m))
-        world.run(settings.control_dt_s)
-    assert follower.status == "stopped" and follower.frames_processed > 20
-    return ticks
-
-
 def test_the_drive_is_the_same_however_long_the_worker_takes() -> None:
-    fast, slow = _drive_standalone(slow_worker=False), _drive_standalone(slow_worker=True)
+    camera = World(load_map(MAP_PATH)).spec.camera
+    fast, slow = drive_standalone(), drive_standalone(_SlowPerception(camera))
     assert len(fast) == len(slow) > 50
     first_diff = next((i for i, (a, b) in enumerate(zip(fast, slow, strict=True)) if a != b), None)
     assert first_diff is None, f"tick {first_diff}: {fast[first_diff]} != {slow[first_diff]}"
