@@ -80,7 +80,9 @@ async def test_dashboard_shows_the_fleet_and_requests_rides(live: LiveDispatcher
     dashboard = Dashboard(
         live.url, port=free_port(), staff_token=live.tokens["staff"], render_hz=30
     )
-    async with serving(dashboard), browser_session(dashboard) as gui:
+    # a deadline of its own: CI once saw this test hang for 300 s (pytest-timeout) with every
+    # thread idle; a TimeoutError here names the await that waits
+    async with asyncio.timeout(120), serving(dashboard), browser_session(dashboard) as gui:
         scene = dashboard.scene
         assert scene is not None
         await wait_for(lambda: set(scene.avatars) == {"tow-01", "tow-02"})
