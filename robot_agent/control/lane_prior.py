@@ -31,8 +31,11 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from protocol.geometry import FloatArray, Pose2D
+
+IndexArray = NDArray[np.intp]
 
 PRIOR_STEP_M = 0.02  # [m] the prior is resampled to this spacing (sagitta on R 1.25 m: 0.04 mm)
 SHARP_TURN_RAD = math.radians(20.0)  # a vertex turning more than this is a taped corner
@@ -83,7 +86,7 @@ class PriorPolyline:
     def reversed(self) -> PriorPolyline:
         return PriorPolyline(self.points[::-1])
 
-    def nearest(self, points: FloatArray, window: slice | None = None) -> FloatArray:
+    def nearest(self, points: FloatArray, window: slice | None = None) -> IndexArray:
         """Index of the nearest sample to each point, searched within ``window``."""
         q = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         lo = 0 if window is None else window.indices(len(self.points))[0]

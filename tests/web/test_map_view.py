@@ -107,7 +107,9 @@ def test_the_floor_is_one_opaque_unlit_rectangle_showing_the_floor_texture(
     assert sampler["minFilter"] == 9985  # LINEAR_MIPMAP_NEAREST: one level, no blend
     (image,) = glb.gltf["images"]
     jpeg = np.frombuffer(glb.view(image["bufferView"]), np.uint8)
-    shown = cv2.cvtColor(cv2.imdecode(jpeg, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+    decoded = cv2.imdecode(jpeg, cv2.IMREAD_COLOR)
+    assert decoded is not None, "the floor texture is not a decodable JPEG"
+    shown = cv2.cvtColor(decoded, cv2.COLOR_BGR2RGB)
     drawn = render_floor(small_map).rgb
     assert shown.shape == drawn.shape
     assert np.abs(shown.astype(int) - drawn).mean() < 3  # JPEG at quality 88

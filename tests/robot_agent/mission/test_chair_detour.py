@@ -75,6 +75,7 @@ def test_a_pickup_reached_from_behind_the_chair_is_docked_without_driving_over_i
                        destination="xray", wheelchair_model=MODEL)  # fmt: skip
     assert approaches_from_behind(order, 1)
     placement = RideWorld(world, seed=4, outliers=False).on_order(order)
+    assert placement is not None, "the ride order has no dock action, so no chair was placed"
     chair0 = world.truth.chair_pose(placement.chair_id)
     executor.accept_order(order)
     overlaps, side = 0, 0.0

@@ -16,6 +16,7 @@ import uvicorn
 from hypothesis import HealthCheck, given, settings
 from hypothesis.errors import Unsatisfiable
 from schemathesis import GenerationMode
+from schemathesis.core.result import Err
 from server_kit import DatabaseTarget, free_port, make_tokens
 
 from protocol.hospital_map import HospitalMap
@@ -50,7 +51,11 @@ def served(database: DatabaseTarget, ward: HospitalMap) -> Iterator[tuple[str, s
 def test_no_generated_request_gets_a_server_error(served: tuple[str, str]) -> None:
     url, token = served
     schema = schemathesis.openapi.from_url(f"{url}/openapi.json")
-    operations = [result.ok() for result in schema.get_all_operations()]
+    operations = []
+    for result in schema.get_all_operations():
+        if isinstance(result, Err):
+            raise result.err()  # an operation the schema does not define validly
+        operations.append(result.ok())
     assert len(operations) >= 18
     seen: list[tuple[str, str, int]] = []
     for operation in operations:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import base64
+from typing import Any
 
 from server_kit import DatabaseTarget, running
 
@@ -52,7 +53,7 @@ async def test_bad_input_gets_422_naming_the_field_or_the_station(
 ) -> None:
     async with running(database, ward) as kit:
 
-        async def post(body: dict[str, object]) -> dict[str, object]:
+        async def post(body: dict[str, object]) -> dict[str, Any]:
             r = await kit.http.post("/api/v1/rides", json=body, headers=kit.auth())
             assert r.status_code == 422, r.text
             return r.json()  # type: ignore[no-any-return]

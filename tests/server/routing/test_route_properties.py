@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -20,7 +21,8 @@ ROWS = (2.0, 5.0, 8.0, 11.0, 14.0, 17.0)  # [m] where lanes may run
 @st.composite
 def grid_maps(draw: st.DrawFn) -> HospitalMap:
     """2-6 straight lanes along grid lines, each with one or two stations on it."""
-    lanes, stations = [], []
+    lanes: list[dict[str, Any]] = []
+    stations: list[dict[str, Any]] = []
     n_lanes = draw(st.integers(2, 6))
     for i in range(n_lanes):
         at = draw(st.sampled_from(ROWS))
