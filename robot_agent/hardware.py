@@ -25,26 +25,42 @@ class CameraFrame:
 
     A simulator may hand a frame out before its pixels exist (``deferred``): the image
     is made on first access, once, by whichever thread asks first (the perception
-    worker, usually); a reader arriving meanwhile waits for it.
+    worker, usually); a reader arriving meanwhile waits for it. Such a frame may also
+    carry a ``recipe`` by which another process can make the same pixels itself
+    (``FrameRecipe``): a vision process then renders the frame where it is processed,
+    and no 0.9 MB frame crosses between processes.
     """
 
-    __slots__ = ("_image", "_lock", "_make", "seq", "stamp_s")
+    __slots__ = ("_image", "_lock", "_make", "recipe", "seq", "stamp_s")
 
     def __init__(self, image: NDArray[np.uint8], stamp_s: float, seq: int) -> None:
         self._image: NDArray[np.uint8] | None = image
         self._make: Callable[[], NDArray[np.uint8]] | None = None
         self._lock: threading.Lock | None = None
+        self.recipe: FrameRecipe | None = None
         self.stamp_s = stamp_s
         self.seq = seq
 
     @classmethod
     def deferred(
-        cls, make_image: Callable[[], NDArray[np.uint8]], *, stamp_s: float, seq: int
+        cls,
+        make_image: Callable[[], NDArray[np.uint8]],
+        *,
+        stamp_s: float,
+        seq: int,
+        recipe: FrameRecipe | None = None,
     ) -> CameraFrame:
-        """A frame whose image ``make_image()`` renders when first read."""
+        """A frame whose image ``make_image()`` renders when first read (or ``recipe``
+        renders elsewhere: the same pixels)."""
         frame = cls(np.empty((0, 0, 3), np.uint8), stamp_s, seq)
         frame._image, frame._make, frame._lock = None, make_image, threading.Lock()
+        frame.recipe = recipe
         return frame
+
+    @property
+    def rendered(self) -> bool:
+        """The pixels exist in this process (reading ``image`` costs nothing more)."""
+        return self._image is not None
 
     @property
     def image(self) -> NDArray[np.uint8]:
@@ -60,6 +76,24 @@ class CameraFrame:
 
     def __repr__(self) -> str:
         return f"CameraFrame(stamp_s={self.stamp_s!r}, seq={self.seq!r})"
+
+
+class FrameMaker(Protocol):
+    """What makes a camera's frames in another process: picklable, built there once."""
+
+    def build(self) -> Callable[[object], NDArray[np.uint8]]:
+        """The function from a ``FrameRecipe.capture`` to its frame."""
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class FrameRecipe:
+    """How another process makes a deferred frame's pixels: ``maker`` (the same for every
+    frame of one camera, named by ``key``) applied to ``capture`` (a few floats)."""
+
+    key: str
+    maker: FrameMaker
+    capture: object
 
 
 @dataclass(frozen=True, slots=True)

@@ -6,42 +6,35 @@ palette, centreline tracing, waypoints) takes turns with the control loop's. A
 robot's computer has several cores, so the agent may run its ``LanePerception`` in
 a process of its own (``AgentSettings.perception_process``):
 
-    control thread --frame--> perception thread (camera read / render, copy into
-    shared memory) --slot--> vision process (BEV ... waypoints) --observation--> due
+    control thread --frame (copied into a shared-memory slot), or its recipe-->
+    vision process (render from the recipe; BEV ... waypoints) --observation--> due
 
-Frames cross in a ring of shared-memory slots (a 640 x 480 frame is 0.9 MB: a copy,
-not a pickle); the requests and the pickled observations (the BEV image and mask,
-about 80 kB) go over one pipe, read by a thread that settles each frame's future.
-The child keeps the pipeline's frame-to-frame state and serves the frames and
-``reset`` calls in the order they were made, so the observations are the ones the
-in-process pipeline would give, byte for byte. The child is a daemon: it ends with
-``close``, when the object is collected, or with this process.
+The plumbing is ``robot_agent.worker_process``. A simulated camera's frame has no
+pixels until read and carries a recipe for them (``CameraFrame.recipe``); if nothing in
+this process has read the pixels yet, the child is sent the recipe and renders the
+frame itself, with a renderer it builds once per camera. A frame's render and its
+vision are one chain, the observation due one frame period after the shutter, so the
+two run back to back in one process, on the core the control loop leaves free. The observations (with the BEV image
+and mask, about 80 kB) come back pickled. The child keeps the pipeline's frame-to-frame
+state and serves the frames and ``reset`` calls in the order they were made, so the
+observations are the ones the in-process pipeline would give, byte for byte.
 """
 
 from __future__ import annotations
 
-import multiprocessing
-import os
-import threading
-import time
-import weakref
+from collections.abc import Callable
 from concurrent.futures import Future
-from multiprocessing import shared_memory
-from multiprocessing.connection import Connection
-from multiprocessing.context import SpawnProcess
-from pathlib import Path
+from dataclasses import dataclass
 
 import numpy as np
 
 from protocol.robot import CameraSpec
+from robot_agent.hardware import CameraFrame, FrameMaker
 from robot_agent.vision.bev import UInt8Image
 from robot_agent.vision.lane_mask import LaneColor
 from robot_agent.vision.pipeline import LaneObservation, LanePerception
 from robot_agent.vision.settings import VisionSettings
-
-SLOTS = 4  # frames that may be in flight at once (the queue holds at most latency / period + 1)
-READY_SEQ = -1  # the child's first reply: its pipeline is built
-STOP_WAIT_S = 5.0  # [s] for the child to end after "stop" before it is terminated
+from robot_agent.worker_process import Frame, WorkerProcess
 
 
 class ProcessLanePerception(LanePerception):
@@ -54,86 +47,55 @@ class ProcessLanePerception(LanePerception):
 
     def __init__(self, camera: CameraSpec, settings: VisionSettings | None = None) -> None:
         super().__init__(camera, settings)
-        shape = (camera.height_px, camera.width_px, 3)
-        self._shm = shared_memory.SharedMemory(create=True, size=SLOTS * int(np.prod(shape)))
-        self._slots: np.ndarray = np.ndarray((SLOTS, *shape), np.uint8, buffer=self._shm.buf)
-        ctx = multiprocessing.get_context("spawn")
-        self._conn, child_end = ctx.Pipe()
-        self._process = ctx.Process(
-            target=_serve,
-            args=(child_end, camera, self.settings, self._shm.name, shape),
-            name="lane-vision",
-            daemon=True,
+        self.worker: WorkerProcess[LaneObservation] = WorkerProcess(
+            "lane-vision",
+            (camera.height_px, camera.width_px, 3),
+            _VisionWorker,
+            (camera, self.settings),
+            decode=_observation,
         )
-        self._process.start()
-        child_end.close()
-        self._send_lock = threading.Lock()
-        self._pending: dict[int, Future[LaneObservation]] = {}
-        self._in_slot: list[Future[LaneObservation] | None] = [None] * SLOTS
-        self._seq = 0
-        self._ready = threading.Event()
-        threading.Thread(
-            target=_settle_replies, args=(self._conn, self._pending, self._ready), daemon=True
-        ).start()
-        self._finalizer = weakref.finalize(
-            self, _shut_down, self._process, self._conn, self._send_lock, self._shm
-        )
+        self._makers: set[str] = set()  # recipe keys whose maker the child has
 
     def submit(self, image_bgr: UInt8Image, color: LaneColor) -> Future[LaneObservation]:
         """Copy the frame into the next slot and queue it; the future holds its observation."""
-        if image_bgr.shape != self._slots.shape[1:]:
-            raise ValueError(
-                f"camera frame: shape {image_bgr.shape}, the camera spec says "
-                f"{self._slots.shape[1:]}"
-            )
-        seq, slot = self._seq, self._seq % SLOTS
-        self._seq += 1
-        previous = self._in_slot[slot]
-        if previous is not None:
-            previous.exception()  # the child may still be reading this slot's last frame
-        np.copyto(self._slots[slot], image_bgr)
-        future: Future[LaneObservation] = Future()
-        self._pending[seq] = future
-        self._in_slot[slot] = future
-        self._send(("frame", seq, slot, color))
-        return future
+        return self.worker.submit(_VisionRequest(color), frame=image_bgr)
+
+    def submit_frame(self, frame: CameraFrame, color: LaneColor) -> Future[LaneObservation]:
+        """Queue a camera frame: its recipe if its pixels are not made here yet, else them."""
+        recipe = frame.recipe
+        if recipe is None or frame.rendered:
+            return self.submit(frame.image, color)
+        self.prepare(recipe.key, recipe.maker)
+        return self.worker.submit(_VisionRequest(color, recipe.key, recipe.capture))
+
+    def prepare(self, key: str, maker: FrameMaker) -> Future[object]:
+        """Have the child build ``maker`` for the recipes named ``key`` (once per key); the
+        future is done when it is built (a harness waits for it before timing a ride)."""
+        if key in self._makers:
+            done: Future[object] = Future()
+            done.set_result(None)
+            return done
+        self._makers.add(key)
+        return self.worker.command("maker", (key, maker))
 
     def process(self, image_bgr: UInt8Image, color: LaneColor, **_: object) -> LaneObservation:
         return self.submit(image_bgr, color).result()
 
     def reset(self) -> None:
         """Forget the lane position, after every frame already submitted."""
-        self._send(("reset",))
+        self.worker.command("reset")
 
     def close(self) -> None:
         """Stop the child and free the slots (also done when this object is collected)."""
-        self._finalizer()
+        self.worker.close()
 
     def wait_ready(self, timeout_s: float = 60.0) -> None:
-        """Block until the child has started its interpreter and built its pipeline (a
-        harness that times the ride leaves this start-up out)."""
-        deadline = time.monotonic() + timeout_s
-        while not self._ready.wait(0.1):
-            if not self._process.is_alive():
-                raise RuntimeError(
-                    f"the lane-vision process ended while starting "
-                    f"(exit code {self._process.exitcode}; its error is printed above)"
-                )
-            if time.monotonic() > deadline:
-                raise RuntimeError(f"the lane-vision process did not start within {timeout_s:g} s")
+        """Block until the child has started its interpreter and built its pipeline."""
+        self.worker.wait_ready(timeout_s)
 
     def child_cpu_s(self) -> float:
         """CPU seconds the child has used so far (Linux ``/proc``; 0 where it is not)."""
-        pid = self._process.pid
-        return 0.0 if pid is None else _cpu_s_of(pid)
-
-    def _send(self, message: tuple[object, ...]) -> None:
-        if not self._process.is_alive():
-            raise RuntimeError(
-                f"the lane-vision process has ended (exit code {self._process.exitcode})"
-            )
-        with self._send_lock:
-            self._conn.send(message)
+        return self.worker.child_cpu_s()
 
 
 def lane_perception(
@@ -145,84 +107,42 @@ def lane_perception(
     return LanePerception(camera, settings)
 
 
-def _settle_replies(
-    conn: Connection, pending: dict[int, Future[LaneObservation]], ready: threading.Event
-) -> None:
-    """The parent's reader: each reply settles its frame's future; EOF ends it."""
-    while True:
-        try:
-            seq, observation, error = conn.recv()
-        except (EOFError, OSError):
-            for future in pending.values():
-                future.cancel()
-            return
-        if seq == READY_SEQ:
-            ready.set()
-            continue
-        future = pending.pop(seq)
-        if error is not None:
-            future.set_exception(RuntimeError(f"lane vision failed in its process: {error}"))
+def _observation(_frame: Frame, result: object) -> LaneObservation:
+    """A reply as the observation it is (the slot held the camera frame: not read back)."""
+    if not isinstance(result, LaneObservation):
+        raise TypeError(f"lane vision: the child answered {type(result).__name__}")
+    return result
+
+
+@dataclass(frozen=True, slots=True)
+class _VisionRequest:
+    """One frame for the child: the lane colour, and the recipe if it renders the frame."""
+
+    color: LaneColor
+    maker_key: str | None = None
+    capture: object = None
+
+
+class _VisionWorker:
+    """The child's side: the pipeline, its state kept from frame to frame, and the
+    frame makers of the recipes it was sent."""
+
+    def __init__(self, camera: CameraSpec, settings: VisionSettings) -> None:
+        self._perception = LanePerception(camera, settings)
+        self._makers: dict[str, Callable[[object], UInt8Image]] = {}
+
+    def handle(self, frame: UInt8Image, request: object) -> LaneObservation:
+        if not isinstance(request, _VisionRequest):
+            raise TypeError(f"lane vision: a frame's request, not {request!r}")
+        if request.maker_key is not None:
+            np.copyto(frame, self._makers[request.maker_key](request.capture))
+        return self._perception.process(frame, request.color)
+
+    def command(self, name: str, payload: object) -> None:
+        if name == "reset":
+            self._perception.reset()
+        elif name == "maker" and isinstance(payload, tuple):
+            key, maker = payload
+            self._makers[key] = maker.build()
         else:
-            future.set_result(observation)
-
-
-def _shut_down(
-    process: SpawnProcess, conn: Connection, lock: threading.Lock, shm: shared_memory.SharedMemory
-) -> None:
-    try:
-        with lock:
-            conn.send(("stop",))
-    except OSError:
-        pass  # the child is gone already
-    process.join(STOP_WAIT_S)
-    if process.is_alive():
-        process.terminate()
-        process.join(STOP_WAIT_S)
-    conn.close()
-    shm.close()
-    shm.unlink()
-
-
-def _cpu_s_of(pid: int) -> float:
-    """utime + stime of a live process, from ``/proc/PID/stat`` (fields 14 and 15)."""
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return 0.0
-    fields = stat.rsplit(")", 1)[1].split()  # after the command name, which may hold spaces
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
-def _serve(
-    conn: Connection,
-    camera: CameraSpec,
-    settings: VisionSettings,
-    shm_name: str,
-    shape: tuple[int, int, int],
-) -> None:
-    """The child: frames and resets in order until "stop" or the parent's end."""
-    # the parent owns and unlinks the segment; a spawned child shares the parent's
-    # resource tracker, where attaching only re-adds the name the parent registered
-    shm = shared_memory.SharedMemory(name=shm_name)
-    slots: np.ndarray = np.ndarray((SLOTS, *shape), np.uint8, buffer=shm.buf)
-    perception = LanePerception(camera, settings)
-    conn.send((READY_SEQ, None, None))
-    try:
-        while True:
-            try:
-                message = conn.recv()
-            except EOFError:
-                return
-            if message[0] == "stop":
-                return
-            if message[0] == "reset":
-                perception.reset()
-                continue
-            _, seq, slot, color = message
-            try:
-                conn.send((seq, perception.process(slots[slot], color), None))
-            except Exception as exc:  # the parent's future carries it to the control loop
-                conn.send((seq, None, f"{type(exc).__name__}: {exc}"))
-    finally:
-        del slots
-        shm.close()
+            raise ValueError(f"lane vision: unknown command {name!r} (known: reset, maker)")

@@ -18,7 +18,9 @@ frame (where the lane was, the colour-bin table), so frames are processed in ord
 never two at once. A simulator's frame renders when its pixels are first read
 (``CameraFrame.deferred``), so the render runs on the worker too. OpenCV and numpy
 release the GIL in the heavy calls (the render's warp and blur, the BEV warp, masks,
-contours), so the worker and the control loop share two cores.
+contours), so the worker and the control loop share two cores. A pipeline in a
+process of its own (``SubmittingPerception``) needs no worker thread: the frame, or
+its recipe, is handed over in the tick that takes it.
 """
 
 from __future__ import annotations
@@ -47,9 +49,10 @@ class Perception(Protocol):
 @runtime_checkable
 class SubmittingPerception(Perception, Protocol):
     """A pipeline running elsewhere (``ProcessLanePerception``): frames are handed over
-    in order and their observations come back as futures."""
+    in order, as pixels or as the recipe that makes them, and their observations come
+    back as futures."""
 
-    def submit(self, image_bgr: np.ndarray, color: LaneColor) -> Future[VisionObservation]: ...
+    def submit_frame(self, frame: CameraFrame, color: LaneColor) -> Future[VisionObservation]: ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -122,14 +125,11 @@ class PerceptionQueue:
             now: Future[VisionObservation] = Future()
             now.set_result(self._process(frame, color))
             return now
+        if isinstance(self._perception, SubmittingPerception):
+            # handed over here, in order: the other process renders the frame if it can
+            return self._hand_over(self._perception, frame, color)
         if self._pool is None:
             self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="perception")
-        if isinstance(self._perception, SubmittingPerception):
-            # the thread renders and hands over; the next frame's render may then overlap
-            # this one's vision in the other process
-            observed: Future[VisionObservation] = Future()
-            self._pool.submit(self._hand_over, self._perception, frame, color, observed)
-            return observed
         return self._pool.submit(self._process, frame, color)
 
     def _process(self, frame: CameraFrame, color: LaneColor) -> VisionObservation:
@@ -137,25 +137,11 @@ class PerceptionQueue:
 
     @staticmethod
     def _hand_over(
-        perception: SubmittingPerception,
-        frame: CameraFrame,
-        color: LaneColor,
-        observed: Future[VisionObservation],
-    ) -> None:
+        perception: SubmittingPerception, frame: CameraFrame, color: LaneColor
+    ) -> Future[VisionObservation]:
         try:
-            handed = perception.submit(frame.image, color)
+            return perception.submit_frame(frame, color)
         except Exception as exc:  # a render or hand-over error reaches due() as the result
-            observed.set_exception(exc)
-            return
-        handed.add_done_callback(lambda done: _settle(observed, done))
-
-
-def _settle(observed: Future[VisionObservation], done: Future[VisionObservation]) -> None:
-    if done.cancelled():  # the child was shut down with the frame still queued
-        observed.cancel()
-        return
-    exc = done.exception()
-    if exc is not None:
-        observed.set_exception(exc)
-    else:
-        observed.set_result(done.result())
+            failed: Future[VisionObservation] = Future()
+            failed.set_exception(exc)
+            return failed

@@ -8,10 +8,18 @@ capture is kept (a slow reader skips frames, as with a real camera's
 latest-frame queue). Headless runs that never read the camera therefore pay
 nothing for it. ``render`` is a pure function of the capture, so the thread that
 renders changes no pixel.
+
+Each deferred frame also carries a ``FrameRecipe``: this feed's ``CameraMaker`` (the
+map, camera, lighting and seed: what builds an identical renderer) and the capture.
+An agent whose lane vision runs in a process of its own hands that process the recipe
+instead of the pixels, so the frame renders there, beside the vision that reads it,
+and neither a render nor a frame copy takes the control loop's interpreter.
 """
 
 from __future__ import annotations
 
+import uuid
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -21,7 +29,7 @@ from numpy.typing import NDArray
 from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap
 from protocol.robot import CameraSpec
-from robot_agent.hardware import CameraFrame
+from robot_agent.hardware import CameraFrame, FrameRecipe
 from sim.mecanum import Twist
 
 if TYPE_CHECKING:
@@ -37,6 +45,30 @@ class CameraCapture:
     twist_r: Twist
     t_s: float
     seq: int
+
+
+@dataclass(frozen=True, slots=True)
+class CameraMaker:
+    """What builds this camera's renderer in another process (``FrameMaker``)."""
+
+    hospital: HospitalMap
+    camera: CameraSpec
+    lighting: LightingPreset
+    seed: int
+
+    def build(self) -> Callable[[object], NDArray[np.uint8]]:
+        from sim.camera import CameraRenderer
+
+        renderer = CameraRenderer(
+            self.hospital, self.camera, lighting=self.lighting, seed=self.seed
+        )
+
+        def render(capture: object) -> NDArray[np.uint8]:
+            if not isinstance(capture, CameraCapture):
+                raise TypeError(f"camera render: a recipe's capture, not {capture!r}")
+            return renderer.render(capture.pose, t_s=capture.t_s, twist_r=capture.twist_r)
+
+        return render
 
 
 class CameraFeed:
@@ -55,6 +87,8 @@ class CameraFeed:
         self._lighting: LightingPreset = lighting
         self.seed = seed
         self._renderer: CameraRenderer | None = None
+        self.maker = CameraMaker(hospital, camera, lighting, seed)
+        self.recipe_key = f"camera-{uuid.uuid4().hex}"  # one renderer per feed elsewhere
         self._next_s = 0.0
         self._seq = 0
         self.pending: CameraCapture | None = None
@@ -85,7 +119,8 @@ class CameraFeed:
         def render() -> NDArray[np.uint8]:
             return renderer.render(capture.pose, t_s=capture.t_s, twist_r=capture.twist_r)
 
-        return CameraFrame.deferred(render, stamp_s=capture.t_s, seq=capture.seq)
+        recipe = FrameRecipe(self.recipe_key, self.maker, capture)
+        return CameraFrame.deferred(render, stamp_s=capture.t_s, seq=capture.seq, recipe=recipe)
 
     def renderer(self) -> CameraRenderer:
         if self._renderer is None:

@@ -201,11 +201,14 @@ class RideRunner:
 
     def warm_up(self) -> float:
         """Build the floor raster and the renderer (once per map and process) and wait
-        for the vision process to start; seconds."""
+        for the vision process to start and build its own; seconds."""
         start = time.perf_counter()
-        self.world.robot(ROBOT_ID).camera.renderer()
+        camera = self.world.robot(ROBOT_ID).camera
+        camera.renderer()
         if isinstance(self._perception, ProcessLanePerception):
             self._perception.wait_ready()
+            # the child renders the frames the agent has not read here: its renderer too
+            self._perception.prepare(camera.recipe_key, camera.maker).result(timeout=120.0)
         return time.perf_counter() - start
 
     @property

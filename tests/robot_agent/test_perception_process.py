@@ -89,6 +89,44 @@ def test_the_drive_is_the_same_with_vision_in_a_child_process() -> None:
     assert first_diff is None, f"tick {first_diff}: {here[first_diff]} != {there[first_diff]}"
 
 
+def test_a_frame_the_child_renders_from_its_recipe_is_the_frame_rendered_here() -> None:
+    world = World(load_map(MAP_PATH), seed=2)
+    feed = world.add_robot("r1", Pose2D(6.0, 3.0, 0.0)).camera
+    red, here = _red(), LanePerception(world.spec.camera)
+    child = ProcessLanePerception(world.spec.camera)
+    try:
+        frames, futures = [], []
+        for k in range(5):
+            feed.shutter(Pose2D(6.0 + 0.05 * k, 3.0 + 0.01 * k, 0.02 * k), (0.3, 0.0, 0.1), 0.1 * k)
+            frame = feed.read()
+            assert frame is not None and frame.recipe is not None
+            if k == 4:
+                assert frame.image.shape == (480, 640, 3)  # read here first, as a tag
+                # detector would: its pixels are sent, not its recipe
+            futures.append(child.submit_frame(frame, red))
+            frames.append(frame)
+        got = [f.result(timeout=60) for f in futures]
+        sent_as_recipe = [not f.rendered for f in frames[:4]]
+        expected = [here.process(f.image, red) for f in frames]  # renders them here now
+    finally:
+        child.close()
+    assert sent_as_recipe == [True] * 4  # the parent never rendered those four
+    assert sum(o.lane_found for o in expected) >= 4
+    mismatch = [k for k, (a, b) in enumerate(zip(expected, got, strict=True)) if not _same(a, b)]
+    assert mismatch == [], f"frames {mismatch} differ between the recipe and the pixels"
+
+
+def test_an_unknown_command_fails_its_future_by_name() -> None:
+    child = ProcessLanePerception(World(load_map(MAP_PATH)).spec.camera)
+    try:
+        error = child.worker.command("rewind").exception(timeout=60)
+    finally:
+        child.close()
+    assert isinstance(error, RuntimeError)
+    assert "lane-vision failed in its process" in str(error)
+    assert "unknown command 'rewind' (known: reset, maker)" in str(error)
+
+
 def test_a_frame_of_the_wrong_size_is_refused_by_name() -> None:
     child = ProcessLanePerception(World(load_map(MAP_PATH)).spec.camera)
     try:
@@ -105,8 +143,8 @@ def test_closing_stops_the_child_and_frees_the_shared_frames() -> None:
     assert started_s > 0.0  # the interpreter's start and the pipeline's build
     child.process(_frames(1)[0], _red())
     assert child.child_cpu_s() >= started_s
-    name = child._shm.name
-    process = child._process
+    name = child.worker.shared_memory_name
+    process = child.worker.process
     child.close()
     assert not process.is_alive() and process.exitcode == 0  # it ended on "stop"
     with pytest.raises(FileNotFoundError):
@@ -115,7 +153,7 @@ def test_closing_stops_the_child_and_frees_the_shared_frames() -> None:
 
 def test_dropping_the_pipeline_ends_its_child() -> None:
     child = ProcessLanePerception(World(load_map(MAP_PATH)).spec.camera)
-    process = child._process
+    process = child.worker.process
     assert process.is_alive()
     del child
     gc.collect()
