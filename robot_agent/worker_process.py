@@ -15,8 +15,6 @@ A 640 x 480 frame is 0.9 MB: a copy into a slot, never a pickle. Requests and re
 (small: a colour, a pose, an observation of a few tens of kB) go over one pipe,
 read by a thread that settles each request's future, in order. The child is a daemon:
 it ends with ``close``, when this object is collected, or with this process.
-
-The child may run OpenCV on fewer threads than cores (``opencv_threads``).
 """
 
 from __future__ import annotations
@@ -72,7 +70,6 @@ class WorkerProcess(Generic[R]):
         *,
         decode: Callable[[Frame, object], R],
         slots: int = SLOTS,
-        opencv_threads: int | None = None,
     ) -> None:
         self.name = name
         self._shm = shared_memory.SharedMemory(create=True, size=slots * int(np.prod(frame_shape)))
@@ -81,7 +78,7 @@ class WorkerProcess(Generic[R]):
         self._conn, child_end = ctx.Pipe()
         self.process: SpawnProcess = ctx.Process(
             target=_serve,
-            args=(child_end, build, args, self._shm.name, (slots, *frame_shape), opencv_threads),
+            args=(child_end, build, args, self._shm.name, (slots, *frame_shape)),
             name=name,
             daemon=True,
         )
@@ -235,13 +232,8 @@ def _serve(
     args: tuple[object, ...],
     shm_name: str,
     shape: tuple[int, ...],
-    opencv_threads: int | None,
 ) -> None:
     """The child: requests and commands in order until "stop" or the parent's end."""
-    if opencv_threads is not None:
-        import cv2  # only a child that asks pays for the import
-
-        cv2.setNumThreads(opencv_threads)
     # the parent owns and unlinks the segment; a spawned child shares the parent's
     # resource tracker, where attaching only re-adds the name the parent registered
     shm = shared_memory.SharedMemory(name=shm_name)
