@@ -10,14 +10,16 @@ a process of its own (``AgentSettings.perception_process``):
     vision process (render from the recipe; BEV ... waypoints) --observation--> due
 
 The plumbing is ``robot_agent.worker_process``. A simulated camera's frame has no
-pixels until read and carries a recipe for them (``CameraFrame.recipe``); if nothing in
-this process has read the pixels yet, the child is sent the recipe and renders the
-frame itself, with a renderer it builds once per camera. A frame's render and its
-vision are one chain, the observation due one frame period after the shutter, so the
-two run back to back in one process, on the core the control loop leaves free. The observations (with the BEV image
-and mask, about 80 kB) come back pickled. The child keeps the pipeline's frame-to-frame
-state and serves the frames and ``reset`` calls in the order they were made, so the
-observations are the ones the in-process pipeline would give, byte for byte.
+pixels until read and carries a recipe for them (``CameraFrame.recipe``); if nothing
+in this process has read the pixels yet, the child is sent the recipe and renders the
+frame itself, with a renderer it builds once per camera (``prepare``). A frame's
+render and its vision are one chain (the observation is due one frame period after
+the shutter, and the ticks after that depend on it), so the two run back to back in
+one process, on the core the control loop leaves free. The observations (with the
+BEV image and mask, about 80 kB) come back pickled. The child keeps the pipeline's
+frame-to-frame state and serves the frames and ``reset`` calls in the order they were
+made, so the observations are the ones the in-process pipeline would give, byte for
+byte.
 """
 
 from __future__ import annotations
