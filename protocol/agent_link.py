@@ -300,6 +300,12 @@ class Event(_Message):
     station: str | None = Field(default=None, max_length=64)
     reason: Reason | None = None
     pose: Pose | None = None
+    tag_id: int | None = Field(
+        default=None,
+        ge=0,
+        description="arrived only: the floor fiducial that confirmed the arrival, "
+        "None if none was seen within the node's confirm radius (dead reckoning)",
+    )
 
     @model_validator(mode="after")
     def _reason_when_needed(self) -> Event:
@@ -307,6 +313,8 @@ class Event(_Message):
             raise ValueError(f"reason: a {self.kind} event needs a reason")
         if self.kind == "arrived" and self.node_id is None:
             raise ValueError("node_id: an arrived event needs node_id")
+        if self.kind != "arrived" and self.tag_id is not None:
+            raise ValueError(f"tag_id: only an arrived event names a tag, not a {self.kind} event")
         return self
 
 

@@ -178,6 +178,29 @@ def test_events_that_need_a_reason_say_so() -> None:
     assert _error({**event, "seq": 0, "kind": "completed"}).field == "event.seq"
 
 
+def test_an_arrival_names_the_tag_that_confirmed_it() -> None:
+    arrived = Event(robot_id="r1", agent_session="s1", seq=4, kind="arrived", node_id="n2",
+                    station="Ward A", tag_id=17)  # fmt: skip
+    assert parse_message(encode_message(arrived)) == arrived
+    assert json.loads(encode_message(arrived))["tag_id"] == 17
+    unconfirmed = arrived.model_copy(update={"tag_id": None})
+    assert parse_message(encode_message(unconfirmed)) == unconfirmed  # dead reckoning
+
+
+def test_a_tag_id_must_be_a_tag_on_an_arrival() -> None:
+    event = {"type": "event", "protocol_version": "1.0", "robot_id": "r1", "agent_session": "s1",
+             "seq": 1, "node_id": "n2"}  # fmt: skip
+    err = _error({**event, "kind": "arrived", "tag_id": -1})
+    assert (err.field, err.reason) == (
+        "event.tag_id",
+        "Input should be greater than or equal to 0 (got -1)",
+    )
+    err = _error({**event, "kind": "docked", "tag_id": 17})
+    assert str(err) == "event.tag_id: only an arrived event names a tag, not a docked event"
+    with pytest.raises(ValueError, match="tag_id: only an arrived event names a tag"):
+        Event(robot_id="r1", agent_session="s1", seq=1, kind="completed", tag_id=3)
+
+
 def test_order_edges_must_chain_the_nodes() -> None:
     good = json.loads(encode_message(sample_order()))
     broken = json.loads(json.dumps(good))
