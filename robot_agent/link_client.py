@@ -165,6 +165,7 @@ class AgentLinkClient:
         station: str | None = None,
         reason: str | None = None,
         pose: Pose | None = None,
+        tag_id: int | None = None,
     ) -> Event:
         """Number, buffer and (if connected) send an event; it is kept until acked."""
         event = Event(
@@ -177,6 +178,7 @@ class AgentLinkClient:
             station=station,
             reason=reason,
             pose=pose,
+            tag_id=tag_id,
         )
         self._next_seq += 1
         self._buffer.append(event)

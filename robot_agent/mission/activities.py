@@ -145,6 +145,7 @@ class Activities:
             perception=self.perception,
             stop_g=self._stop_point(end),
             chair=ex.chair,
+            confirmer=ex.confirmer,
             grip=ex.dock_results[-1].grip if ex.chair is not None and ex.dock_results else None,
         )
 
@@ -192,7 +193,8 @@ class Activities:
             return
         if status == "arrived":
             self.runner = None
-            ex.arrived(runner.end_node)
+            arrival = runner.arrival
+            ex.arrived(runner.end_node, tag_id=arrival.tag_id if arrival is not None else None)
         elif status == "lane_lost":
             self.runner = None
             pose = ex.localization.robot_pose

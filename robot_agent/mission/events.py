@@ -22,6 +22,7 @@ class MissionEvent:
     station: str | None = None
     reason: str | None = None
     pose: Pose2D | None = None
+    tag_id: int | None = None  # arrived: the floor tag that confirmed the node, None: none seen
 
 
 @dataclass(frozen=True, slots=True)

@@ -22,6 +22,7 @@ from protocol.hospital_map import HospitalMap
 from protocol.robot import RobotSpec, WheelchairModel
 from robot_agent.hardware import Hardware
 from robot_agent.mission.activities import Activities, NodeWork
+from robot_agent.mission.confirmation import NodeConfirmer
 from robot_agent.mission.docking import DockResult
 from robot_agent.mission.events import ExecutorStatus, MissionError, MissionEvent
 from robot_agent.mission.frame_tap import FrameTap
@@ -58,6 +59,8 @@ class MissionExecutor:
         self.settings = settings or MissionSettings()
         self.localization = Localization(hospital, robot, self.settings)
         self.localization.update_pose(hardware.read_pose())
+        radius_m = self.settings.node_confirm_radius_m
+        self.confirmer = NodeConfirmer(self.localization, radius_m=radius_m)  # reporting only
         self.drive = Drive(self.hw, robot.drive)
         self.flags = Flags()
         self.watchdog = watchdog
@@ -185,12 +188,13 @@ class MissionExecutor:
         self._to(S.DRIVING)
         self.work.drive_from(self.node_index)
 
-    def arrived(self, node_index: int) -> None:
+    def arrived(self, node_index: int, *, tag_id: int | None = None) -> None:
+        """A run reached its end node; ``tag_id``: the floor tag that confirmed it."""
         assert self.order is not None
         node = self.order.nodes[node_index]
         self.node_index = node_index
         if node.kind == "station":
-            self._event("arrived", node_id=node.node_id, station=node.station)
+            self._event("arrived", node_id=node.node_id, station=node.station, tag_id=tag_id)
         self._start_node(node_index)
 
     def fail(self, kind: str, reason: str, *, fatal_code: str | None = None) -> None:

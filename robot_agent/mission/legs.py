@@ -36,6 +36,7 @@ from robot_agent.control.hitch import (
 )
 from robot_agent.control.point_to_pose import PointToPoseController, PoseLimits
 from robot_agent.lane_follower import FollowerStep, LaneFollower, PathEnd, StopAfterDistance
+from robot_agent.mission.confirmation import NodeCheck, NodeConfirmer
 from robot_agent.mission.dock_estimates import GripEstimate
 from robot_agent.mission.edge_path import EdgePath
 from robot_agent.mission.frame_tap import FrameTap
@@ -113,10 +114,12 @@ class LegRunner:
         perception: LanePerception,
         stop_g: tuple[float, float],
         chair: WheelchairModel | None,
+        confirmer: NodeConfirmer,
         grip: GripEstimate | None = None,
     ) -> None:
         """``grip``: towing, the docking's estimate of the chair on the pads (the prior
-        of the hitch estimate, control/hitch.py); None: gripped straight."""
+        of the hitch estimate, control/hitch.py); None: gripped straight. ``confirmer``
+        judges each node reached against the tags seen on its approach (reporting only)."""
         self.order = order
         self.edge_index = first_edge
         self._first = first_edge
@@ -126,6 +129,10 @@ class LegRunner:
         self._perception = perception
         self._stop_g = stop_g
         self._chair = chair
+        self._confirmer = confirmer
+        self._approach_since_s = tap.now_s()  # the current edge's start: its node's approach
+        self._short_stop = False  # stop_within: the run ends off any node
+        self.arrival: NodeCheck | None = None  # the end node's check, once arrived
         self.hitch = None if chair is None else _hitch_estimator(chair, grip)
         self.paths = [
             EdgePath.of(order.edges[i], order.nodes[i], order.nodes[i + 1])
@@ -192,6 +199,7 @@ class LegRunner:
         path = self._path_of(self.edge_index)
         self._stop_g = path.point_at(path.progress_m(self.reference_xy()) + distance_m)
         self.end_node = self.edge_index + 1
+        self._short_stop = True
         self.paths = self.paths[: self.end_node - self._first]
 
     def restart(self) -> None:
@@ -279,13 +287,22 @@ class LegRunner:
     def _end_edge(self) -> None:
         """At the current edge's stop: arrived, or on to the next lane (towing into a
         lane that turns away: pivot first)."""
+        check = self._reached(self.edge_index + 1)
         if self.edge_index == self.end_node - 1:
+            self.arrival = check
             self.status = "arrived"
         elif self._chair is not None and self.edge_index in self._transfers.turning:
             self.follower = None
             self.status = "pivoting"
         else:
             self._transfer()
+
+    def _reached(self, node_index: int) -> NodeCheck | None:
+        """The node at the current edge's end is reached: was a tag near it seen?"""
+        if self._short_stop:
+            return None  # a safe-point stop short of the node reaches none
+        node = self.order.nodes[node_index]
+        return self._confirmer.reached(node, since_s=self._approach_since_s, t_s=self._tap.now_s())
 
     def _step_pivot(self, dt_s: float) -> None:
         """Towing: turn the chair on the spot about its main axle to face the next lane.
@@ -311,6 +328,7 @@ class LegRunner:
     def _transfer(self) -> None:
         """On to the next lane's colour, from standstill."""
         self.edge_index += 1
+        self._approach_since_s = self._tap.now_s()
         self._recoveries.reset()
         if self._chair is None:  # standalone: face the new lane first
             self.follower = None

@@ -238,9 +238,13 @@ class Localization:
         return d2 <= self._s.tag_gate_sigmas**2
 
     def seen_near(self, xy: tuple[float, float], *, radius_m: float, since_s: float) -> int | None:
-        """A tag within ``radius_m`` of ``xy`` that gave an accepted fix since ``since_s``."""
+        """The tag nearest ``xy``, within ``radius_m`` (map positions), that gave an
+        accepted fix at or after ``since_s``; None if there is none (a rejected fix
+        never counts: that tag was moved or misread)."""
+        best: tuple[float, int] | None = None
         for tag_id, t in self.seen.items():
             tag = self._tags[tag_id]
-            if t >= since_s and math.hypot(tag.x - xy[0], tag.y - xy[1]) <= radius_m:
-                return tag_id
-        return None
+            distance_m = math.hypot(tag.x - xy[0], tag.y - xy[1])
+            if t >= since_s and distance_m <= radius_m and (best is None or distance_m < best[0]):
+                best = (distance_m, tag_id)
+        return None if best is None else best[1]

@@ -153,6 +153,13 @@ def drive_polyline(
     )
 
 
+def without_tags(hospital: HospitalMap, ids: set[int]) -> HospitalMap:
+    """The same floor with some tags gone (peeled off, or too dirty to decode)."""
+    return hospital.model_copy(
+        update={"fiducials": [f for f in hospital.fiducials if f.id not in ids]}
+    )
+
+
 def ride_corridor_map() -> HospitalMap:
     """A straight red lane along y = 6: a depot at x = 3, a pickup at x = 10 and an
     x-ray room at x = 5, both facing west (the robot tows westward)."""
@@ -181,14 +188,23 @@ def ride_corridor_map() -> HospitalMap:
 class CorridorRide:
     """The ride corridor with one robot at the depot, an executor and a waiting chair."""
 
-    def __init__(self, *, seed: int = 1, model: str = "standard-18") -> None:
+    def __init__(
+        self,
+        *,
+        seed: int = 1,
+        model: str = "standard-18",
+        hospital: HospitalMap | None = None,
+        floor: HospitalMap | None = None,
+    ) -> None:
+        """``hospital``: the agent's map if not ``ride_corridor_map``; ``floor``: the
+        simulated floor if not that map (a tag peeled off the floor, still on the map)."""
         from robot_agent.mission.executor import MissionExecutor
         from server.link.orders import ride_order
         from server.routing import plan_route
         from sim.harness.ride_world import RideWorld
 
-        self.hospital = ride_corridor_map()
-        self.world = World(self.hospital, seed=seed, camera_hz=15.0)
+        self.hospital = hospital or ride_corridor_map()
+        self.world = World(floor or self.hospital, seed=seed, camera_hz=15.0)
         self.world.add_robot("r1", Pose2D(3.0, 6.0, 0.0))
         self.hw = SimHardware(self.world, "r1")
         self.executor = MissionExecutor(

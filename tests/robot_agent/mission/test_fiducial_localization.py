@@ -7,10 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from mission_kit import drive_polyline
+from mission_kit import drive_polyline, without_tags
 
+from protocol.agent_link import NodePosition, OrderNode
 from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap, load_map
+from robot_agent.mission.confirmation import NodeConfirmer
 from robot_agent.mission.fiducials import fit_rigid
 from robot_agent.mission.localization import Localization
 from robot_agent.mission.settings import MissionSettings
@@ -23,13 +25,6 @@ DEMO = Path(__file__).resolve().parents[3] / "maps" / "demo_hospital.yaml"
 @pytest.fixture(scope="module")
 def demo() -> HospitalMap:
     return load_map(DEMO)
-
-
-def without_tags(hospital: HospitalMap, ids: set[int]) -> HospitalMap:
-    """The same floor with some tags gone (peeled off, or too dirty to decode)."""
-    return hospital.model_copy(
-        update={"fiducials": [f for f in hospital.fiducials if f.id not in ids]}
-    )
 
 
 def moved_tag(hospital: HospitalMap, tag_id: int, dx_m: float) -> HospitalMap:
@@ -125,9 +120,14 @@ def dead_reckoning(demo: HospitalMap):
     return drive_and_track(demo, demo, tags=False)
 
 
-def test_tags_make_a_measurable_difference_over_a_long_route(demo, dead_reckoning) -> None:
+@pytest.fixture(scope="module")
+def tracked(demo: HospitalMap):
+    return drive_and_track(demo, demo, tags=True)
+
+
+def test_tags_make_a_measurable_difference_over_a_long_route(demo, dead_reckoning, tracked) -> None:
     dr_errors, dr_final, _ = dead_reckoning
-    errors, final, loc = drive_and_track(demo, demo, tags=True)
+    errors, final, loc = tracked
     accepted = [f for f in loc.fixes if f.accepted]
     assert len({f.tag_id for f in accepted}) >= 8
     assert dr_final > 0.10  # 64 m of T265 drift alone
@@ -135,6 +135,60 @@ def test_tags_make_a_measurable_difference_over_a_long_route(demo, dead_reckonin
     assert final < 0.06  # 3.4 m past the last tag (lobby-1's), against 0.1+ m without tags
     assert rms < 0.04 and rms < 0.25 * dr_rms, (rms, dr_rms)
     assert not loc.missing
+
+
+def transfer_node(xy: tuple[float, float]) -> OrderNode:
+    return OrderNode(
+        node_id="t1",
+        sequence_id=2,
+        kind="transfer",
+        position=NodePosition(x_m=xy[0], y_m=xy[1], lane_id="yellow-cardiology", s_m=0.0),
+    )
+
+
+def test_a_node_is_confirmed_by_the_nearest_tag_seen_on_its_approach(demo, tracked) -> None:
+    _, _, loc = tracked
+    seen = [f for f in demo.fiducials if f.id in loc.seen]
+    # the two closest tags that gave fixes: any third one is at least d from both
+    pairs = [
+        (math.hypot(q.x - p.x, q.y - p.y), p, q) for i, p in enumerate(seen) for q in seen[i + 1 :]
+    ]
+    d, a, b = min(pairs, key=lambda pair: pair[0])
+    near_b = (a.x + 0.6 * (b.x - a.x), a.y + 0.6 * (b.y - a.y))  # 0.4 d from b, 0.6 d from a
+    confirmer = NodeConfirmer(loc, radius_m=d)  # both tags within the radius
+    check = confirmer.reached(transfer_node(near_b), since_s=0.0, t_s=last_fix_s(loc))
+    assert (check.node_id, check.kind, check.tag_id, check.confirmed) == (
+        "t1",
+        "transfer",
+        b.id,
+        True,
+    )
+    # only a within the radius: a confirms, however near b is
+    only_a = NodeConfirmer(loc, radius_m=0.5 * d)
+    assert only_a.reached(transfer_node((a.x, a.y)), since_s=0.0, t_s=0.0).tag_id == a.id
+    # no tag within the radius, or none seen since the approach began: unconfirmed
+    tight = NodeConfirmer(loc, radius_m=0.3 * d)
+    assert tight.reached(transfer_node(near_b), since_s=0.0, t_s=0.0).tag_id is None
+    late = last_fix_s(loc) + 1.0
+    assert confirmer.reached(transfer_node(near_b), since_s=late, t_s=late).tag_id is None
+    assert [c.confirmed for c in confirmer.checks] == [True, False]
+
+
+def last_fix_s(loc: Localization) -> float:
+    """The stamp of the last accepted fix."""
+    return max(loc.seen.values())
+
+
+def test_a_rejected_fix_does_not_confirm_its_node(demo: HospitalMap) -> None:
+    floor = moved_tag(demo, 12, 0.15)
+    wide = MissionSettings(tag_roi_margin_px=90)
+    _, loc, fixes = station_fix(floor, demo, "cardiology-2", Pose2D(0.01, 0.0, 0.0), wide)
+    assert [(f.tag_id, f.accepted) for f in fixes] == [(12, False)]
+    station = demo.station("cardiology-2").pose
+    check = NodeConfirmer(loc, radius_m=1.5).reached(
+        transfer_node((station.x, station.y)), since_s=0.0, t_s=1.0
+    )
+    assert check.tag_id is None and not check.confirmed
 
 
 def test_missing_tags_are_reported_and_the_rest_still_anchor_the_pose(demo, dead_reckoning) -> None:

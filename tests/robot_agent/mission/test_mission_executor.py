@@ -24,6 +24,8 @@ def test_a_ride_order_runs_node_by_node_with_every_event(finished_ride: Corridor
     assert [(e.node_id, e.station) for e in events[:4]] == [
         ("n1", "ward"), ("n1", "ward"), ("n2", "xray"), ("n2", "xray")
     ]  # fmt: skip
+    # tag 1 lies 0.94 m from the ward, tag 2 0.94 m from x-ray: both arrivals confirmed
+    assert [e.tag_id for e in events] == [1, None, 2, None, None]
     progress = ride.executor.progress()
     assert progress is not None and progress.status == "finished"
     assert progress.last_node_index == 2
