@@ -221,9 +221,10 @@ class AgentListenerService:
         self, unit: Unit, robot: Robot, ride: Ride, event: Event, actor: str
     ) -> None:
         if event.kind == "arrived":
+            where = f"{event.station or event.node_id} {arrival_confirmation(event.tag_id)}"
+            log.info("robot %s: ride %s arrived at %s", robot.id, ride.id, where)
             phase = arrival_phase(marks_of(ride), event.node_id)
             if phase is not None:
-                where = event.station or event.node_id
                 await advance(unit, ride, phase, actor=actor, reason=f"arrived at {where}")
         elif event.kind == "docked":
             await advance(
@@ -263,6 +264,12 @@ class AgentListenerService:
 
 def _same_order(event: Event, ride: Ride) -> bool:
     return event.order_id is None or event.order_id == ride.order_id
+
+
+def arrival_confirmation(tag_id: int | None) -> str:
+    """How the robot knew it had arrived: a floor tag near the node, or its pose sensor
+    alone since the last fix (the node's tag missing, dirty or not in view)."""
+    return "(no tag: dead reckoning)" if tag_id is None else f"(tag {tag_id})"
 
 
 def _fault_reason(event: Event) -> str:

@@ -3,7 +3,8 @@
 It executes orders node by node (``Script.step_s`` per node), teleporting to each
 node, reporting state and the events a real agent sends (arrived, docked,
 undocked, completed), and obeys instant actions. ``Script`` injects trouble: a
-failed dock, a lost lane at some node, a hold at some node (released by the test).
+failed dock, a lost lane at some node, a hold at some node (released by the test);
+and names the floor tag that confirms an arrival at a station (none by default).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ class Script:
     lane_lost_at: int | None = None  # node index where the lane is lost
     hold_at: int | None = None  # node index to stop at until ``SimAgent.release()``
     charge_per_step: float = 0.2  # state of charge gained per step while charging
+    arrival_tags: dict[str, int] = field(default_factory=dict)  # station -> the tag seen there
 
 
 @dataclass
@@ -164,7 +166,8 @@ class SimAgent:
 
     async def _actions(self, node_id: str, station: str | None, actions: list[str]) -> bool:
         if actions:
-            await self._event("arrived", node_id=node_id, station=station)
+            tag_id = self.script.arrival_tags.get(station or "")
+            await self._event("arrived", node_id=node_id, station=station, tag_id=tag_id)
         if "dock" in actions:
             self.mode = "docking"
             await self._step()

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import logging
+
+import pytest
 from server_kit import DatabaseTarget, running
 from sim_agent import Script, SimAgent
 
@@ -27,6 +30,22 @@ async def test_a_ride_runs_its_whole_lifecycle_with_an_audit_row_per_step(
         assert dock[0].actions[0].wheelchair_model == "standard-18"
         assert order.nodes[-1].station == "Ward A"
         await kit.until(lambda: kit.robot_status("tow-1") == "idle")
+
+
+async def test_the_ride_timeline_says_which_arrivals_a_floor_tag_confirmed(
+    database: DatabaseTarget, ward: HospitalMap, caplog: pytest.LogCaptureFixture
+) -> None:
+    caplog.set_level(logging.INFO, logger="towfleet.dispatcher")
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        # the Lobby's tag is seen on the approach; Ward A's is missing: dead reckoning
+        await kit.agent("tow-1", x=12.0, y=2.0, script=Script(arrival_tags={"Lobby": 17}))
+        ride = await kit.request_ride("Lobby", "Ward A")
+        done = await kit.ride_until(ride["id"], "completed")
+    reasons = {e["to_status"]: e["reason"] for e in done["events"]}
+    assert reasons["docking"] == "arrived at Lobby (tag 17)"
+    assert reasons["undocking"] == "arrived at Ward A (no tag: dead reckoning)"
+    logged = [r.getMessage() for r in caplog.records if "arrived at" in r.getMessage()]
+    assert f"robot tow-1: ride {done['id']} arrived at Lobby (tag 17)" in logged
 
 
 async def test_the_nearest_robot_gets_the_ride_and_urgent_rides_go_first(
