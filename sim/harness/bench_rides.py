@@ -125,6 +125,8 @@ def summarize(rides: list[dict[str, object]], *, wall_s: float, workers: int) ->
         "lane_losses": round(sum(_num(r, "lane_losses") for r in rides)),
         "coupling_faults": round(sum(_num(r, "coupling_faults") for r in rides)),
         "chairs_outside_capture": sum(1 for r in rides if r["chair_outside_capture"]),
+        "stops": round(sum(_num(r, "stops") for r in rides)),
+        "stops_confirmed": round(sum(_num(r, "stops_confirmed") for r in rides)),
         "sim_time_s": round(sim_s, 1),
         "wall_time_s": round(wall_s, 1),
         "workers": workers,

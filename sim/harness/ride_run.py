@@ -77,6 +77,8 @@ class RideReport:
     chair: ChairPlacement | None = None
     rows: list[tuple[str, StepRow]] = field(default_factory=list)
     tag_fixes: int = 0
+    stops: int = 0  # arrived events: the runs' stops at stations
+    stops_confirmed: int = 0  # of them, those a floor tag near the station confirmed
     setup_s: float = 0.0
     cpu_time_s: float = 0.0  # CPU time over the ride: every thread, and the vision process
     control_cpu_s: float = 0.0  # of it, the control loop's thread
@@ -113,6 +115,8 @@ class RideReport:
             "max_lateral_accel_mps2": round(self.max_lateral_accel_mps2, 3),
             "max_jerk_mps3": round(self.max_jerk_mps3, 3),
             "tag_fixes": self.tag_fixes,
+            "stops": self.stops,
+            "stops_confirmed": self.stops_confirmed,
             "setup_s": round(self.setup_s, 2),
             "chair_outside_capture": bool(self.chair and self.chair.outside_capture),
         }
@@ -246,6 +250,9 @@ class RideRunner:
         self.report.cpu_time_s = time.process_time() - start_cpu + self.report.vision_process_cpu_s
         self.report.control_cpu_s = time.thread_time() - start_control
         self.report.tag_fixes = sum(f.accepted for f in self.executor.localization.fixes)
+        arrivals = [e for e in self.executor.events if e.kind == "arrived"]
+        self.report.stops = len(arrivals)
+        self.report.stops_confirmed = sum(e.tag_id is not None for e in arrivals)
         return self.report
 
     def _drive_order(self, progress: Progress | None) -> bool:

@@ -85,7 +85,7 @@ def test_bench_summary_counts_and_percentiles() -> None:
                 "destination": "xray", "wheelchair": "standard-18", "lighting": "nominal",
                 "stop_error_m": stop, "cross_track_rms_m": 0.01, "sim_time_s": 100.0,
                 "docking_attempts": 1, "lane_losses": 0 if ok else 3, "coupling_faults": 0,
-                "chair_outside_capture": False}  # fmt: skip
+                "chair_outside_capture": False, "stops": 3, "stops_confirmed": 2 if ok else 0}  # fmt: skip
 
     rides = [ride(i, True, 0.01 * (i + 1)) for i in range(19)] + [ride(19, False, None)]
     s = summarize(rides, wall_s=50.0, workers=2)
@@ -95,6 +95,7 @@ def test_bench_summary_counts_and_percentiles() -> None:
                               "robot_start": "depot", "pickup": "ward", "destination": "xray",
                               "wheelchair": "standard-18", "lighting": "nominal"}]  # fmt: skip
     assert s["aggregate_real_time_factor"] == 40.0 and s["lane_losses"] == 3
+    assert (s["stops"], s["stops_confirmed"]) == (60, 38)
 
 
 def test_a_resent_order_does_not_place_a_second_chair_under_the_robot() -> None:

@@ -27,6 +27,8 @@ FIELDS = [
     "stop_error_m",
     "max_lateral_accel_mps2",
     "max_jerk_mps3",
+    "stops",
+    "stops_confirmed",
 ]
 
 
@@ -58,6 +60,10 @@ def test_a_corridor_ride_completes_with_every_field(ride) -> None:  # type: igno
     rtf = summary["sim_time_s"] / summary["wall_time_s"]
     assert summary["real_time_factor"] == pytest.approx(rtf, rel=0.02)
     assert summary["cross_track_max_m"] < 0.05
+    # ward, x-ray and the depot: tags 1 and 2 (0.94 m from ward and x-ray) confirm the
+    # first two; tag 2 is 1.1 m from the depot too, but last seen while undocking, before
+    # the way home began: the depot is reached on dead reckoning
+    assert (summary["stops"], summary["stops_confirmed"]) == (3, 2)
     # CPU time of the ride: the figure other work on the machine does not inflate
     assert summary["cpu_time_s"] > 0.0
     cpu_rtf = summary["sim_time_s"] / summary["cpu_time_s"]
