@@ -58,6 +58,8 @@ def test_events_reach_the_link_buffer_in_order_while_offline() -> None:
     assert [e.kind for e in buffered] == ["arrived", "docked", "arrived", "undocked", "completed"]
     assert [e.seq for e in buffered] == [1, 2, 3, 4, 5]
     assert all(e.order_id == ride.order.order_id for e in buffered)
+    # the link events name the tags that confirmed the arrivals (ward: 1, x-ray: 2)
+    assert [e.tag_id for e in buffered] == [1, None, 2, None, None]
 
 
 def test_instant_actions_from_the_link_reach_the_executor() -> None:
