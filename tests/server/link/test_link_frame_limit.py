@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 
 import pytest
+from link_loopback import recv
 from server_kit import DatabaseTarget, running
 from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
@@ -20,7 +21,6 @@ from protocol.agent_link import (
     Hello,
     Telemetry,
     encode_message,
-    parse_message,
 )
 from protocol.hospital_map import HospitalMap
 
@@ -55,7 +55,7 @@ async def test_a_frame_over_512_kib_closes_the_link_and_the_largest_telemetry_pa
         async with connect(url, additional_headers=headers, proxy=None) as ws:
             hello = Hello(robot_id="r1", agent_version="test", agent_session="s1")
             await ws.send(encode_message(hello))
-            assert isinstance(parse_message(await ws.recv()), Ack)
+            assert isinstance(await recv(ws), Ack)  # a heartbeat may come first
             await ws.send(encode_message(largest_telemetry()))
             live = kit.dispatcher.fleet.live_of("r1")
             await kit.until(lambda: live.extras.get("thumbnail_jpeg_b64") == JPEG)

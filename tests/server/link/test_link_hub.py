@@ -9,7 +9,7 @@ from __future__ import annotations
 import asyncio
 
 import pytest
-from link_loopback import LoopbackDispatcher, RecordingListener, Tokens
+from link_loopback import LoopbackDispatcher, RecordingListener, Tokens, recv
 from pydantic import BaseModel
 from websockets.asyncio.client import ClientConnection, connect
 from websockets.exceptions import ConnectionClosed
@@ -20,11 +20,9 @@ from protocol.agent_link import (
     Hello,
     InstantAction,
     LinkError,
-    Message,
     Pose,
     State,
     encode_message,
-    parse_message,
 )
 from server.link import AgentNotConnected
 
@@ -36,13 +34,6 @@ async def open_link(url: str, token: str | None) -> ClientConnection:
 
 async def send(ws: ClientConnection, message: BaseModel) -> None:
     await ws.send(encode_message(message))
-
-
-async def recv(ws: ClientConnection, *, skip_heartbeats: bool = True) -> Message:
-    while True:
-        message = parse_message(await asyncio.wait_for(ws.recv(), 3.0))
-        if not (skip_heartbeats and message.type == "heartbeat"):
-            return message
 
 
 async def close_code(ws: ClientConnection) -> tuple[int, str]:
