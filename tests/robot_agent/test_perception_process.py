@@ -159,3 +159,18 @@ def test_dropping_the_pipeline_ends_its_child() -> None:
     gc.collect()
     process.join(10.0)
     assert not process.is_alive()
+
+
+def test_a_child_that_died_refuses_new_frames_by_name_and_closes_quietly() -> None:
+    child = ProcessLanePerception(World(load_map(MAP_PATH)).spec.camera)
+    try:
+        child.wait_ready()
+        frame = _frames(1)[0]
+        child.worker.process.kill()
+        child.worker.process.join(10.0)
+        with pytest.raises(
+            RuntimeError, match=r"the lane-vision process has ended \(exit code -9\)"
+        ):
+            child.submit(frame, _red())
+    finally:
+        child.close()
