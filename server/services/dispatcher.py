@@ -275,11 +275,8 @@ class Dispatcher:
 
     async def refresh_metrics(self) -> bytes:
         async with self.db.read() as session:
-            rides = dict(
-                (await session.execute(select(Ride.status, func.count()).group_by(Ride.status)))
-                .tuples()
-                .all()
-            )
+            counted = await session.execute(select(Ride.status, func.count()).group_by(Ride.status))
+            rides = {status: count for status, count in counted.all()}
             robots = Counter((await session.scalars(select(Robot.status))).all())
         self.metrics.set_counts(self.metrics.rides_by_status, rides, [s.value for s in RideStatus])
         self.metrics.set_counts(
