@@ -3,17 +3,18 @@
 A map is a YAML (or JSON) file: floor appearance, walls, areas, colored lanes,
 stations and floor fiducials. ``load_map`` validates it and raises ``MapError``
 with the file, the field path and the offending value; it never lets a pydantic
-or YAML traceback reach the user.
+or YAML traceback reach the user. The rules that span several fields live in
+``protocol.map_checks``, the wording of pydantic and YAML errors in
+``protocol.map_errors``.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import re
 from functools import cached_property
 from pathlib import Path
-from typing import Annotated, Any, Literal, get_args
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import yaml
@@ -26,7 +27,6 @@ from pydantic import (
     field_validator,
     model_validator,
 )
-from pydantic_core import ErrorDetails
 
 from protocol.geometry import (
     FloatArray,
@@ -36,6 +36,7 @@ from protocol.geometry import (
     polyline_length,
     project_onto_polyline,
 )
+from protocol.map_errors import validation_problems, yaml_where
 
 MAP_FORMAT_VERSION = 1
 STATION_LANE_TOLERANCE_M = 0.05  # [m] a station's docking pose must sit on its lane
@@ -230,17 +231,10 @@ class HospitalMap(_Model):
     @model_validator(mode="after")
     def _cross_references(self) -> HospitalMap:
         """Every rule that needs more than one field; all problems are reported at once."""
-        problems = [
-            *_unique([lane.id for lane in self.lanes], "lanes", "id"),
-            *_unique([a.name for a in self.areas], "areas", "name"),
-            *_unique([s.name for s in self.stations], "stations", "name"),
-            *_unique([f.id for f in self.fiducials], "fiducials", "id"),
-            *_unique([c.name for c in self.courses], "courses", "name"),
-            *_check_inside_floor(self),
-            *_check_stations(self),
-            *_check_fiducials(self),
-            *_check_courses(self),
-        ]
+        # not at the top: map_checks imports this module's constants and models
+        from protocol.map_checks import map_problems
+
+        problems = map_problems(self)
         if problems:
             raise ValueError("\n".join(problems))
         return self
@@ -267,117 +261,6 @@ class HospitalMap(_Model):
         return [lane for lane in self.lanes if lane.color == color]
 
 
-def _unique(values: list[Any], collection: str, field: str) -> list[str]:
-    seen: set[Any] = set()
-    out = []
-    for i, v in enumerate(values):
-        if v in seen:
-            out.append(f"{collection}[{i}].{field}: duplicate value {v!r}")
-        seen.add(v)
-    return out
-
-
-def _check_inside_floor(m: HospitalMap) -> list[str]:
-    width, height = m.floor.size_m
-
-    def outside(where: str, x: float, y: float) -> list[str]:
-        if 0 <= x <= width and 0 <= y <= height:
-            return []
-        return [f"{where}: point ({x}, {y}) lies outside the floor 0..{width} x 0..{height} m"]
-
-    out: list[str] = []
-    for i, lane in enumerate(m.lanes):
-        for j, v in enumerate(lane.path):
-            out += outside(f"lanes[{i}].path[{j}]", v.x, v.y)
-    for i, wall in enumerate(m.walls):
-        for j, (x, y) in enumerate(wall.points):
-            out += outside(f"walls[{i}].points[{j}]", x, y)
-    for i, st in enumerate(m.stations):
-        out += outside(f"stations[{i}].pose", st.pose.x, st.pose.y)
-    for i, f in enumerate(m.fiducials):
-        out += outside(f"fiducials[{i}]", f.x, f.y)
-    return out
-
-
-def _check_stations(m: HospitalMap) -> list[str]:
-    """A station sits on its lane: on the centreline, docking yaw along the lane."""
-    lanes = {lane.id: lane for lane in m.lanes}
-    areas = {a.name for a in m.areas}
-    out = []
-    for i, st in enumerate(m.stations):
-        if st.area is not None and st.area not in areas:
-            out.append(f"stations[{i}].area: unknown area {st.area!r} (known: {_names(areas)})")
-        if st.lane not in lanes:
-            out.append(f"stations[{i}].lane: unknown lane {st.lane!r} (known: {_names(lanes)})")
-            continue
-        dist, _, heading = project_onto_polyline(
-            lanes[st.lane].centreline, np.array([st.pose.x, st.pose.y])
-        )
-        if abs(dist) > STATION_LANE_TOLERANCE_M:
-            out.append(
-                f"stations[{i}].pose: station {st.name!r} is {abs(dist):.3f} m from lane "
-                f"{st.lane!r}; it must be within {STATION_LANE_TOLERANCE_M} m"
-            )
-            continue
-        off = min(
-            angle_between(st.pose.yaw_rad, heading),
-            math.pi - angle_between(st.pose.yaw_rad, heading),
-        )
-        if off > STATION_YAW_TOLERANCE_RAD:
-            out.append(
-                f"stations[{i}].pose.yaw_rad: {st.pose.yaw_rad} is {math.degrees(off):.1f} deg "
-                f"off lane {st.lane!r} (heading {heading:.4f} rad or its reverse); "
-                f"it must be within {math.degrees(STATION_YAW_TOLERANCE_RAD):.0f} deg"
-            )
-    return out
-
-
-def _check_fiducials(m: HospitalMap) -> list[str]:
-    """Tags exist in the declared dictionary and never cover a tape."""
-    size = FIDUCIAL_DICTIONARY_SIZE[m.fiducial_dictionary]
-    out = []
-    for i, f in enumerate(m.fiducials):
-        if f.id >= size:
-            out.append(
-                f"fiducials[{i}].id: {f.id} is not in {m.fiducial_dictionary} (ids 0..{size - 1})"
-            )
-        for lane in m.lanes:
-            gap = tape_clearance_m(lane, f)
-            if gap < FIDUCIAL_TAPE_CLEARANCE_M:
-                tape = f"the tape of lane {lane.id!r}"
-                how = (
-                    f"overlaps {tape} by {-gap:.3f} m" if gap < 0 else f"is {gap:.3f} m from {tape}"
-                )
-                out.append(
-                    f"fiducials[{i}]: tag {f.id} at ({f.x}, {f.y}) {how}; "
-                    f"keep at least {FIDUCIAL_TAPE_CLEARANCE_M} m clear"
-                )
-    return out
-
-
-def _check_courses(m: HospitalMap) -> list[str]:
-    lanes = {lane.id for lane in m.lanes}
-    stations = {s.name: s for s in m.stations}
-    out = []
-    for i, course in enumerate(m.courses):
-        if course.lane not in lanes:
-            out.append(f"courses[{i}].lane: unknown lane {course.lane!r} (known: {_names(lanes)})")
-        for field in ("start", "end"):
-            name = getattr(course, field)
-            if name not in stations:
-                out.append(f"courses[{i}].{field}: unknown station {name!r}")
-            elif stations[name].lane != course.lane:
-                out.append(
-                    f"courses[{i}].{field}: station {name!r} sits on lane "
-                    f"{stations[name].lane!r}, not on the course lane {course.lane!r}"
-                )
-    return out
-
-
-def _names(values: Any) -> str:
-    return ", ".join(sorted(values)) or "none"
-
-
 def tape_clearance_m(lane: Lane, fiducial: Fiducial) -> float:
     """Gap (m) between a fiducial's square and the lane's tape; negative if they overlap.
 
@@ -394,73 +277,6 @@ def tape_clearance_m(lane: Lane, fiducial: Fiducial) -> float:
     return float((outside + inside).min() - lane.width_m / 2.0)
 
 
-def _format_location(loc: tuple[int | str, ...]) -> str:
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        elif part in ("function-after", "function-before") or "[" in str(part):
-            continue
-        else:
-            out += ("." if out else "") + str(part)
-    return out or "(top level)"
-
-
-_PATH_PREFIX = re.compile(r"^[A-Za-z_][\w.\[\]]*(\.\.[\w.\[\]]+)?: ")
-_MAX_PROBLEM_LINES = 12
-
-
-def _describe(err: ErrorDetails) -> list[str]:
-    """One line per problem: ``field.path: reason (got value)``."""
-    loc = tuple(err["loc"])
-    where = _format_location(loc)
-    msg = str(err["msg"]).removeprefix("Value error, ")
-    if err["type"] == "missing" and loc and isinstance(loc[-1], int):
-        return [f"{_format_location(loc[:-1])}: too few items (got {_shown(err['input'])})"]
-    if err["type"] == "missing":
-        return [f"{where}: required field is missing"]
-    if err["type"] == "model_type" and err.get("ctx", {}).get("class_name") == "Vertex":
-        msg = "a vertex is [x, y] or {x: .., y: .., arc_radius_m: ..}"
-    if err["type"] == "extra_forbidden":
-        allowed = _allowed_fields(tuple(err["loc"]))
-        return [f"{where}: unknown field" + (f" (allowed: {allowed})" if allowed else "")]
-    value = err.get("input")
-    if isinstance(value, dict):  # a model-level rule: its message names the fields itself
-        return [_join(where, line) for line in msg.splitlines()]
-    return [f"{where}: {msg} (got {_shown(value)})"]
-
-
-def _shown(value: Any) -> str:
-    shown = json.dumps(value, default=str)
-    return shown if len(shown) <= 80 else shown[:77] + "..."
-
-
-def _join(where: str, line: str) -> str:
-    if where == "(top level)":
-        return line
-    return f"{where}.{line}" if _PATH_PREFIX.match(line) else f"{where}: {line}"
-
-
-def _allowed_fields(loc: tuple[int | str, ...]) -> str:
-    """The field names of the model that holds ``loc``'s last part, for typo hints."""
-    model: type[BaseModel] | None = HospitalMap
-    for part in loc[:-1]:
-        if isinstance(part, int) or model is None:
-            continue
-        field = model.model_fields.get(str(part))
-        model = _model_in(field.annotation) if field else None
-    return ", ".join(model.model_fields) if model else ""
-
-
-def _model_in(annotation: Any) -> type[BaseModel] | None:
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return annotation
-    for arg in get_args(annotation):
-        if (found := _model_in(arg)) is not None:
-            return found
-    return None
-
-
 def parse_map(data: Any, source: str = "<map>") -> HospitalMap:
     """Validate already-parsed map data; errors name ``source`` and the field."""
     if not isinstance(data, dict):
@@ -468,11 +284,8 @@ def parse_map(data: Any, source: str = "<map>") -> HospitalMap:
     try:
         return HospitalMap.model_validate(data)
     except ValidationError as exc:
-        lines = [line for e in exc.errors() for line in _describe(e)]
-        shown = lines[:_MAX_PROBLEM_LINES]
-        more = len(lines) - len(shown)
-        tail = f"\n  ... and {more} more" if more > 0 else ""
-        raise MapError(f"{source}: invalid map\n  " + "\n  ".join(shown) + tail) from None
+        problems = validation_problems(exc, HospitalMap)
+        raise MapError(f"{source}: invalid map\n{problems}") from None
 
 
 def load_map(path: str | Path) -> HospitalMap:
@@ -491,15 +304,8 @@ def load_map(path: str | Path) -> HospitalMap:
             f"{p}: not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}"
         ) from None
     except yaml.YAMLError as exc:
-        raise MapError(f"{p}: not valid YAML{_yaml_where(exc)}") from None
+        raise MapError(f"{p}: not valid YAML{yaml_where(exc)}") from None
     return parse_map(data, str(p))
-
-
-def _yaml_where(exc: yaml.YAMLError) -> str:
-    mark = getattr(exc, "problem_mark", None)
-    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-    at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-    return f"{at}: {problem}"
 
 
 def heading_at(lane: Lane, x: float, y: float) -> float:
