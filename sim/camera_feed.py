@@ -21,6 +21,7 @@ from __future__ import annotations
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -47,28 +48,29 @@ class CameraCapture:
     seq: int
 
 
+def render_capture(renderer: CameraRenderer, capture: object) -> NDArray[np.uint8]:
+    """The frame of ``capture`` (a ``CameraCapture``; a recipe's arrives untyped)."""
+    if not isinstance(capture, CameraCapture):
+        raise TypeError(f"camera render: a CameraCapture, not {capture!r}")
+    return renderer.render(capture.pose, t_s=capture.t_s, twist_r=capture.twist_r)
+
+
 @dataclass(frozen=True, slots=True)
 class CameraMaker:
-    """What builds this camera's renderer in another process (``FrameMaker``)."""
+    """What builds this camera's renderer, here or in another process (``FrameMaker``)."""
 
     hospital: HospitalMap
     camera: CameraSpec
     lighting: LightingPreset
     seed: int
 
+    def renderer(self) -> CameraRenderer:
+        from sim.camera import CameraRenderer  # cv2 and the floor raster: only on demand
+
+        return CameraRenderer(self.hospital, self.camera, lighting=self.lighting, seed=self.seed)
+
     def build(self) -> Callable[[object], NDArray[np.uint8]]:
-        from sim.camera import CameraRenderer
-
-        renderer = CameraRenderer(
-            self.hospital, self.camera, lighting=self.lighting, seed=self.seed
-        )
-
-        def render(capture: object) -> NDArray[np.uint8]:
-            if not isinstance(capture, CameraCapture):
-                raise TypeError(f"camera render: a recipe's capture, not {capture!r}")
-            return renderer.render(capture.pose, t_s=capture.t_s, twist_r=capture.twist_r)
-
-        return render
+        return partial(render_capture, self.renderer())
 
 
 class CameraFeed:
@@ -81,17 +83,17 @@ class CameraFeed:
         lighting: LightingPreset,
         seed: int,
     ) -> None:
-        self._hospital = hospital
-        self._camera = camera
         self._period_s = 1.0 / camera_hz
-        self._lighting: LightingPreset = lighting
-        self.seed = seed
         self._renderer: CameraRenderer | None = None
         self.maker = CameraMaker(hospital, camera, lighting, seed)
         self.recipe_key = f"camera-{uuid.uuid4().hex}"  # one renderer per feed elsewhere
         self._next_s = 0.0
         self._seq = 0
         self.pending: CameraCapture | None = None
+
+    @property
+    def seed(self) -> int:
+        return self.maker.seed
 
     def start(self, pose: Pose2D, t_s: float) -> None:
         """The camera is streaming from ``t_s``: take the first capture now."""
@@ -114,19 +116,11 @@ class CameraFeed:
         if capture is None:
             return None
         self.pending = None
-        renderer = self.renderer()
-
-        def render() -> NDArray[np.uint8]:
-            return renderer.render(capture.pose, t_s=capture.t_s, twist_r=capture.twist_r)
-
+        render = partial(render_capture, self.renderer(), capture)
         recipe = FrameRecipe(self.recipe_key, self.maker, capture)
         return CameraFrame.deferred(render, stamp_s=capture.t_s, seq=capture.seq, recipe=recipe)
 
     def renderer(self) -> CameraRenderer:
         if self._renderer is None:
-            from sim.camera import CameraRenderer  # cv2 and the floor raster: only on demand
-
-            self._renderer = CameraRenderer(
-                self._hospital, self._camera, lighting=self._lighting, seed=self.seed
-            )
+            self._renderer = self.maker.renderer()
         return self._renderer
