@@ -9,14 +9,16 @@ ENV PYTHONUNBUFFERED=1 \
 WORKDIR /app
 COPY pyproject.toml README.md ./
 COPY protocol/ protocol/
+COPY routing/ routing/
 COPY sim/ sim/
 COPY robot_agent/ robot_agent/
 COPY server/ server/
 COPY web/ web/
+COPY harness/ harness/
 COPY cli/ cli/
 COPY maps/ maps/
 # Editable, so the commands' default map (maps/demo_hospital.yaml) resolves in /app.
-RUN pip install -e . && python -c "import cli.main, server.app, web.app, robot_agent.agent"
+RUN pip install -e . && python -c "import cli.main, server.app, web.app, robot_agent.agent, harness.fleet.sim_floor"
 
 RUN useradd --create-home --uid 10001 towfleet
 USER towfleet

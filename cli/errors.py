@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from protocol.errors import TowFleetError
 
-class CliError(Exception):
-    """A user-facing command error: bad flag value, unreadable file, unknown name."""
+
+class CliError(TowFleetError):
+    """A bad command line: a flag value out of range, flags that go together, an unknown name."""

@@ -1,6 +1,6 @@
 """The ``towfleet`` command: one entry point, subcommands loaded lazily.
 
-Each subcommand lives beside the code it drives (``sim/commands/snapshot.py`` and
+Each subcommand lives beside the code it drives (``cli/commands/snapshot.py`` and
 so on) and exposes ``configure(parser)``, which adds its arguments and sets
 ``run`` with ``parser.set_defaults(run=...)``; ``run(args)`` returns the exit
 status. Only the chosen subcommand is imported, so ``towfleet --help`` is quick.
@@ -14,22 +14,22 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 
-from cli.errors import CliError
+from protocol.errors import TowFleetError
 
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "stations": ("cli.stations", "list the stations of a hospital map"),
-    "snapshot": ("sim.commands.snapshot", "render the camera frame a robot would see"),
-    "trace": ("sim.commands.trace", "lane tracing alone on one lane, judged by the simulator"),
-    "simulate": ("sim.harness.simulate", "one complete simulated ride: pickup, dock, tow, return"),
-    "agent": ("robot_agent.commands.agent", "run one robot agent against a simulated robot"),
+    "stations": ("cli.commands.stations", "list the stations of a hospital map"),
+    "snapshot": ("cli.commands.snapshot", "render the camera frame a robot would see"),
+    "trace": ("cli.commands.trace", "lane tracing alone on one lane, judged by the simulator"),
+    "simulate": ("cli.commands.simulate", "one complete simulated ride: pickup, dock, tow, return"),
+    "agent": ("cli.commands.agent", "run one robot agent against a simulated robot"),
     "bench": ("cli.bench", "benchmarks that print JSON"),
-    "serve": ("server.commands.serve", "run the dispatcher: REST API, event stream, agent link"),
-    "tokens": ("server.commands.tokens", "create, list or revoke API bearer tokens"),
-    "dashboard": ("web.commands.dashboard", "serve the 3D fleet dashboard of a dispatcher"),
-    "demo": ("web.commands.demo", "dispatcher, simulated robots and dashboard on this machine"),
+    "serve": ("cli.commands.serve", "run the dispatcher: REST API, event stream, agent link"),
+    "tokens": ("cli.commands.tokens", "create, list or revoke API bearer tokens"),
+    "dashboard": ("cli.commands.dashboard", "serve the 3D fleet dashboard of a dispatcher"),
+    "demo": ("cli.commands.demo", "dispatcher, simulated robots and dashboard on this machine"),
     "agent-link-client": (
-        "robot_agent.commands.link_test_client",
+        "cli.commands.agent_link_client",
         "a scripted fake robot on the agent link (test the dispatcher without an agent)",
     ),
 }
@@ -63,7 +63,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return int(run(args) or 0)
-    except CliError as exc:
+    except TowFleetError as exc:
         print(f"towfleet {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -41,6 +41,8 @@ from pydantic import (
     model_validator,
 )
 
+from protocol.errors import TowFleetError
+
 PROTOCOL_VERSION: Literal["1.0"] = "1.0"
 MAX_MESSAGE_BYTES = 512 * 1024  # [bytes] largest frame either side accepts
 MAX_THUMBNAIL_BYTES = 64 * 1024  # [bytes] decoded camera / lane-mask thumbnail
@@ -89,7 +91,7 @@ OrderStatus = Literal["executing", "paused", "finished", "failed", "cancelled"]
 EVENTS_NEEDING_REASON: frozenset[str] = frozenset({"dock_failed", "order_failed"})
 
 
-class LinkMessageError(ValueError):
+class LinkMessageError(TowFleetError, ValueError):
     """A frame that is not a valid 1.0 message; ``field`` is the dotted path at fault."""
 
     def __init__(self, field: str, reason: str) -> None:

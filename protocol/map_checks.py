@@ -4,29 +4,58 @@ Each check takes a whole map and returns one line per problem, ``field.path: rea
 so that every problem in a file is reported at once; names must be unique, points lie
 on the floor, stations sit on their lanes, tags exist in the dictionary and keep clear
 of the tapes, and courses join stations of their own lane. The thresholds are the
-format's public constants in ``protocol.hospital_map``.
+format's public constants in ``protocol.map_parts``. A map is read through
+``MapParts``, so the rules depend on the parts alone and ``HospitalMap`` on them.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any
+from collections.abc import Sequence
+from typing import Any, Protocol
 
 import numpy as np
 
 from protocol.geometry import project_onto_polyline
-from protocol.hospital_map import (
+from protocol.map_parts import (
     FIDUCIAL_DICTIONARY_SIZE,
     FIDUCIAL_TAPE_CLEARANCE_M,
     STATION_LANE_TOLERANCE_M,
     STATION_YAW_TOLERANCE_RAD,
-    HospitalMap,
+    Area,
+    Course,
+    Fiducial,
+    FloorSpec,
+    Lane,
+    Station,
+    Wall,
     angle_between,
     tape_clearance_m,
 )
 
 
-def map_problems(m: HospitalMap) -> list[str]:
+class MapParts(Protocol):
+    """The fields of a map the rules read (``protocol.hospital_map.HospitalMap``)."""
+
+    @property
+    def floor(self) -> FloorSpec: ...
+    @property
+    def walls(self) -> Sequence[Wall]: ...
+    @property
+    def areas(self) -> Sequence[Area]: ...
+    @property
+    def lanes(self) -> Sequence[Lane]: ...
+    @property
+    def stations(self) -> Sequence[Station]: ...
+    @property
+    def fiducial_dictionary(self) -> str: ...
+    @property
+    def fiducials(self) -> Sequence[Fiducial]: ...
+    @property
+    def courses(self) -> Sequence[Course]: ...
+
+
+def map_problems(m: MapParts) -> list[str]:
     """Every cross-field problem of ``m``, in a fixed order (duplicates first)."""
     return [
         *_unique([lane.id for lane in m.lanes], "lanes", "id"),
@@ -51,7 +80,7 @@ def _unique(values: list[Any], collection: str, field: str) -> list[str]:
     return out
 
 
-def _check_inside_floor(m: HospitalMap) -> list[str]:
+def _check_inside_floor(m: MapParts) -> list[str]:
     width, height = m.floor.size_m
 
     def outside(where: str, x: float, y: float) -> list[str]:
@@ -73,7 +102,7 @@ def _check_inside_floor(m: HospitalMap) -> list[str]:
     return out
 
 
-def _check_stations(m: HospitalMap) -> list[str]:
+def _check_stations(m: MapParts) -> list[str]:
     """A station sits on its lane: on the centreline, docking yaw along the lane."""
     lanes = {lane.id: lane for lane in m.lanes}
     areas = {a.name for a in m.areas}
@@ -106,7 +135,7 @@ def _check_stations(m: HospitalMap) -> list[str]:
     return out
 
 
-def _check_fiducials(m: HospitalMap) -> list[str]:
+def _check_fiducials(m: MapParts) -> list[str]:
     """Tags exist in the declared dictionary and never cover a tape."""
     size = FIDUCIAL_DICTIONARY_SIZE[m.fiducial_dictionary]
     out = []
@@ -129,7 +158,7 @@ def _check_fiducials(m: HospitalMap) -> list[str]:
     return out
 
 
-def _check_courses(m: HospitalMap) -> list[str]:
+def _check_courses(m: MapParts) -> list[str]:
     lanes = {lane.id for lane in m.lanes}
     stations = {s.name: s for s in m.stations}
     out = []

@@ -8,7 +8,7 @@ executor keeps driving its order. State goes out at the client's rate.
 
 The control loop advances by a ``Stepper``: ``RealTimeStepper`` sleeps one
 control period (a real robot's hardware runs on its own); a simulator passes
-one that steps its world instead (``sim.harness.agent_world``). The watchdog
+one that steps its world instead (``harness.fleet.sim_floor``). The watchdog
 thread stops the wheels if this loop ever stops ticking while the robot's clock
 (``Hardware.now_s``) runs on.
 """

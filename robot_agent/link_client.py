@@ -55,6 +55,7 @@ from protocol.agent_link import (
     encode_message,
     parse_message,
 )
+from protocol.errors import TowFleetError
 
 log = logging.getLogger("towfleet.agent.link")
 AGENT_VERSION = "towfleet-agent/0.1"
@@ -87,7 +88,7 @@ class LinkClientSettings:
     max_buffered_events: int = 1000  # unacknowledged events kept for replay
 
 
-class LinkClosedError(Exception):
+class LinkClosedError(TowFleetError):
     """The dispatcher closed the link for good (``code`` 4400/4401/4403); do not retry."""
 
     def __init__(self, code: int, reason: str) -> None:

@@ -13,8 +13,7 @@ from typing import Annotated, Literal
 from pydantic import AliasChoices, Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_MAP = REPO_ROOT / "maps" / "demo_hospital.yaml"
+from maps import DEMO_HOSPITAL
 
 
 class Settings(BaseSettings):
@@ -36,7 +35,7 @@ class Settings(BaseSettings):
         default=Path("data"), description="folder of the default SQLite database"
     )
     map_path: Path = Field(
-        default=DEFAULT_MAP,
+        default=DEMO_HOSPITAL,
         # TOWFLEET_MAP, like the --map flag; map_path for keyword construction
         validation_alias=AliasChoices("TOWFLEET_MAP", "map_path"),
         description="hospital map file (YAML or JSON)",

@@ -12,15 +12,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
+from typing import Literal, Protocol
 
 import numpy as np
 
 from protocol.geometry import Pose2D, project_onto_polyline
 from protocol.hospital_map import Lane
-
-if TYPE_CHECKING:
-    from sim.world import World
+from sim.pose_sensor import PoseSensor
+from sim.robot_body import RobotBody
+from sim.towing import Coupling
+from sim.wheelchair import Wheelchair
 
 FILTER_TAU_S = 0.05  # [s] low-pass on acceleration before differentiating to jerk
 TrackPoint = Literal["reference", "robot", "chair", "seat"]
@@ -91,10 +92,34 @@ class MotionTracker:
         )
 
 
+class _TrueRobot(Protocol):
+    """What the truth reads of one simulated robot (``sim.world.SimRobot``)."""
+
+    @property
+    def body(self) -> RobotBody: ...
+    @property
+    def pose_sensor(self) -> PoseSensor: ...
+    @property
+    def tracker(self) -> MotionTracker: ...
+    @property
+    def coupling(self) -> Coupling | None: ...
+
+
+class TruthSource(Protocol):
+    """What the truth reads of the world (``sim.world.World``); a protocol, so this
+    module does not depend on the world that owns its tracker."""
+
+    @property
+    def t_s(self) -> float: ...
+    def robot(self, robot_id: str) -> _TrueRobot: ...
+    def wheelchair(self, chair_id: str) -> Wheelchair: ...
+    def lane(self, lane_id: str) -> Lane: ...
+
+
 class GroundTruth:
     """Read-only truth about a ``World`` (``world.truth``), for reports and tests."""
 
-    def __init__(self, world: World) -> None:
+    def __init__(self, world: TruthSource) -> None:
         self._world = world
 
     def robot_pose(self, robot_id: str) -> Pose2D:

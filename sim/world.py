@@ -17,6 +17,7 @@ import math
 import random
 from typing import TYPE_CHECKING, Any
 
+from protocol.errors import TowFleetError
 from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap, Lane
 from protocol.robot import WHEELCHAIR_CATALOG, RobotSpec
@@ -37,7 +38,7 @@ if TYPE_CHECKING:
 NEARBY_M = 2.0  # [m] chairs farther than this from a robot cannot touch its deck
 
 
-class WorldError(ValueError):
+class WorldError(TowFleetError, ValueError):
     """A request the world cannot honour, with the offending name or value."""
 
 

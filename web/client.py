@@ -25,6 +25,7 @@ import websockets
 from pydantic import TypeAdapter, ValidationError
 from websockets.asyncio.client import ClientConnection, connect
 
+from protocol.errors import TowFleetError
 from protocol.hospital_map import HospitalMap, MapError, parse_map
 from web.fleet_view import FleetView
 from web.models import RideInfo, RideRequest, RobotAction, RobotInfo, RoutePreview
@@ -38,7 +39,7 @@ _RIDES = TypeAdapter(list[RideInfo])
 STAFF_ACTIONS: frozenset[RobotAction] = frozenset({"pause", "estop"})
 
 
-class DispatcherError(Exception):
+class DispatcherError(TowFleetError):
     """A failure talking to the dispatcher, with a reason a person can act on."""
 
     def __init__(self, reason: str) -> None:

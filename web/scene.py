@@ -96,7 +96,7 @@ class FleetScene:
         self.scene.set_up_direction("+z")
         # No image-based lighting: viser's default HDRI made every frame cost about a
         # second in software WebGL (0.8 -> 39 animation frames/s for the bare map,
-        # web/browser_bench.py); a sky light in its place keeps walls and robots bright.
+        # cli/bench/browser_pages.py); a sky light in its place keeps walls and robots bright.
         # No shadows either: with 20 robots they halved the frame rate there.
         self.scene.configure_environment_map(None)
         self.scene.configure_default_lights(cast_shadow=False)

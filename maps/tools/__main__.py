@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
+
+from maps import MAPS_DIR
 
 from . import build_demo_hospital, build_test_courses
 from .mapgen import write_or_check
-
-MAPS_DIR = Path(__file__).resolve().parent.parent
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -25,13 +25,14 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from protocol.errors import TowFleetError
 from protocol.geometry import FloatArray
 from protocol.robot import CameraSpec
 
 UInt8Image = NDArray[np.uint8]
 
 
-class BevError(ValueError):
+class BevError(TowFleetError, ValueError):
     """A BEV grid the camera cannot fill (a corner outside the image, empty extent)."""
 
 

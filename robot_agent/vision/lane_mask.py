@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from protocol.errors import TowFleetError
 from robot_agent.vision.bev import UInt8Image
 
 HUE_PERIOD = 180  # OpenCV 8-bit hue units per turn
@@ -36,7 +37,7 @@ DEFAULT_S_MIN = 60  # [0..255] minimum saturation of a lane colour (after white 
 DEFAULT_V_MIN = 50  # [0..255] minimum value (brightness) of a lane pixel
 
 
-class LaneColorError(ValueError):
+class LaneColorError(TowFleetError, ValueError):
     """An unknown colour name or an impossible hue range."""
 
 

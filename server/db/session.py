@@ -28,12 +28,14 @@ from sqlalchemy.ext.asyncio import (
     create_async_engine,
 )
 
+from protocol.errors import TowFleetError
+
 MIGRATIONS_INI = Path(__file__).with_name("alembic.ini")
 T = TypeVar("T")
 _SCHEMA_NAME = re.compile(r"^[a-z_][a-z0-9_]{0,62}$")
 
 
-class DatabaseUrlError(ValueError):
+class DatabaseUrlError(TowFleetError, ValueError):
     """A database URL the service cannot use; the message names the setting."""
 
 

@@ -20,8 +20,10 @@ Every error carries ``reason``: one sentence a person can act on.
 
 from __future__ import annotations
 
+from protocol.errors import TowFleetError
 
-class DomainError(Exception):
+
+class DomainError(TowFleetError):
     """Base of every refusal; ``reason`` is shown to the client verbatim."""
 
     def __init__(self, reason: str) -> None:

@@ -7,7 +7,7 @@ The app builds the hub and mounts the router::
     app.include_router(router)  # WebSocket /api/v1/agents/{robot_id}/link
 
 Services then call ``hub.send_order(robot_id, order)`` with orders from
-``server.link.orders`` and ``hub.send_instant_action(robot_id, action)``.
+``routing.orders`` and ``hub.send_instant_action(robot_id, action)``.
 """
 
 from __future__ import annotations
@@ -15,7 +15,6 @@ from __future__ import annotations
 from server.link.errors import AgentNotConnected, LinkRefused
 from server.link.hub import LinkHub, LinkSettings
 from server.link.listener import AgentListener
-from server.link.orders import OrderSegment, build_order, charge_order, ride_order
 from server.link.routes import router
 from server.link.seq_store import EventSeqStore, MemoryEventSeqStore
 
@@ -27,9 +26,5 @@ __all__ = [
     "LinkRefused",
     "LinkSettings",
     "MemoryEventSeqStore",
-    "OrderSegment",
-    "build_order",
-    "charge_order",
-    "ride_order",
     "router",
 ]

@@ -1,4 +1,4 @@
-"""Orders for rides and charging (built by ``server.link.orders``) and reading progress back.
+"""Orders for rides and charging (built by ``routing.orders``) and reading progress back.
 
 A ride is one order: drive standalone to the pickup and dock there, tow to the
 destination and undock. The dispatcher remembers which node of the order carries
@@ -23,9 +23,9 @@ from dataclasses import dataclass
 from protocol.agent_link import InstantAction, InstantActionType, Order
 from protocol.hospital_map import HospitalMap
 from protocol.states import RideStatus
+from routing import Route
+from routing import orders as link_orders
 from server.db.models import Ride
-from server.link import orders as link_orders
-from server.routing import Route
 
 
 @dataclass(frozen=True, slots=True)

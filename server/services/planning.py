@@ -1,6 +1,6 @@
 """The dispatcher's view of the floor: station checks and cached lane routes.
 
-Wraps ``server.routing.RoutePlanner`` so the services speak in domain errors
+Wraps ``routing.RoutePlanner`` so the services speak in domain errors
 (``UnknownStation``, ``RouteUnavailable``) and never plan the same station pair
 twice: station-to-station routes depend only on the map, which is fixed while
 the service runs.
@@ -13,8 +13,8 @@ from functools import lru_cache
 
 from protocol.hospital_map import HospitalMap, Station
 from protocol.robot import WHEELCHAIR_CATALOG
+from routing import Route, RouteError, RouteMode, RoutePlanner
 from server.domain.errors import InvalidRequest, RouteUnavailable, UnknownStation
-from server.routing import Route, RouteError, RouteMode, RoutePlanner
 
 POSE_GRID_M = 0.02  # [m] positions this close share a cached route distance
 

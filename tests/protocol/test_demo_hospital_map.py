@@ -14,11 +14,11 @@ from numpy.typing import NDArray
 from protocol.geometry import FloatArray, Pose2D, project_onto_polyline, wrap_angle
 from protocol.hospital_map import Fiducial, HospitalMap, Lane, heading_at, tape_clearance_m
 from protocol.robot import CameraSpec
-from server.routing import plan_route
+from routing import plan_route
 
 SIDE_BY_SIDE_M = 0.10  # [m] centre-to-centre spacing of parallel tapes
 SPACING_TOL_M = 0.005
-TRANSFER_M = 0.15  # [m] lanes this close let a robot step across (server/routing uses the same)
+TRANSFER_M = 0.15  # [m] lanes this close let a robot step across (routing/ uses the same)
 STEP_M = 0.10  # [m] sampling of the lane being measured
 
 

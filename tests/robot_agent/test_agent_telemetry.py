@@ -10,6 +10,7 @@ import cv2
 import numpy as np
 import pytest
 
+from harness.trace import resolve_course
 from protocol.agent_link import MAX_WAYPOINTS, encode_message, parse_message
 from protocol.geometry import Pose2D
 from protocol.hospital_map import load_map
@@ -17,7 +18,6 @@ from protocol.robot import RobotSpec
 from robot_agent.lane_follower import LaneFollower
 from robot_agent.telemetry import THUMB_WIDTH_PX, build_telemetry
 from robot_agent.vision.lane_mask import LaneColor
-from sim.evaluation import resolve_course
 from sim.hardware import SimHardware
 from sim.world import World
 

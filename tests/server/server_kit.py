@@ -16,10 +16,10 @@ from typing import Any
 import httpx
 from sim_agent import Script, SimAgent
 
+from cli.commands.serve import DispatcherServer, uvicorn_config
 from protocol.hospital_map import HospitalMap
 from robot_agent.link_client import AgentLinkClient, LinkClientSettings
 from server.app import create_app
-from server.commands.serve import DispatcherServer, uvicorn_config
 from server.db.session import Database
 from server.security import create_token
 from server.services.dispatcher import Dispatcher

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from server.settings import DEFAULT_MAP, Settings
+from maps import DEMO_HOSPITAL as DEFAULT_MAP
+from server.settings import Settings
 
 
 def test_environment_variables_configure_the_service(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -13,14 +13,14 @@ from typing import Any
 import httpx
 import pytest
 
+from cli.bench.viser_probe import ViserProbe
+from cli.commands.dashboard import check_args, configure
 from cli.errors import CliError
 from protocol.hospital_map import HospitalMap
 from tests.web.live_dispatcher import LiveDispatcher, free_port, live_dispatcher
 from tests.web.test_sync import wait_for
 from web.app import Dashboard
-from web.commands.dashboard import check_args, configure
 from web.gui import FleetGui
-from web.probe import ViserProbe
 
 
 @pytest.fixture

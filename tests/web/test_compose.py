@@ -14,10 +14,10 @@ from typing import Any
 import pytest
 import yaml
 
+from cli.commands import dashboard
 from cli.main import COMMANDS, build_parser
 from robot_agent.settings import AgentSettings
 from server.settings import Settings
-from web.commands import dashboard
 
 REPO = Path(__file__).resolve().parents[2]
 COMPOSE = yaml.safe_load((REPO / "docker-compose.yml").read_text())

@@ -26,9 +26,9 @@ import numpy as np
 import pytest
 import pytest_asyncio
 
+from cli.bench.browser_pages import CHROMIUM, CHROMIUM_ARGS
 from tests.web.live_dispatcher import free_port
 from tests.web.viser_wire import SceneWire
-from web.browser_bench import CHROMIUM, CHROMIUM_ARGS
 
 ROBOTS = ("tow-01", "tow-02")
 REPO = Path(__file__).resolve().parents[2]

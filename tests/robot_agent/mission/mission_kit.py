@@ -198,10 +198,10 @@ class CorridorRide:
     ) -> None:
         """``hospital``: the agent's map if not ``ride_corridor_map``; ``floor``: the
         simulated floor if not that map (a tag peeled off the floor, still on the map)."""
+        from harness.rides.chairs import RideWorld
         from robot_agent.mission.executor import MissionExecutor
-        from server.link.orders import ride_order
-        from server.routing import plan_route
-        from sim.harness.ride_world import RideWorld
+        from routing import plan_route
+        from routing.orders import ride_order
 
         self.hospital = hospital or ride_corridor_map()
         self.world = World(floor or self.hospital, seed=seed, camera_hz=15.0)

@@ -12,6 +12,7 @@ import math
 import numpy as np
 from mission_kit import control_loop
 
+from harness.rides.chairs import RideWorld
 from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap
 from protocol.robot import WHEELCHAIR_CATALOG
@@ -20,10 +21,9 @@ from robot_agent.mission.docking import DockingSequence
 from robot_agent.mission.executor import MissionExecutor
 from robot_agent.mission.states import MissionState
 from robot_agent.settings import AgentSettings
-from server.link.orders import ride_order
-from server.routing import plan_route
+from routing import plan_route
+from routing.orders import ride_order
 from sim.hardware import SimHardware
-from sim.harness.ride_world import RideWorld
 from sim.world import World
 
 MODEL = "standard-18"

@@ -9,8 +9,8 @@ from __future__ import annotations
 from mission_kit import CorridorRide
 
 from robot_agent.mission.states import MissionState
-from server.link.orders import OrderSegment, build_order, ride_order
-from server.routing import plan_route, plan_route_from_pose
+from routing import plan_route, plan_route_from_pose
+from routing.orders import OrderSegment, build_order, ride_order
 
 
 def test_a_ride_order_replaces_a_return_order_while_driving() -> None:

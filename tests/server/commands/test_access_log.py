@@ -8,7 +8,7 @@ from typing import Any
 
 from uvicorn.logging import AccessFormatter, DefaultFormatter
 
-from server.commands.serve import RedactTokens, log_config
+from cli.commands.serve import RedactTokens, log_config
 
 SECRET = "tft_abc_SECRET"
 

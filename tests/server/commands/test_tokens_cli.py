@@ -77,7 +77,7 @@ def test_bad_arguments_are_one_line_errors(
 def test_tokens_never_reach_the_logs() -> None:
     import logging
 
-    from server.commands.serve import RedactTokens
+    from cli.commands.serve import RedactTokens
 
     record = logging.LogRecord(
         "uvicorn.access",

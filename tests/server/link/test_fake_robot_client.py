@@ -13,12 +13,12 @@ from pathlib import Path
 import pytest
 from link_loopback import LoopbackDispatcher, RecordingListener, Tokens
 
+from cli.commands.agent_link_client import FakeRobotConfig, Script, ScriptedRobot
 from protocol.agent_link import Event, InstantAction, Order, Pose, State
 from protocol.hospital_map import HospitalMap, load_map, parse_map
-from robot_agent.commands.link_test_client import FakeRobotConfig, Script, ScriptedRobot
 from robot_agent.link_client import AgentLinkClient, LinkClientSettings
-from server.link import ride_order
-from server.routing import plan_route, plan_route_from_pose
+from routing import plan_route, plan_route_from_pose
+from routing.orders import ride_order
 
 REPO = Path(__file__).resolve().parents[3]
 FAST = dict(time_scale=80.0)  # 40 m of lane in about a second

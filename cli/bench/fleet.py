@@ -1,0 +1,325 @@
+"""``towfleet bench fleet --robots N --sim-seconds S --json``: a whole fleet, live.
+
+A real dispatcher (``towfleet serve`` under uvicorn, a subprocess on loopback,
+SQLite in a temporary folder) and N robot agents, each with its full stack
+(vision at the camera rate, control, fiducials, mission executor) and its own
+real agent link, on one simulated floor. The agents are split by robot over
+``--processes`` shard processes (``harness.fleet.shard``: one interpreter
+runs one thread at a time, and twenty driving robots need both cores) that step
+the floor in lockstep, so every robot shares one simulated clock. Inside a shard
+an asyncio loop runs the links and ``--threads`` threads step the agents. Staff in
+this process (``FleetStaff``) keep a chair waiting at every pickup whose last chair
+has left, up to one open ride per robot, so the robots are kept busy; the JSON says
+how many drove on average and how many were in each ride phase. The floor runs
+unpaced (as fast as the agents allow), so ``real_time_factor`` says whether this
+fleet could run in real time on this machine: simulated seconds per wall second.
+``cpu_real_time_factor`` is simulated seconds per CPU second of the shards (the
+agents and the floor), which other work on the machine does not change.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import multiprocessing
+import os
+import queue
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from multiprocessing.context import SpawnProcess
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+
+from cli.errors import CliError
+from cli.options import add_json, add_map, add_seed
+from harness.fleet.shard import ShardPlan, ShardResult, ShardSync, run_shard
+from harness.fleet.staff import FleetStaff
+from harness.provisioning import agent_tokens, create_token
+from protocol.geometry import Pose2D
+from protocol.hospital_map import HospitalMap, load_map
+
+SPACING_M = 3.0  # [m] robots start this far apart along the lanes
+STAFF_TIMEOUT_S = 60.0  # [s] a dispatcher sharing a loaded machine may answer late
+STAFF_CHECK_S = 2.0  # [s] simulated time between the staff's looks at the rides
+SHARD_START_S = 180.0  # [s] for the shards to load the map and connect their agents
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--robots", type=int, default=20, metavar="N")
+    parser.add_argument("--sim-seconds", type=float, default=60.0, metavar="S")
+    parser.add_argument("--camera-hz", type=float, default=15.0, metavar="HZ")
+    add_map(parser)
+    add_seed(parser)
+    parser.add_argument(
+        "--processes",
+        type=int,
+        default=4,
+        metavar="N",
+        help="shard processes the robots are split over (default 4, two per core: a shard "
+        "waiting at the lockstep barrier leaves its core to another)",
+    )
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        metavar="N",
+        help="threads stepping each shard's agents (default 1: the shard's event loop's "
+        "thread; more overlap only OpenCV's work, which releases the GIL)",
+    )
+    add_json(parser)
+    parser.set_defaults(run=run_bench_fleet)
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
+
+
+def start_poses(hospital: HospitalMap, count: int) -> list[Pose2D]:
+    """Spots along the lanes, SPACING_M apart and 1.5 m clear of every station."""
+    stations = np.array([[s.pose.x, s.pose.y] for s in hospital.stations]).reshape(-1, 2)
+    spots: list[Pose2D] = []
+    for lane in hospital.lanes:
+        pts = lane.centreline
+        step = max(1, round(SPACING_M / 0.01))
+        for i in range(step // 2, len(pts) - 1, step):
+            p, q = pts[i], pts[min(i + 5, len(pts) - 1)]
+            if len(stations) and np.min(np.linalg.norm(stations - p, axis=1)) < 1.5:
+                continue
+            if any(abs(p[0] - s.x_m) + abs(p[1] - s.y_m) < 1.0 for s in spots):
+                continue
+            spots.append(Pose2D(float(p[0]), float(p[1]), float(np.arctan2(*(q - p)[::-1]))))
+    if len(spots) < count:
+        raise CliError(f"--robots {count}: the map has room for {len(spots)} robots")
+    return spots[:count]
+
+
+def start_dispatcher(
+    folder: Path, db_url: str, map_path: Path, port: int
+) -> subprocess.Popen[bytes]:
+    env = {**os.environ, "TOWFLEET_ACCESS_LOG": "false",
+           "TOWFLEET_DATA_DIR": str(folder), "TOWFLEET_LOG_LEVEL": "warning"}  # fmt: skip
+    log = (folder / "dispatcher.log").open("ab")
+    args = [sys.executable, "-m", "cli.main", "serve", "--port", str(port),
+            "--database-url", db_url, "--map", str(map_path)]  # fmt: skip
+    proc = subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT)
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline:
+        try:
+            if httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=2).status_code == 200:
+                return proc
+        except httpx.HTTPError:
+            time.sleep(0.3)
+    proc.kill()
+    raise CliError(f"the dispatcher did not come up: see {folder / 'dispatcher.log'}")
+
+
+def run_bench_fleet(args: argparse.Namespace) -> int:
+    if args.robots < 1 or args.sim_seconds <= 0:
+        raise CliError("--robots must be >= 1 and --sim-seconds > 0")
+    if not 1 <= args.threads <= 16:
+        raise CliError(f"--threads: {args.threads} must be in 1..16")
+    if not 1 <= args.processes <= 16:
+        raise CliError(f"--processes: {args.processes} must be in 1..16")
+    hospital = load_map(args.map)
+    poses = start_poses(hospital, args.robots)
+    with tempfile.TemporaryDirectory(prefix="towfleet-fleet-") as tmp:
+        folder = Path(tmp)
+        db_url = f"sqlite:///{folder / 'fleet.db'}"
+        robots = [f"fleet-{i + 1:02d}" for i in range(args.robots)]
+        # the first ``tokens create`` migrates the database, the agents' run four at a time
+        tokens = {"staff": create_token(db_url, "staff", label="bench-fleet")}
+        tokens |= agent_tokens(db_url, robots, label="bench-fleet")
+        port = free_port()
+        dispatcher = start_dispatcher(folder, db_url, args.map, port)
+        try:
+            plans = shard_plans(args, list(zip(robots, poses, strict=True)), tokens, port)
+            result = asyncio.run(_fleet(args, hospital, plans, tokens["staff"], port))
+        finally:
+            dispatcher.terminate()
+            dispatcher.wait(timeout=20)
+    print(json.dumps(result) if args.json else json.dumps(result, indent=2))
+    return 0
+
+
+def shard_plans(
+    args: argparse.Namespace,
+    robots: list[tuple[str, Pose2D]],
+    tokens: dict[str, str],
+    port: int,
+) -> list[ShardPlan]:
+    """The robots dealt round-robin over at most ``--processes`` shards."""
+    count = min(args.processes, len(robots))
+    return [
+        ShardPlan(
+            index=k,
+            map_path=Path(args.map).resolve(),
+            seed=args.seed,
+            camera_hz=args.camera_hz,
+            sim_seconds=args.sim_seconds,
+            threads=args.threads,
+            dispatcher_url=f"http://127.0.0.1:{port}",
+            robots=tuple((rid, pose, tokens[rid]) for rid, pose in robots[k::count]),
+        )
+        for k in range(count)
+    ]
+
+
+async def _fleet(
+    args: argparse.Namespace,
+    hospital: HospitalMap,
+    plans: list[ShardPlan],
+    staff_token: str,
+    port: int,
+) -> dict[str, object]:
+    ctx = multiprocessing.get_context("spawn")  # a clean interpreter: no inherited loop
+    sync = ShardSync(
+        ctx.Barrier(len(plans) + 1),
+        ctx.Barrier(len(plans)),
+        ctx.Array("d", len(plans)),
+        ctx.Event(),
+    )
+    results = ctx.Queue()
+    procs = [ctx.Process(target=run_shard, args=(p, sync, results), daemon=True) for p in plans]
+    for proc in procs:
+        proc.start()
+    staff = httpx.AsyncClient(
+        base_url=f"http://127.0.0.1:{port}",
+        headers={"Authorization": f"Bearer {staff_token}"},
+        timeout=STAFF_TIMEOUT_S,
+    )
+    try:
+        shards = await _run_shards(args, hospital, sync, results, procs, staff)
+        statuses = await _ride_statuses(staff, shards.staff.ride_ids)
+    finally:
+        sync.done.set()
+        await staff.aclose()
+        for proc in procs:
+            proc.join(timeout=20)
+            if proc.is_alive():
+                proc.kill()
+    return fleet_figures(args, shards.results, shards.staff, statuses)
+
+
+@dataclass(frozen=True)
+class _ShardsRun:
+    results: list[ShardResult]
+    staff: FleetStaff
+
+
+async def _run_shards(
+    args: argparse.Namespace,
+    hospital: HospitalMap,
+    sync: ShardSync,
+    results: Any,
+    procs: list[SpawnProcess],
+    staff: httpx.AsyncClient,
+) -> _ShardsRun:
+    """Start the shards together, keep the rides coming by the fleet's clock (the slowest
+    shard's), and collect every shard's figures."""
+    fleet_staff = FleetStaff(staff, hospital, robots=args.robots, seed=args.seed)
+    await fleet_staff.refill()  # the first rides wait when the clock starts
+    try:
+        await asyncio.to_thread(sync.start.wait, SHARD_START_S)
+    except Exception as exc:  # a broken barrier: a shard failed while starting
+        raise CliError(f"a fleet shard did not start: {_first_error(results)}") from exc
+    got: list[ShardResult] = []
+    next_check_s, start_wall, last_log = STAFF_CHECK_S, time.perf_counter(), 0.0
+    while len(got) < len(procs):
+        clock_s = min(sync.clocks_s[:])
+        if clock_s >= next_check_s and clock_s < args.sim_seconds:
+            await fleet_staff.refill()
+            next_check_s = clock_s + STAFF_CHECK_S
+        got.extend(_drain(results))
+        if any(r.error for r in got):
+            raise CliError(f"a fleet shard failed: {next(r.error for r in got if r.error)}")
+        if len(got) < len(procs) and not any(p.is_alive() for p in procs):
+            raise CliError("the fleet shards ended without reporting")
+        wall = time.perf_counter() - start_wall
+        if wall - last_log > 2.0:
+            last_log = wall
+            print(f"\rfleet: {clock_s:6.1f} / {args.sim_seconds:g} s simulated, "
+                  f"rtf {clock_s / wall:.2f}", end="", file=sys.stderr, flush=True)  # fmt: skip
+        await asyncio.sleep(0.05)
+    print(file=sys.stderr)
+    return _ShardsRun(sorted(got, key=lambda r: r.index), fleet_staff)
+
+
+def _drain(results: Any) -> list[ShardResult]:
+    out: list[ShardResult] = []
+    while True:
+        try:
+            out.append(results.get_nowait())
+        except queue.Empty:
+            return out
+
+
+def _first_error(results: Any) -> str:
+    try:
+        result: ShardResult = results.get(timeout=5.0)
+    except queue.Empty:
+        return "no shard reported (see the lines above)"
+    return result.error or "no error reported"
+
+
+def fleet_figures(
+    args: argparse.Namespace,
+    shards: list[ShardResult],
+    staff: FleetStaff,
+    statuses: dict[str, int],
+) -> dict[str, object]:
+    """The fleet's JSON: the shards' figures summed; the fleet's pace is its slowest shard's."""
+    sim_s = min(r.sim_s for r in shards)
+    wall = max(r.wall_s for r in shards)
+    cpu = sum(r.cpu_s for r in shards)
+    robots = sum(r.robots for r in shards)
+    phases: dict[str, float] = {}
+    for r in shards:  # every shard samples the same clock: its means add up
+        for phase, total in r.phase_totals.items():
+            phases[phase] = phases.get(phase, 0.0) + total / max(r.phase_samples, 1)
+    return {
+        "robots": robots,
+        "camera_hz": args.camera_hz,
+        "sim_seconds": round(sim_s, 1),
+        "wall_seconds": round(wall, 1),
+        "real_time_factor": round(sim_s / wall, 3),
+        "processes": len(shards),
+        "agent_threads": args.threads,
+        "agents_cpu_s": round(cpu, 1),
+        "cpu_real_time_factor": round(sim_s / max(cpu, 1e-9), 3),
+        "cpu_s_per_robot_per_sim_s": round(cpu / (robots * sim_s), 4),
+        "frames_processed_per_robot_per_sim_s": round(
+            sum(r.frames for r in shards) / (robots * sim_s), 2
+        ),
+        "agent_tick_share_of_wall": round(max(r.tick_s / r.wall_s for r in shards), 3),
+        "rides_requested": len(staff.ride_ids),
+        "robots_driving_mean": round(
+            sum(r.driving_total / max(r.phase_samples, 1) for r in shards), 2
+        ),
+        "robots_by_phase_mean": {k: round(v, 2) for k, v in sorted(phases.items())},
+        "ride_statuses": statuses,
+        "connected_at_end": sum(r.connected_at_end for r in shards),
+        "load_average_1min": round(os.getloadavg()[0], 2),
+        "limited_by": "each shard process runs its agents' camera render + vision + "
+        "control on one interpreter (threads overlap only OpenCV's work); the shards wait "
+        "for the slowest at every lockstep barrier; the dispatcher is a subprocess",
+    }
+
+
+async def _ride_statuses(staff: httpx.AsyncClient, ride_ids: list[str]) -> dict[str, int]:
+    counts: dict[str, int] = {}
+    for ride_id in ride_ids:
+        r = await staff.get(f"/api/v1/rides/{ride_id}")
+        if r.status_code == 200:
+            status = str(r.json()["status"])
+            counts[status] = counts.get(status, 0) + 1
+    return counts

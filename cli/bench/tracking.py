@@ -1,0 +1,166 @@
+"""``towfleet bench tracking``: every test course x controller x lighting x wheelchair.
+
+Each run is one ``towfleet trace`` in towing mode. Runs are spread over worker
+processes (``--jobs``); a table goes to stderr, one JSON object to stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
+
+from cli.errors import CliError
+from cli.options import TEST_COURSES, add_json, add_map, add_seed
+
+CONTROLLERS = ("paper", "stanley", "pure-pursuit", "visual-servo")
+LIGHTING = ("nominal", "glare")
+WHEELCHAIRS = ("standard-18", "bariatric-22")
+TABLE_FIELDS = {  # JSON field -> table column
+    "cross_track_rms_m": "rms [m]",
+    "cross_track_max_m": "max [m]",
+    "corner_max_offset_m": "corner [m]",
+    "lane_losses": "lost",
+    "max_lateral_accel_mps2": "a_lat",
+}
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    add_map(parser, default=TEST_COURSES, what="map with test courses")
+    add_json(parser, what="the result (the default output)")
+    parser.add_argument("--courses", nargs="*", help="subset of courses (default: all)")
+    parser.add_argument("--controllers", nargs="*", choices=CONTROLLERS, default=list(CONTROLLERS))
+    parser.add_argument("--lighting", nargs="*", default=list(LIGHTING))
+    parser.add_argument("--wheelchairs", nargs="*", default=list(WHEELCHAIRS))
+    parser.add_argument("--mode", choices=("towing", "standalone"), default="towing")
+    add_seed(parser)
+    parser.add_argument(
+        "--no-lane-prior",
+        dest="lane_prior",
+        action="store_false",
+        help="vision only: no map lane shape for the agent (the paper's method)",
+    )
+    parser.add_argument("--jobs", type=int, default=2, help="worker processes")
+    parser.add_argument("--plot", type=Path, metavar="PNG", help="bar chart of rms per run")
+    parser.set_defaults(run=run)
+
+
+def _one(job: dict[str, Any]) -> dict[str, Any]:
+    from harness.trace import TraceOptions, resolve_course, run_trace
+    from harness.trace.runner import TraceError
+    from protocol.hospital_map import load_map
+
+    hospital = load_map(job["map"])
+    course = resolve_course(hospital, course=job["course"])
+    options = TraceOptions(
+        mode=job["mode"],
+        controller=job["controller"],
+        wheelchair=job["wheelchair"],
+        lighting=job["lighting"],
+        seed=job["seed"],
+        lane_prior=job["lane_prior"],
+    )
+    labels = {
+        k: job[k] for k in ("course", "controller", "lighting", "wheelchair", "mode", "lane_prior")
+    }
+    try:
+        result = run_trace(course, options)
+    except TraceError as exc:
+        return {**labels, "completed": False, "outcome": "setup_failed", "reason": str(exc)}
+    return {**labels, **result.metrics.as_dict()}
+
+
+def run(args: argparse.Namespace) -> int:
+    from protocol.hospital_map import load_map
+
+    hospital = load_map(args.map)
+    known = [c.name for c in hospital.courses]
+    courses = args.courses or known
+    unknown = [c for c in courses if c not in known]
+    if unknown:
+        raise CliError(f"--courses: unknown {', '.join(unknown)} (known: {', '.join(known)})")
+    jobs = [
+        {
+            "map": str(args.map),
+            "course": c,
+            "controller": k,
+            "lighting": li,
+            "wheelchair": w,
+            "mode": args.mode,
+            "seed": args.seed,
+            "lane_prior": args.lane_prior,
+        }
+        for c, k, li, w in itertools.product(
+            courses, args.controllers, args.lighting, args.wheelchairs
+        )
+    ]
+    t0 = time.perf_counter()
+    runs = _run_all(jobs, max(1, args.jobs))
+    runs.sort(key=lambda r: [str(r[k]) for k in ("course", "controller", "lighting", "wheelchair")])
+    _table(runs)
+    if args.plot:
+        _plot(args.plot, runs)
+    print(json.dumps({"runs": runs, "wall_time_s": round(time.perf_counter() - t0, 2)}))
+    return 0
+
+
+def _run_all(jobs: list[dict[str, Any]], workers: int) -> list[dict[str, Any]]:
+    runs: list[dict[str, Any]] = []
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = [pool.submit(_one, job) for job in jobs]
+        for i, fut in enumerate(as_completed(futures), 1):
+            runs.append(fut.result())
+            r = runs[-1]
+            print(
+                f"[{i}/{len(jobs)}] {r['course']} {r['controller']} {r['lighting']} "
+                f"{r['wheelchair']}: {r.get('outcome')}",
+                file=sys.stderr,
+                flush=True,
+            )
+    return runs
+
+
+def _table(runs: list[dict[str, Any]]) -> None:
+    head = f"{'course':<11}{'controller':<13}{'light':<8}{'chair':<13}{'done':<6}"
+    head += "".join(f"{title:>11}" for title in TABLE_FIELDS.values())
+    print(head, file=sys.stderr)
+    for r in runs:
+        cells = "".join(
+            f"{r.get(f, float('nan')):>11.3f}"
+            if isinstance(r.get(f), float)
+            else f"{r.get(f, '-')!s:>11}"
+            for f in TABLE_FIELDS
+        )
+        print(
+            f"{r['course']:<11}{r['controller']:<13}{r['lighting']:<8}{r['wheelchair']:<13}"
+            f"{'yes' if r.get('completed') else 'NO':<6}{cells}",
+            file=sys.stderr,
+        )
+
+
+def _plot(path: Path, runs: list[dict[str, Any]]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = [
+        f"{r['course']}\n{r['controller']}\n{r['lighting'][0]}/{r['wheelchair'][:3]}" for r in runs
+    ]
+    values = [100 * float(r.get("cross_track_rms_m", 0.0)) for r in runs]
+    colors = ["tab:green" if r.get("completed") else "tab:red" for r in runs]
+    fig, ax = plt.subplots(figsize=(max(8, len(runs) * 0.35), 5))
+    ax.bar(range(len(runs)), values, color=colors)
+    ax.axhline(2.0, color="k", ls="--", lw=0.8, label="target rms 2 cm")
+    ax.set_xticks(range(len(runs)), labels, fontsize=5, rotation=90)
+    ax.set_ylabel("cross-track rms outside corner zones [cm]")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    print(f"wrote {path}", file=sys.stderr)

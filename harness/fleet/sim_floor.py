@@ -1,0 +1,100 @@
+"""A simulated floor for live agents: robots on one ``World``, chairs at their pickups.
+
+Agents built on ``robot_agent.agent.RobotAgent`` take ``SimFloor`` as their
+``Stepper``: each ``advance`` steps the shared world and paces it to ``speed``
+times real time (0: as fast as the CPU allows), yielding to the event loop so
+the agent links keep talking. When a robot receives a ride order its chair is
+placed at the pickup (``RideWorld``); when it reports the chair undocked,
+staff wheel the patient away.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from collections.abc import Callable
+
+from harness.rides.chairs import RideWorld
+from protocol.agent_link import Order
+from protocol.hospital_map import HospitalMap
+from robot_agent.agent import RobotAgent
+from robot_agent.mission.events import MissionEvent
+from sim.hardware import SimHardware
+from sim.lighting import LightingPreset
+from sim.world import World
+
+
+class SimFloor:
+    """One world, any number of robots, paced to ``speed`` x real time."""
+
+    def __init__(
+        self,
+        hospital: HospitalMap,
+        *,
+        seed: int = 0,
+        lighting: LightingPreset = "nominal",
+        camera_hz: float = 15.0,
+        speed: float = 1.0,
+        chair_outliers: bool = True,
+    ) -> None:
+        if speed < 0:
+            raise ValueError(f"speed: {speed} must be >= 0 (0: as fast as possible)")
+        self.world = World(hospital, seed=seed, lighting=lighting, camera_hz=camera_hz)
+        self.rides = RideWorld(self.world, seed=seed, outliers=chair_outliers)
+        self.speed = speed
+        self._carrying: dict[str, str] = {}  # robot id -> chair id of its ride
+        self._orders_seen: set[str] = set()
+        self._wall0: float | None = None
+        self._sim0 = 0.0
+        self.steps = 0
+
+    def add_robot(self, robot_id: str, station: str) -> SimHardware:
+        pose = self.world.hospital.station(station).pose.pose()
+        self.world.add_robot(robot_id, pose)
+        hw = SimHardware(self.world, robot_id)
+        self.world.robot(robot_id).camera.renderer()  # build the floor raster before timing
+        return hw
+
+    def order_hook(self, robot_id: str) -> Callable[[Order], None]:
+        def on_order(order: Order) -> None:
+            # a dispatcher re-sends the order it believes current after a reconnect: the
+            # chair for it already waits (or sits on the robot's deck)
+            if order.order_id in self._orders_seen:
+                return
+            self._orders_seen.add(order.order_id)
+            placement = self.rides.on_order(order)
+            if placement is not None:
+                self._carrying[robot_id] = placement.chair_id
+
+        return on_order
+
+    def event_hook(self, robot_id: str) -> Callable[[MissionEvent], None]:
+        def on_event(event: MissionEvent) -> None:
+            if event.kind == "undocked" and robot_id in self._carrying:
+                self.rides.wheel_away(self._carrying.pop(robot_id))
+
+        return on_event
+
+    def attach(self, agent: RobotAgent) -> None:
+        """Wire an agent's order and event listeners to this floor."""
+        agent.order_listeners.append(self.order_hook(agent.robot_id))
+        agent.event_listeners.append(self.event_hook(agent.robot_id))
+
+    async def advance(self, dt_s: float) -> None:
+        """Step the world by ``dt_s`` and wait until the pace allows the next step."""
+        if self._wall0 is None:
+            self._wall0, self._sim0 = time.monotonic(), self.world.t_s
+        for _ in range(max(1, round(dt_s / self.world.dt_s))):
+            self.world.step()
+            self.steps += 1
+        self.world.drain_events()
+        if self.speed <= 0:
+            await asyncio.sleep(0)
+            return
+        due = self._wall0 + (self.world.t_s - self._sim0) / self.speed
+        await asyncio.sleep(max(0.0, due - time.monotonic()))
+
+    def real_time_factor(self) -> float:
+        if self._wall0 is None:
+            return 0.0
+        return (self.world.t_s - self._sim0) / max(time.monotonic() - self._wall0, 1e-9)

@@ -1,1 +1,0 @@
-"""``towfleet`` subcommands that drive the robot agent (each exposes ``configure(parser)``)."""

@@ -1,0 +1,33 @@
+"""Colour-route planning: the map's lanes as a graph, routes as legs of one colour each.
+
+::
+
+    from routing import plan_route, RouteError
+    route = plan_route(hospital, "Lobby", "Radiology", mode="towing")
+    [(leg.color, round(leg.distance_m, 2)) for leg in route.legs]
+"""
+
+from __future__ import annotations
+
+from routing.errors import RouteError
+from routing.planner import (
+    RoutePlanner,
+    plan_route,
+    plan_route_from_pose,
+    planner_for,
+)
+from routing.route import Leg, Route, TurnHint, TurnKind
+from routing.search import RouteMode
+
+__all__ = [
+    "Leg",
+    "Route",
+    "RouteError",
+    "RouteMode",
+    "RoutePlanner",
+    "TurnHint",
+    "TurnKind",
+    "plan_route",
+    "plan_route_from_pose",
+    "planner_for",
+]

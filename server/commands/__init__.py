@@ -1,1 +1,0 @@
-"""`towfleet serve`, `towfleet tokens`, `towfleet bench api`."""

@@ -1,6 +1,0 @@
-"""The simulated world around whole rides: chairs at pickups, one ride, many rides, a fleet.
-
-May import ``robot_agent`` (the agent under test) and ``server.routing`` /
-``server.link.orders`` (routes become orders exactly as the dispatcher builds
-them); the agent never imports this package.
-"""

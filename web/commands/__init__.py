@@ -1,1 +1,0 @@
-"""``towfleet`` subcommands of the dashboard."""
