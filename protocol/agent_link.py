@@ -18,7 +18,8 @@ error              disp. -> agent  a frame was refused, naming the field
 =================  ==============  ============================================
 
 ``parse_message`` validates a frame and raises ``LinkMessageError`` naming the
-offending field; it never lets a pydantic traceback through.
+offending field; it never lets a pydantic traceback through. The limits, names and
+shared parts live in ``protocol.link_parts`` and are re-exported here.
 """
 
 from __future__ import annotations
@@ -33,7 +34,6 @@ from typing import Annotated, Any, Literal
 from pydantic import (
     AwareDatetime,
     BaseModel,
-    ConfigDict,
     Field,
     TypeAdapter,
     ValidationError,
@@ -42,53 +42,108 @@ from pydantic import (
 )
 
 from protocol.errors import TowFleetError
+from protocol.link_parts import (
+    CLOSE_BY_DISPATCHER,
+    CLOSE_FORBIDDEN,
+    CLOSE_GOING_AWAY,
+    CLOSE_HEARTBEAT_TIMEOUT,
+    CLOSE_INTERNAL_ERROR,
+    CLOSE_NORMAL,
+    CLOSE_PROTOCOL_ERROR,
+    CLOSE_REPLACED,
+    CLOSE_UNAUTHENTICATED,
+    EVENTS_NEEDING_REASON,
+    FATAL_CLOSE_CODES,
+    LINK_PATH,
+    MAX_ACTIONS_PER_NODE,
+    MAX_ERRORS,
+    MAX_MESSAGE_BYTES,
+    MAX_NODES,
+    MAX_THUMBNAIL_BYTES,
+    MAX_TRAJECTORY_POINTS,
+    MAX_TURNS_PER_EDGE,
+    MAX_WAYPOINTS,
+    PROTOCOL_VERSION,
+    ROBOT_ID_PATTERN,
+    XY,
+    DriveMode,
+    ErrorEntry,
+    EventKind,
+    Identifier,
+    InstantActionType,
+    NodeAction,
+    NodeActionType,
+    NodePosition,
+    OrderEdge,
+    OrderNode,
+    OrderProgress,
+    OrderStatus,
+    Pose,
+    Reason,
+    RobotId,
+    RobotMode,
+    TurnHint,
+    _Part,
+)
 
-PROTOCOL_VERSION: Literal["1.0"] = "1.0"
-MAX_MESSAGE_BYTES = 512 * 1024  # [bytes] largest frame either side accepts
-MAX_THUMBNAIL_BYTES = 64 * 1024  # [bytes] decoded camera / lane-mask thumbnail
-MAX_NODES = 256  # per order
-MAX_ACTIONS_PER_NODE = 8
-MAX_TURNS_PER_EDGE = 64
-MAX_TRAJECTORY_POINTS = 2000  # per edge (a point every ~0.25 m: 500 m of lane)
-MAX_WAYPOINTS = 64  # per telemetry polyline
-MAX_ERRORS = 16  # per state
-ROBOT_ID_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$"
-LINK_PATH = "/api/v1/agents/{robot_id}/link"  # the dispatcher's WebSocket endpoint
-
-# WebSocket close codes (RFC 6455 leaves 4000-4999 to applications); docs/agent-link.md.
-CLOSE_NORMAL = 1000  # the agent said "offline", or the dispatcher let it go
-CLOSE_GOING_AWAY = 1001  # the dispatcher is shutting down: reconnect with backoff
-CLOSE_INTERNAL_ERROR = 1011  # the dispatcher could not apply an event: reconnect, replay it
-CLOSE_PROTOCOL_ERROR = 4400  # no valid hello, or a hello for another robot
-CLOSE_UNAUTHENTICATED = 4401  # no valid bearer token
-CLOSE_FORBIDDEN = 4403  # valid token, but not an agent token of this robot
-CLOSE_HEARTBEAT_TIMEOUT = 4408  # nothing received for the heartbeat timeout
-CLOSE_REPLACED = 4409  # a newer link of the same robot took over
-CLOSE_BY_DISPATCHER = 4410  # closed on purpose (robot out of service, token revoked)
-FATAL_CLOSE_CODES = frozenset({CLOSE_PROTOCOL_ERROR, CLOSE_UNAUTHENTICATED, CLOSE_FORBIDDEN})
-
-RobotId = Annotated[str, Field(pattern=ROBOT_ID_PATTERN, description="the robot's id")]
-Identifier = Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.:-]{0,63}$")]
-Reason = Annotated[str, Field(min_length=1, max_length=500)]
-XY = tuple[float, float]
-
-DriveMode = Literal["standalone", "towing"]
-RobotMode = Literal["standalone", "towing", "docking", "idle"]
-NodeActionType = Literal["dock", "undock", "charge", "stop"]
-InstantActionType = Literal["pause", "resume", "cancel", "estop", "release_estop"]
-EventKind = Literal[
-    "arrived",
-    "docked",
-    "dock_failed",
-    "undocked",
-    "lane_lost",
-    "coupling_fault",
-    "completed",
-    "order_failed",
-    "cancelled",
+__all__ = [
+    "CLOSE_BY_DISPATCHER",
+    "CLOSE_FORBIDDEN",
+    "CLOSE_GOING_AWAY",
+    "CLOSE_HEARTBEAT_TIMEOUT",
+    "CLOSE_INTERNAL_ERROR",
+    "CLOSE_NORMAL",
+    "CLOSE_PROTOCOL_ERROR",
+    "CLOSE_REPLACED",
+    "CLOSE_UNAUTHENTICATED",
+    "EVENTS_NEEDING_REASON",
+    "FATAL_CLOSE_CODES",
+    "LINK_PATH",
+    "MAX_ACTIONS_PER_NODE",
+    "MAX_ERRORS",
+    "MAX_MESSAGE_BYTES",
+    "MAX_NODES",
+    "MAX_THUMBNAIL_BYTES",
+    "MAX_TRAJECTORY_POINTS",
+    "MAX_TURNS_PER_EDGE",
+    "MAX_WAYPOINTS",
+    "MESSAGE_TYPES",
+    "PROTOCOL_VERSION",
+    "ROBOT_ID_PATTERN",
+    "XY",
+    "Ack",
+    "Connection",
+    "DriveMode",
+    "ErrorEntry",
+    "Event",
+    "EventKind",
+    "Heartbeat",
+    "Hello",
+    "Identifier",
+    "InstantAction",
+    "InstantActionType",
+    "LinkError",
+    "LinkMessageError",
+    "Message",
+    "NodeAction",
+    "NodeActionType",
+    "NodePosition",
+    "Order",
+    "OrderEdge",
+    "OrderNode",
+    "OrderProgress",
+    "OrderStatus",
+    "Pose",
+    "Reason",
+    "RobotId",
+    "RobotMode",
+    "State",
+    "Telemetry",
+    "TurnHint",
+    "encode_message",
+    "parse_message",
+    "utc_now",
 ]
-OrderStatus = Literal["executing", "paused", "finished", "failed", "cancelled"]
-EVENTS_NEEDING_REASON: frozenset[str] = frozenset({"dock_failed", "order_failed"})
 
 
 class LinkMessageError(TowFleetError, ValueError):
@@ -104,106 +159,9 @@ def utc_now() -> datetime:
     return datetime.now(UTC)
 
 
-class _Part(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-
 class _Message(_Part):
     protocol_version: Literal["1.0"] = PROTOCOL_VERSION
     timestamp: AwareDatetime = Field(default_factory=utc_now, description="when it was sent")
-
-
-# -- shared parts -----------------------------------------------------------------------
-
-
-class Pose(_Part):
-    """A pose in the global frame G (metres, radians, yaw counter-clockwise from +x)."""
-
-    x_m: float
-    y_m: float
-    yaw_rad: float
-
-
-class OrderProgress(_Part):
-    """How far the agent got with an order: the VDA 5050 lastNode plus distance on the edge."""
-
-    order_id: Identifier
-    order_update_id: int = Field(ge=0)
-    last_node_index: int = Field(ge=0, description="index in order.nodes of the last node reached")
-    last_node_id: Identifier
-    edge_distance_done_m: float = Field(default=0.0, ge=0, description="driven along the next edge")
-    status: OrderStatus = "executing"
-
-
-class TurnHint(_Part):
-    s_m: float = Field(description="arc length on the edge's lane where the hint applies")
-    turn: Literal["left", "right", "straight"]
-
-
-class NodePosition(_Part):
-    x_m: float
-    y_m: float
-    yaw_rad: float | None = Field(default=None, description="required heading (stations only)")
-    lane_id: str = Field(min_length=1, max_length=64)
-    s_m: float = Field(ge=0, description="arc length of the node on that lane")
-
-
-class NodeAction(_Part):
-    action_id: Identifier
-    action_type: NodeActionType
-    wheelchair_model: str | None = Field(default=None, max_length=64, description="dock only")
-    duration_s: float = Field(default=0.0, ge=0, le=3600, description="stop only: how long to wait")
-
-
-class OrderNode(_Part):
-    node_id: Identifier
-    sequence_id: int = Field(ge=0, description="2 * index: nodes even, edges odd (VDA 5050)")
-    kind: Literal["start", "transfer", "station"]
-    station: str | None = Field(
-        default=None, max_length=64, description="station name (kind station)"
-    )
-    position: NodePosition
-    actions: list[NodeAction] = Field(default_factory=list, max_length=MAX_ACTIONS_PER_NODE)
-
-    @model_validator(mode="after")
-    def _station_named(self) -> OrderNode:
-        if self.kind == "station" and not self.station:
-            raise ValueError("station: a station node needs its station name")
-        return self
-
-
-class OrderEdge(_Part):
-    """Follow one lane from ``start_s_m`` to ``end_s_m`` (direction +1 along its polyline)."""
-
-    edge_id: Identifier
-    sequence_id: int = Field(ge=1)
-    start_node_id: Identifier
-    end_node_id: Identifier
-    lane_id: str = Field(min_length=1, max_length=64)
-    color: str = Field(min_length=1, max_length=32)
-    direction: Literal[1, -1]
-    start_s_m: float = Field(ge=0)
-    end_s_m: float = Field(ge=0)
-    distance_m: float = Field(ge=0)
-    drive_mode: DriveMode
-    max_speed_mps: float | None = Field(default=None, gt=0, le=3.0)
-    turns: list[TurnHint] = Field(default_factory=list, max_length=MAX_TURNS_PER_EDGE)
-    trajectory: list[XY] = Field(
-        default_factory=list,
-        max_length=MAX_TRAJECTORY_POINTS,
-        description="lane centre points in G from start to end, for progress and display",
-    )
-
-    @model_validator(mode="after")
-    def _consistent(self) -> OrderEdge:
-        span = self.end_s_m - self.start_s_m
-        if abs(abs(span) - self.distance_m) > 0.02:
-            raise ValueError(
-                f"distance_m: {self.distance_m} != |end_s_m - start_s_m| = {abs(span):.3f}"
-            )
-        if span * self.direction < -1e-9:
-            raise ValueError(f"direction: {self.direction} disagrees with start_s_m -> end_s_m")
-        return self
 
 
 # -- messages ---------------------------------------------------------------------------
@@ -254,12 +212,6 @@ class InstantAction(_Message):
         default=None, description="cancel: the order meant (None: any)"
     )
     reason: Reason | None = None
-
-
-class ErrorEntry(_Part):
-    code: Identifier
-    level: Literal["warning", "fatal"]
-    message: Reason
 
 
 class State(_Message):
