@@ -48,7 +48,7 @@ from server.schemas import RideCreate
 from server.security import create_token
 from server.services.planning import FloorPlan
 
-READY_TIMEOUT_S = 60.0  # [s] a loaded CI machine can be slow to import and migrate
+READY_TIMEOUT_S = 60.0  # [s] on a busy machine the server is slow to import and migrate
 
 
 def baseline_app() -> FastAPI:
