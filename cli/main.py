@@ -1,9 +1,13 @@
 """The ``towfleet`` command: one entry point, subcommands loaded lazily.
 
-Each subcommand lives beside the code it drives (``cli/commands/snapshot.py`` and
-so on) and exposes ``configure(parser)``, which adds its arguments and sets
-``run`` with ``parser.set_defaults(run=...)``; ``run(args)`` returns the exit
-status. Only the chosen subcommand is imported, so ``towfleet --help`` is quick.
+Each subcommand is a module of ``cli.commands`` (benchmarks: ``cli.bench``) and
+exposes ``configure(parser)``, which adds its arguments and sets ``run`` with
+``parser.set_defaults(run=...)``; ``run(args)`` returns the exit status. Only the
+chosen subcommand is imported, so ``towfleet --help`` is quick.
+
+This is the one place that turns errors into exit codes: a ``TowFleetError``
+(``protocol.errors``: a bad map, an unknown station, a refused request) is one
+line on stderr and exit status 2, never a traceback.
 """
 
 from __future__ import annotations

@@ -10,8 +10,8 @@ and one-line messages, by catching ``TowFleetError``::
     ├── sim: WorldError
     ├── server: DomainError (HTTP-mapped), DatabaseUrlError
     ├── web: DispatcherError (ApiError)
-    └── harness: HarnessError (CourseError, TraceError, DemoError, BrowserBenchError,
-                 LoadClientError)
+    ├── harness: HarnessError (CourseError, TraceError, DemoError)
+    └── cli: CliError (a bad command line), BrowserBenchError, LoadClientError
 
 A library keeps the standard base that callers already catch (``MapError`` is
 still a ``ValueError``); the message is what the person reads, so it names the

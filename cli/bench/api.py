@@ -4,7 +4,7 @@ One command sets everything up: a migrated database (a temporary SQLite file, or
 a fresh schema on ``--database-url``), the dispatcher served by uvicorn on
 loopback in its own process, and 50 concurrent keep-alive clients in this process
 posting rides with a staff token: capacity from a closed loop, latency from an
-open loop at ``--rate`` (see ``bench_load``). The baseline is a bare FastAPI
+open loop at ``--rate`` (see ``cli.bench.api_load``). The baseline is a bare FastAPI
 endpoint (same body model, no auth, no database) served the same way, so
 ``ratio_vs_baseline`` says how much of the framework's speed the service keeps.
 Prints one JSON object; progress goes to stderr.

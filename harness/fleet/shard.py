@@ -11,7 +11,7 @@ robots: the camera draws only the floor, chairs are placed per ride at the ride'
 robot, and there is no robot-robot contact model.
 
 Each shard's agents have their own real agent links to the one dispatcher; staff
-requests come from the parent process (``bench_fleet``), which reads the shards'
+requests come from the parent process (``cli.bench.fleet``), which reads the shards'
 clocks from shared memory.
 """
 
