@@ -45,7 +45,7 @@ from server.commands.serve import shown_url
 from server.db.session import Database, DatabaseUrlError
 from server.schemas import RideCreate
 from server.security import create_token
-from server.services.planning import FloorPlan
+from server.services.floor_plan import FloorPlan
 from server.settings import DEFAULT_MAP, REPO_ROOT
 
 READY_TIMEOUT_S = 60.0  # [s] a loaded CI machine can be slow to import and migrate

@@ -1,4 +1,4 @@
-"""Database tables. API schemas live in ``server.api.schemas``, never here.
+"""Database tables. API schemas live in ``server.schemas``, never here.
 
 Invariant enforced by the database itself: a robot holds at most one active ride
 (partial unique index ``uq_rides_one_active_robot`` over the statuses in
@@ -107,7 +107,7 @@ class Ride(Base):
     robot_id: Mapped[str | None] = mapped_column(ForeignKey("robots.id"), index=True)
     failure_reason: Mapped[str | None] = mapped_column(String(500))
     order_id: Mapped[str | None] = mapped_column(String(64))
-    # OrderMarks of the current order (server.services.orders): where dock and undock are.
+    # OrderMarks of the current order (server.services.order_tracking): dock and undock nodes.
     dock_node_index: Mapped[int | None] = mapped_column(Integer)
     dock_node_id: Mapped[str | None] = mapped_column(String(64))
     undock_node_index: Mapped[int | None] = mapped_column(Integer)

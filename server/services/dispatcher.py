@@ -27,23 +27,23 @@ from server.db.session import Database
 from server.link import LinkHub, LinkSettings
 from server.schemas import RideCreate, RidePublic, RobotPublic
 from server.security import Principal, TokenCache, authenticate_token, store_bootstrap_token
-from server.services.agent_state import StateReconciler
-from server.services.agents import AgentListenerService
-from server.services.assigner import Assigner
-from server.services.assignment import EnergyModel
+from server.services.agent_event_marks import DbEventSeqStore
+from server.services.agent_listener import AgentListenerService
 from server.services.audit import DISPATCHER_ACTOR
 from server.services.dispatch_link import OrderSender
-from server.services.event_marks import DbEventSeqStore
-from server.services.events import EventBus
+from server.services.event_bus import EventBus
 from server.services.fleet import Fleet
+from server.services.floor_plan import FloorPlan
 from server.services.homing import Homing
 from server.services.metrics import Metrics
-from server.services.orders import instant_action
-from server.services.planning import FloorPlan
+from server.services.order_tracking import instant_action
 from server.services.progress import KEEP_WHEN_SILENT, resolve_stall, stall
+from server.services.ride_assignment import Assigner
 from server.services.rides import Created, RideService
+from server.services.robot_selection import EnergyModel
 from server.services.robots import Command, RobotService
-from server.services.unit import unit_of_work
+from server.services.state_reconciler import StateReconciler
+from server.services.unit_of_work import unit_of_work
 from server.settings import Settings
 
 log = logging.getLogger("towfleet.dispatcher")

@@ -36,8 +36,8 @@ from server.db.session import Database
 from server.domain.errors import RouteUnavailable
 from server.services.dispatch_link import OrderSender
 from server.services.fleet import Fleet
-from server.services.orders import new_order_id, return_order
-from server.services.planning import FloorPlan
+from server.services.floor_plan import FloorPlan
+from server.services.order_tracking import new_order_id, return_order
 
 log = logging.getLogger("towfleet.dispatcher")
 AT_HOME_M = 1.0  # [m] a robot this close to a depot or charger pose is home

@@ -18,7 +18,7 @@ from server.db.models import AuditEntry, Ride, Robot, utcnow
 from server.services.audit import DISPATCHER_ACTOR
 from server.services.fleet import Fleet
 from server.services.transitions import detach_ride, move_ride, move_robot
-from server.services.unit import Unit
+from server.services.unit_of_work import Unit
 
 R = RideStatus
 FORWARD: tuple[RideStatus, ...] = (

@@ -23,7 +23,7 @@ from server.db.models import AuditEntry, Ride, utcnow
 from server.db.session import Database
 from server.domain.errors import IdempotencyKeyReused
 from server.schemas import RideCreate, RidePublic
-from server.services.events import EventBus
+from server.services.event_bus import EventBus
 from server.services.views import ride_public
 
 log = logging.getLogger("towfleet.dispatcher")

@@ -18,12 +18,12 @@ from server.domain.errors import InvalidRequest, NotFound
 from server.schemas import RideCreate, RideDetail, RidePage, RidePublic
 from server.security import Principal
 from server.services.audit import history
-from server.services.events import EventBus
+from server.services.event_bus import EventBus
 from server.services.fleet import Fleet
-from server.services.planning import FloorPlan, check_wheelchair_model
+from server.services.floor_plan import FloorPlan, check_wheelchair_model
 from server.services.ride_intake import Created, PendingRide, RideIntake
 from server.services.transitions import detach_ride, move_ride
-from server.services.unit import Unit, unit_of_work
+from server.services.unit_of_work import Unit, unit_of_work
 from server.services.views import ride_detail, ride_public
 
 MAX_PAGE = 200

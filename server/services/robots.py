@@ -24,12 +24,12 @@ from server.services.audit import record_transition
 from server.services.charging import nearest_free_charger
 from server.services.commanded import Commanded
 from server.services.dispatch_link import OrderSender
-from server.services.events import EventBus
+from server.services.event_bus import EventBus
 from server.services.fleet import Fleet
-from server.services.orders import charge_order, instant_action, new_order_id
-from server.services.planning import FloorPlan
+from server.services.floor_plan import FloorPlan
+from server.services.order_tracking import charge_order, instant_action, new_order_id
 from server.services.transitions import emit_robot, move_robot
-from server.services.unit import Unit, unit_of_work
+from server.services.unit_of_work import Unit, unit_of_work
 
 Command = Literal["pause", "resume", "estop", "release", "charge", "out-of-service", "in-service"]
 B = RobotStatus

@@ -7,7 +7,7 @@ from server.db.models import Ride, Robot, utcnow
 from server.domain.lifecycle import check_ride, check_robot
 from server.services.audit import record_transition
 from server.services.fleet import Fleet
-from server.services.unit import Unit
+from server.services.unit_of_work import Unit
 from server.services.views import ride_public
 
 # Pausing, e-stopping or losing the link keeps the charger; resuming goes back to it.

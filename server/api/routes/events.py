@@ -17,7 +17,7 @@ from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
 from server.domain.errors import Forbidden, Unauthenticated
 from server.security import require_role
-from server.services.events import Subscription
+from server.services.event_bus import Subscription
 
 router = APIRouter(tags=["events"])
 CLOSE_UNAUTHENTICATED = 4401

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import asyncio
 
-from server.services.events import EventBus
+from server.services.event_bus import EventBus
 
 
 async def _take(sub, n: int) -> list:  # type: ignore[no-untyped-def]

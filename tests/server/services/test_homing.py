@@ -158,7 +158,7 @@ async def test_a_robot_that_connects_away_from_home_is_left_where_it_is(
 
 
 def test_home_is_within_a_metre_of_a_depot_or_charger(ward: HospitalMap) -> None:
-    from server.services.planning import FloorPlan
+    from server.services.floor_plan import FloorPlan
 
     floor = FloorPlan(ward, transfer_cost_m=5.0)
     homing = Homing(db=None, floor=floor, fleet=None, sender=None)  # type: ignore[arg-type]

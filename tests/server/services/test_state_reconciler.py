@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from protocol.states import RobotStatus
 from server.db.models import Robot
-from server.services.agent_state import stop_flag_change
+from server.services.state_reconciler import stop_flag_change
 
 B = RobotStatus
 NONE: frozenset[str] = frozenset()

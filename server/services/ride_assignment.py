@@ -22,19 +22,19 @@ from protocol.states import RideStatus, RobotStatus
 from server.db.models import Ride, Robot
 from server.db.session import Database
 from server.domain.errors import DomainError, RouteUnavailable
-from server.services.assignment import EnergyModel, RideNeed, RobotCandidate, plan_assignments
 from server.services.audit import DISPATCHER_ACTOR
 from server.services.charging import needs_charge
 from server.services.dispatch_link import OrderSender
-from server.services.events import EventBus
+from server.services.event_bus import EventBus
 from server.services.fleet import Fleet
+from server.services.floor_plan import FloorPlan
 from server.services.metrics import Metrics
-from server.services.orders import new_order_id, ride_order, set_order
-from server.services.planning import FloorPlan
+from server.services.order_tracking import new_order_id, ride_order, set_order
 from server.services.progress import abort_ride
+from server.services.robot_selection import EnergyModel, RideNeed, RobotCandidate, plan_assignments
 from server.services.robots import RobotService
 from server.services.transitions import attach_ride
-from server.services.unit import unit_of_work
+from server.services.unit_of_work import unit_of_work
 
 log = logging.getLogger("towfleet.dispatcher")
 QUEUE_WINDOW = 100  # queued rides looked at per pass (urgent first, oldest first)

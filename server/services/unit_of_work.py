@@ -16,7 +16,7 @@ from typing import Any
 from sqlalchemy.ext.asyncio import AsyncSession
 
 from server.db.session import Database
-from server.services.events import EventBus, EventType
+from server.services.event_bus import EventBus, EventType
 
 Render = Callable[[], dict[str, Any]]
 AfterCommit = Callable[[], Awaitable[object]]

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from protocol.hospital_map import HospitalMap
 from protocol.states import RideStatus
-from server.services.orders import (
+from server.services.floor_plan import FloorPlan
+from server.services.order_tracking import (
     arrival_phase,
     charge_order,
     order_marks,
@@ -12,7 +13,6 @@ from server.services.orders import (
     ride_phase,
     towing_resume_order,
 )
-from server.services.planning import FloorPlan
 
 R = RideStatus
 

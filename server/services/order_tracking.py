@@ -1,4 +1,4 @@
-"""Orders for rides and charging (built by ``server.link.orders``) and reading progress back.
+"""Tracking orders: those the dispatcher sends (built by ``server.link.orders``) and their progress.
 
 A ride is one order: drive standalone to the pickup and dock there, tow to the
 destination and undock. The dispatcher remembers which node of the order carries

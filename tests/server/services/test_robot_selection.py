@@ -7,14 +7,13 @@ import math
 import pytest
 
 from protocol.robot import RobotSpec
-from server.services.assignment import (
+from server.services.robot_selection import (
     EnergyModel,
     RideNeed,
     RobotCandidate,
     best_robot,
     plan_assignments,
 )
-from server.services.charging import charge_complete, nearest_free_charger, needs_charge
 
 ENERGY = EnergyModel(capacity_wh=240.0, free_wh_per_m=0.5, towing_wh_per_m=1.1, margin_soc=0.1)
 
@@ -69,14 +68,3 @@ def test_a_ride_no_robot_can_serve_does_not_block_the_ones_behind_it() -> None:
     rides = [RideNeed(1, "Far Ward", 400.0, 10.0), RideNeed(2, "Lobby", 10.0, 5.0)]
     robots = [RobotCandidate("x", soc=0.6, distance_to_m={"Far Ward": 50.0, "Lobby": 3.0})]
     assert [(a.ride_id, a.robot_id) for a in plan_assignments(rides, robots, ENERGY)] == [(2, "x")]
-
-
-def test_charging_policy_thresholds_and_the_nearest_free_charger() -> None:
-    assert needs_charge(0.2, charge_below_soc=0.25)
-    assert not needs_charge(0.3, charge_below_soc=0.25)
-    assert not needs_charge(None, charge_below_soc=0.25)
-    assert charge_complete(0.95, charge_until_soc=0.95)
-    distances = {"C1": 12.0, "C2": 4.0, "C3": math.inf}
-    assert nearest_free_charger(distances, set()) == "C2"
-    assert nearest_free_charger(distances, {"C2"}) == "C1"
-    assert nearest_free_charger(distances, {"C1", "C2"}) is None

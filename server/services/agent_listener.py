@@ -16,12 +16,11 @@ from protocol.agent_link import Event, Hello, OrderProgress, State, Telemetry
 from protocol.states import RideStatus, RobotStatus
 from server.db.models import Ride, Robot
 from server.db.session import Database
-from server.services.agent_state import StateReconciler
+from server.services.agent_event_marks import DbEventSeqStore
 from server.services.dispatch_link import OrderSender
-from server.services.event_marks import DbEventSeqStore
-from server.services.events import EventBus
+from server.services.event_bus import EventBus
 from server.services.fleet import Fleet
-from server.services.orders import arrival_phase, marks_of, ride_phase
+from server.services.order_tracking import arrival_phase, marks_of, ride_phase
 from server.services.progress import (
     abort_ride,
     advance,
@@ -31,8 +30,9 @@ from server.services.progress import (
     stall,
 )
 from server.services.robots import ensure_robot, resumed_status
+from server.services.state_reconciler import StateReconciler
 from server.services.transitions import move_robot
-from server.services.unit import Unit, unit_of_work
+from server.services.unit_of_work import Unit, unit_of_work
 
 log = logging.getLogger("towfleet.dispatcher")
 B = RobotStatus

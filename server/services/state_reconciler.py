@@ -20,9 +20,10 @@ from server.domain.errors import RouteUnavailable
 from server.services.charging import charge_complete
 from server.services.commanded import Flags, read_flags
 from server.services.dispatch_link import OrderSender
-from server.services.events import EventBus
+from server.services.event_bus import EventBus
 from server.services.fleet import Fleet
-from server.services.orders import (
+from server.services.floor_plan import FloorPlan
+from server.services.order_tracking import (
     instant_action,
     marks_of,
     new_order_id,
@@ -30,11 +31,10 @@ from server.services.orders import (
     set_order,
     towing_resume_order,
 )
-from server.services.planning import FloorPlan
 from server.services.progress import abort_ride, advance
 from server.services.robots import resumed_status
 from server.services.transitions import move_robot
-from server.services.unit import Unit, unit_of_work
+from server.services.unit_of_work import Unit, unit_of_work
 from server.services.views import LiveRobot
 
 log = logging.getLogger("towfleet.dispatcher")

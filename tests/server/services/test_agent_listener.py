@@ -1,4 +1,5 @@
-"""``order_failed``: a refused order re-queues its ride; a failing order faults the robot."""
+"""The agent listener on ``order_failed``: a refused order re-queues its ride, a failing order
+faults the robot."""
 
 from __future__ import annotations
 

@@ -12,9 +12,9 @@ from sqlalchemy import select
 from protocol.agent_link import Event
 from protocol.hospital_map import HospitalMap
 from server.db.models import AgentEventMark, AuditEntry, Robot
+from server.services.agent_event_marks import DbEventSeqStore
 from server.services.dispatcher import Dispatcher
-from server.services.event_marks import DbEventSeqStore
-from server.services.unit import Unit
+from server.services.unit_of_work import Unit
 from server.settings import Settings
 
 
