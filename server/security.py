@@ -131,15 +131,6 @@ def require_role(principal: Principal, *roles: Role) -> Principal:
     return principal
 
 
-def require_agent_for(principal: Principal, robot_id: str) -> Principal:
-    """An agent token may only open its own robot's link."""
-    if principal.role != "agent":
-        raise Forbidden(f"the agent link needs an agent token; the token is {principal.role}")
-    if principal.robot_id != robot_id:
-        raise Forbidden(f"this agent token belongs to robot {principal.robot_id}, not {robot_id}")
-    return principal
-
-
 class TokenCache:
     """Principals of recently verified tokens, keyed by the token's SHA-256.
 
@@ -167,6 +158,3 @@ class TokenCache:
         if len(self._entries) >= self.max_entries:
             self._entries.clear()  # bounded memory; the next requests simply re-verify
         self._entries[hash_token(token)] = (principal, time.monotonic() + self.ttl_s)
-
-    def clear(self) -> None:
-        self._entries.clear()

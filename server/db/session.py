@@ -111,10 +111,6 @@ class Database:
             options["connect_args"] = {"server_settings": {"search_path": self.schema}}
         return options
 
-    @property
-    def serializes_writes(self) -> bool:
-        return self._write_lock is not None
-
     @asynccontextmanager
     async def read(self) -> AsyncIterator[AsyncSession]:
         async with self.sessions() as session:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import time
 from typing import Literal
 
 from pydantic import BaseModel
@@ -35,8 +34,6 @@ class AgentConnection:
         self.send_timeout_s = send_timeout_s
         self.robot_id = robot_id
         self.agent_session = agent_session
-        self.connected_at = time.monotonic()
-        self.last_heard = time.monotonic()
         self.closed = False
         self.close_code: int | None = None
         self._send_lock = asyncio.Lock()

@@ -23,7 +23,6 @@ from __future__ import annotations
 import asyncio
 import logging
 import re
-import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -233,7 +232,6 @@ class LinkHub:
             if frame["type"] == "websocket.disconnect":
                 conn.peer_closed(int(frame.get("code") or 1006))
                 return
-            conn.last_heard = time.monotonic()
             try:
                 message = parse_message(frame.get("text") or frame.get("bytes") or b"")
             except LinkMessageError as exc:

@@ -8,7 +8,6 @@ on reconnect the agent's own order progress decides where its ride stands.
 from __future__ import annotations
 
 import logging
-import time
 from collections.abc import Callable
 from datetime import UTC, datetime
 
@@ -68,7 +67,6 @@ class AgentListenerService:
     async def on_connect(self, robot_id: str, hello: Hello) -> None:
         """Online again: status from the table, the ride reconciled with ``hello.progress``."""
         live = self.fleet.live_of(robot_id)
-        live.last_seen_monotonic = time.monotonic()
         live.last_seen_at = datetime.now(UTC)
         live.order_id = hello.progress.order_id if hello.progress else None
         live.flags = None
@@ -162,7 +160,6 @@ class AgentListenerService:
 
     async def on_state(self, robot_id: str, state: State) -> None:
         live = self.fleet.live_of(robot_id)
-        live.last_seen_monotonic = time.monotonic()
         live.last_seen_at = datetime.now(UTC)
         live.pose = (state.pose.x_m, state.pose.y_m, state.pose.yaw_rad)
         live.battery_soc = state.battery_soc

@@ -173,11 +173,6 @@ class Dispatcher:
             await self.assigner.run_pass()
             await self.homing.run_pass(candidates=idle)
 
-    async def tick(self) -> None:
-        """One full pass: watchdog, then charging and assignment."""
-        await self.watchdog()
-        await self.assign()
-
     # -- what the routes call -------------------------------------------------------------
 
     async def authenticate(self, token: str | None) -> Principal:

@@ -72,10 +72,6 @@ class EventBus:
         self._subscribers: set[Subscription] = set()
 
     @property
-    def last_seq(self) -> int:
-        return self._seq
-
-    @property
     def subscriber_count(self) -> int:
         return len(self._subscribers)
 

@@ -42,7 +42,6 @@ from server.services.order_tracking import new_order_id, return_order
 log = logging.getLogger("towfleet.dispatcher")
 AT_HOME_M = 1.0  # [m] a robot this close to a depot or charger pose is home
 HOME_KINDS = ("depot", "charger")  # preferred in this order
-RETURN_PREFIX = "return-"
 B = RobotStatus
 
 
@@ -53,10 +52,6 @@ class ReturnTrip:
     robot_id: str
     station: str
     order_id: str | None
-
-
-def is_return_order(order_id: str | None) -> bool:
-    return order_id is not None and order_id.startswith(RETURN_PREFIX)
 
 
 class Homing:

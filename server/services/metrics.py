@@ -26,9 +26,6 @@ class Metrics:
         self.rides_created = Counter(
             "towfleet_rides_created", "rides created", ["priority"], registry=r
         )
-        self.ride_transitions = Counter(
-            "towfleet_ride_transitions", "ride status changes", ["to"], registry=r
-        )
         self.rides_by_status = Gauge("towfleet_rides", "rides by status", ["status"], registry=r)
         self.robots_by_status = Gauge("towfleet_robots", "robots by status", ["status"], registry=r)
         self.agents_connected = Gauge(

@@ -19,7 +19,6 @@ class LiveRobot:
     """What the agent reported last; newer than the row, persisted every few seconds."""
 
     robot_id: str
-    last_seen_monotonic: float | None = None
     last_seen_at: datetime | None = None
     pose: tuple[float, float, float] | None = None  # (x [m], y [m], yaw [rad])
     battery_soc: float | None = None

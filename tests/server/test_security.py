@@ -14,7 +14,6 @@ from server.security import (
     authenticate_token,
     create_token,
     hash_token,
-    require_agent_for,
     require_role,
     revoke_token,
     store_bootstrap_token,
@@ -86,7 +85,7 @@ async def test_the_bootstrap_admin_token_works_until_it_is_unset(
         await db.dispose()
 
 
-def test_roles_admin_may_do_what_staff_may_agents_only_their_robot() -> None:
+def test_admin_may_do_what_staff_may_and_an_agent_token_neither() -> None:
     staff = Principal("staff", None, "s1")
     admin = Principal("admin", None, "a1")
     agent = Principal("agent", "tow-1", "g1")
@@ -95,9 +94,6 @@ def test_roles_admin_may_do_what_staff_may_agents_only_their_robot() -> None:
         require_role(staff, "admin")
     with pytest.raises(Forbidden, match="the token is agent"):
         require_role(agent, "staff")
-    assert require_agent_for(agent, "tow-1") is agent
-    with pytest.raises(Forbidden, match="belongs to robot tow-1, not tow-2"):
-        require_agent_for(agent, "tow-2")
 
 
 def test_token_creation_checks_the_role_and_robot(tmp_path) -> None:  # type: ignore[no-untyped-def]

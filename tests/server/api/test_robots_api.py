@@ -105,9 +105,9 @@ async def test_states_sent_before_the_agent_took_a_release_do_not_undo_it(
         assert released["status"] == "paused" and agent.estopped
         live = kit.dispatcher.fleet.live_of("tow-1")
         for _ in range(3):  # three stale states, each acted on in full
-            seen = live.last_seen_monotonic
+            seen = live.last_seen_at
             live.persisted_monotonic = 0.0
-            await kit.until(lambda seen=seen: live.last_seen_monotonic != seen)
+            await kit.until(lambda seen=seen: live.last_seen_at != seen)
         assert kit.robot_status("tow-1") == "paused"
         resumed = await _command(kit, "tow-1", "resume")
         assert resumed["code"] == 200 and resumed["status"] == "idle"
