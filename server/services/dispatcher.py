@@ -59,48 +59,19 @@ class Dispatcher:
         self.fleet = Fleet()
         self.floor = FloorPlan(hospital, transfer_cost_m=settings.transfer_cost_m)
         self.sender = OrderSender(self.fleet, self.metrics)
-        bus, floor, fleet = self.bus, self.floor, self.fleet
-        self.rides = RideService(db=db, bus=bus, floor=floor, fleet=fleet)
+        self.rides = RideService(db=db, bus=self.bus, floor=self.floor, fleet=self.fleet)
         self.robots = RobotService(
             db=db,
-            bus=bus,
-            floor=floor,
-            fleet=fleet,
+            bus=self.bus,
+            floor=self.floor,
+            fleet=self.fleet,
             sender=self.sender,
             command_ack_timeout_s=settings.command_ack_timeout_s,
         )
-        self.reconciler = StateReconciler(
-            db=db,
-            bus=bus,
-            fleet=fleet,
-            floor=floor,
-            sender=self.sender,
-            charge_until_soc=settings.charge_until_soc,
-        )
         self.event_marks = DbEventSeqStore(db)
-        self.listener = AgentListenerService(
-            db=db,
-            bus=self.bus,
-            fleet=self.fleet,
-            sender=self.sender,
-            reconciler=self.reconciler,
-            marks=self.event_marks,
-            wake=self.wake,
-        )
-        self.assigner = Assigner(
-            db=db,
-            bus=bus,
-            floor=floor,
-            fleet=fleet,
-            robots=self.robots,
-            sender=self.sender,
-            energy=EnergyModel.from_spec(
-                RobotSpec.model_validate({}), margin_soc=settings.battery_margin_soc
-            ),
-            metrics=self.metrics,
-            charge_below_soc=settings.charge_below_soc,
-        )
-        self.homing = Homing(db=db, floor=floor, fleet=fleet, sender=self.sender)
+        self.listener = self._agent_listener()
+        self.assigner = self._assigner()
+        self.homing = Homing(db=db, floor=self.floor, fleet=self.fleet, sender=self.sender)
         self.hub = LinkHub(
             self.listener,
             db.read,
@@ -113,6 +84,43 @@ class Dispatcher:
         self._task: asyncio.Task[None] | None = None
         self._stopping = False
         self._started = time.monotonic()
+
+    def _agent_listener(self) -> AgentListenerService:
+        """What the hub reports to; it hands the agents' 5 Hz states to a ``StateReconciler``."""
+        reconciler = StateReconciler(
+            db=self.db,
+            bus=self.bus,
+            fleet=self.fleet,
+            floor=self.floor,
+            sender=self.sender,
+            charge_until_soc=self.settings.charge_until_soc,
+        )
+        return AgentListenerService(
+            db=self.db,
+            bus=self.bus,
+            fleet=self.fleet,
+            sender=self.sender,
+            reconciler=reconciler,
+            marks=self.event_marks,
+            wake=self.wake,
+        )
+
+    def _assigner(self) -> Assigner:
+        """The assignment pass, its energy model from the robot description's defaults."""
+        energy = EnergyModel.from_spec(
+            RobotSpec.model_validate({}), margin_soc=self.settings.battery_margin_soc
+        )
+        return Assigner(
+            db=self.db,
+            bus=self.bus,
+            floor=self.floor,
+            fleet=self.fleet,
+            robots=self.robots,
+            sender=self.sender,
+            energy=energy,
+            metrics=self.metrics,
+            charge_below_soc=self.settings.charge_below_soc,
+        )
 
     # -- life cycle -----------------------------------------------------------------------
 
