@@ -1,4 +1,4 @@
-"""Ride and robot lifecycles as transition tables (issue 4, section 2).
+"""Ride and robot lifecycles as transition tables: every legal move is listed in one place.
 
 A transition not in a table is refused with ``IllegalTransition``; the services
 never assign a status without going through ``check_ride`` / ``check_robot``.

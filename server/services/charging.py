@@ -1,4 +1,4 @@
-"""Charging policy (issue 4, section 3). Pure functions.
+"""When an idle robot goes to charge, where, and when it is done. Pure functions.
 
 An idle robot whose state of charge is below ``charge_below_soc`` is sent to the
 nearest free charger (by lane-route distance); a charging robot becomes idle again

@@ -14,11 +14,10 @@ stays where the operator has it.
 The robot stays idle while it drives home: the next assignment takes it from
 wherever it is on the way, and the ride order replaces the return order on the
 agent (``MissionExecutor.accept_order`` ends the run home and starts the ride
-from where the robot stands). A
-return is sent once per idle spell: a robot that refuses it (a patient still on
-board after a cancel) is not asked again until it has been busy. After a
-dispatcher restart a robot on its way home may get a fresh return order, which
-replaces its own.
+from where the robot stands). A return is sent once per idle spell: a robot
+that refuses it (a patient still on board after a cancel) is not asked again
+until it has been busy. After a dispatcher restart a robot on its way home may
+get a fresh return order, which replaces its own.
 """
 
 from __future__ import annotations

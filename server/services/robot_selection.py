@@ -1,4 +1,4 @@
-"""Which idle robot takes which queued ride (issue 4, section 3). Pure functions.
+"""Which idle robot takes which queued ride. Pure functions: no database, clock or link.
 
 Rides arrive ordered urgent first, then first come first served. Each ride in
 turn gets the still-free robot with the shortest lane-route distance to its
