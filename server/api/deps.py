@@ -1,9 +1,10 @@
 """Request dependencies as ``Annotated`` aliases: the dispatcher and the caller's role.
 
-``StaffDep`` admits staff and admin tokens, ``AdminDep`` admin only; both answer
-401 without a valid token and 403 for the wrong role. Database sessions are
-opened by the services (``Database.read`` / ``write``), which own their
-transactions, so routes take no session.
+``StaffDep`` admits staff and admin tokens, ``AdminDep`` admin only. Without a
+valid token they raise ``Unauthenticated``, for the wrong role ``Forbidden``;
+``server.api.errors`` answers those 401 and 403 like every other domain error.
+Database sessions are opened by the services (``Database.read`` / ``write``),
+which own their transactions, so routes take no session.
 """
 
 from __future__ import annotations
@@ -11,10 +12,9 @@ from __future__ import annotations
 from collections.abc import Awaitable, Callable
 from typing import Annotated
 
-from fastapi import Depends, HTTPException, Request, status
+from fastapi import Depends, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
-from server.domain.errors import Forbidden, Unauthenticated
 from server.security import Principal, Role, require_role
 from server.services.dispatcher import Dispatcher
 
@@ -34,15 +34,6 @@ async def get_dispatcher(request: Request) -> Dispatcher:
 DispatcherDep = Annotated[Dispatcher, Depends(get_dispatcher)]
 
 
-async def _authenticate(request: Request, token: str | None) -> Principal:
-    try:
-        return await get_dispatcher_of(request).authenticate(token)
-    except Unauthenticated as exc:
-        raise HTTPException(
-            status.HTTP_401_UNAUTHORIZED, exc.reason, headers={"WWW-Authenticate": "Bearer"}
-        ) from exc
-
-
 RoleCheck = Callable[[Request, HTTPAuthorizationCredentials | None], Awaitable[Principal]]
 
 
@@ -51,10 +42,8 @@ def _requiring(*roles: Role) -> RoleCheck:
     # dependency solving is a measurable share of a ride request.
     async def dependency(request: Request, credentials: BearerDep) -> Principal:
         token = credentials.credentials if credentials else None
-        try:
-            return require_role(await _authenticate(request, token), *roles)
-        except Forbidden as exc:
-            raise HTTPException(status.HTTP_403_FORBIDDEN, exc.reason) from exc
+        principal = await get_dispatcher_of(request).authenticate(token)
+        return require_role(principal, *roles)
 
     return dependency
 
