@@ -46,7 +46,7 @@ from protocol.hospital_map import HospitalMap, load_map
 from server.db.session import Database, DatabaseUrlError
 from server.schemas import RideCreate
 from server.security import create_token
-from server.services.planning import FloorPlan
+from server.services.floor_plan import FloorPlan
 
 READY_TIMEOUT_S = 60.0  # [s] on a busy machine the server is slow to import and migrate
 

@@ -27,23 +27,23 @@ from server.db.session import Database
 from server.link import LinkHub, LinkSettings
 from server.schemas import RideCreate, RidePublic, RobotPublic
 from server.security import Principal, TokenCache, authenticate_token, store_bootstrap_token
-from server.services.agent_state import StateReconciler
-from server.services.agents import AgentListenerService
-from server.services.assigner import Assigner
-from server.services.assignment import EnergyModel
+from server.services.agent_event_marks import DbEventSeqStore
+from server.services.agent_listener import AgentListenerService
 from server.services.audit import DISPATCHER_ACTOR
 from server.services.dispatch_link import OrderSender
-from server.services.event_marks import DbEventSeqStore
-from server.services.events import EventBus
+from server.services.event_bus import EventBus
 from server.services.fleet import Fleet
+from server.services.floor_plan import FloorPlan
 from server.services.homing import Homing
 from server.services.metrics import Metrics
-from server.services.orders import instant_action
-from server.services.planning import FloorPlan
+from server.services.order_tracking import instant_action
 from server.services.progress import KEEP_WHEN_SILENT, resolve_stall, stall
+from server.services.ride_assignment import Assigner
 from server.services.rides import Created, RideService
+from server.services.robot_selection import EnergyModel
 from server.services.robots import Command, RobotService
-from server.services.unit import unit_of_work
+from server.services.state_reconciler import StateReconciler
+from server.services.unit_of_work import unit_of_work
 from server.settings import Settings
 
 log = logging.getLogger("towfleet.dispatcher")
@@ -59,48 +59,19 @@ class Dispatcher:
         self.fleet = Fleet()
         self.floor = FloorPlan(hospital, transfer_cost_m=settings.transfer_cost_m)
         self.sender = OrderSender(self.fleet, self.metrics)
-        bus, floor, fleet = self.bus, self.floor, self.fleet
-        self.rides = RideService(db=db, bus=bus, floor=floor, fleet=fleet)
+        self.rides = RideService(db=db, bus=self.bus, floor=self.floor, fleet=self.fleet)
         self.robots = RobotService(
             db=db,
-            bus=bus,
-            floor=floor,
-            fleet=fleet,
+            bus=self.bus,
+            floor=self.floor,
+            fleet=self.fleet,
             sender=self.sender,
             command_ack_timeout_s=settings.command_ack_timeout_s,
         )
-        self.reconciler = StateReconciler(
-            db=db,
-            bus=bus,
-            fleet=fleet,
-            floor=floor,
-            sender=self.sender,
-            charge_until_soc=settings.charge_until_soc,
-        )
         self.event_marks = DbEventSeqStore(db)
-        self.listener = AgentListenerService(
-            db=db,
-            bus=self.bus,
-            fleet=self.fleet,
-            sender=self.sender,
-            reconciler=self.reconciler,
-            marks=self.event_marks,
-            wake=self.wake,
-        )
-        self.assigner = Assigner(
-            db=db,
-            bus=bus,
-            floor=floor,
-            fleet=fleet,
-            robots=self.robots,
-            sender=self.sender,
-            energy=EnergyModel.from_spec(
-                RobotSpec.model_validate({}), margin_soc=settings.battery_margin_soc
-            ),
-            metrics=self.metrics,
-            charge_below_soc=settings.charge_below_soc,
-        )
-        self.homing = Homing(db=db, floor=floor, fleet=fleet, sender=self.sender)
+        self.listener = self._agent_listener()
+        self.assigner = self._assigner()
+        self.homing = Homing(db=db, floor=self.floor, fleet=self.fleet, sender=self.sender)
         self.hub = LinkHub(
             self.listener,
             db.read,
@@ -113,6 +84,43 @@ class Dispatcher:
         self._task: asyncio.Task[None] | None = None
         self._stopping = False
         self._started = time.monotonic()
+
+    def _agent_listener(self) -> AgentListenerService:
+        """What the hub reports to; it hands the agents' 5 Hz states to a ``StateReconciler``."""
+        reconciler = StateReconciler(
+            db=self.db,
+            bus=self.bus,
+            fleet=self.fleet,
+            floor=self.floor,
+            sender=self.sender,
+            charge_until_soc=self.settings.charge_until_soc,
+        )
+        return AgentListenerService(
+            db=self.db,
+            bus=self.bus,
+            fleet=self.fleet,
+            sender=self.sender,
+            reconciler=reconciler,
+            marks=self.event_marks,
+            wake=self.wake,
+        )
+
+    def _assigner(self) -> Assigner:
+        """The assignment pass, its energy model from the robot description's defaults."""
+        energy = EnergyModel.from_spec(
+            RobotSpec.model_validate({}), margin_soc=self.settings.battery_margin_soc
+        )
+        return Assigner(
+            db=self.db,
+            bus=self.bus,
+            floor=self.floor,
+            fleet=self.fleet,
+            robots=self.robots,
+            sender=self.sender,
+            energy=energy,
+            metrics=self.metrics,
+            charge_below_soc=self.settings.charge_below_soc,
+        )
 
     # -- life cycle -----------------------------------------------------------------------
 
@@ -172,11 +180,6 @@ class Dispatcher:
             idle = await self.homing.idle_ids()
             await self.assigner.run_pass()
             await self.homing.run_pass(candidates=idle)
-
-    async def tick(self) -> None:
-        """One full pass: watchdog, then charging and assignment."""
-        await self.watchdog()
-        await self.assign()
 
     # -- what the routes call -------------------------------------------------------------
 

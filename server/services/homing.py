@@ -14,11 +14,10 @@ stays where the operator has it.
 The robot stays idle while it drives home: the next assignment takes it from
 wherever it is on the way, and the ride order replaces the return order on the
 agent (``MissionExecutor.accept_order`` ends the run home and starts the ride
-from where the robot stands). A
-return is sent once per idle spell: a robot that refuses it (a patient still on
-board after a cancel) is not asked again until it has been busy. After a
-dispatcher restart a robot on its way home may get a fresh return order, which
-replaces its own.
+from where the robot stands). A return is sent once per idle spell: a robot
+that refuses it (a patient still on board after a cancel) is not asked again
+until it has been busy. After a dispatcher restart a robot on its way home may
+get a fresh return order, which replaces its own.
 """
 
 from __future__ import annotations
@@ -36,13 +35,12 @@ from server.db.session import Database
 from server.domain.errors import RouteUnavailable
 from server.services.dispatch_link import OrderSender
 from server.services.fleet import Fleet
-from server.services.orders import new_order_id, return_order
-from server.services.planning import FloorPlan
+from server.services.floor_plan import FloorPlan
+from server.services.order_tracking import new_order_id, return_order
 
 log = logging.getLogger("towfleet.dispatcher")
 AT_HOME_M = 1.0  # [m] a robot this close to a depot or charger pose is home
 HOME_KINDS = ("depot", "charger")  # preferred in this order
-RETURN_PREFIX = "return-"
 B = RobotStatus
 
 
@@ -53,10 +51,6 @@ class ReturnTrip:
     robot_id: str
     station: str
     order_id: str | None
-
-
-def is_return_order(order_id: str | None) -> bool:
-    return order_id is not None and order_id.startswith(RETURN_PREFIX)
 
 
 class Homing:

@@ -8,7 +8,6 @@ on reconnect the agent's own order progress decides where its ride stands.
 from __future__ import annotations
 
 import logging
-import time
 from collections.abc import Callable
 from datetime import UTC, datetime
 
@@ -16,12 +15,11 @@ from protocol.agent_link import Event, Hello, OrderProgress, State, Telemetry
 from protocol.states import RideStatus, RobotStatus
 from server.db.models import Ride, Robot
 from server.db.session import Database
-from server.services.agent_state import StateReconciler
+from server.services.agent_event_marks import DbEventSeqStore
 from server.services.dispatch_link import OrderSender
-from server.services.event_marks import DbEventSeqStore
-from server.services.events import EventBus
+from server.services.event_bus import EventBus
 from server.services.fleet import Fleet
-from server.services.orders import arrival_phase, marks_of, ride_phase
+from server.services.order_tracking import arrival_phase, marks_of, ride_phase
 from server.services.progress import (
     abort_ride,
     advance,
@@ -31,8 +29,9 @@ from server.services.progress import (
     stall,
 )
 from server.services.robots import ensure_robot, resumed_status
+from server.services.state_reconciler import StateReconciler
 from server.services.transitions import move_robot
-from server.services.unit import Unit, unit_of_work
+from server.services.unit_of_work import Unit, unit_of_work
 
 log = logging.getLogger("towfleet.dispatcher")
 B = RobotStatus
@@ -68,7 +67,6 @@ class AgentListenerService:
     async def on_connect(self, robot_id: str, hello: Hello) -> None:
         """Online again: status from the table, the ride reconciled with ``hello.progress``."""
         live = self.fleet.live_of(robot_id)
-        live.last_seen_monotonic = time.monotonic()
         live.last_seen_at = datetime.now(UTC)
         live.order_id = hello.progress.order_id if hello.progress else None
         live.flags = None
@@ -162,7 +160,6 @@ class AgentListenerService:
 
     async def on_state(self, robot_id: str, state: State) -> None:
         live = self.fleet.live_of(robot_id)
-        live.last_seen_monotonic = time.monotonic()
         live.last_seen_at = datetime.now(UTC)
         live.pose = (state.pose.x_m, state.pose.y_m, state.pose.yaw_rad)
         live.battery_soc = state.battery_soc
