@@ -92,11 +92,6 @@ class DockingSequence:
     def done(self) -> bool:
         return self.phase in (DockPhase.DOCKED, DockPhase.FAILED)
 
-    @property
-    def target(self) -> Pose2D:
-        """The docking pose this attempt aims at (G)."""
-        return self._target
-
     def step(self, pose: Pose2D, dt_s: float) -> DockPhase:
         """One control step from the robot's estimated pose in G."""
         self._timer_s += dt_s

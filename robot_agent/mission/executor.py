@@ -224,9 +224,6 @@ class MissionExecutor:
     def _error(self, code: str, level: str, message: str) -> None:
         self.errors[code] = MissionError(code, level, message)  # type: ignore[arg-type]
 
-    def warn(self, code: str, message: str) -> None:
-        self._error(code, "warning", message)
-
     def drain_events(self) -> list[MissionEvent]:
         events, self.events = self.events, []
         return events

@@ -98,7 +98,6 @@ class FiducialDetector:
         params = cv2.aruco.DetectorParameters()
         params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
         self._detector = cv2.aruco.ArucoDetector(dictionary, params)
-        self.frames_searched = 0
 
     def expected(self, g_T_c1: Pose2D) -> list[Fiducial]:
         """Tags whose whole square lies inside the view, by the estimate ``g_T_c1``."""
@@ -144,7 +143,6 @@ class FiducialDetector:
     ) -> list[TagSighting]:
         u0, v0, u1, v1 = window
         grey = cv2.cvtColor(image_bgr[v0:v1, u0:u1], cv2.COLOR_BGR2GRAY)
-        self.frames_searched += 1
         corners, ids, _ = self._detector.detectMarkers(grey)
         if ids is None:
             return []

@@ -181,17 +181,6 @@ class LegRunner:
     def cross_track_m(self) -> float:
         return self._path_of(self.edge_index).cross_track_m(self.reference_xy())
 
-    def remaining_m(self) -> float:
-        """Along the remaining edges to the stop point."""
-        ref = self.reference_xy()
-        last = self._path_of(self.end_node - 1)
-        here = self._path_of(self.edge_index)
-        stop_s = last.progress_m(self._stop_g)
-        rest = sum(p.length_m for p in self.paths[self.edge_index - self._first + 1 :])
-        if here is last:
-            return stop_s - here.progress_m(ref)
-        return here.length_m - here.progress_m(ref) + rest - (last.length_m - stop_s)
-
     # --- driving ----------------------------------------------------------------------
 
     def stop_within(self, distance_m: float) -> None:

@@ -110,11 +110,6 @@ class Localization:
         """One standard deviation of the position estimate (larger axis)."""
         return math.sqrt(float(max(self._var[0], self._var[1])))
 
-    def to_odom(self, point_g: tuple[float, float]) -> tuple[float, float]:
-        """A G point in the pose sensor's frame O (where the lane follower steers)."""
-        p = self.g_T_o.inverse().apply(np.array([point_g]))[0]
-        return float(p[0]), float(p[1])
-
     def reset(self, robot_pose: Pose2D) -> None:
         """The robot is known to be at ``robot_pose`` (placed on the floor by staff)."""
         self.g_T_o = rigid_offset(robot_pose, self.raw_robot_pose)

@@ -23,16 +23,13 @@ class Drive:
     def __init__(self, hardware: Hardware, spec: MecanumSpec) -> None:
         self._hw = hardware
         self._spec = spec
-        self.last_twist: FloatArray = np.zeros(3)
 
     def twist(self, twist: FloatArray) -> FloatArray:
         """Omega = M xdot_R, scaled uniformly so no wheel exceeds its limit; returns Omega."""
         command = saturate_twist(np.asarray(twist, dtype=np.float64), self._spec)
         self._hw.set_wheel_speeds(command.wheel_radps)
-        self.last_twist = command.twist
         return command.wheel_radps
 
     def stop(self) -> None:
         """Zero every wheel at once (the motor controllers brake at their own limit)."""
         self._hw.set_wheel_speeds(ZERO_WHEELS)
-        self.last_twist = np.zeros(3)

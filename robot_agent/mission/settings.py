@@ -77,10 +77,6 @@ class MissionSettings(BaseSettings):
     tag_missing_frames: int = Field(
         default=5, ge=1, description="frames a tag is expected but unseen before it is missing"
     )
-    correction_rate_mps: float = Field(
-        default=0.05, gt=0, description="how fast a fix may move the estimate while driving"
-    )
-    correction_yaw_rate_radps: float = Field(default=math.radians(2.0), gt=0)
     initial_sigma_m: float = Field(default=0.02, gt=0, description="start-pose uncertainty")
     initial_yaw_sigma_rad: float = Field(default=math.radians(1.0), gt=0)
 
