@@ -33,9 +33,9 @@ from protocol.hospital_map import HospitalMap
 from protocol.robot import RobotSpec
 from robot_agent.hardware import Hardware
 from robot_agent.link_client import AgentLinkClient, LinkClientSettings
+from robot_agent.mission.edge_run import RunDriver
 from robot_agent.mission.events import MissionEvent
 from robot_agent.mission.executor import MissionExecutor
-from robot_agent.mission.legs import LegRunner
 from robot_agent.mission.settings import MissionSettings
 from robot_agent.mission.watchdog import ControlWatchdog
 from robot_agent.settings import AgentSettings
@@ -211,7 +211,7 @@ class RobotAgent:
             if not self.client.connected:
                 continue
             runner = self.executor.work.runner
-            follower = runner.follower if isinstance(runner, LegRunner) else None
+            follower = runner.follower if isinstance(runner, RunDriver) else None
             try:
                 g_T_o = self.executor.localization.g_T_o
                 telemetry = build_telemetry(self.robot_id, follower, g_T_o=g_T_o)

@@ -25,8 +25,8 @@ from protocol.agent_link import Order
 from protocol.geometry import PolylineProjector
 from protocol.hospital_map import HospitalMap
 from robot_agent.control.mecanum import body_twist
+from robot_agent.mission.edge_run import RunDriver
 from robot_agent.mission.executor import MissionExecutor
-from robot_agent.mission.legs import LegRunner
 from robot_agent.mission.settings import MissionSettings
 from robot_agent.mission.states import MissionState
 from robot_agent.perception_process import ProcessLanePerception
@@ -317,7 +317,7 @@ class RideRunner:
         phase = ex.work.phase()
         report.docking_attempts = sum(len(r.attempts) for r in ex.dock_results)
         report._ticks += 1
-        if isinstance(runner, LegRunner):
+        if isinstance(runner, RunDriver):
             report.lane_losses = max(report.lane_losses, runner.lane_losses)
             if report._ticks % MEASURE_EVERY == 0:
                 self._measure_tracking(runner)
@@ -333,7 +333,7 @@ class RideRunner:
         if self.record:
             report.rows.append(self._row(phase, runner))
 
-    def _measure_tracking(self, runner: LegRunner) -> None:
+    def _measure_tracking(self, runner: RunDriver) -> None:
         edge = runner.edge
         if runner.status != "driving" or runner.follower is None:
             return
@@ -366,7 +366,7 @@ class RideRunner:
         target: tuple[float, float] | None = None
         xt, lane_s = math.nan, math.nan
         status = phase
-        if isinstance(runner, LegRunner):
+        if isinstance(runner, RunDriver):
             xt, lane_s, _ = self._true_projection(runner.edge.lane_id)
             follower, last = runner.follower, runner.last_step
             if follower is not None and last is not None:

@@ -1,6 +1,6 @@
 """What the executor is doing right now: a run of edges, a node action, or nothing.
 
-``Activities`` owns the current activity (``LegRunner``, ``DockingSequence``,
+``Activities`` owns the current activity (``RunDriver``, ``DockingSequence``,
 ``UndockingSequence``, a charge or a timed stop) and the queue of the current
 node's actions, steps it, and reports back to the executor (``arrived``,
 ``node_done``, ``fail``). It also feeds camera frames to the fiducial
@@ -24,7 +24,7 @@ from robot_agent.mission.detour import (
     short_stop,
 )
 from robot_agent.mission.docking import DockingSequence, DockPhase
-from robot_agent.mission.legs import LegRunner, run_end
+from robot_agent.mission.edge_run import RunDriver, run_end
 from robot_agent.mission.states import MissionState
 from robot_agent.mission.undocking import UndockingSequence, UndockPhase
 from robot_agent.perception_process import lane_perception
@@ -55,7 +55,7 @@ class Timed:
     remaining_s: float
 
 
-Activity = LegRunner | ChairDetour | DockingSequence | UndockingSequence | Timed
+Activity = RunDriver | ChairDetour | DockingSequence | UndockingSequence | Timed
 
 
 class Activities:
@@ -132,7 +132,7 @@ class Activities:
         order = ex.order
         assert order is not None
         end = order.nodes[run_end(order, node_index)]
-        self.runner = LegRunner(
+        self.runner = RunDriver(
             order,
             node_index,
             tap=ex.hw,
@@ -173,7 +173,7 @@ class Activities:
 
     def step(self, dt_s: float) -> None:
         runner = self.runner
-        if isinstance(runner, LegRunner):
+        if isinstance(runner, RunDriver):
             self._step_run(runner, dt_s)
         elif isinstance(runner, ChairDetour):
             self._step_detour(runner, dt_s)
@@ -184,7 +184,7 @@ class Activities:
         elif isinstance(runner, Timed):
             self._step_timed(runner, dt_s)
 
-    def _step_run(self, runner: LegRunner, dt_s: float) -> None:
+    def _step_run(self, runner: RunDriver, dt_s: float) -> None:
         ex = self.ex
         status = runner.step(dt_s)
         if self.holding:
@@ -276,7 +276,7 @@ class Activities:
 
     def restart(self) -> None:
         runner = self.runner
-        if isinstance(runner, LegRunner | ChairDetour):
+        if isinstance(runner, RunDriver | ChairDetour):
             runner.restart()
         elif isinstance(runner, DockingSequence):
             runner.resume()
@@ -285,7 +285,7 @@ class Activities:
         """Cancel with a patient: brake to a stop clear of nodes; stay docked."""
         self.holding = True
         runner = self.runner
-        if isinstance(runner, LegRunner):
+        if isinstance(runner, RunDriver):
             runner.stop_within(SAFE_STOP_M)
         else:
             if isinstance(runner, DockingSequence) and not runner.done:
@@ -306,7 +306,7 @@ class Activities:
     def feed_localization(self) -> None:
         ex = self.ex
         frame = ex.hw.take_frame()
-        idle_camera = frame is None and not isinstance(self.runner, LegRunner)
+        idle_camera = frame is None and not isinstance(self.runner, RunDriver)
         if idle_camera and self._worth_a_look() and ex.localization.expected_tags():
             ex.hw.read_camera()
             frame = ex.hw.take_frame()
@@ -325,14 +325,14 @@ class Activities:
 
     def edge_done_m(self) -> float:
         runner = self.runner
-        return runner.edge_done_m() if isinstance(runner, LegRunner) else 0.0
+        return runner.edge_done_m() if isinstance(runner, RunDriver) else 0.0
 
     def mode(self) -> RobotMode:
         if isinstance(self.runner, DockingSequence | UndockingSequence):
             return "docking"
         if self.ex.chair is not None:
             return "towing"
-        return "standalone" if isinstance(self.runner, LegRunner) else "idle"
+        return "standalone" if isinstance(self.runner, RunDriver) else "idle"
 
     def phase(self) -> str:
         ex = self.ex
@@ -346,7 +346,7 @@ class Activities:
             return "charging" if self.runner.kind == "charge" else "waiting"
         if ex.chair is not None:
             return "towing"
-        if isinstance(self.runner, LegRunner):
+        if isinstance(self.runner, RunDriver):
             order = ex.order
             docks_ahead = order is not None and any(
                 a.action_type == "dock" for n in order.nodes[ex.node_index :] for a in n.actions

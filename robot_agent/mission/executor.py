@@ -24,10 +24,10 @@ from robot_agent.hardware import Hardware
 from robot_agent.mission.activities import Activities, NodeWork
 from robot_agent.mission.confirmation import NodeConfirmer
 from robot_agent.mission.docking import DockResult
+from robot_agent.mission.edge_run import RunDriver
 from robot_agent.mission.events import ExecutorStatus, MissionError, MissionEvent
 from robot_agent.mission.frame_tap import FrameTap
 from robot_agent.mission.instant_actions import Brake, Flags, cancel_policy
-from robot_agent.mission.legs import LegRunner
 from robot_agent.mission.localization import Localization
 from robot_agent.mission.motion import Drive
 from robot_agent.mission.settings import MissionSettings
@@ -248,7 +248,7 @@ class MissionExecutor:
     def status(self) -> ExecutorStatus:
         runner = self.work.runner
         driving = (
-            isinstance(runner, LegRunner) and self.state is S.DRIVING and not self.flags.holding
+            isinstance(runner, RunDriver) and self.state is S.DRIVING and not self.flags.holding
         )
         for tag_id in self.localization.missing:
             self._error(
@@ -260,8 +260,8 @@ class MissionExecutor:
             pose=self.localization.robot_pose,
             mode=self.work.mode(),
             phase=self.work.phase(),
-            speed_mps=runner.speed_mps if isinstance(runner, LegRunner) else 0.0,
-            cross_track_m=runner.cross_track_m() if isinstance(runner, LegRunner) else 0.0,
+            speed_mps=runner.speed_mps if isinstance(runner, RunDriver) else 0.0,
+            cross_track_m=runner.cross_track_m() if isinstance(runner, RunDriver) else 0.0,
             paused=self.flags.paused,
             estopped=self.flags.estopped,
             driving=driving,

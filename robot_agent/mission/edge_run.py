@@ -96,7 +96,7 @@ def run_end(order: Order, first_edge: int) -> int:
     return len(order.nodes) - 1
 
 
-class LegRunner:
+class RunDriver:
     """Follows edges ``first_edge`` .. up to the run's end node, stopping at ``stop_g``."""
 
     def __init__(
