@@ -33,7 +33,7 @@ from protocol.hospital_map import HospitalMap
 from protocol.robot import RobotSpec
 from robot_agent.hardware import Hardware
 from robot_agent.link_client import AgentLinkClient, LinkClientSettings
-from robot_agent.mission.edge_run import RunDriver
+from robot_agent.mission.context import mission_context
 from robot_agent.mission.events import MissionEvent
 from robot_agent.mission.executor import MissionExecutor
 from robot_agent.mission.settings import MissionSettings
@@ -86,9 +86,8 @@ class RobotAgent:
         # On the robot's own clock: a real robot's runs on without the loop; a simulated
         # one stands still while its process is descheduled, so CPU load never trips it.
         self.watchdog = ControlWatchdog(hardware, timeout_s=timeout, clock=hardware.now_s)
-        self.executor = MissionExecutor(
-            hardware, hospital, robot, agent=agent, settings=self.settings, watchdog=self.watchdog
-        )
+        context = mission_context(hardware, hospital, robot, agent=agent, settings=self.settings)
+        self.executor = MissionExecutor(context, watchdog=self.watchdog)
         self.client = AgentLinkClient(dispatcher_url, robot_id, token, self, settings=link)
         self.order_listeners: list[OrderListener] = []
         self.event_listeners: list[EventListener] = []
@@ -192,7 +191,7 @@ class RobotAgent:
     async def run(self, stepper: Stepper) -> None:
         """Link, event sender and control loop until ``stop()``."""
         self.start_link()
-        dt = self.executor.agent.control_dt_s
+        dt = self.executor.context.agent.control_dt_s
         try:
             while self._running:
                 self.tick()
@@ -210,10 +209,10 @@ class RobotAgent:
             await asyncio.sleep(TELEMETRY_PERIOD_S)
             if not self.client.connected:
                 continue
-            runner = self.executor.work.runner
-            follower = runner.follower if isinstance(runner, RunDriver) else None
+            run = self.executor.activities.run
+            follower = run.follower if run is not None else None
             try:
-                g_T_o = self.executor.localization.g_T_o
+                g_T_o = self.executor.context.localization.g_T_o
                 telemetry = build_telemetry(self.robot_id, follower, g_T_o=g_T_o)
             except ValueError as exc:  # a thumbnail the protocol refuses: skip this one
                 log.debug("robot %s: telemetry skipped: %s", self.robot_id, exc)

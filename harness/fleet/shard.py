@@ -89,7 +89,7 @@ class ShardResult:
 
 
 class PhaseCounter:
-    """How many robots were in each ride phase (``MissionExecutor.work.phase``)."""
+    """How many robots were in each ride phase (``MissionExecutor.phase``)."""
 
     def __init__(self) -> None:
         self.samples = 0
@@ -99,7 +99,7 @@ class PhaseCounter:
     def sample(self, agents: list[RobotAgent]) -> None:
         self.samples += 1
         for agent in agents:
-            phase = agent.executor.work.phase()
+            phase = agent.executor.phase()
             self.totals[phase] = self.totals.get(phase, 0) + 1
             self.driving += agent.executor.status().driving
 
@@ -199,7 +199,7 @@ async def _drive(
     plan: ShardPlan, sync: ShardSync, floor: SimFloor, agents: list[RobotAgent]
 ) -> ShardResult:
     phases = PhaseCounter()
-    dt = agents[0].executor.agent.control_dt_s
+    dt = agents[0].executor.context.agent.control_dt_s
     stepper = AgentStepper(agents, plan.threads)
     start_sim, start_wall, start_cpu = floor.world.t_s, time.perf_counter(), time.process_time()
     next_sample_s, next_sync_s, tick_s = start_sim, start_sim + SYNC_PERIOD_S, 0.0
@@ -225,7 +225,7 @@ async def _drive(
         wall_s=time.perf_counter() - start_wall,
         cpu_s=time.process_time() - start_cpu,
         tick_s=tick_s,
-        frames=sum(a.executor.hw.frames_read for a in agents),
+        frames=sum(a.executor.context.hardware.frames_read for a in agents),
         connected_at_end=sum(a.client.connected for a in agents),
         phase_samples=phases.samples,
         phase_totals=phases.totals,

@@ -25,6 +25,7 @@ from protocol.agent_link import Order
 from protocol.geometry import PolylineProjector
 from protocol.hospital_map import HospitalMap
 from robot_agent.control.mecanum import body_twist
+from robot_agent.mission.context import mission_context
 from robot_agent.mission.edge_run import RunDriver
 from robot_agent.mission.executor import MissionExecutor
 from robot_agent.mission.settings import MissionSettings
@@ -159,9 +160,10 @@ class RideRunner:
         )
         self.world.add_robot(ROBOT_ID, hospital.station(request.robot_start).pose.pose())
         self.hw = SimHardware(self.world, ROBOT_ID)
-        self.executor = MissionExecutor(
+        context = mission_context(
             self.hw, hospital, self.world.spec, agent=self.agent, settings=settings
         )
+        self.executor = MissionExecutor(context)
         self.rides = RideWorld(self.world, seed=request.seed, model=request.wheelchair)
         self.report = RideReport(request)
         self._ticks_per_control = max(1, round(self.agent.control_dt_s / self.world.dt_s))
@@ -217,7 +219,7 @@ class RideRunner:
 
     @property
     def _perception(self) -> LanePerception:
-        return self.executor.work.perception
+        return self.executor.context.perception
 
     def _vision_cpu_s(self) -> float:
         perception = self._perception
@@ -249,7 +251,7 @@ class RideRunner:
         self.report.vision_process_cpu_s = self._vision_cpu_s() - start_vision
         self.report.cpu_time_s = time.process_time() - start_cpu + self.report.vision_process_cpu_s
         self.report.control_cpu_s = time.thread_time() - start_control
-        self.report.tag_fixes = sum(f.accepted for f in self.executor.localization.fixes)
+        self.report.tag_fixes = sum(f.accepted for f in self.executor.context.localization.fixes)
         arrivals = [e for e in self.executor.events if e.kind == "arrived"]
         self.report.stops = len(arrivals)
         self.report.stops_confirmed = sum(e.tag_id is not None for e in arrivals)
@@ -271,7 +273,7 @@ class RideRunner:
             if progress is not None and self.world.t_s - last_report >= 1.0:
                 last_report = self.world.t_s
                 frac = min(0.99, self._done_m / max(self._planned_m, 1.0))
-                progress(frac, ex.work.phase(), self.world.t_s)
+                progress(frac, ex.phase(), self.world.t_s)
         self.report.outcome, self.report.reason = "timeout", f"not done after {TIME_LIMIT_S:.0f} s"
         return False
 
@@ -313,8 +315,8 @@ class RideRunner:
     def _after_tick(self) -> None:
         ex = self.executor
         report = self.report
-        runner = ex.work.runner
-        phase = ex.work.phase()
+        runner = ex.activities.current
+        phase = ex.phase()
         report.docking_attempts = sum(len(r.attempts) for r in ex.dock_results)
         report._ticks += 1
         if isinstance(runner, RunDriver):
@@ -374,12 +376,12 @@ class RideRunner:
                 wps = follower.tracker.waypoints_g
                 if len(wps):
                     i = min(last.tracker.target_index, len(wps) - 1)
-                    g = self.executor.localization.g_T_o.apply(wps[i : i + 1])[0]
+                    g = self.executor.context.localization.g_T_o.apply(wps[i : i + 1])[0]
                     target = (float(g[0]), float(g[1]))
         motion = truth.motion(ROBOT_ID)
         row = StepRow(
             t_s=self.world.t_s,
-            mode=self.executor.work.mode(),
+            mode=self.executor.mode(),
             status=status,
             true_robot=truth.robot_pose(ROBOT_ID),
             true_chair=truth.chair_pose(chair_id) if chair_id else None,

@@ -24,9 +24,8 @@ from protocol.geometry import Pose2D, project_onto_polyline
 from protocol.robot import DEFAULT_WHEELCHAIR, WHEELCHAIR_CATALOG, RobotSpec, WheelchairModel
 from robot_agent.control.interface import ControllerName, DriveMode
 from robot_agent.lane_follower import FollowerStep, LaneFollower, StopAtPoint
+from robot_agent.mission.context import motion_context
 from robot_agent.mission.docking import DockingSequence
-from robot_agent.mission.motion import Drive
-from robot_agent.mission.settings import MissionSettings
 from robot_agent.settings import AgentSettings
 from robot_agent.vision.lane_mask import LaneColor
 from robot_agent.vision.settings import VisionSettings
@@ -178,16 +177,8 @@ def _place(
     world.add_robot(ROBOT_ID, start.compose(Pose2D(PRE_DOCK_GAP_M, 0.0, 0.0)))
     world.place_wheelchair(model.name, start.compose(Pose2D(-model.l_v_m, 0.0, 0.0)))
     hw = SimHardware(world, ROBOT_ID)
-    mission = MissionSettings()
-    docking = DockingSequence(
-        start,
-        hardware=hw,
-        drive=Drive(hw, spec.drive),
-        robot=spec,
-        agent=settings,
-        settings=mission,
-        wheelchair_model=model.name,
-    )
+    context = motion_context(hw, spec, agent=settings)
+    docking = DockingSequence(context, start, wheelchair_model=model.name)
     c2_T_r = spec.pose_sensor.robot_T_c2().inverse()
     ticks = max(1, round(settings.control_dt_s / world.dt_s))
     while not docking.done and world.t_s < DOCK_TIME_LIMIT_S:

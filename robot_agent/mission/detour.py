@@ -25,9 +25,9 @@ from protocol.agent_link import Order, OrderNode
 from protocol.geometry import Pose2D
 from protocol.robot import WHEELCHAIR_CATALOG, RobotSpec, WheelchairModel
 from robot_agent.control.point_to_pose import PointToPoseController, PoseLimits
+from robot_agent.mission.context import MotionContext
 from robot_agent.mission.edge_path import EdgePath
-from robot_agent.mission.motion import Drive
-from robot_agent.settings import AgentSettings
+from robot_agent.mission.outcomes import ActionDone, Failed
 
 CLEARANCE_M = 0.25  # [m] free space kept between the robot body and the chair
 TYRE_M = 0.04  # [m] main wheel tyre width beyond the track
@@ -94,21 +94,19 @@ def _on_floor(pose: Pose2D, size_m: tuple[float, float]) -> bool:
 class ChairDetour:
     """Holonomic point-to-pose moves through the detour's corners; ``step`` per tick."""
 
-    def __init__(
-        self, waypoints: list[Pose2D], *, drive: Drive, agent: AgentSettings, timeout_s: float
-    ) -> None:
+    def __init__(self, ctx: MotionContext, waypoints: list[Pose2D]) -> None:
+        """Each corner must be reached within ``dock_move_timeout_s``, as a docking move."""
         limits = dataclasses.replace(
-            PoseLimits.from_settings(agent),
+            PoseLimits.from_settings(ctx.agent),
             position_tolerance_m=WAYPOINT_TOLERANCE_M,
             yaw_tolerance_rad=0.05,
         )
         self._mover = PointToPoseController(limits)
-        self._drive = drive
+        self._drive = ctx.drive
         self.waypoints = waypoints
         self.index = 0
-        self.timeout_s = timeout_s
+        self.timeout_s = ctx.settings.dock_move_timeout_s
         self._timer_s = 0.0
-        self.failed = False
 
     @property
     def done(self) -> bool:
@@ -118,26 +116,26 @@ class ChairDetour:
         """After a pause or a watchdog stop: plan the current move again from rest."""
         self._mover.reset()
 
-    def step(self, pose: Pose2D, dt_s: float) -> bool:
-        """One tick toward the current corner; True once past the last one."""
+    def step(self, pose: Pose2D, dt_s: float) -> ActionDone | Failed | None:
+        """One tick toward the current corner; ActionDone once past the last one (the
+        docking follows), Failed if a corner is out of reach."""
         if self.done:
-            return True
+            return ActionDone()
         self._timer_s += dt_s
         if self._timer_s > self.timeout_s:
-            self.failed = True
             self._drive.stop()
-            return False
+            return Failed("dock_failed", self._reason())
         out = self._mover.step(pose, self.waypoints[self.index], dt_s)
         if out.reached:
             self.index += 1
             self._timer_s = 0.0
             if self.done:
                 self._drive.stop()
-                return True
+                return ActionDone()
         self._drive.twist(out.twist)
-        return False
+        return None
 
-    def reason(self) -> str:
+    def _reason(self) -> str:
         goal = self.waypoints[min(self.index, len(self.waypoints) - 1)]
         return (
             f"could not go round the waiting chair: corner {self.index + 1} of "

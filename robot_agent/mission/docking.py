@@ -24,9 +24,10 @@ import dataclasses
 from typing import Literal
 
 from protocol.geometry import Pose2D
-from protocol.robot import WHEELCHAIR_CATALOG, RobotSpec
+from protocol.robot import WHEELCHAIR_CATALOG
 from robot_agent.control.point_to_pose import PointToPoseController, PoseLimits
-from robot_agent.hardware import DockSensors, Hardware
+from robot_agent.hardware import DockSensors
+from robot_agent.mission.context import MotionContext
 from robot_agent.mission.dock_estimates import (
     GripEstimate,
     PadContact,
@@ -36,7 +37,7 @@ from robot_agent.mission.dock_estimates import (
     search_offset_m,
 )
 from robot_agent.mission.dock_types import AttemptOutcome, DockAttempt, DockPhase, DockResult
-from robot_agent.mission.motion import Drive
+from robot_agent.mission.outcomes import Docked, Failed
 from robot_agent.mission.settings import MissionSettings
 from robot_agent.settings import AgentSettings
 
@@ -60,23 +61,16 @@ class DockingSequence:
     """Tick-driven docking at one station; ``step`` once per control period."""
 
     def __init__(
-        self,
-        station_pose: Pose2D,
-        *,
-        hardware: Hardware,
-        drive: Drive,
-        robot: RobotSpec,
-        agent: AgentSettings,
-        settings: MissionSettings,
-        wheelchair_model: str | None = None,
+        self, ctx: MotionContext, station_pose: Pose2D, *, wheelchair_model: str | None = None
     ) -> None:
+        """``wheelchair_model``: the order's model, if it names one (else identified)."""
         self.station_pose = station_pose
-        self._hw = hardware
-        self._drive = drive
-        self._dock = robot.dock
-        self._s = settings
+        self._hw = ctx.hardware
+        self._drive = ctx.drive
+        self._dock = ctx.robot.dock
+        self._s = ctx.settings
         self._known_model = WHEELCHAIR_CATALOG.get(wheelchair_model) if wheelchair_model else None
-        self._mover = PointToPoseController(dock_pose_limits(agent, settings))
+        self._mover = PointToPoseController(dock_pose_limits(ctx.agent, ctx.settings))
         self.phase = DockPhase.ALIGN
         self.attempts: list[DockAttempt] = []
         self.result: DockResult | None = None
@@ -92,8 +86,8 @@ class DockingSequence:
     def done(self) -> bool:
         return self.phase in (DockPhase.DOCKED, DockPhase.FAILED)
 
-    def step(self, pose: Pose2D, dt_s: float) -> DockPhase:
-        """One control step from the robot's estimated pose in G."""
+    def step(self, pose: Pose2D, dt_s: float) -> Docked | Failed | None:
+        """One control step from the robot's estimated pose in G; the outcome once done."""
         self._timer_s += dt_s
         dock = self._hw.read_dock()
         handler = {
@@ -106,7 +100,16 @@ class DockingSequence:
         }.get(self.phase)
         if handler is not None:
             handler(pose, dock, dt_s)
-        return self.phase
+        return self._outcome()
+
+    def _outcome(self) -> Docked | Failed | None:
+        """Docked or failed with the record of every attempt; None while it goes on."""
+        result = self.result
+        if result is None:
+            return None
+        if self.phase is DockPhase.DOCKED:
+            return Docked(result)
+        return Failed("dock_failed", result.reason, dock=result)
 
     def resume(self) -> None:
         """After a pause: moves restart from rest, an interrupted expansion goes on."""

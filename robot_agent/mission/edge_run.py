@@ -1,11 +1,11 @@
 """Driving a run of order edges: lane following from one stop to the next.
 
-A run is the edges from a node where the robot stands to the next node where it
-must stop (a station with actions, or the order's end); the nodes between are
-transfers. At a transfer the robot brakes to a stop on the node (within the
-comfort limits, as the dispatcher's ETA assumes: ``TRANSFER_TIME_S``), then
-follows the next lane's colour with a fresh follower: new waypoints, a new
-corner latch, so an arc frozen on the old tape is never driven on.
+A run (``run_plan.RunPlan``) is the edges from a node where the robot stands to
+the next node where it must stop; the nodes between are transfers. At a
+transfer the robot brakes to a stop on the node (within the comfort limits, as
+the dispatcher's ETA assumes: ``TRANSFER_TIME_S``), then follows the next lane's
+colour with a fresh follower: new waypoints, a new corner latch, so an arc
+frozen on the old tape is never driven on.
 
 The lane follower (``robot_agent.lane_follower``) steers in the pose sensor's own
 frame O; the run's stop point lives in G (a station, or the pre-dock pose ahead
@@ -27,7 +27,7 @@ import numpy as np
 from protocol.agent_link import Order, OrderEdge
 from protocol.geometry import FloatArray, Pose2D, wrap_angle
 from protocol.hospital_map import HospitalMap
-from protocol.robot import RobotSpec, WheelchairModel
+from protocol.robot import WheelchairModel
 from robot_agent.control.hitch import (
     HitchEstimator,
     hitch_from_grip,
@@ -36,22 +36,17 @@ from robot_agent.control.hitch import (
 )
 from robot_agent.control.point_to_pose import PointToPoseController, PoseLimits
 from robot_agent.lane_follower import FollowerStep, LaneFollower, PathEnd, StopAfterDistance
-from robot_agent.mission.confirmation import NodeCheck, NodeConfirmer
+from robot_agent.mission.confirmation import NodeCheck
+from robot_agent.mission.context import MissionContext
 from robot_agent.mission.dock_estimates import GripEstimate
-from robot_agent.mission.edge_path import EdgePath
-from robot_agent.mission.frame_tap import FrameTap
-from robot_agent.mission.localization import Localization
-from robot_agent.mission.motion import Drive
+from robot_agent.mission.outcomes import Arrived, Failed
 from robot_agent.mission.recovery import RecoveryBudget
-from robot_agent.mission.settings import MissionSettings
-from robot_agent.mission.transfers import Pivot, TransferPlan
-from robot_agent.settings import AgentSettings
+from robot_agent.mission.run_plan import TRANSFER_REACH_M, RunPlan
+from robot_agent.mission.transfers import Pivot
 from robot_agent.vision.lane_mask import LaneColor
-from robot_agent.vision.pipeline import LanePerception
 from robot_agent.vision.settings import VisionSettings
 
 RunStatus = Literal["lining_up", "driving", "pivoting", "arrived", "lane_lost"]
-TRANSFER_REACH_M = 1.0  # [m] waypoints ending this close to a transfer node reached it
 STOP_HORIZON_M = 2.5  # [m] along the edge: the stop is handed to the follower within this
 SEARCH_TIMEOUT_S = 6.0  # [s] no lane in view this long at the start of a run: lost
 LINE_UP_TOLERANCE_RAD = math.radians(8.0)
@@ -87,60 +82,29 @@ def _hitch_estimator(chair: WheelchairModel, grip: GripEstimate | None) -> Hitch
     return HitchEstimator(prior, caster_offset_m=chair.caster_offset_m)
 
 
-def run_end(order: Order, first_edge: int) -> int:
-    """Index of the node where the run starting with ``first_edge`` must stop."""
-    for i in range(first_edge + 1, len(order.nodes)):
-        node = order.nodes[i]
-        if node.kind != "transfer" or node.actions:
-            return i
-    return len(order.nodes) - 1
-
-
 class RunDriver:
     """Follows edges ``first_edge`` .. up to the run's end node, stopping at ``stop_g``."""
 
     def __init__(
         self,
+        ctx: MissionContext,
         order: Order,
         first_edge: int,
         *,
-        tap: FrameTap,
-        localization: Localization,
-        hospital: HospitalMap,
-        robot: RobotSpec,
-        agent: AgentSettings,
-        settings: MissionSettings,
-        vision: VisionSettings,
-        perception: LanePerception,
         stop_g: tuple[float, float],
-        chair: WheelchairModel | None,
-        confirmer: NodeConfirmer,
+        chair: WheelchairModel | None = None,
         grip: GripEstimate | None = None,
     ) -> None:
-        """``grip``: towing, the docking's estimate of the chair on the pads (the prior
-        of the hitch estimate, control/hitch.py); None: gripped straight. ``confirmer``
-        judges each node reached against the tags seen on its approach (reporting only)."""
+        """``chair``: towing, the model on the pads; ``grip``: the docking's estimate of
+        it (the prior of the hitch estimate, control/hitch.py), None: gripped straight."""
         self.order = order
         self.edge_index = first_edge
-        self._first = first_edge
-        self.end_node = run_end(order, first_edge)
-        self._tap, self._loc, self._hospital = tap, localization, hospital
-        self._robot, self._agent, self._s, self._vision = robot, agent, settings, vision
-        self._perception = perception
-        self._stop_g = stop_g
+        self.plan = RunPlan(order, first_edge, stop_g=stop_g, hospital=ctx.hospital)
+        self._ctx = ctx
         self._chair = chair
-        self._confirmer = confirmer
-        self._approach_since_s = tap.now_s()  # the current edge's start: its node's approach
-        self._short_stop = False  # stop_within: the run ends off any node
+        self._approach_since_s = ctx.hardware.now_s()  # the current edge's start: its approach
         self.arrival: NodeCheck | None = None  # the end node's check, once arrived
         self.hitch = None if chair is None else _hitch_estimator(chair, grip)
-        self.paths = [
-            EdgePath.of(order.edges[i], order.nodes[i], order.nodes[i + 1])
-            for i in range(first_edge, self.end_node)
-        ]
-        self._transfers = TransferPlan()
-        for k in range(first_edge, self.end_node - 1):
-            self.paths[k - first_edge] = self._transfers.plan(order, k, self._path_of(k), hospital)
         self.status: RunStatus = "driving" if chair is not None else "lining_up"
         self.follower: LaneFollower | None = None
         self.last_step: FollowerStep | None = None  # the follower's latest tick, for logs
@@ -149,9 +113,8 @@ class RunDriver:
         self._search_s = 0.0
         self._recoveries = RecoveryBudget()
         self._pivot = Pivot()
-        self._drive = Drive(tap, robot.drive)
         limits = dataclasses.replace(
-            PoseLimits.from_settings(agent),
+            PoseLimits.from_settings(ctx.agent),
             position_tolerance_m=0.03,
             yaw_tolerance_rad=math.radians(2.0),
         )
@@ -159,37 +122,38 @@ class RunDriver:
         if self.status == "driving":
             self._start_follower()
 
+    @property
+    def towing(self) -> bool:
+        return self._chair is not None
+
     # --- where the run stands ---------------------------------------------------------
 
     @property
     def edge(self) -> OrderEdge:
         return self.order.edges[self.edge_index]
 
-    def _path_of(self, edge_index: int) -> EdgePath:
-        return self.paths[edge_index - self._first]
+    @property
+    def end_node(self) -> int:
+        return self.plan.end_node
 
     def reference_xy(self) -> tuple[float, float]:
         """The steered point in G: the chair's axle when towing, else the robot centre."""
-        pose = self._loc.robot_pose
+        pose = self._ctx.localization.robot_pose
         if self.hitch is not None:
             pose = pose.compose(self.hitch.r_t_w)
         return pose.x_m, pose.y_m
 
     def edge_done_m(self) -> float:
-        return self._path_of(self.edge_index).progress_m(self.reference_xy())
+        return self.plan.path(self.edge_index).progress_m(self.reference_xy())
 
     def cross_track_m(self) -> float:
-        return self._path_of(self.edge_index).cross_track_m(self.reference_xy())
+        return self.plan.path(self.edge_index).cross_track_m(self.reference_xy())
 
     # --- driving ----------------------------------------------------------------------
 
     def stop_within(self, distance_m: float) -> None:
         """Stop ``distance_m`` ahead on the current edge (a cancel with a patient on board)."""
-        path = self._path_of(self.edge_index)
-        self._stop_g = path.point_at(path.progress_m(self.reference_xy()) + distance_m)
-        self.end_node = self.edge_index + 1
-        self._short_stop = True
-        self.paths = self.paths[: self.end_node - self._first]
+        self.plan.cut_short(self.edge_index, self.reference_xy(), distance_m)
 
     def restart(self) -> None:
         """After an external stop (pause, e-stop, watchdog): plan again from standstill."""
@@ -197,18 +161,33 @@ class RunDriver:
         if self.follower is not None:
             self._start_follower()
 
-    def step(self, dt_s: float) -> RunStatus:
+    def step(self, dt_s: float) -> Arrived | Failed | None:
+        """One control period; Arrived at the end node, or Failed once the lane is lost
+        for good (every tick from then on: the caller ends the run)."""
         if self.status == "lining_up":
             self._step_line_up(dt_s)
         elif self.status == "driving":
             self._step_follow(dt_s)
         elif self.status == "pivoting":
             self._step_pivot(dt_s)
-        return self.status
+        if self.status == "arrived":
+            arrival = self.arrival
+            return Arrived(self.end_node, arrival.tag_id if arrival is not None else None)
+        if self.status == "lane_lost":
+            return self._lane_lost()
+        return None
+
+    def _lane_lost(self) -> Failed:
+        edge, pose = self.edge, self._ctx.localization.robot_pose
+        reason = (
+            f"lane {edge.color} ({edge.lane_id}) lost on edge {edge.edge_id} at "
+            f"({pose.x_m:.2f}, {pose.y_m:.2f}): no tape in view"
+        )
+        return Failed("lane_lost", reason, fatal_code="lane_lost")
 
     def _step_line_up(self, dt_s: float) -> None:
-        pose = self._loc.robot_pose
-        path = self._path_of(self.edge_index)
+        pose = self._ctx.localization.robot_pose
+        path = self.plan.path(self.edge_index)
         s = path.progress_m((pose.x_m, pose.y_m))
         heading = path.heading_at(min(s + 0.05, path.length_m))
         x, y = path.point_at(s)
@@ -216,22 +195,23 @@ class RunDriver:
         if out.reached or (
             abs(out.yaw_error_rad) < LINE_UP_TOLERANCE_RAD and out.distance_m < 0.05
         ):
-            self._drive.stop()
+            self._ctx.drive.stop()
             self.status = "driving"
             self._start_follower()
         else:
-            self._drive.twist(out.twist)
+            self._ctx.drive.twist(out.twist)
 
     def _start_follower(self) -> None:
-        self._perception.reset()
+        ctx = self._ctx
+        ctx.perception.reset()
         self.follower = LaneFollower(
-            self._tap,
-            self._robot,
-            lane_color(self._hospital, self.edge, self._vision),
+            ctx.hardware,
+            ctx.robot,
+            lane_color(ctx.hospital, self.edge, ctx.vision),
             mode=self.edge.drive_mode,
             wheelchair=self._chair,
-            settings=self._agent,
-            perception=self._perception,
+            settings=ctx.agent,
+            perception=ctx.perception,
             lane_prior_g=self._prior_in_odom(),
             hitch=self.hitch,
         )
@@ -242,8 +222,8 @@ class RunDriver:
 
     def _prior_in_odom(self) -> FloatArray | None:
         """The map's lane for the follower, in ITS frame: the pose sensor's frame O."""
-        prior = lane_prior(self._hospital, self.edge)
-        return None if prior is None else self._loc.g_T_o.inverse().apply(prior)
+        prior = lane_prior(self._ctx.hospital, self.edge)
+        return None if prior is None else self._ctx.localization.g_T_o.inverse().apply(prior)
 
     def _step_follow(self, dt_s: float) -> None:
         follower = self.follower
@@ -277,10 +257,10 @@ class RunDriver:
         """At the current edge's stop: arrived, or on to the next lane (towing into a
         lane that turns away: pivot first)."""
         check = self._reached(self.edge_index + 1)
-        if self.edge_index == self.end_node - 1:
+        if self.plan.is_last(self.edge_index):
             self.arrival = check
             self.status = "arrived"
-        elif self._chair is not None and self.edge_index in self._transfers.turning:
+        elif self._chair is not None and self.plan.turns_away(self.edge_index):
             self.follower = None
             self.status = "pivoting"
         else:
@@ -288,10 +268,11 @@ class RunDriver:
 
     def _reached(self, node_index: int) -> NodeCheck | None:
         """The node at the current edge's end is reached: was a tag near it seen?"""
-        if self._short_stop:
+        if self.plan.off_node:
             return None  # a safe-point stop short of the node reaches none
         node = self.order.nodes[node_index]
-        return self._confirmer.reached(node, since_s=self._approach_since_s, t_s=self._tap.now_s())
+        since_s, now_s = self._approach_since_s, self._ctx.hardware.now_s()
+        return self._ctx.confirmer.reached(node, since_s=since_s, t_s=now_s)
 
     def _step_pivot(self, dt_s: float) -> None:
         """Towing: turn the chair on the spot about its main axle to face the next lane.
@@ -301,23 +282,22 @@ class RunDriver:
         slides (omega_w: ``transfers.Pivot``).
         """
         assert self._chair is not None
-        k = self.edge_index + 1
-        path = self._path_of(k)
+        path = self.plan.path(self.edge_index + 1)
         heading = path.heading_at(min(0.3, path.length_m))
         hitch = self.hitch.r_t_w if self.hitch is not None else straight_hitch(self._chair.l_v_m)
-        error = wrap_angle(heading - self._loc.robot_pose.yaw_rad - hitch.yaw_rad)
+        error = wrap_angle(heading - self._ctx.localization.robot_pose.yaw_rad - hitch.yaw_rad)
         omega = self._pivot.step(error, dt_s)
         if omega is None:
-            self._drive.stop()
+            self._ctx.drive.stop()
             self._transfer()
             return
         # Eq. (1) of control/hitch.py with v_w = 0: the robot swings about the chair's axle
-        self._drive.twist(hitched_towing_twist(0.0, omega, hitch))
+        self._ctx.drive.twist(hitched_towing_twist(0.0, omega, hitch))
 
     def _transfer(self) -> None:
         """On to the next lane's colour, from standstill."""
         self.edge_index += 1
-        self._approach_since_s = self._tap.now_s()
+        self._approach_since_s = self._ctx.hardware.now_s()
         self._recoveries.reset()
         if self._chair is None:  # standalone: face the new lane first
             self.follower = None
@@ -332,7 +312,7 @@ class RunDriver:
         else look again from standstill (fresh perception and corner latch; standalone,
         first lined up with the edge's lane from the order) before giving up; reported
         as lane_lost only if that fails ``MAX_RECOVERIES`` times in a row (mission/recovery.py)."""
-        near_transfer = self.edge_index < self.end_node - 1 and (
+        near_transfer = self.edge_index < self.plan.end_node - 1 and (
             abs(self._to_edge_stop_m()) <= TRANSFER_REACH_M
         )
         if near_transfer:
@@ -357,30 +337,20 @@ class RunDriver:
         follower = self.follower
         if follower is None:
             return
-        path = self._path_of(self.edge_index)
+        path = self.plan.path(self.edge_index)
         here = path.progress_m(self.reference_xy())
         s = np.arange(max(0.0, here - 0.2), min(path.length_m, here + GUIDE_LENGTH_M), 0.1)
         if len(s) < 2:
             return
         points = np.array([path.point_at(float(v)) for v in s])
-        follower.guide(self._loc.g_T_o.inverse().apply(points))
+        follower.guide(self._ctx.localization.g_T_o.inverse().apply(points))
 
     def _end_tolerance_m(self) -> float:
-        """A transfer is reached where the old tape ends; a station needs the stop itself,
-        and so does a towed chair that must pivot onto a lane turning away there."""
-        last = self.edge_index == self.end_node - 1
-        pivot = self._chair is not None and self.edge_index in self._transfers.turning
-        return self._s.arrive_tolerance_m if last or pivot else TRANSFER_REACH_M
-
-    def _edge_stop_g(self) -> tuple[float, float]:
-        """The current edge's stop: the run's stop on the last edge, else its transfer."""
-        if self.edge_index == self.end_node - 1:
-            return self._stop_g
-        return self._transfers.stops[self.edge_index]
+        arrive_m = self._ctx.settings.arrive_tolerance_m
+        return self.plan.end_tolerance_m(self.edge_index, towing=self.towing, arrive_m=arrive_m)
 
     def _to_edge_stop_m(self) -> float:
-        path = self._path_of(self.edge_index)
-        return path.progress_m(self._edge_stop_g()) - path.progress_m(self.reference_xy())
+        return self.plan.to_stop_m(self.edge_index, self.reference_xy())
 
     def _update_stop(self) -> None:
         follower = self.follower
@@ -404,10 +374,8 @@ class RunDriver:
         the followed path ends on the node (the follower's frame O), so the corner is not
         rounded off by a virtual arc that leaves the chair off the node, facing along the
         old tape's exit; the turn onto the new lane happens on the node."""
-        k = self.edge_index
-        if k not in self._transfers.corners:
+        end_g = self.plan.corner_end_g(self.edge_index)
+        if end_g is None:
             return None
-        x, y = self._transfers.stops[k]
-        path = self._path_of(k)
-        end = self._loc.g_T_o.inverse().compose(Pose2D(x, y, path.heading_at(path.length_m)))
+        end = self._ctx.localization.g_T_o.inverse().compose(end_g)
         return PathEnd(end.x_m, end.y_m, end.yaw_rad)

@@ -9,62 +9,59 @@ transitions (``TRANSITIONS``; anything else raises):
     UNDOCKING -> DRIVING | FINISHED | FAILED
     any active state -> CANCELLED (no patient) | HOLDING (patient on board)
 
-Pause and e-stop overlay every state (``instant_actions.Flags``): the activity is
-suspended, the wheels brake (pause) or cut (e-stop), and it resumes from rest.
-Every fact the dispatcher must know is queued as a ``MissionEvent``.
+The executor owns that state, the order, the chair on board and what the
+dispatcher is told; the activity it runs (``Activities``: a run of edges or a
+node action) reads the robot through one ``MissionContext`` and returns how it
+ended (``outcomes.py``), which the executor applies. Pause and e-stop overlay
+every state (``instant_actions.Flags``): the activity is suspended, the wheels
+brake (pause) or cut (e-stop), and it resumes from rest. Every fact the
+dispatcher must know is queued as a ``MissionEvent``.
 """
 
 from __future__ import annotations
 
-from protocol.agent_link import InstantActionType, Order, OrderNode, OrderProgress, OrderStatus
+from protocol.agent_link import (
+    EventKind,
+    InstantActionType,
+    NodeActionType,
+    Order,
+    OrderNode,
+    OrderProgress,
+    OrderStatus,
+    RobotMode,
+)
 from protocol.geometry import Pose2D
-from protocol.hospital_map import HospitalMap
-from protocol.robot import RobotSpec, WheelchairModel
-from robot_agent.hardware import Hardware
-from robot_agent.mission.activities import Activities, NodeWork
-from robot_agent.mission.confirmation import NodeConfirmer
-from robot_agent.mission.docking import DockResult
+from protocol.robot import WheelchairModel
+from robot_agent.mission.activities import Activities, Timed
+from robot_agent.mission.context import MissionContext
+from robot_agent.mission.dock_types import DockResult
+from robot_agent.mission.docking import DockingSequence
 from robot_agent.mission.edge_run import RunDriver
-from robot_agent.mission.events import ExecutorStatus, MissionError, MissionEvent
-from robot_agent.mission.frame_tap import FrameTap
+from robot_agent.mission.events import ErrorLevel, ExecutorStatus, MissionError, MissionEvent
 from robot_agent.mission.instant_actions import Brake, Flags, cancel_policy
-from robot_agent.mission.localization import Localization
-from robot_agent.mission.motion import Drive
-from robot_agent.mission.settings import MissionSettings
+from robot_agent.mission.outcomes import ActionDone, Arrived, Docked, Failed, Outcome, Undocked
 from robot_agent.mission.states import ACTIVE, ORDER_STATUS, MissionState, check_transition
 from robot_agent.mission.states import MissionState as S
+from robot_agent.mission.undocking import UndockingSequence
 from robot_agent.mission.watchdog import ControlWatchdog
-from robot_agent.settings import AgentSettings
-from robot_agent.vision.settings import VisionSettings
+
+ACTION_STATES: dict[NodeActionType, MissionState] = {
+    "dock": S.DOCKING,
+    "undock": S.UNDOCKING,
+    "charge": S.CHARGING,
+    "stop": S.WAITING,
+}
 
 
 class MissionExecutor:
-    """Executes one order at a time against ``hardware``; see the module docstring."""
+    """Executes one order at a time on the robot of ``context``; see the module docstring."""
 
-    def __init__(
-        self,
-        hardware: Hardware,
-        hospital: HospitalMap,
-        robot: RobotSpec,
-        *,
-        agent: AgentSettings | None = None,
-        settings: MissionSettings | None = None,
-        vision: VisionSettings | None = None,
-        watchdog: ControlWatchdog | None = None,
-    ) -> None:
-        self.hw = FrameTap(hardware)
-        self.hospital = hospital
-        self.robot = robot
-        self.agent = agent or AgentSettings()
-        self.settings = settings or MissionSettings()
-        self.localization = Localization(hospital, robot, self.settings)
-        self.localization.update_pose(hardware.read_pose())
-        radius_m = self.settings.node_confirm_radius_m
-        self.confirmer = NodeConfirmer(self.localization, radius_m=radius_m)  # reporting only
-        self.drive = Drive(self.hw, robot.drive)
-        self.flags = Flags()
+    def __init__(self, context: MissionContext, *, watchdog: ControlWatchdog | None = None) -> None:
+        """``watchdog``: fed every tick; its trips restart the activity from rest."""
+        self.context = context
         self.watchdog = watchdog
-        self.work = Activities(self, vision or VisionSettings())
+        self.flags = Flags()
+        self.activities = Activities(context)
         self.state = S.IDLE
         self.order: Order | None = None
         self.node_index = 0
@@ -73,11 +70,12 @@ class MissionExecutor:
         self.dock_results: list[DockResult] = []  # every finished docking, for reports
         self.errors: dict[str, MissionError] = {}
         self._brake = Brake(
-            self.hw,
-            robot.drive,
-            decel_mps2=self.settings.safe_stop_decel_mps2,
-            jerk_mps3=self.agent.jerk_max_mps3,
+            context.hardware,
+            context.robot.drive,
+            decel_mps2=context.settings.safe_stop_decel_mps2,
+            jerk_mps3=context.agent.jerk_max_mps3,
         )
+        self._brake_running = False
         self._suspended = False
         self._last_t: float | None = None
 
@@ -97,7 +95,7 @@ class MissionExecutor:
             reason = f"order {order.order_id} refused: a patient is on board and it does not tow"
             self._error("order_refused", "warning", reason)
             return reason
-        self.work.abort_current(f"superseded by order {order.order_id}")
+        self.activities.abort_current(f"superseded by order {order.order_id}")
         self.order, self.node_index = order, 0
         self.errors.pop("lane_lost", None)
         self.errors.pop("order_refused", None)
@@ -110,11 +108,11 @@ class MissionExecutor:
         elif self.flags.apply(action):
             self._brake_running = False
             if action == "estop":
-                self.drive.stop()
-                self.hw.command_expander("hold")
+                self.context.drive.stop()
+                self.context.hardware.command_expander("hold")
             if not self.flags.holding and self._suspended:
                 self._suspended = False
-                self.work.restart()
+                self.activities.restart()
 
     def _cancel(self, order_id: str | None) -> None:
         order = self.order
@@ -126,21 +124,26 @@ class MissionExecutor:
         if policy == "ignore":
             return
         if policy == "hold_patient":
-            self.work.stop_at_safe_point()
+            self.activities.stop_at_safe_point()
             self._to(S.HOLDING)
             reason = "cancelled with a patient on board: holding at the next safe point for staff"
             self._error("holding_patient", "warning", reason)
             self._event("cancelled", reason=reason)
             return
-        self.work.abort_current("order cancelled")
+        self.activities.abort_current("order cancelled")
         self._to(S.CANCELLED)
         self._event("cancelled", reason="cancelled by the dispatcher before pickup")
 
     # --- the control loop ------------------------------------------------------------
 
     def tick(self) -> None:
-        now = self.hw.now_s()
-        dt = self.agent.control_dt_s if self._last_t is None else max(now - self._last_t, 1e-6)
+        hardware = self.context.hardware
+        now = hardware.now_s()
+        dt = (
+            self.context.agent.control_dt_s
+            if self._last_t is None
+            else max(now - self._last_t, 1e-6)
+        )
         self._last_t = now
         if self.watchdog is not None:
             self.watchdog.feed()
@@ -148,37 +151,64 @@ class MissionExecutor:
                 self._error(
                     "control_loop_stalled", "warning", "control loop stalled: wheels were stopped"
                 )
-                self.work.restart()
-        self.localization.update_pose(self.hw.read_pose())
+                self.activities.restart()
+        self.context.localization.update_pose(hardware.read_pose())
         if self.flags.holding:
             self._hold(dt)
         else:
-            self.work.step(dt)
-        self.work.feed_localization()
+            outcome = self.activities.step(dt)
+            if outcome is not None:
+                self._apply(outcome)
+        self.activities.feed_localization()
 
     def _hold(self, dt_s: float) -> None:
         """Paused or e-stopped: nothing but stopping happens."""
         self._suspended = True
-        self.work.suspend()
+        self.activities.suspend()
         if self.flags.estopped:
-            self.drive.stop()
+            self.context.drive.stop()
         elif not self._brake_running:
             self._brake.start()
             self._brake_running = True
         else:
             self._brake.step(dt_s)
 
-    _brake_running = False
-
     # --- node by node ---------------------------------------------------------------
+
+    def _apply(self, outcome: Outcome) -> None:
+        """What the end of an activity means for the order (``outcomes.py``)."""
+        match outcome:
+            case Arrived(node_index=index, tag_id=tag_id):
+                self._arrived(index, tag_id)
+            case ActionDone():
+                self._next_action()
+            case Docked(result=result):
+                self.dock_results.append(result)
+                self.chair = result.model
+                self._event("docked", node=self._node())
+                self._next_action()
+            case Undocked():
+                self.chair = None
+                self._event("undocked", node=self._node())
+                self._next_action()
+            case Failed():
+                self._fail(outcome)
 
     def _start_node(self, index: int) -> None:
         """At node ``index``: run its actions, then drive on (or finish)."""
         assert self.order is not None
         self.node_index = index
-        self.work.begin_node(NodeWork(self.order.nodes[index]))
+        self.activities.begin_node(self.order.nodes[index])
+        self._next_action()
 
-    def node_done(self) -> None:
+    def _next_action(self) -> None:
+        action = self.activities.start_next()
+        if action is None:
+            self._node_done()
+        else:
+            self._to(ACTION_STATES[action.action_type])
+
+    def _node_done(self) -> None:
         """The node's actions are done: drive the next run, or the order is complete."""
         assert self.order is not None
         if self.node_index >= len(self.order.nodes) - 1:
@@ -186,47 +216,99 @@ class MissionExecutor:
             self._event("completed")
             return
         self._to(S.DRIVING)
-        self.work.drive_from(self.node_index)
+        grip = self.dock_results[-1].grip if self.chair is not None and self.dock_results else None
+        self.activities.start_run(self.order, self.node_index, chair=self.chair, grip=grip)
 
-    def arrived(self, node_index: int, *, tag_id: int | None = None) -> None:
+    def _arrived(self, node_index: int, tag_id: int | None) -> None:
         """A run reached its end node; ``tag_id``: the floor tag that confirmed it."""
         assert self.order is not None
         node = self.order.nodes[node_index]
         self.node_index = node_index
         if node.kind == "station":
-            self._event("arrived", node_id=node.node_id, station=node.station, tag_id=tag_id)
+            self._event("arrived", node=node, tag_id=tag_id)
         self._start_node(node_index)
 
-    def fail(self, kind: str, reason: str, *, fatal_code: str | None = None) -> None:
-        self.drive.stop()
+    def _fail(self, failure: Failed) -> None:
+        if failure.dock is not None:
+            self.dock_results.append(failure.dock)
+        if failure.kind == "coupling_fault":
+            self.chair = None  # the casters left the pads: the robot holds no chair
+        self.context.drive.stop()
         self._to(S.FAILED)
-        if fatal_code is not None:
-            self._error(fatal_code, "fatal", reason)
-        pose = self.localization.robot_pose
-        self._event(kind, reason=reason, pose=pose)  # type: ignore[arg-type]
+        if failure.fatal_code is not None:
+            self._error(failure.fatal_code, "fatal", failure.reason)
+        pose = self.context.localization.robot_pose
+        self._event(failure.kind, reason=failure.reason, pose=pose)
 
     # --- bookkeeping ----------------------------------------------------------------
 
-    def set_state(self, state: MissionState) -> None:
-        self._to(state)
+    def _node(self) -> OrderNode:
+        assert self.order is not None
+        return self.order.nodes[self.node_index]
 
     def _to(self, state: MissionState) -> None:
         check_transition(self.state, state)
         self.state = state
 
-    def event(self, kind: str, **fields: object) -> None:
-        self._event(kind, **fields)
-
-    def _event(self, kind: str, **fields: object) -> None:
+    def _event(
+        self,
+        kind: EventKind,
+        *,
+        node: OrderNode | None = None,
+        reason: str | None = None,
+        pose: Pose2D | None = None,
+        tag_id: int | None = None,
+    ) -> None:
         order_id = self.order.order_id if self.order else None
-        self.events.append(MissionEvent(kind, order_id, self.hw.now_s(), **fields))  # type: ignore[arg-type]
+        event = MissionEvent(
+            kind,
+            order_id,
+            self.context.hardware.now_s(),
+            node_id=node.node_id if node is not None else None,
+            station=node.station if node is not None else None,
+            reason=reason,
+            pose=pose,
+            tag_id=tag_id,
+        )
+        self.events.append(event)
 
-    def _error(self, code: str, level: str, message: str) -> None:
-        self.errors[code] = MissionError(code, level, message)  # type: ignore[arg-type]
+    def _error(self, code: str, level: ErrorLevel, message: str) -> None:
+        self.errors[code] = MissionError(code, level, message)
 
     def drain_events(self) -> list[MissionEvent]:
         events, self.events = self.events, []
         return events
+
+    # --- what the executor reports --------------------------------------------------
+
+    def mode(self) -> RobotMode:
+        current = self.activities.current
+        if isinstance(current, DockingSequence | UndockingSequence):
+            return "docking"
+        if self.chair is not None:
+            return "towing"
+        return "standalone" if isinstance(current, RunDriver) else "idle"
+
+    def phase(self) -> str:
+        """The ride phase for trajectories and fleet counts: to_pickup, docking, towing, ..."""
+        current = self.activities.current
+        if self.state is S.HOLDING:
+            return "holding"
+        if isinstance(current, DockingSequence):
+            return "docking"
+        if isinstance(current, UndockingSequence):
+            return "undocking"
+        if isinstance(current, Timed):
+            return "charging" if current.kind == "charge" else "waiting"
+        if self.chair is not None:
+            return "towing"
+        if isinstance(current, RunDriver):
+            order = self.order
+            docks_ahead = order is not None and any(
+                a.action_type == "dock" for n in order.nodes[self.node_index :] for a in n.actions
+            )
+            return "to_pickup" if docks_ahead else "returning"
+        return "idle"
 
     def progress(self) -> OrderProgress | None:
         order = self.order
@@ -235,33 +317,32 @@ class MissionExecutor:
         status: OrderStatus = ORDER_STATUS.get(self.state, "executing")  # type: ignore[assignment]
         if self.flags.holding and status == "executing":
             status = "paused"
+        run = self.activities.run
         node: OrderNode = order.nodes[self.node_index]
         return OrderProgress(
             order_id=order.order_id,
             order_update_id=order.order_update_id,
             last_node_index=self.node_index,
             last_node_id=node.node_id,
-            edge_distance_done_m=max(0.0, self.work.edge_done_m()),
+            edge_distance_done_m=max(0.0, run.edge_done_m() if run is not None else 0.0),
             status=status,
         )
 
     def status(self) -> ExecutorStatus:
-        runner = self.work.runner
-        driving = (
-            isinstance(runner, RunDriver) and self.state is S.DRIVING and not self.flags.holding
-        )
-        for tag_id in self.localization.missing:
+        run = self.activities.run
+        driving = run is not None and self.state is S.DRIVING and not self.flags.holding
+        for tag_id in self.context.localization.missing:
             self._error(
                 f"tag_{tag_id}_missing",
                 "warning",
                 f"floor tag {tag_id} expected but not seen: missing or dirty",
             )
         return ExecutorStatus(
-            pose=self.localization.robot_pose,
-            mode=self.work.mode(),
-            phase=self.work.phase(),
-            speed_mps=runner.speed_mps if isinstance(runner, RunDriver) else 0.0,
-            cross_track_m=runner.cross_track_m() if isinstance(runner, RunDriver) else 0.0,
+            pose=self.context.localization.robot_pose,
+            mode=self.mode(),
+            phase=self.phase(),
+            speed_mps=run.speed_mps if run is not None else 0.0,
+            cross_track_m=run.cross_track_m() if run is not None else 0.0,
             paused=self.flags.paused,
             estopped=self.flags.estopped,
             driving=driving,
@@ -269,4 +350,4 @@ class MissionExecutor:
         )
 
     def robot_pose(self) -> Pose2D:
-        return self.localization.robot_pose
+        return self.context.localization.robot_pose

@@ -13,11 +13,9 @@ import enum
 
 from protocol.geometry import Pose2D
 from robot_agent.control.point_to_pose import PointToPoseController, PoseLimits
-from robot_agent.hardware import Hardware
+from robot_agent.mission.context import MotionContext
 from robot_agent.mission.docking import RETRACTED_M
-from robot_agent.mission.motion import Drive
-from robot_agent.mission.settings import MissionSettings
-from robot_agent.settings import AgentSettings
+from robot_agent.mission.outcomes import Failed, Undocked
 
 CLEAR_TOLERANCE_M = 0.02  # [m] the drive-away move only needs to get clear
 
@@ -32,35 +30,30 @@ class UndockPhase(enum.Enum):
 class UndockingSequence:
     """Tick-driven undocking; ``step`` once per control period."""
 
-    def __init__(
-        self,
-        *,
-        hardware: Hardware,
-        drive: Drive,
-        agent: AgentSettings,
-        settings: MissionSettings,
-    ) -> None:
-        self._hw = hardware
-        self._drive = drive
-        self._s = settings
+    def __init__(self, ctx: MotionContext) -> None:
+        """Starts retracting the Expander at once."""
+        self._hw = ctx.hardware
+        self._drive = ctx.drive
+        self._s = ctx.settings
         limits = dataclasses.replace(
-            PoseLimits.from_settings(agent),
+            PoseLimits.from_settings(ctx.agent),
             position_tolerance_m=CLEAR_TOLERANCE_M,
-            yaw_tolerance_rad=settings.dock_align_yaw_tolerance_rad * 5.0,
-            speed_max_mps=min(agent.pose_speed_max_mps, 0.25),
+            yaw_tolerance_rad=ctx.settings.dock_align_yaw_tolerance_rad * 5.0,
+            speed_max_mps=min(ctx.agent.pose_speed_max_mps, 0.25),
         )
         self._mover = PointToPoseController(limits)
         self.phase = UndockPhase.RETRACT
         self.reason = ""
         self._goal: Pose2D | None = None
         self._timer_s = 0.0
-        hardware.command_expander("retract")
+        self._hw.command_expander("retract")
 
     @property
     def done(self) -> bool:
         return self.phase in (UndockPhase.DONE, UndockPhase.FAILED)
 
-    def step(self, pose: Pose2D, dt_s: float) -> UndockPhase:
+    def step(self, pose: Pose2D, dt_s: float) -> Undocked | Failed | None:
+        """One control step from the robot's estimated pose in G; the outcome once done."""
         self._timer_s += dt_s
         if self.phase is UndockPhase.RETRACT:
             self._retract(pose)
@@ -73,7 +66,11 @@ class UndockingSequence:
                 self.reason = "pads retracted, drove clear of the wheelchair"
             else:
                 self._drive.twist(out.twist)
-        return self.phase
+        if self.phase is UndockPhase.DONE:
+            return Undocked()
+        if self.phase is UndockPhase.FAILED:
+            return Failed("order_failed", self.reason)
+        return None
 
     def _retract(self, pose: Pose2D) -> None:
         self._drive.stop()

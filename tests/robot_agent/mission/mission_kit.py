@@ -11,8 +11,8 @@ from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap
 from protocol.robot import WHEELCHAIR_CATALOG
 from robot_agent.hardware import Hardware
+from robot_agent.mission.context import motion_context
 from robot_agent.mission.docking import DockingSequence
-from robot_agent.mission.motion import Drive
 from robot_agent.mission.settings import MissionSettings
 from robot_agent.settings import AgentSettings
 from sim.hardware import SimHardware
@@ -93,15 +93,8 @@ def dock_at_station(
         model, chair_pose(STATION, model, lateral_m=lateral_m, yaw_rad=yaw_rad), brakes_on=brakes_on
     )
     hw = SimHardware(world, "r1")
-    sequence = DockingSequence(
-        STATION,
-        hardware=hw,
-        drive=Drive(hw, world.spec.drive),
-        robot=world.spec,
-        agent=AgentSettings(),
-        settings=settings or MissionSettings(),
-        wheelchair_model=order_model,
-    )
+    context = motion_context(hw, world.spec, settings=settings)
+    sequence = DockingSequence(context, STATION, wheelchair_model=order_model)
 
     def step(dt_s: float) -> bool:
         sequence.step(raw_robot_pose(hw, world), dt_s)
@@ -199,6 +192,7 @@ class CorridorRide:
         """``hospital``: the agent's map if not ``ride_corridor_map``; ``floor``: the
         simulated floor if not that map (a tag peeled off the floor, still on the map)."""
         from harness.rides.chairs import RideWorld
+        from robot_agent.mission.context import mission_context
         from robot_agent.mission.executor import MissionExecutor
         from routing import plan_route
         from routing.orders import ride_order
@@ -207,12 +201,9 @@ class CorridorRide:
         self.world = World(floor or self.hospital, seed=seed, camera_hz=15.0)
         self.world.add_robot("r1", Pose2D(3.0, 6.0, 0.0))
         self.hw = SimHardware(self.world, "r1")
-        self.executor = MissionExecutor(
-            self.hw,
-            self.hospital,
-            self.world.spec,
-            agent=AgentSettings(control_rate_hz=50.0, camera_rate_hz=30.0),
-        )
+        agent = AgentSettings(control_rate_hz=50.0, camera_rate_hz=30.0)
+        context = mission_context(self.hw, self.hospital, self.world.spec, agent=agent)
+        self.executor = MissionExecutor(context)
         h = self.hospital
         self.order = ride_order(
             f"ride-{seed}",

@@ -16,6 +16,7 @@ from harness.rides.chairs import RideWorld
 from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap
 from protocol.robot import WHEELCHAIR_CATALOG
+from robot_agent.mission.context import mission_context
 from robot_agent.mission.detour import approaches_from_behind, chair_clearances
 from robot_agent.mission.docking import DockingSequence
 from robot_agent.mission.executor import MissionExecutor
@@ -67,8 +68,8 @@ def test_a_pickup_reached_from_behind_the_chair_is_docked_without_driving_over_i
     world = World(hospital, seed=4, camera_hz=15.0)
     world.add_robot("r1", Pose2D(6.0, 6.0, 0.0))
     hw = SimHardware(world, "r1")
-    executor = MissionExecutor(hw, hospital, world.spec,
-                               agent=AgentSettings(control_rate_hz=50.0, camera_rate_hz=30.0))  # fmt: skip
+    agent = AgentSettings(control_rate_hz=50.0, camera_rate_hz=30.0)
+    executor = MissionExecutor(mission_context(hw, hospital, world.spec, agent=agent))
     order = ride_order("ride-behind", hospital=hospital,
                        to_pickup=plan_route(hospital, "depot", "ward", mode="any"), pickup="ward",
                        towing=plan_route(hospital, "ward", "xray", mode="towing"),
@@ -83,7 +84,7 @@ def test_a_pickup_reached_from_behind_the_chair_is_docked_without_driving_over_i
     def step(dt: float) -> bool:
         nonlocal overlaps, side
         executor.tick()
-        if not isinstance(executor.work.runner, DockingSequence) and executor.chair is None:
+        if not isinstance(executor.activities.current, DockingSequence) and executor.chair is None:
             pose = world.truth.robot_pose("r1")
             overlaps += inside_chair(pose, world.truth.chair_pose(placement.chair_id))
             side = max(side, abs(pose.y_m - 6.0))

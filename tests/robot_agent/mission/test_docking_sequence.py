@@ -7,11 +7,10 @@ import math
 from mission_kit import STATION, control_loop, dock_at_station, raw_robot_pose
 
 from protocol.geometry import Pose2D
+from robot_agent.mission.context import motion_context
 from robot_agent.mission.dock_estimates import search_offset_m
-from robot_agent.mission.motion import Drive
 from robot_agent.mission.settings import MissionSettings
 from robot_agent.mission.undocking import UndockingSequence, UndockPhase
-from robot_agent.settings import AgentSettings
 from sim.docking import DockFault, DockOutcome
 from sim.towing import Undocked
 
@@ -105,12 +104,7 @@ def test_undocking_retracts_before_driving_away() -> None:
     world, hw, seq = dock_at_station("transport-compact")
     assert seq.result is not None and seq.result.success
     start = world.truth.robot_pose("r1")
-    undock = UndockingSequence(
-        hardware=hw,
-        drive=Drive(hw, world.spec.drive),
-        agent=AgentSettings(),
-        settings=MissionSettings(),
-    )
+    undock = UndockingSequence(motion_context(hw, world.spec))
     travel_when_moving: list[float] = []
 
     def step(dt_s: float) -> bool:

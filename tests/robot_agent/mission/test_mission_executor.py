@@ -61,9 +61,7 @@ def test_cancel_before_pickup_ends_the_order_and_frees_the_robot() -> None:
 def test_cancel_with_a_patient_on_board_stops_and_holds_the_chair() -> None:
     ride = CorridorRide(seed=3)
     ride.run_until(
-        lambda: (
-            ride.executor.work.phase() == "towing" and ride.world.truth.robot_pose("r1").x_m < 8.5
-        ),
+        lambda: ride.executor.phase() == "towing" and ride.world.truth.robot_pose("r1").x_m < 8.5,
         max_s=120.0,
     )
     where = ride.world.truth.robot_pose("r1").x_m

@@ -30,7 +30,7 @@ def test_without_the_destinations_tag_the_ride_arrives_unconfirmed(gone_from: st
     # delivered all the same, on dead reckoning from the ward's fix (5 m back)
     chair = ride.world.truth.chair_pose(ride.placement.chair_id)
     assert abs(chair.x_m - (5.0 + 0.64)) < 0.05 and abs(chair.y_m - 6.0) < 0.03
-    checks = [(c.node_id, c.tag_id) for c in ride.executor.confirmer.checks]
+    checks = [(c.node_id, c.tag_id) for c in ride.executor.context.confirmer.checks]
     assert checks == [("n1", 1), ("n2", None)]
     warnings = {e.code for e in ride.executor.status().errors}
     assert ("tag_2_missing" in warnings) == (gone_from == "floor")

@@ -21,7 +21,7 @@ def test_a_ride_order_replaces_a_return_order_while_driving() -> None:
                                                       "standalone", "ward", ())], hospital=h)  # fmt: skip
     assert ex.accept_order(back) is None
     ride.run_until(lambda: ride.world.truth.robot_pose("r1").x_m > 6.0, max_s=30.0)
-    assert ex.work.phase() == "returning"
+    assert ex.phase() == "returning"
     pose = ex.robot_pose()
     order = ride_order("ride-7-abc", hospital=h,
                        to_pickup=plan_route_from_pose(h, pose.x_m, pose.y_m, "ward", mode="any"),
