@@ -2,9 +2,9 @@
 
 A loss the robot recovered from and then tracked ``clear_after_m`` past, with the
 tape in view, is over: a later loss on the same edge is a new event with a fresh
-budget. Per edge instead, two losses early on a long edge left none for a third
-(``bench rides`` seed 2195: losses 1 m and 3 m into a 25 m edge, each recovered
-within 5 s, then a third at 19 m reported as lane_lost without a retry).
+budget. A budget per edge would not do: on a long edge, two losses recovered near
+its start would leave none for an unrelated one far along it, which would then end
+the ride as lane_lost without a single retry.
 """
 
 from __future__ import annotations
