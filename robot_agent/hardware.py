@@ -1,14 +1,15 @@
 """The ``Hardware`` protocol: everything the agent may read from or command on a robot.
 
-The simulator provides one implementation (``sim.hardware.SimHardware``); a real
-robot would provide another (RealSense D435i + T265 + motor controller + the
-docking actuator). The agent never sees ground truth: only these readings.
+A robot offers a clock, the RealSense D435i's RGB stream (camera C1), the T265's
+drifting pose (C2), the motor controller's four wheels, the docking mechanism (the
+stopper switch, the Expander's linear actuator and the pads' load cells) and the
+battery gauge. The simulator provides one implementation (``sim.hardware.SimHardware``);
+a real robot would provide another over the same drivers' readings. The agent never
+sees ground truth: only these readings.
 """
 
 from __future__ import annotations
 
-import threading
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, Protocol
 
@@ -20,80 +21,33 @@ from protocol.geometry import Pose2D
 ExpanderCommand = Literal["expand", "retract", "hold"]
 
 
-class CameraFrame:
-    """One D435i RGB frame: ``image`` is H x W x 3 uint8 in BGR order (OpenCV's).
-
-    A simulator may hand a frame out before its pixels exist (``deferred``): the image
-    is made on first access, once, by whichever thread asks first (the perception
-    worker, usually); a reader arriving meanwhile waits for it. Such a frame may also
-    carry a ``recipe`` by which another process can make the same pixels itself
-    (``FrameRecipe``): a vision process then renders the frame where it is processed,
-    and no 0.9 MB frame crosses between processes.
-    """
-
-    __slots__ = ("_image", "_lock", "_make", "recipe", "seq", "stamp_s")
-
-    def __init__(self, image: NDArray[np.uint8], stamp_s: float, seq: int) -> None:
-        self._image: NDArray[np.uint8] | None = image
-        self._make: Callable[[], NDArray[np.uint8]] | None = None
-        self._lock: threading.Lock | None = None
-        self.recipe: FrameRecipe | None = None
-        self.stamp_s = stamp_s
-        self.seq = seq
-
-    @classmethod
-    def deferred(
-        cls,
-        make_image: Callable[[], NDArray[np.uint8]],
-        *,
-        stamp_s: float,
-        seq: int,
-        recipe: FrameRecipe | None = None,
-    ) -> CameraFrame:
-        """A frame whose image ``make_image()`` renders when first read (or ``recipe``
-        renders elsewhere: the same pixels)."""
-        frame = cls(np.empty((0, 0, 3), np.uint8), stamp_s, seq)
-        frame._image, frame._make, frame._lock = None, make_image, threading.Lock()
-        frame.recipe = recipe
-        return frame
-
-    @property
-    def rendered(self) -> bool:
-        """The pixels exist in this process (reading ``image`` costs nothing more)."""
-        return self._image is not None
+class CameraFrame(Protocol):
+    """One D435i RGB frame as the camera driver hands it out."""
 
     @property
     def image(self) -> NDArray[np.uint8]:
-        image = self._image
-        if image is not None:
-            return image
-        assert self._lock is not None and self._make is not None  # set by ``deferred``
-        with self._lock:
-            if self._image is None:
-                self._image = self._make()
-                self._make = None
-            return self._image
+        """H x W x 3 uint8 in BGR order (OpenCV's); a driver may map or copy the pixels
+        out of its own buffers on first access, so read it only where it is needed."""
+        ...
 
-    def __repr__(self) -> str:
-        return f"CameraFrame(stamp_s={self.stamp_s!r}, seq={self.seq!r})"
+    @property
+    def stamp_s(self) -> float:
+        """The shutter time on the robot's clock (``Hardware.now_s``)."""
+        ...
 
-
-class FrameMaker(Protocol):
-    """What makes a camera's frames in another process: picklable, built there once."""
-
-    def build(self) -> Callable[[object], NDArray[np.uint8]]:
-        """The function from a ``FrameRecipe.capture`` to its frame."""
+    @property
+    def seq(self) -> int:
+        """The frame's number in the stream; a gap is a frame the reader skipped."""
         ...
 
 
 @dataclass(frozen=True, slots=True)
-class FrameRecipe:
-    """How another process makes a deferred frame's pixels: ``maker`` (the same for every
-    frame of one camera, named by ``key``) applied to ``capture`` (a few floats)."""
+class PixelFrame:
+    """A ``CameraFrame`` whose pixels are already in memory."""
 
-    key: str
-    maker: FrameMaker
-    capture: object
+    image: NDArray[np.uint8]
+    stamp_s: float
+    seq: int
 
 
 @dataclass(frozen=True, slots=True)
@@ -106,6 +60,8 @@ class PoseReading:
 
 @dataclass(frozen=True, slots=True)
 class DockSensors:
+    """The docking mechanism's switches, the Expander's travel and the pads' load cells."""
+
     stopper_closed: bool
     expander_position_m: float  # pad travel from fully retracted, per side
     expander_end_of_travel: bool
@@ -115,6 +71,8 @@ class DockSensors:
 
 @dataclass(frozen=True, slots=True)
 class BatteryReading:
+    """The battery gauge."""
+
     state_of_charge: float  # 0..1
     charging: bool
 
@@ -142,8 +100,14 @@ class Hardware(Protocol):
         """Command the four wheel speeds (rad/s); the drive applies its own limits."""
         ...
 
-    def read_dock(self) -> DockSensors: ...
+    def read_dock(self) -> DockSensors:
+        """The newest docking-mechanism reading."""
+        ...
 
-    def command_expander(self, command: ExpanderCommand) -> None: ...
+    def command_expander(self, command: ExpanderCommand) -> None:
+        """``expand`` the Expander's pads apart, ``retract`` them, or ``hold`` them still."""
+        ...
 
-    def read_battery(self) -> BatteryReading: ...
+    def read_battery(self) -> BatteryReading:
+        """The newest battery-gauge reading."""
+        ...

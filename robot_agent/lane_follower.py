@@ -50,7 +50,7 @@ from robot_agent.control.waypoint_memory import (
 )
 from robot_agent.hardware import CameraFrame, Hardware
 from robot_agent.path_end import PathEnd, end_corner_waypoints, points_before_end
-from robot_agent.perception_queue import PerceivedFrame, Perception, PerceptionQueue
+from robot_agent.perception import PerceivedFrame, Perception, PerceptionQueue
 from robot_agent.pose_history import PoseHistory
 from robot_agent.settings import AgentSettings
 from robot_agent.vision import frames

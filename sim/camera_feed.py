@@ -2,22 +2,24 @@
 
 At each shutter instant the feed keeps the true pose and twist (a few floats);
 the image is rendered by ``sim.camera.CameraRenderer`` only if and when the
-agent reads its pixels (``CameraFrame.image`` of a deferred frame: on the thread
-that reads them, the agent's perception worker in a ride), and only the newest
-capture is kept (a slow reader skips frames, as with a real camera's
-latest-frame queue). Headless runs that never read the camera therefore pay
-nothing for it. ``render`` is a pure function of the capture, so the thread that
-renders changes no pixel.
+agent reads its pixels (``FeedFrame.image``: on the thread that reads them, the
+agent's perception worker in a ride), and only the newest capture is kept (a slow
+reader skips frames, as with a real camera's latest-frame queue). Headless runs
+that never read the camera therefore pay nothing for it. ``render`` is a pure
+function of the capture, so the thread that renders changes no pixel.
 
-Each deferred frame also carries a ``FrameRecipe``: this feed's ``CameraMaker`` (the
-map, camera, lighting and seed: what builds an identical renderer) and the capture.
-An agent whose lane vision runs in a process of its own hands that process the recipe
-instead of the pixels, so the frame renders there, beside the vision that reads it,
-and neither a render nor a frame copy takes the control loop's interpreter.
+The recipe of a frame is this feed's ``CameraMaker`` (the map, camera, lighting and
+seed: what builds an identical renderer) and the capture. A frame not rendered yet
+offers it to the agent as a ``robot_agent.perception.FrameRef`` (the maker is the
+camera's ``FrameSource``): an agent whose lane vision runs in a process of its own
+hands that process the recipe instead of the pixels, so the frame renders there,
+beside the vision that reads it, and neither a render nor a frame copy takes the
+control loop's interpreter.
 """
 
 from __future__ import annotations
 
+import threading
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -30,7 +32,7 @@ from numpy.typing import NDArray
 from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap
 from protocol.robot import CameraSpec
-from robot_agent.hardware import CameraFrame, FrameRecipe
+from robot_agent.perception.frame_source import FrameFetch, FrameRef
 from sim.mecanum import Twist
 
 if TYPE_CHECKING:
@@ -57,7 +59,8 @@ def render_capture(renderer: CameraRenderer, capture: object) -> NDArray[np.uint
 
 @dataclass(frozen=True, slots=True)
 class CameraMaker:
-    """What builds this camera's renderer, here or in another process (``FrameMaker``)."""
+    """What builds this camera's renderer, here or in another process (the camera's
+    ``FrameSource``: picklable, it carries no renderer, only what builds one)."""
 
     hospital: HospitalMap
     camera: CameraSpec
@@ -69,8 +72,52 @@ class CameraMaker:
 
         return CameraRenderer(self.hospital, self.camera, lighting=self.lighting, seed=self.seed)
 
-    def build(self) -> Callable[[object], NDArray[np.uint8]]:
+    def open(self) -> FrameFetch:
+        """The function from a ``CameraCapture`` to its frame, with a renderer built here."""
         return partial(render_capture, self.renderer())
+
+
+class FeedFrame:
+    """One frame of a ``CameraFeed`` (a ``CameraFrame``): its image renders on first
+    access, once, on the thread that asks first; a reader arriving meanwhile waits for
+    it. Until then ``ref`` names the recipe another process renders it from."""
+
+    __slots__ = ("_image", "_lock", "_recipe", "_render", "seq", "stamp_s")
+
+    def __init__(
+        self, render: Callable[[], NDArray[np.uint8]], recipe: FrameRef, *, stamp_s: float, seq: int
+    ) -> None:
+        self._image: NDArray[np.uint8] | None = None
+        self._render: Callable[[], NDArray[np.uint8]] | None = render
+        self._lock = threading.Lock()
+        self._recipe = recipe
+        self.stamp_s = stamp_s
+        self.seq = seq
+
+    @property
+    def image(self) -> NDArray[np.uint8]:
+        image = self._image
+        if image is not None:
+            return image
+        with self._lock:
+            if self._image is None:
+                assert self._render is not None  # dropped only once the image exists
+                self._image = self._render()
+                self._render = None
+            return self._image
+
+    @property
+    def rendered(self) -> bool:
+        """The pixels exist in this process (reading ``image`` costs nothing more)."""
+        return self._image is not None
+
+    def ref(self) -> FrameRef | None:
+        """The recipe while the frame is not rendered here; None once it is (its pixels
+        then cost less to send than to render again)."""
+        return None if self._image is not None else self._recipe
+
+    def __repr__(self) -> str:
+        return f"FeedFrame(stamp_s={self.stamp_s!r}, seq={self.seq!r})"
 
 
 class CameraFeed:
@@ -109,7 +156,7 @@ class CameraFeed:
         self._seq += 1
         self._next_s = max(self._next_s + self._period_s, t_s)
 
-    def read(self) -> CameraFrame | None:
+    def read(self) -> FeedFrame | None:
         """The newest unread capture, or None if there is none. Its image renders when
         first read, on the reader's thread (the agent's perception worker, usually)."""
         capture = self.pending
@@ -117,8 +164,8 @@ class CameraFeed:
             return None
         self.pending = None
         render = partial(render_capture, self.renderer(), capture)
-        recipe = FrameRecipe(self.recipe_key, self.maker, capture)
-        return CameraFrame.deferred(render, stamp_s=capture.t_s, seq=capture.seq, recipe=recipe)
+        recipe = FrameRef(self.recipe_key, self.maker, capture)
+        return FeedFrame(render, recipe, stamp_s=capture.t_s, seq=capture.seq)
 
     def renderer(self) -> CameraRenderer:
         if self._renderer is None:

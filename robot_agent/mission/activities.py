@@ -27,7 +27,7 @@ from robot_agent.mission.docking import DockingSequence, DockPhase
 from robot_agent.mission.legs import LegRunner, run_end
 from robot_agent.mission.states import MissionState
 from robot_agent.mission.undocking import UndockingSequence, UndockPhase
-from robot_agent.perception_process import lane_perception
+from robot_agent.perception import lane_perception
 from robot_agent.vision.settings import VisionSettings
 
 if TYPE_CHECKING:

@@ -45,9 +45,9 @@ from robot_agent.mission.motion import Drive
 from robot_agent.mission.recovery import RecoveryBudget
 from robot_agent.mission.settings import MissionSettings
 from robot_agent.mission.transfers import Pivot, TransferPlan
+from robot_agent.perception import Perception
 from robot_agent.settings import AgentSettings
 from robot_agent.vision.lane_mask import LaneColor
-from robot_agent.vision.pipeline import LanePerception
 from robot_agent.vision.settings import VisionSettings
 
 RunStatus = Literal["lining_up", "driving", "pivoting", "arrived", "lane_lost"]
@@ -111,7 +111,7 @@ class LegRunner:
         agent: AgentSettings,
         settings: MissionSettings,
         vision: VisionSettings,
-        perception: LanePerception,
+        perception: Perception,
         stop_g: tuple[float, float],
         chair: WheelchairModel | None,
         confirmer: NodeConfirmer,

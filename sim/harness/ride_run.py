@@ -27,9 +27,8 @@ from robot_agent.mission.executor import MissionExecutor
 from robot_agent.mission.legs import LegRunner
 from robot_agent.mission.settings import MissionSettings
 from robot_agent.mission.states import MissionState
-from robot_agent.perception_process import ProcessLanePerception
+from robot_agent.perception import Perception, ProcessLanePerception
 from robot_agent.settings import AgentSettings
-from robot_agent.vision.pipeline import LanePerception
 from server.link.orders import OrderSegment, build_order, ride_order
 from server.routing import Route, RouteError, plan_route, plan_route_from_pose
 from sim.evaluation.trace_run import StepRow
@@ -216,7 +215,7 @@ class RideRunner:
         return time.perf_counter() - start
 
     @property
-    def _perception(self) -> LanePerception:
+    def _perception(self) -> Perception:
         return self.executor.work.perception
 
     def _vision_cpu_s(self) -> float:

@@ -10,7 +10,7 @@ import numpy as np
 from protocol.geometry import FloatArray, Pose2D
 from protocol.hospital_map import load_map
 from robot_agent.lane_follower import LaneFollower, StopAfterDistance
-from robot_agent.perception_queue import Perception
+from robot_agent.perception import Perception
 from robot_agent.settings import AgentSettings
 from robot_agent.vision.lane_mask import calibrate
 from robot_agent.vision.pipeline import LaneObservation, StageTimings

@@ -18,7 +18,7 @@ from protocol.geometry import FloatArray, Pose2D, fillet_polyline, project_onto_
 from protocol.hospital_map import HospitalMap, load_map
 from protocol.robot import WHEELCHAIR_CATALOG, RobotSpec
 from robot_agent.control.hitch import HitchEstimator, straight_hitch
-from robot_agent.hardware import CameraFrame, PoseReading
+from robot_agent.hardware import CameraFrame, PixelFrame, PoseReading
 from robot_agent.lane_follower import (
     LaneFollower,
     PathEnd,
@@ -146,7 +146,7 @@ class _StillHardware:
 
     def read_camera(self) -> CameraFrame | None:
         self.seq += 1
-        return CameraFrame(np.zeros((4, 4, 3), np.uint8), self.t, self.seq)
+        return PixelFrame(np.zeros((4, 4, 3), np.uint8), self.t, self.seq)
 
     def read_pose(self) -> PoseReading:
         return PoseReading(Pose2D(1.0, 2.0, 0.0), self.t)

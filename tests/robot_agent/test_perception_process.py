@@ -13,7 +13,7 @@ from follower_kit import drive_standalone
 
 from protocol.geometry import Pose2D
 from protocol.hospital_map import load_map
-from robot_agent.perception_process import ProcessLanePerception, lane_perception
+from robot_agent.perception import ProcessLanePerception, lane_perception
 from robot_agent.vision.lane_mask import LaneColor, calibrate
 from robot_agent.vision.pipeline import LaneObservation, LanePerception
 from robot_agent.vision.settings import VisionSettings
@@ -99,7 +99,7 @@ def test_a_frame_the_child_renders_from_its_recipe_is_the_frame_rendered_here() 
         for k in range(5):
             feed.shutter(Pose2D(6.0 + 0.05 * k, 3.0 + 0.01 * k, 0.02 * k), (0.3, 0.0, 0.1), 0.1 * k)
             frame = feed.read()
-            assert frame is not None and frame.recipe is not None
+            assert frame is not None and frame.ref() is not None
             if k == 4:
                 assert frame.image.shape == (480, 640, 3)  # read here first, as a tag
                 # detector would: its pixels are sent, not its recipe
@@ -124,7 +124,7 @@ def test_an_unknown_command_fails_its_future_by_name() -> None:
         child.close()
     assert isinstance(error, RuntimeError)
     assert "lane-vision failed in its process" in str(error)
-    assert "unknown command 'rewind' (known: reset, maker)" in str(error)
+    assert "unknown command 'rewind' (known: reset, open)" in str(error)
 
 
 def test_a_frame_of_the_wrong_size_is_refused_by_name() -> None:

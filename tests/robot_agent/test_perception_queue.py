@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -14,9 +13,9 @@ from follower_kit import drive_standalone, scripted_observation
 from protocol.geometry import Pose2D
 from protocol.hospital_map import load_map
 from protocol.robot import CameraSpec, RobotSpec
-from robot_agent.hardware import CameraFrame, PoseReading
+from robot_agent.hardware import PixelFrame, PoseReading
 from robot_agent.lane_follower import LaneFollower
-from robot_agent.perception_queue import PerceptionQueue
+from robot_agent.perception import PerceptionQueue
 from robot_agent.settings import AgentSettings
 from robot_agent.vision.lane_mask import LaneColor
 from robot_agent.vision.pipeline import LaneObservation, LanePerception
@@ -37,8 +36,8 @@ class _ThreadRecorder:
         return scripted_observation(image_bgr, None)
 
 
-def _frame(seq: int, stamp_s: float) -> CameraFrame:
-    return CameraFrame(np.full((2, 2, 3), seq, np.uint8), stamp_s, seq)
+def _frame(seq: int, stamp_s: float) -> PixelFrame:
+    return PixelFrame(np.full((2, 2, 3), seq, np.uint8), stamp_s, seq)
 
 
 def test_an_observation_is_due_its_latency_after_the_stamp_and_comes_from_the_worker() -> None:
@@ -62,22 +61,6 @@ def test_without_latency_the_frame_is_processed_in_the_tick_that_reads_it() -> N
     assert queue.offer(_frame(7, 1.0), RED)
     assert [d.frame.seq for d in queue.due(1.0)] == [7]
     assert recorder.seen == [(7, threading.current_thread().name)]
-
-
-def test_a_deferred_frame_renders_once_for_readers_on_two_threads() -> None:
-    calls: list[str] = []
-
-    def render() -> np.ndarray:
-        calls.append(threading.current_thread().name)
-        time.sleep(0.02)  # long enough for the second reader to arrive meanwhile
-        return np.full((3, 4, 3), 9, np.uint8)
-
-    frame = CameraFrame.deferred(render, stamp_s=0.5, seq=4)
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        images = list(pool.map(lambda _: frame.image, range(2)))
-    assert len(calls) == 1, calls
-    assert images[0] is images[1] and images[0].shape == (3, 4, 3)
-    assert frame.stamp_s == 0.5 and frame.seq == 4
 
 
 class _SlowPerception:
@@ -106,7 +89,7 @@ def test_a_frame_taken_for_the_old_colour_is_not_applied_after_a_switch() -> Non
         def now_s(self) -> float:
             return self.t
 
-        def read_camera(self) -> CameraFrame:
+        def read_camera(self) -> PixelFrame:
             return _frame(0, self.t)
 
         def read_pose(self) -> PoseReading:

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import inspect
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -10,6 +13,8 @@ from kinematic_world import corridor_map, drive
 
 from protocol.geometry import Pose2D
 from robot_agent.hardware import Hardware
+from robot_agent.perception import FrameRef, SourcedFrame
+from sim.camera_feed import FeedFrame
 from sim.hardware import SimHardware
 from sim.world import World, WorldError
 
@@ -106,6 +111,33 @@ def test_camera_frame_matches_a_direct_render(world: World) -> None:
     seed = world.robot("r1").camera.seed
     direct = CameraRenderer(world.hospital, world.spec.camera, seed=seed).render(START, t_s=0.0)
     np.testing.assert_array_equal(frame.image, direct)
+
+
+def test_a_frame_renders_once_for_readers_on_two_threads() -> None:
+    calls: list[str] = []
+
+    def render() -> np.ndarray:
+        calls.append(threading.current_thread().name)
+        time.sleep(0.02)  # long enough for the second reader to arrive meanwhile
+        return np.full((3, 4, 3), 9, np.uint8)
+
+    recipe = FrameRef("camera-1", None, None)  # type: ignore[arg-type]  # not sent anywhere
+    frame = FeedFrame(render, recipe, stamp_s=0.5, seq=4)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        images = list(pool.map(lambda _: frame.image, range(2)))
+    assert len(calls) == 1, calls
+    assert images[0] is images[1] and images[0].shape == (3, 4, 3)
+    assert frame.stamp_s == 0.5 and frame.seq == 4
+
+
+def test_an_unread_frame_offers_its_recipe_elsewhere_until_it_renders_here(world: World) -> None:
+    frame = SimHardware(world, "r1").read_camera()
+    assert isinstance(frame, SourcedFrame)
+    ref = frame.ref()
+    assert ref is not None and ref.source_key == world.robot("r1").camera.recipe_key
+    elsewhere = ref.source.open()(ref.handle)  # what another process renders from it
+    np.testing.assert_array_equal(frame.image, elsewhere)
+    assert frame.ref() is None  # rendered here now: its pixels are cheaper to send
 
 
 def test_dock_and_battery_readings(world: World) -> None:

@@ -3,9 +3,9 @@ frames crossing in a ring of shared-memory slots.
 
 One Python interpreter runs one thread at a time, so a worker THREAD overlaps only the
 OpenCV calls that release the GIL; a process runs beside the caller's Python on a core
-of its own. The agent's lane vision uses it (``perception_process``): the parent fills
-a slot with the camera frame, or the child renders the frame into it from a recipe,
-and the child answers with the observation.
+of its own. The agent's lane vision uses it (``vision_process``): the parent fills a
+slot with the camera frame (or sends where the child fetches it), and the child
+answers with the observation.
 
     caller --request (+ frame into slot s)--> pipe --> child: worker.handle(slot s, request)
     caller --command (name, payload)-------> pipe --> child: worker.command(name, payload)

@@ -13,14 +13,13 @@ wait is rare: the pipeline takes a few ms, the default latency is one frame of t
 15 Hz stream). Latency 0 processes the frame in the tick that reads it, on the
 control thread.
 
-One worker per queue, first in first out: ``LanePerception`` keeps state from frame to
-frame (where the lane was, the colour-bin table), so frames are processed in order and
-never two at once. A simulator's frame renders when its pixels are first read
-(``CameraFrame.deferred``), so the render runs on the worker too. OpenCV and numpy
-release the GIL in the heavy calls (the render's warp and blur, the BEV warp, masks,
-contours), so the worker and the control loop share two cores. A pipeline in a
-process of its own (``SubmittingPerception``) needs no worker thread: the frame, or
-its recipe, is handed over in the tick that takes it.
+One worker per queue, first in first out: the pipeline keeps state from frame to frame
+(where the lane was, the colour-bin table), so frames are processed in order and never
+two at once. The worker reads the frame's pixels (``CameraFrame.image``), so whatever
+a camera does to hand them out runs on the worker too. OpenCV and numpy release the
+GIL in the heavy calls (the BEV warp, masks, contours), so the worker and the control
+loop share two cores. A pipeline in a process of its own (``SubmittingPerception``)
+needs no worker thread: the frame is handed over in the tick that takes it.
 """
 
 from __future__ import annotations
@@ -29,30 +28,13 @@ import math
 from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
-
-import numpy as np
 
 from robot_agent.hardware import CameraFrame
+from robot_agent.perception.interface import Perception, SubmittingPerception
 from robot_agent.vision.lane_mask import LaneColor
 from robot_agent.vision.pipeline import LaneObservation as VisionObservation
 
 DUE_SLACK_S = 1e-9  # [s] a result due at a tick's very time counts as due
-
-
-class Perception(Protocol):
-    """What the follower needs of the vision pipeline (``LanePerception``)."""
-
-    def process(self, image_bgr: np.ndarray, color: LaneColor) -> VisionObservation: ...
-
-
-@runtime_checkable
-class SubmittingPerception(Perception, Protocol):
-    """A pipeline running elsewhere (``ProcessLanePerception``): frames are handed over
-    in order, as pixels or as the recipe that makes them, and their observations come
-    back as futures."""
-
-    def submit_frame(self, frame: CameraFrame, color: LaneColor) -> Future[VisionObservation]: ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -126,7 +108,7 @@ class PerceptionQueue:
             now.set_result(self._process(frame, color))
             return now
         if isinstance(self._perception, SubmittingPerception):
-            # handed over here, in order: the other process renders the frame if it can
+            # handed over here, in order: the other process may fetch the frame itself
             return self._hand_over(self._perception, frame, color)
         if self._pool is None:
             self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="perception")
@@ -141,7 +123,7 @@ class PerceptionQueue:
     ) -> Future[VisionObservation]:
         try:
             return perception.submit_frame(frame, color)
-        except Exception as exc:  # a render or hand-over error reaches due() as the result
+        except Exception as exc:  # a hand-over error reaches due() as the result
             failed: Future[VisionObservation] = Future()
             failed.set_exception(exc)
             return failed

@@ -3,52 +3,49 @@
 One Python interpreter runs one thread at a time: a vision worker THREAD overlaps
 only the OpenCV calls that release the GIL, and the pipeline's Python (colour
 palette, centreline tracing, waypoints) takes turns with the control loop's. A
-robot's computer has several cores, so the agent may run its ``LanePerception`` in
-a process of its own (``AgentSettings.perception_process``):
+robot's computer has several cores, so the agent may run its lane pipeline in a
+process of its own (``AgentSettings.perception_process``):
 
-    control thread --frame (copied into a shared-memory slot), or its recipe-->
-    vision process (render from the recipe; BEV ... waypoints) --observation--> due
+    control thread --frame (copied into a shared-memory slot), or its FrameRef-->
+    vision process (fetch the frame from its source; BEV ... waypoints) --observation--> due
 
-The plumbing is ``robot_agent.worker_process``. A simulated camera's frame has no
-pixels until read and carries a recipe for them (``CameraFrame.recipe``); if nothing
-in this process has read the pixels yet, the child is sent the recipe and renders the
-frame itself, with a renderer it builds once per camera (``prepare``). A frame's
-render and its vision are one chain (the observation is due one frame period after
-the shutter, and the ticks after that depend on it), so the two run back to back in
-one process, on the core the control loop leaves free. The observations (with the
-BEV image and mask, about 80 kB) come back pickled. The child keeps the pipeline's
-frame-to-frame state and serves the frames and ``reset`` calls in the order they were
-made, so the observations are the ones the in-process pipeline would give, byte for
-byte.
+The plumbing is ``worker_process``. The parent builds no pipeline: the child builds
+the ``LanePerception`` it runs, keeps its frame-to-frame state and serves the frames
+and ``reset`` calls in the order they were made, so the observations are the ones the
+in-process pipeline would give, byte for byte. A frame its camera lets another
+process fetch (``frame_source``) is sent as its ``FrameRef`` while its pixels are not
+in this process: the child opens the camera's source once (``prepare``) and fetches
+the frame itself. A frame's fetch and its vision are one chain (the observation is due
+one frame period after the shutter, and the ticks after that depend on it), so the
+two run back to back in one process, on the core the control loop leaves free. The
+observations (with the BEV image and mask, about 80 kB) come back pickled.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from concurrent.futures import Future
 from dataclasses import dataclass
 
-import numpy as np
-
 from protocol.robot import CameraSpec
-from robot_agent.hardware import CameraFrame, FrameMaker
+from robot_agent.hardware import CameraFrame
+from robot_agent.perception.frame_source import FrameFetch, FrameSource, SourcedFrame
+from robot_agent.perception.interface import Perception
+from robot_agent.perception.worker_process import Frame, WorkerProcess
 from robot_agent.vision.bev import UInt8Image
 from robot_agent.vision.lane_mask import LaneColor
 from robot_agent.vision.pipeline import LaneObservation, LanePerception
 from robot_agent.vision.settings import VisionSettings
-from robot_agent.worker_process import Frame, WorkerProcess
 
 
-class ProcessLanePerception(LanePerception):
-    """A ``LanePerception`` whose frames are processed in a child process.
+class ProcessLanePerception:
+    """The lane pipeline run in a child process (a ``SubmittingPerception``).
 
-    ``submit`` hands a frame over and returns at once; ``process`` waits for it. The
-    parent's own pipeline object is never run: its fields serve only those who read
-    the settings and the BEV grid.
+    ``submit`` hands a frame over and returns at once; ``process`` waits for it.
     """
 
     def __init__(self, camera: CameraSpec, settings: VisionSettings | None = None) -> None:
-        super().__init__(camera, settings)
+        self.camera = camera
+        self.settings = settings or VisionSettings()
         self.worker: WorkerProcess[LaneObservation] = WorkerProcess(
             "lane-vision",
             (camera.height_px, camera.width_px, 3),
@@ -56,31 +53,31 @@ class ProcessLanePerception(LanePerception):
             (camera, self.settings),
             decode=_observation,
         )
-        self._makers: set[str] = set()  # recipe keys whose maker the child has
+        self._sources: set[str] = set()  # source keys the child has opened
 
     def submit(self, image_bgr: UInt8Image, color: LaneColor) -> Future[LaneObservation]:
         """Copy the frame into the next slot and queue it; the future holds its observation."""
         return self.worker.submit(_VisionRequest(color), frame=image_bgr)
 
     def submit_frame(self, frame: CameraFrame, color: LaneColor) -> Future[LaneObservation]:
-        """Queue a camera frame: its recipe if its pixels are not made here yet, else them."""
-        recipe = frame.recipe
-        if recipe is None or frame.rendered:
+        """Queue a camera frame: where the child fetches it, if it can, else its pixels."""
+        ref = frame.ref() if isinstance(frame, SourcedFrame) else None
+        if ref is None:
             return self.submit(frame.image, color)
-        self.prepare(recipe.key, recipe.maker)
-        return self.worker.submit(_VisionRequest(color, recipe.key, recipe.capture))
+        self.prepare(ref.source_key, ref.source)
+        return self.worker.submit(_VisionRequest(color, ref.source_key, ref.handle))
 
-    def prepare(self, key: str, maker: FrameMaker) -> Future[object]:
-        """Have the child build ``maker`` for the recipes named ``key`` (once per key); the
-        future is done when it is built (a harness waits for it before timing a ride)."""
-        if key in self._makers:
+    def prepare(self, key: str, source: FrameSource) -> Future[object]:
+        """Have the child open ``source`` for the frames named ``key`` (once per key); the
+        future is done when it is open (a harness waits for it before timing a ride)."""
+        if key in self._sources:
             done: Future[object] = Future()
             done.set_result(None)
             return done
-        self._makers.add(key)
-        return self.worker.command("maker", (key, maker))
+        self._sources.add(key)
+        return self.worker.command("open", (key, source))
 
-    def process(self, image_bgr: UInt8Image, color: LaneColor, **_: object) -> LaneObservation:
+    def process(self, image_bgr: UInt8Image, color: LaneColor) -> LaneObservation:
         return self.submit(image_bgr, color).result()
 
     def reset(self) -> None:
@@ -102,7 +99,7 @@ class ProcessLanePerception(LanePerception):
 
 def lane_perception(
     camera: CameraSpec, settings: VisionSettings | None = None, *, separate_process: bool
-) -> LanePerception:
+) -> Perception:
     """The agent's pipeline: in this process, or in a child of its own."""
     if separate_process:
         return ProcessLanePerception(camera, settings)
@@ -118,33 +115,34 @@ def _observation(_frame: Frame, result: object) -> LaneObservation:
 
 @dataclass(frozen=True, slots=True)
 class _VisionRequest:
-    """One frame for the child: the lane colour, and the recipe if it renders the frame."""
+    """One frame for the child: the lane colour, and where to fetch the frame if the
+    child fetches it (``source_key`` None: the slot holds its pixels)."""
 
     color: LaneColor
-    maker_key: str | None = None
-    capture: object = None
+    source_key: str | None = None
+    handle: object = None
 
 
 class _VisionWorker:
-    """The child's side: the pipeline, its state kept from frame to frame, and the
-    frame makers of the recipes it was sent."""
+    """The child's side: the pipeline it builds, its state kept from frame to frame, and
+    the frame sources it was sent."""
 
     def __init__(self, camera: CameraSpec, settings: VisionSettings) -> None:
         self._perception = LanePerception(camera, settings)
-        self._makers: dict[str, Callable[[object], UInt8Image]] = {}
+        self._fetches: dict[str, FrameFetch] = {}
 
     def handle(self, frame: UInt8Image, request: object) -> LaneObservation:
         if not isinstance(request, _VisionRequest):
             raise TypeError(f"lane vision: a frame's request, not {request!r}")
-        if request.maker_key is not None:
-            np.copyto(frame, self._makers[request.maker_key](request.capture))
+        if request.source_key is not None:  # the slot stays unused: nothing reads it back
+            frame = self._fetches[request.source_key](request.handle)
         return self._perception.process(frame, request.color)
 
     def command(self, name: str, payload: object) -> None:
         if name == "reset":
             self._perception.reset()
-        elif name == "maker" and isinstance(payload, tuple):
-            key, maker = payload
-            self._makers[key] = maker.build()
+        elif name == "open" and isinstance(payload, tuple):
+            key, source = payload
+            self._fetches[key] = source.open()
         else:
-            raise ValueError(f"lane vision: unknown command {name!r} (known: reset, maker)")
+            raise ValueError(f"lane vision: unknown command {name!r} (known: reset, open)")
