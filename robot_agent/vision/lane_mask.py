@@ -9,6 +9,7 @@ unsaturated; shadows are dark).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 
@@ -34,6 +35,7 @@ DEFAULT_HUES: dict[str, tuple[int, int]] = {
 }
 DEFAULT_S_MIN = 60  # [0..255] minimum saturation of a lane colour (after white balance)
 DEFAULT_V_MIN = 50  # [0..255] minimum value (brightness) of a lane pixel
+NO_CAP = 255  # a floor cap that lowers no floor
 
 
 class LaneColorError(ValueError):
@@ -67,12 +69,20 @@ def hue_distance(a: int, b: int) -> int:
 
 @dataclass(frozen=True, slots=True)
 class LaneColor:
-    """The colour the agent is told to follow, as HSV acceptance ranges."""
+    """The colour the agent is told to follow, as HSV acceptance ranges.
+
+    ``s_min`` and ``v_min`` are the saturation and value floors of ``accepts`` and
+    ``binarize_hsv``. The lane pipeline sets them from its settings (``with_floors``,
+    ``VisionSettings.s_min`` and ``v_min``). ``floor_caps`` bound them for a pale
+    tape: half its own saturation and value (``from_rgb``), so that its nominal
+    colour always passes whatever floors are asked for.
+    """
 
     name: str
     hue_ranges: tuple[HueRange, ...]
     s_min: int = DEFAULT_S_MIN
     v_min: int = DEFAULT_V_MIN
+    floor_caps: tuple[int, int] = (NO_CAP, NO_CAP)  # (saturation, value)
 
     def __post_init__(self) -> None:
         if not self.hue_ranges:
@@ -109,11 +119,20 @@ class LaneColor:
     ) -> LaneColor:
         """Calibrate from the tape's nominal RGB: its hue +- margin.
 
-        A pale tape lowers the saturation floor to half its own saturation so
-        that the nominal colour always passes.
+        A pale tape lowers the floors to half its own saturation and value
+        (``floor_caps``) so that the nominal colour always passes.
         """
         h, s, v = rgb_to_hsv(rgb)
-        return cls(name, hue_ranges_around(h, hue_margin), min(s_min, s // 2), min(v_min, v // 2))
+        tape = cls(name, hue_ranges_around(h, hue_margin), floor_caps=(s // 2, v // 2))
+        return tape.with_floors(s_min, v_min)
+
+    def with_floors(self, s_min: int, v_min: int) -> LaneColor:
+        """This colour with the floors ``s_min`` and ``v_min``, each lowered to its cap."""
+        s_cap, v_cap = self.floor_caps
+        s_floor, v_floor = min(s_min, s_cap), min(v_min, v_cap)
+        if (s_floor, v_floor) == (self.s_min, self.v_min):
+            return self
+        return dataclasses.replace(self, s_min=s_floor, v_min=v_floor)
 
     def accepts(self, hsv: NDArray[np.uint8]) -> NDArray[np.bool_]:
         """Per-row acceptance of an (N, 3) array of HSV triples."""

@@ -106,7 +106,12 @@ class LanePerception:
     def process(
         self, image_bgr: UInt8Image, color: LaneColor, *, branch: Branch = "straight"
     ) -> LaneObservation:
-        """One camera frame (H x W x 3 BGR uint8) to the followed lane's observation."""
+        """One camera frame (H x W x 3 BGR uint8) to the followed lane's observation.
+
+        The masks' saturation and value floors are this pipeline's settings, lowered
+        for a pale tape (``LaneColor.with_floors``), whatever ``color`` carries.
+        """
+        color = color.with_floors(self.settings.s_min, self.settings.v_min)
         t0 = time.perf_counter()
         bev = self.bev.warp(image_bgr)
         t1 = time.perf_counter()

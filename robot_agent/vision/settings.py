@@ -15,6 +15,7 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 from robot_agent.vision.bev import BevGrid
 from robot_agent.vision.centreline import TraceSettings
 from robot_agent.vision.corners import CornerSettings
+from robot_agent.vision.lane_mask import DEFAULT_S_MIN, DEFAULT_V_MIN
 from robot_agent.vision.quantize import KMeansSettings
 
 
@@ -44,7 +45,8 @@ class VisionSettings(BaseSettings):
     # white balance against the floor, mixed tape/floor clusters dissolved
     # (``palette``), then HSV binarisation (OpenCV units: hue 0..179, s and v
     # 0..255). Balanced floor and glare stay below s_min; shadowed or glare-
-    # bleached tape stays above it.
+    # bleached tape stays above it. The floors act on every lane colour's mask,
+    # lowered for a pale tape to half its own saturation and value.
     white_balance: bool = True
     floor_rgb: tuple[int, int, int] = Field(
         default=(206, 204, 197), description="the map's floor tile colour (floor.tile_rgb)"
@@ -53,8 +55,12 @@ class VisionSettings(BaseSettings):
     hue_margin: int = Field(
         default=8, ge=1, le=45, description="half width of a calibrated hue range"
     )
-    s_min: int = Field(default=60, ge=0, le=255)
-    v_min: int = Field(default=50, ge=0, le=255)
+    s_min: int = Field(
+        default=DEFAULT_S_MIN, ge=0, le=255, description="saturation floor of the lane masks"
+    )
+    v_min: int = Field(
+        default=DEFAULT_V_MIN, ge=0, le=255, description="value (brightness) floor of the masks"
+    )
     morph_kernel_px: int = Field(default=3, ge=1, le=15)
     min_blob_area_m2: float = Field(default=0.0015, ge=0, description="smaller blobs are specks")
 

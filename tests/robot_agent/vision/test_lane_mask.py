@@ -8,6 +8,8 @@ import pytest
 from numpy.typing import NDArray
 
 from robot_agent.vision.lane_mask import (
+    DEFAULT_S_MIN,
+    DEFAULT_V_MIN,
     LaneColor,
     LaneColorError,
     binarize_hsv,
@@ -17,6 +19,7 @@ from robot_agent.vision.lane_mask import (
     mask_iou,
     rgb_to_hsv,
 )
+from robot_agent.vision.settings import VisionSettings
 
 
 def _patches(hues: list[int], s: int = 220, v: int = 200) -> NDArray[np.uint8]:
@@ -63,6 +66,17 @@ def test_saturation_floor_rejects_grey_and_glare() -> None:
     hsv = np.asarray(cv2.cvtColor(_patches([28, 28], s=30), cv2.COLOR_BGR2HSV), np.uint8)
     mask = binarize_hsv(hsv, yellow)
     assert not mask.any(), "a washed-out yellow (S=30) is below the saturation floor"
+
+
+def test_the_settings_floors_default_to_the_colours_own_and_stop_at_a_pale_tapes_caps() -> None:
+    vision = VisionSettings()
+    assert (vision.s_min, vision.v_min) == (DEFAULT_S_MIN, DEFAULT_V_MIN)
+    red = LaneColor.from_rgb("red", (200, 30, 40), hue_margin=8)
+    assert red.with_floors(vision.s_min, vision.v_min) is red  # today's masks, unchanged
+    pale = LaneColor.from_rgb("pale-blue", (150, 170, 200), hue_margin=8)  # S 64, V 200
+    assert (pale.s_min, pale.v_min) == (32, 50)
+    assert (pale.with_floors(160, 140).s_min, pale.with_floors(160, 140).v_min) == (32, 100)
+    assert LaneColor.named("red").with_floors(160, 140).s_min == 160
 
 
 def test_calibration_keeps_neighbouring_tapes_apart() -> None:

@@ -98,6 +98,25 @@ def test_reference_pipeline_agrees_on_the_centreline() -> None:
     assert _max_offset(lane, ref.centreline_c1) < 0.005
 
 
+@pytest.mark.parametrize(
+    ("variable", "floor", "tape_bgr"),
+    [
+        ("TOWFLEET_VISION_S_MIN", 160, hsv_bgr(28, s=110)),
+        ("TOWFLEET_VISION_V_MIN", 140, hsv_bgr(28, v=100)),
+    ],
+)
+def test_a_raised_floor_in_the_settings_drops_a_faint_tape_from_the_mask(
+    monkeypatch: pytest.MonkeyPatch, variable: str, floor: int, tape_bgr: tuple[int, int, int]
+) -> None:
+    image = Plan().lane(straight(0.0, 0.0), tape_bgr).render(noise=2.0)
+    yellow = LaneColor.named("yellow")
+    default = LanePerception(CameraSpec()).process(image, yellow)
+    monkeypatch.setenv(variable, str(floor))
+    raised = LanePerception(CameraSpec(), VisionSettings()).process(image, yellow)
+    assert default.lane_found and np.count_nonzero(default.mask) > 1000
+    assert not raised.lane_found and np.count_nonzero(raised.mask) == 0
+
+
 def test_wrong_frame_size_names_both_sizes() -> None:
     with pytest.raises(BevError, match="image is 320x240, the camera calibration is 640x480"):
         LanePerception(CameraSpec()).process(np.zeros((240, 320, 3), np.uint8),
