@@ -42,7 +42,6 @@ from robot_agent.control.mecanum import body_twist
 from robot_agent.control.tracker import LaneTracker, TrackerOutput
 from robot_agent.control.visual_servo import lane_observation_from_waypoints
 from robot_agent.control.waypoint_memory import (
-    along_path_distance,
     extend_along_curvature,
     lane_directions,
     median_spacing,
@@ -53,6 +52,12 @@ from robot_agent.path_end import PathEnd, end_corner_waypoints, points_before_en
 from robot_agent.perception import PerceivedFrame, Perception, PerceptionQueue
 from robot_agent.pose_history import PoseHistory
 from robot_agent.settings import AgentSettings
+from robot_agent.stop_conditions import (
+    StopAfterDistance,
+    StopAtPoint,
+    StopCondition,
+    stop_distance_m,
+)
 from robot_agent.vision import frames
 from robot_agent.vision.lane_mask import LaneColor
 from robot_agent.vision.latch import CornerLatch, LatchEvent
@@ -74,26 +79,6 @@ FollowerStatus = Literal["searching", "tracking", "stopping", "stopped", "lane_l
 KEEP_BEHIND_M = 0.3  # [m] held waypoints this far behind the reference still serve Stanley
 MEMORY_SPACING = 0.7  # held waypoints are thinned to this share of the frame's spacing
 MIN_FRESH_WAYPOINTS = 3  # a lane glimpsed at the edge of the view (2 points) is not taken
-STOP_REACH_M = 0.05  # [m] a stop point this far past the seen path is "not seen yet"
-
-
-@dataclass(frozen=True, slots=True)
-class StopAtPoint:
-    """Stop when the reference point (chair axle towing, robot centre standalone)
-    reaches the foot of this G point on the followed lane (a station)."""
-
-    x_m: float
-    y_m: float
-
-
-@dataclass(frozen=True, slots=True)
-class StopAfterDistance:
-    """Stop after the reference point has travelled this far (wheel odometry)."""
-
-    distance_m: float
-
-
-StopCondition = StopAtPoint | StopAfterDistance
 
 
 @dataclass(frozen=True, slots=True)
@@ -209,10 +194,6 @@ class LaneFollower:
 
     @stop.setter
     def stop(self, stop: StopCondition | None) -> None:
-        self._stop = stop
-
-    def set_stop(self, stop: StopCondition | None) -> None:
-        """Same as assigning ``stop``."""
         self._stop = stop
 
     @property
@@ -380,16 +361,13 @@ class LaneFollower:
         self._seen_lane = True
 
     def _stop_distance(self, ref: Pose2D) -> float | None:
-        stop = self._stop
-        if stop is None:
+        if self._stop is None:
             return None
-        if isinstance(stop, StopAfterDistance):
-            return stop.distance_m - self._travelled_m
-        return along_path_distance(
-            self.tracker.waypoints_g,
-            np.array([ref.x_m, ref.y_m]),
-            np.array([stop.x_m, stop.y_m]),
-            reach_m=STOP_REACH_M,
+        return stop_distance_m(
+            self._stop,
+            travelled_m=self._travelled_m,
+            path_g=self.tracker.waypoints_g,
+            reference_xy=np.array([ref.x_m, ref.y_m]),
         )
 
     def _update_status(self, out: TrackerOutput) -> None:

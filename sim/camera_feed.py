@@ -106,11 +106,6 @@ class FeedFrame:
                 self._render = None
             return self._image
 
-    @property
-    def rendered(self) -> bool:
-        """The pixels exist in this process (reading ``image`` costs nothing more)."""
-        return self._image is not None
-
     def ref(self) -> FrameRef | None:
         """The recipe while the frame is not rendered here; None once it is (its pixels
         then cost less to send than to render again)."""

@@ -44,13 +44,11 @@ class ProcessLanePerception:
     """
 
     def __init__(self, camera: CameraSpec, settings: VisionSettings | None = None) -> None:
-        self.camera = camera
-        self.settings = settings or VisionSettings()
         self.worker: WorkerProcess[LaneObservation] = WorkerProcess(
             "lane-vision",
             (camera.height_px, camera.width_px, 3),
             _VisionWorker,
-            (camera, self.settings),
+            (camera, settings or VisionSettings()),
             decode=_observation,
         )
         self._sources: set[str] = set()  # source keys the child has opened

@@ -93,10 +93,6 @@ class CornerLatch:
         self._frozen: _Frozen | None = None
 
     @property
-    def frozen_waypoints_g(self) -> FloatArray | None:
-        return None if self._frozen is None else self._frozen.waypoints_g
-
-    @property
     def frozen_arc_g(self) -> FloatArray | None:
         """The virtual arc being followed (N x 2 in G, T1 -> T2), None outside a corner."""
         return None if self._frozen is None else self._frozen.arc_g

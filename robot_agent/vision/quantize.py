@@ -183,11 +183,6 @@ class FastQuantizer:
         self._fit: KMeansFit | None = None
         self.histogram: ColourHistogram | None = None  # the last fitted frame's colours
 
-    @property
-    def lut(self) -> NDArray[np.uint8]:
-        """Bin -> centroid index, valid for every bin present in the last fitted frame."""
-        return self._lut
-
     def fit(self, bev: UInt8Image) -> NDArray[np.integer[Any]]:
         """Cluster ``bev``'s colours and relabel its bins; returns each pixel's bin."""
         s = self.settings

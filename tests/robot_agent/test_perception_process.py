@@ -106,7 +106,7 @@ def test_a_frame_the_child_renders_from_its_recipe_is_the_frame_rendered_here() 
             futures.append(child.submit_frame(frame, red))
             frames.append(frame)
         got = [f.result(timeout=60) for f in futures]
-        sent_as_recipe = [not f.rendered for f in frames[:4]]
+        sent_as_recipe = [f.ref() is not None for f in frames[:4]]
         expected = [here.process(f.image, red) for f in frames]  # renders them here now
     finally:
         child.close()
