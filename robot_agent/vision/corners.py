@@ -24,9 +24,8 @@ degrees is taken as square; its exit fixes the vertex's offset, not the angle:
 
     tolerance = max(snap_right_angle_rad, atan(2 sigma / L_exit))
 
-(``bench rides``: one-step stubs seen 9, 16 (seed 2195) and 23 (seed 1023)
-degrees off square; frozen as measured, the arc's exit left the tape 18 cm
-beside it after 0.7 m and the lane was lost.)
+A one-step stub may lie up to about 25 degrees off square; frozen as measured, an exit
+16 degrees off leaves the tape 18 cm beside it after 0.7 m, and the lane is lost.
 """
 
 from __future__ import annotations

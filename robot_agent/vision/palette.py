@@ -26,10 +26,10 @@ Two steps between K-means and the HSV test, shared by both quantisers:
    under less light, k F with 0 <= k < 1, on the segment from black to F; for
    a dark tape that segment runs close beside F-T (the tape is darker than
    the floor more than it is coloured), and under harsh light a shade at
-   k ~ 0.5 lies inside the tube past half way, so the tube rule called it
-   tape: half a frame of shadowed floor passed for purple (``bench rides``
-   seed 2195, the trace turned into it). A colour nearer the shade segment
-   0-F than the mix segment F-T is a shade and is outside the tube.
+   k ~ 0.5 lies inside the tube past half way, so the tube rule alone would
+   call it tape: a shadowed half of the view would pass for a dark tape and
+   turn the trace into it. A colour nearer the shade segment 0-F than the mix
+   segment F-T is therefore a shade and is outside the tube.
 """
 
 from __future__ import annotations
