@@ -6,7 +6,7 @@ clock. Each tick:
 1. reads the pose sensor (G_T_C2, paper Eq. 4) into a short history and derives
    the robot pose G_T_R and, towing, the chair pose G_T_W;
 2. if a new camera frame is due (at most ``camera_rate_hz``), hands it to the
-   vision pipeline on a worker thread (``perception_queue``); a frame's observation
+   vision pipeline on a worker thread (``perception.queue``); a frame's observation
    is applied ``perception_latency_s`` after its stamp: its waypoints go from C1
    to G with the pose AT THE FRAME'S STAMP (Eq. 2-3), the corner latch decides
    whether the frame may update the waypoints (frozen through a virtual arc), and

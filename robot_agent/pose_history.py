@@ -1,7 +1,7 @@
 """The last second of pose readings, looked up at a camera frame's stamp.
 
 A frame's waypoints go from C1 to G with the pose AT THE FRAME'S STAMP (paper
-Eq. 2-3), not the pose when its observation arrives (``perception_queue``).
+Eq. 2-3), not the pose when its observation arrives (``perception.queue``).
 """
 
 from __future__ import annotations
