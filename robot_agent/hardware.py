@@ -4,8 +4,9 @@ A robot offers a clock, the RealSense D435i's RGB stream (camera C1), the T265's
 drifting pose (C2), the motor controller's four wheels, the docking mechanism (the
 stopper switch, the Expander's linear actuator and the pads' load cells) and the
 battery gauge. The simulator provides one implementation (``sim.hardware.SimHardware``);
-a real robot would provide another over the same drivers' readings. The agent never
-sees ground truth: only these readings.
+a real robot provides another over its drivers (librealsense for both cameras, the
+motor and actuator controllers). The agent never sees ground truth: only these
+readings.
 """
 
 from __future__ import annotations
