@@ -69,7 +69,11 @@ def test_the_tree_keeps_its_layer_contracts() -> None:
         ("server/app.py", "robot_agent.agent", "layers"),
         ("protocol/geometry.py", "routing.planner", "layers"),
         ("sim/camera.py", "robot_agent.vision.pipeline", "layers"),
-        ("robot_agent/hardware.py", "maps", "the hardware port needs only protocol"),
+        (
+            "robot_agent/hardware.py",
+            "maps",
+            "the ports the simulator implements need only protocol",
+        ),
     ],
 )
 def test_a_forbidden_import_breaks_the_contract(
@@ -88,8 +92,8 @@ def test_a_forbidden_import_breaks_the_contract(
     assert "BROKEN" in done.stdout and contract in done.stdout
 
 
-def test_the_simulator_may_implement_the_hardware_port_only(tree_copy: Path) -> None:
-    """sim -> robot_agent.hardware is the one allowed crossing; any other is refused."""
+def test_the_simulator_may_implement_the_agents_ports_only(tree_copy: Path) -> None:
+    """sim reaches the agent only through its ports: the hardware and the frame source."""
     done = _lint_imports(tree_copy)
     assert done.returncode == 0, done.stdout
     imports = grimp.build_graph(*ROOT_PACKAGES)
@@ -99,7 +103,8 @@ def test_the_simulator_may_implement_the_hardware_port_only(tree_copy: Path) -> 
         for b in imports.find_modules_directly_imported_by(a)
         if b.startswith("robot_agent")
     }
-    assert crossing and {b for _, b in crossing} == {"robot_agent.hardware"}
+    ports = {"robot_agent.hardware", "robot_agent.perception.frame_source"}
+    assert crossing and {b for _, b in crossing} <= ports
 
 
 def _cycles(edges: dict[str, set[str]]) -> list[list[str]]:

@@ -22,9 +22,8 @@ from robot_agent.mission.frame_tap import FrameTap
 from robot_agent.mission.localization import Localization
 from robot_agent.mission.motion import Drive
 from robot_agent.mission.settings import MissionSettings
-from robot_agent.perception_process import lane_perception
+from robot_agent.perception import Perception, lane_perception
 from robot_agent.settings import AgentSettings
-from robot_agent.vision.pipeline import LanePerception
 from robot_agent.vision.settings import VisionSettings
 
 
@@ -48,7 +47,7 @@ class MissionContext(MotionContext):
     vision: VisionSettings
     localization: Localization
     confirmer: NodeConfirmer  # reporting only: which tag confirmed each node reached
-    perception: LanePerception
+    perception: Perception
 
 
 def motion_context(
