@@ -147,7 +147,7 @@ def add_stations(b: MapBuilder) -> None:
 
 
 def add_waiting_bays(b: MapBuilder) -> None:
-    """Thirteen more pickups, so a fleet of twenty can each hold a ride at once (issue 5):
+    """Thirteen more pickups, so a fleet of twenty can each hold a ride at once:
     on the straight parts of the lobby and ward lanes, 1.75-2.5 m from their neighbours.
     Like every pickup they face the way out: every destination lies ahead, towards the
     corridor (a department's pickup would have some of its own department behind it,

@@ -1,4 +1,4 @@
-"""The shipped demo hospital meets issue 2's requirements, measured on its geometry."""
+"""The shipped demo hospital has what a fleet demo needs, measured on its geometry."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The ride and robot transition tables (issue 4, section 2)."""
+"""The ride and robot transition tables: every legal move, and every illegal one refused."""
 
 from __future__ import annotations
 
