@@ -1,4 +1,5 @@
-"""The simulated world around whole rides: chairs at pickups, one ride, many rides, a fleet.
+"""The simulated world around whole rides: chairs at pickups, one ride, many rides, a fleet;
+and the scripted fake robot that stands in for an agent on the link.
 
 May import ``robot_agent`` (the agent under test) and ``routing`` /
 ``routing.orders`` (routes become orders exactly as the dispatcher builds

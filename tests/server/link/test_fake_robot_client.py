@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from link_loopback import LoopbackDispatcher, RecordingListener, Tokens
 
-from cli.commands.agent_link_client import FakeRobotConfig, Script, ScriptedRobot
+from harness.scripted_robot import ScriptedRobot, ScriptName, named_script
 from protocol.agent_link import Event, InstantAction, Order, Pose, State
 from protocol.hospital_map import HospitalMap, load_map, parse_map
 from robot_agent.link_client import AgentLinkClient, LinkClientSettings
@@ -62,11 +62,9 @@ def ride(order_id: str = "ride-1") -> Order:
 
 @asynccontextmanager
 async def fake_robot(
-    dispatcher: LoopbackDispatcher, token: str, script: Script = "rides"
+    dispatcher: LoopbackDispatcher, token: str, script: ScriptName = "rides"
 ) -> AsyncIterator[ScriptedRobot]:
-    robot = ScriptedRobot(
-        "r1", START, battery_soc=0.8, config=FakeRobotConfig(script=script, **FAST)
-    )
+    robot = ScriptedRobot("r1", START, battery_soc=0.8, script=named_script(script, **FAST))
     client = AgentLinkClient(
         dispatcher.url, "r1", token, robot, settings=LinkClientSettings(state_rate_hz=20)
     )
@@ -126,10 +124,12 @@ async def test_dock_fail_reports_the_reason(
     async with fake_robot(dispatcher, tokens.r1, "dock-fail"):
         await dispatcher.hub.send_order("r1", ride())
         await listener.wait_for(
-            lambda: any(e.kind == "order_failed" for e in events(listener)), 10.0
+            lambda: any(e.kind == "dock_failed" for e in events(listener)), 10.0
         )
+        await listener.wait_for(lambda: listener.of("state")[-1].order_status == "failed")  # type: ignore[attr-defined]
+    # as on the agent: the dock_failed alone says the order failed (no order_failed after)
     kinds = [e.kind for e in events(listener)]
-    assert kinds == ["arrived", "dock_failed", "order_failed"]
+    assert kinds == ["arrived", "dock_failed"]
     assert "casters missed the ramp" in (events(listener)[1].reason or "")
 
 
@@ -138,12 +138,14 @@ async def test_lane_lost_stops_the_robot_with_a_fatal_error(
 ) -> None:
     async with fake_robot(dispatcher, tokens.r1, "lane-lost") as robot:
         await dispatcher.hub.send_order("r1", ride())
-        await listener.wait_for(
-            lambda: any(e.kind == "order_failed" for e in events(listener)), 10.0
-        )
+        await listener.wait_for(lambda: any(e.kind == "lane_lost" for e in events(listener)), 10.0)
+        await listener.wait_for(lambda: listener.of("state")[-1].order_status == "failed")  # type: ignore[attr-defined]
         state = robot.current_state()
-    assert [e.kind for e in events(listener)] == ["arrived", "docked", "lane_lost", "order_failed"]
-    assert events(listener)[2].reason == "green lane 'green' lost 16.0 m into edge e2"
+    # as on the agent: lane_lost alone, worded as the agent words it (no order_failed after)
+    assert [e.kind for e in events(listener)] == ["arrived", "docked", "lane_lost"]
+    assert events(listener)[2].reason == (
+        "lane green (green) lost on edge e2 at (10.00, 9.00): no tape in view"
+    )
     assert [(e.code, e.level) for e in state.errors] == [("lane_lost", "fatal")]
     assert (state.mode, state.speed_mps, state.order_status) == ("towing", 0.0, "failed")
 
