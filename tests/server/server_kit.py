@@ -1,7 +1,8 @@
 """A real dispatcher for tests: the app under uvicorn on loopback, tokens, simulated agents.
 
 Nothing here replaces production code: the app, database, link hub and agent
-link client are the real ones; ``SimAgent`` (sim_agent.py) plays the robot.
+link client are the real ones; ``harness.scripted_robot.ScriptedRobot``, the fake
+robot ``towfleet agent-link-client`` runs, plays the robot, node by node.
 """
 
 from __future__ import annotations
@@ -14,9 +15,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import httpx
-from sim_agent import Script, SimAgent
 
 from cli.commands.serve import DispatcherServer, uvicorn_config
+from harness.scripted_robot import Script, ScriptedRobot
+from protocol.agent_link import Pose
 from protocol.hospital_map import HospitalMap
 from robot_agent.link_client import AgentLinkClient, LinkClientSettings
 from server.app import create_app
@@ -71,7 +73,7 @@ class Kit:
     port: int
     tokens: dict[str, str]
     http: httpx.AsyncClient
-    agents: dict[str, SimAgent] = field(default_factory=dict)
+    agents: dict[str, ScriptedRobot] = field(default_factory=dict)
     _tasks: list[tuple[AgentLinkClient, asyncio.Task[None]]] = field(default_factory=list)
     _robot_cache: dict[str, str] = field(default_factory=dict)
 
@@ -88,15 +90,16 @@ class Kit:
 
     async def agent(
         self, robot_id: str, *, x: float, y: float, soc: float = 0.9, script: Script | None = None
-    ) -> SimAgent:
+    ) -> ScriptedRobot:
         """Start a simulated robot's agent and wait until its link is up and idle."""
-        agent = SimAgent(robot_id, x=x, y=y, soc=soc, script=script or Script())
+        start = Pose(x_m=x, y_m=y, yaw_rad=0.0)
+        agent = ScriptedRobot(robot_id, start, battery_soc=soc, script=script or Script())
         self.agents[robot_id] = agent
         await self.connect(agent)
         await self.until(lambda: self.robot_status(robot_id) == "idle" or agent.order is not None)
         return agent
 
-    async def connect(self, agent: SimAgent) -> None:
+    async def connect(self, agent: ScriptedRobot) -> None:
         """(Re)open ``agent``'s link with a new client, as a restarted agent process would."""
         client = AgentLinkClient(
             self.url, agent.robot_id, self.tokens[agent.robot_id], agent, settings=FAST_CLIENT

@@ -5,8 +5,8 @@ from __future__ import annotations
 import asyncio
 
 from server_kit import DatabaseTarget, Kit, running
-from sim_agent import Script
 
+from harness.scripted_robot import Script
 from protocol.agent_link import InstantAction
 from protocol.hospital_map import HospitalMap
 

@@ -17,8 +17,9 @@ from pathlib import Path
 
 import httpx
 from server_kit import FAST_CLIENT, DatabaseTarget, free_port, make_tokens
-from sim_agent import Script, SimAgent
 
+from harness.scripted_robot import Script, ScriptedRobot
+from protocol.agent_link import Pose
 from robot_agent.link_client import AgentLinkClient
 
 REPO = Path(__file__).resolve().parents[3]
@@ -76,7 +77,8 @@ async def test_kill_9_mid_ride_loses_and_duplicates_nothing(database: DatabaseTa
     first = {"pickup": "Lobby", "destination": "Ward A"}
     keyed = {**staff, "Idempotency-Key": "ward-a-bed-4"}
     # From x=2 the order is Lobby (dock) -> transfer -> Ward A; hold at the transfer.
-    agent = SimAgent("tow-1", x=2.0, y=2.0, script=Script(hold_at=1, step_s=0.02))
+    start = Pose(x_m=2.0, y_m=2.0, yaw_rad=0.0)
+    agent = ScriptedRobot("tow-1", start, script=Script(hold_at=1, step_s=0.02))
     client = AgentLinkClient(url, "tow-1", tokens["tow-1"], agent, settings=FAST_CLIENT)
     agent.client = client
     http = httpx.AsyncClient(base_url=url, timeout=10.0)

@@ -18,9 +18,9 @@ import re
 from collections import defaultdict
 
 from server_kit import DatabaseTarget, running
-from sim_agent import Script
 from sqlalchemy import func, select
 
+from harness.scripted_robot import Script
 from protocol.hospital_map import HospitalMap
 from server.db.models import AuditEntry, Ride
 

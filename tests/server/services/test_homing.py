@@ -9,18 +9,18 @@ from __future__ import annotations
 import asyncio
 
 from server_kit import DatabaseTarget, Kit, running
-from sim_agent import Script, SimAgent
 
+from harness.scripted_robot import Script, ScriptedRobot
 from protocol.agent_link import Order
 from protocol.hospital_map import HospitalMap
 from server.services.homing import Homing
 
 
-def kinds(agent: SimAgent) -> list[str]:
+def kinds(agent: ScriptedRobot) -> list[str]:
     return [o.order_id.split("-")[0] for o in agent.orders]
 
 
-async def ride_to_ward_a(kit: Kit, agent: SimAgent) -> str:
+async def ride_to_ward_a(kit: Kit, agent: ScriptedRobot) -> str:
     """One ride Lobby -> Ward A, held once at its node 1, then released to completion."""
     ride = await kit.request_ride("Lobby", "Ward A")
     await kit.until(lambda: agent.holding)
@@ -31,7 +31,7 @@ async def ride_to_ward_a(kit: Kit, agent: SimAgent) -> str:
     return str(ride["id"])
 
 
-async def held_on_the_way_home(kit: Kit) -> tuple[SimAgent, Order]:
+async def held_on_the_way_home(kit: Kit) -> tuple[ScriptedRobot, Order]:
     """tow-1 from (12, 2) rides Lobby -> Ward A, then holds at node 1 of its next order."""
     agent = await kit.agent("tow-1", x=12.0, y=2.0, script=Script(hold_at=1))
     await ride_to_ward_a(kit, agent)
@@ -63,7 +63,7 @@ async def test_after_a_ride_the_robot_drives_home_idle_and_stays_there(
         assert [a for a in agent.actions if a.order_id == back.order_id] == []
         agent.release()
         await kit.until(lambda: agent.order_status == "finished")
-        assert (agent.x, agent.y) == (8.0, 2.0)
+        assert (agent.pose.x_m, agent.pose.y_m) == (8.0, 2.0)
         await asyncio.sleep(0.6)
         assert len(agent.orders) == 2  # at home: nothing more is sent
 
@@ -89,7 +89,7 @@ async def test_a_ride_requested_on_the_way_home_takes_the_robot_from_where_it_is
         # from Radiology (18, 2) home again
         await kit.until(lambda: len(agent.orders) == 4 and agent.order_status == "finished")
         assert is_return_home(agent.orders[3], "Depot")
-        assert (agent.x, agent.y) == (8.0, 2.0)
+        assert (agent.pose.x_m, agent.pose.y_m) == (8.0, 2.0)
 
 
 async def test_a_queued_ride_is_assigned_at_the_destination_without_a_return(
@@ -108,7 +108,7 @@ async def test_a_queued_ride_is_assigned_at_the_destination_without_a_return(
         # and after the last ride, home: from Radiology (18, 2) back to the Depot
         await kit.until(lambda: len(agent.orders) == 3 and agent.order_status == "finished")
         assert is_return_home(agent.orders[2], "Depot"), kinds(agent)
-        assert (agent.x, agent.y) == (8.0, 2.0)
+        assert (agent.pose.x_m, agent.pose.y_m) == (8.0, 2.0)
 
 
 async def test_a_robot_low_on_battery_after_its_ride_goes_to_the_nearest_charger(
@@ -119,7 +119,7 @@ async def test_a_robot_low_on_battery_after_its_ride_goes_to_the_nearest_charger
         agent = await kit.agent("tow-1", x=12.0, y=2.0, script=Script(hold_at=1, step_s=0.3))
         ride = await kit.request_ride("Lobby", "Ward A")
         await kit.until(lambda: agent.holding)
-        agent.soc = 0.15  # below charge_below_soc (0.25) by the end of the ride
+        agent.battery_soc = 0.15  # below charge_below_soc (0.25) by the end of the ride
         agent.script.charge_per_step = 0.0  # stays charging for the test
         agent.release()
         await kit.ride_until(ride["id"], "completed")

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from server_kit import DatabaseTarget, running
-from sim_agent import Script
 from sqlalchemy import select
 
+from harness.scripted_robot import Script
 from protocol.agent_link import Order
 from protocol.hospital_map import HospitalMap
 from server.db.models import AuditEntry

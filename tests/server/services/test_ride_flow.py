@@ -6,8 +6,8 @@ import logging
 
 import pytest
 from server_kit import DatabaseTarget, running
-from sim_agent import Script, SimAgent
 
+from harness.scripted_robot import Script, ScriptedRobot
 from protocol.hospital_map import HospitalMap
 from server.db.models import Ride, Robot
 
@@ -91,7 +91,12 @@ async def test_a_robot_that_faults_before_pickup_gives_the_ride_back_to_the_queu
 ) -> None:
     async with running(database, ward, agents=("flaky", "spare")) as kit:
         # Slow steps: the agent's state shows the order (to_pickup) before the lane is lost.
-        await kit.agent("flaky", x=6.0, y=2.0, script=Script(lane_lost_at=1, step_s=0.3))
+        await kit.agent(
+            "flaky",
+            x=6.0,
+            y=2.0,
+            script=Script(lane_lost_at=1, lane_lost_reason="no tape in view", step_s=0.3),
+        )
         ride = await kit.request_ride("Lobby", "Ward A")
         await kit.until(lambda: kit.robot_status("flaky") == "fault")
         requeued = await kit.ride(ride["id"])
@@ -187,7 +192,7 @@ async def test_an_agent_that_lost_its_order_while_towing_gets_the_rest_of_the_ri
         await kit.stop_agent("tow-1")
         await kit.ride_until(ride["id"], "stalled")
         # The agent process restarts: same robot, same place, no memory of its order.
-        restarted = SimAgent("tow-1", x=before.x, y=before.y, mode="towing")
+        restarted = ScriptedRobot("tow-1", before.pose, docked=True)
         kit.agents["tow-1"] = restarted
         await kit.connect(restarted)
         done = await kit.ride_until(ride["id"], "completed")
