@@ -85,7 +85,9 @@ async def test_dashboard_shows_the_fleet_and_requests_rides(live: LiveDispatcher
     async with asyncio.timeout(120), serving(dashboard), browser_session(dashboard) as gui:
         scene = dashboard.scene
         assert scene is not None
-        await wait_for(lambda: set(scene.avatars) == {"tow-01", "tow-02"})
+        # the first scene needs the dashboard's subscription and one render: on a two-core
+        # machine running other suites that took over 10 s once, so the start gets 30
+        await wait_for(lambda: set(scene.avatars) == {"tow-01", "tow-02"}, timeout_s=30.0)
         await wait_for(lambda: "/map/floor" in scene.map_nodes)
         await wait_for(lambda: "tow-02" in gui.fleet_table.content)
         assert gui.rides.pickup.value == "Ward A bed 1"
