@@ -56,6 +56,7 @@ from protocol.agent_link import (
     parse_message,
 )
 from protocol.errors import TowFleetError
+from protocol.link_clock import LOOP_CLOCK, LinkClock
 
 log = logging.getLogger("towfleet.agent.link")
 AGENT_VERSION = "towfleet-agent/0.1"
@@ -124,6 +125,7 @@ class AgentLinkClient:
         *,
         settings: LinkClientSettings | None = None,
         agent_version: str = AGENT_VERSION,
+        clock: LinkClock = LOOP_CLOCK,
     ) -> None:
         self.url = link_url(url, robot_id)
         self.robot_id = robot_id
@@ -135,6 +137,7 @@ class AgentLinkClient:
         self._token = token
         self._handler = handler
         self._agent_version = agent_version
+        self._clock = clock  # states, heartbeats, silence timeout, backoff
         self._buffer: deque[Event] = deque()
         self._next_seq = 1
         self._sent_upto = 0
@@ -216,7 +219,7 @@ class AgentLinkClient:
             wait_s = backoff_s * random.uniform(0.8, 1.2)  # jitter: robots do not stampede
             log.info("agent link down; reconnecting in %.1f s", wait_s)
             with contextlib.suppress(TimeoutError):  # close() cuts the wait short
-                await asyncio.wait_for(self._closing.wait(), wait_s)
+                await self._clock.wait_for(self._closing.wait(), wait_s)
             backoff_s = min(self.settings.backoff_max_s, backoff_s * 2.0)
 
     # -- one connection -----------------------------------------------------------------
@@ -295,7 +298,7 @@ class AgentLinkClient:
     async def _receive(self, ws: ClientConnection) -> None:
         while True:
             try:
-                raw = await asyncio.wait_for(ws.recv(), self.settings.silence_timeout_s)
+                raw = await self._clock.wait_for(ws.recv(), self.settings.silence_timeout_s)
             except TimeoutError:
                 log.warning(
                     "dispatcher silent for %.1f s; reconnecting", self.settings.silence_timeout_s
@@ -354,11 +357,11 @@ class AgentLinkClient:
                 state = None
             if state is not None:
                 await self._try_send(state)
-            await asyncio.sleep(period_s)
+            await self._clock.sleep(period_s)
 
     async def _send_heartbeats(self) -> None:
         while True:
-            await asyncio.sleep(self.settings.heartbeat_interval_s)
+            await self._clock.sleep(self.settings.heartbeat_interval_s)
             await self._try_send(Heartbeat())
 
     async def _try_send(self, message: BaseModel) -> bool:

@@ -45,6 +45,7 @@ from protocol.agent_link import (
     Telemetry,
     parse_message,
 )
+from protocol.link_clock import LOOP_CLOCK, LinkClock
 from server.link.auth import SessionFactory, authenticate_agent
 from server.link.connection import AgentConnection, ConnectionState, close_reason
 from server.link.errors import (
@@ -87,6 +88,7 @@ class LinkHub:
         *,
         settings: LinkSettings | None = None,
         seq_store: EventSeqStore | None = None,
+        clock: LinkClock = LOOP_CLOCK,
     ) -> None:
         self.listener = listener
         self.settings = settings or LinkSettings()
@@ -94,6 +96,7 @@ class LinkHub:
         self._seq: EventSeqStore = seq_store or MemoryEventSeqStore()
         self._links: dict[str, AgentConnection] = {}
         self._states: dict[str, ConnectionState] = {}
+        self._clock = clock  # hello timeout, heartbeats, heartbeat timeout
 
     # -- what the services call ---------------------------------------------------------
 
@@ -170,7 +173,7 @@ class LinkHub:
 
     async def _receive_hello(self, websocket: WebSocket, robot_id: str) -> Hello | None:
         try:
-            frame = await asyncio.wait_for(websocket.receive(), self.settings.hello_timeout_s)
+            frame = await self._clock.wait_for(websocket.receive(), self.settings.hello_timeout_s)
         except TimeoutError:
             raise LinkRefused(CLOSE_PROTOCOL_ERROR, "no hello received in time") from None
         if frame["type"] == "websocket.disconnect":
@@ -214,7 +217,7 @@ class LinkHub:
     async def _send_heartbeats(self, conn: AgentConnection) -> None:
         try:
             while True:
-                await asyncio.sleep(self.settings.heartbeat_interval_s)
+                await self._clock.sleep(self.settings.heartbeat_interval_s)
                 await conn.send(Heartbeat())
         except AgentNotConnected:
             return
@@ -223,7 +226,7 @@ class LinkHub:
         timeout_s = self.settings.heartbeat_timeout_s
         while True:
             try:
-                frame = await asyncio.wait_for(conn.websocket.receive(), timeout_s)
+                frame = await self._clock.wait_for(conn.websocket.receive(), timeout_s)
             except TimeoutError:
                 await conn.close(
                     CLOSE_HEARTBEAT_TIMEOUT,

@@ -1,14 +1,18 @@
-"""Fixtures: a token database, a recording listener, a loopback dispatcher."""
+"""Fixtures: a token database, a recording listener, a loopback dispatcher (its hub's
+timers on the event loop's clock, or on a ``ManualClock`` the test moves)."""
 
 from __future__ import annotations
 
 import asyncio
 from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
 from pathlib import Path
 
 import pytest
 from link_loopback import FAST_LINK, LoopbackDispatcher, RecordingListener, Tokens
+from manual_clock import ManualClock
 
+from protocol.link_clock import LOOP_CLOCK, LinkClock
 from server.db.session import Database
 from server.link import LinkHub
 from server.security import create_token
@@ -43,14 +47,36 @@ def listener() -> RecordingListener:
 
 
 @pytest.fixture
-async def dispatcher(
-    token_db: tuple[str, Tokens], listener: RecordingListener
+def clock() -> ManualClock:
+    return ManualClock()
+
+
+@asynccontextmanager
+async def loopback(
+    token_db: tuple[str, Tokens], listener: RecordingListener, clock: LinkClock
 ) -> AsyncIterator[LoopbackDispatcher]:
     db = Database(token_db[0])
-    server = LoopbackDispatcher(LinkHub(listener, db.read, settings=FAST_LINK))
+    server = LoopbackDispatcher(LinkHub(listener, db.read, settings=FAST_LINK, clock=clock))
     await server.start()
     try:
         yield server
     finally:
         await server.stop()
         await db.dispose()
+
+
+@pytest.fixture
+async def dispatcher(
+    token_db: tuple[str, Tokens], listener: RecordingListener
+) -> AsyncIterator[LoopbackDispatcher]:
+    async with loopback(token_db, listener, LOOP_CLOCK) as server:
+        yield server
+
+
+@pytest.fixture
+async def clocked_dispatcher(
+    token_db: tuple[str, Tokens], listener: RecordingListener, clock: ManualClock
+) -> AsyncIterator[LoopbackDispatcher]:
+    """The hub's hello timeout, heartbeats and heartbeat timeout run on ``clock``."""
+    async with loopback(token_db, listener, clock) as server:
+        yield server

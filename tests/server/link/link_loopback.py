@@ -30,6 +30,16 @@ async def recv(ws: ClientConnection, *, skip_heartbeats: bool = True) -> Message
             return message
 
 
+async def until(predicate: Callable[[], bool], what: str, timeout_s: float = 5.0) -> None:
+    """Poll for something real (a frame on a socket, a task's next step) to happen."""
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + timeout_s
+    while not predicate():
+        if loop.time() > deadline:
+            raise AssertionError(f"timed out waiting for {what}")
+        await asyncio.sleep(0.01)
+
+
 @dataclass
 class RecordingListener:
     """Records every listener call in order: ("connect", robot, hello) and so on."""

@@ -8,7 +8,8 @@ from contextlib import asynccontextmanager
 from dataclasses import dataclass, field
 
 import pytest
-from link_loopback import LoopbackDispatcher, RecordingListener, Tokens
+from link_loopback import FAST_LINK, LoopbackDispatcher, RecordingListener, Tokens, until
+from manual_clock import ManualClock
 
 from protocol.agent_link import (
     Event,
@@ -109,8 +110,11 @@ async def test_orders_and_instant_actions_reach_the_agent(
         assert agent.actions == [pause]
 
 
-async def test_state_streams_at_about_5_hz(
-    dispatcher: LoopbackDispatcher, tokens: Tokens, listener: RecordingListener
+async def test_state_streams_at_5_hz(
+    clocked_dispatcher: LoopbackDispatcher,
+    clock: ManualClock,
+    tokens: Tokens,
+    listener: RecordingListener,
 ) -> None:
     state = State(
         robot_id="r1",
@@ -121,14 +125,16 @@ async def test_state_streams_at_about_5_hz(
         cross_track_m=-0.02,
         driving=True,
     )
-    client = AgentLinkClient(dispatcher.url, "r1", tokens.r1, AgentSide(state=state))
+    url = clocked_dispatcher.url
+    client = AgentLinkClient(url, "r1", tokens.r1, AgentSide(state=state), clock=clock)
     async with running(client):
         await client.wait_connected(3.0)
-        await listener.wait_for(lambda: len(listener.of("state")) >= 1)
-        first = len(listener.of("state"))
-        await asyncio.sleep(1.0)
-        per_second = len(listener.of("state")) - first
-    assert 3 <= per_second <= 7
+        await listener.wait_for(lambda: len(listener.of("state")) == 1)  # the first at once
+        for sent in range(2, 7):  # one second of the link's clock: five more, 0.2 s apart
+            await clock.advance(0.2)
+            await listener.wait_for(lambda sent=sent: len(listener.of("state")) == sent)
+        assert clock.now_s + 0.2 in clock.deadlines()  # and the next one is due 0.2 s on
+    assert len(listener.of("state")) == 6
     assert listener.of("state")[-1] == state
 
 
@@ -162,13 +168,20 @@ async def test_events_sent_while_the_dispatcher_is_down_are_replayed_once(
 
 
 async def test_heartbeats_keep_a_quiet_agent_online(
-    dispatcher: LoopbackDispatcher, tokens: Tokens, listener: RecordingListener
+    clocked_dispatcher: LoopbackDispatcher,
+    clock: ManualClock,
+    tokens: Tokens,
+    listener: RecordingListener,
 ) -> None:
-    client = AgentLinkClient(dispatcher.url, "r1", tokens.r1, AgentSide(), settings=QUIET)
+    url = clocked_dispatcher.url
+    client = AgentLinkClient(url, "r1", tokens.r1, AgentSide(), settings=QUIET, clock=clock)
     async with running(client):
-        await client.wait_connected(3.0)
-        await asyncio.sleep(1.5)  # 2.5 heartbeat timeouts without state frames
-        assert dispatcher.hub.is_connected("r1")
+        await listener.wait_for(lambda: listener.kinds() == ["connect"])
+        for _ in range(15):  # 1.5 s of the link's clock: 2.5 heartbeat timeouts, no states
+            await clock.advance(QUIET.heartbeat_interval_s)
+            heard = clock.now_s + FAST_LINK.heartbeat_timeout_s  # the hub's timer, re-armed
+            await until(lambda heard=heard: heard in clock.deadlines(), "the hub to hear a beat")
+        assert clocked_dispatcher.hub.is_connected("r1")
         assert listener.kinds() == ["connect"]
 
 
@@ -205,16 +218,38 @@ def test_a_bad_dispatcher_url_is_refused_naming_it() -> None:
     assert client.url == "ws://127.0.0.1:8000/api/v1/agents/r7/link"
 
 
-async def test_close_cuts_a_reconnect_wait_short() -> None:
+async def test_close_cuts_a_reconnect_wait_short(clock: ManualClock) -> None:
     slow = LinkClientSettings(backoff_initial_s=5.0, open_timeout_s=0.5)
     client = AgentLinkClient(
-        "ws://127.0.0.1:9", "r1", "t", AgentSide(), settings=slow
+        "ws://127.0.0.1:9", "r1", "t", AgentSide(), settings=slow, clock=clock
     )  # nothing listens
     task = asyncio.create_task(client.run())
-    await asyncio.sleep(0.3)  # refused, now waiting ~5 s before the next attempt
+    await until(lambda: bool(clock.pending()), "the refused client to wait")
+    (wait,) = clock.pending()
+    assert 4.0 <= wait.duration_s <= 6.0  # 5 s, jittered by 20 %
     assert not client.connected
-    loop = asyncio.get_running_loop()
-    started = loop.time()
     await client.close()
     await asyncio.wait_for(task, 2.0)
-    assert loop.time() - started < 1.0
+    assert clock.now_s == 0.0  # run() returned with none of the wait gone by
+
+
+async def test_reconnect_waits_double_up_to_the_cap_with_20_percent_jitter(
+    clock: ManualClock,
+) -> None:
+    backoff = LinkClientSettings(backoff_initial_s=0.2, backoff_max_s=1.0, open_timeout_s=0.5)
+    client = AgentLinkClient(
+        "ws://127.0.0.1:9", "r1", "t", AgentSide(), settings=backoff, clock=clock
+    )  # nothing listens: every attempt is refused at once
+    task = asyncio.create_task(client.run())
+    waits: list[float] = []
+    try:
+        for _ in range(5):
+            await until(lambda: bool(clock.pending()), "the next reconnect wait")
+            (wait,) = clock.pending()
+            waits.append(wait.duration_s)
+            await clock.advance_to(wait.deadline_s)
+    finally:
+        await client.close()
+        await asyncio.wait_for(task, 2.0)
+    ratios = [w / nominal for w, nominal in zip(waits, [0.2, 0.4, 0.8, 1.0, 1.0], strict=True)]
+    assert all(0.8 - 1e-9 <= r <= 1.2 + 1e-9 for r in ratios), waits

@@ -9,7 +9,8 @@ from __future__ import annotations
 import asyncio
 
 import pytest
-from link_loopback import LoopbackDispatcher, RecordingListener, Tokens, recv
+from link_loopback import FAST_LINK, LoopbackDispatcher, RecordingListener, Tokens, recv, until
+from manual_clock import ManualClock
 from pydantic import BaseModel
 from websockets.asyncio.client import ClientConnection, connect
 from websockets.exceptions import ConnectionClosed
@@ -174,16 +175,26 @@ async def test_a_bad_frame_gets_an_error_naming_the_field_and_the_link_stays(
 
 
 async def test_silence_past_the_timeout_disconnects(
-    dispatcher: LoopbackDispatcher, tokens: Tokens, listener: RecordingListener
+    clocked_dispatcher: LoopbackDispatcher,
+    clock: ManualClock,
+    tokens: Tokens,
+    listener: RecordingListener,
 ) -> None:
+    dispatcher = clocked_dispatcher
+    timeout_s = FAST_LINK.heartbeat_timeout_s  # 0.6 s
     ws = await open_link(dispatcher.link("r1"), tokens.r1)
     await send(ws, hello())
     await recv(ws)
-    loop = asyncio.get_running_loop()
-    started = loop.time()
+    await listener.wait_for(lambda: listener.kinds() == ["connect"])  # silent from t = 0
+    await clock.advance(0.5)
+    await send(ws, event(1))  # any frame restarts the timer
+    assert isinstance(await recv(ws), Ack)
+    restarted = clock.now_s + timeout_s
+    await until(lambda: restarted in clock.deadlines(), "the hub to restart its timer")
+    await clock.advance(timeout_s - 0.01)
+    assert dispatcher.hub.is_connected("r1") and "disconnect" not in listener.kinds()
+    await clock.advance(0.02)
     await listener.wait_for(lambda: "disconnect" in listener.kinds(), timeout_s=3.0)
-    silent_s = loop.time() - started
-    assert 0.5 <= silent_s <= 2.0  # heartbeat_timeout_s = 0.6 in these tests
     assert not dispatcher.hub.is_connected("r1")
     assert dispatcher.hub.connection_state("r1") == "connection_broken"
     code, reason = await close_code(ws)
