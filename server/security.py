@@ -17,6 +17,7 @@ import hmac
 import re
 import secrets
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, get_args
 
@@ -148,9 +149,16 @@ class TokenCache:
     requests are not).
     """
 
-    def __init__(self, *, ttl_s: float = 10.0, max_entries: int = 10_000) -> None:
+    def __init__(
+        self,
+        *,
+        ttl_s: float = 10.0,
+        max_entries: int = 10_000,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.ttl_s = ttl_s
         self.max_entries = max_entries
+        self._clock = clock
         self._entries: dict[str, tuple[Principal, float]] = {}
 
     def get(self, token: str) -> Principal | None:
@@ -158,7 +166,7 @@ class TokenCache:
         hit = self._entries.get(key)
         if hit is None:
             return None
-        if hit[1] <= time.monotonic():
+        if hit[1] <= self._clock():
             del self._entries[key]
             return None
         return hit[0]
@@ -166,7 +174,7 @@ class TokenCache:
     def put(self, token: str, principal: Principal) -> None:
         if len(self._entries) >= self.max_entries:
             self._entries.clear()  # bounded memory; the next requests simply re-verify
-        self._entries[hash_token(token)] = (principal, time.monotonic() + self.ttl_s)
+        self._entries[hash_token(token)] = (principal, self._clock() + self.ttl_s)
 
     def clear(self) -> None:
         self._entries.clear()

@@ -120,11 +120,16 @@ def test_token_creation_checks_the_role_and_robot(tmp_path) -> None:  # type: ig
         asyncio.run(attempt(role="root"))
 
 
-def test_the_token_cache_expires_entries() -> None:
-    cache = TokenCache(ttl_s=0.0)
-    cache.put("t", Principal("staff", None, "s"))
-    assert cache.get("t") is None
-    cache = TokenCache(ttl_s=60.0)
-    cache.put("t", Principal("staff", None, "s"))
-    assert cache.get("t") == Principal("staff", None, "s")
+def test_a_cached_token_expires_ttl_s_after_it_was_verified() -> None:
+    now = 100.0
+    cache = TokenCache(ttl_s=10.0, clock=lambda: now)
+    staff = Principal("staff", None, "s")
+    cache.put("t", staff)
+    now = 109.999
+    assert cache.get("t") == staff
     assert cache.get("other") is None
+    now = 110.0  # a revoked token works on for at most ttl_s
+    assert cache.get("t") is None
+    cache = TokenCache(ttl_s=0.0, clock=lambda: now)
+    cache.put("t", staff)
+    assert cache.get("t") is None  # no TTL: nothing is cached

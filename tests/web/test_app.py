@@ -151,8 +151,7 @@ async def test_dashboard_keeps_serving_while_the_dispatcher_is_down(
         await wait_for(lambda: dashboard.view.link.attempts >= 1)
         await wait_for(lambda: "reconnecting" in gui.summary.content)
         frames = dashboard.frames
-        await asyncio.sleep(0.2)
-        assert dashboard.frames > frames  # the render loop runs on
+        await wait_for(lambda: dashboard.frames > frames)  # the render loop runs on
         message = await asyncio.to_thread(gui.rides.submit_ride)
         assert message == "the map has no stations to ride between"
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -14,11 +15,23 @@ from sim.world import World
 
 
 class FakeClock:
+    """The robot's time, moved by the test; ``reads`` counts the watchdog's looks at it."""
+
     def __init__(self) -> None:
         self.t = 0.0
+        self.reads = 0
 
     def __call__(self) -> float:
+        self.reads += 1
         return self.t
+
+
+def wait_until(predicate: Callable[[], bool], what: str, timeout_s: float = 5.0) -> None:
+    """Poll for the watchdog thread (a real thread) to get round to something."""
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.001)
 
 
 def moving_robot() -> tuple[World, SimHardware]:
@@ -49,15 +62,21 @@ def test_a_stalled_loop_trips_once_and_zeroes_the_wheels() -> None:
 
 def test_the_watchdog_thread_stops_a_robot_whose_loop_hangs() -> None:
     world, hw = moving_robot()
-    dog = ControlWatchdog(hw, timeout_s=0.05)
+    clock = FakeClock()
+    dog = ControlWatchdog(hw, timeout_s=0.05, clock=clock)
     dog.start()
     try:
-        for _ in range(10):  # a healthy loop: fed every 10 ms of wall time
+        for _ in range(10):  # a healthy loop: fed every 10 ms of the robot's time
             dog.feed()
-            time.sleep(0.01)
+            looked = clock.reads
+            wait_until(lambda looked=looked: clock.reads > looked, "the thread to check")
+            clock.t += 0.01
         assert dog.trips == 0
-        time.sleep(0.2)  # the loop hangs
-        assert dog.trips == 1
+        clock.t += 0.2  # the loop hangs
+        wait_until(lambda: dog.trips == 1, "the thread to trip")
+        looked = clock.reads
+        wait_until(lambda: clock.reads > looked + 1, "two more checks")
+        assert dog.trips == 1  # one trip per stall
     finally:
         dog.close()
     world.run(0.5)
@@ -82,8 +101,7 @@ def test_the_agents_watchdog_runs_on_the_robots_clock_not_the_wall_clock() -> No
         time.sleep(4 * dog.timeout_s)  # descheduled: wall time passes, the robot's does not
         assert dog.trips == 0 and world.truth.motion("r1").speed_mps > 0.4
         world.run(2 * dog.timeout_s)  # the robot's clock runs on without the loop
-        time.sleep(dog.timeout_s)
-        assert dog.trips == 1
+        wait_until(lambda: dog.trips == 1, "the thread to trip")
         world.run(0.5)
         assert world.truth.motion("r1").speed_mps < 1e-3
     finally:
