@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint typecheck pytest install clean
+.PHONY: demo test test-fast lint typecheck pytest install clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -29,6 +29,10 @@ pytest: $(STAMP)
 	$(BIN)/pytest -q
 
 test: lint typecheck pytest
+
+# The inner loop: lint and the tests that are neither slow, end-to-end nor in a browser.
+test-fast: lint
+	$(BIN)/pytest -q -m "not slow and not e2e and not browser"
 
 clean:
 	rm -rf $(VENV) build *.egg-info

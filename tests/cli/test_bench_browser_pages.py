@@ -39,6 +39,7 @@ def test_the_summary_is_the_median_over_pages_and_lists_each() -> None:
         (["--browsers", "1", "--chromium", "no-such-chromium"], "--chromium: no-such-chromium"),
     ],
 )
+@pytest.mark.slow
 def test_bad_browser_flags_are_refused_naming_the_flag(flags: list[str], message: str) -> None:
     done = subprocess.run(
         [sys.executable, "-m", "cli.main", "bench", "dashboard", *flags],

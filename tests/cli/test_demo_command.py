@@ -85,6 +85,7 @@ def test_the_banner_gives_addresses_and_the_staff_token(tmp_path: Path) -> None:
     assert "staff token  tft_s" in text and "tft_a" not in text  # the admin token stays private
 
 
+@pytest.mark.slow
 def test_a_token_that_cannot_be_created_says_why() -> None:
     with pytest.raises(HarnessError, match="towfleet tokens create --role staff: "):
         create_token("mysql://nowhere/db", "staff")

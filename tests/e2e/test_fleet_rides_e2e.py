@@ -21,7 +21,10 @@ from e2e_kit import DEPOT_X_M, LANES, STALL_FAIL_S, Fleet, wait_for
 # Generous waits: on a machine loaded far past its two cores the paced agents fall
 # behind real time (a ride takes longer, its outcome is the same); quiet, the
 # file takes about 3 minutes.
-pytestmark = pytest.mark.timeout(900)
+pytestmark = [
+    pytest.mark.e2e,
+    pytest.mark.timeout(900),
+]  # subprocess dispatchers and agents, a fleet
 DONE = ("completed", "failed", "cancelled")
 
 

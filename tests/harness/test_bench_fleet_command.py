@@ -10,7 +10,7 @@ import pytest
 
 from cli.main import main
 
-pytestmark = pytest.mark.timeout(180)
+pytestmark = [pytest.mark.e2e, pytest.mark.timeout(180)]  # a fleet run
 
 
 def test_two_agents_on_one_floor_report_the_fleet_figures() -> None:

@@ -25,6 +25,7 @@ def world() -> World:
     return world
 
 
+@pytest.mark.slow
 def test_placement_errors_are_small_with_a_seeded_share_outside_capture() -> None:
     rng = random.Random(1)
     errors = [placement_error(rng) for _ in range(4000)]

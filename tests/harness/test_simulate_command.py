@@ -48,6 +48,7 @@ def ride(tmp_path_factory: pytest.TempPathFactory) -> tuple[int, dict, Path]:
     return code, json.loads(out.getvalue()), folder
 
 
+@pytest.mark.e2e
 def test_a_corridor_ride_completes_with_every_field(ride) -> None:  # type: ignore[no-untyped-def]
     code, summary, _ = ride
     assert code == 0, summary
@@ -70,6 +71,7 @@ def test_a_corridor_ride_completes_with_every_field(ride) -> None:  # type: igno
     assert summary["cpu_real_time_factor"] == pytest.approx(cpu_rtf, rel=0.02)
 
 
+@pytest.mark.e2e
 def test_the_trajectory_has_trace_columns_and_every_ride_phase(ride) -> None:  # type: ignore[no-untyped-def]
     _, summary, folder = ride
     with (folder / "ride.csv").open() as fh:

@@ -60,6 +60,7 @@ def test_course_direction_and_start_heading(courses) -> None:  # type: ignore[no
     assert abs(math.remainder(bearing - start.yaw_rad, 2 * math.pi)) < math.radians(2)
 
 
+@pytest.mark.slow
 def test_towing_trace_on_the_straight_course(courses, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     """The whole stack, docked first, tows 8 m along the straight: the figures are real."""
     out_csv = tmp_path / "run.csv"

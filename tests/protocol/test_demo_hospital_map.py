@@ -267,6 +267,7 @@ def _curve_ends_m(lane: Lane, i: int, s: FloatArray) -> tuple[float, float]:
     return s_vertex - arc_m / 2, s_vertex + arc_m / 2
 
 
+@pytest.mark.slow
 def test_every_corner_has_a_tag_seen_on_the_approach(demo_map: HospitalMap) -> None:
     """A robot 0.5..1.5 m before a corner, from either side, facing it, sees a tag."""
     camera = CameraSpec()

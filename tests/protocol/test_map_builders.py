@@ -91,6 +91,7 @@ def test_offset_segments_stay_parallel_at_the_offset(
             assert float((np.array([v.x, v.y]) - a) @ left) == pytest.approx(offset_m, abs=2e-4)
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None)
 @given(polylines(rounded=True), st.floats(-0.3, 0.3).filter(lambda d: abs(d) > 0.02))
 def test_offset_of_a_rounded_lane_is_concentric(

@@ -71,6 +71,7 @@ def test_a_following_robot_sends_waypoints_on_the_lane_and_thumbnails() -> None:
     assert float(np.mean(mask > 0)) > 0.02  # the followed tape shows in the mask
 
 
+@pytest.mark.slow
 def test_a_robot_in_a_corner_sends_the_virtual_arc_apart_from_its_waypoints() -> None:
     """left-90: tape (2, 17) -> (7, 17) -> (7, 22); the arc of r_arc = 0.5 m is tangent
     to both legs, so its centre is (6.5, 17.5) and it runs from (6.5, 17) to (7, 17.5)."""

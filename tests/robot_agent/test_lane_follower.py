@@ -80,6 +80,7 @@ def follower_dt(follower: LaneFollower) -> float:
     return 1.0 / follower.settings.control_rate_hz
 
 
+@pytest.mark.slow
 def test_tows_the_straight_course_and_stops_the_chair_at_the_station(courses: HospitalMap) -> None:
     start = next(s for s in courses.stations if s.name == "straight-start").pose
     end = next(s for s in courses.stations if s.name == "straight-end").pose
@@ -116,6 +117,7 @@ def test_tows_the_straight_course_and_stops_the_chair_at_the_station(courses: Ho
     assert not [e for e in world.events if type(e).__name__ == "CouplingFault"]
 
 
+@pytest.mark.slow
 def test_standalone_stops_where_the_tape_ends_and_reports_lane_lost(courses: HospitalMap) -> None:
     world = World(courses, seed=4)
     world.add_robot("r1", Pose2D(9.0, 3.0, 0.0))  # the straight tape ends at x = 12
@@ -304,6 +306,7 @@ def _crooked_tow(
     return world, follower, np.abs(np.array(slip))
 
 
+@pytest.mark.slow
 def test_a_chair_gripped_crooked_tows_without_tearing_out_of_the_pads(
     courses: HospitalMap,
 ) -> None:
@@ -316,6 +319,7 @@ def test_a_chair_gripped_crooked_tows_without_tearing_out_of_the_pads(
     assert float(slip[len(slip) // 2 :].max()) < 0.01
 
 
+@pytest.mark.slow
 def test_a_crooked_chair_towed_as_if_straight_slides_its_axle(courses: HospitalMap) -> None:
     """What the hitch estimate removes: A c_w shoves the axle sideways at about
     v sin(5 deg), 5 cm/s at cruise, which tears the casters out within metres."""
@@ -346,6 +350,7 @@ def _tow_to_corner(courses: HospitalMap, *, end_at_vertex: bool) -> tuple[World,
     return world, follower
 
 
+@pytest.mark.slow
 def test_a_path_end_on_a_taped_corner_stops_the_chair_on_the_vertex(
     courses: HospitalMap,
 ) -> None:
@@ -359,6 +364,7 @@ def test_a_path_end_on_a_taped_corner_stops_the_chair_on_the_vertex(
     assert float(np.max(follower.tracker.waypoints_g[:, 0])) <= 7.0 + 0.03
 
 
+@pytest.mark.slow
 def test_without_a_path_end_the_chair_rounds_the_corner_off(courses: HospitalMap) -> None:
     """What the path end changes: the 0.5 m virtual arc takes the chair off the node,
     turned towards the corner's exit."""
@@ -394,6 +400,7 @@ def _tow_lane_out_of_view(courses: HospitalMap, *, guided: bool) -> tuple[World,
     return world, follower
 
 
+@pytest.mark.slow
 def test_a_towed_chair_guided_by_the_map_lane_brings_the_tape_back_into_view(
     courses: HospitalMap,
 ) -> None:
@@ -403,6 +410,7 @@ def test_a_towed_chair_guided_by_the_map_lane_brings_the_tape_back_into_view(
     assert abs(world.truth.cross_track_error_m("r1", "straight-red")) < 0.03
 
 
+@pytest.mark.slow
 def test_without_a_guide_the_towed_chair_never_finds_the_tape(courses: HospitalMap) -> None:
     world, follower = _tow_lane_out_of_view(courses, guided=False)
     assert follower.status == "searching" and follower.frames_processed > 100

@@ -19,6 +19,8 @@ from robot_agent.vision.pipeline import LaneObservation, LanePerception
 from robot_agent.vision.settings import VisionSettings
 from sim.world import World
 
+pytestmark = pytest.mark.slow  # a vision child process per test
+
 MAP_PATH = Path(__file__).resolve().parents[2] / "maps" / "test_courses.yaml"
 
 

@@ -9,6 +9,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
+import pytest
 from follower_kit import drive_standalone, scripted_observation
 
 from protocol.geometry import Pose2D
@@ -91,6 +92,7 @@ class _SlowPerception:
         return self.inner.process(image_bgr, color)
 
 
+@pytest.mark.slow
 def test_the_drive_is_the_same_however_long_the_worker_takes() -> None:
     camera = World(load_map(MAP_PATH)).spec.camera
     fast, slow = drive_standalone(), drive_standalone(_SlowPerception(camera))

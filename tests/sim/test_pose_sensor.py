@@ -30,6 +30,7 @@ def error_after(seed: int, metres: float) -> float:
     return sensor.estimate_error()[0]
 
 
+@pytest.mark.slow
 def test_drift_grows_with_distance_driven() -> None:
     seeds = range(30)
     at_5 = statistics.mean(error_after(s, 5.0) for s in seeds)

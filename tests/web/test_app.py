@@ -74,6 +74,7 @@ async def rides_of(live: LiveDispatcher) -> list[dict[str, Any]]:
         return list(r.json()["items"])
 
 
+@pytest.mark.slow
 async def test_dashboard_shows_the_fleet_and_requests_rides(live: LiveDispatcher) -> None:
     await live.park("tow-01", 1.5, 2.0)
     tow_02 = await live.park("tow-02", 9.0, 5.0)
@@ -120,6 +121,7 @@ async def test_dashboard_shows_the_fleet_and_requests_rides(live: LiveDispatcher
         assert released == "release tow-02 refused: release needs an admin token (--admin-token)"
 
 
+@pytest.mark.slow
 async def test_rides_can_be_cancelled_from_the_dashboard(live: LiveDispatcher) -> None:
     dashboard = Dashboard(
         live.url, port=free_port(), staff_token=live.tokens["staff"], render_hz=30
@@ -165,6 +167,7 @@ async def test_dashboard_keeps_serving_while_the_dispatcher_is_down(
             await live.close()
 
 
+@pytest.mark.slow
 async def test_each_browser_has_its_own_control_panel(live: LiveDispatcher) -> None:
     dashboard = Dashboard(
         live.url, port=free_port(), staff_token=live.tokens["staff"], render_hz=30

@@ -57,6 +57,7 @@ def test_every_command_is_a_towfleet_subcommand_whose_flags_parse(name: str) -> 
 
 
 @pytest.mark.parametrize("subcommand", sorted({str(s["command"][0]) for s in TOWFLEET.values()}))
+@pytest.mark.slow
 def test_every_subcommand_used_has_a_working_help(subcommand: str) -> None:
     done = subprocess.run(
         [sys.executable, "-m", "cli.main", subcommand, "--help"],

@@ -34,6 +34,7 @@ ROBOTS = ("tow-01", "tow-02")
 REPO = Path(__file__).resolve().parents[2]
 
 pytestmark = [
+    pytest.mark.browser,  # headless Chromium
     pytest.mark.skipif(not CHROMIUM.exists(), reason=f"{CHROMIUM} is not installed"),
     pytest.mark.asyncio(loop_scope="module"),
 ]

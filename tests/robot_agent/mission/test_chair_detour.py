@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from mission_kit import control_loop
 
 from harness.rides.chairs import RideWorld
@@ -62,6 +63,7 @@ def inside_chair(robot: Pose2D, chair: Pose2D) -> bool:
     return bool(np.any(box & (np.abs(y) < m.main_wheel_track_m / 2 + 0.04)))
 
 
+@pytest.mark.slow
 def test_a_pickup_reached_from_behind_the_chair_is_docked_without_driving_over_it() -> None:
     hospital = behind_map()
     world = World(hospital, seed=4, camera_hz=15.0)

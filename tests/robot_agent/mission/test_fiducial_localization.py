@@ -70,6 +70,7 @@ def station_fix(
     return world, loc, loc.process_frame(frame)
 
 
+@pytest.mark.slow
 def test_a_station_tag_pulls_a_wrong_estimate_onto_the_truth(demo: HospitalMap) -> None:
     world, loc, fixes = station_fix(demo, demo, "cardiology-2", Pose2D(0.06, -0.04, 0.0))
     assert [(f.tag_id, f.accepted) for f in fixes] == [(12, True)]
@@ -79,6 +80,7 @@ def test_a_station_tag_pulls_a_wrong_estimate_onto_the_truth(demo: HospitalMap) 
     assert loc.seen_near((41.5, 9.0), radius_m=1.5, since_s=0.0) == 12
 
 
+@pytest.mark.slow
 def test_a_moved_tag_is_gated_out_and_does_not_pull_the_estimate(demo: HospitalMap) -> None:
     floor = moved_tag(demo, 12, 0.15)  # someone re-laid tag 12 15 cm off its mapped place
     wide = MissionSettings(tag_roi_margin_px=90)  # search far enough around to find it
@@ -125,6 +127,7 @@ def tracked(demo: HospitalMap):
     return drive_and_track(demo, demo, tags=True)
 
 
+@pytest.mark.e2e
 def test_tags_make_a_measurable_difference_over_a_long_route(demo, dead_reckoning, tracked) -> None:
     dr_errors, dr_final, _ = dead_reckoning
     errors, final, loc = tracked
@@ -146,6 +149,7 @@ def transfer_node(xy: tuple[float, float]) -> OrderNode:
     )
 
 
+@pytest.mark.e2e
 def test_a_node_is_confirmed_by_the_nearest_tag_seen_on_its_approach(demo, tracked) -> None:
     _, _, loc = tracked
     seen = [f for f in demo.fiducials if f.id in loc.seen]
@@ -179,6 +183,7 @@ def last_fix_s(loc: Localization) -> float:
     return max(loc.seen.values())
 
 
+@pytest.mark.slow
 def test_a_rejected_fix_does_not_confirm_its_node(demo: HospitalMap) -> None:
     floor = moved_tag(demo, 12, 0.15)
     wide = MissionSettings(tag_roi_margin_px=90)
@@ -191,6 +196,7 @@ def test_a_rejected_fix_does_not_confirm_its_node(demo: HospitalMap) -> None:
     assert check.tag_id is None and not check.confirmed
 
 
+@pytest.mark.e2e
 def test_missing_tags_are_reported_and_the_rest_still_anchor_the_pose(demo, dead_reckoning) -> None:
     gone = {22, 26, 2}  # two corridor tags and lobby-3's peeled off
     errors, final, loc = drive_and_track(without_tags(demo, gone), demo, tags=True)
@@ -201,6 +207,7 @@ def test_missing_tags_are_reported_and_the_rest_still_anchor_the_pose(demo, dead
     assert rms < 0.5 * float(np.sqrt(np.mean(dead_reckoning[0] ** 2)))
 
 
+@pytest.mark.slow
 def test_a_lost_estimate_finds_a_tag_anywhere_in_the_frame(demo: HospitalMap) -> None:
     # 45 cm off and unsure of it: the tag is not where the estimate would look for it
     settings = MissionSettings(initial_sigma_m=0.3)

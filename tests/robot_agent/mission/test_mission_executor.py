@@ -17,6 +17,7 @@ def finished_ride() -> CorridorRide:
     return ride
 
 
+@pytest.mark.e2e
 def test_a_ride_order_runs_node_by_node_with_every_event(finished_ride: CorridorRide) -> None:
     ride = finished_ride
     events = ride.executor.events
@@ -36,6 +37,7 @@ def test_a_ride_order_runs_node_by_node_with_every_event(finished_ride: Corridor
     assert ride.world.truth.towed_chair("r1") is None
 
 
+@pytest.mark.e2e
 def test_the_executor_reports_idle_after_the_order(finished_ride: CorridorRide) -> None:
     status = finished_ride.executor.status()
     assert status.mode == "idle" and not status.driving and status.speed_mps == 0.0
@@ -58,6 +60,7 @@ def test_cancel_before_pickup_ends_the_order_and_frees_the_robot() -> None:
     assert ride.kinds() == ["cancelled"]
 
 
+@pytest.mark.slow
 def test_cancel_with_a_patient_on_board_stops_and_holds_the_chair() -> None:
     ride = CorridorRide(seed=3)
     ride.run_until(
@@ -118,6 +121,7 @@ def _run_for(ride: CorridorRide, seconds: float) -> None:
     ride.run_until(lambda: ride.world.t_s >= end, max_s=seconds + 1.0)
 
 
+@pytest.mark.slow
 def test_pause_brakes_gently_and_resume_drives_on() -> None:
     ride = CorridorRide(seed=6)
     ride.run_until(lambda: ride.world.truth.robot_pose("r1").x_m > 5.5, max_s=30.0)

@@ -7,6 +7,8 @@ from mission_kit import CorridorRide, ride_corridor_map, without_tags
 
 from robot_agent.mission.states import MissionState
 
+pytestmark = pytest.mark.e2e  # whole simulated rides
+
 RIDE_KINDS = ["arrived", "docked", "arrived", "undocked", "completed"]
 
 

@@ -6,11 +6,14 @@ the agent must take a ride order while it drives an order without actions.
 
 from __future__ import annotations
 
+import pytest
 from mission_kit import CorridorRide
 
 from robot_agent.mission.states import MissionState
 from routing import plan_route, plan_route_from_pose
 from routing.orders import OrderSegment, build_order, ride_order
+
+pytestmark = pytest.mark.e2e  # a whole simulated ride
 
 
 def test_a_ride_order_replaces_a_return_order_while_driving() -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 
+import pytest
 from mission_kit import CorridorRide
 
 from protocol.agent_link import InstantAction, State
@@ -39,6 +40,7 @@ def test_state_frames_validate_and_carry_the_order_progress() -> None:
     assert progress.edge_distance_done_m > 1.5
 
 
+@pytest.mark.e2e
 def test_events_reach_the_link_buffer_in_order_while_offline() -> None:
     ride = CorridorRide(seed=8)
     agent = agent_on(ride)

@@ -87,6 +87,7 @@ def _demo_map() -> HospitalMap:
     return load_map(DEMO_MAP)
 
 
+@pytest.mark.slow
 def test_the_harsh_shadow_on_the_purple_lane_is_not_tape() -> None:
     """The frame of seed 2195 at t = 26.3 s, heading west along purple-ward-b at x = 40.3 m:
     under harsh light the far half of the view is shadowed floor. It was traced as a right

@@ -23,6 +23,8 @@ from protocol.hospital_map import HospitalMap
 from server.app import create_app
 from server.settings import Settings
 
+pytestmark = pytest.mark.slow  # schemathesis fuzzing
+
 EXAMPLES = 8  # per operation and generation mode
 
 

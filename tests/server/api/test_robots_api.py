@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 
+import pytest
 from server_kit import DatabaseTarget, Kit, running
 from sim_agent import Script
 
@@ -61,6 +62,7 @@ async def test_registering_and_reading_robots(database: DatabaseTarget, ward: Ho
         assert offline["detail"] == "robot tow-9 is not connected; the command cannot be delivered"
 
 
+@pytest.mark.slow
 async def test_pause_estop_release_resume_reach_the_agent_and_follow_the_table(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
@@ -81,6 +83,7 @@ async def test_pause_estop_release_resume_reach_the_agent_and_follow_the_table(
         assert kinds == ["pause", "estop", "release_estop", "resume"]
 
 
+@pytest.mark.slow
 async def test_states_sent_before_the_agent_took_a_release_do_not_undo_it(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
@@ -118,6 +121,7 @@ async def test_states_sent_before_the_agent_took_a_release_do_not_undo_it(
         assert robot["status"] == "idle" and robot["status_reason"].startswith("resume by token:")
 
 
+@pytest.mark.slow
 async def test_a_robot_that_does_not_take_a_release_shows_e_stopped_again(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
@@ -148,6 +152,7 @@ async def test_an_e_stop_pressed_on_the_robot_shows_in_the_fleet(
         assert robot["status_reason"] == "e-stop on the robot"
 
 
+@pytest.mark.slow
 async def test_service_changes_and_charging(database: DatabaseTarget, ward: HospitalMap) -> None:
     async with running(database, ward, agents=("tow-1",)) as kit:
         agent = await kit.agent("tow-1", x=12.0, y=2.0, script=Script(hold_at=1))
@@ -170,6 +175,7 @@ async def test_service_changes_and_charging(database: DatabaseTarget, ward: Hosp
         assert [a.action_type for a in charge.nodes[-1].actions] == ["charge"]
 
 
+@pytest.mark.slow
 async def test_a_low_idle_robot_goes_to_charge_and_is_idle_again_once_charged(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:

@@ -9,6 +9,8 @@ import pytest
 
 from cli.main import main
 
+pytestmark = pytest.mark.slow  # a benchmark run, 65 requests through a dispatcher
+
 WARD = Path(__file__).resolve().parents[1] / "maps" / "ward.yaml"
 
 

@@ -16,10 +16,13 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import httpx
+import pytest
 from server_kit import FAST_CLIENT, DatabaseTarget, free_port, make_tokens
 from sim_agent import Script, SimAgent
 
 from robot_agent.link_client import AgentLinkClient
+
+pytestmark = pytest.mark.e2e  # a dispatcher subprocess killed mid-ride
 
 REPO = Path(__file__).resolve().parents[3]
 WARD = REPO / "tests" / "server" / "maps" / "ward.yaml"

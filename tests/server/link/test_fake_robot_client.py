@@ -84,6 +84,7 @@ def events(listener: RecordingListener) -> list[Event]:
     return [e for e in listener.of("event") if isinstance(e, Event)]
 
 
+@pytest.mark.e2e
 async def test_a_ride_is_driven_docked_towed_and_undocked(
     dispatcher: LoopbackDispatcher, tokens: Tokens, listener: RecordingListener
 ) -> None:
@@ -148,6 +149,7 @@ async def test_lane_lost_stops_the_robot_with_a_fatal_error(
     assert (state.mode, state.speed_mps, state.order_status) == ("towing", 0.0, "failed")
 
 
+@pytest.mark.e2e
 async def test_pause_holds_the_robot_and_resume_finishes_the_ride(
     dispatcher: LoopbackDispatcher, tokens: Tokens, listener: RecordingListener
 ) -> None:
@@ -225,6 +227,7 @@ async def test_with_a_patient_on_board_an_order_that_does_not_tow_is_refused(
     assert failed == [("ride-2", "order ride-2 refused: a patient is on board and it does not tow")]
 
 
+@pytest.mark.e2e
 async def test_the_command_exits_2_naming_the_refusal(dispatcher: LoopbackDispatcher) -> None:
     proc = await asyncio.create_subprocess_exec(
         sys.executable, "-m", "cli.main", "agent-link-client", "--url", dispatcher.url,
@@ -239,6 +242,7 @@ async def test_the_command_exits_2_naming_the_refusal(dispatcher: LoopbackDispat
     )
 
 
+@pytest.mark.e2e
 async def test_the_command_runs_a_robot_from_a_map_station(
     dispatcher: LoopbackDispatcher, tokens: Tokens, listener: RecordingListener
 ) -> None:

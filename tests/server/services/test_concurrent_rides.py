@@ -17,12 +17,15 @@ import itertools
 import re
 from collections import defaultdict
 
+import pytest
 from server_kit import DatabaseTarget, running
 from sim_agent import Script
 from sqlalchemy import func, select
 
 from protocol.hospital_map import HospitalMap
 from server.db.models import AuditEntry, Ride
+
+pytestmark = pytest.mark.e2e  # a fleet serving 200 rides
 
 ROBOTS = ("r1", "r2", "r3", "r4", "r5")
 RIDES = 200

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import asyncio
 
+import pytest
 from server_kit import DatabaseTarget, Kit, running
 from sim_agent import Script, SimAgent
 
@@ -48,6 +49,7 @@ def is_return_home(order: Order, station: str) -> bool:
     )
 
 
+@pytest.mark.e2e
 async def test_after_a_ride_the_robot_drives_home_idle_and_stays_there(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
@@ -68,6 +70,7 @@ async def test_after_a_ride_the_robot_drives_home_idle_and_stays_there(
         assert len(agent.orders) == 2  # at home: nothing more is sent
 
 
+@pytest.mark.e2e
 async def test_a_ride_requested_on_the_way_home_takes_the_robot_from_where_it_is(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
@@ -92,6 +95,7 @@ async def test_a_ride_requested_on_the_way_home_takes_the_robot_from_where_it_is
         assert (agent.x, agent.y) == (8.0, 2.0)
 
 
+@pytest.mark.e2e
 async def test_a_queued_ride_is_assigned_at_the_destination_without_a_return(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
@@ -111,6 +115,7 @@ async def test_a_queued_ride_is_assigned_at_the_destination_without_a_return(
         assert (agent.x, agent.y) == (8.0, 2.0)
 
 
+@pytest.mark.e2e
 async def test_a_robot_low_on_battery_after_its_ride_goes_to_the_nearest_charger(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
@@ -130,6 +135,7 @@ async def test_a_robot_low_on_battery_after_its_ride_goes_to_the_nearest_charger
         assert [a.action_type for a in charge.nodes[-1].actions] == ["charge"]
 
 
+@pytest.mark.e2e
 async def test_a_robot_is_sent_to_a_free_home_station_when_the_depot_is_taken(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
@@ -148,6 +154,7 @@ async def test_a_robot_is_sent_to_a_free_home_station_when_the_depot_is_taken(
         assert len(kit.agents["parked"].orders) == 0  # at home already
 
 
+@pytest.mark.slow
 async def test_a_robot_that_connects_away_from_home_is_left_where_it_is(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:

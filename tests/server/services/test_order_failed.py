@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 from server_kit import DatabaseTarget, running
 from sim_agent import Script
 from sqlalchemy import select
@@ -13,6 +14,7 @@ from server.db.models import AuditEntry
 BUSY = "busy with order 'charge-tow-1-7'; cancel it first"
 
 
+@pytest.mark.e2e
 async def test_an_order_the_robot_refuses_re_queues_the_ride_and_leaves_the_robot_idle(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:

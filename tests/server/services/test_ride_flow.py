@@ -14,6 +14,7 @@ from server.db.models import Ride, Robot
 FULL_LIFECYCLE = ["queued", "assigned", "to_pickup", "docking", "towing", "undocking", "completed"]
 
 
+@pytest.mark.e2e
 async def test_a_ride_runs_its_whole_lifecycle_with_an_audit_row_per_step(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
@@ -32,6 +33,7 @@ async def test_a_ride_runs_its_whole_lifecycle_with_an_audit_row_per_step(
         await kit.until(lambda: kit.robot_status("tow-1") == "idle")
 
 
+@pytest.mark.e2e
 async def test_the_ride_timeline_says_which_arrivals_a_floor_tag_confirmed(
     database: DatabaseTarget, ward: HospitalMap, caplog: pytest.LogCaptureFixture
 ) -> None:
@@ -75,6 +77,7 @@ async def test_urgent_rides_are_assigned_before_older_normal_ones(
         assert (await kit.ride(normal["id"]))["status"] == "queued"
 
 
+@pytest.mark.slow
 async def test_a_failed_dock_fails_the_ride_with_the_agents_reason(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
@@ -86,6 +89,7 @@ async def test_a_failed_dock_fails_the_ride_with_the_agents_reason(
         await kit.until(lambda: kit.robot_status("tow-1") == "idle")
 
 
+@pytest.mark.e2e
 async def test_a_robot_that_faults_before_pickup_gives_the_ride_back_to_the_queue(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
@@ -151,6 +155,7 @@ async def test_cancel_stops_the_robot_before_towing_and_is_refused_while_towing(
         assert "a patient is being towed" in r.json()["detail"]
 
 
+@pytest.mark.e2e
 async def test_a_silent_robot_stalls_its_ride_which_resumes_from_the_agents_progress(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
@@ -176,6 +181,7 @@ async def test_a_silent_robot_stalls_its_ride_which_resumes_from_the_agents_prog
         assert len([o for o in agent.orders if o.order_id.startswith("ride-")]) == 1
 
 
+@pytest.mark.e2e
 async def test_an_agent_that_lost_its_order_while_towing_gets_the_rest_of_the_ride(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
@@ -220,6 +226,7 @@ async def test_an_order_of_a_ride_cancelled_while_the_robot_was_away_is_cancelle
         await kit.until(lambda: kit.robot_status("tow-1") == "idle")
 
 
+@pytest.mark.slow
 async def test_a_ride_stalled_too_long_is_failed_with_a_patient_on_board_else_requeued(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
