@@ -74,6 +74,7 @@ async def rides_of(live: LiveDispatcher) -> list[dict[str, Any]]:
         return list(r.json()["items"])
 
 
+@pytest.mark.slow
 async def test_dashboard_shows_the_fleet_and_requests_rides(live: LiveDispatcher) -> None:
     await live.park("tow-01", 1.5, 2.0)
     tow_02 = await live.park("tow-02", 9.0, 5.0)
@@ -122,6 +123,7 @@ async def test_dashboard_shows_the_fleet_and_requests_rides(live: LiveDispatcher
         assert released == "release tow-02 refused: release needs an admin token (--admin-token)"
 
 
+@pytest.mark.slow
 async def test_rides_can_be_cancelled_from_the_dashboard(live: LiveDispatcher) -> None:
     dashboard = Dashboard(
         live.url, port=free_port(), staff_token=live.tokens["staff"], render_hz=30
@@ -153,8 +155,7 @@ async def test_dashboard_keeps_serving_while_the_dispatcher_is_down(
         await wait_for(lambda: dashboard.view.link.attempts >= 1)
         await wait_for(lambda: "reconnecting" in gui.summary.content)
         frames = dashboard.frames
-        await asyncio.sleep(0.2)
-        assert dashboard.frames > frames  # the render loop runs on
+        await wait_for(lambda: dashboard.frames > frames)  # the render loop runs on
         message = await asyncio.to_thread(gui.rides.submit_ride)
         assert message == "the map has no stations to ride between"
 
@@ -168,6 +169,7 @@ async def test_dashboard_keeps_serving_while_the_dispatcher_is_down(
             await live.close()
 
 
+@pytest.mark.slow
 async def test_each_browser_has_its_own_control_panel(live: LiveDispatcher) -> None:
     dashboard = Dashboard(
         live.url, port=free_port(), staff_token=live.tokens["staff"], render_hz=30

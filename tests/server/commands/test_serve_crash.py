@@ -16,11 +16,14 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import httpx
+import pytest
 from server_kit import FAST_CLIENT, DatabaseTarget, free_port, make_tokens
 
 from harness.scripted_robot import Script, ScriptedRobot
 from protocol.agent_link import Pose
 from robot_agent.link_client import AgentLinkClient
+
+pytestmark = pytest.mark.e2e  # a dispatcher subprocess killed mid-ride
 
 REPO = Path(__file__).resolve().parents[3]
 WARD = REPO / "tests" / "server" / "maps" / "ward.yaml"
