@@ -16,7 +16,7 @@ from fastapi.middleware.cors import CORSMiddleware
 from protocol.hospital_map import HospitalMap, load_map
 from server.api import health
 from server.api.errors import install_error_handlers
-from server.api.middleware import BodySizeLimit, RequestMetrics
+from server.api.middleware import BodyReader, RequestMetrics
 from server.api.routes import api_router
 from server.db.session import Database
 from server.link import router as link_router
@@ -73,6 +73,8 @@ def create_app(
             allow_methods=["GET", "POST"],
             allow_headers=["Authorization", "Content-Type", "Idempotency-Key"],
         )
+    app.add_middleware(
+        BodyReader, max_bytes=settings.max_body_bytes, timeout_s=settings.body_timeout_s
+    )
     app.add_middleware(RequestMetrics, metrics=dispatcher.metrics)
-    app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     return app

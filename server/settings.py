@@ -53,6 +53,12 @@ class Settings(BaseSettings):
     max_body_bytes: int = Field(
         default=65_536, ge=1_024, description="largest accepted request body"
     )
+    body_timeout_s: float = Field(
+        default=30.0,
+        gt=0,
+        description="a request body must arrive whole within this long; otherwise 408 and "
+        "the connection is closed",
+    )
     heartbeat_timeout_s: float = Field(
         default=5.0, gt=0, description="an agent silent this long is offline and its ride stalled"
     )
