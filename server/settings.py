@@ -53,11 +53,22 @@ class Settings(BaseSettings):
     max_body_bytes: int = Field(
         default=65_536, ge=1_024, description="largest accepted request body"
     )
+    header_timeout_s: float = Field(
+        default=10.0,
+        gt=0,
+        description="a request's line and headers must arrive within this long of its first "
+        "byte (or of the connection opening); otherwise 408 and the connection is closed",
+    )
     body_timeout_s: float = Field(
         default=30.0,
         gt=0,
         description="a request body must arrive whole within this long; otherwise 408 and "
         "the connection is closed",
+    )
+    max_connections: int = Field(
+        default=4_096,
+        ge=1,
+        description="open connections (HTTP and WebSocket) served at once; beyond, 503",
     )
     heartbeat_timeout_s: float = Field(
         default=5.0, gt=0, description="an agent silent this long is offline and its ride stalled"

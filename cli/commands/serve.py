@@ -23,6 +23,7 @@ from sqlalchemy.engine import make_url
 from cli.errors import CliError
 from protocol.agent_link import MAX_MESSAGE_BYTES
 from protocol.hospital_map import HospitalMap, load_map
+from server.api.header_timeout import with_header_timeout
 from server.db.session import Database, DatabaseUrlError
 from server.settings import Settings
 
@@ -192,6 +193,12 @@ def uvicorn_config(app: Any, settings: Settings, **overrides: Any) -> uvicorn.Co
         # than the hospital LAN saves.
         "ws_per_message_deflate": False,
         "timeout_graceful_shutdown": 5,
+        # A request's head must arrive in time (slowloris); its body is bounded in time
+        # and size by the app's BodyReader.
+        "http": with_header_timeout(settings.header_timeout_s),
+        # Beyond this many connections at once, 503 rather than file descriptors running out.
+        "limit_concurrency": settings.max_connections,
+        "server_header": False,  # no server name and version for a scanner to match
     }
     options.update(overrides)
     return uvicorn.Config(app, **options)
