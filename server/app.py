@@ -17,7 +17,7 @@ from protocol.hospital_map import HospitalMap, load_map
 from server.api import health
 from server.api.errors import install_error_handlers
 from server.api.middleware import BodyReader, RequestMetrics
-from server.api.routes import api_router
+from server.api.routes import api_router, operation_id
 from server.db.session import Database
 from server.link import router as link_router
 from server.services.dispatcher import Dispatcher
@@ -54,6 +54,7 @@ def create_app(
         version="1.0.0",
         description=DESCRIPTION,
         lifespan=lifespan,
+        generate_unique_id_function=operation_id,
         # FastAPI's native OpenTelemetry asks the global providers on every request
         # (about 7 % of a ride request's CPU); only when asked for.
         telemetry=None

@@ -29,12 +29,14 @@ class RideCreate(_Strict):
 
     model_config = ConfigDict(
         extra="forbid",
+        # Stations of maps/demo_hospital.yaml, the default map: /docs' "Try it out" works
+        # on a fresh `towfleet serve` (tests/server/api/test_openapi_schema.py).
         json_schema_extra={
             "examples": [
-                {"pickup": "Lobby", "destination": "Radiology", "priority": "normal"},
+                {"pickup": "lobby-1", "destination": "radiology-1", "priority": "normal"},
                 {
-                    "pickup": "Ward 3 Bay 2",
-                    "destination": "Cardiology",
+                    "pickup": "ward-a-1",
+                    "destination": "radiology-1",
                     "priority": "urgent",
                     "wheelchair_model": "bariatric-22",
                     "patient_ref": "ENC-2024-00017",
@@ -169,7 +171,18 @@ class RoutePreview(BaseModel):
     legs: list[LegPublic]
 
 
-class Problem(BaseModel):
-    """Error body of 401, 403, 404 and 409 responses."""
+class ErrorItem(BaseModel):
+    """One invalid input of a 422: where it is, what is wrong with it, and its kind."""
 
-    detail: str
+    loc: list[str | int] = Field(description='e.g. ["body", "pickup"] or ["query", "cursor"]')
+    msg: str
+    type: str = Field(description="machine-readable kind, e.g. unknown_station")
+
+
+class ErrorPublic(BaseModel):
+    """Every error body the API answers with, whatever its status."""
+
+    detail: str | list[ErrorItem] = Field(
+        description="the reason; for a 422, the invalid inputs one by one"
+    )
+    message: str = Field(description="one line a person can act on, naming what is at fault")

@@ -1,18 +1,25 @@
-"""Domain errors -> HTTP answers. Every body has ``detail``; 422s keep FastAPI's list form.
+"""Errors -> HTTP answers, all in one body: ``ErrorPublic``, ``{"detail", "message"}``.
 
-A 422 from the service (unknown station, unreachable route) has the same shape as
-one from request validation, ``{"detail": [{"loc": [...], "msg": ..., "type": ...}]}``,
-plus ``message``: ``"pickup: unknown station 'Ward Z' (known: ...)"``.
+``detail`` is the reason as a sentence, except for a 422, which keeps FastAPI's list
+form, ``[{"loc": [...], "msg": ..., "type": ...}]``, whether the request failed
+validation or the service refused a value (unknown station, unreachable route).
+``message`` is always one line a person can act on:
+``"pickup: unknown station 'Ward Z' (known: ...)"``. Domain errors are mapped here;
+``HTTPException`` (raised by routes and their dependencies) and Starlette's own
+404 and 405 get the same body, a 405 with every method its path serves in ``Allow``.
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from typing import Any
 
-from fastapi import FastAPI, Request, status
-from fastapi.exceptions import RequestValidationError
+from fastapi import FastAPI, Request, WebSocket, status
+from fastapi.exceptions import RequestValidationError, WebSocketRequestValidationError
 from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.routing import compile_path
 
 from server.domain.errors import (
     Conflict,
@@ -22,7 +29,7 @@ from server.domain.errors import (
     NotFound,
     Unauthenticated,
 )
-from server.schemas import Problem
+from server.schemas import ErrorPublic
 
 _STATUS: list[tuple[type[DomainError], int]] = [
     (NotFound, status.HTTP_404_NOT_FOUND),
@@ -49,6 +56,22 @@ def invalid_body(loc: list[Any], msg: str, kind: str) -> dict[str, Any]:
     return {"detail": [{"loc": loc, "msg": msg, "type": kind}], "message": f"{_where(loc)}: {msg}"}
 
 
+def reason_body(reason: str) -> dict[str, str]:
+    return {"detail": reason, "message": reason}
+
+
+class InvalidParameter(StarletteHTTPException):
+    """A 422 for a query, path or header parameter whose value the service refused.
+
+    Services raise ``InvalidRequest`` naming the field only; the route knows where the
+    field was sent (``"query"``) and says so, as request validation would.
+    """
+
+    def __init__(self, location: str, exc: InvalidRequest) -> None:
+        super().__init__(status.HTTP_422_UNPROCESSABLE_CONTENT, exc.reason)
+        self.body = invalid_body([location, exc.field], exc.reason, exc.kind)
+
+
 async def _domain_error(_request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, DomainError)
     code = status_of(exc)
@@ -56,43 +79,97 @@ async def _domain_error(_request: Request, exc: Exception) -> JSONResponse:
         body = invalid_body([exc.location, exc.field], exc.reason, exc.kind)
         return JSONResponse(body, status_code=code)
     headers = {"WWW-Authenticate": "Bearer"} if code == 401 else None
-    return JSONResponse({"detail": exc.reason}, status_code=code, headers=headers)
+    return JSONResponse(reason_body(exc.reason), status_code=code, headers=headers)
+
+
+async def _http_error(request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, StarletteHTTPException)
+    if isinstance(exc, InvalidParameter):
+        return JSONResponse(exc.body, status_code=exc.status_code)
+    headers = dict(exc.headers or {})
+    if exc.status_code == status.HTTP_405_METHOD_NOT_ALLOWED:
+        served = allowed_methods(request.app, request.url.path)
+        if served:
+            headers["Allow"] = ", ".join(served)
+        reason = f"{request.method} is not served here; use {headers.get('Allow', 'another path')}"
+    else:
+        reason = str(exc.detail)
+    return JSONResponse(reason_body(reason), status_code=exc.status_code, headers=headers)
+
+
+def allowed_methods(app: FastAPI, path: str) -> list[str]:
+    """Every method the schema serves at ``path`` (routes for one path may be several)."""
+    table: list[tuple[re.Pattern[str], list[str]]] | None = getattr(app.state, "allow", None)
+    if table is None:
+        table = [
+            (compile_path(template)[0], sorted(op.upper() for op in operations))
+            for template, operations in app.openapi()["paths"].items()
+        ]
+        app.state.allow = table
+    return sorted({m for pattern, methods in table if pattern.match(path) for m in methods})
 
 
 async def _validation_error(_request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, RequestValidationError)
+    return JSONResponse(
+        validation_body(exc.errors()), status_code=status.HTTP_422_UNPROCESSABLE_CONTENT
+    )
+
+
+def validation_body(raw: Sequence[Any]) -> dict[str, Any]:
     errors = [
         {
             "loc": list(e.get("loc", ())),
             "msg": str(e.get("msg", "")),
             "type": str(e.get("type", "")),
         }
-        for e in exc.errors()
+        for e in raw
     ]
     lines = [f"{_where(e['loc'])}: {e['msg']}" for e in errors]
-    return JSONResponse(
-        {"detail": errors, "message": "; ".join(lines[:5])},
-        status_code=status.HTTP_422_UNPROCESSABLE_CONTENT,
-    )
+    return {"detail": errors, "message": "; ".join(lines[:5])}
+
+
+async def _websocket_validation_error(websocket: WebSocket, exc: Exception) -> None:
+    """A bad query parameter on a WebSocket gets the same 422 as over HTTP, before any
+    WebSocket is opened (where the server supports denial responses)."""
+    assert isinstance(exc, WebSocketRequestValidationError)
+    body = validation_body(exc.errors())
+    if "websocket.http.response" in websocket.scope.get("extensions", {}):
+        response = JSONResponse(body, status_code=status.HTTP_422_UNPROCESSABLE_CONTENT)
+        await websocket.send_denial_response(response)
+        return
+    await websocket.close(status.WS_1008_POLICY_VIOLATION, body["message"][:120])
 
 
 def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(DomainError, _domain_error)
+    app.add_exception_handler(StarletteHTTPException, _http_error)
     app.add_exception_handler(RequestValidationError, _validation_error)
+    app.add_exception_handler(WebSocketRequestValidationError, _websocket_validation_error)
+
+
+_WHY = {
+    401: "missing, unknown or revoked bearer token (`WWW-Authenticate: Bearer`)",
+    403: "the token's role may not do this; `detail` names the role needed",
+    404: "no such ride or robot",
+    408: "the request body did not arrive within TOWFLEET_BODY_TIMEOUT_S",
+    409: "the current state forbids it; `detail` says why",
+    413: "request body larger than TOWFLEET_MAX_BODY_BYTES",
+    422: "an input is invalid, a station unknown or no route exists; `message` names it",
+    429: "too many requests for this credential; retry after `Retry-After` seconds",
+}
+_RETRY_AFTER = {"Retry-After": {"description": "seconds to wait", "schema": {"type": "integer"}}}
 
 
 def responses(*codes: int) -> dict[int | str, dict[str, Any]]:
-    """OpenAPI ``responses`` for error statuses, each documented with its body model."""
-    text = {
-        401: "missing or invalid bearer token",
-        403: "the token's role may not do this",
-        404: "no such ride or robot",
-        409: "the current state forbids it; ``detail`` says why",
-        422: "a field is invalid, a station unknown or no route exists; ``message`` names it",
-    }
-    return {
-        code: {"model": Problem, "description": text[code]}
-        if code != 422
-        else {"description": text[code]}
-        for code in codes
-    }
+    """OpenAPI ``responses`` for error statuses, each with the ``ErrorPublic`` body."""
+    out: dict[int | str, dict[str, Any]] = {}
+    for code in codes:
+        out[code] = {"model": ErrorPublic, "description": _WHY[code]}
+        if code == 429:
+            out[code]["headers"] = _RETRY_AFTER
+    return out
+
+
+AUTH = (401, 403)  # every endpoint behind a token
+WITH_BODY = (*AUTH, 408, 413, 422)  # an endpoint that reads a JSON body

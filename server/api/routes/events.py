@@ -5,15 +5,18 @@ Each text frame is ``{"type", "seq", "at", "data"}`` with type ``ride.updated``,
 (the agent's latest pose, waypoints, arc, thumbnail, cross-track error).
 Authenticate with ``?token=`` (browsers cannot set headers on a WebSocket) or
 ``Authorization: Bearer``; staff or admin. ``?since=SEQ`` replays kept events
-after SEQ; ``?types=ride.updated,robot.updated`` filters.
+after SEQ; ``?types=ride.updated,robot.updated`` filters. A bad ``since`` or
+``types`` is refused with a 422 before the handshake completes
+(``server.api.errors``); which browsers may connect is ``server.api.websocket_guard``'s.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+from typing import Annotated
 
-from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+from fastapi import APIRouter, Query, WebSocket, WebSocketDisconnect
 
 from server.domain.errors import Forbidden, Unauthenticated
 from server.security import require_role
@@ -24,6 +27,16 @@ CLOSE_UNAUTHENTICATED = 4401
 CLOSE_FORBIDDEN = 4403
 CLOSE_TOO_SLOW = 4408
 EVENT_TYPES = frozenset({"ride.updated", "robot.updated", "robot.telemetry"})
+# Event numbers count every event since the process started, telemetry included (a
+# fleet sends hundreds a second), so they are 64-bit: a 32-bit bound would be
+# reached within weeks.
+MAX_SEQ = 2**63 - 1
+Since = Annotated[
+    int | None, Query(ge=0, le=MAX_SEQ, description="replay the kept events after this seq")
+]
+Types = Annotated[
+    str | None, Query(max_length=256, description="comma-separated event types to receive")
+]
 
 
 def _token(websocket: WebSocket) -> str | None:
@@ -42,7 +55,7 @@ def _types(raw: str | None) -> frozenset[str] | None:
 
 
 @router.websocket("/events")
-async def stream_events(websocket: WebSocket) -> None:
+async def stream_events(websocket: WebSocket, since: Since = None, types: Types = None) -> None:
     dispatcher = websocket.app.state.dispatcher
     await websocket.accept()
     try:
@@ -52,9 +65,7 @@ async def stream_events(websocket: WebSocket) -> None:
         code = CLOSE_UNAUTHENTICATED if isinstance(exc, Unauthenticated) else CLOSE_FORBIDDEN
         await websocket.close(code, exc.reason[:120])
         return
-    since_raw = websocket.query_params.get("since")
-    since = int(since_raw) if since_raw and since_raw.isdecimal() else None
-    sub = dispatcher.bus.subscribe(since=since, types=_types(websocket.query_params.get("types")))
+    sub = dispatcher.bus.subscribe(since=since, types=_types(types))
     reader = asyncio.create_task(_drain(websocket, sub))
     try:
         await _pump(websocket, sub)

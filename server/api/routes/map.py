@@ -9,11 +9,11 @@ from fastapi import APIRouter
 
 from protocol.hospital_map import LANE_SAMPLE_STEP_M, HospitalMap, Lane
 from server.api.deps import DispatcherDep, StaffDep
-from server.api.errors import responses
+from server.api.errors import AUTH, responses
 from server.schemas import LanePublic, PosePublic, StationPublic
 
 router = APIRouter(prefix="/map", tags=["map"])
-_ERRORS = responses(401, 403)
+_ERRORS = responses(*AUTH)
 DRAW_STEP_M = 0.1  # [m] spacing of the lane points served to dashboards
 
 

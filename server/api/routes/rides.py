@@ -8,7 +8,8 @@ from fastapi import APIRouter, Header, HTTPException, Path, Query, Request, Resp
 
 from protocol.states import RidePriority, RideStatus
 from server.api.deps import DispatcherDep, StaffDep, get_dispatcher_of
-from server.api.errors import responses
+from server.api.errors import AUTH, WITH_BODY, InvalidParameter, responses
+from server.domain.errors import InvalidRequest
 from server.schemas import RideCreate, RideDetail, RidePage, RidePublic
 from server.services.rides import MAX_PAGE, RideFilter, parse_ride_id
 
@@ -24,7 +25,6 @@ IdempotencyKey = Annotated[
         description="retrying with the same key returns the first ride instead of a new one",
     ),
 ]
-_ERRORS = responses(401, 403)
 RideId = Annotated[str, Path(max_length=32, description="opaque ride id")]
 
 
@@ -32,7 +32,7 @@ RideId = Annotated[str, Path(max_length=32, description="opaque ride id")]
     "",
     status_code=status.HTTP_201_CREATED,
     response_model=RidePublic,
-    responses=responses(401, 403, 422),
+    responses=responses(*WITH_BODY),
 )
 async def create_ride(
     body: RideCreate,
@@ -57,7 +57,7 @@ async def create_ride(
     )
 
 
-@router.get("", response_model=RidePage, responses=_ERRORS)
+@router.get("", response_model=RidePage, responses=responses(*AUTH, 422))
 async def list_rides(
     _principal: StaffDep,
     dispatcher: DispatcherDep,
@@ -69,10 +69,13 @@ async def list_rides(
 ) -> RidePage:
     """Rides, newest first; repeat ``status`` to match several."""
     where = RideFilter(statuses=status_ or (), priority=priority, robot_id=robot_id)
-    return await dispatcher.rides.list(where, limit=limit, cursor=cursor)
+    try:
+        return await dispatcher.rides.list(where, limit=limit, cursor=cursor)
+    except InvalidRequest as exc:  # the cursor: a query parameter, not a body field
+        raise InvalidParameter("query", exc) from exc
 
 
-@router.get("/{ride_id}", response_model=RideDetail, responses=responses(401, 403, 404))
+@router.get("/{ride_id}", response_model=RideDetail, responses=responses(*AUTH, 404, 422))
 async def read_ride(ride_id: RideId, _principal: StaffDep, dispatcher: DispatcherDep) -> RideDetail:
     """One ride with its transitions (who, when, why), oldest first."""
     ride = await dispatcher.rides.read(parse_ride_id(ride_id))
@@ -84,7 +87,7 @@ async def read_ride(ride_id: RideId, _principal: StaffDep, dispatcher: Dispatche
 @router.post(
     "/{ride_id}/cancel",
     response_model=RidePublic,
-    responses=responses(401, 403, 404, 409),
+    responses=responses(*AUTH, 404, 409, 422),
 )
 async def cancel_ride(
     ride_id: RideId, principal: StaffDep, dispatcher: DispatcherDep

@@ -6,27 +6,34 @@ around it); resuming, releasing an e-stop, charging and service changes are admi
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Path, Response, status
 
 from server.api.deps import AdminDep, DispatcherDep, StaffDep
-from server.api.errors import responses
+from server.api.errors import AUTH, WITH_BODY, responses
 from server.schemas import RobotCreate, RobotPublic
 from server.services.robots import Command
 
 router = APIRouter(prefix="/robots", tags=["robots"])
-_ERRORS = responses(401, 403)
-_COMMAND_ERRORS = responses(401, 403, 404, 409)
+_COMMAND_ERRORS = responses(*AUTH, 404, 409, 422)
+_RENAMED: dict[int | str, dict[str, Any]] = {
+    200: {"model": RobotPublic, "description": "an existing robot renamed"}
+}
 RobotId = Annotated[str, Path(max_length=64, description="robot id")]
 
 
-@router.get("", response_model=list[RobotPublic], responses=_ERRORS)
+@router.get("", response_model=list[RobotPublic], responses=responses(*AUTH))
 async def list_robots(_principal: StaffDep, dispatcher: DispatcherDep) -> list[RobotPublic]:
     return await dispatcher.robots.list()
 
 
-@router.post("", response_model=RobotPublic, status_code=201, responses=_ERRORS)
+@router.post(
+    "",
+    response_model=RobotPublic,
+    status_code=201,
+    responses={**_RENAMED, **responses(*WITH_BODY)},
+)
 async def create_robot(
     body: RobotCreate, principal: AdminDep, dispatcher: DispatcherDep, response: Response
 ) -> RobotPublic:
@@ -37,7 +44,7 @@ async def create_robot(
     return robot
 
 
-@router.get("/{robot_id}", response_model=RobotPublic, responses=responses(401, 403, 404))
+@router.get("/{robot_id}", response_model=RobotPublic, responses=responses(*AUTH, 404, 422))
 async def read_robot(
     robot_id: RobotId, _principal: StaffDep, dispatcher: DispatcherDep
 ) -> RobotPublic:

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, HTTPException, Query, status
+from fastapi import APIRouter, Query
 
 from server.api.deps import DispatcherDep, StaffDep
-from server.api.errors import responses
+from server.api.errors import AUTH, InvalidParameter, responses
 from server.domain.errors import InvalidRequest
 from server.schemas import LegPublic, RoutePreview, TurnPublic
 
@@ -17,7 +17,7 @@ router = APIRouter(prefix="/routes", tags=["routes"])
 @router.get(
     "/preview",
     response_model=RoutePreview,
-    responses=responses(401, 403, 422),
+    responses=responses(*AUTH, 422),
 )
 async def preview_route(
     _principal: StaffDep,
@@ -33,8 +33,7 @@ async def preview_route(
             from_station, to_station, mode=mode, start_field="from", goal_field="to"
         )
     except InvalidRequest as exc:
-        detail = [{"loc": ["query", exc.field], "msg": exc.reason, "type": exc.kind}]
-        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, detail) from exc
+        raise InvalidParameter("query", exc) from exc
     settings = dispatcher.settings
     speed_mps = settings.towing_speed_mps if mode == "towing" else settings.standalone_speed_mps
     rgb = {lane.id: lane.rgb for lane in floor.hospital.lanes}

@@ -6,8 +6,10 @@ import asyncio
 import json
 from datetime import datetime
 
+import pytest
 from server_kit import DatabaseTarget, running
 from websockets.asyncio.client import connect
+from websockets.exceptions import InvalidStatus
 
 from protocol.hospital_map import HospitalMap
 
@@ -42,3 +44,26 @@ async def test_the_stream_carries_ride_robot_and_telemetry_events(
         async with connect(replay, proxy=None) as ws:
             again = json.loads(await asyncio.wait_for(ws.recv(), 5.0))
             assert (again["seq"], again["data"]["id"]) == (created["seq"], ride["id"])
+
+
+async def test_a_since_beyond_what_an_event_number_holds_gets_422_naming_it(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward) as kit:
+        url = f"ws://127.0.0.1:{kit.port}/api/v1/events?token={kit.tokens['staff']}"
+        cases = {
+            "9" * 5000: "since: Unable to parse input string as an integer, exceeded maximum size",
+            str(2**63): "since: Input should be less than or equal to 9223372036854775807",
+            "-1": "since: Input should be greater than or equal to 0",
+            "soon": "since: Input should be a valid integer, unable to parse string as an integer",
+        }
+        for since, message in cases.items():
+            with pytest.raises(InvalidStatus) as refused:
+                async with connect(f"{url}&since={since}", proxy=None):
+                    pass
+            assert refused.value.response.status_code == 422
+            body = json.loads(refused.value.response.body)
+            assert body["message"] == message
+            assert body["detail"][0]["loc"] == ["query", "since"]
+        async with connect(f"{url}&since={2**63 - 1}", proxy=None) as ws:
+            await ws.send("still open")
