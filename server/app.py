@@ -15,8 +15,9 @@ from fastapi.middleware.cors import CORSMiddleware
 
 from protocol.hospital_map import HospitalMap, load_map
 from server.api import health
+from server.api.docs import docs_router
 from server.api.errors import install_error_handlers
-from server.api.middleware import BodyReader, RequestMetrics
+from server.api.middleware import BodyReader, RequestMetrics, SecurityHeaders
 from server.api.routes import api_router, operation_id
 from server.db.session import Database
 from server.link import router as link_router
@@ -55,6 +56,8 @@ def create_app(
         description=DESCRIPTION,
         lifespan=lifespan,
         generate_unique_id_function=operation_id,
+        docs_url=None,  # served from local files by docs_router
+        redoc_url=None,
         # FastAPI's native OpenTelemetry asks the global providers on every request
         # (about 7 % of a ride request's CPU); only when asked for.
         telemetry=None
@@ -67,6 +70,7 @@ def create_app(
     app.include_router(api_router)
     app.include_router(link_router)
     app.include_router(health.router)
+    app.include_router(docs_router(app))
     if settings.cors_origins:
         app.add_middleware(
             CORSMiddleware,
@@ -78,4 +82,5 @@ def create_app(
         BodyReader, max_bytes=settings.max_body_bytes, timeout_s=settings.body_timeout_s
     )
     app.add_middleware(RequestMetrics, metrics=dispatcher.metrics)
+    app.add_middleware(SecurityHeaders)
     return app

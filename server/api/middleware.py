@@ -154,3 +154,36 @@ def _route_of(scope: Scope) -> str:
     """The matched route's handler name: bounded label values, one per endpoint."""
     name = getattr(scope.get("route"), "name", None)
     return name if isinstance(name, str) else "unmatched"
+
+
+# JSON answers need nothing from a browser: no scripts, no frames, no forms.
+API_CSP = "default-src 'none'; frame-ancestors 'none'; base-uri 'none'; form-action 'none'"
+SECURITY_HEADERS: tuple[tuple[bytes, bytes], ...] = (
+    (b"x-content-type-options", b"nosniff"),
+    (b"x-frame-options", b"DENY"),
+    (b"referrer-policy", b"no-referrer"),
+    (b"content-security-policy", API_CSP.encode()),
+)
+
+
+class SecurityHeaders:
+    """Add the browser-hardening headers to every HTTP answer that has not set its own
+    (``/docs`` sets a Content-Security-Policy that lets its own script run)."""
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+
+        async def send_with_headers(message: Message) -> None:
+            if message["type"] == "http.response.start":
+                headers = list(message.get("headers", ()))
+                present = {name.lower() for name, _ in headers}
+                headers += [(n, v) for n, v in SECURITY_HEADERS if n not in present]
+                message = {**message, "headers": headers}
+            await send(message)
+
+        await self.app(scope, receive, send_with_headers)

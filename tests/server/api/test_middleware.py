@@ -1,4 +1,4 @@
-"""Request bodies within bounds: their size, and the time they take to arrive."""
+"""Request bodies within bounds (size, time) and the security headers on every answer."""
 
 from __future__ import annotations
 
@@ -8,6 +8,13 @@ from server_kit import DatabaseTarget, running
 from slow_client import send_and_wait_close
 
 from protocol.hospital_map import HospitalMap
+from server.schemas import ErrorPublic
+
+SECURITY = {
+    "x-content-type-options": "nosniff",
+    "x-frame-options": "DENY",
+    "referrer-policy": "no-referrer",
+}
 
 
 async def test_a_chunked_body_over_the_limit_gets_413_not_400(
@@ -24,7 +31,7 @@ async def test_a_chunked_body_over_the_limit_gets_413_not_400(
         r = await kit.http.post("/api/v1/rides", content=chunks(), headers=headers)
         assert "content-length" not in r.request.headers
         assert r.status_code == 413
-        assert r.json()["message"] == "request body larger than 2048 bytes"
+        assert ErrorPublic.model_validate(r.json()).message == "request body larger than 2048 bytes"
         small = {"pickup": "Lobby", "destination": "Ward A"}
         assert (
             await kit.http.post("/api/v1/rides", json=small, headers=kit.auth())
@@ -45,3 +52,23 @@ async def test_a_body_sent_too_slowly_gets_408_and_the_connection_is_closed(
         assert ending.closed_after_s < 2.0
         assert ending.status_line == "HTTP/1.1 408 Request Timeout"
         assert b'"message": "request body not received within 0.3 s"' in ending.received
+
+
+async def test_every_answer_carries_the_security_headers(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, max_body_bytes=2048) as kit:
+        answers = [
+            await kit.http.get("/healthz"),
+            await kit.http.get("/api/v1/rides"),  # 401
+            await kit.http.get("/api/v1/rides/123", headers=kit.auth()),  # 404
+            await kit.http.get("/no/such/path"),
+            await kit.http.post("/api/v1/rides", content=b"x" * 4096, headers=kit.auth()),
+            await kit.http.get("/openapi.json"),
+        ]
+        assert [a.status_code for a in answers] == [200, 401, 404, 404, 413, 200]
+        for answer in answers:
+            assert {k: answer.headers.get(k) for k in SECURITY} == SECURITY, answer.url
+            csp = answer.headers["content-security-policy"]
+            assert "default-src 'none'" in csp and "frame-ancestors 'none'" in csp
+            assert "server" not in answer.headers  # no name and version for scanners
