@@ -17,6 +17,7 @@ from protocol.hospital_map import HospitalMap, load_map
 from server.api import health
 from server.api.docs import docs_router
 from server.api.errors import install_error_handlers
+from server.api.limits import RequestLimits
 from server.api.middleware import BodyReader, RequestMetrics, SecurityHeaders
 from server.api.routes import api_router, operation_id
 from server.db.session import Database
@@ -66,6 +67,7 @@ def create_app(
     )
     app.state.dispatcher = dispatcher
     app.state.link_hub = dispatcher.hub
+    app.state.limits = RequestLimits.from_settings(settings)
     install_error_handlers(app)
     app.include_router(api_router)
     app.include_router(link_router)

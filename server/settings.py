@@ -70,6 +70,23 @@ class Settings(BaseSettings):
         ge=1,
         description="open connections (HTTP and WebSocket) served at once; beyond, 503",
     )
+    rate_limit_per_s: float = Field(
+        default=100.0,
+        ge=0,
+        description="requests per second each credential may make, sustained; 0: no limit",
+    )
+    rate_limit_burst: int = Field(
+        default=400, ge=1, description="requests a credential may make at once above the rate"
+    )
+    auth_failures_per_s: float = Field(
+        default=2.0,
+        ge=0,
+        description="refused credentials per second one client address may present, "
+        "sustained; 0: no limit",
+    )
+    auth_failure_burst: int = Field(
+        default=60, ge=1, description="refused credentials a client address may present at once"
+    )
     heartbeat_timeout_s: float = Field(
         default=5.0, gt=0, description="an agent silent this long is offline and its ride stalled"
     )

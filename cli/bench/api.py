@@ -219,6 +219,10 @@ async def _bench(args: argparse.Namespace, hospital_path: Path) -> dict[str, Any
             "TOWFLEET_MAP": str(hospital_path),
             "TOWFLEET_ACCESS_LOG": "false",
             "TOWFLEET_LOG_LEVEL": "warning",
+            # One staff token posts every ride, at capacity: far over a credential's
+            # limit. A limit no run reaches keeps the limiter's cost in the figures.
+            "TOWFLEET_RATE_LIMIT_PER_S": "1e9",
+            "TOWFLEET_RATE_LIMIT_BURST": "1000000000",
             **({"TOWFLEET_DATABASE_SCHEMA": schema} if schema else {}),
         }
         with _serve(["-m", "cli.main", "serve", "--port", str(port)], env) as proc:

@@ -3,6 +3,9 @@
 ``StaffDep`` admits staff and admin tokens, ``AdminDep`` admin only. Without a
 valid token they raise ``Unauthenticated``, for the wrong role ``Forbidden``;
 ``server.api.errors`` answers those 401 and 403 like every other domain error.
+Each credential's requests are rate limited (``server.api.limits``), and so are
+the refused credentials one client address presents: both answer 429 with
+``Retry-After``.
 Database sessions are opened by the services (``Database.read`` / ``write``),
 which own their transactions, so routes take no session.
 """
@@ -12,9 +15,11 @@ from __future__ import annotations
 from collections.abc import Awaitable, Callable
 from typing import Annotated
 
-from fastapi import Depends, Request
+from fastapi import Depends, HTTPException, Request, status
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
+from server.api.limits import RequestLimits, retry_after
+from server.domain.errors import Unauthenticated
 from server.security import Principal, Role, require_role
 from server.services.dispatcher import Dispatcher
 
@@ -37,13 +42,39 @@ DispatcherDep = Annotated[Dispatcher, Depends(get_dispatcher)]
 RoleCheck = Callable[[Request, HTTPAuthorizationCredentials | None], Awaitable[Principal]]
 
 
+def _too_many(wait_s: float, reason: str) -> HTTPException:
+    after = retry_after(wait_s)
+    return HTTPException(
+        status.HTTP_429_TOO_MANY_REQUESTS,
+        f"{reason}; retry after {after} s",
+        headers={"Retry-After": after},
+    )
+
+
+async def authenticate(request: Request, token: str | None) -> Principal:
+    """The caller's principal, within the limits on refused credentials and on requests."""
+    limits: RequestLimits = request.app.state.limits
+    try:
+        principal = await get_dispatcher_of(request).authenticate(token)
+    except Unauthenticated:
+        # Counted after the lookup, so a valid token is never refused for what others
+        # sent from the same address (a ward's shared NAT, a proxy).
+        address = request.client.host if request.client else "unknown"
+        if (wait := limits.auth_failures.take(address)) > 0:
+            raise _too_many(wait, f"too many refused credentials from {address}") from None
+        raise
+    if (wait := limits.per_credential.take(principal.token_id)) > 0:
+        per_s = limits.per_credential.rate_per_s
+        raise _too_many(wait, f"this credential is over its {per_s:g} requests per second")
+    return principal
+
+
 def _requiring(*roles: Role) -> RoleCheck:
     # One flat dependency per role (not principal -> dispatcher -> bearer): FastAPI's
     # dependency solving is a measurable share of a ride request.
     async def dependency(request: Request, credentials: BearerDep) -> Principal:
         token = credentials.credentials if credentials else None
-        principal = await get_dispatcher_of(request).authenticate(token)
-        return require_role(principal, *roles)
+        return require_role(await authenticate(request, token), *roles)
 
     return dependency
 

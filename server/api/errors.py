@@ -171,5 +171,5 @@ def responses(*codes: int) -> dict[int | str, dict[str, Any]]:
     return out
 
 
-AUTH = (401, 403)  # every endpoint behind a token
+AUTH = (401, 403, 429)  # every endpoint behind a token
 WITH_BODY = (*AUTH, 408, 413, 422)  # an endpoint that reads a JSON body

@@ -64,7 +64,8 @@ async def test_every_error_status_is_declared_with_the_error_model(
             declared = operation["responses"][str(code)]["content"]["application/json"]
             assert declared["schema"] == ERROR_MODEL, (method, path, code)
         if path.startswith("/api/v1"):
-            assert {401, 403} <= _errors(operation), (method, path)
+            assert {401, 403, 429} <= _errors(operation), (method, path)
+            assert "Retry-After" in operation["responses"]["429"]["headers"]
         if operation.get("parameters") or "requestBody" in operation:
             assert 422 in _errors(operation), (method, path)
         if "requestBody" in operation:
