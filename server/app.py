@@ -3,6 +3,10 @@
 Routes under ``/api/v1`` (OpenAPI at ``/docs``), the agent link at
 ``/api/v1/agents/{robot_id}/link``, and ``/healthz``, ``/readyz``, ``/metrics``.
 The schema is migrated and the background loop started in the lifespan.
+
+Middleware, outermost first: security headers on every answer, request metrics,
+the body reader (size and time limits), CORS, and the WebSocket guard (origins and
+connection caps). Rate limits are in the token dependencies (``server.api.deps``).
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from server.api.errors import install_error_handlers
 from server.api.limits import RequestLimits
 from server.api.middleware import BodyReader, RequestMetrics, SecurityHeaders
 from server.api.routes import api_router, operation_id
+from server.api.websocket_guard import WebSocketGuard
 from server.db.session import Database
 from server.link import router as link_router
 from server.services.dispatcher import Dispatcher
@@ -73,6 +78,12 @@ def create_app(
     app.include_router(link_router)
     app.include_router(health.router)
     app.include_router(docs_router(app))
+    app.add_middleware(
+        WebSocketGuard,
+        allowed_origins=settings.cors_origins,
+        max_total=settings.ws_max_connections,
+        max_per_credential=settings.ws_max_per_credential,
+    )
     if settings.cors_origins:
         app.add_middleware(
             CORSMiddleware,

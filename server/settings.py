@@ -87,6 +87,12 @@ class Settings(BaseSettings):
     auth_failure_burst: int = Field(
         default=60, ge=1, description="refused credentials a client address may present at once"
     )
+    ws_max_connections: int = Field(
+        default=1_000, ge=1, description="open WebSockets (event streams and agent links)"
+    )
+    ws_max_per_credential: int = Field(
+        default=16, ge=1, description="open WebSockets per credential (or per address without one)"
+    )
     heartbeat_timeout_s: float = Field(
         default=5.0, gt=0, description="an agent silent this long is offline and its ride stalled"
     )
