@@ -15,9 +15,14 @@ from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 from maps import DEMO_HOSPITAL
 
+MIN_SECRET_LENGTH = 24  # [chars] as the bootstrap admin token's (server.security)
+
 
 class Settings(BaseSettings):
-    model_config = SettingsConfigDict(env_prefix="TOWFLEET_", extra="ignore")
+    # hide_input_in_errors: a refused secret (a short metrics token) is not echoed.
+    model_config = SettingsConfigDict(
+        env_prefix="TOWFLEET_", extra="ignore", hide_input_in_errors=True
+    )
 
     host: str = Field(default="127.0.0.1", description="address `towfleet serve` listens on")
     port: int = Field(
@@ -93,6 +98,11 @@ class Settings(BaseSettings):
     ws_max_per_credential: int = Field(
         default=16, ge=1, description="open WebSockets per credential (or per address without one)"
     )
+    metrics_token: SecretStr | None = Field(
+        default=None,
+        description="a bearer token for /metrics only (admin tokens are accepted too); "
+        "a secret, 24+ characters",
+    )
     heartbeat_timeout_s: float = Field(
         default=5.0, gt=0, description="an agent silent this long is offline and its ride stalled"
     )
@@ -151,6 +161,14 @@ class Settings(BaseSettings):
     def _split_origins(cls, value: object) -> object:
         if isinstance(value, str):
             return [part.strip() for part in value.split(",") if part.strip()]
+        return value
+
+    @field_validator("metrics_token")
+    @classmethod
+    def _long_enough(cls, value: SecretStr | None) -> SecretStr | None:
+        if value is not None and len(value.get_secret_value()) < MIN_SECRET_LENGTH:
+            # a guessable scrape token would show the fleet's state to anyone
+            raise ValueError(f"must be at least {MIN_SECRET_LENGTH} characters")
         return value
 
     def resolved_database_url(self) -> str:

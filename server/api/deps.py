@@ -5,13 +5,14 @@ valid token they raise ``Unauthenticated``, for the wrong role ``Forbidden``;
 ``server.api.errors`` answers those 401 and 403 like every other domain error.
 Each credential's requests are rate limited (``server.api.limits``), and so are
 the refused credentials one client address presents: both answer 429 with
-``Retry-After``.
+``Retry-After``. ``MetricsReaderDep`` admits an admin token or the metrics token.
 Database sessions are opened by the services (``Database.read`` / ``write``),
 which own their transactions, so routes take no session.
 """
 
 from __future__ import annotations
 
+import hmac
 from collections.abc import Awaitable, Callable
 from typing import Annotated
 
@@ -79,7 +80,21 @@ def _requiring(*roles: Role) -> RoleCheck:
     return dependency
 
 
+async def _metrics_reader(request: Request, credentials: BearerDep) -> None:
+    """The metrics token (no database lookup, for a scraper every few seconds) or admin."""
+    token = credentials.credentials if credentials else None
+    expected = get_dispatcher_of(request).settings.metrics_token
+    if (
+        token
+        and expected
+        and hmac.compare_digest(token.encode(), expected.get_secret_value().encode())
+    ):
+        return
+    require_role(await authenticate(request, token), "admin")
+
+
 StaffDep = Annotated[Principal, Depends(_requiring("staff"))]
 AdminDep = Annotated[Principal, Depends(_requiring("admin"))]
+MetricsReaderDep = Depends(_metrics_reader)
 
-__all__ = ["AdminDep", "DispatcherDep", "StaffDep"]
+__all__ = ["AdminDep", "DispatcherDep", "MetricsReaderDep", "StaffDep"]

@@ -1,4 +1,9 @@
-"""Liveness, readiness and Prometheus metrics (no token: for load balancers and scrapers)."""
+"""Liveness and readiness (no token: for load balancers), Prometheus metrics (a token).
+
+``/metrics`` names robots, rides by status and request rates: it wants an admin
+token or ``TOWFLEET_METRICS_TOKEN``, the one a Prometheus scrape job is given
+(``authorization: {credentials: ...}``), which is checked without a database lookup.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +12,8 @@ import logging
 from fastapi import APIRouter, Response, status
 from prometheus_client import CONTENT_TYPE_LATEST
 
-from server.api.deps import DispatcherDep
+from server.api.deps import DispatcherDep, MetricsReaderDep
+from server.api.errors import responses
 
 router = APIRouter(tags=["health"])
 log = logging.getLogger("towfleet.api")
@@ -35,7 +41,12 @@ async def read_readiness(dispatcher: DispatcherDep, response: Response) -> dict[
     }
 
 
-@router.get("/metrics", response_class=Response)
+@router.get(
+    "/metrics",
+    response_class=Response,
+    dependencies=[MetricsReaderDep],
+    responses=responses(401, 403, 429),
+)
 async def read_metrics(dispatcher: DispatcherDep) -> Response:
     """Prometheus text format."""
     return Response(await dispatcher.refresh_metrics(), media_type=CONTENT_TYPE_LATEST)

@@ -1,4 +1,4 @@
-"""/healthz, /readyz and /metrics (Prometheus text format)."""
+"""/healthz, /readyz and /metrics (Prometheus text format, behind a token)."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ async def test_health_readiness_and_metrics(database: DatabaseTarget, ward: Hosp
         assert ready == {"status": "ready", "database": database.dialect, "map": "test-ward"}
         for _ in range(3):
             await kit.request_ride("Lobby", "Ward A", priority="urgent")
-        r = await kit.http.get("/metrics")
+        r = await kit.http.get("/metrics", headers=kit.auth("admin"))
         assert r.headers["content-type"].startswith("text/plain")
         samples = {
             (s.name, tuple(sorted(s.labels.items()))): s.value
@@ -45,3 +45,21 @@ async def test_cors_is_closed_unless_origins_are_configured(
             "/api/v1/rides", headers={**preflight, "Origin": "https://evil.example"}
         )
         assert "access-control-allow-origin" not in other.headers
+
+
+async def test_metrics_need_an_admin_token_or_the_metrics_token(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    scraper = "prometheus-scrape-" + "s" * 24
+    async with running(database, ward, metrics_token=scraper) as kit:
+        bare = await kit.http.get("/metrics")
+        assert bare.status_code == 401 and bare.headers["www-authenticate"] == "Bearer"
+        assert bare.json()["message"] == "a valid bearer token is required"
+        staff = await kit.http.get("/metrics", headers=kit.auth("staff"))
+        assert staff.status_code == 403
+        assert staff.json()["detail"] == "this needs the admin role; the token is staff"
+        wrong = await kit.http.get("/metrics", headers={"Authorization": f"Bearer {scraper}x"})
+        assert wrong.status_code == 401
+        for headers in (kit.auth("admin"), {"Authorization": f"Bearer {scraper}"}):
+            r = await kit.http.get("/metrics", headers=headers)
+            assert r.status_code == 200 and "towfleet_rides_created_total" in r.text

@@ -29,8 +29,9 @@ REQUIRED: dict[tuple[str, str], str] = {
     ("GET", "/api/v1/map/stations"): "staff",
     ("GET", "/api/v1/map/lanes"): "staff",
     ("GET", "/api/v1/routes/preview"): "staff",
+    ("GET", "/metrics"): "admin",  # or TOWFLEET_METRICS_TOKEN
 }
-PUBLIC = {("GET", "/healthz"), ("GET", "/readyz"), ("GET", "/metrics")}
+PUBLIC = {("GET", "/healthz"), ("GET", "/readyz")}
 BODIES = {
     "/api/v1/rides": {"pickup": "Lobby", "destination": "Ward A"},
     "/api/v1/robots": {"id": "tow-9", "name": "Tow 9"},
