@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
 from server_kit import DatabaseTarget, running
+from slow_client import send_and_wait_close
 
 from protocol.hospital_map import HospitalMap
 from server.schemas import ErrorPublic
+
+API_DOC = Path(__file__).resolve().parents[3] / "docs" / "api.md"
 
 
 async def test_each_kind_of_error_has_a_detail_and_a_message(
@@ -73,3 +79,31 @@ async def test_query_parameters_the_service_refuses_are_located_in_the_query(
         assert preview.status_code == 422
         body = ErrorPublic.model_validate(preview.json())
         assert body.message.startswith("to: unknown station 'Mars' (known: ")
+
+
+async def test_a_malformed_request_gets_the_documented_400(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward) as kit:
+        ending = await send_and_wait_close(kit.port, b"NOT HTTP AT ALL\r\n\r\n", deadline_s=3.0)
+        assert ending.status_line == "HTTP/1.1 400 Bad Request"
+        assert ending.received.endswith(b"Invalid HTTP request received.")
+    documented = set(re.findall(r"^\| (\d{3})\b", _errors_section(), re.MULTILINE))
+    assert documented == {
+        "400",
+        "401",
+        "403",
+        "404",
+        "405",
+        "408",
+        "409",
+        "413",
+        "422",
+        "429",
+        "503",
+    }
+
+
+def _errors_section() -> str:
+    text = API_DOC.read_text()
+    return text.split("\n## Errors\n", 1)[1].split("\n## ", 1)[0]
