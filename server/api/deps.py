@@ -3,18 +3,24 @@
 ``StaffDep`` admits staff and admin tokens, ``AdminDep`` admin only. Without a
 valid token they raise ``Unauthenticated``, for the wrong role ``Forbidden``;
 ``server.api.errors`` answers those 401 and 403 like every other domain error.
+Each credential's requests are rate limited (``server.api.limits``), and so are
+the refused credentials one client address presents: both answer 429 with
+``Retry-After``. ``MetricsReaderDep`` admits an admin token or the metrics token.
 Database sessions are opened by the services (``Database.read`` / ``write``),
 which own their transactions, so routes take no session.
 """
 
 from __future__ import annotations
 
+import hmac
 from collections.abc import Awaitable, Callable
 from typing import Annotated
 
-from fastapi import Depends, Request
+from fastapi import Depends, HTTPException, Request, status
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
+from server.api.limits import RequestLimits, retry_after
+from server.domain.errors import Unauthenticated
 from server.security import Principal, Role, require_role
 from server.services.dispatcher import Dispatcher
 
@@ -37,18 +43,58 @@ DispatcherDep = Annotated[Dispatcher, Depends(get_dispatcher)]
 RoleCheck = Callable[[Request, HTTPAuthorizationCredentials | None], Awaitable[Principal]]
 
 
+def _too_many(wait_s: float, reason: str) -> HTTPException:
+    after = retry_after(wait_s)
+    return HTTPException(
+        status.HTTP_429_TOO_MANY_REQUESTS,
+        f"{reason}; retry after {after} s",
+        headers={"Retry-After": after},
+    )
+
+
+async def authenticate(request: Request, token: str | None) -> Principal:
+    """The caller's principal, within the limits on refused credentials and on requests."""
+    limits: RequestLimits = request.app.state.limits
+    try:
+        principal = await get_dispatcher_of(request).authenticate(token)
+    except Unauthenticated:
+        # Counted after the lookup, so a valid token is never refused for what others
+        # sent from the same address (a ward's shared NAT, a proxy).
+        address = request.client.host if request.client else "unknown"
+        if (wait := limits.auth_failures.take(address)) > 0:
+            raise _too_many(wait, f"too many refused credentials from {address}") from None
+        raise
+    if (wait := limits.per_credential.take(principal.token_id)) > 0:
+        per_s = limits.per_credential.rate_per_s
+        raise _too_many(wait, f"this credential is over its {per_s:g} requests per second")
+    return principal
+
+
 def _requiring(*roles: Role) -> RoleCheck:
     # One flat dependency per role (not principal -> dispatcher -> bearer): FastAPI's
     # dependency solving is a measurable share of a ride request.
     async def dependency(request: Request, credentials: BearerDep) -> Principal:
         token = credentials.credentials if credentials else None
-        principal = await get_dispatcher_of(request).authenticate(token)
-        return require_role(principal, *roles)
+        return require_role(await authenticate(request, token), *roles)
 
     return dependency
 
 
+async def _metrics_reader(request: Request, credentials: BearerDep) -> None:
+    """The metrics token (no database lookup, for a scraper every few seconds) or admin."""
+    token = credentials.credentials if credentials else None
+    expected = get_dispatcher_of(request).settings.metrics_token
+    if (
+        token
+        and expected
+        and hmac.compare_digest(token.encode(), expected.get_secret_value().encode())
+    ):
+        return
+    require_role(await authenticate(request, token), "admin")
+
+
 StaffDep = Annotated[Principal, Depends(_requiring("staff"))]
 AdminDep = Annotated[Principal, Depends(_requiring("admin"))]
+MetricsReaderDep = Depends(_metrics_reader)
 
-__all__ = ["AdminDep", "DispatcherDep", "StaffDep"]
+__all__ = ["AdminDep", "DispatcherDep", "MetricsReaderDep", "StaffDep"]
