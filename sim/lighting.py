@@ -4,23 +4,35 @@
 effects (light pools, wall occlusion, shadows) that ``sim.render.illumination``
 bakes into a copy of the floor raster, and per-frame effects (exposure and
 white-balance drift, glare strength, noise, shutter time) that
-``sim.render.effects`` applies to each frame. This module imports no OpenCV,
-so the simulator can name presets without loading the renderer.
+``sim.render.effects`` applies to each frame. The colour casts (exposure and
+white balance) are ``protocol.lighting``'s, which the map check reads too. This
+module imports no OpenCV, so the simulator can name presets without loading the
+renderer.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, get_args
 
 import numpy as np
 from numpy.typing import NDArray
 
 from protocol.hospital_map import HospitalMap
+from protocol.lighting import LIGHTING_CASTS, LIGHTING_PRESETS, LightingPreset
 from sim.render.seeding import rng_for
 
-LightingPreset = Literal["nominal", "dim", "glare", "harsh"]
-LIGHTING_PRESETS: tuple[str, ...] = get_args(LightingPreset)
+__all__ = [
+    "CEILING_HEIGHT_M",
+    "LIGHTING_PRESETS",
+    "LIGHT_OFF_FRACTION",
+    "LIGHT_PANEL_RADIUS_M",
+    "PRESET_PARAMS",
+    "LightingParams",
+    "LightingPreset",
+    "light_positions",
+    "light_strengths",
+    "lighting_params",
+]
 
 CEILING_HEIGHT_M = 2.8  # [m] height of the ceiling light panels (not in the map format)
 LIGHT_PANEL_RADIUS_M = 0.3  # [m] half-size of a 60 cm ceiling panel
@@ -49,28 +61,37 @@ class LightingParams:
         return (self.pool_gain, self.wall_occlusion, self.shadow_density_per_m2, self.shadow_depth)
 
 
+def _preset(name: str, **rest: float) -> LightingParams:
+    """A preset's numbers: its colour cast from ``protocol.lighting`` (which the map
+    check reads too), the rest of its effects given here."""
+    c = LIGHTING_CASTS[name]
+    return LightingParams(
+        exposure_gain=c.exposure_gain,
+        exposure_drift=c.exposure_drift,
+        wb_bgr=c.wb_bgr,
+        wb_drift=c.wb_drift,
+        **rest,
+    )
+
+
 # fmt: off
 PRESET_PARAMS: dict[str, LightingParams] = {
-    "nominal": LightingParams(
-        exposure_gain=1.0, exposure_drift=0.02, wb_bgr=(1.0, 1.0, 1.0), wb_drift=0.01,
-        noise_sigma=2.0, exposure_s=0.010, pool_gain=0.10, wall_occlusion=0.10,
+    "nominal": _preset(
+        "nominal", noise_sigma=2.0, exposure_s=0.010, pool_gain=0.10, wall_occlusion=0.10,
         specular_peak=20.0, shadow_density_per_m2=0.0, shadow_depth=0.0,
     ),
     # a dim ward at night: half the gain, longer shutter, warm (tungsten) cast
-    "dim": LightingParams(
-        exposure_gain=0.5, exposure_drift=0.04, wb_bgr=(0.90, 1.0, 1.06), wb_drift=0.02,
-        noise_sigma=4.5, exposure_s=0.020, pool_gain=0.10, wall_occlusion=0.10,
+    "dim": _preset(
+        "dim", noise_sigma=4.5, exposure_s=0.020, pool_gain=0.10, wall_occlusion=0.10,
         specular_peak=15.0, shadow_density_per_m2=0.0, shadow_depth=0.0,
     ),
-    "glare": LightingParams(
-        exposure_gain=1.0, exposure_drift=0.03, wb_bgr=(1.03, 1.0, 0.98), wb_drift=0.02,
-        noise_sigma=2.5, exposure_s=0.010, pool_gain=0.30, wall_occlusion=0.10,
+    "glare": _preset(
+        "glare", noise_sigma=2.5, exposure_s=0.010, pool_gain=0.30, wall_occlusion=0.10,
         specular_peak=190.0, shadow_density_per_m2=0.0, shadow_depth=0.0,
     ),
     # strong glare + shadows + noise + white-balance and exposure drift
-    "harsh": LightingParams(
-        exposure_gain=0.92, exposure_drift=0.12, wb_bgr=(1.08, 1.0, 0.90), wb_drift=0.08,
-        noise_sigma=7.0, exposure_s=0.012, pool_gain=0.35, wall_occlusion=0.30,
+    "harsh": _preset(
+        "harsh", noise_sigma=7.0, exposure_s=0.012, pool_gain=0.35, wall_occlusion=0.30,
         specular_peak=230.0, shadow_density_per_m2=0.12, shadow_depth=0.55,
     ),
 }
