@@ -12,6 +12,14 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from protocol.geometry import Pose2D
 
+# What the agent is shown to drive, in the map's terms. ``towfleet map check``
+# (routing.map_check) holds a map to these; docs/map-check.md gives the reasons.
+TOW_PROVEN_ARC_RADIUS_M = 1.25  # [m] tightest taped arc the agent is proven to follow today
+TOW_ARC_RADIUS_GOAL_M = 0.40  # [m] issue 13's goal for the agent; a tighter arc is an error
+DOCK_STRAIGHT_APPROACH_M = 1.5  # [m] straight tape a station needs on its docking side
+DOCK_STRAIGHT_TOLERANCE_M = 0.01  # [m] tape within this of the docking line counts as straight
+LANE_HUE_MARGIN_DEG = 16.0  # [deg] half width of the hue range the agent takes as a tape's colour
+
 
 class _Frozen(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)

@@ -12,6 +12,7 @@ import math
 from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from protocol.robot import LANE_HUE_MARGIN_DEG
 from robot_agent.vision.bev import BevGrid
 from robot_agent.vision.centreline import TraceSettings
 from robot_agent.vision.corners import CornerSettings
@@ -52,8 +53,12 @@ class VisionSettings(BaseSettings):
         default=(206, 204, 197), description="the map's floor tile colour (floor.tile_rgb)"
     )
     wb_max_gain: float = Field(default=1.5, ge=1.0, le=4.0)
+    # OpenCV hue units are degrees / 2; the map check holds tapes to the same margin
     hue_margin: int = Field(
-        default=8, ge=1, le=45, description="half width of a calibrated hue range"
+        default=round(LANE_HUE_MARGIN_DEG / 2),
+        ge=1,
+        le=45,
+        description="half width of a calibrated hue range",
     )
     s_min: int = Field(
         default=DEFAULT_S_MIN, ge=0, le=255, description="saturation floor of the lane masks"
