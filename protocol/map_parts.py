@@ -59,14 +59,31 @@ class LightsSpec(_Model):
     offset_m: tuple[float, float] = (1.5, 1.5)
 
 
+class FlecksSpec(_Model):
+    """Speckled vinyl: small round flecks of a few colours strewn over the tiles."""
+
+    density_per_m2: float = Field(gt=0.0, le=20000.0, description="flecks per square metre")
+    size_m: float = Field(0.012, ge=0.002, le=0.05, description="fleck diameter")
+    rgb: list[RGB] = Field(min_length=1, max_length=8, description="each fleck one of these")
+
+    @field_validator("rgb")
+    @classmethod
+    def _each_rgb(cls, v: list[tuple[int, int, int]]) -> list[tuple[int, int, int]]:
+        return [_check_rgb(c) for c in v]
+
+
 class FloorSpec(_Model):
     size_m: tuple[float, float] = Field(description="floor extent (x, y); origin at a corner")
     tile_size_m: float = Field(0.6, gt=0.05, le=2.0)
     tile_rgb: RGB = (206, 204, 197)
+    checker_rgb: RGB | None = Field(
+        None, description="every other tile this colour (a checkerboard with tile_rgb)"
+    )
     tile_rgb_jitter: int = Field(6, ge=0, le=60, description="per-tile brightness spread")
     grout_rgb: RGB = (150, 147, 140)
     grout_width_m: float = Field(0.006, ge=0.0, le=0.05)
     stain_density_per_m2: float = Field(0.04, ge=0.0, le=5.0)
+    flecks: FlecksSpec | None = None
     seed: int = 0
     lights: LightsSpec = LightsSpec()
 
@@ -78,6 +95,11 @@ class FloorSpec(_Model):
         return v
 
     _rgb = field_validator("tile_rgb", "grout_rgb")(_check_rgb)
+
+    @field_validator("checker_rgb")
+    @classmethod
+    def _checker(cls, v: tuple[int, int, int] | None) -> tuple[int, int, int] | None:
+        return None if v is None else _check_rgb(v)
 
 
 def _vertex(value: Any) -> Any:

@@ -1,6 +1,6 @@
 """The floor raster: the whole hospital floor as one BGR image at ~1 cm per pixel.
 
-Built once per map (tiles, grout, stains, lane tapes, fiducials, wall
+Built once per map (tiles, grout, flecks, stains, lane tapes, fiducials, wall
 baseboards; see ``sim.render.tiles`` and ``sim.render.tape``) and shared by
 every camera that looks at it. Row 0 is the floor's y = max edge and column 0
 its x = 0 edge, so the image reads like a plan with +y up. The pixel (col, row)
@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 from protocol.hospital_map import HospitalMap
 from sim.render.seeding import rng_for
 from sim.render.tape import draw_fiducial, draw_lane, draw_wall
-from sim.render.tiles import draw_stains, tile_albedo
+from sim.render.tiles import draw_flecks, draw_stains, tile_albedo
 
 FLOOR_CACHE_SIZE = 2  # maps whose raster ``cached_floor`` keeps in memory
 
@@ -53,6 +53,7 @@ class FloorRaster:
         spec = hospital.floor
         shape = (math.ceil(spec.size_m[1] / m_per_px), math.ceil(spec.size_m[0] / m_per_px))
         image = tile_albedo(shape, m_per_px, spec, rng_for(spec.seed, 0))
+        draw_flecks(image, m_per_px, spec, rng_for(spec.seed, 3))
         draw_stains(image, m_per_px, spec, rng_for(spec.seed, 1))
         _draw_map_features(image, hospital, world_to_px_matrix(spec.size_m[1], m_per_px), m_per_px)
         return cls(image, m_per_px, spec.size_m, build_s=time.perf_counter() - start)

@@ -1,4 +1,5 @@
-"""The bare floor: vinyl tiles with per-tile brightness jitter, mottle, grout and stains.
+"""The bare floor: vinyl tiles with per-tile brightness jitter, mottle, grout and stains;
+optionally a checkerboard of two tile colours and the flecks of speckled vinyl.
 
 Raster convention (shared with ``sim.floor``): pixel (col, row) has its centre
 at x = (col + 0.5) m_per_px, y = size_y - (row + 0.5) m_per_px, so row 0 is the
@@ -32,15 +33,42 @@ def bgr(rgb: tuple[int, int, int]) -> tuple[int, int, int]:
 def tile_albedo(
     shape_px: tuple[int, int], m_per_px: float, floor: FloorSpec, rng: np.random.Generator
 ) -> NDArray[np.uint8]:
-    """Tiles, mottle, speckle and grout as an H x W x 3 BGR image."""
+    """Tiles (every other one ``checker_rgb`` if set), mottle, speckle and grout as an
+    H x W x 3 BGR image."""
     luma = _tile_luma(shape_px, m_per_px, floor, rng)
-    levels = bgr(floor.tile_rgb)
+    checker = None if floor.checker_rgb is None else _tinted(luma.copy(), floor.checker_rgb)
+    image = _tinted(luma, floor.tile_rgb)
+    if checker is not None:
+        odd = _odd_tiles(shape_px, m_per_px, floor.tile_size_m)
+        image[odd] = checker[odd]
+    _draw_grout(image, m_per_px, floor)
+    return image
+
+
+def _tinted(luma: NDArray[np.float32], rgb: tuple[int, int, int]) -> NDArray[np.uint8]:
+    """``rgb`` plus the brightness offsets ``luma`` (clamped in place), as BGR."""
+    levels = bgr(rgb)
     # clamp so luma + level >= 0 for every channel: convertScaleAbs is then a plain
     # saturating float -> uint8 conversion (and several times faster than cv2.add)
     np.maximum(luma, -float(min(levels)), out=luma)
-    image = u8(cv2.merge([cv2.convertScaleAbs(luma, alpha=1.0, beta=float(v)) for v in levels]))
-    _draw_grout(image, m_per_px, floor)
-    return image
+    return u8(cv2.merge([cv2.convertScaleAbs(luma, alpha=1.0, beta=float(v)) for v in levels]))
+
+
+def _tile_index(
+    shape_px: tuple[int, int], m_per_px: float, tile_size_m: float
+) -> tuple[NDArray, NDArray]:
+    """(row, col) tile number of each raster row and column, rows counted from y = 0."""
+    height, width = shape_px
+    tile_px = tile_size_m / m_per_px
+    cols_tile = (np.arange(width) + 0.5) // tile_px
+    rows_tile = (height - np.arange(height) - 0.5) // tile_px
+    return rows_tile.astype(np.intp), cols_tile.astype(np.intp)
+
+
+def _odd_tiles(shape_px: tuple[int, int], m_per_px: float, tile_size_m: float) -> NDArray[np.bool_]:
+    """H x W mask of the tiles whose row + column number is odd (the checker's dark ones)."""
+    rows_tile, cols_tile = _tile_index(shape_px, m_per_px, tile_size_m)
+    return ((rows_tile[:, None] + cols_tile[None, :]) % 2).astype(bool)
 
 
 def _tile_luma(
@@ -48,12 +76,10 @@ def _tile_luma(
 ) -> NDArray[np.float32]:
     """Brightness offset per pixel: tile jitter + low-frequency mottle + speckle."""
     height, width = shape_px
-    tile_px = floor.tile_size_m / m_per_px
-    cols_tile = (np.arange(width) + 0.5) // tile_px
-    rows_tile = (height - np.arange(height) - 0.5) // tile_px  # counted from y = 0
+    rows_tile, cols_tile = _tile_index(shape_px, m_per_px, floor.tile_size_m)
     n_rows, n_cols = int(rows_tile.max()) + 1, int(cols_tile.max()) + 1
     jitter = rng.uniform(-floor.tile_rgb_jitter, floor.tile_rgb_jitter, (n_rows, n_cols))
-    luma = jitter.astype(np.float32)[rows_tile.astype(np.intp)][:, cols_tile.astype(np.intp)]
+    luma = jitter.astype(np.float32)[rows_tile][:, cols_tile]
     cell_px = max(2.0, MOTTLE_CELL_M / m_per_px)
     coarse_shape = (math.ceil(height / cell_px) + 1, math.ceil(width / cell_px) + 1)
     coarse = rng.normal(0.0, MOTTLE_AMPLITUDE, coarse_shape).astype(np.float32)
@@ -93,6 +119,43 @@ def _draw_grout(image: NDArray[np.uint8], m_per_px: float, floor: FloorSpec) -> 
     for row in np.nonzero(cov_y)[0]:
         a = np.float32(cov_y[row])
         image[row] = (image[row] * (1 - a) + grout * a).astype(np.uint8)
+
+
+def draw_flecks(
+    image: NDArray[np.uint8], m_per_px: float, floor: FloorSpec, rng: np.random.Generator
+) -> int:
+    """Speckled vinyl: ``floor.flecks`` round flecks, Poisson in number; returns how many.
+
+    A fleck of diameter d covers pi d^2 / 4 of the floor; one narrower than two pixels
+    is blended into the pixel under its centre by that share, a larger one fills the
+    pixels of its disk.
+    """
+    spec = floor.flecks
+    if spec is None:
+        return 0
+    height, width = image.shape[:2]
+    count = int(rng.poisson(spec.density_per_m2 * height * width * m_per_px**2))
+    rows = rng.integers(0, height, count)
+    cols = rng.integers(0, width, count)
+    colours = np.array([bgr(c) for c in spec.rgb], np.float32)[
+        rng.integers(0, len(spec.rgb), count)
+    ]
+    d_px = spec.size_m / m_per_px
+    if d_px < 2.0:
+        share = np.float32(min(1.0, math.pi * d_px**2 / 4))
+        under = image[rows, cols].astype(np.float32)
+        image[rows, cols] = np.clip(under + share * (colours - under), 0, 255).astype(np.uint8)
+        return count
+    r = d_px / 2
+    offsets = [
+        (dy, dx)
+        for dy in range(-math.ceil(r), math.ceil(r) + 1)
+        for dx in range(-math.ceil(r), math.ceil(r) + 1)
+        if dx * dx + dy * dy <= r * r
+    ]
+    for dy, dx in offsets:
+        image[np.clip(rows + dy, 0, height - 1), np.clip(cols + dx, 0, width - 1)] = colours
+    return count
 
 
 def draw_stains(

@@ -79,6 +79,18 @@ def _set(doc: dict[str, Any], path: str, value: Any) -> None:
         ("fiducials.0.id", 50, ["fiducials[0].id:", "50 is not in DICT_4X4_50"]),
         ("floor.size_m", "big", ["floor.size_m:", '"big"']),
         ("floor.size_m", [0.0, 6.0], ["floor.size_m:", "(0, 500]"]),
+        ("floor.checker_rgb", [60, 60, 260], ["floor.checker_rgb:", "0 to 255"]),
+        (
+            "floor.flecks",
+            {"density_per_m2": 500.0, "rgb": [[20, 20, 20], [0, 300, 0]]},
+            ["floor.flecks.rgb:", "0 to 255"],
+        ),
+        ("floor.flecks", {"density_per_m2": 500.0}, ["floor.flecks.rgb: required field"]),
+        (
+            "floor.flecks",
+            {"density_per_m2": 500.0, "rgb": [[9, 9, 9]], "colour": 1},
+            ["floor.flecks.colour: unknown field", "allowed: density_per_m2, size_m, rgb"],
+        ),
         ("format_version", 2, ["format_version:", "2"]),
     ],
 )

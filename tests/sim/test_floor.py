@@ -160,3 +160,43 @@ def test_cached_floor_shares_one_raster() -> None:
 def test_bad_resolution_is_refused() -> None:
     with pytest.raises(ValueError, match="m_per_px"):
         FloorRaster.from_map(corridor(), m_per_px=0.5)
+
+
+def _tile_means(image: np.ndarray) -> np.ndarray:
+    """Mean BGR of the centre 40 x 40 px of each 60 px tile (rows of tiles from y = max)."""
+    return np.array(
+        [
+            [
+                image[r + 10 : r + 50, c + 10 : c + 50].reshape(-1, 3).mean(axis=0)
+                for c in range(0, 540, 60)
+            ]
+            for r in range(40, 340, 60)
+        ]
+    )
+
+
+def test_checkered_floor_alternates_the_two_tile_colours() -> None:
+    image = FloorRaster.from_map(
+        corridor(floor={"checker_rgb": [60, 62, 70]}, walls=[], fiducials=[], lane_y=3.9)
+    ).image
+    means = _tile_means(image)  # BGR; raster row 40 is the tile row 5 counted from y = 0
+    for i, row in enumerate(means):
+        for j, bgr in enumerate(row):
+            odd = (5 - i + j) % 2 == 1  # tile (row, col) numbers from y = 0, x = 0
+            want = (70, 62, 60) if odd else (197, 204, 206)
+            np.testing.assert_allclose(bgr, want, atol=8.0)
+
+
+def test_speckled_floor_adds_its_flecks_and_leaves_the_tiles_between_them() -> None:
+    bare = corridor(walls=[], fiducials=[], lane_y=3.9)
+    plain = FloorRaster.from_map(bare).image[40:]  # below the tape at y = 3.9 m
+    flecks = {"density_per_m2": 2000.0, "size_m": 0.03, "rgb": [[20, 20, 20], [250, 250, 250]]}
+    speckled = FloorRaster.from_map(
+        corridor(floor={"flecks": flecks}, walls=[], fiducials=[], lane_y=3.9)
+    ).image[40:]
+    # 2000 flecks per m2 of 3 cm (7e-4 m2 each) cover 1 - exp(-1.4) = 75 % of the floor
+    changed = (speckled != plain).any(axis=2)
+    assert 0.6 < changed.mean() < 0.85
+    # a changed pixel is a fleck's colour; the others are the plain floor's, pixel for pixel
+    assert set(np.unique(speckled[changed])) <= {20, 250}
+    assert (speckled[changed] == 20).all(axis=1).mean() == pytest.approx(0.5, abs=0.05)
