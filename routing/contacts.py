@@ -13,7 +13,7 @@ from typing import Literal
 
 import numpy as np
 
-from protocol.geometry import FloatArray, project_onto_polyline
+from protocol.geometry import FloatArray, near_distances, project_onto_polyline
 
 SIDE_BY_SIDE_M = 0.15  # [m] centre-to-centre distance below which a robot can step across
 MIN_STRETCH_M = 0.6  # [m] a contact longer than this is a shared stretch, shorter a junction
@@ -43,40 +43,6 @@ def arc_lengths(points: FloatArray) -> FloatArray:
     """Cumulative arc length s_i = sum_{j<i} |p_{j+1} - p_j| of a polyline."""
     seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
     return np.concatenate([[0.0], np.cumsum(seg)])
-
-
-def near_distances(probes: FloatArray, points: FloatArray, radius_m: float) -> FloatArray:
-    """Distance from each probe to its nearest point, exact wherever it is <= ``radius_m``.
-
-    Points are bucketed into square cells of side ``radius_m``: any point within
-    ``radius_m`` of a probe lies in the probe's cell or one of its 8 neighbours,
-    so only those pairs are measured (probes with none get +inf). Cost is
-    proportional to the pairs in those cells, not to len(probes) * len(points).
-    """
-    cells = np.floor(points / radius_m).astype(np.int64)
-    origin = cells.min(axis=0) - 1
-    span = cells.max(axis=0) - origin + 2  # cells per axis, with a margin of one
-    point_keys = (cells[:, 0] - origin[0]) * span[1] + (cells[:, 1] - origin[1])
-    order = np.argsort(point_keys, kind="stable")
-    sorted_keys = point_keys[order]
-    probe_cells = np.floor(probes / radius_m).astype(np.int64) - origin
-    out = np.full(len(probes), np.inf)
-    for dx in (-1, 0, 1):
-        for dy in (-1, 0, 1):
-            cx, cy = probe_cells[:, 0] + dx, probe_cells[:, 1] + dy
-            inside = (cx >= 0) & (cx < span[0]) & (cy >= 0) & (cy < span[1])
-            keys = np.where(inside, cx * span[1] + cy, -1)
-            lo = np.searchsorted(sorted_keys, keys, side="left")
-            counts = np.searchsorted(sorted_keys, keys, side="right") - lo
-            total = int(counts.sum())
-            if total == 0:
-                continue
-            probe_idx = np.repeat(np.arange(len(probes)), counts)
-            within_cell = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
-            point_idx = order[np.repeat(lo, counts) + within_cell]
-            d = np.linalg.norm(probes[probe_idx] - points[point_idx], axis=1)
-            np.minimum.at(out, probe_idx, d)
-    return out
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
