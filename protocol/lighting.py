@@ -23,11 +23,14 @@ import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Literal, get_args
 
 LightingPreset = Literal["nominal", "dim", "glare", "harsh"]
 LIGHTING_PRESETS: tuple[str, ...] = get_args(LightingPreset)
 HUE_DRIFT_SIGMAS = 1.0  # drift amplitude, in RMS units of s_k, a colour check allows for
+
+RGB = tuple[int, int, int]
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,3 +90,35 @@ def seen_hues_deg(
     at +-``drift_sigmas`` (16 corners; the static cast alone when ``drift_sigmas`` is 0)."""
     corners = itertools.product((-drift_sigmas, drift_sigmas), repeat=4)
     return [hue_deg(seen_rgb(rgb, cast.gains_rgb(c[1:], c[0]))) for c in corners]
+
+
+@dataclass(frozen=True, slots=True)
+class HueClearance:
+    """How close one tape of a pair (``seen``), as the camera sees it under ``preset``,
+    comes to the hue range the agent accepts as the other."""
+
+    clearance_deg: float
+    preset: str
+    seen: int  # 0: the first tape of the pair is the one seen, 1: the second
+    seen_hue_deg: float
+
+
+@lru_cache(maxsize=256)
+def hue_clearance(
+    a: RGB, b: RGB, margin_deg: float, drift_sigmas: float = HUE_DRIFT_SIGMAS
+) -> HueClearance:
+    """How far each tape's seen hue stays outside the range the agent accepts as the other:
+
+        c = min over presets p, drift corners k and both orders of dist(h_B(p, k), h_A) - m
+
+    with m = ``margin_deg``; c <= 0 means the agent can take one tape for the other."""
+    nominal = (hue_deg(a), hue_deg(b))
+    worst = HueClearance(float("inf"), "nominal", 0, nominal[0])
+    for preset, cast in LIGHTING_CASTS.items():
+        for seen, rgb in enumerate((a, b)):
+            other = nominal[1 - seen]
+            for h in seen_hues_deg(rgb, cast, drift_sigmas=drift_sigmas):
+                c = hue_distance_deg(h, other) - margin_deg
+                if c < worst.clearance_deg:
+                    worst = HueClearance(c, preset, seen, h)
+    return worst

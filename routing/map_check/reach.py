@@ -1,0 +1,146 @@
+"""Rules on the lane graph: ``unreachable-station`` and ``towing-yaw``.
+
+``unreachable-station``: the lane graph (``routing.graph.LaneGraph``, tapes joined
+where they come within 0.15 m) falls into connected parts. A station whose part
+holds no depot or charger is never visited (robots start and recharge there), a
+pickup whose part holds no destination has nowhere to tow to, a destination whose
+part holds no pickup is never towed to. Each is a warning, not an error: no ride
+the dispatcher starts fails on the floor because of it (it refuses the ride with
+a reason, ``RouteError``, or no robot takes it). A floor of several separate
+parts, each with its robots, is fine.
+
+``towing-yaw``: a towing robot does not turn round. The dispatcher tows along
+``plan_route(..., mode="towing")``, so each such route from a pickup to a
+destination must leave the pickup straight ahead (its yaw is the way the ride
+leaves) and arrive at the destination heading along its docking yaw, both within
+``towing_yaw_tolerance_rad``. A station some route breaks is an error naming the
+stations at the route's other end.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+from protocol.hospital_map import HospitalMap, Station, angle_between
+from routing.errors import RouteError
+from routing.graph import LaneGraph
+from routing.legs import travel_heading
+from routing.map_check.problems import CheckLimits, Problem, Where
+from routing.planner import RoutePlanner
+
+SHOWN_NAMES = 4  # stations named in a message before "and N more"
+
+
+def components(graph: LaneGraph) -> list[int]:
+    """The connected part of every graph node, numbered from 0."""
+    part = [-1] * len(graph.nodes)
+    label = -1
+    for start in range(len(graph.nodes)):
+        if part[start] >= 0:
+            continue
+        label += 1
+        part[start] = label
+        todo = deque([start])
+        while todo:
+            for edge in graph.adjacency[todo.popleft()]:
+                if part[edge.target] < 0:
+                    part[edge.target] = label
+                    todo.append(edge.target)
+    return part
+
+
+def unreachable_problems(hospital: HospitalMap, planner: RoutePlanner) -> list[Problem]:
+    """A warning for each station its part of the lane graph cannot serve (module docstring)."""
+    graph = planner.graph
+    part = components(graph)
+    of = {st.name: part[graph.station_node[st.name]] for st in hospital.stations}
+    kinds: dict[int, set[str]] = {}
+    for st in hospital.stations:
+        kinds.setdefault(of[st.name], set()).add(st.kind)
+    out = []
+    for st in hospital.stations:
+        here = kinds[of[st.name]]
+        missing = [
+            (what, then)
+            for what, then, present in (
+                ("no depot or charger", "no robot comes to it", here & {"depot", "charger"}),
+                (
+                    "no destination",
+                    "the dispatcher refuses its rides",
+                    st.kind != "pickup" or "destination" in here,
+                ),
+                ("no pickup", "no ride goes to it", st.kind != "destination" or "pickup" in here),
+            )
+            if not present
+        ]
+        if not missing:
+            continue
+        lanes = sorted({graph.nodes[i].lane_id for i, p in enumerate(part) if p == of[st.name]})
+        message = (
+            f"{st.kind} {st.name!r} cannot be served: the tapes that reach it "
+            f"({', '.join(lanes)}) lead to {' and '.join(w for w, _ in missing)}, so "
+            f"{' and '.join(t for _, t in missing)}"
+        )
+        where = Where(station=st.name, lanes=(st.lane,), point=(st.pose.x, st.pose.y))
+        out.append(Problem("unreachable-station", "warning", where, message))
+    return out
+
+
+def towing_problems(
+    hospital: HospitalMap, planner: RoutePlanner, limits: CheckLimits
+) -> list[Problem]:
+    kinds: dict[str, list[Station]] = {"pickup": [], "destination": []}
+    for st in hospital.stations:
+        if st.kind in kinds:
+            kinds[st.kind].append(st)
+    leaves_back: dict[str, list[str]] = {}  # pickup -> destinations its routes leave backwards
+    arrives_back: dict[str, list[str]] = {}  # destination -> pickups whose routes arrive so
+    for pickup in kinds["pickup"]:
+        for goal in kinds["destination"]:
+            try:
+                legs = planner.plan(pickup.name, goal.name, mode="towing").legs
+            except RouteError:
+                continue  # not joined: a ride the dispatcher refuses (unreachable-station)
+            if not legs:
+                continue
+            first, last = legs[0], legs[-1]
+            geo = planner.graph.geometry
+            leave = travel_heading(geo[first.lane_id], first.start_s_m, first.direction)
+            arrive = travel_heading(geo[last.lane_id], last.end_s_m, last.direction)
+            if angle_between(leave, pickup.pose.yaw_rad) > limits.towing_yaw_tolerance_rad:
+                leaves_back.setdefault(pickup.name, []).append(goal.name)
+            if angle_between(arrive, goal.pose.yaw_rad) > limits.towing_yaw_tolerance_rad:
+                arrives_back.setdefault(goal.name, []).append(pickup.name)
+    out = []
+    for st in hospital.stations:
+        if st.name in leaves_back:
+            message = (
+                f"pickup {st.name!r} faces {_deg(st.pose.yaw_rad)}, but the towing routes to "
+                f"{_names(leaves_back[st.name])} leave it backwards: a towing robot cannot "
+                "turn round; face the pickup the way its rides leave"
+            )
+            out.append(_problem(st, message))
+        if st.name in arrives_back:
+            message = (
+                f"destination {st.name!r} faces {_deg(st.pose.yaw_rad)}, but the towing "
+                f"routes from {_names(arrives_back[st.name])} arrive heading the other way: "
+                "a towing robot cannot turn round to dock; face it the way rides arrive"
+            )
+            out.append(_problem(st, message))
+    return out
+
+
+def _problem(st: Station, message: str) -> Problem:
+    where = Where(station=st.name, lanes=(st.lane,), point=(st.pose.x, st.pose.y))
+    return Problem("towing-yaw", "error", where, message)
+
+
+def _deg(yaw_rad: float) -> str:
+    return f"{math.degrees(yaw_rad):.0f} deg"
+
+
+def _names(names: list[str]) -> str:
+    shown = ", ".join(repr(n) for n in names[:SHOWN_NAMES])
+    more = len(names) - SHOWN_NAMES
+    return shown + (f" and {more} more" if more > 0 else "")
