@@ -18,7 +18,7 @@ def arc_problems(hospital: HospitalMap, limits: CheckLimits) -> list[Problem]:
     for lane in hospital.lanes:
         for i, v in enumerate(lane.path):
             r = v.arc_radius_m
-            if r is None or r >= limits.proven_arc_radius_m:
+            if r is None or r >= max(limits.proven_arc_radius_m, limits.arc_radius_floor_m):
                 continue
             where = Where(lanes=(lane.id,), point=(v.x, v.y))
             if r < limits.arc_radius_floor_m:

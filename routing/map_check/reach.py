@@ -24,12 +24,14 @@ from collections import deque
 
 from protocol.hospital_map import HospitalMap, Station, angle_between
 from routing.errors import RouteError
-from routing.graph import LaneGraph
+from routing.graph import LaneGeometry, LaneGraph
 from routing.legs import travel_heading
 from routing.map_check.problems import CheckLimits, Problem, Where
 from routing.planner import RoutePlanner
+from routing.route import Leg
 
 SHOWN_NAMES = 4  # stations named in a message before "and N more"
+HEADING_PROBE_M = 0.1  # [m] into a leg where its departure or arrival heading is taken
 
 
 def components(graph: LaneGraph) -> list[int]:
@@ -104,10 +106,9 @@ def towing_problems(
                 continue  # not joined: a ride the dispatcher refuses (unreachable-station)
             if not legs:
                 continue
-            first, last = legs[0], legs[-1]
             geo = planner.graph.geometry
-            leave = travel_heading(geo[first.lane_id], first.start_s_m, first.direction)
-            arrive = travel_heading(geo[last.lane_id], last.end_s_m, last.direction)
+            leave = _heading(geo[legs[0].lane_id], legs[0], at_start=True)
+            arrive = _heading(geo[legs[-1].lane_id], legs[-1], at_start=False)
             if angle_between(leave, pickup.pose.yaw_rad) > limits.towing_yaw_tolerance_rad:
                 leaves_back.setdefault(pickup.name, []).append(goal.name)
             if angle_between(arrive, goal.pose.yaw_rad) > limits.towing_yaw_tolerance_rad:
@@ -129,6 +130,14 @@ def towing_problems(
             )
             out.append(_problem(st, message))
     return out
+
+
+def _heading(geo: LaneGeometry, leg: Leg, *, at_start: bool) -> float:
+    """Travel heading ``HEADING_PROBE_M`` into the leg from its start (or back from its
+    end): a leg that starts or ends on a corner vertex takes the heading it drives."""
+    probe = min(HEADING_PROBE_M, leg.distance_m / 2)
+    s = leg.start_s_m + leg.direction * probe if at_start else leg.end_s_m - leg.direction * probe
+    return travel_heading(geo, s, leg.direction)
 
 
 def _problem(st: Station, message: str) -> Problem:
