@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -112,11 +112,19 @@ class MapBuilder:
         self._tagged_stations = 0  # stations[:n] have their tags
         self._tagged_junctions: list[FloatArray] = []
 
-    def lane(self, lane_id: str, color: str, path: Sequence[V]) -> None:
+    def lane(
+        self,
+        lane_id: str,
+        color: str,
+        path: Sequence[V],
+        *,
+        rgb: tuple[int, int, int] | None = None,
+    ) -> None:
+        """A tape along ``path``; ``rgb`` defaults to the colour's ``TAPE_RGB``."""
         raw = {
             "id": lane_id,
             "color": color,
-            "rgb": Flow(TAPE_RGB[color]),
+            "rgb": Flow(TAPE_RGB[color] if rgb is None else rgb),
             "width_m": TAPE_WIDTH_M,
             "path": [_vertex(v) for v in path],
         }
@@ -154,12 +162,13 @@ class MapBuilder:
             {"name": name, "lane": lane_id, "start": start, "end": end, "description": description}
         )
 
-    def lay_tags(self) -> None:
+    def lay_tags(self, *, skip_junction: Callable[[FloatArray], bool] | None = None) -> None:
         """Tags for the stations and junctions added since the last call, numbered after
         the tags already laid and placed around them.
 
         A floor that gains stations keeps its tags: laying them again would renumber and
         move every one of them (new prints, new logs). ``build`` calls this once more.
+        A junction ``skip_junction`` returns True for gets no tag, now or later.
         """
         stations = self.stations[self._tagged_stations :]
         junctions = [
@@ -167,12 +176,23 @@ class MapBuilder:
             for p, heading in junction_points(list(self.lanes.values()))
             if all(float(np.hypot(*(p - q))) >= JUNCTION_MERGE_M for q in self._tagged_junctions)
         ]
-        self.fiducials += FiducialPlacer(self).place(stations, junctions)
+        tagged = [(p, h) for p, h in junctions if skip_junction is None or not skip_junction(p)]
+        self.fiducials += FiducialPlacer(self).place(stations, tagged)
         self._tagged_stations = len(self.stations)
         self._tagged_junctions += [p for p, _ in junctions]
 
     def build(self) -> dict[str, Any]:
         """The map as plain data, validated by ``protocol.hospital_map.parse_map``."""
+        try:
+            data = self.data()
+            parse_map(data, f"<{self.name}>")
+        except (MapError, NoFreeSpot) as exc:
+            raise SystemExit(str(exc)) from None
+        return data
+
+    def data(self) -> dict[str, Any]:
+        """The map as plain data, tags laid (``NoFreeSpot`` if one has no place), not
+        validated."""
         self.lay_tags()
         data: dict[str, Any] = {
             "format_version": 1,
@@ -188,10 +208,6 @@ class MapBuilder:
         }
         if not data["courses"]:
             del data["courses"]
-        try:
-            parse_map(data, f"<{self.name}>")
-        except MapError as exc:
-            raise SystemExit(str(exc)) from None
         return data
 
     @staticmethod
@@ -205,6 +221,10 @@ class MapBuilder:
             "width_m": lane.width_m,
             "path": path,
         }
+
+
+class NoFreeSpot(ValueError):
+    """No place beside the tapes, clear of walls and other tags, for a fiducial."""
 
 
 class FiducialPlacer:
@@ -244,7 +264,7 @@ class FiducialPlacer:
         for anchor, yaw, directions in anchors:
             spot = self._first_free(anchor, directions)
             if spot is None:
-                raise SystemExit(f"no free spot for a fiducial near ({anchor[0]}, {anchor[1]})")
+                raise NoFreeSpot(f"no free spot for a fiducial near ({anchor[0]}, {anchor[1]})")
             self.placed.append(spot)
             tags.append(
                 FlowMap(
