@@ -23,6 +23,7 @@ from protocol.errors import TowFleetError
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "stations": ("cli.commands.stations", "list the stations of a hospital map"),
+    "map": ("cli.commands.map", "generate a hospital floor, or check that robots can drive one"),
     "snapshot": ("cli.commands.snapshot", "render the camera frame a robot would see"),
     "trace": ("cli.commands.trace", "lane tracing alone on one lane, judged by the simulator"),
     "simulate": ("cli.commands.simulate", "one complete simulated ride: pickup, dock, tow, return"),
