@@ -2,7 +2,8 @@
 
 Every flag has an environment variable (``TOWFLEET_HOST`` ...); a flag wins.
 The schema is migrated before the port opens, so a database that cannot be
-reached or migrated is reported in one line instead of a traceback.
+reached or migrated is reported in one line instead of a traceback; then the map
+is checked (``towfleet map check``): errors refuse to serve, warnings are logged.
 """
 
 from __future__ import annotations
@@ -23,12 +24,14 @@ from sqlalchemy.engine import make_url
 from cli.errors import CliError
 from protocol.agent_link import MAX_MESSAGE_BYTES
 from protocol.hospital_map import HospitalMap, load_map
+from routing.map_check import MapCheck, require_drivable
 from server.db.session import Database, DatabaseUrlError
 from server.settings import Settings
 
 if TYPE_CHECKING:  # the tokens command imports this module and needs none of the service
     from server.services.dispatcher import Dispatcher
 
+log = logging.getLogger("towfleet.serve")
 _TOKEN_IN_TEXT = re.compile(r"(token=)[^&\s\"']+|(Bearer\s+)[A-Za-z0-9._~+/=-]+", re.IGNORECASE)
 
 
@@ -109,8 +112,10 @@ async def _preflight(settings: Settings) -> str:
         await db.dispose()
 
 
-def prepare(settings: Settings) -> HospitalMap:
-    """Load the map and migrate the database, or raise ``CliError`` saying what is wrong."""
+def prepare(settings: Settings) -> tuple[HospitalMap, MapCheck]:
+    """Load the map, migrate the database and check the map, or raise saying what is wrong:
+    ``CliError`` for the database, ``MapError`` for an invalid map, ``UndrivableMap`` for
+    one the map check finds errors in (``towfleet map check``)."""
     hospital = load_map(settings.map_path)
     url = settings.resolved_database_url()
     try:
@@ -120,7 +125,7 @@ def prepare(settings: Settings) -> HospitalMap:
     except Exception as exc:  # driver errors differ per backend; show the reason, not a trace
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise CliError(f"database {shown_url(url)}: {reason}") from None
-    return hospital
+    return hospital, require_drivable(hospital, str(settings.map_path))
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -171,9 +176,11 @@ def run(args: argparse.Namespace) -> int:
             "log_level": args.log_level,
         }
     )
-    hospital = prepare(settings)
+    hospital, check = prepare(settings)
     app = create_app(settings, hospital=hospital)
     config = uvicorn_config(app, settings, log_config=log_config(settings.log_level))
+    for problem in check.warnings:  # the log is set up by the uvicorn config
+        log.warning("map %s: %s", settings.map_path, problem)
     DispatcherServer(config, dispatcher=app.state.dispatcher).run()
     return 0
 
