@@ -5,7 +5,8 @@ and one-line messages, by catching ``TowFleetError``::
 
     TowFleetError
     ├── protocol: MapError, LinkMessageError
-    ├── routing: RouteError
+    ├── maps: GenerationFailed
+    ├── routing: RouteError, UndrivableMap
     ├── robot_agent: BevError, LaneColorError, LinkClosedError
     ├── sim: WorldError
     ├── server: DomainError (HTTP-mapped), DatabaseUrlError
