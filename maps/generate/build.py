@@ -71,6 +71,8 @@ def generate_map(
             data = _assemble(layout, walls, frame, style, seed, rng)
             parse_map(data, f"<generated {seed}>")
         except (LayoutFailed, NoFreeSpot, MapError, ValueError):
+            # ValueError: a lane whose arcs overrun its segments (pydantic), or no tape
+            # colour left beside the tapes in view: both are draws that did not fit
             continue
         return data
     raise GenerationFailed(f"no floor fits seed {seed} at {size_m[0]:g} x {size_m[1]:g} m")
@@ -162,9 +164,12 @@ def _assemble(
     b.lay_tags(skip_junction=lambda p: any(float(np.hypot(*(p - q))) < 1e-6 for q in untagged))
     data = b.data()
     count = len(data["fiducials"])
-    data["fiducial_dictionary"] = next(
+    fits = [
         d for d, n in sorted(FIDUCIAL_DICTIONARY_SIZE.items(), key=lambda kv: kv[1]) if count <= n
-    )
+    ]
+    if not fits:
+        raise LayoutFailed(f"{count} tags are more than any dictionary holds")
+    data["fiducial_dictionary"] = fits[0]  # the smallest dictionary that holds them all
     return data
 
 
