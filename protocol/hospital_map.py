@@ -27,6 +27,8 @@ from protocol.map_parts import (
     MAP_FORMAT_VERSION,
     STATION_LANE_TOLERANCE_M,
     STATION_YAW_TOLERANCE_RAD,
+    TURNAROUND_LANE_TOLERANCE_M,
+    TURNAROUND_MIN_RADIUS_M,
     Area,
     Course,
     Fiducial,
@@ -37,6 +39,7 @@ from protocol.map_parts import (
     Station,
     StationKind,
     StationPose,
+    Turnaround,
     Vertex,
     Wall,
     _Model,
@@ -52,6 +55,8 @@ __all__ = [
     "MAP_FORMAT_VERSION",
     "STATION_LANE_TOLERANCE_M",
     "STATION_YAW_TOLERANCE_RAD",
+    "TURNAROUND_LANE_TOLERANCE_M",
+    "TURNAROUND_MIN_RADIUS_M",
     "Area",
     "Course",
     "Fiducial",
@@ -64,6 +69,7 @@ __all__ = [
     "Station",
     "StationKind",
     "StationPose",
+    "Turnaround",
     "Vertex",
     "Wall",
     "angle_between",
@@ -89,6 +95,7 @@ class HospitalMap(_Model):
     fiducial_dictionary: Literal["DICT_4X4_50", "DICT_4X4_100", "DICT_5X5_100"] = "DICT_4X4_50"
     fiducials: list[Fiducial] = []
     courses: list[Course] = []
+    turnarounds: list[Turnaround] = []
 
     @model_validator(mode="after")
     def _cross_references(self) -> HospitalMap:

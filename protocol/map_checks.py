@@ -22,12 +22,14 @@ from protocol.map_parts import (
     FIDUCIAL_TAPE_CLEARANCE_M,
     STATION_LANE_TOLERANCE_M,
     STATION_YAW_TOLERANCE_RAD,
+    TURNAROUND_LANE_TOLERANCE_M,
     Area,
     Course,
     Fiducial,
     FloorSpec,
     Lane,
     Station,
+    Turnaround,
     Wall,
     angle_between,
     tape_clearance_m,
@@ -53,6 +55,8 @@ class MapParts(Protocol):
     def fiducials(self) -> Sequence[Fiducial]: ...
     @property
     def courses(self) -> Sequence[Course]: ...
+    @property
+    def turnarounds(self) -> Sequence[Turnaround]: ...
 
 
 def map_problems(m: MapParts) -> list[str]:
@@ -67,6 +71,7 @@ def map_problems(m: MapParts) -> list[str]:
         *_check_stations(m),
         *_check_fiducials(m),
         *_check_courses(m),
+        *_check_turnarounds(m),
     ]
 
 
@@ -173,6 +178,34 @@ def _check_courses(m: MapParts) -> list[str]:
                 out.append(
                     f"courses[{i}].{field}: station {name!r} sits on lane "
                     f"{stations[name].lane!r}, not on the course lane {course.lane!r}"
+                )
+    return out
+
+
+def _check_turnarounds(m: MapParts) -> list[str]:
+    """A turn-around is a disc of floor centred on a lane that no wall crosses."""
+    width, height = m.floor.size_m
+    out = []
+    for i, t in enumerate(m.turnarounds):
+        where, xy, r = f"turnarounds[{i}]", np.array([t.x, t.y]), t.radius_m
+        if not (r <= t.x <= width - r and r <= t.y <= height - r):
+            out.append(
+                f"{where}: the disc of {r} m around ({t.x}, {t.y}) does not fit on the floor "
+                f"0..{width} x 0..{height} m"
+            )
+        gaps = {lane.id: abs(project_onto_polyline(lane.centreline, xy)[0]) for lane in m.lanes}
+        nearest = min(gaps, key=gaps.__getitem__)
+        if gaps[nearest] > TURNAROUND_LANE_TOLERANCE_M:
+            out.append(
+                f"{where}: ({t.x}, {t.y}) is {gaps[nearest]:.3f} m from the nearest lane "
+                f"{nearest!r}; a turn-around must be within {TURNAROUND_LANE_TOLERANCE_M} m of one"
+            )
+        for j, wall in enumerate(m.walls):
+            gap = abs(project_onto_polyline(np.array(wall.points), xy)[0]) - wall.thickness_m / 2
+            if gap < r:
+                out.append(
+                    f"{where}: wall {j} passes {gap:.2f} m from ({t.x}, {t.y}), inside the "
+                    f"turn-around's {r} m"
                 )
     return out
 

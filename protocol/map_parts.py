@@ -29,6 +29,11 @@ STATION_YAW_TOLERANCE_RAD = math.radians(5.0)  # [rad] docking yaw vs lane direc
 LANE_SAMPLE_STEP_M = 0.01  # [m] centreline sampling used by renderer, routing, metrics
 FIDUCIAL_TAPE_CLEARANCE_M = 0.02  # [m] a tag's square must keep this far from every tape edge
 FIDUCIAL_DICTIONARY_SIZE = {"DICT_4X4_50": 50, "DICT_4X4_100": 100, "DICT_5X5_100": 100}
+# [m] room to turn a towed chair around: pivoting about its main axle, the largest catalog
+# chair's robot sweeps 1.04 m (its front corners), plus 0.05 m the area's centre may lie off
+# the lane and 0.05 m the tow may stop short of or past it
+TURNAROUND_MIN_RADIUS_M = 1.15
+TURNAROUND_LANE_TOLERANCE_M = 0.05  # [m] a turn-around's centre lies this close to a lane
 
 RGB = Annotated[tuple[int, int, int], Field(description="8-bit sRGB colour")]
 StationKind = Literal["pickup", "destination", "depot", "charger"]
@@ -185,6 +190,24 @@ class Fiducial(_Model):
     y: float
     yaw_rad: float = 0.0
     size_m: float = Field(0.15, gt=0.02, le=1.0)
+
+
+class Turnaround(_Model):
+    """Room to turn a towed chair around: a disc of floor, free of walls, centred on a lane."""
+
+    x: float
+    y: float
+    radius_m: float = Field(description="radius of the free disc")
+
+    @field_validator("radius_m")
+    @classmethod
+    def _room_for_a_chair(cls, v: float) -> float:
+        if not v >= TURNAROUND_MIN_RADIUS_M:
+            raise ValueError(
+                f"must be at least {TURNAROUND_MIN_RADIUS_M} m, the room a towed chair "
+                "needs to turn around"
+            )
+        return v
 
 
 class Course(_Model):
