@@ -13,6 +13,10 @@ Transfer points are placed where a robot can actually make the step:
   ``transfer_spacing_m`` in between (so a route may switch anywhere along it);
 - at every station that has another lane within reach (a station in a bundle
   of parallel tapes can be reached from any of them).
+
+A marked turn-around area (``HospitalMap.turnarounds``) adds a node on every
+lane passing within ``TURNAROUND_LANE_TOLERANCE_M`` of its centre; a towing
+route may reverse there (``routing.towing_search``).
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ from typing import Literal
 import numpy as np
 
 from protocol.geometry import FloatArray, project_onto_polyline, wrap_angle
-from protocol.hospital_map import HospitalMap, Lane
+from protocol.hospital_map import TURNAROUND_LANE_TOLERANCE_M, HospitalMap, Lane
 from routing.contacts import (
     SIDE_BY_SIDE_M,
     Contact,
@@ -144,6 +148,7 @@ class LaneGraph:
         self._add_contact_transfers(hospital, points, junctions)
         self.station_at: dict[str, tuple[str, float]] = {}
         self._add_station_transfers(hospital, points)
+        turnaround_at = self._add_turnaround_positions(hospital, points)
         self.geometry = {
             lane.id: LaneGeometry(
                 lane,
@@ -161,6 +166,9 @@ class LaneGraph:
         self.station_node = {
             name: self.node_on(lane_id, s) for name, (lane_id, s) in self.station_at.items()
         }
+        self.turnaround_node: dict[int, int] = {
+            self.node_on(lane_id, s): i for lane_id, s, i in turnaround_at
+        }  # node -> index in ``hospital.turnarounds``
 
     # -- construction -------------------------------------------------------------------
 
@@ -210,6 +218,20 @@ class LaneGraph:
                 gap, s_other, _ = project_onto_polyline(pts, xy)
                 if abs(gap) <= self.within_m:
                     self._add_transfer(st.lane, s_home, other, s_other)
+
+    def _add_turnaround_positions(
+        self, hospital: HospitalMap, points: dict[str, FloatArray]
+    ) -> list[tuple[str, float, int]]:
+        """(lane, s, index) of every marked turn-around on every lane it sits on."""
+        out = []
+        for i, area in enumerate(hospital.turnarounds):
+            xy = np.array([area.x, area.y])
+            for lane_id, pts in points.items():
+                gap, s, _ = project_onto_polyline(pts, xy)
+                if abs(gap) <= TURNAROUND_LANE_TOLERANCE_M:
+                    self._positions[lane_id].append(s)
+                    out.append((lane_id, s, i))
+        return out
 
     def _build_nodes_and_edges(self) -> None:
         for lane_id, positions in self._positions.items():

@@ -8,22 +8,24 @@ from typing import Literal
 
 from protocol.geometry import wrap_angle
 from routing.contacts import heading_at_s
-from routing.graph import EdgeKind, LaneGeometry, Node
+from routing.graph import LaneGeometry, Node
 from routing.route import Leg, TurnHint, TurnKind
+from routing.search import StepKind
 
 TURN_MIN_RAD = math.radians(30.0)  # [rad] a heading change below this at a transfer is "straight"
 HINT_CLEARANCE_M = 0.3  # [m] junction hints this close to a corner or a leg end are redundant
 
 
-def leg_spans(nodes: Sequence[Node], kinds: Sequence[EdgeKind]) -> list[tuple[str, float, float]]:
+def leg_spans(nodes: Sequence[Node], kinds: Sequence[StepKind]) -> list[tuple[str, float, float]]:
     """(lane_id, start_s, end_s) for each maximal run of lane edges on one lane, one way.
 
-    ``kinds[i]`` is the edge from ``nodes[i]`` to ``nodes[i + 1]``; transfers end a run.
+    ``kinds[i]`` is the edge from ``nodes[i]`` to ``nodes[i + 1]``; transfers and
+    turn-arounds end a run.
     """
     spans: list[tuple[str, float, float]] = []
     open_span: tuple[str, float, float] | None = None
     for a, b, kind in zip(nodes[:-1], nodes[1:], kinds, strict=True):
-        if kind == "transfer":
+        if kind != "lane":
             if open_span:
                 spans.append(open_span)
             open_span = None

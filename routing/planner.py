@@ -1,8 +1,12 @@
 """Colour-route planning over a hospital map's lanes.
 
-A towing leg (patient on board) prefers the fewest lane changes, then the
-shortest distance; a robot driving alone to a pickup may use any lane and
-minimises D + transfer_cost_m * T (see ``routing.search``).
+A towing leg (patient on board) leaves its pickup along the pickup's docking
+yaw, never turns the chair around on a tape, and reaches its destination along
+the destination's yaw (``routing.towing_search``); among such routes it prefers
+the fewest turn-arounds, then lane changes, then the shortest distance. Where
+none exists the refusal says which station faces which way and why no route
+fits (``routing.refusals``). A robot driving alone (holonomic, it can face any
+way) may use any lane and minimises D + transfer_cost_m * T (``routing.search``).
 """
 
 from __future__ import annotations
@@ -10,7 +14,7 @@ from __future__ import annotations
 import math
 import threading
 from collections import OrderedDict
-from collections.abc import Iterable
+from collections.abc import Callable, Collection, Iterable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -19,9 +23,14 @@ from protocol.hospital_map import HospitalMap, StationKind
 from routing.contacts import SIDE_BY_SIDE_M
 from routing.errors import RouteError
 from routing.graph import MERGE_M, TRANSFER_SPACING_M, Edge, LaneGraph, Node
+from routing.headings import compass, direction_facing
 from routing.legs import leg_spans, make_legs
-from routing.route import Route
+from routing.refusals import TowingEnd, towing_refusal
+from routing.route import Route, TurnAround
 from routing.search import Path, RouteMode, path_key, shortest_path
+from routing.towing_search import HeadingKey, TowingGraph, towing_path
+
+Directions = Mapping[int, Collection[int]]  # node -> the directions of travel allowed there
 
 TRANSFER_COST_M = 5.0  # [m] how much longer an "any" route may be to save one lane change
 MAX_OFFSET_M = 1.0  # [m] a robot farther than this from every lane cannot be routed
@@ -50,13 +59,17 @@ class RoutePlanner:
         self.hospital = hospital
         self.graph = LaneGraph(hospital, within_m=within_m, transfer_spacing_m=transfer_spacing_m)
         self._kinds = {st.name: st.kind for st in hospital.stations}
+        self._headings: dict[HeadingKey, float] = {}  # towing searches' memo, graph nodes only
 
     def plan(
         self, start: str, goal: str, *, mode: RouteMode, transfer_cost_m: float = TRANSFER_COST_M
     ) -> Route:
         """Route from station ``start`` to station ``goal``."""
+        _check_options(mode, transfer_cost_m)
         source = self._station_node(start)
         target = self._station_node(goal)
+        if mode == "towing":
+            return self._plan_towing(start, goal)
         path = self._search({source: (0.0, 0)}, {target}, mode, transfer_cost_m, None)
         if path is None:
             raise RouteError(f"no lane connects station {start!r} to {goal!r}")
@@ -71,17 +84,23 @@ class RoutePlanner:
         mode: RouteMode,
         transfer_cost_m: float = TRANSFER_COST_M,
         max_offset_m: float = MAX_OFFSET_M,
+        yaw_rad: float | None = None,
     ) -> Route:
         """Route from a floor position: snap to the nearest lane, then plan to ``goal``.
 
         Lanes running within reach of the snapped point are also start options,
-        each costing one transfer.
+        each costing one transfer. Towing, ``yaw_rad`` is the way the chair faces
+        (the route sets off that way); without it the route may set off either way.
         """
+        _check_options(mode, transfer_cost_m)
         target = self._station_node(goal)
         overlay = self._snap(x_m, y_m, max_offset_m)
+        where = f"position ({x_m:.2f}, {y_m:.2f})"
+        if mode == "towing":
+            return self._tow_from_pose(overlay, goal, yaw_rad, where)
         path = self._search({overlay.base: (0.0, 0)}, {target}, mode, transfer_cost_m, overlay)
         if path is None:
-            raise RouteError(f"no lane connects position ({x_m:.2f}, {y_m:.2f}) to {goal!r}")
+            raise RouteError(f"no lane connects {where} to {goal!r}")
         return self._route(path, overlay, mode, goal)
 
     def plan_to_nearest(
@@ -93,6 +112,7 @@ class RoutePlanner:
         transfer_cost_m: float = TRANSFER_COST_M,
     ) -> tuple[str, Route]:
         """The cheapest route from ``start`` to any station of ``kind`` (e.g. a charger)."""
+        _check_options(mode, transfer_cost_m)
         source = self._station_node(start)
         names = sorted(n for n, k in self._kinds.items() if k == kind)
         if not names:
@@ -100,7 +120,12 @@ class RoutePlanner:
         by_node: dict[int, str] = {}
         for name in names:
             by_node.setdefault(self.graph.station_node[name], name)
-        path = self._search({source: (0.0, 0)}, set(by_node), mode, transfer_cost_m, None)
+        if mode == "towing":
+            first = self._end(start)
+            goals = {node: (self._end(name).direction,) for node, name in by_node.items()}
+            path = self._tow({first.node: (first.direction,)}, goals, None)
+        else:
+            path = self._search({source: (0.0, 0)}, set(by_node), mode, transfer_cost_m, None)
         if path is None:
             raise RouteError(f"no lane connects station {start!r} to any {kind} station")
         goal_node = path.steps[-1].node if path.steps else path.source
@@ -125,19 +150,75 @@ class RoutePlanner:
         transfer_cost_m: float,
         overlay: _Overlay | None,
     ) -> Path | None:
-        if mode not in ("towing", "any"):
-            raise ValueError(f"mode must be 'towing' or 'any', got {mode!r}")
-        if not transfer_cost_m >= 0:
-            raise ValueError(f"transfer_cost_m must be >= 0, got {transfer_cost_m}")
+        return shortest_path(
+            self._neighbours(overlay),
+            sources,
+            targets.__contains__,
+            path_key(mode, transfer_cost_m),
+        )
+
+    def _neighbours(self, overlay: _Overlay | None) -> Callable[[int], Iterable[Edge]]:
         adjacency = self.graph.adjacency
 
         def neighbours(i: int) -> Iterable[Edge]:
             base = adjacency[i] if i < len(adjacency) else []
             return [*base, *overlay.edges.get(i, [])] if overlay else base
 
-        return shortest_path(
-            neighbours, sources, targets.__contains__, path_key(mode, transfer_cost_m)
+        return neighbours
+
+    def _tow(self, sources: Directions, goals: Directions, overlay: _Overlay | None) -> Path | None:
+        """The towing search (``routing.towing_search``) from and to the given directions."""
+        graph = TowingGraph(
+            node=lambda i: self._node(i, overlay),
+            neighbours=self._neighbours(overlay),
+            geometry=self.graph.geometry,
+            turnarounds=self.graph.turnaround_node,
+            shared_headings=self._headings,
+            shared_below=len(self.graph.nodes),
         )
+        return towing_path(graph, sources, goals)
+
+    def _end(self, name: str) -> TowingEnd:
+        """Station ``name`` as a towing route's end: its node and the way its chair faces."""
+        node = self._station_node(name)
+        lane_id, s_m = self.graph.station_at[name]
+        geo = self.graph.geometry[lane_id]
+        yaw = self.hospital.station(name).pose.yaw_rad
+        return TowingEnd(name, node, lane_id, s_m, direction_facing(geo, s_m, yaw), yaw)
+
+    def _tow_from_pose(
+        self, overlay: _Overlay, goal: str, yaw_rad: float | None, where: str
+    ) -> Route:
+        base = self._node(overlay.base, overlay)
+        ways: tuple[int, ...] = (1, -1)
+        if yaw_rad is not None:
+            ways = (direction_facing(self.graph.geometry[base.lane_id], base.s_m, yaw_rad),)
+        end = self._end(goal)
+        path = self._tow({overlay.base: ways}, {end.node: (end.direction,)}, overlay)
+        if path is None:
+            way = compass(end.heading_rad)
+            raise RouteError(
+                f"{goal} faces {way} along lane {end.lane_id!r}; no towing route from {where} "
+                f"arrives travelling {way}",
+                at="goal",
+            )
+        return self._route(path, overlay, "towing", goal)
+
+    def _plan_towing(self, start: str, goal: str) -> Route:
+        if start == goal:
+            return Route((), 0.0, 0, "towing", goal)
+        a, b = self._end(start), self._end(goal)
+        path = self._tow({a.node: (a.direction,)}, {b.node: (b.direction,)}, None)
+        if path is None:
+            connected = self._search({a.node: (0.0, 0)}, {b.node}, "any", 0.0, None) is not None
+            raise towing_refusal(
+                self.graph,
+                a,
+                b,
+                search=lambda sources, goals: self._tow(sources, goals, None) is not None,
+                connected=connected,
+            )
+        return self._route(path, None, "towing", goal)
 
     def _node(self, i: int, overlay: _Overlay | None) -> Node:
         n = len(self.graph.nodes)
@@ -148,7 +229,12 @@ class RoutePlanner:
         nodes += [self._node(step.node, overlay) for step in path.steps]
         spans = leg_spans(nodes, [step.kind for step in path.steps])
         legs = make_legs(self.graph.geometry, spans)
-        return Route(legs, path.distance_m, path.transfers, mode, goal)
+        turnarounds = tuple(
+            TurnAround(n.lane_id, n.s_m, (n.x_m, n.y_m), self.graph.turnaround_node[step.node])
+            for step, n in zip(path.steps, nodes[1:], strict=True)
+            if step.kind == "turnaround"
+        )
+        return Route(legs, path.distance_m, path.transfers, mode, goal, turnarounds)
 
     def _snap(self, x_m: float, y_m: float, max_offset_m: float) -> _Overlay:
         if not (math.isfinite(x_m) and math.isfinite(y_m)):
@@ -195,6 +281,13 @@ class RoutePlanner:
         return index
 
 
+def _check_options(mode: RouteMode, transfer_cost_m: float) -> None:
+    if mode not in ("towing", "any"):
+        raise ValueError(f"mode must be 'towing' or 'any', got {mode!r}")
+    if not transfer_cost_m >= 0:
+        raise ValueError(f"transfer_cost_m must be >= 0, got {transfer_cost_m}")
+
+
 _cache: OrderedDict[int, tuple[HospitalMap, RoutePlanner]] = OrderedDict()
 _cache_lock = threading.Lock()
 
@@ -234,8 +327,9 @@ def plan_route_from_pose(
     *,
     mode: RouteMode,
     transfer_cost_m: float = TRANSFER_COST_M,
+    yaw_rad: float | None = None,
 ) -> Route:
     """Route from a floor position to a station (see ``RoutePlanner.plan_from_pose``)."""
     return planner_for(hospital).plan_from_pose(
-        x_m, y_m, goal, mode=mode, transfer_cost_m=transfer_cost_m
+        x_m, y_m, goal, mode=mode, transfer_cost_m=transfer_cost_m, yaw_rad=yaw_rad
     )

@@ -24,6 +24,7 @@ from typing import Literal
 from routing.graph import Edge
 
 RouteMode = Literal["towing", "any"]
+StepKind = Literal["lane", "transfer", "turnaround"]
 LATENESS_WEIGHT = 1e-3  # [m/m] a transfer 10 m later costs 1 cm: only ever breaks near-ties
 
 Key = tuple[float, float]
@@ -34,7 +35,7 @@ class PathStep:
     """One edge taken: arrive at ``node`` over an edge of ``kind``."""
 
     node: int
-    kind: Literal["lane", "transfer"]
+    kind: StepKind
     distance_m: float
 
 

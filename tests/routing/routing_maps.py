@@ -22,7 +22,10 @@ def station(name: str, kind: str, lane_id: str, x: float, y: float, yaw: float =
 
 
 def build(
-    lanes: list[dict], stations: list[dict], size: tuple[float, float] = (20, 10)
+    lanes: list[dict],
+    stations: list[dict],
+    size: tuple[float, float] = (20, 10),
+    turnarounds: list[dict] | None = None,
 ) -> HospitalMap:
     return parse_map(
         {
@@ -31,6 +34,7 @@ def build(
             "floor": {"size_m": list(size)},
             "lanes": lanes,
             "stations": stations,
+            "turnarounds": turnarounds or [],
         },
         "routing-test",
     )
@@ -95,5 +99,45 @@ def rounded_corner(radius_m: float) -> HospitalMap:
         [
             station("Start", "pickup", "teal", 1, 1),
             station("End", "destination", "teal", 11, 7, math.pi / 2),
+        ],
+    )
+
+
+def radiology_loop(*, east_link: bool = True, turnaround_x: float | None = None) -> HospitalMap:
+    """Blue runs east along y=6; red along y=2 from x=3 to 17, its ends linked to blue by
+    green stubs at x=3 (always) and x=17 (``east_link``). Red is drawn west to east.
+
+    ward-1 (blue, x=2) and ward-2 (red, x=12) face east; radiology-2 (red, x=10) faces
+    west, radiology-1 (red, x=13) east, lab-1 (blue, x=15) west. ``turnaround_x`` marks a
+    turn-around area on red there.
+    """
+    lanes = [
+        lane("blue-main", "blue", [(1, 6), (19, 6)]),
+        lane("green-west", "green", [(3, 6), (3, 2)]),
+        lane("red-radiology", "red", [(3, 2), (17, 2)]),
+    ]
+    if east_link:
+        lanes.append(lane("green-east", "green", [(17, 6), (17, 2)]))
+    return build(
+        lanes,
+        [
+            station("ward-1", "pickup", "blue-main", 2, 6, 0.0),
+            station("ward-2", "pickup", "red-radiology", 12, 2, 0.0),
+            station("radiology-2", "destination", "red-radiology", 10, 2, math.pi),
+            station("radiology-1", "destination", "red-radiology", 13, 2, 0.0),
+            station("lab-1", "destination", "blue-main", 15, 6, math.pi),
+        ],
+        turnarounds=[] if turnaround_x is None else [{"x": turnaround_x, "y": 2, "radius_m": 1.2}],
+    )
+
+
+def crossing() -> HospitalMap:
+    """Red runs east along y=5, green crosses it northward at x=10. P (red, x=5) faces east,
+    D (red, x=3) faces west: the only way round would be two quarter pivots at the crossing."""
+    return build(
+        [lane("red", "red", [(1, 5), (19, 5)]), lane("green", "green", [(10, 1), (10, 9)])],
+        [
+            station("P", "pickup", "red", 5, 5, 0.0),
+            station("D", "destination", "red", 3, 5, math.pi),
         ],
     )

@@ -87,7 +87,7 @@ def test_leg_distance_matches_lane_geometry(radius_m: float) -> None:
     assert leg.direction == 1
     assert [t.turn for t in leg.turns] == ["left"]
 
-    back = plan_route(hospital, "End", "Start", mode="towing")
+    back = plan_route(hospital, "End", "Start", mode="any")  # End faces on, off the lane's end
     assert back.legs[0].direction == -1
     assert back.legs[0].distance_m == pytest.approx(expected, abs=0.01)
     assert [t.turn for t in back.legs[0].turns] == ["right"]  # the same corner, driven back

@@ -10,6 +10,7 @@ import pytest
 import routing_maps as maps
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from route_checks import assert_tows_forward
 
 from protocol.geometry import project_onto_polyline
 from protocol.hospital_map import HospitalMap
@@ -70,19 +71,22 @@ def test_routes_are_connected_and_modes_agree(hospital: HospitalMap, data: st.Da
     try:
         towing = planner.plan(start, goal, mode="towing")
     except RouteError as err:
-        assert err.reason == f"no lane connects station {start!r} to {goal!r}"
         try:
             planner.plan(start, goal, mode="any")
         except RouteError:
+            assert err.reason == f"no lane connects station {start!r} to {goal!r}"
             return
-        raise AssertionError("reachable in 'any' mode but not in 'towing' mode") from None
+        # Reachable alone but not towing: only because of the way a station faces.
+        assert "faces" in err.reason or "the patient around" in err.reason, err.reason
+        return
     alone = planner.plan(start, goal, mode="any", transfer_cost_m=5.0)
     s_xy = (hospital.station(start).pose.x, hospital.station(start).pose.y)
     g_xy = (hospital.station(goal).pose.x, hospital.station(goal).pose.y)
     for route in (towing, alone):
         _check_geometry(route, s_xy, g_xy)
-    # Each mode is optimal for its own objective (0.02 m slack for the tie-breaking term).
-    assert towing.transfers <= alone.transfers
+    assert_tows_forward(planner, hospital, towing, start, goal)
+    # "any" is optimal for its own objective (0.02 m slack for the tie-breaking term); towing
+    # is bound to the stations' yaws, so it may need more transfers than a free route.
     assert alone.distance_m + 5.0 * alone.transfers <= (
         towing.distance_m + 5.0 * towing.transfers + 0.02
     )

@@ -6,11 +6,12 @@ import math
 
 import numpy as np
 import pytest
+from route_checks import assert_tows_forward
 
 from maps import MAPS_DIR as MAPS
 from protocol.geometry import project_onto_polyline
 from protocol.hospital_map import HospitalMap, load_map
-from routing import Route, RoutePlanner
+from routing import Route, RouteError, RoutePlanner
 
 REACH_M = 0.15 + 0.011  # side-by-side threshold plus the 1 cm sampling
 
@@ -51,9 +52,35 @@ def test_every_pickup_reaches_every_destination_when_towing(
         for destination in destinations:
             route = planner.plan(pickup, destination, mode="towing")
             _assert_connected(route, hospital, pickup, destination)
+            assert_tows_forward(planner, hospital, route, pickup, destination)
+            assert route.turnarounds == ()  # the demo map marks none
             # Towing never trades a lane change for distance: no route has fewer transfers.
             alone = planner.plan(pickup, destination, mode="any")
             assert route.transfers <= alone.transfers
+
+
+@pytest.mark.slow
+def test_no_towing_route_between_any_two_stations_turns_the_patient_around(
+    demo: tuple[HospitalMap, RoutePlanner],
+) -> None:
+    """Over every ordered pair of the demo map's stations (33 x 32): each towing route
+    found leaves along its start's yaw, arrives along its goal's, pivots at most 100 deg
+    at a hand-over and never runs back along the lane it came on; each refusal says why."""
+    hospital, planner = demo
+    names = [s.name for s in hospital.stations]
+    routed = 0
+    for start in names:
+        for goal in names:
+            if start == goal:
+                continue
+            try:
+                route = planner.plan(start, goal, mode="towing")
+            except RouteError as err:
+                assert "faces" in err.reason or "the patient around" in err.reason, err.reason
+                continue
+            routed += 1
+            assert_tows_forward(planner, hospital, route, start, goal)
+    assert routed >= 20 * 6  # every pickup -> destination pair at least
 
 
 def test_every_station_reaches_every_charger(demo: tuple[HospitalMap, RoutePlanner]) -> None:

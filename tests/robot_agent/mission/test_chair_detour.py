@@ -106,11 +106,12 @@ def test_a_pickup_reached_from_behind_the_chair_is_docked_without_driving_over_i
 
 def test_a_pickup_reached_facing_the_chair_needs_no_detour() -> None:
     hospital = behind_map()
+    # the pickup faces west, and so does the depot the chair is towed to (arriving westward)
     flipped = hospital.model_copy(
         update={
             "stations": [
                 s.model_copy(update={"pose": s.pose.model_copy(update={"yaw_rad": math.pi})})
-                if s.name == "ward"
+                if s.name in ("ward", "depot")
                 else s
                 for s in hospital.stations
             ]
