@@ -48,7 +48,8 @@ class FloorPlan:
         start_field: str = "pickup",
         goal_field: str = "destination",
     ) -> Route:
-        """Route between two known stations; ``RouteUnavailable`` (422) when none exists."""
+        """Route between two known stations; ``RouteUnavailable`` (422) when none exists,
+        naming the field of the station at fault (``RouteError.at``), else the goal's."""
         self.station(start, field=start_field)
         self.station(goal, field=goal_field)
         if start == goal:
@@ -56,7 +57,9 @@ class FloorPlan:
         try:
             return self._route(start, goal, mode)
         except RouteError as exc:
-            raise RouteUnavailable(goal_field, exc.reason) from exc
+            # a pickup whose chair faces away from every route is the pickup's fault
+            field = start_field if exc.at == "start" else goal_field
+            raise RouteUnavailable(field, exc.reason) from exc
 
     def route_from_pose(self, x_m: float, y_m: float, goal: str, *, mode: RouteMode) -> Route:
         try:
