@@ -16,7 +16,7 @@ from routing.planner import (
     plan_route_from_pose,
     planner_for,
 )
-from routing.route import Leg, Route, TurnHint, TurnKind
+from routing.route import Leg, Route, TurnAround, TurnHint, TurnKind
 from routing.search import RouteMode
 
 __all__ = [
@@ -25,6 +25,7 @@ __all__ = [
     "RouteError",
     "RouteMode",
     "RoutePlanner",
+    "TurnAround",
     "TurnHint",
     "TurnKind",
     "plan_route",
