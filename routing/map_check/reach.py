@@ -9,12 +9,14 @@ the dispatcher starts fails on the floor because of it (it refuses the ride with
 a reason, ``RouteError``, or no robot takes it). A floor of several separate
 parts, each with its robots, is fine.
 
-``towing-yaw``: a towing robot does not turn round. The dispatcher tows along
-``plan_route(..., mode="towing")``, so each such route from a pickup to a
-destination must leave the pickup straight ahead (its yaw is the way the ride
-leaves) and arrive at the destination heading along its docking yaw, both within
-``towing_yaw_tolerance_rad``. A station some route breaks is an error naming the
-stations at the route's other end.
+``towing-yaw``: a towing robot does not turn round on a tape. The dispatcher tows
+along ``plan_route(..., mode="towing")``, which only plans routes that leave the
+pickup the way its chair faces and arrive at the destination along its docking yaw
+(``routing.towing_search``); between stations of one connected part it refuses a
+pair it cannot route so, naming the station at fault (``RouteError.at``). Each
+such refusal, and any planned route whose end headings still differ from the
+stations' yaws by more than ``towing_yaw_tolerance_rad``, is an error naming the
+stations at the other end.
 """
 
 from __future__ import annotations
@@ -98,12 +100,19 @@ def towing_problems(
             kinds[st.kind].append(st)
     leaves_back: dict[str, list[str]] = {}  # pickup -> destinations its routes leave backwards
     arrives_back: dict[str, list[str]] = {}  # destination -> pickups whose routes arrive so
+    part = components(planner.graph)
+    node = planner.graph.station_node
     for pickup in kinds["pickup"]:
         for goal in kinds["destination"]:
             try:
                 legs = planner.plan(pickup.name, goal.name, mode="towing").legs
-            except RouteError:
-                continue  # not joined: a ride the dispatcher refuses (unreachable-station)
+            except RouteError as exc:
+                if part[node[pickup.name]] != part[node[goal.name]]:
+                    continue  # not joined: a ride the dispatcher refuses (unreachable-station)
+                at_fault = arrives_back if exc.at == "goal" else leaves_back
+                station, other = (goal, pickup) if exc.at == "goal" else (pickup, goal)
+                at_fault.setdefault(station.name, []).append(other.name)
+                continue
             if not legs:
                 continue
             geo = planner.graph.geometry
@@ -117,16 +126,18 @@ def towing_problems(
     for st in hospital.stations:
         if st.name in leaves_back:
             message = (
-                f"pickup {st.name!r} faces {_deg(st.pose.yaw_rad)}, but the towing routes to "
-                f"{_names(leaves_back[st.name])} leave it backwards: a towing robot cannot "
-                "turn round; face the pickup the way its rides leave"
+                f"pickup {st.name!r} faces {_deg(st.pose.yaw_rad)}, but no towing route to "
+                f"{_names(leaves_back[st.name])} leaves it that way: a towing robot cannot "
+                "turn round on a tape; face the pickup the way its rides leave, or mark a "
+                "turn-around on the way"
             )
             out.append(_problem(st, message))
         if st.name in arrives_back:
             message = (
-                f"destination {st.name!r} faces {_deg(st.pose.yaw_rad)}, but the towing "
-                f"routes from {_names(arrives_back[st.name])} arrive heading the other way: "
-                "a towing robot cannot turn round to dock; face it the way rides arrive"
+                f"destination {st.name!r} faces {_deg(st.pose.yaw_rad)}, but no towing route "
+                f"from {_names(arrives_back[st.name])} arrives heading that way: a towing "
+                "robot cannot turn round on a tape to dock; face it the way rides arrive, or "
+                "mark a turn-around on the way"
             )
             out.append(_problem(st, message))
     return out

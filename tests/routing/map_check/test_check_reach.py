@@ -36,8 +36,7 @@ def test_a_destination_facing_against_the_towed_arrival_is_an_error() -> None:
     [problem] = [p for p in check_map(hospital).problems if p.rule == "towing-yaw"]
     assert problem.severity == "error" and problem.where.station == "lab"
     assert problem.message.startswith(
-        "destination 'lab' faces 180 deg, but the towing routes from 'lobby' arrive heading "
-        "the other way"
+        "destination 'lab' faces 180 deg, but no towing route from 'lobby' arrives heading that way"
     )
 
 
@@ -47,6 +46,6 @@ def test_a_pickup_whose_rides_leave_behind_it_is_an_error() -> None:
     )
     [problem] = [p for p in check_map(hospital).problems if p.rule == "towing-yaw"]
     assert problem.where.station == "lobby"
-    assert "pickup 'lobby' faces 180 deg, but the towing routes to 'lab' leave it backwards" in (
+    assert "pickup 'lobby' faces 180 deg, but no towing route to 'lab' leaves it that way" in (
         problem.message
     )
