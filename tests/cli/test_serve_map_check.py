@@ -28,9 +28,10 @@ def test_serve_refuses_a_map_with_a_check_error(
     assert main(["serve", "--map", str(path), *db]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert lines[0] == f"towfleet serve: error: {path}: the map check found 1 error"
-    assert lines[1].startswith(
-        "  error towing-yaw: destination 'Cardiology' faces 180 deg, but the towing routes "
-        "from 'Lobby' arrive heading the other way"
+    assert lines[1] == (
+        "  error towing-yaw: destination 'Cardiology' faces 180 deg, but no towing route from "
+        "'Lobby' arrives heading that way: a towing robot cannot turn round on a tape to "
+        "dock; face it the way rides arrive, or mark a turn-around on the way"
     )
 
 
