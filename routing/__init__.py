@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 from routing.errors import RouteError
+from routing.orientation import Orientation, orient_for_towing
 from routing.planner import (
     RoutePlanner,
     plan_route,
@@ -21,6 +22,7 @@ from routing.search import RouteMode
 
 __all__ = [
     "Leg",
+    "Orientation",
     "Route",
     "RouteError",
     "RouteMode",
@@ -28,6 +30,7 @@ __all__ = [
     "TurnAround",
     "TurnHint",
     "TurnKind",
+    "orient_for_towing",
     "plan_route",
     "plan_route_from_pose",
     "planner_for",

@@ -23,7 +23,7 @@ from protocol.hospital_map import HospitalMap, StationKind
 from routing.contacts import SIDE_BY_SIDE_M
 from routing.errors import RouteError
 from routing.graph import MERGE_M, TRANSFER_SPACING_M, Edge, LaneGraph, Node
-from routing.headings import compass, direction_facing
+from routing.headings import Direction, compass, direction_facing
 from routing.legs import leg_spans, make_legs
 from routing.refusals import TowingEnd, towing_refusal
 from routing.route import Route, TurnAround
@@ -102,6 +102,14 @@ class RoutePlanner:
         if path is None:
             raise RouteError(f"no lane connects {where} to {goal!r}")
         return self._route(path, overlay, mode, goal)
+
+    def can_tow(self, start: str, goal: str, *, leaving: Direction, arriving: Direction) -> bool:
+        """Whether a towing route leaves station ``start`` travelling ``leaving`` along its
+        lane (+1 with the lane's s) and reaches ``goal`` travelling ``arriving``, whichever
+        way the two stations face: the question choosing their yaws asks
+        (``routing.orientation``)."""
+        source, target = self._station_node(start), self._station_node(goal)
+        return self._tow({source: (leaving,)}, {target: (arriving,)}, None) is not None
 
     def plan_to_nearest(
         self,

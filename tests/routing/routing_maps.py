@@ -141,3 +141,34 @@ def crossing() -> HospitalMap:
             station("D", "destination", "red", 3, 5, math.pi),
         ],
     )
+
+
+def branch_and_ward(
+    *,
+    ward_yaw: float = -math.pi / 2,
+    xray_yaw: float = math.pi / 2,
+    turnarounds: list | None = None,
+) -> HospitalMap:
+    """Yellow runs east along y=3 from the lobby; blue runs beside it, 0.10 m north, and
+    turns north through a 1.5 m arc at x=8 into the lab; green (x=14) and red (x=17) are
+    spurs from beside yellow north into a ward and x-ray.
+
+    lobby-1 (yellow, x=2) faces east, lab-1 (blue, y=8) north; ward-1 (green, y=8) faces
+    ``ward_yaw`` (default south, out of the ward), xray-1 (red, y=8) ``xray_yaw``. A chair
+    towed out of the ward onto yellow heading west passes the lab's arc the wrong way.
+    """
+    return build(
+        [
+            lane("yellow-main", "yellow", [(1, 3), (19, 3)]),
+            lane("blue-lab", "blue", [(1, 3.1), (8, 3.1, 1.5), (8, 9)]),
+            lane("green-ward", "green", [(14, 3.1), (14, 9)]),
+            lane("red-xray", "red", [(17, 3.1), (17, 9)]),
+        ],
+        [
+            station("lobby-1", "pickup", "yellow-main", 2, 3, 0.0),
+            station("ward-1", "pickup", "green-ward", 14, 8, ward_yaw),
+            station("lab-1", "destination", "blue-lab", 8, 8, math.pi / 2),
+            station("xray-1", "destination", "red-xray", 17, 8, xray_yaw),
+        ],
+        turnarounds=turnarounds,
+    )

@@ -82,6 +82,19 @@ def test_only_the_combination_of_both_ways_can_be_what_fails() -> None:
     )
 
 
+def test_can_tow_answers_for_either_way_the_stations_could_face() -> None:
+    # red is drawn west to east: +1 is east. ward-2 (x=12) west of radiology-2 (x=10)
+    # arrives heading west; leaving east it meets red's dead east end
+    planner = RoutePlanner(maps.radiology_loop(east_link=False))
+    ways = {
+        (d, e)
+        for d in (1, -1)
+        for e in (1, -1)
+        if planner.can_tow("ward-2", "radiology-2", leaving=d, arriving=e)
+    }
+    assert ways == {(-1, -1)}
+
+
 def test_two_quarter_pivots_at_a_crossing_never_add_up_to_a_u_turn() -> None:
     # P faces east, D (behind it) west: red east, left onto green, left again onto red
     # westward would turn the patient around at the crossing
