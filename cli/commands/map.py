@@ -3,8 +3,9 @@
     towfleet map generate --seed 7 [--size 40x28] --out floor.yaml
     towfleet map check floor.yaml [--json] [--min-arc-radius 1.25]
 
-``generate`` writes a floor (``maps.generate``) that ``load_map`` accepts and the map
-check passes with no errors; the same seed and size always give the same file.
+``generate`` writes a floor (``maps.generate``, its stations faced and turn-arounds
+marked by the towing search, ``routing.orientation``) that ``load_map`` accepts and the
+map check passes with no errors; the same seed and size always give the same file.
 ``check`` runs the drivability rules (``routing.map_check``, docs/map-check.md) and
 exits 2 on errors, 0 on warnings only. With ``--json`` it prints one object::
 
@@ -28,6 +29,7 @@ from maps.tools.mapgen import to_yaml
 from protocol.hospital_map import HospitalMap, load_map, parse_map
 from protocol.robot import TOW_ARC_RADIUS_GOAL_M, TOW_PROVEN_ARC_RADIUS_M
 from routing.map_check import CheckLimits, MapCheck, check_map
+from routing.orientation import orient_for_towing
 
 MAX_ATTEMPTS = 8  # floors drawn for one seed before giving up on it
 
@@ -111,10 +113,12 @@ def generate_checked(
 ) -> tuple[dict[str, Any], HospitalMap, MapCheck]:
     """The first floor of ``seed`` the map check finds no error in, every station reachable.
 
-    A seed's floors are drawn in a fixed order (``attempt`` 0, 1, ...), so the result
-    is the same every time."""
+    The towing search faces the stations and marks the turn-arounds, so the first
+    floor (``attempt`` 0) should pass; this keeps a seed from ever writing one that does
+    not. A seed's floors are drawn in a fixed order, so the result is the same every
+    time."""
     for attempt in range(MAX_ATTEMPTS):
-        data = generate_map(seed, size_m=size_m, attempt=attempt)
+        data = generate_map(seed, size_m=size_m, attempt=attempt, orient=orient_for_towing)
         hospital = parse_map(data, f"<generated {seed}>")
         report = check_map(hospital)
         if not report.errors and not any(p.rule == "unreachable-station" for p in report.problems):
@@ -123,11 +127,14 @@ def generate_checked(
 
 
 def describe(hospital: HospitalMap) -> str:
-    """``40 x 28 m, 5 tapes (a bundle of 3), 14 stations, 20 tags, dark floor``."""
+    """``40 x 28 m, 5 tapes (a bundle of 3), 14 stations, 1 turn-around, 20 tags, dark
+    floor`` (turn-arounds only where the floor marks some)."""
     s = survey(hospital)
     w, h = hospital.floor.size_m
+    count = len(hospital.turnarounds)
+    turns = f"{count} turn-around{'s' * (count != 1)}, " if count else ""
     return (
         f"{w:g} x {h:g} m, {len(hospital.lanes)} tapes (a bundle of {s.max_bundle}), "
-        f"{len(hospital.stations)} stations, {len(hospital.fiducials)} tags, "
+        f"{len(hospital.stations)} stations, {turns}{len(hospital.fiducials)} tags, "
         f"{s.floor_style} floor"
     )

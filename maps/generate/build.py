@@ -2,29 +2,40 @@
 
 Draws a plan and its tapes (``plan``, ``tapes``) until they fit, checks that no two
 tapes touch and every tape clears the walls, turns the canonical frame into the
-map's (``frame``), colours the tapes (``palette``), dresses the floor (``floors``)
-and lays the fiducial tags: one beside every station, and at some of the corners
-and meeting points only, as on real floors where tags go missing.
+map's (``frame``), colours the tapes (``palette``) and dresses the floor
+(``floors``). Then the towing search, handed in as ``orient``, says which stations
+to turn round and which candidate turn-around sites (``turnarounds``) to mark so
+that every ride has a towing route. Last come the fiducial tags: one beside every
+station, and at some of the corners and meeting points only, as on real floors
+where tags go missing.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
-from typing import Any
+from collections.abc import Callable, Sequence
+from typing import Any, Protocol
 
 import numpy as np
 
 from maps.generate.floors import FLOOR_STYLES, FloorStyle, floor_appearance
 from maps.generate.frame import Frame
 from maps.generate.palette import TAPE_COLOURS, colour_tapes
-from maps.generate.paths import arc_lengths, centreline, unit
+from maps.generate.paths import arc_lengths, centreline, polyline_distance, unit
 from maps.generate.plan import OUTER_M, plan_floor
 from maps.generate.tapes import Layout, LayoutFailed, StationSpec, Tape, lay_tapes
+from maps.generate.turnarounds import TURNAROUND_RADIUS_M, turnaround_sites
 from maps.tools.mapgen import Flow, MapBuilder, NoFreeSpot, V, junction_points
 from protocol.errors import TowFleetError
 from protocol.geometry import FloatArray, near_distances
-from protocol.hospital_map import FIDUCIAL_DICTIONARY_SIZE, MapError, heading_at, parse_map
+from protocol.hospital_map import (
+    FIDUCIAL_DICTIONARY_SIZE,
+    HospitalMap,
+    MapError,
+    Turnaround,
+    heading_at,
+    parse_map,
+)
 
 DEFAULT_SIZE_M = (40.0, 28.0)  # [m] x, y of a generated floor unless asked otherwise
 SIZE_LIMITS_M = ((26.0, 120.0), (14.0, 120.0))  # [m] longer side, shorter side
@@ -40,6 +51,31 @@ class GenerationFailed(TowFleetError):
     """No floor could be drawn for this seed and size; the message says which."""
 
 
+class Orientation(Protocol):
+    """The towing search's advice on a draft floor (``routing.orientation.Orientation``)."""
+
+    @property
+    def turned(self) -> Sequence[str]:
+        """Pickups and destinations to face the other way along their lane."""
+        ...
+
+    @property
+    def turnarounds(self) -> Sequence[int]:
+        """Indices of the candidate sites to mark."""
+        ...
+
+    @property
+    def unserved(self) -> Sequence[tuple[str, str]]:
+        """(pickup, destination) rides without a towing route even so."""
+        ...
+
+
+# The draft floor (tapes and stations, no tags) and the candidate turn-around sites to
+# the advice: ``routing.orientation.orient_for_towing``. This package may not import
+# the routing layer, so the caller hands it in.
+Orient = Callable[[HospitalMap, Sequence[Turnaround]], Orientation]
+
+
 def check_size(size_m: tuple[float, float]) -> tuple[float, float]:
     """``size_m`` if a generated floor fits it, else ``GenerationFailed`` naming the limits."""
     (lo_l, hi_l), (lo_s, hi_s) = SIZE_LIMITS_M
@@ -53,11 +89,16 @@ def check_size(size_m: tuple[float, float]) -> tuple[float, float]:
 
 
 def generate_map(
-    seed: int, *, size_m: tuple[float, float] = DEFAULT_SIZE_M, attempt: int = 0
+    seed: int,
+    *,
+    orient: Orient,
+    size_m: tuple[float, float] = DEFAULT_SIZE_M,
+    attempt: int = 0,
 ) -> dict[str, Any]:
-    """The map data of floor ``seed`` (a ``parse_map``-valid mapping). ``attempt`` draws
-    an independent floor for the same seed (``towfleet map generate`` moves on to the
-    next one when the map check finds an error)."""
+    """The map data of floor ``seed`` (a ``parse_map``-valid mapping). ``orient`` is the
+    towing search's advice on which way stations face and where to mark turn-arounds
+    (``Orient``). ``attempt`` draws an independent floor for the same seed (``towfleet
+    map generate`` would move on to the next one if the map check found an error)."""
     check_size(size_m)
     rng = np.random.default_rng([seed % 2**63, attempt, 13])
     frame = Frame.drawn(size_m, rng)
@@ -68,7 +109,9 @@ def generate_map(
             layout = lay_tapes(plan, rng)
             walls = _walls(layout, rng)
             _check_clearances(layout, walls)
-            data = _assemble(layout, walls, frame, style, seed, rng)
+            b = _draft(layout, walls, frame, style, seed, rng)
+            _face_the_rides(b, _sites(layout, walls, frame), orient)
+            data = _tagged(b, rng)
             parse_map(data, f"<generated {seed}>")
         except (LayoutFailed, NoFreeSpot, MapError, ValueError):
             # ValueError: a lane whose arcs overrun its segments (pydantic), or no tape
@@ -117,7 +160,7 @@ def _check_clearances(layout: Layout, walls: list[Wall]) -> None:
     for key, pts in lines.items():
         probes = pts[::5]
         for wall in walls:
-            if _polyline_distance(np.array(wall), probes) < WALL_CLEARANCE_M:
+            if polyline_distance(np.array(wall), probes) < WALL_CLEARANCE_M:
                 raise LayoutFailed(f"the tape to {key} passes too close to a wall")
         for other, pts_b in lines.items():
             if other <= key:
@@ -127,24 +170,15 @@ def _check_clearances(layout: Layout, walls: list[Wall]) -> None:
                 raise LayoutFailed(f"the tapes to {key} and {other} touch")
 
 
-def _polyline_distance(wall: FloatArray, points: FloatArray) -> float:
-    """Smallest distance from any of ``points`` to the polyline ``wall``."""
-    best = math.inf
-    for a, b in itertools.pairwise(wall):
-        ab = b - a
-        t = np.clip(((points - a) @ ab) / max(float(ab @ ab), 1e-18), 0.0, 1.0)
-        best = min(best, float(np.hypot(*(a + t[:, None] * ab - points).T).min()))
-    return best
-
-
-def _assemble(
+def _draft(
     layout: Layout,
     walls: list[Wall],
     frame: Frame,
     style: FloorStyle,
     seed: int,
     rng: np.random.Generator,
-) -> dict[str, Any]:
+) -> MapBuilder:
+    """The floor in the map's frame: walls, areas, coloured tapes and stations, no tags."""
     b = MapBuilder(f"generated hospital {seed}", size_m=frame.size_m, seed=seed)
     b.floor.update(_flow_colours(floor_appearance(style, rng)))
     for wall in walls:
@@ -160,6 +194,33 @@ def _assemble(
         b.lane(ids[tape.room], colours[tape.room], path, rgb=TAPE_COLOURS[colours[tape.room]])
     for st in layout.stations:
         _station(b, st, layout.tape(st.tape), ids[st.tape], frame)
+    return b
+
+
+def _sites(layout: Layout, walls: list[Wall], frame: Frame) -> list[Turnaround]:
+    """The candidate turn-around sites in the map's frame, at the 0.1 mm the map keeps."""
+    return [
+        Turnaround(x=round(x, 4), y=round(y, 4), radius_m=TURNAROUND_RADIUS_M)
+        for x, y in (frame.point(*p) for p in turnaround_sites(layout, walls))
+    ]
+
+
+def _face_the_rides(b: MapBuilder, sites: list[Turnaround], orient: Orient) -> None:
+    """Turn round the stations and mark the sites ``orient`` advises on the draft. A
+    ride it leaves without a route makes this a draw that does not fit (the sites are
+    laid so that none is left: tests/maps/generate holds seeds to it)."""
+    advice = orient(parse_map(b.data(tags=False), f"<draft of {b.name}>"), sites)
+    if advice.unserved:
+        a, goal = advice.unserved[0]
+        raise LayoutFailed(f"no towing route from {a} to {goal}, even with a turn-around")
+    for name in advice.turned:
+        b.turn_round(name)
+    for i in advice.turnarounds:
+        b.turnaround(sites[i].x, sites[i].y, sites[i].radius_m)
+
+
+def _tagged(b: MapBuilder, rng: np.random.Generator) -> dict[str, Any]:
+    """The map data with its tags laid, in the smallest dictionary that holds them."""
     untagged = _untagged_junctions(b, rng)
     b.lay_tags(skip_junction=lambda p: any(float(np.hypot(*(p - q))) < 1e-6 for q in untagged))
     data = b.data()
@@ -169,7 +230,7 @@ def _assemble(
     ]
     if not fits:
         raise LayoutFailed(f"{count} tags are more than any dictionary holds")
-    data["fiducial_dictionary"] = fits[0]  # the smallest dictionary that holds them all
+    data["fiducial_dictionary"] = fits[0]
     return data
 
 

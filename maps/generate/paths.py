@@ -6,6 +6,7 @@ radians counter-clockwise from +x.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -56,6 +57,16 @@ def straight_length(
     off = np.abs((ahead - points[i]) @ np.array([-d[1], d[0]])) > STRAIGHT_TOLERANCE_M
     k = int(np.argmax(off)) if off.any() else len(ahead) - 1
     return float(abs(s[i + direction * k] - s[i]))
+
+
+def polyline_distance(polyline: FloatArray, points: FloatArray) -> float:
+    """Smallest distance from any of ``points`` (N, 2) to the polyline (M, 2)."""
+    best = math.inf
+    for a, b in itertools.pairwise(polyline):
+        ab = b - a
+        t = np.clip(((points - a) @ ab) / max(float(ab @ ab), 1e-18), 0.0, 1.0)
+        best = min(best, float(np.hypot(*(a + t[:, None] * ab - points).T).min()))
+    return best
 
 
 def corner_radius(rng: np.random.Generator, turn: float, room_m: float) -> float | None:

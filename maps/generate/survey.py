@@ -46,6 +46,7 @@ class Survey:
     untagged_junctions: int
     close_pairs: tuple[tuple[str, str], ...]  # CLOSE_PAIRS whose tapes run beside each other
     floor_style: str
+    turnarounds: int  # marked turn-around areas
 
     def classes(self) -> set[str]:
         """Names of the classes present, e.g. {"arc-tight", "corner-left", "bundle-3"}."""
@@ -69,6 +70,7 @@ class Survey:
             "tags-present": self.tagged_junctions > 0,
             "tags-missing": self.untagged_junctions > 0,
             f"floor-{self.floor_style}": True,
+            "turn-around": self.turnarounds > 0,
         }
         found |= {f"close-{a}-{b}": True for a, b in self.close_pairs}
         return {name for name, present in found.items() if present}
@@ -101,6 +103,7 @@ def survey(hospital: HospitalMap) -> Survey:
         untagged_junctions=untagged,
         close_pairs=_close_pairs(lanes),
         floor_style=_floor_style(hospital),
+        turnarounds=len(hospital.turnarounds),
     )
 
 

@@ -8,7 +8,8 @@ the depot, where the chargers stand in a row. The other rooms are reached by
 spurs: tapes that run from beside the bundle's outermost tape, where a robot steps
 across, through the room's door into it. Pickups sit in the lobby and the wards
 facing the way rides leave, destinations in the departments facing the way rides
-arrive, so a towing robot never has to turn round.
+arrive; the towing search has the last word on both, and on where a ride must turn
+the chair round instead (``turnarounds``).
 """
 
 from __future__ import annotations

@@ -109,6 +109,7 @@ class MapBuilder:
         self.stations: list[dict[str, Any]] = []
         self.courses: list[dict[str, Any]] = []
         self.fiducials: list[dict[str, Any]] = []
+        self.turnarounds: list[dict[str, Any]] = []
         self._tagged_stations = 0  # stations[:n] have their tags
         self._tagged_junctions: list[FloatArray] = []
 
@@ -148,6 +149,20 @@ class MapBuilder:
         if area is not None:
             entry["area"] = area
         self.stations.append(entry)
+
+    def turn_round(self, name: str) -> None:
+        """Face station ``name`` the other way along its lane, before its tag is laid
+        (the tag goes ahead of the docking pose)."""
+        index = next(i for i, st in enumerate(self.stations) if st["name"] == name)
+        if index < self._tagged_stations:
+            raise ValueError(f"station {name!r} has its tag already; turn it before lay_tags")
+        entry = self.stations[index]
+        pose = entry["pose"]
+        entry["pose"] = FlowMap(x=pose["x"], y=pose["y"], yaw_rad=_yaw(pose["yaw_rad"] + math.pi))
+
+    def turnaround(self, x: float, y: float, radius_m: float) -> None:
+        """A marked turn-around area: a disc of ``radius_m`` centred on a lane at (x, y)."""
+        self.turnarounds.append(FlowMap(x=_q(x), y=_q(y), radius_m=radius_m))
 
     def wall(self, *points: tuple[float, float], thickness_m: float = 0.15) -> None:
         pts = Flow([Flow([_q(x), _q(y)]) for x, y in points])
@@ -190,10 +205,12 @@ class MapBuilder:
             raise SystemExit(str(exc)) from None
         return data
 
-    def data(self) -> dict[str, Any]:
+    def data(self, *, tags: bool = True) -> dict[str, Any]:
         """The map as plain data, tags laid (``NoFreeSpot`` if one has no place), not
-        validated."""
-        self.lay_tags()
+        validated. ``tags=False``: without laying the tags of new stations and
+        junctions (a draft, to decide which way the stations face)."""
+        if tags:
+            self.lay_tags()
         data: dict[str, Any] = {
             "format_version": 1,
             "name": self.name,
@@ -208,6 +225,8 @@ class MapBuilder:
         }
         if not data["courses"]:
             del data["courses"]
+        if self.turnarounds:
+            data["turnarounds"] = self.turnarounds
         return data
 
     @staticmethod

@@ -1,25 +1,31 @@
 """Generated floors: valid, drivable, deterministic, and as varied as the issue asks,
 measured on twenty consecutive seeds by ``survey`` (the maps' geometry, not the
-generator's own record)."""
+generator's own record). The towing search faces their stations and marks their
+turn-arounds (``orient_for_towing``), as ``towfleet map generate`` has it do."""
 
 from __future__ import annotations
 
 import itertools
+import math
+from collections.abc import Sequence
 
 import numpy as np
 import pytest
 
 from maps import DEMO_HOSPITAL
 from maps.generate import GenerationFailed, generate_map, survey
-from protocol.geometry import near_distances
-from protocol.hospital_map import HospitalMap, load_map, parse_map
+from protocol.geometry import near_distances, wrap_angle
+from protocol.hospital_map import HospitalMap, Turnaround, load_map, parse_map
+from routing import RoutePlanner
 from routing.map_check import check_map
+from routing.orientation import Orientation, orient_for_towing
 
 SEEDS = range(20)
 # every class the issue names: arcs down to 0.4 m (and wide ones), corners of 45 to
 # 135 deg both ways, bundles of one, two and three tapes, T-junctions and spurs,
-# stations at lane ends and mid-lane facing both ways, chargers in a row, tags at some
-# junctions and not at others, the three close colour pairs, every floor style
+# stations at lane ends and mid-lane facing both ways, chargers in a row, a marked
+# turn-around, tags at some junctions and not at others, the three close colour pairs,
+# every floor style
 CLASSES = {
     "arc-tight",
     "arc-wide",
@@ -37,6 +43,7 @@ CLASSES = {
     "station-mid-along",
     "station-mid-against",
     "chargers-in-a-row",
+    "turn-around",
     "tags-present",
     "tags-missing",
     "close-red-orange",
@@ -49,9 +56,27 @@ CLASSES = {
 }
 
 
+class Advisor:
+    """``orient_for_towing``, keeping every piece of advice it gives the generator."""
+
+    def __init__(self) -> None:
+        self.advice: list[Orientation] = []
+
+    def __call__(self, hospital: HospitalMap, sites: Sequence[Turnaround]) -> Orientation:
+        self.advice.append(orient_for_towing(hospital, sites))
+        return self.advice[-1]
+
+
 @pytest.fixture(scope="module")
-def floors() -> dict[int, HospitalMap]:
-    return {seed: parse_map(generate_map(seed), f"seed-{seed}") for seed in SEEDS}
+def advisors() -> dict[int, Advisor]:
+    return {seed: Advisor() for seed in SEEDS}
+
+
+@pytest.fixture(scope="module")
+def floors(advisors: dict[int, Advisor]) -> dict[int, HospitalMap]:
+    return {
+        seed: parse_map(generate_map(seed, orient=advisors[seed]), f"seed-{seed}") for seed in SEEDS
+    }
 
 
 @pytest.mark.slow
@@ -64,6 +89,36 @@ def test_twenty_seeds_pass_the_map_check_at_their_first_draw(
         assert not [p for p in report.warnings if p.rule == "unreachable-station"], seed
         kinds = {st.kind for st in hospital.stations}
         assert kinds == {"pickup", "destination", "charger", "depot"}, seed
+
+
+@pytest.mark.slow
+def test_the_towing_search_serves_every_ride_of_every_draft(
+    floors: dict[int, HospitalMap], advisors: dict[int, Advisor]
+) -> None:
+    # right by construction: no draw is thrown away because a ride found no route
+    for seed in floors:
+        assert [a.unserved for a in advisors[seed].advice] == [()], seed
+
+
+@pytest.mark.slow
+def test_a_turnaround_is_marked_only_where_a_ride_needs_it(
+    floors: dict[int, HospitalMap],
+) -> None:
+    marked = {seed: h for seed, h in floors.items() if h.turnarounds}
+    assert len(marked) >= 3, sorted(marked)
+    for seed, hospital in marked.items():
+        planner = RoutePlanner(hospital)
+        used = {
+            turn.area
+            for a in hospital.stations
+            if a.kind == "pickup"
+            for b in hospital.stations
+            if b.kind == "destination"
+            for turn in planner.plan(a.name, b.name, mode="towing").turnarounds
+        }
+        assert used == set(range(len(hospital.turnarounds))), seed
+        bare = check_map(hospital.model_copy(update={"turnarounds": []}))
+        assert {p.rule for p in bare.errors} == {"towing-yaw"}, seed
 
 
 @pytest.mark.slow
@@ -97,24 +152,47 @@ def _wall_distance(points: np.ndarray, wall: np.ndarray) -> float:
 
 
 def test_a_seed_always_gives_the_same_floor_and_seeds_differ() -> None:
-    first = generate_map(4)
-    assert generate_map(4) == first
-    assert generate_map(5) != first
-    assert generate_map(4, attempt=1) != first
+    first = generate_map(4, orient=orient_for_towing)
+    assert generate_map(4, orient=orient_for_towing) == first
+    assert generate_map(5, orient=orient_for_towing) != first
+    assert generate_map(4, orient=orient_for_towing, attempt=1) != first
 
 
 @pytest.mark.parametrize(
     "size", [(26.0, 14.0), (14.0, 26.0), pytest.param((90.0, 50.0), marks=pytest.mark.slow)]
 )
 def test_a_floor_has_the_size_asked_for(size: tuple[float, float]) -> None:
-    hospital = parse_map(generate_map(2, size_m=size), "sized")
+    hospital = parse_map(generate_map(2, orient=orient_for_towing, size_m=size), "sized")
     assert hospital.floor.size_m == size
     assert not check_map(hospital).errors
 
 
+def test_the_generator_follows_the_advice_it_is_handed() -> None:
+    def turn_lobby_1_and_mark_every_site(
+        hospital: HospitalMap, sites: Sequence[Turnaround]
+    ) -> Orientation:
+        return Orientation(("lobby-1",), tuple(range(len(sites))), ())
+
+    advised = parse_map(generate_map(2, orient=turn_lobby_1_and_mark_every_site), "advised")
+    plain = parse_map(generate_map(2, orient=orient_for_towing), "plain")
+    turned, before = advised.station("lobby-1").pose, plain.station("lobby-1").pose
+    assert (turned.x, turned.y) == (before.x, before.y)
+    assert abs(wrap_angle(turned.yaw_rad - before.yaw_rad)) == pytest.approx(math.pi, abs=1e-5)
+    # its tag lies ahead of the turned pose, where the docked robot's camera looks
+    ahead = np.array([turned.x, turned.y]) + 0.9 * np.array(
+        [math.cos(turned.yaw_rad), math.sin(turned.yaw_rad)]
+    )
+    tags = np.array([[f.x, f.y] for f in advised.fiducials])
+    assert float(np.hypot(*(tags - ahead).T).min()) < 0.5
+    # seed 2's cardiology and radiology tapes leave the bundle: a site before each, all
+    # marked here; the towing search marks the one that serves both
+    assert len(advised.turnarounds) == 2 and len(plain.turnarounds) == 1
+    assert plain.turnarounds[0] in advised.turnarounds
+
+
 def test_a_size_out_of_range_is_refused_naming_the_limits() -> None:
     with pytest.raises(GenerationFailed, match=r"26\.\.120 m on its longer side .* got 10 x 30"):
-        generate_map(0, size_m=(10.0, 30.0))
+        generate_map(0, orient=orient_for_towing, size_m=(10.0, 30.0))
 
 
 def test_the_survey_of_the_demo_hospital() -> None:
