@@ -56,16 +56,24 @@ from protocol.link_parts import (
     FATAL_CLOSE_CODES,
     LINK_PATH,
     MAX_ACTIONS_PER_NODE,
+    MAX_COORD_M,
+    MAX_DISTANCE_M,
     MAX_ERRORS,
     MAX_MESSAGE_BYTES,
     MAX_NODES,
+    MAX_SEQ,
+    MAX_SPEED_MPS,
+    MAX_TAG_ID,
     MAX_THUMBNAIL_BYTES,
     MAX_TRAJECTORY_POINTS,
     MAX_TURNS_PER_EDGE,
     MAX_WAYPOINTS,
+    MAX_YAW_RAD,
     PROTOCOL_VERSION,
     ROBOT_ID_PATTERN,
     XY,
+    CoordinateM,
+    DistanceM,
     DriveMode,
     ErrorEntry,
     EventKind,
@@ -82,7 +90,9 @@ from protocol.link_parts import (
     Reason,
     RobotId,
     RobotMode,
+    SeqNumber,
     TurnHint,
+    YawRad,
     _Part,
 )
 
@@ -100,19 +110,27 @@ __all__ = [
     "FATAL_CLOSE_CODES",
     "LINK_PATH",
     "MAX_ACTIONS_PER_NODE",
+    "MAX_COORD_M",
+    "MAX_DISTANCE_M",
     "MAX_ERRORS",
     "MAX_MESSAGE_BYTES",
     "MAX_NODES",
+    "MAX_SEQ",
+    "MAX_SPEED_MPS",
+    "MAX_TAG_ID",
     "MAX_THUMBNAIL_BYTES",
     "MAX_TRAJECTORY_POINTS",
     "MAX_TURNS_PER_EDGE",
     "MAX_WAYPOINTS",
+    "MAX_YAW_RAD",
     "MESSAGE_TYPES",
     "PROTOCOL_VERSION",
     "ROBOT_ID_PATTERN",
     "XY",
     "Ack",
     "Connection",
+    "CoordinateM",
+    "DistanceM",
     "DriveMode",
     "ErrorEntry",
     "Event",
@@ -137,9 +155,11 @@ __all__ = [
     "Reason",
     "RobotId",
     "RobotMode",
+    "SeqNumber",
     "State",
     "Telemetry",
     "TurnHint",
+    "YawRad",
     "encode_message",
     "parse_message",
     "utc_now",
@@ -174,14 +194,14 @@ class Hello(_Message):
     robot_id: RobotId
     agent_version: str = Field(min_length=1, max_length=64)
     agent_session: Identifier = Field(description="random per agent start; scopes event seq")
-    last_event_seq: int = Field(default=0, ge=0, description="highest event seq issued so far")
+    last_event_seq: SeqNumber = Field(default=0, description="highest event seq issued so far")
     progress: OrderProgress | None = None
 
 
 class Order(_Message):
     type: Literal["order"] = "order"
     order_id: Identifier
-    order_update_id: int = Field(default=0, ge=0)
+    order_update_id: SeqNumber = 0
     nodes: list[OrderNode] = Field(min_length=1, max_length=MAX_NODES)
     edges: list[OrderEdge] = Field(default_factory=list, max_length=MAX_NODES - 1)
 
@@ -220,18 +240,18 @@ class State(_Message):
     type: Literal["state"] = "state"
     robot_id: RobotId
     order_id: Identifier | None = None
-    order_update_id: int | None = Field(default=None, ge=0)
+    order_update_id: SeqNumber | None = None
     order_status: OrderStatus | None = Field(
         default=None, description="of order_id, which stays reported until the next order"
     )
     last_node_id: Identifier | None = None
-    last_node_index: int | None = Field(default=None, ge=0)
-    edge_distance_done_m: float = Field(default=0.0, ge=0)
+    last_node_index: int | None = Field(default=None, ge=0, lt=MAX_NODES)
+    edge_distance_done_m: DistanceM = 0.0
     pose: Pose = Field(description="the agent's own estimate (drifting pose sensor)")
     mode: RobotMode
     battery_soc: float = Field(ge=0, le=1, description="state of charge, 0..1")
     charging: bool = False
-    speed_mps: float = Field(default=0.0, ge=0, le=5.0)
+    speed_mps: float = Field(default=0.0, ge=0, le=MAX_SPEED_MPS)
     cross_track_m: float = Field(
         default=0.0, ge=-10, le=10, description="signed, + = left of the lane"
     )
@@ -247,7 +267,7 @@ class Event(_Message):
     type: Literal["event"] = "event"
     robot_id: RobotId
     agent_session: Identifier
-    seq: int = Field(ge=1, description="1, 2, 3 ... per agent session, no gaps")
+    seq: int = Field(ge=1, le=MAX_SEQ, description="1, 2, 3 ... per agent session, no gaps")
     kind: EventKind
     order_id: Identifier | None = None
     node_id: Identifier | None = None
@@ -257,6 +277,7 @@ class Event(_Message):
     tag_id: int | None = Field(
         default=None,
         ge=0,
+        le=MAX_TAG_ID,
         description="arrived only: the floor fiducial that confirmed the arrival, "
         "None if none was seen within the node's confirm radius (dead reckoning)",
     )
@@ -324,7 +345,7 @@ class Ack(_Message):
 
     type: Literal["ack"] = "ack"
     agent_session: Identifier
-    up_to_seq: int = Field(ge=0)
+    up_to_seq: SeqNumber
 
 
 class LinkError(_Message):

@@ -4,6 +4,7 @@ order nodes and edges, errors; shared by the messages and re-exported with them.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -17,6 +18,14 @@ MAX_TURNS_PER_EDGE = 64
 MAX_TRAJECTORY_POINTS = 2000  # per edge (a point every ~0.25 m: 500 m of lane)
 MAX_WAYPOINTS = 64  # per telemetry polyline
 MAX_ERRORS = 16  # per state
+# Bounds on every number, so that one robot's absurd report (a finite 1e308) cannot
+# overflow the dispatcher's arithmetic; the dispatcher also checks poses against its map.
+MAX_COORD_M = 10_000.0  # [m] |x|, |y| of any position in G: no hospital floor is 10 km across
+MAX_DISTANCE_M = 10_000.0  # [m] an arc length or a distance along lanes
+MAX_YAW_RAD = 2 * math.pi  # [rad] |yaw|: one turn either way
+MAX_SPEED_MPS = 3.0  # [m/s] a robot indoors, alone or towing
+MAX_SEQ = 2**31 - 1  # event seq, order update ids: a 32-bit INTEGER column on PostgreSQL
+MAX_TAG_ID = 999  # the map format's floor fiducial ids (protocol.map_parts.Fiducial)
 ROBOT_ID_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$"
 LINK_PATH = "/api/v1/agents/{robot_id}/link"  # the dispatcher's WebSocket endpoint
 
@@ -35,7 +44,11 @@ FATAL_CLOSE_CODES = frozenset({CLOSE_PROTOCOL_ERROR, CLOSE_UNAUTHENTICATED, CLOS
 RobotId = Annotated[str, Field(pattern=ROBOT_ID_PATTERN, description="the robot's id")]
 Identifier = Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.:-]{0,63}$")]
 Reason = Annotated[str, Field(min_length=1, max_length=500)]
-XY = tuple[float, float]
+CoordinateM = Annotated[float, Field(ge=-MAX_COORD_M, le=MAX_COORD_M)]
+DistanceM = Annotated[float, Field(ge=0, le=MAX_DISTANCE_M)]
+YawRad = Annotated[float, Field(ge=-MAX_YAW_RAD, le=MAX_YAW_RAD)]
+SeqNumber = Annotated[int, Field(ge=0, le=MAX_SEQ)]
+XY = tuple[CoordinateM, CoordinateM]
 
 DriveMode = Literal["standalone", "towing"]
 RobotMode = Literal["standalone", "towing", "docking", "idle"]
@@ -66,33 +79,39 @@ class _Part(BaseModel):
 class Pose(_Part):
     """A pose in the global frame G (metres, radians, yaw counter-clockwise from +x)."""
 
-    x_m: float
-    y_m: float
-    yaw_rad: float
+    x_m: CoordinateM
+    y_m: CoordinateM
+    yaw_rad: YawRad
 
 
 class OrderProgress(_Part):
     """How far the agent got with an order: the VDA 5050 lastNode plus distance on the edge."""
 
     order_id: Identifier
-    order_update_id: int = Field(ge=0)
-    last_node_index: int = Field(ge=0, description="index in order.nodes of the last node reached")
+    order_update_id: SeqNumber
+    last_node_index: int = Field(
+        ge=0, lt=MAX_NODES, description="index in order.nodes of the last node reached"
+    )
     last_node_id: Identifier
-    edge_distance_done_m: float = Field(default=0.0, ge=0, description="driven along the next edge")
+    edge_distance_done_m: DistanceM = Field(default=0.0, description="driven along the next edge")
     status: OrderStatus = "executing"
 
 
 class TurnHint(_Part):
-    s_m: float = Field(description="arc length on the edge's lane where the hint applies")
+    s_m: float = Field(
+        ge=-MAX_DISTANCE_M,
+        le=MAX_DISTANCE_M,
+        description="arc length on the edge's lane where the hint applies",
+    )
     turn: Literal["left", "right", "straight"]
 
 
 class NodePosition(_Part):
-    x_m: float
-    y_m: float
+    x_m: CoordinateM
+    y_m: CoordinateM
     yaw_rad: float | None = Field(default=None, description="required heading (stations only)")
     lane_id: str = Field(min_length=1, max_length=64)
-    s_m: float = Field(ge=0, description="arc length of the node on that lane")
+    s_m: DistanceM = Field(description="arc length of the node on that lane")
 
 
 class NodeAction(_Part):
@@ -104,7 +123,9 @@ class NodeAction(_Part):
 
 class OrderNode(_Part):
     node_id: Identifier
-    sequence_id: int = Field(ge=0, description="2 * index: nodes even, edges odd (VDA 5050)")
+    sequence_id: int = Field(
+        ge=0, lt=2 * MAX_NODES, description="2 * index: nodes even, edges odd (VDA 5050)"
+    )
     kind: Literal["start", "transfer", "station"]
     station: str | None = Field(
         default=None, max_length=64, description="station name (kind station)"
@@ -123,17 +144,17 @@ class OrderEdge(_Part):
     """Follow one lane from ``start_s_m`` to ``end_s_m`` (direction +1 along its polyline)."""
 
     edge_id: Identifier
-    sequence_id: int = Field(ge=1)
+    sequence_id: int = Field(ge=1, lt=2 * MAX_NODES)
     start_node_id: Identifier
     end_node_id: Identifier
     lane_id: str = Field(min_length=1, max_length=64)
     color: str = Field(min_length=1, max_length=32)
     direction: Literal[1, -1]
-    start_s_m: float = Field(ge=0)
-    end_s_m: float = Field(ge=0)
-    distance_m: float = Field(ge=0)
+    start_s_m: DistanceM
+    end_s_m: DistanceM
+    distance_m: DistanceM
     drive_mode: DriveMode
-    max_speed_mps: float | None = Field(default=None, gt=0, le=3.0)
+    max_speed_mps: float | None = Field(default=None, gt=0, le=MAX_SPEED_MPS)
     turns: list[TurnHint] = Field(default_factory=list, max_length=MAX_TURNS_PER_EDGE)
     trajectory: list[XY] = Field(
         default_factory=list,

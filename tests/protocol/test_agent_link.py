@@ -13,9 +13,11 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from protocol.agent_link import (
+    MAX_COORD_M,
     MAX_MESSAGE_BYTES,
     MAX_THUMBNAIL_BYTES,
     MAX_WAYPOINTS,
+    MAX_YAW_RAD,
     MESSAGE_TYPES,
     Ack,
     Connection,
@@ -170,6 +172,39 @@ def test_frames_and_thumbnails_are_bounded() -> None:
     assert err.field == "telemetry.waypoints"
 
 
+def test_a_robots_pose_and_speed_are_bounded_to_a_floor_and_its_physics() -> None:
+    err = _error(_state(pose={"x_m": 1e308, "y_m": 2.0, "yaw_rad": 0.0}))
+    assert str(err) == "state.pose.x_m: Input should be less than or equal to 10000 (got 1e+308)"
+    assert _error(_state(pose={"x_m": 1.0, "y_m": -10_000.5, "yaw_rad": 0.0})).field == (
+        "state.pose.y_m"
+    )
+    assert _error(_state(pose={"x_m": 1.0, "y_m": 2.0, "yaw_rad": 7.0})).field == (
+        "state.pose.yaw_rad"
+    )
+    err = _error(_state(speed_mps=4.0))
+    assert str(err) == "state.speed_mps: Input should be less than or equal to 3 (got 4.0)"
+    assert _error(_state(edge_distance_done_m=1e12)).field == "state.edge_distance_done_m"
+    assert _error(_state(last_node_index=256)).field == "state.last_node_index"
+    telemetry = {"type": "telemetry", "protocol_version": "1.0", "robot_id": "r1"}
+    err = _error({**telemetry, "waypoints": [[1.0, 2.0], [1e308, 0.0]]})
+    assert err.field == "telemetry.waypoints[1][0]"
+
+
+def test_sequence_numbers_fit_what_the_database_stores() -> None:
+    event = {"type": "event", "protocol_version": "1.0", "robot_id": "r1", "agent_session": "s1"}
+    largest = Event.model_validate({**event, "seq": 2**31 - 1, "kind": "completed"})
+    assert parse_message(encode_message(largest)) == largest
+    err = _error({**event, "seq": 2**31, "kind": "completed"})
+    assert str(err) == (
+        "event.seq: Input should be less than or equal to 2147483647 (got 2147483648)"
+    )
+    hello = {"type": "hello", "protocol_version": "1.0", "robot_id": "r1", "agent_version": "a",
+             "agent_session": "s1", "last_event_seq": 2**63}  # fmt: skip
+    assert _error(hello).field == "hello.last_event_seq"
+    assert _error({"type": "ack", "protocol_version": "1.0", "agent_session": "s1",
+                   "up_to_seq": 2**31}).field == "ack.up_to_seq"  # fmt: skip
+
+
 def test_events_that_need_a_reason_say_so() -> None:
     event = {"type": "event", "protocol_version": "1.0", "robot_id": "r1", "agent_session": "s1"}
     err = _error({**event, "seq": 1, "kind": "order_failed"})
@@ -227,9 +262,9 @@ def test_edge_geometry_must_agree() -> None:
 
 
 @given(
-    x=st.floats(-1e6, 1e6),
-    y=st.floats(-1e6, 1e6),
-    yaw=st.floats(-10, 10),
+    x=st.floats(-MAX_COORD_M, MAX_COORD_M),
+    y=st.floats(-MAX_COORD_M, MAX_COORD_M),
+    yaw=st.floats(-MAX_YAW_RAD, MAX_YAW_RAD),
     soc=st.floats(0, 1),
     cte=st.floats(-10, 10),
 )

@@ -13,21 +13,11 @@ from dataclasses import dataclass, field
 
 import uvicorn
 from fastapi import FastAPI
-from websockets.asyncio.client import ClientConnection
 
-from protocol.agent_link import Event, Hello, Message, State, Telemetry, parse_message
+from protocol.agent_link import Event, Hello, State, Telemetry
 from server.link import LinkHub, LinkSettings, router
 
 FAST_LINK = LinkSettings(heartbeat_interval_s=0.1, heartbeat_timeout_s=0.6, hello_timeout_s=1.0)
-
-
-async def recv(ws: ClientConnection, *, skip_heartbeats: bool = True) -> Message:
-    """The next message from the dispatcher; its heartbeats, which may come at any
-    moment (even between a hello and its ack), are skipped unless asked for."""
-    while True:
-        message = parse_message(await asyncio.wait_for(ws.recv(), 3.0))
-        if not (skip_heartbeats and message.type == "heartbeat"):
-            return message
 
 
 async def until(predicate: Callable[[], bool], what: str, timeout_s: float = 5.0) -> None:

@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 
 import pytest
-from link_loopback import recv
+from raw_link import recv
 from server_kit import DatabaseTarget, running
 from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed

@@ -9,11 +9,10 @@ from __future__ import annotations
 import asyncio
 
 import pytest
-from link_loopback import FAST_LINK, LoopbackDispatcher, RecordingListener, Tokens, recv, until
+from link_loopback import FAST_LINK, LoopbackDispatcher, RecordingListener, Tokens, until
 from manual_clock import ManualClock
-from pydantic import BaseModel
-from websockets.asyncio.client import ClientConnection, connect
-from websockets.exceptions import ConnectionClosed
+from raw_link import close_code, open_link, recv, send
+from websockets.asyncio.client import connect
 
 from protocol.agent_link import (
     Ack,
@@ -23,26 +22,8 @@ from protocol.agent_link import (
     LinkError,
     Pose,
     State,
-    encode_message,
 )
 from server.link import AgentNotConnected
-
-
-async def open_link(url: str, token: str | None) -> ClientConnection:
-    headers = {"Authorization": f"Bearer {token}"} if token else {}
-    return await connect(url, additional_headers=headers, proxy=None)
-
-
-async def send(ws: ClientConnection, message: BaseModel) -> None:
-    await ws.send(encode_message(message))
-
-
-async def close_code(ws: ClientConnection) -> tuple[int, str]:
-    with pytest.raises(ConnectionClosed) as closed:
-        while True:
-            await asyncio.wait_for(ws.recv(), 3.0)
-    assert closed.value.rcvd is not None
-    return closed.value.rcvd.code, closed.value.rcvd.reason
 
 
 def hello(robot_id: str = "r1", session: str = "sess1") -> Hello:
