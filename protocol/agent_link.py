@@ -402,6 +402,10 @@ def parse_message(raw: str | bytes) -> Message:
         data: Any = json.loads(raw)
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise LinkMessageError("(frame)", f"not valid JSON: {exc}") from None
+    except RecursionError:
+        # No message nests more than a few levels; a frame of 20 000 brackets would
+        # otherwise escape as an error the receiver does not expect.
+        raise LinkMessageError("(frame)", "JSON nested too deeply") from None
     if not isinstance(data, dict):
         raise LinkMessageError("(frame)", f"must be a JSON object, got {type(data).__name__}")
     msg_type = data.get("type")

@@ -205,6 +205,13 @@ def test_sequence_numbers_fit_what_the_database_stores() -> None:
                    "up_to_seq": 2**31}).field == "ack.up_to_seq"  # fmt: skip
 
 
+def test_json_nested_too_deeply_is_refused_naming_the_reason() -> None:
+    err = _error("[" * 20_000 + "]" * 20_000)
+    assert (err.field, err.reason) == ("(frame)", "JSON nested too deeply")
+    err = _error('{"type": "state", "x": ' + "[" * 20_000 + "]" * 20_000 + "}")
+    assert str(err) == "(frame): JSON nested too deeply"
+
+
 def test_events_that_need_a_reason_say_so() -> None:
     event = {"type": "event", "protocol_version": "1.0", "robot_id": "r1", "agent_session": "s1"}
     err = _error({**event, "seq": 1, "kind": "order_failed"})

@@ -218,3 +218,35 @@ async def test_a_failing_listener_gets_the_event_again_after_reconnect(
     assert (await recv(ws)).up_to_seq == 1  # type: ignore[union-attr]
     assert [e.seq for e in listener.of("event")] == [1]  # type: ignore[attr-defined]
     await ws.close()
+
+
+async def test_json_nested_too_deeply_gets_an_error_frame_and_the_link_stays(
+    dispatcher: LoopbackDispatcher, tokens: Tokens, listener: RecordingListener
+) -> None:
+    ws = await open_link(dispatcher.link("r1"), tokens.r1)
+    await send(ws, hello())
+    await recv(ws)
+    await ws.send("[" * 20_000 + "]" * 20_000)
+    error = await recv(ws)
+    assert isinstance(error, LinkError)
+    assert (error.code, error.field, error.reason) == (
+        "invalid_message",
+        "(frame)",
+        "JSON nested too deeply",
+    )
+    await send(ws, event(1))
+    assert isinstance(await recv(ws), Ack)
+    assert len(listener.of("event")) == 1
+    await ws.close()
+
+
+async def test_json_nested_too_deeply_as_the_first_frame_is_closed_4400(
+    dispatcher: LoopbackDispatcher, tokens: Tokens, listener: RecordingListener
+) -> None:
+    ws = await open_link(dispatcher.link("r1"), tokens.r1)
+    await ws.send("[" * 20_000 + "]" * 20_000)
+    error = await recv(ws)
+    assert isinstance(error, LinkError)
+    assert error.reason == "(frame): JSON nested too deeply"
+    assert await close_code(ws) == (4400, "(frame): JSON nested too deeply")
+    assert listener.calls == []
