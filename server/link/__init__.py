@@ -12,7 +12,7 @@ Services then call ``hub.send_order(robot_id, order)`` with orders from
 
 from __future__ import annotations
 
-from server.link.errors import AgentNotConnected, LinkRefused
+from server.link.errors import AgentNotConnected, FrameRefused, LinkRefused
 from server.link.hub import LinkHub, LinkSettings
 from server.link.listener import AgentListener
 from server.link.routes import router
@@ -22,6 +22,7 @@ __all__ = [
     "AgentListener",
     "AgentNotConnected",
     "EventSeqStore",
+    "FrameRefused",
     "LinkHub",
     "LinkRefused",
     "LinkSettings",

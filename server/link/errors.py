@@ -3,6 +3,8 @@
 ::
 
     LinkRefused           the link is closed with ``code`` and ``reason`` (auth, protocol)
+    FrameRefused          a valid frame the dispatcher will not take (a pose off its floor,
+                          an event out of its order's progress): an error frame, link kept
     AgentNotConnected     a message for a robot whose agent has no open link
 
 Close codes (4000-4999 are the application's own range in RFC 6455):
@@ -34,6 +36,7 @@ from protocol.agent_link import (
     CLOSE_UNAUTHENTICATED,
     FATAL_CLOSE_CODES,
 )
+from protocol.errors import TowFleetError
 
 __all__ = [
     "CLOSE_BY_DISPATCHER",
@@ -47,6 +50,7 @@ __all__ = [
     "CLOSE_UNAUTHENTICATED",
     "FATAL_CLOSE_CODES",
     "AgentNotConnected",
+    "FrameRefused",
     "LinkRefused",
 ]
 
@@ -57,6 +61,19 @@ class LinkRefused(Exception):
     def __init__(self, code: int, reason: str) -> None:
         super().__init__(f"{code}: {reason}")
         self.code = code
+        self.reason = reason
+
+
+class FrameRefused(TowFleetError, ValueError):
+    """A frame that validated but that the dispatcher refuses; ``field`` is the dotted path.
+
+    The listener raises it; the hub answers with an ``error`` frame (``invalid_message``)
+    naming the field, drops the frame, does not acknowledge an event, and keeps the link.
+    """
+
+    def __init__(self, field: str, reason: str) -> None:
+        super().__init__(f"{field}: {reason}")
+        self.field = field
         self.reason = reason
 
 

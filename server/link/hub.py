@@ -14,8 +14,9 @@
       |   ... silent > timeout ...      | close 4408 -- on_disconnect ------> |
 
 Orders and instant actions go the other way through ``send_order`` and
-``send_instant_action``. A bad frame is answered with an ``error`` frame naming
-the field; the link stays up. Everything runs on the app's event loop.
+``send_instant_action``. A bad frame, or one the listener refuses
+(``FrameRefused``), is answered with an ``error`` frame naming the field; the
+link stays up. Everything runs on the app's event loop.
 """
 
 from __future__ import annotations
@@ -56,6 +57,7 @@ from server.link.errors import (
     CLOSE_PROTOCOL_ERROR,
     CLOSE_REPLACED,
     AgentNotConnected,
+    FrameRefused,
     LinkRefused,
 )
 from server.link.listener import AgentListener
@@ -274,6 +276,8 @@ class LinkHub:
                 await self.listener.on_state(conn.robot_id, message)
             else:
                 await self.listener.on_telemetry(conn.robot_id, message)
+        except FrameRefused as exc:
+            await _refuse_frame(conn, message.type, exc)
         except Exception:
             log.exception("listener failed on %s of robot %s", message.type, conn.robot_id)
 
@@ -297,6 +301,9 @@ class LinkHub:
             )
         try:
             await self.listener.on_event(conn.robot_id, event)
+        except FrameRefused as exc:
+            await _refuse_frame(conn, f"event {event.seq}", exc)
+            return True  # not acknowledged: a replay is judged again
         except Exception:
             log.exception("listener failed on event %d of robot %s", event.seq, conn.robot_id)
             await conn.close(CLOSE_INTERNAL_ERROR, f"event {event.seq} not applied; send it again")
@@ -304,6 +311,12 @@ class LinkHub:
         await self._seq.mark_applied(conn.robot_id, conn.agent_session, event.seq)
         await conn.send(Ack(agent_session=conn.agent_session, up_to_seq=event.seq))
         return True
+
+
+async def _refuse_frame(conn: AgentConnection, what: str, exc: FrameRefused) -> None:
+    log.info("robot %s: %s refused: %s", conn.robot_id, what, exc)
+    error = LinkError(code="invalid_message", field=exc.field[:200], reason=exc.reason[:500])
+    await conn.send(error)
 
 
 async def _wrong_robot(conn: AgentConnection, what: str, robot_id: str) -> None:

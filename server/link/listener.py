@@ -7,6 +7,9 @@ once the link is gone (closed, silent past the heartbeat timeout, or broken).
 Events reach ``on_event`` at most once per (robot, agent session, seq) while the
 hub's sequence store remembers them; an event is acknowledged to the agent only
 after ``on_event`` returns, so raising there makes the agent deliver it again.
+Raising ``server.link.errors.FrameRefused`` from ``on_state``, ``on_event`` or
+``on_telemetry`` refuses that one frame: the agent gets an error frame naming the
+field, an event is not acknowledged, and the link stays up.
 """
 
 from __future__ import annotations
@@ -24,10 +27,12 @@ class AgentListener(Protocol):
         """The robot's link is gone: show it offline, mark its ride stalled."""
 
     async def on_state(self, robot_id: str, state: State) -> None:
-        """About 5 Hz; errors raised here are logged and the link stays up."""
+        """About 5 Hz; errors raised here are logged and the link stays up (``FrameRefused``:
+        the agent is told)."""
 
     async def on_event(self, robot_id: str, event: Event) -> None:
-        """A new event (never a duplicate); raise to refuse it (the link is closed)."""
+        """A new event (never a duplicate); raise to refuse it (the link is closed; with
+        ``FrameRefused`` the agent gets an error frame and the link stays up)."""
 
     async def on_telemetry(self, robot_id: str, telemetry: Telemetry) -> None:
         """Optional dashboard extras; errors are logged and the link stays up."""

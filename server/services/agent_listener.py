@@ -15,10 +15,12 @@ from protocol.agent_link import Event, Hello, OrderProgress, State, Telemetry
 from protocol.states import RideStatus, RobotStatus
 from server.db.models import Ride, Robot
 from server.db.session import Database
+from server.link.errors import FrameRefused
 from server.services.agent_event_marks import DbEventSeqStore
 from server.services.dispatch_link import OrderSender
 from server.services.event_bus import EventBus
 from server.services.fleet import Fleet
+from server.services.floor_plan import FloorPlan
 from server.services.order_tracking import arrival_phase, marks_of, ride_phase
 from server.services.progress import (
     abort_ride,
@@ -49,6 +51,7 @@ class AgentListenerService:
         db: Database,
         bus: EventBus,
         fleet: Fleet,
+        floor: FloorPlan,
         sender: OrderSender,
         reconciler: StateReconciler,
         marks: DbEventSeqStore,
@@ -57,6 +60,7 @@ class AgentListenerService:
         self.db = db
         self.bus = bus
         self.fleet = fleet
+        self.floor = floor
         self.sender = sender
         self.reconciler = reconciler
         self.marks = marks
@@ -159,6 +163,10 @@ class AgentListenerService:
                 robot.last_seen_at = live.last_seen_at
 
     async def on_state(self, robot_id: str, state: State) -> None:
+        """Live telemetry and reconciliation; a pose off the map's floor refuses the state."""
+        off = self.floor.off_floor(state.pose.x_m, state.pose.y_m)
+        if off is not None:
+            raise FrameRefused(f"state.pose.{off[0]}", off[1])
         live = self.fleet.live_of(robot_id)
         live.last_seen_at = datetime.now(UTC)
         live.pose = (state.pose.x_m, state.pose.y_m, state.pose.yaw_rad)

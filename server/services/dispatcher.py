@@ -99,6 +99,7 @@ class Dispatcher:
             db=self.db,
             bus=self.bus,
             fleet=self.fleet,
+            floor=self.floor,
             sender=self.sender,
             reconciler=reconciler,
             marks=self.event_marks,

@@ -17,6 +17,7 @@ from routing import Route, RouteError, RouteMode, RoutePlanner
 from server.domain.errors import InvalidRequest, RouteUnavailable, UnknownStation
 
 POSE_GRID_M = 0.02  # [m] positions this close share a cached route distance
+FLOOR_MARGIN_M = 5.0  # [m] how far beyond the floor's edge a drifting pose estimate may be
 
 
 class FloorPlan:
@@ -35,6 +36,22 @@ class FloorPlan:
             return self._stations[name]
         except KeyError:
             raise UnknownStation(field, name, sorted(self._stations)) from None
+
+    def off_floor(self, x_m: float, y_m: float) -> tuple[str, str] | None:
+        """``(field, reason)`` if (x, y) lies more than ``FLOOR_MARGIN_M`` off the map's floor.
+
+        The floor spans 0 .. size_m on each axis (origin at a corner); a robot reporting
+        a position far beyond it does not know where it is.
+        """
+        size_x, size_y = self.hospital.floor.size_m
+        for field, value, extent in (("x_m", x_m, size_x), ("y_m", y_m, size_y)):
+            low, high = -FLOOR_MARGIN_M, extent + FLOOR_MARGIN_M
+            if not low <= value <= high:
+                return field, (
+                    f"{value:g} m is off the floor of map {self.hospital.name!r} "
+                    f"(0 .. {extent:g} m, so at most {low:g} .. {high:g} m)"
+                )
+        return None
 
     def _plan_uncached(self, start: str, goal: str, mode: RouteMode) -> Route:
         return self.planner.plan(start, goal, mode=mode, transfer_cost_m=self.transfer_cost_m)

@@ -92,7 +92,11 @@ class Homing:
                 continue
             if not self._reported_since(robot) or not await self._released_by_a_ride(robot):
                 continue
-            trip = await self._send_home(robot, pose, taken)
+            try:
+                trip = await self._send_home(robot, pose, taken)
+            except Exception:  # one robot's bad data must not keep the others from home
+                log.exception("robot %s not sent home", robot.id)
+                continue
             if trip is not None:
                 self.trips[robot.id] = trip
                 taken.add(trip.station)

@@ -121,13 +121,15 @@ class Assigner:
                 await self.robots.send_to_charge(robot.id, actor=DISPATCHER_ACTOR)
             except DomainError as exc:
                 log.info("robot %s low on battery, not sent to charge: %s", robot.id, exc.reason)
+            except Exception:
+                log.exception("robot %s low on battery, not sent to charge", robot.id)
 
     def _plan(self, robots: list[Robot], rides: list[Ride]) -> list[Dispatch]:
         """Who takes what, with the order each robot will get (no database access)."""
         if not rides:
             return []
         pickups = {ride.pickup for ride in rides}
-        candidates = [self._candidate(r, pickups) for r in robots]
+        candidates = [c for r in robots if (c := self._candidate_or_none(r, pickups)) is not None]
         needs = [
             RideNeed(
                 ride.id,
@@ -154,8 +156,23 @@ class Assigner:
             except RouteUnavailable as exc:
                 log.warning("ride %s not given to %s: %s", ride.id, choice.robot_id, exc.reason)
                 continue
+            except Exception:
+                log.exception("ride %s not given to %s: planning failed", ride.id, choice.robot_id)
+                continue
             planned.append(Dispatch(ride.id, choice.robot_id, order, ride.wheelchair_model))
         return planned
+
+    def _candidate_or_none(self, robot: Robot, pickups: set[str]) -> RobotCandidate | None:
+        """The robot as a candidate; None (logged) if its data breaks the planning.
+
+        One robot's bad report (a pose stored before the link bounded them) must not
+        stop the pass for the rest of the fleet.
+        """
+        try:
+            return self._candidate(robot, pickups)
+        except Exception:
+            log.exception("robot %s left out of this assignment pass", robot.id)
+            return None
 
     def _candidate(self, robot: Robot, pickups: set[str]) -> RobotCandidate:
         pose = self.fleet.pose_of(robot)

@@ -22,13 +22,17 @@ async def send(ws: ClientConnection, message: BaseModel) -> None:
     await ws.send(encode_message(message))
 
 
-async def recv(ws: ClientConnection, *, skip_heartbeats: bool = True) -> Message:
-    """The next message from the dispatcher; its heartbeats, which may come at any
-    moment (even between a hello and its ack), are skipped unless asked for."""
-    while True:
-        message = parse_message(await asyncio.wait_for(ws.recv(), 3.0))
-        if not (skip_heartbeats and message.type == "heartbeat"):
-            return message
+async def recv(
+    ws: ClientConnection, *, skip_heartbeats: bool = True, timeout_s: float = 3.0
+) -> Message:
+    """The next message from the dispatcher within ``timeout_s``; its heartbeats, which
+    may come at any moment (even between a hello and its ack), are skipped unless asked
+    for, and do not extend the wait."""
+    async with asyncio.timeout(timeout_s):
+        while True:
+            message = parse_message(await ws.recv())
+            if not (skip_heartbeats and message.type == "heartbeat"):
+                return message
 
 
 async def close_code(ws: ClientConnection, timeout_s: float = 3.0) -> tuple[int, str]:
