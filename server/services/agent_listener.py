@@ -204,23 +204,30 @@ class AgentListenerService:
         ride = await unit.session.get(Ride, robot.ride_id) if robot.ride_id else None
         if event.kind == "order_failed" and self._refused(robot_id, event):
             # Refused (busy with another order, e-stopped): the robot is fine, the ride waits.
-            if ride is not None and _same_order(event, ride):
+            if ride is not None and event.order_id == ride.order_id:
                 why = f"order {event.order_id} refused by the robot: {event.reason}"
                 await abort_ride(unit, self.fleet, ride, robot, actor=actor, reason=why)
+            return
+        current = ride.order_id if ride is not None else self.fleet.live_of(robot_id).order_id
+        if event.order_id != current:
+            # An old order's news (a return order the ride replaced): on record, no effect.
+            log.info(
+                "robot %s: %s event for order %s ignored (its current order is %s)",
+                robot_id,
+                event.kind,
+                event.order_id,
+                current,
+            )
             return
         if event.kind in FAULT_EVENTS:
             reason = _fault_reason(event)
             if robot.status not in (B.FAULT, B.OFFLINE):
                 move_robot(unit, self.fleet, robot, B.FAULT, actor=actor, reason=reason)
-            if ride is not None and _same_order(event, ride):
+            if ride is not None:
                 await abort_ride(unit, self.fleet, ride, robot, actor=actor, reason=reason)
             return
-        if ride is None or not _same_order(event, ride):
-            log.info(
-                "robot %s: %s event for order %s ignored", robot_id, event.kind, event.order_id
-            )
-            return
-        await self._ride_event(unit, robot, ride, event, actor)
+        if ride is not None:
+            await self._ride_event(unit, robot, ride, event, actor)
 
     async def _ride_event(
         self, unit: Unit, robot: Robot, ride: Ride, event: Event, actor: str
@@ -265,10 +272,6 @@ class AgentListenerService:
         return (
             event.order_id is not None and event.order_id != self.fleet.live_of(robot_id).order_id
         )
-
-
-def _same_order(event: Event, ride: Ride) -> bool:
-    return event.order_id is None or event.order_id == ride.order_id
 
 
 def arrival_confirmation(tag_id: int | None) -> str:

@@ -130,10 +130,7 @@ class RobotService:
                 raise Conflict(f"robot {robot.id} is {status.value}, not paused; nothing to resume")
             return resumed_status(robot)
         if command == "out-of-service":
-            if robot.ride_id is not None:
-                raise Conflict(
-                    f"robot {robot.id} holds ride {robot.ride_id}; cancel or finish it first"
-                )
+            _holds_no_ride(robot)
             return B.OUT_OF_SERVICE
         # in-service
         if status not in (B.OUT_OF_SERVICE, B.FAULT):
@@ -141,6 +138,7 @@ class RobotService:
                 f"robot {robot.id} is {status.value}; only out_of_service or fault "
                 "robots can be put back in service"
             )
+        _holds_no_ride(robot)  # idle means free for the next ride: never with one attached
         return B.IDLE if self.fleet.connected(robot.id) else B.OFFLINE
 
     async def _send_action(self, robot: Robot, action: InstantActionType, *, reason: str) -> None:
@@ -195,6 +193,11 @@ def resumed_status(robot: Robot) -> RobotStatus:
     if robot.charger is not None:
         return B.CHARGING
     return B.IDLE
+
+
+def _holds_no_ride(robot: Robot) -> None:
+    if robot.ride_id is not None:
+        raise Conflict(f"robot {robot.id} holds ride {robot.ride_id}; cancel or finish it first")
 
 
 def _not_estopped(robot: Robot) -> RobotStatus:

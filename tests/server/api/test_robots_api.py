@@ -10,6 +10,7 @@ from server_kit import DatabaseTarget, Kit, running
 from harness.scripted_robot import Script
 from protocol.agent_link import InstantAction
 from protocol.hospital_map import HospitalMap
+from server.db.models import Robot
 
 ROBOT_FIELDS = {
     "id",
@@ -173,6 +174,26 @@ async def test_service_changes_and_charging(database: DatabaseTarget, ward: Hosp
         charge = agent.orders[-1]
         assert charge.nodes[-1].station == "Charger 2"  # 12 m right, 2 up the green lane
         assert [a.action_type for a in charge.nodes[-1].actions] == ["charge"]
+
+
+async def test_in_service_never_makes_a_robot_that_holds_a_ride_idle(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        await kit.agent("tow-1", x=12.0, y=2.0, script=Script(hold_at=1))
+        ride = await kit.request_ride("Lobby", "Ward A")
+        await kit.ride_until(ride["id"], "to_pickup")
+        async with kit.dispatcher.db.write() as session:  # a fault that kept its ride
+            robot = await session.get(Robot, "tow-1")
+            assert robot is not None
+            robot.status = "fault"
+        back = await _command(kit, "tow-1", "in-service")
+        assert (back["code"], back["detail"]) == (
+            409,
+            f"robot tow-1 holds ride {ride['id']}; cancel or finish it first",
+        )
+        robot_now = (await kit.http.get("/api/v1/robots/tow-1", headers=kit.auth())).json()
+        assert (robot_now["status"], robot_now["ride_id"]) == ("fault", ride["id"])
 
 
 @pytest.mark.slow

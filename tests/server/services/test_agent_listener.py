@@ -1,7 +1,9 @@
-"""The agent listener on ``order_failed``: a refused order re-queues its ride, a failing order
-faults the robot."""
+"""The agent listener on events: a refused order re-queues its ride, a failing order faults
+the robot, an event for another order changes nothing."""
 
 from __future__ import annotations
+
+import logging
 
 import pytest
 from server_kit import DatabaseTarget, running
@@ -72,3 +74,25 @@ async def test_a_failure_of_the_order_the_robot_runs_faults_it(
         assert robot["status_reason"] == "order failed: pads stuck"
         requeued = await kit.ride_until(ride["id"], "queued")
         assert requeued["events"][-1]["reason"] == "re-queued: order failed: pads stuck"
+
+
+async def test_an_event_for_another_order_leaves_the_ride_and_the_robot_as_they_are(
+    database: DatabaseTarget, ward: HospitalMap, caplog: pytest.LogCaptureFixture
+) -> None:
+    caplog.set_level(logging.INFO, logger="towfleet.dispatcher")
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        agent = await kit.agent("tow-1", x=12.0, y=2.0, script=Script(hold_at=1))
+        ride = await kit.request_ride("Lobby", "Ward A")
+        await kit.ride_until(ride["id"], "to_pickup")
+        assert agent.client is not None and agent.order is not None
+        old = "return-tow-1-0a1b2c"  # the run home the ride's order replaced
+        await agent.client.send_event("lane_lost", order_id=old, reason="no tape in view")
+        await kit.until(lambda: not agent.client.unacked_events)  # on record
+        robot = (await kit.http.get("/api/v1/robots/tow-1", headers=kit.auth())).json()
+        assert (robot["status"], robot["ride_id"]) == ("busy", ride["id"])
+        steps = [e["to_status"] for e in (await kit.ride(ride["id"]))["events"]]
+        assert steps == ["queued", "assigned", "to_pickup"]
+    assert (
+        f"robot tow-1: lane_lost event for order {old} ignored "
+        f"(its current order is {agent.order.order_id})"
+    ) in [r.getMessage() for r in caplog.records]
