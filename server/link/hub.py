@@ -297,7 +297,10 @@ class LinkHub:
             return True
         if event.seq > last + 1:
             log.warning(
-                "robot %s: events %d..%d never arrived", conn.robot_id, last + 1, event.seq - 1
+                "robot %s: events %d..%d were not applied (lost, or refused)",
+                conn.robot_id,
+                last + 1,
+                event.seq - 1,
             )
         try:
             await self.listener.on_event(conn.robot_id, event)

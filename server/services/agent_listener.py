@@ -28,6 +28,8 @@ from server.services.progress import (
     effective_phase,
     fail_ride,
     finish_ride,
+    phase_needed,
+    reached,
     stall,
 )
 from server.services.robots import ensure_robot, resumed_status
@@ -190,7 +192,13 @@ class AgentListenerService:
         self.bus.publish("robot.telemetry", live.telemetry_data())
 
     async def on_event(self, robot_id: str, event: Event) -> None:
-        """Apply one event durably (the hub acknowledges it after this returns)."""
+        """Apply one event durably (the hub acknowledges it after this returns).
+
+        ``FrameRefused`` (nothing applied, not acknowledged): an event without its
+        ``order_id``, or one its ride's progress has not reached.
+        """
+        if event.order_id is None:
+            raise FrameRefused("event.order_id", f"a {event.kind} event must name its order")
         async with unit_of_work(self.db, self.bus) as unit:
             # The mark commits with the event's effects: applied exactly once, even across a crash.
             await self.marks.record(unit.session, robot_id, event.agent_session, event.seq)
@@ -232,6 +240,7 @@ class AgentListenerService:
     async def _ride_event(
         self, unit: Unit, robot: Robot, ride: Ride, event: Event, actor: str
     ) -> None:
+        await _check_progress(unit, ride, event)
         if event.kind == "arrived":
             where = f"{event.station or event.node_id} {arrival_confirmation(event.tag_id)}"
             log.info("robot %s: ride %s arrived at %s", robot.id, ride.id, where)
@@ -271,6 +280,21 @@ class AgentListenerService:
         """
         return (
             event.order_id is not None and event.order_id != self.fleet.live_of(robot_id).order_id
+        )
+
+
+async def _check_progress(unit: Unit, ride: Ride, event: Event) -> None:
+    """``FrameRefused`` unless the ride got as far as ``event`` needs (docked before towing,
+    towing before completed): a robot cannot report steps its ride never took."""
+    needed = phase_needed(event.kind, arrival_phase(marks_of(ride), event.node_id))
+    if needed is None:
+        return
+    phase = await effective_phase(unit, ride)
+    if not reached(phase, needed):
+        raise FrameRefused(
+            "event.kind",
+            f"a {event.kind} event for order {event.order_id}, but ride {ride.id} is "
+            f"{phase.value}: it must be {needed.value} first",
         )
 
 

@@ -33,6 +33,25 @@ _RANK = {status: i for i, status in enumerate(FORWARD)}
 KEEP_WHEN_SILENT = frozenset({RobotStatus.OFFLINE, RobotStatus.OUT_OF_SERVICE, RobotStatus.FAULT})
 
 
+def phase_needed(kind: str, arrival: RideStatus | None) -> RideStatus | None:
+    """The phase a ride must have reached before an event of ``kind`` may move it on.
+
+    ``docked`` needs ``docking`` (the robot arrived at the pickup); ``completed``, and an
+    arrival at the destination (``arrival`` is ``undocking``), need ``towing`` (the chair
+    docked). None: the event may come at any phase.
+    """
+    if kind == "docked":
+        return R.DOCKING
+    if kind == "completed" or (kind == "arrived" and arrival is R.UNDOCKING):
+        return R.TOWING
+    return None
+
+
+def reached(phase: RideStatus, needed: RideStatus) -> bool:
+    """``phase`` is ``needed`` or later along ``FORWARD``."""
+    return phase in _RANK and _RANK[phase] >= _RANK[needed]
+
+
 async def status_before_stall(unit: Unit, ride: Ride) -> RideStatus:
     """The phase a stalled ride was in when its robot went silent."""
     row = await unit.session.scalar(

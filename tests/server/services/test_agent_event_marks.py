@@ -19,7 +19,14 @@ from server.settings import Settings
 
 
 def _event(seq: int) -> Event:
-    return Event(robot_id="tow-1", agent_session="s1", seq=seq, kind="lane_lost", reason="no tape")
+    return Event(
+        robot_id="tow-1",
+        agent_session="s1",
+        seq=seq,
+        kind="lane_lost",
+        order_id="o-1",
+        reason="no tape",
+    )
 
 
 @asynccontextmanager
