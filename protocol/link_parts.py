@@ -38,7 +38,7 @@ CLOSE_UNAUTHENTICATED = 4401  # no valid bearer token
 CLOSE_FORBIDDEN = 4403  # valid token, but not an agent token of this robot
 CLOSE_HEARTBEAT_TIMEOUT = 4408  # nothing received for the heartbeat timeout
 CLOSE_REPLACED = 4409  # a newer link of the same robot took over
-CLOSE_BY_DISPATCHER = 4410  # closed on purpose (robot out of service, token revoked)
+CLOSE_BY_DISPATCHER = 4410  # closed on purpose (the link's token was revoked)
 FATAL_CLOSE_CODES = frozenset({CLOSE_PROTOCOL_ERROR, CLOSE_UNAUTHENTICATED, CLOSE_FORBIDDEN})
 
 RobotId = Annotated[str, Field(pattern=ROBOT_ID_PATTERN, description="the robot's id")]

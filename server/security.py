@@ -17,7 +17,7 @@ import hmac
 import re
 import secrets
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass
 from typing import Literal, get_args
 
@@ -108,6 +108,12 @@ async def authenticate_token(session: AsyncSession, token: str | None) -> Princi
     if not hmac.compare_digest(row.token_hash, hash_token(token)):
         raise Unauthenticated("a valid bearer token is required")
     return Principal(role=row.role, robot_id=row.robot_id, token_id=row.id)  # type: ignore[arg-type]
+
+
+async def valid_token_ids(session: AsyncSession, token_ids: Collection[str]) -> set[str]:
+    """The ids among ``token_ids`` of tokens that still exist and are not revoked."""
+    query = select(ApiToken.id).where(ApiToken.id.in_(token_ids), ApiToken.revoked_at.is_(None))
+    return set((await session.scalars(query)).all())
 
 
 async def revoke_token(session: AsyncSession, token_id: str) -> bool:

@@ -28,12 +28,19 @@ class AgentConnection:
     """The hub's handle on one robot's live WebSocket."""
 
     def __init__(
-        self, websocket: WebSocket, robot_id: str, agent_session: str, *, send_timeout_s: float
+        self,
+        websocket: WebSocket,
+        robot_id: str,
+        agent_session: str,
+        *,
+        token_id: str,
+        send_timeout_s: float,
     ) -> None:
         self.websocket = websocket
         self.send_timeout_s = send_timeout_s
         self.robot_id = robot_id
         self.agent_session = agent_session
+        self.token_id = token_id  # of the agent token the link was opened with
         self.closed = False
         self.close_code: int | None = None
         self._send_lock = asyncio.Lock()

@@ -18,7 +18,7 @@ Close codes (4000-4999 are the application's own range in RFC 6455):
 4403  valid token, but not an agent token for this robot
 4408  heartbeat timeout: nothing received for ``heartbeat_timeout_s``
 4409  replaced by a newer link of the same robot
-4410  closed by the dispatcher (robot taken out of service, token revoked)
+4410  closed by the dispatcher on purpose (its token was revoked)
 ====  =====================================================================
 """
 

@@ -107,6 +107,10 @@ class LinkHub:
     def connected_robots(self) -> list[str]:
         return sorted(self._links)
 
+    def link_tokens(self) -> dict[str, str]:
+        """Robot id -> id of the token its open link was opened with."""
+        return {robot_id: link.token_id for robot_id, link in self._links.items()}
+
     def connection_state(self, robot_id: str) -> ConnectionState:
         """VDA 5050 style: online, offline (closed on purpose) or connection_broken."""
         return self._states.get(robot_id, "offline")
@@ -142,7 +146,7 @@ class LinkHub:
         try:
             if not re.match(ROBOT_ID_PATTERN, robot_id):
                 raise LinkRefused(CLOSE_PROTOCOL_ERROR, f"robot id {robot_id!r} is not valid")
-            await authenticate_agent(self._session_factory, token, robot_id)
+            principal = await authenticate_agent(self._session_factory, token, robot_id)
             hello = await self._receive_hello(websocket, robot_id)
         except LinkRefused as exc:
             log.info("agent link of robot %s refused: %s", robot_id, exc.reason)
@@ -154,6 +158,7 @@ class LinkHub:
             websocket,
             robot_id,
             hello.agent_session,
+            token_id=principal.token_id,
             send_timeout_s=self.settings.heartbeat_timeout_s,
         )
         await self._register(conn)

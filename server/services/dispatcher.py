@@ -5,7 +5,8 @@ to (``self.listener`` implements ``server.link.listener.AgentListener``). Its
 loop wakes on every new ride, freed robot or agent report, and at least every
 ``assignment_interval_s``: watchdog (silent robots -> offline, rides stalled),
 charging, assignment, and robots left idle away from home sent back
-(``server.services.homing``).
+(``server.services.homing``). Beside it, every ``token_cache_ttl_s``, the open
+WebSockets of revoked tokens are closed (``server.services.revocation``).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ from server.services.homing import Homing
 from server.services.metrics import Metrics
 from server.services.order_tracking import instant_action
 from server.services.progress import KEEP_WHEN_SILENT, resolve_stall, stall
+from server.services.revocation import RevocationSweep
 from server.services.ride_assignment import Assigner
 from server.services.rides import Created, RideService
 from server.services.robot_selection import EnergyModel
@@ -80,8 +82,12 @@ class Dispatcher:
         )
         self.fleet.link = self.hub
         self.tokens = TokenCache(ttl_s=settings.token_cache_ttl_s)
+        self.revocations = RevocationSweep(
+            db=db, hub=self.hub, bus=self.bus, interval_s=settings.token_cache_ttl_s
+        )
         self._wake = asyncio.Event()
         self._task: asyncio.Task[None] | None = None
+        self._sweep: asyncio.Task[None] | None = None
         self._stopping = False
         self._started = time.monotonic()
 
@@ -134,6 +140,7 @@ class Dispatcher:
         self._started = time.monotonic()
         if run_loop:
             self._task = asyncio.create_task(self._loop(), name="towfleet-dispatcher")
+            self._sweep = asyncio.create_task(self.revocations.run(), name="towfleet-revoked")
 
     def begin_shutdown(self) -> None:
         """From now on, closed agent links are the dispatcher's doing, not silent robots."""
@@ -142,11 +149,12 @@ class Dispatcher:
 
     async def stop(self) -> None:
         self.begin_shutdown()
-        if self._task is not None:
-            self._task.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await self._task
-            self._task = None
+        for task in (self._task, self._sweep):
+            if task is not None:
+                task.cancel()
+                with contextlib.suppress(asyncio.CancelledError):
+                    await task
+        self._task = self._sweep = None
         await self.hub.close_all()
         self.bus.close_all()
         await self.db.dispose()

@@ -3,7 +3,8 @@
 Each event gets a sequence number; the last ``history`` events are kept so a
 client that reconnects with ``since=SEQ`` misses nothing. A subscriber that falls
 more than ``queue_size`` events behind is cut off (its stream ends with
-``overflowed`` set) rather than slowing the dispatcher down.
+``overflowed`` set) rather than slowing the dispatcher down; one whose token is
+revoked is cut off with ``revoked`` set (``server.services.revocation``).
 """
 
 from __future__ import annotations
@@ -40,8 +41,10 @@ class Subscription:
 
     bus: EventBus
     types: frozenset[str] | None
+    token_id: str | None = None  # of the token the subscriber authenticated with
     queue: asyncio.Queue[Event | None] = field(default_factory=asyncio.Queue)
     overflowed: bool = False
+    revoked: bool = False
     last_seq: int = 0
 
     def offer(self, event: Event) -> None:
@@ -87,16 +90,32 @@ class EventBus:
         return event
 
     def subscribe(
-        self, *, since: int | None = None, types: frozenset[str] | None = None
+        self,
+        *,
+        since: int | None = None,
+        types: frozenset[str] | None = None,
+        token_id: str | None = None,
     ) -> Subscription:
         """A new subscription, first replaying kept events with ``seq > since``."""
-        sub = Subscription(bus=self, types=types)
+        sub = Subscription(bus=self, types=types, token_id=token_id)
         if since is not None:
             for event in self._history:
                 if event.seq > since:
                     sub.offer(event)
         self._subscribers.add(sub)
         return sub
+
+    def token_ids(self) -> set[str]:
+        """The tokens the current subscribers authenticated with."""
+        return {sub.token_id for sub in self._subscribers if sub.token_id is not None}
+
+    def revoke(self, token_ids: set[str]) -> int:
+        """End the subscriptions of these tokens (``revoked`` set); how many ended."""
+        ended = [sub for sub in self._subscribers if sub.token_id in token_ids]
+        for sub in ended:
+            sub.revoked = True
+            sub.close()
+        return len(ended)
 
     def unsubscribe(self, sub: Subscription) -> None:
         self._subscribers.discard(sub)

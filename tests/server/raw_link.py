@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import asyncio
+import contextlib
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
 
 import pytest
 from pydantic import BaseModel
 from websockets.asyncio.client import ClientConnection, connect
 from websockets.exceptions import ConnectionClosed
 
-from protocol.agent_link import Message, encode_message, parse_message
+from protocol.agent_link import Ack, Heartbeat, Hello, Message, encode_message, parse_message
 
 
 async def open_link(url: str, token: str | None) -> ClientConnection:
@@ -36,9 +39,34 @@ async def recv(
 
 
 async def close_code(ws: ClientConnection, timeout_s: float = 3.0) -> tuple[int, str]:
-    """The close code and reason the dispatcher sends, skipping any frames before it."""
+    """The close code and reason the dispatcher sends within ``timeout_s``, skipping any
+    frames before it (heartbeats do not extend the wait)."""
     with pytest.raises(ConnectionClosed) as closed:
-        while True:
-            await asyncio.wait_for(ws.recv(), timeout_s)
+        async with asyncio.timeout(timeout_s):
+            while True:
+                await ws.recv()
     assert closed.value.rcvd is not None
     return closed.value.rcvd.code, closed.value.rcvd.reason
+
+
+@asynccontextmanager
+async def raw_agent(
+    base_url: str, robot_id: str, token: str, *, session: str = "s1"
+) -> AsyncIterator[ClientConnection]:
+    """``robot_id``'s link past its hello and the hello's ack, kept alive by heartbeats."""
+    ws = await open_link(f"{base_url}/api/v1/agents/{robot_id}/link", token)
+    await send(ws, Hello(robot_id=robot_id, agent_version="test/1", agent_session=session))
+    assert isinstance(await recv(ws), Ack)
+    beating = asyncio.create_task(_heartbeats(ws))
+    try:
+        yield ws
+    finally:
+        beating.cancel()
+        await ws.close()
+
+
+async def _heartbeats(ws: ClientConnection) -> None:
+    with contextlib.suppress(Exception):  # the link closed: nothing left to keep alive
+        while True:
+            await send(ws, Heartbeat())
+            await asyncio.sleep(0.2)

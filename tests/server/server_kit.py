@@ -10,11 +10,13 @@ from __future__ import annotations
 import asyncio
 import socket
 from collections.abc import AsyncIterator, Callable
-from contextlib import asynccontextmanager
+from contextlib import AbstractAsyncContextManager, asynccontextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
 import httpx
+from raw_link import raw_agent
+from websockets.asyncio.client import ClientConnection
 
 from cli.commands.serve import DispatcherServer, uvicorn_config
 from harness.scripted_robot import Script, ScriptedRobot
@@ -84,6 +86,14 @@ class Kit:
     @property
     def url(self) -> str:
         return f"http://127.0.0.1:{self.port}"
+
+    @property
+    def ws_url(self) -> str:
+        return f"ws://127.0.0.1:{self.port}"
+
+    def raw_agent(self, robot_id: str) -> AbstractAsyncContextManager[ClientConnection]:
+        """A hand-written agent's link (``raw_link.raw_agent``) with ``robot_id``'s token."""
+        return raw_agent(self.ws_url, robot_id, self.tokens[robot_id])
 
     def auth(self, role: str = "staff") -> dict[str, str]:
         return {"Authorization": f"Bearer {self.tokens[role]}"}

@@ -5,7 +5,8 @@ Each text frame is ``{"type", "seq", "at", "data"}`` with type ``ride.updated``,
 (the agent's latest pose, waypoints, arc, thumbnail, cross-track error).
 Authenticate with ``?token=`` (browsers cannot set headers on a WebSocket) or
 ``Authorization: Bearer``; staff or admin. ``?since=SEQ`` replays kept events
-after SEQ; ``?types=ride.updated,robot.updated`` filters.
+after SEQ; ``?types=ride.updated,robot.updated`` filters. A stream whose token is
+revoked is closed with 4401 "token revoked" within the token cache TTL.
 """
 
 from __future__ import annotations
@@ -54,7 +55,11 @@ async def stream_events(websocket: WebSocket) -> None:
         return
     since_raw = websocket.query_params.get("since")
     since = int(since_raw) if since_raw and since_raw.isdecimal() else None
-    sub = dispatcher.bus.subscribe(since=since, types=_types(websocket.query_params.get("types")))
+    sub = dispatcher.bus.subscribe(
+        since=since,
+        types=_types(websocket.query_params.get("types")),
+        token_id=principal.token_id,
+    )
     reader = asyncio.create_task(_drain(websocket, sub))
     try:
         await _pump(websocket, sub)
@@ -71,6 +76,8 @@ async def _pump(websocket: WebSocket, sub: Subscription) -> None:
             await websocket.close(
                 CLOSE_TOO_SLOW, f"fell behind; reconnect with since={sub.last_seq}"
             )
+        elif sub.revoked:
+            await websocket.close(CLOSE_UNAUTHENTICATED, "token revoked")
     except (WebSocketDisconnect, RuntimeError, OSError):
         return
 

@@ -6,47 +6,19 @@ A hand-written agent (raw frames over the real link) against the real app and da
 
 from __future__ import annotations
 
-import asyncio
-import contextlib
 import json
 import logging
-from collections.abc import AsyncIterator
-from contextlib import asynccontextmanager
 from typing import Any
 
 import pytest
-from raw_link import open_link, recv, send
+from raw_link import recv, send
 from server_kit import DatabaseTarget, Kit, running
 from websockets.asyncio.client import ClientConnection
 
 from harness.scripted_robot import Script
-from protocol.agent_link import Ack, Event, Heartbeat, Hello, LinkError, Order, Pose, State
+from protocol.agent_link import Ack, Event, LinkError, Order, Pose, State
 from protocol.hospital_map import HospitalMap
 from server.db.models import Robot
-
-
-@asynccontextmanager
-async def raw_agent(
-    kit: Kit, robot_id: str, session: str = "s1"
-) -> AsyncIterator[ClientConnection]:
-    """A link of ``robot_id`` past its hello and the hello's ack, kept alive by heartbeats."""
-    url = f"ws://127.0.0.1:{kit.port}/api/v1/agents/{robot_id}/link"
-    ws = await open_link(url, kit.tokens[robot_id])
-    await send(ws, Hello(robot_id=robot_id, agent_version="test/1", agent_session=session))
-    assert isinstance(await recv(ws), Ack)
-    beating = asyncio.create_task(_heartbeats(ws))
-    try:
-        yield ws
-    finally:
-        beating.cancel()
-        await ws.close()
-
-
-async def _heartbeats(ws: ClientConnection) -> None:
-    with contextlib.suppress(Exception):
-        while True:
-            await send(ws, Heartbeat())
-            await asyncio.sleep(0.2)
 
 
 def state(robot_id: str, x_m: float, y_m: float) -> State:
@@ -98,7 +70,7 @@ def event_frame(seq: int, **fields: object) -> str:
 async def test_an_event_seq_beyond_32_bits_is_refused_naming_the_field(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
-    async with running(database, ward, agents=("tow-1",)) as kit, raw_agent(kit, "tow-1") as ws:
+    async with running(database, ward, agents=("tow-1",)) as kit, kit.raw_agent("tow-1") as ws:
         await ws.send(event_frame(2**31))
         error = await recv(ws)
         assert isinstance(error, LinkError)
@@ -114,7 +86,7 @@ async def test_an_event_seq_beyond_32_bits_is_refused_naming_the_field(
 async def test_a_pose_off_the_maps_floor_is_refused_naming_the_field(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
-    async with running(database, ward, agents=("tow-1",)) as kit, raw_agent(kit, "tow-1") as ws:
+    async with running(database, ward, agents=("tow-1",)) as kit, kit.raw_agent("tow-1") as ws:
         await send(ws, state("tow-1", 5000.0, 2.0))  # within the protocol's 10 km
         error = await recv(ws)
         assert isinstance(error, LinkError)
@@ -143,7 +115,7 @@ async def test_one_robots_absurd_pose_does_not_stop_assignment_for_the_others(
         async with kit.dispatcher.db.write() as session:  # stored before the link bounded poses
             session.add(Robot(id="bad", name="bad", status="offline", battery_soc=0.9,
                               pose_x_m=1e308, pose_y_m=2.0, pose_yaw_rad=0.0))  # fmt: skip
-        async with raw_agent(kit, "bad"):  # connected and idle, no state yet: the stored pose
+        async with kit.raw_agent("bad"):  # connected and idle, no state yet: the stored pose
             await kit.until(lambda: kit.robot_status("bad") == "idle")
             await kit.agent("good", x=14.0, y=2.0, script=Script(hold_at=1))
             first = await kit.request_ride("Lobby", "Ward A")
@@ -164,7 +136,7 @@ async def test_one_robots_absurd_pose_does_not_stop_assignment_for_the_others(
 async def test_an_event_that_would_move_a_ride_must_name_its_order(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
-    async with running(database, ward, agents=("tow-1",)) as kit, raw_agent(kit, "tow-1") as ws:
+    async with running(database, ward, agents=("tow-1",)) as kit, kit.raw_agent("tow-1") as ws:
         ride, _ = await take_ride(kit, ws)
         error = await event(ws, 1, "completed", order_id=None)
         assert isinstance(error, LinkError)
@@ -180,7 +152,7 @@ async def test_an_event_that_would_move_a_ride_must_name_its_order(
 async def test_events_must_follow_their_orders_progress(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
-    async with running(database, ward, agents=("tow-1",)) as kit, raw_agent(kit, "tow-1") as ws:
+    async with running(database, ward, agents=("tow-1",)) as kit, kit.raw_agent("tow-1") as ws:
         ride, order = await take_ride(kit, ws)
         mine = {"order_id": order.order_id}
         pickup, destination = node_with(order, "dock"), node_with(order, "undock")
