@@ -1,8 +1,10 @@
 """Database tables. API schemas live in ``server.schemas``, never here.
 
-Invariant enforced by the database itself: a robot holds at most one active ride
-(partial unique index ``uq_rides_one_active_robot`` over the statuses in
-``protocol.states.ACTIVE_RIDE_STATUSES``), on SQLite and PostgreSQL alike.
+Invariants enforced by the database itself, on SQLite and PostgreSQL alike: a robot
+holds at most one active ride (partial unique index ``uq_rides_one_active_robot``
+over the statuses in ``protocol.states.ACTIVE_RIDE_STATUSES``), and a caller uses an
+Idempotency-Key for one ride (``uq_rides_idempotency`` on ``created_by``, the
+caller's ``token:<id>``, and the key).
 """
 
 from __future__ import annotations
@@ -94,6 +96,7 @@ class Ride(Base):
             sqlite_where=text(ACTIVE_STATUS_SQL),
             postgresql_where=text(ACTIVE_STATUS_SQL),
         ),
+        Index("uq_rides_idempotency", "created_by", "idempotency_key", unique=True),
     )
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
@@ -113,7 +116,7 @@ class Ride(Base):
     undock_node_index: Mapped[int | None] = mapped_column(Integer)
     undock_node_id: Mapped[str | None] = mapped_column(String(64))
     towing_distance_m: Mapped[float | None] = mapped_column(Float)
-    idempotency_key: Mapped[str | None] = mapped_column(String(128), unique=True)
+    idempotency_key: Mapped[str | None] = mapped_column(String(128))  # unique per created_by
     request_hash: Mapped[str | None] = mapped_column(String(64))
     created_by: Mapped[str] = mapped_column(String(64))
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)

@@ -1,5 +1,8 @@
 """Group commit of ride requests: the requests that arrive together share one transaction.
 
+An Idempotency-Key belongs to its caller: a retry is a request with the same key
+from the same token (``created_by``), and another caller's key is a new ride.
+
 At most one batch is being written at a time; requests arriving meanwhile wait
 for the next one. At low load a batch holds one request and adds no delay; under
 load the per-transaction cost (BEGIN, COMMIT, a thread hop per statement on
@@ -42,13 +45,18 @@ class Created:
 @dataclass(eq=False)
 class PendingRide:
     body: RideCreate
-    actor: str
+    actor: str  # the caller (``token:<id>``), stored as ``created_by``: a key's scope
     towing_m: float
     key: str | None
     fingerprint: str | None  # of the body, when ``key`` is given
     future: asyncio.Future[Created] = field(
         default_factory=lambda: asyncio.get_running_loop().create_future()
     )
+
+    @property
+    def scoped_key(self) -> tuple[str, str] | None:
+        """(caller, Idempotency-Key): a key names a request of its caller only."""
+        return None if self.key is None else (self.actor, self.key)
 
 
 def _row(item: PendingRide) -> dict[str, Any]:
@@ -145,7 +153,10 @@ class RideIntake:
         if not isinstance(exc, IntegrityError) or item.key is None:
             return exc
         async with self.db.read() as session:
-            ride = await session.scalar(select(Ride).where(Ride.idempotency_key == item.key))
+            query = select(Ride).where(
+                Ride.created_by == item.actor, Ride.idempotency_key == item.key
+            )
+            ride = await session.scalar(query)
         if ride is None:
             return exc
         try:
@@ -173,15 +184,16 @@ def _write_batch_sync(
     earlier = _earlier(conn, batch)
     rows: list[dict[str, Any]] = []
     slots: list[int | Created | Exception] = []  # row index, or the answer itself
-    by_key: dict[str, int] = {}
+    by_key: dict[tuple[str, str], int] = {}
     for item in batch:
-        if item.key is not None and item.key in earlier:
-            slots.append(_replay_or_error(earlier[item.key], item))
-        elif item.key is not None and item.key in by_key:
-            slots.append(-1 - by_key[item.key])  # a repeat inside this batch
+        key = item.scoped_key
+        if key is not None and key in earlier:
+            slots.append(_replay_or_error(earlier[key], item))
+        elif key is not None and key in by_key:
+            slots.append(-1 - by_key[key])  # a repeat inside this batch
         else:
-            if item.key is not None:
-                by_key[item.key] = len(rows)
+            if key is not None:
+                by_key[key] = len(rows)
             slots.append(len(rows))
             rows.append(_row(item))
     ids = _insert(conn, rows)
@@ -217,12 +229,20 @@ def _answer(
     return Created(publics[first], replayed=True)
 
 
-def _earlier(conn: Connection, batch: list[PendingRide]) -> dict[str, Row[Any]]:
-    keys = {item.key for item in batch if item.key is not None}
-    if not keys:
+def _earlier(conn: Connection, batch: list[PendingRide]) -> dict[tuple[str, str], Row[Any]]:
+    """The stored rides of the batch's (caller, key) pairs."""
+    wanted = {key for item in batch if (key := item.scoped_key) is not None}
+    if not wanted:
         return {}
-    found = conn.execute(select(RIDES).where(RIDES.c.idempotency_key.in_(keys)))
-    return {row.idempotency_key: row for row in found if row.idempotency_key}
+    query = select(RIDES).where(
+        RIDES.c.idempotency_key.in_({key for _, key in wanted}),
+        RIDES.c.created_by.in_({caller for caller, _ in wanted}),
+    )
+    return {
+        pair: row
+        for row in conn.execute(query)
+        if (pair := (row.created_by, row.idempotency_key)) in wanted
+    }
 
 
 def _audit(conn: Connection, rows: list[dict[str, Any]], ids: list[int]) -> None:

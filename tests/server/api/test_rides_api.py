@@ -99,6 +99,38 @@ async def test_a_retry_with_the_same_idempotency_key_returns_the_same_ride(
         assert [r["id"] for r in page["items"]] == [first.json()["id"]]
 
 
+async def test_an_idempotency_key_is_its_callers_own(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward) as kit:
+        body = {"pickup": "Lobby", "destination": "Ward A", "patient_ref": "ENC-17"}
+        key = {"Idempotency-Key": "ward-a-bed-4"}
+        staff = await kit.http.post("/api/v1/rides", json=body, headers={**kit.auth(), **key})
+        admin = await kit.http.post(
+            "/api/v1/rides", json=body, headers={**kit.auth("admin"), **key}
+        )
+        assert staff.status_code == admin.status_code == 201
+        assert admin.json()["id"] != staff.json()["id"]  # a new ride, not the staff's
+        assert "idempotent-replayed" not in admin.headers
+        retry = await kit.http.post("/api/v1/rides", json=body, headers={**kit.auth(), **key})
+        assert (retry.json()["id"], retry.headers["idempotent-replayed"]) == (
+            staff.json()["id"],
+            "true",
+        )
+        concurrent = await asyncio.gather(
+            *(
+                kit.http.post(
+                    "/api/v1/rides", json=body, headers={**kit.auth(role), "Idempotency-Key": "k9"}
+                )
+                for role in ("staff", "admin", "staff", "admin")
+            )
+        )
+        ids = [r.json()["id"] for r in concurrent]
+        assert ids[0] == ids[2] and ids[1] == ids[3] and ids[0] != ids[1]
+        page = (await kit.http.get("/api/v1/rides", headers=kit.auth())).json()
+        assert len(page["items"]) == 4
+
+
 async def test_listing_filters_and_pages_newest_first(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:

@@ -1,0 +1,83 @@
+"""Each migration on a database that holds rows: what it changes, and that it keeps them."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any
+
+import pytest
+from alembic import command
+from alembic.config import Config
+from server_kit import DatabaseTarget
+from sqlalchemy import text
+from sqlalchemy.engine import Connection
+from sqlalchemy.exc import IntegrityError
+
+from server.db.session import MIGRATIONS_INI, Database
+
+RIDE = (
+    "INSERT INTO rides (status, priority, priority_rank, pickup, destination, robot_id,"
+    " idempotency_key, request_hash, created_by, created_at, updated_at) VALUES"
+    " (:status, 'normal', 1, 'Lobby', 'Ward A', :robot, :key, :hash, :by, :at, :at)"
+)
+AT = datetime(2025, 3, 1, 9, 12, 3)  # the rows are never read back as times
+
+
+async def upgrade(db: Database, revision: str) -> None:
+    """``alembic upgrade REVISION``, as ``Database.migrate`` runs it for head."""
+
+    def run(connection: Connection) -> None:
+        config = Config(str(MIGRATIONS_INI))
+        config.set_main_option("script_location", str(MIGRATIONS_INI.parent / "migrations"))
+        config.attributes["connection"] = connection
+        command.upgrade(config, revision)
+
+    async with db.engine.begin() as conn:
+        if db.schema:
+            await conn.execute(text(f'CREATE SCHEMA IF NOT EXISTS "{db.schema}"'))
+        await conn.run_sync(run)
+
+
+async def add_ride(db: Database, **values: Any) -> None:
+    row = {"status": "queued", "robot": None, "key": None, "hash": None, "at": AT, **values}
+    async with db.engine.begin() as conn:
+        await conn.execute(text(RIDE), row)
+
+
+async def test_0002_makes_idempotency_keys_per_caller_and_keeps_every_ride(
+    database: DatabaseTarget,
+) -> None:
+    db = database.database()
+    try:
+        await upgrade(db, "0001")
+        async with db.engine.begin() as conn:
+            await conn.execute(
+                text(
+                    "INSERT INTO robots (id, name, status, created_at, updated_at)"
+                    " VALUES ('r1', 'r1', 'busy', :at, :at)"
+                ),
+                {"at": AT},
+            )
+        await add_ride(db, key="bed-4", hash="h1", by="token:staff1")
+        await add_ride(db, status="towing", robot="r1", by="token:staff1")
+        await db.migrate()  # to head
+        async with db.engine.connect() as conn:
+            version = (await conn.execute(text("SELECT version_num FROM alembic_version"))).scalar()
+            rows = (
+                await conn.execute(
+                    text("SELECT id, status, idempotency_key, created_by FROM rides ORDER BY id")
+                )
+            ).all()
+        assert version == "0002"
+        assert [tuple(r) for r in rows] == [
+            (1, "queued", "bed-4", "token:staff1"),
+            (2, "towing", None, "token:staff1"),
+        ]
+        await add_ride(db, key="bed-4", hash="h1", by="token:admin1")  # another caller's key
+        with pytest.raises(IntegrityError, match=r"(?i)unique"):
+            await add_ride(db, key="bed-4", hash="h2", by="token:staff1")  # the same caller's
+        with pytest.raises(IntegrityError, match=r"(?i)unique"):
+            await add_ride(db, status="assigned", robot="r1", by="token:staff1")  # still one
+        await add_ride(db, by="token:staff1")  # rides without a key never collide
+    finally:
+        await db.dispose()
