@@ -14,8 +14,9 @@
       |   ... silent > timeout ...      | close 4408 -- on_disconnect ------> |
 
 Orders and instant actions go the other way through ``send_order`` and
-``send_instant_action``. A bad frame is answered with an ``error`` frame naming
-the field; the link stays up. Everything runs on the app's event loop.
+``send_instant_action``. A bad frame, or one the listener refuses
+(``FrameRefused``), is answered with an ``error`` frame naming the field; the
+link stays up. Everything runs on the app's event loop.
 """
 
 from __future__ import annotations
@@ -56,6 +57,7 @@ from server.link.errors import (
     CLOSE_PROTOCOL_ERROR,
     CLOSE_REPLACED,
     AgentNotConnected,
+    FrameRefused,
     LinkRefused,
 )
 from server.link.listener import AgentListener
@@ -105,6 +107,10 @@ class LinkHub:
     def connected_robots(self) -> list[str]:
         return sorted(self._links)
 
+    def link_tokens(self) -> dict[str, str]:
+        """Robot id -> id of the token its open link was opened with."""
+        return {robot_id: link.token_id for robot_id, link in self._links.items()}
+
     def connection_state(self, robot_id: str) -> ConnectionState:
         """VDA 5050 style: online, offline (closed on purpose) or connection_broken."""
         return self._states.get(robot_id, "offline")
@@ -140,7 +146,7 @@ class LinkHub:
         try:
             if not re.match(ROBOT_ID_PATTERN, robot_id):
                 raise LinkRefused(CLOSE_PROTOCOL_ERROR, f"robot id {robot_id!r} is not valid")
-            await authenticate_agent(self._session_factory, token, robot_id)
+            principal = await authenticate_agent(self._session_factory, token, robot_id)
             hello = await self._receive_hello(websocket, robot_id)
         except LinkRefused as exc:
             log.info("agent link of robot %s refused: %s", robot_id, exc.reason)
@@ -152,6 +158,7 @@ class LinkHub:
             websocket,
             robot_id,
             hello.agent_session,
+            token_id=principal.token_id,
             send_timeout_s=self.settings.heartbeat_timeout_s,
         )
         await self._register(conn)
@@ -274,6 +281,8 @@ class LinkHub:
                 await self.listener.on_state(conn.robot_id, message)
             else:
                 await self.listener.on_telemetry(conn.robot_id, message)
+        except FrameRefused as exc:
+            await _refuse_frame(conn, message.type, exc)
         except Exception:
             log.exception("listener failed on %s of robot %s", message.type, conn.robot_id)
 
@@ -293,10 +302,16 @@ class LinkHub:
             return True
         if event.seq > last + 1:
             log.warning(
-                "robot %s: events %d..%d never arrived", conn.robot_id, last + 1, event.seq - 1
+                "robot %s: events %d..%d were not applied (lost, or refused)",
+                conn.robot_id,
+                last + 1,
+                event.seq - 1,
             )
         try:
             await self.listener.on_event(conn.robot_id, event)
+        except FrameRefused as exc:
+            await _refuse_frame(conn, f"event {event.seq}", exc)
+            return True  # not acknowledged: a replay is judged again
         except Exception:
             log.exception("listener failed on event %d of robot %s", event.seq, conn.robot_id)
             await conn.close(CLOSE_INTERNAL_ERROR, f"event {event.seq} not applied; send it again")
@@ -304,6 +319,12 @@ class LinkHub:
         await self._seq.mark_applied(conn.robot_id, conn.agent_session, event.seq)
         await conn.send(Ack(agent_session=conn.agent_session, up_to_seq=event.seq))
         return True
+
+
+async def _refuse_frame(conn: AgentConnection, what: str, exc: FrameRefused) -> None:
+    log.info("robot %s: %s refused: %s", conn.robot_id, what, exc)
+    error = LinkError(code="invalid_message", field=exc.field[:200], reason=exc.reason[:500])
+    await conn.send(error)
 
 
 async def _wrong_robot(conn: AgentConnection, what: str, robot_id: str) -> None:

@@ -15,10 +15,12 @@ from protocol.agent_link import Event, Hello, OrderProgress, State, Telemetry
 from protocol.states import RideStatus, RobotStatus
 from server.db.models import Ride, Robot
 from server.db.session import Database
+from server.link.errors import FrameRefused
 from server.services.agent_event_marks import DbEventSeqStore
 from server.services.dispatch_link import OrderSender
 from server.services.event_bus import EventBus
 from server.services.fleet import Fleet
+from server.services.floor_plan import FloorPlan
 from server.services.order_tracking import arrival_phase, marks_of, ride_phase
 from server.services.progress import (
     abort_ride,
@@ -26,6 +28,8 @@ from server.services.progress import (
     effective_phase,
     fail_ride,
     finish_ride,
+    phase_needed,
+    reached,
     stall,
 )
 from server.services.robots import ensure_robot, resumed_status
@@ -49,6 +53,7 @@ class AgentListenerService:
         db: Database,
         bus: EventBus,
         fleet: Fleet,
+        floor: FloorPlan,
         sender: OrderSender,
         reconciler: StateReconciler,
         marks: DbEventSeqStore,
@@ -57,6 +62,7 @@ class AgentListenerService:
         self.db = db
         self.bus = bus
         self.fleet = fleet
+        self.floor = floor
         self.sender = sender
         self.reconciler = reconciler
         self.marks = marks
@@ -159,6 +165,10 @@ class AgentListenerService:
                 robot.last_seen_at = live.last_seen_at
 
     async def on_state(self, robot_id: str, state: State) -> None:
+        """Live telemetry and reconciliation; a pose off the map's floor refuses the state."""
+        off = self.floor.off_floor(state.pose.x_m, state.pose.y_m)
+        if off is not None:
+            raise FrameRefused(f"state.pose.{off[0]}", off[1])
         live = self.fleet.live_of(robot_id)
         live.last_seen_at = datetime.now(UTC)
         live.pose = (state.pose.x_m, state.pose.y_m, state.pose.yaw_rad)
@@ -182,7 +192,13 @@ class AgentListenerService:
         self.bus.publish("robot.telemetry", live.telemetry_data())
 
     async def on_event(self, robot_id: str, event: Event) -> None:
-        """Apply one event durably (the hub acknowledges it after this returns)."""
+        """Apply one event durably (the hub acknowledges it after this returns).
+
+        ``FrameRefused`` (nothing applied, not acknowledged): an event without its
+        ``order_id``, or one its ride's progress has not reached.
+        """
+        if event.order_id is None:
+            raise FrameRefused("event.order_id", f"a {event.kind} event must name its order")
         async with unit_of_work(self.db, self.bus) as unit:
             # The mark commits with the event's effects: applied exactly once, even across a crash.
             await self.marks.record(unit.session, robot_id, event.agent_session, event.seq)
@@ -196,27 +212,35 @@ class AgentListenerService:
         ride = await unit.session.get(Ride, robot.ride_id) if robot.ride_id else None
         if event.kind == "order_failed" and self._refused(robot_id, event):
             # Refused (busy with another order, e-stopped): the robot is fine, the ride waits.
-            if ride is not None and _same_order(event, ride):
+            if ride is not None and event.order_id == ride.order_id:
                 why = f"order {event.order_id} refused by the robot: {event.reason}"
                 await abort_ride(unit, self.fleet, ride, robot, actor=actor, reason=why)
+            return
+        current = ride.order_id if ride is not None else self.fleet.live_of(robot_id).order_id
+        if event.order_id != current:
+            # An old order's news (a return order the ride replaced): on record, no effect.
+            log.info(
+                "robot %s: %s event for order %s ignored (its current order is %s)",
+                robot_id,
+                event.kind,
+                event.order_id,
+                current,
+            )
             return
         if event.kind in FAULT_EVENTS:
             reason = _fault_reason(event)
             if robot.status not in (B.FAULT, B.OFFLINE):
                 move_robot(unit, self.fleet, robot, B.FAULT, actor=actor, reason=reason)
-            if ride is not None and _same_order(event, ride):
+            if ride is not None:
                 await abort_ride(unit, self.fleet, ride, robot, actor=actor, reason=reason)
             return
-        if ride is None or not _same_order(event, ride):
-            log.info(
-                "robot %s: %s event for order %s ignored", robot_id, event.kind, event.order_id
-            )
-            return
-        await self._ride_event(unit, robot, ride, event, actor)
+        if ride is not None:
+            await self._ride_event(unit, robot, ride, event, actor)
 
     async def _ride_event(
         self, unit: Unit, robot: Robot, ride: Ride, event: Event, actor: str
     ) -> None:
+        await _check_progress(unit, ride, event)
         if event.kind == "arrived":
             where = f"{event.station or event.node_id} {arrival_confirmation(event.tag_id)}"
             log.info("robot %s: ride %s arrived at %s", robot.id, ride.id, where)
@@ -259,8 +283,19 @@ class AgentListenerService:
         )
 
 
-def _same_order(event: Event, ride: Ride) -> bool:
-    return event.order_id is None or event.order_id == ride.order_id
+async def _check_progress(unit: Unit, ride: Ride, event: Event) -> None:
+    """``FrameRefused`` unless the ride got as far as ``event`` needs (docked before towing,
+    towing before completed): a robot cannot report steps its ride never took."""
+    needed = phase_needed(event.kind, arrival_phase(marks_of(ride), event.node_id))
+    if needed is None:
+        return
+    phase = await effective_phase(unit, ride)
+    if not reached(phase, needed):
+        raise FrameRefused(
+            "event.kind",
+            f"a {event.kind} event for order {event.order_id}, but ride {ride.id} is "
+            f"{phase.value}: it must be {needed.value} first",
+        )
 
 
 def arrival_confirmation(tag_id: int | None) -> str:

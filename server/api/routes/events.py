@@ -7,7 +7,8 @@ Authenticate with ``?token=`` (browsers cannot set headers on a WebSocket) or
 ``Authorization: Bearer``; staff or admin. ``?since=SEQ`` replays kept events
 after SEQ; ``?types=ride.updated,robot.updated`` filters. A bad ``since`` or
 ``types`` is refused with a 422 before the handshake completes
-(``server.api.errors``); which browsers may connect is ``server.api.websocket_guard``'s.
+(``server.api.errors``); which browsers may connect is ``server.api.websocket_guard``'s. A stream whose
+token is revoked is closed with 4401 "token revoked" within the token cache TTL.
 """
 
 from __future__ import annotations
@@ -65,7 +66,7 @@ async def stream_events(websocket: WebSocket, since: Since = None, types: Types 
         code = CLOSE_UNAUTHENTICATED if isinstance(exc, Unauthenticated) else CLOSE_FORBIDDEN
         await websocket.close(code, exc.reason[:120])
         return
-    sub = dispatcher.bus.subscribe(since=since, types=_types(types))
+    sub = dispatcher.bus.subscribe(since=since, types=_types(types), token_id=principal.token_id)
     reader = asyncio.create_task(_drain(websocket, sub))
     try:
         await _pump(websocket, sub)
@@ -82,6 +83,8 @@ async def _pump(websocket: WebSocket, sub: Subscription) -> None:
             await websocket.close(
                 CLOSE_TOO_SLOW, f"fell behind; reconnect with since={sub.last_seq}"
             )
+        elif sub.revoked:
+            await websocket.close(CLOSE_UNAUTHENTICATED, "token revoked")
     except (WebSocketDisconnect, RuntimeError, OSError):
         return
 

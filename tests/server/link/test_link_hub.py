@@ -9,11 +9,10 @@ from __future__ import annotations
 import asyncio
 
 import pytest
-from link_loopback import FAST_LINK, LoopbackDispatcher, RecordingListener, Tokens, recv, until
+from link_loopback import FAST_LINK, LoopbackDispatcher, RecordingListener, Tokens, until
 from manual_clock import ManualClock
-from pydantic import BaseModel
-from websockets.asyncio.client import ClientConnection, connect
-from websockets.exceptions import ConnectionClosed
+from raw_link import close_code, open_link, recv, send
+from websockets.asyncio.client import connect
 
 from protocol.agent_link import (
     Ack,
@@ -23,26 +22,8 @@ from protocol.agent_link import (
     LinkError,
     Pose,
     State,
-    encode_message,
 )
 from server.link import AgentNotConnected
-
-
-async def open_link(url: str, token: str | None) -> ClientConnection:
-    headers = {"Authorization": f"Bearer {token}"} if token else {}
-    return await connect(url, additional_headers=headers, proxy=None)
-
-
-async def send(ws: ClientConnection, message: BaseModel) -> None:
-    await ws.send(encode_message(message))
-
-
-async def close_code(ws: ClientConnection) -> tuple[int, str]:
-    with pytest.raises(ConnectionClosed) as closed:
-        while True:
-            await asyncio.wait_for(ws.recv(), 3.0)
-    assert closed.value.rcvd is not None
-    return closed.value.rcvd.code, closed.value.rcvd.reason
 
 
 def hello(robot_id: str = "r1", session: str = "sess1") -> Hello:
@@ -237,3 +218,35 @@ async def test_a_failing_listener_gets_the_event_again_after_reconnect(
     assert (await recv(ws)).up_to_seq == 1  # type: ignore[union-attr]
     assert [e.seq for e in listener.of("event")] == [1]  # type: ignore[attr-defined]
     await ws.close()
+
+
+async def test_json_nested_too_deeply_gets_an_error_frame_and_the_link_stays(
+    dispatcher: LoopbackDispatcher, tokens: Tokens, listener: RecordingListener
+) -> None:
+    ws = await open_link(dispatcher.link("r1"), tokens.r1)
+    await send(ws, hello())
+    await recv(ws)
+    await ws.send("[" * 20_000 + "]" * 20_000)
+    error = await recv(ws)
+    assert isinstance(error, LinkError)
+    assert (error.code, error.field, error.reason) == (
+        "invalid_message",
+        "(frame)",
+        "JSON nested too deeply",
+    )
+    await send(ws, event(1))
+    assert isinstance(await recv(ws), Ack)
+    assert len(listener.of("event")) == 1
+    await ws.close()
+
+
+async def test_json_nested_too_deeply_as_the_first_frame_is_closed_4400(
+    dispatcher: LoopbackDispatcher, tokens: Tokens, listener: RecordingListener
+) -> None:
+    ws = await open_link(dispatcher.link("r1"), tokens.r1)
+    await ws.send("[" * 20_000 + "]" * 20_000)
+    error = await recv(ws)
+    assert isinstance(error, LinkError)
+    assert error.reason == "(frame): JSON nested too deeply"
+    assert await close_code(ws) == (4400, "(frame): JSON nested too deeply")
+    assert listener.calls == []
