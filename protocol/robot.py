@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from protocol.geometry import Pose2D
+from protocol.geometry import FloatArray, Pose2D
 
 
 class _Frozen(BaseModel):
@@ -84,6 +85,70 @@ class PoseSensorSpec(_Frozen):
         return Pose2D(self.mount_x_m, self.mount_y_m, self.mount_yaw_rad)
 
 
+class DepthSpec(_Frozen):
+    """The D435i depth stream, read as a front range profile (``Hardware.read_range_profile``).
+
+    The stereo pair shares the RGB camera's housing and mount: the optical centre at
+    (x, y, z) in R, pitched ``pitch_down_rad`` below horizontal, so the profile's
+    planar frame D sits where C1's does. A driver turns each 848 x 480 depth frame into
+    the nearest return per bearing among the points between ``band_min_height_m`` and
+    ``band_max_height_m`` above the floor (the floor and everything above the band
+    dropped, as depthimage_to_laserscan does). The noise fields are the datasheet's
+    error model, which the simulator applies and the agent may use to weigh readings:
+    the depth RMS error of a stereo pair is ``z^2 * subpixel / (f * B)`` (Intel's
+    "Tuning depth cameras for best performance"), below 2 % at 2 m as specified.
+    """
+
+    hfov_rad: float = Field(math.radians(87.0), gt=0, description="depth field of view")
+    vfov_rad: float = Field(math.radians(58.0), gt=0)
+    width_px: int = Field(848, gt=0, description="depth image width (sets f for the noise)")
+    mount_x_m: float = 0.26
+    mount_y_m: float = 0.0
+    mount_z_m: float = 0.40
+    pitch_down_rad: float = math.radians(40.0)
+    rate_hz: float = Field(30.0, gt=0, description="depth frames per second")
+    min_range_m: float = Field(0.2, gt=0, description="closer than this: no valid depth")
+    max_range_m: float = Field(3.0, gt=0, description="farther than this: reported clear")
+    bearing_step_rad: float = Field(math.radians(0.25), gt=0, description="profile bin width")
+    band_min_height_m: float = Field(0.03, ge=0, description="lowest point kept above the floor")
+    band_max_height_m: float = Field(0.35, gt=0, description="highest point kept")
+    baseline_m: float = Field(0.05, gt=0, description="stereo baseline B")
+    subpixel_rms: float = Field(0.1, gt=0, description="disparity error RMS, pixels")
+    noise_floor_m: float = Field(0.001, ge=0, description="range noise added at any distance")
+    dropout_prob: float = Field(0.05, ge=0, le=1, description="bins without valid depth")
+    flying_pixel_prob: float = Field(
+        0.3,
+        ge=0,
+        le=1,
+        description="silhouette bins returning a range between fore- and background",
+    )
+    outlier_prob: float = Field(0.002, ge=0, le=1, description="bins with a random range")
+    bearing_calibration_sigma_rad: float = Field(
+        math.radians(0.2), ge=0, description="mount yaw error of a robot's depth camera"
+    )
+    scale_calibration_sigma: float = Field(0.003, ge=0, description="depth scale error")
+
+    @property
+    def focal_px(self) -> float:
+        return (self.width_px / 2.0) / math.tan(self.hfov_rad / 2.0)
+
+    def range_sigma_m(self, range_m: float) -> float:
+        """Depth RMS error at ``range_m``: noise floor + z^2 subpixel / (f B)."""
+        return self.noise_floor_m + range_m**2 * self.subpixel_rms / (
+            self.focal_px * self.baseline_m
+        )
+
+    def bearings_rad(self) -> FloatArray:
+        """Bin centres from right (-hfov/2) to left (+hfov/2), counter-clockwise in D."""
+        n = max(1, round(self.hfov_rad / self.bearing_step_rad))
+        return (np.arange(n) + 0.5) * (self.hfov_rad / n) - self.hfov_rad / 2.0
+
+    def robot_T_depth(self) -> Pose2D:
+        """The profile's planar frame D in R: under the optical centre, x along the
+        ground projection of the optical axis."""
+        return Pose2D(self.mount_x_m, self.mount_y_m, 0.0)
+
+
 class DockSpec(_Frozen):
     """The docking mechanism: ramp, stopper and Expander (paper Sec. 2.2.2).
 
@@ -107,6 +172,7 @@ class RobotSpec(_Frozen):
     drive: MecanumSpec = MecanumSpec()
     camera: CameraSpec = CameraSpec()
     pose_sensor: PoseSensorSpec = PoseSensorSpec()
+    depth: DepthSpec = DepthSpec()
     dock: DockSpec = DockSpec()
     battery_wh: float = 240.0
     battery_wh_per_m: float = Field(0.5, ge=0, description="drive energy per metre, unloaded")

@@ -1,9 +1,9 @@
 """The ``Hardware`` protocol: everything the agent may read from or command on a robot.
 
-A robot offers a clock, the RealSense D435i's RGB stream (camera C1), the T265's
-drifting pose (C2), the motor controller's four wheels, the docking mechanism (the
-stopper switch, the Expander's linear actuator and the pads' load cells) and the
-battery gauge. The simulator provides one implementation (``sim.hardware.SimHardware``);
+A robot offers a clock, the RealSense D435i's RGB stream (camera C1) and its depth
+stream (as a front range profile), the T265's drifting pose (C2), the motor
+controller's four wheels, the docking mechanism (the stopper switch, the Expander's
+linear actuator and the pads' load cells) and the battery gauge. The simulator provides one implementation (``sim.hardware.SimHardware``);
 a real robot provides another over its drivers (librealsense for both cameras, the
 motor and actuator controllers). The agent never sees ground truth: only these
 readings.
@@ -60,6 +60,30 @@ class PoseReading:
 
 
 @dataclass(frozen=True, slots=True)
+class RangeProfile:
+    """The D435i's newest depth frame as a front range profile (``protocol.robot.DepthSpec``).
+
+    In the profile's planar frame D (under the depth camera's optical centre, x along
+    the ground projection of its optical axis, y left): for each bearing bin, the
+    horizontal range to the nearest point of the frame whose height above the floor
+    lies in the spec's band, which is what a driver computes from the depth image and
+    the mount calibration (the floor and whatever is higher than the band dropped).
+
+    ``ranges_m[i]`` is ``inf`` when the bin's valid pixels saw nothing in the band up
+    to ``max_range_m``, and ``nan`` when it had no valid depth at all: closer than
+    ``min_range_m``, a hole (dark or shiny surfaces, the stereo pair's invalid band at
+    the image's left edge) or a dropped frame region. Ranges carry the stereo noise
+    (growing with range squared), mixed "flying" pixels at silhouettes and the robot's
+    own calibration error; nothing is filtered over time.
+    """
+
+    bearings_rad: NDArray[np.float64]  # (N,) bin centres, right to left
+    ranges_m: NDArray[np.float64]  # (N,) horizontal range, inf clear, nan no data
+    stamp_s: float  # the frame's time on the robot's clock
+    seq: int  # the frame's number in the depth stream
+
+
+@dataclass(frozen=True, slots=True)
 class DockSensors:
     """The docking mechanism's switches, the Expander's travel and the pads' load cells."""
 
@@ -91,6 +115,11 @@ class Hardware(Protocol):
 
     def read_pose(self) -> PoseReading:
         """The newest pose-sensor reading."""
+        ...
+
+    def read_range_profile(self) -> RangeProfile:
+        """The newest depth frame as a front range profile (read while docking only:
+        on a robot the driver reduces a depth frame on request)."""
         ...
 
     def read_wheel_speeds(self) -> NDArray[np.float64]:

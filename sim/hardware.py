@@ -1,8 +1,8 @@
 """``SimHardware``: the simulator's implementation of ``robot_agent.hardware.Hardware``.
 
 It is the only object an agent gets. It reads what a real robot's sensors
-would report (the camera frame rendered at the true pose, the drifting T265
-pose, encoder wheel speeds, the dock's switch and load cells, the battery
+would report (the camera frame rendered at the true pose, the depth camera's range
+profile of the chairs in view, the drifting T265 pose, encoder wheel speeds, the dock's switch and load cells, the battery
 gauge) and forwards commands to the simulated motors and Expander. It holds
 the world privately and offers nothing else: no true pose, no lane, no slip.
 """
@@ -20,6 +20,7 @@ from robot_agent.hardware import (
     DockSensors,
     ExpanderCommand,
     PoseReading,
+    RangeProfile,
 )
 from sim.world import World
 
@@ -48,6 +49,10 @@ class SimHardware:
     def read_pose(self) -> PoseReading:
         """The T265's newest ``G_T_C2`` reading (it drifts with distance)."""
         return self._robot.pose_sensor.reading
+
+    def read_range_profile(self) -> RangeProfile:
+        """The depth camera's newest frame (30 Hz) as a range profile, with its noise."""
+        return self._world.range_profile(self._robot_id)
 
     def read_wheel_speeds(self) -> NDArray[np.float64]:
         """Encoder wheel speeds (rad/s), order 1 FL, 2 FR, 3 RL, 4 RR."""

@@ -21,9 +21,11 @@ from protocol.errors import TowFleetError
 from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap, Lane
 from protocol.robot import WHEELCHAIR_CATALOG, RobotSpec
+from robot_agent.hardware import RangeProfile
 from sim.battery import Battery, BatteryDepleted, parked_on_charger
 from sim.camera_feed import CameraFeed
 from sim.clock import DEFAULT_DT_S, SimClock
+from sim.depth import DepthSensor
 from sim.docking import DockFault, DockingMechanism, DockOutcome
 from sim.mecanum import Twist
 from sim.pose_sensor import PoseSensor
@@ -71,6 +73,7 @@ class SimRobot:
             seed=seeds[1],
         )
         self.battery = Battery(spec, state_of_charge=state_of_charge)
+        self.depth = DepthSensor(spec.depth, seed=seeds[3])
         self.tracker = MotionTracker(dt_s)
         self.coupling: Coupling | None = None
         self.camera = camera
@@ -132,7 +135,8 @@ class World:
         if robot_id in self._robots:
             raise WorldError(f"robot_id: a robot {robot_id!r} already exists")
         self._check_on_floor(f"robot {robot_id!r}", pose)
-        seeds = [self._seed_for("robot", robot_id, part) for part in ("pose", "dock", "camera")]
+        parts = ("pose", "dock", "camera", "depth")
+        seeds = [self._seed_for("robot", robot_id, part) for part in parts]
         camera = CameraFeed(
             self.hospital,
             self.spec.camera,
@@ -218,6 +222,11 @@ class World:
                 f"chair_id: unknown wheelchair {chair_id!r} "
                 f"(known: {', '.join(self._chairs) or 'none'})"
             ) from None
+
+    def range_profile(self, robot_id: str) -> RangeProfile:
+        """The robot's newest depth frame as a range profile, from the chairs on the floor."""
+        robot = self.robot(robot_id)
+        return robot.depth.read(self.t_s, robot.body.pose, self._chairs.values())
 
     def lane(self, lane_id: str) -> Lane:
         try:

@@ -14,6 +14,7 @@ from robot_agent.hardware import (
     ExpanderCommand,
     Hardware,
     PoseReading,
+    RangeProfile,
 )
 
 
@@ -41,6 +42,9 @@ class FrameTap:
 
     def read_pose(self) -> PoseReading:
         return self.inner.read_pose()
+
+    def read_range_profile(self) -> RangeProfile:
+        return self.inner.read_range_profile()
 
     def read_wheel_speeds(self) -> FloatArray:
         return self.inner.read_wheel_speeds()
