@@ -12,7 +12,8 @@ telemetry          agent -> disp.  optional 1-2 Hz: waypoints, thumbnails
 connection         agent -> disp.  "offline": a graceful goodbye
 heartbeat          both            liveness when nothing else is sent
 order              disp. -> agent  nodes and edges to drive, actions at nodes
-instant_action     disp. -> agent  pause, resume, cancel, estop, release_estop
+instant_action     disp. -> agent  pause, resume, cancel, estop, release_estop,
+                                   retry_docking
 ack                disp. -> agent  events up to ``up_to_seq`` are applied
 error              disp. -> agent  a frame was refused, naming the field
 =================  ==============  ============================================

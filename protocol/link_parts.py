@@ -40,11 +40,12 @@ XY = tuple[float, float]
 DriveMode = Literal["standalone", "towing"]
 RobotMode = Literal["standalone", "towing", "docking", "idle"]
 NodeActionType = Literal["dock", "undock", "charge", "stop"]
-InstantActionType = Literal["pause", "resume", "cancel", "estop", "release_estop"]
+InstantActionType = Literal["pause", "resume", "cancel", "estop", "release_estop", "retry_docking"]
 EventKind = Literal[
     "arrived",
     "docked",
     "dock_failed",
+    "dock_blocked",
     "undocked",
     "lane_lost",
     "coupling_fault",
@@ -53,7 +54,7 @@ EventKind = Literal[
     "cancelled",
 ]
 OrderStatus = Literal["executing", "paused", "finished", "failed", "cancelled"]
-EVENTS_NEEDING_REASON: frozenset[str] = frozenset({"dock_failed", "order_failed"})
+EVENTS_NEEDING_REASON: frozenset[str] = frozenset({"dock_failed", "dock_blocked", "order_failed"})
 
 
 class _Part(BaseModel):

@@ -26,6 +26,7 @@ from robot_agent.control.interface import ControllerName, DriveMode
 from robot_agent.lane_follower import FollowerStep, LaneFollower, StopAtPoint
 from robot_agent.mission.context import motion_context
 from robot_agent.mission.docking import DockingSequence
+from robot_agent.mission.settings import MissionSettings
 from robot_agent.settings import AgentSettings
 from robot_agent.vision.lane_mask import LaneColor
 from robot_agent.vision.settings import VisionSettings
@@ -177,7 +178,10 @@ def _place(
     world.add_robot(ROBOT_ID, start.compose(Pose2D(PRE_DOCK_GAP_M, 0.0, 0.0)))
     world.place_wheelchair(model.name, start.compose(Pose2D(-model.l_v_m, 0.0, 0.0)))
     hw = SimHardware(world, ROBOT_ID)
-    context = motion_context(hw, spec, agent=settings)
+    # the chair waits exactly at the docking pose: measuring it first would only add the
+    # pose sensor's drift over two half turns to the trace's start
+    blind = MissionSettings(dock_measure_chair=False)
+    context = motion_context(hw, spec, agent=settings, settings=blind)
     docking = DockingSequence(context, start, wheelchair_model=model.name)
     c2_T_r = spec.pose_sensor.robot_T_c2().inverse()
     ticks = max(1, round(settings.control_dt_s / world.dt_s))

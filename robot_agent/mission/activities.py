@@ -28,7 +28,7 @@ from robot_agent.mission.detour import (
 from robot_agent.mission.dock_estimates import GripEstimate
 from robot_agent.mission.docking import DockingSequence, DockPhase
 from robot_agent.mission.edge_run import RunDriver
-from robot_agent.mission.outcomes import ActionDone, Failed, Outcome
+from robot_agent.mission.outcomes import ActionDone, Failed, NeedsStaff, Outcome
 from robot_agent.mission.run_plan import run_end
 from robot_agent.mission.undocking import UndockingSequence
 
@@ -140,8 +140,10 @@ class Activities:
             waiting = WHEELCHAIR_CATALOG.get(dock.wheelchair_model or "")
             short = short_stop(node, self.ctx.robot, waiting)
             return short.x_m, short.y_m
-        if dock is not None:
-            pose = pose.compose(Pose2D(self.ctx.settings.dock_approach_m, 0.0, 0.0))
+        if dock is not None:  # where the docking starts: facing the chair to measure it
+            s = self.ctx.settings
+            ahead = s.dock_look_m if s.dock_measure_chair else s.dock_approach_m
+            pose = pose.compose(Pose2D(ahead, 0.0, 0.0))
         elif chair is not None:
             pose = pose.compose(Pose2D(-chair.l_v_m, 0.0, 0.0))  # the chair's axle
         return pose.x_m, pose.y_m
@@ -150,7 +152,7 @@ class Activities:
 
     def step(self, dt_s: float) -> Outcome | None:
         """One control period of the current activity; how it ended, on the tick it does
-        (the activity is then over), else None."""
+        (the activity is then over; a NeedsStaff docking goes on), else None."""
         current = self.current
         outcome: Outcome | None = None
         if isinstance(current, RunDriver):
@@ -159,7 +161,7 @@ class Activities:
             outcome = self._step_timed(current, dt_s)
         elif current is not None:  # a move to a pose: a detour, docking or undocking
             outcome = current.step(self.ctx.localization.robot_pose, dt_s)
-        if outcome is not None:
+        if outcome is not None and not isinstance(outcome, NeedsStaff):
             self.current = None
         return outcome
 
@@ -207,6 +209,11 @@ class Activities:
             current.restart()
         elif isinstance(current, DockingSequence):
             current.resume()
+
+    def retry_docking(self) -> bool:
+        """Staff moved the chair: a docking waiting for them measures again; True if one was."""
+        current = self.current
+        return isinstance(current, DockingSequence) and current.retry()
 
     def stop_at_safe_point(self) -> None:
         """Cancel with a patient: brake to a stop clear of nodes; stay docked."""

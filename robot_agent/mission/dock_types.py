@@ -15,6 +15,9 @@ AttemptOutcome = Literal[
 
 
 class DockPhase(enum.Enum):
+    LOOK = "look"  # face the chair
+    MEASURE = "measure"  # fit it to the depth frames
+    BLOCKED = "blocked"  # out of reach: waiting for staff
     ALIGN = "align"
     REVERSE = "reverse"
     SETTLE = "settle"

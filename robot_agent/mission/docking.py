@@ -1,7 +1,19 @@
 """Docking onto a waiting wheelchair and undocking from it (paper Sec. 2.2.2).
 
 The chair waits at the pickup with its casters toward the station's docking pose
-(the robot's pose when docked, facing the towing direction). One attempt:
+(the robot's pose when docked, facing the towing direction). The camera is at the
+robot's front and the ramp at its back, so the robot measures the chair first:
+
+0. LOOK: a point-to-pose move to ``dock_look_m`` ahead of the docking pose, facing
+   the chair (a run along the lane arrives facing it; a detour round the chair
+   arrives facing away and turns here); MEASURE: stand still and fit the caster
+   pair to a few depth frames (``chair_survey``, ``chair_look``, ``caster_fit``).
+   The docking target is the pose docked to the chair as measured; a chair out
+   of reach (or none in view) is reported to staff and the robot holds (BLOCKED)
+   until a ``retry_docking`` instant action measures again, or fails after
+   ``dock_help_timeout_s``.
+
+Then one attempt:
 
 1. ALIGN: a holonomic point-to-pose move to the pre-dock pose, ``dock_approach_m``
    ahead of the attempt's docking target, facing the towing direction;
@@ -11,10 +23,12 @@ The chair waits at the pickup with its casters toward the station's docking pose
 4. VERIFY: average the loads, check the left/right asymmetry and how far the
    pads had to swing the chair (``dock_estimates``).
 
-A miss is retried with a lateral search (0, +s, -s, ...), an asymmetric or
-off-centre grip with the target realigned to the chair as measured; after
-``dock_max_attempts`` the sequence fails with the reason. End of travel without
-load is final: the casters are wider than the pads reach, a retry cannot help.
+A miss is retried by measuring again (LOOK from the chair as last measured), an
+asymmetric or off-centre grip with the target realigned to the chair as the pads
+measured it (pulling out only ``dock_realign_approach_m`` first); after ``dock_max_attempts`` the sequence fails with the reason. End
+of travel without load is final: the casters are wider than the pads reach, a
+retry cannot help. Without ``dock_measure_chair`` the robot backs on blind along
+the station's pose and a miss is retried with a lateral search (0, +s, -s, ...).
 Undocking retracts first and drives away only once the pads hold nothing.
 """
 
@@ -27,6 +41,8 @@ from protocol.geometry import Pose2D
 from protocol.robot import WHEELCHAIR_CATALOG
 from robot_agent.control.point_to_pose import PointToPoseController, PoseLimits
 from robot_agent.hardware import DockSensors
+from robot_agent.mission.chair_look import ChairSighting, look_pose
+from robot_agent.mission.chair_survey import ChairSurvey, SurveyFailed
 from robot_agent.mission.context import MotionContext
 from robot_agent.mission.dock_estimates import (
     GripEstimate,
@@ -37,7 +53,7 @@ from robot_agent.mission.dock_estimates import (
     search_offset_m,
 )
 from robot_agent.mission.dock_types import AttemptOutcome, DockAttempt, DockPhase, DockResult
-from robot_agent.mission.outcomes import Docked, Failed
+from robot_agent.mission.outcomes import Docked, Failed, NeedsStaff
 from robot_agent.mission.settings import MissionSettings
 from robot_agent.settings import AgentSettings
 
@@ -71,7 +87,9 @@ class DockingSequence:
         self._s = ctx.settings
         self._known_model = WHEELCHAIR_CATALOG.get(wheelchair_model) if wheelchair_model else None
         self._mover = PointToPoseController(dock_pose_limits(ctx.agent, ctx.settings))
-        self.phase = DockPhase.ALIGN
+        self._survey = ChairSurvey(ctx, station_pose, self._known_model)
+        self.phase = DockPhase.LOOK if ctx.settings.dock_measure_chair else DockPhase.ALIGN
+        self._notice: NeedsStaff | None = None
         self.attempts: list[DockAttempt] = []
         self.result: DockResult | None = None
         self._target = station_pose
@@ -79,18 +97,31 @@ class DockingSequence:
         self._contact: PadContact | None = None
         self._load_sum = (0.0, 0.0, 0)
         self._missed = 0
-        self._pending: DockAttempt | None = None
         self._realigned_to: Pose2D | None = None
+        self._approach_m = ctx.settings.dock_approach_m
+
+    @property
+    def sightings(self) -> list[ChairSighting]:
+        """Every measurement of the chair, for reports."""
+        return self._survey.sightings
+
+    @property
+    def blocked(self) -> NeedsStaff | None:
+        """Why the robot waits for staff, while it does."""
+        return self._survey.blocked if self.phase is DockPhase.BLOCKED else None
 
     @property
     def done(self) -> bool:
         return self.phase in (DockPhase.DOCKED, DockPhase.FAILED)
 
-    def step(self, pose: Pose2D, dt_s: float) -> Docked | Failed | None:
+    def step(self, pose: Pose2D, dt_s: float) -> Docked | Failed | NeedsStaff | None:
         """One control step from the robot's estimated pose in G; the outcome once done."""
         self._timer_s += dt_s
         dock = self._hw.read_dock()
         handler = {
+            DockPhase.LOOK: self._survey_step,
+            DockPhase.MEASURE: self._survey_step,
+            DockPhase.BLOCKED: self._survey_step,
             DockPhase.ALIGN: self._align,
             DockPhase.REVERSE: self._reverse,
             DockPhase.SETTLE: self._settle,
@@ -102,8 +133,12 @@ class DockingSequence:
             handler(pose, dock, dt_s)
         return self._outcome()
 
-    def _outcome(self) -> Docked | Failed | None:
-        """Docked or failed with the record of every attempt; None while it goes on."""
+    def _outcome(self) -> Docked | Failed | NeedsStaff | None:
+        """Docked or failed with the record of every attempt, NeedsStaff once on the step
+        it starts waiting; None while it goes on."""
+        if self._notice is not None:
+            notice, self._notice = self._notice, None
+            return notice
         result = self.result
         if result is None:
             return None
@@ -112,10 +147,21 @@ class DockingSequence:
         return Failed("dock_failed", result.reason, dock=result)
 
     def resume(self) -> None:
-        """After a pause: moves restart from rest, an interrupted expansion goes on."""
+        """After a pause: moves restart from rest, an interrupted expansion goes on, a
+        measurement starts over from standstill."""
         self._mover.reset()
+        self._survey.resume()
         if self.phase is DockPhase.EXPAND:
             self._hw.command_expander("expand")
+
+    def retry(self) -> bool:
+        """Staff moved the chair (``retry_docking``): measure it again from the station's
+        look pose. False, and nothing happens, unless the robot waits for staff."""
+        if self.phase is not DockPhase.BLOCKED:
+            return False
+        self._survey.start(look_pose(self.station_pose, self._s.dock_look_m))
+        self.phase = self._survey.phase
+        return True
 
     def abort(self, reason: str) -> None:
         """Stop where it stands (cancel, e-stop): wheels zero, pads retract."""
@@ -130,8 +176,22 @@ class DockingSequence:
         self._timer_s = 0.0
         self._mover.reset()
 
+    def _survey_step(self, pose: Pose2D, dock: DockSensors, dt_s: float) -> None:
+        """LOOK, MEASURE, BLOCKED (``chair_survey``); a chair in reach is the target."""
+        out = self._survey.step(pose, dt_s)
+        self.phase = self._survey.phase
+        if isinstance(out, SurveyFailed):
+            self._fail_now(out.reason)
+        elif isinstance(out, NeedsStaff):
+            self._notice = out
+        elif out is not None:
+            if self._known_model is None:
+                self._known_model = out.fit.model  # the casters' spacing named it
+            self._target = out.dock_target
+            self._go(DockPhase.ALIGN)
+
     def _align(self, pose: Pose2D, dock: DockSensors, dt_s: float) -> None:
-        goal = self._target.compose(Pose2D(self._s.dock_approach_m, 0.0, 0.0))
+        goal = self._target.compose(Pose2D(self._approach_m, 0.0, 0.0))
         out = self._mover.step(pose, goal, dt_s)
         if out.reached:
             self._drive.stop()
@@ -338,9 +398,18 @@ class DockingSequence:
             self._go(DockPhase.RETRACT)
 
     def _next_attempt(self, pose: Pose2D) -> None:
+        self._approach_m = self._s.dock_approach_m
         if self._realigned_to is not None:
             target = self._realigned_to
             self._realigned_to = None
+            if self._s.dock_measure_chair:
+                # the pads measured the chair: pull out just clear of it, shift, back on
+                self._approach_m = self._s.dock_realign_approach_m
+        elif self._s.dock_measure_chair:
+            # missed: measure again, from in front of the chair as last measured
+            self._survey.start(look_pose(self._target, self._s.dock_look_m))
+            self.phase = self._survey.phase
+            return
         else:
             first = self.attempts[0] if self.attempts else None
             base = self.station_pose.compose(
@@ -348,10 +417,13 @@ class DockingSequence:
             )
             offset = search_offset_m(self._missed, self._s.dock_search_step_m)
             target = base.compose(Pose2D(0.0, offset, 0.0))
-        rel = self.station_pose.inverse().compose(target)
+        # a realignment moves at most dock_max_offset_m sideways from where the chair
+        # should be: the station's pose, or the chair as the depth camera measured it
+        base = self.sightings[-1].dock_target if self.sightings else self.station_pose
+        rel = base.inverse().compose(target)
         limit = self._s.dock_max_offset_m
         clipped = Pose2D(rel.x_m, max(-limit, min(limit, rel.y_m)), rel.yaw_rad)
-        self._target = self.station_pose.compose(clipped)
+        self._target = base.compose(clipped)
         self._go(DockPhase.ALIGN)
 
     def _fail_now(self, reason: str) -> None:

@@ -5,7 +5,8 @@ transitions (``TRANSITIONS``; anything else raises):
 
     IDLE -> DRIVING (an order's run) | DOCKING | UNDOCKING | CHARGING | WAITING
     DRIVING -> DOCKING | UNDOCKING | CHARGING | WAITING | DRIVING | FINISHED | FAILED
-    DOCKING -> DRIVING (towing) | FINISHED | FAILED
+    DOCKING -> DRIVING (towing) | FINISHED | FAILED  (a chair out of reach: DOCKING holds,
+               ``dock_blocked`` and a state warning, until ``retry_docking`` or its limit)
     UNDOCKING -> DRIVING | FINISHED | FAILED
     any active state -> CANCELLED (no patient) | HOLDING (patient on board)
 
@@ -39,12 +40,21 @@ from robot_agent.mission.docking import DockingSequence
 from robot_agent.mission.edge_run import RunDriver
 from robot_agent.mission.events import ErrorLevel, ExecutorStatus, MissionError, MissionEvent
 from robot_agent.mission.instant_actions import Brake, Flags, cancel_policy
-from robot_agent.mission.outcomes import ActionDone, Arrived, Docked, Failed, Outcome, Undocked
+from robot_agent.mission.outcomes import (
+    ActionDone,
+    Arrived,
+    Docked,
+    Failed,
+    NeedsStaff,
+    Outcome,
+    Undocked,
+)
 from robot_agent.mission.states import ACTIVE, ORDER_STATUS, MissionState, check_transition
 from robot_agent.mission.states import MissionState as S
 from robot_agent.mission.undocking import UndockingSequence
 from robot_agent.mission.watchdog import ControlWatchdog
 
+STAFF_CODES = ("chair_out_of_reach", "chair_not_found")  # a docking waiting for staff
 ACTION_STATES: dict[NodeActionType, MissionState] = {
     "dock": S.DOCKING,
     "undock": S.UNDOCKING,
@@ -105,6 +115,9 @@ class MissionExecutor:
     def instant_action(self, action: InstantActionType, *, order_id: str | None = None) -> None:
         if action == "cancel":
             self._cancel(order_id)
+        elif action == "retry_docking":
+            if self.activities.retry_docking():  # ignored unless a docking waits for staff
+                self._clear_staff_errors()
         elif self.flags.apply(action):
             self._brake_running = False
             if action == "estop":
@@ -193,6 +206,15 @@ class MissionExecutor:
                 self._next_action()
             case Failed():
                 self._fail(outcome)
+            case NeedsStaff(code=code, reason=reason):
+                self._clear_staff_errors()
+                self._error(code, "warning", reason)
+                self._event(
+                    "dock_blocked",
+                    node=self._node(),
+                    reason=reason,
+                    pose=self.context.localization.robot_pose,
+                )
 
     def _start_node(self, index: int) -> None:
         """At node ``index``: run its actions, then drive on (or finish)."""
@@ -248,7 +270,13 @@ class MissionExecutor:
 
     def _to(self, state: MissionState) -> None:
         check_transition(self.state, state)
+        if self.state is S.DOCKING and state is not S.DOCKING:
+            self._clear_staff_errors()
         self.state = state
+
+    def _clear_staff_errors(self) -> None:
+        for code in STAFF_CODES:
+            self.errors.pop(code, None)
 
     def _event(
         self,

@@ -9,6 +9,10 @@ queue and the chair on board have one owner; what the executor does with each:
     Docked       the chair is on the pads      the chair on board, ``docked``; next action
     Undocked     the robot is off the casters  no chair on board, ``undocked``; next action
     Failed       the step cannot go on         state FAILED, the event ``kind`` with the reason
+    NeedsStaff   the step waits for people     ``dock_blocked`` and a state warning; it goes on
+
+``NeedsStaff`` is the one outcome that does not end its step: the docking holds
+(wheels stopped) until a ``retry_docking`` instant action or its time limit.
 """
 
 from __future__ import annotations
@@ -58,4 +62,13 @@ class Failed:
     dock: DockResult | None = None
 
 
-Outcome = Arrived | ActionDone | Docked | Undocked | Failed
+@dataclass(frozen=True, slots=True)
+class NeedsStaff:
+    """The step holds until staff act: ``code`` names the state warning shown meanwhile
+    (``chair_out_of_reach``, ``chair_not_found``), ``reason`` says what to do."""
+
+    code: str
+    reason: str
+
+
+Outcome = Arrived | ActionDone | Docked | Undocked | Failed | NeedsStaff

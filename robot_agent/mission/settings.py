@@ -40,6 +40,39 @@ class MissionSettings(BaseSettings):
     dock_expand_timeout_s: float = Field(default=12.0, gt=0)
     dock_move_timeout_s: float = Field(default=40.0, gt=0, description="per alignment move")
     dock_max_attempts: int = Field(default=4, ge=1, le=8)
+    dock_measure_chair: bool = Field(
+        default=True,
+        description="face the chair and measure it with the depth camera before backing on "
+        "(False: back on blind along the station's pose and search sideways after a miss)",
+    )
+    dock_realign_approach_m: float = Field(
+        default=0.25,
+        gt=0.1,
+        le=2.0,
+        description="after the pads measured the chair off centre, pull out only this far "
+        "(clear of the ramp) before backing on again: less driving, less pose-sensor drift",
+    )
+    dock_look_m: float = Field(
+        default=0.9, gt=0.5, le=2.0, description="measure the chair from this far ahead of it"
+    )
+    dock_look_frames: int = Field(
+        default=5, ge=1, le=30, description="depth frames merged into one measurement"
+    )
+    dock_reach_lateral_m: float = Field(
+        default=0.20,
+        gt=0,
+        description="a chair's casters this far to either side of the floor marks are "
+        "docked, farther off it waits for staff",
+    )
+    dock_reach_along_m: float = Field(
+        default=0.30, gt=0, description="the same ahead of or behind the marks"
+    )
+    dock_reach_yaw_rad: float = Field(
+        default=math.radians(12.0), gt=0, description="the same for the chair's yaw"
+    )
+    dock_help_timeout_s: float = Field(
+        default=300.0, gt=0, description="wait this long for staff to move a chair, then fail"
+    )
     dock_search_step_m: float = Field(
         default=0.04, gt=0, description="lateral step of the search after the casters miss"
     )

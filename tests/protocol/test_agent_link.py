@@ -174,6 +174,8 @@ def test_events_that_need_a_reason_say_so() -> None:
     event = {"type": "event", "protocol_version": "1.0", "robot_id": "r1", "agent_session": "s1"}
     err = _error({**event, "seq": 1, "kind": "order_failed"})
     assert str(err) == "event.reason: a order_failed event needs a reason"
+    err = _error({**event, "seq": 1, "kind": "dock_blocked"})
+    assert str(err) == "event.reason: a dock_blocked event needs a reason"
     assert _error({**event, "seq": 1, "kind": "arrived"}).field == "event.node_id"
     assert _error({**event, "seq": 0, "kind": "completed"}).field == "event.seq"
 

@@ -76,6 +76,50 @@ def control_loop(
     raise AssertionError(f"not done after {max_s} s of simulated time")
 
 
+def docking_at_station(
+    model: str | None = "standard-18",
+    *,
+    lateral_m: float = 0.0,
+    yaw_rad: float = 0.0,
+    brakes_on: bool = False,
+    order_model: str | None = None,
+    seed: int = 0,
+    settings: MissionSettings | None = None,
+) -> tuple[World, SimHardware, DockingSequence]:
+    """A robot 2 m ahead of the station facing the chair waiting there (``model`` None:
+    no chair), and its docking sequence, not started."""
+    world = World(corridor_map(), seed=seed)
+    world.add_robot("r1", STATION.compose(Pose2D(2.0, 0.0, math.pi)))
+    if model is not None:
+        pose = chair_pose(STATION, model, lateral_m=lateral_m, yaw_rad=yaw_rad)
+        world.place_wheelchair(model, pose, brakes_on=brakes_on)
+    hw = SimHardware(world, "r1")
+    context = motion_context(hw, world.spec, settings=settings)
+    return world, hw, DockingSequence(context, STATION, wheelchair_model=order_model)
+
+
+def run_docking(
+    world: World,
+    hw: SimHardware,
+    sequence: DockingSequence,
+    *,
+    until: Callable[[object], bool] | None = None,
+    max_s: float = 400.0,
+) -> object:
+    """Step the docking on the T265's pose until it is done, or ``until(outcome)``; the
+    last outcome (None if it ended on ``done``)."""
+    last: list[object] = [None]
+
+    def step(dt_s: float) -> bool:
+        outcome = sequence.step(raw_robot_pose(hw, world), dt_s)
+        if outcome is not None:
+            last[0] = outcome
+        return sequence.done or (until is not None and until(outcome))
+
+    control_loop(world, step, max_s=world.t_s + max_s)
+    return last[0]
+
+
 def dock_at_station(
     model: str = "standard-18",
     *,
@@ -86,21 +130,17 @@ def dock_at_station(
     seed: int = 0,
     settings: MissionSettings | None = None,
 ) -> tuple[World, SimHardware, DockingSequence]:
-    """A robot 2 m ahead of the station facing away, a chair waiting; run the docking."""
-    world = World(corridor_map(), seed=seed)
-    world.add_robot("r1", STATION.compose(Pose2D(2.0, 0.0, math.pi)))
-    world.place_wheelchair(
-        model, chair_pose(STATION, model, lateral_m=lateral_m, yaw_rad=yaw_rad), brakes_on=brakes_on
+    """``docking_at_station``, run to the end."""
+    world, hw, sequence = docking_at_station(
+        model,
+        lateral_m=lateral_m,
+        yaw_rad=yaw_rad,
+        brakes_on=brakes_on,
+        order_model=order_model,
+        seed=seed,
+        settings=settings,
     )
-    hw = SimHardware(world, "r1")
-    context = motion_context(hw, world.spec, settings=settings)
-    sequence = DockingSequence(context, STATION, wheelchair_model=order_model)
-
-    def step(dt_s: float) -> bool:
-        sequence.step(raw_robot_pose(hw, world), dt_s)
-        return sequence.done
-
-    control_loop(world, step, max_s=400.0)
+    run_docking(world, hw, sequence)
     return world, hw, sequence
 
 
