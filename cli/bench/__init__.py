@@ -23,6 +23,10 @@ BENCHES: dict[str, tuple[str, str]] = {
         "cli.bench.rides",
         "N seeded random complete rides: success rate, stop error",
     ),
+    "docking": (
+        "cli.bench.docking",
+        "N dockings alone, chairs up to 15 cm / 10 deg off: success, attempts, estimate error",
+    ),
     "fleet": ("cli.bench.fleet", "N live agents on one floor with a real dispatcher: RTF"),
     "dashboard": (
         "cli.bench.dashboard",
