@@ -46,11 +46,12 @@ class MissionSettings(BaseSettings):
         "(False: back on blind along the station's pose and search sideways after a miss)",
     )
     dock_realign_approach_m: float = Field(
-        default=0.25,
+        default=0.15,
         gt=0.1,
         le=2.0,
         description="after the pads measured the chair off centre, pull out only this far "
-        "(clear of the ramp) before backing on again: less driving, less pose-sensor drift",
+        "(the casters 7-9 cm clear of the ramp) before backing on again: less driving, less "
+        "pose-sensor drift",
     )
     dock_look_m: float = Field(
         default=0.9, gt=0.5, le=2.0, description="measure the chair from this far ahead of it"
