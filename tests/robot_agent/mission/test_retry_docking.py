@@ -1,4 +1,5 @@
-"""A chair out of reach holds the ride for staff: ``dock_blocked``, a warning, ``retry_docking``."""
+"""Reach in a ride: a chair out of reach holds the ride for staff (``dock_blocked``, a
+warning, ``retry_docking``); one at the reach's edge is docked and delivered."""
 
 from __future__ import annotations
 
@@ -13,9 +14,9 @@ from robot_agent.mission.states import MissionState
 WARD = Pose2D(10.0, 6.0, math.pi)  # the ride corridor's pickup, towing west
 
 
-def park(ride: CorridorRide, lateral_m: float) -> None:
+def park(ride: CorridorRide, lateral_m: float, yaw_deg: float = 0.0) -> None:
     """Staff leave (or push back) the ride's chair ``lateral_m`` off the floor marks."""
-    pose = chair_pose(WARD, "standard-18", lateral_m=lateral_m)
+    pose = chair_pose(WARD, "standard-18", lateral_m=lateral_m, yaw_rad=math.radians(yaw_deg))
     ride.world.wheelchair(ride.placement.chair_id).pose = (pose.x_m, pose.y_m, pose.yaw_rad)
 
 
@@ -55,3 +56,20 @@ def test_retry_docking_with_nothing_waiting_changes_nothing() -> None:
     assert ride.executor.state is MissionState.DRIVING
     assert ride.executor.status().errors == ()
     assert ride.kinds() == []
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("lateral_m", "yaw_deg"), [(0.19, 0.0), (-0.15, 10.0), (0.12, -11.5)])
+def test_a_chair_at_the_edge_of_reach_is_docked_and_delivered(
+    lateral_m: float, yaw_deg: float
+) -> None:
+    ride = CorridorRide(seed=3, model="standard-18")
+    park(ride, lateral_m, yaw_deg)
+    done = (MissionState.FINISHED, MissionState.FAILED)
+    ride.run_until(lambda: ride.executor.state in done, max_s=300.0)
+    assert ride.kinds() == ["arrived", "docked", "arrived", "undocked", "completed"]
+    assert len(ride.executor.dock_results[-1].attempts) <= 3
+    # towed from the crooked start onto the lane: the chair stands where it belongs
+    delivered = chair_pose(Pose2D(5.0, 6.0, math.pi), "standard-18")
+    chair = ride.world.truth.chair_pose(ride.placement.chair_id)
+    assert chair.distance_to(delivered) < 0.05
