@@ -238,11 +238,13 @@ class Dispatcher:
         await self._resolve_stalled()
 
     async def _mark_silent(self) -> None:
+        if self._stopping:
+            return  # the links are closing because the dispatcher is: no robot went silent
         quiet = [status.value for status in KEEP_WHEN_SILENT]
         async with self.db.read() as session:
             ids = (await session.scalars(select(Robot.id).where(Robot.status.not_in(quiet)))).all()
         for robot_id in ids:
-            if self.fleet.connected(robot_id):
+            if self.fleet.connected(robot_id) or self._stopping:
                 continue
             async with unit_of_work(self.db, self.bus) as unit:
                 robot = await unit.session.get(Robot, robot_id, with_for_update=unit.locks_rows)
