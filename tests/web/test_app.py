@@ -178,13 +178,14 @@ async def test_each_browser_has_its_own_control_panel(live: LiveDispatcher) -> N
         async with browser_session(dashboard) as second:
             assert first is not second and len(dashboard.guis) == 2
             await wait_for(lambda: second.rides.pickup.value == "Ward A bed 1")
-            first.rides.pickup.value = "Radiology"  # type: ignore[misc]  # viser's setter
+            # a ride the direction-aware towing search can plan on this floor
+            first.rides.pickup.value = "Lab"  # type: ignore[misc]  # viser's setter
             await asyncio.sleep(0.1)
             assert second.rides.pickup.value == "Ward A bed 1"  # not moved by the other nurse
             assert "0 active rides" in second.summary.content
-            first.rides.destination.value = "Lab"  # type: ignore[misc]
+            first.rides.destination.value = "Radiology"  # type: ignore[misc]
             message = await asyncio.to_thread(first.rides.submit_ride)
-            assert "Radiology → Lab" in message
+            assert "Lab → Radiology" in message
             # the ride shows in both tables: the fleet state is shared
             await wait_for(lambda: "1 active ride" in second.summary.content)
         await wait_for(lambda: len(dashboard.guis) == 1)  # the second tab closed

@@ -180,7 +180,10 @@ async def test_heartbeats_keep_a_quiet_agent_online(
         for _ in range(15):  # 1.5 s of the link's clock: 2.5 heartbeat timeouts, no states
             await clock.advance(QUIET.heartbeat_interval_s)
             heard = clock.now_s + FAST_LINK.heartbeat_timeout_s  # the hub's timer, re-armed
-            await until(lambda heard=heard: heard in clock.deadlines(), "the hub to hear a beat")
+            await until(
+                lambda heard=heard: any(abs(d - heard) < 1e-9 for d in clock.deadlines()),
+                "the hub to hear a beat",
+            )
         assert clocked_dispatcher.hub.is_connected("r1")
         assert listener.kinds() == ["connect"]
 
