@@ -3,8 +3,10 @@
 #   1. docker/make-env.sh   (once: writes .env with a bootstrap admin token and one
 #                            agent token per robot, created in the compose database)
 #   2. docker compose up --build
-#   3. open http://localhost:8080 (dashboard), http://localhost:8000/docs (API); the
-#      bootstrap admin token in .env is the API's bearer token
+#   3. create the people's accounts, e.g.
+#        docker compose run --rm dispatcher users create alice --role admin --password-stdin
+#   4. open http://localhost:8080 (dashboard: sign in there), http://localhost:8000/docs
+#      (API); the bootstrap admin token in .env is the API's bearer token
 #
 # Every service's command is a `towfleet` subcommand (the image's entrypoint) and is
 # configured only through environment variables and flags; tests/web/test_compose.py
@@ -84,9 +86,7 @@ services:
       TOWFLEET_API_URL: http://dispatcher:8000
       TOWFLEET_DASHBOARD_HOST: 0.0.0.0
       TOWFLEET_DASHBOARD_PORT: "8080"
-      # the bootstrap admin token may do all a staff token may, and resume/release
-      TOWFLEET_STAFF_TOKEN: ${TOWFLEET_BOOTSTRAP_ADMIN_TOKEN:-}
-      TOWFLEET_ADMIN_TOKEN: ${TOWFLEET_BOOTSTRAP_ADMIN_TOKEN:-}
+      # no token: every person signs in on the page with their own account
     ports:
       - "8080:8080"
     depends_on:

@@ -48,3 +48,28 @@ def agent_tokens(
             r: pool.submit(create_token, database_url, "agent", r, label=label) for r in robots
         }
         return {robot: future.result() for robot, future in futures.items()}
+
+
+def create_user(database_url: str, username: str, role: str, password: str) -> None:
+    """``towfleet users create NAME --role ROLE --password-stdin``; an account that
+    exists already (a demo started again on its data folder) gets the new password
+    through ``users set-password``. The password goes through stdin, never argv."""
+    common = ["--password-stdin", "--database-url", database_url]
+    created = _run_with_password(["users", "create", username, "--role", role, *common], password)
+    if created.returncode == 0:
+        return
+    reset = _run_with_password(["users", "set-password", username, *common], password)
+    if reset.returncode != 0:
+        reason = (created.stderr or created.stdout).strip().splitlines()[-1:] or ["no output"]
+        raise HarnessError(f"towfleet users create {username} --role {role}: {reason[0]}")
+
+
+def _run_with_password(args: list[str], password: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        towfleet(*args),
+        input=password + "\n",
+        capture_output=True,
+        text=True,
+        timeout=TOKEN_TIMEOUT_S,
+        check=False,
+    )

@@ -3,8 +3,14 @@
 One asyncio loop owns the ``FleetView``: the event pump writes it, the render loop
 reads it at ``render_hz`` and pushes changes to the shared scene and to each
 browser's control panel. viser serves browsers from its own thread; GUI callbacks
-come in on viser's worker threads and reach the dispatcher through ``LoopActions``,
+come in on viser's worker threads and reach the dispatcher through ``LoopBackend``,
 which runs each call on the loop.
+
+The process holds no credential that changes the fleet: each browser tab signs in
+on the page (``web.session``) and its actions carry that person's bearer. The
+shared scene reads with a ``viewer`` token when given one (checked at start: a
+staff or admin token is refused), else with the bearer of a signed-in person
+(nobody signed in: the floor is not live).
 """
 
 from __future__ import annotations
@@ -23,17 +29,21 @@ from typing import Any, TypeVar
 
 import viser
 
-from web.client import DispatcherClient, DispatcherError, DispatcherUnreachable, FleetSync
+from web.client import ApiError, DispatcherClient, DispatcherError, DispatcherUnreachable, FleetSync
 from web.fleet_view import FleetView
-from web.gui import FleetGui
-from web.models import RideInfo, RideRequest, RobotAction, RoutePreview
+from web.gui import ClientGui
+from web.models import SignedIn
 from web.scene import FleetScene
+from web.session import IDLE_TIMEOUT_S, ClientSession, SessionActions, SessionEnded
 
 log = logging.getLogger(__name__)
 
 RENDER_HZ = 15.0  # [Hz] scene refresh; browsers interpolate nothing, so >= 10 looks smooth
 FRAME_TIMEOUT_S = 30.0  # [s] a frame not run by viser's loop by then is reported as stuck
 ACTION_TIMEOUT_S = 10.0  # [s] a GUI action waiting longer reports the dispatcher as unreachable
+VIEWER_CHECK_RETRY_S = (
+    2.0  # [s] the viewer token's role is asked again until the dispatcher answers
+)
 T = TypeVar("T")
 
 
@@ -60,17 +70,25 @@ def run_on_viser_loop(server: viser.ViserServer, frame: Callable[[], T], *, time
         raise RuntimeError(f"viser's loop did not run the frame within {timeout_s:.0f} s") from None
 
 
-class LoopActions:
-    """``FleetActions`` for GUI threads: each call runs on the dashboard's loop."""
+class LoopBackend:
+    """``SessionBackend`` for GUI threads: each dispatcher call runs on the dashboard's
+    loop (so the ``FleetView`` is written there only); ``on_ended`` hears of every
+    session that ends, before its bearer is revoked."""
 
     def __init__(
-        self, loop: asyncio.AbstractEventLoop, client: DispatcherClient, view: FleetView
+        self,
+        loop: asyncio.AbstractEventLoop,
+        client: DispatcherClient,
+        view: FleetView,
+        *,
+        on_ended: Callable[[SessionEnded], None],
     ) -> None:
         self.loop = loop
         self.client = client
         self.view = view
+        self.on_ended = on_ended
 
-    def _run(self, coro: Coroutine[Any, Any, T]) -> T:
+    def run(self, coro: Coroutine[Any, Any, T]) -> T:
         future = asyncio.run_coroutine_threadsafe(coro, self.loop)
         try:
             return future.result(timeout=ACTION_TIMEOUT_S)
@@ -85,37 +103,49 @@ class LoopActions:
             log.exception("dashboard action failed")
             raise DispatcherError(f"unexpected error: {exc}") from None
 
-    def create_ride(self, request: RideRequest) -> RideInfo:
-        async def create() -> RideInfo:
-            ride = await self.client.create_ride(request)
-            self.view.load_rides([ride])
-            return ride
-
-        return self._run(create())
-
-    def cancel_ride(self, ride_id: str) -> RideInfo:
-        async def cancel() -> RideInfo:
-            ride = await self.client.cancel_ride(ride_id)
-            self.view.load_rides([ride])
-            return ride
-
-        return self._run(cancel())
-
-    def command_robot(self, robot_id: str, action: RobotAction) -> None:
-        self._run(self.client.command_robot(robot_id, action))
-
-    def preview_route(self, pickup: str, destination: str) -> Future[RoutePreview]:
+    def submit(self, coro: Coroutine[Any, Any, T]) -> Future[T]:
         """Non-blocking: dropdown callbacks may run on the loop's own thread."""
-        return asyncio.run_coroutine_threadsafe(
-            self.client.preview_route(pickup, destination), self.loop
+        return asyncio.run_coroutine_threadsafe(coro, self.loop)
+
+    def login(self, username: str, password: str) -> SignedIn:
+        who: SignedIn = self.run(self.client.login(username, password))
+        log.info("dashboard: %s signed in (%s)", who.username, who.role)
+        return who
+
+    def logout(self, ended: SessionEnded) -> None:
+        self.on_ended(ended)
+        log.info("dashboard: %s signed out (%s)", ended.username, ended.reason)
+        future = asyncio.run_coroutine_threadsafe(self.client.logout(ended.bearer), self.loop)
+        future.add_done_callback(functools.partial(_report_logout, ended.username))
+
+    def actions_for(
+        self, bearer: str, *, touch: Callable[[], None], on_revoked: Callable[[str], None]
+    ) -> SessionActions:
+        return SessionActions(
+            self.client,
+            bearer,
+            run=self.run,
+            submit=self.submit,
+            touch=touch,
+            on_revoked=on_revoked,
+            on_ride=lambda ride: self.view.load_rides([ride]),
         )
+
+
+def _report_logout(username: str, future: Future[None]) -> None:
+    """A revoke that failed leaves the bearer valid until its expiry: say so."""
+    if future.cancelled():
+        return
+    if (exc := future.exception()) is not None:
+        reason = exc.reason if isinstance(exc, DispatcherError) else repr(exc)
+        log.warning("dashboard: the sign-out of %s was not confirmed: %s", username, reason)
 
 
 class Dashboard:
     """Everything one dashboard process runs; ``serve`` until cancelled.
 
     The 3D scene is shared by every browser; each browser session gets its own
-    control panel (``guis``, by viser client id), built when it connects.
+    panel and sign-in (``guis``, by viser client id), built when it connects.
     """
 
     def __init__(
@@ -124,23 +154,28 @@ class Dashboard:
         *,
         host: str = "127.0.0.1",
         port: int = 8080,
-        staff_token: str | None,
-        admin_token: str | None = None,
+        viewer_token: str | None = None,
+        idle_timeout_s: float = IDLE_TIMEOUT_S,
         render_hz: float = RENDER_HZ,
         snapshot_every_s: float = 10.0,
     ) -> None:
-        self.client = DispatcherClient(api_url, token=staff_token, admin_token=admin_token)
+        if idle_timeout_s <= 0:
+            raise ValueError(f"idle_timeout_s must be positive, got {idle_timeout_s}")
+        self.client = DispatcherClient(api_url, token=None)
         self.view = FleetView()
-        self.sync = FleetSync(self.client, self.view, snapshot_every_s=snapshot_every_s)
+        self.sync = FleetSync(
+            self.client, self.view, snapshot_every_s=snapshot_every_s, read_token=self._read_token
+        )
         self.render_period_s = 1.0 / render_hz
         self.host = host
         self.port = port
-        self.is_admin = admin_token is not None
+        self.idle_timeout_s = idle_timeout_s
+        self.viewer_token = viewer_token
         self.server: viser.ViserServer | None = None
         self.scene: FleetScene | None = None
-        self.guis: dict[int, FleetGui] = {}
+        self.guis: dict[int, ClientGui] = {}
         self._guis_lock = threading.Lock()
-        self._actions: LoopActions | None = None
+        self._backend: LoopBackend | None = None
         self._built_revision = 0
         self.frames = 0
 
@@ -153,21 +188,37 @@ class Dashboard:
         # viser prints its banner on stdout; our stdout is for results, so send it to stderr.
         with contextlib.redirect_stdout(sys.stderr):
             self.server = viser.ViserServer(host=self.host, port=self.port, label="TowFleet")
-        self._actions = LoopActions(loop, self.client, self.view)
+        self._backend = LoopBackend(loop, self.client, self.view, on_ended=self._session_ended)
         self.scene = FleetScene(self.server, on_robot_click=self._select_robot)
         self.server.on_client_connect(self._open_session)
         self.server.on_client_disconnect(self._close_session)
 
     def _open_session(self, client: viser.ClientHandle) -> None:
-        """A browser connected (on a viser worker thread): give it its control panel."""
-        assert self._actions is not None
-        gui = FleetGui(client.gui, self._actions, is_admin=self.is_admin, scene=client.scene)
+        """A browser connected (on a viser worker thread): give it the sign-in form."""
+        assert self._backend is not None
+        session = ClientSession(idle_timeout_s=self.idle_timeout_s)
+        gui = ClientGui(client.gui, self._backend, session=session, scene=client.scene)
         with self._guis_lock:
             self.guis[client.client_id] = gui
 
     def _close_session(self, client: viser.ClientHandle) -> None:
+        """The tab closed or reloaded: its bearer is revoked (a reload signs in anew)."""
         with self._guis_lock:
-            self.guis.pop(client.client_id, None)
+            gui = self.guis.pop(client.client_id, None)
+        if gui is not None:
+            gui.end("closed")
+
+    def _read_token(self) -> str | None:
+        """The shared scene's read credential: the viewer token, else the
+        longest-connected signed-in tab's bearer."""
+        if self.viewer_token is not None:
+            return self.viewer_token
+        with self._guis_lock:
+            guis = [self.guis[k] for k in sorted(self.guis)]
+        return next((b for g in guis if (b := g.session.bearer) is not None), None)
+
+    def _session_ended(self, ended: SessionEnded) -> None:
+        self.sync.drop_token(ended.bearer)
 
     def _select_robot(self, robot_id: str, client_id: int) -> None:
         with self._guis_lock:
@@ -179,18 +230,49 @@ class Dashboard:
         """Run the viser server, the dispatcher sync and the render loop until cancelled."""
         self._start_viser(asyncio.get_running_loop())
         sync_task = asyncio.create_task(self.sync.run(), name="fleet-sync")
+        check_task = asyncio.create_task(self._check_viewer_token(), name="viewer-check")
         if ready is not None:
             ready.set()
         try:
             await self._render_loop()
         finally:
-            sync_task.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await sync_task
+            for task in (sync_task, check_task):
+                task.cancel()
+                with contextlib.suppress(asyncio.CancelledError):
+                    await task
             await self.client.aclose()
             if self.server is not None:
                 with contextlib.redirect_stdout(sys.stderr):  # viser says goodbye on stdout
                     self.server.stop()
+
+    async def _check_viewer_token(self) -> None:
+        """Drop a viewer token that is not one (a staff or admin token would let this
+        process change the fleet); retried until the dispatcher answers."""
+        token = self.viewer_token
+        while token is not None:
+            try:
+                role = await self.client.read_role(token)
+            except ApiError as exc:
+                role = None
+                if exc.status_code == 404:  # a dispatcher older than /auth/me
+                    log.warning("dashboard: cannot check the viewer token's role: %s", exc)
+                    return
+                if exc.status_code != 401:  # a 401: the token is simply not valid
+                    await asyncio.sleep(VIEWER_CHECK_RETRY_S)
+                    continue
+            except DispatcherError:
+                await asyncio.sleep(VIEWER_CHECK_RETRY_S)
+                continue
+            if role == "viewer":
+                return
+            log.error(
+                "dashboard: the viewer token is %s, not a viewer token; not using it "
+                "(create one with: towfleet tokens create --role viewer)",
+                f"a {role} token" if role else "refused by the dispatcher",
+            )
+            self.viewer_token = None
+            self.sync.drop_token(token)
+            return
 
     async def _render_loop(self) -> None:
         failures: set[str] = set()
@@ -222,10 +304,7 @@ class Dashboard:
         with self._guis_lock:
             guis = list(self.guis.values())
         for gui in guis:
-            if hmap is not None and gui.map_revision != self._built_revision:
-                gui.rides.set_map(hmap)
-                gui.map_revision = self._built_revision
-            gui.refresh(self.view, now_s=now_s)
+            gui.refresh(self.view, now_s=now_s, hmap=hmap, map_revision=self._built_revision)
 
 
 def run_dashboard(
@@ -233,12 +312,12 @@ def run_dashboard(
     *,
     host: str = "127.0.0.1",
     port: int = 8080,
-    staff_token: str | None,
-    admin_token: str | None = None,
+    viewer_token: str | None = None,
+    idle_timeout_s: float = IDLE_TIMEOUT_S,
 ) -> None:
     """Serve the dashboard until Ctrl-C."""
     dashboard = Dashboard(
-        api_url, host=host, port=port, staff_token=staff_token, admin_token=admin_token
+        api_url, host=host, port=port, viewer_token=viewer_token, idle_timeout_s=idle_timeout_s
     )
 
     async def main() -> None:

@@ -5,7 +5,12 @@ Errors::
 
     DispatcherError             anything the dashboard shows as a one-line reason
     ├── DispatcherUnreachable   connection refused, DNS, timeout
-    └── ApiError                the dispatcher answered 4xx/5xx (status, reason)
+    └── ApiError                the dispatcher answered 4xx/5xx (status, reason,
+                                Retry-After of a 429)
+
+The client holds one read credential (``token``: the shared scene's snapshots and
+event stream); every call that changes the fleet names the person's own ``bearer``,
+so the dispatcher checks, and its audit log records, the person who clicked.
 """
 
 from __future__ import annotations
@@ -28,15 +33,15 @@ from websockets.asyncio.client import ClientConnection, connect
 from protocol.errors import TowFleetError
 from protocol.hospital_map import HospitalMap, MapError, parse_map
 from web.fleet_view import FleetView
-from web.models import RideInfo, RideRequest, RobotAction, RobotInfo, RoutePreview
+from web.models import RideInfo, RideRequest, RobotAction, RobotInfo, RoutePreview, SignedIn
 
 log = logging.getLogger(__name__)
 
 API_PREFIX = "/api/v1"
 MAX_EVENT_BYTES = 8 * 1024 * 1024  # telemetry carries two small JPEGs
+SIGNED_OUT_POLL_S = 0.25  # [s] how soon the view goes live after the first sign-in
 _ROBOTS = TypeAdapter(list[RobotInfo])
 _RIDES = TypeAdapter(list[RideInfo])
-STAFF_ACTIONS: frozenset[RobotAction] = frozenset({"pause", "estop"})
 
 
 class DispatcherError(TowFleetError):
@@ -54,10 +59,13 @@ class DispatcherUnreachable(DispatcherError):
 class ApiError(DispatcherError):
     """The dispatcher answered with an error status."""
 
-    def __init__(self, status_code: int, reason: str) -> None:
+    def __init__(
+        self, status_code: int, reason: str, *, retry_after_s: float | None = None
+    ) -> None:
         super().__init__(f"HTTP {status_code}: {reason}")
         self.status_code = status_code
         self.detail = reason
+        self.retry_after_s = retry_after_s
 
 
 def error_reason(body: Any) -> str:
@@ -80,16 +88,22 @@ def error_reason(body: Any) -> str:
     return str(detail)
 
 
+def _retry_after_s(resp: httpx.Response) -> float | None:
+    try:
+        return float(resp.headers["Retry-After"])
+    except (KeyError, ValueError):
+        return None
+
+
 class DispatcherClient:
-    """REST calls of ``/api/v1``; ``token`` for reads and staff actions, ``admin_token``
-    for robot commands."""
+    """REST calls of ``/api/v1``. ``token`` reads (snapshots, the event stream);
+    changes take the caller's ``bearer``."""
 
     def __init__(
         self,
         api_url: str,
         *,
         token: str | None,
-        admin_token: str | None = None,
         timeout_s: float = 5.0,
         transport: httpx.AsyncBaseTransport | None = None,
     ) -> None:
@@ -98,7 +112,6 @@ class DispatcherClient:
             raise ValueError(f"api_url must be http(s)://host[:port], got {api_url!r}")
         self.api_url = api_url.rstrip("/")
         self.token = token
-        self.admin_token = admin_token
         self._http = httpx.AsyncClient(
             base_url=self.api_url + API_PREFIX, timeout=timeout_s, transport=transport
         )
@@ -135,8 +148,27 @@ class DispatcherClient:
         except json.JSONDecodeError:
             body = resp.text
         if resp.status_code >= 400:
-            raise ApiError(resp.status_code, error_reason(body) or resp.reason_phrase)
+            reason = error_reason(body) or resp.reason_phrase
+            raise ApiError(resp.status_code, reason, retry_after_s=_retry_after_s(resp))
         return body
+
+    async def login(self, username: str, password: str) -> SignedIn:
+        """A person's own bearer; ``ApiError`` 401 for a wrong name or password, 429
+        (with ``retry_after_s``) while the account is locked."""
+        body = await self._request(
+            "POST", "/auth/login", token=None, json={"username": username, "password": password}
+        )
+        return _parse(TypeAdapter(SignedIn), body, "POST /auth/login")
+
+    async def logout(self, bearer: str) -> None:
+        """Revoke a person's bearer (signing out, idle, the browser tab closed)."""
+        await self._request("POST", "/auth/logout", token=bearer)
+
+    async def read_role(self, token: str) -> str | None:
+        """The role a credential has (``GET /auth/me``)."""
+        body = await self._request("GET", "/auth/me", token=token)
+        role = body.get("role") if isinstance(body, dict) else None
+        return role if isinstance(role, str) else None
 
     async def read_map(self) -> HospitalMap:
         body = await self._request("GET", "/map", token=self.token)
@@ -158,31 +190,30 @@ class DispatcherClient:
         items = body.get("items", []) if isinstance(body, dict) else body
         return _parse(_RIDES, items, "GET /rides")
 
-    async def create_ride(self, request: RideRequest) -> RideInfo:
+    async def create_ride(self, request: RideRequest, *, bearer: str) -> RideInfo:
         body = await self._request(
-            "POST", "/rides", token=self.token, json=request.model_dump(exclude_none=True)
+            "POST", "/rides", token=bearer, json=request.model_dump(exclude_none=True)
         )
         return _parse(TypeAdapter(RideInfo), body, "POST /rides")
 
-    async def preview_route(self, pickup: str, destination: str) -> RoutePreview:
+    async def preview_route(
+        self, pickup: str, destination: str, *, bearer: str | None = None
+    ) -> RoutePreview:
         """The towing route between two stations (422 with the reason if there is none)."""
         params = {"from": pickup, "to": destination, "mode": "towing"}
-        body = await self._request("GET", "/routes/preview", token=self.token, params=params)
+        token = bearer or self.token
+        body = await self._request("GET", "/routes/preview", token=token, params=params)
         return _parse(TypeAdapter(RoutePreview), body, "GET /routes/preview")
 
-    async def command_robot(self, robot_id: str, action: RobotAction) -> Any:
-        """Staff may stop a robot (pause, estop); restarting it needs the admin token."""
-        token = self.token if action in STAFF_ACTIONS else self.admin_token
-        if token is None:
-            raise DispatcherError(f"{action} needs an admin token (--admin-token)")
+    async def command_robot(self, robot_id: str, action: RobotAction, *, bearer: str) -> Any:
+        """Staff may stop a robot (pause, estop); restarting it is admin's (the
+        dispatcher's 403 says so)."""
         path = f"/robots/{quote(robot_id, safe='')}/{action}"
-        return await self._request("POST", path, token=token)
+        return await self._request("POST", path, token=bearer)
 
-    async def cancel_ride(self, ride_id: str) -> RideInfo:
+    async def cancel_ride(self, ride_id: str, *, bearer: str) -> RideInfo:
         """Cancel a ride that is not towing yet; a 409 carries the dispatcher's reason."""
-        body = await self._request(
-            "POST", f"/rides/{quote(ride_id, safe='')}/cancel", token=self.token
-        )
+        body = await self._request("POST", f"/rides/{quote(ride_id, safe='')}/cancel", token=bearer)
         return _parse(TypeAdapter(RideInfo), body, "POST /rides/{id}/cancel")
 
 
@@ -224,6 +255,11 @@ class FleetSync:
     snapshots, then apply events as they come, refetching the snapshots every
     ``snapshot_every_s`` and whenever the stream shows a gap. When the stream drops
     (the dispatcher restarts), wait ``Backoff`` and start a new session.
+
+    ``read_token``, when given, picks the credential of each session (a signed-in
+    person's bearer: the dashboard holds none of its own); while it gives None the
+    view waits "signed out". ``drop_token`` ends the session that reads with a
+    bearer just revoked, and the next one starts at once with another.
     """
 
     def __init__(
@@ -234,28 +270,60 @@ class FleetSync:
         backoff: Backoff | None = None,
         snapshot_every_s: float = 10.0,
         clock: Callable[[], float] = time.monotonic,
+        read_token: Callable[[], str | None] | None = None,
     ) -> None:
         self.client = client
         self.view = view
         self.backoff = backoff or Backoff()
         self.snapshot_every_s = snapshot_every_s
         self.clock = clock
+        self.read_token = read_token
         self.sessions = 0
         self._last_snapshot_s = -float("inf")
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._current: asyncio.Task[None] | None = None
 
     async def run(self) -> None:
         """Run until cancelled."""
+        self._loop = asyncio.get_running_loop()
         while True:
+            if self.read_token is not None:
+                self.client.token = self.read_token()
+                if self.client.token is None:
+                    self._mark_signed_out()
+                    await asyncio.sleep(SIGNED_OUT_POLL_S)
+                    continue
+            self._current = asyncio.create_task(self._guarded_session())
             try:
-                await self._session()
-            except (DispatcherError, OSError, websockets.WebSocketException) as exc:
-                self._mark_down(exc)
-            except TimeoutError:
-                self._mark_down(DispatcherUnreachable("timed out opening the event stream"))
-            except Exception as exc:  # a bug must reach the log, and the link must retry
-                log.exception("dispatcher sync failed")
-                self._mark_down(DispatcherError(f"internal error: {exc!r}"))
-            await asyncio.sleep(self.backoff.next_delay_s())
+                await asyncio.wait({self._current})
+            finally:
+                self._current.cancel()  # a no-op unless run itself is cancelled
+            if not self._current.cancelled():
+                await asyncio.sleep(self.backoff.next_delay_s())
+
+    def drop_token(self, token: str) -> None:
+        """Thread-safe: if the current session reads with ``token``, end it now."""
+        current, loop = self._current, self._loop
+        if self.client.token == token and current is not None and loop is not None:
+            loop.call_soon_threadsafe(current.cancel)
+
+    async def _guarded_session(self) -> None:
+        try:
+            await self._session()
+        except (DispatcherError, OSError, websockets.WebSocketException) as exc:
+            self._mark_down(exc)
+        except TimeoutError:
+            self._mark_down(DispatcherUnreachable("timed out opening the event stream"))
+        except Exception as exc:  # a bug must reach the log, and the link must retry
+            log.exception("dispatcher sync failed")
+            self._mark_down(DispatcherError(f"internal error: {exc!r}"))
+
+    def _mark_signed_out(self) -> None:
+        link = self.view.link
+        if link.state != "signed out":
+            link.state = "signed out"
+            link.detail = "sign in to see the fleet live"
+            link.attempts = 0
 
     def _mark_down(self, exc: BaseException) -> None:
         reason = exc.reason if isinstance(exc, DispatcherError) else _describe(exc)

@@ -25,7 +25,7 @@ from web.parts import chair_waiting_at
 from web.status import ride_awaits_pickup, ride_has_patient, ride_is_terminal
 
 EventOutcome = Literal["applied", "stale", "unknown_type", "invalid"]
-LinkState = Literal["connecting", "live", "reconnecting"]
+LinkState = Literal["connecting", "live", "reconnecting", "signed out"]
 
 MAX_FINISHED_RIDES = 100  # finished rides kept for the ride table, newest first
 CROSS_TRACK_WINDOW_S = 60.0  # [s] history shown in the cross-track plot

@@ -123,6 +123,19 @@ class RoutePreview(_Wire):
         return f"{self.distance_m:.0f} m, about {eta}, {changes}: {colours}"
 
 
+class SignedIn(_Wire):
+    """``POST /api/v1/auth/login``'s answer: a person's own short-lived bearer."""
+
+    access_token: str = Field(repr=False)  # never in a log line or a repr
+    username: str
+    role: str
+    expires_at: datetime | None = None
+
+    @property
+    def is_admin(self) -> bool:
+        return self.role == "admin"
+
+
 class WheelchairTelemetry(_Wire):
     docked: bool = False
     model: str | None = None

@@ -202,6 +202,11 @@ class RidePanel:
             self.scene, "/preview", legs, self.hmap, z_m=PREVIEW_Z_M, width_px=9.0
         )
 
+    def clear_preview(self) -> None:
+        """Take this session's previewed route off its scene (the person signed out)."""
+        self._preview_key = None
+        self._show_preview("", [])
+
     def cancel_selected(self, client: viser.ClientHandle | None = None) -> str:
         ride_id = self._cancel_ids.get(self.cancel_choice.value)
         if ride_id is None:

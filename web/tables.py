@@ -138,6 +138,8 @@ def _count(n: int, noun: str) -> str:
 def _link_badge(link: LinkStatus) -> str:
     if link.state == "live":
         return _badge("live", (46, 160, 67))
+    if link.state == "signed out":  # the dashboard reads only with a signed-in person's bearer
+        return _badge("not live", (150, 150, 150)) + f" {escape(link.detail)}"
     text = "connecting" if link.state == "connecting" else f"reconnecting (try {link.attempts})"
     detail = f' <span style="color:#c62828">{escape(link.detail)}</span>' if link.detail else ""
     return _badge(text, (230, 126, 34)) + detail

@@ -46,7 +46,7 @@ from protocol.hospital_map import HospitalMap, load_map
 from web.app import FRAME_TIMEOUT_S, run_on_viser_loop
 from web.client import DispatcherError
 from web.fleet_view import FleetView
-from web.gui import FleetGui
+from web.gui import FleetGui, style_panel
 from web.models import RideInfo, RideRequest, RobotAction, RoutePreview
 from web.scene import FleetScene
 
@@ -158,6 +158,7 @@ class SyntheticFleet:
 
     def add_gui(self, gui: viser.GuiApi) -> None:
         """A control panel of its own, as the dashboard gives every browser."""
+        style_panel(gui)  # as the dashboard styles every browser's panel
         panel = FleetGui(gui, NoDispatcher(), is_admin=True)
         panel.rides.set_map(self.hmap)
         with self._lock:

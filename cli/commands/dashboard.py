@@ -3,17 +3,24 @@
 Every flag has an environment variable, so the same command works in a shell, in
 ``towfleet demo`` and in docker-compose::
 
-    --api-url      TOWFLEET_API_URL            dispatcher base URL (http://host:port)
-    --host         TOWFLEET_DASHBOARD_HOST     address the dashboard listens on
-    --port         TOWFLEET_DASHBOARD_PORT     port the dashboard listens on
-    --token        TOWFLEET_STAFF_TOKEN        staff bearer token (reads, ride requests)
-    --admin-token  TOWFLEET_ADMIN_TOKEN        admin bearer token (pause, e-stop); optional
+    --api-url         TOWFLEET_API_URL                    dispatcher base URL (http://host:port)
+    --host            TOWFLEET_DASHBOARD_HOST             address the dashboard listens on
+    --port            TOWFLEET_DASHBOARD_PORT             port the dashboard listens on
+    --idle-timeout-s  TOWFLEET_DASHBOARD_IDLE_TIMEOUT_S   sign a tab out after this long idle
+    (no flag)         TOWFLEET_VIEWER_TOKEN               a viewer token for the shared floor
+
+The dashboard holds no token that changes the fleet: every person signs in on the
+page with their own account (``towfleet users create``) and acts with their own
+bearer. A viewer token (``towfleet tokens create --role viewer``, from the
+environment only: a flag would show in ``ps``) keeps the floor live while nobody
+is signed in; without one it is live while someone is.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import sys
 from urllib.parse import urlsplit
 
 from cli.errors import CliError
@@ -23,12 +30,15 @@ ENVIRONMENT = (
     "TOWFLEET_API_URL",
     "TOWFLEET_DASHBOARD_HOST",
     "TOWFLEET_DASHBOARD_PORT",
-    "TOWFLEET_STAFF_TOKEN",
-    "TOWFLEET_ADMIN_TOKEN",
+    "TOWFLEET_DASHBOARD_IDLE_TIMEOUT_S",
+    "TOWFLEET_VIEWER_TOKEN",
 )
+# What earlier versions read; a deployment still setting them is told they are ignored.
+RETIRED_ENVIRONMENT = ("TOWFLEET_STAFF_TOKEN", "TOWFLEET_ADMIN_TOKEN")
 DEFAULT_API_URL = "http://127.0.0.1:8000"
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8080
+DEFAULT_IDLE_TIMEOUT_S = 15 * 60.0  # [s] web.session.IDLE_TIMEOUT_S (viser is heavy to import)
 
 
 def _env_port(name: str, default: int) -> int:
@@ -40,6 +50,16 @@ def _env_port(name: str, default: int) -> int:
     except ValueError:
         raise CliError(f"{name}={raw!r} is not a port number") from None
     return port
+
+
+def _env_seconds(name: str, default: float) -> float:
+    raw = os.environ.get(name)
+    if raw is None or raw == "":
+        return default
+    try:
+        return float(raw)
+    except ValueError:
+        raise CliError(f"{name}={raw!r} is not a number of seconds") from None
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -61,20 +81,26 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help=f"port to listen on [env TOWFLEET_DASHBOARD_PORT, default {DEFAULT_PORT}]",
     )
     parser.add_argument(
-        "--token",
-        default=env.get("TOWFLEET_STAFF_TOKEN"),
-        help="staff bearer token for reads and ride requests [env TOWFLEET_STAFF_TOKEN]",
+        "--idle-timeout-s",
+        type=float,
+        default=None,
+        help="a signed-in tab left alone this long is signed out "
+        f"[env TOWFLEET_DASHBOARD_IDLE_TIMEOUT_S, default {DEFAULT_IDLE_TIMEOUT_S:.0f}]",
     )
-    parser.add_argument(
-        "--admin-token",
-        default=env.get("TOWFLEET_ADMIN_TOKEN"),
-        help="admin bearer token; shows pause and e-stop buttons [env TOWFLEET_ADMIN_TOKEN]",
-    )
+    for retired in ("--token", "--admin-token"):  # caught to say why, not "unrecognized"
+        parser.add_argument(retired, default=None, help=argparse.SUPPRESS)
     parser.set_defaults(run=run)
 
 
-def check_args(args: argparse.Namespace) -> tuple[str, int]:
-    """The validated (api_url, port); raises ``CliError`` naming the bad flag."""
+def check_args(args: argparse.Namespace) -> tuple[str, int, float]:
+    """The validated (api_url, port, idle_timeout_s); raises ``CliError`` naming the
+    bad flag."""
+    for flag, value in (("--token", args.token), ("--admin-token", args.admin_token)):
+        if value is not None:
+            raise CliError(
+                f"{flag}: the dashboard no longer holds a token; people sign in on the "
+                "page with their own accounts (towfleet users create NAME --role staff)"
+            )
     api_url = str(args.api_url).rstrip("/")
     parts = urlsplit(api_url)
     if parts.scheme not in ("http", "https") or not parts.hostname:
@@ -84,20 +110,27 @@ def check_args(args: argparse.Namespace) -> tuple[str, int]:
     )
     if not 1 <= port <= 65535:
         raise CliError(f"--port must be 1..65535, got {port}")
-    if not args.token:
-        raise CliError("a staff token is needed: pass --token or set TOWFLEET_STAFF_TOKEN")
-    return api_url, port
+    idle_s = args.idle_timeout_s
+    if idle_s is None:
+        idle_s = _env_seconds("TOWFLEET_DASHBOARD_IDLE_TIMEOUT_S", DEFAULT_IDLE_TIMEOUT_S)
+    if not 0 < idle_s < float("inf"):
+        raise CliError(f"--idle-timeout-s must be a positive number of seconds, got {idle_s}")
+    return api_url, port, idle_s
 
 
 def run(args: argparse.Namespace) -> int:
-    api_url, port = check_args(args)
+    api_url, port, idle_timeout_s = check_args(args)
+    for name in RETIRED_ENVIRONMENT:
+        if os.environ.get(name):
+            print(f"towfleet dashboard: {name} is ignored: people sign in on the page",
+                  file=sys.stderr)  # fmt: skip
     from web.app import run_dashboard  # viser is heavy: import only when serving
 
     run_dashboard(
         api_url,
         host=args.host,
         port=port,
-        staff_token=args.token,
-        admin_token=args.admin_token or None,
+        viewer_token=os.environ.get("TOWFLEET_VIEWER_TOKEN") or None,
+        idle_timeout_s=idle_timeout_s,
     )
     return 0

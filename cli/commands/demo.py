@@ -1,7 +1,8 @@
 """``towfleet demo``: dispatcher, N simulated robots and the dashboard, one command.
 
-Prints the dashboard and API addresses and a staff token on stdout, progress on
-stderr, each process's output in ``DATA_DIR/logs/``. Ctrl-C (or SIGTERM) stops
+Prints the dashboard and API addresses, the demo's sign-in accounts (a staff
+member and an admin, with passwords new on every start) and a staff token on
+stdout, progress on stderr, each process's output in ``DATA_DIR/logs/``. Ctrl-C (or SIGTERM) stops
 everything in order and leaves the SQLite database in ``DATA_DIR`` consistent.
 """
 
@@ -104,6 +105,7 @@ def banner(plan: DemoPlan, hmap: HospitalMap, tokens: DemoTokens) -> str:
             f"TowFleet demo: {plan.robots} robots on {hmap.name}",
             f"  dashboard    {plan.dashboard_url}",
             f"  API          {plan.api_url}  (OpenAPI: {plan.api_url}/docs)",
+            *(f"  sign in      {a.username} / {a.password}  ({a.role})" for a in tokens.accounts),
             f"  staff token  {tokens.staff}",
             f'  try          curl -H "Authorization: Bearer {tokens.staff}" {plan.api_url}/api/v1/robots',
             f"  logs         {plan.data_dir / 'logs'}",

@@ -75,7 +75,7 @@ class AutoRides:
         request = choose_ride(self.hmap, self.rng, busy={r.pickup for r in rides})
         if request is None:
             return False
-        ride = await self.client.create_ride(request)
+        ride = await self.client.create_ride(request, bearer=self.client.token or "")
         self.requested += 1
         urgent = " URGENT" if request.priority == "urgent" else ""
         self.report(

@@ -5,13 +5,17 @@ Each child is a ``towfleet`` subcommand run with this interpreter
 reaches only the demo, which then stops the children in order: the dashboard and
 the agents first (SIGINT), the dispatcher last (SIGINT, uvicorn's graceful
 shutdown), so every event the agents sent is stored before the database closes.
-Tokens travel in environment variables, never on a command line.
+Tokens travel in environment variables, never on a command line. The dashboard
+gets only a viewer token (the floor is live before anyone signs in); the demo
+creates a staff and an admin account, whose passwords (new on every start) the
+banner prints, and people sign in on the page.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import secrets
 import signal
 import subprocess
 import time
@@ -22,7 +26,7 @@ from pathlib import Path
 import httpx
 
 from harness.errors import HarnessError
-from harness.provisioning import agent_tokens, create_token, towfleet
+from harness.provisioning import agent_tokens, create_token, create_user, towfleet
 from protocol.hospital_map import HospitalMap
 
 STOP_GRACE_S = 15.0  # [s] a child still running this long after SIGINT is killed
@@ -88,19 +92,41 @@ class Child:
         return "    (no log)"
 
 
+@dataclass(frozen=True)
+class DemoAccount:
+    """A person's account for signing in on the dashboard."""
+
+    username: str
+    role: str
+    password: str = field(repr=False)
+
+
+DEMO_ACCOUNTS = (("nurse", "staff"), ("admin", "admin"))  # (username, role)
+
+
 @dataclass
 class DemoTokens:
     staff: str
     admin: str
     agents: dict[str, str] = field(default_factory=dict)
+    accounts: tuple[DemoAccount, ...] = ()
+    viewer: str | None = None
 
 
 def provision_tokens(plan: DemoPlan) -> DemoTokens:
-    """A staff, an admin and one agent token per robot. The first call migrates
-    the database, so the others can run four at a time."""
+    """A staff, an admin and one agent token per robot, and the demo's accounts
+    with fresh passwords. The first call migrates the database, so the others can
+    run four at a time."""
     staff = create_token(plan.database_url, "staff")
     admin = create_token(plan.database_url, "admin")
-    return DemoTokens(staff, admin, agent_tokens(plan.database_url, robot_ids(plan.robots)))
+    viewer = create_token(plan.database_url, "viewer")
+    accounts = tuple(
+        DemoAccount(name, role, secrets.token_urlsafe(12)) for name, role in DEMO_ACCOUNTS
+    )
+    for account in accounts:
+        create_user(plan.database_url, account.username, account.role, account.password)
+    agents = agent_tokens(plan.database_url, robot_ids(plan.robots))
+    return DemoTokens(staff, admin, agents, accounts, viewer)
 
 
 class DemoStack:
@@ -142,7 +168,7 @@ class DemoStack:
             "dashboard",
             ["dashboard", "--api-url", plan.api_url, "--host", plan.host,
              "--port", str(plan.dashboard_port)],
-            {"TOWFLEET_STAFF_TOKEN": tokens.staff, "TOWFLEET_ADMIN_TOKEN": tokens.admin},
+            {"TOWFLEET_VIEWER_TOKEN": tokens.viewer} if tokens.viewer else None,
         )  # fmt: skip
         for k, (rid, station) in enumerate(
             zip(robot_ids(plan.robots), start_stations(self.hmap, plan.robots), strict=True)
