@@ -86,7 +86,8 @@ services:
       TOWFLEET_API_URL: http://dispatcher:8000
       TOWFLEET_DASHBOARD_HOST: 0.0.0.0
       TOWFLEET_DASHBOARD_PORT: "8080"
-      # no token: every person signs in on the page with their own account
+      # read-only, for the shared floor; every person signs in on the page
+      TOWFLEET_VIEWER_TOKEN: ${TOWFLEET_VIEWER_TOKEN:-}
     ports:
       - "8080:8080"
     depends_on:

@@ -17,6 +17,7 @@ from cli.commands.demo import banner, check_args, configure
 from cli.errors import CliError
 from harness.demo.auto_rides import AutoRides, AutoRideSpec, choose_ride
 from harness.demo.stack import (
+    DemoAccount,
     DemoPlan,
     DemoTokens,
     create_token,
@@ -77,12 +78,17 @@ def test_robots_start_at_the_depot_then_the_chargers() -> None:
     assert start_stations(small, 2) == ["Depot", "Depot"]
 
 
-def test_the_banner_gives_addresses_and_the_staff_token(tmp_path: Path) -> None:
+def test_the_banner_gives_addresses_accounts_and_the_staff_token(tmp_path: Path) -> None:
     plan = DemoPlan(robots=3, data_dir=tmp_path, map_path=DEFAULT_MAP, api_port=8001)
-    text = banner(plan, load_map(DEFAULT_MAP), DemoTokens(staff="tft_s", admin="tft_a"))
+    accounts = (DemoAccount("nurse", "staff", "pw-n"), DemoAccount("admin", "admin", "pw-a"))
+    tokens = DemoTokens(staff="tft_s", admin="tft_a", accounts=accounts, viewer="tft_v")
+    text = banner(plan, load_map(DEFAULT_MAP), tokens)
     assert "dashboard    http://127.0.0.1:8080" in text
     assert "API          http://127.0.0.1:8001" in text
+    assert "sign in      nurse / pw-n  (staff)" in text
+    assert "sign in      admin / pw-a  (admin)" in text
     assert "staff token  tft_s" in text and "tft_a" not in text  # the admin token stays private
+    assert "tft_v" not in text and "pw-a" not in repr(accounts)  # the dashboard's own, no repr
 
 
 @pytest.mark.slow

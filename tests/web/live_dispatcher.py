@@ -1,5 +1,6 @@
 """The real dispatcher for the dashboard's tests: ``server.app`` under uvicorn on
-loopback, SQLite in a tmp folder, real tokens, and parked agents on the real link.
+loopback, SQLite in a tmp folder, real tokens and people's accounts (``ACCOUNTS``),
+and parked agents on the real link.
 
 ``stop()`` then ``start()`` serves a fresh app on the same port and database,
 which is what a dispatcher restart looks like to the dashboard.
@@ -20,6 +21,7 @@ import uvicorn
 from protocol.agent_link import InstantAction, Order, OrderProgress, Pose, State, Telemetry
 from protocol.hospital_map import HospitalMap
 from robot_agent.link_client import AgentLinkClient, LinkClientSettings
+from server.accounts import create_user
 from server.app import create_app
 from server.db.session import Database
 from server.security import create_token
@@ -31,6 +33,12 @@ def free_port() -> int:
         probe.bind(("127.0.0.1", 0))
         return int(probe.getsockname()[1])
 
+
+# username -> (role, password): the people who sign in on the dashboard in tests
+ACCOUNTS: dict[str, tuple[str, str]] = {
+    "alice": ("staff", "alice-pass-phrase"),
+    "root": ("admin", "root-pass-phrase"),
+}
 
 FAST_LINK = LinkClientSettings(
     state_rate_hz=20.0, heartbeat_interval_s=0.2, backoff_initial_s=0.05, backoff_max_s=0.3
@@ -98,8 +106,10 @@ class LiveDispatcher:
         try:
             await db.migrate()
             async with db.write() as session:
-                for role in ("admin", "staff"):
+                for role in ("admin", "staff", "viewer"):
                     self.tokens[role] = (await create_token(session, role=role))[1]
+                for username, (role, password) in ACCOUNTS.items():
+                    await create_user(session, username, role=role, password=password)
                 for robot_id in self.agent_ids:
                     _, token = await create_token(session, role="agent", robot_id=robot_id)
                     self.tokens[robot_id] = token

@@ -23,12 +23,9 @@ from web.models import RideRequest
 Handler = Callable[[httpx.Request], httpx.Response]
 
 
-def client_with(handler: Handler, *, admin: str | None = None) -> DispatcherClient:
+def client_with(handler: Handler) -> DispatcherClient:
     return DispatcherClient(
-        "http://dispatcher.test:8000/",
-        token="s3cret",
-        admin_token=admin,
-        transport=httpx.MockTransport(handler),
+        "http://dispatcher.test:8000/", token="s3cret", transport=httpx.MockTransport(handler)
     )
 
 
@@ -77,7 +74,7 @@ def test_bad_api_url_is_refused() -> None:
         DispatcherClient("ftp://x", token=None)
 
 
-async def test_create_ride_sends_the_staff_token_and_reports_422_reasons() -> None:
+async def test_create_ride_sends_the_persons_bearer_and_reports_422_reasons() -> None:
     seen: list[httpx.Request] = []
 
     def handler(request: httpx.Request) -> httpx.Response:
@@ -86,12 +83,12 @@ async def test_create_ride_sends_the_staff_token_and_reports_422_reasons() -> No
 
     client = client_with(handler)
     with pytest.raises(ApiError) as info:
-        await client.create_ride(RideRequest(pickup="Lab", destination="Mars"))
+        await client.create_ride(RideRequest(pickup="Lab", destination="Mars"), bearer="tfs_b")
     assert info.value.status_code == 422
     assert info.value.reason == "HTTP 422: destination: unknown station 'Mars'"
     (request,) = seen
     assert request.url.path == "/api/v1/rides"
-    assert request.headers["authorization"] == "Bearer s3cret"
+    assert request.headers["authorization"] == "Bearer tfs_b"
     assert json.loads(request.content) == {
         "pickup": "Lab",
         "destination": "Mars",
@@ -112,25 +109,61 @@ async def test_unreachable_dispatcher_is_one_clear_error() -> None:
     await client.aclose()
 
 
-async def test_stopping_uses_the_staff_token_restarting_the_admin_one() -> None:
-    paths: list[tuple[str, str]] = []
+async def test_changes_carry_the_callers_bearer_reads_the_clients_token() -> None:
+    seen: list[tuple[str, str, str]] = []
 
     def handler(request: httpx.Request) -> httpx.Response:
-        paths.append((request.url.raw_path.decode(), request.headers["authorization"]))
+        auth = request.headers.get("authorization", "")
+        seen.append((request.method, request.url.raw_path.decode(), auth))
+        if request.url.path.endswith("/rides"):
+            return httpx.Response(200, json={"items": [], "next_cursor": None})
         return httpx.Response(200, json={"status": "accepted"})
 
-    staff_only = client_with(handler)
-    with pytest.raises(DispatcherError, match="release needs an admin token"):
-        await staff_only.command_robot("tow-01", "release")
-    await staff_only.command_robot("tow-01", "estop")  # anyone on staff may stop a robot
-    admin = client_with(handler, admin="root")
-    await admin.command_robot("tow/01", "release")
-    assert paths == [
-        ("/api/v1/robots/tow-01/estop", "Bearer s3cret"),
-        ("/api/v1/robots/tow%2F01/release", "Bearer root"),
+    client = client_with(handler)
+    await client.command_robot("tow/01", "release", bearer="tfs_alice")
+    await client.read_rides()
+    assert seen == [
+        ("POST", "/api/v1/robots/tow%2F01/release", "Bearer tfs_alice"),
+        ("GET", "/api/v1/rides?limit=100", "Bearer s3cret"),
     ]
-    await staff_only.aclose()
-    await admin.aclose()
+    await client.aclose()
+
+
+async def test_sign_in_answers_parse_and_a_lock_says_how_long() -> None:
+    signed_in = {
+        "access_token": "tfs_x",
+        "token_type": "bearer",
+        "username": "alice",
+        "role": "admin",
+        "expires_at": "2030-01-01T08:00:00Z",
+    }
+    answers = iter(
+        [
+            httpx.Response(200, json=signed_in),
+            httpx.Response(401, json={"detail": "x", "message": "wrong username or password"}),
+            httpx.Response(429, headers={"Retry-After": "42"}, json={"message": "locked"}),
+        ]
+    )
+    bodies: list[dict[str, str]] = []
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        assert "authorization" not in request.headers  # signing in sends no credential
+        bodies.append(json.loads(request.content))
+        return next(answers)
+
+    client = client_with(handler)
+    who = await client.login("alice", "pw")
+    assert (who.username, who.role, who.is_admin) == ("alice", "admin", True)
+    assert who.expires_at is not None and who.expires_at.hour == 8
+    assert "tfs_x" not in repr(who)  # a bearer never reaches a log line through a repr
+    with pytest.raises(ApiError, match="HTTP 401: wrong username or password") as wrong:
+        await client.login("alice", "nope")
+    assert wrong.value.status_code == 401
+    with pytest.raises(ApiError, match="HTTP 429: locked") as locked:
+        await client.login("alice", "nope")
+    assert locked.value.retry_after_s == 42.0
+    assert bodies[0] == {"username": "alice", "password": "pw"}
+    await client.aclose()
 
 
 async def test_snapshots_parse_and_report_unexpected_shapes() -> None:

@@ -2,8 +2,10 @@
 (never a downloaded one) against the demo's dashboard, real agents on the link.
 
 One demo serves the whole module (starting it and drawing the first WebGL frame in
-software take most of the time); the last test stops it with Ctrl-C. Skipped when
-/usr/bin/chromium is missing (``.ci/run`` installs it).
+software take most of the time); the last test stops it with Ctrl-C. The page
+starts signed out, then signs in as the demo's staff member (its password is in the
+banner); a second tab signs in as its admin. Skipped when /usr/bin/chromium is
+missing (``.ci/run`` installs it).
 """
 
 from __future__ import annotations
@@ -14,19 +16,25 @@ import signal
 import sqlite3
 import subprocess
 import sys
-import threading
-import time
-from collections.abc import AsyncIterator, Awaitable, Callable, Iterator
+from collections.abc import AsyncIterator, Iterator
 from pathlib import Path
 from typing import Any
 
-import cv2
 import httpx
 import numpy as np
 import pytest
 import pytest_asyncio
 
 from cli.bench.browser_pages import CHROMIUM, CHROMIUM_ARGS
+from tests.web.demo_kit import (
+    IMAGE_STATS_JS,
+    PLOT_PIXELS_JS,
+    Demo,
+    canvas_stats,
+    eventually,
+    form_field,
+    sign_in_on,
+)
 from tests.web.live_dispatcher import free_port
 from tests.web.viser_wire import SceneWire
 
@@ -38,41 +46,6 @@ pytestmark = [
     pytest.mark.skipif(not CHROMIUM.exists(), reason=f"{CHROMIUM} is not installed"),
     pytest.mark.asyncio(loop_scope="module"),
 ]
-
-
-class Demo:
-    """A running ``towfleet demo``; its banner is read on a thread as it comes, so the
-    browser can load the dashboard while the robots are still connecting."""
-
-    def __init__(
-        self, process: subprocess.Popen[str], folder: Path, api_port: int, dashboard_port: int
-    ) -> None:
-        self.process = process
-        self.data_dir = folder / "data"
-        self.stderr_path = folder / "demo.stderr"
-        self.api_url = f"http://127.0.0.1:{api_port}"
-        self.dashboard_url = f"http://127.0.0.1:{dashboard_port}"
-        self._lines: list[str] = []
-        self._banner_done = threading.Event()
-        threading.Thread(target=self._read_banner, daemon=True).start()
-
-    def _read_banner(self) -> None:
-        assert self.process.stdout is not None
-        for line in self.process.stdout:
-            self._lines.append(line.rstrip("\n"))
-            if line.startswith("Ctrl-C stops everything"):
-                break
-        self._banner_done.set()
-
-    def banner(self, timeout_s: float = 150.0) -> list[str]:
-        """stdout up to 'Ctrl-C stops everything.' (printed once every robot is connected)."""
-        if not self._banner_done.wait(timeout_s):
-            raise AssertionError(f"the demo printed no banner in {timeout_s:.0f} s: {self._lines}")
-        return self._lines
-
-    def auth(self) -> dict[str, str]:
-        token = next(line.split()[-1] for line in self.banner() if "staff token" in line)
-        return {"Authorization": f"Bearer {token}"}
 
 
 @pytest.fixture(scope="module")
@@ -105,9 +78,8 @@ def wire() -> SceneWire:
 
 
 @pytest_asyncio.fixture(scope="module", loop_scope="module")
-async def page(demo: Demo, wire: SceneWire) -> AsyncIterator[Any]:
-    """The dashboard in Chromium, opened as soon as it answers (before the robots
-    have connected: drawing the first frame in software is the slow part)."""
+async def browser(demo: Demo) -> AsyncIterator[Any]:
+    """Chromium, started once the dashboard answers."""
     from playwright.async_api import async_playwright
 
     async def dashboard_up() -> bool:
@@ -120,30 +92,29 @@ async def page(demo: Demo, wire: SceneWire) -> AsyncIterator[Any]:
 
     await eventually(dashboard_up, timeout_s=120)
     async with async_playwright() as pw:
-        browser = await pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        chromium = await pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         try:
-            tab = await browser.new_page(viewport={"width": 1024, "height": 640})
-            tab.on("websocket", lambda ws: ws.on("framereceived", wire.feed))
-            await tab.goto(demo.dashboard_url)
-            yield tab
+            yield chromium
         finally:
-            await browser.close()
+            await chromium.close()
 
 
-async def eventually(check: Callable[[], Awaitable[bool]], timeout_s: float = 45.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not await check():
-        if time.monotonic() > deadline:
-            raise AssertionError("condition not reached in time")
-        await asyncio.sleep(0.25)
+@pytest_asyncio.fixture(scope="module", loop_scope="module")
+async def page(demo: Demo, browser: Any, wire: SceneWire) -> Any:
+    """The dashboard in Chromium, opened as soon as it answers (before the robots
+    have connected: drawing the first frame in software is the slow part)."""
+    tab = await browser.new_page(viewport={"width": 1024, "height": 640})
+    tab.on("websocket", lambda ws: ws.on("framereceived", wire.feed))
+    await tab.goto(demo.dashboard_url)
+    return tab
 
 
-def canvas_stats(png: bytes) -> tuple[float, int]:
-    """(grey-level standard deviation, distinct quantised colours) of a screenshot."""
-    img = cv2.imdecode(np.frombuffer(png, dtype=np.uint8), cv2.IMREAD_COLOR)
-    assert img is not None
-    grey = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
-    return float(grey.std()), len(np.unique((img // 32).reshape(-1, 3), axis=0))
+async def buttons_named(page: Any, *names: str) -> dict[str, int]:
+    """How many buttons of each name the page shows now."""
+    return {n: await page.get_by_role("button", name=n, exact=True).count() for n in names}
+
+
+FLEET_CONTROLS = ("Request ride", "Cancel ride", "E-STOP", "Pause", "Resume", "Release e-stop")
 
 
 async def test_the_demo_prints_its_addresses_and_connects_every_robot(
@@ -152,6 +123,8 @@ async def test_the_demo_prints_its_addresses_and_connects_every_robot(
     banner = await asyncio.to_thread(demo.banner)  # meanwhile the page is loading
     assert any(line.split()[:2] == ["dashboard", demo.dashboard_url] for line in banner)
     assert any(line.split()[:2] == ["API", demo.api_url] for line in banner)
+    assert demo.account("staff")[0] == "nurse" and demo.account("admin")[0] == "admin"
+    assert len(demo.account("staff")[1]) >= 12  # a fresh random password each start
     async with httpx.AsyncClient(base_url=demo.api_url, headers=demo.auth()) as http:
         robots = (await http.get("/api/v1/robots")).json()
     assert sorted(r["id"] for r in robots) == list(ROBOTS)
@@ -162,14 +135,10 @@ async def test_the_demo_prints_its_addresses_and_connects_every_robot(
     assert poses["tow-02"] == pytest.approx((45.5, 21.5), abs=0.3)
 
 
-async def test_the_scene_renders_and_the_fleet_table_lists_every_robot(
+async def test_an_unsigned_page_shows_the_floor_and_nothing_that_changes_the_fleet(
     demo: Demo, page: Any, tmp_path: Path
 ) -> None:
-    await page.wait_for_selector(f'[data-robot-id="{ROBOTS[-1]}"]', timeout=90_000)
-    listed = await page.locator("[data-robot-id]").evaluate_all(
-        "rows => rows.map(r => r.dataset.robotId)"
-    )
-    assert sorted(listed) == list(ROBOTS)
+    await page.get_by_role("button", name="Sign in").wait_for(timeout=90_000)
     box = await page.locator("canvas").first.bounding_box()
 
     async def scene_drawn() -> bool:
@@ -178,7 +147,40 @@ async def test_the_scene_renders_and_the_fleet_table_lists_every_robot(
         std, colours = canvas_stats(png)
         return std > 12.0 and colours > 20  # a blank (or one-colour) canvas has neither
 
-    await eventually(scene_drawn)
+    await eventually(scene_drawn)  # the floor, read with the dashboard's viewer token
+    assert await buttons_named(page, *FLEET_CONTROLS) == dict.fromkeys(FLEET_CONTROLS, 0)
+    assert await page.get_by_role("tab", name="Rides").count() == 0
+    assert await page.get_by_label("Pickup").count() == 0  # no ride form
+    assert await page.locator("[data-robot-id], [data-ride-id]").count() == 0  # no tables
+
+
+async def test_a_wrong_password_shows_an_error_and_no_controls(demo: Demo, page: Any) -> None:
+    username, _ = demo.account("staff")
+    await sign_in_on(page, username, "not-the-password")
+    await page.get_by_text("wrong username or password").wait_for(timeout=15_000)
+    assert await buttons_named(page, *FLEET_CONTROLS) == dict.fromkeys(FLEET_CONTROLS, 0)
+    assert await form_field(page, "Password").input_value() == ""  # cleared, not kept
+    masked = "e => getComputedStyle(e).webkitTextSecurity"
+    assert await form_field(page, "Password").evaluate(masked) == "disc"  # typed as dots
+    assert await form_field(page, "Username").evaluate(masked) == "none"
+
+
+async def test_a_staff_member_signs_in_and_sees_the_fleet(demo: Demo, page: Any) -> None:
+    await sign_in_on(page, *demo.account("staff"))
+    await page.get_by_text("Signed in as nurse").wait_for(timeout=15_000)
+    await page.wait_for_selector(f'[data-robot-id="{ROBOTS[-1]}"]', timeout=90_000)
+    listed = await page.locator("[data-robot-id]").evaluate_all(
+        "rows => rows.map(r => r.dataset.robotId)"
+    )
+    assert sorted(listed) == list(ROBOTS)
+    await page.get_by_role("tab", name="Robot").click()
+    # staff may stop a robot; restarting one is an admin's
+    assert await buttons_named(page, "E-STOP", "Pause", "Resume", "Release e-stop") == {
+        "E-STOP": 1,
+        "Pause": 1,
+        "Resume": 0,
+        "Release e-stop": 0,
+    }
 
 
 async def test_the_request_form_creates_a_ride_in_the_dispatcher(demo: Demo, page: Any) -> None:
@@ -201,42 +203,10 @@ async def test_the_request_form_creates_a_ride_in_the_dispatcher(demo: Demo, pag
     await eventually(ride_stored)
     ride = next(r for r in await rides() if r["pickup"] == "ward-a-1")
     assert (ride["destination"], ride["priority"]) == ("lab-1", "urgent")
-    await page.get_by_text(f"ride {ride['id']} ").first.wait_for(timeout=15_000)
-
-
-# Draws each of the robot panel's images (camera, then lane mask) on a canvas: size,
-# grey-level spread and the share of saturated pixels (tapes are coloured, the
-# "no camera image" placeholder is grey).
-IMAGE_STATS_JS = """
-imgs => imgs.map(img => {
-  const c = document.createElement("canvas");
-  c.width = img.naturalWidth; c.height = img.naturalHeight;
-  const g = c.getContext("2d"); g.drawImage(img, 0, 0);
-  const d = g.getImageData(0, 0, c.width, c.height).data;
-  let n = 0, sum = 0, sum2 = 0, coloured = 0;
-  for (let i = 0; i < d.length; i += 4) {
-    const y = (d[i] + d[i + 1] + d[i + 2]) / 3;
-    sum += y; sum2 += y * y; n += 1;
-    if (Math.max(d[i], d[i + 1], d[i + 2]) - Math.min(d[i], d[i + 1], d[i + 2]) > 60) coloured += 1;
-  }
-  const mean = sum / n;
-  return {w: c.width, h: c.height, std: Math.sqrt(sum2 / n - mean * mean), coloured: coloured / n};
-})
-"""
-
-
-# Pixels of the cross-track series' colour in the robot panel's uPlot canvas (a line
-# across it: hundreds; the single point of an empty series: a dot of a few).
-PLOT_PIXELS_JS = """
-c => {
-  const d = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
-  let n = 0;
-  for (let i = 0; i < d.length; i += 4) {
-    if (Math.abs(d[i] - 31) < 40 && Math.abs(d[i + 1] - 111) < 40 && d[i + 2] > 190) n += 1;
-  }
-  return n;
-}
-"""
+    await page.get_by_text(f"ride {ride['id'][:8]} ").first.wait_for(timeout=15_000)
+    async with httpx.AsyncClient(base_url=demo.api_url, headers=demo.auth()) as http:
+        events = (await http.get(f"/api/v1/rides/{ride['id']}")).json()["events"]
+    assert events[0]["actor"] == "user:nurse"  # the person who clicked, not a token
 
 
 async def test_the_robot_panel_and_the_scene_show_what_the_agent_follows(
@@ -330,6 +300,28 @@ async def test_the_robot_panel_and_the_scene_show_what_the_agent_follows(
     if target := os.environ.get("TOWFLEET_SCREENSHOT"):  # docs/img, on request: panel open
         await asyncio.sleep(float(os.environ.get("TOWFLEET_SCREENSHOT_DELAY_S", "0")))
         await page.screenshot(path=target)
+
+
+async def test_an_admin_sees_the_admin_buttons_until_signing_out(demo: Demo, browser: Any) -> None:
+    tab = await browser.new_page(viewport={"width": 1024, "height": 640})
+    try:
+        await tab.goto(demo.dashboard_url)
+        await tab.get_by_role("button", name="Sign in").wait_for(timeout=90_000)
+        await sign_in_on(tab, *demo.account("admin"))
+        await tab.get_by_text("Signed in as admin").wait_for(timeout=15_000)
+        await tab.get_by_role("tab", name="Robot").click()
+        await tab.get_by_role("button", name="Release e-stop").wait_for(timeout=15_000)
+        assert await buttons_named(tab, "E-STOP", "Pause", "Resume", "Release e-stop") == {
+            "E-STOP": 1,
+            "Pause": 1,
+            "Resume": 1,
+            "Release e-stop": 1,
+        }
+        await tab.get_by_role("button", name="Sign out").click()
+        await tab.get_by_text("Signed out.").wait_for(timeout=15_000)
+        assert await buttons_named(tab, *FLEET_CONTROLS) == dict.fromkeys(FLEET_CONTROLS, 0)
+    finally:
+        await tab.close()
 
 
 async def test_ctrl_c_stops_everything_and_leaves_the_database_consistent(demo: Demo) -> None:
