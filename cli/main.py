@@ -31,6 +31,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("cli.bench", "benchmarks that print JSON"),
     "serve": ("cli.commands.serve", "run the dispatcher: REST API, event stream, agent link"),
     "tokens": ("cli.commands.tokens", "create, list or revoke API bearer tokens"),
+    "users": ("cli.commands.users", "create, list, disable people who sign in; set passwords"),
     "dashboard": ("cli.commands.dashboard", "serve the 3D fleet dashboard of a dispatcher"),
     "demo": ("cli.commands.demo", "dispatcher, simulated robots and dashboard on this machine"),
     "agent-link-client": (

@@ -6,8 +6,13 @@ so lookup time never depends on the secret. Only the hash is stored; the token i
 shown once by ``towfleet tokens create``. The optional bootstrap admin token from
 the settings is stored the same way under the id ``bootstrap``.
 
-Roles: ``staff`` (rides, reading the fleet), ``admin`` (everything staff may do,
-plus robots and configuration), ``agent`` (its own robot's link only).
+A person's session bearer (``server.accounts``, from ``POST /api/v1/auth/login``)
+reads ``tfs_<id>_<secret>`` and is checked the same way against ``user_sessions``;
+it carries the person's role and name, so audits say ``user:alice``.
+
+Roles: ``viewer`` (reading the fleet, for shared displays), ``staff`` (rides,
+reading the fleet), ``admin`` (everything staff may do, plus robots and
+configuration), ``agent`` (its own robot's link only).
 """
 
 from __future__ import annotations
@@ -19,34 +24,47 @@ import secrets
 import time
 from collections.abc import Callable, Collection
 from dataclasses import dataclass
+from datetime import datetime
 from typing import Literal, get_args
 
 from sqlalchemy import delete, select
 from sqlalchemy.ext.asyncio import AsyncSession
 
-from server.db.models import ApiToken, utcnow
+from server.db.models import ApiToken, User, UserSession, utcnow
 from server.domain.errors import Forbidden, InvalidRequest, Unauthenticated
 
-Role = Literal["staff", "admin", "agent"]
+Role = Literal["staff", "admin", "agent", "viewer"]
 ROLES: tuple[Role, ...] = get_args(Role)
 BOOTSTRAP_TOKEN_ID = "bootstrap"
 MIN_BOOTSTRAP_LENGTH = 24  # [chars] a guessable bootstrap token would open the whole fleet
 _TOKEN = re.compile(r"^tft_([a-z0-9]{12})_[A-Za-z0-9_-]{43}$")
+_SESSION = re.compile(r"^tfs_([a-z0-9]{12})_[A-Za-z0-9_-]{43}$")
+SESSION_PREFIX = "s-"  # a session's token_id; machine token ids never contain "-"
 ROBOT_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
 
 
 @dataclass(frozen=True, slots=True)
 class Principal:
-    """Who is calling: the token's role, its robot (agents only) and its id for audits."""
+    """Who is calling: the role, the robot (agents only), the credential's id, the person.
+
+    ``username`` and ``expires_at`` are set for a person's session, None for tokens.
+    """
 
     role: Role
     robot_id: str | None
     token_id: str
+    username: str | None = None
+    expires_at: datetime | None = None
 
     @property
     def actor(self) -> str:
         """How the audit log names this caller (never the token itself)."""
+        if self.username is not None:
+            return f"user:{self.username}"
         return f"{self.role}:{self.robot_id}" if self.role == "agent" else f"token:{self.token_id}"
+
+    def expired(self, now: datetime) -> bool:
+        return self.expires_at is not None and self.expires_at <= now
 
 
 def hash_token(token: str) -> str:
@@ -100,6 +118,8 @@ async def authenticate_token(session: AsyncSession, token: str | None) -> Princi
     """The principal a bearer token stands for; ``Unauthenticated`` if it is not valid."""
     if not token or len(token) > 256:
         raise Unauthenticated("a valid bearer token is required")
+    if session_match := _SESSION.match(token):
+        return await _authenticate_session(session, session_match.group(1), token)
     match = _TOKEN.match(token)
     token_id = match.group(1) if match else BOOTSTRAP_TOKEN_ID
     row = await session.get(ApiToken, token_id)
@@ -110,10 +130,49 @@ async def authenticate_token(session: AsyncSession, token: str | None) -> Princi
     return Principal(role=row.role, robot_id=row.robot_id, token_id=row.id)  # type: ignore[arg-type]
 
 
+async def _authenticate_session(session: AsyncSession, session_id: str, token: str) -> Principal:
+    expired = Unauthenticated("the session has ended (expired or signed out); sign in again")
+    found = (
+        await session.execute(
+            select(UserSession, User)
+            .join(User, User.id == UserSession.user_id)
+            .where(UserSession.id == session_id)
+        )
+    ).first()
+    if found is None:
+        raise Unauthenticated("a valid bearer token is required")
+    row, user = found
+    if not hmac.compare_digest(row.token_hash, hash_token(token)):
+        raise Unauthenticated("a valid bearer token is required")
+    if row.revoked_at is not None or row.expires_at <= utcnow() or user.disabled_at is not None:
+        raise expired
+    return Principal(
+        role=user.role,  # type: ignore[arg-type]
+        robot_id=None,
+        token_id=SESSION_PREFIX + row.id,
+        username=user.username,
+        expires_at=row.expires_at,
+    )
+
+
 async def valid_token_ids(session: AsyncSession, token_ids: Collection[str]) -> set[str]:
-    """The ids among ``token_ids`` of tokens that still exist and are not revoked."""
+    """The ids among ``token_ids`` of credentials still valid: tokens and sessions."""
+    session_ids = {t.removeprefix(SESSION_PREFIX) for t in token_ids if t[:2] == SESSION_PREFIX}
     query = select(ApiToken.id).where(ApiToken.id.in_(token_ids), ApiToken.revoked_at.is_(None))
-    return set((await session.scalars(query)).all())
+    valid = set((await session.scalars(query)).all())
+    if session_ids:
+        live = (
+            select(UserSession.id)
+            .join(User, User.id == UserSession.user_id)
+            .where(
+                UserSession.id.in_(session_ids),
+                UserSession.revoked_at.is_(None),
+                UserSession.expires_at > utcnow(),
+                User.disabled_at.is_(None),
+            )
+        )
+        valid |= {SESSION_PREFIX + s for s in (await session.scalars(live)).all()}
+    return valid
 
 
 async def revoke_token(session: AsyncSession, token_id: str) -> bool:
@@ -129,8 +188,14 @@ async def list_tokens(session: AsyncSession) -> list[ApiToken]:
 
 
 def require_role(principal: Principal, *roles: Role) -> Principal:
-    """``Forbidden`` unless the principal has one of ``roles`` (admin implies staff)."""
-    allowed = set(roles) | ({"admin"} if "staff" in roles else set())
+    """``Forbidden`` unless the principal has one of ``roles``.
+
+    Admin implies staff, and staff implies viewer (reading)."""
+    allowed = set(roles)
+    if "viewer" in allowed:
+        allowed |= {"staff"}
+    if "staff" in allowed:
+        allowed |= {"admin"}
     if principal.role not in allowed:
         raise Forbidden(
             f"this needs the {' or '.join(sorted(allowed))} role; the token is {principal.role}"
@@ -163,10 +228,14 @@ class TokenCache:
         hit = self._entries.get(key)
         if hit is None:
             return None
-        if hit[1] <= self._clock():
+        if hit[1] <= self._clock() or hit[0].expired(utcnow()):
             del self._entries[key]
             return None
         return hit[0]
+
+    def drop(self, token: str) -> None:
+        """Forget ``token`` now (a signed-out session), so this process refuses it at once."""
+        self._entries.pop(hash_token(token), None)
 
     def put(self, token: str, principal: Principal) -> None:
         if len(self._entries) >= self.max_entries:

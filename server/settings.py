@@ -48,6 +48,24 @@ class Settings(BaseSettings):
     bootstrap_admin_token: SecretStr | None = Field(
         default=None, description="an admin bearer token accepted at start (store it as a secret)"
     )
+    session_hours: float = Field(
+        default=8.0,
+        gt=0,
+        le=168,
+        description="how long a person's sign-in (a session bearer) lasts, in hours",
+    )
+    login_max_failures: int = Field(
+        default=5, ge=1, description="failed sign-ins in a row that lock an account"
+    )
+    login_lockout_s: float = Field(
+        default=900.0, gt=0, description="how long a locked account refuses sign-ins"
+    )
+    login_slowdown_s: float = Field(
+        default=0.5,
+        ge=0,
+        le=5,
+        description="each failed sign-in in a row holds its answer this much longer",
+    )
     token_cache_ttl_s: float = Field(
         default=10.0, ge=0, description="how long a verified token is trusted without a lookup"
     )

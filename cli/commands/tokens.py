@@ -14,7 +14,7 @@ from typing import TypeVar
 from cli.commands.serve import settings_from, shown_url
 from cli.errors import CliError
 from server.db.session import Database, DatabaseUrlError
-from server.domain.errors import InvalidRequest
+from server.domain.errors import DomainError, InvalidRequest
 from server.security import ROLES, create_token, list_tokens, revoke_token
 
 T = TypeVar("T")
@@ -44,7 +44,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     revoke.set_defaults(run=run_revoke)
 
 
-def _database(args: argparse.Namespace) -> Database:
+def database_of(args: argparse.Namespace) -> Database:
     settings = settings_from({"database_url": args.database_url})
     try:
         return Database(settings.resolved_database_url(), schema=settings.database_schema)
@@ -52,7 +52,7 @@ def _database(args: argparse.Namespace) -> Database:
         raise CliError(f"--database-url: {exc}") from None
 
 
-def _run(db: Database, work: Callable[[Database], Awaitable[T]]) -> T:
+def run_db(db: Database, work: Callable[[Database], Awaitable[T]]) -> T:
     async def main() -> T:
         try:
             await db.migrate()
@@ -62,7 +62,7 @@ def _run(db: Database, work: Callable[[Database], Awaitable[T]]) -> T:
 
     try:
         return asyncio.run(main())
-    except (CliError, InvalidRequest):
+    except (CliError, DomainError):
         raise
     except Exception as exc:
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
@@ -70,7 +70,7 @@ def _run(db: Database, work: Callable[[Database], Awaitable[T]]) -> T:
 
 
 def run_create(args: argparse.Namespace) -> int:
-    db = _database(args)
+    db = database_of(args)
 
     async def work(db: Database) -> tuple[str, str]:
         async with db.write() as session:
@@ -80,7 +80,7 @@ def run_create(args: argparse.Namespace) -> int:
             return row.id, token
 
     try:
-        token_id, token = _run(db, work)
+        token_id, token = run_db(db, work)
     except InvalidRequest as exc:
         raise CliError(f"--{exc.field}: {exc.reason}") from None
     robot = f" for robot {args.robot}" if args.robot else ""
@@ -90,7 +90,7 @@ def run_create(args: argparse.Namespace) -> int:
 
 
 def run_list(args: argparse.Namespace) -> int:
-    db = _database(args)
+    db = database_of(args)
 
     async def work(db: Database) -> list[tuple[str, ...]]:
         async with db.read() as session:
@@ -106,7 +106,7 @@ def run_list(args: argparse.Namespace) -> int:
                 for t in await list_tokens(session)
             ]
 
-    rows = _run(db, work)
+    rows = run_db(db, work)
     print("id            role   robot        state    created                    label")
     for row in rows:
         print("{:<13} {:<6} {:<12} {:<8} {:<26} {}".format(*row))
@@ -114,13 +114,13 @@ def run_list(args: argparse.Namespace) -> int:
 
 
 def run_revoke(args: argparse.Namespace) -> int:
-    db = _database(args)
+    db = database_of(args)
 
     async def work(db: Database) -> bool:
         async with db.write() as session:
             return await revoke_token(session, args.token_id)
 
-    if not _run(db, work):
+    if not run_db(db, work):
         raise CliError(f"no active token with id {args.token_id!r}")
     print(f"revoked token {args.token_id}")
     return 0

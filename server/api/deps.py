@@ -1,6 +1,8 @@
 """Request dependencies as ``Annotated`` aliases: the dispatcher and the caller's role.
 
-``StaffDep`` admits staff and admin tokens, ``AdminDep`` admin only. Without a
+``ViewerDep`` admits viewer, staff and admin credentials (reading the fleet),
+``StaffDep`` staff and admin, ``AdminDep`` admin only; a credential is a machine
+token or a person's session bearer (``server.security``). Without a
 valid token they raise ``Unauthenticated``, for the wrong role ``Forbidden``;
 ``server.api.errors`` answers those 401 and 403 like every other domain error.
 Each credential's requests are rate limited (``server.api.limits``), and so are
@@ -24,7 +26,11 @@ from server.domain.errors import Unauthenticated
 from server.security import Principal, Role, require_role
 from server.services.dispatcher import Dispatcher
 
-_bearer = HTTPBearer(auto_error=False, description="a token from `towfleet tokens create`")
+_bearer = HTTPBearer(
+    auto_error=False,
+    description="a person's session bearer from `POST /api/v1/auth/login`, "
+    "or a machine token from `towfleet tokens create`",
+)
 BearerDep = Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]
 
 
@@ -50,6 +56,14 @@ def _too_many(wait_s: float, reason: str) -> HTTPException:
         f"{reason}; retry after {after} s",
         headers={"Retry-After": after},
     )
+
+
+def count_refusal(request: Request) -> None:
+    """Count a refused credential (a token or a sign-in) against its client address."""
+    limits: RequestLimits = request.app.state.limits
+    address = request.client.host if request.client else "unknown"
+    if (wait := limits.auth_failures.take(address)) > 0:
+        raise _too_many(wait, f"too many refused credentials from {address}")
 
 
 async def authenticate(request: Request, token: str | None) -> Principal:
@@ -93,8 +107,9 @@ async def _metrics_reader(request: Request, credentials: BearerDep) -> None:
     require_role(await authenticate(request, token), "admin")
 
 
+ViewerDep = Annotated[Principal, Depends(_requiring("viewer"))]
 StaffDep = Annotated[Principal, Depends(_requiring("staff"))]
 AdminDep = Annotated[Principal, Depends(_requiring("admin"))]
 MetricsReaderDep = Depends(_metrics_reader)
 
-__all__ = ["AdminDep", "DispatcherDep", "MetricsReaderDep", "StaffDep"]
+__all__ = ["AdminDep", "DispatcherDep", "MetricsReaderDep", "StaffDep", "ViewerDep"]

@@ -11,6 +11,7 @@ validation or the service refused a value (unknown station, unreachable route).
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Sequence
 from typing import Any
@@ -27,6 +28,7 @@ from server.domain.errors import (
     Forbidden,
     InvalidRequest,
     NotFound,
+    TooManyAttempts,
     Unauthenticated,
 )
 from server.schemas import ErrorPublic
@@ -37,6 +39,7 @@ _STATUS: list[tuple[type[DomainError], int]] = [
     (Conflict, status.HTTP_409_CONFLICT),
     (Unauthenticated, status.HTTP_401_UNAUTHORIZED),
     (Forbidden, status.HTTP_403_FORBIDDEN),
+    (TooManyAttempts, status.HTTP_429_TOO_MANY_REQUESTS),
 ]
 
 
@@ -79,6 +82,8 @@ async def _domain_error(_request: Request, exc: Exception) -> JSONResponse:
         body = invalid_body([exc.location, exc.field], exc.reason, exc.kind)
         return JSONResponse(body, status_code=code)
     headers = {"WWW-Authenticate": "Bearer"} if code == 401 else None
+    if isinstance(exc, TooManyAttempts):
+        headers = {"Retry-After": str(max(1, math.ceil(exc.retry_after_s)))}
     return JSONResponse(reason_body(exc.reason), status_code=code, headers=headers)
 
 
@@ -149,14 +154,16 @@ def install_error_handlers(app: FastAPI) -> None:
 
 
 _WHY = {
-    401: "missing, unknown or revoked bearer token (`WWW-Authenticate: Bearer`)",
+    401: "missing, unknown, expired or revoked bearer token (`WWW-Authenticate: Bearer`), "
+    "or a wrong username or password",
     403: "the token's role may not do this; `detail` names the role needed",
     404: "no such ride or robot",
     408: "the request body did not arrive within TOWFLEET_BODY_TIMEOUT_S",
     409: "the current state forbids it; `detail` says why",
     413: "request body larger than TOWFLEET_MAX_BODY_BYTES",
     422: "an input is invalid, a station unknown or no route exists; `message` names it",
-    429: "too many requests for this credential; retry after `Retry-After` seconds",
+    429: "too many requests for this credential, or an account locked after failed sign-ins; "
+    "retry after `Retry-After` seconds",
 }
 _RETRY_AFTER = {"Retry-After": {"description": "seconds to wait", "schema": {"type": "integer"}}}
 

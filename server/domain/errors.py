@@ -12,8 +12,9 @@
     │   ├── IllegalTransition      409  not in the transition table
     │   └── RobotUnreachable       409  the robot's agent is not connected
     └── AuthError
-        ├── Unauthenticated        401  missing, unknown or revoked token
-        └── Forbidden              403  valid token, wrong role or robot
+        ├── Unauthenticated        401  missing, unknown or revoked token; a wrong password
+        ├── Forbidden              403  valid token, wrong role or robot
+        └── TooManyAttempts        429  an account locked after repeated failed sign-ins
 
 Every error carries ``reason``: one sentence a person can act on.
 """
@@ -107,3 +108,11 @@ class Unauthenticated(AuthError):
 
 class Forbidden(AuthError):
     pass
+
+
+class TooManyAttempts(AuthError):
+    """429: an account locked after repeated failed sign-ins; retry after ``retry_after_s``."""
+
+    def __init__(self, reason: str, retry_after_s: float) -> None:
+        super().__init__(reason)
+        self.retry_after_s = retry_after_s

@@ -28,6 +28,7 @@ from server.db.session import Database
 from server.link import LinkHub, LinkSettings
 from server.schemas import RideCreate, RidePublic, RobotPublic
 from server.security import Principal, TokenCache, authenticate_token, store_bootstrap_token
+from server.services.accounts import AccountService, login_policy
 from server.services.agent_event_marks import DbEventSeqStore
 from server.services.agent_listener import AgentListenerService
 from server.services.audit import DISPATCHER_ACTOR
@@ -82,6 +83,7 @@ class Dispatcher:
         )
         self.fleet.link = self.hub
         self.tokens = TokenCache(ttl_s=settings.token_cache_ttl_s)
+        self.accounts = AccountService(db=db, tokens=self.tokens, policy=login_policy(settings))
         self.revocations = RevocationSweep(
             db=db, hub=self.hub, bus=self.bus, interval_s=settings.token_cache_ttl_s
         )

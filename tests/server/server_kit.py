@@ -54,13 +54,13 @@ def free_port() -> int:
 
 
 async def make_tokens(target: DatabaseTarget, agents: list[str]) -> dict[str, str]:
-    """Migrate, then create admin, staff and one agent token per robot id."""
+    """Migrate, then create admin, staff, viewer and one agent token per robot id."""
     db = target.database()
     try:
         await db.migrate()
         out = {}
         async with db.write() as session:
-            for role in ("admin", "staff"):
+            for role in ("admin", "staff", "viewer"):
                 out[role] = (await create_token(session, role=role))[1]
             for robot_id in agents:
                 out[robot_id] = (await create_token(session, role="agent", robot_id=robot_id))[1]

@@ -4,7 +4,7 @@ Each text frame is ``{"type", "seq", "at", "data"}`` with type ``ride.updated``,
 ``robot.updated`` (data: the RidePublic / RobotPublic) or ``robot.telemetry``
 (the agent's latest pose, waypoints, arc, thumbnail, cross-track error).
 Authenticate with ``?token=`` (browsers cannot set headers on a WebSocket) or
-``Authorization: Bearer``; staff or admin. ``?since=SEQ`` replays kept events
+``Authorization: Bearer``; viewer, staff or admin. ``?since=SEQ`` replays kept events
 after SEQ; ``?types=ride.updated,robot.updated`` filters. A bad ``since`` or
 ``types`` is refused with a 422 before the handshake completes
 (``server.api.errors``); which browsers may connect is ``server.api.websocket_guard``'s. A stream whose
@@ -61,7 +61,7 @@ async def stream_events(websocket: WebSocket, since: Since = None, types: Types 
     await websocket.accept()
     try:
         principal = await dispatcher.authenticate(_token(websocket))
-        require_role(principal, "staff")
+        require_role(principal, "viewer")
     except (Unauthenticated, Forbidden) as exc:
         code = CLOSE_UNAUTHENTICATED if isinstance(exc, Unauthenticated) else CLOSE_FORBIDDEN
         await websocket.close(code, exc.reason[:120])

@@ -8,7 +8,7 @@ import numpy as np
 from fastapi import APIRouter
 
 from protocol.hospital_map import LANE_SAMPLE_STEP_M, HospitalMap, Lane
-from server.api.deps import DispatcherDep, StaffDep
+from server.api.deps import DispatcherDep, ViewerDep
 from server.api.errors import AUTH, responses
 from server.schemas import LanePublic, PosePublic, StationPublic
 
@@ -18,18 +18,18 @@ DRAW_STEP_M = 0.1  # [m] spacing of the lane points served to dashboards
 
 
 @router.get("", responses=_ERRORS)
-async def read_map(_principal: StaffDep, dispatcher: DispatcherDep) -> dict[str, Any]:
+async def read_map(_principal: ViewerDep, dispatcher: DispatcherDep) -> dict[str, Any]:
     """The map as loaded (docs/map-format.md), validated."""
     return dispatcher.floor.hospital.model_dump(mode="json")
 
 
 @router.get("/stations", response_model=list[StationPublic], responses=_ERRORS)
-async def list_stations(_principal: StaffDep, dispatcher: DispatcherDep) -> list[StationPublic]:
+async def list_stations(_principal: ViewerDep, dispatcher: DispatcherDep) -> list[StationPublic]:
     return stations_of(dispatcher.floor.hospital)
 
 
 @router.get("/lanes", response_model=list[LanePublic], responses=_ERRORS)
-async def list_lanes(_principal: StaffDep, dispatcher: DispatcherDep) -> list[LanePublic]:
+async def list_lanes(_principal: ViewerDep, dispatcher: DispatcherDep) -> list[LanePublic]:
     return [lane_public(lane) for lane in dispatcher.floor.hospital.lanes]
 
 

@@ -7,7 +7,7 @@ from typing import Annotated
 from fastapi import APIRouter, Header, HTTPException, Path, Query, Request, Response, status
 
 from protocol.states import RidePriority, RideStatus
-from server.api.deps import DispatcherDep, StaffDep, get_dispatcher_of
+from server.api.deps import DispatcherDep, StaffDep, ViewerDep, get_dispatcher_of
 from server.api.errors import AUTH, WITH_BODY, InvalidParameter, responses
 from server.domain.errors import InvalidRequest
 from server.schemas import RideCreate, RideDetail, RidePage, RidePublic
@@ -59,7 +59,7 @@ async def create_ride(
 
 @router.get("", response_model=RidePage, responses=responses(*AUTH, 422))
 async def list_rides(
-    _principal: StaffDep,
+    _principal: ViewerDep,
     dispatcher: DispatcherDep,
     status_: Annotated[list[RideStatus] | None, Query(alias="status")] = None,
     priority: RidePriority | None = None,
@@ -76,7 +76,9 @@ async def list_rides(
 
 
 @router.get("/{ride_id}", response_model=RideDetail, responses=responses(*AUTH, 404, 422))
-async def read_ride(ride_id: RideId, _principal: StaffDep, dispatcher: DispatcherDep) -> RideDetail:
+async def read_ride(
+    ride_id: RideId, _principal: ViewerDep, dispatcher: DispatcherDep
+) -> RideDetail:
     """One ride with its transitions (who, when, why), oldest first."""
     ride = await dispatcher.rides.read(parse_ride_id(ride_id))
     if ride is None:

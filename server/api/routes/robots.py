@@ -10,7 +10,7 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Path, Response, status
 
-from server.api.deps import AdminDep, DispatcherDep, StaffDep
+from server.api.deps import AdminDep, DispatcherDep, StaffDep, ViewerDep
 from server.api.errors import AUTH, WITH_BODY, responses
 from server.schemas import RobotCreate, RobotPublic
 from server.services.robots import Command
@@ -24,7 +24,7 @@ RobotId = Annotated[str, Path(max_length=64, description="robot id")]
 
 
 @router.get("", response_model=list[RobotPublic], responses=responses(*AUTH))
-async def list_robots(_principal: StaffDep, dispatcher: DispatcherDep) -> list[RobotPublic]:
+async def list_robots(_principal: ViewerDep, dispatcher: DispatcherDep) -> list[RobotPublic]:
     return await dispatcher.robots.list()
 
 
@@ -46,7 +46,7 @@ async def create_robot(
 
 @router.get("/{robot_id}", response_model=RobotPublic, responses=responses(*AUTH, 404, 422))
 async def read_robot(
-    robot_id: RobotId, _principal: StaffDep, dispatcher: DispatcherDep
+    robot_id: RobotId, _principal: ViewerDep, dispatcher: DispatcherDep
 ) -> RobotPublic:
     robot = await dispatcher.robots.read(robot_id)
     if robot is None:

@@ -6,7 +6,7 @@ from typing import Annotated, Literal
 
 from fastapi import APIRouter, Query
 
-from server.api.deps import DispatcherDep, StaffDep
+from server.api.deps import DispatcherDep, ViewerDep
 from server.api.errors import AUTH, InvalidParameter, responses
 from server.domain.errors import InvalidRequest
 from server.schemas import LegPublic, RoutePreview, TurnPublic
@@ -20,7 +20,7 @@ router = APIRouter(prefix="/routes", tags=["routes"])
     responses=responses(*AUTH, 422),
 )
 async def preview_route(
-    _principal: StaffDep,
+    _principal: ViewerDep,
     dispatcher: DispatcherDep,
     from_station: Annotated[str, Query(alias="from", min_length=1, max_length=64)],
     to_station: Annotated[str, Query(alias="to", min_length=1, max_length=64)],

@@ -9,15 +9,16 @@ from websockets.exceptions import ConnectionClosed
 
 from protocol.hospital_map import HospitalMap
 
-# (method, path) -> the least role allowed; admin may do everything staff may.
+# (method, path) -> the least role allowed; admin may do everything staff may, and
+# staff everything a viewer may (read).
 REQUIRED: dict[tuple[str, str], str] = {
-    ("GET", "/api/v1/rides"): "staff",
+    ("GET", "/api/v1/rides"): "viewer",
     ("POST", "/api/v1/rides"): "staff",
-    ("GET", "/api/v1/rides/{ride_id}"): "staff",
+    ("GET", "/api/v1/rides/{ride_id}"): "viewer",
     ("POST", "/api/v1/rides/{ride_id}/cancel"): "staff",
-    ("GET", "/api/v1/robots"): "staff",
+    ("GET", "/api/v1/robots"): "viewer",
     ("POST", "/api/v1/robots"): "admin",
-    ("GET", "/api/v1/robots/{robot_id}"): "staff",
+    ("GET", "/api/v1/robots/{robot_id}"): "viewer",
     ("POST", "/api/v1/robots/{robot_id}/pause"): "staff",
     ("POST", "/api/v1/robots/{robot_id}/estop"): "staff",
     ("POST", "/api/v1/robots/{robot_id}/resume"): "admin",
@@ -25,13 +26,17 @@ REQUIRED: dict[tuple[str, str], str] = {
     ("POST", "/api/v1/robots/{robot_id}/charge"): "admin",
     ("POST", "/api/v1/robots/{robot_id}/out-of-service"): "admin",
     ("POST", "/api/v1/robots/{robot_id}/in-service"): "admin",
-    ("GET", "/api/v1/map"): "staff",
-    ("GET", "/api/v1/map/stations"): "staff",
-    ("GET", "/api/v1/map/lanes"): "staff",
-    ("GET", "/api/v1/routes/preview"): "staff",
+    ("GET", "/api/v1/map"): "viewer",
+    ("GET", "/api/v1/map/stations"): "viewer",
+    ("GET", "/api/v1/map/lanes"): "viewer",
+    ("GET", "/api/v1/routes/preview"): "viewer",
     ("GET", "/metrics"): "admin",  # or TOWFLEET_METRICS_TOKEN
+    ("POST", "/api/v1/auth/logout"): "viewer",  # a session's; 422 for a machine token
+    ("GET", "/api/v1/auth/me"): "viewer",
+    ("GET", "/api/v1/users"): "admin",
 }
 PUBLIC = {("GET", "/healthz"), ("GET", "/readyz")}
+SIGN_IN = {("POST", "/api/v1/auth/login")}  # no token: a username and password
 BODIES = {
     "/api/v1/rides": {"pickup": "Lobby", "destination": "Ward A"},
     "/api/v1/robots": {"id": "tow-9", "name": "Tow 9"},
@@ -51,7 +56,7 @@ async def test_each_http_route_refuses_missing_tokens_and_wrong_roles(
             for path, operations in kit.app.openapi()["paths"].items()
             for method in operations
         }
-        assert routes - PUBLIC == set(REQUIRED), "a route without a documented role"
+        assert routes - PUBLIC - SIGN_IN == set(REQUIRED), "a route without a documented role"
         for (method, path), least in REQUIRED.items():
             url = _concrete(path) + ("?from=Lobby&to=Ward%20A" if "preview" in path else "")
             body = BODIES.get(path)
@@ -62,6 +67,12 @@ async def test_each_http_route_refuses_missing_tokens_and_wrong_roles(
             agent = await kit.http.request(method, url, json=body, headers=kit.auth("tow-1"))
             assert agent.status_code == 403, (method, path)
             assert agent.json()["detail"].endswith("the token is agent")
+            viewer = await kit.http.request(method, url, json=body, headers=kit.auth("viewer"))
+            if least == "viewer":
+                assert viewer.status_code not in (401, 403), (method, path, viewer.text)
+            else:
+                assert viewer.status_code == 403, (method, path)
+                assert viewer.json()["detail"].endswith("role; the token is viewer")
             staff = await kit.http.request(method, url, json=body, headers=kit.auth("staff"))
             if least == "admin":
                 assert staff.status_code == 403, (method, path)

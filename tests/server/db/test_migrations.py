@@ -9,7 +9,7 @@ import pytest
 from alembic import command
 from alembic.config import Config
 from server_kit import DatabaseTarget
-from sqlalchemy import text
+from sqlalchemy import inspect, text
 from sqlalchemy.engine import Connection
 from sqlalchemy.exc import IntegrityError
 
@@ -23,14 +23,15 @@ RIDE = (
 AT = datetime(2025, 3, 1, 9, 12, 3)  # the rows are never read back as times
 
 
-async def upgrade(db: Database, revision: str) -> None:
-    """``alembic upgrade REVISION``, as ``Database.migrate`` runs it for head."""
+async def upgrade(db: Database, revision: str, *, down: bool = False) -> None:
+    """``alembic upgrade REVISION`` (``downgrade`` with ``down``), as ``Database.migrate``
+    runs it for head."""
 
     def run(connection: Connection) -> None:
         config = Config(str(MIGRATIONS_INI))
         config.set_main_option("script_location", str(MIGRATIONS_INI.parent / "migrations"))
         config.attributes["connection"] = connection
-        command.upgrade(config, revision)
+        (command.downgrade if down else command.upgrade)(config, revision)
 
     async with db.engine.begin() as conn:
         if db.schema:
@@ -60,7 +61,7 @@ async def test_0002_makes_idempotency_keys_per_caller_and_keeps_every_ride(
             )
         await add_ride(db, key="bed-4", hash="h1", by="token:staff1")
         await add_ride(db, status="towing", robot="r1", by="token:staff1")
-        await db.migrate()  # to head
+        await upgrade(db, "0002")
         async with db.engine.connect() as conn:
             version = (await conn.execute(text("SELECT version_num FROM alembic_version"))).scalar()
             rows = (
@@ -79,5 +80,72 @@ async def test_0002_makes_idempotency_keys_per_caller_and_keeps_every_ride(
         with pytest.raises(IntegrityError, match=r"(?i)unique"):
             await add_ride(db, status="assigned", robot="r1", by="token:staff1")  # still one
         await add_ride(db, by="token:staff1")  # rides without a key never collide
+    finally:
+        await db.dispose()
+
+
+async def test_0003_adds_people_and_sessions_and_keeps_rides_and_tokens(
+    database: DatabaseTarget,
+) -> None:
+    db = database.database()
+    try:
+        await upgrade(db, "0002")
+        async with db.engine.begin() as conn:
+            await conn.execute(
+                text(
+                    "INSERT INTO api_tokens (id, token_hash, role, created_at)"
+                    " VALUES ('abc123def456', :hash, 'staff', :at)"
+                ),
+                {"hash": "0" * 64, "at": AT},
+            )
+        await add_ride(db, key="bed-4", hash="h1", by="token:abc123def456")
+        await db.migrate()  # to head
+        async with db.engine.begin() as conn:
+            version = (await conn.execute(text("SELECT version_num FROM alembic_version"))).scalar()
+            kept = (await conn.execute(text("SELECT idempotency_key, created_by FROM rides"))).all()
+            tokens = (await conn.execute(text("SELECT id, role FROM api_tokens"))).all()
+            await conn.execute(
+                text(
+                    "INSERT INTO users (username, role, password_hash, created_at)"
+                    " VALUES ('alice', 'staff', '$argon2id$x', :at)"
+                ),
+                {"at": AT},
+            )
+            user = (await conn.execute(text("SELECT id, failed_logins FROM users"))).one()
+            await conn.execute(
+                text(
+                    "INSERT INTO user_sessions (id, token_hash, user_id, method, created_at,"
+                    " expires_at) VALUES ('s1', :hash, :user, 'password', :at, :at)"
+                ),
+                {"hash": "1" * 64, "user": user[0], "at": AT},
+            )
+        assert version == "0003"
+        assert [tuple(r) for r in kept] == [("bed-4", "token:abc123def456")]
+        assert [tuple(r) for r in tokens] == [("abc123def456", "staff")]
+        assert user[1] == 0  # the server default for failed_logins
+        with pytest.raises(IntegrityError, match=r"(?i)unique"):
+            async with db.engine.begin() as conn:
+                await conn.execute(
+                    text(
+                        "INSERT INTO users (username, role, created_at)"
+                        " VALUES ('alice', 'admin', :at)"
+                    ),
+                    {"at": AT},
+                )
+        with pytest.raises(IntegrityError, match=r"(?i)foreign key"):
+            async with db.engine.begin() as conn:
+                await conn.execute(
+                    text(
+                        "INSERT INTO user_sessions (id, token_hash, user_id, method, created_at,"
+                        " expires_at) VALUES ('s2', :hash, 999, 'password', :at, :at)"
+                    ),
+                    {"hash": "2" * 64, "at": AT},
+                )
+        await upgrade(db, "0002", down=True)  # the two tables go, rides and tokens stay
+        async with db.engine.connect() as conn:
+            tables = await conn.run_sync(lambda c: set(inspect(c).get_table_names()))
+            rides = (await conn.execute(text("SELECT count(*) FROM rides"))).scalar()
+        assert "users" not in tables and "user_sessions" not in tables
+        assert rides == 1
     finally:
         await db.dispose()

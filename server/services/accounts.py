@@ -1,0 +1,63 @@
+"""What the sign-in routes call: password sign-in with its slow-down, sign-out, the users.
+
+Each call owns its transaction. A refused sign-in's failure count is committed
+before the answer is held back (``LoginPolicy.slowdown_s`` per failure in a row),
+so concurrent guesses cannot skip the count.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+
+from server.accounts import LoginPolicy, Refused, SignedIn, end_session, list_users, sign_in
+from server.db.models import User
+from server.db.session import Database
+from server.domain.errors import InvalidRequest
+from server.security import SESSION_PREFIX, Principal, TokenCache
+from server.settings import Settings
+
+log = logging.getLogger("towfleet.dispatcher")
+MAX_SLOWDOWN_S = 5.0  # [s] a refused sign-in is never held longer
+
+
+def login_policy(settings: Settings) -> LoginPolicy:
+    return LoginPolicy(
+        session_ttl_s=settings.session_hours * 3600.0,
+        max_failures=settings.login_max_failures,
+        lockout_s=settings.login_lockout_s,
+        slowdown_s=settings.login_slowdown_s,
+    )
+
+
+class AccountService:
+    def __init__(self, *, db: Database, tokens: TokenCache, policy: LoginPolicy) -> None:
+        self.db = db
+        self.tokens = tokens
+        self.policy = policy
+
+    async def sign_in(self, username: str, password: str) -> SignedIn:
+        """A new session, or raise ``Unauthenticated`` (slowed) / ``TooManyAttempts``."""
+        async with self.db.write() as session:
+            outcome = await sign_in(session, username, password, policy=self.policy)
+        if isinstance(outcome, Refused):
+            log.info("sign-in refused for %r: %s", username[:64], outcome.error.reason)
+            await asyncio.sleep(min(outcome.delay_s, MAX_SLOWDOWN_S))
+            raise outcome.error
+        log.info("user %s signed in (session %s)", outcome.username, outcome.session_id)
+        return outcome
+
+    async def sign_out(self, principal: Principal, token: str) -> None:
+        if principal.username is None or not principal.token_id.startswith(SESSION_PREFIX):
+            raise InvalidRequest(
+                "Authorization",
+                "a machine token is not signed out; revoke it with `towfleet tokens revoke ID`",
+            )
+        async with self.db.write() as session:
+            await end_session(session, principal.token_id.removeprefix(SESSION_PREFIX))
+        self.tokens.drop(token)
+        log.info("user %s signed out", principal.username)
+
+    async def users(self) -> list[User]:
+        async with self.db.read() as session:
+            return await list_users(session)

@@ -1,0 +1,120 @@
+"""People sign in: login, me, logout, the audit's ``user:NAME``, slow-down and lock."""
+
+from __future__ import annotations
+
+import time
+from datetime import UTC, datetime, timedelta
+
+from server_kit import DatabaseTarget, Kit, running
+
+from protocol.hospital_map import HospitalMap
+from server.accounts import create_user
+
+PASSWORD = "correct horse battery staple"
+
+
+async def add_user(kit: Kit, name: str, role: str, password: str = PASSWORD) -> None:
+    async with kit.dispatcher.db.write() as session:
+        await create_user(session, name, role=role, password=password)
+
+
+async def login(kit: Kit, name: str, password: str = PASSWORD) -> dict[str, str]:
+    r = await kit.http.post("/api/v1/auth/login", json={"username": name, "password": password})
+    assert r.status_code == 200, r.text
+    return r.json()  # type: ignore[no-any-return]
+
+
+def bearer(token: str) -> dict[str, str]:
+    return {"Authorization": f"Bearer {token}"}
+
+
+async def test_a_person_signs_in_acts_under_their_name_and_signs_out(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, session_hours=2.0) as kit:
+        await add_user(kit, "alice", "staff")
+        before = datetime.now(UTC)
+        signed = await login(kit, "alice")
+        assert set(signed) == {"access_token", "token_type", "expires_at", "username", "role"}
+        assert (signed["token_type"], signed["username"], signed["role"]) == (
+            "bearer",
+            "alice",
+            "staff",
+        )
+        assert signed["access_token"].startswith("tfs_")
+        expires = datetime.fromisoformat(signed["expires_at"])
+        assert abs((expires - before) - timedelta(hours=2)) < timedelta(seconds=10)
+        auth = bearer(signed["access_token"])
+        me = (await kit.http.get("/api/v1/auth/me", headers=auth)).json()
+        assert me == {"username": "alice", "role": "staff", "expires_at": signed["expires_at"]}
+        body = {"pickup": "Lobby", "destination": "Ward A"}
+        ride = await kit.http.post("/api/v1/rides", json=body, headers=auth)
+        assert ride.status_code == 201, ride.text
+        detail = (await kit.http.get(f"/api/v1/rides/{ride.json()['id']}", headers=auth)).json()
+        assert detail["events"][0]["actor"] == "user:alice"
+        # a staff member is not an admin
+        resume = await kit.http.post("/api/v1/robots/tow-1/resume", headers=auth)
+        assert resume.status_code == 403
+        assert (await kit.http.post("/api/v1/auth/logout", headers=auth)).status_code == 204
+        after = await kit.http.get("/api/v1/auth/me", headers=auth)
+        assert after.status_code == 401
+        assert after.json()["detail"] == (
+            "the session has ended (expired or signed out); sign in again"
+        )
+
+
+async def test_machine_tokens_keep_working_and_are_not_signed_out(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward) as kit:
+        me = (await kit.http.get("/api/v1/auth/me", headers=kit.auth("staff"))).json()
+        assert me == {"username": None, "role": "staff", "expires_at": None}
+        out = await kit.http.post("/api/v1/auth/logout", headers=kit.auth("admin"))
+        assert out.status_code == 422
+        assert "towfleet tokens revoke" in out.json()["message"]
+        assert (await kit.http.get("/api/v1/robots", headers=kit.auth("viewer"))).status_code == 200
+        ride = await kit.http.post(
+            "/api/v1/rides",
+            json={"pickup": "Lobby", "destination": "Ward A"},
+            headers=kit.auth("viewer"),
+        )
+        assert ride.status_code == 403
+
+
+async def test_failed_sign_ins_are_slowed_then_locked_and_admins_see_the_lock(
+    sqlite_only: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(
+        sqlite_only, ward, login_max_failures=3, login_lockout_s=600, login_slowdown_s=0.2
+    ) as kit:
+        await add_user(kit, "bob", "staff")
+        await add_user(kit, "root", "admin")
+        wrong = {"username": "bob", "password": "not the password"}
+        waits = []
+        for _ in range(2):
+            t0 = time.monotonic()
+            r = await kit.http.post("/api/v1/auth/login", json=wrong)
+            waits.append(time.monotonic() - t0)
+            assert r.status_code == 401
+            assert r.json()["detail"] == "wrong username or password"
+        assert waits[0] >= 0.2 and waits[1] >= 0.4, waits  # 0.2 s more per failure in a row
+        locking = await kit.http.post("/api/v1/auth/login", json=wrong)
+        assert locking.status_code == 429
+        assert locking.headers["retry-after"] == "600"
+        right = {"username": "bob", "password": PASSWORD}
+        locked = await kit.http.post("/api/v1/auth/login", json=right)
+        assert locked.status_code == 429  # the right password too, while locked
+        assert 598 <= int(locked.headers["retry-after"]) <= 600
+        assert "locked for" in locked.json()["message"]
+        admin = bearer((await login(kit, "root"))["access_token"])
+        users = {
+            u["username"]: u for u in (await kit.http.get("/api/v1/users", headers=admin)).json()
+        }
+        until = datetime.fromisoformat(users["bob"]["locked_until"])
+        assert timedelta(seconds=590) < until - datetime.now(UTC) <= timedelta(seconds=600)
+        assert users["root"]["locked_until"] is None and users["root"]["role"] == "admin"
+        unknown = await kit.http.post(
+            "/api/v1/auth/login", json={"username": "nobody", "password": PASSWORD}
+        )
+        assert unknown.status_code == 401
+        assert unknown.json()["detail"] == "wrong username or password"
