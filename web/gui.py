@@ -179,8 +179,10 @@ class ClientGui:
             ended = self.session.end(reason, bearer=bearer)
             if ended is None:
                 return False
-            self._drop_controls()
-            if reason != "closed":
+            if reason == "closed":  # nobody to redraw for: the tab is gone
+                self.controls = None
+            else:
+                self._drop_controls()
                 self.sign_in.show_signed_out(
                     end_message(reason, idle_timeout_s=self.session.idle_timeout_s)
                 )

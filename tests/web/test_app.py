@@ -70,7 +70,9 @@ async def sign_in(gui: ClientGui, username: str, password: str | None = None) ->
     """Type into the tab's sign-in form and press the button (on a worker thread,
     as viser runs the click); returns the form's error, None once signed in."""
     gui.sign_in.username.value = username  # type: ignore[misc]  # viser's setter
-    gui.sign_in.password.value = password or ACCOUNTS[username][1]  # type: ignore[misc]
+    gui.sign_in.password.value = (  # type: ignore[misc]
+        ACCOUNTS[username][1] if password is None else password
+    )
     return await asyncio.to_thread(gui.sign_in.attempt)
 
 

@@ -96,6 +96,15 @@ async def me_status(live: LiveDispatcher, bearer: str | None) -> tuple[int, str 
     return r.status_code, r.json().get("role") if r.status_code == 200 else None
 
 
+async def until_refused(live: LiveDispatcher, bearer: str | None, timeout_s: float = 5.0) -> None:
+    """The dashboard revokes without waiting for the answer: wait for the 401."""
+    deadline = time.monotonic() + timeout_s
+    while (await me_status(live, bearer))[0] != 401:
+        if time.monotonic() > deadline:
+            raise AssertionError(f"the bearer was still accepted after {timeout_s} s")
+        await asyncio.sleep(0.05)
+
+
 async def test_two_tabs_have_independent_sessions(live: LiveDispatcher) -> None:
     dashboard = Dashboard(live.url, port=free_port(), render_hz=30)
     async with serving(dashboard), browser_session(dashboard) as first:
@@ -119,13 +128,13 @@ async def test_two_tabs_have_independent_sessions(live: LiveDispatcher) -> None:
             await asyncio.to_thread(first.sign_out)
             assert first.controls is None and second.controls is admin
             assert "Signed out." in first.sign_in.error.content
-            assert (await me_status(live, alice))[0] == 401  # revoked at the dispatcher
+            await until_refused(live, alice)  # revoked at the dispatcher
             assert await me_status(live, root) == (200, "admin")
             await wait_for(lambda: dashboard.view.link.state == "live")  # now read with root's
         # the second tab closed: its person is signed out too
         await wait_for(lambda: len(dashboard.guis) == 1)
         await wait_for(lambda: dashboard.view.link.state == "signed out")
-        assert (await me_status(live, root))[0] == 401
+        await until_refused(live, root)
 
 
 async def test_a_wrong_password_shows_why_and_gives_no_controls(live: LiveDispatcher) -> None:
@@ -147,4 +156,4 @@ async def test_an_idle_tab_is_signed_out_and_its_bearer_revoked(live: LiveDispat
         await wait_for(lambda: tab.controls is None, timeout_s=5.0)
         assert 1.0 <= time.monotonic() - started < 3.0
         assert "Signed out after 1 s without activity." in tab.sign_in.error.content
-        assert (await me_status(live, bearer))[0] == 401
+        await until_refused(live, bearer)
