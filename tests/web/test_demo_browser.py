@@ -3,8 +3,8 @@
 
 One demo serves the whole module (starting it and drawing the first WebGL frame in
 software take most of the time); the last test stops it with Ctrl-C. The page
-starts signed out, then signs in as the demo's staff member (its password is in the
-banner); a second tab signs in as its admin. Skipped when /usr/bin/chromium is
+starts signed out, signs in as the demo's staff member (its password is in the
+banner), then signs out and in again as its admin. Skipped when /usr/bin/chromium is
 missing (``.ci/run`` installs it).
 """
 
@@ -78,8 +78,9 @@ def wire() -> SceneWire:
 
 
 @pytest_asyncio.fixture(scope="module", loop_scope="module")
-async def browser(demo: Demo) -> AsyncIterator[Any]:
-    """Chromium, started once the dashboard answers."""
+async def page(demo: Demo, wire: SceneWire) -> AsyncIterator[Any]:
+    """The dashboard in Chromium, opened as soon as it answers (before the robots
+    have connected: drawing the first frame in software is the slow part)."""
     from playwright.async_api import async_playwright
 
     async def dashboard_up() -> bool:
@@ -92,21 +93,14 @@ async def browser(demo: Demo) -> AsyncIterator[Any]:
 
     await eventually(dashboard_up, timeout_s=120)
     async with async_playwright() as pw:
-        chromium = await pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        browser = await pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         try:
-            yield chromium
+            tab = await browser.new_page(viewport={"width": 1024, "height": 640})
+            tab.on("websocket", lambda ws: ws.on("framereceived", wire.feed))
+            await tab.goto(demo.dashboard_url)
+            yield tab
         finally:
-            await chromium.close()
-
-
-@pytest_asyncio.fixture(scope="module", loop_scope="module")
-async def page(demo: Demo, browser: Any, wire: SceneWire) -> Any:
-    """The dashboard in Chromium, opened as soon as it answers (before the robots
-    have connected: drawing the first frame in software is the slow part)."""
-    tab = await browser.new_page(viewport={"width": 1024, "height": 640})
-    tab.on("websocket", lambda ws: ws.on("framereceived", wire.feed))
-    await tab.goto(demo.dashboard_url)
-    return tab
+            await browser.close()
 
 
 async def buttons_named(page: Any, *names: str) -> dict[str, int]:
@@ -302,26 +296,24 @@ async def test_the_robot_panel_and_the_scene_show_what_the_agent_follows(
         await page.screenshot(path=target)
 
 
-async def test_an_admin_sees_the_admin_buttons_until_signing_out(demo: Demo, browser: Any) -> None:
-    tab = await browser.new_page(viewport={"width": 1024, "height": 640})
-    try:
-        await tab.goto(demo.dashboard_url)
-        await tab.get_by_role("button", name="Sign in").wait_for(timeout=90_000)
-        await sign_in_on(tab, *demo.account("admin"))
-        await tab.get_by_text("Signed in as admin").wait_for(timeout=15_000)
-        await tab.get_by_role("tab", name="Robot").click()
-        await tab.get_by_role("button", name="Release e-stop").wait_for(timeout=15_000)
-        assert await buttons_named(tab, "E-STOP", "Pause", "Resume", "Release e-stop") == {
-            "E-STOP": 1,
-            "Pause": 1,
-            "Resume": 1,
-            "Release e-stop": 1,
-        }
-        await tab.get_by_role("button", name="Sign out").click()
-        await tab.get_by_text("Signed out.").wait_for(timeout=15_000)
-        assert await buttons_named(tab, *FLEET_CONTROLS) == dict.fromkeys(FLEET_CONTROLS, 0)
-    finally:
-        await tab.close()
+async def test_signing_out_drops_the_controls_and_an_admin_gets_the_admin_buttons(
+    demo: Demo, page: Any
+) -> None:
+    await page.get_by_role("button", name="Sign out").click()
+    await page.get_by_text("Signed out.").wait_for(timeout=15_000)
+    assert await buttons_named(page, *FLEET_CONTROLS) == dict.fromkeys(FLEET_CONTROLS, 0)
+    assert await page.locator("[data-robot-id], [data-ride-id]").count() == 0
+    # the same workstation, the next person: an admin
+    await sign_in_on(page, *demo.account("admin"))
+    await page.get_by_text("Signed in as admin").wait_for(timeout=15_000)
+    await page.get_by_role("tab", name="Robot").click()
+    await page.get_by_role("button", name="Release e-stop").wait_for(timeout=15_000)
+    assert await buttons_named(page, "E-STOP", "Pause", "Resume", "Release e-stop") == {
+        "E-STOP": 1,
+        "Pause": 1,
+        "Resume": 1,
+        "Release e-stop": 1,
+    }
 
 
 async def test_ctrl_c_stops_everything_and_leaves_the_database_consistent(demo: Demo) -> None:
