@@ -24,7 +24,13 @@ from sqlalchemy import select, update
 from sqlalchemy.ext.asyncio import AsyncSession
 
 from server.db.models import User, UserSession, utcnow
-from server.domain.errors import InvalidRequest, NotFound, TooManyAttempts, Unauthenticated
+from server.domain.errors import (
+    Forbidden,
+    InvalidRequest,
+    NotFound,
+    TooManyAttempts,
+    Unauthenticated,
+)
 from server.security import hash_token
 
 UserRole = Literal["staff", "admin"]
@@ -237,3 +243,30 @@ async def end_session(session: AsyncSession, session_id: str) -> bool:
         return False
     row.revoked_at = utcnow()
     return True
+
+
+async def sign_in_federated(
+    session: AsyncSession, *, subject: str, username: str, role: str, policy: LoginPolicy
+) -> SignedIn:
+    """A session for a person the identity provider vouched for; created on first sign-in.
+
+    The role is the provider's at every sign-in. A name already taken by another
+    account is refused: joining them by name would let one account take over another.
+    """
+    user = await session.scalar(select(User).where(User.oidc_subject == subject))
+    if user is None:
+        if not USERNAME.match(username):
+            raise Forbidden(
+                f"the identity provider names you {username[:80]!r}, which is not a valid "
+                "TowFleet name (1-48 lowercase letters, digits or ._@-); ask your IT department"
+            )
+        if await find_user(session, username) is not None:
+            raise Forbidden(
+                f"the name {username!r} belongs to another TowFleet account; an "
+                "administrator must disable or rename that account first"
+            )
+        user = await create_user(session, username, role=role, oidc_subject=subject)
+    elif user.disabled_at is not None:
+        raise Unauthenticated(f"the account {user.username!r} is disabled")
+    user.role = check_role(role)
+    return await open_session(session, user, method="oidc", policy=policy)

@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import AliasChoices, Field, SecretStr, field_validator
+from pydantic import AliasChoices, Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 from maps import DEMO_HOSPITAL
@@ -65,6 +65,32 @@ class Settings(BaseSettings):
         ge=0,
         le=5,
         description="each failed sign-in in a row holds its answer this much longer",
+    )
+    oidc_issuer: str | None = Field(
+        default=None,
+        description="OpenID Connect issuer URL of the hospital's identity provider; "
+        "unset: no OIDC sign-in",
+    )
+    oidc_client_id: str | None = Field(default=None, description="this service's OIDC client id")
+    oidc_client_secret: SecretStr | None = Field(
+        default=None, description="this service's OIDC client secret (a secret)"
+    )
+    oidc_redirect_url: str | None = Field(
+        default=None,
+        description="the callback URL registered at the provider, as browsers reach it "
+        "(https://.../api/v1/auth/oidc/callback); default: derived from the request",
+    )
+    oidc_scopes: str = Field(default="openid profile email", description="scopes asked for")
+    oidc_role_claim: str = Field(
+        default="groups", description="ID token claim (a string or a list) holding the roles"
+    )
+    oidc_role_map: Annotated[dict[str, str], NoDecode] = Field(
+        default_factory=dict,
+        description="comma-separated VALUE=ROLE pairs: a role claim value and the staff or "
+        "admin role it gives, e.g. towfleet-admins=admin,nurses=staff",
+    )
+    oidc_username_claim: str = Field(
+        default="preferred_username", description="ID token claim naming the person"
     )
     token_cache_ttl_s: float = Field(
         default=10.0, ge=0, description="how long a verified token is trusted without a lookup"
@@ -180,6 +206,38 @@ class Settings(BaseSettings):
         if isinstance(value, str):
             return [part.strip() for part in value.split(",") if part.strip()]
         return value
+
+    @field_validator("oidc_role_map", mode="before")
+    @classmethod
+    def _parse_role_map(cls, value: object) -> object:
+        if not isinstance(value, str):
+            return value
+        pairs: dict[str, str] = {}
+        for part in (p.strip() for p in value.split(",")):
+            if not part:
+                continue
+            claim, sep, role = part.rpartition("=")
+            if not sep or not claim.strip():
+                raise ValueError(f"{part!r} is not VALUE=ROLE")
+            pairs[claim.strip()] = role.strip()
+        return pairs
+
+    @field_validator("oidc_role_map")
+    @classmethod
+    def _known_roles(cls, value: dict[str, str]) -> dict[str, str]:
+        for claim, role in value.items():
+            if role not in ("staff", "admin"):
+                raise ValueError(f"{claim}={role}: the role must be staff or admin")
+        return value
+
+    @model_validator(mode="after")
+    def _oidc_complete(self) -> Settings:
+        if self.oidc_issuer and not (self.oidc_client_id and self.oidc_client_secret):
+            raise ValueError(
+                "TOWFLEET_OIDC_ISSUER is set: TOWFLEET_OIDC_CLIENT_ID and "
+                "TOWFLEET_OIDC_CLIENT_SECRET are needed too"
+            )
+        return self
 
     @field_validator("metrics_token")
     @classmethod

@@ -31,6 +31,7 @@ from server.domain.errors import (
     TooManyAttempts,
     Unauthenticated,
 )
+from server.oidc import ProviderUnavailable
 from server.schemas import ErrorPublic
 
 _STATUS: list[tuple[type[DomainError], int]] = [
@@ -40,6 +41,7 @@ _STATUS: list[tuple[type[DomainError], int]] = [
     (Unauthenticated, status.HTTP_401_UNAUTHORIZED),
     (Forbidden, status.HTTP_403_FORBIDDEN),
     (TooManyAttempts, status.HTTP_429_TOO_MANY_REQUESTS),
+    (ProviderUnavailable, status.HTTP_502_BAD_GATEWAY),
 ]
 
 
@@ -161,6 +163,7 @@ _WHY = {
     408: "the request body did not arrive within TOWFLEET_BODY_TIMEOUT_S",
     409: "the current state forbids it; `detail` says why",
     413: "request body larger than TOWFLEET_MAX_BODY_BYTES",
+    502: "the identity provider did not answer or answered nonsense; `detail` says what",
     422: "an input is invalid, a station unknown or no route exists; `message` names it",
     429: "too many requests for this credential, or an account locked after failed sign-ins; "
     "retry after `Retry-After` seconds",

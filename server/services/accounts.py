@@ -10,10 +10,19 @@ from __future__ import annotations
 import asyncio
 import logging
 
-from server.accounts import LoginPolicy, Refused, SignedIn, end_session, list_users, sign_in
+from server.accounts import (
+    LoginPolicy,
+    Refused,
+    SignedIn,
+    end_session,
+    list_users,
+    sign_in,
+    sign_in_federated,
+)
 from server.db.models import User
 from server.db.session import Database
 from server.domain.errors import InvalidRequest
+from server.oidc import OidcIdentity
 from server.security import SESSION_PREFIX, Principal, TokenCache
 from server.settings import Settings
 
@@ -46,6 +55,18 @@ class AccountService:
             raise outcome.error
         log.info("user %s signed in (session %s)", outcome.username, outcome.session_id)
         return outcome
+
+    async def sign_in_oidc(self, identity: OidcIdentity) -> SignedIn:
+        async with self.db.write() as session:
+            signed = await sign_in_federated(
+                session,
+                subject=identity.subject,
+                username=identity.username,
+                role=identity.role,
+                policy=self.policy,
+            )
+        log.info("user %s signed in through OpenID Connect", signed.username)
+        return signed
 
     async def sign_out(self, principal: Principal, token: str) -> None:
         if principal.username is None or not principal.token_id.startswith(SESSION_PREFIX):

@@ -26,6 +26,7 @@ from protocol.states import RideStatus, RobotStatus
 from server.db.models import Ride, Robot, utcnow
 from server.db.session import Database
 from server.link import LinkHub, LinkSettings
+from server.oidc import OidcClient, OidcConfig
 from server.schemas import RideCreate, RidePublic, RobotPublic
 from server.security import Principal, TokenCache, authenticate_token, store_bootstrap_token
 from server.services.accounts import AccountService, login_policy
@@ -84,6 +85,8 @@ class Dispatcher:
         self.fleet.link = self.hub
         self.tokens = TokenCache(ttl_s=settings.token_cache_ttl_s)
         self.accounts = AccountService(db=db, tokens=self.tokens, policy=login_policy(settings))
+        oidc = OidcConfig.from_settings(settings)
+        self.oidc = OidcClient(oidc) if oidc is not None else None
         self.revocations = RevocationSweep(
             db=db, hub=self.hub, bus=self.bus, interval_s=settings.token_cache_ttl_s
         )

@@ -12,10 +12,10 @@ from __future__ import annotations
 from fastapi import APIRouter
 from fastapi.routing import APIRoute
 
-from server.api.routes import auth, events, map, rides, robots, route_previews, users
+from server.api.routes import auth, events, map, oidc, rides, robots, route_previews, users
 
 api_router = APIRouter(prefix="/api/v1")
-for module in (rides, robots, map, route_previews, events, auth, users):
+for module in (rides, robots, map, route_previews, events, auth, oidc, users):
     api_router.include_router(module.router)
 
 

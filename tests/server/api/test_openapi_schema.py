@@ -33,6 +33,8 @@ OPERATIONS = {
     ("post", "/api/v1/auth/login"): "auth-login",
     ("post", "/api/v1/auth/logout"): "auth-logout",
     ("get", "/api/v1/auth/me"): "auth-read-me",
+    ("get", "/api/v1/auth/oidc/login"): "auth-oidc-login",
+    ("get", "/api/v1/auth/oidc/callback"): "auth-oidc-callback",
     ("get", "/api/v1/users"): "users-list",
     ("get", "/healthz"): "health-read",
     ("get", "/readyz"): "health-read-readiness",

@@ -36,7 +36,12 @@ REQUIRED: dict[tuple[str, str], str] = {
     ("GET", "/api/v1/users"): "admin",
 }
 PUBLIC = {("GET", "/healthz"), ("GET", "/readyz")}
-SIGN_IN = {("POST", "/api/v1/auth/login")}  # no token: a username and password
+# no token: a username and password, or the identity provider's redirects
+SIGN_IN = {
+    ("POST", "/api/v1/auth/login"),
+    ("GET", "/api/v1/auth/oidc/login"),
+    ("GET", "/api/v1/auth/oidc/callback"),
+}
 BODIES = {
     "/api/v1/rides": {"pickup": "Lobby", "destination": "Ward A"},
     "/api/v1/robots": {"id": "tow-9", "name": "Tow 9"},
