@@ -20,7 +20,10 @@ COPY maps/ maps/
 # Editable, so the commands' default map (maps/demo_hospital.yaml) resolves in /app.
 RUN pip install -e . && python -c "import cli.main, server.app, web.app, robot_agent.agent, harness.fleet.sim_floor"
 
-RUN useradd --create-home --uid 10001 towfleet
+# /credentials belongs to the service user, so a new volume mounted there does too
+# (docker-compose.yml's init service writes the token files into it).
+RUN useradd --create-home --uid 10001 towfleet \
+    && mkdir /credentials && chown towfleet:towfleet /credentials && chmod 700 /credentials
 USER towfleet
 
 # The container runs `towfleet <command>`; `docker run IMAGE --help` lists them.

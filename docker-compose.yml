@@ -1,16 +1,18 @@
 # TowFleet on PostgreSQL: the dispatcher, three simulated robots and the dashboard.
 #
-#   1. docker/make-env.sh   (once: writes .env with a bootstrap admin token and one
-#                            agent token per robot, created in the compose database)
-#   2. docker compose up --build
-#   3. create the people's accounts, e.g.
-#        docker compose run --rm dispatcher users create alice --role admin --password-stdin
-#   4. open http://localhost:8080 (dashboard: sign in there), http://localhost:8000/docs
-#      (API); the bootstrap admin token in .env is the API's bearer token
+#   docker compose up --build        (nothing to run before it)
+#
+# The one-shot `init` service (`towfleet setup`) migrates the database, writes each
+# agent's token and the dashboard's read-only (viewer) token into the `credentials`
+# volume, and creates the first admin account, `admin`: its password is
+# TOWFLEET_BOOTSTRAP_ADMIN_PASSWORD when set (12+ characters), else generated and
+# printed once in init's log (`docker compose logs init`). Every later start keeps
+# what exists. Then sign in at http://localhost:8080 (dashboard) or with
+# POST http://localhost:8000/api/v1/auth/login (API, /docs).
 #
 # Every service's command is a `towfleet` subcommand (the image's entrypoint) and is
 # configured only through environment variables and flags; tests/web/test_compose.py
-# checks both against the real commands.
+# checks both against the real commands, and validates the file with docker-compose.
 
 x-towfleet: &towfleet
   build: .
@@ -32,6 +34,19 @@ services:
       timeout: 3s
       retries: 30
 
+  init:
+    <<: *towfleet
+    restart: "no"
+    command: ["setup", "--credentials-dir", "/credentials", "--agents", "tow-01,tow-02,tow-03", "--admin", "admin"]
+    environment:
+      TOWFLEET_DATABASE_URL: postgresql://towfleet:${POSTGRES_PASSWORD:-towfleet}@postgres:5432/towfleet
+      TOWFLEET_BOOTSTRAP_ADMIN_PASSWORD: ${TOWFLEET_BOOTSTRAP_ADMIN_PASSWORD:-}
+    volumes:
+      - credentials:/credentials
+    depends_on:
+      postgres:
+        condition: service_healthy
+
   dispatcher:
     <<: *towfleet
     command: ["serve"]
@@ -39,13 +54,14 @@ services:
       TOWFLEET_HOST: 0.0.0.0
       TOWFLEET_PORT: "8000"
       TOWFLEET_DATABASE_URL: postgresql://towfleet:${POSTGRES_PASSWORD:-towfleet}@postgres:5432/towfleet
-      TOWFLEET_BOOTSTRAP_ADMIN_TOKEN: ${TOWFLEET_BOOTSTRAP_ADMIN_TOKEN:-}
       TOWFLEET_LOG_LEVEL: info
     ports:
       - "8000:8000"
     depends_on:
       postgres:
         condition: service_healthy
+      init:
+        condition: service_completed_successfully
     healthcheck:
       test: ["CMD", "python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/readyz')"]
       interval: 2s
@@ -56,7 +72,9 @@ services:
     <<: *towfleet
     command: ["agent", "--dispatcher", "http://dispatcher:8000", "--robot-id", "tow-01", "--start", "depot", "--seed", "1"]
     environment:
-      TOWFLEET_AGENT_TOKEN: ${TOWFLEET_AGENT_TOKEN_TOW_01:-}
+      TOWFLEET_AGENT_TOKEN_FILE: /credentials/tow-01.token
+    volumes:
+      - credentials:/credentials:ro
     depends_on:
       dispatcher:
         condition: service_healthy
@@ -65,7 +83,9 @@ services:
     <<: *towfleet
     command: ["agent", "--dispatcher", "http://dispatcher:8000", "--robot-id", "tow-02", "--start", "charger-1", "--seed", "2"]
     environment:
-      TOWFLEET_AGENT_TOKEN: ${TOWFLEET_AGENT_TOKEN_TOW_02:-}
+      TOWFLEET_AGENT_TOKEN_FILE: /credentials/tow-02.token
+    volumes:
+      - credentials:/credentials:ro
     depends_on:
       dispatcher:
         condition: service_healthy
@@ -74,7 +94,9 @@ services:
     <<: *towfleet
     command: ["agent", "--dispatcher", "http://dispatcher:8000", "--robot-id", "tow-03", "--start", "charger-2", "--seed", "3"]
     environment:
-      TOWFLEET_AGENT_TOKEN: ${TOWFLEET_AGENT_TOKEN_TOW_03:-}
+      TOWFLEET_AGENT_TOKEN_FILE: /credentials/tow-03.token
+    volumes:
+      - credentials:/credentials:ro
     depends_on:
       dispatcher:
         condition: service_healthy
@@ -87,12 +109,21 @@ services:
       TOWFLEET_DASHBOARD_HOST: 0.0.0.0
       TOWFLEET_DASHBOARD_PORT: "8080"
       # read-only, for the shared floor; every person signs in on the page
-      TOWFLEET_VIEWER_TOKEN: ${TOWFLEET_VIEWER_TOKEN:-}
+      TOWFLEET_VIEWER_TOKEN_FILE: /credentials/dashboard.token
+    volumes:
+      - credentials:/credentials:ro
     ports:
       - "8080:8080"
     depends_on:
       dispatcher:
         condition: service_healthy
+    healthcheck:
+      test: ["CMD", "python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8080/')"]
+      interval: 5s
+      timeout: 3s
+      retries: 30
 
 volumes:
   postgres-data:
+  # the agents' and the dashboard's tokens, written by init, read-only elsewhere
+  credentials:

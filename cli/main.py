@@ -18,6 +18,8 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 
+from cli.errors import CliError
+from cli.secret_files import load_secret_files
 from protocol.errors import TowFleetError
 
 # name -> (module, one-line help)
@@ -31,6 +33,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("cli.bench", "benchmarks that print JSON"),
     "serve": ("cli.commands.serve", "run the dispatcher: REST API, event stream, agent link"),
     "tokens": ("cli.commands.tokens", "create, list or revoke API bearer tokens"),
+    "setup": (
+        "cli.commands.setup",
+        "a deployment's database, agent and dashboard token files, and first admin",
+    ),
     "users": ("cli.commands.users", "create, list, disable people who sign in; set passwords"),
     "dashboard": ("cli.commands.dashboard", "serve the 3D fleet dashboard of a dispatcher"),
     "demo": ("cli.commands.demo", "dispatcher, simulated robots and dashboard on this machine"),
@@ -61,6 +67,11 @@ def build_parser(argv: Sequence[str]) -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
+    try:
+        load_secret_files()  # before the commands read their environment
+    except CliError as exc:
+        print(f"towfleet: error: {exc}", file=sys.stderr)
+        return 2
     parser = build_parser(args_list)
     args = parser.parse_args(args_list)
     run: Callable[[argparse.Namespace], int] | None = getattr(args, "run", None)
