@@ -205,8 +205,9 @@ class OidcClient:
         except ValueError:
             body = {}
         if r.status_code != 200 or not isinstance(body, dict) or "id_token" not in body:
-            why = body.get("error_description") or body.get("error") if body else r.status_code
-            raise Unauthenticated(f"the identity provider refused the sign-in code: {why}")
+            said = body if isinstance(body, dict) else {}
+            reason = said.get("error_description") or said.get("error") or f"HTTP {r.status_code}"
+            raise Unauthenticated(f"the identity provider refused the sign-in code: {reason}")
         return body
 
     async def _verified(self, tokens: dict[str, Any], nonce: str) -> dict[str, Any]:
