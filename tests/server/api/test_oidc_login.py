@@ -102,6 +102,14 @@ async def test_no_role_a_replayed_state_and_a_forged_token_are_refused(
         state = parse_qs(back.query)["state"][0]
         assert len(state) >= 32
 
+        start = await kit.http.get("/api/v1/auth/oidc/login")
+        started = parse_qs(urlsplit(start.headers["location"]).query)["state"][0]
+        bogus = await kit.http.get(f"/api/v1/auth/oidc/callback?code=made-up&state={started}")
+        assert bogus.status_code == 401
+        assert bogus.json()["detail"] == (
+            "the identity provider refused the sign-in code: invalid_grant"
+        )
+
         provider.sign_with = RSAKey.generate_key(2048, private=True)
         forged = await sign_in(kit, provider)
         assert forged.status_code == 401
