@@ -4,18 +4,25 @@ as two viser clients of one dashboard signing in against the real dispatcher."""
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import time
 from collections.abc import AsyncIterator
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
 import httpx
+import msgspec
 import pytest
+import viser
+from websockets.asyncio.client import connect
+from websockets.typing import Origin, Subprotocol
 
+from cli.bench.viser_probe import CAMERA_REPORT
 from protocol.hospital_map import HospitalMap
 from tests.web.live_dispatcher import LiveDispatcher, free_port, live_dispatcher
 from tests.web.test_app import browser_session, serving, sign_in
 from tests.web.test_sync import wait_for
+from tests.web.viser_wire import decode_frame, gui_labels
 from web.app import Dashboard
 from web.models import SignedIn
 from web.session import ClientSession, end_message
@@ -157,3 +164,36 @@ async def test_an_idle_tab_is_signed_out_and_its_bearer_revoked(live: LiveDispat
         assert 1.0 <= time.monotonic() - started < 3.0
         assert "Signed out after 1 s without activity." in tab.sign_in.error.content
         await until_refused(live, bearer)
+
+
+FLEET_CONTROLS = {"Request ride", "Cancel ride", "E-STOP", "Pause", "Resume", "Release e-stop"}
+
+
+async def test_a_socket_from_another_origin_is_offered_only_the_sign_in(
+    live: LiveDispatcher,
+) -> None:
+    """Probe finding 2: an anonymous viser WebSocket claiming Origin evil.example was
+    offered every control. Now a connection carries no credential at all, whatever its
+    origin, and gets the sign-in form only, even while someone else is signed in."""
+    dashboard = Dashboard(live.url, port=free_port(), render_hz=30)
+    async with serving(dashboard), browser_session(dashboard) as nurse:
+        assert await sign_in(nurse, "root") is None  # an admin signed in on another tab
+        assert dashboard.server is not None
+        messages: list[dict[str, object]] = []
+        async with connect(
+            f"ws://127.0.0.1:{dashboard.server.get_port()}",
+            subprotocols=[Subprotocol(f"viser-v{viser.__version__}")],
+            origin=Origin("http://evil.example"),
+            max_size=None,
+        ) as ws:
+            await ws.send(msgspec.msgpack.encode(CAMERA_REPORT))
+            deadline = time.monotonic() + 2.0
+            while time.monotonic() < deadline:
+                with contextlib.suppress(TimeoutError):
+                    frame = await asyncio.wait_for(ws.recv(), timeout=0.2)
+                    if isinstance(frame, bytes):
+                        messages += decode_frame(frame)[0]
+        labels = set(gui_labels(messages).values())
+        assert {"Sign in", "Username", "Password"} <= labels
+        assert not labels & (FLEET_CONTROLS | {"Pickup", "Destination", "Robot"})
+        assert nurse.controls is not None  # the admin's own tab kept its controls

@@ -47,18 +47,8 @@ class SceneWire:
         if isinstance(payload, str):
             return
         self.frames += 1
-        size = int.from_bytes(payload[:8], "little")
-        compressed = int.from_bytes(payload[8:16], "little")
-        body = zstandard.ZstdDecompressor().decompress(
-            payload[16 : 16 + compressed], max_output_size=size
-        )
-        decoded = msgspec.msgpack.decode(body)
-        buffers, at = [], 16 + compressed
-        for length in decoded.get("binaryBufferLengths", []):
-            at += (8 - at % 8) % 8
-            buffers.append(np.frombuffer(payload, np.uint8, count=length, offset=at))
-            at += length
-        for message in decoded.get("messages", []):
+        messages, buffers = decode_frame(payload)
+        for message in messages:
             self._apply(message, buffers)
 
     def _apply(self, message: dict[str, Any], buffers: list[np.ndarray]) -> None:
@@ -77,6 +67,36 @@ class SceneWire:
 
     def under(self, prefix: str) -> dict[str, WireNode]:
         return {n: node for n, node in self.nodes.items() if n.startswith(prefix)}
+
+
+def decode_frame(payload: bytes) -> tuple[list[dict[str, Any]], list[np.ndarray]]:
+    """One binary frame's messages and the arrays they refer to."""
+    size = int.from_bytes(payload[:8], "little")
+    compressed = int.from_bytes(payload[8:16], "little")
+    body = zstandard.ZstdDecompressor().decompress(
+        payload[16 : 16 + compressed], max_output_size=size
+    )
+    decoded = msgspec.msgpack.decode(body)
+    buffers, at = [], 16 + compressed
+    for length in decoded.get("binaryBufferLengths", []):
+        at += (8 - at % 8) % 8
+        buffers.append(np.frombuffer(payload, np.uint8, count=length, offset=at))
+        at += length
+    return list(decoded.get("messages", [])), buffers
+
+
+def gui_labels(messages: list[dict[str, Any]]) -> dict[str, str]:
+    """uuid -> label of every GUI element the messages create and do not remove."""
+    labels: dict[str, str] = {}
+    for message in messages:
+        kind, uuid = message.get("type", ""), message.get("uuid")
+        if kind == "GuiRemoveMessage":
+            labels.pop(uuid, None)
+        elif kind.startswith("Gui") and isinstance(message.get("props"), dict):
+            label = message["props"].get("label")
+            if isinstance(label, str):
+                labels[uuid] = label
+    return labels
 
 
 def _array(placeholder: Any, buffers: list[np.ndarray]) -> np.ndarray | None:
