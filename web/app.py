@@ -115,6 +115,8 @@ class LoopBackend:
     def logout(self, ended: SessionEnded) -> None:
         self.on_ended(ended)
         log.info("dashboard: %s signed out (%s)", ended.username, ended.reason)
+        if ended.reason == "revoked":  # the dispatcher refuses it already
+            return
         future = asyncio.run_coroutine_threadsafe(self.client.logout(ended.bearer), self.loop)
         future.add_done_callback(functools.partial(_report_logout, ended.username))
 

@@ -137,6 +137,8 @@ class ClientGui:
         self.scene = scene
         self.clock = clock
         self.controls: FleetGui | None = None
+        self.closed = False  # the tab is gone: a sign-in finishing now is undone
+        self._refused_bearer: str | None = None  # a 401 seen; ended on the next frame
         self._lock = threading.RLock()
         style_panel(gui)
         self.summary = gui.add_html(summary_html(FleetView()))
@@ -155,6 +157,9 @@ class ClientGui:
         with self._lock:
             if (previous := self.session.start(who, now_s=self.clock())) is not None:
                 self.backend.logout(previous)
+            if self.closed:  # closed while the dispatcher answered: revoke at once
+                self.end("closed")
+                return None
             self._drop_controls()
             actions = self.backend.actions_for(
                 who.access_token, touch=self._touch, on_revoked=self._revoked
@@ -167,7 +172,9 @@ class ClientGui:
         self.session.touch(now_s=self.clock())
 
     def _revoked(self, bearer: str) -> None:
-        self.end("revoked", bearer=bearer)
+        # not here: the panel whose call got the 401 still writes its outcome to its
+        # handles, which ending the session would have removed under it
+        self._refused_bearer = bearer
 
     def sign_out(self) -> None:
         self.end("signed out")
@@ -176,6 +183,7 @@ class ClientGui:
         """End the session (revoking its bearer) and drop the controls; False if
         nobody (or, with ``bearer``, not that bearer) was signed in."""
         with self._lock:
+            self.closed = self.closed or reason == "closed"
             ended = self.session.end(reason, bearer=bearer)
             if ended is None:
                 return False
@@ -207,6 +215,9 @@ class ClientGui:
         if not self._lock.acquire(blocking=False):
             return
         try:
+            if (refused := self._refused_bearer) is not None:
+                self._refused_bearer = None
+                self.end("revoked", bearer=refused)
             if (reason := self.session.due_end(now_s=self.clock())) is not None:
                 self.end(reason)
             if now_s - self._last_summary_s >= TABLE_REFRESH_S:

@@ -89,6 +89,7 @@ class SignInPanel:
 
     def show_signed_in(self, who: SignedIn) -> None:
         self.form.visible = False
+        self.username.value = ""  # type: ignore[misc]  # the next person at a shared desk
         self.error.content = ""
         self.who.content = signed_in_html(who)
         self.who.visible = True

@@ -197,3 +197,23 @@ async def test_a_socket_from_another_origin_is_offered_only_the_sign_in(
         assert {"Sign in", "Username", "Password"} <= labels
         assert not labels & (FLEET_CONTROLS | {"Pickup", "Destination", "Robot"})
         assert nurse.controls is not None  # the admin's own tab kept its controls
+
+
+async def test_a_bearer_the_dispatcher_refuses_ends_the_tabs_session(
+    live: LiveDispatcher,
+) -> None:
+    dashboard = Dashboard(live.url, port=free_port(), render_hz=30)
+    async with serving(dashboard), browser_session(dashboard) as tab:
+        assert await sign_in(tab, "alice") is None
+        controls = tab.controls
+        assert controls is not None
+        await wait_for(lambda: dashboard.view.map is not None)
+        await wait_for(lambda: not controls.rides.request_button.disabled)
+        async with httpx.AsyncClient(base_url=live.url) as http:  # revoked elsewhere
+            auth = {"Authorization": f"Bearer {tab.session.bearer}"}
+            assert (await http.post("/api/v1/auth/logout", headers=auth)).status_code == 204
+        message = await asyncio.to_thread(controls.rides.submit_ride)
+        assert message.startswith("ride refused: HTTP 401: ")
+        await wait_for(lambda: tab.controls is None)  # on the next frame
+        assert tab.session.bearer is None
+        assert "The dispatcher no longer accepts your sign-in" in tab.sign_in.error.content
