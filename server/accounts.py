@@ -1,10 +1,11 @@
 """Personal accounts: people who sign in, their Argon2 password hashes and sessions.
 
-A password is hashed with Argon2id (``pwdlib``'s recommended parameters) and
+A password is hashed with Argon2id (``pwdlib``, OWASP's parameters) and
 only the hash is stored; passwords are never logged. Signing in
-(``sign_in``) checks the password, counts failures and locks the account for
-``LoginPolicy.lockout_s`` after ``max_failures`` in a row; a locked account is
-refused before its password is checked (``TooManyAttempts``, 429). A success
+(``check_sign_in``, then ``record_sign_in``) checks the password, counts failures
+and locks the account for ``LoginPolicy.lockout_s`` after ``max_failures`` in a
+row; a locked account is refused before its password is checked
+(``TooManyAttempts``, 429). A success
 issues a session bearer ``tfs_<id>_<secret>`` valid for ``session_ttl_s``
 (``server.security`` authenticates it); ``end_session`` revokes it.
 """
@@ -20,6 +21,7 @@ from functools import lru_cache
 from typing import Literal, get_args
 
 from pwdlib import PasswordHash
+from pwdlib.hashers.argon2 import Argon2Hasher
 from sqlalchemy import select, update
 from sqlalchemy.ext.asyncio import AsyncSession
 
@@ -64,7 +66,11 @@ class SignedIn:
 
 @lru_cache(maxsize=1)
 def hasher() -> PasswordHash:
-    return PasswordHash.recommended()
+    """Argon2id at OWASP's first recommended setting (19 MiB, 2 passes, 1 lane): about a
+    fifth of pwdlib's default cost (64 MiB, 3 passes), so a shared two-core server
+    keeps serving rides while people sign in; still memory-hard. Hashes made with
+    other parameters verify all the same (they are in the hash)."""
+    return PasswordHash((Argon2Hasher(memory_cost=19_456, time_cost=2, parallelism=1),))
 
 
 @lru_cache(maxsize=1)
@@ -210,31 +216,61 @@ class Refused:
     delay_s: float
 
 
-async def sign_in(
-    session: AsyncSession, username: str, password: str, *, policy: LoginPolicy
-) -> SignedIn | Refused:
-    """Check a password sign-in; a success opens a session, a failure is counted."""
-    now = utcnow()
+@dataclass(frozen=True, slots=True)
+class Attempt:
+    """A checked password: whose account (None: no such password account) and whether
+    it matched. Checked outside any transaction, so hashing never holds a write lock."""
+
+    user_id: int | None
+    matched: bool
+
+
+async def check_sign_in(session: AsyncSession, username: str, password: str) -> Attempt | Refused:
+    """Verify the password (Argon2, tens of ms); a locked account is refused first."""
     user = await find_user(session, username)
-    if user is not None and (wait_s := locked_for_s(user, now)) > 0:
+    if user is not None and (wait_s := locked_for_s(user, utcnow())) > 0:
         return Refused(_locked(username, wait_s), 0.0)
     stored = user.password_hash if user is not None and user.password_hash else None
     candidate = password[:MAX_PASSWORD_LENGTH]
-    ok = await asyncio.to_thread(hasher().verify, candidate, stored or _dummy_hash())
-    if user is None or stored is None:
+    matched = await asyncio.to_thread(hasher().verify, candidate, stored or _dummy_hash())
+    return Attempt(user.id if user is not None and stored else None, matched and bool(stored))
+
+
+async def record_sign_in(
+    session: AsyncSession, attempt: Attempt, *, policy: LoginPolicy
+) -> SignedIn | Refused:
+    """Count a failure (locking at the limit) or open a session, under a row lock, so
+    concurrent guesses are all counted."""
+    if attempt.user_id is None:
         return Refused(Unauthenticated(WRONG), policy.slowdown_s)
-    if not ok:
+    user = await session.get(User, attempt.user_id, with_for_update=True)
+    if user is None:
+        return Refused(Unauthenticated(WRONG), policy.slowdown_s)
+    now = utcnow()
+    if (wait_s := locked_for_s(user, now)) > 0:  # locked by a concurrent guess meanwhile
+        return Refused(_locked(user.username, wait_s), 0.0)
+    if not attempt.matched:
         user.failed_logins += 1
         if user.failed_logins >= policy.max_failures:
             user.failed_logins = 0
             user.locked_until = now + timedelta(seconds=policy.lockout_s)
-            return Refused(_locked(username, policy.lockout_s), 0.0)
+            return Refused(_locked(user.username, policy.lockout_s), 0.0)
         return Refused(Unauthenticated(WRONG), policy.slowdown_s * user.failed_logins)
     if user.disabled_at is not None:
-        return Refused(Unauthenticated(f"the account {username!r} is disabled"), 0.0)
+        return Refused(Unauthenticated(f"the account {user.username!r} is disabled"), 0.0)
     user.failed_logins = 0
     user.locked_until = None
     return await open_session(session, user, method="password", policy=policy)
+
+
+async def sign_in(
+    session: AsyncSession, username: str, password: str, *, policy: LoginPolicy
+) -> SignedIn | Refused:
+    """``check_sign_in`` then ``record_sign_in`` in one transaction (for commands, tests)."""
+    attempt = await check_sign_in(session, username, password)
+    if isinstance(attempt, Refused):
+        return attempt
+    return await record_sign_in(session, attempt, policy=policy)
 
 
 async def end_session(session: AsyncSession, session_id: str) -> bool:

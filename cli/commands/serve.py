@@ -90,9 +90,12 @@ def settings_from(overrides: dict[str, Any]) -> Settings:
         return Settings(**{k: v for k, v in overrides.items() if v is not None})
     except ValidationError as exc:
         err = exc.errors()[0]
-        field = str(err["loc"][0]) if err["loc"] else "settings"
+        reason = str(err["msg"]).removeprefix("Value error, ")
+        if not err["loc"]:  # a check across settings; its message names them
+            raise CliError(reason) from None
+        field = str(err["loc"][0])
         raise CliError(
-            f"--{field.replace('_', '-')} / TOWFLEET_{field.upper()}: {err['msg']}"
+            f"--{field.replace('_', '-')} / TOWFLEET_{field.upper()}: {reason}"
         ) from None
 
 

@@ -1,8 +1,10 @@
 """What the sign-in routes call: password sign-in with its slow-down, sign-out, the users.
 
-Each call owns its transaction. A refused sign-in's failure count is committed
-before the answer is held back (``LoginPolicy.slowdown_s`` per failure in a row),
-so concurrent guesses cannot skip the count.
+Each call owns its transactions. A password is checked in a read session (Argon2
+never holds SQLite's write lock); the outcome is then recorded in a short write
+under a row lock, and a refused sign-in's failure count is committed before the
+answer is held back (``LoginPolicy.slowdown_s`` per failure in a row), so
+concurrent guesses are all counted.
 """
 
 from __future__ import annotations
@@ -11,12 +13,14 @@ import asyncio
 import logging
 
 from server.accounts import (
+    Attempt,
     LoginPolicy,
     Refused,
     SignedIn,
+    check_sign_in,
     end_session,
     list_users,
-    sign_in,
+    record_sign_in,
     sign_in_federated,
 )
 from server.db.models import User
@@ -47,8 +51,11 @@ class AccountService:
 
     async def sign_in(self, username: str, password: str) -> SignedIn:
         """A new session, or raise ``Unauthenticated`` (slowed) / ``TooManyAttempts``."""
-        async with self.db.write() as session:
-            outcome = await sign_in(session, username, password, policy=self.policy)
+        async with self.db.read() as session:
+            outcome: Attempt | Refused | SignedIn = await check_sign_in(session, username, password)
+        if isinstance(outcome, Attempt):
+            async with self.db.write() as session:
+                outcome = await record_sign_in(session, outcome, policy=self.policy)
         if isinstance(outcome, Refused):
             log.info("sign-in refused for %r: %s", username[:64], outcome.error.reason)
             await asyncio.sleep(min(outcome.delay_s, MAX_SLOWDOWN_S))

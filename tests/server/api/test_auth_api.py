@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import time
 from datetime import UTC, datetime, timedelta
 
@@ -118,3 +119,21 @@ async def test_failed_sign_ins_are_slowed_then_locked_and_admins_see_the_lock(
         )
         assert unknown.status_code == 401
         assert unknown.json()["detail"] == "wrong username or password"
+
+
+async def test_concurrent_guesses_are_all_counted(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, login_max_failures=3, login_slowdown_s=0) as kit:
+        await add_user(kit, "gus", "staff")
+        wrong = {"username": "gus", "password": "guess number one"}
+        answers = await asyncio.gather(
+            *(kit.http.post("/api/v1/auth/login", json=wrong, timeout=60) for _ in range(6))
+        )
+        codes = sorted(r.status_code for r in answers)
+        # two failures, the third locks, and every other guess finds the lock
+        assert codes == [401, 401] + [429] * 4, codes
+        right = await kit.http.post(
+            "/api/v1/auth/login", json={"username": "gus", "password": PASSWORD}
+        )
+        assert right.status_code == 429
