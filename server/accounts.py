@@ -231,9 +231,12 @@ async def check_sign_in(session: AsyncSession, username: str, password: str) -> 
     if user is not None and (wait_s := locked_for_s(user, utcnow())) > 0:
         return Refused(_locked(username, wait_s), 0.0)
     stored = user.password_hash if user is not None and user.password_hash else None
-    candidate = password[:MAX_PASSWORD_LENGTH]
+    # No stored password is longer; a longer one is wrong, after the same work.
+    fits = len(password) <= MAX_PASSWORD_LENGTH
+    candidate = password if fits else password[:MAX_PASSWORD_LENGTH]
     matched = await asyncio.to_thread(hasher().verify, candidate, stored or _dummy_hash())
-    return Attempt(user.id if user is not None and stored else None, matched and bool(stored))
+    ok = matched and fits and stored is not None
+    return Attempt(user.id if user is not None and stored else None, ok)
 
 
 async def record_sign_in(

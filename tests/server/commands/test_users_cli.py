@@ -98,3 +98,15 @@ def test_bad_names_passwords_and_missing_terminals_are_refused_clearly(
     assert PASSWORD not in err
     assert main(["users", "disable", "nobody", *url]) == 2
     assert "no user named 'nobody'; see `towfleet users list`" in capsys.readouterr().err
+
+
+def test_a_longer_password_sharing_the_first_256_characters_is_wrong(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    database = DatabaseTarget(f"sqlite:///{tmp_path / 'towfleet.db'}")
+    longest = "p" * 256
+    _stdin(monkeypatch, longest + "\n")
+    url = ["--database-url", database.url]
+    assert main(["users", "create", "hal", "--role", "staff", "--password-stdin", *url]) == 0
+    assert isinstance(asyncio.run(_try(database, "hal", longest)), SignedIn)
+    assert isinstance(asyncio.run(_try(database, "hal", longest + "p")), Refused)
