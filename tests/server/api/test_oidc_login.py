@@ -8,7 +8,7 @@ from urllib.parse import parse_qs, urlsplit
 import httpx
 from joserfc.jwk import RSAKey
 from oidc_provider import CLIENT_ID, CLIENT_SECRET, Provider, oidc_provider
-from server_kit import DatabaseTarget, Kit, running
+from server_kit import DatabaseTarget, Kit, free_port, running
 
 from protocol.hospital_map import HospitalMap
 
@@ -130,3 +130,16 @@ async def test_without_a_provider_the_oidc_routes_say_it_is_not_configured(
         r = await kit.http.get("/api/v1/auth/oidc/login")
         assert r.status_code == 404
         assert "OpenID Connect sign-in is not configured" in r.json()["message"]
+
+
+async def test_a_provider_that_does_not_answer_is_a_502_naming_it(
+    sqlite_only: DatabaseTarget, ward: HospitalMap
+) -> None:
+    issuer = f"http://127.0.0.1:{free_port()}"  # nothing listens there
+    settings = {"oidc_issuer": issuer, "oidc_client_id": CLIENT_ID}
+    async with running(sqlite_only, ward, oidc_client_secret=CLIENT_SECRET, **settings) as kit:
+        r = await kit.http.get("/api/v1/auth/oidc/login")
+        assert r.status_code == 502
+        assert r.json()["detail"].startswith(
+            f"identity provider: GET {issuer}/.well-known/openid-configuration failed"
+        )
