@@ -166,7 +166,7 @@ class Dashboard:
         self.client = DispatcherClient(api_url, token=None)
         self.view = FleetView()
         self.sync = FleetSync(
-            self.client, self.view, snapshot_every_s=snapshot_every_s, read_token=self._read_token
+            self.client, self.view, snapshot_every_s=snapshot_every_s, token_source=self._read_token
         )
         self.render_period_s = 1.0 / render_hz
         self.host = host

@@ -96,8 +96,8 @@ def _retry_after_s(resp: httpx.Response) -> float | None:
 
 
 class DispatcherClient:
-    """REST calls of ``/api/v1``. ``token`` reads (snapshots, the event stream);
-    changes take the caller's ``bearer``."""
+    """REST calls of ``/api/v1``. ``token`` (kept as ``read_token``) reads: snapshots,
+    the event stream; every change takes the caller's ``bearer``."""
 
     def __init__(
         self,
@@ -111,7 +111,9 @@ class DispatcherClient:
         if parts.scheme not in ("http", "https") or not parts.netloc:
             raise ValueError(f"api_url must be http(s)://host[:port], got {api_url!r}")
         self.api_url = api_url.rstrip("/")
-        self.token = token
+        # reads only, never sent with a change (named so a change cannot pick it up
+        # by mistake: with no viewer token it is a signed-in person's, borrowed)
+        self.read_token = token
         self._http = httpx.AsyncClient(
             base_url=self.api_url + API_PREFIX, timeout=timeout_s, transport=transport
         )
@@ -130,7 +132,8 @@ class DispatcherClient:
         so the stream takes the token in the query)."""
         parts = urlsplit(self.api_url)
         scheme = "wss" if parts.scheme == "https" else "ws"
-        query = f"token={quote(self.token, safe='')}" if self.token else ""
+        token = self.read_token
+        query = f"token={quote(token, safe='')}" if token else ""
         return urlunsplit((scheme, parts.netloc, parts.path + API_PREFIX + "/events", query, ""))
 
     async def _request(self, method: str, path: str, *, token: str | None, **kwargs: Any) -> Any:
@@ -171,14 +174,14 @@ class DispatcherClient:
         return role if isinstance(role, str) else None
 
     async def read_map(self) -> HospitalMap:
-        body = await self._request("GET", "/map", token=self.token)
+        body = await self._request("GET", "/map", token=self.read_token)
         try:
             return parse_map(body, source=f"{self.api_url}{API_PREFIX}/map")
         except MapError as exc:
             raise DispatcherError(str(exc)) from None
 
     async def read_robots(self) -> list[RobotInfo]:
-        body = await self._request("GET", "/robots", token=self.token)
+        body = await self._request("GET", "/robots", token=self.read_token)
         items = body.get("items", body) if isinstance(body, dict) else body
         return _parse(_ROBOTS, items, "GET /robots")
 
@@ -186,7 +189,7 @@ class DispatcherClient:
         params: dict[str, Any] = {"limit": limit}
         if status:
             params["status"] = status
-        body = await self._request("GET", "/rides", token=self.token, params=params)
+        body = await self._request("GET", "/rides", token=self.read_token, params=params)
         items = body.get("items", []) if isinstance(body, dict) else body
         return _parse(_RIDES, items, "GET /rides")
 
@@ -201,7 +204,7 @@ class DispatcherClient:
     ) -> RoutePreview:
         """The towing route between two stations (422 with the reason if there is none)."""
         params = {"from": pickup, "to": destination, "mode": "towing"}
-        token = bearer or self.token
+        token = bearer or self.read_token
         body = await self._request("GET", "/routes/preview", token=token, params=params)
         return _parse(TypeAdapter(RoutePreview), body, "GET /routes/preview")
 
@@ -256,7 +259,7 @@ class FleetSync:
     ``snapshot_every_s`` and whenever the stream shows a gap. When the stream drops
     (the dispatcher restarts), wait ``Backoff`` and start a new session.
 
-    ``read_token``, when given, picks the credential of each session (a signed-in
+    ``token_source``, when given, picks the credential of each session (a signed-in
     person's bearer: the dashboard holds none of its own); while it gives None the
     view waits "signed out". ``drop_token`` ends the session that reads with a
     bearer just revoked, and the next one starts at once with another.
@@ -270,14 +273,14 @@ class FleetSync:
         backoff: Backoff | None = None,
         snapshot_every_s: float = 10.0,
         clock: Callable[[], float] = time.monotonic,
-        read_token: Callable[[], str | None] | None = None,
+        token_source: Callable[[], str | None] | None = None,
     ) -> None:
         self.client = client
         self.view = view
         self.backoff = backoff or Backoff()
         self.snapshot_every_s = snapshot_every_s
         self.clock = clock
-        self.read_token = read_token
+        self.token_source = token_source
         self.sessions = 0
         self._last_snapshot_s = -float("inf")
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -287,9 +290,9 @@ class FleetSync:
         """Run until cancelled."""
         self._loop = asyncio.get_running_loop()
         while True:
-            if self.read_token is not None:
-                self.client.token = self.read_token()
-                if self.client.token is None:
+            if self.token_source is not None:
+                self.client.read_token = self.token_source()
+                if self.client.read_token is None:
                     self._mark_signed_out()
                     await asyncio.sleep(SIGNED_OUT_POLL_S)
                     continue
@@ -304,7 +307,7 @@ class FleetSync:
     def drop_token(self, token: str) -> None:
         """Thread-safe: if the current session reads with ``token``, end it now."""
         current, loop = self._current, self._loop
-        if self.client.token == token and current is not None and loop is not None:
+        if self.client.read_token == token and current is not None and loop is not None:
             loop.call_soon_threadsafe(current.cancel)
 
     async def _guarded_session(self) -> None:

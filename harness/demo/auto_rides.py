@@ -75,7 +75,8 @@ class AutoRides:
         request = choose_ride(self.hmap, self.rng, busy={r.pickup for r in rides})
         if request is None:
             return False
-        ride = await self.client.create_ride(request, bearer=self.client.token or "")
+        # the demo's own staff token both reads and requests (this is no dashboard)
+        ride = await self.client.create_ride(request, bearer=self.client.read_token or "")
         self.requested += 1
         urgent = " URGENT" if request.priority == "urgent" else ""
         self.report(
