@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import asyncio
 import json
 import random
 import socket
@@ -25,8 +26,11 @@ from harness.demo.stack import (
     start_stations,
 )
 from harness.errors import HarnessError
+from harness.provisioning import create_user
 from maps import DEMO_HOSPITAL as DEFAULT_MAP
 from protocol.hospital_map import HospitalMap, MapError, load_map, parse_map
+from server.accounts import Attempt, check_sign_in
+from server.db.session import Database
 from tests.web.live_dispatcher import free_port
 from tests.web.maps import small_map_document
 from web.client import DispatcherClient
@@ -95,6 +99,26 @@ def test_the_banner_gives_addresses_accounts_and_the_staff_token(tmp_path: Path)
 def test_a_token_that_cannot_be_created_says_why() -> None:
     with pytest.raises(HarnessError, match="towfleet tokens create --role staff: "):
         create_token("mysql://nowhere/db", "staff")
+
+
+@pytest.mark.slow
+async def test_a_demo_account_made_again_gets_the_new_password(tmp_path: Path) -> None:
+    """``make demo`` twice on one data folder: the second start sets the accounts'
+    new passwords instead of failing on the existing names."""
+    url = f"sqlite:///{tmp_path / 'towfleet.db'}"
+    await asyncio.to_thread(create_user, url, "nurse", "staff", "first-pass-phrase")
+    await asyncio.to_thread(create_user, url, "nurse", "staff", "second-pass-phrase")
+    db = Database(url)
+    try:
+        async with db.read() as session:
+            old = await check_sign_in(session, "nurse", "first-pass-phrase")
+            new = await check_sign_in(session, "nurse", "second-pass-phrase")
+    finally:
+        await db.dispose()
+    assert isinstance(old, Attempt) and isinstance(new, Attempt)
+    assert (old.matched, new.matched) == (False, True)
+    with pytest.raises(HarnessError, match=r"towfleet users create Nurse --role staff: "):
+        await asyncio.to_thread(create_user, url, "Nurse", "staff", "third-pass-phrase")
 
 
 def test_auto_rides_are_seeded_and_avoid_busy_pickups(small_map: HospitalMap) -> None:
