@@ -40,6 +40,7 @@ from robot_agent.mission.settings import MissionSettings
 from robot_agent.mission.watchdog import ControlWatchdog
 from robot_agent.settings import AgentSettings
 from robot_agent.telemetry import build_telemetry
+from robot_agent.transport import AgentTransport, TransportFactory
 
 log = logging.getLogger("towfleet.agent")
 TELEMETRY_PERIOD_S = 1.0  # [s] dashboard extras (waypoints, thumbnails) at about 1 Hz
@@ -78,6 +79,7 @@ class RobotAgent:
         settings: MissionSettings | None = None,
         link: LinkClientSettings | None = None,
         watchdog_timeout_s: float | None = None,
+        transport: TransportFactory | None = None,
     ) -> None:
         self.robot_id = robot_id
         self.hardware = hardware
@@ -88,7 +90,12 @@ class RobotAgent:
         self.watchdog = ControlWatchdog(hardware, timeout_s=timeout, clock=hardware.now_s)
         context = mission_context(hardware, hospital, robot, agent=agent, settings=self.settings)
         self.executor = MissionExecutor(context, watchdog=self.watchdog)
-        self.client = AgentLinkClient(dispatcher_url, robot_id, token, self, settings=link)
+        # The WebSocket agent link unless another transport is given (VDA 5050 over MQTT).
+        self.client: AgentTransport = (
+            transport(self)
+            if transport is not None
+            else AgentLinkClient(dispatcher_url, robot_id, token, self, settings=link)
+        )
         self.order_listeners: list[OrderListener] = []
         self.event_listeners: list[EventListener] = []
         self.ticks = 0

@@ -144,6 +144,26 @@ class Settings(BaseSettings):
     assignment_interval_s: float = Field(
         default=1.0, gt=0, description="longest wait between two assignment passes"
     )
+    mqtt_url: str | None = Field(
+        default=None,
+        description="VDA 5050 robots: the MQTT broker, mqtt://HOST:PORT or mqtts:// (TLS), "
+        "with the dispatcher's own user in it (mqtts://dispatcher@broker:8883); "
+        "unset: WebSocket robots only",
+    )
+    mqtt_password: SecretStr | None = Field(
+        default=None, description="the dispatcher's broker password (instead of one in the URL)"
+    )
+    mqtt_ca_file: Path | None = Field(
+        default=None, description="CA certificate file the broker's TLS certificate is checked with"
+    )
+    mqtt_cert_file: Path | None = Field(
+        default=None, description="client certificate for a broker that wants one (with its key)"
+    )
+    mqtt_key_file: Path | None = Field(default=None, description="the client certificate's key")
+    vda_interface: str = Field(default="uagv", description="the first level of the VDA 5050 topics")
+    vda_map_id: str | None = Field(
+        default=None, description="the mapId in VDA 5050 positions (default: the map's name)"
+    )
     opentelemetry: bool = Field(
         default=False,
         description="FastAPI's native OpenTelemetry spans, metrics and logs, "

@@ -14,6 +14,7 @@ import logging
 import os
 import signal
 
+from cli.commands.vda_options import add_vda_options, vda_transport
 from cli.errors import CliError
 from cli.options import add_map, add_seed
 from protocol.agent_link import ROBOT_ID_PATTERN
@@ -25,11 +26,17 @@ from robot_agent.settings import AgentSettings
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--dispatcher",
-        required=True,
-        metavar="URL",
-        help="dispatcher address, e.g. http://127.0.0.1:8000",
+        "--transport",
+        choices=["ws", "mqtt"],
+        default="ws",
+        help="ws: TowFleet's agent link to --dispatcher; mqtt: VDA 5050 2.1 over --broker",
     )
+    parser.add_argument(
+        "--dispatcher",
+        metavar="URL",
+        help="dispatcher address, e.g. http://127.0.0.1:8000 (--transport ws)",
+    )
+    add_vda_options(parser)
     parser.add_argument("--robot-id", required=True, metavar="ID")
     parser.add_argument(
         "--token",
@@ -78,7 +85,11 @@ def run_agent(args: argparse.Namespace) -> int:
     from harness.fleet.sim_floor import SimFloor  # the robot under the agent is simulated
 
     logging.basicConfig(level=args.log_level.upper(), format="%(asctime)s %(name)s %(message)s")
-    if not args.token:
+    if args.transport == "ws" and not args.dispatcher:
+        raise CliError("--dispatcher: the dispatcher's URL is required with --transport ws")
+    if args.transport == "mqtt" and not args.broker:
+        raise CliError("--broker: the MQTT broker's URL is required with --transport mqtt")
+    if args.transport == "ws" and not args.token:
         raise CliError("--token: an agent token is required (or set TOWFLEET_AGENT_TOKEN)")
     if not re.match(ROBOT_ID_PATTERN, args.robot_id):
         raise CliError(f"--robot-id: {args.robot_id!r} is not a valid robot id")
@@ -92,15 +103,19 @@ def run_agent(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise CliError(str(exc)) from exc
     hw = floor.add_robot(args.robot_id, args.start)
+    transport = (
+        vda_transport(args, hospital, floor.world.spec) if args.transport == "mqtt" else None
+    )
     agent = RobotAgent(
         args.robot_id,
         hw,
         hospital,
         floor.world.spec,
-        dispatcher_url=args.dispatcher,
-        token=args.token,
+        dispatcher_url=args.dispatcher or "ws://unused",
+        token=args.token or "",
         agent=AgentSettings(control_rate_hz=50.0, camera_rate_hz=2.0 * args.camera_hz),
         link=LinkClientSettings(state_rate_hz=args.state_hz, backoff_max_s=2.0),
+        transport=transport,
     )
     floor.attach(agent)
     try:

@@ -24,6 +24,7 @@ from sqlalchemy.engine import make_url
 from cli.errors import CliError
 from protocol.agent_link import MAX_MESSAGE_BYTES
 from protocol.hospital_map import HospitalMap, load_map
+from protocol.vda5050.broker import BrokerUrlError
 from routing.map_check import MapCheck, require_drivable
 from server.api.header_timeout import with_header_timeout
 from server.db.session import Database, DatabaseUrlError
@@ -161,6 +162,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
         choices=["critical", "error", "warning", "info", "debug"],
         help="TOWFLEET_LOG_LEVEL, default info",
     )
+    parser.add_argument(
+        "--mqtt-url",
+        metavar="URL",
+        help="also serve VDA 5050 robots on this MQTT broker, mqtt:// or mqtts:// "
+        "(TOWFLEET_MQTT_URL; docs/vda5050.md)",
+    )
     parser.set_defaults(run=run)
 
 
@@ -175,10 +182,14 @@ def run(args: argparse.Namespace) -> int:
             "map_path": args.map_path,
             "data_dir": args.data_dir,
             "log_level": args.log_level,
+            "mqtt_url": args.mqtt_url,
         }
     )
     hospital, check = prepare(settings)
-    app = create_app(settings, hospital=hospital)
+    try:
+        app = create_app(settings, hospital=hospital)
+    except BrokerUrlError as exc:
+        raise CliError(f"--mqtt-url / TOWFLEET_MQTT_URL: {exc}") from None
     config = uvicorn_config(app, settings, log_config=log_config(settings.log_level))
     for problem in check.warnings:  # the log is set up by the uvicorn config
         log.warning("map %s: %s", settings.map_path, problem)

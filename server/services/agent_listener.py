@@ -11,7 +11,7 @@ import logging
 from collections.abc import Callable
 from datetime import UTC, datetime
 
-from protocol.agent_link import Event, Hello, OrderProgress, State, Telemetry
+from protocol.agent_link import Event, Hello, OrderProgress, Pose, State, Telemetry
 from protocol.states import RideStatus, RobotStatus
 from server.db.models import Ride, Robot
 from server.db.session import Database
@@ -40,6 +40,7 @@ from server.services.unit_of_work import Unit, unit_of_work
 log = logging.getLogger("towfleet.dispatcher")
 B = RobotStatus
 FAULT_EVENTS = frozenset({"lane_lost", "coupling_fault", "order_failed"})
+POSITION_RELAY_S = 0.2  # [s] positions between states reach dashboards at 5 Hz at most
 
 
 def robot_actor(robot_id: str) -> str:
@@ -69,6 +70,7 @@ class AgentListenerService:
         self.wake = wake
         # Set while the dispatcher stops: links it closes itself are not robots going silent.
         self.shutting_down = False
+        self._relayed: dict[str, datetime] = {}  # robot -> last position relayed
 
     async def on_connect(self, robot_id: str, hello: Hello) -> None:
         """Online again: status from the table, the ride reconciled with ``hello.progress``."""
@@ -180,6 +182,18 @@ class AgentListenerService:
         # the thumbnails went out with the telemetry that brought them
         self.bus.publish("robot.telemetry", live.telemetry_data(images=False))
         await self.reconciler.apply_state(robot_id, state)
+
+    async def on_position(self, robot_id: str, pose: Pose) -> None:
+        """A VDA 5050 visualization (10 Hz): the live pose, relayed at the state's 5 Hz at most."""
+        if self.floor.off_floor(pose.x_m, pose.y_m) is not None:
+            return
+        live = self.fleet.live_of(robot_id)
+        live.last_seen_at = now = datetime.now(UTC)
+        live.pose = (pose.x_m, pose.y_m, pose.yaw_rad)
+        last = self._relayed.get(robot_id)
+        if last is None or (now - last).total_seconds() >= POSITION_RELAY_S:
+            self._relayed[robot_id] = now
+            self.bus.publish("robot.telemetry", live.telemetry_data(images=False))
 
     async def on_telemetry(self, robot_id: str, telemetry: Telemetry) -> None:
         live = self.fleet.live_of(robot_id)

@@ -23,9 +23,13 @@ from sqlalchemy import func, select
 from protocol.hospital_map import HospitalMap
 from protocol.robot import RobotSpec
 from protocol.states import RideStatus, RobotStatus
+from protocol.vda5050.broker import Broker
+from protocol.vda5050.topics import VdaNamespace
 from server.db.models import Ride, Robot, utcnow
 from server.db.session import Database
 from server.link import LinkHub, LinkSettings
+from server.link.mqtt_bridge import MqttBridge, MqttSettings
+from server.link.transports import AgentLinks
 from server.schemas import RideCreate, RidePublic, RobotPublic
 from server.security import Principal, TokenCache, authenticate_token, store_bootstrap_token
 from server.services.agent_event_marks import DbEventSeqStore
@@ -80,7 +84,9 @@ class Dispatcher:
             settings=LinkSettings.from_settings(settings),
             seq_store=self.event_marks,
         )
-        self.fleet.link = self.hub
+        self.mqtt = self._mqtt_bridge(hospital)
+        self.links = AgentLinks(self.hub, self.mqtt)
+        self.fleet.link = self.links
         self.tokens = TokenCache(ttl_s=settings.token_cache_ttl_s)
         self.revocations = RevocationSweep(
             db=db, hub=self.hub, bus=self.bus, interval_s=settings.token_cache_ttl_s
@@ -90,6 +96,18 @@ class Dispatcher:
         self._sweep: asyncio.Task[None] | None = None
         self._stopping = False
         self._started = time.monotonic()
+
+    def _mqtt_bridge(self, hospital: HospitalMap) -> MqttBridge | None:
+        """The VDA 5050 bridge when a broker is configured (docs/vda5050.md)."""
+        s = self.settings
+        if not s.mqtt_url:
+            return None
+        password = s.mqtt_password.get_secret_value() if s.mqtt_password else None
+        broker = Broker.from_url(s.mqtt_url, ca_file=s.mqtt_ca_file, cert_file=s.mqtt_cert_file,
+                                 key_file=s.mqtt_key_file, password=password)  # fmt: skip
+        namespace = VdaNamespace(interface=s.vda_interface)
+        map_id = s.vda_map_id or hospital.name
+        return MqttBridge(self.listener, MqttSettings(broker, namespace, map_id=map_id))
 
     def _agent_listener(self) -> AgentListenerService:
         """What the hub reports to; it hands the agents' 5 Hz states to a ``StateReconciler``."""
@@ -141,6 +159,8 @@ class Dispatcher:
         if run_loop:
             self._task = asyncio.create_task(self._loop(), name="towfleet-dispatcher")
             self._sweep = asyncio.create_task(self.revocations.run(), name="towfleet-revoked")
+        if self.mqtt is not None:
+            await self.mqtt.start(wait_s=5.0)
 
     def begin_shutdown(self) -> None:
         """From now on, closed agent links are the dispatcher's doing, not silent robots."""
@@ -155,6 +175,8 @@ class Dispatcher:
                 with contextlib.suppress(asyncio.CancelledError):
                     await task
         self._task = self._sweep = None
+        if self.mqtt is not None:
+            await self.mqtt.stop()
         await self.hub.close_all()
         self.bus.close_all()
         await self.db.dispose()
@@ -185,7 +207,7 @@ class Dispatcher:
 
     async def assign(self) -> None:
         """Charging, assignment, then idle robots home; skipped while no agent is connected."""
-        if self.hub.connected_robots():
+        if self.links.connected_robots():
             idle = await self.homing.idle_ids()
             await self.assigner.run_pass()
             await self.homing.run_pass(candidates=idle)
@@ -296,6 +318,6 @@ class Dispatcher:
         self.metrics.set_counts(
             self.metrics.robots_by_status, dict(robots), [s.value for s in RobotStatus]
         )
-        self.metrics.agents_connected.set(len(self.hub.connected_robots()))
+        self.metrics.agents_connected.set(len(self.links.connected_robots()))
         self.metrics.event_subscribers.set(self.bus.subscriber_count)
         return self.metrics.render()

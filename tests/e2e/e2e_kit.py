@@ -29,6 +29,7 @@ DEPOT_X_M = 3.0  # every lane's depot
 # A ride stalled with a patient on board fails after this long (TOWFLEET_STALL_FAIL_S):
 # long enough that it visibly stays stalled, short enough to watch it fail.
 STALL_FAIL_S = 15.0
+MQTT_URL = "mqtt://127.0.0.1:1883"  # the machine's Mosquitto
 
 
 def e2e_map() -> dict[str, Any]:
@@ -94,6 +95,7 @@ class Fleet:
     port: int = field(default_factory=free_port)
     procs: dict[str, subprocess.Popen[bytes]] = field(default_factory=dict)
     tokens: dict[str, str] = field(default_factory=dict)
+    vda_interface: str = "uagv"
 
     def __post_init__(self) -> None:
         self.map_path = self.folder / "e2e.yaml"
@@ -130,10 +132,19 @@ class Fleet:
         wait_for("the dispatcher", lambda: httpx.get(f"{self.url}/healthz").status_code == 200,
                  timeout_s=30)  # fmt: skip
 
-    def start_agent(self, lane: str) -> None:
+    def use_broker(self, interface: str) -> None:
+        """Serve VDA 5050 robots too, on the local Mosquitto under topics ``interface/v2/...``."""
+        self.vda_interface = interface
+        self.env |= {"TOWFLEET_MQTT_URL": MQTT_URL, "TOWFLEET_VDA_INTERFACE": interface}
+
+    def start_agent(self, lane: str, *, transport: str = "ws") -> None:
         robot = f"robot-{lane}"
-        self._spawn(robot, ["agent", "--dispatcher", self.url, "--robot-id", robot,
-                            "--token", self.tokens[robot], "--map", str(self.map_path),
+        if transport == "mqtt":
+            link = ["--transport", "mqtt", "--broker", MQTT_URL,
+                    "--vda-interface", self.vda_interface]  # fmt: skip
+        else:
+            link = ["--dispatcher", self.url, "--token", self.tokens[robot]]
+        self._spawn(robot, ["agent", *link, "--robot-id", robot, "--map", str(self.map_path),
                             "--start", f"depot-{lane}", "--speed", str(self.speed),
                             "--seed", str(ord(lane)), "--state-hz", "4", "--careful-porters"])  # fmt: skip
 
