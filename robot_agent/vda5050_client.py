@@ -48,11 +48,11 @@ from protocol.vda5050.messages import (
     VdaError,
     VdaInstantActions,
     VdaOrder,
-    wrap_theta,
 )
 from protocol.vda5050.orders import VdaOrderError, from_vda_order, is_towfleet_order
 from protocol.vda5050.topics import DEFAULT_MANUFACTURER, HeaderCounter, TopicName, VdaNamespace
 from protocol.vda5050.vehicle_view import OrderView, vda_state
+from protocol.vda5050.wire import visualization
 from robot_agent.link_client import LinkHandler
 from robot_agent.vda5050_orders import plan_foreign_order
 from routing import planner_for
@@ -345,12 +345,8 @@ class VdaLinkClient:
             state = self._current_state()
             if state is None:
                 continue
-            body = {
-                "agvPosition": {"x": state.pose.x_m, "y": state.pose.y_m,
-                                "theta": wrap_theta(state.pose.yaw_rad), "mapId": self.map_id,
-                                "positionInitialized": True},
-                "velocity": {"vx": state.speed_mps, "vy": 0.0, "omega": 0.0},
-            }  # fmt: skip
+            header = self._headers.header("visualization")
+            body = visualization(state, header, map_id=self.map_id).wire()
             with contextlib.suppress(aiomqtt.MqttError):
                 await self._publish(client, "visualization", body)
 

@@ -38,26 +38,24 @@ import aiomqtt
 from pydantic import ValidationError
 
 from protocol.agent_link import ROBOT_ID_PATTERN, Event, Hello, InstantAction, Order, Pose
-from protocol.vda5050.actions import INSTANT_TO_VDA
 from protocol.vda5050.broker import Broker
 from protocol.vda5050.messages import (
     VDA_VERSION,
     Action,
     VdaConnection,
-    VdaInstantActions,
     VdaState,
     VdaVisualization,
 )
 from protocol.vda5050.orders import to_vda_order
 from protocol.vda5050.topics import HeaderCounter, TopicError, TopicName, VdaNamespace
 from protocol.vda5050.tracking import EventDraft, VehicleTracker
+from protocol.vda5050.wire import instant_actions, request, vda_action
 from server.link.connection import ConnectionState
 from server.link.errors import AgentNotConnected, FrameRefused
 from server.link.listener import AgentListener
 
 log = logging.getLogger("towfleet.link.mqtt")
 _ROBOT_ID = re.compile(ROBOT_ID_PATTERN)
-_BLOCKING = {"cancelOrder": "NONE", "stateRequest": "NONE", "factsheetRequest": "NONE"}
 
 
 @dataclass(frozen=True)
@@ -123,15 +121,9 @@ class MqttBridge:
 
     async def send_instant_action(self, robot_id: str, action: InstantAction) -> None:
         v = self._online(robot_id)
-        vda_type = INSTANT_TO_VDA[action.action_type]
-        if vda_type == "cancelOrder":
+        item = vda_action(action)
+        if item.actionType == "cancelOrder":
             v.tracker.cancel_ids.add(action.action_id)
-        item = Action(
-            actionId=action.action_id,
-            actionType=vda_type,
-            blockingType=_BLOCKING.get(vda_type, "HARD"),  # type: ignore[arg-type]
-            actionDescription=action.reason,
-        )
         await self._request(v, item)
 
     async def disconnect(self, robot_id: str, *, reason: str) -> bool:
@@ -242,9 +234,9 @@ class MqttBridge:
             v.state = "online"
             if not v.online:
                 # Standard's way to learn where it stands now, without waiting for its next state.
-                await self._request(v, Action(actionId=f"sr-{secrets.token_hex(4)}",
-                                              actionType="stateRequest", blockingType="NONE"),
-                                    force=True)  # fmt: skip
+                await self._request(
+                    v, request(f"sr-{secrets.token_hex(4)}", "stateRequest"), force=True
+                )
             return
         v.state = "offline" if message.connectionState == "OFFLINE" else "connection_broken"
         if v.online:
@@ -309,9 +301,7 @@ class MqttBridge:
         return v
 
     async def _request(self, v: _Vehicle, action: Action, *, force: bool = False) -> None:
-        message = VdaInstantActions.model_validate(
-            {**v.headers.header("instantActions"), "actions": [action]}
-        )
+        message = instant_actions(v.headers.header("instantActions"), [action])
         await self._publish(v, "instantActions", message.wire(), force=force)
 
     async def _publish(
