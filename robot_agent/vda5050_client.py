@@ -238,6 +238,12 @@ class VdaLinkClient:
                 self._refuse("orderUpdateError", f"orderUpdateId {order.orderUpdateId} is older "
                              f"than {current.orderUpdateId}", order.orderId)  # fmt: skip
                 return
+        new_order = current is None or current.orderId != order.orderId
+        if new_order and self._busy() and not self._stitches(order):
+            active = current.orderId if current else ""
+            self._refuse("orderUpdateError", f"order {order.orderId} does not extend the active "
+                         f"order {active}: cancel it first (cancelOrder)", order.orderId)  # fmt: skip
+            return
         try:
             tf_order, node_ids = self._towfleet_order(order)
         except VdaOrderError as exc:
@@ -246,6 +252,23 @@ class VdaLinkClient:
             return
         self.view.start(order, node_ids)
         await self._handler.on_order(tf_order)
+
+    def _busy(self) -> bool:
+        """An active order (VDA 5050: nodes or edges left to traverse)."""
+        nodes, edges = self.view.remaining()
+        return bool(nodes or edges)
+
+    def _stitches(self, order: VdaOrder) -> bool:
+        """The new order's first node is the active order's last base node (stitching)."""
+        current = self.view.order
+        if current is None or not order.nodes:
+            return False
+        base = [n for n in current.nodes if n.released]
+        first = min(order.nodes, key=lambda n: n.sequenceId)
+        return bool(base) and (first.nodeId, first.sequenceId) == (
+            base[-1].nodeId,
+            base[-1].sequenceId,
+        )
 
     def _towfleet_order(self, order: VdaOrder) -> tuple[Order, dict[str, str]]:
         if is_towfleet_order(order):

@@ -24,7 +24,7 @@ import math
 from datetime import UTC, datetime
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AliasChoices, BaseModel, ConfigDict, Field
 
 VDA_VERSION = "2.1.0"  # the header's version this side writes
 MAJOR_VERSION = "v2"  # the topic's version segment
@@ -226,7 +226,9 @@ class VdaOrder(Header):
 
 
 class VdaInstantActions(Header):
-    actions: list[Action]
+    # 2.0 and 2.1 name the list "actions"; 1.1 named it "instantActions", which
+    # vda-5050-lib 1.4 still writes and reads in 2.0 (docs/vda5050.md, "Disagreements").
+    actions: list[Action] = Field(validation_alias=AliasChoices("actions", "instantActions"))
 
 
 class VdaState(Header):

@@ -29,6 +29,7 @@ from protocol.vda5050.actions import FOLLOW_LANE, NODE_ACTION_FROM_VDA, NODE_ACT
 from protocol.vda5050.messages import Action, ActionParameter, Edge, Node, VdaOrder, wrap_theta
 
 StationLane = Callable[[str], tuple[str, float]]  # station -> (lane id, s on it [m])
+START_SNAP_M = 3.0  # [m] a start node moves to the vehicle's last reported position within this
 
 
 class ForeignOrder(TowFleetError, ValueError):
@@ -128,14 +129,35 @@ def _vda_edge(edge: OrderEdge) -> Edge:
     )
 
 
-def to_vda_order(order: Order, header: dict[str, object], *, map_id: str) -> VdaOrder:
-    """The VDA 5050 order of a TowFleet order (``header`` from a ``HeaderCounter``)."""
+def to_vda_order(
+    order: Order,
+    header: dict[str, object],
+    *,
+    map_id: str,
+    start_xy: tuple[float, float] | None = None,
+) -> VdaOrder:
+    """The VDA 5050 order of a TowFleet order (``header`` from a ``HeaderCounter``).
+
+    ``start_xy``: where the vehicle reported itself last. VDA 5050 has a vehicle take a
+    new order only on its first node (within the allowed deviation), so a ``start``
+    node (the dispatcher's snapshot of the robot's pose) moves there, if within
+    ``START_SNAP_M``; a station node never moves.
+    """
+    nodes = [_vda_node(n, map_id) for n in order.nodes]
+    first = order.nodes[0]
+    if start_xy is not None and first.kind == "start" and nodes[0].nodePosition is not None:
+        gap = (
+            (first.position.x_m - start_xy[0]) ** 2 + (first.position.y_m - start_xy[1]) ** 2
+        ) ** 0.5
+        if gap <= START_SNAP_M:
+            moved = nodes[0].nodePosition.model_copy(update={"x": start_xy[0], "y": start_xy[1]})
+            nodes[0] = nodes[0].model_copy(update={"nodePosition": moved})
     return VdaOrder.model_validate(
         {
             **header,
             "orderId": order.order_id,
             "orderUpdateId": order.order_update_id,
-            "nodes": [_vda_node(n, map_id) for n in order.nodes],
+            "nodes": nodes,
             "edges": [_vda_edge(e) for e in order.edges],
         }
     )

@@ -73,6 +73,8 @@ class VehicleTracker:
     def observe(self, state: VdaState) -> list[EventDraft]:
         """Events implied by ``state`` that were not reported yet."""
         self.last = state
+        if self.order is not None and not self._ours(state) and self.ended is None:
+            return self._rejection(state)
         if not self._ours(state) or self.ended is not None:
             return []
         order = self.order
@@ -188,6 +190,18 @@ class VehicleTracker:
             if failed:
                 break
         return out
+
+    def _rejection(self, state: VdaState) -> list[EventDraft]:
+        """The vehicle refused our order: an error naming its orderId (VDA 5050 6.6), while
+        it still reports another order."""
+        assert self.order is not None
+        for e in state.errors:
+            refs = {(r.referenceKey, r.referenceValue) for r in e.errorReferences or []}
+            if ("orderId", self.order.order_id) in refs:
+                self.ended = "failed"
+                why = f"refused by the vehicle: {e.errorType}: {e.errorDescription or ''}"
+                return [EventDraft("order_failed", self.order.order_id, reason=why[:500])]
+        return []
 
     def _failures(self, state: VdaState) -> list[EventDraft]:
         """A new FATAL error while the order runs fails it (the standard's errorLevel)."""

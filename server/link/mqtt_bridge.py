@@ -40,6 +40,7 @@ from pydantic import ValidationError
 from protocol.agent_link import ROBOT_ID_PATTERN, Event, Hello, InstantAction, Order, Pose
 from protocol.vda5050.broker import Broker
 from protocol.vda5050.messages import (
+    TERMINAL,
     VDA_VERSION,
     Action,
     VdaConnection,
@@ -82,6 +83,7 @@ class _Vehicle:
     seq: int = 0
     state: ConnectionState = "offline"
     factsheet: dict[str, Any] | None = None
+    pending: Order | None = None  # a new order waiting for the current one to be cancelled
 
 
 class MqttBridge:
@@ -114,8 +116,31 @@ class MqttBridge:
         return v.factsheet if v is not None else None
 
     async def send_order(self, robot_id: str, order: Order) -> None:
+        """Publish ``order``; one that replaces an active order waits for its cancel.
+
+        VDA 5050 lets a vehicle take a new order only once the active one is done
+        (or if the new one extends it): the dispatcher's way of replacing an order
+        (a ride in place of the drive home) becomes ``cancelOrder``, then the order.
+        """
         v = self._online(robot_id)
-        message = to_vda_order(order, v.headers.header("order"), map_id=self.settings.map_id)
+        current, last = v.tracker.order, v.tracker.last
+        replacing = current is not None and current.order_id != order.order_id
+        if replacing and last is not None and _active(last, current):
+            if v.pending is None:
+                cancel = request(f"supersede-{secrets.token_hex(4)}", "cancelOrder")
+                await self._request(v, cancel)
+            v.pending = order
+            log.info("robot %s: order %s waits for %s to be cancelled", robot_id,
+                     order.order_id, current.order_id if current else None)  # fmt: skip
+            return
+        await self._send_now(v, order)
+
+    async def _send_now(self, v: _Vehicle, order: Order) -> None:
+        v.pending = None
+        last = v.tracker.last
+        pos = last.agvPosition if last is not None else None
+        message = to_vda_order(order, v.headers.header("order"), map_id=self.settings.map_id,
+                               start_xy=(pos.x, pos.y) if pos is not None else None)  # fmt: skip
         v.tracker.sent(order)
         await self._publish(v, "order", message.wire())
 
@@ -230,6 +255,7 @@ class MqttBridge:
     async def _on_connection(self, v: _Vehicle, message: VdaConnection) -> None:
         v.manufacturer = message.manufacturer
         v.headers.manufacturer = message.manufacturer
+        v.headers.version = message.version
         if message.connectionState == "ONLINE":
             v.state = "online"
             if not v.online:
@@ -245,6 +271,7 @@ class MqttBridge:
             await self.listener.on_disconnect(v.robot_id)
 
     async def _on_state(self, v: _Vehicle, state: VdaState) -> None:
+        v.headers.version = state.version  # answer in the vehicle's own minor version
         if not v.online:
             v.online, v.state, v.seq = True, "online", 0
             v.session = f"vda-{secrets.token_hex(6)}"
@@ -264,6 +291,8 @@ class MqttBridge:
                 log.warning("robot %s: state refused: %s", v.robot_id, exc)
         for draft in v.tracker.observe(state):
             await self._apply(v, draft, tf_state.pose if tf_state else None)
+        if v.pending is not None and not _active(state, v.tracker.order):
+            await self._send_now(v, v.pending)
 
     async def _apply(self, v: _Vehicle, draft: EventDraft, pose: Pose | None) -> None:
         v.seq += 1
@@ -301,8 +330,10 @@ class MqttBridge:
         return v
 
     async def _request(self, v: _Vehicle, action: Action, *, force: bool = False) -> None:
-        message = instant_actions(v.headers.header("instantActions"), [action])
-        await self._publish(v, "instantActions", message.wire(), force=force)
+        body = instant_actions(v.headers.header("instantActions"), [action]).wire()
+        if v.headers.version.startswith("2.0."):
+            body["instantActions"] = body["actions"]  # vda-5050-lib 1.4 reads the 1.1 name
+        await self._publish(v, "instantActions", body, force=force)
 
     async def _publish(
         self, v: _Vehicle, name: TopicName, body: dict[str, object], *, force: bool = False
@@ -315,6 +346,14 @@ class MqttBridge:
             await client.publish(topic, json.dumps(body, separators=(",", ":")), qos=1)
         except aiomqtt.MqttError:
             raise AgentNotConnected(v.robot_id) from None
+
+
+def _active(state: VdaState, order: Order | None) -> bool:
+    """The vehicle still runs an order (the standard's test: nodes, edges or actions left)."""
+    if state.nodeStates or state.edgeStates or state.driving:
+        return True
+    ids = {a.action_id for n in order.nodes for a in n.actions} if order is not None else set()
+    return any(a.actionId in ids and a.actionStatus not in TERMINAL for a in state.actionStates)
 
 
 def _epoch_s(timestamp: str) -> float:
