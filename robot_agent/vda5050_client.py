@@ -345,10 +345,17 @@ class VdaLinkClient:
 
     async def _states(self, client: aiomqtt.Client) -> None:
         period_s = 1.0 / self.settings.state_rate_hz
+        loop = asyncio.get_running_loop()
+        due = loop.time() + period_s
         while True:
             with contextlib.suppress(TimeoutError):
-                await asyncio.wait_for(self._changed.wait(), period_s)
-            self._changed.clear()
+                await asyncio.wait_for(self._changed.wait(), max(0.0, due - loop.time()))
+            if self._changed.is_set():
+                self._changed.clear()  # a change goes out now; the periodic one stays due
+            else:
+                due += period_s
+                if due < loop.time():  # fell behind (a loaded machine): no burst to catch up
+                    due = loop.time() + period_s
             state = self._current_state()
             if state is None:
                 continue
@@ -363,8 +370,11 @@ class VdaLinkClient:
 
     async def _visualizations(self, client: aiomqtt.Client) -> None:
         period_s = 1.0 / self.settings.visualization_rate_hz
+        loop = asyncio.get_running_loop()
+        due = loop.time()
         while True:
-            await asyncio.sleep(period_s)
+            due = max(due + period_s, loop.time())  # a fixed rate, not period + publish time
+            await asyncio.sleep(due - loop.time())
             state = self._current_state()
             if state is None:
                 continue

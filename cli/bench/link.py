@@ -1,5 +1,8 @@
 """``towfleet bench link``: how many robots one hub serves, as JSON.
 
+``--transport mqtt`` measures the VDA 5050 bridge instead (``cli.bench.link_mqtt``);
+``--transport both`` runs the two one after the other and prints both figures.
+
 One process runs uvicorn with the link router on loopback (a temporary SQLite
 token database) and N real ``AgentLinkClient``s, each streaming state at 5 Hz,
 heartbeats, and one event every ``--event-period-s``. It reports the time to
@@ -25,6 +28,7 @@ import numpy as np
 import uvicorn
 from fastapi import FastAPI
 
+from cli.bench.link_mqtt import bench_mqtt
 from cli.errors import CliError
 from protocol.agent_link import (
     Event,
@@ -47,6 +51,16 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--robots", type=int, default=50, metavar="N", help="agents (default 50)")
     parser.add_argument("--seconds", type=float, default=5.0, help="measured run time (default 5)")
     parser.add_argument("--event-period-s", type=float, default=0.5, help="event every (0.5 s)")
+    parser.add_argument(
+        "--transport",
+        choices=["ws", "mqtt", "both"],
+        default="ws",
+        help="ws: the WebSocket hub; mqtt: the VDA 5050 bridge on --broker; both: one after "
+        "the other in the same run, the figures side by side",
+    )
+    parser.add_argument(
+        "--broker", default="mqtt://127.0.0.1:1883", metavar="URL", help="MQTT broker (mqtt)"
+    )
     parser.add_argument("--json", action="store_true", help="print JSON only (the default output)")
     parser.set_defaults(run=run)
 
@@ -153,6 +167,7 @@ async def _bench(args: argparse.Namespace, workdir: Path) -> dict[str, object]:
     duplicated = sum(len(s) - len(set(s)) for s in listener.seqs.values())
     lat_ms = np.array(listener.latencies_s) * 1000.0
     return {
+        "transport": "ws",
         "robots": args.robots,
         "connect_all_s": round(connect_s, 3),
         "states_per_s": round(states / args.seconds, 1),
@@ -168,7 +183,17 @@ async def _bench(args: argparse.Namespace, workdir: Path) -> dict[str, object]:
 def run(args: argparse.Namespace) -> int:
     if args.robots < 1 or args.seconds <= 0 or args.event_period_s <= 0:
         raise CliError("--robots must be >= 1, --seconds and --event-period-s positive")
-    with tempfile.TemporaryDirectory(prefix="towfleet-bench-link-") as tmp:
-        result = asyncio.run(_bench(args, Path(tmp)))
-    print(json.dumps(result))
+    results: dict[str, object] = {}
+    if args.transport in ("ws", "both"):
+        with tempfile.TemporaryDirectory(prefix="towfleet-bench-link-") as tmp:
+            results["websocket"] = asyncio.run(_bench(args, Path(tmp)))
+    if args.transport in ("mqtt", "both"):
+        try:
+            results["mqtt"] = asyncio.run(
+                bench_mqtt(robots=args.robots, seconds=args.seconds, broker_url=args.broker)
+            )
+        except (RuntimeError, OSError) as exc:
+            raise CliError(f"--broker {args.broker}: {exc}") from exc
+    only = next(iter(results.values())) if len(results) == 1 else results
+    print(json.dumps(only))
     return 0

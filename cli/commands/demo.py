@@ -51,6 +51,16 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--camera-hz", type=float, default=15.0, help="agents' camera rate (default %(default)s)"
     )
+    parser.add_argument(
+        "--transport",
+        choices=["ws", "mqtt", "mixed"],
+        default="ws",
+        help="robots' link: ws (TowFleet's WebSocket), mqtt (VDA 5050 on --broker), or mixed "
+        "(every second robot on MQTT)",
+    )
+    parser.add_argument(
+        "--broker", default="mqtt://127.0.0.1:1883", metavar="URL", help="MQTT broker (mqtt, mixed)"
+    )
     parser.set_defaults(run=run)
 
 
@@ -90,6 +100,8 @@ def check_args(args: argparse.Namespace) -> tuple[DemoPlan, HospitalMap]:
         host=args.host,
         seed=args.seed,
         camera_hz=args.camera_hz,
+        transport=args.transport,
+        broker_url=args.broker,
     )
     return plan, hmap
 

@@ -43,6 +43,14 @@ class DemoPlan:
     host: str = "127.0.0.1"
     seed: int = 0
     camera_hz: float = 15.0
+    transport: str = "ws"  # ws | mqtt | mixed (every second robot on VDA 5050 over MQTT)
+    broker_url: str = "mqtt://127.0.0.1:1883"
+
+    def robot_transport(self, k: int) -> str:
+        """The k-th robot's link (0-based): mixed puts the odd ones on MQTT."""
+        if self.transport == "mixed":
+            return "mqtt" if k % 2 else "ws"
+        return self.transport
 
     @property
     def api_url(self) -> str:
@@ -134,7 +142,8 @@ class DemoStack:
         dispatcher = self._spawn(
             "dispatcher",
             ["serve", "--host", plan.host, "--port", str(plan.api_port),
-             "--database-url", plan.database_url, "--map", str(plan.map_path)],
+             "--database-url", plan.database_url, "--map", str(plan.map_path),
+             *(["--mqtt-url", plan.broker_url] if plan.transport != "ws" else [])],
         )  # fmt: skip
         self._wait_http(dispatcher, f"{plan.api_url}/readyz", timeout_s=60)
         self.progress(f"dispatcher ready at {plan.api_url} ({time.monotonic() - t0:.1f} s)")
@@ -147,14 +156,16 @@ class DemoStack:
         for k, (rid, station) in enumerate(
             zip(robot_ids(plan.robots), start_stations(self.hmap, plan.robots), strict=True)
         ):
+            link = (["--transport", "mqtt", "--broker", plan.broker_url]
+                    if plan.robot_transport(k) == "mqtt" else ["--dispatcher", plan.api_url])  # fmt: skip
             self._spawn(
                 rid,
-                ["agent", "--dispatcher", plan.api_url, "--robot-id", rid, "--start", station,
+                ["agent", *link, "--robot-id", rid, "--start", station,
                  "--map", str(plan.map_path), "--seed", str(plan.seed + k),
                  "--camera-hz", str(plan.camera_hz)],
                 {"TOWFLEET_AGENT_TOKEN": tokens.agents[rid]},
             )  # fmt: skip
-            self.progress(f"agent {rid} starting at {station}")
+            self.progress(f"agent {rid} starting at {station} ({plan.robot_transport(k)})")
         self._wait_http(dashboard, plan.dashboard_url, timeout_s=60)
         self.progress(f"dashboard ready at {plan.dashboard_url}")
         self._wait_robots(tokens.staff, timeout_s=120)

@@ -31,6 +31,7 @@ import logging
 import re
 import secrets
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -96,7 +97,9 @@ class MqttBridge:
         self._client: aiomqtt.Client | None = None
         self._task: asyncio.Task[None] | None = None
         self._ready = asyncio.Event()
-        self.position_latencies_s: list[float] = []  # for bench link (bounded below)
+        # bench link: called with (topic, seconds from the vehicle's header timestamp to
+        # the listener having taken the message); None in service
+        self.latency_probe: Callable[[str, float], None] | None = None
 
     # -- what the services call (``server.services.fleet.AgentLink``) --------------------
 
@@ -293,6 +296,8 @@ class MqttBridge:
             await self._apply(v, draft, tf_state.pose if tf_state else None)
         if v.pending is not None and not _active(state, v.tracker.order):
             await self._send_now(v, v.pending)
+        if self.latency_probe is not None:
+            self.latency_probe("state", time.time() - _epoch_s(state.timestamp))
 
     async def _apply(self, v: _Vehicle, draft: EventDraft, pose: Pose | None) -> None:
         v.seq += 1
@@ -318,8 +323,8 @@ class MqttBridge:
         if pos is None or on_position is None:
             return
         await on_position(v.robot_id, Pose(x_m=pos.x, y_m=pos.y, yaw_rad=pos.theta))
-        if len(self.position_latencies_s) < 1_000_000:
-            self.position_latencies_s.append(time.time() - _epoch_s(vis.timestamp))
+        if self.latency_probe is not None:
+            self.latency_probe("visualization", time.time() - _epoch_s(vis.timestamp))
 
     # -- sending -----------------------------------------------------------------------------
 

@@ -1,0 +1,180 @@
+"""``towfleet bench link --transport mqtt``: the VDA 5050 bridge under N robots, as JSON.
+
+The bridge (``server.link.mqtt_bridge``) runs in this process on the machine's
+broker with a counting listener; a child process hosts N real ``VdaLinkClient``s
+(the agent's VDA 5050 link) with a static robot each, publishing state at
+``--state-hz`` (1) and visualization at ``--visualization-hz`` (10), as the
+standard's factsheet timing says TowFleet does. It reports messages taken per
+second by the bridge against those published, and the latency from the
+vehicle's header timestamp to the listener having taken the message (p50, p99),
+for states and visualizations. Everything shares one machine (and the broker):
+the figures are a lower bound for a dispatcher on its own.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import multiprocessing as mp
+import secrets
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+from protocol.agent_link import (
+    Event,
+    Hello,
+    InstantAction,
+    Order,
+    OrderProgress,
+    Pose,
+    State,
+    Telemetry,
+)
+from protocol.hospital_map import load_map
+from protocol.robot import RobotSpec
+from protocol.vda5050.broker import Broker
+from protocol.vda5050.topics import VdaNamespace
+from server.link.mqtt_bridge import MqttBridge, MqttSettings
+
+CONNECT_TIMEOUT_S = 120.0  # [s] every robot online at the bridge
+
+
+class _Counting:
+    """The bench's listener: counts what the bridge hands the services."""
+
+    def __init__(self) -> None:
+        self.states = 0
+        self.positions = 0
+
+    async def on_connect(self, robot_id: str, hello: Hello) -> None:
+        return None
+
+    async def on_disconnect(self, robot_id: str) -> None:
+        return None
+
+    async def on_state(self, robot_id: str, state: State) -> None:
+        self.states += 1
+
+    async def on_position(self, robot_id: str, pose: Pose) -> None:
+        self.positions += 1
+
+    async def on_event(self, robot_id: str, event: Event) -> None:
+        return None
+
+    async def on_telemetry(self, robot_id: str, telemetry: Telemetry) -> None:
+        return None
+
+
+class _StaticRobot:
+    def __init__(self, robot_id: str, k: int) -> None:
+        pose = Pose(x_m=1.0 + 0.01 * k, y_m=2.0, yaw_rad=0.0)
+        self.state = State(robot_id=robot_id, pose=pose, mode="idle", battery_soc=0.9)
+
+    def current_state(self) -> State:
+        return self.state
+
+    def current_progress(self) -> OrderProgress | None:
+        return None
+
+    async def on_order(self, order: Order) -> None:
+        return None
+
+    async def on_instant_action(self, action: InstantAction) -> None:
+        return None
+
+
+def _vehicles(url: str, interface: str, n: int, state_hz: float, vis_hz: float, stop: Any) -> None:
+    """Child process: N VDA 5050 agent links until ``stop`` is set."""
+    import logging
+
+    from maps import DEMO_HOSPITAL
+    from robot_agent.vda5050_client import VdaClientSettings, VdaLinkClient
+
+    logging.getLogger("mqtt").setLevel(logging.ERROR)  # aiomqtt: "pending publish calls" at exit
+
+    async def main() -> None:
+        hospital = load_map(DEMO_HOSPITAL)
+        settings = VdaClientSettings(namespace=VdaNamespace(interface=interface),
+                                     state_rate_hz=state_hz, visualization_rate_hz=vis_hz)  # fmt: skip
+        clients = [
+            VdaLinkClient(
+                Broker.from_url(url),
+                f"b{k}",
+                _StaticRobot(f"b{k}", k),
+                hospital=hospital,
+                spec=RobotSpec(),
+                settings=settings,
+            )
+            for k in range(n)
+        ]
+        runs = [asyncio.create_task(c.run()) for c in clients]
+        while not stop.is_set():
+            await asyncio.sleep(0.2)
+        for c in clients:
+            await c.close()
+        await asyncio.gather(*runs, return_exceptions=True)
+
+    asyncio.run(main())
+
+
+async def bench_mqtt(*, robots: int, seconds: float, broker_url: str, state_hz: float = 1.0,
+                     visualization_hz: float = 10.0) -> dict[str, object]:  # fmt: skip
+    interface = f"bench-{secrets.token_hex(3)}"
+    listener = _Counting()
+    bridge = MqttBridge(listener, MqttSettings(Broker.from_url(broker_url),
+                                               VdaNamespace(interface=interface)))  # fmt: skip
+    latencies: dict[str, list[float]] = {"state": [], "visualization": []}
+    measuring = False
+
+    def probe(topic: str, latency_s: float) -> None:
+        if measuring:
+            latencies[topic].append(latency_s)
+
+    bridge.latency_probe = probe
+    await bridge.start(wait_s=10.0)
+    ctx = mp.get_context("spawn")
+    stop = ctx.Event()
+    child = ctx.Process(target=_vehicles, daemon=True,
+                        args=(broker_url, interface, robots, state_hz, visualization_hz, stop))  # fmt: skip
+    t0 = time.perf_counter()
+    child.start()
+    try:
+        while len(bridge.connected_robots()) < robots:
+            if time.perf_counter() - t0 > CONNECT_TIMEOUT_S or not child.is_alive():
+                raise RuntimeError(f"only {len(bridge.connected_robots())} of {robots} online")
+            await asyncio.sleep(0.1)
+        connect_s = time.perf_counter() - t0
+        print(f"bench link mqtt: {robots} robots online in {connect_s:.2f} s", file=sys.stderr)
+        await asyncio.sleep(1.0)  # settle: the first states after connecting come in a burst
+        measuring = True
+        s0, p0 = listener.states, listener.positions
+        await asyncio.sleep(seconds)
+        measuring = False
+        states, positions = listener.states - s0, listener.positions - p0
+    finally:
+        stop.set()
+        child.join(timeout=30)
+        await bridge.stop()
+    return {
+        "transport": "mqtt",
+        "robots": robots,
+        "connect_all_s": round(connect_s, 3),
+        "states_per_s": round(states / seconds, 1),
+        "states_per_s_sent": round(robots * state_hz, 1),
+        "visualizations_per_s": round(positions / seconds, 1),
+        "visualizations_per_s_sent": round(robots * visualization_hz, 1),
+        **_percentiles("state", latencies["state"]),
+        **_percentiles("visualization", latencies["visualization"]),
+    }
+
+
+def _percentiles(name: str, values: list[float]) -> dict[str, float | None]:
+    ms = np.array(values) * 1000.0
+    if not len(ms):
+        return {f"{name}_latency_p50_ms": None, f"{name}_latency_p99_ms": None}
+    return {
+        f"{name}_latency_p50_ms": round(float(np.percentile(ms, 50)), 2),
+        f"{name}_latency_p99_ms": round(float(np.percentile(ms, 99)), 2),
+    }
