@@ -112,6 +112,8 @@ def _vehicles(url: str, interface: str, n: int, state_hz: float, vis_hz: float, 
         runs = [asyncio.create_task(c.run()) for c in clients]
         while not stop.is_set():
             await asyncio.sleep(0.2)
+        # closing 200 sessions at once races paho's writer callbacks against closed sockets
+        asyncio.get_running_loop().set_exception_handler(lambda _loop, _ctx: None)
         for c in clients:
             await c.close()
         await asyncio.gather(*runs, return_exceptions=True)
