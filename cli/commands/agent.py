@@ -14,7 +14,7 @@ import logging
 import os
 import signal
 
-from cli.commands.vda_options import add_vda_options, vda_transport
+from cli.commands.vda_options import add_vda_options, vda_link, vda_transport
 from cli.errors import CliError
 from cli.options import add_map, add_seed
 from protocol.agent_link import ROBOT_ID_PATTERN
@@ -93,6 +93,7 @@ def run_agent(args: argparse.Namespace) -> int:
         raise CliError("--token: an agent token is required (or set TOWFLEET_AGENT_TOKEN)")
     if not re.match(ROBOT_ID_PATTERN, args.robot_id):
         raise CliError(f"--robot-id: {args.robot_id!r} is not a valid robot id")
+    vda = vda_link(args) if args.transport == "mqtt" else None
     hospital = load_map(args.map)
     if args.start not in {s.name for s in hospital.stations}:
         raise CliError(f"--start: unknown station {args.start!r}")
@@ -103,9 +104,7 @@ def run_agent(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise CliError(str(exc)) from exc
     hw = floor.add_robot(args.robot_id, args.start)
-    transport = (
-        vda_transport(args, hospital, floor.world.spec) if args.transport == "mqtt" else None
-    )
+    transport = vda_transport(args.robot_id, vda, hospital, floor.world.spec) if vda else None
     agent = RobotAgent(
         args.robot_id,
         hw,

@@ -44,10 +44,8 @@ def add_vda_options(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
 
 
-def vda_transport(
-    args: argparse.Namespace, hospital: HospitalMap, spec: RobotSpec
-) -> TransportFactory:
-    """The ``RobotAgent`` transport factory for ``--transport mqtt``; CliError names the option."""
+def vda_link(args: argparse.Namespace) -> tuple[Broker, VdaClientSettings]:
+    """The broker and VDA 5050 settings of ``--transport mqtt``; CliError names the option."""
     try:
         broker = Broker.from_url(
             args.broker,
@@ -56,10 +54,13 @@ def vda_transport(
             key_file=args.mqtt_key_file,
             password=os.environ.get("TOWFLEET_MQTT_PASSWORD"),
         )
+    except BrokerUrlError as exc:
+        raise CliError(f"--broker: {exc}") from exc
+    try:
         namespace = VdaNamespace(interface=args.vda_interface)
         check_level(args.vda_manufacturer, "--vda-manufacturer")
-    except (BrokerUrlError, TopicError) as exc:
-        raise CliError(f"--broker: {exc}" if isinstance(exc, BrokerUrlError) else str(exc)) from exc
+    except TopicError as exc:
+        raise CliError(str(exc)) from exc
     if not args.vda_version.startswith("2.") or args.vda_state_hz <= 0:
         raise CliError("--vda-version must be 2.x.y and --vda-state-hz positive")
     settings = VdaClientSettings(
@@ -68,10 +69,21 @@ def vda_transport(
         version=args.vda_version,
         state_rate_hz=args.vda_state_hz,
     )
+    return broker, settings
+
+
+def vda_transport(
+    robot_id: str,
+    link: tuple[Broker, VdaClientSettings],
+    hospital: HospitalMap,
+    spec: RobotSpec,
+) -> TransportFactory:
+    """The ``RobotAgent`` transport factory for ``--transport mqtt``."""
+    broker, settings = link
 
     def make(handler: LinkHandler) -> VdaLinkClient:
         return VdaLinkClient(
-            broker, args.robot_id, handler, hospital=hospital, spec=spec, settings=settings
+            broker, robot_id, handler, hospital=hospital, spec=spec, settings=settings
         )
 
     return make

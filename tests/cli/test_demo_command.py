@@ -155,3 +155,19 @@ async def test_auto_rides_ask_only_while_robots_are_free(small_map: HospitalMap)
     model = body["wheelchair_model"]
     assert reports == [f"auto ride 7{urgent}: Ward A bed 1 → {body['destination']} ({model})"]
     await free.aclose()
+
+
+def test_demo_transport_mixed_puts_every_second_robot_on_mqtt(tmp_path: Path) -> None:
+    plan, _ = check_args(_args(tmp_path, "--robots", "4", "--transport", "mixed"))
+    assert [plan.robot_transport(k) for k in range(4)] == ["ws", "mqtt", "ws", "mqtt"]
+    assert plan.broker_url == "mqtt://127.0.0.1:1883"
+    ws_only, _ = check_args(_args(tmp_path, "--robots", "2"))
+    assert [ws_only.robot_transport(k) for k in range(2)] == ["ws", "ws"]
+
+
+def test_demo_refuses_an_unknown_transport(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit):
+        _args(tmp_path, "--transport", "carrier-pigeon")
+    assert "invalid choice: 'carrier-pigeon'" in capsys.readouterr().err
