@@ -74,6 +74,12 @@ class RidePublic(BaseModel):
     patient_ref: str | None
     robot_id: str | None
     failure_reason: str | None
+    docking_blocked: str | None = Field(
+        default=None,
+        description="while the docking waits for staff: the robot's report of the chair it "
+        "measured out of reach (its offset from the floor marks); move the chair onto the "
+        "marks, then POST .../retry-docking",
+    )
     created_at: datetime
     updated_at: datetime
 

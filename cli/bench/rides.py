@@ -92,10 +92,12 @@ def run_bench_rides(args: argparse.Namespace) -> int:
 
 
 def _log(ride: dict[str, object], done: int, total: int) -> None:
+    why = "" if ride["completed"] else f" ({ride['reason']})"
     print(
         f"[{done}/{total}] seed {ride['seed']}: {ride['robot_start']} -> {ride['pickup']} -> "
-        f"{ride['destination']} ({ride['wheelchair']}, {ride['lighting']}): {ride['outcome']} "
-        f"stop {ride['stop_error_m']} m, rtf {ride['real_time_factor']}",
+        f"{ride['destination']} ({ride['wheelchair']}, {ride['lighting']}): {ride['outcome']}"
+        f"{why} stop {ride['stop_error_m']} m, cross-track rms {ride['cross_track_rms_m']} m, "
+        f"coupling faults {ride['coupling_faults']}, rtf {ride['real_time_factor']}",
         file=sys.stderr,
     )
 

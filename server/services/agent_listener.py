@@ -18,6 +18,7 @@ from server.db.session import Database
 from server.link.errors import FrameRefused
 from server.services.agent_event_marks import DbEventSeqStore
 from server.services.dispatch_link import OrderSender
+from server.services.docking_help import note_state, record_blocked
 from server.services.event_bus import EventBus
 from server.services.fleet import Fleet
 from server.services.floor_plan import FloorPlan
@@ -36,6 +37,7 @@ from server.services.robots import ensure_robot, resumed_status
 from server.services.state_reconciler import StateReconciler
 from server.services.transitions import move_robot
 from server.services.unit_of_work import Unit, unit_of_work
+from server.services.views import ride_public
 
 log = logging.getLogger("towfleet.dispatcher")
 B = RobotStatus
@@ -179,7 +181,19 @@ class AgentListenerService:
         live.cross_track_m = state.cross_track_m
         # the thumbnails went out with the telemetry that brought them
         self.bus.publish("robot.telemetry", live.telemetry_data(images=False))
+        if note_state(live, state):
+            await self._publish_ride_of(robot_id)
         await self.reconciler.apply_state(robot_id, state)
+
+    async def _publish_ride_of(self, robot_id: str) -> None:
+        """A ``ride.updated`` event for the robot's ride (its ``docking_blocked`` changed)."""
+        async with self.db.read() as session:
+            robot = await session.get(Robot, robot_id)
+            ride = await session.get(Ride, robot.ride_id) if robot and robot.ride_id else None
+        if ride is not None:
+            blocked = self.fleet.live_of(robot_id).docking_blocked
+            view = ride_public(ride, docking_blocked=blocked)
+            self.bus.publish("ride.updated", view.model_dump(mode="json"))
 
     async def on_telemetry(self, robot_id: str, telemetry: Telemetry) -> None:
         live = self.fleet.live_of(robot_id)
@@ -241,6 +255,8 @@ class AgentListenerService:
         self, unit: Unit, robot: Robot, ride: Ride, event: Event, actor: str
     ) -> None:
         await _check_progress(unit, ride, event)
+        if event.kind in ("docked", "dock_failed", "cancelled", "completed"):
+            self.fleet.live_of(robot.id).docking_blocked = None  # the wait, if any, is over
         if event.kind == "arrived":
             where = f"{event.station or event.node_id} {arrival_confirmation(event.tag_id)}"
             log.info("robot %s: ride %s arrived at %s", robot.id, ride.id, where)
@@ -251,6 +267,11 @@ class AgentListenerService:
             await advance(
                 unit, ride, RideStatus.TOWING, actor=actor, reason=f"docked at {ride.pickup}"
             )
+        elif event.kind == "dock_blocked" and ride.status == RideStatus.DOCKING:
+            log.info(
+                "robot %s: ride %s docking waits for staff: %s", robot.id, ride.id, event.reason
+            )
+            record_blocked(unit, self.fleet, ride, robot.id, event.reason, actor=actor)
         elif event.kind == "dock_failed":
             fail_ride(
                 unit,

@@ -223,6 +223,10 @@ class Dispatcher:
             self.wake()
         return ride
 
+    async def retry_docking(self, ride_id: int, *, actor: str) -> RidePublic:
+        """Staff moved the chair a ``dock_blocked`` report named: the robot measures again."""
+        return await self.rides.retry_docking(ride_id, actor=actor, send=self.sender.action)
+
     async def command_robot(self, robot_id: str, command: Command, *, actor: str) -> RobotPublic:
         robot = await self.robots.command(robot_id, command, actor=actor)
         self.wake()

@@ -6,27 +6,31 @@ import base64
 import binascii
 import hashlib
 import json
-from collections.abc import Sequence
+from collections.abc import Awaitable, Callable, Sequence
 from dataclasses import dataclass
 
 from sqlalchemy import select
 
+from protocol.agent_link import InstantAction
 from protocol.states import RideStatus
 from server.db.models import Ride, Robot
 from server.db.session import Database
-from server.domain.errors import InvalidRequest, NotFound
+from server.domain.errors import InvalidRequest, NotFound, RobotUnreachable
 from server.schemas import RideCreate, RideDetail, RidePage, RidePublic
 from server.security import Principal
 from server.services.audit import history
+from server.services.docking_help import check_waiting, record_retry
 from server.services.event_bus import EventBus
 from server.services.fleet import Fleet
 from server.services.floor_plan import FloorPlan, check_wheelchair_model
+from server.services.order_tracking import instant_action
 from server.services.ride_intake import Created, PendingRide, RideIntake
 from server.services.transitions import detach_ride, move_ride
 from server.services.unit_of_work import Unit, unit_of_work
 from server.services.views import ride_detail, ride_public
 
 MAX_PAGE = 200
+Send = Callable[[str, InstantAction], Awaitable[bool]]  # OrderSender.action: False if down
 MAX_RIDE_ID = 2**31 - 1  # rides.id is a 32-bit INTEGER on PostgreSQL
 
 
@@ -111,7 +115,7 @@ class RideService:
         more = len(rows) > limit
         rows = rows[:limit]
         return RidePage(
-            items=[ride_public(r) for r in rows],
+            items=[ride_public(r, docking_blocked=self._blocked(r)) for r in rows],
             next_cursor=encode_cursor(rows[-1].id) if more and rows else None,
         )
 
@@ -120,7 +124,25 @@ class RideService:
             ride = await session.get(Ride, ride_id)
             if ride is None:
                 return None
-            return ride_detail(ride, await history(session, "ride", ride.id))
+            events = await history(session, "ride", ride.id)
+            return ride_detail(ride, events, docking_blocked=self._blocked(ride))
+
+    def _blocked(self, ride: Ride) -> str | None:
+        live = self.fleet.live.get(ride.robot_id) if ride.robot_id else None
+        return live.docking_blocked if live is not None else None
+
+    async def retry_docking(self, ride_id: int, *, actor: str, send: Send) -> RidePublic:
+        """Send ``retry_docking`` for a ride whose docking waits for staff, then record
+        it (``server.services.docking_help``); ``Conflict`` if nothing waits."""
+        async with unit_of_work(self.db, self.bus) as unit:
+            ride = await self.lock_ride(unit, ride_id)
+            robot_id = check_waiting(ride, self.fleet)
+            reason = f"staff retried docking of ride {ride.id} at {ride.pickup}"
+            action = instant_action("retry_docking", order_id=ride.order_id, reason=reason)
+            if not await send(robot_id, action):
+                raise RobotUnreachable(robot_id)
+            record_retry(unit, self.fleet, ride, robot_id, actor=actor)
+        return ride_public(ride)
 
     async def cancel(
         self, ride_id: int, *, actor: str

@@ -35,6 +35,9 @@ class LiveRobot:
     route: list[dict[str, Any]] = field(default_factory=list)  # current order's lanes
     extras: dict[str, Any] = field(default_factory=dict)  # last telemetry message
     docked_model: str | None = None
+    # the robot's dock_blocked report while its docking waits for staff (None otherwise)
+    docking_blocked: str | None = None
+    retry_sent_monotonic: float = float("-inf")  # when staff last sent retry_docking
 
     def telemetry_data(self, *, images: bool = True) -> dict[str, Any]:
         """The ``robot.telemetry`` event payload (dashboard fields, see web/models.py).
@@ -63,7 +66,9 @@ class LiveRobot:
         return data
 
 
-def ride_public(ride: Ride) -> RidePublic:
+def ride_public(ride: Ride, *, docking_blocked: str | None = None) -> RidePublic:
+    """``docking_blocked``: the robot's report while the ride's docking waits for staff
+    (``server.services.docking_help``); kept only while the ride is docking."""
     return RidePublic(
         id=str(ride.id),
         status=RideStatus(ride.status),
@@ -74,14 +79,17 @@ def ride_public(ride: Ride) -> RidePublic:
         patient_ref=ride.patient_ref,
         robot_id=ride.robot_id,
         failure_reason=ride.failure_reason,
+        docking_blocked=docking_blocked if ride.status == RideStatus.DOCKING else None,
         created_at=ride.created_at,
         updated_at=ride.updated_at,
     )
 
 
-def ride_detail(ride: Ride, events: list[AuditEntry]) -> RideDetail:
+def ride_detail(
+    ride: Ride, events: list[AuditEntry], *, docking_blocked: str | None = None
+) -> RideDetail:
     return RideDetail(
-        **ride_public(ride).model_dump(),
+        **ride_public(ride, docking_blocked=docking_blocked).model_dump(),
         events=[
             RideEventPublic(
                 at=e.at,

@@ -94,3 +94,17 @@ async def cancel_ride(
 ) -> RidePublic:
     """Cancel a ride that is not towing yet (409 with the reason otherwise)."""
     return await dispatcher.cancel_ride(parse_ride_id(ride_id), actor=principal.actor)
+
+
+@router.post(
+    "/{ride_id}/retry-docking",
+    response_model=RidePublic,
+    responses=responses(*AUTH, 404, 409, 422),
+)
+async def retry_docking(
+    ride_id: RideId, principal: StaffDep, dispatcher: DispatcherDep
+) -> RidePublic:
+    """The chair its robot reported out of reach (``docking_blocked``) has been moved onto
+    the floor marks: the robot measures it again and docks, or reports it again.
+    409 with the reason when the ride's docking does not wait for staff."""
+    return await dispatcher.retry_docking(parse_ride_id(ride_id), actor=principal.actor)

@@ -16,6 +16,7 @@ OPERATIONS = {
     ("get", "/api/v1/rides"): "rides-list",
     ("get", "/api/v1/rides/{ride_id}"): "rides-read",
     ("post", "/api/v1/rides/{ride_id}/cancel"): "rides-cancel",
+    ("post", "/api/v1/rides/{ride_id}/retry-docking"): "rides-retry-docking",
     ("get", "/api/v1/robots"): "robots-list",
     ("post", "/api/v1/robots"): "robots-create",
     ("get", "/api/v1/robots/{robot_id}"): "robots-read",
