@@ -101,6 +101,14 @@ class LoopActions:
 
         return self._run(cancel())
 
+    def retry_docking(self, ride_id: str) -> RideInfo:
+        async def retry() -> RideInfo:
+            ride = await self.client.retry_docking(ride_id)
+            self.view.load_rides([ride])
+            return ride
+
+        return self._run(retry())
+
     def command_robot(self, robot_id: str, action: RobotAction) -> None:
         self._run(self.client.command_robot(robot_id, action))
 

@@ -185,6 +185,14 @@ class DispatcherClient:
         )
         return _parse(TypeAdapter(RideInfo), body, "POST /rides/{id}/cancel")
 
+    async def retry_docking(self, ride_id: str) -> RideInfo:
+        """The chair a robot reported out of reach was moved: have it measure again
+        (staff); a 409 carries the dispatcher's reason when nothing waits."""
+        body = await self._request(
+            "POST", f"/rides/{quote(ride_id, safe='')}/retry-docking", token=self.token
+        )
+        return _parse(TypeAdapter(RideInfo), body, "POST /rides/{id}/retry-docking")
+
 
 def _parse(adapter: TypeAdapter[Any], body: Any, what: str) -> Any:
     try:

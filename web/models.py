@@ -71,6 +71,7 @@ class RideInfo(_Wire):
     wheelchair_model: str | None = None
     robot_id: str | None = None
     failure_reason: str | None = None
+    docking_blocked: str | None = None  # the robot's report while its docking waits for staff
     created_at: datetime
     updated_at: datetime | None = None
 

@@ -1,4 +1,5 @@
-"""The Rides tab's controls: request a ride, cancel one that is not towing yet.
+"""The Rides tab's controls: request a ride, cancel one that is not towing yet, retry
+a docking that waits for staff (``web.docking_help``).
 
 Callbacks run on viser's worker threads and reach the dispatcher through the
 ``FleetActions`` the app provides; every outcome (a 422 or 409 reason included)
@@ -17,6 +18,7 @@ from pydantic import ValidationError
 from protocol.hospital_map import HospitalMap
 from protocol.robot import DEFAULT_WHEELCHAIR, WHEELCHAIR_CATALOG, DockSpec
 from web.client import DispatcherError
+from web.docking_help import DockingHelp
 from web.fleet_view import FleetView
 from web.models import Priority, RideInfo, RideRequest, RobotAction, RouteLeg, RoutePreview
 from web.parts import fits_expander
@@ -36,6 +38,8 @@ class FleetActions(Protocol):
     def create_ride(self, request: RideRequest) -> RideInfo: ...
 
     def cancel_ride(self, ride_id: str) -> RideInfo: ...
+
+    def retry_docking(self, ride_id: str) -> RideInfo: ...
 
     def command_robot(self, robot_id: str, action: RobotAction) -> None: ...
 
@@ -106,6 +110,7 @@ class RidePanel:
             self.cancel_button = gui.add_button("Cancel ride", color="red", disabled=True)
             self.cancel_result = gui.add_html("")
         self._cancel_ids: dict[str, str] = {}
+        self.docking_help = DockingHelp(gui, actions)
 
         @self.request_button.on_click
         def _(event: viser.GuiEvent) -> None:
@@ -233,6 +238,7 @@ class RidePanel:
             self.cancel_choice.options = options
             self.cancel_choice.value = keep  # type: ignore[misc]
         self.cancel_button.disabled = not self._cancel_ids
+        self.docking_help.refresh(view)
 
 
 def _color(ok: bool) -> Literal["green", "red"]:
