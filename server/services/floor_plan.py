@@ -78,10 +78,14 @@ class FloorPlan:
             field = start_field if exc.at == "start" else goal_field
             raise RouteUnavailable(field, exc.reason) from exc
 
-    def route_from_pose(self, x_m: float, y_m: float, goal: str, *, mode: RouteMode) -> Route:
+    def route_from_pose(
+        self, x_m: float, y_m: float, goal: str, *, mode: RouteMode, yaw_rad: float | None = None
+    ) -> Route:
+        """Towing, ``yaw_rad`` is the robot's heading (the way its chair faces): the route
+        sets off that way, or there is none (a towed patient is never pivoted on a tape)."""
         try:
             return self.planner.plan_from_pose(
-                x_m, y_m, goal, mode=mode, transfer_cost_m=self.transfer_cost_m
+                x_m, y_m, goal, mode=mode, transfer_cost_m=self.transfer_cost_m, yaw_rad=yaw_rad
             )
         except RouteError as exc:
             raise RouteUnavailable("pose", exc.reason) from exc

@@ -182,8 +182,9 @@ class StateReconciler:
     async def _resume_towing(self, unit: Unit, robot: Robot, ride: Ride, state: State) -> None:
         """The agent lost a towing order (it restarted): re-plan from its pose to the end."""
         try:
+            pose = state.pose
             route = self.floor.route_from_pose(
-                state.pose.x_m, state.pose.y_m, ride.destination, mode="towing"
+                pose.x_m, pose.y_m, ride.destination, mode="towing", yaw_rad=pose.yaw_rad
             )
         except RouteUnavailable as exc:
             await abort_ride(

@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import math
+
+import pytest
+
 from protocol.hospital_map import HospitalMap
 from protocol.states import RideStatus
+from server.domain.errors import RouteUnavailable
 from server.services.floor_plan import FloorPlan
 from server.services.order_tracking import (
     arrival_phase,
@@ -82,3 +87,22 @@ def test_a_charge_order_ends_with_a_charge_action_at_the_charger(ward: HospitalM
     )
     assert order.nodes[-1].station == "Charger 2"
     assert [a.action_type for a in order.nodes[-1].actions] == ["charge"]
+
+
+def test_a_resumed_tow_sets_off_the_way_the_robot_faces(ward: HospitalMap) -> None:
+    """Towing from a pose, the robot's heading decides the way: facing west at x = 12 on
+    the blue corridor it reaches Ward A by the junction at x = 10; facing east it cannot
+    (the corridor ends at x = 19 and nobody pivots a towed patient on a tape)."""
+    floor = _floor(ward)
+    west = floor.route_from_pose(12.0, 2.0, "Ward A", mode="towing", yaw_rad=math.pi)
+    assert [(leg.lane_id, leg.direction) for leg in west.legs] == [
+        ("blue-main", -1),
+        ("green-ward", 1),
+    ]
+    assert west.distance_m == pytest.approx(2.0 + 5.5)
+    with pytest.raises(RouteUnavailable) as refused:
+        floor.route_from_pose(12.0, 2.0, "Ward A", mode="towing", yaw_rad=0.1)
+    assert refused.value.reason == (
+        "Ward A faces north along lane 'green-ward'; no towing route from position "
+        "(12.00, 2.00) arrives travelling north"
+    )

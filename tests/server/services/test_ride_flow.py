@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 
 import pytest
 from server_kit import DatabaseTarget, running
@@ -210,6 +211,32 @@ async def test_an_agent_that_lost_its_order_while_towing_gets_the_rest_of_the_ri
         after_stall = steps[steps.index("stalled") + 1 :]
         assert after_stall[-2:] == ["undocking", "completed"]
         assert set(after_stall) <= {"towing", "undocking", "completed"}  # never re-queued
+
+
+@pytest.mark.e2e
+async def test_a_lost_tow_is_resumed_only_the_way_the_robot_faces(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    """Restarted facing back towards the corridor's dead end, the robot gets no order
+    that would pivot its patient on the tape: the ride fails with the reason."""
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        before = await kit.agent("tow-1", x=2.0, y=2.0, script=Script(hold_at=1))
+        ride = await kit.request_ride("Lobby", "Ward A")
+        await kit.ride_until(ride["id"], "towing")
+        await kit.until(lambda: before.holding)
+        await kit.stop_agent("tow-1")
+        await kit.ride_until(ride["id"], "stalled")
+        assert abs(before.pose.yaw_rad) < 0.1  # towing east, towards the ward's junction
+        turned = before.pose.model_copy(update={"yaw_rad": math.pi})
+        restarted = ScriptedRobot("tow-1", turned, docked=True)
+        kit.agents["tow-1"] = restarted
+        await kit.connect(restarted)
+        failed = await kit.ride_until(ride["id"], "failed")
+        assert failed["failure_reason"] == (
+            "cannot resume towing: Ward A faces north along lane 'green-ward'; no towing route "
+            f"from position ({turned.x_m:.2f}, {turned.y_m:.2f}) arrives travelling north"
+        )
+        assert not [o for o in restarted.orders if o.order_id.startswith("ride-")]
 
 
 async def test_an_order_of_a_ride_cancelled_while_the_robot_was_away_is_cancelled_on_return(
