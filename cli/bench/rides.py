@@ -6,6 +6,13 @@ placement and T265 drift all follow from it, so any failure is rerun with
 ``towfleet simulate --seed S --from P --to D --robot-start R --wheelchair M
 --lighting L``. Rides run in ``--workers`` processes. One JSON object on stdout;
 a line per ride on stderr.
+
+``--generated-maps K`` rides on K generated floors instead (``towfleet map generate
+--seed M`` for M = ``--seed`` .. ``--seed + K - 1``), ride i on floor i mod K, drawn
+from the rides the dispatcher would accept there (``harness.rides.picks``). The
+output adds each floor's figures under ``maps``, and every failure names its
+``map_seed``: rerun it with ``towfleet map generate --seed M --out floor.yaml`` and
+``towfleet simulate --map floor.yaml ...``.
 """
 
 from __future__ import annotations
@@ -15,6 +22,7 @@ import json
 import random
 import statistics
 import sys
+import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -22,10 +30,15 @@ from typing import get_args
 
 import numpy as np
 
+from cli.commands.map import describe, generate_checked
 from cli.errors import CliError
 from cli.options import add_json, add_map, add_seed
 from harness.rides.chairs import grippable_models
+from harness.rides.picks import NoRoutableRide, pick_routable_ride
 from harness.rides.runner import RideRequest, RideRunner, pick_demo_ride
+from maps import DEMO_HOSPITAL
+from maps.generate import DEFAULT_SIZE_M, GenerationFailed
+from maps.tools.mapgen import to_yaml
 from protocol.hospital_map import HospitalMap, load_map
 from protocol.robot import RobotSpec
 from sim.lighting import LightingPreset
@@ -34,6 +47,8 @@ PRESETS: tuple[LightingPreset, ...] = get_args(LightingPreset)
 FAILURE_FIELDS = (
     "seed", "outcome", "reason", "robot_start", "pickup", "destination", "wheelchair", "lighting"
 )  # fmt: skip
+MAP_FIGURES = ("rides", "completed", "success_rate", "median_stop_error_m", "p95_stop_error_m",
+               "cross_track_rms_m", "lane_losses", "coupling_faults", "failures")  # fmt: skip
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -48,12 +63,22 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="worker processes (default 2, one per core here)",
     )
     parser.add_argument("--camera-hz", type=float, default=15.0, metavar="HZ")
+    parser.add_argument(
+        "--generated-maps",
+        type=int,
+        default=None,
+        metavar="K",
+        help="ride on K generated floors (map seeds --seed .. --seed + K - 1) instead of --map",
+    )
     add_json(parser)
     parser.set_defaults(run=run_bench_rides)  # fmt: skip
 
 
-def ride_request(hospital: HospitalMap, seed: int, camera_hz: float) -> RideRequest:
-    start, pickup, destination = pick_demo_ride(hospital, seed)
+def ride_request(
+    hospital: HospitalMap, seed: int, camera_hz: float, *, generated: bool = False
+) -> RideRequest:
+    pick = pick_routable_ride if generated else pick_demo_ride
+    start, pickup, destination = pick(hospital, seed)
     rng = random.Random(f"bench-ride:{seed}")
     return RideRequest(
         pickup=pickup,
@@ -66,35 +91,81 @@ def ride_request(hospital: HospitalMap, seed: int, camera_hz: float) -> RideRequ
     )
 
 
-def _one_ride(map_path: str, seed: int, camera_hz: float) -> dict[str, object]:
+def _one_ride(
+    map_path: str, seed: int, camera_hz: float, map_seed: int | None = None
+) -> dict[str, object]:
     hospital = load_map(Path(map_path))
-    report = RideRunner(hospital, ride_request(hospital, seed, camera_hz)).run()
-    return report.summary()
+    request = ride_request(hospital, seed, camera_hz, generated=map_seed is not None)
+    ride = RideRunner(hospital, request).run().summary()
+    return ride if map_seed is None else {"map_seed": map_seed, **ride}
 
 
 def run_bench_rides(args: argparse.Namespace) -> int:
     if args.count < 1 or args.workers < 1:
         raise CliError("--count and --workers must be at least 1")
-    load_map(args.map)  # a bad map fails here, once, with its message
-    seeds = [args.seed + i for i in range(args.count)]
-    results: list[dict[str, object]] = []
-    start = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        futures = [pool.submit(_one_ride, str(args.map), s, args.camera_hz) for s in seeds]
-        for future in as_completed(futures):
-            ride = future.result()
-            results.append(ride)
-            _log(ride, len(results), args.count)
+    maps: list[tuple[str, int | None]] = [(str(args.map), None)]
+    with tempfile.TemporaryDirectory(prefix="towfleet-bench-") as folder:
+        if args.generated_maps is not None:
+            maps = generated_floors(args, Path(folder))
+        else:
+            load_map(args.map)  # a bad map fails here, once, with its message
+        rides = [(args.seed + i, *maps[i % len(maps)]) for i in range(args.count)]
+        results: list[dict[str, object]] = []
+        start = time.perf_counter()
+        with ProcessPoolExecutor(max_workers=args.workers) as pool:
+            futures = [pool.submit(_one_ride, path, seed, args.camera_hz, map_seed)
+                       for seed, path, map_seed in rides]  # fmt: skip
+            for future in as_completed(futures):
+                ride = future.result()
+                results.append(ride)
+                _log(ride, len(results), args.count)
     results.sort(key=lambda r: _num(r, "seed"))
     summary = summarize(results, wall_s=time.perf_counter() - start, workers=args.workers)
+    if args.generated_maps is not None:
+        summary["maps"] = per_map(results, [m for _, m in maps])
     print(json.dumps(summary) if args.json else json.dumps(summary, indent=2))
     return 0
 
 
+def generated_floors(args: argparse.Namespace, folder: Path) -> list[tuple[str, int | None]]:
+    """``--generated-maps`` floors written to ``folder``: [(path, map seed)]."""
+    if args.generated_maps < 1:
+        raise CliError("--generated-maps must be at least 1")
+    if args.map != DEMO_HOSPITAL:
+        raise CliError("--map and --generated-maps exclude each other: choose one")
+    floors: list[tuple[str, int | None]] = []
+    for map_seed in range(args.seed, args.seed + args.generated_maps):
+        try:
+            data, hospital, _report = generate_checked(map_seed, DEFAULT_SIZE_M)
+        except GenerationFailed as exc:
+            raise CliError(f"--generated-maps: {exc}") from None
+        try:
+            pick_routable_ride(hospital, 0)
+        except NoRoutableRide as exc:
+            raise CliError(f"--generated-maps: map seed {map_seed}: {exc}") from None
+        path = folder / f"generated-{map_seed}.yaml"
+        path.write_text(to_yaml(data), encoding="utf-8")
+        print(f"map seed {map_seed}: {describe(hospital)}", file=sys.stderr)
+        floors.append((str(path), map_seed))
+    return floors
+
+
+def per_map(rides: list[dict[str, object]], map_seeds: list[int | None]) -> list[dict[str, object]]:
+    """Each generated floor's own figures (``MAP_FIGURES``), in map-seed order."""
+    out = []
+    for map_seed in map_seeds:
+        mine = [r for r in rides if r["map_seed"] == map_seed]
+        if mine:
+            figures = summarize(mine, wall_s=1.0, workers=1)
+            out.append({"map_seed": map_seed, **{k: figures[k] for k in MAP_FIGURES}})
+    return out
+
+
 def _log(ride: dict[str, object], done: int, total: int) -> None:
     why = "" if ride["completed"] else f" ({ride['reason']})"
+    where = f" map seed {ride['map_seed']}:" if "map_seed" in ride else ""
     print(
-        f"[{done}/{total}] seed {ride['seed']}: {ride['robot_start']} -> {ride['pickup']} -> "
+        f"[{done}/{total}] seed {ride['seed']}:{where} {ride['robot_start']} -> {ride['pickup']} -> "
         f"{ride['destination']} ({ride['wheelchair']}, {ride['lighting']}): {ride['outcome']}"
         f"{why} stop {ride['stop_error_m']} m, cross-track rms {ride['cross_track_rms_m']} m, "
         f"coupling faults {ride['coupling_faults']}, rtf {ride['real_time_factor']}",
@@ -133,5 +204,9 @@ def summarize(rides: list[dict[str, object]], *, wall_s: float, workers: int) ->
         "wall_time_s": round(wall_s, 1),
         "workers": workers,
         "aggregate_real_time_factor": round(sim_s / max(wall_s, 1e-9), 2),
-        "failures": [{k: r[k] for k in FAILURE_FIELDS} for r in rides if not r["completed"]],
+        "failures": [
+            {k: r[k] for k in ("map_seed", *FAILURE_FIELDS) if k in r}
+            for r in rides
+            if not r["completed"]
+        ],
     }

@@ -1,0 +1,64 @@
+"""``towfleet bench rides --generated-maps K``: rides spread over K generated floors, with
+each floor's figures and every failure's map seed."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from cli.commands.map import generate_checked
+from cli.main import main
+from harness.rides.picks import pick_routable_ride, routable_rides
+from maps.generate import DEFAULT_SIZE_M
+from routing import plan_route
+
+
+@pytest.mark.slow
+def test_rides_spread_over_two_generated_floors(capsys: pytest.CaptureFixture[str]) -> None:
+    args = ["bench", "rides", "--generated-maps", "2", "--count", "3", "--seed", "0", "--json"]
+    assert main(args) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert out["rides"] == 3
+    assert [(m["map_seed"], m["rides"]) for m in out["maps"]] == [(0, 2), (1, 1)]
+    assert sum(m["completed"] for m in out["maps"]) == out["completed"]
+    for figures in out["maps"]:
+        assert 0.0 <= figures["success_rate"] <= 1.0
+        assert all(f["map_seed"] == figures["map_seed"] for f in figures["failures"])
+    assert len(out["failures"]) == out["rides"] - out["completed"]
+    for failure in out["failures"]:
+        assert {"seed", "map_seed", "reason"} <= set(failure) and failure["reason"]
+    # rides 0 and 2 on floor 0, ride 1 on floor 1, each drawn from its floor's stations
+    assert "map seed 0: 40 x 28 m" in captured.err and "map seed 1: 40 x 28 m" in captured.err
+    for seed, map_seed in ((0, 0), (1, 1), (2, 0)):
+        _, hospital, _ = generate_checked(map_seed, DEFAULT_SIZE_M)
+        start, pickup, destination = pick_routable_ride(hospital, seed)
+        assert f"seed {seed}: map seed {map_seed}: {start} -> {pickup} -> {destination}" in (
+            captured.err
+        )
+
+
+def test_a_generated_floors_rides_are_ones_the_dispatcher_accepts() -> None:
+    _, hospital, _ = generate_checked(3, DEFAULT_SIZE_M)
+    rides = routable_rides(hospital)
+    assert rides, "every generated floor has a ride"
+    kinds = {s.name: s.kind for s in hospital.stations}
+    for seed in range(20):
+        start, pickup, destination = pick_routable_ride(hospital, seed)
+        assert (kinds[start] in ("depot", "charger"), kinds[pickup], kinds[destination]) == (
+            True,
+            "pickup",
+            "destination",
+        )
+        assert plan_route(hospital, pickup, destination, mode="towing").distance_m > 0
+        assert (start, pickup, destination) in rides
+    assert pick_routable_ride(hospital, 5) == pick_routable_ride(hospital, 5)
+    assert len({pick_routable_ride(hospital, s)[1:] for s in range(20)}) > 1
+
+
+def test_generated_maps_refuse_bad_arguments(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "rides", "--generated-maps", "0"]) == 2
+    assert "--generated-maps must be at least 1" in capsys.readouterr().err
+    assert main(["bench", "rides", "--generated-maps", "2", "--map", "floor.yaml"]) == 2
+    assert "--map and --generated-maps exclude each other" in capsys.readouterr().err
