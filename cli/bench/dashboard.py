@@ -63,6 +63,9 @@ class NoDispatcher:
     def cancel_ride(self, ride_id: str) -> RideInfo:
         raise DispatcherError("benchmark: no dispatcher")
 
+    def retry_docking(self, ride_id: str) -> RideInfo:
+        raise DispatcherError("benchmark: no dispatcher")
+
     def command_robot(self, robot_id: str, action: RobotAction) -> None:
         raise DispatcherError("benchmark: no dispatcher")
 

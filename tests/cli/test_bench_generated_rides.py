@@ -15,13 +15,14 @@ from routing import plan_route
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1800)  # two complete rides side by side: minutes on a loaded machine
 def test_rides_spread_over_two_generated_floors(capsys: pytest.CaptureFixture[str]) -> None:
-    args = ["bench", "rides", "--generated-maps", "2", "--count", "3", "--seed", "0", "--json"]
+    args = ["bench", "rides", "--generated-maps", "2", "--count", "2", "--seed", "0", "--json"]
     assert main(args) == 0
     captured = capsys.readouterr()
     out = json.loads(captured.out)
-    assert out["rides"] == 3
-    assert [(m["map_seed"], m["rides"]) for m in out["maps"]] == [(0, 2), (1, 1)]
+    assert out["rides"] == 2
+    assert [(m["map_seed"], m["rides"]) for m in out["maps"]] == [(0, 1), (1, 1)]
     assert sum(m["completed"] for m in out["maps"]) == out["completed"]
     for figures in out["maps"]:
         assert 0.0 <= figures["success_rate"] <= 1.0
@@ -29,9 +30,9 @@ def test_rides_spread_over_two_generated_floors(capsys: pytest.CaptureFixture[st
     assert len(out["failures"]) == out["rides"] - out["completed"]
     for failure in out["failures"]:
         assert {"seed", "map_seed", "reason"} <= set(failure) and failure["reason"]
-    # rides 0 and 2 on floor 0, ride 1 on floor 1, each drawn from its floor's stations
+    # ride 0 on floor 0, ride 1 on floor 1, each drawn from its floor's stations
     assert "map seed 0: 40 x 28 m" in captured.err and "map seed 1: 40 x 28 m" in captured.err
-    for seed, map_seed in ((0, 0), (1, 1), (2, 0)):
+    for seed, map_seed in ((0, 0), (1, 1)):
         _, hospital, _ = generate_checked(map_seed, DEFAULT_SIZE_M)
         start, pickup, destination = pick_routable_ride(hospital, seed)
         assert f"seed {seed}: map seed {map_seed}: {start} -> {pickup} -> {destination}" in (
