@@ -30,14 +30,14 @@ from typing import get_args
 
 import numpy as np
 
-from cli.commands.map import describe, generate_checked
+from cli.commands.map import describe, generate_checked, parse_size
 from cli.errors import CliError
 from cli.options import add_json, add_map, add_seed
 from harness.rides.chairs import grippable_models
 from harness.rides.picks import NoRoutableRide, pick_routable_ride
 from harness.rides.runner import RideRequest, RideRunner, pick_demo_ride
 from maps import DEMO_HOSPITAL
-from maps.generate import DEFAULT_SIZE_M, GenerationFailed
+from maps.generate import DEFAULT_SIZE_M, GenerationFailed, check_size
 from maps.tools.mapgen import to_yaml
 from protocol.hospital_map import HospitalMap, load_map
 from protocol.robot import RobotSpec
@@ -69,6 +69,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="K",
         help="ride on K generated floors (map seeds --seed .. --seed + K - 1) instead of --map",
+    )
+    parser.add_argument(
+        "--map-size",
+        type=parse_size,
+        default=DEFAULT_SIZE_M,
+        metavar="WxH",
+        help="the generated floors' size in metres (default 40x28)",
     )
     add_json(parser)
     parser.set_defaults(run=run_bench_rides)  # fmt: skip
@@ -133,10 +140,14 @@ def generated_floors(args: argparse.Namespace, folder: Path) -> list[tuple[str, 
         raise CliError("--generated-maps must be at least 1")
     if args.map != DEMO_HOSPITAL:
         raise CliError("--map and --generated-maps exclude each other: choose one")
+    try:
+        size = check_size(args.map_size)
+    except GenerationFailed as exc:
+        raise CliError(f"--map-size: {exc}") from None
     floors: list[tuple[str, int | None]] = []
     for map_seed in range(args.seed, args.seed + args.generated_maps):
         try:
-            data, hospital, _report = generate_checked(map_seed, DEFAULT_SIZE_M)
+            data, hospital, _report = generate_checked(map_seed, size)
         except GenerationFailed as exc:
             raise CliError(f"--generated-maps: {exc}") from None
         try:

@@ -44,7 +44,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_seed(gen, what="floor seed: the same seed and size give the same floor")
     gen.add_argument(
         "--size",
-        type=_size,
+        type=parse_size,
         default=DEFAULT_SIZE_M,
         metavar="WxH",
         help=f"floor extent in metres (default {DEFAULT_SIZE_M[0]:g}x{DEFAULT_SIZE_M[1]:g})",
@@ -69,7 +69,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     chk.set_defaults(run=run_check)
 
 
-def _size(text: str) -> tuple[float, float]:
+def parse_size(text: str) -> tuple[float, float]:
     try:
         w, h = (float(v) for v in text.lower().split("x"))
     except ValueError:

@@ -15,9 +15,10 @@ from routing import plan_route
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(1800)  # two complete rides side by side: minutes on a loaded machine
 def test_rides_spread_over_two_generated_floors(capsys: pytest.CaptureFixture[str]) -> None:
-    args = ["bench", "rides", "--generated-maps", "2", "--count", "2", "--seed", "0", "--json"]
+    # the smallest floors, so two complete rides side by side stay short
+    args = ["bench", "rides", "--generated-maps", "2", "--map-size", "26x14", "--count", "2",
+            "--seed", "0", "--json"]  # fmt: skip
     assert main(args) == 0
     captured = capsys.readouterr()
     out = json.loads(captured.out)
@@ -31,9 +32,9 @@ def test_rides_spread_over_two_generated_floors(capsys: pytest.CaptureFixture[st
     for failure in out["failures"]:
         assert {"seed", "map_seed", "reason"} <= set(failure) and failure["reason"]
     # ride 0 on floor 0, ride 1 on floor 1, each drawn from its floor's stations
-    assert "map seed 0: 40 x 28 m" in captured.err and "map seed 1: 40 x 28 m" in captured.err
+    assert "map seed 0: 26 x 14 m" in captured.err and "map seed 1: 26 x 14 m" in captured.err
     for seed, map_seed in ((0, 0), (1, 1)):
-        _, hospital, _ = generate_checked(map_seed, DEFAULT_SIZE_M)
+        _, hospital, _ = generate_checked(map_seed, (26.0, 14.0))
         start, pickup, destination = pick_routable_ride(hospital, seed)
         assert f"seed {seed}: map seed {map_seed}: {start} -> {pickup} -> {destination}" in (
             captured.err
@@ -63,3 +64,5 @@ def test_generated_maps_refuse_bad_arguments(capsys: pytest.CaptureFixture[str])
     assert "--generated-maps must be at least 1" in capsys.readouterr().err
     assert main(["bench", "rides", "--generated-maps", "2", "--map", "floor.yaml"]) == 2
     assert "--map and --generated-maps exclude each other" in capsys.readouterr().err
+    assert main(["bench", "rides", "--generated-maps", "1", "--map-size", "10x10"]) == 2
+    assert "--map-size" in capsys.readouterr().err
