@@ -14,7 +14,8 @@ from maps.generate import DEFAULT_SIZE_M
 from routing import plan_route
 
 
-@pytest.mark.slow
+@pytest.mark.e2e
+@pytest.mark.timeout(400)  # two complete rides side by side, as test_simulate_command's one
 def test_rides_spread_over_two_generated_floors(capsys: pytest.CaptureFixture[str]) -> None:
     # the smallest floors, so two complete rides side by side stay short
     args = ["bench", "rides", "--generated-maps", "2", "--map-size", "26x14", "--count", "2",
