@@ -168,6 +168,14 @@ class SessionActions:
 
         return self._call(cancel())
 
+    def retry_docking(self, ride_id: str) -> RideInfo:
+        async def retry() -> RideInfo:
+            ride = await self.client.retry_docking(ride_id, bearer=self.bearer)
+            self._on_ride(ride)
+            return ride
+
+        return self._call(retry())
+
     def command_robot(self, robot_id: str, action: RobotAction) -> None:
         self._call(self.client.command_robot(robot_id, action, bearer=self.bearer))
 
