@@ -16,6 +16,7 @@ REQUIRED: dict[tuple[str, str], str] = {
     ("POST", "/api/v1/rides"): "staff",
     ("GET", "/api/v1/rides/{ride_id}"): "viewer",
     ("POST", "/api/v1/rides/{ride_id}/cancel"): "staff",
+    ("POST", "/api/v1/rides/{ride_id}/retry-docking"): "staff",
     ("GET", "/api/v1/robots"): "viewer",
     ("POST", "/api/v1/robots"): "admin",
     ("GET", "/api/v1/robots/{robot_id}"): "viewer",
