@@ -17,13 +17,16 @@ exposure and white-balance gains to that window (tens of thousands of pixels,
 not the frame's 307 200) unless they would clip there.
 
 After the warp and gains, in order: specular glare (added light, scaled by the
-exposure gain and saturating, as a reflection that floods the sensor does),
+exposure gain and saturating, as a reflection that floods the sensor does), the
+bodies standing on the floor (robots, chairs, people, beds: ``sim.render.solids``),
 motion blur (the exposure integrates the glare too), sensor noise. World-fixed
 lighting (light pools, wall occlusion, shadows) is already baked into the floor
 variant the warp reads.
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -45,6 +48,7 @@ from sim.render.floor_warp import FloorWarp
 from sim.render.glare import GlareSpot, SpecularGlare
 from sim.render.ground import GroundGeometry
 from sim.render.illumination import bake_lighting
+from sim.render.solids import SolidView, draw_solids
 
 OUTSIDE_FLOOR_BGR = (38, 40, 42)  # what the camera sees past the raster's edge
 
@@ -97,16 +101,19 @@ class CameraRenderer:
         *,
         t_s: float = 0.0,
         twist_r: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        solids: Sequence[SolidView] = (),
     ) -> NDArray[np.uint8]:
         """The BGR frame (height x width x 3) at the true ``robot_pose`` in G.
 
         ``twist_r`` = (v_x, v_y, w_z) in R (m/s, m/s, rad/s) sets the motion blur;
-        ``t_s`` drives the exposure and white-balance drift.
+        ``t_s`` drives the exposure and white-balance drift; ``solids`` stand on the
+        floor and hide it (``sim.render.solids``).
         """
         gains = self._drift.gains_bgr(t_s)
         frame = self._warp.render(self.image_to_raster(robot_pose), gains)
         # glare after the gains, so a reflection that floods the sensor stays 255
         self._glare.apply(frame, robot_pose, gain=float(gains.mean()))
+        draw_solids(frame, self.geometry, robot_pose, solids)
         streaks = blur_vectors(
             self.geometry, twist_r, self.params.exposure_s, bands=self._blur_bands
         )

@@ -34,6 +34,7 @@ from protocol.hospital_map import HospitalMap
 from protocol.robot import CameraSpec
 from robot_agent.perception.frame_source import FrameFetch, FrameRef
 from sim.mecanum import Twist
+from sim.render.solids import SolidView
 
 if TYPE_CHECKING:
     from sim.camera import CameraRenderer
@@ -42,19 +43,23 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True, slots=True)
 class CameraCapture:
-    """The instant the shutter fired: true pose and twist, rendered when read."""
+    """The instant the shutter fired: true pose and twist and what stood on the floor
+    near the robot then (``sim.render.solids``), rendered when read."""
 
     pose: Pose2D
     twist_r: Twist
     t_s: float
     seq: int
+    solids: tuple[SolidView, ...] = ()
 
 
 def render_capture(renderer: CameraRenderer, capture: object) -> NDArray[np.uint8]:
     """The frame of ``capture`` (a ``CameraCapture``; a recipe's arrives untyped)."""
     if not isinstance(capture, CameraCapture):
         raise TypeError(f"camera render: a CameraCapture, not {capture!r}")
-    return renderer.render(capture.pose, t_s=capture.t_s, twist_r=capture.twist_r)
+    return renderer.render(
+        capture.pose, t_s=capture.t_s, twist_r=capture.twist_r, solids=capture.solids
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -145,9 +150,11 @@ class CameraFeed:
     def due(self, t_s: float) -> bool:
         return t_s + 1e-9 >= self._next_s
 
-    def shutter(self, pose: Pose2D, twist_r: Twist, t_s: float) -> None:
-        """Keep this instant's true pose and twist as the newest frame."""
-        self.pending = CameraCapture(pose, twist_r, t_s, self._seq)
+    def shutter(
+        self, pose: Pose2D, twist_r: Twist, t_s: float, solids: tuple[SolidView, ...] = ()
+    ) -> None:
+        """Keep this instant's true pose and twist (and the bodies in view) as the newest frame."""
+        self.pending = CameraCapture(pose, twist_r, t_s, self._seq, solids)
         self._seq += 1
         self._next_s = max(self._next_s + self._period_s, t_s)
 

@@ -4,8 +4,10 @@ A chair is a handful of solids (``chair_solids``), each a rectangle on the floor
 W with a height interval, from its true (as-built) catalog geometry: the caster
 tyres and forks, the front frame's uprights above the caster pivots, and the main
 wheels as stacked slices (a wheel of radius R is, at height h, a chord of half
-length sqrt(R^2 - (h - R)^2)). The simulator models no walls, people or other
-robots, so the chairs are all a depth camera can see.
+length sqrt(R^2 - (h - R)^2)). The other bodies on the floor (``sim.footprints``)
+are seen as what they are: robots, beds and carts as boxes over their footprints
+(``body_solids``), people as upright cylinders (``cast_circles``). The simulator
+models no walls.
 
 A bin's ray leaves the profile frame D at bearing b (plus the robot's mount yaw
 error) and meets a solid's footprint at horizontal range d (slab method). The
@@ -23,22 +25,24 @@ stereo pair's errors: range scale error s and noise sigma(d) = sigma_0 + d^2 e /
 no depth closer than the minimum range or in the invalid band at the image's left
 edge (about B / z wide: the left imager sees it, the right one does not), and
 ``inf`` beyond the maximum range. A frame is computed only when it is read (the
-agent reads depth while docking only) and kept until the next one is due.
+agent reads it while docking and, at a lower rate, while driving: its protective
+field) and kept until the next one is due.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
-from typing import NamedTuple
+from collections.abc import Callable, Iterable
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
 from protocol.geometry import FloatArray
-from protocol.robot import DepthSpec
+from protocol.robot import DepthSpec, WheelchairModel
 from robot_agent.hardware import RangeProfile
+from sim.footprints import Footprint
 from sim.robot_body import Pose
-from sim.wheelchair import CASTER_WIDTH_M, Wheelchair
+from sim.wheelchair import CASTER_WIDTH_M
 
 FORK_WIDTH_M = 0.07  # [m] caster fork blades, outside to outside
 FORK_TRAIL_M = 0.045  # [m] the swivel pivot sits this far ahead of the caster axle
@@ -76,7 +80,17 @@ def wheel_slices(x_m: float, y_m: float, radius_m: float, width_m: float) -> lis
     return slices
 
 
-def chair_solids(chair: Wheelchair) -> list[Solid]:
+class ChairLike(Protocol):
+    """A chair as the depth camera needs it: where W is and how it is built."""
+
+    @property
+    def pose(self) -> Pose: ...
+
+    @property
+    def true_model(self) -> WheelchairModel: ...
+
+
+def chair_solids(chair: ChairLike) -> list[Solid]:
     """What of a chair a depth camera can see below the seat, in W (true geometry)."""
     m = chair.true_model
     solids: list[Solid] = []
@@ -99,6 +113,35 @@ def chair_solids(chair: Wheelchair) -> list[Solid]:
         track_y = side * m.main_wheel_track_m / 2.0
         solids += wheel_slices(0.0, track_y, m.main_wheel_radius_m, MAIN_TYRE_M)
     return solids
+
+
+def body_solids(body: Footprint) -> list[Solid]:
+    """A box body (robot, bed, cart) as one solid in its own frame."""
+    return [Solid(0.0, 0.0, body.half_x_m, body.half_y_m, body.z0_m, body.z1_m)]
+
+
+def cast_circles(
+    spec: DepthSpec,
+    directions: FloatArray,
+    circles_d: list[tuple[float, float, float, float, float]],
+) -> FloatArray:
+    """True horizontal range per ray to upright cylinders (cx, cy, r, z0, z1) in D:
+    the ray t u meets |t u - c| = r at t = u.c - sqrt((u.c)^2 - |c|^2 + r^2)."""
+    best = np.full(directions.shape, np.inf)
+    if not circles_d:
+        return best
+    cyl = np.array(circles_d)  # (M, 5)
+    ux, uy = np.cos(directions)[:, None], np.sin(directions)[:, None]
+    along = ux * cyl[:, 0] + uy * cyl[:, 1]  # (N, M)
+    disc = along**2 - (cyl[:, 0] ** 2 + cyl[:, 1] ** 2) + cyl[:, 2] ** 2
+    with np.errstate(invalid="ignore"):
+        root = np.sqrt(disc)
+    t = np.where(along - root > 0.0, along - root, along + root)  # from inside: the far wall
+    hit = (disc >= 0.0) & (t > 0.0)
+    d = np.where(hit, t, np.inf)
+    low, high = visible_height(spec, np.where(np.isfinite(d), d, 0.0))
+    seen = hit & (cyl[:, 3] < high) & (cyl[:, 4] > low)
+    return np.minimum(best, np.where(seen, d, np.inf).min(axis=1))
 
 
 def visible_height(spec: DepthSpec, range_m: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -160,19 +203,31 @@ class DepthSensor:
         self._frame: RangeProfile | None = None
         self.frames_computed = 0
 
-    def read(self, t_s: float, robot_pose: Pose, chairs: Iterable[Wheelchair]) -> RangeProfile:
-        """The newest frame at ``t_s``: computed on the first read after it is due."""
+    def read(
+        self,
+        t_s: float,
+        robot_pose: Pose,
+        chairs: Iterable[ChairLike] | Callable[[], Iterable[ChairLike]],
+        bodies: Iterable[Footprint] | Callable[[], Iterable[Footprint]] = (),
+    ) -> RangeProfile:
+        """The newest frame at ``t_s``: computed on the first read after it is due
+        (``chairs`` and ``bodies``, if functions, are called only then)."""
         seq = math.floor(t_s * self.spec.rate_hz + 1e-9)
         if self._frame is None or self._frame.seq != seq:
-            true = self.true_ranges(robot_pose, chairs)
+            chair_list = chairs() if callable(chairs) else chairs
+            body_list = bodies() if callable(bodies) else bodies
+            true = self.true_ranges(robot_pose, chair_list, body_list)
             self._frame = RangeProfile(
                 self.bearings_rad.copy(), self._measure(true), seq / self.spec.rate_hz, seq
             )
             self.frames_computed += 1
         return self._frame
 
-    def true_ranges(self, robot_pose: Pose, chairs: Iterable[Wheelchair]) -> FloatArray:
-        """Noise-free ranges per bin (inf: nothing in view) at the robot's true pose."""
+    def true_ranges(
+        self, robot_pose: Pose, chairs: Iterable[ChairLike], bodies: Iterable[Footprint] = ()
+    ) -> FloatArray:
+        """Noise-free ranges per bin (inf: nothing in view) at the robot's true pose:
+        chairs by their solids, robots, beds and carts as boxes, people as cylinders."""
         spec = self.spec
         x, y, yaw = robot_pose
         c, s = math.cos(yaw), math.sin(yaw)
@@ -181,14 +236,30 @@ class DepthSensor:
             y + s * spec.mount_x_m + c * spec.mount_y_m,
         )
         reach = spec.max_range_m + VIEW_MARGIN_M
+
+        def in_d(px: float, py: float) -> tuple[float, float]:
+            rx, ry = px - dx, py - dy
+            return c * rx + s * ry, -s * rx + c * ry
+
         in_view: list[tuple[Pose, list[Solid]]] = []
         for chair in chairs:
             cx, cy, cyaw = chair.pose
             if math.hypot(cx - dx, cy - dy) > reach:
                 continue
-            rx, ry = cx - dx, cy - dy  # W's pose in D
-            in_view.append(((c * rx + s * ry, -s * rx + c * ry, cyaw - yaw), chair_solids(chair)))
-        return cast_ranges(spec, self.bearings_rad + self.bearing_error_rad, in_view)
+            in_view.append(((*in_d(cx, cy), cyaw - yaw), chair_solids(chair)))
+        circles: list[tuple[float, float, float, float, float]] = []
+        for body in bodies:
+            if math.hypot(body.x_m - dx, body.y_m - dy) > reach + body.bound_m:
+                continue
+            if body.is_circle:
+                circles.append((*in_d(body.x_m, body.y_m), body.radius_m, body.z0_m, body.z1_m))
+            else:
+                pose_d = (*in_d(body.x_m, body.y_m), body.yaw_rad - yaw)
+                in_view.append((pose_d, body_solids(body)))
+        directions = self.bearings_rad + self.bearing_error_rad
+        return np.minimum(
+            cast_ranges(spec, directions, in_view), cast_circles(spec, directions, circles)
+        )
 
     def _measure(self, true: FloatArray) -> FloatArray:
         """The stereo pair's reading of the true ranges (module docstring)."""

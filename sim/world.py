@@ -25,10 +25,14 @@ from robot_agent.hardware import RangeProfile
 from sim.battery import Battery, BatteryDepleted, parked_on_charger
 from sim.camera_feed import CameraFeed
 from sim.clock import DEFAULT_DT_S, SimClock
+from sim.contacts import Collision
 from sim.depth import DepthSensor
 from sim.docking import DockFault, DockingMechanism, DockOutcome
+from sim.floor_bodies import VIEW_RANGE_M, FloorBodies, near
+from sim.footprints import Footprint, chair_footprint, robot_footprint
 from sim.mecanum import Twist
 from sim.pose_sensor import PoseSensor
+from sim.render.solids import SolidView, solid_view
 from sim.robot_body import RobotBody
 from sim.towing import Coupling, CouplingFault, CouplingLimits, Undocked
 from sim.truth import GroundTruth, MotionTracker
@@ -44,7 +48,7 @@ class WorldError(TowFleetError, ValueError):
     """A request the world cannot honour, with the offending name or value."""
 
 
-SimEvent = DockOutcome | DockFault | CouplingFault | Undocked | BatteryDepleted
+SimEvent = DockOutcome | DockFault | CouplingFault | Undocked | BatteryDepleted | Collision
 
 
 class SimRobot:
@@ -79,6 +83,7 @@ class SimRobot:
         self.camera = camera
         self.depleted_reported = False
         self.wheel_travel_seen_m = 0.0
+        self.velocity_g: tuple[float, float] = (0.0, 0.0)  # of the centre, last step
 
 
 class World:
@@ -120,6 +125,7 @@ class World:
         self._chairs: dict[str, Wheelchair] = {}
         self._lanes = {lane.id: lane for lane in hospital.lanes}
         self._chargers = [(s.pose.x, s.pose.y) for s in hospital.stations if s.kind == "charger"]
+        self.bodies = FloorBodies(hospital)  # people, parked objects, other shards; contacts
 
     # --- population -------------------------------------------------------------------
     @property
@@ -224,9 +230,52 @@ class World:
             ) from None
 
     def range_profile(self, robot_id: str) -> RangeProfile:
-        """The robot's newest depth frame as a range profile, from the chairs on the floor."""
+        """The robot's newest depth frame as a range profile, from everything on the floor."""
         robot = self.robot(robot_id)
-        return robot.depth.read(self.t_s, robot.body.pose, self._chairs.values())
+        return robot.depth.read(
+            self.t_s,
+            robot.body.pose,
+            lambda: [*self._chairs.values(), *self.bodies.remote_chairs(self.t_s)],
+            lambda: self._solid_bodies(robot),
+        )
+
+    def assign_chair(self, chair_id: str, robot_id: str) -> None:
+        """The chair waits for ``robot_id``'s ride: the robot backing onto it is no collision."""
+        self.wheelchair(chair_id)
+        self.bodies.chair_owner[chair_id] = robot_id
+
+    def own_footprints(self) -> list[Footprint]:
+        """This world's robots and chairs as footprints, with their speeds in G."""
+        drive = self.spec.drive
+        out = [
+            robot_footprint(r.robot_id, drive, r.body.pose, r.velocity_g)
+            for r in self._robots.values()
+        ]
+        for chair in self._chairs.values():
+            owner = chair.docked_to or self.bodies.chair_owner.get(chair.chair_id, "")
+            carrier = self._robots.get(chair.docked_to) if chair.docked_to else None
+            v = carrier.velocity_g if carrier is not None else (0.0, 0.0)
+            out.append(
+                chair_footprint(chair.chair_id, chair.true_model, chair.pose, v, owner=owner)
+            )
+        return out
+
+    def _camera_solids(self, robot: SimRobot) -> tuple[SolidView, ...]:
+        """The bodies near the robot as the colour camera draws them (chairs included)."""
+        x, y, _ = robot.body.pose
+        chairs = [f for f in self.own_footprints() if f.kind == "chair"]
+        chairs += [f for f in self.bodies.others(self.t_s) if f.kind == "chair"]
+        bodies = [*self._solid_bodies(robot), *near(chairs, x, y, VIEW_RANGE_M)]
+        return tuple(solid_view(f) for f in bodies)
+
+    def _solid_bodies(self, robot: SimRobot) -> list[Footprint]:
+        """What besides the chairs a robot's cameras may see: robots, people, objects."""
+        x, y, _ = robot.body.pose
+        mine = [
+            f for f in self.own_footprints() if f.kind == "robot" and f.body_id != robot.robot_id
+        ]
+        others = [f for f in self.bodies.others(self.t_s) if f.kind != "chair"]
+        return near([*mine, *others], x, y, VIEW_RANGE_M)
 
     def lane(self, lane_id: str) -> Lane:
         try:
@@ -265,6 +314,7 @@ class World:
         dt, t = self.clock.dt_s, self.clock.t_s + self.clock.dt_s
         for robot in self._robots.values():
             self._step_robot(robot, dt, t)
+        self.events.extend(self.bodies.step(t, self.own_footprints()))
         self.clock.tick()
 
     def run(self, duration_s: float) -> None:
@@ -297,8 +347,11 @@ class World:
         robot.pose_sensor.update(body.pose, t)
         self._step_battery(robot, dt, twist)
         self._track(robot, twist)
+        yaw = body.pose[2]
+        c, s = math.cos(yaw), math.sin(yaw)
+        robot.velocity_g = (c * twist[0] - s * twist[1], s * twist[0] + c * twist[1])
         if robot.camera.due(t):
-            robot.camera.shutter(body.pose2d(), twist, t)
+            robot.camera.shutter(body.pose2d(), twist, t, self._camera_solids(robot))
 
     def _carry(self, robot: SimRobot, dt: float, t: float) -> None:
         """Move the coupled chair with the robot, or let it tear loose."""

@@ -36,10 +36,15 @@ class SimFloor:
         camera_hz: float = 15.0,
         speed: float = 1.0,
         chair_outliers: bool = True,
+        people: int = 0,
+        obstacles: int = 0,
     ) -> None:
+        """``people`` walk the floor and ``obstacles`` beds and carts are parked on its
+        tapes for minutes (scenario-seeded by ``seed``: ``sim.people``, ``sim.parked``)."""
         if speed < 0:
             raise ValueError(f"speed: {speed} must be >= 0 (0: as fast as possible)")
         self.world = World(hospital, seed=seed, lighting=lighting, camera_hz=camera_hz)
+        self.world.bodies.populate(people=people, obstacles=obstacles, seed=seed)
         self.rides = RideWorld(self.world, seed=seed, outliers=chair_outliers)
         self.speed = speed
         self._carrying: dict[str, str] = {}  # robot id -> chair id of its ride
@@ -65,6 +70,7 @@ class SimFloor:
             placement = self.rides.on_order(order)
             if placement is not None:
                 self._carrying[robot_id] = placement.chair_id
+                self.world.assign_chair(placement.chair_id, robot_id)
 
         return on_order
 
