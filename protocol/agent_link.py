@@ -42,6 +42,7 @@ from pydantic import (
     model_validator,
 )
 
+from protocol import link_parts
 from protocol.errors import TowFleetError
 from protocol.link_parts import (
     CLOSE_BY_DISPATCHER,
@@ -77,7 +78,6 @@ from protocol.link_parts import (
     DistanceM,
     DriveMode,
     ErrorEntry,
-    EventKind,
     Identifier,
     InstantActionType,
     NodeAction,
@@ -109,6 +109,7 @@ __all__ = [
     "CLOSE_UNAUTHENTICATED",
     "EVENTS_NEEDING_REASON",
     "FATAL_CLOSE_CODES",
+    "FIELD_EVENT_KINDS",
     "LINK_PATH",
     "MAX_ACTIONS_PER_NODE",
     "MAX_COORD_M",
@@ -147,6 +148,7 @@ __all__ = [
     "NodeAction",
     "NodeActionType",
     "NodePosition",
+    "ObstacleKind",
     "Order",
     "OrderEdge",
     "OrderNode",
@@ -165,6 +167,17 @@ __all__ = [
     "parse_message",
     "utc_now",
 ]
+
+
+# --- the protective field (issue 14, section 2): blocked robots, emergency stops ------
+# An agent whose depth camera holds it before something in its way longer than its
+# limit says ``blocked`` (what it takes the obstacle for and how long it has waited),
+# and ``unblocked`` when it drives on; ``emergency_stop`` is a stop harder than the
+# comfort limits, made only to avoid a collision.
+ObstacleKind = Literal["person", "object", "robot", "obstacle"]
+FIELD_EVENT_KINDS: frozenset[str] = frozenset({"blocked", "unblocked", "emergency_stop"})
+EventKind = Literal[link_parts.EventKind, "blocked", "unblocked", "emergency_stop"]
+# --- end of the protective field's block -----------------------------------------------
 
 
 class LinkMessageError(TowFleetError, ValueError):
@@ -282,6 +295,13 @@ class Event(_Message):
         description="arrived only: the floor fiducial that confirmed the arrival, "
         "None if none was seen within the node's confirm radius (dead reckoning)",
     )
+    # the protective field's events (FIELD_EVENT_KINDS) only:
+    obstacle: ObstacleKind | None = Field(
+        default=None, description="blocked, emergency_stop: what the depth camera suggests"
+    )
+    blocked_for_s: float | None = Field(
+        default=None, ge=0, le=1e6, description="blocked, unblocked: how long it has waited"
+    )
 
     @model_validator(mode="after")
     def _reason_when_needed(self) -> Event:
@@ -291,6 +311,10 @@ class Event(_Message):
             raise ValueError("node_id: an arrived event needs node_id")
         if self.kind != "arrived" and self.tag_id is not None:
             raise ValueError(f"tag_id: only an arrived event names a tag, not a {self.kind} event")
+        if self.kind == "blocked" and (self.obstacle is None or self.blocked_for_s is None):
+            raise ValueError("obstacle: a blocked event names its obstacle and blocked_for_s")
+        if self.kind not in FIELD_EVENT_KINDS and (self.obstacle or self.blocked_for_s):
+            raise ValueError(f"obstacle: only the protective field's events, not {self.kind}")
         return self
 
 

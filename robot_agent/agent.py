@@ -232,4 +232,6 @@ class RobotAgent:
                 reason=event.reason[:500] if event.reason else None,
                 pose=Pose(x_m=pose.x_m, y_m=pose.y_m, yaw_rad=pose.yaw_rad) if pose else None,
                 tag_id=event.tag_id,
+                obstacle=event.obstacle,
+                blocked_for_s=event.blocked_for_s,
             )

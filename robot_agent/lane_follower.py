@@ -220,6 +220,11 @@ class LaneFollower:
     def path_end(self, end: PathEnd | None) -> None:
         self._path_end = end
 
+    def halt(self) -> None:
+        """The wheels were braked to rest from outside (a protective stop): the speed
+        plan starts again from standstill."""
+        self.tracker.halt()
+
     def guide(self, points_g: FloatArray) -> None:
         """Follow this path (the follower's frame, N x 2 in travel order) until the
         camera sees the lane again: a lost lane brought back into view from the map.

@@ -47,6 +47,7 @@ from protocol.agent_link import (
     InstantAction,
     LinkError,
     LinkMessageError,
+    ObstacleKind,
     Order,
     OrderProgress,
     Pose,
@@ -170,6 +171,8 @@ class AgentLinkClient:
         reason: str | None = None,
         pose: Pose | None = None,
         tag_id: int | None = None,
+        obstacle: ObstacleKind | None = None,
+        blocked_for_s: float | None = None,
     ) -> Event:
         """Number, buffer and (if connected) send an event; it is kept until acked."""
         event = Event(
@@ -183,6 +186,8 @@ class AgentLinkClient:
             reason=reason,
             pose=pose,
             tag_id=tag_id,
+            obstacle=obstacle,
+            blocked_for_s=blocked_for_s,
         )
         self._next_seq += 1
         self._buffer.append(event)

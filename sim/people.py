@@ -85,7 +85,9 @@ class Person:
 class Crowd:
     """``count`` people on ``hospital``'s floor, seeded by ``seed``."""
 
-    def __init__(self, hospital: HospitalMap, count: int, *, seed: int) -> None:
+    def __init__(
+        self, hospital: HospitalMap, count: int, *, seed: int, start_s: float = 0.0
+    ) -> None:
         if count < 0:
             raise ValueError(f"people: {count} must be >= 0")
         self.hospital = hospital
@@ -99,7 +101,7 @@ class Crowd:
             behaviour = behaviours[i % len(behaviours)] if count > 1 else "walker"
             start = self._first_leg(behaviour, rng)
             self.people.append(Person(f"person-{i + 1:02d}", behaviour, rng, start))
-        self._due_s = 0.0
+        self._due_s = start_s  # the people appear at this time of the world's clock
 
     # --- the scenario's legs -----------------------------------------------------------
     def _clip(self, x: float, y: float) -> tuple[float, float]:

@@ -127,6 +127,12 @@ class LaneTracker:
         """R_T_W the towing allocation assumes (control/hitch.py); straight by default."""
         return self._hitch
 
+    def halt(self) -> None:
+        """The wheels were braked to rest outside the plan (a protective stop): plan on
+        from standstill."""
+        self._planner.reset(0.0)
+        self._omega = self._omega_rate = 0.0
+
     def set_hitch(self, r_t_w: Pose2D) -> None:
         """Where the chair sits on the pads (a crooked grip: ``HitchEstimator``)."""
         self._hitch = r_t_w

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 from protocol.hospital_map import HospitalMap
 from protocol.robot import RobotSpec
+from robot_agent.control.protective_field import FieldSettings, ProtectiveField
 from robot_agent.hardware import Hardware
 from robot_agent.mission.confirmation import NodeConfirmer
 from robot_agent.mission.frame_tap import FrameTap
@@ -48,6 +49,7 @@ class MissionContext(MotionContext):
     localization: Localization
     confirmer: NodeConfirmer  # reporting only: which tag confirmed each node reached
     perception: Perception
+    guard: ProtectiveField | None = None  # the depth camera's protective field while driving
 
 
 def motion_context(
@@ -96,4 +98,14 @@ def mission_context(
         localization=localization,
         confirmer=confirmer,
         perception=lane_perception(robot.camera, vision, separate_process=agent.perception_process),
+        guard=ProtectiveField(
+            robot.depth,
+            FieldSettings(
+                decel_mps2=agent.accel_long_max_mps2,
+                jerk_mps3=agent.jerk_max_mps3,
+                blocked_after_s=settings.blocked_report_s,
+            ),
+        )
+        if settings.protective_field
+        else None,
     )

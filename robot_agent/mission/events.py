@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-from protocol.agent_link import EventKind, RobotMode
+from protocol.agent_link import EventKind, ObstacleKind, RobotMode
 from protocol.geometry import Pose2D
 
 ErrorLevel = Literal["warning", "fatal"]
@@ -23,6 +23,8 @@ class MissionEvent:
     reason: str | None = None
     pose: Pose2D | None = None
     tag_id: int | None = None  # arrived: the floor tag that confirmed the node, None: none seen
+    obstacle: ObstacleKind | None = None  # the protective field's events: what is in the way
+    blocked_for_s: float | None = None  # blocked, unblocked: how long the robot has waited
 
 
 @dataclass(frozen=True, slots=True)

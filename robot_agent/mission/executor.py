@@ -172,7 +172,36 @@ class MissionExecutor:
             outcome = self.activities.step(dt)
             if outcome is not None:
                 self._apply(outcome)
+        self._field_events()
         self.activities.feed_localization()
+
+    def _field_events(self) -> None:
+        """The protective field's news (blocked, unblocked, emergency stops) as events."""
+        guard = self.context.guard
+        if guard is None or not guard.notices:
+            return
+        pose = self.context.localization.robot_pose
+        for notice in guard.drain():
+            what = f"a {notice.what}" if notice.what != "obstacle" else "an obstacle"
+            reason = {
+                "blocked": f"blocked by {what} {notice.clearance_m:.2f} m ahead for "
+                f"{notice.held_s:.0f} s",
+                "unblocked": f"the way is clear again after {notice.held_s:.0f} s",
+                "emergency_stop": f"hard stop at {notice.speed_mps:.2f} m/s for {what} "
+                f"{notice.clearance_m:.2f} m ahead",
+            }[notice.kind]
+            order_id = self.order.order_id if self.order else None
+            self.events.append(
+                MissionEvent(
+                    notice.kind,
+                    order_id,
+                    self.context.hardware.now_s(),
+                    reason=reason,
+                    pose=pose,
+                    obstacle=notice.what if notice.kind != "unblocked" else None,
+                    blocked_for_s=notice.held_s if notice.kind != "emergency_stop" else None,
+                )
+            )
 
     def _hold(self, dt_s: float) -> None:
         """Paused or e-stopped: nothing but stopping happens."""

@@ -126,6 +126,14 @@ class MissionSettings(BaseSettings):
         default=1.5, gt=0, description="tags this close to a node confirm passing it"
     )
 
+    # --- protective field (robot_agent/control/protective_field.py) ---------------------
+    protective_field: bool = Field(
+        default=True, description="slow down and stop for what the depth camera sees ahead"
+    )
+    blocked_report_s: float = Field(
+        default=10.0, gt=0, description="held by an obstacle this long: tell the dispatcher"
+    )
+
     # --- watchdog ------------------------------------------------------------------------
     watchdog_timeout_s: float = Field(
         default=0.3, gt=0, description="control loop silent this long: wheels stopped"
