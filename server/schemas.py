@@ -114,6 +114,16 @@ class RobotCreate(_Strict):
     name: str = Field(min_length=1, max_length=128)
 
 
+class BlockedPublic(BaseModel):
+    """A robot held by something in its way longer than its limit (its protective field)."""
+
+    obstacle: Literal["person", "object", "robot", "obstacle"] = Field(
+        description="what the robot's depth camera takes it for ('obstacle': cannot tell)"
+    )
+    since: datetime = Field(description="when the robot stopped for it")
+    reason: str | None = Field(default=None, description="the robot's own words")
+
+
 class RobotPublic(BaseModel):
     id: str
     name: str
@@ -127,6 +137,9 @@ class RobotPublic(BaseModel):
     cross_track_m: float | None
     ride_id: str | None
     last_seen_at: datetime | None
+    blocked: BlockedPublic | None = Field(
+        default=None, description="held by an obstacle (cleared when it drives on)"
+    )
 
 
 class StationPublic(BaseModel):

@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 
-from protocol.agent_link import Event, Hello, OrderProgress, State, Telemetry
+from protocol.agent_link import FIELD_EVENT_KINDS, Event, Hello, OrderProgress, State, Telemetry
 from protocol.states import RideStatus, RobotStatus
 from server.db.models import Ride, Robot
 from server.db.session import Database
 from server.link.errors import FrameRefused
+from server.schemas import BlockedPublic
 from server.services.agent_event_marks import DbEventSeqStore
 from server.services.dispatch_link import OrderSender
 from server.services.event_bus import EventBus
@@ -40,6 +41,7 @@ from server.services.unit_of_work import Unit, unit_of_work
 log = logging.getLogger("towfleet.dispatcher")
 B = RobotStatus
 FAULT_EVENTS = frozenset({"lane_lost", "coupling_fault", "order_failed"})
+CLEARS_BLOCKED = FAULT_EVENTS | {"completed", "cancelled", "unblocked"}
 
 
 def robot_actor(robot_id: str) -> str:
@@ -209,6 +211,10 @@ class AgentListenerService:
     async def _apply_event(self, unit: Unit, robot_id: str, event: Event) -> None:
         actor = robot_actor(robot_id)
         robot = await ensure_robot(unit, robot_id, name=None, actor=actor)
+        if event.kind in FIELD_EVENT_KINDS or event.kind in CLEARS_BLOCKED:
+            self._field_event(unit, robot, event)
+        if event.kind in FIELD_EVENT_KINDS:
+            return
         ride = await unit.session.get(Ride, robot.ride_id) if robot.ride_id else None
         if event.kind == "order_failed" and self._refused(robot_id, event):
             # Refused (busy with another order, e-stopped): the robot is fine, the ride waits.
@@ -271,6 +277,28 @@ class AgentListenerService:
                 actor=actor,
                 reason=event.reason or "cancelled on the robot",
             )
+
+    def _field_event(self, unit: Unit, robot: Robot, event: Event) -> None:
+        """The protective field's news: ``blocked`` shows on the robot until it drives on
+        (``unblocked``) or its order ends; an emergency stop goes on the log."""
+        live = self.fleet.live_of(robot.id)
+        if event.kind == "emergency_stop":
+            log.warning("robot %s: emergency stop: %s", robot.id, event.reason)
+            return
+        if event.kind == "blocked":
+            held = timedelta(seconds=event.blocked_for_s or 0.0)
+            live.blocked = BlockedPublic(
+                obstacle=event.obstacle or "obstacle",
+                since=datetime.now(UTC) - held,
+                reason=event.reason,
+            )
+            log.info("robot %s: blocked: %s", robot.id, event.reason)
+        elif live.blocked is not None:
+            live.blocked = None
+        else:
+            return
+        fleet = self.fleet
+        unit.emit("robot.updated", robot.id, lambda: fleet.view(robot).model_dump(mode="json"))
 
     def _refused(self, robot_id: str, event: Event) -> bool:
         """An order the robot never ran: its states show another order (or none).

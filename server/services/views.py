@@ -8,7 +8,14 @@ from typing import Any
 
 from protocol.states import RideStatus, RobotStatus
 from server.db.models import AuditEntry, Ride, Robot
-from server.schemas import PosePublic, RideDetail, RideEventPublic, RidePublic, RobotPublic
+from server.schemas import (
+    BlockedPublic,
+    PosePublic,
+    RideDetail,
+    RideEventPublic,
+    RidePublic,
+    RobotPublic,
+)
 from server.services.commanded import Commanded
 
 IMAGE_FIELDS = frozenset({"thumbnail_jpeg_b64", "mask_png_b64"})  # of LiveRobot.extras
@@ -35,6 +42,7 @@ class LiveRobot:
     route: list[dict[str, Any]] = field(default_factory=list)  # current order's lanes
     extras: dict[str, Any] = field(default_factory=dict)  # last telemetry message
     docked_model: str | None = None
+    blocked: BlockedPublic | None = None  # the agent's last ``blocked`` event, until it clears
 
     def telemetry_data(self, *, images: bool = True) -> dict[str, Any]:
         """The ``robot.telemetry`` event payload (dashboard fields, see web/models.py).
@@ -52,6 +60,7 @@ class LiveRobot:
             "battery_soc": self.battery_soc,
             "route": self.route,
             "wheelchair": {"docked": self.mode == "towing", "model": self.docked_model},
+            "blocked": None if self.blocked is None else self.blocked.model_dump(mode="json"),
         }
         data.update(
             {
@@ -111,6 +120,7 @@ def robot_public(robot: Robot, live: LiveRobot | None, *, connected: bool) -> Ro
         cross_track_m=_pick(live, "cross_track_m", robot.cross_track_m),
         ride_id=None if robot.ride_id is None else str(robot.ride_id),
         last_seen_at=_pick(live, "last_seen_at", robot.last_seen_at),
+        blocked=live.blocked if live is not None else None,
     )
 
 

@@ -96,3 +96,35 @@ async def test_an_event_for_another_order_leaves_the_ride_and_the_robot_as_they_
         f"robot tow-1: lane_lost event for order {old} ignored "
         f"(its current order is {agent.order.order_id})"
     ) in [r.getMessage() for r in caplog.records]
+
+
+async def test_a_blocked_robot_shows_blocked_until_it_drives_on(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, agents=("tow-1",)) as kit:
+        agent = await kit.agent("tow-1", x=12.0, y=2.0, script=Script(hold_at=1))
+        ride = await kit.request_ride("Lobby", "Ward A")
+        await kit.ride_until(ride["id"], "to_pickup")
+        assert agent.order is not None and agent.client is not None
+        order_id = agent.order.order_id
+        await agent.client.send_event(
+            "blocked",
+            order_id=order_id,
+            reason="blocked by an object 0.41 m ahead for 10 s",
+            obstacle="object",
+            blocked_for_s=10.0,
+        )
+        live = kit.dispatcher.fleet.live_of("tow-1")
+        await kit.until(lambda: live.blocked is not None)
+        robot = (await kit.http.get("/api/v1/robots/tow-1", headers=kit.auth())).json()
+        assert robot["blocked"]["obstacle"] == "object"
+        assert robot["blocked"]["reason"] == "blocked by an object 0.41 m ahead for 10 s"
+        assert robot["status"] != "fault"
+        await agent.client.send_event(
+            "unblocked", order_id=order_id, reason="the way is clear", blocked_for_s=21.0
+        )
+        await kit.until(lambda: live.blocked is None)
+        robot = (await kit.http.get("/api/v1/robots/tow-1", headers=kit.auth())).json()
+        assert robot["blocked"] is None
+        rides = (await kit.http.get(f"/api/v1/rides/{ride['id']}", headers=kit.auth())).json()
+        assert rides["status"] == "to_pickup"  # a blocked robot's ride waits, it is not failed
