@@ -15,6 +15,13 @@ unpaced (as fast as the agents allow), so ``real_time_factor`` says whether this
 fleet could run in real time on this machine: simulated seconds per wall second.
 ``cpu_real_time_factor`` is simulated seconds per CPU second of the shards (the
 agents and the floor), which other work on the machine does not change.
+
+The floor is one world (``harness.fleet.exchange``): ``--people`` walk it and
+``--obstacles`` beds and carts are parked on its tapes for minutes (both seeded by
+``--seed``); every contact of a robot or its chair with anything is a collision,
+listed with who, where and the speeds, and a failure: the command then exits 1
+after printing its JSON. It reports collisions by kind, near misses (closer than
+0.3 m), the time robots were held by obstacles, and rides completed per hour.
 """
 
 from __future__ import annotations
@@ -40,7 +47,14 @@ import numpy as np
 
 from cli.errors import CliError
 from cli.options import add_json, add_map, add_seed
-from harness.fleet.shard import ShardPlan, ShardResult, ShardSync, run_shard
+from harness.fleet.shard import (
+    SYNC_PERIOD_S,
+    ShardPlan,
+    ShardResult,
+    ShardSync,
+    floor_array_size,
+    run_shard,
+)
 from harness.fleet.staff import FleetStaff
 from harness.provisioning import agent_tokens, create_token
 from protocol.geometry import Pose2D
@@ -73,6 +87,16 @@ def configure(parser: argparse.ArgumentParser) -> None:
         metavar="N",
         help="threads stepping each shard's agents (default 1: the shard's event loop's "
         "thread; more overlap only OpenCV's work, which releases the GIL)",
+    )
+    parser.add_argument(
+        "--people", type=int, default=0, metavar="N", help="people walking the floor (default 0)"
+    )
+    parser.add_argument(
+        "--obstacles",
+        type=int,
+        default=0,
+        metavar="N",
+        help="beds and carts parked on tapes for minutes during the run (default 0)",
     )
     add_json(parser)
     parser.set_defaults(run=run_bench_fleet)
@@ -130,6 +154,10 @@ def run_bench_fleet(args: argparse.Namespace) -> int:
         raise CliError(f"--threads: {args.threads} must be in 1..16")
     if not 1 <= args.processes <= 16:
         raise CliError(f"--processes: {args.processes} must be in 1..16")
+    if not 0 <= args.people <= 500:
+        raise CliError(f"--people: {args.people} must be in 0..500")
+    if not 0 <= args.obstacles <= 100:
+        raise CliError(f"--obstacles: {args.obstacles} must be in 0..100")
     hospital = load_map(args.map)
     poses = start_poses(hospital, args.robots)
     with tempfile.TemporaryDirectory(prefix="towfleet-fleet-") as tmp:
@@ -148,7 +176,7 @@ def run_bench_fleet(args: argparse.Namespace) -> int:
             dispatcher.terminate()
             dispatcher.wait(timeout=20)
     print(json.dumps(result) if args.json else json.dumps(result, indent=2))
-    return 0
+    return 1 if result["failures"] else 0
 
 
 def shard_plans(
@@ -169,6 +197,9 @@ def shard_plans(
             threads=args.threads,
             dispatcher_url=f"http://127.0.0.1:{port}",
             robots=tuple((rid, pose, tokens[rid]) for rid, pose in robots[k::count]),
+            fleet_ids=tuple(rid for rid, _ in robots),
+            people=args.people,
+            obstacles=args.obstacles,
         )
         for k in range(count)
     ]
@@ -187,6 +218,7 @@ async def _fleet(
         ctx.Barrier(len(plans)),
         ctx.Array("d", len(plans)),
         ctx.Event(),
+        ctx.Array("d", floor_array_size(sum(len(p.robots) for p in plans))),
     )
     results = ctx.Queue()
     procs = [ctx.Process(target=run_shard, args=(p, sync, results), daemon=True) for p in plans]
@@ -308,10 +340,43 @@ def fleet_figures(
         "robots_by_phase_mean": {k: round(v, 2) for k, v in sorted(phases.items())},
         "ride_statuses": statuses,
         "connected_at_end": sum(r.connected_at_end for r in shards),
+        **floor_figures(args, shards, statuses, sim_s),
         "load_average_1min": round(os.getloadavg()[0], 2),
         "limited_by": "each shard process runs its agents' camera render + vision + "
         "control on one interpreter (threads overlap only OpenCV's work); the shards wait "
         "for the slowest at every lockstep barrier; the dispatcher is a subprocess",
+    }
+
+
+def floor_figures(
+    args: argparse.Namespace, shards: list[ShardResult], statuses: dict[str, int], sim_s: float
+) -> dict[str, object]:
+    """The shared floor's figures: collisions (each one a failure), near misses, time
+    held by obstacles, emergency stops, rides per hour."""
+    collisions = sorted((c for r in shards for c in r.collisions), key=lambda c: c["t_s"])
+    by_kind: dict[str, int] = {}
+    for c in collisions:
+        by_kind[c["kind"]] = by_kind.get(c["kind"], 0) + 1
+    closest = [r.closest_m for r in shards if r.closest_m is not None]
+    failures = [
+        f"t={c['t_s']:.1f} s {c['kind']}: {c['body_a']} at {c['speed_a_mps']:.2f} m/s and "
+        f"{c['body_b']} at {c['speed_b_mps']:.2f} m/s at ({c['x_m']:.1f}, {c['y_m']:.1f})"
+        for c in collisions
+    ]
+    return {
+        "people": args.people,
+        "obstacles": args.obstacles,
+        "sync_period_s": SYNC_PERIOD_S,
+        "collisions": len(collisions),
+        "collisions_by_kind": by_kind,
+        "near_misses": sum(r.near_misses for r in shards),
+        "closest_near_miss_m": round(min(closest), 3) if closest else None,
+        "time_blocked_s": round(sum(r.blocked_s for r in shards), 1),
+        "blocked_reports": sum(r.blocked_reports for r in shards),
+        "emergency_stops": sum(r.emergency_stops for r in shards),
+        "rides_completed": statuses.get("completed", 0),
+        "rides_per_hour": round(statuses.get("completed", 0) * 3600.0 / max(sim_s, 1e-9), 1),
+        "failures": failures[:50],
     }
 
 

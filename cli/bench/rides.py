@@ -124,6 +124,7 @@ def summarize(rides: list[dict[str, object]], *, wall_s: float, workers: int) ->
         ),
         "lane_losses": round(sum(_num(r, "lane_losses") for r in rides)),
         "coupling_faults": round(sum(_num(r, "coupling_faults") for r in rides)),
+        "collisions": round(sum(_num(r, "collisions") for r in rides)),
         "chairs_outside_capture": sum(1 for r in rides if r["chair_outside_capture"]),
         "stops": round(sum(_num(r, "stops") for r in rides)),
         "stops_confirmed": round(sum(_num(r, "stops_confirmed") for r in rides)),

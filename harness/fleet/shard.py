@@ -6,9 +6,12 @@ of them need both cores: the fleet is split by robot over ``--processes`` shard
 processes. Every shard loads the same map into its own ``SimFloor`` and steps it in
 lockstep with the others: each waits at a barrier every ``SYNC_PERIOD_S`` of
 simulated time, so all robots share one clock (the slowest shard paces the fleet)
-on one floor. The split is exact because nothing in the simulator couples two
-robots: the camera draws only the floor, chairs are placed per ride at the ride's
-robot, and there is no robot-robot contact model.
+on one floor. The floor is one world: at every barrier the shards exchange their
+robots' poses, speeds and chairs through shared memory (``harness.fleet.exchange``),
+so each shard's world holds the others' robots and chairs as moving obstacles that
+its contact monitor checks and its cameras see; the people and parked objects are
+scenario-seeded, the same in every shard. ``SYNC_PERIOD_S`` bounds how stale
+another shard's robot may be (extrapolated at its speed meanwhile).
 
 Each shard's agents have their own real agent links to the one dispatcher; staff
 requests come from the parent process (``cli.bench.fleet``), which reads the shards'
@@ -18,6 +21,7 @@ clocks from shared memory.
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import multiprocessing.synchronize
 import sys
 import time
@@ -29,6 +33,7 @@ from multiprocessing.sharedctypes import SynchronizedArray
 from pathlib import Path
 from typing import Any
 
+from harness.fleet.exchange import SLOT, FleetExchange
 from harness.fleet.sim_floor import SimFloor
 from protocol.geometry import Pose2D
 from protocol.hospital_map import load_map
@@ -37,7 +42,7 @@ from robot_agent.link_client import LinkClientSettings
 from robot_agent.settings import AgentSettings
 from sim.hardware import SimHardware
 
-SYNC_PERIOD_S = 0.5  # [s] simulated time between the shards' lockstep barriers
+SYNC_PERIOD_S = 0.1  # [s] simulated time between the shards' lockstep barriers (and exchanges)
 PHASE_SAMPLE_S = 0.5  # [s] simulated time between ride-phase samples
 BARRIER_TIMEOUT_S = 120.0  # [s] a shard that does not arrive in this long has failed
 CONNECT_TIMEOUT_S = 60.0  # [s] for every agent of a shard to hold its link
@@ -55,6 +60,9 @@ class ShardPlan:
     threads: int
     dispatcher_url: str
     robots: tuple[tuple[str, Pose2D, str], ...]  # (robot id, start pose, agent token)
+    fleet_ids: tuple[str, ...] = ()  # every robot of the fleet, in exchange slot order
+    people: int = 0
+    obstacles: int = 0
 
 
 @dataclass(frozen=True)
@@ -68,6 +76,12 @@ class ShardSync:
     lockstep: multiprocessing.synchronize.Barrier
     clocks_s: SynchronizedArray[Any]
     done: multiprocessing.synchronize.Event
+    floor: SynchronizedArray[Any]  # the exchange's two banks of robot slots
+
+
+def floor_array_size(robots: int) -> int:
+    """Doubles the exchange's shared array needs for a fleet of ``robots``."""
+    return 2 * SLOT * robots
 
 
 @dataclass
@@ -85,6 +99,13 @@ class ShardResult:
     phase_samples: int
     phase_totals: dict[str, int] = field(default_factory=dict)
     driving_total: int = 0
+    collisions: list[dict[str, Any]] = field(default_factory=list)
+    near_misses: int = 0
+    closest_m: float | None = None  # the smallest near-miss clearance
+    blocked_s: float = 0.0  # summed over the shard's agents: time held by an obstacle
+    blocked_reports: int = 0
+    emergency_stops: int = 0
+    exchanges: int = 0
     error: str = ""
 
 
@@ -153,7 +174,14 @@ def run_shard(plan: ShardPlan, sync: ShardSync, results: Any) -> None:
 
 async def _shard(plan: ShardPlan, sync: ShardSync, results: Any) -> None:
     hospital = load_map(plan.map_path)
-    floor = SimFloor(hospital, seed=plan.seed, camera_hz=plan.camera_hz, speed=0.0)
+    floor = SimFloor(
+        hospital,
+        seed=plan.seed,
+        camera_hz=plan.camera_hz,
+        speed=0.0,
+        people=plan.people,
+        obstacles=plan.obstacles,
+    )
     agents = [_agent(plan, floor, robot_id, pose, token) for robot_id, pose, token in plan.robots]
     for robot_id, _, _ in plan.robots:  # the floor raster (once) and every camera model
         floor.world.robot(robot_id).camera.renderer()
@@ -201,6 +229,10 @@ async def _drive(
     phases = PhaseCounter()
     dt = agents[0].executor.context.agent.control_dt_s
     stepper = AgentStepper(agents, plan.threads)
+    exchange = FleetExchange(sync.floor, plan.fleet_ids, floor.world, floor.chair_of)
+    floor.world.bodies.remote = exchange
+    barrier = 0
+    await _exchange(exchange, sync, barrier, floor.world.t_s)
     start_sim, start_wall, start_cpu = floor.world.t_s, time.perf_counter(), time.process_time()
     next_sample_s, next_sync_s, tick_s = start_sim, start_sim + SYNC_PERIOD_S, 0.0
     try:
@@ -213,11 +245,15 @@ async def _drive(
             tick_s += time.perf_counter() - t0
             await floor.advance(dt)
             sync.clocks_s[plan.index] = floor.world.t_s - start_sim
-            if floor.world.t_s >= next_sync_s:
+            if floor.world.t_s >= next_sync_s - 1e-9:
                 next_sync_s += SYNC_PERIOD_S
-                await asyncio.to_thread(sync.lockstep.wait, BARRIER_TIMEOUT_S)
+                barrier += 1
+                await _exchange(exchange, sync, barrier, floor.world.t_s)
     finally:
         stepper.close()
+    contacts = floor.world.bodies.contacts.log
+    guards = [a.executor.context.guard for a in agents]
+    held = [g for g in guards if g is not None]
     return ShardResult(
         index=plan.index,
         robots=len(agents),
@@ -230,4 +266,18 @@ async def _drive(
         phase_samples=phases.samples,
         phase_totals=phases.totals,
         driving_total=phases.driving,
+        collisions=[dataclasses.asdict(c) for c in contacts.collisions],
+        near_misses=len(contacts.near_misses),
+        closest_m=min((m.clearance_m for m in contacts.near_misses), default=None),
+        blocked_s=sum(g.held_total_s for g in held),
+        blocked_reports=sum(g.blocked_reports for g in held),
+        emergency_stops=sum(g.emergencies for g in held),
+        exchanges=exchange.exchanges,
     )
+
+
+async def _exchange(exchange: FleetExchange, sync: ShardSync, barrier: int, t_s: float) -> None:
+    """Publish this shard's robots, wait for every shard, read theirs."""
+    exchange.publish(barrier, t_s)
+    await asyncio.to_thread(sync.lockstep.wait, BARRIER_TIMEOUT_S)
+    exchange.collect(barrier)

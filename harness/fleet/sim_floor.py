@@ -81,6 +81,10 @@ class SimFloor:
 
         return on_event
 
+    def chair_of(self, robot_id: str) -> str | None:
+        """The chair of the robot's current ride (waiting for it or on its deck)."""
+        return self._carrying.get(robot_id)
+
     def attach(self, agent: RobotAgent) -> None:
         """Wire an agent's order and event listeners to this floor."""
         agent.order_listeners.append(self.order_hook(agent.robot_id))

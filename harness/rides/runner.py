@@ -34,6 +34,7 @@ from robot_agent.perception import Perception, ProcessLanePerception
 from robot_agent.settings import AgentSettings
 from routing import Route, RouteError, plan_route, plan_route_from_pose
 from routing.orders import OrderSegment, build_order, ride_order
+from sim.contacts import Collision
 from sim.hardware import SimHardware
 from sim.lighting import LightingPreset
 from sim.towing import CouplingFault
@@ -70,6 +71,7 @@ class RideReport:
     cross_track_m: list[float] = field(default_factory=list)
     lane_losses: int = 0
     coupling_faults: int = 0
+    collisions: int = 0  # contacts of the robot or its chair with anything (sim.contacts)
     docking_attempts: int = 0
     stop_error_m: float | None = None
     max_lateral_accel_mps2: float = 0.0
@@ -110,6 +112,7 @@ class RideReport:
             "cross_track_max_m": round(float(xt.max()), 4),
             "lane_losses": self.lane_losses,
             "coupling_faults": self.coupling_faults,
+            "collisions": self.collisions,
             "docking_attempts": self.docking_attempts,
             "stop_error_m": None if self.stop_error_m is None else round(self.stop_error_m, 4),
             "max_lateral_accel_mps2": round(self.max_lateral_accel_mps2, 3),
@@ -245,6 +248,10 @@ class RideRunner:
             ok = self._drive_order(progress)
             if ok:
                 self.report.completed, self.report.outcome = True, "completed"
+        if self.report.collisions and self.report.completed:
+            first = self.world.bodies.contacts.log.collisions[0]
+            self.report.completed, self.report.outcome = False, "collision"
+            self.report.reason = first.reason
         self.report.sim_time_s = self.world.t_s
         self.report.wall_time_s = time.perf_counter() - start
         self.report.vision_process_cpu_s = self._vision_cpu_s() - start_vision
@@ -310,6 +317,8 @@ class RideRunner:
             for event in self.world.drain_events():
                 if isinstance(event, CouplingFault):
                     self.report.coupling_faults += 1
+                elif isinstance(event, Collision):
+                    self.report.collisions += 1
 
     def _after_tick(self) -> None:
         ex = self.executor

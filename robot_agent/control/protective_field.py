@@ -172,6 +172,7 @@ class ProtectiveField:
         self.notices: list[FieldNotice] = []
         self.held_total_s = 0.0  # time held since the agent started (for reports)
         self.emergencies = 0
+        self.blocked_reports = 0
         self.frames_read = 0
         self._next_read_s = -math.inf
         self._held_since: float | None = None
@@ -287,6 +288,7 @@ class ProtectiveField:
             self._clear_since = None
         if not self._reported and t_s - held_since >= s.blocked_after_s:
             self._reported = True
+            self.blocked_reports += 1
             self._notice("blocked", speed, held_s=t_s - held_since)
         return FieldCommand("held", 0.0, False)
 

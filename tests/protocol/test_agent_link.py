@@ -296,3 +296,16 @@ def test_every_json_example_in_the_protocol_document_is_a_valid_message() -> Non
     assert len(blocks) >= 10
     types = {parse_message(block).type for block in blocks}
     assert types == set(MESSAGE_TYPES)  # the document shows every message type
+
+
+def test_a_blocked_event_names_its_obstacle_and_only_field_events_carry_one() -> None:
+    event = {"protocol_version": "1.0", "type": "event", "robot_id": "r1", "agent_session": "s1", "seq": 1,
+             "order_id": "o1", "reason": "blocked by a person 0.40 m ahead for 10 s"}  # fmt: skip
+    ok = parse_message(
+        json.dumps({**event, "kind": "blocked", "obstacle": "person", "blocked_for_s": 10.0})
+    )
+    assert isinstance(ok, Event) and ok.obstacle == "person" and ok.blocked_for_s == 10.0
+    err = _error({**event, "kind": "blocked", "blocked_for_s": 10.0})
+    assert str(err) == "event.obstacle: a blocked event names its obstacle and blocked_for_s"
+    err = _error({**event, "kind": "docked", "obstacle": "person"})
+    assert str(err) == "event.obstacle: only the protective field's events, not docked"
