@@ -22,7 +22,8 @@ from sim.footprints import Footprint
 from sim.parked import ParkedObject, parked_schedule
 from sim.people import Crowd
 
-VIEW_RANGE_M = 5.0  # [m] bodies farther than this from a camera are not drawn or cast
+VIEW_RANGE_M = 4.5  # [m] bodies farther than this from a robot are not cast for depth
+CAMERA_REACH_M = 2.0  # [m] nor drawn: the colour camera's top row meets the floor at 1.4 m
 
 
 @dataclass(frozen=True, slots=True)

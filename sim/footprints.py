@@ -51,6 +51,14 @@ class Footprint:
     vx_mps: float = 0.0
     vy_mps: float = 0.0
     owner: str = ""
+    bound_m: float = 0.0  # radius of the circle about the centre holding it (set on creation)
+
+    def __post_init__(self) -> None:
+        if self.bound_m <= 0.0:
+            bound = (
+                self.radius_m if self.radius_m > 0.0 else math.hypot(self.half_x_m, self.half_y_m)
+            )
+            object.__setattr__(self, "bound_m", bound)
 
     @property
     def is_circle(self) -> bool:
@@ -59,11 +67,6 @@ class Footprint:
     @property
     def speed_mps(self) -> float:
         return math.hypot(self.vx_mps, self.vy_mps)
-
-    @property
-    def bound_m(self) -> float:
-        """Radius of the circle about the centre that holds the whole footprint."""
-        return self.radius_m if self.is_circle else math.hypot(self.half_x_m, self.half_y_m)
 
     def corners(self) -> FloatArray:
         """(4, 2) rectangle corners in G, counter-clockwise (a circle: its bounding box)."""
@@ -75,7 +78,7 @@ class Footprint:
         rot = np.array([[c, -s], [s, c]])
         return local @ rot.T + np.array([self.x_m, self.y_m])
 
-    def outline(self, sides: int = 12) -> FloatArray:
+    def outline(self, sides: int = 10) -> FloatArray:
         """(K, 2) polygon in G: the rectangle's corners, or a circle as a regular polygon."""
         if not self.is_circle:
             return self.corners()

@@ -28,8 +28,8 @@ from sim.clock import DEFAULT_DT_S, SimClock
 from sim.contacts import Collision
 from sim.depth import DepthSensor
 from sim.docking import DockFault, DockingMechanism, DockOutcome
-from sim.floor_bodies import VIEW_RANGE_M, FloorBodies, near
-from sim.footprints import Footprint, chair_footprint, robot_footprint
+from sim.floor_bodies import CAMERA_REACH_M, VIEW_RANGE_M, FloorBodies
+from sim.footprints import Footprint, chair_footprint, clearance_m, robot_footprint
 from sim.mecanum import Twist
 from sim.pose_sensor import PoseSensor
 from sim.render.solids import SolidView, solid_view
@@ -126,6 +126,8 @@ class World:
         self._lanes = {lane.id: lane for lane in hospital.lanes}
         self._chargers = [(s.pose.x, s.pose.y) for s in hospital.stations if s.kind == "charger"]
         self.bodies = FloorBodies(hospital)  # people, parked objects, other shards; contacts
+        self._bodies_cache: list[Footprint] = []
+        self._bodies_at = -1.0
 
     # --- population -------------------------------------------------------------------
     @property
@@ -260,22 +262,42 @@ class World:
             )
         return out
 
+    def floor_bodies(self) -> list[Footprint]:
+        """Every body on the floor now: this world's robots and chairs, people, parked
+        objects and other shards' bodies (computed once per step, kept until the next)."""
+        if self._bodies_at != self.clock.t_s:
+            self._bodies_cache = [*self.own_footprints(), *self.bodies.others(self.t_s)]
+            self._bodies_at = self.clock.t_s
+        return self._bodies_cache
+
+    def nearest_ahead(self, robot_id: str, reach_m: float = 1.5) -> Footprint | None:
+        """Ground truth for reports: the body nearest the robot in front of it."""
+        robot = self.robot(robot_id)
+        me = robot_footprint(robot_id, self.spec.drive, robot.body.pose, robot.velocity_g)
+        ahead = [f for f in self._bodies_ahead(robot, reach_m, chairs=True) if f.owner != robot_id]
+        return min(ahead, key=lambda f: clearance_m(me, f), default=None)
+
     def _camera_solids(self, robot: SimRobot) -> tuple[SolidView, ...]:
-        """The bodies near the robot as the colour camera draws them (chairs included)."""
-        x, y, _ = robot.body.pose
-        chairs = [f for f in self.own_footprints() if f.kind == "chair"]
-        chairs += [f for f in self.bodies.others(self.t_s) if f.kind == "chair"]
-        bodies = [*self._solid_bodies(robot), *near(chairs, x, y, VIEW_RANGE_M)]
-        return tuple(solid_view(f) for f in bodies)
+        """The bodies the colour camera may draw: in front of it and near enough (beyond
+        CAMERA_REACH_M its top row sees the floor short of them)."""
+        return tuple(solid_view(f) for f in self._bodies_ahead(robot, CAMERA_REACH_M, chairs=True))
 
     def _solid_bodies(self, robot: SimRobot) -> list[Footprint]:
-        """What besides the chairs a robot's cameras may see: robots, people, objects."""
-        x, y, _ = robot.body.pose
-        mine = [
-            f for f in self.own_footprints() if f.kind == "robot" and f.body_id != robot.robot_id
-        ]
-        others = [f for f in self.bodies.others(self.t_s) if f.kind != "chair"]
-        return near([*mine, *others], x, y, VIEW_RANGE_M)
+        """What besides the chairs the depth camera may see: robots, people, objects."""
+        return self._bodies_ahead(robot, VIEW_RANGE_M, chairs=False)
+
+    def _bodies_ahead(self, robot: SimRobot, reach_m: float, *, chairs: bool) -> list[Footprint]:
+        x, y, yaw = robot.body.pose
+        c, s = math.cos(yaw), math.sin(yaw)
+        out = []
+        for f in self.floor_bodies():
+            if f.body_id == robot.robot_id or (f.kind == "chair" and not chairs):
+                continue
+            dx, dy = f.x_m - x, f.y_m - y
+            bound = f.bound_m
+            if c * dx + s * dy > -bound and dx * dx + dy * dy < (reach_m + bound) ** 2:
+                out.append(f)
+        return out
 
     def lane(self, lane_id: str) -> Lane:
         try:
@@ -315,6 +337,7 @@ class World:
         for robot in self._robots.values():
             self._step_robot(robot, dt, t)
         self.events.extend(self.bodies.step(t, self.own_footprints()))
+        self._bodies_at = -1.0  # moved: the next floor_bodies() lists them again
         self.clock.tick()
 
     def run(self, duration_s: float) -> None:

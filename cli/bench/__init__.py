@@ -27,6 +27,10 @@ BENCHES: dict[str, tuple[str, str]] = {
         "cli.bench.docking",
         "N dockings alone, chairs up to 15 cm / 10 deg off: success, attempts, estimate error",
     ),
+    "floor": (
+        "cli.bench.floor",
+        "shared floor: contact checks and people per step, protective-field frame cost",
+    ),
     "fleet": ("cli.bench.fleet", "N live agents on one floor with a real dispatcher: RTF"),
     "dashboard": (
         "cli.bench.dashboard",

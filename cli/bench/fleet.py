@@ -37,6 +37,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass
 from multiprocessing.context import SpawnProcess
 from pathlib import Path
@@ -373,11 +374,20 @@ def floor_figures(
         "closest_near_miss_m": round(min(closest), 3) if closest else None,
         "time_blocked_s": round(sum(r.blocked_s for r in shards), 1),
         "blocked_reports": sum(r.blocked_reports for r in shards),
+        "blocked_by": _summed(r.blocked_by for r in shards),
         "emergency_stops": sum(r.emergency_stops for r in shards),
         "rides_completed": statuses.get("completed", 0),
         "rides_per_hour": round(statuses.get("completed", 0) * 3600.0 / max(sim_s, 1e-9), 1),
         "failures": failures[:50],
     }
+
+
+def _summed(counts: Iterable[dict[str, int]]) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for c in counts:
+        for k, v in c.items():
+            out[k] = out.get(k, 0) + v
+    return dict(sorted(out.items()))
 
 
 async def _ride_statuses(staff: httpx.AsyncClient, ride_ids: list[str]) -> dict[str, int]:

@@ -137,4 +137,5 @@ def _moved(f: Footprint, dt_s: float) -> Footprint:
         f.vx_mps,
         f.vy_mps,
         f.owner,
+        f.bound_m,
     )

@@ -104,6 +104,7 @@ class ShardResult:
     closest_m: float | None = None  # the smallest near-miss clearance
     blocked_s: float = 0.0  # summed over the shard's agents: time held by an obstacle
     blocked_reports: int = 0
+    blocked_by: dict[str, int] = field(default_factory=dict)  # ground truth at each report
     emergency_stops: int = 0
     exchanges: int = 0
     error: str = ""
@@ -271,6 +272,7 @@ async def _drive(
         closest_m=min((m.clearance_m for m in contacts.near_misses), default=None),
         blocked_s=sum(g.held_total_s for g in held),
         blocked_reports=sum(g.blocked_reports for g in held),
+        blocked_by=dict(floor.blocked_by),
         emergency_stops=sum(g.emergencies for g in held),
         exchanges=exchange.exchanges,
     )

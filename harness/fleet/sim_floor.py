@@ -49,6 +49,7 @@ class SimFloor:
         self.speed = speed
         self._carrying: dict[str, str] = {}  # robot id -> chair id of its ride
         self._orders_seen: set[str] = set()
+        self.blocked_by: dict[str, int] = {}  # blocked reports by what truly stood ahead
         self._wall0: float | None = None
         self._sim0 = 0.0
         self.steps = 0
@@ -76,6 +77,12 @@ class SimFloor:
 
     def event_hook(self, robot_id: str) -> Callable[[MissionEvent], None]:
         def on_event(event: MissionEvent) -> None:
+            if event.kind == "blocked":
+                body = self.world.nearest_ahead(robot_id)
+                what: str = "nothing" if body is None else body.kind
+                if body is not None and body.kind == "chair":
+                    what = "waiting chair" if body.speed_mps == 0.0 else "towed chair"
+                self.blocked_by[what] = self.blocked_by.get(what, 0) + 1
             if event.kind == "undocked" and robot_id in self._carrying:
                 self.rides.wheel_away(self._carrying.pop(robot_id))
 
