@@ -258,6 +258,18 @@ class ProtectiveField:
         self.mode = "slowing"
         return FieldCommand("slowing", free, False)
 
+    def reset(self, t_s: float) -> None:
+        """A new run starts: nothing held over from the last one (a reported block ends)."""
+        if self.mode == "held" and self._reported and self._held_since is not None:
+            self._notice("unblocked", 0.0, held_s=t_s - self._held_since)
+        self.mode = "clear"
+        self.clearance_m = math.inf
+        self._next_read_s = -math.inf
+        self._held_since = self._clear_since = None
+        self._reported = False
+        self._standoff_m = self.s.standoff_m
+        self._last_t = None
+
     def stopped(self, t_s: float) -> None:
         """The hard brake brought the robot to rest: hold from now."""
         self._hold(t_s)

@@ -124,6 +124,8 @@ class RunDriver:
         self._field = FieldCommand("clear", None, False)  # the protective field's ruling
         self._field_binds = False  # the field's stop, not the run's, is the one ahead
         self._hard_brake: Brake | None = None
+        if ctx.guard is not None:
+            ctx.guard.reset(ctx.hardware.now_s())
         if self.status == "driving":
             self._start_follower()
 

@@ -86,10 +86,11 @@ def test_bench_summary_counts_and_percentiles() -> None:
                 "destination": "xray", "wheelchair": "standard-18", "lighting": "nominal",
                 "stop_error_m": stop, "cross_track_rms_m": 0.01, "sim_time_s": 100.0,
                 "docking_attempts": 1, "lane_losses": 0 if ok else 3, "coupling_faults": 0,
-                "chair_outside_capture": False, "stops": 3, "stops_confirmed": 2 if ok else 0}  # fmt: skip
+                "collisions": 0, "chair_outside_capture": False, "stops": 3, "stops_confirmed": 2 if ok else 0}  # fmt: skip
 
     rides = [ride(i, True, 0.01 * (i + 1)) for i in range(19)] + [ride(19, False, None)]
     s = summarize(rides, wall_s=50.0, workers=2)
+    assert s["collisions"] == 0
     assert (s["rides"], s["completed"], s["success_rate"]) == (20, 19, 0.95)
     assert s["median_stop_error_m"] == 0.1 and s["p95_stop_error_m"] == pytest.approx(0.181)
     assert s["failures"] == [{"seed": 19, "outcome": "lane_lost", "reason": "lane red lost",
