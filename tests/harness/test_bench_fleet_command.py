@@ -16,7 +16,8 @@ pytestmark = [pytest.mark.e2e, pytest.mark.timeout(180)]  # a fleet run
 def test_two_agents_on_one_floor_report_the_fleet_figures() -> None:
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
-        code = main(["bench", "fleet", "--robots", "2", "--sim-seconds", "4", "--json"])
+        code = main(["bench", "fleet", "--robots", "2", "--sim-seconds", "4", "--people", "3",
+                     "--obstacles", "1", "--json"])  # fmt: skip
     assert code == 0
     result = json.loads(out.getvalue())
     assert result["robots"] == 2 and result["camera_hz"] == 15.0
@@ -30,6 +31,19 @@ def test_two_agents_on_one_floor_report_the_fleet_figures() -> None:
     assert sum(result["robots_by_phase_mean"].values()) == pytest.approx(2.0)
     assert 0.0 <= result["robots_driving_mean"] <= 2.0
     assert result["agents_cpu_s"] >= 0.0 and result["cpu_real_time_factor"] > 0.0
+    # one floor: the shards exchanged poses, people walked, nothing was hit
+    assert (result["people"], result["obstacles"]) == (3, 1)
+    assert result["collisions"] == 0 and result["collisions_by_kind"] == {}
+    assert result["failures"] == []
+    assert result["near_misses"] >= 0 and result["time_blocked_s"] >= 0.0
+    assert result["rides_per_hour"] >= 0.0 and result["sync_period_s"] == 0.1
+
+
+def test_bad_people_and_obstacle_counts_are_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "fleet", "--robots", "2", "--people", "-1"]) == 2
+    assert "--people: -1 must be in 0..500" in capsys.readouterr().err
+    assert main(["bench", "fleet", "--robots", "2", "--obstacles", "101"]) == 2
+    assert "--obstacles: 101 must be in 0..100" in capsys.readouterr().err
 
 
 def test_a_bad_thread_count_is_refused(capsys: pytest.CaptureFixture[str]) -> None:

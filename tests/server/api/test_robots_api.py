@@ -25,6 +25,7 @@ ROBOT_FIELDS = {
     "cross_track_m",
     "ride_id",
     "last_seen_at",
+    "blocked",
 }
 
 
@@ -56,6 +57,7 @@ async def test_registering_and_reading_robots(database: DatabaseTarget, ward: Ho
         assert live["connected"] is True and live["status"] == "idle"
         assert live["pose"] == {"x": 6.0, "y": 2.0, "yaw_rad": 0.0}
         assert live["battery_soc"] == 0.8
+        assert live["blocked"] is None  # no obstacle has held it
         missing = await kit.http.get("/api/v1/robots/nope", headers=kit.auth())
         assert missing.status_code == 404 and missing.json()["detail"] == "robot nope not found"
         offline = await _command(kit, "tow-9", "pause", role="staff")
