@@ -35,12 +35,11 @@ from robot_agent.control.hitch import (
     straight_hitch,
 )
 from robot_agent.control.point_to_pose import PointToPoseController, PoseLimits
-from robot_agent.control.protective_field import FieldCommand
 from robot_agent.lane_follower import FollowerStep, LaneFollower, PathEnd, StopAfterDistance
 from robot_agent.mission.confirmation import NodeCheck
 from robot_agent.mission.context import MissionContext
 from robot_agent.mission.dock_estimates import GripEstimate
-from robot_agent.mission.instant_actions import Brake
+from robot_agent.mission.field_guard import RunGuard
 from robot_agent.mission.outcomes import Arrived, Failed
 from robot_agent.mission.recovery import RecoveryBudget
 from robot_agent.mission.run_plan import TRANSFER_REACH_M, RunPlan
@@ -121,11 +120,7 @@ class RunDriver:
             yaw_tolerance_rad=math.radians(2.0),
         )
         self._line_up = PointToPoseController(limits)
-        self._field = FieldCommand("clear", None, False)  # the protective field's ruling
-        self._field_binds = False  # the field's stop, not the run's, is the one ahead
-        self._hard_brake: Brake | None = None
-        if ctx.guard is not None:
-            ctx.guard.reset(ctx.hardware.now_s())
+        self._guard = RunGuard(ctx, chair)  # the protective field's hold on this run
         if self.status == "driving":
             self._start_follower()
 
@@ -235,13 +230,26 @@ class RunDriver:
     def _step_follow(self, dt_s: float) -> None:
         follower = self.follower
         assert follower is not None
-        if self._guard(dt_s, follower):
+        travelled = self.last_step.travelled_m if self.last_step is not None else 0.0
+        braking = -self.last_step.tracker.accel_mps2 if self.last_step is not None else 0.0
+        curvature = self._driven_curvature()
+        ruling = self._guard.rule(
+            dt_s,
+            follower,
+            speed_mps=self.speed_mps,
+            braking_mps2=braking,
+            travelled_m=travelled,
+            to_stop_m=max(self._to_edge_stop_m(), 0.0),
+            curvature_per_m=curvature,
+        )
+        if ruling is not None:  # braking hard: the field has the wheels this tick
+            self.speed_mps = ruling
             return
         self._update_stop()
         step = follower.tick()
         self.last_step = step
         self.speed_mps = abs(float(step.tracker.command.speed_mps))
-        if self._field_binds:
+        if self._guard.binds:
             return  # stopping or held for an obstacle: not the lane's end, nor a lost lane
         obs = follower.last_observation
         self._recoveries.track(
@@ -264,60 +272,12 @@ class RunDriver:
             if self._search_s > SEARCH_TIMEOUT_S:
                 self._lost()
 
-    def _guard(self, dt_s: float, follower: LaneFollower) -> bool:
-        """The protective field's ruling for this tick (``control/protective_field.py``);
-        True if it took the wheels (a hard stop to avoid a collision)."""
-        guard = self._ctx.guard
-        if guard is None:
-            return False
-        hw = self._ctx.hardware
-        now = hw.now_s()
-        clearance = None
-        if guard.due(now):
-            clearance = guard.measure(
-                hw.read_range_profile(),
-                curvature_per_m=self._driven_curvature(),
-                half_width_m=self._half_width_m(),
-                front_m=self._ctx.robot.drive.body_length_m / 2.0,
-            )
-        self._field = guard.update(
-            now,
-            clearance,
-            speed_mps=self.speed_mps,
-            travelled_m=self.last_step.travelled_m if self.last_step is not None else 0.0,
-            planned_m=max(self._to_edge_stop_m(), 0.0),
-            braking_mps2=-self.last_step.tracker.accel_mps2 if self.last_step is not None else 0.0,
-        )
-        if not self._field.emergency:
-            return False
-        if self._hard_brake is None:
-            s = guard.s
-            self._hard_brake = Brake(
-                hw,
-                self._ctx.robot.drive,
-                decel_mps2=s.emergency_decel_mps2,
-                jerk_mps3=s.emergency_jerk_mps3,
-            )
-            self._hard_brake.start()
-        if self._hard_brake.step(dt_s):
-            self._hard_brake = None
-            self.speed_mps = 0.0
-            follower.halt()
-            guard.stopped(now)
-        return True
-
     def _driven_curvature(self) -> float:
         step = self.last_step
         if step is None:
             return 0.0
         command = step.tracker.command
         return float(command.yaw_rate_radps) / max(abs(float(command.speed_mps)), 0.1)
-
-    def _half_width_m(self) -> float:
-        half = self._ctx.robot.drive.body_width_m / 2.0
-        if self._chair is not None:
-            half = max(half, self._chair.main_wheel_track_m / 2.0 + 0.04)
-        return half
 
     def _end_edge(self) -> None:
         """At the current edge's stop: arrived, or on to the next lane (towing into a
@@ -432,11 +392,7 @@ class RunDriver:
         travelled = self.last_step.travelled_m if self.last_step is not None else 0.0
         if remaining <= STOP_HORIZON_M:
             stop = StopAfterDistance(travelled + max(0.0, remaining))
-        free = self._field.free_m
-        self._field_binds = free is not None and (stop is None or free < max(0.0, remaining))
-        if free is not None and self._field_binds:
-            stop = StopAfterDistance(travelled + free)  # short of what the depth camera sees
-        follower.stop = stop
+        follower.stop = self._guard.limit(stop, remaining_m=remaining, travelled_m=travelled)
         follower.path_end = self._path_end_in_odom()
 
     def _path_end_in_odom(self) -> PathEnd | None:

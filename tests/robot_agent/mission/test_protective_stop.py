@@ -42,6 +42,7 @@ class Recorder:
         return best
 
 
+@pytest.mark.slow  # a whole ride, about 100 s simulated
 def test_a_person_stepping_in_front_of_a_towing_robot_is_not_hit() -> None:
     ride = CorridorRide(seed=11)
     ride.run_until(lambda: ride.executor.phase() == "towing", max_s=150.0)
