@@ -99,6 +99,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
         metavar="N",
         help="beds and carts parked on tapes for minutes during the run (default 0)",
     )
+    parser.add_argument(
+        "--no-protective-field",
+        dest="protective_field",
+        action="store_false",
+        help="agents do not stop for what their depth camera sees (collisions counted)",
+    )
     add_json(parser)
     parser.set_defaults(run=run_bench_fleet)
 
@@ -201,6 +207,7 @@ def shard_plans(
             fleet_ids=tuple(rid for rid, _ in robots),
             people=args.people,
             obstacles=args.obstacles,
+            protective_field=args.protective_field,
         )
         for k in range(count)
     ]
@@ -367,6 +374,7 @@ def floor_figures(
     return {
         "people": args.people,
         "obstacles": args.obstacles,
+        "protective_field": args.protective_field,
         "sync_period_s": SYNC_PERIOD_S,
         "collisions": len(collisions),
         "collisions_by_kind": by_kind,

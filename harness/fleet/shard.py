@@ -39,6 +39,7 @@ from protocol.geometry import Pose2D
 from protocol.hospital_map import load_map
 from robot_agent.agent import RobotAgent
 from robot_agent.link_client import LinkClientSettings
+from robot_agent.mission.settings import MissionSettings
 from robot_agent.settings import AgentSettings
 from sim.hardware import SimHardware
 
@@ -63,6 +64,7 @@ class ShardPlan:
     fleet_ids: tuple[str, ...] = ()  # every robot of the fleet, in exchange slot order
     people: int = 0
     obstacles: int = 0
+    protective_field: bool = True  # False: robots drive on into what is in their way
 
 
 @dataclass(frozen=True)
@@ -210,6 +212,7 @@ def _agent(plan: ShardPlan, floor: SimFloor, robot_id: str, pose: Pose2D, token:
         agent=AgentSettings(control_rate_hz=50.0, camera_rate_hz=2.0 * plan.camera_hz),
         link=LinkClientSettings(state_rate_hz=2.0, backoff_max_s=2.0, silence_timeout_s=30.0),
         watchdog_timeout_s=30.0,  # unpaced: a loop pass over N agents is long in wall time
+        settings=MissionSettings(protective_field=plan.protective_field),
     )
     floor.attach(agent)
     return agent
