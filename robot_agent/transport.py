@@ -9,8 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any, Protocol
 
-from protocol.agent_link import Pose, Telemetry
-from protocol.link_parts import EventKind
+from protocol.agent_link import EventKind, ObstacleKind, Pose, Telemetry
 from robot_agent.link_client import LinkHandler
 
 
@@ -34,6 +33,8 @@ class AgentTransport(Protocol):
         reason: str | None = None,
         pose: Pose | None = None,
         tag_id: int | None = None,
+        obstacle: ObstacleKind | None = None,
+        blocked_for_s: float | None = None,
     ) -> Any: ...
 
     async def send_telemetry(self, telemetry: Telemetry) -> bool: ...

@@ -35,9 +35,16 @@ from dataclasses import dataclass, field
 import aiomqtt
 from pydantic import ValidationError
 
-from protocol.agent_link import InstantAction, Order, Pose, State, Telemetry
+from protocol.agent_link import (
+    EventKind,
+    InstantAction,
+    ObstacleKind,
+    Order,
+    Pose,
+    State,
+    Telemetry,
+)
 from protocol.hospital_map import HospitalMap
-from protocol.link_parts import EventKind
 from protocol.robot import RobotSpec
 from protocol.vda5050.actions import INSTANT_FROM_VDA, REPORT_REQUESTS
 from protocol.vda5050.broker import Broker
@@ -129,8 +136,11 @@ class VdaLinkClient:
         reason: str | None = None,
         pose: Pose | None = None,
         tag_id: int | None = None,
+        obstacle: ObstacleKind | None = None,
+        blocked_for_s: float | None = None,
     ) -> None:
-        """A mission event: the VDA view advances and a state goes out now."""
+        """A mission event: the VDA view advances and a state goes out now (the
+        protective field's ``blocked`` shows as a warning in the state's errors)."""
         order = self.view.order
         if order is None or order_id != order.orderId:
             return

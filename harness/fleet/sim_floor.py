@@ -36,14 +36,20 @@ class SimFloor:
         camera_hz: float = 15.0,
         speed: float = 1.0,
         chair_outliers: bool = True,
+        people: int = 0,
+        obstacles: int = 0,
     ) -> None:
+        """``people`` walk the floor and ``obstacles`` beds and carts are parked on its
+        tapes for minutes (scenario-seeded by ``seed``: ``sim.people``, ``sim.parked``)."""
         if speed < 0:
             raise ValueError(f"speed: {speed} must be >= 0 (0: as fast as possible)")
         self.world = World(hospital, seed=seed, lighting=lighting, camera_hz=camera_hz)
+        self.world.bodies.populate(people=people, obstacles=obstacles, seed=seed)
         self.rides = RideWorld(self.world, seed=seed, outliers=chair_outliers)
         self.speed = speed
         self._carrying: dict[str, str] = {}  # robot id -> chair id of its ride
         self._orders_seen: set[str] = set()
+        self.blocked_by: dict[str, int] = {}  # blocked reports by what truly stood ahead
         self._wall0: float | None = None
         self._sim0 = 0.0
         self.steps = 0
@@ -65,15 +71,26 @@ class SimFloor:
             placement = self.rides.on_order(order)
             if placement is not None:
                 self._carrying[robot_id] = placement.chair_id
+                self.world.assign_chair(placement.chair_id, robot_id)
 
         return on_order
 
     def event_hook(self, robot_id: str) -> Callable[[MissionEvent], None]:
         def on_event(event: MissionEvent) -> None:
+            if event.kind == "blocked":
+                body = self.world.nearest_ahead(robot_id)
+                what: str = "nothing" if body is None else body.kind
+                if body is not None and body.kind == "chair":
+                    what = "waiting chair" if body.speed_mps == 0.0 else "towed chair"
+                self.blocked_by[what] = self.blocked_by.get(what, 0) + 1
             if event.kind == "undocked" and robot_id in self._carrying:
                 self.rides.wheel_away(self._carrying.pop(robot_id))
 
         return on_event
+
+    def chair_of(self, robot_id: str) -> str | None:
+        """The chair of the robot's current ride (waiting for it or on its deck)."""
+        return self._carrying.get(robot_id)
 
     def attach(self, agent: RobotAgent) -> None:
         """Wire an agent's order and event listeners to this floor."""

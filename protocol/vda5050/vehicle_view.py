@@ -15,8 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from protocol.agent_link import State
-from protocol.link_parts import EventKind
+from protocol.agent_link import EventKind, State
 from protocol.vda5050.messages import (
     TERMINAL,
     ActionState,
@@ -119,6 +118,13 @@ class OrderView:
             self.done = True
             if kind != "cancelled":
                 self.errors.append(_error(kind, reason, self.order.orderId))
+        elif kind in ("blocked", "emergency_stop"):  # the protective field's reports
+            warning = _error(kind, reason, self.order.orderId, level="WARNING")
+            self.errors = [e for e in self.errors if e.errorType != kind] + [warning]
+        elif kind == "unblocked":
+            self.errors = [
+                e for e in self.errors if e.errorType not in ("blocked", "emergency_stop")
+            ]
 
     def _finish_at_node(
         self, types: tuple[str, ...], status: ActionStatus, why: str | None
@@ -167,11 +173,11 @@ class OrderView:
         return nodes, edges
 
 
-def _error(kind: str, reason: str | None, order_id: str) -> VdaError:
+def _error(kind: str, reason: str | None, order_id: str, *, level: str = "FATAL") -> VdaError:
     return VdaError.model_validate(
         {
             "errorType": {"order_failed": "orderError"}.get(kind, kind),
-            "errorLevel": "FATAL",
+            "errorLevel": level,
             "errorDescription": reason or kind,
             "errorReferences": [{"referenceKey": "orderId", "referenceValue": order_id}],
         }

@@ -39,6 +39,7 @@ from robot_agent.lane_follower import FollowerStep, LaneFollower, PathEnd, StopA
 from robot_agent.mission.confirmation import NodeCheck
 from robot_agent.mission.context import MissionContext
 from robot_agent.mission.dock_estimates import GripEstimate
+from robot_agent.mission.field_guard import RunGuard
 from robot_agent.mission.outcomes import Arrived, Failed
 from robot_agent.mission.recovery import RecoveryBudget
 from robot_agent.mission.run_plan import TRANSFER_REACH_M, RunPlan
@@ -119,6 +120,7 @@ class RunDriver:
             yaw_tolerance_rad=math.radians(2.0),
         )
         self._line_up = PointToPoseController(limits)
+        self._guard = RunGuard(ctx, chair)  # the protective field's hold on this run
         if self.status == "driving":
             self._start_follower()
 
@@ -228,10 +230,27 @@ class RunDriver:
     def _step_follow(self, dt_s: float) -> None:
         follower = self.follower
         assert follower is not None
+        travelled = self.last_step.travelled_m if self.last_step is not None else 0.0
+        braking = -self.last_step.tracker.accel_mps2 if self.last_step is not None else 0.0
+        curvature = self._driven_curvature()
+        ruling = self._guard.rule(
+            dt_s,
+            follower,
+            speed_mps=self.speed_mps,
+            braking_mps2=braking,
+            travelled_m=travelled,
+            to_stop_m=max(self._to_edge_stop_m(), 0.0),
+            curvature_per_m=curvature,
+        )
+        if ruling is not None:  # braking hard: the field has the wheels this tick
+            self.speed_mps = ruling
+            return
         self._update_stop()
         step = follower.tick()
         self.last_step = step
         self.speed_mps = abs(float(step.tracker.command.speed_mps))
+        if self._guard.binds:
+            return  # stopping or held for an obstacle: not the lane's end, nor a lost lane
         obs = follower.last_observation
         self._recoveries.track(
             travelled_m=step.travelled_m,
@@ -252,6 +271,13 @@ class RunDriver:
             self._search_s += dt_s
             if self._search_s > SEARCH_TIMEOUT_S:
                 self._lost()
+
+    def _driven_curvature(self) -> float:
+        step = self.last_step
+        if step is None:
+            return 0.0
+        command = step.tracker.command
+        return float(command.yaw_rate_radps) / max(abs(float(command.speed_mps)), 0.1)
 
     def _end_edge(self) -> None:
         """At the current edge's stop: arrived, or on to the next lane (towing into a
@@ -363,10 +389,10 @@ class RunDriver:
         # the follower holds, which may start ahead of the steered point or, far away,
         # land on a corner's other leg. Only within STOP_HORIZON_M: the plan needs no more.
         remaining = self._to_edge_stop_m()
+        travelled = self.last_step.travelled_m if self.last_step is not None else 0.0
         if remaining <= STOP_HORIZON_M:
-            travelled = self.last_step.travelled_m if self.last_step is not None else 0.0
             stop = StopAfterDistance(travelled + max(0.0, remaining))
-        follower.stop = stop
+        follower.stop = self._guard.limit(stop, remaining_m=remaining, travelled_m=travelled)
         follower.path_end = self._path_end_in_odom()
 
     def _path_end_in_odom(self) -> PathEnd | None:
