@@ -120,6 +120,24 @@ def test_failed_docking_cancel_and_idle_states_validate(
     assert statuses["c1"] == "FINISHED" and "FAILED" in statuses.values()
 
 
+def test_a_blocked_robot_shows_a_warning_until_it_drives_on(
+    vda_validators: dict[str, Any], order: VdaOrder
+) -> None:
+    view = OrderView()
+    view.start(order, {n.nodeId: n.nodeId for n in order.nodes})
+    view.on_event("arrived", "n0", None)
+    view.on_event("blocked", None, "person 0.41 m ahead for 10.0 s")
+    view.on_event("blocked", None, "person 0.40 m ahead for 12.0 s")  # replaces, not stacks
+    message = vda_state(view, _state(5.0), HEADERS.header("state"), map_id=MAP_ID).wire()
+    _valid(vda_validators, "state", message)
+    errors = message["errors"]
+    assert [(e["errorType"], e["errorLevel"]) for e in errors] == [("blocked", "WARNING")]  # type: ignore[index,union-attr]
+    assert errors[0]["errorDescription"] == "person 0.40 m ahead for 12.0 s"  # type: ignore[index]
+    view.on_event("unblocked", None, None)
+    cleared = vda_state(view, _state(5.2), HEADERS.header("state"), map_id=MAP_ID).wire()
+    assert cleared["errors"] == [] and not view.done
+
+
 @pytest.mark.parametrize("kind", ["pause", "resume", "cancel", "estop", "release_estop",
                                   "retry_docking"])  # fmt: skip
 def test_every_instant_action_validates(
