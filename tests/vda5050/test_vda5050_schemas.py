@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import pytest
 import yaml
@@ -130,9 +130,9 @@ def test_a_blocked_robot_shows_a_warning_until_it_drives_on(
     view.on_event("blocked", None, "person 0.40 m ahead for 12.0 s")  # replaces, not stacks
     message = vda_state(view, _state(5.0), HEADERS.header("state"), map_id=MAP_ID).wire()
     _valid(vda_validators, "state", message)
-    errors = message["errors"]
-    assert [(e["errorType"], e["errorLevel"]) for e in errors] == [("blocked", "WARNING")]  # type: ignore[index,union-attr]
-    assert errors[0]["errorDescription"] == "person 0.40 m ahead for 12.0 s"  # type: ignore[index]
+    errors = cast(list[dict[str, Any]], message["errors"])
+    assert [(e["errorType"], e["errorLevel"]) for e in errors] == [("blocked", "WARNING")]
+    assert errors[0]["errorDescription"] == "person 0.40 m ahead for 12.0 s"
     view.on_event("unblocked", None, None)
     cleared = vda_state(view, _state(5.2), HEADERS.header("state"), map_id=MAP_ID).wire()
     assert cleared["errors"] == [] and not view.done
