@@ -9,11 +9,26 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
+from pydantic import ValidationError
+
+from cli.errors import CliError
 from maps import DEMO_HOSPITAL, MAPS_DIR, TEST_COURSES
 from protocol.hospital_map import HospitalMap, load_map
+from robot_agent.settings import AgentSettings
 
-__all__ = ["DEMO_HOSPITAL", "TEST_COURSES", "add_json", "add_map", "add_seed", "read_map"]
+__all__ = [
+    "DEMO_HOSPITAL",
+    "TEST_COURSES",
+    "add_agent_settings",
+    "add_json",
+    "add_map",
+    "add_seed",
+    "agent_settings",
+    "parse_sets",
+    "read_map",
+]
 
 
 def add_map(
@@ -49,3 +64,52 @@ def add_seed(
     parser.add_argument(
         "--seed", type=int, default=default, metavar="N", help=f"{what} (default {default})"
     )
+
+
+def add_agent_settings(parser: argparse.ArgumentParser) -> None:
+    """``--paper`` (Algorithm 1 as published) and ``--set FIELD=VALUE`` (any agent
+    setting, e.g. one of our additions back on: ``--paper --set waypoint_memory=true``)."""
+    parser.add_argument(
+        "--paper",
+        action="store_true",
+        help="the paper's Algorithm 1 as published: no map prior, no waypoint memory, "
+        "no curve prediction, its advance rule (AgentSettings.paper_exact)",
+    )
+    parser.add_argument(
+        "--set",
+        dest="sets",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override one agent setting (robot_agent/settings.py); repeatable",
+    )
+
+
+def parse_sets(items: list[str]) -> dict[str, str]:
+    """``["a=1", "b=x"]`` -> ``{"a": "1", "b": "x"}``; a bad item names itself."""
+    fields = AgentSettings.model_fields
+    sets: dict[str, str] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        name = name.strip().replace("-", "_")
+        if not sep or not name:
+            raise CliError(f"--set: {item!r} is not FIELD=VALUE")
+        if name not in fields:
+            raise CliError(f"--set: unknown agent setting {name!r} (see robot_agent/settings.py)")
+        sets[name] = value.strip()
+    return sets
+
+
+def agent_settings(
+    *, paper: bool, sets: dict[str, str], base: dict[str, Any] | None = None
+) -> AgentSettings:
+    """The agent's settings: ``base`` (the command's own defaults), then the paper's
+    profile if asked, then ``--set``; a bad value names the field."""
+    values: dict[str, Any] = {**(base or {}), **sets}
+    try:
+        return AgentSettings.paper_exact(**values) if paper else AgentSettings(**values)
+    except ValidationError as exc:
+        problems = "; ".join(
+            f"{'.'.join(str(p) for p in e['loc']) or 'settings'}: {e['msg']}" for e in exc.errors()
+        )
+        raise CliError(f"--set: {problems}") from None

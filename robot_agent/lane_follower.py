@@ -106,7 +106,7 @@ class LaneFollower:
         color: LaneColor,
         *,
         mode: DriveMode,
-        controller: ControllerName = "paper",
+        controller: ControllerName | None = None,
         wheelchair: WheelchairModel | None = None,
         settings: AgentSettings | None = None,
         perception: Perception | None = None,
@@ -119,7 +119,8 @@ class LaneFollower:
         (``AgentSettings.use_lane_prior``; control/lane_prior.py). ``hitch``: towing,
         the estimate of where the chair sits on the pads (control/hitch.py), fed with
         every pose reading and shared by the followers of one tow; None: a straight grip
-        at l_v."""
+        at l_v. ``controller``: the lane-tracking law (None: the settings' choice for
+        the mode, ``towing_controller`` or ``standalone_controller``)."""
         if (mode == "towing") != (wheelchair is not None):
             raise ValueError("towing needs the docked wheelchair model; standalone takes none")
         if hitch is not None and mode != "towing":
@@ -129,6 +130,9 @@ class LaneFollower:
         self._color = color
         self._s = settings or AgentSettings()
         self._l_v = wheelchair.l_v_m if wheelchair is not None else 0.0
+        if controller is None:
+            towing = mode == "towing"
+            controller = self._s.towing_controller if towing else self._s.standalone_controller
         self.tracker = LaneTracker(
             make_controller(controller, self._s),
             self._s,
@@ -146,7 +150,7 @@ class LaneFollower:
             period_s=self._s.camera_period_s,
             latency_s=self._s.perception_latency_s,
         )
-        self._latch = CornerLatch()
+        self._latch = CornerLatch(paper_release=self._s.corner_release == "paper")
         self._c2_T_c1 = frames.c2_T_c1(robot)
         self._c2_T_r = robot.pose_sensor.robot_T_c2().inverse()
         self._poses = PoseHistory()
@@ -186,6 +190,17 @@ class LaneFollower:
     def virtual_arc_g(self) -> FloatArray | None:
         """The corner's virtual arc while the image is frozen through it, else None."""
         return self._latch.frozen_arc_g
+
+    @property
+    def lost_reason(self) -> str:
+        """Why the lane is lost, in words (meaningful while the status is ``lane_lost``)."""
+        obs = self.last_observation
+        in_view = obs is not None and obs.lane_found
+        if not self.tracker.controller.uses_waypoints or not in_view:
+            return "no tape in view"  # the visual servo steers from the image alone
+        if self._latch.frozen_arc_g is not None:
+            return "the corner's waypoints are used up and the image is still frozen"
+        return "every waypoint used, and the tape in view gave no new ones"
 
     @property
     def stop(self) -> StopCondition | None:
@@ -292,9 +307,8 @@ class LaneFollower:
         self.frames_processed += 1
         obs = self.last_observation = done.observation
         self._lane = lane_observation_from_waypoints(obs.waypoints_c1) if obs.lane_found else None
-        if not self.tracker.controller.uses_waypoints:
-            self._seen_lane |= obs.lane_found
-            return None
+        # the seen path is kept for every controller: the visual servo steers from the
+        # image alone, but where it must stop is measured along the path
         g_T_c1 = frames.g_T_c1(self._pose_at(done.frame), self._c2_T_c1)
         fresh = end_corner_waypoints(obs, g_T_c1, self._path_end)
         event: LatchEvent = "none"  # the latch never freezes on the end's corner
@@ -322,17 +336,8 @@ class LaneFollower:
     def _take_waypoints(
         self, fresh_g: FloatArray, reference_xy: FloatArray, *, use_prior: bool
     ) -> None:
-        s = self._s
         spacing = median_spacing(fresh_g)
-        merged, yaws = merge_waypoints(
-            self.tracker.waypoints_g,
-            self.tracker.lane_yaw_rad,
-            fresh_g,
-            lane_directions(fresh_g),
-            reference_xy,
-            keep_behind_m=KEEP_BEHIND_M,
-            min_spacing_m=MEMORY_SPACING * spacing,
-        )
+        merged, yaws = self._merged(fresh_g, reference_xy, spacing)
         spacing = max(spacing, 0.02)
         extended = (
             self.lane_prior.extend(merged, yaws, spacing_m=spacing)
@@ -342,16 +347,39 @@ class LaneFollower:
         if extended is not None:
             self._set_path(*extended)
             return
-        merged, yaws = extend_along_curvature(
-            merged,
+        self._set_path(*self._predicted(merged, yaws, spacing))
+
+    def _merged(
+        self, fresh_g: FloatArray, reference_xy: FloatArray, spacing_m: float
+    ) -> tuple[FloatArray, FloatArray]:
+        """The held path with the frame's waypoints merged in (waypoint memory), or the
+        frame's waypoints alone (Algorithm 1: a new image replaces the list)."""
+        if not self._s.waypoint_memory:
+            return fresh_g, lane_directions(fresh_g)
+        return merge_waypoints(
+            self.tracker.waypoints_g,
+            self.tracker.lane_yaw_rad,
+            fresh_g,
+            lane_directions(fresh_g),
+            reference_xy,
+            keep_behind_m=KEEP_BEHIND_M,
+            min_spacing_m=MEMORY_SPACING * spacing_m,
+        )
+
+    def _predicted(
+        self, points_g: FloatArray, yaws: FloatArray, spacing_m: float
+    ) -> tuple[FloatArray, FloatArray]:
+        """The path continued along its end curvature (curve prediction, towing only)."""
+        s = self._s
+        return extend_along_curvature(
+            points_g,
             yaws,
             fit_length_m=s.curve_fit_length_m,
             # only a towed chair's camera loses tight arcs; standalone it sees them
             extend_m=s.curve_prediction_m if self.tracker.mode == "towing" else 0.0,
-            spacing_m=spacing,
+            spacing_m=spacing_m,
             min_curvature_per_m=s.curve_prediction_min_curvature_per_m,
         )
-        self._set_path(merged, yaws)
 
     def _set_path(self, points_g: FloatArray, yaws: FloatArray) -> None:
         """Hand the path to the tracker, cut at the path end (predictions may pass it)."""

@@ -4,14 +4,25 @@ Values come from the defaults below, overridden by environment variables with th
 prefix ``TOWFLEET_AGENT_`` (``TOWFLEET_AGENT_JERK_MAX_MPS3=0.8``) or by keyword
 arguments. The comfort limits are chosen and justified in docs/control.md; the
 controller gains were tuned on the kinematic tests in tests/robot_agent/control/.
+
+``AgentSettings.paper_exact()`` is paper Algorithm 1 as published (with only the
+slips DESIGN.md corrects): each of our additions to it is a field here, off in that
+profile, so ``towfleet trace --paper --set FIELD=VALUE`` measures one addition alone
+(docs/benchmarks.md).
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any, Literal
 
 from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+# the lane-tracking laws of control/controllers.py (defined here, below every module)
+ControllerName = Literal["paper", "stanley", "pure-pursuit", "visual-servo"]
+CONTROLLER_NAMES: tuple[ControllerName, ...] = ("paper", "stanley", "pure-pursuit", "visual-servo")
+CornerRelease = Literal["guarded", "paper"]
 
 
 class AgentSettings(BaseSettings):
@@ -98,6 +109,37 @@ class AgentSettings(BaseSettings):
     )
     wheel_speed_margin: float = Field(
         default=0.9, gt=0, le=1, description="share of the wheel speed limit the speed plan may use"
+    )
+
+    # Which lane-tracking law follows the lane (control/controllers.py).
+    towing_controller: ControllerName = Field(
+        default="paper", description="the law towing a chair (the paper's blended heading)"
+    )
+    standalone_controller: ControllerName = Field(
+        default="paper", description="the law driving without a chair"
+    )
+
+    # Our additions to Algorithm 1, each off in paper_exact() (docs/benchmarks.md).
+    waypoint_memory: bool = Field(
+        default=True,
+        description=(
+            "keep the waypoints already seen between frames (False: each image's waypoints "
+            "replace the list, Algorithm 1)"
+        ),
+    )
+    speed_profile: bool = Field(
+        default=True,
+        description=(
+            "slow for the curvature ahead and for a steering demand beyond the lateral "
+            "limit (False: constant cruise speed, the paper's v_w)"
+        ),
+    )
+    corner_release: CornerRelease = Field(
+        default="guarded",
+        description=(
+            "when a corner's freeze ends: 'paper' at the first straight lane without an "
+            "intersection; 'guarded' also needs the camera turned onto the exit (vision/latch.py)"
+        ),
     )
 
     # The paper's blended-heading controller (Eq. 6, DESIGN.md corrections).
@@ -217,6 +259,13 @@ class AgentSettings(BaseSettings):
             )
         return self
 
+    @classmethod
+    def paper_exact(cls, **overrides: Any) -> AgentSettings:
+        """Algorithm 1 as the paper describes it: vision-only waypoints from each new
+        image, no map prior, no waypoint memory, no curve prediction, the paper's
+        advance rule and corner release, constant speed; ``overrides`` on top."""
+        return cls(**{**PAPER_EXACT, **overrides})
+
     @property
     def control_dt_s(self) -> float:
         return 1.0 / self.control_rate_hz
@@ -224,3 +273,17 @@ class AgentSettings(BaseSettings):
     @property
     def camera_period_s(self) -> float:
         return 1.0 / self.camera_rate_hz
+
+
+PAPER_EXACT: dict[str, Any] = {
+    "towing_controller": "paper",
+    "standalone_controller": "paper",
+    "waypoint_memory": False,
+    "use_lane_prior": False,
+    "curve_prediction_m": 0.0,
+    "towing_advance_lookahead_m": 0.0,
+    "standalone_advance_lookahead_m": 0.0,
+    "speed_profile": False,
+    "corner_release": "paper",
+}
+"""The settings ``AgentSettings.paper_exact()`` changes: each is one of our additions."""

@@ -1,7 +1,15 @@
 """``towfleet bench tracking``: every test course x controller x lighting x wheelchair.
 
-Each run is one ``towfleet trace`` in towing mode. Runs are spread over worker
-processes (``--jobs``); a table goes to stderr, one JSON object to stdout.
+Each run is one ``towfleet trace`` in towing mode, under one of three profiles:
+
+- ``default``: the agent as shipped (its settings' towing law and every addition);
+- ``paper-exact``: Algorithm 1 as published (``AgentSettings.paper_exact()``);
+- ``baseline``: the shipped agent with another law (``--controllers``).
+
+``--set FIELD=VALUE`` applies to every profile, so ``--paper --set waypoint_memory=true``
+measures one addition on its own. Runs are spread over worker processes (``--jobs``);
+tables go to stderr, one JSON object to stdout: every run, and per course the mean
+r.m.s. of each profile and law beside the best baseline (tracking_summary.py).
 """
 
 from __future__ import annotations
@@ -15,10 +23,21 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
+from cli.bench.tracking_summary import print_summary, summarize
 from cli.errors import CliError
-from cli.options import TEST_COURSES, add_json, add_map, add_seed
+from cli.options import (
+    TEST_COURSES,
+    add_agent_settings,
+    add_json,
+    add_map,
+    add_seed,
+    agent_settings,
+    parse_sets,
+)
+from robot_agent.settings import CONTROLLER_NAMES
 
-CONTROLLERS = ("paper", "stanley", "pure-pursuit", "visual-servo")
+CONTROLLERS = CONTROLLER_NAMES
+PROFILES = ("default", "paper-exact", "baseline")
 LIGHTING = ("nominal", "glare")
 WHEELCHAIRS = ("standard-18", "bariatric-22")
 TABLE_FIELDS = {  # JSON field -> table column
@@ -34,7 +53,20 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_map(parser, default=TEST_COURSES, what="map with test courses")
     add_json(parser, what="the result (the default output)")
     parser.add_argument("--courses", nargs="*", help="subset of courses (default: all)")
-    parser.add_argument("--controllers", nargs="*", choices=CONTROLLERS, default=list(CONTROLLERS))
+    parser.add_argument(
+        "--controllers",
+        nargs="*",
+        choices=CONTROLLERS,
+        default=list(CONTROLLERS),
+        help="baseline laws (the default profile's own law is not run twice)",
+    )
+    parser.add_argument(
+        "--profiles",
+        nargs="*",
+        choices=PROFILES,
+        default=list(PROFILES),
+        help="which profiles to run (default: all; --paper: paper-exact only)",
+    )
     parser.add_argument("--lighting", nargs="*", default=list(LIGHTING))
     parser.add_argument("--wheelchairs", nargs="*", default=list(WHEELCHAIRS))
     parser.add_argument("--mode", choices=("towing", "standalone"), default="towing")
@@ -45,6 +77,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         action="store_false",
         help="vision only: no map lane shape for the agent (the paper's method)",
     )
+    add_agent_settings(parser)
     parser.add_argument("--jobs", type=int, default=2, help="worker processes")
     parser.add_argument("--plot", type=Path, metavar="PNG", help="bar chart of rms per run")
     parser.set_defaults(run=run)
@@ -57,6 +90,7 @@ def _one(job: dict[str, Any]) -> dict[str, Any]:
 
     hospital = load_map(job["map"])
     course = resolve_course(hospital, course=job["course"])
+    settings = agent_settings(paper=job["profile"] == "paper-exact", sets=job["sets"])
     options = TraceOptions(
         mode=job["mode"],
         controller=job["controller"],
@@ -66,10 +100,11 @@ def _one(job: dict[str, Any]) -> dict[str, Any]:
         lane_prior=job["lane_prior"],
     )
     labels = {
-        k: job[k] for k in ("course", "controller", "lighting", "wheelchair", "mode", "lane_prior")
+        k: job[k]
+        for k in ("course", "profile", "controller", "lighting", "wheelchair", "mode", "lane_prior")
     }
     try:
-        result = run_trace(course, options)
+        result = run_trace(course, options, settings=settings)
     except TraceError as exc:
         return {**labels, "completed": False, "outcome": "setup_failed", "reason": str(exc)}
     return {**labels, **result.metrics.as_dict()}
@@ -84,29 +119,62 @@ def run(args: argparse.Namespace) -> int:
     unknown = [c for c in courses if c not in known]
     if unknown:
         raise CliError(f"--courses: unknown {', '.join(unknown)} (known: {', '.join(known)})")
+    sets = parse_sets(args.sets)
     jobs = [
         {
             "map": str(args.map),
             "course": c,
+            "profile": profile,
             "controller": k,
             "lighting": li,
             "wheelchair": w,
             "mode": args.mode,
             "seed": args.seed,
             "lane_prior": args.lane_prior,
+            "sets": sets,
         }
-        for c, k, li, w in itertools.product(
-            courses, args.controllers, args.lighting, args.wheelchairs
+        for c, (profile, k), li, w in itertools.product(
+            courses, _variants(args, sets), args.lighting, args.wheelchairs
         )
     ]
     t0 = time.perf_counter()
     runs = _run_all(jobs, max(1, args.jobs))
-    runs.sort(key=lambda r: [str(r[k]) for k in ("course", "controller", "lighting", "wheelchair")])
+    order = {p: i for i, p in enumerate(PROFILES)}
+    runs.sort(
+        key=lambda r: [
+            r["course"],
+            order[r["profile"]],
+            r["controller"],
+            r["lighting"],
+            r["wheelchair"],
+        ]
+    )
     _table(runs)
+    summary = summarize(runs, courses)
+    print_summary(summary)
     if args.plot:
         _plot(args.plot, runs)
-    print(json.dumps({"runs": runs, "wall_time_s": round(time.perf_counter() - t0, 2)}))
+    wall_s = round(time.perf_counter() - t0, 2)
+    print(json.dumps({"runs": runs, "summary": summary, "sets": sets, "wall_time_s": wall_s}))
     return 0
+
+
+def _variants(args: argparse.Namespace, sets: dict[str, str]) -> list[tuple[str, str]]:
+    """(profile, law) pairs to run: the default's own law, the paper's, the baselines."""
+    profiles = ["paper-exact"] if args.paper else args.profiles
+    towing = args.mode == "towing"
+    default = agent_settings(paper=False, sets=sets)
+    own = default.towing_controller if towing else default.standalone_controller
+    paper = agent_settings(paper=True, sets=sets)
+    paper_law = paper.towing_controller if towing else paper.standalone_controller
+    variants: list[tuple[str, str]] = []
+    if "default" in profiles:
+        variants.append(("default", own))
+    if "paper-exact" in profiles:
+        variants.append(("paper-exact", paper_law))
+    if "baseline" in profiles:
+        variants += [("baseline", k) for k in args.controllers if k != own]
+    return variants
 
 
 def _run_all(jobs: list[dict[str, Any]], workers: int) -> list[dict[str, Any]]:
@@ -117,8 +185,8 @@ def _run_all(jobs: list[dict[str, Any]], workers: int) -> list[dict[str, Any]]:
             runs.append(fut.result())
             r = runs[-1]
             print(
-                f"[{i}/{len(jobs)}] {r['course']} {r['controller']} {r['lighting']} "
-                f"{r['wheelchair']}: {r.get('outcome')}",
+                f"[{i}/{len(jobs)}] {r['course']} {r['profile']} {r['controller']} "
+                f"{r['lighting']} {r['wheelchair']}: {r.get('outcome')}",
                 file=sys.stderr,
                 flush=True,
             )
@@ -126,7 +194,7 @@ def _run_all(jobs: list[dict[str, Any]], workers: int) -> list[dict[str, Any]]:
 
 
 def _table(runs: list[dict[str, Any]]) -> None:
-    head = f"{'course':<11}{'controller':<13}{'light':<8}{'chair':<13}{'done':<6}"
+    head = f"{'course':<11}{'profile':<12}{'controller':<13}{'light':<8}{'chair':<13}{'done':<6}"
     head += "".join(f"{title:>11}" for title in TABLE_FIELDS.values())
     print(head, file=sys.stderr)
     for r in runs:
@@ -137,10 +205,18 @@ def _table(runs: list[dict[str, Any]]) -> None:
             for f in TABLE_FIELDS
         )
         print(
-            f"{r['course']:<11}{r['controller']:<13}{r['lighting']:<8}{r['wheelchair']:<13}"
-            f"{'yes' if r.get('completed') else 'NO':<6}{cells}",
+            f"{r['course']:<11}{r['profile']:<12}{r['controller']:<13}{r['lighting']:<8}"
+            f"{r['wheelchair']:<13}{'yes' if r.get('completed') else 'NO':<6}{cells}"
+            + ("" if r.get("completed") else f"  {_where(r)}"),
             file=sys.stderr,
         )
+
+
+def _where(run: dict[str, Any]) -> str:
+    """Where and why a run failed: "at 2.88 m: lane lost: no tape in view"."""
+    at = run.get("failed_at_m")
+    where = f"at {at:.2f} m: " if isinstance(at, float | int) else ""
+    return f"{where}{run.get('failure_reason') or run.get('reason') or run.get('outcome')}"
 
 
 def _plot(path: Path, runs: list[dict[str, Any]]) -> None:
@@ -150,12 +226,16 @@ def _plot(path: Path, runs: list[dict[str, Any]]) -> None:
     import matplotlib.pyplot as plt
 
     labels = [
-        f"{r['course']}\n{r['controller']}\n{r['lighting'][0]}/{r['wheelchair'][:3]}" for r in runs
+        f"{r['course']}\n{r['profile'][:5]} {r['controller']}\n{r['lighting'][0]}/{r['wheelchair'][:3]}"
+        for r in runs
     ]
     values = [100 * float(r.get("cross_track_rms_m", 0.0)) for r in runs]
     colors = ["tab:green" if r.get("completed") else "tab:red" for r in runs]
     fig, ax = plt.subplots(figsize=(max(8, len(runs) * 0.35), 5))
     ax.bar(range(len(runs)), values, color=colors)
+    for i, r in enumerate(runs):
+        if not r.get("completed"):  # the figure says where a run failed, and why
+            ax.text(i, values[i], _where(r), rotation=90, fontsize=4, va="bottom", ha="center")
     ax.axhline(2.0, color="k", ls="--", lw=0.8, label="target rms 2 cm")
     ax.set_xticks(range(len(runs)), labels, fontsize=5, rotation=90)
     ax.set_ylabel("cross-track rms outside corner zones [cm]")

@@ -15,9 +15,23 @@ from pathlib import Path
 from typing import get_args
 
 from cli.errors import CliError
-from cli.options import add_json, add_map, add_seed, read_map
+from cli.options import (
+    add_agent_settings,
+    add_json,
+    add_map,
+    add_seed,
+    agent_settings,
+    parse_sets,
+    read_map,
+)
 from harness.rides.outputs import ProgressBar, plot_ride, write_trajectory
-from harness.rides.runner import RideReport, RideRequest, RideRunner, pick_demo_ride
+from harness.rides.runner import (
+    RideReport,
+    RideRequest,
+    RideRunner,
+    pick_demo_ride,
+    ride_agent_values,
+)
 from protocol.hospital_map import HospitalMap
 from protocol.robot import WHEELCHAIR_CATALOG
 from routing import RouteError
@@ -45,6 +59,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--camera-hz", type=float, default=15.0, metavar="HZ", help="camera frame rate (default 15)"
     )
+    add_agent_settings(parser)
     add_json(parser)
     parser.add_argument("--plot", type=Path, metavar="PNG", help="write the driven path and error")
     parser.add_argument(
@@ -91,8 +106,14 @@ def run_simulate(args: argparse.Namespace) -> int:
     hospital = read_map(args)
     request = request_from_args(args, hospital)
     record = args.plot is not None or args.trajectory is not None
+    sets = parse_sets(args.sets)
+    agent = (
+        agent_settings(paper=args.paper, sets=sets, base=ride_agent_values(request.camera_hz))
+        if args.paper or sets
+        else None
+    )
     try:
-        runner = RideRunner(hospital, request, record=record)
+        runner = RideRunner(hospital, request, record=record, agent=agent)
         bar = ProgressBar(f"{request.pickup} -> {request.destination}")
         report = runner.run(bar)
     except RouteError as exc:
@@ -101,7 +122,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         f"{report.outcome} in {report.sim_time_s:.0f} s simulated, {report.wall_time_s:.1f} s wall"
     )
     write_outputs(args, hospital, report)
-    summary = report.summary()
+    summary = {**report.summary(), "profile": "paper-exact" if args.paper else "default"}
     if args.json:
         print(json.dumps(summary))
     else:

@@ -8,7 +8,15 @@ import sys
 from pathlib import Path
 
 from cli.errors import CliError
-from cli.options import add_json, add_map, add_seed, read_map
+from cli.options import (
+    add_agent_settings,
+    add_json,
+    add_map,
+    add_seed,
+    agent_settings,
+    parse_sets,
+    read_map,
+)
 from protocol.robot import DEFAULT_WHEELCHAIR
 
 CONTROLLERS = ("paper", "stanley", "pure-pursuit", "visual-servo")
@@ -22,7 +30,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--from", dest="start", metavar="STATION", help="start station")
     parser.add_argument("--to", dest="end", metavar="STATION", help="end station")
     parser.add_argument("--mode", choices=("towing", "standalone"), default="towing")
-    parser.add_argument("--controller", choices=CONTROLLERS, default="paper")
+    parser.add_argument(
+        "--controller",
+        choices=CONTROLLERS,
+        help="lane-tracking law (default: the agent settings' choice for the mode)",
+    )
     parser.add_argument("--wheelchair", default=DEFAULT_WHEELCHAIR, help="catalog model (towing)")
     parser.add_argument("--lighting", choices=PRESETS, default="nominal")
     add_seed(parser)
@@ -33,6 +45,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         action="store_false",
         help="vision only: do not give the agent the map's lane shape (the paper's method)",
     )
+    add_agent_settings(parser)
     add_json(parser)
     parser.add_argument("--plot", type=Path, metavar="PNG", help="write a figure")
     parser.add_argument("--trajectory", type=Path, metavar="CSV", help="write every step")
@@ -42,6 +55,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from harness.trace import TraceOptions, resolve_course, run_trace
 
+    settings = agent_settings(paper=args.paper, sets=parse_sets(args.sets))
     course = resolve_course(
         read_map(args), course=args.course, color=args.color, start=args.start, end=args.end
     )
@@ -56,13 +70,14 @@ def run(args: argparse.Namespace) -> int:
         lane_prior=args.lane_prior,
     )
     try:
-        result = run_trace(course, options, progress=_progress_bar(course.name))
+        result = run_trace(course, options, settings=settings, progress=_progress_bar(course.name))
     finally:
         print(file=sys.stderr)
     _write_outputs(args, result)
     metrics = result.metrics.as_dict()
+    labels = {**_labels(result.options), "profile": "paper-exact" if args.paper else "default"}
     if args.json:
-        print(json.dumps({"course": course.name, **_labels(options), **metrics}))
+        print(json.dumps({"course": course.name, **labels, **metrics}))
     else:
         for key, value in metrics.items():
             print(f"{key:>28}: {value}")

@@ -16,6 +16,7 @@ import random
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -131,6 +132,18 @@ def pick_demo_ride(hospital: HospitalMap, seed: int) -> tuple[str, str, str]:
     return rng.choice(starts), rng.choice(pickups), rng.choice(destinations)
 
 
+def ride_agent_values(camera_hz: float) -> dict[str, Any]:
+    """The agent settings a simulated ride runs with, beyond the defaults."""
+    # the agent may process up to twice the shutter rate, so it never skips a frame whose
+    # stamp lands a simulator step early (stamps are multiples of dt); the lane pipeline
+    # runs in a child process: vision on a core of its own
+    return {
+        "control_rate_hz": 50.0,
+        "camera_rate_hz": min(50.0, 2.0 * camera_hz),
+        "perception_process": True,
+    }
+
+
 class RideRunner:
     """Builds the world, the agent and the orders of one ride; ``run`` drives it."""
 
@@ -146,14 +159,7 @@ class RideRunner:
         self.hospital = hospital
         self.request = request
         self.record = record
-        # the agent may process up to twice the shutter rate, so it never skips a frame whose
-        # stamp lands a simulator step early (stamps are multiples of dt)
-        # the lane pipeline in a child process: vision on a core of its own
-        self.agent = agent or AgentSettings(
-            control_rate_hz=50.0,
-            camera_rate_hz=min(50.0, 2.0 * request.camera_hz),
-            perception_process=True,
-        )
+        self.agent = agent or AgentSettings(**ride_agent_values(request.camera_hz))
         self.world = World(
             hospital, seed=request.seed, lighting=request.lighting, camera_hz=request.camera_hz
         )

@@ -66,6 +66,8 @@ class TraceMetrics:
     wall_time_s: float
     frames_processed: int
     outcome: str
+    failed_at_m: float | None = None  # along the course from the start, where it failed
+    failure_reason: str | None = None  # why, in words (None: completed)
 
     def as_dict(self) -> dict[str, float | int | bool | str]:
         return {k: (round(v, 5) if isinstance(v, float) else v) for k, v in asdict(self).items()}

@@ -127,9 +127,25 @@ def plot_trace(path: Path, result: TraceResult) -> None:
         f"rms {m.cross_track_rms_m * 100:.2f} cm, max {m.cross_track_max_m * 100:.2f} cm, "
         f"corner max {m.corner_max_offset_m * 100:.1f} cm"
     )
+    if m.failed_at_m is not None:  # where and why the run failed, on both panels
+        err.axvline(m.failed_at_m, color="tab:red", lw=1.2, label="failed here")
+        err.text(
+            m.failed_at_m,
+            0.5,
+            f" {m.outcome} at {m.failed_at_m:.2f} m:\n {m.failure_reason}",
+            transform=err.get_xaxis_transform(),
+            color="tab:red",
+            fontsize=8,
+        )
+        drawn = chairs if len(chairs) == len(rows) and len(rows) else robot
+        if len(drawn):
+            at = drawn[int(np.argmin(np.abs(s - m.failed_at_m)))]
+            top.plot(at[0], at[1], "rx", ms=10, mew=2, label=f"failed: {m.failure_reason}")
+            top.legend(fontsize=8, loc="best")
     handles, labels = err.get_legend_handles_labels()
     if handles:
-        err.legend(handles[:1], labels[:1], fontsize=8)
+        unique = dict(zip(labels, handles, strict=True))  # one entry per label
+        err.legend(list(unique.values()), list(unique), fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -45,7 +45,7 @@ Progress = Callable[[float], None]  # fraction of the course done
 @dataclass(frozen=True, slots=True)
 class TraceOptions:
     mode: DriveMode = "towing"
-    controller: ControllerName = "paper"
+    controller: ControllerName | None = None  # None: the agent settings' choice for the mode
     wheelchair: str = DEFAULT_WHEELCHAIR
     lighting: LightingPreset = "nominal"
     seed: int = 0
@@ -99,6 +99,11 @@ def run_trace(
 ) -> TraceResult:
     spec = spec or RobotSpec()
     settings = settings or AgentSettings()
+    if options.controller is None:
+        towing = options.mode == "towing"
+        law = settings.towing_controller if towing else settings.standalone_controller
+        options = replace(options, controller=law)
+    options = replace(options, lane_prior=options.lane_prior and settings.use_lane_prior)
     model = _model(options)
     hospital_world = World(
         course.hospital,
@@ -222,6 +227,7 @@ class _Run:
         self.max_lat = self.max_long = self.max_jerk = self.max_slip = 0.0
         self.distance_m = 0.0
         self._last_status = ""
+        self._lost: tuple[float, str] | None = None  # (along the course, why) at the last loss
         self._last_xy: tuple[float, float] | None = None
         self._done = 0.0
 
@@ -245,11 +251,12 @@ class _Run:
         for event in self.world.drain_events():
             if isinstance(event, CouplingFault):
                 self.coupling_faults += 1
-        if step.status == "lane_lost" and self._last_status != "lane_lost":
-            self.lane_losses += 1
-        self._last_status = step.status
         x, y = truth.point_xy(ROBOT_ID, "reference")
         e, s, _ = project_onto_polyline(self.course.lane.centreline, np.array([x, y]))
+        if step.status == "lane_lost" and self._last_status != "lane_lost":
+            self.lane_losses += 1
+            self._lost = (self._along(s), self.follower.lost_reason)
+        self._last_status = step.status
         self.samples.append((s, e))
         if self._last_xy is not None:
             self.distance_m += math.hypot(x - self._last_xy[0], y - self._last_xy[1])
@@ -264,6 +271,24 @@ class _Run:
             self.waypoints.setdefault(key, (float(wp[0]), float(wp[1])))
         if self.options.record:
             self.rows.append(self._row(step, e, s, motion.lateral_accel_mps2, motion.jerk_mps3))
+
+    def _along(self, s_m: float) -> float:
+        """Distance along the course from its start to the lane position ``s_m``."""
+        return (s_m - self.course.start_s_m) * self.course.direction
+
+    def _failure(self, outcome: str, stop_error_m: float) -> tuple[float | None, str | None]:
+        """(where along the course, why) a run that did not complete failed."""
+        if outcome == "completed":
+            return None, None
+        at = self._along(self.samples[-1][0]) if self.samples else 0.0
+        if outcome == "lane_lost" and self._lost is not None:
+            return round(self._lost[0], 3), f"lane lost: {self._lost[1]}"
+        reasons = {
+            "coupling_fault": "the chair's coupling faulted",
+            "missed_stop": f"stopped {stop_error_m:.2f} m from the end station",
+            "timeout": f"not at the end within {self.options.time_limit_s:.0f} s",
+        }
+        return round(at, 3), reasons.get(outcome, outcome)
 
     def _row(self, step: FollowerStep, e: float, s: float, lat: float, jerk: float) -> StepRow:
         truth = self.world.truth
@@ -311,6 +336,7 @@ class _Run:
             if stopped
             else "timeout"
         )
+        failed_at, why = self._failure(outcome, stop_error)
         metrics = TraceMetrics(
             completed=completed,
             cross_track_rms_m=rms(outside),
@@ -328,6 +354,8 @@ class _Run:
             wall_time_s=wall_s,
             frames_processed=self.follower.frames_processed,
             outcome=outcome,
+            failed_at_m=failed_at,
+            failure_reason=why,
         )
         del start
         return TraceResult(

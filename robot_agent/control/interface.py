@@ -15,10 +15,20 @@ from typing import Literal, Protocol
 import numpy as np
 
 from protocol.geometry import FloatArray, Pose2D
+from robot_agent.settings import CONTROLLER_NAMES, ControllerName
+
+__all__ = [
+    "CONTROLLER_NAMES",
+    "ChassisCommand",
+    "Controller",
+    "ControllerName",
+    "DriveMode",
+    "LaneObservation",
+    "TrackingState",
+    "TrackingTarget",
+]
 
 DriveMode = Literal["towing", "standalone"]
-ControllerName = Literal["paper", "stanley", "pure-pursuit", "visual-servo"]
-CONTROLLER_NAMES: tuple[ControllerName, ...] = ("paper", "stanley", "pure-pursuit", "visual-servo")
 
 
 @dataclass(frozen=True, slots=True)

@@ -4,7 +4,8 @@ The shared pipeline behind every ``Controller`` (paper Algorithm 1's inner loop)
 
 1. advance the waypoint index by the paper's rule (``progress``) and, for
    steering, past waypoints closer than ``advance_lookahead_m`` (``target``);
-2. plan the speed: curvature and wheel-speed limits at the waypoints ahead, a
+2. plan the speed: curvature and wheel-speed limits at the waypoints ahead
+   (``AgentSettings.speed_profile``; without it the paper's constant v_w), a
    stop at the last waypoint (never drive past what the camera has seen) and at
    an optional stop distance, S-curves within the jerk limit (speed_profile.py);
 3. let the controller steer at that speed;
@@ -236,6 +237,8 @@ class LaneTracker:
 
     def _curvature_limits(self, kappa: FloatArray) -> FloatArray:
         s = self._s
+        if not s.speed_profile:
+            return np.full(len(kappa), self._cruise_speed())  # the paper's constant v_w
         limit = curvature_speed_limit(
             kappa,
             accel_lat_max_mps2=s.accel_lat_max_mps2 * s.lateral_plan_fraction,
@@ -337,7 +340,7 @@ class LaneTracker:
         kappa_demand = abs(raw.yaw_rate_radps) / max(raw.speed_mps, 1e-3)
         self._demand_cap_mps = (
             math.sqrt(s.accel_lat_max_mps2 * s.lateral_plan_fraction / kappa_demand)
-            if towing and kappa_demand > 0
+            if towing and kappa_demand > 0 and s.speed_profile
             else math.inf
         )
         if towing or raw.speed_mps == 0.0:

@@ -196,8 +196,22 @@ def along_path_distance(
     length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
     if s_to >= length - 1e-9 and float(np.linalg.norm(target - pts[-1])) > reach_m:
         return None
-    _, s_from, _ = project_onto_polyline(pts, np.asarray(from_xy, dtype=np.float64))
-    return s_to - s_from
+    source = np.asarray(from_xy, dtype=np.float64)
+    _, s_from, _ = project_onto_polyline(pts, source)
+    return _before_start(pts, target, s_to) - _before_start(pts, source, s_from)
+
+
+def _before_start(pts: FloatArray, point: FloatArray, s_m: float) -> float:
+    """A foot at the path's start may lie before it: then its (negative) distance along
+    the first chord. Without waypoint memory the path starts where the camera's view
+    does, 1.4 m ahead of a towed chair's axle, so this is most of the way to a stop."""
+    if s_m > 0.0:
+        return s_m
+    chord = pts[1] - pts[0]
+    length = float(np.linalg.norm(chord))
+    if length < 1e-12:
+        return s_m
+    return min(0.0, float((point - pts[0]) @ chord) / length)
 
 
 def before_end(

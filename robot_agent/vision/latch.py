@@ -23,6 +23,8 @@ a corner cannot hold the freeze for ever, but only with the camera over the
 exit (within ``past_offset_m`` of its line): a towed chair's camera leads the
 axle by 1.15 m and swings wide of a tight arc, past T2 along the exit while
 still far beside it, where the edge of the view shows the exit tape slanted.
+``paper_release=True`` drops both guards: the paper's sentence as written, for
+measuring what the guards add (``AgentSettings.corner_release``).
 """
 
 from __future__ import annotations
@@ -85,10 +87,12 @@ class CornerLatch:
         release_heading_tol_rad: float = math.radians(25.0),
         release_offset_m: float = 0.10,
         past_offset_m: float = 0.30,
+        paper_release: bool = False,
     ) -> None:
         self.release_heading_tol_rad = release_heading_tol_rad
         self.release_offset_m = release_offset_m
         self.past_offset_m = past_offset_m
+        self.paper_release = paper_release
         self.state = LatchState.TRACKING
         self._frozen: _Frozen | None = None
 
@@ -138,6 +142,8 @@ class CornerLatch:
         frozen = self._frozen
         if frozen is None or not obs.lane_found or obs.corner is not None:
             return False
+        if self.paper_release:
+            return obs.straight  # "a straight line without an intersection"
         camera_g = np.array([g_T_c1.x_m, g_T_c1.y_m])
         rel_t2 = camera_g - frozen.t2_g
         beside = abs(float(frozen.exit_dir_g[0] * rel_t2[1] - frozen.exit_dir_g[1] * rel_t2[0]))

@@ -112,3 +112,20 @@ def test_past_the_exit_tangent_point_but_beside_the_exit_stays_frozen() -> None:
     # over the exit line, the same lane releases
     over = Pose2D(3.05, 1.0 + R_ARC + 0.1, math.pi / 2)
     assert latch.update(perception.process(_frame(over), camera), over).event == "released"
+
+
+def test_the_papers_release_ends_the_freeze_mid_arc_where_ours_holds_it() -> None:
+    """30 degrees into the arc the camera already sees the exit as a straight tape: the
+    paper's sentence releases there (AgentSettings.corner_release = "paper"), our
+    guards hold the arc until the camera has turned onto the exit."""
+    perception, camera = LanePerception(CameraSpec()), LaneColor.named("red")
+    pose = Pose2D(2.1, 1.0, 0.0)
+    seen = perception.process(_frame(pose), camera)
+    mid_arc = _arc_pose(math.radians(30.0))
+    obs = perception.process(_frame(mid_arc), camera)
+    assert obs.straight and obs.corner is None
+    ours, paper = CornerLatch(), CornerLatch(paper_release=True)
+    assert ours.update(seen, pose).event == "froze" and paper.update(seen, pose).event == "froze"
+    assert ours.update(obs, mid_arc).state is LatchState.FROZEN
+    released = paper.update(obs, mid_arc)
+    assert released.event == "released" and released.waypoints_g is not None

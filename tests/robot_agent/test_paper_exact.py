@@ -1,0 +1,181 @@
+"""``AgentSettings.paper_exact()``: Algorithm 1 as published, each addition of ours off.
+
+The settings are checked field by field, and each addition by what it does: a held
+waypoint survives a new image only with waypoint memory, the paper's advance rule
+targets the first waypoint ahead, and without the speed profile the chair keeps its
+cruise speed into an arc.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from follower_kit import scripted_observation
+
+from protocol.geometry import FloatArray, Pose2D
+from protocol.robot import WHEELCHAIR_CATALOG, MecanumSpec, RobotSpec
+from robot_agent.control.allocation import robot_pose_from_chair
+from robot_agent.control.controllers import make_controller
+from robot_agent.control.interface import TrackingState
+from robot_agent.control.tracker import LaneTracker
+from robot_agent.hardware import CameraFrame, PixelFrame, PoseReading
+from robot_agent.lane_follower import LaneFollower
+from robot_agent.settings import PAPER_EXACT, AgentSettings
+from robot_agent.vision import frames
+from robot_agent.vision.lane_mask import LaneColor
+from robot_agent.vision.pipeline import LaneObservation
+
+CHAIR = WHEELCHAIR_CATALOG["standard-18"]
+ROBOT_POSE = Pose2D(1.0, 2.0, 0.0)
+
+
+def test_the_paper_profile_turns_every_addition_off() -> None:
+    paper, ours = AgentSettings.paper_exact(), AgentSettings()
+    assert paper.waypoint_memory is False and ours.waypoint_memory is True
+    assert paper.use_lane_prior is False and ours.use_lane_prior is True
+    assert paper.curve_prediction_m == 0.0 and ours.curve_prediction_m == 1.5
+    assert paper.towing_advance_lookahead_m == 0.0 and ours.towing_advance_lookahead_m == 0.4
+    assert paper.standalone_advance_lookahead_m == 0.0
+    assert paper.speed_profile is False and ours.speed_profile is True
+    assert paper.corner_release == "paper" and ours.corner_release == "guarded"
+    assert paper.towing_controller == "paper" and paper.standalone_controller == "paper"
+    # nothing else differs: the slips DESIGN.md corrects stay corrected
+    differing = {k for k in AgentSettings.model_fields if getattr(paper, k) != getattr(ours, k)}
+    assert differing <= set(PAPER_EXACT)
+    assert paper.blend_distance_m == ours.blend_distance_m  # k = tanh(|d| / d_0)
+
+
+def test_one_addition_goes_back_on_over_the_paper_profile() -> None:
+    paper = AgentSettings.paper_exact(waypoint_memory="true", control_rate_hz=50.0)
+    assert paper.waypoint_memory is True and paper.control_rate_hz == 50.0
+    assert paper.use_lane_prior is False  # the rest stays as published
+
+
+class _StillHardware:
+    """A robot standing still whose camera delivers a frame every 10 ms step."""
+
+    def __init__(self) -> None:
+        self.t = 0.0
+        self.seq = 0
+
+    def now_s(self) -> float:
+        return self.t
+
+    def read_camera(self) -> CameraFrame | None:
+        self.seq += 1
+        return PixelFrame(np.zeros((4, 4, 3), np.uint8), self.t, self.seq)
+
+    def read_pose(self) -> PoseReading:
+        return PoseReading(ROBOT_POSE, self.t)
+
+    def read_wheel_speeds(self) -> np.ndarray:
+        return np.zeros(4)
+
+    def set_wheel_speeds(self, wheel_radps: np.ndarray) -> None:
+        pass
+
+
+class _TwoViews:
+    """The first frame sees the lane from 0.3 m ahead of the camera, every later frame
+    from 0.6 m (as if the near stretch had slid out of view)."""
+
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def process(self, image_bgr: np.ndarray, color: LaneColor) -> LaneObservation:
+        self.calls += 1
+        start = 0.3 if self.calls == 1 else 0.6
+        return scripted_observation(image_bgr, _line_c1(start))
+
+
+def _line_c1(start_m: float) -> FloatArray:
+    return np.column_stack([start_m + 0.1 * np.arange(5), np.zeros(5)])
+
+
+def _path_after_two_views(settings: AgentSettings) -> tuple[FloatArray, FloatArray]:
+    """(the follower's path after both views, the second view's waypoints in G)."""
+    robot = RobotSpec()
+    hw, vision = _StillHardware(), _TwoViews()
+    follower = LaneFollower(
+        hw,  # type: ignore[arg-type]
+        robot,
+        LaneColor.named("red"),
+        mode="towing",
+        wheelchair=CHAIR,
+        perception=vision,
+        settings=settings,
+    )
+    while follower.frames_processed < 2:
+        assert hw.t < 1.0, "two observations not applied within a second"
+        follower.tick()
+        hw.t += 0.01
+    g_T_c1 = frames.g_T_c1(ROBOT_POSE, frames.c2_T_c1(robot))
+    return follower.tracker.waypoints_g, g_T_c1.apply(_line_c1(0.6))
+
+
+def test_without_waypoint_memory_each_image_replaces_the_held_waypoints() -> None:
+    path, second_g = _path_after_two_views(AgentSettings.paper_exact())
+    np.testing.assert_allclose(path, second_g, atol=1e-9)
+
+
+def test_with_waypoint_memory_the_near_waypoints_of_the_first_image_are_held() -> None:
+    path, second_g = _path_after_two_views(AgentSettings.paper_exact(waypoint_memory=True))
+    held = path[: len(path) - len(second_g)]
+    assert len(held) == 3  # 0.3, 0.4 and 0.5 m ahead of the camera, no longer in view
+    assert float(np.max(held[:, 0])) < float(second_g[0, 0]) - 0.05
+    np.testing.assert_allclose(path[-len(second_g) :], second_g, atol=1e-9)
+
+
+def _tracker(settings: AgentSettings) -> LaneTracker:
+    return LaneTracker(
+        make_controller("paper", settings),
+        settings,
+        mode="towing",
+        drive=MecanumSpec(),
+        l_v_m=CHAIR.l_v_m,
+    )
+
+
+def _chair_state(chair: Pose2D, speed_mps: float = 0.0) -> TrackingState:
+    return TrackingState(robot_pose_from_chair(chair, CHAIR.l_v_m), chair, speed_mps)
+
+
+@pytest.mark.parametrize(("settings", "first_target_m"), [
+    (AgentSettings.paper_exact(), 0.1),  # the first waypoint ahead: |psi_2 - psi_1| < pi/2
+    (AgentSettings(), 0.4),  # ours: waypoints nearer than the 0.4 m look-ahead are passed
+])  # fmt: skip
+def test_the_advance_rule_picks_the_target_waypoint(
+    settings: AgentSettings, first_target_m: float
+) -> None:
+    tracker = _tracker(settings)
+    xs = 0.1 * np.arange(1, 11)
+    tracker.set_waypoints(np.column_stack([xs, np.zeros(10)]), np.zeros(10))
+    out = tracker.step(_chair_state(Pose2D(0.0, 0.0, 0.0)), 0.01)
+    assert xs[out.target_index] == pytest.approx(first_target_m)
+
+
+def _speed_into_an_arc(settings: AgentSettings) -> float:
+    """The planned speed after 3 s with the chair held on a 0.5 m arc after a straight."""
+    tracker = _tracker(settings)
+    straight = np.column_stack([np.arange(0.0, 2.0, 0.05), np.zeros(40)])
+    angles = np.linspace(0.0, math.pi / 2, 16)[1:]
+    arc = np.column_stack([2.0 + 0.5 * np.sin(angles), 0.5 - 0.5 * np.cos(angles)])
+    yaws = np.concatenate([np.zeros(40), angles])
+    tracker.set_waypoints(np.vstack([straight, arc]), yaws)
+    chair = Pose2D(2.0 + 0.5 * math.sin(0.3), 0.5 - 0.5 * math.cos(0.3), 0.3)
+    for _ in range(300):
+        out = tracker.step(_chair_state(chair, tracker.speed_mps), 0.01)
+    assert out.status == "tracking"
+    return tracker.speed_mps
+
+
+def test_without_the_speed_profile_the_chair_keeps_its_cruise_speed_before_an_arc() -> None:
+    paper = AgentSettings.paper_exact()
+    assert _speed_into_an_arc(paper) == pytest.approx(paper.towing_speed_max_mps, abs=1e-6)
+    ours = AgentSettings()
+    limit = math.sqrt(ours.accel_lat_max_mps2 * ours.lateral_plan_fraction / 2.0)  # kappa 2
+    assert limit < ours.towing_speed_max_mps - 0.1
+    assert _speed_into_an_arc(ours) <= limit + 1e-3
+    assert _speed_into_an_arc(AgentSettings.paper_exact(speed_profile=True)) <= limit + 1e-3
