@@ -85,10 +85,10 @@ def add_agent_settings(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def parse_sets(items: list[str]) -> dict[str, str]:
+def parse_sets(items: list[str]) -> dict[str, str | None]:
     """``["a=1", "b=x"]`` -> ``{"a": "1", "b": "x"}``; a bad item names itself."""
     fields = AgentSettings.model_fields
-    sets: dict[str, str] = {}
+    sets: dict[str, str | None] = {}
     for item in items:
         name, sep, value = item.partition("=")
         name = name.strip().replace("-", "_")
@@ -96,12 +96,14 @@ def parse_sets(items: list[str]) -> dict[str, str]:
             raise CliError(f"--set: {item!r} is not FIELD=VALUE")
         if name not in fields:
             raise CliError(f"--set: unknown agent setting {name!r} (see robot_agent/settings.py)")
-        sets[name] = value.strip()
+        value = value.strip()
+        # an optional setting is turned off by naming nothing
+        sets[name] = None if value.lower() in ("none", "null") else value
     return sets
 
 
 def agent_settings(
-    *, paper: bool, sets: dict[str, str], base: dict[str, Any] | None = None
+    *, paper: bool, sets: dict[str, str | None], base: dict[str, Any] | None = None
 ) -> AgentSettings:
     """The agent's settings: ``base`` (the command's own defaults), then the paper's
     profile if asked, then ``--set``; a bad value names the field."""

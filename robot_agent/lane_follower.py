@@ -21,7 +21,7 @@ is ``lane_lost`` (Algorithm 1: v_w = 0); a new frame with the lane resumes.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -119,8 +119,9 @@ class LaneFollower:
         (``AgentSettings.use_lane_prior``; control/lane_prior.py). ``hitch``: towing,
         the estimate of where the chair sits on the pads (control/hitch.py), fed with
         every pose reading and shared by the followers of one tow; None: a straight grip
-        at l_v. ``controller``: the lane-tracking law (None: the settings' choice for
-        the mode, ``towing_controller`` or ``standalone_controller``)."""
+        at l_v. ``controller``: the lane-tracking law alone (None: the settings' choice
+        for the mode, ``towing_controller`` or ``standalone_controller``, towing with
+        the image's law on straights and ``tight_arc_controller`` on tight arcs)."""
         if (mode == "towing") != (wheelchair is not None):
             raise ValueError("towing needs the docked wheelchair model; standalone takes none")
         if hitch is not None and mode != "towing":
@@ -130,6 +131,7 @@ class LaneFollower:
         self._color = color
         self._s = settings or AgentSettings()
         self._l_v = wheelchair.l_v_m if wheelchair is not None else 0.0
+        schedule = controller is None  # the settings' choice: with its schedule of laws
         if controller is None:
             towing = mode == "towing"
             controller = self._s.towing_controller if towing else self._s.standalone_controller
@@ -144,6 +146,7 @@ class LaneFollower:
                 if wheelchair is not None
                 else 0.0
             ),
+            schedule=schedule,
         )
         self._frames = PerceptionQueue(
             perception or LanePerception(robot.camera),
@@ -325,6 +328,8 @@ class LaneFollower:
             if self.lane_prior is not None and seen_lane:
                 self.lane_prior.observe(fresh)
             self._take_waypoints(fresh, reference_xy, use_prior=seen_lane)
+        if self._lane is not None and obs.straight and self._latch.frozen_arc_g is None:
+            self._lane = replace(self._lane, straight=True)
         return None if event == "none" else event
 
     def _pose_at(self, frame: CameraFrame) -> Pose2D:

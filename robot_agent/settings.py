@@ -142,6 +142,25 @@ class AgentSettings(BaseSettings):
         ),
     )
 
+    image_servo_on_straights: bool = Field(
+        default=True,
+        description=(
+            "towing, paper law: where the view shows one straight tape and no corner is being "
+            "rounded, steer from the image (the visual servo's law), waypoints elsewhere"
+        ),
+    )
+
+    straight_path_tolerance_m: float = Field(
+        default=0.02, gt=0, description="the path ahead counts as straight within this of a line"
+    )
+    tight_arc_controller: ControllerName | None = Field(
+        default="pure-pursuit",
+        description="towing: the law on arcs tighter than tight_arc_curvature_per_m (None: the same)",
+    )
+    tight_arc_curvature_per_m: float = Field(
+        default=1.2, gt=0, description="a path this curved near the chair is a tight arc"
+    )
+
     # The paper's blended-heading controller (Eq. 6, DESIGN.md corrections).
     blend_distance_m: float = Field(default=0.08, gt=0, description="d_0 in k = tanh(|d| / d_0)")
     heading_gain_per_m: float = Field(
@@ -285,5 +304,7 @@ PAPER_EXACT: dict[str, Any] = {
     "standalone_advance_lookahead_m": 0.0,
     "speed_profile": False,
     "corner_release": "paper",
+    "image_servo_on_straights": False,
+    "tight_arc_controller": None,
 }
 """The settings ``AgentSettings.paper_exact()`` changes: each is one of our additions."""

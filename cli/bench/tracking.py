@@ -58,7 +58,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         nargs="*",
         choices=CONTROLLERS,
         default=list(CONTROLLERS),
-        help="baseline laws (the default profile's own law is not run twice)",
+        help="baseline laws, each alone with the default settings (default: all four)",
     )
     parser.add_argument(
         "--profiles",
@@ -93,7 +93,8 @@ def _one(job: dict[str, Any]) -> dict[str, Any]:
     settings = agent_settings(paper=job["profile"] == "paper-exact", sets=job["sets"])
     options = TraceOptions(
         mode=job["mode"],
-        controller=job["controller"],
+        # the default and the paper's profile run the settings' own law (and schedule)
+        controller=None if job["profile"] != "baseline" else job["controller"],
         wheelchair=job["wheelchair"],
         lighting=job["lighting"],
         seed=job["seed"],
@@ -159,8 +160,9 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _variants(args: argparse.Namespace, sets: dict[str, str]) -> list[tuple[str, str]]:
-    """(profile, law) pairs to run: the default's own law, the paper's, the baselines."""
+def _variants(args: argparse.Namespace, sets: dict[str, str | None]) -> list[tuple[str, str]]:
+    """(profile, law) pairs to run: the default's own law (with its schedule), the
+    paper's, and each baseline law alone."""
     profiles = ["paper-exact"] if args.paper else args.profiles
     towing = args.mode == "towing"
     default = agent_settings(paper=False, sets=sets)
@@ -173,7 +175,7 @@ def _variants(args: argparse.Namespace, sets: dict[str, str]) -> list[tuple[str,
     if "paper-exact" in profiles:
         variants.append(("paper-exact", paper_law))
     if "baseline" in profiles:
-        variants += [("baseline", k) for k in args.controllers if k != own]
+        variants += [("baseline", k) for k in args.controllers]
     return variants
 
 

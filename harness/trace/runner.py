@@ -99,10 +99,11 @@ def run_trace(
 ) -> TraceResult:
     spec = spec or RobotSpec()
     settings = settings or AgentSettings()
+    law = options.controller  # None: the settings' choice and schedule (LaneFollower)
     if options.controller is None:
         towing = options.mode == "towing"
-        law = settings.towing_controller if towing else settings.standalone_controller
-        options = replace(options, controller=law)
+        chosen = settings.towing_controller if towing else settings.standalone_controller
+        options = replace(options, controller=chosen)
     options = replace(options, lane_prior=options.lane_prior and settings.use_lane_prior)
     model = _model(options)
     hospital_world = World(
@@ -121,7 +122,7 @@ def run_trace(
         spec,
         _color(course),
         mode=options.mode,
-        controller=options.controller,
+        controller=law,
         wheelchair=model,
         settings=settings,
         stop=_stop_point(course, model),

@@ -43,6 +43,7 @@ class LaneObservation:
     ahead_m: float
     offset_m: float
     angle_rad: float
+    straight: bool = False  # the view holds one straight piece and no corner is being rounded
 
 
 @dataclass(frozen=True, slots=True)

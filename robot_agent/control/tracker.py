@@ -30,6 +30,7 @@ import numpy as np
 from protocol.geometry import FloatArray, Pose2D, wrap_angle
 from protocol.robot import MecanumSpec
 from robot_agent.control.blended_stanley import advance_index, waypoint_passed
+from robot_agent.control.controllers import make_controller
 from robot_agent.control.hitch import hitched_towing_twist, straight_hitch
 from robot_agent.control.interface import (
     ChassisCommand,
@@ -49,8 +50,11 @@ from robot_agent.control.speed_profile import (
     towing_wheel_speed_limit,
     waypoint_limits,
 )
+from robot_agent.control.visual_servo import visual_servo_yaw_rate
 from robot_agent.settings import AgentSettings
 
+STRAIGHT_AHEAD_M = 1.5  # [m] of path ahead that must be straight (axle to the view)
+TIGHT_WINDOW = 6  # waypoints past the progress index checked for a tight arc
 TrackerStatus = Literal["tracking", "stopping", "stopped", "lane_lost"]
 
 
@@ -81,11 +85,22 @@ class LaneTracker:
         drive: MecanumSpec,
         l_v_m: float = 0.0,
         seat_offset_m: float = 0.0,
+        schedule: bool = False,
     ) -> None:
+        """``schedule``: towing, hand the steering to the image's law on straights
+        (``image_servo_on_straights``) and to ``tight_arc_controller`` on tight arcs;
+        False: ``controller`` alone, everywhere."""
         if mode == "towing" and l_v_m <= 0.0:
             raise ValueError(f"towing needs the chair's l_v_m > 0, got {l_v_m}")
         self.controller = controller
         self.mode: DriveMode = mode
+        self._schedule = schedule and mode == "towing" and controller.uses_waypoints
+        tight = settings.tight_arc_controller if self._schedule else None
+        self._tight_law = (
+            make_controller(tight, settings)
+            if tight is not None and tight != controller.name
+            else None
+        )
         self._s = settings
         self._drive = drive
         self._l_v = l_v_m
@@ -110,6 +125,7 @@ class LaneTracker:
         self._course_g: float | None = None  # shaped direction of travel in G (standalone)
         self._course_rate = 0.0
         self._demand_cap_mps = math.inf
+        self._straight: tuple[tuple[int, int], bool] | None = None  # (path, index) -> straight
 
     @property
     def waypoints_g(self) -> FloatArray:
@@ -172,7 +188,7 @@ class LaneTracker:
                 plan.speed_mps,
                 lane,
             )
-            raw = self.controller.compute(state, target, dt_s)
+            raw = self._steer(state, target, dt_s)
         return self._drive_command(
             raw,
             plan.accel_mps2,
@@ -180,6 +196,43 @@ class LaneTracker:
             self._status(lost, plan, stop_distance_m),
             state.robot_pose.yaw_rad,
         )
+
+    def _steer(self, state: TrackingState, target: TrackingTarget, dt_s: float) -> ChassisCommand:
+        """The controller's command; towing on a straight tape in view with
+        ``image_servo_on_straights``, the image's law instead (visual_servo.py): it
+        steers from the tape seen now, without the pose sensor's drift."""
+        s, lane = self._s, target.lane
+        servo = s.image_servo_on_straights and self._schedule
+        if not (servo and lane is not None and lane.straight and self._straight_ahead()):
+            if self._tight_law is not None and self._tight_ahead():
+                return self._tight_law.compute(state, target, dt_s)
+            return self.controller.compute(state, target, dt_s)
+        omega = visual_servo_yaw_rate(
+            lane,
+            target.speed_mps,
+            offset_gain_per_m2=s.servo_offset_gain_per_m2,
+            angle_gain_per_m=s.servo_angle_gain_per_m,
+        )
+        return ChassisCommand(target.speed_mps, omega, 0.0, lane.angle_rad, lane.offset_m)
+
+    def _straight_ahead(self) -> bool:
+        """The path from the reference point on, ``STRAIGHT_AHEAD_M`` of it (the chair's
+        way to the view, beyond it predictions may bend), is one straight line within
+        ``straight_path_tolerance_m``: not only the view."""
+        key = (id(self._waypoints), self._progress)
+        if self._straight is None or self._straight[0] != key:
+            pts = self._waypoints[self._progress :]
+            steps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+            pts = pts[: int(np.searchsorted(np.cumsum(steps), STRAIGHT_AHEAD_M)) + 1]
+            self._straight = (key, _is_line(pts, self._s.straight_path_tolerance_m))
+        return self._straight[1]
+
+    def _tight_ahead(self) -> bool:
+        """A tight arc (a corner's virtual arc) on the path near the reference point."""
+        s = self._s
+        i = min(self._progress, len(self._kappa))
+        ahead = self._kappa[max(i - 2, 0) : i + TIGHT_WINDOW]
+        return bool(len(ahead)) and float(np.max(np.abs(ahead))) >= s.tight_arc_curvature_per_m
 
     def _update_indices(self, state: TrackingState) -> bool:
         """Advance both indices; True when every waypoint has been used (lane lost)."""
@@ -357,3 +410,13 @@ class LaneTracker:
             accel_max_radps2=s.standalone_course_accel_max_radps2,
         )
         return omega, wrap_angle(self._course_g - yaw_rad)
+
+
+def _is_line(points: FloatArray, tolerance_m: float) -> bool:
+    """At least three points, all within ``tolerance_m`` of their principal line."""
+    if len(points) < 3:
+        return False
+    centred = points - points.mean(axis=0)
+    _, _, vt = np.linalg.svd(centred, full_matrices=False)
+    normal = np.array([-vt[0, 1], vt[0, 0]])
+    return float(np.max(np.abs(centred @ normal))) <= tolerance_m
