@@ -18,6 +18,7 @@ from protocol.geometry import FloatArray, Pose2D
 from protocol.robot import WHEELCHAIR_CATALOG, MecanumSpec, RobotSpec
 from robot_agent.control.allocation import robot_pose_from_chair
 from robot_agent.control.controllers import make_controller
+from robot_agent.control.interface import LaneObservation as ControlLane
 from robot_agent.control.interface import TrackingState
 from robot_agent.control.tracker import LaneTracker
 from robot_agent.hardware import CameraFrame, PixelFrame, PoseReading
@@ -179,3 +180,65 @@ def test_without_the_speed_profile_the_chair_keeps_its_cruise_speed_before_an_ar
     assert limit < ours.towing_speed_max_mps - 0.1
     assert _speed_into_an_arc(ours) <= limit + 1e-3
     assert _speed_into_an_arc(AgentSettings.paper_exact(speed_profile=True)) <= limit + 1e-3
+
+
+def _scheduled_tracker(settings: AgentSettings, *, schedule: bool) -> LaneTracker:
+    return LaneTracker(
+        make_controller(settings.towing_controller, settings),
+        settings,
+        mode="towing",
+        drive=MecanumSpec(),
+        l_v_m=CHAIR.l_v_m,
+        schedule=schedule,
+    )
+
+
+def _steer_on(path: FloatArray, settings: AgentSettings, *, schedule: bool) -> float:
+    """The yaw rate per metre driven with the chair 3 cm left of the start of ``path``
+    and the image showing the tape 2 cm right, straight."""
+    tracker = _scheduled_tracker(settings, schedule=schedule)
+    yaws = np.arctan2(*np.gradient(path, axis=0).T[::-1])
+    tracker.set_waypoints(path, yaws)
+    lane = ControlLane(ahead_m=0.25, offset_m=-0.02, angle_rad=0.0, straight=True)
+    chair = Pose2D(float(path[0, 0]) - 0.05, float(path[0, 1]) + 0.03, float(yaws[0]))
+    state = _chair_state(chair, 0.4)
+    for _ in range(50):  # reach speed, so every law is asked for something
+        out = tracker.step(state, 0.01, lane=lane)
+    assert out.command.speed_mps > 0.05
+    return out.command.yaw_rate_radps / out.command.speed_mps
+
+
+def test_the_paper_profile_has_no_schedule_of_laws() -> None:
+    paper = AgentSettings.paper_exact()
+    assert paper.image_servo_on_straights is False and paper.tight_arc_controller is None
+    ours = AgentSettings()
+    assert ours.image_servo_on_straights is True and ours.tight_arc_controller == "pure-pursuit"
+
+
+def test_on_a_straight_in_view_the_schedule_steers_by_the_image() -> None:
+    straight = np.column_stack([np.arange(0.0, 3.0, 0.1), np.zeros(30)])
+    ours = AgentSettings()
+    servo = _steer_on(straight, ours, schedule=True)
+    alone = _steer_on(straight, ours, schedule=False)
+    paper = AgentSettings.paper_exact()
+    paper_scheduled = _steer_on(straight, paper, schedule=True)
+    # the image says: tape 2 cm to the right -> turn right; the waypoints say 3 cm left of
+    # the lane -> also right, but by another amount
+    assert servo < 0 and alone < 0
+    assert servo == pytest.approx(ours.servo_offset_gain_per_m2 * -0.02, rel=0.05)
+    assert abs(servo - alone) > 0.01
+    # the paper's profile has no schedule: its law alone either way
+    assert paper_scheduled == pytest.approx(_steer_on(straight, paper, schedule=False), abs=1e-12)
+
+
+def test_on_a_tight_arc_the_schedule_hands_the_steering_to_pure_pursuit() -> None:
+    angles = np.linspace(0.0, math.pi / 2, 16)
+    arc = np.column_stack([0.5 * np.sin(angles), 0.5 - 0.5 * np.cos(angles)])  # kappa 2
+    ours = AgentSettings()
+    scheduled = _steer_on(arc, ours, schedule=True)
+    pursuit = _steer_on(
+        arc, ours.model_copy(update={"towing_controller": "pure-pursuit"}), schedule=False
+    )
+    alone = _steer_on(arc, ours, schedule=False)
+    assert scheduled == pytest.approx(pursuit, abs=1e-9)
+    assert abs(scheduled - alone) > 0.01
