@@ -108,7 +108,8 @@ def _one(job: dict[str, Any]) -> dict[str, Any]:
         result = run_trace(course, options, settings=settings)
     except TraceError as exc:
         return {**labels, "completed": False, "outcome": "setup_failed", "reason": str(exc)}
-    return {**labels, **result.metrics.as_dict()}
+    # the prior as the agent had it: the paper's profile withholds it whatever --no-lane-prior
+    return {**labels, "lane_prior": result.options.lane_prior, **result.metrics.as_dict()}
 
 
 def run(args: argparse.Namespace) -> int:
