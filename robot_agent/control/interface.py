@@ -15,10 +15,20 @@ from typing import Literal, Protocol
 import numpy as np
 
 from protocol.geometry import FloatArray, Pose2D
+from robot_agent.settings import CONTROLLER_NAMES, ControllerName
+
+__all__ = [
+    "CONTROLLER_NAMES",
+    "ChassisCommand",
+    "Controller",
+    "ControllerName",
+    "DriveMode",
+    "LaneObservation",
+    "TrackingState",
+    "TrackingTarget",
+]
 
 DriveMode = Literal["towing", "standalone"]
-ControllerName = Literal["paper", "stanley", "pure-pursuit", "visual-servo"]
-CONTROLLER_NAMES: tuple[ControllerName, ...] = ("paper", "stanley", "pure-pursuit", "visual-servo")
 
 
 @dataclass(frozen=True, slots=True)
@@ -33,6 +43,7 @@ class LaneObservation:
     ahead_m: float
     offset_m: float
     angle_rad: float
+    straight: bool = False  # the view holds one straight piece and no corner is being rounded
 
 
 @dataclass(frozen=True, slots=True)
