@@ -115,7 +115,7 @@ class LaneFollower:
         hitch: HitchEstimator | None = None,
     ) -> None:
         """``lane_prior_g``: the followed lane's centreline from the map (N x 2 in G,
-        either direction), continued beyond the seen path when towing
+        either direction), continued beyond the seen path
         (``AgentSettings.use_lane_prior``; control/lane_prior.py). ``hitch``: towing,
         the estimate of where the chair sits on the pads (control/hitch.py), fed with
         every pose reading and shared by the followers of one tow; None: a straight grip
@@ -161,8 +161,9 @@ class LaneFollower:
                 max_offset_m=self._s.lane_prior_max_offset_m,
                 extend_m=self._s.lane_prior_extend_m,
             )
-            # only a towed chair's camera loses the lane on arcs; standalone it sees them
-            if lane_prior_g is not None and self._s.use_lane_prior and mode == "towing"
+            # towing, the camera looks past arcs of 1.25 m; on 0.4 m arcs (issue 13) the
+            # tape leaves the 0.58 m wide view standalone as well
+            if lane_prior_g is not None and self._s.use_lane_prior
             else None
         )
         self._lane: LaneObservation | None = None

@@ -144,7 +144,7 @@ class AgentSettings(BaseSettings):
     # Map prior of the lane shape (control/lane_prior.py).
     use_lane_prior: bool = Field(
         default=True,
-        description="towing: continue the seen path along the map lane, registered to it",
+        description="continue the seen path along the map lane, registered to it",
     )
     lane_prior_extend_m: float = Field(
         default=2.0, ge=0, description="continue the seen path this far along the prior"

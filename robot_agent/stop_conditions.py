@@ -16,6 +16,7 @@ from protocol.geometry import FloatArray
 from robot_agent.control.waypoint_memory import along_path_distance
 
 STOP_REACH_M = 0.05  # [m] a stop point this far past the seen path is "not seen yet"
+STOP_LATERAL_M = 0.3  # [m] and one this far beside it (its foot is on another leg)
 
 
 @dataclass(frozen=True, slots=True)
@@ -45,5 +46,9 @@ def stop_distance_m(
     if isinstance(stop, StopAfterDistance):
         return stop.distance_m - travelled_m
     return along_path_distance(
-        path_g, reference_xy, np.array([stop.x_m, stop.y_m]), reach_m=STOP_REACH_M
+        path_g,
+        reference_xy,
+        np.array([stop.x_m, stop.y_m]),
+        reach_m=STOP_REACH_M,
+        lateral_m=STOP_LATERAL_M,
     )

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from cli.errors import CliError
-from cli.options import TEST_COURSES, add_json, add_map, add_seed
+from cli.options import TAPE_COURSES, TEST_COURSES, add_json, add_seed
 
 CONTROLLERS = ("paper", "stanley", "pure-pursuit", "visual-servo")
 LIGHTING = ("nominal", "glare")
@@ -31,7 +31,14 @@ TABLE_FIELDS = {  # JSON field -> table column
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    add_map(parser, default=TEST_COURSES, what="map with test courses")
+    parser.add_argument(
+        "--map",
+        type=Path,
+        nargs="+",
+        default=[TEST_COURSES, TAPE_COURSES],
+        metavar="FILE",
+        help="maps with test courses (default: maps/test_courses.yaml maps/tape_courses.yaml)",
+    )
     add_json(parser, what="the result (the default output)")
     parser.add_argument("--courses", nargs="*", help="subset of courses (default: all)")
     parser.add_argument("--controllers", nargs="*", choices=CONTROLLERS, default=list(CONTROLLERS))
@@ -76,17 +83,15 @@ def _one(job: dict[str, Any]) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from protocol.hospital_map import load_map
-
-    hospital = load_map(args.map)
-    known = [c.name for c in hospital.courses]
+    maps = _course_maps(args.map)
+    known = list(maps)
     courses = args.courses or known
     unknown = [c for c in courses if c not in known]
     if unknown:
         raise CliError(f"--courses: unknown {', '.join(unknown)} (known: {', '.join(known)})")
     jobs = [
         {
-            "map": str(args.map),
+            "map": str(maps[c]),
             "course": c,
             "controller": k,
             "lighting": li,
@@ -107,6 +112,21 @@ def run(args: argparse.Namespace) -> int:
         _plot(args.plot, runs)
     print(json.dumps({"runs": runs, "wall_time_s": round(time.perf_counter() - t0, 2)}))
     return 0
+
+
+def _course_maps(paths: list[Path]) -> dict[str, Path]:
+    """Each course name of the maps, with the map it is on (a name on two: an error)."""
+    from protocol.hospital_map import load_map
+
+    out: dict[str, Path] = {}
+    for path in paths:
+        for course in load_map(path).courses:
+            if course.name in out:
+                raise CliError(
+                    f"--map: course {course.name!r} is on both {out[course.name]} and {path}"
+                )
+            out[course.name] = path
+    return out
 
 
 def _run_all(jobs: list[dict[str, Any]], workers: int) -> list[dict[str, Any]]:

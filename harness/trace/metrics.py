@@ -1,12 +1,13 @@
 """Tracking figures from per-step ground truth.
 
 Cross-track statistics leave out the stretch around each sharp (untaped-arc)
-90 degree corner: there the agent's virtual arc of radius r_arc departs from the
-taped corner by design (by r_arc (sqrt 2 - 1), about 0.21 m for r_arc = 0.5 m).
-The zone spans ``r_arc + CORNER_MARGIN_M`` of lane length either side of the
-vertex (the arc's tangent points lie r_arc tan(45 deg) = r_arc from it; the
-margin covers the settling after the arc). ``corner_max_offset_m`` reports the
-largest error inside those zones.
+corner: there the agent's virtual arc of radius r_arc departs from the taped
+corner by design, by r_arc (1 / cos(theta / 2) - 1) at a turn of theta (0.21 m
+at 90 degrees for r_arc = 0.5 m, 0.04 m at 45, 0.81 m at 135). The zone spans
+``r_arc tan(theta / 2) + CORNER_MARGIN_M`` of lane length either side of the
+vertex (the arc's tangent points lie r_arc tan(theta / 2) from it: r_arc at 90
+degrees, 1.21 r_arc at 135; the margin covers the settling after the arc).
+``corner_max_offset_m`` reports the largest error inside those zones.
 """
 
 from __future__ import annotations
@@ -20,7 +21,9 @@ from protocol.geometry import FloatArray
 from protocol.hospital_map import Lane
 
 CORNER_MARGIN_M = 0.30  # [m] beyond r_arc either side of a corner vertex
-SHARP_TURN_RAD = math.radians(60.0)  # a vertex turning more than this, without an arc
+# a vertex turning more than this, without an arc: the vision's corner threshold
+# (VisionSettings.corner_min_turn_deg) with a margin below it
+SHARP_TURN_RAD = math.radians(35.0)
 
 
 def corner_zones(lane: Lane, r_arc_m: float) -> list[tuple[float, float]]:
@@ -28,7 +31,6 @@ def corner_zones(lane: Lane, r_arc_m: float) -> list[tuple[float, float]]:
     pts = np.array([[v.x, v.y] for v in lane.path])
     seg = np.diff(pts, axis=0)
     zones = []
-    half = r_arc_m + CORNER_MARGIN_M
     for i in range(1, len(pts) - 1):
         if lane.path[i].arc_radius_m is not None:
             continue
@@ -36,6 +38,7 @@ def corner_zones(lane: Lane, r_arc_m: float) -> list[tuple[float, float]]:
         turn = math.atan2(a[0] * b[1] - a[1] * b[0], float(a @ b))
         if abs(turn) < SHARP_TURN_RAD:
             continue
+        half = r_arc_m * math.tan(abs(turn) / 2.0) + CORNER_MARGIN_M
         # measured on the centreline: arcs elsewhere on the path shorten it
         s = _centreline_s(lane.centreline, pts[i])
         zones.append((s - half, s + half))

@@ -29,6 +29,7 @@ from robot_agent.mission.docking import DockingSequence
 from robot_agent.mission.settings import MissionSettings
 from robot_agent.settings import AgentSettings
 from robot_agent.vision.lane_mask import LaneColor
+from robot_agent.vision.map_colors import map_lane_color
 from robot_agent.vision.settings import VisionSettings
 from sim.hardware import SimHardware
 from sim.lighting import LightingPreset
@@ -114,7 +115,7 @@ def run_trace(
     follower = LaneFollower(
         hw,
         spec,
-        _color(course),
+        _color(course, VisionSettings()),
         mode=options.mode,
         controller=options.controller,
         wheelchair=model,
@@ -139,9 +140,9 @@ def _model(options: TraceOptions) -> WheelchairModel | None:
         ) from None
 
 
-def _color(course: CourseSpec) -> LaneColor:
-    lane = course.lane
-    return LaneColor.from_rgb(lane.color, lane.rgb, hue_margin=VisionSettings().hue_margin)
+def _color(course: CourseSpec, vision: VisionSettings) -> LaneColor:
+    """The course lane's colour, kept apart from every other tape of the map."""
+    return map_lane_color(course.hospital, course.lane, vision)
 
 
 def course_lane_prior(course: CourseSpec) -> np.ndarray:

@@ -7,7 +7,7 @@ import sys
 
 from maps import MAPS_DIR
 
-from . import build_demo_hospital, build_test_courses
+from . import build_demo_hospital, build_tape_courses, build_test_courses
 from .mapgen import write_or_check
 
 
@@ -19,6 +19,7 @@ def main(argv: list[str] | None = None) -> int:
     for name, build in (
         ("demo_hospital.yaml", build_demo_hospital.build),
         ("test_courses.yaml", build_test_courses.build),
+        ("tape_courses.yaml", build_tape_courses.build),
     ):
         ok &= write_or_check(MAPS_DIR / name, build(), check=args.check)
     return 0 if ok else 1

@@ -13,7 +13,9 @@ import numpy as np
 
 from protocol.geometry import FloatArray
 
-from .mapgen import SPACING_M, MapBuilder, V, offset_path
+from maps.generate.palette import TAPE_COLOURS
+
+from .mapgen import SPACING_M, TAPE_RGB, MapBuilder, V, offset_path
 
 FLOOR_M = (32.0, 25.0)
 EDGE_MARGIN_M = 1.0  # [m] start station after the lane's first point, end before its last
@@ -26,7 +28,7 @@ def point_at_arc_length(line: FloatArray, s_m: float) -> tuple[float, float]:
     return float(np.interp(s_m, s, line[:, 0])), float(np.interp(s_m, s, line[:, 1]))
 
 
-def _course(
+def add_course(
     b: MapBuilder,
     name: str,
     lanes: dict[str, tuple[str, list[V]]],
@@ -35,7 +37,8 @@ def _course(
 ) -> None:
     """Add a course's lanes, its start and end stations on ``follow`` and its entry."""
     for lane_id, (color, path) in lanes.items():
-        b.lane(lane_id, color, path)
+        # the builders' own saturated colours, else those hospitals use (orange, teal)
+        b.lane(lane_id, color, path, rgb=TAPE_RGB.get(color) or TAPE_COLOURS[color])
     xs = [v.x for _, path in lanes.values() for v in path]
     ys = [v.y for _, path in lanes.values() for v in path]
     m = AREA_MARGIN_M
@@ -49,7 +52,7 @@ def _course(
 
 
 def add_courses(b: MapBuilder) -> None:
-    _course(
+    add_course(
         b,
         "straight",
         {"straight-red": ("red", [V(2.0, 3.0), V(12.0, 3.0)])},
@@ -57,7 +60,7 @@ def add_courses(b: MapBuilder) -> None:
         "8 m of straight red tape",
     )
     jog = [V(18.0, 3.0), V(21.5, 3.0, 2.0), V(23.5, 3.5, 2.0), V(28.0, 3.5)]
-    _course(
+    add_course(
         b,
         "parallel",
         {
@@ -67,7 +70,7 @@ def add_courses(b: MapBuilder) -> None:
         "parallel-yellow",
         "follow the middle (yellow) of three tapes 0.10 m apart; the bundle jogs 0.5 m left",
     )
-    _course(
+    add_course(
         b,
         "s-curve",
         {
@@ -79,7 +82,7 @@ def add_courses(b: MapBuilder) -> None:
         "s-curve-red",
         "a left then a right 90 degree arc of radius 1.25 m",
     )
-    _course(
+    add_course(
         b,
         "t-junction",
         {
@@ -89,14 +92,14 @@ def add_courses(b: MapBuilder) -> None:
         "t-junction-red",
         "red and yellow run 0.10 m apart; at the T red turns right 90 degrees, yellow goes on",
     )
-    _course(
+    add_course(
         b,
         "left-90",
         {"left-90-red": ("red", [V(2.0, 17.0), V(7.0, 17.0), V(7.0, 22.0)])},
         "left-90-red",
         "a sharp taped 90 degree left corner, 4 m before and after",
     )
-    _course(
+    add_course(
         b,
         "right-90",
         {"right-90-red": ("red", [V(18.0, 22.0), V(23.0, 22.0), V(23.0, 17.0)])},

@@ -100,8 +100,16 @@ def _rect(x0: float, y0: float, x1: float, y1: float) -> list[tuple[float, float
 class MapBuilder:
     """Collects a map's parts; ``build`` places the fiducials and validates the result."""
 
-    def __init__(self, name: str, *, size_m: tuple[float, float], seed: int) -> None:
+    def __init__(
+        self,
+        name: str,
+        *,
+        size_m: tuple[float, float],
+        seed: int,
+        fiducial_dictionary: str = "DICT_4X4_50",
+    ) -> None:
         self.name = name
+        self.fiducial_dictionary = fiducial_dictionary
         self.floor: dict[str, Any] = {"size_m": Flow([_q(size_m[0]), _q(size_m[1])]), "seed": seed}
         self.walls: list[dict[str, Any]] = []
         self.areas: list[dict[str, Any]] = []
@@ -219,7 +227,7 @@ class MapBuilder:
             "areas": self.areas,
             "lanes": [self._lane_data(lane) for lane in self.lanes.values()],
             "stations": self.stations,
-            "fiducial_dictionary": "DICT_4X4_50",
+            "fiducial_dictionary": self.fiducial_dictionary,
             "fiducials": self.fiducials,
             "courses": self.courses,
         }

@@ -181,20 +181,30 @@ def extend_along_curvature(
 
 
 def along_path_distance(
-    points_g: FloatArray, from_xy: FloatArray, to_xy: FloatArray, *, reach_m: float
+    points_g: FloatArray,
+    from_xy: FloatArray,
+    to_xy: FloatArray,
+    *,
+    reach_m: float,
+    lateral_m: float = math.inf,
 ) -> float | None:
     """Distance along the waypoint polyline from one point's foot to another's.
 
     None when ``to_xy`` is not on the known path yet: its foot is the polyline's
-    end and it lies more than ``reach_m`` from it (beyond what has been seen).
+    end and it lies more than ``reach_m`` from it (beyond what has been seen), or
+    it lies more than ``lateral_m`` beside the path (a leg beyond a sharp corner
+    that turns back past the station, 120-135 degrees: the foot on the entry leg
+    is not the station).
     """
     pts = np.asarray(points_g, dtype=np.float64).reshape(-1, 2)
     if len(pts) < 2:
         return None
     target = np.asarray(to_xy, dtype=np.float64)
-    _, s_to, _ = project_onto_polyline(pts, target)
+    off, s_to, _ = project_onto_polyline(pts, target)
     length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
     if s_to >= length - 1e-9 and float(np.linalg.norm(target - pts[-1])) > reach_m:
+        return None
+    if abs(off) > lateral_m:
         return None
     _, s_from, _ = project_onto_polyline(pts, np.asarray(from_xy, dtype=np.float64))
     return s_to - s_from

@@ -44,6 +44,7 @@ from robot_agent.mission.recovery import RecoveryBudget
 from robot_agent.mission.run_plan import TRANSFER_REACH_M, RunPlan
 from robot_agent.mission.transfers import Pivot
 from robot_agent.vision.lane_mask import LaneColor
+from robot_agent.vision.map_colors import map_lane_color
 from robot_agent.vision.settings import VisionSettings
 
 RunStatus = Literal["lining_up", "driving", "pivoting", "arrived", "lane_lost"]
@@ -64,12 +65,13 @@ def lane_prior(hospital: HospitalMap, edge: OrderEdge) -> FloatArray | None:
 
 
 def lane_color(hospital: HospitalMap, edge: OrderEdge, vision: VisionSettings) -> LaneColor:
-    """The colour to follow on an edge, calibrated from the map's tape RGB."""
+    """The colour to follow on an edge, calibrated from the map's tape RGB against
+    every other tape colour of the map (vision/map_colors.py)."""
     try:
         lane = hospital.lane(edge.lane_id)
     except KeyError:
         return LaneColor.named(edge.color)
-    return LaneColor.from_rgb(lane.color, lane.rgb, hue_margin=vision.hue_margin)
+    return map_lane_color(hospital, lane, vision)
 
 
 def _hitch_estimator(chair: WheelchairModel, grip: GripEstimate | None) -> HitchEstimator:

@@ -44,7 +44,7 @@ from robot_agent.vision.waypoints import circle_waypoints
 @dataclass(frozen=True, slots=True)
 class CornerSettings:
     r_arc_m: float = 0.5
-    min_turn_rad: float = math.radians(60.0)  # a bend this sharp is a corner, not a curve
+    min_turn_rad: float = math.radians(40.0)  # a bend this sharp is a corner, not a curve
     turn_step_rad: float = math.radians(15.0)  # a trace step turning this much is part of a bend
     max_bend_length_m: float = 0.26  # a bend spread over more than this is a curve
     exit_extension_m: float = 0.4  # waypoints continue this far past T2 (or the visible exit)

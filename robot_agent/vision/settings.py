@@ -77,7 +77,8 @@ class VisionSettings(BaseSettings):
 
     # corners, the virtual arc and the freeze
     r_arc_m: float = Field(default=0.5, gt=0, description="radius of the virtual arc")
-    corner_min_turn_deg: float = Field(default=60.0, gt=0, lt=150)
+    # taped corners of 45 degrees upward get the virtual arc (issue 13: 45-135 degrees)
+    corner_min_turn_deg: float = Field(default=40.0, gt=0, lt=150)
     corner_max_bend_m: float = Field(default=0.26, gt=0)
     exit_extension_m: float = Field(default=0.4, ge=0)
     snap_right_angle_deg: float = Field(

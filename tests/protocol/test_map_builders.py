@@ -22,7 +22,11 @@ MAPS_DIR = Path(__file__).resolve().parents[2] / "maps"
 
 @pytest.mark.parametrize(
     ("builder", "file_name"),
-    [("build_demo_hospital", "demo_hospital.yaml"), ("build_test_courses", "test_courses.yaml")],
+    [
+        ("build_demo_hospital", "demo_hospital.yaml"),
+        ("build_test_courses", "test_courses.yaml"),
+        ("build_tape_courses", "tape_courses.yaml"),
+    ],
 )
 def test_committed_yaml_is_the_builders_output(
     map_tools: Tools, builder: str, file_name: str
