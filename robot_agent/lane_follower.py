@@ -63,6 +63,7 @@ from robot_agent.vision.lane_mask import LaneColor
 from robot_agent.vision.latch import CornerLatch, LatchEvent
 from robot_agent.vision.pipeline import LaneObservation as VisionObservation
 from robot_agent.vision.pipeline import LanePerception
+from robot_agent.vision.settings import VisionSettings
 
 __all__ = [
     "FollowerStep",
@@ -113,13 +114,16 @@ class LaneFollower:
         stop: StopCondition | None = None,
         lane_prior_g: FloatArray | None = None,
         hitch: HitchEstimator | None = None,
+        corner_radius_m: float | None = None,
     ) -> None:
         """``lane_prior_g``: the followed lane's centreline from the map (N x 2 in G,
         either direction), continued beyond the seen path
         (``AgentSettings.use_lane_prior``; control/lane_prior.py). ``hitch``: towing,
         the estimate of where the chair sits on the pads (control/hitch.py), fed with
         every pose reading and shared by the followers of one tow; None: a straight grip
-        at l_v."""
+        at l_v. ``corner_radius_m``: the virtual arc's radius (``VisionSettings.r_arc_m``,
+        its default): with the prior registered, a sharp corner's arc is built on the
+        map's vertex."""
         if (mode == "towing") != (wheelchair is not None):
             raise ValueError("towing needs the docked wheelchair model; standalone takes none")
         if hitch is not None and mode != "towing":
@@ -160,6 +164,7 @@ class LaneFollower:
                 max_residual_m=self._s.lane_prior_max_residual_m,
                 max_offset_m=self._s.lane_prior_max_offset_m,
                 extend_m=self._s.lane_prior_extend_m,
+                corner_radius_m=corner_radius_m or VisionSettings().r_arc_m,
             )
             # towing, the camera looks past arcs of 1.25 m; on 0.4 m arcs (issue 13) the
             # tape leaves the 0.58 m wide view standalone as well
@@ -302,6 +307,8 @@ class LaneFollower:
         if fresh is None:
             latch = self._latch.update(obs, g_T_c1)
             fresh, event = latch.waypoints_g, latch.event
+            if event == "froze" and fresh is not None:
+                fresh = self._corner_from_map(fresh)
         if fresh is not None:
             fresh = points_before_end(
                 np.asarray(fresh, dtype=np.float64), self._path_end, frame_start=True
@@ -313,6 +320,28 @@ class LaneFollower:
                 self.lane_prior.observe(fresh)
             self._take_waypoints(fresh, reference_xy, use_prior=seen_lane)
         return None if event == "none" else event
+
+    def _corner_from_map(self, corner_g: FloatArray) -> FloatArray:
+        """A corner's waypoints: the vision's virtual arc, or with the prior registered
+        the same arc on the map's vertex, from the same first waypoint on. The image
+        shows the exit of a 120-135 degree corner as a stub at the edge of the view;
+        the map knows its angle. Twice the prior's reach covers the arc (at most
+        r_arc tan(75 deg) = 1.9 r_arc each side of a vertex the camera sees at most
+        1.4 m ahead) and the exit beyond it."""
+        prior = self.lane_prior
+        if prior is None:
+            return corner_g
+        path = prior.through_corner(
+            corner_g[0],
+            spacing_m=max(median_spacing(corner_g), 0.02),
+            length_m=2.0 * self._s.lane_prior_extend_m,
+        )
+        if path is None or len(path[0]) < MIN_FRESH_WAYPOINTS:
+            return corner_g
+        # no freeze: the map's arc is the same from every frame that shows the corner,
+        # and the image's exit (which would release the freeze) may be tens of degrees off
+        self._latch.reset()
+        return path[0]
 
     def _pose_at(self, frame: CameraFrame) -> Pose2D:
         try:

@@ -20,8 +20,14 @@ exceeds a gate is rejected (the camera followed something else, or the map is
 wrong) and the prior is not used.
 
 Vision stays primary: the prior only *continues* the seen path beyond its last
-point (``continue_along_prior``), up to a sharp taped corner, where the vision's
-own virtual arc takes over (paper Sec. 3.1.2).
+point (``continue_along_prior``). Without a corner radius it stops short of a
+sharp taped corner, where the vision's own virtual arc takes over (paper Sec.
+3.1.2). Given the virtual arc's radius r_arc (``corner_radius_m``), it continues
+through the corner along the same arc built on the map's vertex instead
+(``fillet_sharp_corners``): tangent to both legs, tangent length
+r_arc tan(|theta| / 2). At 120-135 degrees the camera sees the exit leg only as
+a stub at the edge of the view, which fixes the exit's angle to tens of degrees
+(vision/corners.py); the map knows it exactly.
 """
 
 from __future__ import annotations
@@ -98,6 +104,65 @@ class PriorPolyline:
         dy *= dy
         dx += dy
         return lo + np.argmin(dx, axis=1)
+
+
+def fillet_sharp_corners(
+    points: FloatArray, radius_m: float, *, min_turn_rad: float = SHARP_TURN_RAD
+) -> FloatArray:
+    """The polyline with each vertex turning more than ``min_turn_rad`` rounded by the
+    arc of ``radius_m`` tangent to its legs (vision/corners.py's virtual arc on the
+    map's vertex); the samples within the tangent length of the vertex are replaced.
+
+    A tangent length r tan(|theta| / 2) longer than 0.45 of the way to the next
+    corner or end is cut to it (a smaller radius), so that roundings never overlap.
+    """
+    pts = _distinct(np.asarray(points, dtype=np.float64).reshape(-1, 2))
+    if len(pts) < 3:
+        return pts
+    chords = np.diff(pts, axis=0)
+    lengths = np.linalg.norm(chords, axis=1)
+    dirs = chords / lengths[:, None]
+    s = np.concatenate([[0.0], np.cumsum(lengths)])
+    turns = np.angle(np.exp(1j * np.diff(np.arctan2(dirs[:, 1], dirs[:, 0]))))
+    sharp = [k for k in range(1, len(pts) - 1) if abs(turns[k - 1]) > min_turn_rad]
+    if not sharp:
+        return pts
+    marks = [0.0, *(float(s[k]) for k in sharp), float(s[-1])]
+    keep = np.ones(len(pts), dtype=bool)
+    arcs: dict[int, FloatArray] = {}
+    for j, k in enumerate(sharp, start=1):
+        theta = float(turns[k - 1])
+        half = math.tan(abs(theta) / 2.0)
+        room = 0.45 * min(marks[j] - marks[j - 1], marks[j + 1] - marks[j])
+        t = min(radius_m * half, room)
+        keep &= np.abs(s - s[k]) >= t
+        arcs[k] = _fillet(pts[k], dirs[k - 1], dirs[k], theta, t / half)
+    out: list[FloatArray] = []
+    for k in range(len(pts)):
+        if k in arcs:
+            out.append(arcs[k])
+        elif keep[k]:
+            out.append(pts[k : k + 1])
+    return np.vstack(out)
+
+
+def _fillet(
+    vertex: FloatArray, d_in: FloatArray, d_out: FloatArray, theta: float, radius_m: float
+) -> FloatArray:
+    """Samples T1 -> T2 of the arc tangent to the lines in and out of ``vertex``."""
+    t1 = vertex - radius_m * math.tan(abs(theta) / 2.0) * d_in
+    side = 1.0 if theta > 0 else -1.0
+    centre = t1 + side * radius_m * np.array([-d_in[1], d_in[0]])
+    a0 = math.atan2(t1[1] - centre[1], t1[0] - centre[0])
+    n = max(2, math.ceil(abs(theta) * radius_m / PRIOR_STEP_M) + 1)
+    a = a0 + np.linspace(0.0, theta, n)
+    return centre + radius_m * np.column_stack([np.cos(a), np.sin(a)])
+
+
+def _distinct(pts: FloatArray) -> FloatArray:
+    """The points without repeats (a zero-length chord has no direction)."""
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9])
+    return pts[keep]
 
 
 def register_prior(
@@ -201,7 +266,9 @@ class LanePrior:
     ``observe`` takes each frame's seen waypoints (agent G, near edge first) and
     re-fits ``agent_T_map`` on the seen centreline's last ``fit_length_m``, starting
     from the last accepted fit; ``extend`` continues a path along the prior while
-    the latest fit is accepted.
+    the latest fit is accepted. With ``corner_radius_m`` the continuation runs
+    through sharp corners on their virtual arc (``fillet_sharp_corners``), and
+    ``through_corner`` gives a corner's whole path from the map.
     """
 
     def __init__(
@@ -214,8 +281,15 @@ class LanePrior:
         extend_m: float,
         fit_frames: int = 10,
         window_m: tuple[float, float] = (2.0, 4.0),
+        corner_radius_m: float | None = None,
     ) -> None:
         self._prior = PriorPolyline(centreline_g)
+        # the path continued along: the tape, or the tape with its corners rounded
+        self._path = (
+            None
+            if corner_radius_m is None
+            else PriorPolyline(fillet_sharp_corners(self._prior.points, corner_radius_m))
+        )
         self._oriented = False
         self._fit_length_m = fit_length_m
         self._max_residual_m = max_residual_m
@@ -234,7 +308,10 @@ class LanePrior:
         if len(pts) < 2:
             raise ValueError(f"a seen lane needs at least two waypoints, got {len(pts)}")
         if not self._oriented:
-            self._prior = orient_prior(self._prior, pts)
+            oriented = orient_prior(self._prior, pts)
+            if oriented is not self._prior and self._path is not None:
+                self._path = self._path.reversed()
+            self._prior = oriented
             self._oriented = True
         self._seen.append(pts)
         recent = np.vstack(list(self._seen))
@@ -260,8 +337,17 @@ class LanePrior:
         self, points_g: FloatArray, lane_yaw_rad: FloatArray, *, spacing_m: float
     ) -> tuple[FloatArray, FloatArray] | None:
         """The path continued along the prior; None while the latest fit is rejected."""
-        if self.registration is None or not self.registration.accepted:
+        if not self.accepted:
             return None
+        if self._path is not None:
+            return continue_along_prior(
+                points_g,
+                lane_yaw_rad,
+                self._path,
+                self._transform,
+                extend_m=self._extend_m,
+                spacing_m=spacing_m,
+            )
         return continue_along_prior(
             points_g,
             lane_yaw_rad,
@@ -270,6 +356,29 @@ class LanePrior:
             extend_m=self._extend_m,
             spacing_m=spacing_m,
             window=self._window(),
+        )
+
+    @property
+    def accepted(self) -> bool:
+        """Whether the latest registration is accepted (the prior may be used)."""
+        return self.registration is not None and self.registration.accepted
+
+    def through_corner(
+        self, start_g: FloatArray, *, spacing_m: float, length_m: float
+    ) -> tuple[FloatArray, FloatArray] | None:
+        """The path from ``start_g`` (agent G) ``length_m`` along the rounded prior: a
+        corner's virtual arc built on the map's vertex instead of the image's. None
+        without a corner radius or an accepted fit."""
+        if self._path is None or not self.accepted:
+            return None
+        start = np.asarray(start_g, dtype=np.float64).reshape(1, 2)
+        return continue_along_prior(
+            start,
+            np.zeros(1),
+            self._path,
+            self._transform,
+            extend_m=length_m,
+            spacing_m=spacing_m,
         )
 
     def _window(self) -> slice | None:

@@ -8,7 +8,8 @@ held waypoints before that point are kept until the reference point has left
 them ``keep_behind_m`` behind:
 
     held beyond the new first point's foot on the held path -> dropped (replaced)
-    held behind the reference point by more than keep_behind -> dropped (used)
+    held behind the reference point by more than keep_behind -> dropped (used),
+      along the point's own lane direction or along the held path
     everything else                                         -> kept, then the new points
 
 The lane direction at each waypoint comes from the waypoints themselves
@@ -84,9 +85,13 @@ def merge_waypoints(
     # along each held point's lane direction t_i: (p_i - ref) . t_i
     dx, dy = held_pts[:, 0] - ref[0], held_pts[:, 1] - ref[1]
     along_ref = dx * np.cos(held_yaws) + dy * np.sin(held_yaws)
+    # and along the held path: past a corner of more than 90 degrees the entry leg
+    # lies ahead along its own direction, though the reference left it long ago
+    _, s_ref, _ = project_onto_polyline(held_pts, ref)
+    behind = (along_ref > -keep_behind_m) & (s_held > s_ref - keep_behind_m)
     kept: list[int] = []
     arc: list[float] = s_held.tolist()
-    for i in np.flatnonzero((s_held < s_new) & (along_ref > -keep_behind_m)).tolist():
+    for i in np.flatnonzero((s_held < s_new) & behind).tolist():
         if not kept or arc[i] - arc[kept[-1]] >= min_spacing_m:
             kept.append(i)
     if not kept:

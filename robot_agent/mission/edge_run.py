@@ -216,6 +216,7 @@ class RunDriver:
             perception=ctx.perception,
             lane_prior_g=self._prior_in_odom(),
             hitch=self.hitch,
+            corner_radius_m=ctx.vision.r_arc_m,
         )
         if self.hitch is not None:
             self.hitch.restart()  # the pose may have jumped (a restart after a pause)
