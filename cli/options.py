@@ -13,7 +13,15 @@ from pathlib import Path
 from maps import DEMO_HOSPITAL, MAPS_DIR, TAPE_COURSES, TEST_COURSES
 from protocol.hospital_map import HospitalMap, load_map
 
-__all__ = ["DEMO_HOSPITAL", "TAPE_COURSES", "TEST_COURSES", "add_json", "add_map", "add_seed", "read_map"]
+__all__ = [
+    "DEMO_HOSPITAL",
+    "TAPE_COURSES",
+    "TEST_COURSES",
+    "add_json",
+    "add_map",
+    "add_seed",
+    "read_map",
+]
 
 
 def add_map(

@@ -15,7 +15,9 @@ from protocol.geometry import FloatArray, Pose2D
 
 # What the agent is shown to drive, in the map's terms. ``towfleet map check``
 # (routing.map_check) holds a map to these; docs/map-check.md gives the reasons.
-TOW_PROVEN_ARC_RADIUS_M = 1.25  # [m] tightest taped arc the agent is proven to follow today
+# [m] tightest taped arc the agent is proven to follow: maps/tape_courses.yaml's arc-40cm,
+# towing and standalone (bench tracking; the arcs' curvature comes from the map prior)
+TOW_PROVEN_ARC_RADIUS_M = 0.40
 TOW_ARC_RADIUS_GOAL_M = 0.40  # [m] issue 13's goal for the agent; a tighter arc is an error
 DOCK_STRAIGHT_APPROACH_M = 1.5  # [m] straight tape a station needs on its docking side
 DOCK_STRAIGHT_TOLERANCE_M = 0.01  # [m] tape within this of the docking line counts as straight

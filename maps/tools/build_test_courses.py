@@ -11,9 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from protocol.geometry import FloatArray
-
 from maps.generate.palette import TAPE_COLOURS
+from protocol.geometry import FloatArray
 
 from .mapgen import SPACING_M, TAPE_RGB, MapBuilder, V, offset_path
 

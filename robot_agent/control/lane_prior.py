@@ -347,6 +347,7 @@ class LanePrior:
                 self._transform,
                 extend_m=self._extend_m,
                 spacing_m=spacing_m,
+                window=self._path_window(),
             )
         return continue_along_prior(
             points_g,
@@ -372,14 +373,28 @@ class LanePrior:
         if self._path is None or not self.accepted:
             return None
         start = np.asarray(start_g, dtype=np.float64).reshape(1, 2)
-        return continue_along_prior(
+        path = continue_along_prior(
             start,
             np.zeros(1),
             self._path,
             self._transform,
             extend_m=length_m,
             spacing_m=spacing_m,
+            window=self._path_window(),
         )
+        return path
+
+    def _path_window(self) -> slice | None:
+        """``_window`` on the rounded path: the same arc lengths, widened by what the
+        roundings shorten the lane (each arc is shorter than its two tangents)."""
+        if self._centre is None or self._path is None:
+            return None
+        slack = self._prior.length_m - self._path.length_m
+        s_c = float(self._prior.s_m[self._centre])
+        behind, ahead = self._window_m
+        lo = np.searchsorted(self._path.s_m, s_c - behind - slack)
+        hi = np.searchsorted(self._path.s_m, s_c + ahead)
+        return slice(int(lo), int(hi) + 1)
 
     def _window(self) -> slice | None:
         """Prior samples from 2 m behind to 4 m ahead of the newest seen point: keeps the

@@ -2,9 +2,10 @@
 
 An arc of radius r has curvature 1 / r over its whole length. Below
 ``arc_radius_floor_m`` (issue 13's goal for the agent, 0.4 m) it is an error;
-from there up to ``proven_arc_radius_m`` (1.25 m today, the s-curve course the
-agent is measured on) a warning: the agent may lose the tape there, towing most
-of all, where the camera 0.9 m ahead of the chair axle looks past the curve.
+from there up to ``proven_arc_radius_m`` a warning: the agent may lose the tape
+there. By default the two are the same, 0.4 m: the tape courses' arc-40cm is
+followed towing and standalone (the camera 0.9 m ahead of the chair axle looks
+past such an arc; the map prior carries the path through it).
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""Rule arc-radius: an arc below the 0.4 m goal is an error, below the proven 1.25 m a warning."""
+"""Rule arc-radius: an arc below the 0.4 m minimum is an error; below a stricter proven
+radius, when one is given, a warning."""
 
 from __future__ import annotations
 
@@ -29,7 +30,7 @@ def _turning_north(radius_m: float):  # type: ignore[no-untyped-def]
     ],
 )
 def test_a_tight_arc_names_its_lane_and_corner(radius_m: float, severity: str, words: str) -> None:
-    report = check_map(_turning_north(radius_m))
+    report = check_map(_turning_north(radius_m), limits=CheckLimits(proven_arc_radius_m=1.25))
     [problem] = [p for p in report.problems if p.rule == "arc-radius"]
     assert problem.severity == severity
     assert problem.message.startswith("lane 'green-ward' path[1] at (12.00, 6.00) is rounded")
@@ -41,3 +42,10 @@ def test_an_arc_at_the_proven_radius_passes_and_the_minimum_is_a_parameter() -> 
     assert not [p for p in check_map(_turning_north(1.25)).problems if p.rule == "arc-radius"]
     relaxed = check_map(_turning_north(0.8), limits=CheckLimits(proven_arc_radius_m=0.8))
     assert not [p for p in relaxed.problems if p.rule == "arc-radius"]
+
+
+def test_by_default_the_agent_is_proven_down_to_the_minimum_of_0_4_m() -> None:
+    assert not [p for p in check_map(_turning_north(0.4)).problems if p.rule == "arc-radius"]
+    [problem] = [p for p in check_map(_turning_north(0.39)).problems if p.rule == "arc-radius"]
+    assert problem.severity == "error"
+    assert "radius 0.39 m, tighter than 0.40 m" in problem.message
