@@ -44,7 +44,7 @@ def test_check_examples_are_the_commands_output(
 def test_json_example_is_the_first_error(corridor: str, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["map", "check", "bad_corridor.yaml", "--json"]) == 2
     report = json.loads(capsys.readouterr().out)
-    assert (len(report["errors"]), len(report["warnings"])) == (2, 3)
+    assert (len(report["errors"]), len(report["warnings"])) == (2, 2)
     assert report["errors"][0] == json.loads(_blocks("map-check.md", "json")[0])
 
 
