@@ -37,7 +37,7 @@ from robot_agent.control.interface import (
     LaneObservation,
     TrackingState,
 )
-from robot_agent.control.lane_prior import LanePrior
+from robot_agent.control.lane_prior import LanePrior, has_tight_arc
 from robot_agent.control.mecanum import body_twist
 from robot_agent.control.tracker import LaneTracker, TrackerOutput
 from robot_agent.control.visual_servo import lane_observation_from_waypoints
@@ -80,6 +80,9 @@ FollowerStatus = Literal["searching", "tracking", "stopping", "stopped", "lane_l
 KEEP_BEHIND_M = 0.3  # [m] held waypoints this far behind the reference still serve Stanley
 MEMORY_SPACING = 0.7  # held waypoints are thinned to this share of the frame's spacing
 MIN_FRESH_WAYPOINTS = 3  # a lane glimpsed at the edge of the view (2 points) is not taken
+# [m] standalone, the camera 0.5 m ahead of the robot centre keeps arcs of 1.25 m in
+# view; a lane with a tighter arc than this gets the map prior standalone too
+STANDALONE_PRIOR_RADIUS_M = 1.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -168,7 +171,9 @@ class LaneFollower:
             )
             # towing, the camera looks past arcs of 1.25 m; on 0.4 m arcs (issue 13) the
             # tape leaves the 0.58 m wide view standalone as well
-            if lane_prior_g is not None and self._s.use_lane_prior
+            if lane_prior_g is not None
+            and self._s.use_lane_prior
+            and (mode == "towing" or has_tight_arc(lane_prior_g, STANDALONE_PRIOR_RADIUS_M))
             else None
         )
         self._lane: LaneObservation | None = None

@@ -106,6 +106,21 @@ class PriorPolyline:
         return lo + np.argmin(dx, axis=1)
 
 
+def has_tight_arc(points: FloatArray, radius_m: float, *, window_m: float = 0.16) -> bool:
+    """Whether the polyline holds an arc tighter than ``radius_m``: three successive
+    ``window_m`` stretches each turning more than window / radius, the same way (a
+    sharp corner's turn falls into at most two of them)."""
+    prior = PriorPolyline(points)
+    step = max(1, round(window_m / PRIOR_STEP_M))
+    turns = np.diff(prior.heading_rad[::step])
+    tight = np.abs(turns) > (step * PRIOR_STEP_M) / radius_m
+    same = np.sign(turns)
+    for i in range(len(turns) - 2):
+        if tight[i : i + 3].all() and abs(same[i : i + 3].sum()) == 3:
+            return True
+    return False
+
+
 def fillet_sharp_corners(
     points: FloatArray, radius_m: float, *, min_turn_rad: float = SHARP_TURN_RAD
 ) -> FloatArray:

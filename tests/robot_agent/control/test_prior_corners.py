@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from protocol.geometry import Pose2D
-from robot_agent.control.lane_prior import LanePrior, fillet_sharp_corners
+from robot_agent.control.lane_prior import LanePrior, fillet_sharp_corners, has_tight_arc
 from robot_agent.control.waypoint_memory import lane_directions, merge_waypoints
 
 
@@ -100,3 +100,16 @@ def test_past_a_corner_that_turns_back_the_entry_leg_is_dropped() -> None:
     )
     # nothing of the entry leg (y = 0) is left before the chair's target
     assert float(np.min(merged[:, 1])) > 0.5
+
+
+def test_a_tight_arc_is_told_from_a_sharp_corner_and_a_wide_arc() -> None:
+    def quarter(radius_m: float) -> np.ndarray:
+        a = np.linspace(-math.pi / 2, 0.0, 200)
+        arc = np.column_stack([4.0 + radius_m * np.cos(a), radius_m + radius_m * np.sin(a)])
+        return np.vstack([[[0.0, 0.0]], arc, [[4.0 + radius_m, 4.0]]])
+
+    assert has_tight_arc(quarter(0.4), 1.0)
+    assert has_tight_arc(quarter(0.8), 1.0)
+    assert not has_tight_arc(quarter(1.25), 1.0)  # standalone keeps it in view
+    for turn_deg in (45.0, 90.0, -135.0):
+        assert not has_tight_arc(_corner(turn_deg), 1.0)  # the vision's virtual arc
