@@ -14,12 +14,13 @@ from typing import Any
 from pydantic import ValidationError
 
 from cli.errors import CliError
-from maps import DEMO_HOSPITAL, MAPS_DIR, TEST_COURSES
+from maps import DEMO_HOSPITAL, MAPS_DIR, TAPE_COURSES, TEST_COURSES
 from protocol.hospital_map import HospitalMap, load_map
 from robot_agent.settings import AgentSettings
 
 __all__ = [
     "DEMO_HOSPITAL",
+    "TAPE_COURSES",
     "TEST_COURSES",
     "add_agent_settings",
     "add_json",

@@ -26,10 +26,10 @@ from typing import Any
 from cli.bench.tracking_summary import print_summary, summarize
 from cli.errors import CliError
 from cli.options import (
+    TAPE_COURSES,
     TEST_COURSES,
     add_agent_settings,
     add_json,
-    add_map,
     add_seed,
     agent_settings,
     parse_sets,
@@ -50,7 +50,14 @@ TABLE_FIELDS = {  # JSON field -> table column
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    add_map(parser, default=TEST_COURSES, what="map with test courses")
+    parser.add_argument(
+        "--map",
+        type=Path,
+        nargs="+",
+        default=[TEST_COURSES, TAPE_COURSES],
+        metavar="FILE",
+        help="maps with test courses (default: maps/test_courses.yaml maps/tape_courses.yaml)",
+    )
     add_json(parser, what="the result (the default output)")
     parser.add_argument("--courses", nargs="*", help="subset of courses (default: all)")
     parser.add_argument(
@@ -113,10 +120,8 @@ def _one(job: dict[str, Any]) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from protocol.hospital_map import load_map
-
-    hospital = load_map(args.map)
-    known = [c.name for c in hospital.courses]
+    maps = _course_maps(args.map)
+    known = list(maps)
     courses = args.courses or known
     unknown = [c for c in courses if c not in known]
     if unknown:
@@ -124,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
     sets = parse_sets(args.sets)
     jobs = [
         {
-            "map": str(args.map),
+            "map": str(maps[c]),
             "course": c,
             "profile": profile,
             "controller": k,
@@ -178,6 +183,21 @@ def _variants(args: argparse.Namespace, sets: dict[str, str | None]) -> list[tup
     if "baseline" in profiles:
         variants += [("baseline", k) for k in args.controllers]
     return variants
+
+
+def _course_maps(paths: list[Path]) -> dict[str, Path]:
+    """Each course name of the maps, with the map it is on (a name on two: an error)."""
+    from protocol.hospital_map import load_map
+
+    out: dict[str, Path] = {}
+    for path in paths:
+        for course in load_map(path).courses:
+            if course.name in out:
+                raise CliError(
+                    f"--map: course {course.name!r} is on both {out[course.name]} and {path}"
+                )
+            out[course.name] = path
+    return out
 
 
 def _run_all(jobs: list[dict[str, Any]], workers: int) -> list[dict[str, Any]]:

@@ -8,7 +8,8 @@ held waypoints before that point are kept until the reference point has left
 them ``keep_behind_m`` behind:
 
     held beyond the new first point's foot on the held path -> dropped (replaced)
-    held behind the reference point by more than keep_behind -> dropped (used)
+    held behind the reference point by more than keep_behind -> dropped (used),
+      along the point's own lane direction or along the held path
     everything else                                         -> kept, then the new points
 
 The lane direction at each waypoint comes from the waypoints themselves
@@ -84,9 +85,13 @@ def merge_waypoints(
     # along each held point's lane direction t_i: (p_i - ref) . t_i
     dx, dy = held_pts[:, 0] - ref[0], held_pts[:, 1] - ref[1]
     along_ref = dx * np.cos(held_yaws) + dy * np.sin(held_yaws)
+    # and along the held path: past a corner of more than 90 degrees the entry leg
+    # lies ahead along its own direction, though the reference left it long ago
+    _, s_ref, _ = project_onto_polyline(held_pts, ref)
+    behind = (along_ref > -keep_behind_m) & (s_held > s_ref - keep_behind_m)
     kept: list[int] = []
     arc: list[float] = s_held.tolist()
-    for i in np.flatnonzero((s_held < s_new) & (along_ref > -keep_behind_m)).tolist():
+    for i in np.flatnonzero((s_held < s_new) & behind).tolist():
         if not kept or arc[i] - arc[kept[-1]] >= min_spacing_m:
             kept.append(i)
     if not kept:
@@ -181,20 +186,30 @@ def extend_along_curvature(
 
 
 def along_path_distance(
-    points_g: FloatArray, from_xy: FloatArray, to_xy: FloatArray, *, reach_m: float
+    points_g: FloatArray,
+    from_xy: FloatArray,
+    to_xy: FloatArray,
+    *,
+    reach_m: float,
+    lateral_m: float = math.inf,
 ) -> float | None:
     """Distance along the waypoint polyline from one point's foot to another's.
 
     None when ``to_xy`` is not on the known path yet: its foot is the polyline's
-    end and it lies more than ``reach_m`` from it (beyond what has been seen).
+    end and it lies more than ``reach_m`` from it (beyond what has been seen), or
+    it lies more than ``lateral_m`` beside the path (a leg beyond a sharp corner
+    that turns back past the station, 120-135 degrees: the foot on the entry leg
+    is not the station).
     """
     pts = np.asarray(points_g, dtype=np.float64).reshape(-1, 2)
     if len(pts) < 2:
         return None
     target = np.asarray(to_xy, dtype=np.float64)
-    _, s_to, _ = project_onto_polyline(pts, target)
+    off, s_to, _ = project_onto_polyline(pts, target)
     length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
     if s_to >= length - 1e-9 and float(np.linalg.norm(target - pts[-1])) > reach_m:
+        return None
+    if abs(off) > lateral_m:
         return None
     source = np.asarray(from_xy, dtype=np.float64)
     _, s_from, _ = project_onto_polyline(pts, source)
