@@ -20,6 +20,7 @@ RIDE_FIELDS = {
     "patient_ref",
     "robot_id",
     "failure_reason",
+    "docking_blocked",
     "created_at",
     "updated_at",
 }

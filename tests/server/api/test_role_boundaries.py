@@ -15,6 +15,7 @@ REQUIRED: dict[tuple[str, str], str] = {
     ("POST", "/api/v1/rides"): "staff",
     ("GET", "/api/v1/rides/{ride_id}"): "staff",
     ("POST", "/api/v1/rides/{ride_id}/cancel"): "staff",
+    ("POST", "/api/v1/rides/{ride_id}/retry-docking"): "staff",
     ("GET", "/api/v1/robots"): "staff",
     ("POST", "/api/v1/robots"): "admin",
     ("GET", "/api/v1/robots/{robot_id}"): "staff",
