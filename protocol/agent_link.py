@@ -222,7 +222,13 @@ class Order(_Message):
                 raise ValueError(f"edges[{i}]: must run from node {a!r} to node {b!r}")
             if edge.sequence_id != 2 * i + 1:
                 raise ValueError(f"edges[{i}].sequence_id: must be {2 * i + 1}")
+        _check_base(self)
         return self
+
+    @property
+    def base_end(self) -> int:
+        """Index of the last released node: the robot may drive no further (VDA 5050)."""
+        return sum(1 for n in self.nodes if n.released) - 1
 
 
 class InstantAction(_Message):
@@ -375,6 +381,22 @@ _MODELS: tuple[type[BaseModel], ...] = (Hello, Order, InstantAction, State, Even
 _MODELS += (Connection, Heartbeat, Ack, LinkError)
 MESSAGE_TYPES: dict[str, type[BaseModel]] = {m.model_fields["type"].default: m for m in _MODELS}
 _ADAPTER: TypeAdapter[Message] = TypeAdapter(Message)
+
+
+def _check_base(order: Order) -> None:
+    """The base (released nodes and edges) is a prefix: node 0, then edge k with node k + 1."""
+    if not order.nodes[0].released:
+        raise ValueError("nodes[0].released: the first node is where the robot is: released")
+    base = True
+    for i, node in enumerate(order.nodes[1:], start=1):
+        if node.released and not base:
+            raise ValueError(f"nodes[{i}].released: a released node after an unreleased one")
+        if order.edges[i - 1].released != node.released:
+            raise ValueError(
+                f"edges[{i - 1}].released: must equal nodes[{i}].released (an edge is "
+                "released with the node it leads to)"
+            )
+        base = node.released
 
 
 def _unique(values: list[str], collection: str, field: str) -> None:

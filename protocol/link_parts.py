@@ -133,6 +133,11 @@ class OrderNode(_Part):
     )
     position: NodePosition
     actions: list[NodeAction] = Field(default_factory=list, max_length=MAX_ACTIONS_PER_NODE)
+    released: bool = Field(
+        default=True,
+        description="in the order's base (VDA 5050): the robot may drive to it; the horizon "
+        "(released false) is shown, not driven: the robot waits at the last released node",
+    )
 
     @model_validator(mode="after")
     def _station_named(self) -> OrderNode:
@@ -161,6 +166,9 @@ class OrderEdge(_Part):
         default_factory=list,
         max_length=MAX_TRAJECTORY_POINTS,
         description="lane centre points in G from start to end, for progress and display",
+    )
+    released: bool = Field(
+        default=True, description="in the order's base: the robot may drive it (VDA 5050)"
     )
 
     @model_validator(mode="after")

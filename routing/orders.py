@@ -158,6 +158,20 @@ def build_order(
     return Order(order_id=order_id, order_update_id=order_update_id, nodes=b.nodes, edges=b.edges)
 
 
+def with_base(order: Order, released_edges: int, *, order_update_id: int) -> Order:
+    """``order`` with its base set (VDA 5050): edges ``0 .. released_edges - 1`` and the
+    nodes they lead to are released, the rest is horizon the robot must not drive yet."""
+    if not 0 <= released_edges <= len(order.edges):
+        raise ValueError(f"released_edges: {released_edges} is not in 0..{len(order.edges)}")
+    nodes = [
+        n.model_copy(update={"released": i <= released_edges}) for i, n in enumerate(order.nodes)
+    ]
+    edges = [
+        e.model_copy(update={"released": k < released_edges}) for k, e in enumerate(order.edges)
+    ]
+    return Order(order_id=order.order_id, order_update_id=order_update_id, nodes=nodes, edges=edges)
+
+
 def ride_order(
     order_id: str,
     *,

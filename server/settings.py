@@ -141,6 +141,11 @@ class Settings(BaseSettings):
         default=0.6, gt=0, description="robot speed without a wheelchair, for ETAs"
     )
     towing_speed_mps: float = Field(default=0.5, gt=0, description="towing speed, for ETAs")
+    traffic: bool = Field(
+        default=True,
+        description="traffic management: robots drive only into resources reserved for "
+        "them (off: every order is released whole, robots pass like ghosts)",
+    )
     assignment_interval_s: float = Field(
         default=1.0, gt=0, description="longest wait between two assignment passes"
     )

@@ -86,6 +86,7 @@ class ScriptedRobot:
         self.node_index = 0
         self.edge_done_m = 0.0
         self.holding = False  # stopped at ``Script.hold_at``, waiting for ``release()``
+        self.awaiting_release = False  # at the base's end, waiting for an order update
         self.orders: list[Order] = []
         self.actions: list[InstantAction] = []
         self.client: AgentLinkClient | None = None
@@ -276,8 +277,24 @@ class ScriptedRobot:
                 await self._emit("completed", order_id=order.order_id)
                 return
             await self._hold_before(self.node_index + 1)
+            if not await self._await_release():
+                return
+            order = self.order
             if await self._drive(order, self.node_index):
                 self.node_index, self.edge_done_m = self.node_index + 1, 0.0
+
+    async def _await_release(self) -> bool:
+        """Wait at the base's end until an update releases the next edge (VDA 5050);
+        False if the order ended meanwhile."""
+        while True:
+            order = self.order
+            if order is None or self.order_status != "executing":
+                return False
+            if order.edges[self.node_index].released:
+                self.awaiting_release = False
+                return True
+            self.awaiting_release, self.activity, self.speed_mps = True, "idle", 0.0
+            await asyncio.sleep(HOLD_POLL_S)
 
     async def _hold_before(self, node_index: int) -> None:
         """Wait short of ``node_index`` if the script says so, still at the node before."""

@@ -5,9 +5,11 @@ transitions (``TRANSITIONS``; anything else raises):
 
     IDLE -> DRIVING (an order's run) | DOCKING | UNDOCKING | CHARGING | WAITING
     DRIVING -> DOCKING | UNDOCKING | CHARGING | WAITING | DRIVING | FINISHED | FAILED
-    DOCKING -> DRIVING (towing) | FINISHED | FAILED  (a chair out of reach: DOCKING holds,
+    DOCKING -> DRIVING (towing) | WAITING | FINISHED | FAILED  (a chair out of reach: DOCKING holds,
                ``dock_blocked`` and a state warning, until ``retry_docking`` or its limit)
-    UNDOCKING -> DRIVING | FINISHED | FAILED
+    UNDOCKING -> DRIVING | WAITING | FINISHED | FAILED
+    WAITING at the base's end (the last released node) -> DRIVING once an order update
+               with a higher ``order_update_id`` releases the next edge
     any active state -> CANCELLED (no patient) | HOLDING (patient on board)
 
 The executor owns that state, the order, the chair on board and what the
@@ -88,6 +90,7 @@ class MissionExecutor:
         self._brake_running = False
         self._suspended = False
         self._last_t: float | None = None
+        self.awaiting_release = False  # stopped at the base's end: the next edge is not released
 
     # --- the dispatcher's side ---------------------------------------------------------
 
@@ -101,16 +104,41 @@ class MissionExecutor:
         same = current is not None and current.order_id == order.order_id
         if same and current is not None and order.order_update_id <= current.order_update_id:
             return None  # the same order again (a replay after a reconnect)
+        if same and current is not None:
+            return self._update(order)
         if self.patient_on_board and order.edges and order.edges[0].drive_mode != "towing":
             reason = f"order {order.order_id} refused: a patient is on board and it does not tow"
             self._error("order_refused", "warning", reason)
             return reason
         self.activities.abort_current(f"superseded by order {order.order_id}")
         self.order, self.node_index = order, 0
+        self.awaiting_release = False
         self.errors.pop("lane_lost", None)
         self.errors.pop("order_refused", None)
         self._start_node(0)
         return None
+
+    def _update(self, order: Order) -> str | None:
+        """A higher update of the running order: its base extended (VDA 5050). The robot
+        goes on from the node it reached; waiting at the old base's end, it drives on."""
+        assert self.order is not None
+        reached = self.order.nodes[self.node_index].node_id
+        if [n.node_id for n in order.nodes[: self.node_index + 1]] != [
+            n.node_id for n in self.order.nodes[: self.node_index + 1]
+        ]:
+            reason = f"update {order.order_update_id} of {order.order_id} lacks node {reached!r}"
+            self._error("order_refused", "warning", reason)
+            return reason
+        self.order = order
+        if self.awaiting_release and self.state is S.WAITING and self._released_ahead():
+            self.awaiting_release = False
+            self._node_done()
+        return None
+
+    def _released_ahead(self) -> bool:
+        order = self.order
+        assert order is not None
+        return self.node_index >= len(order.edges) or order.edges[self.node_index].released
 
     def instant_action(self, action: InstantActionType, *, order_id: str | None = None) -> None:
         if action == "cancel":
@@ -144,6 +172,7 @@ class MissionExecutor:
             self._event("cancelled", reason=reason)
             return
         self.activities.abort_current("order cancelled")
+        self.awaiting_release = False
         self._to(S.CANCELLED)
         self._event("cancelled", reason="cancelled by the dispatcher before pickup")
 
@@ -168,6 +197,8 @@ class MissionExecutor:
         self.context.localization.update_pose(hardware.read_pose())
         if self.flags.holding:
             self._hold(dt)
+        elif self.awaiting_release:
+            self.context.drive.stop()
         else:
             outcome = self.activities.step(dt)
             if outcome is not None:
@@ -236,6 +267,10 @@ class MissionExecutor:
         if self.node_index >= len(self.order.nodes) - 1:
             self._to(S.FINISHED)
             self._event("completed")
+            return
+        if not self._released_ahead():
+            self.awaiting_release = True  # the base ends here: wait for the next release
+            self._to(S.WAITING)
             return
         self._to(S.DRIVING)
         grip = self.dock_results[-1].grip if self.chair is not None and self.dock_results else None

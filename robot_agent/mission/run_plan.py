@@ -21,10 +21,13 @@ TRANSFER_REACH_M = 1.0  # [m] waypoints ending this close to a transfer node rea
 
 
 def run_end(order: Order, first_edge: int) -> int:
-    """Index of the node where the run starting with ``first_edge`` must stop."""
+    """Index of the node where the run starting with ``first_edge`` must stop: a station,
+    a node with actions, the order's end, or the last released node (the base's end)."""
     for i in range(first_edge + 1, len(order.nodes)):
         node = order.nodes[i]
-        if node.kind != "transfer" or node.actions:
+        if node.kind != "transfer" or node.actions or i >= len(order.edges):
+            return i
+        if not order.edges[i].released:
             return i
     return len(order.nodes) - 1
 

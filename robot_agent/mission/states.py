@@ -11,7 +11,7 @@ class MissionState(enum.Enum):
     DOCKING = "docking"
     UNDOCKING = "undocking"
     CHARGING = "charging"
-    WAITING = "waiting"  # a timed stop action
+    WAITING = "waiting"  # a timed stop action, or at the base's end for the next release
     HOLDING = "holding"  # cancelled with a patient on board: waiting for staff
     FINISHED = "finished"
     FAILED = "failed"
@@ -24,8 +24,12 @@ DONE = {S.IDLE, S.FINISHED, S.FAILED, S.CANCELLED, S.HOLDING}
 TRANSITIONS: dict[MissionState, frozenset[MissionState]] = {
     **{s: frozenset(ACTIVE | {S.FINISHED}) for s in DONE},
     S.DRIVING: frozenset(ACTIVE | {S.FINISHED, S.FAILED, S.CANCELLED, S.HOLDING}),
-    S.DOCKING: frozenset({S.DRIVING, S.FINISHED, S.FAILED, S.CANCELLED, S.HOLDING, S.UNDOCKING}),
-    S.UNDOCKING: frozenset({S.DRIVING, S.FINISHED, S.FAILED, S.CANCELLED, S.HOLDING, S.CHARGING}),
+    S.DOCKING: frozenset(
+        {S.DRIVING, S.FINISHED, S.FAILED, S.CANCELLED, S.HOLDING, S.UNDOCKING, S.WAITING}
+    ),
+    S.UNDOCKING: frozenset(
+        {S.DRIVING, S.FINISHED, S.FAILED, S.CANCELLED, S.HOLDING, S.CHARGING, S.WAITING}
+    ),
     S.CHARGING: frozenset({S.FINISHED, S.CANCELLED, S.FAILED, S.DRIVING}),
     S.WAITING: frozenset(ACTIVE | {S.FINISHED, S.CANCELLED, S.HOLDING, S.FAILED}),
 }

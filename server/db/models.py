@@ -19,6 +19,7 @@ from sqlalchemy import (
     Integer,
     SmallInteger,
     String,
+    Text,
     TypeDecorator,
     text,
 )
@@ -162,3 +163,33 @@ class AgentEventMark(Base):
     agent_session: Mapped[str] = mapped_column(String(64))
     seq: Mapped[int] = mapped_column(Integer)
     updated_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow, onupdate=utcnow)
+
+
+class TrafficPlan(Base):
+    """A robot's order as the traffic manager sees it: what is released (its base).
+
+    ``order_json`` is the whole order as sent (base and horizon); the robot may drive
+    edges ``0 .. released_edges - 1``. Restored when the dispatcher starts, so no
+    robot is granted what another still holds (``server.services.traffic``).
+    """
+
+    __tablename__ = "traffic_plans"
+
+    robot_id: Mapped[str] = mapped_column(String(64), primary_key=True)
+    order_id: Mapped[str] = mapped_column(String(64))
+    order_update_id: Mapped[int] = mapped_column(Integer)
+    released_edges: Mapped[int] = mapped_column(Integer)
+    urgent: Mapped[int] = mapped_column(Integer, default=0)
+    order_json: Mapped[str] = mapped_column(Text)
+    updated_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow, onupdate=utcnow)
+
+
+class TrafficHold(Base):
+    """One reservation: ``robot_id`` holds traffic resource ``resource`` (routing.traffic)."""
+
+    __tablename__ = "traffic_holds"
+
+    robot_id: Mapped[str] = mapped_column(String(64), primary_key=True)
+    resource: Mapped[str] = mapped_column(String(200), primary_key=True)
+    direction: Mapped[int] = mapped_column(SmallInteger)  # +1 / -1 in its corridor; 0 standing
+    since: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)

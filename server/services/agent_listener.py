@@ -34,6 +34,7 @@ from server.services.progress import (
 )
 from server.services.robots import ensure_robot, resumed_status
 from server.services.state_reconciler import StateReconciler
+from server.services.traffic import TrafficService
 from server.services.transitions import move_robot
 from server.services.unit_of_work import Unit, unit_of_work
 
@@ -58,6 +59,7 @@ class AgentListenerService:
         reconciler: StateReconciler,
         marks: DbEventSeqStore,
         wake: Callable[[], None],
+        traffic: TrafficService | None = None,
     ) -> None:
         self.db = db
         self.bus = bus
@@ -67,6 +69,7 @@ class AgentListenerService:
         self.reconciler = reconciler
         self.marks = marks
         self.wake = wake
+        self.traffic = traffic
         # Set while the dispatcher stops: links it closes itself are not robots going silent.
         self.shutting_down = False
 
@@ -180,6 +183,8 @@ class AgentListenerService:
         # the thumbnails went out with the telemetry that brought them
         self.bus.publish("robot.telemetry", live.telemetry_data(images=False))
         await self.reconciler.apply_state(robot_id, state)
+        if self.traffic is not None:
+            await self.traffic.on_state(robot_id, state)
 
     async def on_telemetry(self, robot_id: str, telemetry: Telemetry) -> None:
         live = self.fleet.live_of(robot_id)

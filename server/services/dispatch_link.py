@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import logging
+from typing import TYPE_CHECKING
 
 from protocol.agent_link import InstantAction, Order
 from server.link.errors import AgentNotConnected
 from server.services.fleet import Fleet
 from server.services.metrics import Metrics
+
+if TYPE_CHECKING:
+    from server.services.traffic import TrafficService
 
 log = logging.getLogger("towfleet.dispatcher")
 
@@ -24,9 +28,21 @@ class OrderSender:
     def __init__(self, fleet: Fleet, metrics: Metrics) -> None:
         self.fleet = fleet
         self.metrics = metrics
+        self.traffic: TrafficService | None = None  # set: orders go out with their base only
 
-    async def order(self, robot_id: str, order: Order) -> bool:
-        """True if the order left for the agent; False if the robot has no open link."""
+    async def order(self, robot_id: str, order: Order, *, urgent: bool = False) -> bool:
+        """True if the order left for the agent; False if the robot has no open link.
+
+        With traffic management on, the order goes out released only as far as the
+        robot holds reservations (``server.services.traffic``)."""
+        if self.fleet.link is None or not self.fleet.connected(robot_id):
+            return False
+        if self.traffic is not None:
+            order = await self.traffic.shape(robot_id, order, urgent=urgent)
+        return await self.send_as_is(robot_id, order)
+
+    async def send_as_is(self, robot_id: str, order: Order) -> bool:
+        """Send ``order`` unchanged (an order update of the traffic manager)."""
         if self.fleet.link is None or not self.fleet.connected(robot_id):
             return False
         try:

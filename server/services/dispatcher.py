@@ -23,6 +23,7 @@ from sqlalchemy import func, select
 from protocol.hospital_map import HospitalMap
 from protocol.robot import RobotSpec
 from protocol.states import RideStatus, RobotStatus
+from routing.traffic.resources import resources_for
 from server.db.models import Ride, Robot, utcnow
 from server.db.session import Database
 from server.link import LinkHub, LinkSettings
@@ -45,6 +46,7 @@ from server.services.rides import Created, RideService
 from server.services.robot_selection import EnergyModel
 from server.services.robots import Command, RobotService
 from server.services.state_reconciler import StateReconciler
+from server.services.traffic import TrafficService
 from server.services.unit_of_work import unit_of_work
 from server.settings import Settings
 
@@ -61,6 +63,7 @@ class Dispatcher:
         self.fleet = Fleet()
         self.floor = FloorPlan(hospital, transfer_cost_m=settings.transfer_cost_m)
         self.sender = OrderSender(self.fleet, self.metrics)
+        self.traffic = self._traffic() if settings.traffic else None
         self.rides = RideService(db=db, bus=self.bus, floor=self.floor, fleet=self.fleet)
         self.robots = RobotService(
             db=db,
@@ -81,6 +84,7 @@ class Dispatcher:
             seq_store=self.event_marks,
         )
         self.fleet.link = self.hub
+        self.robots.traffic = self.traffic
         self.tokens = TokenCache(ttl_s=settings.token_cache_ttl_s)
         self.revocations = RevocationSweep(
             db=db, hub=self.hub, bus=self.bus, interval_s=settings.token_cache_ttl_s
@@ -90,6 +94,21 @@ class Dispatcher:
         self._sweep: asyncio.Task[None] | None = None
         self._stopping = False
         self._started = time.monotonic()
+
+    def _traffic(self) -> TrafficService:
+        """Reservations along every order (``server.services.traffic``), wired to the sender."""
+        traffic = TrafficService(
+            db=self.db, bus=self.bus, fleet=self.fleet, resources=resources_for(self.floor.hospital)
+        )
+        self.sender.traffic = traffic
+        traffic.send = self.sender.send_as_is
+
+        async def cancel(robot_id: str, order_id: str, reason: str) -> bool:
+            action = instant_action("cancel", order_id=order_id, reason=reason)
+            return await self.sender.action(robot_id, action)
+
+        traffic.cancel = cancel
+        return traffic
 
     def _agent_listener(self) -> AgentListenerService:
         """What the hub reports to; it hands the agents' 5 Hz states to a ``StateReconciler``."""
@@ -110,6 +129,7 @@ class Dispatcher:
             reconciler=reconciler,
             marks=self.event_marks,
             wake=self.wake,
+            traffic=self.traffic,
         )
 
     def _assigner(self) -> Assigner:
@@ -127,6 +147,7 @@ class Dispatcher:
             energy=energy,
             metrics=self.metrics,
             charge_below_soc=self.settings.charge_below_soc,
+            traffic=self.traffic,
         )
 
     # -- life cycle -----------------------------------------------------------------------
@@ -137,6 +158,10 @@ class Dispatcher:
         token = self.settings.bootstrap_admin_token
         async with self.db.write() as session:
             await store_bootstrap_token(session, token.get_secret_value() if token else None)
+        if self.traffic is not None:
+            held = await self.traffic.restore()
+            if held:
+                log.info("traffic: reservations of %d robots restored", held)
         self._started = time.monotonic()
         if run_loop:
             self._task = asyncio.create_task(self._loop(), name="towfleet-dispatcher")
@@ -185,6 +210,8 @@ class Dispatcher:
 
     async def assign(self) -> None:
         """Charging, assignment, then idle robots home; skipped while no agent is connected."""
+        if self.traffic is not None:
+            await self.traffic.reconsider()
         if self.hub.connected_robots():
             idle = await self.homing.idle_ids()
             await self.assigner.run_pass()

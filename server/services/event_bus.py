@@ -17,7 +17,14 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from typing import Any, Literal
 
-EventType = Literal["ride.updated", "robot.updated", "robot.telemetry"]
+EventType = Literal[
+    "ride.updated",
+    "robot.updated",
+    "robot.telemetry",
+    "traffic.updated",
+    "traffic.deadlock",
+    "traffic.blocked",
+]
 
 
 @dataclass(frozen=True, slots=True)

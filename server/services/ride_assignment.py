@@ -19,6 +19,7 @@ from sqlalchemy import select
 
 from protocol.agent_link import Order
 from protocol.states import RideStatus, RobotStatus
+from routing import Route
 from server.db.models import Ride, Robot
 from server.db.session import Database
 from server.domain.errors import DomainError, RouteUnavailable
@@ -33,6 +34,7 @@ from server.services.order_tracking import new_order_id, ride_order, set_order
 from server.services.progress import abort_ride
 from server.services.robot_selection import EnergyModel, RideNeed, RobotCandidate, plan_assignments
 from server.services.robots import RobotService
+from server.services.traffic import TrafficService
 from server.services.transitions import attach_ride
 from server.services.unit_of_work import unit_of_work
 
@@ -46,6 +48,7 @@ class Dispatch:
     robot_id: str
     order: Order
     wheelchair_model: str | None
+    urgent: bool = False
 
 
 class Assigner:
@@ -61,6 +64,7 @@ class Assigner:
         energy: EnergyModel,
         metrics: Metrics,
         charge_below_soc: float,
+        traffic: TrafficService | None = None,
     ) -> None:
         self.db = db
         self.bus = bus
@@ -71,6 +75,7 @@ class Assigner:
         self.energy = energy
         self.metrics = metrics
         self.charge_below_soc = charge_below_soc
+        self.traffic = traffic
 
     async def run_pass(self) -> list[Dispatch]:
         start = time.perf_counter()
@@ -85,7 +90,7 @@ class Assigner:
         planned = self._plan(ready, await self._queue()) if ready else []
         dispatches = await self._commit(planned) if planned else []
         for d in dispatches:
-            if not await self.sender.order(d.robot_id, d.order):
+            if not await self.sender.order(d.robot_id, d.order, urgent=d.urgent):
                 await self._requeue(d, "the robot's link dropped before the order was sent")
         self.metrics.assignment_seconds.observe(time.perf_counter() - start)
         return dispatches
@@ -146,11 +151,16 @@ class Assigner:
             ride, pose = by_ride[choice.ride_id], poses[choice.robot_id]
             assert pose is not None
             try:
+                to_pickup = self.floor.route_from_pose(pose[0], pose[1], ride.pickup, mode="any")
+                towing = self.floor.route(ride.pickup, ride.destination, mode="towing")
+                if (why := self._in_the_way(choice.robot_id, to_pickup, towing)) is not None:
+                    log.info("ride %s waits: its route passes %s", ride.id, why)
+                    continue
                 order = ride_order(
                     self.floor.hospital,
                     order_id=new_order_id("ride", ride.id),
-                    to_pickup=self.floor.route_from_pose(pose[0], pose[1], ride.pickup, mode="any"),
-                    towing=self.floor.route(ride.pickup, ride.destination, mode="towing"),
+                    to_pickup=to_pickup,
+                    towing=towing,
                     wheelchair_model=ride.wheelchair_model,
                 )
             except RouteUnavailable as exc:
@@ -159,8 +169,19 @@ class Assigner:
             except Exception:
                 log.exception("ride %s not given to %s: planning failed", ride.id, choice.robot_id)
                 continue
-            planned.append(Dispatch(ride.id, choice.robot_id, order, ride.wheelchair_model))
+            urgent = ride.priority == "urgent"
+            planned.append(Dispatch(ride.id, choice.robot_id, order, ride.wheelchair_model, urgent))
         return planned
+
+    def _in_the_way(self, robot_id: str, *routes: Route) -> str | None:
+        """A station slot on the ride's routes that another robot occupies: stations in a
+        row are served in an order that never drives through an occupied one."""
+        if self.traffic is None:
+            return None
+        for route in routes:
+            if (why := self.traffic.passes_occupied(robot_id, route)) is not None:
+                return why
+        return None
 
     def _candidate_or_none(self, robot: Robot, pickups: set[str]) -> RobotCandidate | None:
         """The robot as a candidate; None (logged) if its data breaks the planning.

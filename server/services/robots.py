@@ -7,14 +7,16 @@ leaves the database claiming a state the robot does not know about.
 
 from __future__ import annotations
 
+import math
 import time
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
 
 from protocol.agent_link import InstantActionType
 from protocol.states import RobotStatus
+from routing import Route
 from server.db.models import Robot, utcnow
 from server.db.session import Database
 from server.domain.errors import Conflict, NotFound, RobotUnreachable
@@ -30,6 +32,9 @@ from server.services.floor_plan import FloorPlan
 from server.services.order_tracking import charge_order, instant_action, new_order_id
 from server.services.transitions import emit_robot, move_robot
 from server.services.unit_of_work import Unit, unit_of_work
+
+if TYPE_CHECKING:
+    from server.services.traffic import TrafficService
 
 Command = Literal["pause", "resume", "estop", "release", "charge", "out-of-service", "in-service"]
 B = RobotStatus
@@ -58,6 +63,7 @@ class RobotService:
         command_ack_timeout_s: float = 3.0,
     ) -> None:
         self.command_ack_timeout_s = command_ack_timeout_s  # server.services.commanded
+        self.traffic: TrafficService | None = None
         self.db = db
         self.bus = bus
         self.floor = floor
@@ -170,10 +176,7 @@ class RobotService:
         distances = {
             c: self.floor.distance_from_pose_m(pose[0], pose[1], c) for c in self.floor.chargers
         }
-        charger = nearest_free_charger(distances, taken)
-        if charger is None:
-            raise Conflict(f"robot {robot.id}: no free charger is reachable")
-        route = self.floor.route_from_pose(pose[0], pose[1], charger, mode="any")
+        charger, route = self._charger_route(robot.id, pose, distances, taken)
         order = charge_order(
             self.floor.hospital, order_id=new_order_id("charge", robot.id), route=route
         )
@@ -184,6 +187,37 @@ class RobotService:
             move_robot(unit, self.fleet, robot, B.CHARGING, actor=actor, reason=f"to {charger}")
             robot.charger = charger
         return self.fleet.view(robot)
+
+    def _charger_route(
+        self,
+        robot_id: str,
+        pose: tuple[float, float, float],
+        distances: dict[str, float],
+        taken: set[str],
+    ) -> tuple[str, Route]:
+        """The charger to go to and the route there (``Conflict`` if none is free).
+
+        With traffic management on, chargers in a row on one tape fill deepest first,
+        and none is chosen whose route drives through a slot another robot occupies."""
+        traffic = self.traffic
+        if traffic is None:
+            charger = nearest_free_charger(distances, taken)
+            if charger is None:
+                raise Conflict(f"robot {robot_id}: no free charger is reachable")
+            return charger, self.floor.route_from_pose(pose[0], pose[1], charger, mode="any")
+        options: list[tuple[int, float, str, Route]] = []
+        for charger, distance in distances.items():
+            if charger in taken or not math.isfinite(distance):
+                continue
+            route = self.floor.route_from_pose(pose[0], pose[1], charger, mode="any")
+            if traffic.passes_occupied(robot_id, route) is None:
+                options.append((-traffic.slots_passed(route), distance, charger, route))
+        if not options:
+            raise Conflict(
+                f"robot {robot_id}: no free charger is reachable past the robots in the way"
+            )
+        _, _, charger, route = min(options, key=lambda o: o[:3])
+        return charger, route
 
 
 def resumed_status(robot: Robot) -> RobotStatus:

@@ -12,10 +12,10 @@ from __future__ import annotations
 from fastapi import APIRouter
 from fastapi.routing import APIRoute
 
-from server.api.routes import events, map, rides, robots, route_previews
+from server.api.routes import events, map, rides, robots, route_previews, traffic
 
 api_router = APIRouter(prefix="/api/v1")
-for module in (rides, robots, map, route_previews, events):
+for module in (rides, robots, map, route_previews, traffic, events):
     api_router.include_router(module.router)
 
 

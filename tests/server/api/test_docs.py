@@ -68,7 +68,7 @@ async def test_docs_render_every_operation_under_the_csp_in_chromium(
             title = await page.locator(".info .title").inner_text()
         finally:
             await browser.close()
-    assert operations == 21
+    assert operations == 22
     assert title.startswith("TowFleet dispatcher")
     assert [m for m in console if "Content Security Policy" in m] == []
     assert hosts == {f"127.0.0.1:{kit.port}"}

@@ -30,6 +30,7 @@ OPERATIONS = {
     ("get", "/api/v1/map/stations"): "map-list-stations",
     ("get", "/api/v1/map/lanes"): "map-list-lanes",
     ("get", "/api/v1/routes/preview"): "routes-preview",
+    ("get", "/api/v1/traffic"): "traffic-read",
     ("get", "/healthz"): "health-read",
     ("get", "/readyz"): "health-read-readiness",
     ("get", "/metrics"): "health-read-metrics",

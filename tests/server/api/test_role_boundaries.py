@@ -28,6 +28,7 @@ REQUIRED: dict[tuple[str, str], str] = {
     ("GET", "/api/v1/map"): "staff",
     ("GET", "/api/v1/map/stations"): "staff",
     ("GET", "/api/v1/map/lanes"): "staff",
+    ("GET", "/api/v1/traffic"): "staff",
     ("GET", "/api/v1/routes/preview"): "staff",
     ("GET", "/metrics"): "admin",  # or TOWFLEET_METRICS_TOKEN
 }

@@ -53,7 +53,7 @@ async def test_migrations_build_every_table_and_running_them_twice_is_harmless(
             tables = await conn.run_sync(lambda c: set(inspect(c).get_table_names()))
             version = (await conn.execute(text("SELECT version_num FROM alembic_version"))).scalar()
         assert {"robots", "rides", "audit_log", "api_tokens", "agent_event_marks"} <= tables
-        assert version == "0002"
+        assert version == "0004"
     finally:
         await db.dispose()
 

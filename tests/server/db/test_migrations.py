@@ -68,7 +68,7 @@ async def test_0002_makes_idempotency_keys_per_caller_and_keeps_every_ride(
                     text("SELECT id, status, idempotency_key, created_by FROM rides ORDER BY id")
                 )
             ).all()
-        assert version == "0002"
+        assert version == "0004"
         assert [tuple(r) for r in rows] == [
             (1, "queued", "bed-4", "token:staff1"),
             (2, "towing", None, "token:staff1"),

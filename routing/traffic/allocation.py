@@ -1,0 +1,270 @@
+"""Who may enter which resource: reservations granted ahead along routes, released behind.
+
+Each robot with an order has a *plan*: the steps of each of its order's edges
+(``ResourceMap.steps``). It holds the resources from where it stands up to the
+end of its *base*, the edges released to it; the rest of the order is its
+horizon. ``TrafficTable.extend`` grants the next edges when every step on them
+may be entered:
+
+- a slot or junction (exclusive) only if no other robot holds it;
+- a segment only if no other robot *claims* its corridor the other way. A
+  robot claims, in every corridor where it holds something, each direction its
+  remaining route takes there, so a robot that will turn back in a dead-end
+  corridor (to a pickup and back) keeps the corridor to itself and two robots
+  never meet head-on in it;
+- never a resource reported blocked, and never ending a base inside a junction
+  or another station's slot (the robot would wait where it blocks a crossing):
+  such edges are granted together with the next one, or not at all;
+- an urgent robot waiting for a resource keeps others from newly taking it or
+  its corridor the other way (right of way).
+
+A robot standing with no order holds the resource under it alone. ``wait_for``
+is the graph "robot waits for robot"; a cycle in it is a deadlock
+(``find_cycle``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+from routing.traffic.resources import ResourceMap, Step
+
+
+@dataclass(frozen=True, slots=True)
+class Hold:
+    robot_id: str
+    resource: str
+    direction: int  # +1 / -1 in the corridor frame; 0: standing with no order
+
+
+@dataclass(frozen=True, slots=True)
+class Refusal:
+    """Why a robot may not enter ``resource`` yet: held or claimed by ``by`` (or blocked)."""
+
+    resource: str
+    by: tuple[str, ...]
+    reason: str
+
+
+@dataclass(frozen=True, slots=True)
+class Grant:
+    released_edges: int  # edges 0 .. released_edges - 1 are in the base
+    refusal: Refusal | None  # why the base stops short of the order's end
+
+
+@dataclass
+class Plan:
+    """One robot's order as resources: ``edges[k]`` the steps of edge k."""
+
+    edges: list[list[Step]]
+    final: str | None  # the resource of the last node (where the robot ends up)
+    urgent: bool = False
+    towing: bool = False
+    released_edges: int = 0
+    edge: int = 0  # the edge the robot is on (= its last node index)
+    done_m: float = 0.0  # driven along that edge
+
+
+@dataclass
+class TrafficTable:
+    resources: ResourceMap
+    holds: dict[str, dict[str, int]] = field(default_factory=dict)  # robot -> resource -> dir
+    plans: dict[str, Plan] = field(default_factory=dict)
+    blocked: dict[str, str] = field(default_factory=dict)  # resource -> what blocks it
+    waits: dict[str, Refusal] = field(default_factory=dict)  # robot -> why it waits
+
+    # -- robots standing, and their orders ------------------------------------------------
+
+    def stand(self, robot_id: str, resource: str | None) -> None:
+        """A robot with no order, standing on ``resource`` (None: off every tape)."""
+        self.plans.pop(robot_id, None)
+        self.waits.pop(robot_id, None)
+        self.holds[robot_id] = {} if resource is None else {resource: 0}
+
+    def admit(self, robot_id: str, plan: Plan, *, released_edges: int = 0) -> Grant:
+        """A new order: keep what the robot stands on, then grant what is free ahead."""
+        standing = set(self.holds.get(robot_id, {}))
+        first = plan.edges[0][0].resource if plan.edges and plan.edges[0] else plan.final
+        here = {r: 0 for r in standing | ({first} if first else set())}
+        self.holds[robot_id] = here
+        self.plans[robot_id] = plan
+        plan.released_edges = released_edges
+        self._hold_base(robot_id, plan)
+        return self.extend(robot_id)
+
+    def forget(self, robot_id: str) -> None:
+        self.plans.pop(robot_id, None)
+        self.holds.pop(robot_id, None)
+        self.waits.pop(robot_id, None)
+
+    # -- progress -------------------------------------------------------------------------
+
+    def progress(self, robot_id: str, edge: int, done_m: float, *, clear_m: float) -> set[str]:
+        """The robot is ``done_m`` along edge ``edge``: release what lies ``clear_m`` behind.
+
+        Returns the released resources.
+        """
+        plan = self.plans.get(robot_id)
+        if plan is None:
+            return set()
+        plan.edge, plan.done_m = edge, done_m
+        keep = self._needed(plan, clear_m)
+        held = self.holds.setdefault(robot_id, {})
+        gone = {r for r in held if r not in keep}
+        for r in gone:
+            del held[r]
+        self._hold_base(robot_id, plan)
+        return gone
+
+    def _needed(self, plan: Plan, clear_m: float) -> set[str]:
+        """Resources the robot is in or still to drive through in its base."""
+        need: set[str] = set()
+        if plan.edge >= len(plan.edges):
+            return {plan.final} if plan.final else set()
+        for k in range(plan.edge, max(plan.released_edges, plan.edge + 1)):
+            if k >= len(plan.edges):
+                break
+            for step in plan.edges[k]:
+                if k == plan.edge and step.exit_m < plan.done_m - clear_m:
+                    continue  # left behind, the chair too
+                need.add(step.resource)
+        if plan.edge > 0 and plan.done_m < clear_m and plan.edges[plan.edge - 1]:
+            need.add(plan.edges[plan.edge - 1][-1].resource)  # the chair is still in it
+        if plan.released_edges >= len(plan.edges) and plan.final:
+            need.add(plan.final)
+        return need
+
+    def _hold_base(self, robot_id: str, plan: Plan) -> None:
+        held = self.holds.setdefault(robot_id, {})
+        for k in range(plan.edge, min(plan.released_edges, len(plan.edges))):
+            for step in plan.edges[k]:
+                if k > plan.edge or step.exit_m >= plan.done_m:
+                    held[step.resource] = step.direction
+
+    # -- granting ahead -------------------------------------------------------------------
+
+    def extend(self, robot_id: str) -> Grant:
+        """Release as many further edges as may be entered now."""
+        plan = self.plans[robot_id]
+        refusal: Refusal | None = None
+        while plan.released_edges < len(plan.edges):
+            block = self._block(plan, plan.released_edges)
+            steps = [s for k in block for s in plan.edges[k]]
+            refusal = self.refusal(robot_id, steps)
+            if refusal is not None:
+                break
+            plan.released_edges = block[-1] + 1
+            self._hold_base(robot_id, plan)
+        if refusal is None and plan.final:
+            self.holds[robot_id].setdefault(plan.final, 0)
+            self.waits.pop(robot_id, None)
+        elif refusal is not None:
+            self.waits[robot_id] = refusal
+        return Grant(plan.released_edges, refusal)
+
+    def _block(self, plan: Plan, k: int) -> list[int]:
+        """Edges granted together from edge ``k``: a base never ends inside an exclusive
+        resource that is not the order's last node."""
+        block = [k]
+        while block[-1] < len(plan.edges) - 1:
+            last = plan.edges[block[-1]]
+            if not last or not self.resources.resources[last[-1].resource].exclusive:
+                break
+            block.append(block[-1] + 1)
+        return block
+
+    def refusal(self, robot_id: str, steps: Iterable[Step]) -> Refusal | None:
+        """Why ``robot_id`` may not enter every one of ``steps`` now (None: it may)."""
+        steps = list(steps)
+        mine = self._claims(robot_id, extra=steps)
+        for step in steps:
+            why = self._refuse_step(robot_id, step, mine)
+            if why is not None:
+                return why
+        return None
+
+    def _refuse_step(self, robot_id: str, step: Step, mine: dict[str, set[int]]) -> Refusal | None:
+        r = step.resource
+        res = self.resources.resources[r]
+        if r in self.blocked:
+            return Refusal(r, (), f"{r} is blocked: {self.blocked[r]}")
+        others = [rid for rid, held in self.holds.items() if rid != robot_id and r in held]
+        if others and (res.exclusive or any(self.holds[o][r] == 0 for o in others)):
+            return Refusal(r, tuple(sorted(others)), f"{r} is occupied by {', '.join(others)}")
+        wanted = mine.get(res.corridor, {step.direction})
+        against = [
+            rid
+            for rid, claims in self._all_claims(robot_id).items()
+            if any(-d in claims.get(res.corridor, set()) for d in wanted)
+        ]
+        if against:
+            return Refusal(
+                r,
+                tuple(sorted(against)),
+                f"corridor {res.corridor} is driven the other way by {', '.join(sorted(against))}",
+            )
+        if not self._urgent(robot_id):
+            for rid, wait in self.waits.items():
+                if rid == robot_id or not self._urgent(rid) or wait.resource != r:
+                    continue
+                return Refusal(r, (rid,), f"{r} is kept for urgent robot {rid}")
+        return None
+
+    def _urgent(self, robot_id: str) -> bool:
+        plan = self.plans.get(robot_id)
+        return plan is not None and plan.urgent
+
+    def _claims(self, robot_id: str, *, extra: list[Step] | None = None) -> dict[str, set[int]]:
+        """Directions the robot's remaining route takes in each corridor it holds (or
+        would hold with ``extra``)."""
+        plan = self.plans.get(robot_id)
+        if plan is None:
+            return {}
+        corridor = {rid: res.corridor for rid, res in self.resources.resources.items()}
+        held = {corridor[r] for r in self.holds.get(robot_id, {})}
+        held |= {corridor[s.resource] for s in extra or []}
+        out: dict[str, set[int]] = {}
+        for k in range(plan.edge, len(plan.edges)):
+            for step in plan.edges[k]:
+                c = corridor[step.resource]
+                if c in held:
+                    out.setdefault(c, set()).add(step.direction)
+        return out
+
+    def _all_claims(self, robot_id: str) -> dict[str, dict[str, set[int]]]:
+        return {rid: self._claims(rid) for rid in self.plans if rid != robot_id}
+
+    # -- waiting --------------------------------------------------------------------------
+
+    def wait_for(self) -> dict[str, set[str]]:
+        """Robot -> the robots it waits for."""
+        return {rid: set(w.by) for rid, w in self.waits.items() if w.by}
+
+    def all_holds(self) -> list[Hold]:
+        return [
+            Hold(rid, r, d) for rid, held in sorted(self.holds.items()) for r, d in held.items()
+        ]
+
+
+def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One cycle of a wait-for graph (robots in order), or None."""
+    colour: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(node: str) -> list[str] | None:
+        colour[node] = 1
+        stack.append(node)
+        for nxt in sorted(graph.get(node, ())):
+            if colour.get(nxt) == 1:
+                return stack[stack.index(nxt) :]
+            if colour.get(nxt) is None and (found := visit(nxt)) is not None:
+                return found
+        stack.pop()
+        colour[node] = 2
+        return None
+
+    for start in sorted(graph):
+        if colour.get(start) is None and (found := visit(start)) is not None:
+            return found
+    return None
