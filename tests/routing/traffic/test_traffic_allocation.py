@@ -1,0 +1,101 @@
+"""Granting resources ahead: head-on refused, followers share, slots are exclusive,
+urgent robots get right of way, and a wait-for cycle is found."""
+
+from __future__ import annotations
+
+import pytest
+from traffic_maps import chargers_in_a_row, corridor_with_spurs
+
+from routing.traffic import ResourceMap, TrafficTable, find_cycle, resources_for
+from routing.traffic.allocation import Plan
+
+
+@pytest.fixture(scope="module")
+def spurs() -> ResourceMap:
+    return resources_for(corridor_with_spurs())
+
+
+def drive(rm: ResourceMap, *legs: tuple[str, float, float], urgent: bool = False) -> Plan:
+    """A plan of one edge per leg (lane, from s, to s)."""
+    edges = [rm.steps(lane, a, b, 1 if b > a else -1) for lane, a, b in legs]
+    last = legs[-1]
+    return Plan(edges, rm.at(last[0], last[2]), urgent=urgent)
+
+
+def test_head_on_on_one_tape_the_second_robot_waits_until_the_first_has_left(
+    spurs: ResourceMap,
+) -> None:
+    table = TrafficTable(spurs)
+    east = drive(spurs, ("main", 1.0, 14.0), ("spur-e", 0.0, 5.0))
+    west = drive(spurs, ("main", 17.0, 4.0), ("spur-w", 0.0, 5.0))
+    assert table.admit("a", east).released_edges == 2
+    refused = table.admit("b", west)
+    assert refused.released_edges == 0
+    assert refused.refusal is not None and refused.refusal.by == ("a",)
+    assert refused.refusal.reason == "junction:1 is occupied by a"  # a turns there
+    # ... and had b started west of that junction, the tape itself is a's way:
+    why = table.refusal("b", [s for s in west.edges[0] if s.resource == spurs.at("main", 9.0)])
+    assert why is not None and why.reason == "corridor segment:1 is driven the other way by a"
+    # a turns into its spur and is 2.5 m up it: the tape behind it is free again
+    table.progress("a", 1, 2.5, clear_m=1.6)
+    assert table.extend("b").released_edges == 2
+    a_holds = set(table.holds["a"])
+    assert not a_holds & {s.resource for s in west.edges[0]}
+
+
+def test_a_follower_shares_the_tape_going_the_same_way(spurs: ResourceMap) -> None:
+    table = TrafficTable(spurs)
+    lead = drive(spurs, ("main", 5.0, 16.5))
+    follower = drive(spurs, ("main", 1.0, 11.0))
+    assert table.admit("lead", lead).released_edges == 1
+    assert table.admit("follow", follower).released_edges == 1
+    middle = spurs.at("main", 9.0)
+    assert table.holds["lead"][middle] == table.holds["follow"][middle] == 1
+    # the junction where the spur meets the tape is one robot's at a time, even one way
+    behind = drive(spurs, ("main", 1.0, 14.0), ("spur-e", 0.0, 5.0))
+    assert table.admit("third", behind).refusal is not None
+    table.progress("lead", 0, 11.5, clear_m=1.6)  # 1.9 m past the junction
+    table.progress("follow", 0, 7.0, clear_m=1.6)  # and the follower past the west one
+    assert middle not in table.holds["lead"]
+    assert table.extend("third").released_edges == 2
+
+
+def test_a_slot_is_exclusive_and_a_robot_standing_in_it_keeps_others_out() -> None:
+    rm = resources_for(chargers_in_a_row())
+    table = TrafficTable(rm)
+    table.stand("parked", rm.at("main", 12.0))  # on Charger 1
+    grant = table.admit("b", drive(rm, ("main", 3.0, 15.5)))  # to Charger 2, through it
+    assert grant.released_edges == 0
+    assert grant.refusal is not None and grant.refusal.resource == "slot:Charger 1"
+    assert grant.refusal.by == ("parked",)
+    table.stand("parked", None)  # it drove off the tapes
+    assert table.extend("b").released_edges == 1
+
+
+def test_a_robot_that_turns_back_in_a_dead_end_keeps_it_to_itself() -> None:
+    rm = resources_for(chargers_in_a_row())
+    table = TrafficTable(rm)
+    # in to Charger 2 and back out again: both directions of the one corridor
+    assert table.admit("a", drive(rm, ("main", 3.0, 15.5), ("main", 15.5, 4.0))).released_edges
+    other = table.admit("b", drive(rm, ("main", 0.5, 10.0)))
+    assert other.released_edges == 0
+    assert other.refusal is not None and "the other way by a" in other.refusal.reason
+
+
+def test_an_urgent_robot_waiting_gets_the_resource_before_a_normal_one(
+    spurs: ResourceMap,
+) -> None:
+    table = TrafficTable(spurs)
+    table.stand("parked", spurs.at("spur-e", 5.0))  # on North E
+    urgent = table.admit("u", drive(spurs, ("main", 1.0, 14.0), ("spur-e", 0.0, 5.0), urgent=True))
+    assert urgent.refusal is not None and urgent.refusal.resource == "slot:North E"
+    normal = table.admit("n", drive(spurs, ("main", 17.0, 14.0), ("spur-e", 0.0, 5.0)))
+    assert normal.refusal is not None
+    table.stand("parked", None)
+    assert table.extend("n").refusal is not None  # kept for the urgent robot
+    assert table.extend("u").refusal is None
+
+
+def test_a_cycle_in_the_wait_for_graph_is_found_in_order() -> None:
+    assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == ["a", "b", "c"]
+    assert find_cycle({"a": {"b"}, "b": set(), "c": {"b"}}) is None
