@@ -180,6 +180,7 @@ class RobotService:
         order = charge_order(
             self.floor.hospital, order_id=new_order_id("charge", robot.id), route=route
         )
+        self.fleet.live_of(robot.id).charge_order_id = order.order_id
         if not await self.sender.order(robot.id, order):
             raise RobotUnreachable(robot.id)
         async with unit_of_work(self.db, self.bus) as unit:

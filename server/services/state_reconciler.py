@@ -208,6 +208,8 @@ class StateReconciler:
             return
         if robot.charger is not None and order_id.startswith("charge-"):
             return
+        if order_id == self.fleet.live_of(robot.id).charge_order_id:
+            return  # sent a moment ago: its charger is being stored
         if order_id.startswith("return-"):
             return  # on its way home (server.services.homing); a ride order replaces it
         sent = self._cancelled.setdefault(robot.id, set())

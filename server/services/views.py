@@ -35,6 +35,8 @@ class LiveRobot:
     route: list[dict[str, Any]] = field(default_factory=list)  # current order's lanes
     extras: dict[str, Any] = field(default_factory=dict)  # last telemetry message
     docked_model: str | None = None
+    # a charge order on its way: the robot's states may show it before its charger is stored
+    charge_order_id: str | None = None
 
     def telemetry_data(self, *, images: bool = True) -> dict[str, Any]:
         """The ``robot.telemetry`` event payload (dashboard fields, see web/models.py).
