@@ -74,6 +74,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="threads stepping each shard's agents (default 1: the shard's event loop's "
         "thread; more overlap only OpenCV's work, which releases the GIL)",
     )
+    parser.add_argument(
+        "--traffic",
+        choices=("on", "off"),
+        default="on",
+        help="the dispatcher's traffic management (default on); off: every order is released "
+        "whole and robots pass each other like ghosts",
+    )
     add_json(parser)
     parser.set_defaults(run=run_bench_fleet)
 
@@ -104,9 +111,9 @@ def start_poses(hospital: HospitalMap, count: int) -> list[Pose2D]:
 
 
 def start_dispatcher(
-    folder: Path, db_url: str, map_path: Path, port: int
+    folder: Path, db_url: str, map_path: Path, port: int, *, traffic: bool = True
 ) -> subprocess.Popen[bytes]:
-    env = {**os.environ, "TOWFLEET_ACCESS_LOG": "false",
+    env = {**os.environ, "TOWFLEET_ACCESS_LOG": "false", "TOWFLEET_TRAFFIC": str(traffic).lower(),
            "TOWFLEET_DATA_DIR": str(folder), "TOWFLEET_LOG_LEVEL": "warning"}  # fmt: skip
     log = (folder / "dispatcher.log").open("ab")
     args = [sys.executable, "-m", "cli.main", "serve", "--port", str(port),
@@ -140,7 +147,7 @@ def run_bench_fleet(args: argparse.Namespace) -> int:
         tokens = {"staff": create_token(db_url, "staff", label="bench-fleet")}
         tokens |= agent_tokens(db_url, robots, label="bench-fleet")
         port = free_port()
-        dispatcher = start_dispatcher(folder, db_url, args.map, port)
+        dispatcher = start_dispatcher(folder, db_url, args.map, port, traffic=args.traffic == "on")
         try:
             plans = shard_plans(args, list(zip(robots, poses, strict=True)), tokens, port)
             result = asyncio.run(_fleet(args, hospital, plans, tokens["staff"], port))
@@ -200,6 +207,7 @@ async def _fleet(
     try:
         shards = await _run_shards(args, hospital, sync, results, procs, staff)
         statuses = await _ride_statuses(staff, shards.staff.ride_ids)
+        traffic = (await staff.get("/api/v1/traffic")).json()
     finally:
         sync.done.set()
         await staff.aclose()
@@ -207,7 +215,9 @@ async def _fleet(
             proc.join(timeout=20)
             if proc.is_alive():
                 proc.kill()
-    return fleet_figures(args, shards.results, shards.staff, statuses)
+    return fleet_figures(args, shards.results, shards.staff, statuses) | traffic_figures(
+        args, traffic, statuses, min(r.sim_s for r in shards.results)
+    )
 
 
 @dataclass(frozen=True)
@@ -312,6 +322,29 @@ def fleet_figures(
         "limited_by": "each shard process runs its agents' camera render + vision + "
         "control on one interpreter (threads overlap only OpenCV's work); the shards wait "
         "for the slowest at every lockstep barrier; the dispatcher is a subprocess",
+    }
+
+
+def traffic_figures(
+    args: argparse.Namespace, traffic: dict[str, Any], statuses: dict[str, int], sim_s: float
+) -> dict[str, object]:
+    """Rides per hour and what the traffic manager made robots wait (GET /api/v1/traffic).
+
+    Waits are timed by the dispatcher's clock (wall seconds); the fleet's clock runs
+    ``real_time_factor`` times faster, so a wait in simulated seconds is about that much
+    longer."""
+    deadlocks = traffic.get("deadlocks", {"detected": 0, "resolved": 0, "unresolved": 0})
+    return {
+        "traffic": args.traffic,
+        "rides_completed": statuses.get("completed", 0),
+        "rides_per_hour": round(statuses.get("completed", 0) * 3600.0 / max(sim_s, 1e-9), 1),
+        "reservation_waits": traffic.get("waits_completed", 0),
+        "reservation_wait_mean_wall_s": traffic.get("wait_mean_s", 0.0),
+        "reservation_wait_p95_wall_s": traffic.get("wait_p95_s", 0.0),
+        "robots_waiting_at_end": len(traffic.get("waits", [])),
+        "deadlocks_detected": deadlocks["detected"],
+        "deadlocks_resolved": deadlocks["resolved"],
+        "deadlocks_unresolved": deadlocks["unresolved"],
     }
 
 

@@ -60,7 +60,6 @@ class Plan:
     edges: list[list[Step]]
     final: str | None  # the resource of the last node (where the robot ends up)
     urgent: bool = False
-    towing: bool = False
     released_edges: int = 0
     edge: int = 0  # the edge the robot is on (= its last node index)
     done_m: float = 0.0  # driven along that edge

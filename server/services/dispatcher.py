@@ -98,10 +98,15 @@ class Dispatcher:
     def _traffic(self) -> TrafficService:
         """Reservations along every order (``server.services.traffic``), wired to the sender."""
         traffic = TrafficService(
-            db=self.db, bus=self.bus, fleet=self.fleet, resources=resources_for(self.floor.hospital)
+            db=self.db,
+            bus=self.bus,
+            fleet=self.fleet,
+            floor=self.floor,
+            resources=resources_for(self.floor.hospital),
         )
         self.sender.traffic = traffic
         traffic.send = self.sender.send_as_is
+        traffic.making_way.send_order = self.sender.order
 
         async def cancel(robot_id: str, order_id: str, reason: str) -> bool:
             action = instant_action("cancel", order_id=order_id, reason=reason)

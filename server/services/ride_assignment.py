@@ -89,6 +89,8 @@ class Assigner:
         ready = [r for r in idle if r not in low]
         planned = self._plan(ready, await self._queue()) if ready else []
         dispatches = await self._commit(planned) if planned else []
+        if self.traffic is not None:
+            await self.traffic.clear_the_way()
         for d in dispatches:
             if not await self.sender.order(d.robot_id, d.order, urgent=d.urgent):
                 await self._requeue(d, "the robot's link dropped before the order was sent")
@@ -105,6 +107,7 @@ class Assigner:
             r
             for r in rows
             if self.fleet.connected(r.id)
+            and (self.traffic is None or not self.traffic.busy_making_way(r.id))
             and self.fleet.pose_of(r) is not None
             and self.fleet.soc_of(r) is not None
         ]

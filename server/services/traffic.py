@@ -12,10 +12,12 @@ Reservations are written to the database (``traffic_plans``, ``traffic_holds``)
 before the order that relies on them is sent, and read back when the dispatcher
 starts, so a restarted dispatcher grants nobody what another robot still holds.
 
-Deadlocks: the wait-for graph (robot -> robots holding what it waits for) is
-checked on every pass; in a cycle the robot with the least claim to go on (no
-patient on board, not urgent, last by id) yields: its order is cancelled (a ride
-before pickup goes back to the queue) and it stands where it is.
+A robot standing with no order in another's way is sent aside
+(``server.services.traffic_yield``). Deadlocks: the wait-for graph (robot ->
+robots holding what it waits for) is checked on every pass; in a cycle the robot
+with the least claim to go on (no patient on board, not urgent, last by id)
+yields: a ride before its pickup is cancelled (back to the queue), and the robot
+drives aside to a free slot off the others' routes.
 """
 
 from __future__ import annotations
@@ -37,11 +39,14 @@ from server.db.models import TrafficHold, TrafficPlan
 from server.db.session import Database
 from server.services.event_bus import EventBus
 from server.services.fleet import Fleet
+from server.services.floor_plan import FloorPlan
+from server.services.traffic_yield import Yielding
 
 log = logging.getLogger("towfleet.dispatcher")
 CLEAR_M = 1.6  # [m] a resource is left once the robot is this far past it (robot + chair)
 ADOPT_S = 10.0  # [s] an order the robot's states never show in this long is dropped
 UNRESOLVED_S = 30.0  # [s] a deadlock still there this long after its resolution is unresolved
+YIELD_AGAIN_S = 6.0  # [s] a deadlock still there: the next robot in it yields
 STAND_MOVE_M = 0.2  # [m] a standing robot's resource is looked up again after this move
 
 Send = Callable[[str, Order], Awaitable[bool]]
@@ -56,20 +61,30 @@ class TrafficFigures:
     unresolved: int = 0
 
 
+@dataclass
+class _Cycle:
+    since: float
+    yielded_at: float = -1e9
+    tried: set[str] = field(default_factory=set)
+    counted: bool = False  # as unresolved
+
+
 def plan_of(order: Order, resources: ResourceMap, *, urgent: bool) -> Plan:
     edges = [resources.steps(e.lane_id, e.start_s_m, e.end_s_m, e.direction) for e in order.edges]
     last = order.nodes[-1].position
-    towing = bool(order.edges) and order.edges[-1].drive_mode == "towing"
-    return Plan(edges, resources.at(last.lane_id, last.s_m), urgent=urgent, towing=towing)
+    return Plan(edges, resources.at(last.lane_id, last.s_m), urgent=urgent)
 
 
 class TrafficService:
-    def __init__(self, *, db: Database, bus: EventBus, fleet: Fleet, resources: ResourceMap):
+    def __init__(
+        self, *, db: Database, bus: EventBus, fleet: Fleet, floor: FloorPlan, resources: ResourceMap
+    ) -> None:
         self.db = db
         self.bus = bus
         self.fleet = fleet
         self.resources = resources
         self.table = TrafficTable(resources)
+        self.making_way = Yielding(floor, resources, self.table)
         self.orders: dict[str, Order] = {}
         self.sent_at: dict[str, float] = {}
         self.waiting_since: dict[str, float] = {}
@@ -77,7 +92,8 @@ class TrafficService:
         self.send: Send | None = None
         self.cancel: Cancel | None = None
         self._stand_at: dict[str, tuple[float, float]] = {}
-        self._cycles: dict[frozenset[str], float] = {}
+        self._cycles: dict[frozenset[str], _Cycle] = {}
+        self.in_the_way: dict[str, set[str]] = {}  # standing robots a ride's route needs
 
     # -- orders ---------------------------------------------------------------------------
 
@@ -92,21 +108,34 @@ class TrafficService:
         return with_base(order, grant.released_edges, order_update_id=order.order_update_id)
 
     def passes_occupied(self, robot_id: str, route: Route) -> str | None:
-        """The first slot or junction on ``route`` held by another robot standing or
-        parking there (its order ends in it); None if the route is clear of them."""
+        """The first resource on ``route`` where another robot stands (no order, or
+        waiting at its start), or a slot or junction where another's order ends; None if
+        the route is clear of them. A robot standing with no order is asked to make way."""
         finals = {p.final: rid for rid, p in self.table.plans.items() if p.final}
         for leg in route.legs:
             for step in self.resources.steps(
                 leg.lane_id, leg.start_s_m, leg.end_s_m, leg.direction
             ):
-                if not self.resources.resources[step.resource].exclusive:
-                    continue
                 for rid, held in self.table.holds.items():
                     if rid != robot_id and held.get(step.resource) == 0:
+                        if rid not in self.table.plans:
+                            self.in_the_way.setdefault(rid, set()).add(step.resource)
                         return f"{step.resource} (robot {rid} stands there)"
+                if not self.resources.resources[step.resource].exclusive:
+                    continue
                 if finals.get(step.resource, robot_id) != robot_id:
                     return f"{step.resource} (robot {finals[step.resource]} stops there)"
         return None
+
+    async def clear_the_way(self) -> None:
+        """Send aside the robots with no order that stood on a route the assigner wanted."""
+        asked, self.in_the_way = self.in_the_way, {}
+        for robot_id, resources in asked.items():
+            if robot_id in self.table.plans or self.busy_making_way(robot_id):
+                continue
+            pose = self.fleet.live_of(robot_id).pose
+            xy = None if pose is None else (pose[0], pose[1])
+            await self.making_way.aside(robot_id, xy, resources)
 
     def slots_passed(self, route: Route) -> int:
         """Station slots a route drives through before its end (deepest-first filling)."""
@@ -138,12 +167,32 @@ class TrafficService:
             await self.reconsider()
 
     async def _end(self, robot_id: str, state: State) -> None:
-        self.orders.pop(robot_id, None)
+        order = self.orders.pop(robot_id, None)
         self._stand_at.pop(robot_id, None)
         self._stand(robot_id, state.pose.x_m, state.pose.y_m)
         self._note_wait(robot_id, None)
         await self.persist([robot_id])
+        if self.making_way.ended(robot_id, order.order_id if order else None):
+            avoid = self.making_way.pending.get(robot_id, set())
+            await self.making_way.aside(robot_id, (state.pose.x_m, state.pose.y_m), avoid)
         await self.reconsider()
+
+    def busy_making_way(self, robot_id: str) -> bool:
+        """Driving aside, or about to: the assigner leaves the robot alone meanwhile."""
+        return robot_id in self.making_way.yielding or robot_id in self.making_way.pending
+
+    def towing_now(self, robot_id: str) -> bool:
+        order, plan = self.orders.get(robot_id), self.table.plans.get(robot_id)
+        if order is None or plan is None or not order.edges:
+            return False
+        return order.edges[min(plan.edge, len(order.edges) - 1)].drive_mode == "towing"
+
+    def remaining(self, robot_id: str) -> set[str]:
+        """The resources still ahead on the robot's order."""
+        plan = self.table.plans.get(robot_id)
+        if plan is None:
+            return set()
+        return {s.resource for k in range(plan.edge, len(plan.edges)) for s in plan.edges[k]}
 
     def _stand(self, robot_id: str, x_m: float, y_m: float) -> None:
         last = self._stand_at.get(robot_id)
@@ -164,7 +213,18 @@ class TrafficService:
             self._note_wait(robot_id, grant)
             if grant.released_edges > before:
                 await self._release(robot_id, grant.released_edges)
+        await self._standing_in_the_way()
         await self._deadlocks()
+
+    async def _standing_in_the_way(self) -> None:
+        """Robots with no order that stand where a waiting robot must go: sent aside."""
+        for robot_id, wait in list(self.table.waits.items()):
+            for other in wait.by:
+                if other in self.table.plans or self.busy_making_way(other):
+                    continue
+                pose = self.fleet.live_of(other).pose
+                xy = None if pose is None else (pose[0], pose[1])
+                await self.making_way.aside(other, xy, self.remaining(robot_id))
 
     async def _release(self, robot_id: str, released_edges: int) -> None:
         order = self.orders[robot_id]
@@ -188,42 +248,53 @@ class TrafficService:
     # -- deadlocks ------------------------------------------------------------------------
 
     async def _deadlocks(self) -> None:
+        """Find a wait-for cycle; make one robot yield, another every ``YIELD_AGAIN_S``
+        while it lasts; count it resolved when it is gone, unresolved after ``UNRESOLVED_S``."""
         now = time.monotonic()
         cycle = find_cycle(self.table.wait_for())
-        live = set()
-        if cycle is not None:
-            key = frozenset(cycle)
-            live.add(key)
-            if key not in self._cycles:
-                self._cycles[key] = now
+        key = frozenset(cycle) if cycle is not None else None
+        if cycle is not None and key is not None:
+            seen = self._cycles.get(key)
+            if seen is None:
+                seen = self._cycles[key] = _Cycle(now)
                 self.figures.detected += 1
                 log.warning("traffic deadlock: %s", " -> ".join(cycle))
                 self.bus.publish("traffic.deadlock", {"robots": cycle})
-                await self._yield(self._victim(cycle))
-        for key, since in list(self._cycles.items()):
-            if key in live:
-                if since >= 0 and now - since > UNRESOLVED_S:
-                    self.figures.unresolved += 1
-                    self._cycles[key] = -1.0  # counted once
-            else:
-                if since >= 0:
-                    self.figures.resolved += 1
-                del self._cycles[key]
+            if now - seen.yielded_at >= YIELD_AGAIN_S:
+                victim = self._victim([r for r in cycle if r not in seen.tried] or cycle)
+                seen.tried.add(victim)
+                seen.yielded_at = now
+                await self._yield(victim, cycle)
+            if not seen.counted and now - seen.since > UNRESOLVED_S:
+                self.figures.unresolved += 1
+                seen.counted = True
+        for other in [k for k in self._cycles if k != key]:
+            if not self._cycles.pop(other).counted:
+                self.figures.resolved += 1
 
     def _victim(self, cycle: list[str]) -> str:
-        def claim(robot_id: str) -> tuple[bool, bool, str]:
+        def claim(robot_id: str) -> tuple[bool, bool, list[int]]:
             plan = self.table.plans.get(robot_id)
-            return (plan is not None and plan.towing, plan is not None and plan.urgent, robot_id)
+            urgent = plan is not None and plan.urgent
+            return (self.towing_now(robot_id), urgent, [-ord(c) for c in robot_id])
 
-        return min(cycle, key=lambda r: (claim(r)[0], claim(r)[1], [-ord(c) for c in r]))
+        return min(cycle, key=claim)
 
-    async def _yield(self, robot_id: str) -> None:
+    async def _yield(self, robot_id: str, cycle: list[str]) -> None:
+        """The victim makes way: a ride before pickup is cancelled first, then it drives aside."""
         order = self.orders.get(robot_id)
-        plan = self.table.plans.get(robot_id)
-        if order is None or plan is None or plan.towing or self.cancel is None:
+        if order is None or self.towing_now(robot_id):
+            return  # a patient on board: it is not the one to back away
+        avoid = set().union(*(self.remaining(r) for r in cycle if r != robot_id))
+        if order.order_id.startswith("ride-") and self.cancel is not None:
+            log.warning(
+                "traffic: robot %s yields: ride order %s cancelled", robot_id, order.order_id
+            )
+            self.making_way.pending[robot_id] = avoid
+            await self.cancel(robot_id, order.order_id, "making way to break a traffic deadlock")
             return
-        log.warning("traffic: robot %s yields, order %s cancelled", robot_id, order.order_id)
-        await self.cancel(robot_id, order.order_id, "yielding to break a traffic deadlock")
+        pose = self.fleet.live_of(robot_id).pose
+        await self.making_way.aside(robot_id, None if pose is None else (pose[0], pose[1]), avoid)
 
     # -- persistence ----------------------------------------------------------------------
 

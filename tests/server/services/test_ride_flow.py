@@ -55,12 +55,12 @@ async def test_the_nearest_robot_gets_the_ride_and_urgent_rides_go_first(
 ) -> None:
     async with running(database, ward, agents=("far", "near")) as kit:
         slow = Script(hold_at=1)  # both stay busy with their first ride until released
-        # "far" stands clear of Radiology's slot: a robot parked there would hold the ride
-        far = await kit.agent("far", x=15.0, y=2.0, script=slow)
+        # "far" stands off the ride's tow (a robot parked on it would hold the ride back)
+        far = await kit.agent("far", x=10.0, y=3.5, script=slow)
         near = await kit.agent("near", x=4.0, y=2.0, script=Script(hold_at=1))
         del far, near
         # Queue two rides while no robot is free? Both robots are idle: the first ride
-        # (from the Lobby, x=2) must go to "near" (2 m away), not "far" (13 m away).
+        # (from the Lobby, x=2) must go to "near" (2 m away), not "far" (9.5 m away).
         first = await kit.request_ride("Lobby", "Radiology")
         assigned = await kit.ride_until(first["id"], "to_pickup")
         assert assigned["robot_id"] == "near"

@@ -1,0 +1,115 @@
+"""Making way: a robot standing in another's way, or chosen to break a deadlock, drives aside.
+
+Aside means to the nearest station slot (any kind) that nobody holds or is heading
+for, off the waiting robots' remaining routes, along a route whose resources it may
+take now. The order is a return order (``return-<robot>-<hex>``): the robot stays
+idle while it drives it, but the assigner leaves it alone until it has arrived
+(``yielding``), so the same ride does not put it straight back in the way. A robot
+in a deadlock with a ride before its pickup first has the ride cancelled (back to
+the queue), then drives aside once its order has ended.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Awaitable, Callable
+from dataclasses import dataclass, field
+
+from protocol.agent_link import Order
+from routing import Route
+from routing.traffic.allocation import TrafficTable
+from routing.traffic.resources import ResourceMap
+from server.domain.errors import RouteUnavailable
+from server.services.floor_plan import FloorPlan
+from server.services.order_tracking import new_order_id, return_order
+
+log = logging.getLogger("towfleet.dispatcher")
+CANDIDATES = 8  # nearest stations (straight-line) whose routes are planned per attempt
+RETRY_S = 5.0  # [s] between two attempts to move the same robot aside
+
+SendOrder = Callable[[str, Order], Awaitable[bool]]
+
+
+@dataclass
+class Yielding:
+    floor: FloorPlan
+    resources: ResourceMap
+    table: TrafficTable
+    send_order: SendOrder | None = None
+    yielding: dict[str, str] = field(default_factory=dict)  # robot -> its aside order's id
+    pending: dict[str, set[str]] = field(default_factory=dict)  # robot -> resources to avoid
+    _tried: dict[str, float] = field(default_factory=dict)
+
+    def ended(self, robot_id: str, order_id: str | None) -> bool:
+        """The robot's order ended; True if it must now drive aside (``pending``)."""
+        if order_id is not None and self.yielding.get(robot_id) == order_id:
+            del self.yielding[robot_id]
+        return robot_id in self.pending
+
+    async def aside(
+        self, robot_id: str, pose: tuple[float, float] | None, avoid: set[str]
+    ) -> str | None:
+        """Send ``robot_id`` to a free station slot off ``avoid``; the station, or None."""
+        now = time.monotonic()
+        if (
+            pose is None
+            or self.send_order is None
+            or now - self._tried.get(robot_id, -1e9) < RETRY_S
+        ):
+            return None
+        self._tried[robot_id] = now
+        self.pending.pop(robot_id, None)
+        choice = self._choose(robot_id, pose, avoid)
+        if choice is None:
+            log.info("traffic: robot %s cannot make way: no free slot it can reach now", robot_id)
+            return None
+        station, route = choice
+        order = return_order(
+            self.floor.hospital, order_id=new_order_id("return", robot_id), route=route
+        )
+        self.yielding[robot_id] = order.order_id
+        if not await self.send_order(robot_id, order):
+            del self.yielding[robot_id]
+            return None
+        log.info("traffic: robot %s makes way, to %s", robot_id, station)
+        return station
+
+    def _choose(
+        self, robot_id: str, pose: tuple[float, float], avoid: set[str]
+    ) -> tuple[str, Route] | None:
+        taken = {r for rid, held in self.table.holds.items() if rid != robot_id for r in held}
+        taken |= {p.final for rid, p in self.table.plans.items() if rid != robot_id and p.final}
+        here = self.resources.at_xy(*pose)
+        stations = sorted(
+            self.floor.hospital.stations, key=lambda s: math.dist(pose, (s.pose.x, s.pose.y))
+        )
+        tried = 0
+        for st in stations:
+            slot = self.resources.at_xy(st.pose.x, st.pose.y)
+            if slot is None or slot == here or slot in taken or slot in avoid:
+                continue
+            tried += 1
+            if tried > CANDIDATES:
+                break
+            try:
+                route = self.floor.route_from_pose(pose[0], pose[1], st.name, mode="any")
+            except RouteUnavailable:
+                continue
+            if self._free_now(robot_id, route):
+                return st.name, route
+        return None
+
+    def _free_now(self, robot_id: str, route: Route) -> bool:
+        steps = [
+            s
+            for leg in route.legs
+            for s in self.resources.steps(leg.lane_id, leg.start_s_m, leg.end_s_m, leg.direction)
+        ]
+        plan = self.table.plans.pop(robot_id, None)  # its old route no longer counts
+        try:
+            return self.table.refusal(robot_id, steps) is None
+        finally:
+            if plan is not None:
+                self.table.plans[robot_id] = plan
