@@ -28,6 +28,7 @@ from web.fleet_view import FleetView
 from web.gui import FleetGui
 from web.models import RideInfo, RideRequest, RobotAction, RoutePreview
 from web.scene import FleetScene
+from web.traffic_overlay import TrafficOverlay
 
 log = logging.getLogger(__name__)
 
@@ -179,6 +180,7 @@ class Dashboard:
         """Run the viser server, the dispatcher sync and the render loop until cancelled."""
         self._start_viser(asyncio.get_running_loop())
         sync_task = asyncio.create_task(self.sync.run(), name="fleet-sync")
+        self.traffic_task = asyncio.create_task(TrafficOverlay(self).run(), name="traffic")
         if ready is not None:
             ready.set()
         try:
