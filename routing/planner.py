@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import threading
 from collections import OrderedDict
-from collections.abc import Callable, Collection, Iterable, Mapping
+from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -31,6 +31,7 @@ from routing.search import Path, RouteMode, path_key, shortest_path
 from routing.towing_search import HeadingKey, TowingGraph, towing_path
 
 Directions = Mapping[int, Collection[int]]  # node -> the directions of travel allowed there
+Interval = tuple[str, float, float]  # a stretch of tape: lane id, s from, s to [m]
 
 TRANSFER_COST_M = 5.0  # [m] how much longer an "any" route may be to save one lane change
 MAX_OFFSET_M = 1.0  # [m] a robot farther than this from every lane cannot be routed
@@ -85,20 +86,25 @@ class RoutePlanner:
         transfer_cost_m: float = TRANSFER_COST_M,
         max_offset_m: float = MAX_OFFSET_M,
         yaw_rad: float | None = None,
+        avoid: Sequence[Interval] = (),
     ) -> Route:
         """Route from a floor position: snap to the nearest lane, then plan to ``goal``.
 
         Lanes running within reach of the snapped point are also start options,
         each costing one transfer. Towing, ``yaw_rad`` is the way the chair faces
         (the route sets off that way); without it the route may set off either way.
+        ``avoid``: stretches of tape (lane id, s from, s to) the route must not drive,
+        blocked ones, so it goes round them over other lanes where the map allows.
         """
         _check_options(mode, transfer_cost_m)
         target = self._station_node(goal)
         overlay = self._snap(x_m, y_m, max_offset_m)
         where = f"position ({x_m:.2f}, {y_m:.2f})"
         if mode == "towing":
-            return self._tow_from_pose(overlay, goal, yaw_rad, where)
-        path = self._search({overlay.base: (0.0, 0)}, {target}, mode, transfer_cost_m, overlay)
+            return self._tow_from_pose(overlay, goal, yaw_rad, where, avoid)
+        path = self._search(
+            {overlay.base: (0.0, 0)}, {target}, mode, transfer_cost_m, overlay, avoid
+        )
         if path is None:
             raise RouteError(f"no lane connects {where} to {goal!r}")
         return self._route(path, overlay, mode, goal)
@@ -157,28 +163,48 @@ class RoutePlanner:
         mode: RouteMode,
         transfer_cost_m: float,
         overlay: _Overlay | None,
+        avoid: Sequence[Interval] = (),
     ) -> Path | None:
         return shortest_path(
-            self._neighbours(overlay),
+            self._neighbours(overlay, avoid),
             sources,
             targets.__contains__,
             path_key(mode, transfer_cost_m),
         )
 
-    def _neighbours(self, overlay: _Overlay | None) -> Callable[[int], Iterable[Edge]]:
+    def _neighbours(
+        self, overlay: _Overlay | None, avoid: Sequence[Interval] = ()
+    ) -> Callable[[int], Iterable[Edge]]:
         adjacency = self.graph.adjacency
 
         def neighbours(i: int) -> Iterable[Edge]:
             base = adjacency[i] if i < len(adjacency) else []
-            return [*base, *overlay.edges.get(i, [])] if overlay else base
+            edges = [*base, *overlay.edges.get(i, [])] if overlay else base
+            return [e for e in edges if not self._avoided(i, e, overlay, avoid)] if avoid else edges
 
         return neighbours
 
-    def _tow(self, sources: Directions, goals: Directions, overlay: _Overlay | None) -> Path | None:
+    def _avoided(
+        self, i: int, edge: Edge, overlay: _Overlay | None, avoid: Sequence[Interval]
+    ) -> bool:
+        """A lane edge overlapping an avoided stretch of its tape."""
+        if edge.kind != "lane":
+            return False
+        a, b = self._node(i, overlay), self._node(edge.target, overlay)
+        lo, hi = sorted((a.s_m, b.s_m))
+        return any(lane == a.lane_id and s0 < hi and s1 > lo for lane, s0, s1 in avoid)
+
+    def _tow(
+        self,
+        sources: Directions,
+        goals: Directions,
+        overlay: _Overlay | None,
+        avoid: Sequence[Interval] = (),
+    ) -> Path | None:
         """The towing search (``routing.towing_search``) from and to the given directions."""
         graph = TowingGraph(
             node=lambda i: self._node(i, overlay),
-            neighbours=self._neighbours(overlay),
+            neighbours=self._neighbours(overlay, avoid),
             geometry=self.graph.geometry,
             turnarounds=self.graph.turnaround_node,
             shared_headings=self._headings,
@@ -195,14 +221,19 @@ class RoutePlanner:
         return TowingEnd(name, node, lane_id, s_m, direction_facing(geo, s_m, yaw), yaw)
 
     def _tow_from_pose(
-        self, overlay: _Overlay, goal: str, yaw_rad: float | None, where: str
+        self,
+        overlay: _Overlay,
+        goal: str,
+        yaw_rad: float | None,
+        where: str,
+        avoid: Sequence[Interval] = (),
     ) -> Route:
         base = self._node(overlay.base, overlay)
         ways: tuple[int, ...] = (1, -1)
         if yaw_rad is not None:
             ways = (direction_facing(self.graph.geometry[base.lane_id], base.s_m, yaw_rad),)
         end = self._end(goal)
-        path = self._tow({overlay.base: ways}, {end.node: (end.direction,)}, overlay)
+        path = self._tow({overlay.base: ways}, {end.node: (end.direction,)}, overlay, avoid)
         if path is None:
             way = compass(end.heading_rad)
             raise RouteError(

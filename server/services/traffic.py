@@ -28,18 +28,17 @@ import time
 from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, field
 
-from sqlalchemy import delete, select
-
 from protocol.agent_link import Order, State
 from routing import Route
 from routing.orders import with_base
-from routing.traffic.allocation import Grant, Plan, TrafficTable, find_cycle
+from routing.traffic.allocation import Grant, Plan, Refusal, TrafficTable, find_cycle
 from routing.traffic.resources import ResourceMap, Step
-from server.db.models import TrafficHold, TrafficPlan
 from server.db.session import Database
 from server.services.event_bus import EventBus
 from server.services.fleet import Fleet
 from server.services.floor_plan import FloorPlan
+from server.services.traffic_blocked import Blockages
+from server.services.traffic_store import load_traffic, save_traffic
 from server.services.traffic_yield import Yielding
 
 log = logging.getLogger("towfleet.dispatcher")
@@ -94,6 +93,7 @@ class TrafficService:
         self._stand_at: dict[str, tuple[float, float]] = {}
         self._cycles: dict[frozenset[str], _Cycle] = {}
         self.in_the_way: dict[str, set[str]] = {}  # standing robots a ride's route needs
+        self.blockages = Blockages(table=self.table, bus=bus, fleet=fleet, floor=floor)
 
     # -- orders ---------------------------------------------------------------------------
 
@@ -299,45 +299,31 @@ class TrafficService:
     # -- persistence ----------------------------------------------------------------------
 
     async def persist(self, robot_ids: list[str]) -> None:
-        async with self.db.write() as session:
-            for robot_id in robot_ids:
-                await session.execute(delete(TrafficHold).where(TrafficHold.robot_id == robot_id))
-                await session.execute(delete(TrafficPlan).where(TrafficPlan.robot_id == robot_id))
-                for resource, direction in self.table.holds.get(robot_id, {}).items():
-                    session.add(
-                        TrafficHold(robot_id=robot_id, resource=resource, direction=direction)
-                    )
-                order, plan = self.orders.get(robot_id), self.table.plans.get(robot_id)
-                if order is not None and plan is not None:
-                    session.add(
-                        TrafficPlan(
-                            robot_id=robot_id,
-                            order_id=order.order_id,
-                            order_update_id=order.order_update_id,
-                            released_edges=plan.released_edges,
-                            urgent=int(plan.urgent),
-                            order_json=order.model_dump_json(),
-                        )
-                    )
+        await save_traffic(self.db, self.table, self.orders, robot_ids)
 
     async def restore(self) -> int:
-        """Read back the stored plans and holds; returns how many robots hold something."""
-        async with self.db.read() as session:
-            plans = (await session.scalars(select(TrafficPlan))).all()
-            holds = (await session.scalars(select(TrafficHold))).all()
-        for row in plans:
-            order = Order.model_validate_json(row.order_json)
-            plan = plan_of(order, self.resources, urgent=bool(row.urgent))
-            plan.released_edges = row.released_edges
-            self.table.plans[row.robot_id] = plan
-            self.orders[row.robot_id] = order
-            self.sent_at[row.robot_id] = time.monotonic()
-        for h in holds:
-            if h.resource in self.resources.resources:
-                self.table.holds.setdefault(h.robot_id, {})[h.resource] = h.direction
-        for robot_id in self.table.plans:
+        """Read back the stored plans and holds; returns how many robots hold something.
+
+        Nothing more is granted here: a robot whose base could grow now is noted as
+        waiting, and the next pass sends it the update."""
+        plans, holds = await load_traffic(self.db)
+        for stored in plans:
+            plan = plan_of(stored.order, self.resources, urgent=stored.urgent)
+            plan.released_edges = stored.released_edges
+            self.table.plans[stored.robot_id] = plan
+            self.orders[stored.robot_id] = stored.order
+            self.sent_at[stored.robot_id] = time.monotonic()
+        for robot_id, resource, direction in holds:
+            if resource in self.resources.resources:
+                self.table.holds.setdefault(robot_id, {})[resource] = direction
+        for robot_id, plan in self.table.plans.items():
             self.table.holds.setdefault(robot_id, {})
-            self.table.extend(robot_id)  # only notes the waits: the base is the stored one
+            if plan.released_edges < len(plan.edges):
+                nxt = plan.edges[plan.released_edges]
+                why = self.table.refusal(robot_id, nxt)
+                self.table.waits[robot_id] = why or Refusal(
+                    nxt[0].resource if nxt else "", (), "restored: released on the next pass"
+                )
         return len(self.table.holds)
 
     # -- what the API shows ---------------------------------------------------------------

@@ -52,3 +52,20 @@ def chargers_in_a_row() -> HospitalMap:
         },
         "chargers-in-a-row",
     )
+
+
+def tape_with_a_loop() -> HospitalMap:
+    """Blue (1, 2) - (19, 2) and a red loop from it at x = 3 round to it at x = 15."""
+    return parse_map(
+        {
+            "format_version": 1,
+            "name": "tape with a loop",
+            "floor": {"size_m": [20.0, 10.0]},
+            "lanes": [
+                _lane("main", "blue", [(1.0, 2.0), (19.0, 2.0)]),
+                _lane("loop", "red", [(3.0, 2.0), (3.0, 6.0), (15.0, 6.0), (15.0, 2.0)]),
+            ],
+            "stations": [_station("East", "destination", "main", 18.0, 2.0, 0.0)],
+        },
+        "tape-with-a-loop",
+    )
