@@ -14,7 +14,8 @@ from concurrent.futures import ThreadPoolExecutor
 
 from harness.errors import HarnessError
 
-TOKEN_TIMEOUT_S = 60.0  # [s] one ``tokens create`` (it migrates the database on first use)
+TOKEN_TIMEOUT_S = 180.0  # [s] one ``tokens create`` (it migrates the database on first use;
+# a machine busy with other work can take minutes to import and migrate)
 
 
 def towfleet(*args: str) -> list[str]:
