@@ -180,7 +180,9 @@ class Dashboard:
         """Run the viser server, the dispatcher sync and the render loop until cancelled."""
         self._start_viser(asyncio.get_running_loop())
         sync_task = asyncio.create_task(self.sync.run(), name="fleet-sync")
-        self.traffic_task = asyncio.create_task(TrafficOverlay(self).run(), name="traffic")
+        self.traffic_task = asyncio.create_task(
+            TrafficOverlay(self.client, lambda: self.server, run_on_viser_loop).run()
+        )
         if ready is not None:
             ready.set()
         try:

@@ -13,20 +13,22 @@ import asyncio
 import functools
 import hashlib
 import logging
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
+import viser
 
-from web.client import DispatcherError
+from web.client import DispatcherClient, DispatcherError
 from web.overlays import FleetLayer
-
-if TYPE_CHECKING:
-    from web.app import Dashboard
 
 log = logging.getLogger("towfleet.dashboard")
 POLL_S = 1.0  # [s] between two reads of the traffic
 LIFT_M = 0.02  # [m] above the floor, over the tapes
 WAIT_RGB = (220, 30, 30)
+DRAW_TIMEOUT_S = 30.0  # [s] for viser's loop to run one drawing
+
+OnViserLoop = Callable[..., object]  # web.app.run_on_viser_loop(server, frame, timeout_s=...)
 
 Segments = tuple[np.ndarray, np.ndarray]  # (N, 2, 3) float32 points, (N, 2, 3) uint8 colours
 
@@ -70,15 +72,23 @@ def _joined(parts: dict[str, list[Segments]]) -> dict[str, Segments]:
 
 
 class TrafficOverlay:
-    def __init__(self, dashboard: Dashboard) -> None:
-        self.dashboard = dashboard
+    """``server``: the dashboard's viser server once started; ``on_loop``: how a drawing
+    runs on viser's own loop (``web.app.run_on_viser_loop``)."""
+
+    def __init__(
+        self,
+        client: DispatcherClient,
+        server: Callable[[], viser.ViserServer | None],
+        on_loop: OnViserLoop,
+    ) -> None:
+        self.client = client
+        self.server = server
+        self.on_loop = on_loop
         self._layers: tuple[FleetLayer, FleetLayer] | None = None
 
     async def run(self) -> None:
         """Poll and draw until cancelled; a dispatcher with traffic off draws nothing."""
-        from web.app import FRAME_TIMEOUT_S, run_on_viser_loop
-
-        client = self.dashboard.client
+        client = self.client
         while True:
             await asyncio.sleep(POLL_S)
             try:
@@ -86,15 +96,13 @@ class TrafficOverlay:
             except DispatcherError as exc:
                 log.debug("traffic not read: %s", exc)
                 continue
-            server = self.dashboard.server
+            server = self.server()
             if server is None or not isinstance(traffic, dict):
                 continue
-            draw = functools.partial(self.draw, traffic)
-            await asyncio.to_thread(run_on_viser_loop, server, draw, timeout_s=FRAME_TIMEOUT_S)
+            draw = functools.partial(self.draw, server, traffic)
+            await asyncio.to_thread(self.on_loop, server, draw, timeout_s=DRAW_TIMEOUT_S)
 
-    def draw(self, traffic: dict[str, Any]) -> None:
-        server = self.dashboard.server
-        assert server is not None
+    def draw(self, server: viser.ViserServer, traffic: dict[str, Any]) -> None:
         if self._layers is None:
             self._layers = (
                 FleetLayer(server.scene, "/traffic/reservations", "segments", thickness=3.0),
