@@ -91,6 +91,8 @@ class TrafficOverlay:
         client = self.client
         while True:
             await asyncio.sleep(POLL_S)
+            if client._http.is_closed:
+                return  # the dashboard is shutting down
             try:
                 traffic = await client._request("GET", "/traffic", token=client.token)
             except DispatcherError as exc:
