@@ -9,7 +9,7 @@ import pytest
 from alembic import command
 from alembic.config import Config
 from server_kit import DatabaseTarget
-from sqlalchemy import text
+from sqlalchemy import inspect, text
 from sqlalchemy.engine import Connection
 from sqlalchemy.exc import IntegrityError
 
@@ -79,5 +79,56 @@ async def test_0002_makes_idempotency_keys_per_caller_and_keeps_every_ride(
         with pytest.raises(IntegrityError, match=r"(?i)unique"):
             await add_ride(db, status="assigned", robot="r1", by="token:staff1")  # still one
         await add_ride(db, by="token:staff1")  # rides without a key never collide
+    finally:
+        await db.dispose()
+
+
+async def downgrade(db: Database, revision: str) -> None:
+    def run(connection: Connection) -> None:
+        config = Config(str(MIGRATIONS_INI))
+        config.set_main_option("script_location", str(MIGRATIONS_INI.parent / "migrations"))
+        config.attributes["connection"] = connection
+        command.downgrade(config, revision)
+
+    async with db.engine.begin() as conn:
+        await conn.run_sync(run)
+
+
+async def test_0004_adds_the_traffic_tables_and_keeps_every_ride(database: DatabaseTarget) -> None:
+    db = database.database()
+    try:
+        await upgrade(db, "0002")
+        await add_ride(db, key="bed-4", hash="h1", by="token:staff1")
+        await upgrade(db, "0004")
+        hold = (
+            "INSERT INTO traffic_holds (robot_id, resource, direction, since)"
+            " VALUES ('tow-1', 'slot:lobby-1', 0, :at)"
+        )
+        plan = (
+            "INSERT INTO traffic_plans (robot_id, order_id, order_update_id, released_edges,"
+            " urgent, order_json, updated_at) VALUES ('tow-1', 'ride-1-abc', 2, 1, 1, '{}', :at)"
+        )
+        async with db.engine.begin() as conn:
+            await conn.execute(text(hold), {"at": AT})
+            await conn.execute(text(plan), {"at": AT})
+        async with db.engine.connect() as conn:
+            holds = (
+                await conn.execute(text("SELECT robot_id, resource, direction FROM traffic_holds"))
+            ).all()
+            plans = (
+                await conn.execute(text("SELECT order_id, released_edges FROM traffic_plans"))
+            ).all()
+            rides = (await conn.execute(text("SELECT idempotency_key FROM rides"))).all()
+        assert [tuple(r) for r in holds] == [("tow-1", "slot:lobby-1", 0)]
+        assert [tuple(r) for r in plans] == [("ride-1-abc", 1)]
+        assert [tuple(r) for r in rides] == [("bed-4",)]
+        with pytest.raises(IntegrityError):  # one hold per robot and resource
+            async with db.engine.begin() as conn:
+                await conn.execute(text(hold), {"at": AT})
+        await downgrade(db, "0002")
+        async with db.engine.connect() as conn:
+            tables = await conn.run_sync(lambda c: set(inspect(c).get_table_names()))
+        assert not {"traffic_holds", "traffic_plans"} & tables
+        assert "rides" in tables
     finally:
         await db.dispose()
