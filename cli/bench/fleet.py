@@ -50,6 +50,7 @@ SPACING_M = 3.0  # [m] robots start this far apart along the lanes
 STAFF_TIMEOUT_S = 60.0  # [s] a dispatcher sharing a loaded machine may answer late
 STAFF_CHECK_S = 2.0  # [s] simulated time between the staff's looks at the rides
 SHARD_START_S = 180.0  # [s] for the shards to load the map and connect their agents
+DISPATCHER_START_S = 180.0  # [s] for the dispatcher to import, migrate and cut its map into resources
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -119,7 +120,7 @@ def start_dispatcher(
     args = [sys.executable, "-m", "cli.main", "serve", "--port", str(port),
             "--database-url", db_url, "--map", str(map_path)]  # fmt: skip
     proc = subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT)
-    deadline = time.monotonic() + 60.0
+    deadline = time.monotonic() + DISPATCHER_START_S
     while time.monotonic() < deadline:
         try:
             if httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=2).status_code == 200:
