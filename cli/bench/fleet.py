@@ -50,7 +50,7 @@ SPACING_M = 3.0  # [m] robots start this far apart along the lanes
 STAFF_TIMEOUT_S = 60.0  # [s] a dispatcher sharing a loaded machine may answer late
 STAFF_CHECK_S = 2.0  # [s] simulated time between the staff's looks at the rides
 SHARD_START_S = 180.0  # [s] for the shards to load the map and connect their agents
-DISPATCHER_START_S = 180.0  # [s] for the dispatcher to import, migrate and cut its map into resources
+DISPATCHER_START_S = 180.0  # [s] for the dispatcher to import, migrate and cut its map
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
