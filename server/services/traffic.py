@@ -108,21 +108,23 @@ class TrafficService:
         return with_base(order, grant.released_edges, order_update_id=order.order_update_id)
 
     def passes_occupied(self, robot_id: str, route: Route) -> str | None:
-        """The first resource on ``route`` where another robot stands (no order, or
-        waiting at its start), or a slot or junction where another's order ends; None if
-        the route is clear of them. A robot standing with no order is asked to make way."""
+        """The first slot or junction on ``route`` where another robot stands (no order,
+        or waiting at its start) or where another's order ends; None if the route is
+        clear of them. A robot standing with no order anywhere on it is asked to make way."""
         finals = {p.final: rid for rid, p in self.table.plans.items() if p.final}
         for leg in route.legs:
             for step in self.resources.steps(
                 leg.lane_id, leg.start_s_m, leg.end_s_m, leg.direction
             ):
+                exclusive = self.resources.resources[step.resource].exclusive
                 for rid, held in self.table.holds.items():
                     if rid != robot_id and held.get(step.resource) == 0:
                         if rid not in self.table.plans:
                             self.in_the_way.setdefault(rid, set()).add(step.resource)
-                        return f"{step.resource} (robot {rid} stands there)"
-                if not self.resources.resources[step.resource].exclusive:
-                    continue
+                        if exclusive:
+                            return f"{step.resource} (robot {rid} stands there)"
+                if not exclusive:
+                    continue  # a robot standing on the tape is asked to make way
                 if finals.get(step.resource, robot_id) != robot_id:
                     return f"{step.resource} (robot {finals[step.resource]} stops there)"
         return None
