@@ -35,6 +35,7 @@ from web.gui import ClientGui
 from web.models import SignedIn
 from web.scene import FleetScene
 from web.session import IDLE_TIMEOUT_S, ClientSession, SessionActions, SessionEnded
+from web.traffic_overlay import TrafficOverlay
 
 log = logging.getLogger(__name__)
 
@@ -233,6 +234,9 @@ class Dashboard:
         self._start_viser(asyncio.get_running_loop())
         sync_task = asyncio.create_task(self.sync.run(), name="fleet-sync")
         check_task = asyncio.create_task(self._check_viewer_token(), name="viewer-check")
+        self.traffic_task = asyncio.create_task(
+            TrafficOverlay(self.client, lambda: self.server, run_on_viser_loop).run()
+        )
         if ready is not None:
             ready.set()
         try:

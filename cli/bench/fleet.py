@@ -65,6 +65,7 @@ SPACING_M = 3.0  # [m] robots start this far apart along the lanes
 STAFF_TIMEOUT_S = 60.0  # [s] a dispatcher sharing a loaded machine may answer late
 STAFF_CHECK_S = 2.0  # [s] simulated time between the staff's looks at the rides
 SHARD_START_S = 180.0  # [s] for the shards to load the map and connect their agents
+DISPATCHER_START_S = 180.0  # [s] for the dispatcher to import, migrate and cut its map
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -105,6 +106,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
         action="store_false",
         help="agents do not stop for what their depth camera sees (collisions counted)",
     )
+    parser.add_argument(
+        "--traffic",
+        choices=("on", "off"),
+        default="on",
+        help="the dispatcher's traffic management (default on); off: every order is released "
+        "whole (robots stay physical: they stop for each other or collide)",
+    )
     add_json(parser)
     parser.set_defaults(run=run_bench_fleet)
 
@@ -135,15 +143,15 @@ def start_poses(hospital: HospitalMap, count: int) -> list[Pose2D]:
 
 
 def start_dispatcher(
-    folder: Path, db_url: str, map_path: Path, port: int
+    folder: Path, db_url: str, map_path: Path, port: int, *, traffic: bool = True
 ) -> subprocess.Popen[bytes]:
-    env = {**os.environ, "TOWFLEET_ACCESS_LOG": "false",
+    env = {**os.environ, "TOWFLEET_ACCESS_LOG": "false", "TOWFLEET_TRAFFIC": str(traffic).lower(),
            "TOWFLEET_DATA_DIR": str(folder), "TOWFLEET_LOG_LEVEL": "warning"}  # fmt: skip
     log = (folder / "dispatcher.log").open("ab")
     args = [sys.executable, "-m", "cli.main", "serve", "--port", str(port),
             "--database-url", db_url, "--map", str(map_path)]  # fmt: skip
     proc = subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT)
-    deadline = time.monotonic() + 60.0
+    deadline = time.monotonic() + DISPATCHER_START_S
     while time.monotonic() < deadline:
         try:
             if httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=2).status_code == 200:
@@ -175,7 +183,7 @@ def run_bench_fleet(args: argparse.Namespace) -> int:
         tokens = {"staff": create_token(db_url, "staff", label="bench-fleet")}
         tokens |= agent_tokens(db_url, robots, label="bench-fleet")
         port = free_port()
-        dispatcher = start_dispatcher(folder, db_url, args.map, port)
+        dispatcher = start_dispatcher(folder, db_url, args.map, port, traffic=args.traffic == "on")
         try:
             plans = shard_plans(args, list(zip(robots, poses, strict=True)), tokens, port)
             result = asyncio.run(_fleet(args, hospital, plans, tokens["staff"], port))
@@ -240,6 +248,7 @@ async def _fleet(
     try:
         shards = await _run_shards(args, hospital, sync, results, procs, staff)
         statuses = await _ride_statuses(staff, shards.staff.ride_ids)
+        traffic = (await staff.get("/api/v1/traffic")).json()
     finally:
         sync.done.set()
         await staff.aclose()
@@ -247,7 +256,9 @@ async def _fleet(
             proc.join(timeout=20)
             if proc.is_alive():
                 proc.kill()
-    return fleet_figures(args, shards.results, shards.staff, statuses)
+    return fleet_figures(args, shards.results, shards.staff, statuses) | traffic_figures(
+        args, traffic, statuses, min(r.sim_s for r in shards.results)
+    )
 
 
 @dataclass(frozen=True)
@@ -396,6 +407,29 @@ def _summed(counts: Iterable[dict[str, int]]) -> dict[str, int]:
         for k, v in c.items():
             out[k] = out.get(k, 0) + v
     return dict(sorted(out.items()))
+
+
+def traffic_figures(
+    args: argparse.Namespace, traffic: dict[str, Any], statuses: dict[str, int], sim_s: float
+) -> dict[str, object]:
+    """Rides per hour and what the traffic manager made robots wait (GET /api/v1/traffic).
+
+    Waits are timed by the dispatcher's clock (wall seconds); the fleet's clock runs
+    ``real_time_factor`` times faster, so a wait in simulated seconds is about that much
+    longer."""
+    deadlocks = traffic.get("deadlocks", {"detected": 0, "resolved": 0, "unresolved": 0})
+    return {
+        "traffic": args.traffic,
+        "rides_completed": statuses.get("completed", 0),
+        "rides_per_hour": round(statuses.get("completed", 0) * 3600.0 / max(sim_s, 1e-9), 1),
+        "reservation_waits": traffic.get("waits_completed", 0),
+        "reservation_wait_mean_wall_s": traffic.get("wait_mean_s", 0.0),
+        "reservation_wait_p95_wall_s": traffic.get("wait_p95_s", 0.0),
+        "robots_waiting_at_end": len(traffic.get("waits", [])),
+        "deadlocks_detected": deadlocks["detected"],
+        "deadlocks_resolved": deadlocks["resolved"],
+        "deadlocks_unresolved": deadlocks["unresolved"],
+    }
 
 
 async def _ride_statuses(staff: httpx.AsyncClient, ride_ids: list[str]) -> dict[str, int]:

@@ -44,6 +44,7 @@ from server.services.progress import (
 )
 from server.services.robots import ensure_robot, resumed_status
 from server.services.state_reconciler import StateReconciler
+from server.services.traffic import TrafficService
 from server.services.transitions import move_robot
 from server.services.unit_of_work import Unit, unit_of_work
 from server.services.views import ride_public
@@ -71,6 +72,7 @@ class AgentListenerService:
         reconciler: StateReconciler,
         marks: DbEventSeqStore,
         wake: Callable[[], None],
+        traffic: TrafficService | None = None,
     ) -> None:
         self.db = db
         self.bus = bus
@@ -80,9 +82,11 @@ class AgentListenerService:
         self.reconciler = reconciler
         self.marks = marks
         self.wake = wake
+        self.traffic = traffic
         # Set while the dispatcher stops: links it closes itself are not robots going silent.
         self.shutting_down = False
         self._relayed: dict[str, datetime] = {}  # robot -> last position relayed
+        self._blocked_resources: dict[str, str] = {}  # robot -> the resource its block holds
 
     async def on_connect(self, robot_id: str, hello: Hello) -> None:
         """Online again: status from the table, the ride reconciled with ``hello.progress``."""
@@ -196,6 +200,8 @@ class AgentListenerService:
         if note_state(live, state):
             await self._publish_ride_of(robot_id)
         await self.reconciler.apply_state(robot_id, state)
+        if self.traffic is not None:
+            await self.traffic.on_state(robot_id, state)
 
     async def on_position(self, robot_id: str, pose: Pose) -> None:
         """A VDA 5050 visualization (10 Hz): the live pose, relayed at the state's 5 Hz at most."""
@@ -336,12 +342,29 @@ class AgentListenerService:
                 reason=event.reason,
             )
             log.info("robot %s: blocked: %s", robot.id, event.reason)
+            self._block_resource(robot.id, live.blocked)
         elif live.blocked is not None:
             live.blocked = None
+            self._unblock_resource(robot.id)
         else:
             return
         fleet = self.fleet
         unit.emit("robot.updated", robot.id, lambda: fleet.view(robot).model_dump(mode="json"))
+
+    def _block_resource(self, robot_id: str, blocked: BlockedPublic) -> None:
+        """Traffic grants nobody the resource ahead of a held robot (server.services.traffic)."""
+        if self.traffic is None:
+            return
+        resource = self.traffic.blockages.on_blocked(
+            robot_id, what=blocked.obstacle, since=blocked.since
+        )
+        if resource is not None:
+            self._blocked_resources[robot_id] = resource
+
+    def _unblock_resource(self, robot_id: str) -> None:
+        resource = self._blocked_resources.pop(robot_id, None)
+        if resource is not None and self.traffic is not None:
+            self.traffic.blockages.on_unblocked(resource)
 
     def _refused(self, robot_id: str, event: Event) -> bool:
         """An order the robot never ran: its states show another order (or none).

@@ -25,6 +25,7 @@ from protocol.robot import RobotSpec
 from protocol.states import RideStatus, RobotStatus
 from protocol.vda5050.broker import Broker
 from protocol.vda5050.topics import VdaNamespace
+from routing.traffic.resources import resources_for
 from server.db.models import Ride, Robot, utcnow
 from server.db.session import Database
 from server.link import LinkHub, LinkSettings
@@ -51,6 +52,7 @@ from server.services.rides import Created, RideService
 from server.services.robot_selection import EnergyModel
 from server.services.robots import Command, RobotService
 from server.services.state_reconciler import StateReconciler
+from server.services.traffic import TrafficService
 from server.services.unit_of_work import unit_of_work
 from server.settings import Settings
 
@@ -67,6 +69,7 @@ class Dispatcher:
         self.fleet = Fleet()
         self.floor = FloorPlan(hospital, transfer_cost_m=settings.transfer_cost_m)
         self.sender = OrderSender(self.fleet, self.metrics)
+        self.traffic = self._traffic() if settings.traffic else None
         self.rides = RideService(db=db, bus=self.bus, floor=self.floor, fleet=self.fleet)
         self.robots = RobotService(
             db=db,
@@ -89,6 +92,7 @@ class Dispatcher:
         self.mqtt = self._mqtt_bridge(hospital)
         self.links = AgentLinks(self.hub, self.mqtt)
         self.fleet.link = self.links
+        self.robots.traffic = self.traffic
         self.tokens = TokenCache(ttl_s=settings.token_cache_ttl_s)
         self.accounts = AccountService(db=db, tokens=self.tokens, policy=login_policy(settings))
         oidc = OidcConfig.from_settings(settings)
@@ -114,6 +118,26 @@ class Dispatcher:
         map_id = s.vda_map_id or hospital.name
         return MqttBridge(self.listener, MqttSettings(broker, namespace, map_id=map_id))
 
+    def _traffic(self) -> TrafficService:
+        """Reservations along every order (``server.services.traffic``), wired to the sender."""
+        traffic = TrafficService(
+            db=self.db,
+            bus=self.bus,
+            fleet=self.fleet,
+            floor=self.floor,
+            resources=resources_for(self.floor.hospital),
+        )
+        self.sender.traffic = traffic
+        traffic.send = self.sender.send_as_is
+        traffic.making_way.send_order = self.sender.order
+
+        async def cancel(robot_id: str, order_id: str, reason: str) -> bool:
+            action = instant_action("cancel", order_id=order_id, reason=reason)
+            return await self.sender.action(robot_id, action)
+
+        traffic.cancel = cancel
+        return traffic
+
     def _agent_listener(self) -> AgentListenerService:
         """What the hub reports to; it hands the agents' 5 Hz states to a ``StateReconciler``."""
         reconciler = StateReconciler(
@@ -133,6 +157,7 @@ class Dispatcher:
             reconciler=reconciler,
             marks=self.event_marks,
             wake=self.wake,
+            traffic=self.traffic,
         )
 
     def _assigner(self) -> Assigner:
@@ -150,6 +175,7 @@ class Dispatcher:
             energy=energy,
             metrics=self.metrics,
             charge_below_soc=self.settings.charge_below_soc,
+            traffic=self.traffic,
         )
 
     # -- life cycle -----------------------------------------------------------------------
@@ -160,6 +186,10 @@ class Dispatcher:
         token = self.settings.bootstrap_admin_token
         async with self.db.write() as session:
             await store_bootstrap_token(session, token.get_secret_value() if token else None)
+        if self.traffic is not None:
+            held = await self.traffic.restore()
+            if held:
+                log.info("traffic: reservations of %d robots restored", held)
         self._started = time.monotonic()
         if run_loop:
             self._task = asyncio.create_task(self._loop(), name="towfleet-dispatcher")
@@ -212,6 +242,8 @@ class Dispatcher:
 
     async def assign(self) -> None:
         """Charging, assignment, then idle robots home; skipped while no agent is connected."""
+        if self.traffic is not None:
+            await self.traffic.reconsider()
         if self.links.connected_robots():
             idle = await self.homing.idle_ids()
             await self.assigner.run_pass()

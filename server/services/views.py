@@ -46,6 +46,8 @@ class LiveRobot:
     docking_blocked: str | None = None
     retry_sent_monotonic: float = float("-inf")  # when staff last sent retry_docking
     blocked: BlockedPublic | None = None  # the agent's last ``blocked`` event, until it clears
+    # a charge order on its way: the robot's states may show it before its charger is stored
+    charge_order_id: str | None = None
 
     def telemetry_data(self, *, images: bool = True) -> dict[str, Any]:
         """The ``robot.telemetry`` event payload (dashboard fields, see web/models.py).

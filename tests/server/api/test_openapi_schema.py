@@ -37,6 +37,7 @@ OPERATIONS = {
     ("get", "/api/v1/auth/oidc/login"): "auth-oidc-login",
     ("get", "/api/v1/auth/oidc/callback"): "auth-oidc-callback",
     ("get", "/api/v1/users"): "users-list",
+    ("get", "/api/v1/traffic"): "traffic-read",
     ("get", "/healthz"): "health-read",
     ("get", "/readyz"): "health-read-readiness",
     ("get", "/metrics"): "health-read-metrics",

@@ -30,6 +30,7 @@ REQUIRED: dict[tuple[str, str], str] = {
     ("GET", "/api/v1/map"): "viewer",
     ("GET", "/api/v1/map/stations"): "viewer",
     ("GET", "/api/v1/map/lanes"): "viewer",
+    ("GET", "/api/v1/traffic"): "viewer",
     ("GET", "/api/v1/routes/preview"): "viewer",
     ("GET", "/metrics"): "admin",  # or TOWFLEET_METRICS_TOKEN
     ("POST", "/api/v1/auth/logout"): "viewer",  # a session's; 422 for a machine token

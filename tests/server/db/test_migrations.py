@@ -69,7 +69,7 @@ async def test_0002_makes_idempotency_keys_per_caller_and_keeps_every_ride(
                     text("SELECT id, status, idempotency_key, created_by FROM rides ORDER BY id")
                 )
             ).all()
-        assert version == "0002"
+        assert version == "0004"
         assert [tuple(r) for r in rows] == [
             (1, "queued", "bed-4", "token:staff1"),
             (2, "towing", None, "token:staff1"),
@@ -119,7 +119,7 @@ async def test_0003_adds_people_and_sessions_and_keeps_rides_and_tokens(
                 ),
                 {"hash": "1" * 64, "user": user[0], "at": AT},
             )
-        assert version == "0003"
+        assert version == "0004"  # the head
         assert [tuple(r) for r in kept] == [("bed-4", "token:abc123def456")]
         assert [tuple(r) for r in tokens] == [("abc123def456", "staff")]
         assert user[1] == 0  # the server default for failed_logins
@@ -147,5 +147,56 @@ async def test_0003_adds_people_and_sessions_and_keeps_rides_and_tokens(
             rides = (await conn.execute(text("SELECT count(*) FROM rides"))).scalar()
         assert "users" not in tables and "user_sessions" not in tables
         assert rides == 1
+    finally:
+        await db.dispose()
+
+
+async def downgrade(db: Database, revision: str) -> None:
+    def run(connection: Connection) -> None:
+        config = Config(str(MIGRATIONS_INI))
+        config.set_main_option("script_location", str(MIGRATIONS_INI.parent / "migrations"))
+        config.attributes["connection"] = connection
+        command.downgrade(config, revision)
+
+    async with db.engine.begin() as conn:
+        await conn.run_sync(run)
+
+
+async def test_0004_adds_the_traffic_tables_and_keeps_every_ride(database: DatabaseTarget) -> None:
+    db = database.database()
+    try:
+        await upgrade(db, "0002")
+        await add_ride(db, key="bed-4", hash="h1", by="token:staff1")
+        await upgrade(db, "0004")
+        hold = (
+            "INSERT INTO traffic_holds (robot_id, resource, direction, since)"
+            " VALUES ('tow-1', 'slot:lobby-1', 0, :at)"
+        )
+        plan = (
+            "INSERT INTO traffic_plans (robot_id, order_id, order_update_id, released_edges,"
+            " urgent, order_json, updated_at) VALUES ('tow-1', 'ride-1-abc', 2, 1, 1, '{}', :at)"
+        )
+        async with db.engine.begin() as conn:
+            await conn.execute(text(hold), {"at": AT})
+            await conn.execute(text(plan), {"at": AT})
+        async with db.engine.connect() as conn:
+            holds = (
+                await conn.execute(text("SELECT robot_id, resource, direction FROM traffic_holds"))
+            ).all()
+            plans = (
+                await conn.execute(text("SELECT order_id, released_edges FROM traffic_plans"))
+            ).all()
+            rides = (await conn.execute(text("SELECT idempotency_key FROM rides"))).all()
+        assert [tuple(r) for r in holds] == [("tow-1", "slot:lobby-1", 0)]
+        assert [tuple(r) for r in plans] == [("ride-1-abc", 1)]
+        assert [tuple(r) for r in rides] == [("bed-4",)]
+        with pytest.raises(IntegrityError):  # one hold per robot and resource
+            async with db.engine.begin() as conn:
+                await conn.execute(text(hold), {"at": AT})
+        await downgrade(db, "0002")
+        async with db.engine.connect() as conn:
+            tables = await conn.run_sync(lambda c: set(inspect(c).get_table_names()))
+        assert not {"traffic_holds", "traffic_plans"} & tables
+        assert "rides" in tables
     finally:
         await db.dispose()

@@ -1,0 +1,381 @@
+"""Traffic management: reservations granted ahead along each robot's order, released behind.
+
+Every order leaves through ``OrderSender``, which hands it to ``TrafficService.shape``
+first: the order's edges become resource steps (``routing.traffic``), the robot is
+granted what is free ahead, and the order goes out with that much released (its
+base) and the rest unreleased (its horizon). The robot stops at the last released
+node. As its states report progress (last node, distance along the edge), what it
+has left behind is released and every waiting robot is reconsidered; a robot whose
+base grows gets an order update with a higher ``order_update_id``.
+
+Reservations are written to the database (``traffic_plans``, ``traffic_holds``)
+before the order that relies on them is sent, and read back when the dispatcher
+starts, so a restarted dispatcher grants nobody what another robot still holds.
+
+A robot standing with no order in another's way is sent aside
+(``server.services.traffic_yield``). Deadlocks: the wait-for graph (robot ->
+robots holding what it waits for) is checked on every pass; in a cycle the robot
+with the least claim to go on (no patient on board, not urgent, last by id)
+yields: a ride before its pickup is cancelled (back to the queue), and the robot
+drives aside to a free slot off the others' routes.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Awaitable, Callable
+from dataclasses import dataclass, field
+
+from protocol.agent_link import Order, State
+from routing import Route
+from routing.orders import with_base
+from routing.traffic.allocation import Grant, Plan, Refusal, TrafficTable, find_cycle
+from routing.traffic.resources import ResourceMap, Step
+from server.db.session import Database
+from server.services.event_bus import EventBus
+from server.services.fleet import Fleet
+from server.services.floor_plan import FloorPlan
+from server.services.traffic_blocked import Blockages
+from server.services.traffic_store import load_traffic, save_traffic
+from server.services.traffic_yield import Yielding
+
+log = logging.getLogger("towfleet.dispatcher")
+CLEAR_M = 1.6  # [m] a resource is left once the robot is this far past it (robot + chair)
+ADOPT_S = 10.0  # [s] an order the robot's states never show in this long is dropped
+UNRESOLVED_S = 30.0  # [s] a deadlock still there this long after its resolution is unresolved
+YIELD_AGAIN_S = 6.0  # [s] a deadlock still there: the next robot in it yields
+STAND_MOVE_M = 0.2  # [m] a standing robot's resource is looked up again after this move
+
+Send = Callable[[str, Order], Awaitable[bool]]
+Cancel = Callable[[str, str, str], Awaitable[bool]]
+
+
+@dataclass
+class TrafficFigures:
+    waits_s: list[float] = field(default_factory=list)
+    detected: int = 0
+    resolved: int = 0
+    unresolved: int = 0
+
+
+@dataclass
+class _Cycle:
+    since: float
+    yielded_at: float = -1e9
+    tried: set[str] = field(default_factory=set)
+    counted: bool = False  # as unresolved
+
+
+def plan_of(order: Order, resources: ResourceMap, *, urgent: bool) -> Plan:
+    edges = [resources.steps(e.lane_id, e.start_s_m, e.end_s_m, e.direction) for e in order.edges]
+    last = order.nodes[-1].position
+    return Plan(edges, resources.at(last.lane_id, last.s_m), urgent=urgent)
+
+
+class TrafficService:
+    def __init__(
+        self, *, db: Database, bus: EventBus, fleet: Fleet, floor: FloorPlan, resources: ResourceMap
+    ) -> None:
+        self.db = db
+        self.bus = bus
+        self.fleet = fleet
+        self.resources = resources
+        self.table = TrafficTable(resources)
+        self.making_way = Yielding(floor, resources, self.table)
+        self.orders: dict[str, Order] = {}
+        self.sent_at: dict[str, float] = {}
+        self.waiting_since: dict[str, float] = {}
+        self.figures = TrafficFigures()
+        self.send: Send | None = None
+        self.cancel: Cancel | None = None
+        self._stand_at: dict[str, tuple[float, float]] = {}
+        self._cycles: dict[frozenset[str], _Cycle] = {}
+        self.in_the_way: dict[str, set[str]] = {}  # standing robots a ride's route needs
+        self.blockages = Blockages(table=self.table, bus=bus, fleet=fleet, floor=floor)
+
+    # -- orders ---------------------------------------------------------------------------
+
+    async def shape(self, robot_id: str, order: Order, *, urgent: bool = False) -> Order:
+        """``order`` with its base released as far as is free; reservations stored first."""
+        plan = plan_of(order, self.resources, urgent=urgent)
+        grant = self.table.admit(robot_id, plan)
+        self.orders[robot_id] = order
+        self.sent_at[robot_id] = time.monotonic()
+        self._note_wait(robot_id, grant)
+        await self.persist([robot_id])
+        return with_base(order, grant.released_edges, order_update_id=order.order_update_id)
+
+    def passes_occupied(self, robot_id: str, route: Route) -> str | None:
+        """The first slot or junction on ``route`` where another robot stands (no order,
+        or waiting at its start) or where another's order ends; None if the route is
+        clear of them. A robot standing with no order anywhere on it is asked to make way."""
+        finals = {p.final: rid for rid, p in self.table.plans.items() if p.final}
+        for leg in route.legs:
+            for step in self.resources.steps(
+                leg.lane_id, leg.start_s_m, leg.end_s_m, leg.direction
+            ):
+                exclusive = self.resources.resources[step.resource].exclusive
+                for rid, held in self.table.holds.items():
+                    if rid != robot_id and held.get(step.resource) == 0:
+                        if rid not in self.table.plans:
+                            self.in_the_way.setdefault(rid, set()).add(step.resource)
+                        if exclusive:
+                            return f"{step.resource} (robot {rid} stands there)"
+                if not exclusive:
+                    continue  # a robot standing on the tape is asked to make way
+                if finals.get(step.resource, robot_id) != robot_id:
+                    return f"{step.resource} (robot {finals[step.resource]} stops there)"
+        return None
+
+    async def clear_the_way(self) -> None:
+        """Send aside the robots with no order that stood on a route the assigner wanted."""
+        asked, self.in_the_way = self.in_the_way, {}
+        for robot_id, resources in asked.items():
+            if robot_id in self.table.plans or self.busy_making_way(robot_id):
+                continue
+            pose = self.fleet.live_of(robot_id).pose
+            xy = None if pose is None else (pose[0], pose[1])
+            await self.making_way.aside(robot_id, xy, resources)
+
+    def slots_passed(self, route: Route) -> int:
+        """Station slots a route drives through before its end (deepest-first filling)."""
+        steps = [
+            s
+            for leg in route.legs
+            for s in self.resources.steps(leg.lane_id, leg.start_s_m, leg.end_s_m, leg.direction)
+        ]
+        return sum(1 for s in steps[:-1] if self.resources.resources[s.resource].kind == "slot")
+
+    # -- progress -------------------------------------------------------------------------
+
+    async def on_state(self, robot_id: str, state: State) -> None:
+        order = self.orders.get(robot_id)
+        if order is None:
+            self._stand(robot_id, state.pose.x_m, state.pose.y_m)
+            return
+        if state.order_id != order.order_id:
+            if time.monotonic() - self.sent_at.get(robot_id, 0.0) > ADOPT_S:
+                await self._end(robot_id, state)
+            return
+        if state.order_status in ("finished", "failed", "cancelled"):
+            await self._end(robot_id, state)
+            return
+        edge = state.last_node_index or 0
+        gone = self.table.progress(robot_id, edge, state.edge_distance_done_m, clear_m=CLEAR_M)
+        if gone:
+            await self.persist([robot_id])
+            await self.reconsider()
+
+    async def _end(self, robot_id: str, state: State) -> None:
+        order = self.orders.pop(robot_id, None)
+        self._stand_at.pop(robot_id, None)
+        self._stand(robot_id, state.pose.x_m, state.pose.y_m)
+        self._note_wait(robot_id, None)
+        await self.persist([robot_id])
+        if self.making_way.ended(robot_id, order.order_id if order else None):
+            avoid = self.making_way.pending.get(robot_id, set())
+            await self.making_way.aside(robot_id, (state.pose.x_m, state.pose.y_m), avoid)
+        await self.reconsider()
+
+    def busy_making_way(self, robot_id: str) -> bool:
+        """Driving aside, or about to: the assigner leaves the robot alone meanwhile."""
+        return robot_id in self.making_way.yielding or robot_id in self.making_way.pending
+
+    def towing_now(self, robot_id: str) -> bool:
+        order, plan = self.orders.get(robot_id), self.table.plans.get(robot_id)
+        if order is None or plan is None or not order.edges:
+            return False
+        return order.edges[min(plan.edge, len(order.edges) - 1)].drive_mode == "towing"
+
+    def remaining(self, robot_id: str) -> set[str]:
+        """The resources still ahead on the robot's order."""
+        plan = self.table.plans.get(robot_id)
+        if plan is None:
+            return set()
+        return {s.resource for k in range(plan.edge, len(plan.edges)) for s in plan.edges[k]}
+
+    def _stand(self, robot_id: str, x_m: float, y_m: float) -> None:
+        last = self._stand_at.get(robot_id)
+        if last is not None and math.dist(last, (x_m, y_m)) < STAND_MOVE_M:
+            return
+        self._stand_at[robot_id] = (x_m, y_m)
+        self.table.stand(robot_id, self.resources.at_xy(x_m, y_m))
+
+    async def reconsider(self) -> None:
+        """Grant the waiting robots what has come free (urgent first), then look for deadlocks."""
+        waiting = sorted(self.table.waits, key=lambda r: (not self.table.plans[r].urgent, r))
+        for robot_id in waiting:
+            plan = self.table.plans.get(robot_id)
+            if plan is None:
+                continue
+            before = plan.released_edges
+            grant = self.table.extend(robot_id)
+            self._note_wait(robot_id, grant)
+            if grant.released_edges > before:
+                await self._release(robot_id, grant.released_edges)
+        await self._standing_in_the_way()
+        await self._deadlocks()
+
+    async def _standing_in_the_way(self) -> None:
+        """Robots with no order that stand where a waiting robot must go: sent aside."""
+        for robot_id, wait in list(self.table.waits.items()):
+            for other in wait.by:
+                if other in self.table.plans or self.busy_making_way(other):
+                    continue
+                pose = self.fleet.live_of(other).pose
+                xy = None if pose is None else (pose[0], pose[1])
+                await self.making_way.aside(other, xy, self.remaining(robot_id))
+
+    async def _release(self, robot_id: str, released_edges: int) -> None:
+        order = self.orders[robot_id]
+        update = with_base(order, released_edges, order_update_id=order.order_update_id + 1)
+        self.orders[robot_id] = update
+        await self.persist([robot_id])
+        self.bus.publish(
+            "traffic.updated", {"robot_id": robot_id, "released_edges": released_edges}
+        )
+        if self.send is not None:
+            await self.send(robot_id, update)
+
+    def _note_wait(self, robot_id: str, grant: Grant | None) -> None:
+        waiting = grant is not None and grant.refusal is not None
+        now = time.monotonic()
+        if waiting and robot_id not in self.waiting_since:
+            self.waiting_since[robot_id] = now
+        elif not waiting and robot_id in self.waiting_since:
+            self.figures.waits_s.append(now - self.waiting_since.pop(robot_id))
+
+    # -- deadlocks ------------------------------------------------------------------------
+
+    async def _deadlocks(self) -> None:
+        """Find a wait-for cycle; make one robot yield, another every ``YIELD_AGAIN_S``
+        while it lasts; count it resolved when it is gone, unresolved after ``UNRESOLVED_S``."""
+        now = time.monotonic()
+        cycle = find_cycle(self.table.wait_for())
+        key = frozenset(cycle) if cycle is not None else None
+        if cycle is not None and key is not None:
+            seen = self._cycles.get(key)
+            if seen is None:
+                seen = self._cycles[key] = _Cycle(now)
+                self.figures.detected += 1
+                log.warning("traffic deadlock: %s", " -> ".join(cycle))
+                self.bus.publish("traffic.deadlock", {"robots": cycle})
+            if now - seen.yielded_at >= YIELD_AGAIN_S:
+                victim = self._victim([r for r in cycle if r not in seen.tried] or cycle)
+                seen.tried.add(victim)
+                seen.yielded_at = now
+                await self._yield(victim, cycle)
+            if not seen.counted and now - seen.since > UNRESOLVED_S:
+                self.figures.unresolved += 1
+                seen.counted = True
+        for other in [k for k in self._cycles if k != key]:
+            if not self._cycles.pop(other).counted:
+                self.figures.resolved += 1
+
+    def _victim(self, cycle: list[str]) -> str:
+        def claim(robot_id: str) -> tuple[bool, bool, list[int]]:
+            plan = self.table.plans.get(robot_id)
+            urgent = plan is not None and plan.urgent
+            return (self.towing_now(robot_id), urgent, [-ord(c) for c in robot_id])
+
+        return min(cycle, key=claim)
+
+    async def _yield(self, robot_id: str, cycle: list[str]) -> None:
+        """The victim makes way: a ride before pickup is cancelled first, then it drives aside."""
+        order = self.orders.get(robot_id)
+        if order is None or self.towing_now(robot_id):
+            return  # a patient on board: it is not the one to back away
+        avoid = set().union(*(self.remaining(r) for r in cycle if r != robot_id))
+        if order.order_id.startswith("ride-") and self.cancel is not None:
+            log.warning(
+                "traffic: robot %s yields: ride order %s cancelled", robot_id, order.order_id
+            )
+            self.making_way.pending[robot_id] = avoid
+            await self.cancel(robot_id, order.order_id, "making way to break a traffic deadlock")
+            return
+        pose = self.fleet.live_of(robot_id).pose
+        await self.making_way.aside(robot_id, None if pose is None else (pose[0], pose[1]), avoid)
+
+    # -- persistence ----------------------------------------------------------------------
+
+    async def persist(self, robot_ids: list[str]) -> None:
+        await save_traffic(self.db, self.table, self.orders, robot_ids)
+
+    async def restore(self) -> int:
+        """Read back the stored plans and holds; returns how many robots hold something.
+
+        Nothing more is granted here: a robot whose base could grow now is noted as
+        waiting, and the next pass sends it the update."""
+        plans, holds = await load_traffic(self.db)
+        for stored in plans:
+            plan = plan_of(stored.order, self.resources, urgent=stored.urgent)
+            plan.released_edges = stored.released_edges
+            self.table.plans[stored.robot_id] = plan
+            self.orders[stored.robot_id] = stored.order
+            self.sent_at[stored.robot_id] = time.monotonic()
+        for robot_id, resource, direction in holds:
+            if resource in self.resources.resources:
+                self.table.holds.setdefault(robot_id, {})[resource] = direction
+        for robot_id, plan in self.table.plans.items():
+            self.table.holds.setdefault(robot_id, {})
+            if plan.released_edges < len(plan.edges):
+                nxt = plan.edges[plan.released_edges]
+                why = self.table.refusal(robot_id, nxt)
+                self.table.waits[robot_id] = why or Refusal(
+                    nxt[0].resource if nxt else "", (), "restored: released on the next pass"
+                )
+        return len(self.table.holds)
+
+    # -- what the API shows ---------------------------------------------------------------
+
+    def snapshot(self) -> dict[str, object]:
+        now = time.monotonic()
+        return {
+            "reservations": [
+                {
+                    "robot_id": h.robot_id,
+                    "resource": h.resource,
+                    "direction": h.direction,
+                    "kind": self.resources.resources[h.resource].kind,
+                    "outline": [list(p) for p in self.resources.resources[h.resource].outline],
+                }
+                for h in self.table.all_holds()
+            ],
+            "waits": [
+                {
+                    "robot_id": rid,
+                    "resource": w.resource,
+                    "blocked_by": list(w.by),
+                    "reason": w.reason,
+                    "waiting_s": round(now - self.waiting_since.get(rid, now), 1),
+                }
+                for rid, w in sorted(self.table.waits.items())
+            ],
+            "blocked": [
+                {"resource": r, "what": what} for r, what in sorted(self.table.blocked.items())
+            ],
+            "deadlocks": {
+                "detected": self.figures.detected,
+                "resolved": self.figures.resolved,
+                "unresolved": self.figures.unresolved,
+            },
+            "waits_completed": len(self.figures.waits_s),
+            "wait_mean_s": _mean(self.figures.waits_s),
+            "wait_p95_s": _p95(self.figures.waits_s),
+        }
+
+
+def _mean(values: list[float]) -> float:
+    return round(sum(values) / len(values), 2) if values else 0.0
+
+
+def _p95(values: list[float]) -> float:
+    if not values:
+        return 0.0
+    ordered = sorted(values)
+    return round(ordered[min(len(ordered) - 1, math.ceil(0.95 * len(ordered)) - 1)], 2)
+
+
+__all__ = ["Step", "TrafficService", "plan_of"]
