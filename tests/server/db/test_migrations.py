@@ -69,7 +69,7 @@ async def test_0002_makes_idempotency_keys_per_caller_and_keeps_every_ride(
                     text("SELECT id, status, idempotency_key, created_by FROM rides ORDER BY id")
                 )
             ).all()
-        assert version == "0004"
+        assert version == "0002"
         assert [tuple(r) for r in rows] == [
             (1, "queued", "bed-4", "token:staff1"),
             (2, "towing", None, "token:staff1"),
@@ -151,17 +151,6 @@ async def test_0003_adds_people_and_sessions_and_keeps_rides_and_tokens(
         await db.dispose()
 
 
-async def downgrade(db: Database, revision: str) -> None:
-    def run(connection: Connection) -> None:
-        config = Config(str(MIGRATIONS_INI))
-        config.set_main_option("script_location", str(MIGRATIONS_INI.parent / "migrations"))
-        config.attributes["connection"] = connection
-        command.downgrade(config, revision)
-
-    async with db.engine.begin() as conn:
-        await conn.run_sync(run)
-
-
 async def test_0004_adds_the_traffic_tables_and_keeps_every_ride(database: DatabaseTarget) -> None:
     db = database.database()
     try:
@@ -193,7 +182,7 @@ async def test_0004_adds_the_traffic_tables_and_keeps_every_ride(database: Datab
         with pytest.raises(IntegrityError):  # one hold per robot and resource
             async with db.engine.begin() as conn:
                 await conn.execute(text(hold), {"at": AT})
-        await downgrade(db, "0002")
+        await upgrade(db, "0002", down=True)
         async with db.engine.connect() as conn:
             tables = await conn.run_sync(lambda c: set(inspect(c).get_table_names()))
         assert not {"traffic_holds", "traffic_plans"} & tables
