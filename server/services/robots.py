@@ -217,7 +217,10 @@ class RobotService:
             raise Conflict(
                 f"robot {robot_id}: no free charger is reachable past the robots in the way"
             )
-        _, _, charger, route = min(options, key=lambda o: o[:3])
+        # the nearest free charger's row (its tape) fills deepest first; other rows wait
+        nearest_lane = self.floor.hospital.station(min(options, key=lambda o: o[1])[2]).lane
+        row = [o for o in options if self.floor.hospital.station(o[2]).lane == nearest_lane]
+        _, _, charger, route = min(row, key=lambda o: o[:3])
         return charger, route
 
 
