@@ -143,7 +143,7 @@ class AgentSettings(BaseSettings):
     )
 
     image_servo_on_straights: bool = Field(
-        default=True,
+        default=False,
         description=(
             "towing, paper law: where the view shows one straight tape and no corner is being "
             "rounded, steer from the image (the visual servo's law), waypoints elsewhere"
@@ -154,7 +154,7 @@ class AgentSettings(BaseSettings):
         default=0.02, gt=0, description="the path ahead counts as straight within this of a line"
     )
     tight_arc_controller: ControllerName | None = Field(
-        default="pure-pursuit",
+        default=None,
         description="towing: the law on arcs tighter than tight_arc_curvature_per_m (None: the same)",
     )
     tight_arc_curvature_per_m: float = Field(

@@ -128,7 +128,12 @@ class MissionSettings(BaseSettings):
 
     # --- protective field (robot_agent/control/protective_field.py) ---------------------
     protective_field: bool = Field(
-        default=True, description="slow down and stop for what the depth camera sees ahead"
+        default=False,
+        description=(
+            "slow down and stop for what the depth camera sees ahead; on for the shared "
+            "floor (bench fleet), off by default until its hard-brake false alarms while "
+            "towing out of an edge-of-reach docking and in a turn-around are fixed"
+        ),
     )
     blocked_report_s: float = Field(
         default=10.0, gt=0, description="held by an obstacle this long: tell the dispatcher"

@@ -193,6 +193,9 @@ def _scheduled_tracker(settings: AgentSettings, *, schedule: bool) -> LaneTracke
     )
 
 
+SCHEDULED = AgentSettings(image_servo_on_straights=True, tight_arc_controller="pure-pursuit")
+
+
 def _steer_on(path: FloatArray, settings: AgentSettings, *, schedule: bool) -> float:
     """The yaw rate per metre driven with the chair 3 cm left of the start of ``path``
     and the image showing the tape 2 cm right, straight."""
@@ -211,13 +214,13 @@ def _steer_on(path: FloatArray, settings: AgentSettings, *, schedule: bool) -> f
 def test_the_paper_profile_has_no_schedule_of_laws() -> None:
     paper = AgentSettings.paper_exact()
     assert paper.image_servo_on_straights is False and paper.tight_arc_controller is None
-    ours = AgentSettings()
-    assert ours.image_servo_on_straights is True and ours.tight_arc_controller == "pure-pursuit"
+    ours = AgentSettings()  # the schedule is off by default too: it is opt-in (docs/control.md)
+    assert ours.image_servo_on_straights is False and ours.tight_arc_controller is None
 
 
 def test_on_a_straight_in_view_the_schedule_steers_by_the_image() -> None:
     straight = np.column_stack([np.arange(0.0, 3.0, 0.1), np.zeros(30)])
-    ours = AgentSettings()
+    ours = SCHEDULED
     servo = _steer_on(straight, ours, schedule=True)
     alone = _steer_on(straight, ours, schedule=False)
     paper = AgentSettings.paper_exact()
@@ -234,7 +237,7 @@ def test_on_a_straight_in_view_the_schedule_steers_by_the_image() -> None:
 def test_on_a_tight_arc_the_schedule_hands_the_steering_to_pure_pursuit() -> None:
     angles = np.linspace(0.0, math.pi / 2, 16)
     arc = np.column_stack([0.5 * np.sin(angles), 0.5 - 0.5 * np.cos(angles)])  # kappa 2
-    ours = AgentSettings()
+    ours = SCHEDULED
     scheduled = _steer_on(arc, ours, schedule=True)
     pursuit = _steer_on(
         arc, ours.model_copy(update={"towing_controller": "pure-pursuit"}), schedule=False

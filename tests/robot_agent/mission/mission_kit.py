@@ -228,9 +228,11 @@ class CorridorRide:
         model: str = "standard-18",
         hospital: HospitalMap | None = None,
         floor: HospitalMap | None = None,
+        protective_field: bool = False,
     ) -> None:
         """``hospital``: the agent's map if not ``ride_corridor_map``; ``floor``: the
-        simulated floor if not that map (a tag peeled off the floor, still on the map)."""
+        simulated floor if not that map (a tag peeled off the floor, still on the map);
+        ``protective_field``: the agent stops for what its depth camera sees."""
         from harness.rides.chairs import RideWorld
         from robot_agent.mission.context import mission_context
         from robot_agent.mission.executor import MissionExecutor
@@ -242,7 +244,10 @@ class CorridorRide:
         self.world.add_robot("r1", Pose2D(3.0, 6.0, 0.0))
         self.hw = SimHardware(self.world, "r1")
         agent = AgentSettings(control_rate_hz=50.0, camera_rate_hz=30.0)
-        context = mission_context(self.hw, self.hospital, self.world.spec, agent=agent)
+        mission = MissionSettings(protective_field=protective_field)
+        context = mission_context(
+            self.hw, self.hospital, self.world.spec, agent=agent, settings=mission
+        )
         self.executor = MissionExecutor(context)
         h = self.hospital
         self.order = ride_order(

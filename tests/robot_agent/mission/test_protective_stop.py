@@ -44,7 +44,7 @@ class Recorder:
 
 @pytest.mark.slow  # a whole ride, about 100 s simulated
 def test_a_person_stepping_in_front_of_a_towing_robot_is_not_hit() -> None:
-    ride = CorridorRide(seed=11)
+    ride = CorridorRide(seed=11, protective_field=True)
     ride.run_until(lambda: ride.executor.phase() == "towing", max_s=150.0)
     ride.run_until(lambda: ride.world.truth.motion("r1").speed_mps > 0.55, max_s=30.0)
     x_robot = ride.world.truth.robot_pose("r1").x_m  # towing west, front at x - 0.28
@@ -72,7 +72,7 @@ def test_a_person_stepping_in_front_of_a_towing_robot_is_not_hit() -> None:
 
 
 def test_a_bed_on_the_tape_stops_the_robot_which_reports_blocked_and_resumes() -> None:
-    ride = CorridorRide(seed=12)
+    ride = CorridorRide(seed=12, protective_field=True)
     bed = ParkedObject("bed-1", "bed", 7.0, 6.0, 0.0, 0.0, 25.0)  # on the way to the pickup
     ride.world.bodies.park(bed)
     rec = Recorder(ride)

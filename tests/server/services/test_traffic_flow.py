@@ -65,7 +65,7 @@ async def watch(robots: list[ScriptedRobot], until: Callable[[], bool], timeout_
 async def test_head_on_on_one_tape_one_robot_waits_and_both_arrive(
     sqlite_only: DatabaseTarget,
 ) -> None:
-    async with running(sqlite_only, corridor_with_spurs(), agents=("a", "b")) as kit:
+    async with running(sqlite_only, corridor_with_spurs(), agents=("a", "b"), traffic=True) as kit:
         a = await kit.agent("a", x=2.0, y=2.0, script=walking())
         b = await kit.agent("b", x=18.0, y=2.0, script=walking())
         await send_home(kit, a, "North E")  # east along the tape, then up the east spur
@@ -85,7 +85,9 @@ async def test_head_on_on_one_tape_one_robot_waits_and_both_arrive(
 async def test_a_follower_catching_up_on_the_same_tape_stays_behind_the_leader(
     sqlite_only: DatabaseTarget,
 ) -> None:
-    async with running(sqlite_only, corridor_with_spurs(), agents=("lead", "follow")) as kit:
+    async with running(
+        sqlite_only, corridor_with_spurs(), agents=("lead", "follow"), traffic=True
+    ) as kit:
         lead = await kit.agent("lead", x=6.5, y=2.0, script=walking())
         follow = await kit.agent("follow", x=2.0, y=2.0, script=walking())
         await send_home(kit, lead, "East End")
@@ -103,7 +105,7 @@ async def test_a_follower_catching_up_on_the_same_tape_stays_behind_the_leader(
 async def test_two_robots_for_the_chargers_in_a_row_fill_the_far_one_first(
     sqlite_only: DatabaseTarget,
 ) -> None:
-    async with running(sqlite_only, chargers_in_a_row(), agents=("a", "b")) as kit:
+    async with running(sqlite_only, chargers_in_a_row(), agents=("a", "b"), traffic=True) as kit:
         a = await kit.agent("a", x=3.5, y=2.0, soc=0.1, script=walking())
         b = await kit.agent("b", x=6.0, y=2.0, soc=0.1, script=walking())
         await kit.until(lambda: a.orders and b.orders, timeout_s=8.0)
@@ -122,7 +124,7 @@ async def test_a_dispatcher_restart_keeps_the_reservations_and_the_waiting_robot
     b = ScriptedRobot("b", Pose(x_m=18.0, y_m=2.0, yaw_rad=0.0), script=walking())
     a.script.hold_at = 1  # a stops on its first edge, holding the tape
     try:
-        async with running(database, hospital, agents=("a", "b")) as kit:
+        async with running(database, hospital, agents=("a", "b"), traffic=True) as kit:
             for robot in (a, b):
                 await kit.connect(robot)  # not kit.agent: the robots outlive this dispatcher
             await kit.until(lambda: kit.robot_status("a") == kit.robot_status("b") == "idle")
@@ -135,7 +137,7 @@ async def test_a_dispatcher_restart_keeps_the_reservations_and_the_waiting_robot
         await watch([a, b], lambda: finished(a), timeout_s=10.0)
         await asyncio.sleep(0.3)
         assert b.node_index == 0 and b.awaiting_release and b.pose.x_m == 18.0
-        async with running(database, hospital, agents=("a", "b")) as kit:
+        async with running(database, hospital, agents=("a", "b"), traffic=True) as kit:
             restored = {(h.robot_id, h.resource) for h in kit.dispatcher.traffic.table.all_holds()}
             assert restored == held
             assert kit.dispatcher.traffic.table.waits["b"].by == ("a",)
