@@ -189,6 +189,8 @@ class TrafficTable:
         if r in self.blocked:
             return Refusal(r, (), f"{r} is blocked: {self.blocked[r]}")
         others = [rid for rid, held in self.holds.items() if rid != robot_id and r in held]
+        if others and r in self.holds.get(robot_id, {}) and self.holds[robot_id][r] == 0:
+            others = []  # it stands in there already (parked beside another): it drives out
         if others and (res.exclusive or any(self.holds[o][r] == 0 for o in others)):
             return Refusal(r, tuple(sorted(others)), f"{r} is occupied by {', '.join(others)}")
         wanted = mine.get(res.corridor, {step.direction})

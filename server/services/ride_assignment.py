@@ -32,7 +32,13 @@ from server.services.floor_plan import FloorPlan
 from server.services.metrics import Metrics
 from server.services.order_tracking import new_order_id, ride_order, set_order
 from server.services.progress import abort_ride
-from server.services.robot_selection import EnergyModel, RideNeed, RobotCandidate, plan_assignments
+from server.services.robot_selection import (
+    EnergyModel,
+    RideNeed,
+    RobotCandidate,
+    best_robot,
+    plan_assignments,
+)
 from server.services.robots import RobotService
 from server.services.traffic import TrafficService
 from server.services.transitions import attach_ride
@@ -40,6 +46,7 @@ from server.services.unit_of_work import unit_of_work
 
 log = logging.getLogger("towfleet.dispatcher")
 QUEUE_WINDOW = 100  # queued rides looked at per pass (urgent first, oldest first)
+STAND_IN_HOPS = 4  # idle robots standing on a ride's way tried in turn as its robot
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,6 +97,8 @@ class Assigner:
         planned = self._plan(ready, await self._queue()) if ready else []
         dispatches = await self._commit(planned) if planned else []
         if self.traffic is not None:
+            for d in dispatches:  # a robot that stood in the way and took the ride itself
+                self.traffic.in_the_way.pop(d.robot_id, None)
             await self.traffic.clear_the_way()
         for d in dispatches:
             if not await self.sender.order(d.robot_id, d.order, urgent=d.urgent):
@@ -149,32 +158,69 @@ class Assigner:
         ]
         by_ride = {ride.id: ride for ride in rides}
         poses = {robot.id: self.fleet.pose_of(robot) for robot in robots}
+        by_robot = {c.robot_id: c for c in candidates}
+        choices = plan_assignments(needs, candidates, self.energy)
+        used: set[str] = set()  # robots given a ride in this pass
         planned = []
-        for choice in plan_assignments(needs, candidates, self.energy):
-            ride, pose = by_ride[choice.ride_id], poses[choice.robot_id]
-            assert pose is not None
-            try:
-                to_pickup = self.floor.route_from_pose(pose[0], pose[1], ride.pickup, mode="any")
-                towing = self.floor.route(ride.pickup, ride.destination, mode="towing")
-                if (why := self._in_the_way(choice.robot_id, to_pickup, towing)) is not None:
-                    log.info("ride %s waits: its route passes %s", ride.id, why)
-                    continue
-                order = ride_order(
-                    self.floor.hospital,
-                    order_id=new_order_id("ride", ride.id),
-                    to_pickup=to_pickup,
-                    towing=towing,
-                    wheelchair_model=ride.wheelchair_model,
-                )
-            except RouteUnavailable as exc:
-                log.warning("ride %s not given to %s: %s", ride.id, choice.robot_id, exc.reason)
-                continue
-            except Exception:
-                log.exception("ride %s not given to %s: planning failed", ride.id, choice.robot_id)
-                continue
-            urgent = ride.priority == "urgent"
-            planned.append(Dispatch(ride.id, choice.robot_id, order, ride.wheelchair_model, urgent))
+        for choice, need in (
+            (c, next(n for n in needs if n.ride_id == c.ride_id)) for c in choices
+        ):
+            robot_id, seen = choice.robot_id, {choice.robot_id}
+            if robot_id in used:
+                continue  # it stood on an earlier ride's way and took that one
+            for _ in range(STAND_IN_HOPS):
+                ride, pose = by_ride[choice.ride_id], poses[robot_id]
+                assert pose is not None
+                outcome = self._dispatch(ride, robot_id, pose)
+                if isinstance(outcome, Dispatch):
+                    planned.append(outcome)
+                    used.add(robot_id)
+                    break
+                stander = outcome
+                if stander is None or stander in seen or stander in used:
+                    break
+                substitute = by_robot.get(stander)
+                if substitute is None or best_robot(need, [substitute], self.energy) is None:
+                    break
+                log.info("ride %s: robot %s stands on its way; tried for it", ride.id, stander)
+                seen.add(stander)
+                robot_id = stander
         return planned
+
+    def _dispatch(
+        self, ride: Ride, robot_id: str, pose: tuple[float, ...]
+    ) -> Dispatch | str | None:
+        """``ride``'s dispatch to ``robot_id``; else the idle robot standing on its way
+        (it may take the ride itself) or None."""
+        try:
+            to_pickup = self.floor.route_from_pose(pose[0], pose[1], ride.pickup, mode="any")
+            towing = self.floor.route(ride.pickup, ride.destination, mode="towing")
+            if (why := self._in_the_way(robot_id, to_pickup, towing)) is not None:
+                log.info("ride %s waits: its route passes %s", ride.id, why)
+                return self._stander(robot_id, to_pickup, towing)
+            order = ride_order(
+                self.floor.hospital,
+                order_id=new_order_id("ride", ride.id),
+                to_pickup=to_pickup,
+                towing=towing,
+                wheelchair_model=ride.wheelchair_model,
+            )
+        except RouteUnavailable as exc:
+            log.warning("ride %s not given to %s: %s", ride.id, robot_id, exc.reason)
+            return None
+        except Exception:
+            log.exception("ride %s not given to %s: planning failed", ride.id, robot_id)
+            return None
+        urgent = ride.priority == "urgent"
+        return Dispatch(ride.id, robot_id, order, ride.wheelchair_model, urgent)
+
+    def _stander(self, robot_id: str, *routes: Route) -> str | None:
+        if self.traffic is None:
+            return None
+        for route in routes:
+            if (rid := self.traffic.standing_on(robot_id, route)) is not None:
+                return rid
+        return None
 
     def _in_the_way(self, robot_id: str, *routes: Route) -> str | None:
         """A station slot on the ride's routes that another robot occupies: stations in a

@@ -112,10 +112,13 @@ class TrafficService:
         or waiting at its start) or where another's order ends; None if the route is
         clear of them. A robot standing with no order anywhere on it is asked to make way."""
         finals = {p.final: rid for rid, p in self.table.plans.items() if p.final}
+        here = self.table.holds.get(robot_id, {})
         for leg in route.legs:
             for step in self.resources.steps(
                 leg.lane_id, leg.start_s_m, leg.end_s_m, leg.direction
             ):
+                if here.get(step.resource) == 0:
+                    continue  # where the robot stands now: it drives out of it
                 exclusive = self.resources.resources[step.resource].exclusive
                 for rid, held in self.table.holds.items():
                     if rid != robot_id and held.get(step.resource) == 0:
@@ -127,6 +130,25 @@ class TrafficService:
                     continue  # a robot standing on the tape is asked to make way
                 if finals.get(step.resource, robot_id) != robot_id:
                     return f"{step.resource} (robot {finals[step.resource]} stops there)"
+        return None
+
+    def standing_on(self, robot_id: str, route: Route) -> str | None:
+        """The first other robot with no order standing on a slot or junction of ``route``."""
+        for leg in route.legs:
+            for step in self.resources.steps(
+                leg.lane_id, leg.start_s_m, leg.end_s_m, leg.direction
+            ):
+                if not self.resources.resources[step.resource].exclusive:
+                    continue
+                if self.table.holds.get(robot_id, {}).get(step.resource) == 0:
+                    continue
+                for rid, held in self.table.holds.items():
+                    if (
+                        rid != robot_id
+                        and rid not in self.table.plans
+                        and held.get(step.resource) == 0
+                    ):
+                        return rid
         return None
 
     async def clear_the_way(self) -> None:

@@ -99,3 +99,17 @@ def test_an_urgent_robot_waiting_gets_the_resource_before_a_normal_one(
 def test_a_cycle_in_the_wait_for_graph_is_found_in_order() -> None:
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == ["a", "b", "c"]
     assert find_cycle({"a": {"b"}, "b": set(), "c": {"b"}}) is None
+
+
+def test_two_robots_parked_in_one_slot_may_each_drive_out_of_it() -> None:
+    rm = resources_for(chargers_in_a_row())
+    table = TrafficTable(rm)
+    slot = rm.at("main", 12.0)  # Charger 1
+    assert rm.at("main", 12.3) == slot
+    table.stand("parked", slot)
+    table.stand("b", slot)  # parked beside it in the same zone (bench start poses)
+    grant = table.admit("b", drive(rm, ("main", 12.3, 15.5)))  # out, to Charger 2
+    assert grant.refusal is None and grant.released_edges == 1
+    outsider = table.admit("c", drive(rm, ("main", 3.0, 15.5)))  # through the slot
+    assert outsider.released_edges == 0 and outsider.refusal is not None
+    assert outsider.refusal.resource == slot
