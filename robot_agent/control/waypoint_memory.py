@@ -209,11 +209,23 @@ def along_path_distance(
     length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
     if s_to >= length - 1e-9 and float(np.linalg.norm(target - pts[-1])) > reach_m:
         return None
+    if s_to <= 0.0:  # before the path's start: beside the first chord's line, not its end
+        off = _beside_first_chord(pts, target)
     if abs(off) > lateral_m:
         return None
     source = np.asarray(from_xy, dtype=np.float64)
     _, s_from, _ = project_onto_polyline(pts, source)
     return _before_start(pts, target, s_to) - _before_start(pts, source, s_from)
+
+
+def _beside_first_chord(pts: FloatArray, point: FloatArray) -> float:
+    """Distance of ``point`` from the line through the path's first chord."""
+    chord = pts[1] - pts[0]
+    length = float(np.linalg.norm(chord))
+    if length < 1e-12:
+        return float(np.linalg.norm(point - pts[0]))
+    rel = point - pts[0]
+    return float(chord[0] * rel[1] - chord[1] * rel[0]) / length
 
 
 def _before_start(pts: FloatArray, point: FloatArray, s_m: float) -> float:

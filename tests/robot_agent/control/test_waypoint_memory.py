@@ -126,3 +126,16 @@ def test_before_end_keeps_the_entry_and_drops_a_corner_exit_or_a_tape_going_on()
     # a frame that starts at the end (the view has passed it) keeps nothing with a margin
     assert before_end(going_on, end, 0.0, margin_m=0.05) == 0
     assert before_end(entry, end, math.pi) == 0  # travelling the other way: all beyond
+
+
+def test_a_stop_point_before_the_paths_start_is_measured_beside_its_first_chord() -> None:
+    """Without waypoint memory the path starts ahead of a towed chair: a station 0.5 m
+    before that start, on the tape's line, is 0.5 m back (not refused as 0.5 m off the
+    path by the lateral check, which is meant for a leg beyond a sharp corner)."""
+    path = np.column_stack([np.linspace(1.0, 2.0, 11), np.zeros(11)])
+    axle = np.array([0.2, 0.01])
+    station = np.array([0.5, 0.02])
+    left = along_path_distance(path, axle, station, reach_m=0.3, lateral_m=0.1)
+    assert left == pytest.approx(0.3, abs=1e-9)
+    beside = np.array([0.5, 0.4])  # 0.4 m off the tape's line: another leg
+    assert along_path_distance(path, axle, beside, reach_m=0.3, lateral_m=0.1) is None
