@@ -12,7 +12,9 @@ def test_every_setting_has_a_default_and_a_description() -> None:
     cfg = AgentSettings()
     for name, field in AgentSettings.model_fields.items():
         assert field.description, f"{name} has no description"
-        assert getattr(cfg, name) is not None
+        assert not field.is_required(), f"{name} has no default"
+        # None only where it means "off" (an optional law, e.g. tight_arc_controller)
+        assert getattr(cfg, name) is not None or "None" in str(field.annotation), name
     assert cfg.control_rate_hz >= 50.0  # the controllers are tuned for a tick of 20 ms or less
     assert cfg.control_dt_s == pytest.approx(1.0 / cfg.control_rate_hz)
     assert 15.0 <= cfg.camera_rate_hz <= 30.0
