@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import typing
+
 import pytest
 from pydantic import ValidationError
 
@@ -14,7 +16,8 @@ def test_every_setting_has_a_default_and_a_description() -> None:
         assert field.description, f"{name} has no description"
         assert not field.is_required(), f"{name} has no default"
         # None only where it means "off" (an optional law, e.g. tight_arc_controller)
-        assert getattr(cfg, name) is not None or "None" in str(field.annotation), name
+        optional = type(None) in typing.get_args(field.annotation)
+        assert getattr(cfg, name) is not None or optional, name
     assert cfg.control_rate_hz >= 50.0  # the controllers are tuned for a tick of 20 ms or less
     assert cfg.control_dt_s == pytest.approx(1.0 / cfg.control_rate_hz)
     assert 15.0 <= cfg.camera_rate_hz <= 30.0
