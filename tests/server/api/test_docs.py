@@ -66,9 +66,12 @@ async def test_docs_render_every_operation_under_the_csp_in_chromium(
             await page.wait_for_selector(".opblock", timeout=20_000)
             operations = await page.locator(".opblock").count()
             title = await page.locator(".info .title").inner_text()
+            schema = (await kit.http.get("/openapi.json")).json()
         finally:
             await browser.close()
-    assert operations == 22
+    methods = {"get", "post", "put", "patch", "delete"}
+    declared = sum(1 for ops in schema["paths"].values() for m in ops if m in methods)
+    assert operations == declared == 29  # every operation the schema declares is drawn
     assert title.startswith("TowFleet dispatcher")
     assert [m for m in console if "Content Security Policy" in m] == []
     assert hosts == {f"127.0.0.1:{kit.port}"}
