@@ -5,6 +5,12 @@ viser's text input has no password type; the password field is masked with CSS
 (``-webkit-text-security``, which Chromium, Safari and current Firefox honour), and
 its value is cleared after every attempt so it never lingers in the page or in the
 server's copy of the GUI state.
+
+viser 1.1.1's client throttles a panel's GUI messages to one per 50 ms and keeps only
+the latest of a burst, so an Enter pressed within 50 ms of the last keystroke (a
+password manager that fills and submits, a badge reader typing a suffix) reaches the
+dispatcher without the field's last update: the form then answers "enter your username
+and password" and clears the password, and a second attempt goes through.
 """
 
 from __future__ import annotations

@@ -81,10 +81,26 @@ def form_field(page: Any, label: str) -> Any:
     return page.locator(f'label:text-is("{label}")').locator("xpath=ancestor::div[2]//input")
 
 
+# viser 1.1.1's client sends every GUI message of a panel through one sender throttled
+# to 50 ms that keeps only the latest message of a burst: a field's update followed
+# within 50 ms by another field's update, a click or Enter is never sent (Playwright's
+# fill then press loses the password in 19 of 20 sign-ins). A person's keystrokes and
+# clicks are further apart; a test waits the window out with a timer in the page, which
+# fires after the sender's own pending one, however slow the page is.
+SETTLE_JS = "() => new Promise(done => setTimeout(done, 120))"
+
+
+async def settle(page: Any) -> None:
+    """Wait until the page's last GUI message has been sent to the dashboard."""
+    await page.evaluate(SETTLE_JS)
+
+
 async def sign_in_on(page: Any, username: str, password: str) -> None:
     """Type into the page's sign-in form and press Enter, as a person would."""
     await form_field(page, "Username").fill(username)
+    await settle(page)
     await form_field(page, "Password").fill(password)
+    await settle(page)
     await form_field(page, "Password").press("Enter")
 
 

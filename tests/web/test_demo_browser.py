@@ -33,6 +33,7 @@ from tests.web.demo_kit import (
     canvas_stats,
     eventually,
     form_field,
+    settle,
     sign_in_on,
 )
 from tests.web.live_dispatcher import free_port
@@ -148,11 +149,6 @@ async def test_an_unsigned_page_shows_the_floor_and_nothing_that_changes_the_fle
     assert await page.locator("[data-robot-id], [data-ride-id]").count() == 0  # no tables
 
 
-@pytest.mark.xfail(
-    reason="open: flaky on merged main, the sign-in form's error did not show within 15 s "
-    "in 1 of 3 full-file runs; see the session 7 closing note",
-    strict=False,
-)
 async def test_a_wrong_password_shows_an_error_and_no_controls(demo: Demo, page: Any) -> None:
     username, _ = demo.account("staff")
     await sign_in_on(page, username, "not-the-password")
@@ -186,10 +182,13 @@ async def test_the_request_form_creates_a_ride_in_the_dispatcher(demo: Demo, pag
     await page.get_by_role("tab", name="Rides").click()
     await page.get_by_label("Pickup").click()
     await page.get_by_role("option", name="ward-a-1", exact=True).click()
+    await settle(page)
     await page.get_by_label("Destination").click()
     await page.get_by_role("option", name="lab-1", exact=True).click()
+    await settle(page)
     await page.get_by_label("Priority").click()
     await page.get_by_role("option", name="urgent").click()
+    await settle(page)  # the priority reaches the dashboard before the click
     await page.get_by_role("button", name="Request ride").click()
 
     async def rides() -> list[dict[str, Any]]:
@@ -301,12 +300,6 @@ async def test_the_robot_panel_and_the_scene_show_what_the_agent_follows(
         await page.screenshot(path=target)
 
 
-@pytest.mark.xfail(
-    reason="open: on merged main the admin's sign-in after the nurse signs out timed out "
-    "waiting for 'Signed in as admin' (1 of 1 full-file runs, under load); passed 8/8 on "
-    "the sign-in branch; see the session 7 closing note",
-    strict=False,
-)
 async def test_signing_out_drops_the_controls_and_an_admin_gets_the_admin_buttons(
     demo: Demo, page: Any
 ) -> None:
