@@ -60,6 +60,15 @@ def record_blocked(
     """A ``dock_blocked`` event of the ride's order: audit row, live field, ride event."""
     reason = reason or "the chair is out of the robot's reach"
     fleet.live_of(robot_id).docking_blocked = reason
+    _record_docking_note(
+        unit, ride, f"docking waits for staff at {ride.pickup}: {reason}", actor, reason
+    )
+
+
+def _record_docking_note(
+    unit: Unit, ride: Ride, note: str, actor: str, docking_blocked: str | None
+) -> None:
+    """An audit row of a docking ride that keeps its status, and the ride's event."""
     record_transition(
         unit.session,
         entity="ride",
@@ -67,13 +76,13 @@ def record_blocked(
         from_status=RideStatus.DOCKING,
         to_status=RideStatus.DOCKING,
         actor=actor,
-        reason=f"docking waits for staff at {ride.pickup}: {reason}",
+        reason=note,
     )
     ride.updated_at = utcnow()
     unit.emit(
         "ride.updated",
         str(ride.id),
-        lambda: ride_public(ride, docking_blocked=reason).model_dump(mode="json"),
+        lambda: ride_public(ride, docking_blocked=docking_blocked).model_dump(mode="json"),
     )
 
 
@@ -102,14 +111,5 @@ def record_retry(unit: Unit, fleet: Fleet, ride: Ride, robot_id: str, *, actor: 
     live = fleet.live_of(robot_id)
     live.docking_blocked = None
     live.retry_sent_monotonic = time.monotonic()
-    record_transition(
-        unit.session,
-        entity="ride",
-        entity_id=ride.id,
-        from_status=RideStatus.DOCKING,
-        to_status=RideStatus.DOCKING,
-        actor=actor,
-        reason=f"retry docking at {ride.pickup}: staff moved the chair (robot {robot_id})",
-    )
-    ride.updated_at = utcnow()
-    unit.emit("ride.updated", str(ride.id), lambda: ride_public(ride).model_dump(mode="json"))
+    note = f"retry docking at {ride.pickup}: staff moved the chair (robot {robot_id})"
+    _record_docking_note(unit, ride, note, actor, None)
