@@ -13,6 +13,10 @@ from the rides the dispatcher would accept there (``harness.rides.picks``). The
 output adds each floor's figures under ``maps``, and every failure names its
 ``map_seed``: rerun it with ``towfleet map generate --seed M --out floor.yaml`` and
 ``towfleet simulate --map floor.yaml ...``.
+
+``--paper`` and ``--set FIELD=VALUE`` run every ride with those agent settings, as
+``simulate`` does, so a whole benchmark measures one of our additions or the paper's
+method as published; the output names them under ``agent``.
 """
 
 from __future__ import annotations
@@ -32,15 +36,23 @@ import numpy as np
 
 from cli.commands.map import describe, generate_checked, parse_size
 from cli.errors import CliError
-from cli.options import add_json, add_map, add_seed
+from cli.options import (
+    add_agent_settings,
+    add_json,
+    add_map,
+    add_seed,
+    agent_settings,
+    parse_sets,
+)
 from harness.rides.chairs import grippable_models
 from harness.rides.picks import NoRoutableRide, pick_routable_ride
-from harness.rides.runner import RideRequest, RideRunner, pick_demo_ride
+from harness.rides.runner import RideRequest, RideRunner, pick_demo_ride, ride_agent_values
 from maps import DEMO_HOSPITAL
 from maps.generate import DEFAULT_SIZE_M, GenerationFailed, check_size
 from maps.tools.mapgen import to_yaml
 from protocol.hospital_map import HospitalMap, load_map
 from protocol.robot import RobotSpec
+from robot_agent.settings import AgentSettings
 from sim.lighting import LightingPreset
 
 PRESETS: tuple[LightingPreset, ...] = get_args(LightingPreset)
@@ -77,6 +89,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         metavar="WxH",
         help="the generated floors' size in metres (default 40x28)",
     )
+    add_agent_settings(parser)
     add_json(parser)
     parser.set_defaults(run=run_bench_rides)  # fmt: skip
 
@@ -99,17 +112,27 @@ def ride_request(
 
 
 def _one_ride(
-    map_path: str, seed: int, camera_hz: float, map_seed: int | None = None
+    map_path: str,
+    seed: int,
+    camera_hz: float,
+    map_seed: int | None = None,
+    agent: AgentSettings | None = None,
 ) -> dict[str, object]:
     hospital = load_map(Path(map_path))
     request = ride_request(hospital, seed, camera_hz, generated=map_seed is not None)
-    ride = RideRunner(hospital, request).run().summary()
+    ride = RideRunner(hospital, request, agent=agent).run().summary()
     return ride if map_seed is None else {"map_seed": map_seed, **ride}
 
 
 def run_bench_rides(args: argparse.Namespace) -> int:
     if args.count < 1 or args.workers < 1:
         raise CliError("--count and --workers must be at least 1")
+    sets = parse_sets(args.sets)
+    agent = (
+        agent_settings(paper=args.paper, sets=sets, base=ride_agent_values(args.camera_hz))
+        if args.paper or sets
+        else None
+    )
     maps: list[tuple[str, int | None]] = [(str(args.map), None)]
     with tempfile.TemporaryDirectory(prefix="towfleet-bench-") as folder:
         if args.generated_maps is not None:
@@ -120,7 +143,7 @@ def run_bench_rides(args: argparse.Namespace) -> int:
         results: list[dict[str, object]] = []
         start = time.perf_counter()
         with ProcessPoolExecutor(max_workers=args.workers) as pool:
-            futures = [pool.submit(_one_ride, path, seed, args.camera_hz, map_seed)
+            futures = [pool.submit(_one_ride, path, seed, args.camera_hz, map_seed, agent)
                        for seed, path, map_seed in rides]  # fmt: skip
             for future in as_completed(futures):
                 ride = future.result()
@@ -128,6 +151,7 @@ def run_bench_rides(args: argparse.Namespace) -> int:
                 _log(ride, len(results), args.count)
     results.sort(key=lambda r: _num(r, "seed"))
     summary = summarize(results, wall_s=time.perf_counter() - start, workers=args.workers)
+    summary["agent"] = {"paper": args.paper, "set": sets}  # what ran, beside its figures
     if args.generated_maps is not None:
         summary["maps"] = per_map(results, [m for _, m in maps])
     print(json.dumps(summary) if args.json else json.dumps(summary, indent=2))

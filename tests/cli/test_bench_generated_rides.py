@@ -19,11 +19,12 @@ from routing import plan_route
 def test_rides_spread_over_two_generated_floors(capsys: pytest.CaptureFixture[str]) -> None:
     # the smallest floors, so two complete rides side by side stay short
     args = ["bench", "rides", "--generated-maps", "2", "--map-size", "26x14", "--count", "2",
-            "--seed", "0", "--json"]  # fmt: skip
+            "--seed", "0", "--set", "waypoint_memory=true", "--json"]  # fmt: skip
     assert main(args) == 0
     captured = capsys.readouterr()
     out = json.loads(captured.out)
     assert out["rides"] == 2
+    assert out["agent"] == {"paper": False, "set": {"waypoint_memory": "true"}}
     assert [(m["map_seed"], m["rides"]) for m in out["maps"]] == [(0, 1), (1, 1)]
     assert sum(m["completed"] for m in out["maps"]) == out["completed"]
     for figures in out["maps"]:
@@ -67,3 +68,7 @@ def test_generated_maps_refuse_bad_arguments(capsys: pytest.CaptureFixture[str])
     assert "--map and --generated-maps exclude each other" in capsys.readouterr().err
     assert main(["bench", "rides", "--generated-maps", "1", "--map-size", "10x10"]) == 2
     assert "--map-size" in capsys.readouterr().err
+    assert main(["bench", "rides", "--set", "no_such_setting=1"]) == 2
+    assert "--set: unknown agent setting 'no_such_setting'" in capsys.readouterr().err
+    assert main(["bench", "rides", "--set", "towing_speed_max_mps=fast"]) == 2
+    assert "--set: towing_speed_max_mps" in capsys.readouterr().err
