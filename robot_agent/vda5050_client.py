@@ -58,6 +58,7 @@ from protocol.vda5050.messages import (
 )
 from protocol.vda5050.orders import VdaOrderError, from_vda_order, is_towfleet_order
 from protocol.vda5050.topics import DEFAULT_MANUFACTURER, HeaderCounter, TopicName, VdaNamespace
+from protocol.vda5050.updates import begins_at_base_end, stitch_update
 from protocol.vda5050.vehicle_view import OrderView, vda_state
 from protocol.vda5050.wire import visualization
 from robot_agent.link_client import LinkHandler
@@ -112,6 +113,7 @@ class VdaLinkClient:
         self._closing = asyncio.Event()
         self._changed = asyncio.Event()
         self._cancels: list[str] = []  # cancelOrder actions waiting for the executor's word
+        self._planned_from: tuple[str, Pose] | None = None  # a third-party order's start pose
 
     # -- the AgentLinkClient face ------------------------------------------------------
 
@@ -248,8 +250,14 @@ class VdaLinkClient:
                 self._refuse("orderUpdateError", f"orderUpdateId {order.orderUpdateId} is older "
                              f"than {current.orderUpdateId}", order.orderId)  # fmt: skip
                 return
+            try:  # an update begins at the base's end: the order made whole again
+                order = stitch_update(current, order)
+            except VdaOrderError as exc:
+                self._refuse("orderUpdateError", str(exc), order.orderId)
+                return
         new_order = current is None or current.orderId != order.orderId
-        if new_order and self._busy() and not self._stitches(order):
+        stitches = current is not None and begins_at_base_end(current, order)
+        if new_order and self._busy() and not stitches:
             active = current.orderId if current else ""
             self._refuse("orderUpdateError", f"order {order.orderId} does not extend the active "
                          f"order {active}: cancel it first (cancelOrder)", order.orderId)  # fmt: skip
@@ -268,18 +276,6 @@ class VdaLinkClient:
         nodes, edges = self.view.remaining()
         return bool(nodes or edges)
 
-    def _stitches(self, order: VdaOrder) -> bool:
-        """The new order's first node is the active order's last base node (stitching)."""
-        current = self.view.order
-        if current is None or not order.nodes:
-            return False
-        base = [n for n in current.nodes if n.released]
-        first = min(order.nodes, key=lambda n: n.sequenceId)
-        return bool(base) and (first.nodeId, first.sequenceId) == (
-            base[-1].nodeId,
-            base[-1].sequenceId,
-        )
-
     def _towfleet_order(self, order: VdaOrder) -> tuple[Order, dict[str, str]]:
         if is_towfleet_order(order):
             tf = from_vda_order(order, station_lane=self._station_lane)
@@ -287,7 +283,11 @@ class VdaLinkClient:
         state = self._handler.current_state()
         if state is None:
             raise VdaOrderError("order: the robot does not know where it is yet")
-        return plan_foreign_order(order, self._hospital, state.pose)
+        # an update is planned from where the order began, so the part driven already
+        # plans to the same nodes and the executor goes on from the node it reached
+        if self._planned_from is None or self._planned_from[0] != order.orderId:
+            self._planned_from = (order.orderId, state.pose)
+        return plan_foreign_order(order, self._hospital, self._planned_from[1])
 
     def _station_lane(self, station: str) -> tuple[str, float]:
         try:

@@ -5,7 +5,8 @@ actions, ``protocol.vda5050.orders``). One from a third-party master control
 names only node positions, as the standard lets it: the robot then plans its
 lane legs itself on its map. Each released node must be a station of the map
 (by ``nodeId``, by ``nodeDescription``, or by position within its allowed
-deviation, 0.5 m by default); the first is where the robot stands. Between
+deviation, 0.5 m by default), and so must each horizon node; the first is where
+the robot stands. Between
 stations the robot drives alone, or tows once a ``dock`` (or ``pick``) action
 has run and until an ``undock`` (``drop``). The plan becomes one TowFleet
 order whose station nodes keep the VDA node ids' places (``node_ids``) and
@@ -24,7 +25,7 @@ from protocol.vda5050.actions import NODE_ACTION_FROM_VDA
 from protocol.vda5050.messages import Node, VdaOrder
 from protocol.vda5050.orders import VdaOrderError
 from routing import RouteError, plan_route, plan_route_from_pose
-from routing.orders import OrderSegment, build_order
+from routing.orders import OrderSegment, build_order, with_base
 
 DEFAULT_DEVIATION_M = 0.5  # [m] the standard's lib default when allowedDeviationXY is 0 or absent
 
@@ -65,9 +66,12 @@ def _actions(node: Node) -> tuple[tuple[NodeActionType, str], ...]:
 def plan_foreign_order(
     order: VdaOrder, hospital: HospitalMap, pose: Pose
 ) -> tuple[Order, dict[str, str]]:
-    """The TowFleet order driving a third-party order's released base, and its node map."""
-    nodes = [n for n in sorted(order.nodes, key=lambda n: n.sequenceId) if n.released]
-    if len(nodes) < 2:
+    """The TowFleet order driving a third-party order, and its node map: the base
+    released, the horizon planned but not (the robot waits at the base's end for the
+    update that releases more)."""
+    nodes = sorted(order.nodes, key=lambda n: n.sequenceId)
+    base_nodes = sum(1 for n in nodes if n.released)
+    if base_nodes < 2:
         raise VdaOrderError("nodes: a third-party order needs at least two released nodes")
     stations = [_station_of(n, hospital) for n in nodes]
     towing = False
@@ -94,8 +98,14 @@ def plan_foreign_order(
     if nodes[0].actions:
         raise VdaOrderError(f"nodes[{nodes[0].nodeId}].actions: actions at the start node "
                             "are not supported; send them as instant actions")  # fmt: skip
-    built = build_order(order.orderId, segments, hospital=hospital,
-                        order_update_id=min(order.orderUpdateId, 2**31 - 1))  # fmt: skip
+    update_id = min(order.orderUpdateId, 2**31 - 1)
+    try:
+        built = build_order(order.orderId, segments, hospital=hospital, order_update_id=update_id)
+        if base_nodes < len(nodes):
+            base = build_order(order.orderId, segments[: base_nodes - 1], hospital=hospital)
+            built = with_base(built, len(base.edges), order_update_id=update_id)
+    except ValueError as exc:  # e.g. a drop where no chair was picked
+        raise VdaOrderError(f"nodes: {exc}") from None
     return _renamed(built, nodes, action_ids)
 
 

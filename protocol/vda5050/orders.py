@@ -12,7 +12,7 @@ is ``released`` when the TowFleet order says so (every one, for orders without
 the flag); a vehicle drives only the released base.
 
 ``from_vda_order`` reads orders written this way back into a TowFleet ``Order``
-(the released base only); ``ForeignOrder`` is raised for a VDA order without
+(base and horizon); ``ForeignOrder`` is raised for a VDA order without
 TowFleet's lane actions (a third-party master control's), which the agent plans
 on its own map instead (``robot_agent.vda5050_orders``).
 """
@@ -135,17 +135,24 @@ def to_vda_order(
     *,
     map_id: str,
     start_xy: tuple[float, float] | None = None,
+    from_node: int = 0,
 ) -> VdaOrder:
     """The VDA 5050 order of a TowFleet order (``header`` from a ``HeaderCounter``).
+
+    ``from_node``: an order update leaves out the nodes (and their edges) before this
+    index, the previous base's last node (``protocol.vda5050.updates.update_start``).
 
     ``start_xy``: where the vehicle reported itself last. VDA 5050 has a vehicle take a
     new order only on its first node (within the allowed deviation), so a ``start``
     node (the dispatcher's snapshot of the robot's pose) moves there, if within
     ``START_SNAP_M``; a station node never moves.
     """
-    nodes = [_vda_node(n, map_id) for n in order.nodes]
-    first = order.nodes[0]
-    if start_xy is not None and first.kind == "start" and nodes[0].nodePosition is not None:
+    if not 0 <= from_node < len(order.nodes):
+        raise ValueError(f"from_node: {from_node} is not a node index of order {order.order_id}")
+    nodes = [_vda_node(n, map_id) for n in order.nodes[from_node:]]
+    first = order.nodes[from_node]
+    snap = start_xy is not None and from_node == 0 and first.kind == "start"
+    if snap and start_xy is not None and nodes[0].nodePosition is not None:
         gap = (
             (first.position.x_m - start_xy[0]) ** 2 + (first.position.y_m - start_xy[1]) ** 2
         ) ** 0.5
@@ -158,7 +165,7 @@ def to_vda_order(
             "orderId": order.order_id,
             "orderUpdateId": order.order_update_id,
             "nodes": nodes,
-            "edges": [_vda_edge(e) for e in order.edges],
+            "edges": [_vda_edge(e) for e in order.edges[from_node:]],
         }
     )
 
@@ -197,6 +204,7 @@ def _tf_edge(edge: Edge, index: int, trajectory: list[tuple[float, float]]) -> O
             {
                 "edge_id": edge.edgeId,
                 "sequence_id": 2 * index + 1,
+                "released": edge.released,
                 "start_node_id": edge.startNodeId,
                 "end_node_id": edge.endNodeId,
                 "lane_id": lane.param("laneId"),
@@ -240,16 +248,18 @@ def _tf_actions(node: Node) -> list[NodeAction]:
 
 
 def from_vda_order(order: VdaOrder, *, station_lane: StationLane) -> Order:
-    """The released base of a TowFleet-written VDA order as a TowFleet ``Order``.
+    """A whole TowFleet-written VDA order (``updates.stitch_update`` makes an update
+    whole) as a TowFleet ``Order``: the released base, and the horizon as unreleased
+    nodes and edges, at whose start the agent waits for the next update.
 
-    Sequence ids are renumbered from 0 (an order update starts at the last base
-    node); ``station_lane`` gives a lone station node its lane (no edge to read it from).
+    Sequence ids are renumbered from 0; ``station_lane`` gives a lone station node its
+    lane (no edge to read it from).
     """
-    nodes = [n for n in sorted(order.nodes, key=lambda n: n.sequenceId) if n.released]
-    edges = [e for e in sorted(order.edges, key=lambda e: e.sequenceId) if e.released]
-    edges = edges[: max(0, len(nodes) - 1)]
-    if not nodes:
+    nodes = sorted(order.nodes, key=lambda n: n.sequenceId)
+    edges = sorted(order.edges, key=lambda e: e.sequenceId)[: max(0, len(nodes) - 1)]
+    if not nodes or not nodes[0].released:
         raise VdaOrderError("nodes: no released node (the base is empty)")
+    _check_base(nodes, edges)
     tf_edges = [_tf_edge(e, i, _trajectory_points(e)) for i, e in enumerate(edges)]
     tf_nodes = []
     for i, node in enumerate(nodes):
@@ -271,6 +281,7 @@ def from_vda_order(order: VdaOrder, *, station_lane: StationLane) -> Order:
                 {
                     "node_id": node.nodeId,
                     "sequence_id": 2 * i,
+                    "released": node.released,
                     "kind": kind,
                     "station": station,
                     "position": NodePosition(
@@ -286,6 +297,18 @@ def from_vda_order(order: VdaOrder, *, station_lane: StationLane) -> Order:
         nodes=tf_nodes,
         edges=tf_edges,
     )
+
+
+def _check_base(nodes: Sequence[Node], edges: Sequence[Edge]) -> None:
+    """The base is a prefix (VDA 5050): no released node after a horizon one, and an
+    edge released with the node it leads to."""
+    for i, node in enumerate(nodes[1:], start=1):
+        if node.released and not nodes[i - 1].released:
+            raise VdaOrderError(f"nodes[{node.nodeId}].released: a base node after the horizon")
+        if i - 1 < len(edges) and edges[i - 1].released != node.released:
+            raise VdaOrderError(
+                f"edges[{edges[i - 1].edgeId}].released: must equal nodes[{node.nodeId}].released"
+            )
 
 
 def _trajectory_points(edge: Edge) -> list[tuple[float, float]]:

@@ -50,6 +50,7 @@ class OrderView:
         """A new order (or an update: actions already reported keep their status)."""
         same = self.order is not None and self.order.orderId == order.orderId
         old = self.actions if same else {}
+        reached = (self.last_node_id, self.last_sequence_id) if same else None
         self.order, self.node_ids = order, node_ids
         self.last_index, self.done = 0, False
         self.actions, self.action_node = {}, {}
@@ -65,7 +66,9 @@ class OrderView:
                 self.actions[a.actionId] = old.get(a.actionId) or ActionState(
                     actionId=a.actionId, actionType=a.actionType, actionStatus="WAITING"
                 )
-        self._reach(0)
+        # an update goes on from the node reached, never back to the order's first
+        at = [(n.nodeId, n.sequenceId) for n in order.nodes]
+        self._reach(at.index(reached) if reached in at else 0)
 
     def _reach(self, index: int) -> None:
         assert self.order is not None

@@ -51,6 +51,7 @@ from protocol.vda5050.messages import (
 from protocol.vda5050.orders import to_vda_order
 from protocol.vda5050.topics import HeaderCounter, TopicError, TopicName, VdaNamespace
 from protocol.vda5050.tracking import EventDraft, VehicleTracker
+from protocol.vda5050.updates import update_start
 from protocol.vda5050.wire import instant_actions, request, vda_action
 from server.link.connection import ConnectionState
 from server.link.errors import AgentNotConnected, FrameRefused
@@ -143,7 +144,8 @@ class MqttBridge:
         last = v.tracker.last
         pos = last.agvPosition if last is not None else None
         message = to_vda_order(order, v.headers.header("order"), map_id=self.settings.map_id,
-                               start_xy=(pos.x, pos.y) if pos is not None else None)  # fmt: skip
+                               start_xy=(pos.x, pos.y) if pos is not None else None,
+                               from_node=update_start(v.tracker.order, order))  # fmt: skip
         v.tracker.sent(order)
         await self._publish(v, "order", message.wire())
 

@@ -4,7 +4,9 @@
 the machine's Mosquitto; tests/vda5050/js/master_control.js, the library's
 ``MasterController``, sends it an order in the standard's own vocabulary (node
 positions at three stations, ``pick`` at the pickup and ``drop`` at the
-destination) and instant actions (startPause, stopPause, stateRequest,
+destination) in two parts, the destination first held back in the horizon and
+then released by an order update that begins at the pickup, as the standard
+stitches orders, and instant actions (startPause, stopPause, stateRequest,
 factsheetRequest). The agent plans the lanes on its map, docks, tows and undocks
 on the simulated floor; the library sees every node traversed, every action
 FINISHED, the order processed without error, and accepts every state.
@@ -44,7 +46,7 @@ def test_the_library_master_control_runs_a_towfleet_agent(tmp_path: Path, vda_li
         {"nodeId": "depot-b", "x": 3.0, "y": 7.0},
         {"nodeId": "pickup-b", "x": 30.0, "y": 7.0, "action": "pick"},
         {"nodeId": "dest-b", "x": 15.0, "y": 7.0, "action": "drop"},
-    ]}  # fmt: skip
+    ], "horizonFrom": 2}  # fmt: skip
     try:
         done = subprocess.run(
             ["node", str(JS / "master_control.js"), MQTT_URL, interface, "TowFleet", ROBOT,
@@ -64,6 +66,14 @@ def test_the_library_master_control_runs_a_towfleet_agent(tmp_path: Path, vda_li
     assert done.returncode == 0 and summaries, (done.stdout[-3000:], done.stderr[-2000:], agent_log)
     s = summaries[0]
     assert s["processed"] == {"error": None, "byCancelation": False, "active": False}, s
+    # the base (to the pickup) first: the robot docks there and waits for the update,
+    # with the destination still in its horizon
+    assert s["baseProcessed"] == {
+        "lastNodeId": "pickup-b",
+        "driving": False,
+        "horizon": [["dest-b", False]],
+    }, s
+    # the update goes on from the pickup: each node traversed once, none driven again
     assert s["traversed"] == ["depot-b", "pickup-b", "dest-b"], s
     assert s["actions"] == {"pick-1": "FINISHED", "drop-2": "FINISHED"}, s
     assert s["instant"] == {"startPause": "FINISHED", "stopPause": "FINISHED",

@@ -5,7 +5,8 @@
 // The order uses only the standard's own vocabulary (pick / drop at nodes), as a third-party
 // master control would. While it runs: startPause, then stopPause; after it: stateRequest
 // and factsheetRequest. Every state the vehicle publishes is also checked with the library's
-// own validator. Prints one JSON line per event and a final {"summary": ...} line.
+// own validator. With scenario.horizonFrom the order comes in two parts (see order()).
+// Prints one JSON line per event and a final {"summary": ...} line.
 "use strict";
 
 const mqtt = require("mqtt");
@@ -15,20 +16,31 @@ const [brokerUrl, interfaceName, manufacturer, serialNumber, scenarioJson] = pro
 const scenario = JSON.parse(scenarioJson);
 const agvId = { manufacturer, serialNumber };
 const say = (obj) => console.log(JSON.stringify(obj));
-const summary = { traversed: [], actions: {}, instant: {}, processed: null, statesValid: 0,
+const summary = { traversed: [], actions: {}, instant: {}, processed: null, baseProcessed: null, statesValid: 0,
                   statesInvalid: [], factsheets: 0 };
 
-function order(mc) {
+// scenario.horizonFrom = k: the order releases nodes 0 .. k - 1 (the base) and holds the rest
+// back (the horizon); once the base is processed, an order update (orderUpdateId 1) begins
+// at node k - 1, the base's last node, and releases the rest, as the standard's stitching has it.
+function order(orderId, released = Infinity) {
     const nodes = scenario.nodes.map((n, i) => ({
-        nodeId: n.nodeId, sequenceId: 2 * i, released: true,
+        nodeId: n.nodeId, sequenceId: 2 * i, released: i < released,
         nodePosition: { x: n.x, y: n.y, mapId: scenario.mapId, ...(n.theta !== undefined ? { theta: n.theta } : {}) },
         actions: n.action ? [{ actionId: `${n.action}-${i}`, actionType: n.action, blockingType: BlockingType.Hard }] : [],
     }));
     const edges = nodes.slice(1).map((n, i) => ({
-        edgeId: `e${i}`, sequenceId: 2 * i + 1, released: true,
+        edgeId: `e${i}`, sequenceId: 2 * i + 1, released: i + 1 < released,
         startNodeId: nodes[i].nodeId, endNodeId: n.nodeId, actions: [],
     }));
-    return { orderId: mc.createUuid(), orderUpdateId: 0, nodes, edges };
+    return { orderId, orderUpdateId: 0, nodes, edges };
+}
+
+function update(orderId) {
+    const k = scenario.horizonFrom - 1;
+    const whole = order(orderId);
+    const nodes = whole.nodes.slice(k);
+    nodes[0] = { ...nodes[0], actions: [] }; // its actions came with the base already
+    return { orderId, orderUpdateId: 1, nodes, edges: whole.edges.slice(k) };
 }
 
 function instant(mc, type) {
@@ -69,9 +81,19 @@ async function main() {
     await new Promise((r) => raw.subscribe(`${interfaceName}/v2/${manufacturer}/${serialNumber}/#`, r));
     await vehicleOnline; // an order is not retained: send it once the vehicle listens
     say({ event: "online" });
+    const orderId = mc.createUuid();
+    const horizon = scenario.horizonFrom !== undefined;
     const processed = new Promise((resolve) => {
-        mc.assignOrder(agvId, order(mc), {
-            onOrderProcessed: (err, byCancelation, active) => {
+        const handlers = {
+            onOrderProcessed: (err, byCancelation, active, { state }) => {
+                if (horizon && active && !summary.baseProcessed && !err) {
+                    // the base is done and the vehicle waits at its end for the update
+                    summary.baseProcessed = { lastNodeId: state.lastNodeId, driving: state.driving,
+                                              horizon: state.nodeStates.map((n) => [n.nodeId, n.released]) };
+                    say({ event: "base processed", ...summary.baseProcessed });
+                    setTimeout(() => mc.assignOrder(agvId, update(orderId), handlers), 1000);
+                    return;
+                }
                 summary.processed = { error: err ? String(err) : null, byCancelation, active };
                 say({ event: "processed", ...summary.processed });
                 resolve();
@@ -81,7 +103,8 @@ async function main() {
                 summary.actions[s.actionId] = s.actionStatus;
                 say({ event: "action", actionId: s.actionId, status: s.actionStatus, error: err ? String(err) : null });
             },
-        });
+        };
+        mc.assignOrder(agvId, order(orderId, horizon ? scenario.horizonFrom : Infinity), handlers);
     });
     await new Promise((r) => setTimeout(r, 1500));
     await instant(mc, "startPause");
