@@ -146,7 +146,7 @@ class VdaLinkClient:
         order = self.view.order
         if order is None or order_id != order.orderId:
             return
-        self.view.on_event(kind, node_id, reason)
+        self.view.on_event(kind, node_id, reason, obstacle=obstacle, blocked_for_s=blocked_for_s)
         if kind == "cancelled":
             for action_id in self._cancels:
                 self.view.instant_done(action_id, "cancelOrder", "FINISHED", reason)

@@ -13,16 +13,27 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
+from typing import get_args
 
-from protocol.agent_link import ErrorEntry, Order, OrderProgress, Pose, State
-from protocol.link_parts import MAX_COORD_M, EventKind, OrderStatus, RobotMode
+from protocol.agent_link import (
+    ErrorEntry,
+    EventKind,
+    ObstacleKind,
+    Order,
+    OrderProgress,
+    Pose,
+    State,
+)
+from protocol.link_parts import MAX_COORD_M, OrderStatus, RobotMode
 from protocol.vda5050.actions import NODE_ACTION_TO_VDA
 from protocol.vda5050.messages import TERMINAL, ActionState, VdaState
+from protocol.vda5050.vehicle_view import FIELD_WAITED_KEY
 
 _CODE = re.compile(r"[^A-Za-z0-9_.:-]")
 _MODES: frozenset[str] = frozenset({"standalone", "towing", "docking", "idle"})
 _DOCK_TYPES = frozenset({"dock", "pick"})
 _UNDOCK_TYPES = frozenset({"undock", "drop"})
+_FIELD_KINDS = frozenset({"blocked", "emergency_stop"})
 
 
 @dataclass(frozen=True)
@@ -34,6 +45,8 @@ class EventDraft:
     node_id: str | None = None
     station: str | None = None
     reason: str | None = None
+    obstacle: ObstacleKind | None = None  # blocked: what the robot takes it for
+    blocked_for_s: float | None = None  # blocked: how long it had waited
 
 
 @dataclass
@@ -46,12 +59,13 @@ class VehicleTracker:
     fatal_seen: set[str] = field(default_factory=set)
     ended: OrderStatus | None = None
     last: VdaState | None = None
+    field: set[str] = field(default_factory=set)  # the protective field's warnings shown now
 
     def sent(self, order: Order) -> None:
         """An order (or an update of the same order) left for the vehicle."""
         if self.order is None or self.order.order_id != order.order_id:
             self.reached, self.reported, self.ended = -1, set(), None
-            self.fatal_seen = set()
+            self.fatal_seen, self.field = set(), set()
         self.order = order
 
     def progress(self, state: VdaState) -> OrderProgress | None:
@@ -94,6 +108,7 @@ class VehicleTracker:
             self.ended = "cancelled"
             return [*out, EventDraft("cancelled", order.order_id, reason="cancelled on the robot")]
         out += self._failures(state)
+        out += self._field_events(state)
         if not out or out[-1].kind not in ("dock_failed", "order_failed"):
             out += self._end(state, statuses, index)
         return out
@@ -203,6 +218,28 @@ class VehicleTracker:
                 return [EventDraft("order_failed", self.order.order_id, reason=why[:500])]
         return []
 
+    def _field_events(self, state: VdaState) -> list[EventDraft]:
+        """The protective field's WARNING errors (``vehicle_view``) as the events they
+        were on the robot: ``blocked`` and ``emergency_stop`` when one appears,
+        ``unblocked`` when a ``blocked`` goes (traffic re-plans around a held robot)."""
+        assert self.order is not None
+        shown = {e.errorType: e for e in state.errors if e.errorType in _FIELD_KINDS}
+        out = []
+        for kind in sorted(shown.keys() - self.field):
+            e = shown[kind]
+            refs = {r.referenceKey: r.referenceValue for r in e.errorReferences or []}
+            if kind == "blocked":
+                out.append(EventDraft("blocked", self.order.order_id, reason=e.errorDescription,
+                                      obstacle=_obstacle(refs.get("obstacle")),
+                                      blocked_for_s=_seconds(refs.get(FIELD_WAITED_KEY))))  # fmt: skip
+            else:
+                out.append(EventDraft("emergency_stop", self.order.order_id,
+                                      reason=e.errorDescription))  # fmt: skip
+        if "blocked" in self.field and "blocked" not in shown:
+            out.append(EventDraft("unblocked", self.order.order_id))
+        self.field = set(shown)
+        return out
+
     def _failures(self, state: VdaState) -> list[EventDraft]:
         """A new FATAL error while the order runs fails it (the standard's errorLevel)."""
         assert self.order is not None
@@ -252,3 +289,15 @@ def _error_entry(code: str, level: str, text: str | None) -> ErrorEntry:
         level="fatal" if level == "FATAL" else "warning",
         message=(text or code or "error")[:500],
     )
+
+
+def _obstacle(value: object) -> ObstacleKind:
+    return value if value in get_args(ObstacleKind) else "obstacle"  # type: ignore[return-value]
+
+
+def _seconds(value: object) -> float:
+    try:
+        seconds = float(str(value))
+    except ValueError:
+        return 0.0
+    return min(max(seconds, 0.0), 86_400.0) if math.isfinite(seconds) else 0.0

@@ -13,6 +13,7 @@ transfer nodes the agent planned between them are not).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from protocol.agent_link import EventKind, State
@@ -29,6 +30,7 @@ from protocol.vda5050.messages import (
     wrap_theta,
 )
 
+FIELD_WAITED_KEY = "blockedForS"  # a blocked warning's reference: how long it has waited [s]
 RUNNING_ON_ARRIVAL = frozenset({"dock", "pick", "undock", "drop", "startCharging", "wait"})
 _FINISHES = {"docked": ("dock", "pick"), "undocked": ("undock", "drop")}
 
@@ -97,8 +99,17 @@ class OrderView:
             update={"actionStatus": status, "resultDescription": result}
         )
 
-    def on_event(self, kind: EventKind, node_id: str | None, reason: str | None) -> None:
-        """Apply one mission event of the current order."""
+    def on_event(
+        self,
+        kind: EventKind,
+        node_id: str | None,
+        reason: str | None,
+        *,
+        obstacle: str | None = None,
+        blocked_for_s: float | None = None,
+    ) -> None:
+        """Apply one mission event of the current order (``obstacle`` and
+        ``blocked_for_s``: a ``blocked`` one's, written as the warning's references)."""
         if self.order is None:
             return
         if kind == "arrived" and node_id is not None:
@@ -122,7 +133,8 @@ class OrderView:
             if kind != "cancelled":
                 self.errors.append(_error(kind, reason, self.order.orderId))
         elif kind in ("blocked", "emergency_stop"):  # the protective field's reports
-            warning = _error(kind, reason, self.order.orderId, level="WARNING")
+            refs = {"obstacle": obstacle, FIELD_WAITED_KEY: blocked_for_s}
+            warning = _error(kind, reason, self.order.orderId, level="WARNING", refs=refs)
             self.errors = [e for e in self.errors if e.errorType != kind] + [warning]
         elif kind == "unblocked":
             self.errors = [
@@ -176,13 +188,21 @@ class OrderView:
         return nodes, edges
 
 
-def _error(kind: str, reason: str | None, order_id: str, *, level: str = "FATAL") -> VdaError:
+def _error(
+    kind: str,
+    reason: str | None,
+    order_id: str,
+    *,
+    level: str = "FATAL",
+    refs: Mapping[str, object] | None = None,
+) -> VdaError:
+    more = [{"referenceKey": k, "referenceValue": str(v)} for k, v in (refs or {}).items() if v]
     return VdaError.model_validate(
         {
             "errorType": {"order_failed": "orderError"}.get(kind, kind),
             "errorLevel": level,
             "errorDescription": reason or kind,
-            "errorReferences": [{"referenceKey": "orderId", "referenceValue": order_id}],
+            "errorReferences": [{"referenceKey": "orderId", "referenceValue": order_id}, *more],
         }
     )
 

@@ -313,6 +313,8 @@ class MqttBridge:
             station=draft.station,
             reason=draft.reason,
             pose=pose,
+            obstacle=draft.obstacle,
+            blocked_for_s=draft.blocked_for_s,
         )
         try:
             await self.listener.on_event(v.robot_id, event)

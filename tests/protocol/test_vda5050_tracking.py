@@ -121,3 +121,41 @@ def test_a_pause_and_an_estop_show_in_the_towfleet_state(order: Order) -> None:
     tf = tracker.to_state(_state(view, paused=True, estopped=True))
     assert tf is not None and tf.paused and tf.estopped and tf.order_status == "paused"
     assert tf.pose.yaw_rad == pytest.approx(-math.pi / 2)  # wrapped into the schema's bound
+
+
+def test_the_protective_fields_warnings_come_back_as_its_events(order: Order) -> None:
+    """The robot's blocked, emergency_stop and unblocked travel as WARNING errors (the
+    standard has no events); the dispatcher reads them back, each once, with the
+    obstacle and the wait that traffic management and the staff's view need."""
+    tracker, (view, _) = VehicleTracker("vv-1"), _vehicle(order)
+    tracker.sent(order)
+    tracker.observe(_state(view, driving=True))
+    view.on_event("blocked", None, "a person in the protective field", obstacle="person",
+                  blocked_for_s=12.5)  # fmt: skip
+    (blocked,) = tracker.observe(_state(view))
+    assert (blocked.kind, blocked.order_id, blocked.obstacle, blocked.blocked_for_s) == (
+        "blocked", "ride-7-aa", "person", 12.5,
+    )  # fmt: skip
+    assert blocked.reason == "a person in the protective field"
+    assert tracker.observe(_state(view)) == []  # still blocked: nothing new
+    view.on_event("emergency_stop", None, "braked hard: 0.18 m to a person")
+    assert [(e.kind, e.reason) for e in tracker.observe(_state(view))] == [
+        ("emergency_stop", "braked hard: 0.18 m to a person")
+    ]
+    view.on_event("unblocked", None, None)
+    assert [e.kind for e in tracker.observe(_state(view, driving=True))] == ["unblocked"]
+    assert tracker.observe(_state(view, driving=True)) == []
+
+
+def test_a_blocked_warning_from_another_vehicle_maker_reads_safely(order: Order) -> None:
+    tracker = VehicleTracker("vv-1")
+    tracker.sent(order)
+    data = _state(_vehicle(order)[0]).wire()
+    data["errors"] = [{"errorType": "blocked", "errorLevel": "WARNING",
+                       "errorReferences": [{"referenceKey": "obstacle", "referenceValue": "dragon"},
+                                           {"referenceKey": "blockedForS",
+                                            "referenceValue": "1e999"}]}]  # fmt: skip
+    events = tracker.observe(VdaState.model_validate(data))
+    assert [(e.kind, e.obstacle, e.blocked_for_s) for e in events][-1] == (
+        "blocked", "obstacle", 0.0,
+    )  # fmt: skip
