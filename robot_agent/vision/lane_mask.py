@@ -190,6 +190,48 @@ def palette_lane_flags(palette_bgr: NDArray[np.uint8], color: LaneColor) -> NDAr
     return np.where(color.accepts(hsv), 255, 0).astype(np.uint8)
 
 
+def hue_outside(hues: NDArray[np.uint8], color: LaneColor) -> NDArray[np.int64]:
+    """How far (hue units, on the circle) each hue lies outside ``color``'s ranges; 0 inside."""
+    h = hues.astype(np.int64)
+    best = np.full(h.shape, HUE_PERIOD, np.int64)
+    for lo, hi in color.hue_ranges:
+        inside = (h >= lo) & (h <= hi)
+        d_lo, d_hi = (lo - h) % HUE_PERIOD, (h - hi) % HUE_PERIOD
+        best = np.minimum(best, np.where(inside, 0, np.minimum(d_lo, d_hi)))
+    return best
+
+
+def veto_off_hue(
+    mask: UInt8Image,
+    image_bgr: UInt8Image,
+    gains_bgr: NDArray[np.float64],
+    color: LaneColor,
+    *,
+    margin: int,
+) -> UInt8Image:
+    """``mask`` without the lane pixels whose own colour is plainly another hue.
+
+    K-means gives a pixel its cluster's verdict. Glare bleaches two close tapes
+    (green beside teal) toward one pale cluster whose hue sits at the followed
+    colour's edge, and the partner tape's pixels take the lane verdict with it. A
+    pixel saturated enough for its hue to be read (``color.s_min``, after the white
+    balance ``gains_bgr``) whose hue is more than ``margin`` outside the colour's
+    ranges is not lane; pale or mixed pixels keep their cluster's verdict.
+    """
+    lane = np.flatnonzero(mask.reshape(-1))
+    if not len(lane):
+        return mask
+    balanced = image_bgr.reshape(-1, 3)[lane].astype(np.float64) * gains_bgr
+    pixels = np.clip(np.rint(balanced), 0, 255).astype(np.uint8).reshape(-1, 1, 3)
+    hsv = np.asarray(cv2.cvtColor(pixels, cv2.COLOR_BGR2HSV), np.uint8).reshape(-1, 3)
+    off = (hue_outside(hsv[:, 0], color) > margin) & (hsv[:, 1] >= color.s_min)
+    if not off.any():
+        return mask
+    out = mask.copy().reshape(-1)
+    out[lane[off]] = 0
+    return out.reshape(mask.shape)
+
+
 @functools.lru_cache(maxsize=4)
 def _ellipse(kernel_px: int) -> UInt8Image:
     return np.asarray(cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (kernel_px, kernel_px)))

@@ -23,7 +23,7 @@ from robot_agent.vision.bev import BevTransform, UInt8Image
 from robot_agent.vision.centreline import Branch, Junction, Trace, trace_centreline
 from robot_agent.vision.contours import lane_blob
 from robot_agent.vision.corners import Corner, detect_corner, is_straight
-from robot_agent.vision.lane_mask import LaneColor, clean_mask, lane_mask
+from robot_agent.vision.lane_mask import LaneColor, clean_mask, lane_mask, veto_off_hue
 from robot_agent.vision.palette import LanePalette, lane_palette
 from robot_agent.vision.quantize import FastQuantizer, ReferenceQuantizer
 from robot_agent.vision.settings import VisionSettings
@@ -155,7 +155,7 @@ class LanePerception:
             t = time.perf_counter()
             palette = self._lane_palette(q.palette_bgr, q.counts, color)
             image = palette.requantize(bev.reshape(-1, 3)).reshape(bev.shape)
-            return lane_mask(image, color, kernel_px=1), t
+            return self._veto(lane_mask(image, color, kernel_px=1), bev, palette, color), t
         index = self._fast.fit(bev)
         t = time.perf_counter()
         hist = self._fast.histogram
@@ -170,7 +170,15 @@ class LanePerception:
         pixels = np.flatnonzero(mask == DOUBT)
         if len(pixels):
             mask[pixels] = palette.classify(bev.reshape(-1, 3)[pixels])
-        return mask.reshape(bev.shape[:2]), t
+        return self._veto(mask.reshape(bev.shape[:2]), bev, palette, color), t
+
+    def _veto(
+        self, mask: UInt8Image, bev: UInt8Image, palette: LanePalette, color: LaneColor
+    ) -> UInt8Image:
+        margin = self.settings.hue_veto_margin
+        if margin is None:
+            return mask
+        return veto_off_hue(mask, bev, palette.gains_bgr, color, margin=margin)
 
     def _bin_reach(self, palette: LanePalette) -> float:
         """Largest distance (balanced colour units) of a pixel from its bin's centre."""

@@ -66,6 +66,11 @@ class VisionSettings(BaseSettings):
     v_min: int = Field(
         default=DEFAULT_V_MIN, ge=0, le=255, description="value (brightness) floor of the masks"
     )
+    # ours, not the paper's: a lane pixel whose own hue is this far outside the colour's
+    # range loses its cluster's verdict (lane_mask.veto_off_hue); None: the cluster decides
+    hue_veto_margin: int | None = Field(
+        default=6, ge=0, le=45, description="hue units outside the range that veto a lane pixel"
+    )
     morph_kernel_px: int = Field(default=3, ge=1, le=15)
     min_blob_area_m2: float = Field(default=0.0015, ge=0, description="smaller blobs are specks")
 

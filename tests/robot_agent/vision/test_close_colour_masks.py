@@ -82,6 +82,29 @@ def test_a_mask_beside_its_close_partner_takes_none_of_the_partner(course: str) 
     assert counts["elsewhere"] <= 0.01 * counts["followed"], counts
 
 
+@pytest.mark.slow  # twelve pipelines of five rendered frames
+@pytest.mark.parametrize("preset", ["glare", "harsh"])
+@pytest.mark.parametrize("course", ["red-orange", "blue-purple", "green-teal"])
+def test_under_glare_and_harsh_light_neither_tape_of_a_pair_takes_the_other(
+    course: str, preset: str
+) -> None:
+    """Both colours of each pair, followed in turn. Glare bleaches two close tapes toward
+    one pale K-means cluster: without the per-pixel hue veto green took 72 pixels of
+    teal under glare, orange 84 of red, teal 53 of green under harsh light."""
+    hospital = _map()
+    first = hospital.lane(hospital.course(course).lane)
+    second = next(
+        lane for lane in hospital.lanes if lane.id.startswith(course) and lane.id != first.id
+    )
+    own = _pixels_by_tape(course, preset)
+    other = _pixels_by_tape(course, preset, map_lane_color(hospital, second, VisionSettings()))
+    mine, theirs = own["followed"], own["partner"]
+    assert mine >= 1500 and theirs <= 0.0025 * mine, own
+    # following the second colour, "followed" counts its pixels on the first tape
+    mine, theirs = other["partner"], other["followed"]
+    assert mine >= 1500 and theirs <= 0.0025 * mine, other
+
+
 def test_red_beside_orange_under_glare_keeps_to_red() -> None:
     counts = _pixels_by_tape("red-orange", "glare")
     assert counts["followed"] >= 2000, counts

@@ -18,6 +18,7 @@ from robot_agent.vision.lane_mask import (
     lane_mask,
     mask_iou,
     rgb_to_hsv,
+    veto_off_hue,
 )
 from robot_agent.vision.settings import VisionSettings
 
@@ -120,3 +121,22 @@ def test_mask_iou() -> None:
     assert mask_iou(a, b) is None
     a[0:4], b[2:6] = 255, 255
     assert mask_iou(a, b) == pytest.approx(20 / 60)
+
+
+def test_a_pixel_plainly_of_another_hue_loses_its_clusters_lane_verdict() -> None:
+    green = LaneColor.from_rgb("green", (20, 150, 70), hue_margin=8)  # hue 64..80
+    # BGR pixels, all in the cluster's mask: teal glare (hue 90, s 135), pale teal
+    # (hue 90, s 40: its hue is not to be trusted), green glare (hue 77), bleached green
+    pixels = np.array([[[191, 190, 90], [200, 200, 170], [150, 230, 130], [200, 240, 190]]],
+                      np.uint8)  # fmt: skip
+    mask = np.full((1, 4), 255, np.uint8)
+    kept = veto_off_hue(mask, pixels, np.ones(3), green, margin=6)
+    assert kept.tolist() == [[0, 255, 255, 255]]
+    # the white balance is applied first: gains that make the teal pixel green keep it
+    assert veto_off_hue(mask, pixels, np.array([0.7, 1.0, 1.0]), green, margin=6)[0, 0] == 255
+    # red straddles hue 0: 2 is inside 171..5, 12 is 7 past its end
+    red = LaneColor("red", ((171, 179), (0, 5)))
+    reds = cv2.cvtColor(np.array([[[2, 200, 200], [12, 200, 200], [168, 200, 200]]], np.uint8),
+                        cv2.COLOR_HSV2BGR)  # fmt: skip
+    assert veto_off_hue(np.full((1, 3), 255, np.uint8), reds, np.ones(3), red,
+                        margin=6).tolist() == [[255, 0, 255]]  # fmt: skip

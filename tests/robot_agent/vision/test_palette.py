@@ -17,7 +17,7 @@ import pytest
 from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap, load_map
 from protocol.robot import CameraSpec
-from robot_agent.vision.lane_mask import LaneColor, clean_mask
+from robot_agent.vision.lane_mask import LaneColor, clean_mask, veto_off_hue
 from robot_agent.vision.palette import LanePalette, lane_palette
 from robot_agent.vision.pipeline import LanePerception
 from robot_agent.vision.quantize import FastQuantizer
@@ -131,7 +131,8 @@ def test_a_colour_moved_less_than_its_margin_keeps_its_verdict() -> None:
 
 def test_the_fast_mask_is_the_per_pixel_verdict_of_every_pixel() -> None:
     """Bins decided by their centre plus doubtful bins decided pixel by pixel give the
-    mask the palette's verdict on each pixel gives (after the same morphology)."""
+    mask the palette's verdict on each pixel gives (after the same hue veto and
+    morphology)."""
     hospital = _demo_map()
     lane = hospital.lane("purple-ward-b")
     camera = CameraSpec()
@@ -147,5 +148,8 @@ def test_the_fast_mask_is_the_per_pixel_verdict_of_every_pixel() -> None:
             q.palette_bgr, q.counts, color, floor_bgr=FLOOR_BGR, max_gain=s.wb_max_gain
         )
         every_pixel = palette.classify(obs.bev_bgr.reshape(-1, 3)).reshape(obs.mask.shape)
+        assert s.hue_veto_margin is not None  # and each pixel's own hue has its say
+        every_pixel = veto_off_hue(every_pixel, obs.bev_bgr, palette.gains_bgr, color,
+                                   margin=s.hue_veto_margin)  # fmt: skip
         assert np.array_equal(clean_mask(every_pixel, s.morph_kernel_px), obs.mask)
         assert 0.03 < float((obs.mask > 0).mean()) < 0.2
