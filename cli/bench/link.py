@@ -28,15 +28,11 @@ import numpy as np
 import uvicorn
 from fastapi import FastAPI
 
-from cli.bench.link_mqtt import bench_mqtt
+from cli.bench.link_mqtt import StaticRobot, bench_mqtt
 from cli.errors import CliError
 from protocol.agent_link import (
     Event,
     Hello,
-    InstantAction,
-    Order,
-    OrderProgress,
-    Pose,
     State,
     Telemetry,
 )
@@ -90,28 +86,6 @@ class _Counting:
         return None
 
 
-class _StaticAgent:
-    def __init__(self, robot_id: str) -> None:
-        self.state = State(
-            robot_id=robot_id,
-            pose=Pose(x_m=1.0, y_m=2.0, yaw_rad=0.0),
-            mode="idle",
-            battery_soc=0.9,
-        )
-
-    def current_state(self) -> State:
-        return self.state
-
-    def current_progress(self) -> OrderProgress | None:
-        return None
-
-    async def on_order(self, order: Order) -> None:
-        return None
-
-    async def on_instant_action(self, action: InstantAction) -> None:
-        return None
-
-
 async def _tokens(db: Database, n: int) -> list[str]:
     await db.migrate()
     async with db.write() as session:
@@ -141,9 +115,7 @@ async def _bench(args: argparse.Namespace, workdir: Path) -> dict[str, object]:
     while not server.started:
         await asyncio.sleep(0.01)
     url = f"ws://127.0.0.1:{sock.getsockname()[1]}"
-    clients = [
-        AgentLinkClient(url, f"b{i}", t, _StaticAgent(f"b{i}")) for i, t in enumerate(tokens)
-    ]
+    clients = [AgentLinkClient(url, f"b{i}", t, StaticRobot(f"b{i}")) for i, t in enumerate(tokens)]
     t0 = time.perf_counter()
     runs = [asyncio.create_task(c.run()) for c in clients]
     await asyncio.gather(*(c.wait_connected(60.0) for c in clients))

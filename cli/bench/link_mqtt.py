@@ -67,8 +67,10 @@ class _Counting:
         return None
 
 
-class _StaticRobot:
-    def __init__(self, robot_id: str, k: int) -> None:
+class StaticRobot:
+    """A robot standing still (at a spot of its own, ``k``), for the link benchmarks."""
+
+    def __init__(self, robot_id: str, k: int = 0) -> None:
         pose = Pose(x_m=1.0 + 0.01 * k, y_m=2.0, yaw_rad=0.0)
         self.state = State(robot_id=robot_id, pose=pose, mode="idle", battery_soc=0.9)
 
@@ -102,7 +104,7 @@ def _vehicles(url: str, interface: str, n: int, state_hz: float, vis_hz: float, 
             VdaLinkClient(
                 Broker.from_url(url),
                 f"b{k}",
-                _StaticRobot(f"b{k}", k),
+                StaticRobot(f"b{k}", k),
                 hospital=hospital,
                 spec=RobotSpec(),
                 settings=settings,
