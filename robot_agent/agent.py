@@ -18,7 +18,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Protocol
 
 from protocol.agent_link import (
@@ -73,7 +73,7 @@ class RobotAgent:
         hospital: HospitalMap,
         robot: RobotSpec,
         *,
-        dispatcher_url: str,
+        dispatcher_url: str | Sequence[str],
         token: str,
         agent: AgentSettings | None = None,
         settings: MissionSettings | None = None,

@@ -10,7 +10,9 @@
 - hands orders and instant actions to the handler;
 - reconnects with exponential backoff and jitter when the link breaks or the
   dispatcher falls silent, except after a fatal close (bad token, wrong
-  robot): then ``run()`` raises ``LinkClosedError``.
+  robot): then ``run()`` raises ``LinkClosedError``;
+- given several dispatcher URLs (replicas, docs/deployment.md), tries the one it
+  had first and moves on to the next whenever one cannot be reached.
 
 Events get seq 1, 2, 3 ... within this client's ``agent_session`` and stay
 buffered (up to ``max_buffered_events``) until acknowledged, so none is lost
@@ -25,7 +27,7 @@ import logging
 import random
 import secrets
 from collections import deque
-from collections.abc import Awaitable
+from collections.abc import Awaitable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 from urllib.parse import urlsplit, urlunsplit
@@ -119,7 +121,7 @@ class AgentLinkClient:
 
     def __init__(
         self,
-        url: str,
+        url: str | Sequence[str],
         robot_id: str,
         token: str,
         handler: LinkHandler,
@@ -128,7 +130,11 @@ class AgentLinkClient:
         agent_version: str = AGENT_VERSION,
         clock: LinkClock = LOOP_CLOCK,
     ) -> None:
-        self.url = link_url(url, robot_id)
+        urls = [url] if isinstance(url, str) else list(url)
+        if not urls:
+            raise ValueError("dispatcher URL: give at least one")
+        self.urls = [link_url(u, robot_id) for u in urls]
+        self._url_index = 0
         self.robot_id = robot_id
         self.agent_session = secrets.token_hex(8)
         self.settings = settings or LinkClientSettings()
@@ -153,6 +159,11 @@ class AgentLinkClient:
     @property
     def connected(self) -> bool:
         return self._connected.is_set()
+
+    @property
+    def url(self) -> str:
+        """The dispatcher URL the link uses now (or tries next)."""
+        return self.urls[self._url_index]
 
     @property
     def unacked_events(self) -> tuple[Event, ...]:
@@ -216,16 +227,22 @@ class AgentLinkClient:
     async def run(self) -> None:
         """Connect, serve, reconnect with backoff; returns after ``close()``."""
         backoff_s = self.settings.backoff_initial_s
+        failures = 0  # attempts in a row that did not link
         while not self._closing.is_set():
             linked = await self._connect_once()
             if self._closing.is_set():
                 break
-            backoff_s = self.settings.backoff_initial_s if linked else backoff_s
+            if linked:
+                backoff_s, failures = self.settings.backoff_initial_s, 0
+            else:
+                failures += 1
+                self._url_index = (self._url_index + 1) % len(self.urls)  # try the next one
             wait_s = backoff_s * random.uniform(0.8, 1.2)  # jitter: robots do not stampede
-            log.info("agent link down; reconnecting in %.1f s", wait_s)
+            log.info("agent link down; reconnecting to %s in %.1f s", self.url, wait_s)
             with contextlib.suppress(TimeoutError):  # close() cuts the wait short
                 await self._clock.wait_for(self._closing.wait(), wait_s)
-            backoff_s = min(self.settings.backoff_max_s, backoff_s * 2.0)
+            if linked or failures % len(self.urls) == 0:  # the wait grows once per round
+                backoff_s = min(self.settings.backoff_max_s, backoff_s * 2.0)
 
     # -- one connection -----------------------------------------------------------------
 

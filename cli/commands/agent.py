@@ -34,7 +34,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--dispatcher",
         metavar="URL",
-        help="dispatcher address, e.g. http://127.0.0.1:8000 (--transport ws)",
+        help="dispatcher address, e.g. http://127.0.0.1:8000 (--transport ws); several "
+        "replicas comma-separated, tried in turn when one cannot be reached",
     )
     add_vda_options(parser)
     parser.add_argument("--robot-id", required=True, metavar="ID")
@@ -110,7 +111,7 @@ def run_agent(args: argparse.Namespace) -> int:
         hw,
         hospital,
         floor.world.spec,
-        dispatcher_url=args.dispatcher or "ws://unused",
+        dispatcher_url=[u.strip() for u in (args.dispatcher or "ws://unused").split(",")],
         token=args.token or "",
         agent=AgentSettings(control_rate_hz=50.0, camera_rate_hz=2.0 * args.camera_hz),
         link=LinkClientSettings(state_rate_hz=args.state_hz, backoff_max_s=2.0),

@@ -27,7 +27,7 @@ from protocol.hospital_map import HospitalMap, load_map
 from protocol.vda5050.broker import BrokerUrlError
 from routing.map_check import MapCheck, require_drivable
 from server.api.header_timeout import with_header_timeout
-from server.db.session import Database, DatabaseUrlError
+from server.db.session import Database, DatabaseUrlError, SecondServerError
 from server.settings import Settings
 
 if TYPE_CHECKING:  # the tokens command imports this module and needs none of the service
@@ -112,6 +112,9 @@ async def _preflight(settings: Settings) -> str:
     db = Database(settings.resolved_database_url(), schema=settings.database_schema)
     try:
         await db.migrate()
+        claim = db.claim_sole_server()  # released here; the server claims it for good
+        if claim is not None:
+            claim.close()
         return db.dialect
     finally:
         await db.dispose()
@@ -127,6 +130,8 @@ def prepare(settings: Settings) -> tuple[HospitalMap, MapCheck]:
         asyncio.run(_preflight(settings))
     except DatabaseUrlError as exc:
         raise CliError(f"--database-url: {exc}") from None
+    except SecondServerError as exc:
+        raise CliError(str(exc)) from None
     except Exception as exc:  # driver errors differ per backend; show the reason, not a trace
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise CliError(f"database {shown_url(url)}: {reason}") from None

@@ -34,11 +34,16 @@ async def read_readiness(dispatcher: DispatcherDep, response: Response) -> dict[
         log.warning("readiness: database unreachable: %s", type(exc).__name__)
         response.status_code = status.HTTP_503_SERVICE_UNAVAILABLE
         return {"status": "unavailable", "database": "unreachable"}
-    return {
+    ready = {
         "status": "ready",
         "database": dispatcher.db.dialect,
         "map": dispatcher.floor.hospital.name,
+        # which replica runs the fleet loops (docs/deployment.md); SQLite: always this one
+        "fleet_loops": "leader" if dispatcher.leads else "follower",
     }
+    if dispatcher.replica is not None and dispatcher.replica.id is not None:
+        ready["replica"] = str(dispatcher.replica.id)
+    return ready
 
 
 @router.get(

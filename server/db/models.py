@@ -229,3 +229,53 @@ class TrafficHold(Base):
     resource: Mapped[str] = mapped_column(String(200), primary_key=True)
     direction: Mapped[int] = mapped_column(SmallInteger)  # +1 / -1 in its corridor; 0 standing
     since: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+
+
+class ReplicaRow(Base):
+    """One ``towfleet serve`` process on a shared PostgreSQL database (server.cluster).
+
+    ``id`` is also the second key of the advisory lock the replica holds while it
+    lives, so ``pg_locks`` tells which replicas are alive without any clock.
+    """
+
+    __tablename__ = "replicas"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    name: Mapped[str] = mapped_column(String(80))
+    started_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+
+
+class AgentLinkRow(Base):
+    """Which replica holds a robot's link now (valid while that replica's lock is held)."""
+
+    __tablename__ = "agent_links"
+
+    robot_id: Mapped[str] = mapped_column(String(64), primary_key=True)
+    replica: Mapped[int] = mapped_column(Integer)
+    transport: Mapped[str] = mapped_column(String(16))
+    since: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+
+
+class LinkOutboxRow(Base):
+    """An order or instant action for a robot linked to another replica; deleted once sent."""
+
+    __tablename__ = "link_outbox"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    replica: Mapped[int] = mapped_column(Integer, index=True)
+    robot_id: Mapped[str] = mapped_column(String(64))
+    kind: Mapped[str] = mapped_column(String(16))  # order or action
+    body: Mapped[str] = mapped_column(Text)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+
+
+class FleetEventRow(Base):
+    """An event-stream event on its way to the other replicas' subscribers (kept briefly)."""
+
+    __tablename__ = "fleet_events"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    replica: Mapped[int] = mapped_column(Integer)
+    type: Mapped[str] = mapped_column(String(32))
+    data: Mapped[str] = mapped_column(Text)
+    at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow, index=True)

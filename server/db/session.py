@@ -16,7 +16,7 @@ import re
 from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import IO, Any, TypeVar
 
 from sqlalchemy import create_engine, event, text
 from sqlalchemy.engine import Connection, Engine, make_url
@@ -79,6 +79,10 @@ def _sqlite_pragmas(dbapi_conn: Any, _record: Any) -> None:
     cur.execute("PRAGMA foreign_keys=ON")
     cur.execute("PRAGMA busy_timeout=5000")
     cur.close()
+
+
+class SecondServerError(TowFleetError, RuntimeError):
+    """A second ``towfleet serve`` on a SQLite file another one serves."""
 
 
 class Database:
@@ -177,6 +181,28 @@ class Database:
                 if self.schema:
                     await conn.execute(text(f'CREATE SCHEMA IF NOT EXISTS "{self.schema}"'))
             await conn.run_sync(_upgrade_to_head)
+
+    def claim_sole_server(self) -> IO[str] | None:
+        """SQLite serves one dispatcher: hold a lock file beside it while serving.
+
+        Returns the open lock file (closing it releases the claim); None on PostgreSQL,
+        where replicas share the database (server.cluster). Raises
+        ``SecondServerError`` if another process holds the claim.
+        """
+        if self.dialect != "sqlite":
+            return None
+        path = f"{make_url(self.url).database}.serve-lock"
+        lock = open(path, "a")  # noqa: SIM115 - held open for the life of the server
+        try:
+            fcntl.flock(lock.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            lock.close()
+            raise SecondServerError(
+                f"SQLite database {make_url(self.url).database} is already served by another "
+                "towfleet serve; SQLite serves one replica: run several on PostgreSQL "
+                "(docs/deployment.md)"
+            ) from None
+        return lock
 
     async def ping(self) -> None:
         async with self.engine.connect() as conn:

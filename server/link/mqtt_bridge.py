@@ -180,6 +180,9 @@ class MqttBridge:
             with contextlib.suppress(asyncio.CancelledError):
                 await self._task
         self._task = None
+        # A replica that stops leading hands its vehicles to the next leader's bridge.
+        self._vehicles.clear()
+        self._ready.clear()
 
     async def _run(self) -> None:
         backoff_s = 0.2

@@ -7,6 +7,11 @@ loop wakes on every new ride, freed robot or agent report, and at least every
 charging, assignment, and robots left idle away from home sent back
 (``server.services.homing``). Beside it, every ``token_cache_ttl_s``, the open
 WebSockets of revoked tokens are closed (``server.services.revocation``).
+
+On PostgreSQL the dispatcher is one replica of possibly several
+(``server.cluster``): each serves the API, the event stream and agent links, and
+only the one holding the leader lock runs the loop (and the VDA 5050 bridge);
+another takes over, in the audit log, when it dies. On SQLite it is the only one.
 """
 
 from __future__ import annotations
@@ -17,16 +22,20 @@ import logging
 import time
 from collections import Counter
 from datetime import timedelta
+from typing import IO, Any
 
 from sqlalchemy import func, select
 
+from protocol.agent_link import Order
 from protocol.hospital_map import HospitalMap
 from protocol.robot import RobotSpec
 from protocol.states import RideStatus, RobotStatus
 from protocol.vda5050.broker import Broker
 from protocol.vda5050.topics import VdaNamespace
 from routing.traffic.resources import resources_for
-from server.db.models import Ride, Robot, utcnow
+from server.cluster.links import ClusterLinks, PresenceListener
+from server.cluster.replica import ClusterHooks, Replica
+from server.db.models import AuditEntry, Ride, Robot, utcnow
 from server.db.session import Database
 from server.link import LinkHub, LinkSettings
 from server.link.mqtt_bridge import MqttBridge, MqttSettings
@@ -37,8 +46,8 @@ from server.security import Principal, TokenCache, authenticate_token, store_boo
 from server.services.accounts import AccountService, login_policy
 from server.services.agent_event_marks import DbEventSeqStore
 from server.services.agent_listener import AgentListenerService
-from server.services.audit import DISPATCHER_ACTOR
-from server.services.dispatch_link import OrderSender
+from server.services.audit import DISPATCHER_ACTOR, record_transition
+from server.services.dispatch_link import OrderSender, route_summary
 from server.services.event_bus import EventBus
 from server.services.fleet import Fleet
 from server.services.floor_plan import FloorPlan
@@ -83,14 +92,18 @@ class Dispatcher:
         self.listener = self._agent_listener()
         self.assigner = self._assigner()
         self.homing = Homing(db=db, floor=self.floor, fleet=self.fleet, sender=self.sender)
+        self.replica = self._replica() if db.dialect == "postgresql" else None
         self.hub = LinkHub(
-            self.listener,
+            self._presence(self.listener, "websocket"),
             db.read,
             settings=LinkSettings.from_settings(settings),
             seq_store=self.event_marks,
         )
         self.mqtt = self._mqtt_bridge(hospital)
-        self.links = AgentLinks(self.hub, self.mqtt)
+        self.local_links = AgentLinks(self.hub, self.mqtt)
+        self.links: AgentLinks | ClusterLinks = (
+            ClusterLinks(self.local_links, self.replica) if self.replica else self.local_links
+        )
         self.fleet.link = self.links
         self.robots.traffic = self.traffic
         self.tokens = TokenCache(ttl_s=settings.token_cache_ttl_s)
@@ -105,6 +118,44 @@ class Dispatcher:
         self._sweep: asyncio.Task[None] | None = None
         self._stopping = False
         self._started = time.monotonic()
+        self._run_loop = True
+        self._sole_claim: IO[str] | None = None  # SQLite: the one-server lock file
+
+    def _replica(self) -> Replica:
+        """This process among the replicas on the PostgreSQL database (server.cluster)."""
+        hooks = ClusterHooks(
+            lead=self._lead,
+            follow=self._follow,
+            wake=lambda: self._wake.set(),
+            event=self.bus.deliver,  # type: ignore[arg-type]  # the other replica's bus typed it
+            deliver=self._deliver,
+            local_links=self._local_link_map,
+        )
+        replica = Replica(self.db.url, schema=self.db.schema, hooks=hooks)
+        self.bus.relay = replica.publish
+        return replica
+
+    def _presence(self, listener: AgentListenerService, transport: str) -> Any:
+        if self.replica is None:
+            return listener
+        return PresenceListener(listener, self.replica, transport=transport)
+
+    def _local_link_map(self) -> dict[str, str]:
+        return {
+            robot_id: transport
+            for robot_id in self.local_links.connected_robots()
+            if (transport := self.local_links.transport_of(robot_id)) is not None
+        }
+
+    async def _deliver(self, robot_id: str, kind: str, body: str) -> None:
+        """An order or action the leader decided for a robot linked here."""
+        assert isinstance(self.links, ClusterLinks)
+        if not await self.links.deliver(robot_id, kind, body):
+            log.warning("robot %s: a %s from the leader found no link here", robot_id, kind)
+            return
+        if kind == "order":
+            self.metrics.orders_sent.inc()
+            self.fleet.live_of(robot_id).route = route_summary(Order.model_validate_json(body))
 
     def _mqtt_bridge(self, hospital: HospitalMap) -> MqttBridge | None:
         """The VDA 5050 bridge when a broker is configured (docs/vda5050.md)."""
@@ -116,7 +167,8 @@ class Dispatcher:
                                  key_file=s.mqtt_key_file, password=password)  # fmt: skip
         namespace = VdaNamespace(interface=s.vda_interface)
         map_id = s.vda_map_id or hospital.name
-        return MqttBridge(self.listener, MqttSettings(broker, namespace, map_id=map_id))
+        listener = self._presence(self.listener, "mqtt")
+        return MqttBridge(listener, MqttSettings(broker, namespace, map_id=map_id))
 
     def _traffic(self) -> TrafficService:
         """Reservations along every order (``server.services.traffic``), wired to the sender."""
@@ -181,21 +233,71 @@ class Dispatcher:
     # -- life cycle -----------------------------------------------------------------------
 
     async def start(self, *, run_loop: bool = True) -> None:
-        """Migrate the schema, install the bootstrap token, start the loop."""
+        """Migrate the schema, install the bootstrap token, lead or follow.
+
+        Raises ``SecondServerError`` for a second server on one SQLite file."""
         await self.db.migrate()
+        self._sole_claim = self.db.claim_sole_server()
         token = self.settings.bootstrap_admin_token
         async with self.db.write() as session:
             await store_bootstrap_token(session, token.get_secret_value() if token else None)
+        self._run_loop = run_loop
+        if run_loop:
+            self._sweep = asyncio.create_task(self.revocations.run(), name="towfleet-revoked")
+        if self.replica is not None:
+            await self.replica.start()  # leads at once if no other replica does
+        else:
+            await self._take_lead()
+
+    @property
+    def leads(self) -> bool:
+        """This process runs the fleet loops (always so on SQLite)."""
+        return self.replica is None or self.replica.leader
+
+    async def _lead(self) -> None:
+        """This replica took the leader lock: write it down, then run the fleet."""
+        assert self.replica is not None
+        async with unit_of_work(self.db, self.bus) as unit:
+            previous = await unit.session.scalar(
+                select(AuditEntry.entity_id)
+                .where(AuditEntry.entity == "replica", AuditEntry.to_status == "leader")
+                .order_by(AuditEntry.id.desc())
+                .limit(1)
+            )
+            me = str(self.replica.id)
+            if previous is None:
+                how = "the first leader on this database"
+            elif previous == me:
+                how = "again, its database connection back"
+            else:
+                how = f"taking over from replica {previous}, whose lock was released"
+            record_transition(unit.session, entity="replica", entity_id=me,
+                              from_status="follower", to_status="leader", actor=DISPATCHER_ACTOR,
+                              reason=f"replica {me} ({self.replica.name}) runs the fleet "
+                              f"loops, {how}")  # fmt: skip
+        await self._take_lead()
+
+    async def _take_lead(self) -> None:
         if self.traffic is not None:
             held = await self.traffic.restore()
             if held:
                 log.info("traffic: reservations of %d robots restored", held)
+        # Robots of a replica that just died get the heartbeat timeout to link here.
         self._started = time.monotonic()
-        if run_loop:
+        if self._run_loop:
             self._task = asyncio.create_task(self._loop(), name="towfleet-dispatcher")
-            self._sweep = asyncio.create_task(self.revocations.run(), name="towfleet-revoked")
         if self.mqtt is not None:
             await self.mqtt.start(wait_s=5.0)
+
+    async def _follow(self) -> None:
+        """The leader lock is lost: stop the fleet loops until it is won again."""
+        if self._task is not None:
+            self._task.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._task
+            self._task = None
+        if self.mqtt is not None:
+            await self.mqtt.stop()
 
     def begin_shutdown(self) -> None:
         """From now on, closed agent links are the dispatcher's doing, not silent robots."""
@@ -212,12 +314,19 @@ class Dispatcher:
         self._task = self._sweep = None
         if self.mqtt is not None:
             await self.mqtt.stop()
+        if self.replica is not None:
+            await self.replica.stop()  # the leader lock goes to another replica now
         await self.hub.close_all()
         self.bus.close_all()
         await self.db.dispose()
+        if self._sole_claim is not None:
+            self._sole_claim.close()
+            self._sole_claim = None
 
     def wake(self) -> None:
         self._wake.set()
+        if self.replica is not None:
+            self.replica.notify_wake()  # the leader's pass, if another replica leads
 
     async def _loop(self) -> None:
         interval_s = self.settings.assignment_interval_s
@@ -242,6 +351,8 @@ class Dispatcher:
 
     async def assign(self) -> None:
         """Charging, assignment, then idle robots home; skipped while no agent is connected."""
+        if self.replica is not None:
+            await self.replica.refresh_presence()  # robots linked to the other replicas
         if self.traffic is not None:
             await self.traffic.reconsider()
         if self.links.connected_robots():

@@ -5,6 +5,10 @@ client that reconnects with ``since=SEQ`` misses nothing. A subscriber that fall
 more than ``queue_size`` events behind is cut off (its stream ends with
 ``overflowed`` set) rather than slowing the dispatcher down; one whose token is
 revoked is cut off with ``revoked`` set (``server.services.revocation``).
+
+With replicas (``server.cluster``), ``relay`` hands each event published here to
+the other replicas, and ``deliver`` takes theirs: a subscriber on any replica sees
+the whole fleet. ``seq`` numbers are this replica's own.
 """
 
 from __future__ import annotations
@@ -12,7 +16,7 @@ from __future__ import annotations
 import asyncio
 import json
 from collections import deque
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from typing import Any, Literal
@@ -80,6 +84,7 @@ class EventBus:
         self._seq = 0
         self._history: deque[Event] = deque(maxlen=history)
         self._subscribers: set[Subscription] = set()
+        self.relay: Callable[[EventType, dict[str, Any]], None] | None = None
 
     @property
     def subscriber_count(self) -> int:
@@ -87,6 +92,12 @@ class EventBus:
 
     def publish(self, type_: EventType, data: dict[str, Any]) -> Event:
         """Number the event, keep it in the history, hand it to every subscriber."""
+        if self.relay is not None:
+            self.relay(type_, data)
+        return self.deliver(type_, data)
+
+    def deliver(self, type_: EventType, data: dict[str, Any]) -> Event:
+        """``publish`` without the relay: an event another replica published."""
         self._seq += 1
         event = Event(type=type_, seq=self._seq, at=datetime.now(UTC), data=data)
         # Telemetry is high-rate and only the latest matters: keep it out of the replay.

@@ -12,7 +12,10 @@ async def test_health_readiness_and_metrics(database: DatabaseTarget, ward: Hosp
     async with running(database, ward) as kit:
         assert (await kit.http.get("/healthz")).json() == {"status": "ok"}
         ready = (await kit.http.get("/readyz")).json()
-        assert ready == {"status": "ready", "database": database.dialect, "map": "test-ward"}
+        replica = {"replica": ready.get("replica")} if database.dialect == "postgresql" else {}
+        assert ready == {"status": "ready", "database": database.dialect, "map": "test-ward",
+                         "fleet_loops": "leader", **replica}  # fmt: skip
+        assert database.dialect == "sqlite" or ready["replica"].isdigit()
         for _ in range(3):
             await kit.request_ride("Lobby", "Ward A", priority="urgent")
         r = await kit.http.get("/metrics", headers=kit.auth("admin"))

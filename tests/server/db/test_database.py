@@ -61,7 +61,7 @@ async def test_migrations_build_every_table_and_running_them_twice_is_harmless(
             "users",
             "user_sessions",
         } <= tables
-        assert version == "0004"
+        assert version == "0005"
     finally:
         await db.dispose()
 

@@ -119,7 +119,7 @@ async def test_0003_adds_people_and_sessions_and_keeps_rides_and_tokens(
                 ),
                 {"hash": "1" * 64, "user": user[0], "at": AT},
             )
-        assert version == "0004"  # the head
+        assert version == "0005"  # the head
         assert [tuple(r) for r in kept] == [("bed-4", "token:abc123def456")]
         assert [tuple(r) for r in tokens] == [("abc123def456", "staff")]
         assert user[1] == 0  # the server default for failed_logins
