@@ -32,10 +32,10 @@ STALL_FAIL_S = 15.0
 MQTT_URL = "mqtt://127.0.0.1:1883"  # the machine's Mosquitto
 
 
-def e2e_map() -> dict[str, Any]:
+def e2e_map(*, pickup_x_m: float = 30.0, dest_x_m: float = 15.0) -> dict[str, Any]:
     """Three straight lanes, 4 m apart. Each: depot (x = 3) and charger (x = 5) at the
-    west end, facing east; a pickup at x = 30 and a destination at x = 15, both facing west (a robot
-    comes from the west, tows westward), a tag beside each stop."""
+    west end, facing east; a pickup at x = 30 and a destination at x = 15 (or as given), both
+    facing west (a robot comes from the west, tows westward), a tag beside each stop."""
     lanes, stations, tags = [], [], []
     rgb = {"a": [200, 30, 40], "b": [25, 90, 200], "c": [20, 150, 70]}
     color = {"a": "red", "b": "blue", "c": "green"}
@@ -51,8 +51,8 @@ def e2e_map() -> dict[str, Any]:
         for station, kind, x, yaw in (
             ("depot", "depot", 3.0, 0.0),
             ("charger", "charger", 5.0, 0.0),
-            ("pickup", "pickup", 30.0, math.pi),
-            ("dest", "destination", 15.0, math.pi),
+            ("pickup", "pickup", pickup_x_m, math.pi),
+            ("dest", "destination", dest_x_m, math.pi),
         ):
             stations.append(
                 {
@@ -62,8 +62,8 @@ def e2e_map() -> dict[str, Any]:
                     "pose": {"x": x, "y": y, "yaw_rad": yaw},
                 }
             )
-        tags.append({"id": 3 * i + 1, "x": 29.1, "y": y + 0.27, "yaw_rad": math.pi})
-        tags.append({"id": 3 * i + 2, "x": 14.1, "y": y + 0.27, "yaw_rad": math.pi})
+        tags.append({"id": 3 * i + 1, "x": pickup_x_m - 0.9, "y": y + 0.27, "yaw_rad": math.pi})
+        tags.append({"id": 3 * i + 2, "x": dest_x_m - 0.9, "y": y + 0.27, "yaw_rad": math.pi})
     return {"format_version": 1, "name": "e2e floor", "floor": {"size_m": [40.0, 14.0]},
             "lanes": lanes, "stations": stations, "fiducials": tags}  # fmt: skip
 
