@@ -26,7 +26,6 @@ from typing import IO, Any
 
 from sqlalchemy import func, select
 
-from protocol.agent_link import Order
 from protocol.hospital_map import HospitalMap
 from protocol.robot import RobotSpec
 from protocol.states import RideStatus, RobotStatus
@@ -35,7 +34,7 @@ from protocol.vda5050.topics import VdaNamespace
 from routing.traffic.resources import resources_for
 from server.cluster.links import ClusterLinks, PresenceListener
 from server.cluster.replica import ClusterHooks, Replica
-from server.db.models import AuditEntry, Ride, Robot, utcnow
+from server.db.models import Ride, Robot, utcnow
 from server.db.session import Database
 from server.link import LinkHub, LinkSettings
 from server.link.mqtt_bridge import MqttBridge, MqttSettings
@@ -46,8 +45,8 @@ from server.security import Principal, TokenCache, authenticate_token, store_boo
 from server.services.accounts import AccountService, login_policy
 from server.services.agent_event_marks import DbEventSeqStore
 from server.services.agent_listener import AgentListenerService
-from server.services.audit import DISPATCHER_ACTOR, record_transition
-from server.services.dispatch_link import OrderSender, route_summary
+from server.services.audit import DISPATCHER_ACTOR
+from server.services.dispatch_link import OrderSender
 from server.services.event_bus import EventBus
 from server.services.fleet import Fleet
 from server.services.floor_plan import FloorPlan
@@ -55,6 +54,7 @@ from server.services.homing import Homing
 from server.services.metrics import Metrics
 from server.services.order_tracking import instant_action
 from server.services.progress import KEEP_WHEN_SILENT, resolve_stall, stall
+from server.services.replication import Replication
 from server.services.revocation import RevocationSweep
 from server.services.ride_assignment import Assigner
 from server.services.rides import Created, RideService
@@ -101,9 +101,11 @@ class Dispatcher:
         )
         self.mqtt = self._mqtt_bridge(hospital)
         self.local_links = AgentLinks(self.hub, self.mqtt)
-        self.links: AgentLinks | ClusterLinks = (
-            ClusterLinks(self.local_links, self.replica) if self.replica else self.local_links
-        )
+        self.links: AgentLinks | ClusterLinks = self.local_links
+        self.replication: Replication | None = None
+        if self.replica is not None:
+            self.links = ClusterLinks(self.local_links, self.replica)
+            self.replication = Replication(db, self.bus, self.fleet, self.metrics, self.links)
         self.fleet.link = self.links
         self.robots.traffic = self.traffic
         self.tokens = TokenCache(ttl_s=settings.token_cache_ttl_s)
@@ -127,8 +129,8 @@ class Dispatcher:
             lead=self._lead,
             follow=self._follow,
             wake=lambda: self._wake.set(),
-            event=self.bus.deliver,  # type: ignore[arg-type]  # the other replica's bus typed it
-            deliver=self._deliver,
+            event=lambda type_, data: self._replication.take_event(type_, data),
+            deliver=lambda *message: self._replication.deliver(*message),
             local_links=self._local_link_map,
         )
         replica = Replica(self.db.url, schema=self.db.schema, hooks=hooks)
@@ -147,15 +149,10 @@ class Dispatcher:
             if (transport := self.local_links.transport_of(robot_id)) is not None
         }
 
-    async def _deliver(self, robot_id: str, kind: str, body: str) -> None:
-        """An order or action the leader decided for a robot linked here."""
-        assert isinstance(self.links, ClusterLinks)
-        if not await self.links.deliver(robot_id, kind, body):
-            log.warning("robot %s: a %s from the leader found no link here", robot_id, kind)
-            return
-        if kind == "order":
-            self.metrics.orders_sent.inc()
-            self.fleet.live_of(robot_id).route = route_summary(Order.model_validate_json(body))
+    @property
+    def _replication(self) -> Replication:
+        assert self.replication is not None  # only replicas call their hooks
+        return self.replication
 
     def _mqtt_bridge(self, hospital: HospitalMap) -> MqttBridge | None:
         """The VDA 5050 bridge when a broker is configured (docs/vda5050.md)."""
@@ -257,24 +254,7 @@ class Dispatcher:
     async def _lead(self) -> None:
         """This replica took the leader lock: write it down, then run the fleet."""
         assert self.replica is not None
-        async with unit_of_work(self.db, self.bus) as unit:
-            previous = await unit.session.scalar(
-                select(AuditEntry.entity_id)
-                .where(AuditEntry.entity == "replica", AuditEntry.to_status == "leader")
-                .order_by(AuditEntry.id.desc())
-                .limit(1)
-            )
-            me = str(self.replica.id)
-            if previous is None:
-                how = "the first leader on this database"
-            elif previous == me:
-                how = "again, its database connection back"
-            else:
-                how = f"taking over from replica {previous}, whose lock was released"
-            record_transition(unit.session, entity="replica", entity_id=me,
-                              from_status="follower", to_status="leader", actor=DISPATCHER_ACTOR,
-                              reason=f"replica {me} ({self.replica.name}) runs the fleet "
-                              f"loops, {how}")  # fmt: skip
+        await self._replication.record_lead(self.replica)
         await self._take_lead()
 
     async def _take_lead(self) -> None:

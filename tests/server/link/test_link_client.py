@@ -256,3 +256,27 @@ async def test_reconnect_waits_double_up_to_the_cap_with_20_percent_jitter(
         await asyncio.wait_for(task, 2.0)
     ratios = [w / nominal for w, nominal in zip(waits, [0.2, 0.4, 0.8, 1.0, 1.0], strict=True)]
     assert all(0.8 - 1e-9 <= r <= 1.2 + 1e-9 for r in ratios), waits
+
+
+async def test_an_agent_given_several_dispatchers_moves_to_the_next_one_that_answers(
+    dispatcher: LoopbackDispatcher, tokens: Tokens, listener: RecordingListener, clock: ManualClock
+) -> None:
+    dead = "ws://127.0.0.1:9"  # nothing listens: a replica that died
+    client = AgentLinkClient(
+        [dead, dispatcher.url], "r1", tokens.r1, AgentSide(), settings=QUIET, clock=clock
+    )
+    assert client.url == "ws://127.0.0.1:9/api/v1/agents/r1/link"
+    async with running(client):
+        await until(lambda: bool(clock.pending()), "the refused first attempt to wait")
+        (wait,) = clock.pending()
+        assert 0.04 <= wait.duration_s <= 0.06  # one round not yet tried: no doubling
+        assert client.url == dispatcher.link("r1")  # the next one, tried after the wait
+        await clock.advance_to(wait.deadline_s)
+        await client.wait_connected(3.0)
+        await listener.wait_for(lambda: listener.kinds() == ["connect"])
+    assert client.connections == 1
+
+
+def test_an_empty_list_of_dispatchers_is_refused() -> None:
+    with pytest.raises(ValueError, match="dispatcher URL: give at least one"):
+        AgentLinkClient([], "r1", "t", AgentSide())
