@@ -54,6 +54,16 @@ class VehicleTracker:
             self.fatal_seen = set()
         self.order = order
 
+    def resume(self, order: Order, state: VdaState) -> None:
+        """Follow ``order`` again after the dispatcher's restart, from where ``state`` stands.
+
+        What the vehicle shows done (nodes passed, actions ended) was reported before
+        the restart, or is settled by the hello's progress: only what follows gives
+        events."""
+        self.sent(order)
+        self.reached = self._index_of(state) if self._ours(state) else -1
+        self.reported = {a.actionId for a in state.actionStates if a.actionStatus in TERMINAL}
+
     def progress(self, state: VdaState) -> OrderProgress | None:
         """The vehicle's own view of its order, for the hello of a (re)connect."""
         if not state.orderId:

@@ -279,3 +279,14 @@ class FleetEventRow(Base):
     type: Mapped[str] = mapped_column(String(32))
     data: Mapped[str] = mapped_column(Text)
     at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow, index=True)
+
+
+class VdaOrderRow(Base):
+    """The last order the VDA 5050 bridge sent each vehicle (server.services.vda_orders)."""
+
+    __tablename__ = "vda_orders"
+
+    robot_id: Mapped[str] = mapped_column(String(64), primary_key=True)
+    order_id: Mapped[str] = mapped_column(String(64))
+    order_json: Mapped[str] = mapped_column(Text)
+    sent_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow, onupdate=utcnow)

@@ -33,7 +33,7 @@ import secrets
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import aiomqtt
 from pydantic import ValidationError
@@ -87,12 +87,27 @@ class _Vehicle:
     pending: Order | None = None  # a new order waiting for the current one to be cancelled
 
 
-class MqttBridge:
-    """Vehicles on the broker by robot id; see the module docstring."""
+class OrderMemory(Protocol):
+    """Where the bridge keeps the last order sent to each vehicle, across its restarts."""
 
-    def __init__(self, listener: AgentListener, settings: MqttSettings) -> None:
+    async def remember(self, robot_id: str, order: Order) -> None: ...
+
+    async def recall(self, robot_id: str) -> Order | None: ...
+
+
+class MqttBridge:
+    """Vehicles on the broker by robot id; see the module docstring.
+
+    With a ``memory``, a bridge that starts (the dispatcher restarted, or another
+    replica took the lead) follows each vehicle's running order again from its first
+    state instead of ignoring it as an order it never sent."""
+
+    def __init__(
+        self, listener: AgentListener, settings: MqttSettings, *, memory: OrderMemory | None = None
+    ) -> None:
         self.listener = listener
         self.settings = settings
+        self.memory = memory
         self._vehicles: dict[str, _Vehicle] = {}
         self._client: aiomqtt.Client | None = None
         self._task: asyncio.Task[None] | None = None
@@ -146,6 +161,11 @@ class MqttBridge:
                                start_xy=(pos.x, pos.y) if pos is not None else None)  # fmt: skip
         v.tracker.sent(order)
         await self._publish(v, "order", message.wire())
+        if self.memory is not None:
+            try:
+                await self.memory.remember(v.robot_id, order)
+            except Exception:  # the order went out; only a restart would miss it
+                log.exception("robot %s: order %s not remembered", v.robot_id, order.order_id)
 
     async def send_instant_action(self, robot_id: str, action: InstantAction) -> None:
         v = self._online(robot_id)
@@ -279,6 +299,7 @@ class MqttBridge:
     async def _on_state(self, v: _Vehicle, state: VdaState) -> None:
         v.headers.version = state.version  # answer in the vehicle's own minor version
         if not v.online:
+            await self._recall(v, state)
             v.online, v.state, v.seq = True, "online", 0
             v.session = f"vda-{secrets.token_hex(6)}"
             hello = Hello(
@@ -301,6 +322,19 @@ class MqttBridge:
             await self._send_now(v, v.pending)
         if self.latency_probe is not None:
             self.latency_probe("state", time.time() - _epoch_s(state.timestamp))
+
+    async def _recall(self, v: _Vehicle, state: VdaState) -> None:
+        """A vehicle running an order this bridge has not sent: the one it sent before."""
+        if self.memory is None or v.tracker.order is not None or not state.orderId:
+            return
+        try:
+            order = await self.memory.recall(v.robot_id)
+        except Exception:  # the vehicle still comes online; its order is reconciled then
+            log.exception("robot %s: its last order not recalled", v.robot_id)
+            return
+        if order is not None and order.order_id == state.orderId:
+            v.tracker.resume(order, state)
+            log.info("robot %s: following order %s again", v.robot_id, order.order_id)
 
     async def _apply(self, v: _Vehicle, draft: EventDraft, pose: Pose | None) -> None:
         v.seq += 1

@@ -63,6 +63,7 @@ from server.services.robots import Command, RobotService
 from server.services.state_reconciler import StateReconciler
 from server.services.traffic import TrafficService
 from server.services.unit_of_work import unit_of_work
+from server.services.vda_orders import DbOrderMemory
 from server.settings import Settings
 
 log = logging.getLogger("towfleet.dispatcher")
@@ -165,7 +166,8 @@ class Dispatcher:
         namespace = VdaNamespace(interface=s.vda_interface)
         map_id = s.vda_map_id or hospital.name
         listener = self._presence(self.listener, "mqtt")
-        return MqttBridge(listener, MqttSettings(broker, namespace, map_id=map_id))
+        settings = MqttSettings(broker, namespace, map_id=map_id)
+        return MqttBridge(listener, settings, memory=DbOrderMemory(self.db))
 
     def _traffic(self) -> TrafficService:
         """Reservations along every order (``server.services.traffic``), wired to the sender."""

@@ -121,3 +121,27 @@ def test_a_pause_and_an_estop_show_in_the_towfleet_state(order: Order) -> None:
     tf = tracker.to_state(_state(view, paused=True, estopped=True))
     assert tf is not None and tf.paused and tf.estopped and tf.order_status == "paused"
     assert tf.pose.yaw_rad == pytest.approx(-math.pi / 2)  # wrapped into the schema's bound
+
+
+def test_a_tracker_resumed_after_a_restart_gives_only_the_events_that_follow(
+    order: Order,
+) -> None:
+    before, (view, _) = VehicleTracker("vv-1"), _vehicle(order)
+    before.sent(order)
+    for kind, node in (("arrived", "n1"), ("docked", None)):
+        view.on_event(kind, node, None)  # type: ignore[arg-type]
+    docked = _state(view, driving=True)
+    assert [e.kind for e in before.observe(docked)] == ["arrived", "arrived", "docked"]
+    after = VehicleTracker("vv-1")  # the dispatcher restarted: a new bridge, a new tracker
+    assert after.observe(docked) == []  # without the order, its states say nothing
+    after.resume(order, docked)
+    progress = after.progress(docked)
+    assert progress is not None
+    assert (progress.order_id, progress.last_node_index, progress.status) == (
+        order.order_id, 1, "executing"
+    )  # fmt: skip
+    assert after.observe(docked) == []  # arrived and docked were reported before
+    for kind, node in (("arrived", "n2"), ("undocked", None), ("completed", None)):
+        view.on_event(kind, node, None)  # type: ignore[arg-type]
+    kinds = [(e.kind, e.node_id) for e in after.observe(_state(view))]
+    assert kinds == [("arrived", "n2"), ("undocked", "n2"), ("completed", None)]

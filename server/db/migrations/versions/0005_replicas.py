@@ -4,7 +4,9 @@
 ``agent_links`` says which replica holds each robot's link, ``link_outbox`` carries
 orders to the replica that holds the robot, and ``fleet_events`` carries event-stream
 events to the other replicas' subscribers (server.cluster, docs/deployment.md).
-On SQLite, which serves one replica, the tables stay empty.
+On SQLite, which serves one replica, those stay empty. ``vda_orders`` keeps the
+last order the VDA 5050 bridge sent each vehicle, so a bridge that starts again
+(a restart, a new leader) follows the vehicle's running order.
 
 Revision ID: 0005
 Revises: 0004
@@ -57,9 +59,17 @@ def upgrade() -> None:
         sa.Column("data", sa.Text, nullable=False),
         sa.Column("at", UTCDateTime, nullable=False, index=True),
     )
+    op.create_table(
+        "vda_orders",
+        sa.Column("robot_id", sa.String(64), primary_key=True),
+        sa.Column("order_id", sa.String(64), nullable=False),
+        sa.Column("order_json", sa.Text, nullable=False),
+        sa.Column("sent_at", UTCDateTime, nullable=False),
+    )
 
 
 def downgrade() -> None:
+    op.drop_table("vda_orders")
     op.drop_table("fleet_events")
     op.drop_table("link_outbox")
     op.drop_table("agent_links")
