@@ -110,7 +110,11 @@ class Replica:
     async def start(self) -> None:
         """Connect and try the leader lock once (a lone replica leads from its start)."""
         await self._connect()
-        await self._poll()
+        try:
+            await self._poll()
+        except Exception:  # ``run`` connects again and retries
+            log.exception("replica %s: first try of the leader lock failed", self.id)
+            await self._disconnect(step_down=True)
         self._tasks = [
             asyncio.create_task(self._run(), name="towfleet-replica"),
             asyncio.create_task(self._handle_inbox(), name="towfleet-replica-inbox"),
@@ -138,12 +142,19 @@ class Replica:
                 log.warning("replica %s: database connection lost (%s); reconnecting",
                             self.id, exc)  # fmt: skip
                 await self._disconnect(step_down=True)
+            except Exception:
+                # Taking the lead failed half way (its audit row, the loop): let the lock go,
+                # with the connections, rather than hold it without running the fleet.
+                log.exception("replica %s: the leader's duties failed; reconnecting", self.id)
+                await self._disconnect(step_down=True)
             await asyncio.sleep(POLL_S)
 
     async def _connect(self) -> None:
         settings = {"search_path": self.schema} if self.schema else None
-        control = await asyncpg.connect(self.dsn, server_settings=settings, timeout=5)
-        pub = await asyncpg.connect(self.dsn, server_settings=settings, timeout=5)
+        # Held by the replica as soon as they open: ``_disconnect`` closes what did open.
+        self._control = control = await asyncpg.connect(self.dsn, server_settings=settings,
+                                                        timeout=5)  # fmt: skip
+        self._pub = pub = await asyncpg.connect(self.dsn, server_settings=settings, timeout=5)
         if self.id is None:
             self.id = int(await pub.fetchval(
                 "INSERT INTO replicas (name, started_at) VALUES ($1, now()) RETURNING id",
@@ -151,7 +162,6 @@ class Replica:
         await control.execute("SELECT pg_advisory_lock($1, $2)", self.key, self.id)
         for kind in ("wake", "events", "outbox"):
             await control.add_listener(self.channel(kind), self._notified)
-        self._control, self._pub = control, pub
         log.info("replica %d (%s) on the database", self.id, self.name)
         for robot_id, transport in self.hooks.local_links().items():
             await self.link_up(robot_id, transport)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 from server_kit import DatabaseTarget, Kit, running
-from sqlalchemy import select
+from sqlalchemy import select, text
 
 from protocol.hospital_map import HospitalMap
 from server.db.models import AgentLinkRow, AuditEntry
@@ -75,6 +75,37 @@ async def test_a_robot_on_the_follower_rides_and_the_follower_takes_over_when_th
         assert [(r.entity_id, r.to_status) for r in rows] == [(a_id, "leader"), (b_id, "leader")]
         assert rows[1].reason is not None
         assert f"taking over from replica {a_id}, whose lock was released" in rows[1].reason
+
+
+async def leader_rows(kit: Kit) -> list[AuditEntry]:
+    async with kit.dispatcher.db.read() as session:
+        query = select(AuditEntry).where(AuditEntry.entity == "replica").order_by(AuditEntry.id)
+        return list((await session.scalars(query)).all())
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("database", ["postgresql"], indirect=True)
+async def test_a_leader_that_loses_its_database_connection_stops_leading(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward) as a, running(database, ward) as b:
+        replica = a.dispatcher.replica
+        assert replica is not None and replica.leader and replica._control is not None
+        backend = replica._control.get_server_pid()
+        async with b.dispatcher.db.write() as session:  # as a database failover would
+            await session.execute(text("SELECT pg_terminate_backend(:pid)"), {"pid": backend})
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + 10.0
+        while len(await leader_rows(a)) < 2:
+            assert loop.time() < deadline, "nobody took the lead again"
+            await asyncio.sleep(0.05)
+        roles = {kit.port: (await ready(kit))["fleet_loops"] for kit in (a, b)}
+        assert sorted(roles.values()) == ["follower", "leader"]  # whichever won the lock
+        for kit in (a, b):  # only the leader runs the fleet loop
+            assert (kit.dispatcher._task is not None) == (roles[kit.port] == "leader")
+        rows = await leader_rows(a)
+        assert rows[1].reason is not None
+        assert ("taking over from replica" in rows[1].reason) or ("again" in rows[1].reason)
 
 
 def test_a_second_server_on_one_sqlite_file_is_refused_with_the_reason(tmp_path: Path) -> None:
