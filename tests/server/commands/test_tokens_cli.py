@@ -97,3 +97,23 @@ def test_tokens_never_reach_the_logs() -> None:
     )
     RedactTokens().filter(bearer)
     assert bearer.getMessage() == "Authorization: Bearer ***"
+
+
+def test_a_second_serve_on_a_sqlite_file_being_served_says_why_it_will_not_start(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from server.db.session import Database
+
+    path = tmp_path / "t.db"
+    serving = Database(f"sqlite:///{path}").claim_sole_server()  # as a running serve holds it
+    ward = Path(__file__).resolve().parents[1] / "maps" / "ward.yaml"
+    try:
+        assert main(["serve", "--map", str(ward), "--database-url", f"sqlite:///{path}"]) == 2
+    finally:
+        assert serving is not None
+        serving.close()
+    assert capsys.readouterr().err.strip() == (
+        f"towfleet serve: error: SQLite database {path} is already served by another "
+        "towfleet serve; SQLite serves one replica: run several on PostgreSQL "
+        "(docs/deployment.md)"
+    )
