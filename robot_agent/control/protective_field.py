@@ -10,6 +10,14 @@ the distance to it along the arc is the angle swept from the robot to it times
 1/|kappa|. The clearance is that distance from the robot's front, taken at the
 ``robust_rank``-th nearest point so a stray outlier never stops a robot.
 
+Only returns that something solid would give count: a bin whose range no neighbour
+within ``CLUSTER_BINS`` bins confirms (within ``CLUSTER_TOL_M``, or ``CLUSTER_TOL_REL``
+of the range) is the stereo pair's random outlier or a flying pixel, and is dropped
+before the corridor test. The thinnest thing the field must see, a 2.5 cm frame tube,
+spans over four 0.25 deg bins at 2.5 m; three isolated outliers landing in the
+corridor of one frame, which the rank alone let through about once in 250 empty
+frames, are left out.
+
 A jerk-limited stop from speed v at deceleration a and jerk j needs
 
     d(v) = v^2 / (2 a) + v a / (2 j)
@@ -45,6 +53,9 @@ ObstacleGuess = Literal["person", "object", "robot", "obstacle"]
 FieldMode = Literal["clear", "slowing", "emergency", "held"]
 NoticeKind = Literal["blocked", "unblocked", "emergency_stop"]
 MAX_CURVATURE_PER_M = 1.0  # [1/m] the corridor bends no tighter than this
+CLUSTER_BINS = 2  # a return counts if a bin this close on either side confirms it
+CLUSTER_TOL_M = 0.05  # [m] ... with a range this close
+CLUSTER_TOL_REL = 0.03  # ... or this share of the range, if larger (the noise grows as d^2)
 
 
 @dataclass(frozen=True, slots=True)
@@ -98,10 +109,31 @@ def comfort_stop_distance_m(
     return d1 + (v1 * v1 - v3 * v3) / (2.0 * a) + a**3 / (6.0 * j * j)
 
 
-def profile_points_r(profile: RangeProfile, depth: DepthSpec) -> FloatArray:
-    """(N, 2) points in R of the profile's finite ranges (frame D sits at the mount)."""
+def confirmed_bins(ranges_m: FloatArray) -> np.ndarray:
+    """Bins with a finite range that a neighbour within ``CLUSTER_BINS`` bins confirms
+    (|r_i - r_j| <= max(CLUSTER_TOL_M, CLUSTER_TOL_REL r_i)): a surface, not an outlier."""
+    r = np.asarray(ranges_m, dtype=np.float64)
+    finite = np.isfinite(r)
+    ok = np.zeros(r.shape, dtype=bool)
+    tol = np.maximum(CLUSTER_TOL_M, CLUSTER_TOL_REL * np.where(finite, r, 0.0))
+    n = len(r)
+    for k in range(1, CLUSTER_BINS + 1):
+        if k >= n:
+            break
+        with np.errstate(invalid="ignore"):  # inf - inf where neither bin sees anything
+            agree = finite[:-k] & finite[k:] & (np.abs(r[:-k] - r[k:]) <= tol[:-k])
+        ok[:-k] |= agree
+        ok[k:] |= agree
+    return ok
+
+
+def profile_points_r(
+    profile: RangeProfile, depth: DepthSpec, *, confirmed_only: bool = False
+) -> FloatArray:
+    """(N, 2) points in R of the profile's finite ranges (frame D sits at the mount);
+    ``confirmed_only``: just those a neighbouring bin confirms (``confirmed_bins``)."""
     r = profile.ranges_m
-    ok = np.isfinite(r)
+    ok = confirmed_bins(r) if confirmed_only else np.isfinite(r)
     b = profile.bearings_rad[ok]
     return np.column_stack(
         [depth.mount_x_m + r[ok] * np.cos(b), depth.mount_y_m + r[ok] * np.sin(b)]
@@ -141,7 +173,8 @@ def guess_kind(points_r: FloatArray, nearest_m: float, front_m: float) -> Obstac
     fit = np.polyfit(pts[:, 1], pts[:, 0], 1)
     bulge = float(np.median(np.polyval(fit, pts[:, 1]) - pts[:, 0]))  # centre nearer: round
     middle = pts[len(pts) // 3 : 2 * len(pts) // 3]
-    edge_x = (pts[: len(pts) // 6, 0].mean() + pts[-(len(pts) // 6) :, 0].mean()) / 2.0
+    tail = max(len(pts) // 6, 1)  # a sixth of the points at each edge, at least one
+    edge_x = (pts[:tail, 0].mean() + pts[-tail:, 0].mean()) / 2.0
     round_face = len(middle) > 0 and edge_x - float(middle[:, 0].mean()) > 0.05
     if 0.25 <= width <= 0.75 and round_face:
         return "person"
@@ -188,7 +221,7 @@ class ProtectiveField:
     ) -> float:
         """The clearance ahead in this frame (inf: clear)."""
         s = self.s
-        points = profile_points_r(profile, self.depth)
+        points = profile_points_r(profile, self.depth, confirmed_only=True)
         along = corridor_distances_m(
             points,
             curvature_per_m=curvature_per_m,

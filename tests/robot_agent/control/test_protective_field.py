@@ -16,6 +16,8 @@ from robot_agent.control.protective_field import (
     corridor_distances_m,
     guess_kind,
 )
+from robot_agent.hardware import RangeProfile
+from sim.depth import DepthSensor
 
 
 def test_the_comfort_stop_is_the_s_curve_distance() -> None:
@@ -89,3 +91,50 @@ def test_a_planned_stop_short_of_the_obstacle_is_left_alone() -> None:
     field = ProtectiveField(DepthSpec())
     cmd = field.update(0.0, 0.6, speed_mps=0.2, travelled_m=0.0, planned_m=0.3)
     assert cmd.mode == "clear"  # the station stop ends 0.3 m short of the chair behind it
+
+
+def _profile(ranges: np.ndarray, spec: DepthSpec) -> RangeProfile:
+    return RangeProfile(spec.bearings_rad(), ranges, 0.0, 0)
+
+
+def _nearest_bin(spec: DepthSpec, bearing_rad: float) -> int:
+    return int(np.argmin(np.abs(spec.bearings_rad() - bearing_rad)))
+
+
+def test_isolated_returns_in_the_corridor_are_outliers_not_an_obstacle() -> None:
+    spec = DepthSpec()
+    field = ProtectiveField(spec)
+    ranges = np.full(len(spec.bearings_rad()), np.inf)
+    for bearing_deg, r in ((8.4, 0.25), (12.6, 0.55), (33.1, 0.56)):  # a frame seen towing
+        ranges[_nearest_bin(spec, math.radians(bearing_deg))] = r
+    clearance = field.measure(
+        _profile(ranges, spec), curvature_per_m=0.03, half_width_m=0.33, front_m=0.28
+    )
+    assert clearance == math.inf  # three outliers, each unconfirmed by its neighbours
+    # a 2.5 cm tube 1 m ahead spans about six bins: seen, at its range
+    tube = ranges.copy()
+    centre = _nearest_bin(spec, 0.0)
+    tube[centre - 3 : centre + 3] = 1.0 + np.array([0.004, -0.003, 0.0, 0.002, -0.004, 0.001])
+    tube[centre] = np.nan  # a hole in it
+    clearance = field.measure(
+        _profile(tube, spec), curvature_per_m=0.0, half_width_m=0.33, front_m=0.28
+    )
+    assert clearance == pytest.approx(spec.mount_x_m + 1.0 - 0.28, abs=0.01)
+
+
+def test_an_empty_floor_never_puts_anything_in_the_field() -> None:
+    spec = DepthSpec()
+    sensor = DepthSensor(spec, seed=1)
+    field = ProtectiveField(spec)
+    seen = [
+        field.measure(
+            sensor.read(k / spec.rate_hz, (0.0, 0.0, 0.0), []),
+            curvature_per_m=0.0,
+            half_width_m=0.33,
+            front_m=0.28,
+        )
+        for k in range(2500)
+    ]
+    # outliers (0.2 % of bins) and holes only: without the neighbour check about ten of
+    # these frames held three returns in the corridor, and one stopped the robot hard
+    assert [c for c in seen if math.isfinite(c)] == []
