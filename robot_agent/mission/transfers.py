@@ -11,9 +11,18 @@ transfer after edge k the plan says:
 - whether the old tape turns a corner on the node (the followed path then ends
   on the node instead of being rounded off by a virtual arc).
 
-The pivot turns the chair on the spot about its main axle: c_w = (0, omega_w),
-omega_w = k e capped at ``PIVOT_RATE_RADPS`` and rate-limited to
-``PIVOT_ACCEL_RADPS2``.
+The pivot turns the chair on the spot about its main axle: c_w = (0, omega_w), with
+omega_w on a jerk-limited profile over the heading still to turn (the speed plan's
+S-curve, ``control/speed_profile.SpeedPlanner``, in radians): up to
+``PIVOT_RATE_RADPS``, its rate of change within ``PIVOT_ACCEL_RADPS2`` and that
+acceleration's own rate within ``PIVOT_JERK_RADPS3``. The seat, a distance r ahead
+of the axle, then feels the jerk of a point on a turning body,
+
+    |j| = r sqrt((alpha' - omega^3)^2 + 9 omega^2 alpha^2)
+
+which a step in alpha (a rate-limited omega, alpha' unbounded) makes as large as the
+motors allow: the seat of a bariatric chair (r = 0.24 m) felt 1.3 m/s^3 as the pivot
+levelled off. With alpha' <= 1 rad/s^3 it stays under 0.25 m/s^3.
 """
 
 from __future__ import annotations
@@ -26,12 +35,15 @@ import numpy as np
 from protocol.agent_link import Order
 from protocol.geometry import FloatArray, wrap_angle
 from protocol.hospital_map import HospitalMap
+from robot_agent.control.speed_profile import SpeedConstraint, SpeedPlanner
 from robot_agent.mission.edge_path import EdgePath, joined, lane_beyond
 
 PIVOT_RATE_RADPS = 0.3  # [rad/s] a towed chair turning on the spot
 PIVOT_ACCEL_RADPS2 = 0.3  # [rad/s^2]
-PIVOT_GAIN_PER_S = 1.5  # [1/s] omega_w = k e before the caps
-PIVOT_TOLERANCE_RAD = math.radians(2.0)
+PIVOT_JERK_RADPS3 = 1.0  # [rad/s^3] the seat, 0.24 m from the axle at most, feels 0.25 m/s^3
+PIVOT_TOLERANCE_RAD = math.radians(2.0)  # a heading this close needs no pivot
+PIVOT_STOP_TOLERANCE_RAD = math.radians(0.2)  # the S-curve's stop counts as reached this close
+PIVOT_BRAKE_FRACTION = 0.8  # of PIVOT_ACCEL_RADPS2, the plateau a planned stop starts with
 TRANSFER_OVERRUN_M = 1.2  # [m] follow the old tape this far past a corner transfer
 CORNER_TURN_RAD = math.radians(30.0)  # the old tape turning this much at a node is a corner
 
@@ -89,18 +101,34 @@ class TransferPlan:
 
 
 class Pivot:
-    """omega_w for a towed chair turning on the spot: k e, capped and rate-limited."""
+    """omega_w for a towed chair turning on the spot: a jerk-limited S-curve onto the
+    heading (module docstring), re-planned every step from the measured error."""
 
     def __init__(self) -> None:
         self.omega_radps = 0.0
+        self.alpha_radps2 = 0.0
+        self._sign = 0.0  # the way this pivot turns; 0: none under way
+        self._planner = SpeedPlanner(
+            accel_max_mps2=PIVOT_ACCEL_RADPS2,
+            jerk_max_mps3=PIVOT_JERK_RADPS3,
+            brake_plan_fraction=PIVOT_BRAKE_FRACTION,
+            stop_tolerance_m=PIVOT_STOP_TOLERANCE_RAD,
+        )
 
     def step(self, error_rad: float, dt_s: float) -> float | None:
-        """The next omega_w toward a heading ``error_rad`` away; None once within
-        ``PIVOT_TOLERANCE_RAD`` (the pivot is done, omega reset)."""
-        if abs(error_rad) < PIVOT_TOLERANCE_RAD:
-            self.omega_radps = 0.0
-            return None
-        wanted = max(-PIVOT_RATE_RADPS, min(PIVOT_RATE_RADPS, PIVOT_GAIN_PER_S * error_rad))
-        step = PIVOT_ACCEL_RADPS2 * dt_s
-        self.omega_radps = max(self.omega_radps - step, min(self.omega_radps + step, wanted))
+        """The next omega_w toward a heading ``error_rad`` away; None once the turn has
+        come to rest within ``PIVOT_TOLERANCE_RAD`` (omega reset)."""
+        if self._sign == 0.0:
+            if abs(error_rad) < PIVOT_TOLERANCE_RAD:
+                return None
+            self._sign = 1.0 if error_rad > 0.0 else -1.0
+            self._planner.reset()
+        left = self._sign * error_rad  # still to turn the way the pivot turns
+        step = self._planner.step([SpeedConstraint(max(left, 0.0), 0.0)], PIVOT_RATE_RADPS, dt_s)
+        self.omega_radps = self._sign * step.speed_mps
+        self.alpha_radps2 = self._sign * step.accel_mps2
+        if step.speed_mps <= 0.0 and step.accel_mps2 == 0.0:
+            # at rest: done, or (the heading estimate moved) a new pivot from here
+            self.omega_radps = self._sign = 0.0
+            return None if abs(error_rad) < PIVOT_TOLERANCE_RAD else self.step(error_rad, dt_s)
         return self.omega_radps

@@ -8,25 +8,34 @@ import math
 import pytest
 from mission_kit import CorridorRide
 
+from robot_agent.control.protective_field import FieldSettings, comfort_stop_distance_m
+from robot_agent.mission.field_guard import TYRE_M
 from robot_agent.mission.states import MissionState
+from robot_agent.settings import AgentSettings
 from sim.footprints import Footprint, clearance_m
 from sim.parked import ParkedObject
 from sim.people import Crowd, Leg
 
 
 class Recorder:
-    """Speed, acceleration and the nearest clearance to a body, every control tick."""
+    """Speed, position and the nearest clearance to a body, every control tick."""
 
     def __init__(self, ride: CorridorRide) -> None:
         self.ride = ride
         self.speeds: list[float] = []
         self.times: list[float] = []
+        self.xs: list[float] = []  # the robot centre's true x
+        self.in_field: list[bool] = []  # the body overlaps the corridor the robot sweeps
         self.min_clearance_m = math.inf
 
     def sample(self, body: Footprint | None) -> None:
         world = self.ride.world
         self.speeds.append(world.truth.motion("r1").speed_mps)
         self.times.append(world.t_s)
+        pose = world.truth.robot_pose("r1")
+        self.xs.append(pose.x_m)
+        inside = body is not None and abs(body.y_m - pose.y_m) < SWEPT_HALF_M + body.bound_m
+        self.in_field.append(inside)
         if body is not None:
             robot = next(f for f in world.own_footprints() if f.body_id == "r1")
             chairs = [f for f in world.own_footprints() if f.kind == "chair"]
@@ -40,6 +49,19 @@ class Recorder:
             dt = self.times[i] - self.times[i - window]
             best = max(best, (self.speeds[i - window] - self.speeds[i]) / dt)
         return best
+
+
+# the corridor a towed standard-18 sweeps: its main wheels (0.58 m track, tyres 4 cm
+# beyond) are wider than the robot; the field adds its margin each side
+SWEPT_HALF_M = 0.58 / 2 + TYRE_M + FieldSettings().margin_m
+
+
+def stop_after_entering(rec: Recorder) -> tuple[float, float]:
+    """(speed when the body first entered the swept corridor, distance the robot drove
+    from then until it stood), from the true trajectory."""
+    k = rec.in_field.index(True)
+    rest = next(i for i in range(k, len(rec.speeds)) if rec.speeds[i] < 0.005)
+    return rec.speeds[k], abs(rec.xs[rest] - rec.xs[k])
 
 
 @pytest.mark.slow  # a whole ride, about 100 s simulated
@@ -63,10 +85,20 @@ def test_a_person_stepping_in_front_of_a_towing_robot_is_not_hit() -> None:
     assert stopped < 0.01  # it stopped for the person standing on the tape
     assert rec.min_clearance_m > 0.1
     kinds = ride.kinds()
+    s = FieldSettings()
+    speed, driven = stop_after_entering(rec)
+    assert speed > 0.5  # the person stepped in front of a robot towing at speed
+    # one depth frame late at most (0.1 s), plus the depth latency, driven blind
+    blind = speed * (1.0 / s.rate_hz + s.reaction_s)
     if "emergency_stop" in kinds:
-        assert rec.max_decel_mps2() <= 2.5 + 0.3
+        assert rec.max_decel_mps2() <= s.emergency_decel_mps2 + 0.3
+        limit = comfort_stop_distance_m(speed, s.emergency_decel_mps2, s.emergency_jerk_mps3)
     else:
         assert rec.max_decel_mps2() <= 0.5 + 0.1  # the comfort limit
+        agent = AgentSettings()
+        limit = comfort_stop_distance_m(speed, agent.accel_long_max_mps2, agent.jerk_max_mps3)
+    # the robot's plan may brake harder than its limits allow it to: it never needs more
+    assert driven <= limit + blind + 0.02, f"{driven:.3f} m driven from {speed:.2f} m/s"
     assert "blocked" not in kinds  # 6 s is shorter than the 10 s limit
     assert kinds[-1] == "completed"
 
