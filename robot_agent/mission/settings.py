@@ -128,11 +128,10 @@ class MissionSettings(BaseSettings):
 
     # --- protective field (robot_agent/control/protective_field.py) ---------------------
     protective_field: bool = Field(
-        default=False,
+        default=True,
         description=(
-            "slow down and stop for what the depth camera sees ahead; on for the shared "
-            "floor (bench fleet), off by default until its hard-brake false alarms while "
-            "towing out of an edge-of-reach docking and in a turn-around are fixed"
+            "slow down and stop for what the depth camera sees ahead; false: drive on "
+            "into what is in the way (a test of the lane stack alone)"
         ),
     )
     blocked_report_s: float = Field(

@@ -228,7 +228,7 @@ class CorridorRide:
         model: str = "standard-18",
         hospital: HospitalMap | None = None,
         floor: HospitalMap | None = None,
-        protective_field: bool = False,
+        protective_field: bool = True,
     ) -> None:
         """``hospital``: the agent's map if not ``ride_corridor_map``; ``floor``: the
         simulated floor if not that map (a tag peeled off the floor, still on the map);

@@ -25,7 +25,7 @@ class Recorder:
         self.speeds: list[float] = []
         self.times: list[float] = []
         self.xs: list[float] = []  # the robot centre's true x
-        self.in_field: list[bool] = []  # the body overlaps the corridor the robot sweeps
+        self.in_field: list[bool] = []  # the body overlaps the path the robot sweeps
         self.min_clearance_m = math.inf
 
     def sample(self, body: Footprint | None) -> None:
@@ -51,14 +51,14 @@ class Recorder:
         return best
 
 
-# the corridor a towed standard-18 sweeps: its main wheels (0.58 m track, tyres 4 cm
-# beyond) are wider than the robot; the field adds its margin each side
-SWEPT_HALF_M = 0.58 / 2 + TYRE_M + FieldSettings().margin_m
+# half the path a towed standard-18 sweeps: its main wheels (0.58 m track, tyres 4 cm
+# beyond) are wider than the robot
+SWEPT_HALF_M = 0.58 / 2 + TYRE_M
 
 
 def stop_after_entering(rec: Recorder) -> tuple[float, float]:
-    """(speed when the body first entered the swept corridor, distance the robot drove
-    from then until it stood), from the true trajectory."""
+    """(speed when the body first stood in the path the robot sweeps, distance the
+    robot drove from then until it stood), from the true trajectory."""
     k = rec.in_field.index(True)
     rest = next(i for i in range(k, len(rec.speeds)) if rec.speeds[i] < 0.005)
     return rec.speeds[k], abs(rec.xs[rest] - rec.xs[k])
