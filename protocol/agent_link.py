@@ -87,6 +87,7 @@ from protocol.link_parts import (
     OrderNode,
     OrderProgress,
     OrderStatus,
+    Point,
     Pose,
     Reason,
     RobotId,
@@ -154,6 +155,7 @@ __all__ = [
     "OrderNode",
     "OrderProgress",
     "OrderStatus",
+    "Point",
     "Pose",
     "Reason",
     "RobotId",
@@ -308,6 +310,11 @@ class Event(_Message):
     blocked_for_s: float | None = Field(
         default=None, ge=0, le=1e6, description="blocked, unblocked: how long it has waited"
     )
+    obstacle_at: Point | None = Field(
+        default=None,
+        description="blocked, emergency_stop: where the depth camera saw it, in G "
+        "(the robot's own pose estimate, so it drifts with it)",
+    )
 
     @model_validator(mode="after")
     def _reason_when_needed(self) -> Event:
@@ -319,7 +326,9 @@ class Event(_Message):
             raise ValueError(f"tag_id: only an arrived event names a tag, not a {self.kind} event")
         if self.kind == "blocked" and (self.obstacle is None or self.blocked_for_s is None):
             raise ValueError("obstacle: a blocked event names its obstacle and blocked_for_s")
-        if self.kind not in FIELD_EVENT_KINDS and (self.obstacle or self.blocked_for_s):
+        if self.kind not in FIELD_EVENT_KINDS and (
+            self.obstacle or self.blocked_for_s or self.obstacle_at
+        ):
             raise ValueError(f"obstacle: only the protective field's events, not {self.kind}")
         return self
 

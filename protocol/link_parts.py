@@ -85,6 +85,13 @@ class Pose(_Part):
     yaw_rad: YawRad
 
 
+class Point(_Part):
+    """A point on the floor in the global frame G (metres)."""
+
+    x_m: CoordinateM
+    y_m: CoordinateM
+
+
 class OrderProgress(_Part):
     """How far the agent got with an order: the VDA 5050 lastNode plus distance on the edge."""
 

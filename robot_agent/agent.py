@@ -26,6 +26,7 @@ from protocol.agent_link import (
     InstantAction,
     Order,
     OrderProgress,
+    Point,
     Pose,
     State,
 )
@@ -241,4 +242,9 @@ class RobotAgent:
                 tag_id=event.tag_id,
                 obstacle=event.obstacle,
                 blocked_for_s=event.blocked_for_s,
+                obstacle_at=_point(event.obstacle_at),
             )
+
+
+def _point(xy: tuple[float, float] | None) -> Point | None:
+    return None if xy is None else Point(x_m=xy[0], y_m=xy[1])

@@ -50,6 +50,7 @@ from protocol.agent_link import (
     ObstacleKind,
     Order,
     OrderProgress,
+    Point,
     Pose,
     State,
     Telemetry,
@@ -173,6 +174,7 @@ class AgentLinkClient:
         tag_id: int | None = None,
         obstacle: ObstacleKind | None = None,
         blocked_for_s: float | None = None,
+        obstacle_at: Point | None = None,
     ) -> Event:
         """Number, buffer and (if connected) send an event; it is kept until acked."""
         event = Event(
@@ -188,6 +190,7 @@ class AgentLinkClient:
             tag_id=tag_id,
             obstacle=obstacle,
             blocked_for_s=blocked_for_s,
+            obstacle_at=obstacle_at,
         )
         self._next_seq += 1
         self._buffer.append(event)

@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any, Protocol
 
-from protocol.agent_link import EventKind, ObstacleKind, Pose, Telemetry
+from protocol.agent_link import EventKind, ObstacleKind, Point, Pose, Telemetry
 from robot_agent.link_client import LinkHandler
 
 
@@ -35,6 +35,7 @@ class AgentTransport(Protocol):
         tag_id: int | None = None,
         obstacle: ObstacleKind | None = None,
         blocked_for_s: float | None = None,
+        obstacle_at: Point | None = None,
     ) -> Any: ...
 
     async def send_telemetry(self, telemetry: Telemetry) -> bool: ...

@@ -40,6 +40,7 @@ from protocol.agent_link import (
     InstantAction,
     ObstacleKind,
     Order,
+    Point,
     Pose,
     State,
     Telemetry,
@@ -138,6 +139,7 @@ class VdaLinkClient:
         tag_id: int | None = None,
         obstacle: ObstacleKind | None = None,
         blocked_for_s: float | None = None,
+        obstacle_at: Point | None = None,
     ) -> None:
         """A mission event: the VDA view advances and a state goes out now (the
         protective field's ``blocked`` shows as a warning in the state's errors)."""

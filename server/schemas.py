@@ -120,6 +120,11 @@ class RobotCreate(_Strict):
     name: str = Field(min_length=1, max_length=128)
 
 
+class PointPublic(BaseModel):
+    x: float = Field(description="[m] in the map frame")
+    y: float = Field(description="[m] in the map frame")
+
+
 class BlockedPublic(BaseModel):
     """A robot held by something in its way longer than its limit (its protective field)."""
 
@@ -128,6 +133,9 @@ class BlockedPublic(BaseModel):
     )
     since: datetime = Field(description="when the robot stopped for it")
     reason: str | None = Field(default=None, description="the robot's own words")
+    at: PointPublic | None = Field(
+        default=None, description="where its depth camera saw it (the robot's estimate)"
+    )
 
 
 class RobotPublic(BaseModel):

@@ -87,6 +87,7 @@ class FieldNotice:
     held_s: float
     clearance_m: float
     speed_mps: float
+    at_r: tuple[float, float] | None = None  # [m] the nearest return, in R now (not unblocked)
 
 
 def comfort_stop_distance_m(
@@ -145,20 +146,32 @@ def corridor_distances_m(
 ) -> FloatArray:
     """Distance along the driven arc from the robot's front to each point inside the
     corridor (sorted, nearest first); points outside or behind are left out."""
+    along, _ = corridor_hits(
+        points_r, curvature_per_m=curvature_per_m, half_width_m=half_width_m, front_m=front_m
+    )
+    return along
+
+
+def corridor_hits(
+    points_r: FloatArray, *, curvature_per_m: float, half_width_m: float, front_m: float
+) -> tuple[FloatArray, FloatArray]:
+    """``corridor_distances_m`` and, in the same order, the (N, 2) points in R."""
     if len(points_r) == 0:
-        return np.zeros(0)
+        return np.zeros(0), np.zeros((0, 2))
     k = float(np.clip(curvature_per_m, -MAX_CURVATURE_PER_M, MAX_CURVATURE_PER_M))
     x, y = points_r[:, 0], points_r[:, 1]
     if abs(k) < 1e-3:
         inside = (np.abs(y) <= half_width_m) & (x >= front_m - 0.05)
-        return np.sort(np.maximum(x[inside] - front_m, 0.0))
-    radius = 1.0 / abs(k)
-    y = y if k > 0 else -y  # mirror a right turn onto a left one
-    off = np.hypot(x, y - radius)
-    swept = np.mod(np.arctan2(x, radius - y), 2.0 * math.pi)  # from the robot, counter-clockwise
-    inside = (np.abs(off - radius) <= half_width_m) & (swept <= math.pi)
-    along = swept[inside] * radius - front_m
-    return np.sort(np.maximum(along[along >= -0.05], 0.0))
+        along = x - front_m
+    else:
+        radius = 1.0 / abs(k)
+        y = y if k > 0 else -y  # mirror a right turn onto a left one
+        off = np.hypot(x, y - radius)
+        swept = np.mod(np.arctan2(x, radius - y), 2.0 * math.pi)  # from the robot, ccw
+        along = swept * radius - front_m
+        inside = (np.abs(off - radius) <= half_width_m) & (swept <= math.pi) & (along >= -0.05)
+    order = np.argsort(along[inside], kind="stable")
+    return np.maximum(along[inside][order], 0.0), points_r[inside][order]
 
 
 def guess_kind(points_r: FloatArray, nearest_m: float, front_m: float) -> ObstacleGuess:
@@ -214,6 +227,9 @@ class ProtectiveField:
         self._last_t: float | None = None
         self._frame_travelled_m = 0.0
         self._standoff_m = self.s.standoff_m  # of the current approach
+        self._frame_at_r: tuple[float, float] | None = None  # the last frame's nearest, in R
+        self._at_r: tuple[float, float] | None = None  # ... of the frame in force
+        self._since_frame_m = 0.0  # driven since that frame
 
     # --- the maths per frame -----------------------------------------------------------
     def measure(
@@ -222,18 +238,24 @@ class ProtectiveField:
         """The clearance ahead in this frame (inf: clear)."""
         s = self.s
         points = profile_points_r(profile, self.depth, confirmed_only=True)
-        along = corridor_distances_m(
+        along, hits = corridor_hits(
             points,
             curvature_per_m=curvature_per_m,
             half_width_m=half_width_m + s.margin_m,
             front_m=front_m,
         )
-        along = along[along <= s.look_ahead_m]
-        clearance = float(along[s.robust_rank - 1]) if len(along) >= s.robust_rank else math.inf
+        near_enough = along <= s.look_ahead_m
+        along, hits = along[near_enough], hits[near_enough]
+        clearance, at = math.inf, None
+        if len(along) >= s.robust_rank:
+            clearance = float(along[s.robust_rank - 1])
+            at = (float(hits[s.robust_rank - 1, 0]), float(hits[s.robust_rank - 1, 1]))
         central = np.abs(profile.bearings_rad) < math.radians(20.0)
         if np.mean(np.isnan(profile.ranges_m[central])) > s.empty_share:
-            near = self.depth.mount_x_m + self.depth.min_range_m - front_m
-            clearance = min(clearance, max(near, 0.0))
+            near = max(self.depth.mount_x_m + self.depth.min_range_m - front_m, 0.0)
+            if near < clearance:
+                clearance, at = near, (front_m + near, 0.0)
+        self._frame_at_r = at
         if math.isfinite(clearance):
             self.what = guess_kind(points, clearance, front_m)
         return clearance
@@ -264,7 +286,9 @@ class ProtectiveField:
             self._next_read_s = t_s + 1.0 / s.rate_hz
             self.clearance_m = clearance_m
             self._frame_travelled_m = travelled_m
-        c = self.clearance_m - max(travelled_m - self._frame_travelled_m, 0.0)
+            self._at_r = self._frame_at_r if math.isfinite(clearance_m) else None
+        self._since_frame_m = max(travelled_m - self._frame_travelled_m, 0.0)
+        c = self.clearance_m - self._since_frame_m
         if self.mode in ("held", "emergency"):
             return self._while_stopped(t_s, dt, c, speed_mps)
         if not math.isfinite(c) or (planned_m is not None and planned_m <= c - s.min_standoff_m):
@@ -302,6 +326,7 @@ class ProtectiveField:
         self._reported = False
         self._standoff_m = self.s.standoff_m
         self._last_t = None
+        self._at_r = None
 
     def stopped(self, t_s: float) -> None:
         """The hard brake brought the robot to rest: hold from now."""
@@ -338,7 +363,12 @@ class ProtectiveField:
         return FieldCommand("held", 0.0, False)
 
     def _notice(self, kind: NoticeKind, speed: float, held_s: float = 0.0) -> None:
-        self.notices.append(FieldNotice(kind, self.what, held_s, self.clearance_m, speed))
+        at = self._at_r
+        if at is not None and kind != "unblocked":  # where it is now, in R: driven past since
+            at = (at[0] - self._since_frame_m, at[1])
+        else:
+            at = None
+        self.notices.append(FieldNotice(kind, self.what, held_s, self.clearance_m, speed, at))
 
     def drain(self) -> list[FieldNotice]:
         out, self.notices = self.notices, []

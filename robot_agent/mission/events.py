@@ -25,6 +25,7 @@ class MissionEvent:
     tag_id: int | None = None  # arrived: the floor tag that confirmed the node, None: none seen
     obstacle: ObstacleKind | None = None  # the protective field's events: what is in the way
     blocked_for_s: float | None = None  # blocked, unblocked: how long the robot has waited
+    obstacle_at: tuple[float, float] | None = None  # [m] in G: where the field saw it
 
 
 @dataclass(frozen=True, slots=True)

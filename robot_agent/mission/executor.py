@@ -222,6 +222,10 @@ class MissionExecutor:
                 f"{notice.clearance_m:.2f} m ahead",
             }[notice.kind]
             order_id = self.order.order_id if self.order else None
+            at = None
+            if notice.at_r is not None:
+                seen = pose.compose(Pose2D(notice.at_r[0], notice.at_r[1], 0.0))
+                at = (round(seen.x_m, 3), round(seen.y_m, 3))
             self.events.append(
                 MissionEvent(
                     notice.kind,
@@ -231,6 +235,7 @@ class MissionExecutor:
                     pose=pose,
                     obstacle=notice.what if notice.kind != "unblocked" else None,
                     blocked_for_s=notice.held_s if notice.kind != "emergency_stop" else None,
+                    obstacle_at=at,
                 )
             )
 

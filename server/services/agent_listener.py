@@ -24,7 +24,7 @@ from protocol.states import RideStatus, RobotStatus
 from server.db.models import Ride, Robot
 from server.db.session import Database
 from server.link.errors import FrameRefused
-from server.schemas import BlockedPublic
+from server.schemas import BlockedPublic, PointPublic
 from server.services.agent_event_marks import DbEventSeqStore
 from server.services.dispatch_link import OrderSender
 from server.services.docking_help import note_state, record_blocked
@@ -336,10 +336,12 @@ class AgentListenerService:
             return
         if event.kind == "blocked":
             held = timedelta(seconds=event.blocked_for_s or 0.0)
+            at = event.obstacle_at
             live.blocked = BlockedPublic(
                 obstacle=event.obstacle or "obstacle",
                 since=datetime.now(UTC) - held,
                 reason=event.reason,
+                at=None if at is None else PointPublic(x=at.x_m, y=at.y_m),
             )
             log.info("robot %s: blocked: %s", robot.id, event.reason)
             self._block_resource(robot.id, live.blocked)

@@ -309,3 +309,19 @@ def test_a_blocked_event_names_its_obstacle_and_only_field_events_carry_one() ->
     assert str(err) == "event.obstacle: a blocked event names its obstacle and blocked_for_s"
     err = _error({**event, "kind": "docked", "obstacle": "person"})
     assert str(err) == "event.obstacle: only the protective field's events, not docked"
+
+
+def test_a_field_event_may_say_where_it_saw_the_obstacle_and_no_other_event_may() -> None:
+    event = {"protocol_version": "1.0", "type": "event", "robot_id": "r1", "agent_session": "s1", "seq": 1,
+             "order_id": "o1", "reason": "hard stop at 0.60 m/s for a person 0.21 m ahead"}  # fmt: skip
+    at = {"x_m": 5.48, "y_m": 6.02}
+    ok = parse_message(
+        json.dumps({**event, "kind": "emergency_stop", "obstacle": "person", "obstacle_at": at})
+    )
+    assert isinstance(ok, Event) and ok.obstacle_at is not None
+    assert (ok.obstacle_at.x_m, ok.obstacle_at.y_m) == (5.48, 6.02)
+    err = _error({**event, "kind": "arrived", "node_id": "n1", "obstacle_at": at})
+    assert str(err) == "event.obstacle: only the protective field's events, not arrived"
+    err = _error({**event, "kind": "blocked", "obstacle": "person", "blocked_for_s": 10.0,
+                  "obstacle_at": {"x_m": 5.48}})  # fmt: skip
+    assert str(err).startswith("event.obstacle_at.y_m: ")

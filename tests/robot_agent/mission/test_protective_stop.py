@@ -65,17 +65,23 @@ def stop_after_entering(rec: Recorder) -> tuple[float, float]:
 
 
 @pytest.mark.slow  # a whole ride, about 100 s simulated
-def test_a_person_stepping_in_front_of_a_towing_robot_is_not_hit() -> None:
+@pytest.mark.parametrize(("ahead_m", "hard"), [(2.0, False), (1.6, True)])
+def test_a_person_stepping_in_front_of_a_towing_robot_is_not_hit(
+    ahead_m: float, hard: bool
+) -> None:
+    """``ahead_m``: where the person steps onto the tape, ahead of the robot's centre;
+    1.6 m leaves too little for a comfort stop once they are in the way."""
     ride = CorridorRide(seed=11, protective_field=True)
     ride.run_until(lambda: ride.executor.phase() == "towing", max_s=150.0)
     ride.run_until(lambda: ride.world.truth.motion("r1").speed_mps > 0.55, max_s=30.0)
     x_robot = ride.world.truth.robot_pose("r1").x_m  # towing west, front at x - 0.28
     crowd = Crowd(ride.world.hospital, 1, seed=0, start_s=ride.world.t_s)
     person = crowd.people[0]
-    person.x_m, person.y_m = x_robot - 2.0, 7.6
-    # steps onto the tape 1.7 m ahead of the robot's front, stands there 6 s, walks on
-    person.legs = [Leg(x_robot - 2.0, 6.0, speed_mps=1.2), Leg(x_robot - 2.0, 6.0, wait_s=6.0),
-                   Leg(x_robot - 2.0, 3.8, speed_mps=1.2), Leg(x_robot - 2.0, 3.8, wait_s=1e9)]  # fmt: skip
+    x = x_robot - ahead_m
+    person.x_m, person.y_m = x, 7.6
+    # steps onto the tape ahead of the robot, stands there 6 s, walks on
+    person.legs = [Leg(x, 6.0, speed_mps=1.2), Leg(x, 6.0, wait_s=6.0),
+                   Leg(x, 3.8, speed_mps=1.2), Leg(x, 3.8, wait_s=1e9)]  # fmt: skip
     ride.world.bodies.crowd = crowd
     rec = Recorder(ride)
     ride.run_until(lambda: rec.sample(person.footprint()) or person.y_m < 4.0, max_s=20.0)
@@ -90,14 +96,15 @@ def test_a_person_stepping_in_front_of_a_towing_robot_is_not_hit() -> None:
     assert speed > 0.5  # the person stepped in front of a robot towing at speed
     # one depth frame late at most (0.1 s), plus the depth latency, driven blind
     blind = speed * (1.0 / s.rate_hz + s.reaction_s)
-    if "emergency_stop" in kinds:
+    assert ("emergency_stop" in kinds) is hard
+    if hard:
         assert rec.max_decel_mps2() <= s.emergency_decel_mps2 + 0.3
         limit = comfort_stop_distance_m(speed, s.emergency_decel_mps2, s.emergency_jerk_mps3)
     else:
         assert rec.max_decel_mps2() <= 0.5 + 0.1  # the comfort limit
         agent = AgentSettings()
         limit = comfort_stop_distance_m(speed, agent.accel_long_max_mps2, agent.jerk_max_mps3)
-    # the robot's plan may brake harder than its limits allow it to: it never needs more
+    # from the moment the person stood in its path: no farther than its S-curve stop
     assert driven <= limit + blind + 0.02, f"{driven:.3f} m driven from {speed:.2f} m/s"
     assert "blocked" not in kinds  # 6 s is shorter than the 10 s limit
     assert kinds[-1] == "completed"
@@ -119,6 +126,9 @@ def test_a_bed_on_the_tape_stops_the_robot_which_reports_blocked_and_resumes() -
     assert blocked.obstacle == "object"
     assert blocked.blocked_for_s == pytest.approx(10.0, abs=0.2)
     assert "blocked by" in (blocked.reason or "")
+    assert blocked.obstacle_at is not None  # where it saw the bed: on its near face
+    assert blocked.obstacle_at[0] == pytest.approx(bed.x_m - 1.05, abs=0.05)
+    assert abs(blocked.obstacle_at[1] - bed.y_m) < 0.48
     ride.run_until(lambda: "unblocked" in ride.kinds(), max_s=5.0)
     assert ride.world.t_s == pytest.approx(25.0 + 1.0, abs=0.3)  # removed, then a 1 s settle
     ride.run_until(lambda: "docked" in ride.kinds(), max_s=120.0)

@@ -10,7 +10,7 @@ from server_kit import DatabaseTarget, running
 from sqlalchemy import select
 
 from harness.scripted_robot import Script
-from protocol.agent_link import Order
+from protocol.agent_link import Order, Point
 from protocol.hospital_map import HospitalMap
 from server.db.models import AuditEntry
 
@@ -113,11 +113,13 @@ async def test_a_blocked_robot_shows_blocked_until_it_drives_on(
             reason="blocked by an object 0.41 m ahead for 10 s",
             obstacle="object",
             blocked_for_s=10.0,
+            obstacle_at=Point(x_m=11.2, y_m=2.05),
         )
         live = kit.dispatcher.fleet.live_of("tow-1")
         await kit.until(lambda: live.blocked is not None)
         robot = (await kit.http.get("/api/v1/robots/tow-1", headers=kit.auth())).json()
         assert robot["blocked"]["obstacle"] == "object"
+        assert robot["blocked"]["at"] == {"x": 11.2, "y": 2.05}  # where the robot saw it
         assert robot["blocked"]["reason"] == "blocked by an object 0.41 m ahead for 10 s"
         assert robot["status"] != "fault"
         await agent.client.send_event(
