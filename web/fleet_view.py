@@ -17,6 +17,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import ValidationError
 
+from protocol.floor_objects import FloorSnapshot
 from protocol.geometry import FloatArray, Pose2D
 from protocol.hospital_map import HospitalMap
 from protocol.robot import DEFAULT_WHEELCHAIR, WHEELCHAIR_CATALOG
@@ -30,6 +31,7 @@ LinkState = Literal["connecting", "live", "reconnecting", "signed out"]
 MAX_FINISHED_RIDES = 100  # finished rides kept for the ride table, newest first
 CROSS_TRACK_WINDOW_S = 60.0  # [s] history shown in the cross-track plot
 TELEMETRY_FRESH_S = 2.0  # [s] while the agent streams, its pose beats the REST row's
+FLOOR_STALE_S = 5.0  # [s] a simulator's floor not refreshed this long is no longer shown
 
 
 @dataclass(frozen=True, slots=True)
@@ -168,6 +170,8 @@ class FleetView:
     robots_revision: int = 0
     rides_revision: int = 0
     rejected: deque[str] = field(default_factory=lambda: deque(maxlen=20))
+    floor: FloorSnapshot | None = None  # a simulator's people and parked objects (web.floor_feed)
+    floor_at_s: float = -math.inf  # when it arrived
     _map_fingerprint: str = ""
 
     # -- snapshots ---------------------------------------------------------------
@@ -199,6 +203,14 @@ class FleetView:
             self._put_ride(ride)
         self._trim_finished()
         self.rides_revision += 1
+
+    def set_floor(self, snapshot: FloorSnapshot, *, now_s: float) -> None:
+        """A simulator's newest floor (only a simulator knows where people walk)."""
+        self.floor, self.floor_at_s = snapshot, now_s
+
+    def fresh_floor(self, now_s: float) -> FloorSnapshot | None:
+        """The simulator's floor, unless it has not been refreshed for ``FLOOR_STALE_S``."""
+        return self.floor if now_s - self.floor_at_s <= FLOOR_STALE_S else None
 
     def start_stream(self) -> None:
         """A new event-stream session: sequence numbers start over."""

@@ -86,7 +86,9 @@ class FleetGui:
             return False
         self._last_refresh_s = now_s
         now = now or datetime.now(UTC)
-        self.fleet_table.content = fleet_table_html(view, selected=self.robot_panel.selected)
+        self.fleet_table.content = fleet_table_html(
+            view, selected=self.robot_panel.selected, now=now
+        )
         self.rides_table.content = rides_table_html(view, now=now)
         self.rides.refresh(view)
         self.robot_panel.refresh(view, now_s=now_s)

@@ -39,6 +39,26 @@ class PoseWire(_Wire):
         return Pose2D(self.x, self.y, self.yaw_rad)
 
 
+class PointWire(_Wire):
+    """A point in G as the API writes it."""
+
+    x: float = Field(description="[m]")
+    y: float = Field(description="[m]")
+
+
+class BlockedInfo(_Wire):
+    """A robot its protective field has held before something in its way longer than
+    its limit (``blocked`` of a robot row), until it drives on."""
+
+    obstacle: str = "obstacle"  # person, object, robot, or obstacle (cannot tell)
+    since: datetime
+    reason: str | None = None
+    at: PointWire | None = None  # where its depth camera saw it, if it said
+
+    def since_time(self) -> datetime:
+        return _aware(self.since)
+
+
 class RobotInfo(_Wire):
     """One row of ``GET /api/v1/robots`` (and the data of a ``robot.updated`` event)."""
 
@@ -54,6 +74,7 @@ class RobotInfo(_Wire):
     cross_track_m: float | None = None
     ride_id: str | None = None
     last_seen_at: datetime | None = None
+    blocked: BlockedInfo | None = None
 
     @property
     def label(self) -> str:

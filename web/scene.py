@@ -1,4 +1,5 @@
-"""The 3D fleet scene: the floor from the map, then every robot and waiting chair.
+"""The 3D fleet scene: the floor from the map, then every robot and waiting chair,
+and what stands in the robots' way (``web.floor_overlay``).
 
 ``FleetScene.build_map`` draws the static part once per map (floor texture,
 walls, station and area labels); ``FleetScene.sync`` runs at the render rate and
@@ -24,6 +25,7 @@ from protocol.robot import WHEELCHAIR_CATALOG, RobotSpec
 from web.avatar import ChairNode, OverlayLayers, RobotAvatar
 from web.fleet_view import FleetView
 from web.floor import STATION_KIND_RGB, FloorImage, render_floor
+from web.floor_overlay import FloorOverlay
 from web.glb import LINEAR_MIPMAP_NEAREST, glb_bytes, image_quad_glb
 from web.meshes import merged, part_mesh
 from web.overlays import FleetLayer, FleetTrails
@@ -111,6 +113,7 @@ class FleetScene:
             routes=FleetLayer(self.scene, "/paths/routes", "segments", thickness=ROUTE_WIDTH_PX),
         )
         self.trails = FleetTrails(self.scene, "/paths/trails")
+        self.floor = FloorOverlay(self.scene)  # people, parked objects, blocked robots
 
     # -- static map -----------------------------------------------------------
     def build_map(self, hmap: HospitalMap) -> None:
@@ -250,6 +253,7 @@ class FleetScene:
                 )
             self._sync_overlays(view, now_s)
             self._sync_waiting(view)
+            self.floor.sync(snapshot=view.fresh_floor(now_s), robots=view.robots, poses=view.poses)
 
     def _sync_overlays(self, view: FleetView, now_s: float) -> None:
         """Resend each fleet-wide overlay node whose robots' parts changed this frame."""
@@ -278,6 +282,7 @@ class FleetScene:
         names = set(self.map_nodes)
         layers = (self.layers.waypoints, self.layers.arcs, self.layers.routes)
         names |= {layer.name for layer in (*layers, *self.trails.layers)}
+        names |= self.floor.node_names()
         for avatar in self.avatars.values():
             names.add(avatar.root.name)
             names |= {avatar.body.name, avatar.label.name, avatar.chair.root.name}

@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import colorsys
 import zlib
+from datetime import datetime, timedelta
 
 from protocol.states import RideStatus, RobotStatus
+from web.models import BlockedInfo
 
 RGB = tuple[int, int, int]
 
@@ -109,3 +111,19 @@ def stable_rgb(name: str) -> RGB:
 
 def css_rgb(rgb: RGB) -> str:
     return f"rgb({rgb[0]},{rgb[1]},{rgb[2]})"
+
+
+def blocked_caption(blocked: BlockedInfo, *, now: datetime) -> str:
+    """ "blocked by a person since 09:32:05 (2 min)": what, and since when (UTC)."""
+    kind = blocked.obstacle
+    what = f"an {kind}" if kind[:1] in "aeiou" else f"a {kind}"
+    since = blocked.since_time()
+    return f"blocked by {what} since {since:%H:%M:%S} ({held_for(now - since)})"
+
+
+def held_for(delta: timedelta) -> str:
+    """A wait in seconds, from two minutes on in minutes."""
+    seconds = max(0.0, delta.total_seconds())
+    if seconds < 120.0:
+        return f"{seconds:.0f} s"
+    return f"{seconds / 60.0:.0f} min"

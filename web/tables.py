@@ -7,18 +7,19 @@ reason containing ``<script>`` shows as text.
 
 from __future__ import annotations
 
-from datetime import datetime
+from datetime import UTC, datetime
 from html import escape
 
 from web.fleet_view import FleetView, LinkStatus
 from web.models import RideInfo, RobotInfo
-from web.status import css_rgb, ride_status_rgb, robot_status_rgb
+from web.status import blocked_caption, css_rgb, ride_status_rgb, robot_status_rgb
 
 TABLE_STYLE = "width:100%;border-collapse:collapse;font-size:12px;line-height:1.35"
 CELL_STYLE = "padding:2px 4px;border-bottom:1px solid #e3e3e3;text-align:left"
 HEAD_STYLE = CELL_STYLE + ";font-weight:600;color:#555"
 BLOCK_STYLE = "padding:0 0.75em;font-size:12px"  # viser's HTML blocks have no side margin
 LOW_BATTERY_SOC = 0.2  # below this the battery cell turns red
+BLOCKED_CSS = "#c62828"  # a blocked robot's line under its status
 
 
 def format_age(seconds: float) -> str:
@@ -65,7 +66,18 @@ def _battery(soc: float | None) -> str:
     return f'<span style="color:{color}">{pct} %</span>'
 
 
-def _robot_row(robot: RobotInfo, view: FleetView, selected: str | None) -> str:
+def _status_cell(robot: RobotInfo, now: datetime) -> str:
+    """The status badge; a blocked robot adds what blocks it and since when (the
+    robot's own words as the tooltip)."""
+    badge = _badge(robot.status, robot_status_rgb(robot.status))
+    if robot.blocked is None:
+        return _td(badge, title=robot.status_reason)
+    caption = escape(blocked_caption(robot.blocked, now=now))
+    line = f'<br><span style="color:{BLOCKED_CSS};font-weight:600">{caption}</span>'
+    return _td(badge + line, title=robot.blocked.reason or robot.status_reason)
+
+
+def _robot_row(robot: RobotInfo, view: FleetView, selected: str | None, now: datetime) -> str:
     live = view.live_figures(robot.id)
     speed, xtrack = live.speed_mps, live.cross_track_m
     dim = "" if robot.connected else ";color:#999"
@@ -73,7 +85,7 @@ def _robot_row(robot: RobotInfo, view: FleetView, selected: str | None) -> str:
     return (
         f'<tr data-robot-id="{escape(robot.id)}">'
         + _td(escape(robot.label), title=robot.id, extra=dim + mark)
-        + _td(_badge(robot.status, robot_status_rgb(robot.status)), title=robot.status_reason)
+        + _status_cell(robot, now)
         + _td(escape(live.mode or "–"), extra=dim)
         + _td(_battery(live.battery_soc))
         + _td(escape(short_id(robot.ride_id)) or "–", title=robot.ride_id)
@@ -83,9 +95,13 @@ def _robot_row(robot: RobotInfo, view: FleetView, selected: str | None) -> str:
     )
 
 
-def fleet_table_html(view: FleetView, *, selected: str | None = None) -> str:
-    """Robot, status, mode, battery, ride, speed and cross-track error per robot."""
-    rows = [_robot_row(view.robots[rid], view, selected) for rid in view.robot_ids()]
+def fleet_table_html(
+    view: FleetView, *, selected: str | None = None, now: datetime | None = None
+) -> str:
+    """Robot, status (and what blocks it), mode, battery, ride, speed and cross-track
+    error per robot."""
+    now = now or datetime.now(UTC)
+    rows = [_robot_row(view.robots[rid], view, selected, now) for rid in view.robot_ids()]
     head = ["Robot", "Status", "Mode", "Battery", "Ride", "Speed", "Cross-track"]
     return _table(head, rows, "no robots registered yet")
 

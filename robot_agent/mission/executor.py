@@ -213,7 +213,7 @@ class MissionExecutor:
             return
         pose = self.context.localization.robot_pose
         for notice in guard.drain():
-            what = f"a {notice.what}" if notice.what != "obstacle" else "an obstacle"
+            what = f"an {notice.what}" if notice.what[:1] in "aeiou" else f"a {notice.what}"
             reason = {
                 "blocked": f"blocked by {what} {notice.clearance_m:.2f} m ahead for "
                 f"{notice.held_s:.0f} s",

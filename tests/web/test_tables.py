@@ -125,3 +125,22 @@ def test_summary_shows_the_link_state() -> None:
     assert "live" in summary_html(view) and "1 robot (1 idle) · 0 active rides" in summary_html(
         view
     )
+
+
+def test_a_blocked_robot_says_in_its_row_what_blocks_it_and_since_when() -> None:
+    view = FleetView()
+    since = "2026-12-22T09:30:05Z"
+    blocked = {"obstacle": "object", "since": since, "reason": "blocked by an object 0.41 m "
+               "ahead for 10 s <b>", "at": {"x": 5.95, "y": 6.04}}  # fmt: skip
+    for rid, extra in (("tow-1", {"blocked": blocked}), ("tow-2", {})):
+        robot = {"id": rid, "status": "busy", "connected": True, **extra}
+        view.apply_event(_event("robot.updated", robot), now_s=0)
+    html = fleet_table_html(view, now=datetime(2026, 12, 22, 9, 31, 0, tzinfo=UTC))
+    row = html.split('data-robot-id="tow-1"')[1].split("</tr>")[0]
+    assert "blocked by an object since 09:30:05 (55 s)" in row
+    assert 'title="blocked by an object 0.41 m ahead for 10 s &lt;b&gt;"' in row  # escaped
+    other = html.split('data-robot-id="tow-2"')[1].split("</tr>")[0]
+    assert "blocked" not in other
+    # it drove on: the dispatcher's next row has no blocked
+    view.apply_event(_event("robot.updated", {"id": "tow-1", "status": "busy"}), now_s=1)
+    assert "blocked" not in fleet_table_html(view)

@@ -1,5 +1,5 @@
 """What a browser's viser WebSocket received, decoded: the scene nodes as the page
-knows them (type, visibility, how many points), so browser tests can assert on
+knows them (type, visibility, how many points, a label's text), so browser tests can assert on
 the overlays with numbers instead of on pixels (where their points are, in what
 colours).
 
@@ -27,8 +27,11 @@ class WireNode:
     points: int = 0  # 3-vectors in its latest ``points`` array (point clouds, segments x 2)
     xyz: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # those 3-vectors
     rgb: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.uint8))  # per vector
+    text: str = ""  # a label's text
 
     def set(self, props: dict[str, Any], buffers: list[np.ndarray]) -> None:
+        if isinstance(text := props.get("text"), str):
+            self.text = text
         if (points := _array(props.get("points"), buffers)) is not None:
             self.xyz = points.astype(np.float64).reshape(-1, 3)
             self.points = len(self.xyz)
