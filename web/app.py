@@ -31,6 +31,7 @@ import viser
 
 from web.client import ApiError, DispatcherClient, DispatcherError, DispatcherUnreachable, FleetSync
 from web.fleet_view import FleetView
+from web.floor_feed import FloorFeed
 from web.gui import ClientGui
 from web.models import SignedIn
 from web.scene import FleetScene
@@ -161,11 +162,17 @@ class Dashboard:
         idle_timeout_s: float = IDLE_TIMEOUT_S,
         render_hz: float = RENDER_HZ,
         snapshot_every_s: float = 10.0,
+        floor_feed_url: str | None = None,
     ) -> None:
+        """``floor_feed_url``: a simulator's floor (people, parked objects) to draw too
+        (``web.floor_feed``); a real deployment has none."""
         if idle_timeout_s <= 0:
             raise ValueError(f"idle_timeout_s must be positive, got {idle_timeout_s}")
         self.client = DispatcherClient(api_url, token=None)
         self.view = FleetView()
+        self.floor_feed = (
+            FloorFeed(floor_feed_url, self.view) if floor_feed_url is not None else None
+        )
         self.sync = FleetSync(
             self.client, self.view, snapshot_every_s=snapshot_every_s, token_source=self._read_token
         )
@@ -237,12 +244,15 @@ class Dashboard:
         self.traffic_task = asyncio.create_task(
             TrafficOverlay(self.client, lambda: self.server, run_on_viser_loop).run()
         )
+        tasks = [sync_task, check_task]
+        if self.floor_feed is not None:
+            tasks.append(asyncio.create_task(self.floor_feed.run(), name="floor-feed"))
         if ready is not None:
             ready.set()
         try:
             await self._render_loop()
         finally:
-            for task in (sync_task, check_task):
+            for task in tasks:
                 task.cancel()
                 with contextlib.suppress(asyncio.CancelledError):
                     await task
@@ -320,10 +330,16 @@ def run_dashboard(
     port: int = 8080,
     viewer_token: str | None = None,
     idle_timeout_s: float = IDLE_TIMEOUT_S,
+    floor_feed_url: str | None = None,
 ) -> None:
     """Serve the dashboard until Ctrl-C."""
     dashboard = Dashboard(
-        api_url, host=host, port=port, viewer_token=viewer_token, idle_timeout_s=idle_timeout_s
+        api_url,
+        host=host,
+        port=port,
+        viewer_token=viewer_token,
+        idle_timeout_s=idle_timeout_s,
+        floor_feed_url=floor_feed_url,
     )
 
     async def main() -> None:

@@ -13,6 +13,7 @@ import asyncio
 import logging
 import os
 import signal
+import sys
 
 from cli.commands.vda_options import add_vda_options, vda_link, vda_transport
 from cli.errors import CliError
@@ -67,6 +68,24 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="chairs always parked within the ramp's capture (no outliers)",
     )
     parser.add_argument(
+        "--people", type=int, default=0, metavar="N", help="people walking the floor (default 0)"
+    )
+    parser.add_argument(
+        "--obstacles",
+        type=int,
+        default=0,
+        metavar="N",
+        help="beds and carts parked on its tapes for minutes (default 0)",
+    )
+    parser.add_argument(
+        "--publish-floor",
+        type=int,
+        default=None,
+        metavar="PORT",
+        help="serve the simulated floor's people and parked objects on this loopback "
+        "port for the dashboard (towfleet dashboard --floor-feed; 0: any free port)",
+    )
+    parser.add_argument(
         "--state-hz",
         type=float,
         default=5.0,
@@ -97,12 +116,23 @@ def run_agent(args: argparse.Namespace) -> int:
     hospital = load_map(args.map)
     if args.start not in {s.name for s in hospital.stations}:
         raise CliError(f"--start: unknown station {args.start!r}")
+    if args.people < 0 or args.obstacles < 0:
+        raise CliError("--people, --obstacles: counts must be >= 0")
+    if args.publish_floor is not None and not 0 <= args.publish_floor <= 65535:
+        raise CliError(f"--publish-floor: {args.publish_floor} is not a port number")
     try:
         floor = SimFloor(hospital, seed=args.seed, lighting=args.lighting,
                          camera_hz=args.camera_hz, speed=args.speed,
-                         chair_outliers=not args.careful_porters)  # fmt: skip
+                         chair_outliers=not args.careful_porters,
+                         people=args.people, obstacles=args.obstacles)  # fmt: skip
     except ValueError as exc:
         raise CliError(str(exc)) from exc
+    if args.publish_floor is not None:
+        try:
+            url = floor.publish_floor(port=args.publish_floor)
+        except OSError as exc:
+            raise CliError(f"--publish-floor: port {args.publish_floor}: {exc.strerror}") from exc
+        print(f"towfleet agent {args.robot_id}: floor at {url}", file=sys.stderr)
     hw = floor.add_robot(args.robot_id, args.start)
     transport = vda_transport(args.robot_id, vda, hospital, floor.world.spec) if vda else None
     agent = RobotAgent(
@@ -123,6 +153,9 @@ def run_agent(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from exc
     except ValueError as exc:
         raise CliError(str(exc)) from exc
+    finally:
+        if floor.publisher is not None:
+            floor.publisher.close()
     return 0
 
 

@@ -87,6 +87,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="a signed-in tab left alone this long is signed out "
         f"[env TOWFLEET_DASHBOARD_IDLE_TIMEOUT_S, default {DEFAULT_IDLE_TIMEOUT_S:.0f}]",
     )
+    parser.add_argument(
+        "--floor-feed",
+        default=env.get("TOWFLEET_FLOOR_FEED") or None,
+        metavar="URL",
+        help="a simulator's floor to draw too: its people and parked beds and carts "
+        "(towfleet agent --publish-floor prints the URL) [env TOWFLEET_FLOOR_FEED]",
+    )
     for retired in ("--token", "--admin-token"):  # caught to say why, not "unrecognized"
         parser.add_argument(retired, default=None, help=argparse.SUPPRESS)
     parser.set_defaults(run=run)
@@ -115,6 +122,9 @@ def check_args(args: argparse.Namespace) -> tuple[str, int, float]:
         idle_s = _env_seconds("TOWFLEET_DASHBOARD_IDLE_TIMEOUT_S", DEFAULT_IDLE_TIMEOUT_S)
     if not 0 < idle_s < float("inf"):
         raise CliError(f"--idle-timeout-s must be a positive number of seconds, got {idle_s}")
+    feed = getattr(args, "floor_feed", None)
+    if feed is not None and urlsplit(feed).scheme not in ("http", "https"):
+        raise CliError(f"--floor-feed must look like http://host:port/floor, got {feed!r}")
     return api_url, port, idle_s
 
 
@@ -132,5 +142,6 @@ def run(args: argparse.Namespace) -> int:
         port=port,
         viewer_token=os.environ.get("TOWFLEET_VIEWER_TOKEN") or None,
         idle_timeout_s=idle_timeout_s,
+        floor_feed_url=args.floor_feed,
     )
     return 0

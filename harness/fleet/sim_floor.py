@@ -14,6 +14,8 @@ import asyncio
 import time
 from collections.abc import Callable
 
+from harness.fleet.floor_publisher import FloorPublisher
+from harness.fleet.floor_snapshot import floor_snapshot
 from harness.rides.chairs import RideWorld
 from protocol.agent_link import Order
 from protocol.hospital_map import HospitalMap
@@ -22,6 +24,8 @@ from robot_agent.mission.events import MissionEvent
 from sim.hardware import SimHardware
 from sim.lighting import LightingPreset
 from sim.world import World
+
+PUBLISH_EVERY_S = 0.2  # [s] of simulated time between two published floors (if published)
 
 
 class SimFloor:
@@ -53,6 +57,16 @@ class SimFloor:
         self._wall0: float | None = None
         self._sim0 = 0.0
         self.steps = 0
+        self.publisher: FloorPublisher | None = None
+        self._published_s = -PUBLISH_EVERY_S
+
+    def publish_floor(self, *, host: str = "127.0.0.1", port: int = 0) -> str:
+        """Serve this floor's people and parked objects (``harness.fleet.floor_publisher``)
+        while it runs; returns the URL a dashboard reads (``--floor-feed``)."""
+        if self.publisher is None:
+            self.publisher = FloorPublisher(host, port)
+            self.publisher.publish(floor_snapshot(self.world))
+        return self.publisher.url
 
     def add_robot(self, robot_id: str, station: str) -> SimHardware:
         pose = self.world.hospital.station(station).pose.pose()
@@ -105,6 +119,9 @@ class SimFloor:
             self.world.step()
             self.steps += 1
         self.world.drain_events()
+        if self.publisher is not None and self.world.t_s - self._published_s >= PUBLISH_EVERY_S:
+            self.publisher.publish(floor_snapshot(self.world))
+            self._published_s = self.world.t_s
         if self.speed <= 0:
             await asyncio.sleep(0)
             return

@@ -247,6 +247,10 @@ def test_command_errors_name_the_flag(monkeypatch: pytest.MonkeyPatch) -> None:
         check_args(_args("--port", "70000"))
     with pytest.raises(CliError, match="--idle-timeout-s must be a positive number"):
         check_args(_args("--idle-timeout-s", "0"))
+    with pytest.raises(
+        CliError, match="--floor-feed must look like http://host:port/floor, got 'sim:8090'"
+    ):
+        check_args(_args("--floor-feed", "sim:8090"))
     # the dashboard holds no staff or admin token any more, and says so
     with pytest.raises(CliError, match="--token: the dashboard no longer holds a token"):
         check_args(_args("--token", "t"))
