@@ -148,7 +148,10 @@ class VdaLinkClient:
         order = self.view.order
         if order is None or order_id != order.orderId:
             return
-        self.view.on_event(kind, node_id, reason, obstacle=obstacle, blocked_for_s=blocked_for_s)
+        at = (obstacle_at.x_m, obstacle_at.y_m) if obstacle_at is not None else None
+        self.view.on_event(
+            kind, node_id, reason, obstacle=obstacle, blocked_for_s=blocked_for_s, obstacle_at=at
+        )
         if kind == "cancelled":
             for action_id in self._cancels:
                 self.view.instant_done(action_id, "cancelOrder", "FINISHED", reason)

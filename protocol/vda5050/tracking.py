@@ -24,7 +24,7 @@ from protocol.agent_link import (
     Pose,
     State,
 )
-from protocol.link_parts import MAX_COORD_M, OrderStatus, RobotMode
+from protocol.link_parts import MAX_COORD_M, OrderStatus, Point, RobotMode
 from protocol.vda5050.actions import NODE_ACTION_TO_VDA
 from protocol.vda5050.messages import TERMINAL, ActionState, VdaState
 from protocol.vda5050.vehicle_view import FIELD_WAITED_KEY
@@ -47,6 +47,7 @@ class EventDraft:
     reason: str | None = None
     obstacle: ObstacleKind | None = None  # blocked: what the robot takes it for
     blocked_for_s: float | None = None  # blocked: how long it had waited
+    obstacle_at: Point | None = None  # blocked, emergency_stop: where it was seen
 
 
 @dataclass
@@ -238,13 +239,15 @@ class VehicleTracker:
         for kind in sorted(shown.keys() - self.field):
             e = shown[kind]
             refs = {r.referenceKey: r.referenceValue for r in e.errorReferences or []}
+            at = _point(refs.get("obstacleX"), refs.get("obstacleY"))
             if kind == "blocked":
                 out.append(EventDraft("blocked", self.order.order_id, reason=e.errorDescription,
                                       obstacle=_obstacle(refs.get("obstacle")),
-                                      blocked_for_s=_seconds(refs.get(FIELD_WAITED_KEY))))  # fmt: skip
+                                      blocked_for_s=_seconds(refs.get(FIELD_WAITED_KEY)),
+                                      obstacle_at=at))  # fmt: skip
             else:
                 out.append(EventDraft("emergency_stop", self.order.order_id,
-                                      reason=e.errorDescription))  # fmt: skip
+                                      reason=e.errorDescription, obstacle_at=at))  # fmt: skip
         if "blocked" in self.field and "blocked" not in shown:
             out.append(EventDraft("unblocked", self.order.order_id))
         self.field = set(shown)
@@ -311,3 +314,14 @@ def _seconds(value: object) -> float:
     except ValueError:
         return 0.0
     return min(max(seconds, 0.0), 86_400.0) if math.isfinite(seconds) else 0.0
+
+
+def _point(x: object, y: object) -> Point | None:
+    """Where the robot saw its obstacle, if both coordinates read as ones on a floor."""
+    try:
+        xy = float(str(x)), float(str(y))
+    except ValueError:
+        return None
+    if not all(math.isfinite(v) and abs(v) <= MAX_COORD_M for v in xy):
+        return None
+    return Point(x_m=xy[0], y_m=xy[1])

@@ -107,9 +107,11 @@ class OrderView:
         *,
         obstacle: str | None = None,
         blocked_for_s: float | None = None,
+        obstacle_at: tuple[float, float] | None = None,
     ) -> None:
-        """Apply one mission event of the current order (``obstacle`` and
-        ``blocked_for_s``: a ``blocked`` one's, written as the warning's references)."""
+        """Apply one mission event of the current order (``obstacle``, ``blocked_for_s``
+        and ``obstacle_at``, where it was seen: the protective field's, written as the
+        warning's references)."""
         if self.order is None:
             return
         if kind == "arrived" and node_id is not None:
@@ -133,7 +135,9 @@ class OrderView:
             if kind != "cancelled":
                 self.errors.append(_error(kind, reason, self.order.orderId))
         elif kind in ("blocked", "emergency_stop"):  # the protective field's reports
-            refs = {"obstacle": obstacle, FIELD_WAITED_KEY: blocked_for_s}
+            x, y = obstacle_at if obstacle_at is not None else (None, None)
+            refs = {"obstacle": obstacle, FIELD_WAITED_KEY: blocked_for_s, "obstacleX": x,
+                    "obstacleY": y}  # fmt: skip
             warning = _error(kind, reason, self.order.orderId, level="WARNING", refs=refs)
             self.errors = [e for e in self.errors if e.errorType != kind] + [warning]
         elif kind == "unblocked":
@@ -196,7 +200,11 @@ def _error(
     level: str = "FATAL",
     refs: Mapping[str, object] | None = None,
 ) -> VdaError:
-    more = [{"referenceKey": k, "referenceValue": str(v)} for k, v in (refs or {}).items() if v]
+    more = [
+        {"referenceKey": k, "referenceValue": str(v)}
+        for k, v in (refs or {}).items()
+        if v is not None and v != ""
+    ]
     return VdaError.model_validate(
         {
             "errorType": {"order_failed": "orderError"}.get(kind, kind),

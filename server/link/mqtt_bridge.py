@@ -352,6 +352,7 @@ class MqttBridge:
             pose=pose,
             obstacle=draft.obstacle,
             blocked_for_s=draft.blocked_for_s,
+            obstacle_at=draft.obstacle_at,
         )
         try:
             await self.listener.on_event(v.robot_id, event)

@@ -131,11 +131,13 @@ def test_the_protective_fields_warnings_come_back_as_its_events(order: Order) ->
     tracker.sent(order)
     tracker.observe(_state(view, driving=True))
     view.on_event("blocked", None, "a person in the protective field", obstacle="person",
-                  blocked_for_s=12.5)  # fmt: skip
+                  blocked_for_s=12.5, obstacle_at=(11.25, 0.0))  # fmt: skip
     (blocked,) = tracker.observe(_state(view))
     assert (blocked.kind, blocked.order_id, blocked.obstacle, blocked.blocked_for_s) == (
         "blocked", "ride-7-aa", "person", 12.5,
     )  # fmt: skip
+    assert blocked.obstacle_at is not None  # a coordinate of 0 is a place too
+    assert (blocked.obstacle_at.x_m, blocked.obstacle_at.y_m) == (11.25, 0.0)
     assert blocked.reason == "a person in the protective field"
     assert tracker.observe(_state(view)) == []  # still blocked: nothing new
     view.on_event("emergency_stop", None, "braked hard: 0.18 m to a person")
@@ -156,8 +158,8 @@ def test_a_blocked_warning_from_another_vehicle_maker_reads_safely(order: Order)
                                            {"referenceKey": "blockedForS",
                                             "referenceValue": "1e999"}]}]  # fmt: skip
     events = tracker.observe(VdaState.model_validate(data))
-    assert [(e.kind, e.obstacle, e.blocked_for_s) for e in events][-1] == (
-        "blocked", "obstacle", 0.0,
+    assert [(e.kind, e.obstacle, e.blocked_for_s, e.obstacle_at) for e in events][-1] == (
+        "blocked", "obstacle", 0.0, None,
     )  # fmt: skip
 
 
