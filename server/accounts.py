@@ -3,11 +3,13 @@
 A password is hashed with Argon2id (``pwdlib``, OWASP's parameters) and
 only the hash is stored; passwords are never logged. Signing in
 (``check_sign_in``, then ``record_sign_in``) checks the password, counts failures
-and locks the account for ``LoginPolicy.lockout_s`` after ``max_failures`` in a
-row; a locked account is refused before its password is checked
-(``TooManyAttempts``, 429). A success
-issues a session bearer ``tfs_<id>_<secret>`` valid for ``session_ttl_s``
-(``server.security`` authenticates it); ``end_session`` revokes it.
+per name and locks the name for ``LoginPolicy.lockout_s`` after ``max_failures``
+in a row; a locked name is refused before its password is checked
+(``TooManyAttempts``, 429). A name no account has is counted, slowed and locked in
+the same steps, so the answers and their timing do not tell which names exist. A
+success issues a session bearer ``tfs_<id>_<secret>`` valid for ``session_ttl_s``
+(``server.security`` authenticates it); ``end_session`` revokes it, and
+``purge_ended`` deletes sessions and failure counts nobody needs any more.
 """
 
 from __future__ import annotations
@@ -22,10 +24,12 @@ from typing import Literal, get_args
 
 from pwdlib import PasswordHash
 from pwdlib.hashers.argon2 import Argon2Hasher
-from sqlalchemy import select, update
+from sqlalchemy import delete, select, update
+from sqlalchemy.dialects.postgresql import insert as postgresql_insert
+from sqlalchemy.dialects.sqlite import insert as sqlite_insert
 from sqlalchemy.ext.asyncio import AsyncSession
 
-from server.db.models import User, UserSession, utcnow
+from server.db.models import SignInFailure, User, UserSession, utcnow
 from server.domain.errors import (
     Forbidden,
     InvalidRequest,
@@ -128,7 +132,6 @@ async def create_user(
         user.password_hash = await hash_password(password)
     if await find_user(session, username) is not None:
         raise InvalidRequest("username", f"a user named {username!r} exists already")
-    user.failed_logins = 0
     session.add(user)
     await session.flush()
     return user
@@ -153,8 +156,7 @@ async def set_password(session: AsyncSession, username: str, password: str) -> U
     """A new password; the person's sessions end and a lock is lifted."""
     user = await _existing(session, username)
     user.password_hash = await hash_password(password)
-    user.failed_logins = 0
-    user.locked_until = None
+    await session.execute(delete(SignInFailure).where(SignInFailure.username == username))
     await revoke_sessions(session, user.id)
     return user
 
@@ -172,10 +174,10 @@ async def list_users(session: AsyncSession) -> list[User]:
     return list((await session.scalars(select(User).order_by(User.username))).all())
 
 
-def locked_for_s(user: User, now: datetime) -> float:
-    if user.locked_until is None or user.locked_until <= now:
+def locked_for_s(failure: SignInFailure | None, now: datetime) -> float:
+    if failure is None or failure.locked_until is None or failure.locked_until <= now:
         return 0.0
-    return (user.locked_until - now).total_seconds()
+    return (failure.locked_until - now).total_seconds()
 
 
 def _locked(username: str, wait_s: float) -> TooManyAttempts:
@@ -218,51 +220,87 @@ class Refused:
 
 @dataclass(frozen=True, slots=True)
 class Attempt:
-    """A checked password: whose account (None: no such password account) and whether
-    it matched. Checked outside any transaction, so hashing never holds a write lock."""
+    """A checked password: the name tried, whose account (None: no such password
+    account) and whether it matched. Checked outside any transaction, so hashing
+    never holds a write lock."""
 
+    username: str
     user_id: int | None
     matched: bool
 
 
 async def check_sign_in(session: AsyncSession, username: str, password: str) -> Attempt | Refused:
-    """Verify the password (Argon2, tens of ms); a locked account is refused first."""
-    user = await find_user(session, username)
-    if user is not None and (wait_s := locked_for_s(user, utcnow())) > 0:
+    """Verify the password (Argon2, tens of ms); a locked name is refused first,
+    whether an account has it or not."""
+    failure = await session.get(SignInFailure, username)
+    if (wait_s := locked_for_s(failure, utcnow())) > 0:
         return Refused(_locked(username, wait_s), 0.0)
+    user = await find_user(session, username)
     stored = user.password_hash if user is not None and user.password_hash else None
     # No stored password is longer; a longer one is wrong, after the same work.
     fits = len(password) <= MAX_PASSWORD_LENGTH
     candidate = password if fits else password[:MAX_PASSWORD_LENGTH]
     matched = await asyncio.to_thread(hasher().verify, candidate, stored or _dummy_hash())
     ok = matched and fits and stored is not None
-    return Attempt(user.id if user is not None and stored else None, ok)
+    return Attempt(username, user.id if user is not None and stored else None, ok)
+
+
+async def _failures_for_update(session: AsyncSession, username: str) -> SignInFailure:
+    """The name's failure row under a row lock, created (empty) if it has none yet;
+    concurrent first failures of one name meet at the primary key, not in a race."""
+    row = await session.get(SignInFailure, username, with_for_update=True)
+    if row is not None:
+        return row
+    dialect = session.bind.dialect.name if session.bind is not None else "sqlite"
+    insert = postgresql_insert if dialect == "postgresql" else sqlite_insert
+    await session.execute(
+        insert(SignInFailure)
+        .values(username=username, failed_logins=0, last_failed_at=utcnow())
+        .on_conflict_do_nothing(index_elements=["username"])
+    )
+    row = await session.get(SignInFailure, username, with_for_update=True, populate_existing=True)
+    assert row is not None  # inserted just now, or by the concurrent guess
+    return row
+
+
+def _count_failure(failure: SignInFailure, now: datetime, policy: LoginPolicy) -> Refused:
+    """One more failure in a row (a run older than ``lockout_s`` is forgotten first);
+    the one at ``max_failures`` locks the name for ``lockout_s``."""
+    if failure.failed_logins and now - failure.last_failed_at >= timedelta(
+        seconds=policy.lockout_s
+    ):
+        failure.failed_logins = 0
+    failure.failed_logins += 1
+    failure.last_failed_at = now
+    if failure.failed_logins >= policy.max_failures:
+        failure.failed_logins = 0
+        failure.locked_until = now + timedelta(seconds=policy.lockout_s)
+        return Refused(_locked(failure.username, policy.lockout_s), 0.0)
+    return Refused(Unauthenticated(WRONG), policy.slowdown_s * failure.failed_logins)
 
 
 async def record_sign_in(
     session: AsyncSession, attempt: Attempt, *, policy: LoginPolicy
 ) -> SignedIn | Refused:
-    """Count a failure (locking at the limit) or open a session, under a row lock, so
-    concurrent guesses are all counted."""
-    if attempt.user_id is None:
-        return Refused(Unauthenticated(WRONG), policy.slowdown_s)
-    user = await session.get(User, attempt.user_id, with_for_update=True)
-    if user is None:
-        return Refused(Unauthenticated(WRONG), policy.slowdown_s)
+    """Count a failure (locking at the limit) or open a session, under a row lock on
+    the name, so concurrent guesses are all counted. A name without an account takes
+    the same steps as one with an account: the answers and their delays are the same."""
     now = utcnow()
-    if (wait_s := locked_for_s(user, now)) > 0:  # locked by a concurrent guess meanwhile
-        return Refused(_locked(user.username, wait_s), 0.0)
     if not attempt.matched:
-        user.failed_logins += 1
-        if user.failed_logins >= policy.max_failures:
-            user.failed_logins = 0
-            user.locked_until = now + timedelta(seconds=policy.lockout_s)
-            return Refused(_locked(user.username, policy.lockout_s), 0.0)
-        return Refused(Unauthenticated(WRONG), policy.slowdown_s * user.failed_logins)
+        counted = await _failures_for_update(session, attempt.username)
+        if (wait_s := locked_for_s(counted, now)) > 0:  # locked by a concurrent guess
+            return Refused(_locked(attempt.username, wait_s), 0.0)
+        return _count_failure(counted, now, policy)
+    failure = await session.get(SignInFailure, attempt.username, with_for_update=True)
+    if (wait_s := locked_for_s(failure, now)) > 0:
+        return Refused(_locked(attempt.username, wait_s), 0.0)
+    user = await session.get(User, attempt.user_id, with_for_update=True)
+    if user is None:  # matched implies an account; gone only if deleted meanwhile
+        return Refused(Unauthenticated(WRONG), policy.slowdown_s)
     if user.disabled_at is not None:
         return Refused(Unauthenticated(f"the account {user.username!r} is disabled"), 0.0)
-    user.failed_logins = 0
-    user.locked_until = None
+    if failure is not None:
+        await session.delete(failure)
     return await open_session(session, user, method="password", policy=policy)
 
 
@@ -276,12 +314,47 @@ async def sign_in(
     return await record_sign_in(session, attempt, policy=policy)
 
 
+async def failures_of(session: AsyncSession, usernames: list[str]) -> dict[str, SignInFailure]:
+    """The failure rows of these names (for the admins' view of locks)."""
+    if not usernames:
+        return {}
+    rows = await session.scalars(select(SignInFailure).where(SignInFailure.username.in_(usernames)))
+    return {row.username: row for row in rows}
+
+
 async def end_session(session: AsyncSession, session_id: str) -> bool:
     row = await session.get(UserSession, session_id)
     if row is None or row.revoked_at is not None:
         return False
     row.revoked_at = utcnow()
     return True
+
+
+async def purge_ended(
+    session: AsyncSession, *, keep_s: float, lockout_s: float, now: datetime | None = None
+) -> tuple[int, int]:
+    """Delete sessions that expired or were revoked more than ``keep_s`` ago (kept that
+    long, a late bearer still hears "the session has ended"), and failure counts that
+    are forgotten already (``lockout_s`` after the last failure, no lock in force).
+    Returns how many sessions and failure rows went."""
+    now = now or utcnow()
+    ended_before = now - timedelta(seconds=keep_s)
+    sessions = await session.execute(
+        delete(UserSession).where(
+            (UserSession.expires_at <= ended_before) | (UserSession.revoked_at <= ended_before)
+        )
+    )
+    failures = await session.execute(
+        delete(SignInFailure).where(
+            SignInFailure.last_failed_at <= now - timedelta(seconds=lockout_s),
+            SignInFailure.locked_until.is_(None) | (SignInFailure.locked_until <= now),
+        )
+    )
+    return _count(sessions), _count(failures)
+
+
+def _count(result: object) -> int:
+    return int(getattr(result, "rowcount", 0) or 0)
 
 
 async def sign_in_federated(

@@ -66,6 +66,24 @@ class Settings(BaseSettings):
         le=5,
         description="each failed sign-in in a row holds its answer this much longer",
     )
+    session_retention_hours: float = Field(
+        default=24.0,
+        ge=0,
+        description="an expired or signed-out session is deleted this long after it ended "
+        "(until then a late bearer is told the session ended)",
+    )
+    session_purge_interval_s: float = Field(
+        default=3600.0,
+        gt=0,
+        description="how often the dispatcher deletes ended sessions and forgotten "
+        "sign-in failures",
+    )
+    trusted_proxy_tokens: Annotated[list[str], NoDecode] = Field(
+        default_factory=list,
+        description="comma-separated ids of machine tokens (the dashboard's viewer token) "
+        "whose X-Forwarded-For on sign-in requests is trusted as the browser's address; "
+        "from every other caller the header is ignored",
+    )
     oidc_issuer: str | None = Field(
         default=None,
         description="OpenID Connect issuer URL of the hospital's identity provider; "
@@ -226,9 +244,9 @@ class Settings(BaseSettings):
         default=True, description="log one line per HTTP request (tokens redacted)"
     )
 
-    @field_validator("cors_origins", mode="before")
+    @field_validator("cors_origins", "trusted_proxy_tokens", mode="before")
     @classmethod
-    def _split_origins(cls, value: object) -> object:
+    def _split_list(cls, value: object) -> object:
         if isinstance(value, str):
             return [part.strip() for part in value.split(",") if part.strip()]
         return value

@@ -1,4 +1,4 @@
-"""``towfleet users create|list|disable|set-password``: people who sign in.
+"""``towfleet users create|list|disable|set-password|purge-sessions``: people who sign in.
 
 A password is asked on the terminal (twice), or read as one line from standard
 input with ``--password-stdin`` (``printf '%s\\n' "$PW" | towfleet users create ...``);
@@ -12,6 +12,7 @@ import argparse
 import getpass
 import sys
 
+from cli.commands.serve import settings_from
 from cli.commands.tokens import database_of, run_db
 from cli.errors import CliError
 from server.accounts import (
@@ -19,10 +20,12 @@ from server.accounts import (
     check_password,
     create_user,
     disable_user,
+    failures_of,
     list_users,
+    purge_ended,
     set_password,
 )
-from server.db.models import User, utcnow
+from server.db.models import SignInFailure, User, utcnow
 from server.db.session import Database
 from server.domain.errors import InvalidRequest, NotFound
 
@@ -39,6 +42,26 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "set-password", help="a new password (ends the sessions, lifts a lock)"
     )
     password.add_argument("name", metavar="NAME")
+    purge = sub.add_parser(
+        "purge-sessions",
+        help="delete sessions that ended (expired or signed out) and old sign-in failures",
+    )
+    purge.add_argument(
+        "--older-than-hours",
+        type=_hours,
+        default=None,
+        metavar="H",
+        help="only sessions that ended at least H hours ago "
+        "(default: TOWFLEET_SESSION_RETENTION_HOURS, 24; 0: every ended one)",
+    )
+    purge.add_argument(
+        "--lockout-s",
+        type=float,
+        default=None,
+        metavar="S",
+        help="the dispatcher's TOWFLEET_LOGIN_LOCKOUT_S: failure counts older than this "
+        "are forgotten already (default: from the environment)",
+    )
     for p in (create, password):
         p.add_argument(
             "--password-stdin",
@@ -47,7 +70,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         )
         # Refused with a reason, and its value swallowed: never echoed in an error.
         p.add_argument("--password", nargs="?", const="", default=None, help=argparse.SUPPRESS)
-    for p in (create, listing, disable, password):
+    for p in (create, listing, disable, password, purge):
         p.add_argument(
             "--database-url",
             metavar="URL",
@@ -57,6 +80,17 @@ def configure(parser: argparse.ArgumentParser) -> None:
     listing.set_defaults(run=run_list)
     disable.set_defaults(run=run_disable)
     password.set_defaults(run=run_set_password)
+    purge.set_defaults(run=run_purge)
+
+
+def _hours(text: str) -> float:
+    try:
+        hours = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number of hours: {text!r}") from None
+    if not 0 <= hours < float("inf"):
+        raise argparse.ArgumentTypeError(f"hours must be 0 or more, got {text}")
+    return hours
 
 
 def read_password(args: argparse.Namespace) -> str:
@@ -102,12 +136,25 @@ def run_create(args: argparse.Namespace) -> int:
     return 0
 
 
-def _state(user: User) -> str:
+def _state(user: User, failure: SignInFailure | None) -> str:
     if user.disabled_at is not None:
         return "disabled"
-    if user.locked_until is not None and user.locked_until > utcnow():
+    if failure is not None and failure.locked_until is not None and failure.locked_until > utcnow():
         return "locked"
     return "active"
+
+
+def _row(u: User, f: SignInFailure | None) -> tuple[str, ...]:
+    until = f.locked_until if f is not None else None
+    return (
+        u.username,
+        u.role,
+        "oidc" if u.oidc_subject else "password",
+        _state(u, f),
+        str(f.failed_logins if f is not None else 0),
+        until.isoformat(timespec="seconds") if until else "-",
+        u.last_login_at.isoformat(timespec="seconds") if u.last_login_at else "-",
+    )
 
 
 def run_list(args: argparse.Namespace) -> int:
@@ -115,18 +162,9 @@ def run_list(args: argparse.Namespace) -> int:
 
     async def work(db: Database) -> list[tuple[str, ...]]:
         async with db.read() as session:
-            return [
-                (
-                    u.username,
-                    u.role,
-                    "oidc" if u.oidc_subject else "password",
-                    _state(u),
-                    str(u.failed_logins),
-                    u.locked_until.isoformat(timespec="seconds") if u.locked_until else "-",
-                    u.last_login_at.isoformat(timespec="seconds") if u.last_login_at else "-",
-                )
-                for u in await list_users(session)
-            ]
+            users = await list_users(session)
+            failures = await failures_of(session, [u.username for u in users])
+            return [_row(u, failures.get(u.username)) for u in users]
 
     rows = run_db(db, work)
     header = ("name", "role", "sign-in", "state", "failed", "locked_until", "last_login")
@@ -164,4 +202,23 @@ def run_set_password(args: argparse.Namespace) -> int:
     except (InvalidRequest, NotFound) as exc:
         raise _refused(exc) from None
     print(f"new password set for {args.name}; their sessions have ended and any lock is lifted")
+    return 0
+
+
+def run_purge(args: argparse.Namespace) -> int:
+    db = database_of(args)
+    settings = settings_from(
+        {"session_retention_hours": args.older_than_hours, "login_lockout_s": args.lockout_s}
+    )
+    hours, lockout_s = settings.session_retention_hours, settings.login_lockout_s
+
+    async def work(db: Database) -> tuple[int, int]:
+        async with db.write() as session:
+            return await purge_ended(session, keep_s=hours * 3600.0, lockout_s=lockout_s)
+
+    sessions, failures = run_db(db, work)
+    print(
+        f"deleted {sessions} ended sessions (ended {hours:g} h ago or more) "
+        f"and {failures} forgotten sign-in failure counts"
+    )
     return 0

@@ -157,8 +157,8 @@ class ApiToken(Base):
 class User(Base):
     """A person who signs in: by password (Argon2 hash only) or through OpenID Connect.
 
-    ``failed_logins`` counts password failures since the last success;
-    ``locked_until`` is set when they reach the limit (``server.accounts``).
+    Failed sign-ins are counted per name in ``sign_in_failures``, not here, so a
+    name without an account is counted and locked the same way.
     """
 
     __tablename__ = "users"
@@ -169,11 +169,23 @@ class User(Base):
     password_hash: Mapped[str | None] = mapped_column(String(256))
     # "<issuer> <sub>" of an OpenID Connect account; None for password accounts
     oidc_subject: Mapped[str | None] = mapped_column(String(512), unique=True)
-    failed_logins: Mapped[int] = mapped_column(Integer, default=0)
-    locked_until: Mapped[datetime | None] = mapped_column(UTCDateTime)
     disabled_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
     last_login_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+
+
+class SignInFailure(Base):
+    """Failed password sign-ins in a row for one sign-in name, whether an account has
+    that name or not (``server.accounts``): ``locked_until`` is set at the limit; the
+    count is forgotten ``lockout_s`` after the last failure. A success deletes the row.
+    """
+
+    __tablename__ = "sign_in_failures"
+
+    username: Mapped[str] = mapped_column(String(64), primary_key=True)
+    failed_logins: Mapped[int] = mapped_column(Integer, default=0)
+    last_failed_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow, index=True)
+    locked_until: Mapped[datetime | None] = mapped_column(UTCDateTime)
 
 
 class UserSession(Base):
@@ -186,7 +198,7 @@ class UserSession(Base):
     user_id: Mapped[int] = mapped_column(ForeignKey("users.id", ondelete="CASCADE"), index=True)
     method: Mapped[str] = mapped_column(String(8))  # password or oidc
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
-    expires_at: Mapped[datetime] = mapped_column(UTCDateTime)
+    expires_at: Mapped[datetime] = mapped_column(UTCDateTime, index=True)
     revoked_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
 
 

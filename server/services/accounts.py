@@ -19,11 +19,13 @@ from server.accounts import (
     SignedIn,
     check_sign_in,
     end_session,
+    failures_of,
     list_users,
+    purge_ended,
     record_sign_in,
     sign_in_federated,
 )
-from server.db.models import User
+from server.db.models import SignInFailure, User
 from server.db.session import Database
 from server.domain.errors import InvalidRequest
 from server.oidc import OidcIdentity
@@ -86,6 +88,26 @@ class AccountService:
         self.tokens.drop(token)
         log.info("user %s signed out", principal.username)
 
-    async def users(self) -> list[User]:
+    async def users(self) -> list[tuple[User, SignInFailure | None]]:
+        """Every account, with its name's failed sign-ins (None: none in a row)."""
         async with self.db.read() as session:
-            return await list_users(session)
+            users = await list_users(session)
+            failures = await failures_of(session, [u.username for u in users])
+        return [(u, failures.get(u.username)) for u in users]
+
+    async def purge(self, *, keep_s: float) -> tuple[int, int]:
+        """Delete sessions ended ``keep_s`` ago and forgotten failure counts."""
+        async with self.db.write() as session:
+            purged = await purge_ended(session, keep_s=keep_s, lockout_s=self.policy.lockout_s)
+        if any(purged):
+            log.info("purged %d ended sessions and %d old sign-in failure counts", *purged)
+        return purged
+
+    async def run_purge(self, *, interval_s: float, keep_s: float) -> None:
+        """``purge`` every ``interval_s`` until cancelled; a failed one is retried next time."""
+        while True:
+            try:
+                await self.purge(keep_s=keep_s)
+            except Exception:
+                log.exception("purging ended sessions failed; retrying")
+            await asyncio.sleep(interval_s)

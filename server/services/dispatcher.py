@@ -103,6 +103,7 @@ class Dispatcher:
         self._wake = asyncio.Event()
         self._task: asyncio.Task[None] | None = None
         self._sweep: asyncio.Task[None] | None = None
+        self._purge: asyncio.Task[None] | None = None
         self._stopping = False
         self._started = time.monotonic()
 
@@ -194,6 +195,13 @@ class Dispatcher:
         if run_loop:
             self._task = asyncio.create_task(self._loop(), name="towfleet-dispatcher")
             self._sweep = asyncio.create_task(self.revocations.run(), name="towfleet-revoked")
+            self._purge = asyncio.create_task(
+                self.accounts.run_purge(
+                    interval_s=self.settings.session_purge_interval_s,
+                    keep_s=self.settings.session_retention_hours * 3600.0,
+                ),
+                name="towfleet-purge",
+            )
         if self.mqtt is not None:
             await self.mqtt.start(wait_s=5.0)
 
@@ -204,12 +212,12 @@ class Dispatcher:
 
     async def stop(self) -> None:
         self.begin_shutdown()
-        for task in (self._task, self._sweep):
+        for task in (self._task, self._sweep, self._purge):
             if task is not None:
                 task.cancel()
                 with contextlib.suppress(asyncio.CancelledError):
                     await task
-        self._task = self._sweep = None
+        self._task = self._sweep = self._purge = None
         if self.mqtt is not None:
             await self.mqtt.stop()
         await self.hub.close_all()

@@ -20,10 +20,10 @@ async def list_users(_principal: AdminDep, dispatcher: DispatcherDep) -> list[Us
             role=u.role,  # type: ignore[arg-type]
             sign_in="oidc" if u.oidc_subject else "password",
             disabled=u.disabled_at is not None,
-            failed_logins=u.failed_logins,
-            locked_until=u.locked_until,
+            failed_logins=f.failed_logins if f is not None else 0,
+            locked_until=f.locked_until if f is not None else None,
             last_login_at=u.last_login_at,
             created_at=u.created_at,
         )
-        for u in await dispatcher.accounts.users()
+        for u, f in await dispatcher.accounts.users()
     ]

@@ -137,3 +137,74 @@ async def test_concurrent_guesses_are_all_counted(
             "/api/v1/auth/login", json={"username": "gus", "password": PASSWORD}
         )
         assert right.status_code == 429
+
+
+async def _answers(kit: Kit, name: str, tries: int) -> list[tuple[int, str, str | None, float]]:
+    """Status, detail (the name blanked), Retry-After and the time of each wrong try."""
+    out = []
+    for _ in range(tries):
+        t0 = time.monotonic()
+        r = await kit.http.post(
+            "/api/v1/auth/login", json={"username": name, "password": "not the password"}
+        )
+        took = time.monotonic() - t0
+        out.append(
+            (
+                r.status_code,
+                r.json()["detail"].replace(name, "NAME"),
+                r.headers.get("retry-after"),
+                took,
+            )
+        )
+    return out
+
+
+async def test_a_name_without_an_account_is_slowed_and_locked_like_one_with_an_account(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(
+        database, ward, login_max_failures=3, login_lockout_s=600, login_slowdown_s=0.3
+    ) as kit:
+        await add_user(kit, "bob", "staff")
+        await add_user(kit, "root", "admin")
+        real = await _answers(kit, "bob", 4)
+        made_up = await _answers(kit, "nobody", 4)
+        assert [a[:3] for a in made_up] == [a[:3] for a in real]
+        assert [a[:3] for a in real] == [
+            (401, "wrong username or password", None),
+            (401, "wrong username or password", None),
+            (429, "too many failed sign-ins for 'NAME': the account is locked for 600 s "
+             "more (an administrator can lift it with a new password)", "600"),
+            (429, real[3][1], real[3][2]),
+        ]  # fmt: skip
+        assert real[3][1].startswith("too many failed sign-ins for 'NAME'")
+        # the same slow-down: 0.3 s more per failure in a row, for both names
+        for waits in (real, made_up):
+            assert waits[0][3] >= 0.3 and waits[1][3] >= 0.6, (real, made_up)
+        # the lock is per name: another name, real or not, still gets its own counts
+        other = await kit.http.post(
+            "/api/v1/auth/login", json={"username": "nobody2", "password": "not it at all"}
+        )
+        assert other.status_code == 401
+        admin = bearer((await login(kit, "root"))["access_token"])
+        users = {
+            u["username"]: u for u in (await kit.http.get("/api/v1/users", headers=admin)).json()
+        }
+        assert set(users) == {"bob", "root"}  # a made-up name never becomes an account
+        assert users["bob"]["locked_until"] is not None
+
+
+async def test_a_burst_of_made_up_names_is_limited_per_address(
+    sqlite_only: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(
+        sqlite_only, ward, login_slowdown_s=0, auth_failures_per_s=0.01, auth_failure_burst=3
+    ) as kit:
+        codes = []
+        for i in range(5):
+            r = await kit.http.post(
+                "/api/v1/auth/login", json={"username": f"guess{i}", "password": "x" * 12}
+            )
+            codes.append(r.status_code)
+        assert codes == [401, 401, 401, 429, 429], codes
+        assert r.json()["detail"].startswith("too many refused credentials from 127.0.0.1")

@@ -1,9 +1,10 @@
-"""``towfleet users create|list|disable|set-password``: passwords from stdin, never flags."""
+"""``towfleet users ...``: passwords from stdin, never flags; ended sessions purged."""
 
 from __future__ import annotations
 
 import asyncio
 import io
+from datetime import timedelta
 from pathlib import Path
 
 import pytest
@@ -12,7 +13,7 @@ from sqlalchemy import select
 
 from cli.main import main
 from server.accounts import LoginPolicy, Refused, SignedIn, sign_in
-from server.db.models import User
+from server.db.models import User, UserSession, utcnow
 
 PASSWORD = "correct horse battery staple"
 
@@ -110,3 +111,42 @@ def test_a_longer_password_sharing_the_first_256_characters_is_wrong(
     assert main(["users", "create", "hal", "--role", "staff", "--password-stdin", *url]) == 0
     assert isinstance(asyncio.run(_try(database, "hal", longest)), SignedIn)
     assert isinstance(asyncio.run(_try(database, "hal", longest + "p")), Refused)
+
+
+async def _ended(database: DatabaseTarget, *, hours_ago: dict[str, float]) -> list[str]:
+    """Back-date the named sessions' ends; returns the ids left in the table."""
+    db = database.database()
+    try:
+        async with db.write() as session:
+            for session_id, hours in hours_ago.items():
+                row = await session.get(UserSession, session_id)
+                assert row is not None
+                row.revoked_at = utcnow() - timedelta(hours=hours)
+        async with db.read() as session:
+            return sorted((await session.scalars(select(UserSession.id))).all())
+    finally:
+        await db.dispose()
+
+
+def test_purge_sessions_deletes_sessions_ended_long_enough_ago(
+    database: DatabaseTarget, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    url = ["--database-url", database.url]
+    if database.schema:
+        monkeypatch.setenv("TOWFLEET_DATABASE_SCHEMA", database.schema)
+    _stdin(monkeypatch, PASSWORD + "\n")
+    assert main(["users", "create", "ivy", "--role", "staff", "--password-stdin", *url]) == 0
+    signed = [asyncio.run(_try(database, "ivy", PASSWORD)) for _ in range(3)]
+    ids = [s.session_id for s in signed if isinstance(s, SignedIn)]
+    assert len(ids) == 3
+    assert asyncio.run(_ended(database, hours_ago={ids[0]: 30.0, ids[1]: 2.0})) == sorted(ids)
+    capsys.readouterr()
+    assert main(["users", "purge-sessions", *url]) == 0  # 24 h by default
+    assert capsys.readouterr().out.startswith("deleted 1 ended sessions (ended 24 h ago or more)")
+    assert asyncio.run(_ended(database, hours_ago={})) == sorted(ids[1:])
+    assert main(["users", "purge-sessions", "--older-than-hours", "1", *url]) == 0
+    assert asyncio.run(_ended(database, hours_ago={})) == [ids[2]]  # the live one stays
+    with pytest.raises(SystemExit) as bad:
+        main(["users", "purge-sessions", "--older-than-hours", "soon", *url])
+    assert bad.value.code == 2
+    assert "not a number of hours: 'soon'" in capsys.readouterr().err

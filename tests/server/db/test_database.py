@@ -60,8 +60,9 @@ async def test_migrations_build_every_table_and_running_them_twice_is_harmless(
             "agent_event_marks",
             "users",
             "user_sessions",
+            "sign_in_failures",
         } <= tables
-        assert version == "0004"
+        assert version == "0005"
     finally:
         await db.dispose()
 

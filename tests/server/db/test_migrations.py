@@ -99,7 +99,7 @@ async def test_0003_adds_people_and_sessions_and_keeps_rides_and_tokens(
                 {"hash": "0" * 64, "at": AT},
             )
         await add_ride(db, key="bed-4", hash="h1", by="token:abc123def456")
-        await db.migrate()  # to head
+        await upgrade(db, "0004")
         async with db.engine.begin() as conn:
             version = (await conn.execute(text("SELECT version_num FROM alembic_version"))).scalar()
             kept = (await conn.execute(text("SELECT idempotency_key, created_by FROM rides"))).all()
@@ -119,7 +119,7 @@ async def test_0003_adds_people_and_sessions_and_keeps_rides_and_tokens(
                 ),
                 {"hash": "1" * 64, "user": user[0], "at": AT},
             )
-        assert version == "0004"  # the head
+        assert version == "0004"
         assert [tuple(r) for r in kept] == [("bed-4", "token:abc123def456")]
         assert [tuple(r) for r in tokens] == [("abc123def456", "staff")]
         assert user[1] == 0  # the server default for failed_logins
@@ -187,5 +187,60 @@ async def test_0004_adds_the_traffic_tables_and_keeps_every_ride(database: Datab
             tables = await conn.run_sync(lambda c: set(inspect(c).get_table_names()))
         assert not {"traffic_holds", "traffic_plans"} & tables
         assert "rides" in tables
+    finally:
+        await db.dispose()
+
+
+async def test_0005_moves_the_failure_counts_to_names_and_back(database: DatabaseTarget) -> None:
+    db = database.database()
+    user = (
+        "INSERT INTO users (username, role, password_hash, failed_logins, locked_until,"
+        " created_at) VALUES (:name, 'staff', '$argon2id$x', :failed, :until, :at)"
+    )
+    try:
+        await upgrade(db, "0004")
+        async with db.engine.begin() as conn:
+            for name, failed, until in (("ann", 2, None), ("ben", 0, AT), ("cy", 0, None)):
+                await conn.execute(
+                    text(user), {"name": name, "failed": failed, "until": until, "at": AT}
+                )
+        await db.migrate()  # to head
+        async with db.engine.begin() as conn:
+            version = (await conn.execute(text("SELECT version_num FROM alembic_version"))).scalar()
+            moved = (
+                await conn.execute(
+                    text(
+                        "SELECT username, failed_logins, locked_until IS NOT NULL"
+                        " FROM sign_in_failures ORDER BY username"
+                    )
+                )
+            ).all()
+            columns = await conn.run_sync(
+                lambda c: {col["name"] for col in inspect(c).get_columns("users")}
+            )
+            await conn.execute(
+                text(
+                    "INSERT INTO sign_in_failures (username, failed_logins, last_failed_at)"
+                    " VALUES ('nobody', 3, :at)"
+                ),
+                {"at": AT},
+            )
+        assert version == "0005"  # the head
+        assert [tuple(r) for r in moved] == [("ann", 2, False), ("ben", 0, True)]
+        assert not {"failed_logins", "locked_until"} & columns
+        assert {"username", "password_hash", "disabled_at"} <= columns
+        await upgrade(db, "0004", down=True)
+        async with db.engine.connect() as conn:
+            back = (
+                await conn.execute(
+                    text(
+                        "SELECT username, failed_logins, locked_until IS NOT NULL"
+                        " FROM users ORDER BY username"
+                    )
+                )
+            ).all()
+            tables = await conn.run_sync(lambda c: set(inspect(c).get_table_names()))
+        assert [tuple(r) for r in back] == [("ann", 2, False), ("ben", 0, True), ("cy", 0, False)]
+        assert "sign_in_failures" not in tables
     finally:
         await db.dispose()
