@@ -48,6 +48,7 @@ class OidcConfig:
     role_claim: str
     role_map: dict[str, str]
     username_claim: str
+    provider_name: str = "single sign-on"
 
     @classmethod
     def from_settings(cls, settings: Settings) -> OidcConfig | None:
@@ -63,6 +64,7 @@ class OidcConfig:
             role_claim=settings.oidc_role_claim,
             role_map=dict(settings.oidc_role_map),
             username_claim=settings.oidc_username_claim,
+            provider_name=settings.oidc_provider_name,
         )
 
 
@@ -72,15 +74,18 @@ class _Pending:
     verifier: str
     redirect_url: str
     expires_s: float
+    handoff: str | None  # a dashboard tab waiting for this sign-in (server.handoffs)
 
 
 @dataclass(frozen=True, slots=True)
 class OidcIdentity:
-    """A verified sign-in: who (``issuer sub``), their name and mapped role."""
+    """A verified sign-in: who (``issuer sub``), their name and mapped role, and the
+    dashboard handoff it was started for (None: a plain sign-in)."""
 
     subject: str
     username: str
     role: str
+    handoff: str | None = None
 
 
 def role_of(claims: dict[str, Any], config: OidcConfig) -> str:
@@ -145,8 +150,9 @@ class OidcClient:
                 raise ProviderUnavailable(f"identity provider: unusable JWKS: {exc}") from None
         return self._jwks
 
-    async def start(self, redirect_url: str) -> str:
-        """The provider URL to send the browser to; the attempt is remembered by state."""
+    async def start(self, redirect_url: str, *, handoff: str | None = None) -> str:
+        """The provider URL to send the browser to; the attempt is remembered by state
+        (with the dashboard ``handoff`` it is for, if any)."""
         meta = await self.metadata()
         now = time.monotonic()
         self._pending = {s: p for s, p in self._pending.items() if p.expires_s > now}
@@ -154,7 +160,7 @@ class OidcClient:
             self._pending.clear()  # bounded memory: the oldest attempts must start again
         state, nonce, verifier = generate_token(32), generate_token(32), generate_token(48)
         redirect = self.config.redirect_url or redirect_url
-        self._pending[state] = _Pending(nonce, verifier, redirect, now + PENDING_TTL_S)
+        self._pending[state] = _Pending(nonce, verifier, redirect, now + PENDING_TTL_S, handoff)
         return str(
             prepare_grant_uri(
                 meta["authorization_endpoint"],
@@ -168,6 +174,11 @@ class OidcClient:
                 code_challenge_method="S256",
             )
         )
+
+    def handoff_of(self, state: str | None) -> str | None:
+        """The dashboard handoff a sign-in in progress was started for."""
+        pending = self._pending.get(state) if state else None
+        return pending.handoff if pending is not None else None
 
     async def finish(self, code: str, state: str) -> OidcIdentity:
         """Exchange ``code`` and verify the ID token; ``Unauthenticated`` if anything is off."""
@@ -183,6 +194,7 @@ class OidcClient:
             subject=f"{self.config.issuer} {claims['sub']}",
             username=username,
             role=role_of(claims, self.config),
+            handoff=pending.handoff,
         )
 
     async def _exchange(self, code: str, pending: _Pending) -> dict[str, Any]:

@@ -7,6 +7,7 @@ docs/api.md lists them all. Secrets have no default value.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -16,6 +17,8 @@ from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 from maps import DEMO_HOSPITAL
 
 MIN_SECRET_LENGTH = 24  # [chars] as the bootstrap admin token's (server.security)
+_TOKEN = re.compile(r"^tft_([a-z0-9]{12})_[A-Za-z0-9_-]{43}$")  # as server.security's
+_TOKEN_ID = re.compile(r"^[a-z0-9]{12}$")
 
 
 class Settings(BaseSettings):
@@ -80,9 +83,10 @@ class Settings(BaseSettings):
     )
     trusted_proxy_tokens: Annotated[list[str], NoDecode] = Field(
         default_factory=list,
-        description="comma-separated ids of machine tokens (the dashboard's viewer token) "
-        "whose X-Forwarded-For on sign-in requests is trusted as the browser's address; "
-        "from every other caller the header is ignored",
+        description="comma-separated ids of machine tokens (the dashboard's viewer token), "
+        "or the tokens themselves (only their ids are kept), whose X-Forwarded-For on "
+        "sign-in requests is trusted as the browser's address; from every other caller "
+        "the header is ignored",
     )
     oidc_issuer: str | None = Field(
         default=None,
@@ -109,6 +113,12 @@ class Settings(BaseSettings):
     )
     oidc_username_claim: str = Field(
         default="preferred_username", description="ID token claim naming the person"
+    )
+    oidc_provider_name: str = Field(
+        default="single sign-on",
+        max_length=64,
+        description="what the dashboard's sign-in link calls the identity provider "
+        '("Sign in with ..."), e.g. St Mary\'s account',
     )
     token_cache_ttl_s: float = Field(
         default=10.0, ge=0, description="how long a verified token is trusted without a lookup"
@@ -250,6 +260,21 @@ class Settings(BaseSettings):
         if isinstance(value, str):
             return [part.strip() for part in value.split(",") if part.strip()]
         return value
+
+    @field_validator("trusted_proxy_tokens")
+    @classmethod
+    def _token_ids(cls, value: list[str]) -> list[str]:
+        ids: list[str] = []
+        for entry in value:
+            token = _TOKEN.match(entry)
+            if token is None and not _TOKEN_ID.match(entry):
+                # never echo the entry: it may be a mistyped token
+                raise ValueError(
+                    f"entry {len(ids) + 1} is neither a token id (12 letters and digits) "
+                    "nor a machine token (tft_...)"
+                )
+            ids.append(token.group(1) if token else entry)
+        return ids
 
     @field_validator("oidc_role_map", mode="before")
     @classmethod

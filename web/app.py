@@ -31,8 +31,8 @@ import viser
 
 from web.client import ApiError, DispatcherClient, DispatcherError, DispatcherUnreachable, FleetSync
 from web.fleet_view import FleetView
-from web.gui import ClientGui
-from web.models import SignedIn
+from web.gui import ClientGui, HandoffWatcher, sign_in_refusal
+from web.models import Handoff, SignedIn
 from web.scene import FleetScene
 from web.session import IDLE_TIMEOUT_S, ClientSession, SessionActions, SessionEnded
 from web.traffic_overlay import TrafficOverlay
@@ -45,7 +45,18 @@ ACTION_TIMEOUT_S = 10.0  # [s] a GUI action waiting longer reports the dispatche
 VIEWER_CHECK_RETRY_S = (
     2.0  # [s] the viewer token's role is asked again until the dispatcher answers
 )
+HANDOFF_POLL_S = 1.0  # [s] how often a tab asks whether its person signed in elsewhere
+HANDOFF_RETRY_S = 5.0  # [s] a handoff the dispatcher could not register is asked again
 T = TypeVar("T")
+
+
+def browser_address(server: viser.ViserServer, client: viser.ClientHandle) -> str | None:
+    """The IP address a tab's WebSocket comes from. viser 1.1.1 has no public API for
+    a client's connection; its WebSocket server keeps them by client id."""
+    websock = getattr(server, "_websock_server", None)
+    connection = getattr(websock, "_live_connections", {}).get(client.client_id)
+    remote = getattr(connection, "remote_address", None)
+    return str(remote[0]) if isinstance(remote, tuple) and remote else None
 
 
 def run_on_viser_loop(server: viser.ViserServer, frame: Callable[[], T], *, timeout_s: float) -> T:
@@ -83,11 +94,15 @@ class LoopBackend:
         view: FleetView,
         *,
         on_ended: Callable[[SessionEnded], None],
+        own_token: Callable[[], str | None] = lambda: None,
     ) -> None:
         self.loop = loop
         self.client = client
         self.view = view
         self.on_ended = on_ended
+        # the dashboard's own (viewer) credential: it forwards browsers' addresses
+        # on sign-in and registers and claims OpenID Connect handoffs
+        self.own_token = own_token
 
     def run(self, coro: Coroutine[Any, Any, T]) -> T:
         future = asyncio.run_coroutine_threadsafe(coro, self.loop)
@@ -108,10 +123,60 @@ class LoopBackend:
         """Non-blocking: dropdown callbacks may run on the loop's own thread."""
         return asyncio.run_coroutine_threadsafe(coro, self.loop)
 
-    def login(self, username: str, password: str) -> SignedIn:
-        who: SignedIn = self.run(self.client.login(username, password))
+    def login(self, username: str, password: str, *, browser_address: str | None) -> SignedIn:
+        who: SignedIn = self.run(
+            self.client.login(
+                username, password, proxy_token=self.own_token(), browser_address=browser_address
+            )
+        )
         log.info("dashboard: %s signed in (%s)", who.username, who.role)
         return who
+
+    def watch_handoff(self, watcher: HandoffWatcher) -> Future[None] | None:
+        """Offer the tab an OpenID Connect sign-in and wait for it (on the loop), until
+        the person signed in or the future is cancelled; None without a credential
+        of the dashboard's own to register it with."""
+        token = self.own_token()
+        if token is None:
+            return None
+        return asyncio.run_coroutine_threadsafe(self._handoffs(token, watcher), self.loop)
+
+    async def _handoffs(self, token: str, watcher: HandoffWatcher) -> None:
+        """One handoff after another (each expires; a refusal is shown, and a new
+        link offered) until one gives a session. GUI calls go to worker threads."""
+        while True:
+            try:
+                handoff = await self.client.create_handoff(token)
+            except ApiError as exc:
+                if exc.status_code != 404:  # 404: no provider configured
+                    log.warning("dashboard: no OpenID Connect sign-in link: %s", exc.reason)
+                return
+            except DispatcherError:
+                await asyncio.sleep(HANDOFF_RETRY_S)
+                continue
+            await asyncio.to_thread(watcher.offer, handoff)
+            outcome = await self._claimed(handoff, token)
+            if isinstance(outcome, SignedIn):
+                log.info("dashboard: %s signed in through OpenID Connect", outcome.username)
+                await asyncio.to_thread(watcher.signed_in_elsewhere, outcome)
+                return
+            if outcome is not None:
+                await asyncio.to_thread(watcher.refused, outcome)
+
+    async def _claimed(self, handoff: Handoff, token: str) -> SignedIn | str | None:
+        """The session, the refusal to show, or None once the handoff expired."""
+        deadline = self.loop.time() + handoff.expires_in_s
+        while self.loop.time() < deadline:
+            await asyncio.sleep(HANDOFF_POLL_S)
+            try:
+                who = await self.client.claim_handoff(handoff.nonce, token)
+            except ApiError as exc:
+                return None if exc.status_code == 404 else sign_in_refusal(exc)
+            except DispatcherError:
+                continue  # the dispatcher is away; the handoff may still be claimed
+            if who is not None:
+                return who
+        return None
 
     def logout(self, ended: SessionEnded) -> None:
         self.on_ended(ended)
@@ -191,7 +256,13 @@ class Dashboard:
         # viser prints its banner on stdout; our stdout is for results, so send it to stderr.
         with contextlib.redirect_stdout(sys.stderr):
             self.server = viser.ViserServer(host=self.host, port=self.port, label="TowFleet")
-        self._backend = LoopBackend(loop, self.client, self.view, on_ended=self._session_ended)
+        self._backend = LoopBackend(
+            loop,
+            self.client,
+            self.view,
+            on_ended=self._session_ended,
+            own_token=lambda: self.viewer_token,
+        )
         self.scene = FleetScene(self.server, on_robot_click=self._select_robot)
         self.server.on_client_connect(self._open_session)
         self.server.on_client_disconnect(self._close_session)
@@ -199,10 +270,18 @@ class Dashboard:
     def _open_session(self, client: viser.ClientHandle) -> None:
         """A browser connected (on a viser worker thread): give it the sign-in form."""
         assert self._backend is not None
+        assert self.server is not None
         session = ClientSession(idle_timeout_s=self.idle_timeout_s)
-        gui = ClientGui(client.gui, self._backend, session=session, scene=client.scene)
+        gui = ClientGui(
+            client.gui,
+            self._backend,
+            session=session,
+            scene=client.scene,
+            browser_address=browser_address(self.server, client),
+        )
         with self._guis_lock:
             self.guis[client.client_id] = gui
+        gui.offer_handoff()
 
     def _close_session(self, client: viser.ClientHandle) -> None:
         """The tab closed or reloaded: its bearer is revoked (a reload signs in anew)."""

@@ -33,7 +33,15 @@ from websockets.asyncio.client import ClientConnection, connect
 from protocol.errors import TowFleetError
 from protocol.hospital_map import HospitalMap, MapError, parse_map
 from web.fleet_view import FleetView
-from web.models import RideInfo, RideRequest, RobotAction, RobotInfo, RoutePreview, SignedIn
+from web.models import (
+    Handoff,
+    RideInfo,
+    RideRequest,
+    RobotAction,
+    RobotInfo,
+    RoutePreview,
+    SignedIn,
+)
 
 log = logging.getLogger(__name__)
 
@@ -136,8 +144,18 @@ class DispatcherClient:
         query = f"token={quote(token, safe='')}" if token else ""
         return urlunsplit((scheme, parts.netloc, parts.path + API_PREFIX + "/events", query, ""))
 
-    async def _request(self, method: str, path: str, *, token: str | None, **kwargs: Any) -> Any:
+    async def _request(
+        self,
+        method: str,
+        path: str,
+        *,
+        token: str | None,
+        forwarded_for: str | None = None,
+        **kwargs: Any,
+    ) -> Any:
         headers = {"Authorization": f"Bearer {token}"} if token else {}
+        if forwarded_for:
+            headers["X-Forwarded-For"] = forwarded_for
         try:
             resp = await self._http.request(method, path, headers=headers, **kwargs)
         except httpx.TimeoutException:
@@ -155,13 +173,42 @@ class DispatcherClient:
             raise ApiError(resp.status_code, reason, retry_after_s=_retry_after_s(resp))
         return body
 
-    async def login(self, username: str, password: str) -> SignedIn:
+    async def login(
+        self,
+        username: str,
+        password: str,
+        *,
+        proxy_token: str | None = None,
+        browser_address: str | None = None,
+    ) -> SignedIn:
         """A person's own bearer; ``ApiError`` 401 for a wrong name or password, 429
-        (with ``retry_after_s``) while the account is locked."""
+        (with ``retry_after_s``) while the account is locked. With the dashboard's own
+        credential as ``proxy_token``, ``browser_address`` is sent as X-Forwarded-For:
+        a dispatcher that trusts that credential counts refusals per browser."""
         body = await self._request(
-            "POST", "/auth/login", token=None, json={"username": username, "password": password}
+            "POST",
+            "/auth/login",
+            token=proxy_token if browser_address else None,
+            forwarded_for=browser_address if proxy_token else None,
+            json={"username": username, "password": password},
         )
         return _parse(TypeAdapter(SignedIn), body, "POST /auth/login")
+
+    async def create_handoff(self, token: str) -> Handoff:
+        """Register a tab's OpenID Connect sign-in (``ApiError`` 404: none configured)."""
+        body = await self._request("POST", "/auth/oidc/handoffs", token=token)
+        return _parse(TypeAdapter(Handoff), body, "POST /auth/oidc/handoffs")
+
+    async def claim_handoff(self, nonce: str, token: str) -> SignedIn | None:
+        """The person's session once they signed in, None while pending; ``ApiError``
+        401/403 if they were refused, 404 once the handoff expired."""
+        body = await self._request(
+            "POST", f"/auth/oidc/handoffs/{quote(nonce, safe='')}/claim", token=token
+        )
+        session = body.get("session") if isinstance(body, dict) else None
+        if session is None:
+            return None
+        return _parse(TypeAdapter(SignedIn), session, "POST /auth/oidc/handoffs/.../claim")
 
     async def logout(self, bearer: str) -> None:
         """Revoke a person's bearer (signing out, idle, the browser tab closed)."""

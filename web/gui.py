@@ -13,6 +13,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
+from concurrent.futures import Future
 from datetime import UTC, datetime
 from typing import Protocol
 
@@ -21,16 +22,23 @@ import viser
 from protocol.hospital_map import HospitalMap
 from web.client import ApiError, DispatcherError
 from web.fleet_view import FleetView
-from web.models import RobotAction, SignedIn
+from web.models import Handoff, RobotAction, SignedIn
 from web.ride_panel import FleetActions, RidePanel
 from web.robot_panel import RobotPanel
 from web.session import ClientSession, EndReason, SessionEnded, end_message
-from web.sign_in import SignInPanel
+from web.sign_in import SignInPanel, error_html
 from web.tables import fleet_table_html, rides_table_html, summary_html
 
 TABLE_REFRESH_S = 0.5  # [s] tables and the detail panel refresh at 2 Hz
 
-__all__ = ["TABLE_REFRESH_S", "ClientGui", "FleetActions", "FleetGui", "SessionBackend"]
+__all__ = [
+    "TABLE_REFRESH_S",
+    "ClientGui",
+    "FleetActions",
+    "FleetGui",
+    "HandoffWatcher",
+    "SessionBackend",
+]
 
 
 def style_panel(gui: viser.GuiApi) -> None:
@@ -93,10 +101,24 @@ class FleetGui:
         return True
 
 
+class HandoffWatcher(Protocol):
+    """A tab waiting for its OpenID Connect sign-in (called on worker threads)."""
+
+    def offer(self, handoff: Handoff) -> None: ...
+
+    def signed_in_elsewhere(self, who: SignedIn) -> None: ...
+
+    def refused(self, reason: str) -> None: ...
+
+
 class SessionBackend(Protocol):
     """What a tab's sign-in needs of the dashboard; each call may raise ``DispatcherError``."""
 
-    def login(self, username: str, password: str) -> SignedIn: ...
+    def login(self, username: str, password: str, *, browser_address: str | None) -> SignedIn: ...
+
+    def watch_handoff(self, watcher: HandoffWatcher) -> Future[None] | None:
+        """Offer an OpenID Connect sign-in until it gives a session (None: none to offer)."""
+        ...
 
     def logout(self, ended: SessionEnded) -> None:
         """Revoke the bearer; must not block (it is called on viser's loop too)."""
@@ -130,8 +152,11 @@ class ClientGui:
         session: ClientSession,
         scene: viser.SceneApi | None = None,
         clock: Callable[[], float] = time.monotonic,
+        browser_address: str | None = None,
     ) -> None:
         self.gui = gui
+        self.browser_address = browser_address  # forwarded on sign-in, limited per browser
+        self._handoff: Future[None] | None = None
         self.backend = backend
         self.session = session
         self.scene = scene
@@ -151,22 +176,51 @@ class ClientGui:
 
     def _sign_in(self, username: str, password: str) -> str | None:
         try:
-            who = self.backend.login(username, password)
+            who = self.backend.login(username, password, browser_address=self.browser_address)
         except DispatcherError as exc:
             return sign_in_refusal(exc)
+        self._start(who)
+        return None
+
+    def offer_handoff(self) -> None:
+        """Offer the OpenID Connect link (when the dispatcher has a provider), replacing
+        any offer before; called when the tab opens and after each sign-out."""
+        self._stop_handoff()
+        self._handoff = self.backend.watch_handoff(self)
+
+    def _stop_handoff(self) -> None:
+        if self._handoff is not None:
+            self._handoff.cancel()
+            self._handoff = None
+
+    def offer(self, handoff: Handoff) -> None:
+        with self._lock:
+            if self.session.signed_in is None and not self.closed:
+                self.sign_in.show_provider_link(handoff.provider_name, handoff.login_url)
+
+    def signed_in_elsewhere(self, who: SignedIn) -> None:
+        self._handoff = None  # finished: this call is its last step
+        self._start(who)
+
+    def refused(self, reason: str) -> None:
+        self.sign_in.error.content = error_html(reason)
+
+    def _start(self, who: SignedIn) -> None:
+        """Sign the tab in as ``who`` (by password or through the provider)."""
+        if self._handoff is not None and not self._handoff.done():
+            self._stop_handoff()  # signed in by password: the link goes
         with self._lock:
             if (previous := self.session.start(who, now_s=self.clock())) is not None:
                 self.backend.logout(previous)
             if self.closed:  # closed while the dispatcher answered: revoke at once
                 self.end("closed")
-                return None
+                return
             self._drop_controls()
             actions = self.backend.actions_for(
                 who.access_token, touch=self._touch, on_revoked=self._revoked
             )
             self.controls = FleetGui(self.gui, actions, is_admin=who.is_admin, scene=self.scene)
             self.sign_in.show_signed_in(who)
-        return None
 
     def _touch(self) -> None:
         self.session.touch(now_s=self.clock())
@@ -184,6 +238,8 @@ class ClientGui:
         nobody (or, with ``bearer``, not that bearer) was signed in."""
         with self._lock:
             self.closed = self.closed or reason == "closed"
+            if self.closed:
+                self._stop_handoff()
             ended = self.session.end(reason, bearer=bearer)
             if ended is None:
                 return False
@@ -195,6 +251,8 @@ class ClientGui:
                     end_message(reason, idle_timeout_s=self.session.idle_timeout_s)
                 )
         self.backend.logout(ended)
+        if not self.closed:
+            self.offer_handoff()  # the next person at a shared desk
         return True
 
     def _drop_controls(self) -> None:

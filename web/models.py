@@ -137,6 +137,15 @@ class SignedIn(_Wire):
         return self.role == "admin"
 
 
+class Handoff(_Wire):
+    """``POST /api/v1/auth/oidc/handoffs``: a tab's OpenID Connect sign-in link."""
+
+    nonce: str = Field(repr=False)
+    login_url: str = Field(repr=False)
+    provider_name: str
+    expires_in_s: float
+
+
 class WheelchairTelemetry(_Wire):
     docked: bool = False
     model: str | None = None

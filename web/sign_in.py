@@ -1,5 +1,9 @@
 """The sign-in form and, once signed in, who is signed in and a sign-out button.
 
+When the dispatcher has an OpenID Connect provider, a link "Sign in with <provider>"
+under the form opens the provider's sign-in in a new tab (``web.app`` registers the
+tab's one-time handoff and claims the session once the person signed in there).
+
 The form is a viser form, so Enter in either field signs in as the button does.
 viser's text input has no password type; the password field is masked with CSS
 (``-webkit-text-security``, which Chromium, Safari and current Firefox honour), and
@@ -29,10 +33,20 @@ def password_mask_css(label_for: str) -> str:
     return f"<style>{row} input {{-webkit-text-security: disc; text-security: disc;}}</style>"
 
 
-def _error_html(message: str) -> str:
+def error_html(message: str) -> str:
     if not message:
         return ""
     return f"<div style='{BLOCK_STYLE};color:#c62828' role='alert'>{escape(message)}</div>"
+
+
+def provider_link_html(provider_name: str, login_url: str) -> str:
+    """The OpenID Connect sign-in: a new browser tab (viser cannot navigate this one)."""
+    return (
+        f"<div style='{BLOCK_STYLE}'><a href='{escape(login_url, quote=True)}' "
+        f"target='_blank' rel='noopener noreferrer'>Sign in with {escape(provider_name)}</a>"
+        "<br><span style='color:#666'>opens a new tab; this one signs in once you have</span>"
+        "</div>"
+    )
 
 
 def signed_in_html(who: SignedIn) -> str:
@@ -57,6 +71,7 @@ class SignInPanel:
             self.error = gui.add_html("")
         # the form's own label: viser keeps the uuid private, the CSS needs it
         self.mask = gui.add_html(password_mask_css(self.password._impl.uuid))
+        self.provider = gui.add_html("", visible=False)  # the OpenID Connect link, if any
         self.who = gui.add_html("", visible=False)
         self.sign_out_button = gui.add_button("Sign out", icon=viser.Icon.LOGOUT, visible=False)
         self.sign_in_button.on_click(self._on_attempt)
@@ -82,13 +97,19 @@ class SignInPanel:
                     reason = self._sign_in(username, password)
                 finally:
                     self.sign_in_button.disabled = False
-            self.error.content = _error_html(reason or "")
+            self.error.content = error_html(reason or "")
             return reason
         finally:
             self._busy.release()
 
+    def show_provider_link(self, provider_name: str, login_url: str) -> None:
+        self.provider.content = provider_link_html(provider_name, login_url)
+        self.provider.visible = True
+
     def show_signed_in(self, who: SignedIn) -> None:
         self.form.visible = False
+        self.provider.visible = False
+        self.provider.content = ""  # a spent link
         self.username.value = ""  # type: ignore[misc]  # the next person at a shared desk
         self.error.content = ""
         self.who.content = signed_in_html(who)

@@ -220,6 +220,9 @@ def uvicorn_config(app: Any, settings: Settings, **overrides: Any) -> uvicorn.Co
         # Beyond this many connections at once, 503 rather than file descriptors running out.
         "limit_concurrency": settings.max_connections,
         "server_header": False,  # no server name and version for a scanner to match
+        # X-Forwarded-For is trusted from a credential (TOWFLEET_TRUSTED_PROXY_TOKENS),
+        # never from an address: uvicorn's default trusts any local process's header.
+        "proxy_headers": False,
     }
     options.update(overrides)
     return uvicorn.Config(app, **options)

@@ -7,7 +7,8 @@ valid token they raise ``Unauthenticated``, for the wrong role ``Forbidden``;
 ``server.api.errors`` answers those 401 and 403 like every other domain error.
 Each credential's requests are rate limited (``server.api.limits``), and so are
 the refused credentials one client address presents: both answer 429 with
-``Retry-After``. ``MetricsReaderDep`` admits an admin token or the metrics token.
+``Retry-After``; a sign-in through the dashboard counts against the browser's
+address (``client_address``). ``MetricsReaderDep`` admits an admin token or the metrics token.
 Database sessions are opened by the services (``Database.read`` / ``write``),
 which own their transactions, so routes take no session.
 """
@@ -15,6 +16,7 @@ which own their transactions, so routes take no session.
 from __future__ import annotations
 
 import hmac
+import ipaddress
 from collections.abc import Awaitable, Callable
 from typing import Annotated
 
@@ -58,10 +60,37 @@ def _too_many(wait_s: float, reason: str) -> HTTPException:
     )
 
 
-def count_refusal(request: Request) -> None:
+def direct_address(request: Request) -> str:
+    return request.client.host if request.client else "unknown"
+
+
+async def client_address(request: Request, credentials: HTTPAuthorizationCredentials | None) -> str:
+    """The address refused sign-ins count against: the connection's, or, when the
+    request carries a credential listed in ``TOWFLEET_TRUSTED_PROXY_TOKENS`` (the
+    dashboard's), the browser address it forwards in ``X-Forwarded-For`` (the last
+    entry: the one that proxy wrote). Anyone else's header is ignored."""
+    direct = direct_address(request)
+    forwarded = request.headers.get("x-forwarded-for")
+    dispatcher = get_dispatcher_of(request)
+    trusted = dispatcher.settings.trusted_proxy_tokens
+    if forwarded is None or credentials is None or not trusted:
+        return direct
+    try:
+        principal = await dispatcher.authenticate(credentials.credentials)
+    except Unauthenticated:
+        return direct
+    if principal.token_id not in trusted:
+        return direct
+    try:
+        return str(ipaddress.ip_address(forwarded.rsplit(",", 1)[-1].strip()))
+    except ValueError:
+        return direct  # the proxy sent no address it knew; count against the proxy
+
+
+def count_refusal(request: Request, address: str | None = None) -> None:
     """Count a refused credential (a token or a sign-in) against its client address."""
     limits: RequestLimits = request.app.state.limits
-    address = request.client.host if request.client else "unknown"
+    address = address or direct_address(request)
     if (wait := limits.auth_failures.take(address)) > 0:
         raise _too_many(wait, f"too many refused credentials from {address}")
 
@@ -74,7 +103,7 @@ async def authenticate(request: Request, token: str | None) -> Principal:
     except Unauthenticated:
         # Counted after the lookup, so a valid token is never refused for what others
         # sent from the same address (a ward's shared NAT, a proxy).
-        address = request.client.host if request.client else "unknown"
+        address = direct_address(request)
         if (wait := limits.auth_failures.take(address)) > 0:
             raise _too_many(wait, f"too many refused credentials from {address}") from None
         raise

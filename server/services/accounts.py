@@ -88,6 +88,11 @@ class AccountService:
         self.tokens.drop(token)
         log.info("user %s signed out", principal.username)
 
+    async def revoke(self, session_id: str) -> None:
+        """End a session nobody holds the bearer of (an unclaimed dashboard handoff)."""
+        async with self.db.write() as session:
+            await end_session(session, session_id)
+
     async def users(self) -> list[tuple[User, SignInFailure | None]]:
         """Every account, with its name's failed sign-ins (None: none in a row)."""
         async with self.db.read() as session:

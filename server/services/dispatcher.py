@@ -28,6 +28,7 @@ from protocol.vda5050.topics import VdaNamespace
 from routing.traffic.resources import resources_for
 from server.db.models import Ride, Robot, utcnow
 from server.db.session import Database
+from server.handoffs import HandoffStore
 from server.link import LinkHub, LinkSettings
 from server.link.mqtt_bridge import MqttBridge, MqttSettings
 from server.link.transports import AgentLinks
@@ -97,6 +98,7 @@ class Dispatcher:
         self.accounts = AccountService(db=db, tokens=self.tokens, policy=login_policy(settings))
         oidc = OidcConfig.from_settings(settings)
         self.oidc = OidcClient(oidc) if oidc is not None else None
+        self.handoffs = HandoffStore()
         self.revocations = RevocationSweep(
             db=db, hub=self.hub, bus=self.bus, interval_s=settings.token_cache_ttl_s
         )
@@ -258,6 +260,11 @@ class Dispatcher:
             await self.homing.run_pass(candidates=idle)
 
     # -- what the routes call -------------------------------------------------------------
+
+    async def revoke_unclaimed_handoffs(self) -> None:
+        """End the sessions of dashboard handoffs that expired before being claimed."""
+        for signed in self.handoffs.expired():
+            await self.accounts.revoke(signed.session_id)
 
     async def authenticate(self, token: str | None) -> Principal:
         """The token's principal (cached for ``token_cache_ttl_s``); ``Unauthenticated``."""

@@ -11,13 +11,14 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import socket
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import uvicorn
 
+from cli.commands.serve import uvicorn_config
 from protocol.agent_link import InstantAction, Order, OrderProgress, Pose, State, Telemetry
 from protocol.hospital_map import HospitalMap
 from robot_agent.link_client import AgentLinkClient, LinkClientSettings
@@ -85,8 +86,11 @@ class LiveDispatcher:
         *,
         agents: tuple[str, ...],
         port: int | None = None,
+        settings: Callable[[dict[str, str]], dict[str, Any]] | None = None,
     ) -> None:
         self.hospital = hospital
+        # extra settings, from the tokens made (a trusted proxy names one)
+        self.settings = settings or (lambda _tokens: {})
         self.agent_ids = agents
         self.database_url = f"sqlite:///{tmp_path / 'towfleet.db'}"
         self.port = port or free_port()
@@ -122,11 +126,13 @@ class LiveDispatcher:
             heartbeat_timeout_s=1.0,
             assignment_interval_s=0.2,
             access_log=False,
+            **self.settings(self.tokens),
         )
         self.app = create_app(settings, hospital=self.hospital)
-        config = uvicorn.Config(
-            self.app, host="127.0.0.1", port=self.port, log_level="warning", ws_ping_interval=None
-        )
+        config = uvicorn_config(
+            self.app, settings, host="127.0.0.1", port=self.port, log_level="warning",
+            ws_ping_interval=None,
+        )  # fmt: skip
         self._server = uvicorn.Server(config)
         self._task = asyncio.create_task(self._server.serve())
         while not self._server.started:
@@ -166,9 +172,14 @@ class LiveDispatcher:
 
 @contextlib.asynccontextmanager
 async def live_dispatcher(
-    tmp_path: Path, hospital: HospitalMap, *, agents: tuple[str, ...] = (), port: int | None = None
+    tmp_path: Path,
+    hospital: HospitalMap,
+    *,
+    agents: tuple[str, ...] = (),
+    port: int | None = None,
+    settings: Callable[[dict[str, str]], dict[str, Any]] | None = None,
 ) -> AsyncIterator[LiveDispatcher]:
-    live = LiveDispatcher(tmp_path, hospital, agents=agents, port=port)
+    live = LiveDispatcher(tmp_path, hospital, agents=agents, port=port, settings=settings)
     await live.make_tokens()
     await live.start()
     try:

@@ -2,26 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Any
 from urllib.parse import parse_qs, urlsplit
 
 import httpx
 from joserfc.jwk import RSAKey
-from oidc_provider import CLIENT_ID, CLIENT_SECRET, Provider, oidc_provider
 from server_kit import DatabaseTarget, Kit, free_port, running
 
 from protocol.hospital_map import HospitalMap
-
-ROLE_MAP = "towfleet-admins=admin,nurses=staff"
-
-
-def oidc_settings(provider: Provider) -> dict[str, Any]:
-    return {
-        "oidc_issuer": provider.issuer,
-        "oidc_client_id": CLIENT_ID,
-        "oidc_client_secret": CLIENT_SECRET,
-        "oidc_role_map": ROLE_MAP,
-    }
+from tests.oidc_provider import CLIENT_ID, CLIENT_SECRET, Provider, oidc_provider, oidc_settings
 
 
 async def sign_in(kit: Kit, provider: Provider) -> httpx.Response:

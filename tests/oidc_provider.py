@@ -1,4 +1,4 @@
-"""A small OpenID Connect provider for tests, on loopback: discovery, JWKS, authorize, token.
+"""A small OpenID Connect provider for the dispatcher's and the dashboard's tests, on loopback: discovery, JWKS, authorize, token.
 
 It signs RS256 ID tokens with joserfc, checks the client secret, the redirect URI
 and the PKCE S256 verifier, and signs in whoever ``claims`` describes (set by the
@@ -11,6 +11,7 @@ import asyncio
 import base64
 import hashlib
 import secrets
+import socket
 import time
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -23,10 +24,26 @@ from fastapi import FastAPI, Header, Request
 from fastapi.responses import JSONResponse, RedirectResponse
 from joserfc import jwt
 from joserfc.jwk import RSAKey
-from server_kit import free_port
 
 CLIENT_ID = "towfleet"
 CLIENT_SECRET = "provider-test-secret-0123456789"
+ROLE_MAP = "towfleet-admins=admin,nurses=staff"
+
+
+def oidc_settings(provider: Provider) -> dict[str, Any]:
+    """The dispatcher's TOWFLEET_OIDC_* settings for ``provider``."""
+    return {
+        "oidc_issuer": provider.issuer,
+        "oidc_client_id": CLIENT_ID,
+        "oidc_client_secret": CLIENT_SECRET,
+        "oidc_role_map": ROLE_MAP,
+    }
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
 
 
 @dataclass
