@@ -71,7 +71,7 @@ async def test_docs_render_every_operation_under_the_csp_in_chromium(
             await browser.close()
     methods = {"get", "post", "put", "patch", "delete"}
     declared = sum(1 for ops in schema["paths"].values() for m in ops if m in methods)
-    assert operations == declared == 29  # every operation the schema declares is drawn
+    assert operations == declared == 31  # every operation the schema declares is drawn
     assert title.startswith("TowFleet dispatcher")
     assert [m for m in console if "Content Security Policy" in m] == []
     assert hosts == {f"127.0.0.1:{kit.port}"}

@@ -36,6 +36,8 @@ OPERATIONS = {
     ("get", "/api/v1/auth/me"): "auth-read-me",
     ("get", "/api/v1/auth/oidc/login"): "auth-oidc-login",
     ("get", "/api/v1/auth/oidc/callback"): "auth-oidc-callback",
+    ("post", "/api/v1/auth/oidc/handoffs"): "auth-create-handoff",
+    ("post", "/api/v1/auth/oidc/handoffs/{nonce}/claim"): "auth-claim-handoff",
     ("get", "/api/v1/users"): "users-list",
     ("get", "/api/v1/traffic"): "traffic-read",
     ("get", "/healthz"): "health-read",

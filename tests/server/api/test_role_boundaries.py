@@ -36,6 +36,9 @@ REQUIRED: dict[tuple[str, str], str] = {
     ("POST", "/api/v1/auth/logout"): "viewer",  # a session's; 422 for a machine token
     ("GET", "/api/v1/auth/me"): "viewer",
     ("GET", "/api/v1/users"): "admin",
+    # a dashboard's own credential registers and claims OIDC sign-in handoffs
+    ("POST", "/api/v1/auth/oidc/handoffs"): "viewer",
+    ("POST", "/api/v1/auth/oidc/handoffs/{nonce}/claim"): "viewer",
 }
 PUBLIC = {("GET", "/healthz"), ("GET", "/readyz")}
 # no token: a username and password, or the identity provider's redirects
@@ -51,7 +54,9 @@ BODIES = {
 
 
 def _concrete(path: str) -> str:
-    return path.replace("{ride_id}", "1").replace("{robot_id}", "tow-1")
+    return (
+        path.replace("{ride_id}", "1").replace("{robot_id}", "tow-1").replace("{nonce}", "A" * 43)
+    )
 
 
 async def test_each_http_route_refuses_missing_tokens_and_wrong_roles(
