@@ -55,6 +55,11 @@ services:
       TOWFLEET_PORT: "8000"
       TOWFLEET_DATABASE_URL: postgresql://towfleet:${POSTGRES_PASSWORD:-towfleet}@postgres:5432/towfleet
       TOWFLEET_LOG_LEVEL: info
+      # the dashboard's viewer token may forward each browser's address on sign-in,
+      # so failed sign-ins are limited per browser, not for the whole dashboard
+      TOWFLEET_TRUSTED_PROXY_TOKENS_FILE: /credentials/dashboard.token
+    volumes:
+      - credentials:/credentials:ro
     ports:
       - "8000:8000"
     depends_on:

@@ -129,10 +129,16 @@ def test_nothing_in_the_file_holds_a_staff_or_admin_credential() -> None:
     dash = SERVICES["dashboard"]
     assert dash["environment"]["TOWFLEET_VIEWER_TOKEN_FILE"] == f"{folder}/{setup.DASHBOARD_FILE}"
     assert dash["volumes"] == [f"credentials:{folder}:ro"]
+    proxy = SERVICES["dispatcher"]["environment"]["TOWFLEET_TRUSTED_PROXY_TOKENS_FILE"]
+    assert proxy == f"{folder}/{setup.DASHBOARD_FILE}"
     for name, svc in SERVICES.items():
         for variable in svc.get("environment", {}):
             if "TOKEN" in variable:
-                assert variable in {"TOWFLEET_AGENT_TOKEN_FILE", "TOWFLEET_VIEWER_TOKEN_FILE"}, (
+                assert variable in {
+                    "TOWFLEET_AGENT_TOKEN_FILE",
+                    "TOWFLEET_VIEWER_TOKEN_FILE",
+                    "TOWFLEET_TRUSTED_PROXY_TOKENS_FILE",  # the same viewer token
+                }, (
                     name,
                     variable,
                 )
