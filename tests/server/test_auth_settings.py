@@ -38,3 +38,16 @@ def test_an_issuer_without_its_client_is_refused(monkeypatch: pytest.MonkeyPatch
     monkeypatch.setenv("TOWFLEET_OIDC_CLIENT_SECRET", "s" * 30)
     assert Settings().oidc_client_secret is not None
     assert "s" * 30 not in repr(Settings())
+
+
+def test_trusted_proxies_are_token_ids_or_tokens_and_only_ids_are_kept(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    token = "tft_0123456789ab_" + "x" * 43
+    monkeypatch.setenv("TOWFLEET_TRUSTED_PROXY_TOKENS", f"ba9876543210, {token}")
+    assert Settings().trusted_proxy_tokens == ["ba9876543210", "0123456789ab"]
+    monkeypatch.setenv("TOWFLEET_TRUSTED_PROXY_TOKENS", "ba9876543210,tft_secret-ish-typo")
+    with pytest.raises(ValidationError, match="trusted_proxy_tokens") as refused:
+        Settings()
+    assert "entry 2 is neither a token id" in str(refused.value)
+    assert "secret-ish" not in str(refused.value)  # a mistyped token is never echoed

@@ -5,8 +5,11 @@ from __future__ import annotations
 
 import httpx
 from server_kit import DatabaseTarget, Kit, running
+from sqlalchemy import select
 
 from protocol.hospital_map import HospitalMap
+from server.db.models import UserSession
+from server.handoffs import BOUND_TTL_S, HandoffStore
 from tests.oidc_provider import oidc_provider, oidc_settings
 
 
@@ -108,3 +111,31 @@ async def test_without_a_provider_no_handoff_is_registered(
         r = await kit.http.post("/api/v1/auth/oidc/handoffs", headers=kit.auth("viewer"))
         assert r.status_code == 404
         assert "OpenID Connect sign-in is not configured" in r.json()["detail"]
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.now_s = 0.0
+
+    def __call__(self) -> float:
+        return self.now_s
+
+
+async def test_a_session_its_dashboard_never_claims_is_revoked(
+    sqlite_only: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with (
+        oidc_provider() as provider,
+        running(sqlite_only, ward, **oidc_settings(provider)) as kit,
+    ):
+        clock = Clock()
+        kit.dispatcher.handoffs = HandoffStore(clock=clock)
+        provider.claims = {"sub": "u-3", "preferred_username": "otto", "groups": ["nurses"]}
+        started = await handoff(kit)
+        assert (await browse(kit, started["login_url"])).status_code == 200
+        clock.now_s += BOUND_TTL_S
+        await handoff(kit)  # the next registration sweeps the expired ones
+        async with kit.dispatcher.db.read() as session:
+            rows = (await session.scalars(select(UserSession))).all()
+        assert len(rows) == 1 and rows[0].revoked_at is not None
+        assert (await claim(kit, started["nonce"])).status_code == 404
