@@ -13,10 +13,12 @@ from typing import Any
 import httpx
 import pytest
 
+from cli.bench.browser_pages import CHROMIUM, CHROMIUM_ARGS
 from protocol.hospital_map import HospitalMap
 from tests.oidc_provider import Provider, oidc_provider, oidc_settings
+from tests.web.demo_kit import eventually
 from tests.web.live_dispatcher import LiveDispatcher, free_port, live_dispatcher
-from tests.web.test_app import browser_session, serving, sign_in
+from tests.web.test_app import browser_session, ride_actors, rides_of, serving, sign_in
 from tests.web.test_client_session import until_refused
 from tests.web.test_sync import wait_for
 from web.app import Dashboard
@@ -54,6 +56,7 @@ def link_of(html: str) -> str:
     return match.group(1).replace("&amp;", "&")
 
 
+@pytest.mark.slow
 async def test_a_tab_signs_in_through_the_provider_in_another_browser_tab(
     live: LiveDispatcher, provider: Provider
 ) -> None:
@@ -99,6 +102,7 @@ async def test_a_tab_signs_in_through_the_provider_in_another_browser_tab(
         assert link_of(tab.sign_in.provider.content) != url
 
 
+@pytest.mark.slow
 async def test_a_burst_from_one_browser_does_not_lock_out_another_at_the_same_dashboard(
     live: LiveDispatcher,
 ) -> None:
@@ -140,3 +144,54 @@ async def test_a_forged_forwarded_address_from_an_ordinary_client_is_ignored(
                 codes.append((exc.status_code, exc.reason))
         assert [c for c, _ in codes] == [401, 401, 401, 429]
         assert "too many refused credentials from 127.0.0.1" in codes[3][1]
+
+
+@pytest.mark.browser
+@pytest.mark.skipif(not CHROMIUM.exists(), reason=f"{CHROMIUM} is not installed")
+async def test_in_chromium_the_link_opens_the_provider_and_the_page_signs_in(
+    live: LiveDispatcher, provider: Provider
+) -> None:
+    """A click on the link, a new browser tab through the provider, and the first tab
+    shows the person's controls; a ride requested there names them."""
+    from playwright.async_api import async_playwright
+
+    provider.claims = {"sub": "u-8", "preferred_username": "nina", "groups": ["nurses"]}
+    dashboard = Dashboard(live.url, port=free_port(), viewer_token=live.tokens["viewer"])
+    async with asyncio.timeout(180), serving(dashboard), async_playwright() as pw:
+        browser = await pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        try:
+            page = await browser.new_page(viewport={"width": 1024, "height": 640})
+            await page.goto(dashboard.url)
+            link = page.get_by_role("link", name="Sign in with St Mary's account")
+            await link.wait_for(timeout=60_000)
+            assert await page.get_by_role("button", name="Request ride").count() == 0
+            async with page.context.expect_page() as opened:
+                await link.click()
+            signed_tab = await opened.value
+            await signed_tab.get_by_role("heading", name="Signed in as nina").wait_for(
+                timeout=30_000
+            )
+            await page.get_by_text("Signed in as").wait_for(timeout=30_000)
+            assert "nina" in await page.get_by_text("Signed in as").inner_text()
+            rides_tab = page.get_by_role("tab", name="Rides")
+            await rides_tab.wait_for(timeout=30_000)
+            await rides_tab.click()
+            request = page.get_by_role("button", name="Request ride")
+            await request.wait_for(timeout=30_000)
+            assert await link.count() == 0  # the spent link is gone
+            await signed_tab.close()
+            await eventually(lambda: _enabled(request), timeout_s=30)
+            await request.click()
+            await eventually(lambda: _has_ride(live), timeout_s=30)
+        finally:
+            await browser.close()
+    (ride,) = await rides_of(live)
+    assert "user:nina" in await ride_actors(live, ride["id"])
+
+
+async def _enabled(button: Any) -> bool:
+    return bool(await button.is_enabled())
+
+
+async def _has_ride(live: LiveDispatcher) -> bool:
+    return len(await rides_of(live)) == 1

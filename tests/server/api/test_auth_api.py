@@ -6,6 +6,7 @@ import asyncio
 import time
 from datetime import UTC, datetime, timedelta
 
+import pytest
 from server_kit import DatabaseTarget, Kit, running
 
 from protocol.hospital_map import HospitalMap
@@ -159,11 +160,12 @@ async def _answers(kit: Kit, name: str, tries: int) -> list[tuple[int, str, str 
     return out
 
 
+@pytest.mark.slow
 async def test_a_name_without_an_account_is_slowed_and_locked_like_one_with_an_account(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
     async with running(
-        database, ward, login_max_failures=3, login_lockout_s=600, login_slowdown_s=0.3
+        database, ward, login_max_failures=3, login_lockout_s=600, login_slowdown_s=0.1
     ) as kit:
         await add_user(kit, "bob", "staff")
         await add_user(kit, "root", "admin")
@@ -178,9 +180,9 @@ async def test_a_name_without_an_account_is_slowed_and_locked_like_one_with_an_a
             (429, real[3][1], real[3][2]),
         ]  # fmt: skip
         assert real[3][1].startswith("too many failed sign-ins for 'NAME'")
-        # the same slow-down: 0.3 s more per failure in a row, for both names
+        # the same slow-down: 0.1 s more per failure in a row, for both names
         for waits in (real, made_up):
-            assert waits[0][3] >= 0.3 and waits[1][3] >= 0.6, (real, made_up)
+            assert waits[0][3] >= 0.1 and waits[1][3] >= 0.2, (real, made_up)
         # the lock is per name: another name, real or not, still gets its own counts
         other = await kit.http.post(
             "/api/v1/auth/login", json={"username": "nobody2", "password": "not it at all"}
@@ -194,6 +196,7 @@ async def test_a_name_without_an_account_is_slowed_and_locked_like_one_with_an_a
         assert users["bob"]["locked_until"] is not None
 
 
+@pytest.mark.slow
 async def test_a_burst_of_made_up_names_is_limited_per_address(
     sqlite_only: DatabaseTarget, ward: HospitalMap
 ) -> None:

@@ -4,6 +4,7 @@ another browser tab, the dashboard claims the session with its own credential.""
 from __future__ import annotations
 
 import httpx
+import pytest
 from server_kit import DatabaseTarget, Kit, running
 from sqlalchemy import select
 
@@ -29,6 +30,7 @@ async def handoff(kit: Kit) -> dict[str, str]:
     return r.json()  # type: ignore[no-any-return]
 
 
+@pytest.mark.slow
 async def test_a_dashboard_claims_the_session_of_a_person_who_signed_in_in_another_tab(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
@@ -78,6 +80,7 @@ async def test_a_dashboard_claims_the_session_of_a_person_who_signed_in_in_anoth
         assert reused.status_code == 404 and "no such sign-in handoff" in reused.text
 
 
+@pytest.mark.slow
 async def test_a_refusal_reaches_the_dashboard_and_a_made_up_handoff_is_refused(
     sqlite_only: DatabaseTarget, ward: HospitalMap
 ) -> None:
@@ -121,6 +124,7 @@ class Clock:
         return self.now_s
 
 
+@pytest.mark.slow
 async def test_a_session_its_dashboard_never_claims_is_revoked(
     sqlite_only: DatabaseTarget, ward: HospitalMap
 ) -> None:

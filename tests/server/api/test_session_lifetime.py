@@ -78,6 +78,7 @@ async def _session_ids(kit: Kit) -> set[str]:
         return set((await session.scalars(select(UserSession.id))).all())
 
 
+@pytest.mark.slow
 async def test_the_dispatcher_purges_ended_sessions_and_forgotten_failures(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:

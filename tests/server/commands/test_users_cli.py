@@ -128,6 +128,7 @@ async def _ended(database: DatabaseTarget, *, hours_ago: dict[str, float]) -> li
         await db.dispose()
 
 
+@pytest.mark.slow
 def test_purge_sessions_deletes_sessions_ended_long_enough_ago(
     database: DatabaseTarget, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
