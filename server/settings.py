@@ -58,10 +58,16 @@ class Settings(BaseSettings):
         description="how long a person's sign-in (a session bearer) lasts, in hours",
     )
     login_max_failures: int = Field(
-        default=5, ge=1, description="failed sign-ins in a row that lock an account"
+        default=5,
+        ge=1,
+        description="failed sign-ins in a row that lock a sign-in name (with or without "
+        "an account)",
     )
     login_lockout_s: float = Field(
-        default=900.0, gt=0, description="how long a locked account refuses sign-ins"
+        default=900.0,
+        gt=0,
+        description="how long a locked name refuses sign-ins; a run of failures is "
+        "forgotten this long after its last one",
     )
     login_slowdown_s: float = Field(
         default=0.5,
