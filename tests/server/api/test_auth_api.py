@@ -127,13 +127,14 @@ async def test_concurrent_guesses_are_all_counted(
 ) -> None:
     async with running(database, ward, login_max_failures=3, login_slowdown_s=0) as kit:
         await add_user(kit, "gus", "staff")
-        wrong = {"username": "gus", "password": "guess number one"}
-        answers = await asyncio.gather(
-            *(kit.http.post("/api/v1/auth/login", json=wrong, timeout=60) for _ in range(6))
-        )
-        codes = sorted(r.status_code for r in answers)
-        # two failures, the third locks, and every other guess finds the lock
-        assert codes == [401, 401] + [429] * 4, codes
+        for name in ("gus", "ghost"):  # a name without an account is counted alike
+            wrong = {"username": name, "password": "guess number one"}
+            answers = await asyncio.gather(
+                *(kit.http.post("/api/v1/auth/login", json=wrong, timeout=60) for _ in range(6))
+            )
+            codes = sorted(r.status_code for r in answers)
+            # two failures, the third locks, and every other guess finds the lock
+            assert codes == [401, 401] + [429] * 4, (name, codes)
         right = await kit.http.post(
             "/api/v1/auth/login", json={"username": "gus", "password": PASSWORD}
         )
