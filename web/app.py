@@ -31,8 +31,9 @@ import viser
 
 from web.client import ApiError, DispatcherClient, DispatcherError, DispatcherUnreachable, FleetSync
 from web.fleet_view import FleetView
-from web.gui import ClientGui, HandoffWatcher, sign_in_refusal
-from web.models import Handoff, SignedIn
+from web.gui import ClientGui, HandoffWatcher
+from web.handoff import offer_handoffs
+from web.models import SignedIn
 from web.scene import FleetScene
 from web.session import IDLE_TIMEOUT_S, ClientSession, SessionActions, SessionEnded
 from web.traffic_overlay import TrafficOverlay
@@ -45,8 +46,6 @@ ACTION_TIMEOUT_S = 10.0  # [s] a GUI action waiting longer reports the dispatche
 VIEWER_CHECK_RETRY_S = (
     2.0  # [s] the viewer token's role is asked again until the dispatcher answers
 )
-HANDOFF_POLL_S = 1.0  # [s] how often a tab asks whether its person signed in elsewhere
-HANDOFF_RETRY_S = 5.0  # [s] a handoff the dispatcher could not register is asked again
 T = TypeVar("T")
 
 
@@ -139,44 +138,8 @@ class LoopBackend:
         token = self.own_token()
         if token is None:
             return None
-        return asyncio.run_coroutine_threadsafe(self._handoffs(token, watcher), self.loop)
-
-    async def _handoffs(self, token: str, watcher: HandoffWatcher) -> None:
-        """One handoff after another (each expires; a refusal is shown, and a new
-        link offered) until one gives a session. GUI calls go to worker threads."""
-        while True:
-            try:
-                handoff = await self.client.create_handoff(token)
-            except ApiError as exc:
-                if exc.status_code != 404:  # 404: no provider configured
-                    log.warning("dashboard: no OpenID Connect sign-in link: %s", exc.reason)
-                return
-            except DispatcherError:
-                await asyncio.sleep(HANDOFF_RETRY_S)
-                continue
-            await asyncio.to_thread(watcher.offer, handoff)
-            outcome = await self._claimed(handoff, token)
-            if isinstance(outcome, SignedIn):
-                log.info("dashboard: %s signed in through OpenID Connect", outcome.username)
-                await asyncio.to_thread(watcher.signed_in_elsewhere, outcome)
-                return
-            if outcome is not None:
-                await asyncio.to_thread(watcher.refused, outcome)
-
-    async def _claimed(self, handoff: Handoff, token: str) -> SignedIn | str | None:
-        """The session, the refusal to show, or None once the handoff expired."""
-        deadline = self.loop.time() + handoff.expires_in_s
-        while self.loop.time() < deadline:
-            await asyncio.sleep(HANDOFF_POLL_S)
-            try:
-                who = await self.client.claim_handoff(handoff.nonce, token)
-            except ApiError as exc:
-                return None if exc.status_code == 404 else sign_in_refusal(exc)
-            except DispatcherError:
-                continue  # the dispatcher is away; the handoff may still be claimed
-            if who is not None:
-                return who
-        return None
+        flow = offer_handoffs(self.client, token, watcher)
+        return asyncio.run_coroutine_threadsafe(flow, self.loop)
 
     def logout(self, ended: SessionEnded) -> None:
         self.on_ended(ended)

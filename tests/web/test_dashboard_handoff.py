@@ -103,6 +103,28 @@ async def test_a_tab_signs_in_through_the_provider_in_another_browser_tab(
 
 
 @pytest.mark.slow
+async def test_a_person_the_provider_gives_no_role_sees_why_and_a_new_link(
+    live: LiveDispatcher, provider: Provider
+) -> None:
+    provider.claims = {"sub": "u-6", "preferred_username": "pat", "groups": ["porters"]}
+    dashboard = Dashboard(
+        live.url, port=free_port(), render_hz=30, viewer_token=live.tokens["viewer"]
+    )
+    async with serving(dashboard), browser_session(dashboard) as tab:
+        await wait_for(lambda: tab.sign_in.provider.visible)
+        url = link_of(tab.sign_in.provider.content)
+        async with httpx.AsyncClient(follow_redirects=True) as new_browser_tab:
+            page = await new_browser_tab.get(url)
+        assert page.status_code == 403 and "Not signed in" in page.text
+        await wait_for(lambda: "has no TowFleet role" in tab.sign_in.error.content)
+        assert "not signed in: your identity provider account has no TowFleet role" in (
+            tab.sign_in.error.content
+        )
+        await wait_for(lambda: link_of(tab.sign_in.provider.content) != url)
+        assert tab.controls is None and tab.session.bearer is None
+
+
+@pytest.mark.slow
 async def test_a_burst_from_one_browser_does_not_lock_out_another_at_the_same_dashboard(
     live: LiveDispatcher,
 ) -> None:
@@ -126,6 +148,7 @@ async def test_a_burst_from_one_browser_does_not_lock_out_another_at_the_same_da
         assert second.controls is not None
 
 
+@pytest.mark.slow
 async def test_a_forged_forwarded_address_from_an_ordinary_client_is_ignored(
     live: LiveDispatcher,
 ) -> None:
