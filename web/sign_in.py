@@ -1,7 +1,7 @@
 """The sign-in form and, once signed in, who is signed in and a sign-out button.
 
 When the dispatcher has an OpenID Connect provider, a link "Sign in with <provider>"
-under the form opens the provider's sign-in in a new tab (``web.app`` registers the
+under the form opens the provider's sign-in in a new tab (``web.handoff`` registers the
 tab's one-time handoff and claims the session once the person signed in there).
 
 The form is a viser form, so Enter in either field signs in as the button does.
