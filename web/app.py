@@ -32,7 +32,8 @@ import viser
 from web.client import ApiError, DispatcherClient, DispatcherError, DispatcherUnreachable, FleetSync
 from web.fleet_view import FleetView
 from web.floor_feed import FloorFeed
-from web.gui import ClientGui
+from web.gui import ClientGui, HandoffWatcher
+from web.handoff import offer_handoffs
 from web.models import SignedIn
 from web.scene import FleetScene
 from web.session import IDLE_TIMEOUT_S, ClientSession, SessionActions, SessionEnded
@@ -47,6 +48,15 @@ VIEWER_CHECK_RETRY_S = (
     2.0  # [s] the viewer token's role is asked again until the dispatcher answers
 )
 T = TypeVar("T")
+
+
+def browser_address(server: viser.ViserServer, client: viser.ClientHandle) -> str | None:
+    """The IP address a tab's WebSocket comes from. viser 1.1.1 has no public API for
+    a client's connection; its WebSocket server keeps them by client id."""
+    websock = getattr(server, "_websock_server", None)
+    connection = getattr(websock, "_live_connections", {}).get(client.client_id)
+    remote = getattr(connection, "remote_address", None)
+    return str(remote[0]) if isinstance(remote, tuple) and remote else None
 
 
 def run_on_viser_loop(server: viser.ViserServer, frame: Callable[[], T], *, timeout_s: float) -> T:
@@ -84,11 +94,15 @@ class LoopBackend:
         view: FleetView,
         *,
         on_ended: Callable[[SessionEnded], None],
+        own_token: Callable[[], str | None] = lambda: None,
     ) -> None:
         self.loop = loop
         self.client = client
         self.view = view
         self.on_ended = on_ended
+        # the dashboard's own (viewer) credential: it forwards browsers' addresses
+        # on sign-in and registers and claims OpenID Connect handoffs
+        self.own_token = own_token
 
     def run(self, coro: Coroutine[Any, Any, T]) -> T:
         future = asyncio.run_coroutine_threadsafe(coro, self.loop)
@@ -109,10 +123,24 @@ class LoopBackend:
         """Non-blocking: dropdown callbacks may run on the loop's own thread."""
         return asyncio.run_coroutine_threadsafe(coro, self.loop)
 
-    def login(self, username: str, password: str) -> SignedIn:
-        who: SignedIn = self.run(self.client.login(username, password))
+    def login(self, username: str, password: str, *, browser_address: str | None) -> SignedIn:
+        who: SignedIn = self.run(
+            self.client.login(
+                username, password, proxy_token=self.own_token(), browser_address=browser_address
+            )
+        )
         log.info("dashboard: %s signed in (%s)", who.username, who.role)
         return who
+
+    def watch_handoff(self, watcher: HandoffWatcher) -> Future[None] | None:
+        """Offer the tab an OpenID Connect sign-in and wait for it (on the loop), until
+        the person signed in or the future is cancelled; None without a credential
+        of the dashboard's own to register it with."""
+        token = self.own_token()
+        if token is None:
+            return None
+        flow = offer_handoffs(self.client, token, watcher)
+        return asyncio.run_coroutine_threadsafe(flow, self.loop)
 
     def logout(self, ended: SessionEnded) -> None:
         self.on_ended(ended)
@@ -198,7 +226,13 @@ class Dashboard:
         # viser prints its banner on stdout; our stdout is for results, so send it to stderr.
         with contextlib.redirect_stdout(sys.stderr):
             self.server = viser.ViserServer(host=self.host, port=self.port, label="TowFleet")
-        self._backend = LoopBackend(loop, self.client, self.view, on_ended=self._session_ended)
+        self._backend = LoopBackend(
+            loop,
+            self.client,
+            self.view,
+            on_ended=self._session_ended,
+            own_token=lambda: self.viewer_token,
+        )
         self.scene = FleetScene(self.server, on_robot_click=self._select_robot)
         self.server.on_client_connect(self._open_session)
         self.server.on_client_disconnect(self._close_session)
@@ -206,10 +240,18 @@ class Dashboard:
     def _open_session(self, client: viser.ClientHandle) -> None:
         """A browser connected (on a viser worker thread): give it the sign-in form."""
         assert self._backend is not None
+        assert self.server is not None
         session = ClientSession(idle_timeout_s=self.idle_timeout_s)
-        gui = ClientGui(client.gui, self._backend, session=session, scene=client.scene)
+        gui = ClientGui(
+            client.gui,
+            self._backend,
+            session=session,
+            scene=client.scene,
+            browser_address=browser_address(self.server, client),
+        )
         with self._guis_lock:
             self.guis[client.client_id] = gui
+        gui.offer_handoff()
 
     def _close_session(self, client: viser.ClientHandle) -> None:
         """The tab closed or reloaded: its bearer is revoked (a reload signs in anew)."""

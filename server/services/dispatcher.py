@@ -36,6 +36,7 @@ from server.cluster.links import ClusterLinks, PresenceListener
 from server.cluster.replica import ClusterHooks, Replica
 from server.db.models import Ride, Robot, utcnow
 from server.db.session import Database
+from server.handoffs import HandoffStore
 from server.link import LinkHub, LinkSettings
 from server.link.mqtt_bridge import MqttBridge, MqttSettings
 from server.link.transports import AgentLinks
@@ -113,12 +114,14 @@ class Dispatcher:
         self.accounts = AccountService(db=db, tokens=self.tokens, policy=login_policy(settings))
         oidc = OidcConfig.from_settings(settings)
         self.oidc = OidcClient(oidc) if oidc is not None else None
+        self.handoffs = HandoffStore()
         self.revocations = RevocationSweep(
             db=db, hub=self.hub, bus=self.bus, interval_s=settings.token_cache_ttl_s
         )
         self._wake = asyncio.Event()
         self._task: asyncio.Task[None] | None = None
         self._sweep: asyncio.Task[None] | None = None
+        self._purge: asyncio.Task[None] | None = None
         self._stopping = False
         self._started = time.monotonic()
         self._run_loop = True
@@ -241,8 +244,15 @@ class Dispatcher:
         async with self.db.write() as session:
             await store_bootstrap_token(session, token.get_secret_value() if token else None)
         self._run_loop = run_loop
-        if run_loop:
+        if run_loop:  # every replica: each closes its own links, the deletes are idempotent
             self._sweep = asyncio.create_task(self.revocations.run(), name="towfleet-revoked")
+            self._purge = asyncio.create_task(
+                self.accounts.run_purge(
+                    interval_s=self.settings.session_purge_interval_s,
+                    keep_s=self.settings.session_retention_hours * 3600.0,
+                ),
+                name="towfleet-purge",
+            )
         if self.replica is not None:
             await self.replica.start()  # leads at once if no other replica does
         else:
@@ -288,12 +298,12 @@ class Dispatcher:
 
     async def stop(self) -> None:
         self.begin_shutdown()
-        for task in (self._task, self._sweep):
+        for task in (self._task, self._sweep, self._purge):
             if task is not None:
                 task.cancel()
                 with contextlib.suppress(asyncio.CancelledError):
                     await task
-        self._task = self._sweep = None
+        self._task = self._sweep = self._purge = None
         if self.mqtt is not None:
             await self.mqtt.stop()
         if self.replica is not None:
@@ -343,6 +353,11 @@ class Dispatcher:
             await self.homing.run_pass(candidates=idle)
 
     # -- what the routes call -------------------------------------------------------------
+
+    async def revoke_unclaimed_handoffs(self) -> None:
+        """End the sessions of dashboard handoffs that expired before being claimed."""
+        for signed in self.handoffs.expired():
+            await self.accounts.revoke(signed.session_id)
 
     async def authenticate(self, token: str | None) -> Principal:
         """The token's principal (cached for ``token_cache_ttl_s``); ``Unauthenticated``."""
