@@ -18,7 +18,9 @@ may be entered:
 - an urgent robot waiting for a resource keeps others from newly taking it or
   its corridor the other way (right of way).
 
-A robot standing with no order holds the resource under it alone. ``wait_for``
+A robot standing with no order holds the resource under it alone; a robot starting
+in a resource where others stand too (parked side by side) may drive out of it, but
+not through one standing ahead of it on its way. ``wait_for``
 is the graph "robot waits for robot"; a cycle in it is a deadlock
 (``find_cycle``).
 """
@@ -27,8 +29,13 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from typing import TypeVar
 
+from protocol.agent_link import Order
 from routing.traffic.resources import ResourceMap, Step
+
+T = TypeVar("T")
+BESIDE_M = 0.5  # [m] a robot standing less than this ahead of another is beside it, not ahead
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,6 +72,13 @@ class Plan:
     done_m: float = 0.0  # driven along that edge
 
 
+def plan_of(order: Order, resources: ResourceMap, *, urgent: bool) -> Plan:
+    """``order``'s edges as resource steps, ending where its last node lies."""
+    edges = [resources.steps(e.lane_id, e.start_s_m, e.end_s_m, e.direction) for e in order.edges]
+    last = order.nodes[-1].position
+    return Plan(edges, resources.at(last.lane_id, last.s_m), urgent=urgent)
+
+
 @dataclass
 class TrafficTable:
     resources: ResourceMap
@@ -72,14 +86,22 @@ class TrafficTable:
     plans: dict[str, Plan] = field(default_factory=dict)
     blocked: dict[str, str] = field(default_factory=dict)  # resource -> what blocks it
     waits: dict[str, Refusal] = field(default_factory=dict)  # robot -> why it waits
+    standing_at: dict[str, tuple[float, float]] = field(default_factory=dict)  # robot -> (x, y)
 
     # -- robots standing, and their orders ------------------------------------------------
 
-    def stand(self, robot_id: str, resource: str | None) -> None:
-        """A robot with no order, standing on ``resource`` (None: off every tape)."""
+    def stand(
+        self, robot_id: str, resource: str | None, *, xy: tuple[float, float] | None = None
+    ) -> None:
+        """A robot with no order, standing on ``resource`` (None: off every tape) at floor
+        point ``xy`` (None: not known)."""
         self.plans.pop(robot_id, None)
         self.waits.pop(robot_id, None)
         self.holds[robot_id] = {} if resource is None else {resource: 0}
+        if xy is None or resource is None:
+            self.standing_at.pop(robot_id, None)
+        else:
+            self.standing_at[robot_id] = xy
 
     def admit(self, robot_id: str, plan: Plan, *, released_edges: int = 0) -> Grant:
         """A new order: keep what the robot stands on, then grant what is free ahead."""
@@ -92,7 +114,23 @@ class TrafficTable:
         self._hold_base(robot_id, plan)
         return self.extend(robot_id)
 
+    def trial(self, robot_id: str, plan: Plan) -> Grant:
+        """What ``admit`` would grant ``plan`` now, the robot's current plan set aside;
+        the table is left as it was."""
+        holds, old_plan, wait = (
+            self.holds.get(robot_id),
+            self.plans.pop(robot_id, None),
+            self.waits.get(robot_id),
+        )
+        try:
+            return self.admit(robot_id, Plan(plan.edges, plan.final, urgent=plan.urgent))
+        finally:
+            _put(self.holds, robot_id, holds)
+            _put(self.plans, robot_id, old_plan)
+            _put(self.waits, robot_id, wait)
+
     def forget(self, robot_id: str) -> None:
+        self.standing_at.pop(robot_id, None)
         self.plans.pop(robot_id, None)
         self.holds.pop(robot_id, None)
         self.waits.pop(robot_id, None)
@@ -189,8 +227,10 @@ class TrafficTable:
         if r in self.blocked:
             return Refusal(r, (), f"{r} is blocked: {self.blocked[r]}")
         others = [rid for rid, held in self.holds.items() if rid != robot_id and r in held]
-        if others and r in self.holds.get(robot_id, {}) and self.holds[robot_id][r] == 0:
-            others = []  # it stands in there already (parked beside another): it drives out
+        if others and self.holds.get(robot_id, {}).get(r) == 0:
+            # it stands in there already (parked beside another): it drives out, unless
+            # one of them stands ahead on its way
+            others = [o for o in others if self._standing_ahead(o, step)]
         if others and (res.exclusive or any(self.holds[o][r] == 0 for o in others)):
             return Refusal(r, tuple(sorted(others)), f"{r} is occupied by {', '.join(others)}")
         wanted = mine.get(res.corridor, {step.direction})
@@ -211,6 +251,12 @@ class TrafficTable:
                     continue
                 return Refusal(r, (rid,), f"{r} is kept for urgent robot {rid}")
         return None
+
+    def _standing_ahead(self, other: str, step: Step) -> bool:
+        xy = self.standing_at.get(other)
+        if xy is None or self.holds[other].get(step.resource) != 0:
+            return False
+        return self.resources.ahead_on(step, xy[0], xy[1], beside_m=BESIDE_M)
 
     def _urgent(self, robot_id: str) -> bool:
         plan = self.plans.get(robot_id)
@@ -246,6 +292,13 @@ class TrafficTable:
         return [
             Hold(rid, r, d) for rid, held in sorted(self.holds.items()) for r, d in held.items()
         ]
+
+
+def _put(table: dict[str, T], key: str, value: T | None) -> None:
+    if value is None:
+        table.pop(key, None)
+    else:
+        table[key] = value
 
 
 def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:

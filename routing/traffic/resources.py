@@ -77,12 +77,16 @@ class Resource:
 
 @dataclass(frozen=True, slots=True)
 class Step:
-    """Part of an edge inside one resource: from ``enter_m`` to ``exit_m`` along the edge."""
+    """Part of an edge inside one resource: from ``enter_m`` to ``exit_m`` along the edge,
+    which is tape ``lane_id`` from arc length ``s_from_m`` to ``s_to_m`` (driving order)."""
 
     resource: str
     direction: int  # +1 / -1 in the resource's corridor frame
     enter_m: float
     exit_m: float
+    lane_id: str = ""
+    s_from_m: float = 0.0
+    s_to_m: float = 0.0
 
 
 class _Parity:
@@ -357,11 +361,30 @@ class ResourceMap:
             near, far = (p.s_start_m, p.s_end_m) if direction > 0 else (p.s_end_m, p.s_start_m)
             enter = max(0.0, (near - start_s_m) * direction)
             exit_ = min(hi - lo, (far - start_s_m) * direction)
+            s_from, s_to = start_s_m + enter * direction, start_s_m + exit_ * direction
             if out and out[-1].resource == p.resource:
-                out[-1] = Step(p.resource, out[-1].direction, out[-1].enter_m, exit_)
+                last = out[-1]
+                out[-1] = Step(
+                    p.resource, last.direction, last.enter_m, exit_, lane_id, last.s_from_m, s_to
+                )
             else:
-                out.append(Step(p.resource, direction * p.sign, enter, exit_))
+                out.append(
+                    Step(p.resource, direction * p.sign, enter, exit_, lane_id, s_from, s_to)
+                )
         return out
+
+    def ahead_on(self, step: Step, x_m: float, y_m: float, *, beside_m: float) -> bool:
+        """Whether floor point (x, y) lies on ``step``'s stretch of tape (or one beside it in
+        its bundle), more than ``beside_m`` past where the step starts."""
+        geo = self.geometry.get(step.lane_id)
+        if geo is None:
+            return False
+        gap, s, _ = geo.project(np.array([x_m, y_m]))
+        if abs(gap) > BUNDLE_M:
+            return False
+        travel = 1.0 if step.s_to_m >= step.s_from_m else -1.0
+        along = (s - step.s_from_m) * travel
+        return beside_m < along <= abs(step.s_to_m - step.s_from_m) + beside_m
 
     def corridor_members(self, corridor: str) -> list[str]:
         return [r.id for r in self.resources.values() if r.corridor == corridor]

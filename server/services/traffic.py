@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 from protocol.agent_link import Order, State
 from routing import Route
 from routing.orders import with_base
-from routing.traffic.allocation import Grant, Plan, Refusal, TrafficTable, find_cycle
+from routing.traffic.allocation import Grant, Refusal, TrafficTable, find_cycle, plan_of
 from routing.traffic.resources import ResourceMap, Step
 from server.db.session import Database
 from server.services.event_bus import EventBus
@@ -66,12 +66,6 @@ class _Cycle:
     yielded_at: float = -1e9
     tried: set[str] = field(default_factory=set)
     counted: bool = False  # as unresolved
-
-
-def plan_of(order: Order, resources: ResourceMap, *, urgent: bool) -> Plan:
-    edges = [resources.steps(e.lane_id, e.start_s_m, e.end_s_m, e.direction) for e in order.edges]
-    last = order.nodes[-1].position
-    return Plan(edges, resources.at(last.lane_id, last.s_m), urgent=urgent)
 
 
 class TrafficService:
@@ -223,7 +217,7 @@ class TrafficService:
         if last is not None and math.dist(last, (x_m, y_m)) < STAND_MOVE_M:
             return
         self._stand_at[robot_id] = (x_m, y_m)
-        self.table.stand(robot_id, self.resources.at_xy(x_m, y_m))
+        self.table.stand(robot_id, self.resources.at_xy(x_m, y_m), xy=(x_m, y_m))
 
     async def reconsider(self) -> None:
         """Grant the waiting robots what has come free (urgent first), then look for deadlocks."""

@@ -1,8 +1,12 @@
 """Making way: a robot standing in another's way, or chosen to break a deadlock, drives aside.
 
 Aside means to the nearest station slot (any kind) that nobody holds or is heading
-for, off the waiting robots' remaining routes, along a route whose resources it may
-take now. The order is a return order (``return-<robot>-<hex>``): the robot stays
+for, off the waiting robots' remaining routes: one whose whole way is free now if
+there is one; else one whose way it may start now (the rest is granted as it comes
+free, like any order's); else one whose way only robots standing with no order hold
+(it waits for them, so they are sent aside in turn). So on a floor with a robot
+parked every few metres the robots in the way move off one after another rather
+than each waiting for a way that is free in full, which never comes. The order is a return order (``return-<robot>-<hex>``): the robot stays
 idle while it drives it, but the assigner leaves it alone until it has arrived
 (``yielding``), so the same ride does not put it straight back in the way. A robot
 in a deadlock with a ride before its pickup first has the ride cancelled (back to
@@ -18,8 +22,7 @@ from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, field
 
 from protocol.agent_link import Order
-from routing import Route
-from routing.traffic.allocation import TrafficTable
+from routing.traffic.allocation import TrafficTable, plan_of
 from routing.traffic.resources import ResourceMap
 from server.domain.errors import RouteUnavailable
 from server.services.floor_plan import FloorPlan
@@ -27,6 +30,7 @@ from server.services.order_tracking import new_order_id, return_order
 
 log = logging.getLogger("towfleet.dispatcher")
 CANDIDATES = 8  # nearest stations (straight-line) whose routes are planned per attempt
+FREE, STARTS, BEHIND_STANDERS = 0, 1, 2  # how a way aside can be driven now, best first
 RETRY_S = 5.0  # [s] between two attempts to move the same robot aside
 
 SendOrder = Callable[[str, Order], Awaitable[bool]]
@@ -65,10 +69,7 @@ class Yielding:
         if choice is None:
             log.info("traffic: robot %s cannot make way: no free slot it can reach now", robot_id)
             return None
-        station, route = choice
-        order = return_order(
-            self.floor.hospital, order_id=new_order_id("return", robot_id), route=route
-        )
+        station, order = choice
         self.yielding[robot_id] = order.order_id
         if not await self.send_order(robot_id, order):
             del self.yielding[robot_id]
@@ -78,7 +79,10 @@ class Yielding:
 
     def _choose(
         self, robot_id: str, pose: tuple[float, float], avoid: set[str]
-    ) -> tuple[str, Route] | None:
+    ) -> tuple[str, Order] | None:
+        """The nearest free slot whose way is free now; failing that, the one with the
+        best start (``_standing``): a way it may start now, or one held only by robots
+        standing with no order, which are sent aside in turn."""
         taken = {r for rid, held in self.table.holds.items() if rid != robot_id for r in held}
         taken |= {p.final for rid, p in self.table.plans.items() if rid != robot_id and p.final}
         here = self.resources.at_xy(*pose)
@@ -86,6 +90,7 @@ class Yielding:
             self.floor.hospital.stations, key=lambda s: math.dist(pose, (s.pose.x, s.pose.y))
         )
         tried = 0
+        best: tuple[int, str, Order] | None = None
         for st in stations:
             slot = self.resources.at_xy(st.pose.x, st.pose.y)
             if slot is None or slot == here or slot in taken or slot in avoid:
@@ -97,19 +102,29 @@ class Yielding:
                 route = self.floor.route_from_pose(pose[0], pose[1], st.name, mode="any")
             except RouteUnavailable:
                 continue
-            if self._free_now(robot_id, route):
-                return st.name, route
-        return None
+            order = return_order(
+                self.floor.hospital, order_id=new_order_id("return", robot_id), route=route
+            )
+            rank = self._standing(robot_id, order)
+            if rank == FREE:
+                return st.name, order
+            if rank is not None and (best is None or rank < best[0]):
+                best = (rank, st.name, order)
+        return None if best is None else best[1:]
 
-    def _free_now(self, robot_id: str, route: Route) -> bool:
-        steps = [
-            s
-            for leg in route.legs
-            for s in self.resources.steps(leg.lane_id, leg.start_s_m, leg.end_s_m, leg.direction)
-        ]
-        plan = self.table.plans.pop(robot_id, None)  # its old route no longer counts
-        try:
-            return self.table.refusal(robot_id, steps) is None
-        finally:
-            if plan is not None:
-                self.table.plans[robot_id] = plan
+    def _standing(self, robot_id: str, order: Order) -> int | None:
+        """How well the way of ``order`` can be driven now: ``FREE`` in full, ``STARTS``
+        (the first edges are granted, the rest waits for other robots), ``BEHIND_STANDERS``
+        (nothing yet, only robots standing with no order in the way); None otherwise
+        (an obstacle, or a robot with an order of its own holds the start)."""
+        grant = self.table.trial(robot_id, plan_of(order, self.resources, urgent=False))
+        why = grant.refusal
+        if why is None:
+            return FREE
+        if not why.by:
+            return None  # blocked by an obstacle: no way through it
+        if grant.released_edges > 0:
+            return STARTS
+        if all(rid not in self.table.plans for rid in why.by):
+            return BEHIND_STANDERS
+        return None

@@ -113,3 +113,22 @@ def test_two_robots_parked_in_one_slot_may_each_drive_out_of_it() -> None:
     outsider = table.admit("c", drive(rm, ("main", 3.0, 15.5)))  # through the slot
     assert outsider.released_edges == 0 and outsider.refusal is not None
     assert outsider.refusal.resource == slot
+
+
+def test_a_robot_standing_ahead_in_the_same_segment_is_not_driven_through(
+    spurs: ResourceMap,
+) -> None:
+    table = TrafficTable(spurs)  # the tape starts at x = 1: arc length s = x - 1
+    segment = spurs.at("main", 8.0)
+    assert spurs.at("main", 5.5) == spurs.at("main", 12.0) == segment
+    table.stand("behind", segment, xy=(7.0, 2.0))  # s = 6
+    table.stand("ahead", segment, xy=(13.0, 2.0))  # s = 12
+    table.stand("b", segment, xy=(9.0, 2.0))  # s = 8
+    east = table.trial("b", drive(spurs, ("main", 8.0, 13.0)))
+    assert east.released_edges == 0 and east.refusal is not None
+    assert east.refusal.by == ("ahead",), "the robot behind it is not in its way"
+    assert table.holds["b"] == {segment: 0} and "b" not in table.plans, "a trial changes nothing"
+    west = table.admit("b", drive(spurs, ("main", 8.0, 7.0)))  # away from the one ahead
+    assert west.refusal is None and west.released_edges == 1
+    further = table.trial("b", drive(spurs, ("main", 8.0, 5.0)))  # on through the one behind
+    assert further.refusal is not None and further.refusal.by == ("behind",)

@@ -69,3 +69,25 @@ def tape_with_a_loop() -> HospitalMap:
         },
         "tape-with-a-loop",
     )
+
+
+def corridor_with_bays() -> HospitalMap:
+    """Blue (1, 2) - (25, 2) ending at East End (24, 2); a green spur north at x = 20 with
+    two parking bays in a row on it, Bay 1 (20, 5) and Bay 2 (20, 8)."""
+    return parse_map(
+        {
+            "format_version": 1,
+            "name": "corridor with bays",
+            "floor": {"size_m": [26.0, 11.0]},
+            "lanes": [
+                _lane("main", "blue", [(1.0, 2.0), (25.0, 2.0)]),
+                _lane("bays", "green", [(20.0, 2.0), (20.0, 10.0)]),
+            ],
+            "stations": [
+                _station("East End", "destination", "main", 24.0, 2.0, 0.0),
+                _station("Bay 1", "depot", "bays", 20.0, 5.0, 1.5708),
+                _station("Bay 2", "depot", "bays", 20.0, 8.0, 1.5708),
+            ],
+        },
+        "corridor-with-bays",
+    )

@@ -9,14 +9,13 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from server_kit import DatabaseTarget, Kit, running
+from server_kit import DatabaseTarget, running
 
-from harness.scripted_robot import Script, ScriptedRobot
-from protocol.agent_link import Order, Pose
-from server.services.order_tracking import new_order_id, return_order
+from harness.scripted_robot import ScriptedRobot
+from protocol.agent_link import Pose
 from tests.routing.traffic.traffic_maps import chargers_in_a_row, corridor_with_spurs
+from tests.server.services.traffic_walk import finished, sample, send_home, walking
 
-WALK = Script(step_s=None, time_scale=8.0)  # walking the lanes at 4.8 m/s of wall clock
 MIDDLE = (5.6, 14.4)  # [m] x of the tape between the two spurs' junctions
 
 
@@ -25,41 +24,18 @@ def sqlite_only(tmp_path: Path) -> DatabaseTarget:
     return DatabaseTarget(f"sqlite:///{tmp_path / 'towfleet.db'}")
 
 
-def walking() -> Script:
-    return Script(step_s=None, time_scale=WALK.time_scale)
-
-
-async def send_home(kit: Kit, robot: ScriptedRobot, station: str) -> Order:
-    """A return order from where the robot stands to ``station``, through the traffic manager."""
-    floor = kit.dispatcher.floor
-    route = floor.route_from_pose(robot.pose.x_m, robot.pose.y_m, station, mode="any")
-    order = return_order(
-        floor.hospital, order_id=new_order_id("return", robot.robot_id), route=route
-    )
-    assert await kit.dispatcher.sender.order(robot.robot_id, order)
-    await kit.until(lambda: any(o.order_id == order.order_id for o in robot.orders))
-    return order
-
-
-def finished(robot: ScriptedRobot) -> bool:
-    o = robot.order
-    return o is not None and robot.order_status == "finished" and robot.node_index == len(o.edges)
-
-
 def in_middle(robot: ScriptedRobot) -> bool:
     return abs(robot.pose.y_m - 2.0) < 0.2 and MIDDLE[0] < robot.pose.x_m < MIDDLE[1]
 
 
 async def watch(robots: list[ScriptedRobot], until: Callable[[], bool], timeout_s: float) -> list:
-    """Sample the robots' (x, y, moving) every 10 ms until ``until()``."""
-    samples = []
-    loop = asyncio.get_running_loop()
-    deadline = loop.time() + timeout_s
-    while not until():
-        samples.append([(r.pose.x_m, r.pose.y_m, r.speed_mps > 0, in_middle(r)) for r in robots])
-        assert loop.time() < deadline, f"timed out: {[(r.robot_id, r.node_index) for r in robots]}"
-        await asyncio.sleep(0.01)
-    return samples
+    """Sample the robots' (x, y, moving, in the middle stretch) every 10 ms until ``until()``."""
+    return await sample(
+        robots,
+        until,
+        timeout_s,
+        what=lambda r: (r.pose.x_m, r.pose.y_m, r.speed_mps > 0, in_middle(r)),
+    )
 
 
 async def test_head_on_on_one_tape_one_robot_waits_and_both_arrive(
