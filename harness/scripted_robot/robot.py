@@ -38,6 +38,7 @@ from protocol.agent_link import (
     EventKind,
     InstantAction,
     NodeAction,
+    ObstacleKind,
     Order,
     OrderNode,
     OrderProgress,
@@ -120,6 +121,26 @@ class ScriptedRobot:
     def release(self) -> None:
         """Let a scripted hold go on (and every later one, until ``_released`` is cleared)."""
         self._released.set()
+
+    async def report_blocked(self, obstacle: ObstacleKind, *, for_s: float) -> None:
+        """Say, as the agent's protective field does, that ``obstacle`` ahead has held the
+        robot for ``for_s`` (a test holds it there with ``Script.hold_at``)."""
+        article = "an" if obstacle[0] in "aeiou" else "a"
+        reason = f"blocked by {article} {obstacle} 0.60 m ahead for {for_s:.0f} s"
+        await self._emit(
+            "blocked", order_id=self._order_id(), obstacle=obstacle, blocked_for_s=for_s,
+            reason=reason,
+        )  # fmt: skip
+
+    async def report_clear(self, *, after_s: float) -> None:
+        """Say the way in front is clear again (the agent's ``unblocked``)."""
+        reason = f"the way is clear again after {after_s:.0f} s"
+        await self._emit(
+            "unblocked", order_id=self._order_id(), blocked_for_s=after_s, reason=reason
+        )
+
+    def _order_id(self) -> str | None:
+        return self.order.order_id if self.order else None
 
     def stop(self) -> None:
         """Stop working on the current order at once (superseded, cancelled, test over)."""

@@ -12,7 +12,8 @@ may be entered:
   remaining route takes there, so a robot that will turn back in a dead-end
   corridor (to a pickup and back) keeps the corridor to itself and two robots
   never meet head-on in it;
-- never a resource reported blocked, and never ending a base inside a junction
+- never a resource reported blocked (but a robot in it may drive on in it, round
+  or away from the obstacle), and never ending a base inside a junction
   or another station's slot (the robot would wait where it blocks a crossing):
   such edges are granted together with the next one, or not at all;
 - an urgent robot waiting for a resource keeps others from newly taking it or
@@ -224,7 +225,7 @@ class TrafficTable:
     def _refuse_step(self, robot_id: str, step: Step, mine: dict[str, set[int]]) -> Refusal | None:
         r = step.resource
         res = self.resources.resources[r]
-        if r in self.blocked:
+        if r in self.blocked and r not in self.holds.get(robot_id, {}):
             return Refusal(r, (), f"{r} is blocked: {self.blocked[r]}")
         others = [rid for rid, held in self.holds.items() if rid != robot_id and r in held]
         if others and self.holds.get(robot_id, {}).get(r) == 0:

@@ -20,6 +20,7 @@ from datetime import timedelta
 
 from sqlalchemy import func, select
 
+from protocol.agent_link import Order
 from protocol.hospital_map import HospitalMap
 from protocol.robot import RobotSpec
 from protocol.states import RideStatus, RobotStatus
@@ -130,6 +131,11 @@ class Dispatcher:
         self.sender.traffic = traffic
         traffic.send = self.sender.send_as_is
         traffic.making_way.send_order = self.sender.order
+
+        async def send(robot_id: str, order: Order, urgent: bool) -> bool:
+            return await self.sender.order(robot_id, order, urgent=urgent)
+
+        traffic.rerouting.send_order = send
 
         async def cancel(robot_id: str, order_id: str, reason: str) -> bool:
             action = instant_action("cancel", order_id=order_id, reason=reason)

@@ -24,6 +24,7 @@ EventType = Literal[
     "traffic.updated",
     "traffic.deadlock",
     "traffic.blocked",
+    "traffic.rerouted",
 ]
 
 

@@ -38,6 +38,7 @@ from server.services.event_bus import EventBus
 from server.services.fleet import Fleet
 from server.services.floor_plan import FloorPlan
 from server.services.traffic_blocked import Blockages
+from server.services.traffic_reroute import Rerouting
 from server.services.traffic_store import load_traffic, save_traffic
 from server.services.traffic_yield import Yielding
 
@@ -88,6 +89,15 @@ class TrafficService:
         self._cycles: dict[frozenset[str], _Cycle] = {}
         self.in_the_way: dict[str, set[str]] = {}  # standing robots a ride's route needs
         self.blockages = Blockages(table=self.table, bus=bus, fleet=fleet, floor=floor)
+        self.rerouting = Rerouting(
+            db=db,
+            bus=bus,
+            floor=floor,
+            table=self.table,
+            blockages=self.blockages,
+            orders=self.orders,
+            renamed=self._renamed,
+        )
 
     # -- orders ---------------------------------------------------------------------------
 
@@ -219,8 +229,15 @@ class TrafficService:
         self._stand_at[robot_id] = (x_m, y_m)
         self.table.stand(robot_id, self.resources.at_xy(x_m, y_m), xy=(x_m, y_m))
 
+    def _renamed(self, robot_id: str, old: str, new: str) -> None:
+        """A re-routed order replaces ``old``: a robot making way still is."""
+        if self.making_way.yielding.get(robot_id) == old:
+            self.making_way.yielding[robot_id] = new
+
     async def reconsider(self) -> None:
-        """Grant the waiting robots what has come free (urgent first), then look for deadlocks."""
+        """Route round long blockages, grant the waiting robots what has come free (urgent
+        first), then look for deadlocks."""
+        await self.rerouting.run()
         waiting = sorted(self.table.waits, key=lambda r: (not self.table.plans[r].urgent, r))
         for robot_id in waiting:
             plan = self.table.plans.get(robot_id)
