@@ -109,8 +109,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--traffic",
         choices=("on", "off"),
-        default="off",
-        help="the dispatcher's traffic management (default off, as the dispatcher's own "
+        default="on",
+        help="the dispatcher's traffic management (default on, as the dispatcher's own "
         "default: docs/traffic.md); off: every order is released "
         "whole (robots stay physical: they stop for each other or collide)",
     )

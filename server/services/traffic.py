@@ -22,6 +22,7 @@ drives aside to a free slot off the others' routes.
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import math
 import time
@@ -87,6 +88,7 @@ class TrafficService:
         self.cancel: Cancel | None = None
         self._stand_at: dict[str, tuple[float, float]] = {}
         self._cycles: dict[frozenset[str], _Cycle] = {}
+        self._persist_lock = asyncio.Lock()
         self.in_the_way: dict[str, set[str]] = {}  # standing robots a ride's route needs
         self.blockages = Blockages(table=self.table, bus=bus, fleet=fleet, floor=floor)
         self.rerouting = Rerouting(
@@ -334,7 +336,10 @@ class TrafficService:
     # -- persistence ----------------------------------------------------------------------
 
     async def persist(self, robot_ids: list[str]) -> None:
-        await save_traffic(self.db, self.table, self.orders, robot_ids)
+        """Store the robots' plans and holds; one write at a time, or two passes for one
+        robot (its state and a reconsider) each delete, then both insert its holds."""
+        async with self._persist_lock:
+            await save_traffic(self.db, self.table, self.orders, robot_ids)
 
     async def restore(self) -> int:
         """Read back the stored plans and holds; returns how many robots hold something.
