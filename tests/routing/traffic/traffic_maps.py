@@ -91,3 +91,25 @@ def corridor_with_bays() -> HospitalMap:
         },
         "corridor-with-bays",
     )
+
+
+def loop_with_a_ward() -> HospitalMap:
+    """Blue (1, 2) - (25, 2) with a red loop from it at x = 3 round to it at x = 15;
+    past the loop on the blue tape, pickup Ward (17, 2), then Lab (20, 2), then charger East (24, 2)."""
+    return parse_map(
+        {
+            "format_version": 1,
+            "name": "loop with a ward",
+            "floor": {"size_m": [26.0, 10.0]},
+            "lanes": [
+                _lane("main", "blue", [(1.0, 2.0), (25.0, 2.0)]),
+                _lane("loop", "red", [(3.0, 2.0), (3.0, 6.0), (15.0, 6.0), (15.0, 2.0)]),
+            ],
+            "stations": [
+                _station("Ward", "pickup", "main", 17.0, 2.0, 0.0),
+                _station("Lab", "destination", "main", 20.0, 2.0, 0.0),
+                _station("East", "charger", "main", 24.0, 2.0, 0.0),
+            ],
+        },
+        "loop-with-a-ward",
+    )

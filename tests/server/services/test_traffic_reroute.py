@@ -11,7 +11,11 @@ from server_kit import DatabaseTarget, Kit, running
 
 from harness.scripted_robot import Script
 from server.services.traffic_blocked import BLOCKED_LIMIT_S
-from tests.routing.traffic.traffic_maps import corridor_with_spurs, tape_with_a_loop
+from tests.routing.traffic.traffic_maps import (
+    corridor_with_spurs,
+    loop_with_a_ward,
+    tape_with_a_loop,
+)
 from tests.server.services.traffic_walk import TIME_SCALE, finished, sample, send_home
 
 HELD_S = BLOCKED_LIMIT_S + 5.0  # [s] the agent has waited this long when it reports
@@ -88,3 +92,30 @@ async def test_a_bed_on_the_blue_tape_the_robot_is_routed_round_the_red_loop(
         await a.report_clear(after_s=HELD_S + 1)
         await kit.until(lambda: kit.dispatcher.fleet.live_of("a").blocked is None)
         assert len((await traffic_of(kit))["blocked"]) == 1
+
+
+async def test_a_ride_before_its_pickup_is_routed_round_a_bed_and_completes(
+    sqlite_only: DatabaseTarget,
+) -> None:
+    async with running(sqlite_only, loop_with_a_ward(), agents=("r", "a"), traffic=True) as kit:
+        r = await kit.agent("r", x=2.0, y=2.0, script=held_at_start())
+        ride = await kit.request_ride("Ward", "Lab")
+        await kit.until(lambda: r.orders, timeout_s=5.0)
+        first = r.orders[0]
+        assert {e.color for e in first.edges} == {"blue"}
+        # a robot ahead on the tape meets a bed there and says so
+        a = await kit.agent("a", x=8.0, y=2.0, script=held_at_start())
+        await send_home(kit, a, "East")
+        await a.report_blocked("object", for_s=HELD_S)
+        await kit.until(lambda: len(r.orders) > 1, timeout_s=5.0)
+        detour = r.orders[-1]
+        assert detour.order_id != first.order_id and detour.order_id.startswith("ride-")
+        assert "red" in {e.color for e in detour.edges}
+        stored = await kit.ride(ride["id"])
+        assert stored["status"] in ("assigned", "to_pickup")
+        # the ride's marks moved with it: docked at Ward, undocked at Lab, completed
+        r.release()
+        a.release()
+        await kit.ride_until(ride["id"], "completed", timeout_s=30.0)
+        stations = [n.station for n in detour.nodes if n.actions]
+        assert stations == ["Ward", "Lab"]
