@@ -94,7 +94,10 @@ class Assigner:
         ]
         await self._send_low_to_charge(low)
         ready = [r for r in idle if r not in low]
-        planned = self._plan(ready, await self._queue()) if ready else []
+        queue = await self._queue()
+        if self.traffic is not None:  # robots making way keep clear of these pickups
+            self.traffic.making_way.wanted = {ride.pickup for ride in queue}
+        planned = self._plan(ready, queue) if ready else []
         dispatches = await self._commit(planned) if planned else []
         if self.traffic is not None:
             for d in dispatches:  # a robot that stood in the way and took the ride itself

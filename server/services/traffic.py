@@ -115,27 +115,35 @@ class TrafficService:
 
     def passes_occupied(self, robot_id: str, route: Route) -> str | None:
         """The first slot or junction on ``route`` where another robot stands (no order,
-        or waiting at its start) or where another's order ends; None if the route is
-        clear of them. A robot standing with no order anywhere on it is asked to make way."""
+        or waiting at its start) or where another's order ends, with the rest of the
+        route in the same corridor (a row of stations on a dead-end tape: that robot
+        could only leave past this one); None if there is none. A robot standing with no
+        order anywhere on the route is asked to make way; where the route goes on
+        through a junction after it, it can leave ahead of this one, so it is not in
+        the way of the assignment."""
         finals = {p.final: rid for rid, p in self.table.plans.items() if p.final}
         here = self.table.holds.get(robot_id, {})
-        for leg in route.legs:
-            for step in self.resources.steps(
-                leg.lane_id, leg.start_s_m, leg.end_s_m, leg.direction
-            ):
-                if here.get(step.resource) == 0:
-                    continue  # where the robot stands now: it drives out of it
-                exclusive = self.resources.resources[step.resource].exclusive
-                for rid, held in self.table.holds.items():
-                    if rid != robot_id and held.get(step.resource) == 0:
-                        if rid not in self.table.plans:
-                            self.in_the_way.setdefault(rid, set()).add(step.resource)
-                        if exclusive:
-                            return f"{step.resource} (robot {rid} stands there)"
-                if not exclusive:
-                    continue  # a robot standing on the tape is asked to make way
-                if finals.get(step.resource, robot_id) != robot_id:
-                    return f"{step.resource} (robot {finals[step.resource]} stops there)"
+        steps = [
+            s
+            for leg in route.legs
+            for s in self.resources.steps(leg.lane_id, leg.start_s_m, leg.end_s_m, leg.direction)
+        ]
+        corridor = [self.resources.resources[s.resource].corridor for s in steps]
+        for i, step in enumerate(steps):
+            if here.get(step.resource) == 0:
+                continue  # where the robot stands now: it drives out of it
+            exclusive = self.resources.resources[step.resource].exclusive
+            in_row = all(c == corridor[i] for c in corridor[i + 1 :])
+            for rid, held in self.table.holds.items():
+                if rid != robot_id and held.get(step.resource) == 0:
+                    if rid not in self.table.plans:
+                        self.in_the_way.setdefault(rid, set()).add(step.resource)
+                    if exclusive and in_row:
+                        return f"{step.resource} (robot {rid} stands there)"
+            if not exclusive or not in_row:
+                continue  # a robot standing on the tape is asked to make way
+            if finals.get(step.resource, robot_id) != robot_id:
+                return f"{step.resource} (robot {finals[step.resource]} stops there)"
         return None
 
     def standing_on(self, robot_id: str, route: Route) -> str | None:

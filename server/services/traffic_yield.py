@@ -1,7 +1,8 @@
 """Making way: a robot standing in another's way, or chosen to break a deadlock, drives aside.
 
-Aside means to the nearest station slot (any kind) that nobody holds or is heading
-for, off the waiting robots' remaining routes: one whose whole way is free now if
+Aside means to the nearest station slot that nobody holds or is heading for, off
+the waiting robots' remaining routes and not a pickup a queued ride waits at
+(parking first, then destinations, then pickups): one whose whole way is free now if
 there is one; else one whose way it may start now (the rest is granted as it comes
 free, like any order's); else one whose way only robots standing with no order hold
 (it waits for them, so they are sent aside in turn). So on a floor with a robot
@@ -31,6 +32,8 @@ from server.services.order_tracking import new_order_id, return_order
 log = logging.getLogger("towfleet.dispatcher")
 CANDIDATES = 8  # nearest stations (straight-line) whose routes are planned per attempt
 FREE, STARTS, BEHIND_STANDERS = 0, 1, 2  # how a way aside can be driven now, best first
+# where a robot waits best, first: parking, then where rides end, then where they start
+PARK_RANK = {"depot": 0, "charger": 0, "destination": 1, "pickup": 2}
 RETRY_S = 5.0  # [s] between two attempts to move the same robot aside
 
 SendOrder = Callable[[str, Order], Awaitable[bool]]
@@ -44,6 +47,7 @@ class Yielding:
     send_order: SendOrder | None = None
     yielding: dict[str, str] = field(default_factory=dict)  # robot -> its aside order's id
     pending: dict[str, set[str]] = field(default_factory=dict)  # robot -> resources to avoid
+    wanted: set[str] = field(default_factory=set)  # stations queued rides wait at: kept free
     _tried: dict[str, float] = field(default_factory=dict)
 
     def ended(self, robot_id: str, order_id: str | None) -> bool:
@@ -82,18 +86,23 @@ class Yielding:
     ) -> tuple[str, Order] | None:
         """The nearest free slot whose way is free now; failing that, the one with the
         best start (``_standing``): a way it may start now, or one held only by robots
-        standing with no order, which are sent aside in turn."""
+        standing with no order, which are sent aside in turn. Parking slots (depot,
+        chargers) come first, then destinations, then pickups, never a pickup a queued
+        ride waits at (a robot parked in a row of pickups closes the row)."""
         taken = {r for rid, held in self.table.holds.items() if rid != robot_id for r in held}
         taken |= {p.final for rid, p in self.table.plans.items() if rid != robot_id and p.final}
         here = self.resources.at_xy(*pose)
         stations = sorted(
             self.floor.hospital.stations, key=lambda s: math.dist(pose, (s.pose.x, s.pose.y))
         )
+        stations.sort(key=lambda s: PARK_RANK.get(s.kind, len(PARK_RANK)))  # stable: nearest
         tried = 0
         best: tuple[int, str, Order] | None = None
         for st in stations:
             slot = self.resources.at_xy(st.pose.x, st.pose.y)
             if slot is None or slot == here or slot in taken or slot in avoid:
+                continue
+            if st.name in self.wanted:
                 continue
             tried += 1
             if tried > CANDIDATES:
