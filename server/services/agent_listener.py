@@ -352,8 +352,12 @@ class AgentListenerService:
         unit.emit("robot.updated", robot.id, lambda: fleet.view(robot).model_dump(mode="json"))
 
     def _block_resource(self, robot_id: str, blocked: BlockedPublic) -> None:
-        """Traffic grants nobody the resource ahead of a held robot (server.services.traffic)."""
-        if self.traffic is None:
+        """Traffic grants nobody the resource ahead of a held robot (server.services.traffic).
+
+        Not for another robot: where robots are is the traffic manager's own business
+        (it reserved the floor for them), and one followed too closely is no obstacle
+        to route round."""
+        if self.traffic is None or blocked.obstacle == "robot":
             return
         resource = self.traffic.blockages.on_blocked(
             robot_id, what=blocked.obstacle, since=blocked.since

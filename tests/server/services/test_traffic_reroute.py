@@ -119,3 +119,16 @@ async def test_a_ride_before_its_pickup_is_routed_round_a_bed_and_completes(
         await kit.ride_until(ride["id"], "completed", timeout_s=30.0)
         stations = [n.station for n in detour.nodes if n.actions]
         assert stations == ["Ward", "Lab"]
+
+
+async def test_a_robot_held_by_another_robot_blocks_no_resource(
+    sqlite_only: DatabaseTarget,
+) -> None:
+    async with running(sqlite_only, corridor_with_spurs(), agents=("a",), traffic=True) as kit:
+        a = await kit.agent("a", x=7.0, y=2.0, script=held_at_start())
+        await send_home(kit, a, "East End")
+        await a.report_blocked("robot", for_s=HELD_S)
+        await kit.until(lambda: kit.dispatcher.fleet.live_of("a").blocked is not None)
+        r = await kit.http.get("/api/v1/robots/a", headers=kit.auth())
+        assert r.json()["blocked"]["reason"] == "blocked by a robot 0.60 m ahead for 25 s"
+        assert (await traffic_of(kit))["blocked"] == []
