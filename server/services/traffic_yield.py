@@ -7,8 +7,10 @@ there is one; else one whose way it may start now (the rest is granted as it com
 free, like any order's); else one whose way only robots standing with no order hold
 (it waits for them, so they are sent aside in turn). So on a floor with a robot
 parked every few metres the robots in the way move off one after another rather
-than each waiting for a way that is free in full, which never comes. The order is a return order (``return-<robot>-<hex>``): the robot stays
-idle while it drives it, but the assigner leaves it alone until it has arrived
+than each waiting for a way that is free in full, which never comes.
+
+The order is a return order (``return-<robot>-<hex>``): the robot stays idle while
+it drives it, but the assigner leaves it alone until it has arrived
 (``yielding``), so the same ride does not put it straight back in the way. A robot
 in a deadlock with a ride before its pickup first has the ride cancelled (back to
 the queue), then drives aside once its order has ended.
