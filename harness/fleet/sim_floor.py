@@ -85,6 +85,12 @@ class SimFloor:
                 self.blocked_by[what] = self.blocked_by.get(what, 0) + 1
             if event.kind == "undocked" and robot_id in self._carrying:
                 self.rides.wheel_away(self._carrying.pop(robot_id))
+            # cancelled before pickup (a robot making way for traffic): the ride goes back
+            # to the queue, and the robot that takes it next, perhaps on another shard, has
+            # its chair placed; this one is taken away (not one on a deck)
+            carried = self._carrying.get(robot_id)
+            if event.kind == "cancelled" and carried and self.rides.wheel_away(carried):
+                del self._carrying[robot_id]
 
         return on_event
 

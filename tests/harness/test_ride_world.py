@@ -119,3 +119,26 @@ def test_a_resent_order_does_not_place_a_second_chair_under_the_robot() -> None:
     first = list(floor.world.chair_ids)
     hook(order)  # the dispatcher re-sends it after a reconnect
     assert floor.world.chair_ids == first and len(first) == 1
+
+
+def test_a_ride_cancelled_before_pickup_takes_its_waiting_chair_away() -> None:
+    from harness.fleet.sim_floor import SimFloor
+    from robot_agent.mission.events import MissionEvent
+
+    floor = SimFloor(HospitalMap.model_validate(CORRIDOR), seed=4, speed=0.0)
+    floor.world.add_robot("r1", Pose2D(3.0, 6.0, 0.0))
+    h = floor.world.hospital
+    order = ride_order(
+        "o1",
+        hospital=h,
+        to_pickup=plan_route(h, "depot", "ward", mode="any"),
+        pickup="ward",
+        towing=plan_route(h, "ward", "xray", mode="towing"),
+        destination="xray",
+    )
+    floor.order_hook("r1")(order)
+    assert len(floor.world.chair_ids) == 1 and floor.chair_of("r1") is not None
+    reason = "cancelled by the dispatcher before pickup"
+    floor.event_hook("r1")(MissionEvent("cancelled", "o1", 12.0, reason=reason))
+    assert not list(floor.world.chair_ids)
+    assert floor.chair_of("r1") is None
