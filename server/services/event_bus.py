@@ -28,6 +28,7 @@ EventType = Literal[
     "traffic.updated",
     "traffic.deadlock",
     "traffic.blocked",
+    "traffic.rerouted",
 ]
 
 

@@ -22,6 +22,7 @@ drives aside to a free slot off the others' routes.
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import math
 import time
@@ -31,13 +32,14 @@ from dataclasses import dataclass, field
 from protocol.agent_link import Order, State
 from routing import Route
 from routing.orders import with_base
-from routing.traffic.allocation import Grant, Plan, Refusal, TrafficTable, find_cycle
+from routing.traffic.allocation import Grant, Refusal, TrafficTable, find_cycle, plan_of
 from routing.traffic.resources import ResourceMap, Step
 from server.db.session import Database
 from server.services.event_bus import EventBus
 from server.services.fleet import Fleet
 from server.services.floor_plan import FloorPlan
 from server.services.traffic_blocked import Blockages
+from server.services.traffic_reroute import Rerouting
 from server.services.traffic_store import load_traffic, save_traffic
 from server.services.traffic_yield import Yielding
 
@@ -68,12 +70,6 @@ class _Cycle:
     counted: bool = False  # as unresolved
 
 
-def plan_of(order: Order, resources: ResourceMap, *, urgent: bool) -> Plan:
-    edges = [resources.steps(e.lane_id, e.start_s_m, e.end_s_m, e.direction) for e in order.edges]
-    last = order.nodes[-1].position
-    return Plan(edges, resources.at(last.lane_id, last.s_m), urgent=urgent)
-
-
 class TrafficService:
     def __init__(
         self, *, db: Database, bus: EventBus, fleet: Fleet, floor: FloorPlan, resources: ResourceMap
@@ -92,8 +88,18 @@ class TrafficService:
         self.cancel: Cancel | None = None
         self._stand_at: dict[str, tuple[float, float]] = {}
         self._cycles: dict[frozenset[str], _Cycle] = {}
+        self._persist_lock = asyncio.Lock()
         self.in_the_way: dict[str, set[str]] = {}  # standing robots a ride's route needs
         self.blockages = Blockages(table=self.table, bus=bus, fleet=fleet, floor=floor)
+        self.rerouting = Rerouting(
+            db=db,
+            bus=bus,
+            floor=floor,
+            table=self.table,
+            blockages=self.blockages,
+            orders=self.orders,
+            renamed=self._renamed,
+        )
 
     # -- orders ---------------------------------------------------------------------------
 
@@ -109,27 +115,35 @@ class TrafficService:
 
     def passes_occupied(self, robot_id: str, route: Route) -> str | None:
         """The first slot or junction on ``route`` where another robot stands (no order,
-        or waiting at its start) or where another's order ends; None if the route is
-        clear of them. A robot standing with no order anywhere on it is asked to make way."""
+        or waiting at its start) or where another's order ends, with the rest of the
+        route in the same corridor (a row of stations on a dead-end tape: that robot
+        could only leave past this one); None if there is none. A robot standing with no
+        order anywhere on the route is asked to make way; where the route goes on
+        through a junction after it, it can leave ahead of this one, so it is not in
+        the way of the assignment."""
         finals = {p.final: rid for rid, p in self.table.plans.items() if p.final}
         here = self.table.holds.get(robot_id, {})
-        for leg in route.legs:
-            for step in self.resources.steps(
-                leg.lane_id, leg.start_s_m, leg.end_s_m, leg.direction
-            ):
-                if here.get(step.resource) == 0:
-                    continue  # where the robot stands now: it drives out of it
-                exclusive = self.resources.resources[step.resource].exclusive
-                for rid, held in self.table.holds.items():
-                    if rid != robot_id and held.get(step.resource) == 0:
-                        if rid not in self.table.plans:
-                            self.in_the_way.setdefault(rid, set()).add(step.resource)
-                        if exclusive:
-                            return f"{step.resource} (robot {rid} stands there)"
-                if not exclusive:
-                    continue  # a robot standing on the tape is asked to make way
-                if finals.get(step.resource, robot_id) != robot_id:
-                    return f"{step.resource} (robot {finals[step.resource]} stops there)"
+        steps = [
+            s
+            for leg in route.legs
+            for s in self.resources.steps(leg.lane_id, leg.start_s_m, leg.end_s_m, leg.direction)
+        ]
+        corridor = [self.resources.resources[s.resource].corridor for s in steps]
+        for i, step in enumerate(steps):
+            if here.get(step.resource) == 0:
+                continue  # where the robot stands now: it drives out of it
+            exclusive = self.resources.resources[step.resource].exclusive
+            in_row = all(c == corridor[i] for c in corridor[i + 1 :])
+            for rid, held in self.table.holds.items():
+                if rid != robot_id and held.get(step.resource) == 0:
+                    if rid not in self.table.plans:
+                        self.in_the_way.setdefault(rid, set()).add(step.resource)
+                    if exclusive and in_row:
+                        return f"{step.resource} (robot {rid} stands there)"
+            if not exclusive or not in_row:
+                continue  # a robot standing on the tape is asked to make way
+            if finals.get(step.resource, robot_id) != robot_id:
+                return f"{step.resource} (robot {finals[step.resource]} stops there)"
         return None
 
     def standing_on(self, robot_id: str, route: Route) -> str | None:
@@ -223,10 +237,17 @@ class TrafficService:
         if last is not None and math.dist(last, (x_m, y_m)) < STAND_MOVE_M:
             return
         self._stand_at[robot_id] = (x_m, y_m)
-        self.table.stand(robot_id, self.resources.at_xy(x_m, y_m))
+        self.table.stand(robot_id, self.resources.at_xy(x_m, y_m), xy=(x_m, y_m))
+
+    def _renamed(self, robot_id: str, old: str, new: str) -> None:
+        """A re-routed order replaces ``old``: a robot making way still is."""
+        if self.making_way.yielding.get(robot_id) == old:
+            self.making_way.yielding[robot_id] = new
 
     async def reconsider(self) -> None:
-        """Grant the waiting robots what has come free (urgent first), then look for deadlocks."""
+        """Route round long blockages, grant the waiting robots what has come free (urgent
+        first), then look for deadlocks."""
+        await self.rerouting.run()
         waiting = sorted(self.table.waits, key=lambda r: (not self.table.plans[r].urgent, r))
         for robot_id in waiting:
             plan = self.table.plans.get(robot_id)
@@ -323,7 +344,10 @@ class TrafficService:
     # -- persistence ----------------------------------------------------------------------
 
     async def persist(self, robot_ids: list[str]) -> None:
-        await save_traffic(self.db, self.table, self.orders, robot_ids)
+        """Store the robots' plans and holds; one write at a time, or two passes for one
+        robot (its state and a reconsider) each delete, then both insert its holds."""
+        async with self._persist_lock:
+            await save_traffic(self.db, self.table, self.orders, robot_ids)
 
     async def restore(self) -> int:
         """Read back the stored plans and holds; returns how many robots hold something.
