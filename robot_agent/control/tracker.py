@@ -29,7 +29,7 @@ import numpy as np
 
 from protocol.geometry import FloatArray, Pose2D, wrap_angle
 from protocol.robot import MecanumSpec
-from robot_agent.control.blended_stanley import advance_index, waypoint_passed
+from robot_agent.control.blended_stanley import advance_index, lookahead_index, waypoint_passed
 from robot_agent.control.controllers import make_controller
 from robot_agent.control.hitch import hitched_towing_twist, straight_hitch
 from robot_agent.control.interface import (
@@ -259,12 +259,11 @@ class LaneTracker:
         )
         if stopped_on_last:
             self._progress = last + 1  # halted on the last line: every waypoint is used
-        self._target = advance_index(
-            xy,
-            self._waypoints,
-            self._yaws,
-            max(self._target, self._progress),
-            lookahead_m=self._lookahead_m(),
+        self._target = max(
+            self._target,
+            lookahead_index(
+                xy, self._waypoints, self._yaws, self._progress, lookahead_m=self._lookahead_m()
+            ),
         )
         return self._progress >= len(self._waypoints)
 
