@@ -43,6 +43,7 @@ from robot_agent.control.tracker import LaneTracker, TrackerOutput
 from robot_agent.control.visual_servo import lane_observation_from_waypoints
 from robot_agent.control.waypoint_memory import (
     extend_along_curvature,
+    held_path_offset,
     lane_directions,
     median_spacing,
     merge_waypoints,
@@ -382,7 +383,7 @@ class LaneFollower:
         self, fresh_g: FloatArray, reference_xy: FloatArray, *, use_prior: bool
     ) -> None:
         spacing = median_spacing(fresh_g)
-        merged, yaws = self._merged(fresh_g, reference_xy, spacing)
+        merged, yaws = self._merged(fresh_g, reference_xy, spacing, seen_lane=use_prior)
         spacing = max(spacing, 0.02)
         extended = (
             self.lane_prior.extend(merged, yaws, spacing_m=spacing)
@@ -395,14 +396,25 @@ class LaneFollower:
         self._set_path(*self._predicted(merged, yaws, spacing))
 
     def _merged(
-        self, fresh_g: FloatArray, reference_xy: FloatArray, spacing_m: float
+        self, fresh_g: FloatArray, reference_xy: FloatArray, spacing_m: float, *, seen_lane: bool
     ) -> tuple[FloatArray, FloatArray]:
         """The held path with the frame's waypoints merged in (waypoint memory), or the
-        frame's waypoints alone (Algorithm 1: a new image replaces the list)."""
+        frame's waypoints alone (Algorithm 1: a new image replaces the list). A frame
+        that sees the lane (not a corner's virtual arc) first moves the held path
+        ``drift_compensation_gain`` of the way onto its own placement of the tape
+        (``held_path_offset``). The held points in view were placed by the frame before,
+        so the offset is one frame's drift increment, and applying it whole each frame
+        keeps every held point where the newest pose puts the tape: the chair follows
+        the tape, not where the pose of a metre ago saw it."""
         if not self._s.waypoint_memory:
             return fresh_g, lane_directions(fresh_g)
+        held = self.tracker.waypoints_g
+        gain = self._s.drift_compensation_gain
+        shift = held_path_offset(held, fresh_g) if gain > 0.0 and seen_lane else None
+        if shift is not None:
+            held = held + gain * shift  # the memory follows the newest frame's placement
         return merge_waypoints(
-            self.tracker.waypoints_g,
+            held,
             self.tracker.lane_yaw_rad,
             fresh_g,
             lane_directions(fresh_g),

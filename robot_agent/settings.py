@@ -127,6 +127,16 @@ class AgentSettings(BaseSettings):
             "replace the list, Algorithm 1)"
         ),
     )
+    drift_compensation_gain: float = Field(
+        default=1.0,
+        ge=0,
+        le=1,
+        description=(
+            "each frame that sees the lane moves the held waypoints this share of the way "
+            "onto its own placement of the tape: the pose drift since the last frame "
+            "(1: the whole increment; 0: off, the held points stay where they were seen)"
+        ),
+    )
     speed_profile: bool = Field(
         default=True,
         description=(
@@ -298,6 +308,7 @@ PAPER_EXACT: dict[str, Any] = {
     "towing_controller": "paper",
     "standalone_controller": "paper",
     "waypoint_memory": False,
+    "drift_compensation_gain": 0.0,
     "use_lane_prior": False,
     "curve_prediction_m": 0.0,
     "towing_advance_lookahead_m": 0.0,
