@@ -332,11 +332,13 @@ class LaneFollower:
         g_T_c1 = frames.g_T_c1(self._pose_at(done.frame), self._c2_T_c1)
         fresh = end_corner_waypoints(obs, g_T_c1, self._path_end)
         event: LatchEvent = "none"  # the latch never freezes on the end's corner
+        from_map = False  # a corner's waypoints from the registered map lane
         if fresh is None:
             latch = self._latch.update(obs, g_T_c1)
             fresh, event = latch.waypoints_g, latch.event
             if event == "froze" and fresh is not None:
-                fresh = self._corner_from_map(fresh)
+                mapped = self._corner_from_map(fresh)
+                from_map, fresh = mapped is not fresh, mapped
         if fresh is not None:
             fresh = points_before_end(
                 np.asarray(fresh, dtype=np.float64), self._path_end, frame_start=True
@@ -346,7 +348,10 @@ class LaneFollower:
             seen_lane = event != "froze"
             if self.lane_prior is not None and seen_lane:
                 self.lane_prior.observe(fresh)
-            self._take_waypoints(fresh, reference_xy, use_prior=seen_lane)
+            # the vision's own virtual arc leaves the tape by design: no placement of it
+            self._take_waypoints(
+                fresh, reference_xy, use_prior=seen_lane, placed_tape=seen_lane or from_map
+            )
         if self._lane is not None and obs.straight and self._latch.frozen_arc_g is None:
             self._lane = replace(self._lane, straight=True)
         return None if event == "none" else event
@@ -380,10 +385,15 @@ class LaneFollower:
             return self._hw.read_pose().g_T_c2
 
     def _take_waypoints(
-        self, fresh_g: FloatArray, reference_xy: FloatArray, *, use_prior: bool
+        self,
+        fresh_g: FloatArray,
+        reference_xy: FloatArray,
+        *,
+        use_prior: bool,
+        placed_tape: bool,
     ) -> None:
         spacing = median_spacing(fresh_g)
-        merged, yaws = self._merged(fresh_g, reference_xy, spacing, seen_lane=use_prior)
+        merged, yaws = self._merged(fresh_g, reference_xy, spacing, placed_tape=placed_tape)
         spacing = max(spacing, 0.02)
         extended = (
             self.lane_prior.extend(merged, yaws, spacing_m=spacing)
@@ -396,11 +406,12 @@ class LaneFollower:
         self._set_path(*self._predicted(merged, yaws, spacing))
 
     def _merged(
-        self, fresh_g: FloatArray, reference_xy: FloatArray, spacing_m: float, *, seen_lane: bool
+        self, fresh_g: FloatArray, reference_xy: FloatArray, spacing_m: float, *, placed_tape: bool
     ) -> tuple[FloatArray, FloatArray]:
         """The held path with the frame's waypoints merged in (waypoint memory), or the
         frame's waypoints alone (Algorithm 1: a new image replaces the list). A frame
-        that sees the lane (not a corner's virtual arc) first moves the held path
+        that places the tape (the seen lane, or a corner's arc from the registered map
+        lane; not the vision's own virtual arc) first moves the held path
         ``drift_compensation_gain`` of the way onto its own placement of the tape
         (``held_path_offset``). The held points in view were placed by the frame before,
         so the offset is one frame's drift increment, and applying it whole each frame
@@ -410,7 +421,7 @@ class LaneFollower:
             return fresh_g, lane_directions(fresh_g)
         held = self.tracker.waypoints_g
         gain = self._s.drift_compensation_gain
-        shift = held_path_offset(held, fresh_g) if gain > 0.0 and seen_lane else None
+        shift = held_path_offset(held, fresh_g) if gain > 0.0 and placed_tape else None
         if shift is not None:
             held = held + gain * shift  # the memory follows the newest frame's placement
         return merge_waypoints(
