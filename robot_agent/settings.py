@@ -20,8 +20,14 @@ from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 # the lane-tracking laws of control/controllers.py (defined here, below every module)
-ControllerName = Literal["paper", "stanley", "pure-pursuit", "visual-servo"]
-CONTROLLER_NAMES: tuple[ControllerName, ...] = ("paper", "stanley", "pure-pursuit", "visual-servo")
+ControllerName = Literal["paper", "stanley", "pure-pursuit", "visual-servo", "preview"]
+CONTROLLER_NAMES: tuple[ControllerName, ...] = (
+    "paper",
+    "stanley",
+    "pure-pursuit",
+    "visual-servo",
+    "preview",
+)
 CornerRelease = Literal["guarded", "paper"]
 
 
@@ -113,7 +119,11 @@ class AgentSettings(BaseSettings):
 
     # Which lane-tracking law follows the lane (control/controllers.py).
     towing_controller: ControllerName = Field(
-        default="paper", description="the law towing a chair (the paper's blended heading)"
+        default="preview",
+        description=(
+            "the law towing a chair: the axle on the path with its curvature fed forward "
+            "(control/path_preview.py); 'paper' is the paper's blended heading"
+        ),
     )
     standalone_controller: ControllerName = Field(
         default="paper", description="the law driving without a chair"
@@ -241,6 +251,22 @@ class AgentSettings(BaseSettings):
     )
     stanley_max_steer_rad: float = Field(
         default=math.radians(60.0), gt=0, lt=math.pi / 2, description="|delta| limit"
+    )
+
+    # Path following with curvature preview (control/path_preview.py).
+    preview_lateral_gain_per_m2: float = Field(
+        default=10.0, gt=0, description="k_e: e'' + k_psi e' + k_e e = 0 in distance (1/m^2)"
+    )
+    preview_heading_gain_per_m: float = Field(
+        default=5.0, gt=0, description="k_psi: the heading error's weight (1/m)"
+    )
+    preview_time_s: float = Field(
+        default=0.25,
+        ge=0,
+        description="the curvature is fed forward v * this ahead of the axle (the shaped lag)",
+    )
+    preview_window_m: float = Field(
+        default=0.2, gt=0, description="the fed-forward curvature is averaged over this much path"
     )
 
     # Pure pursuit.
