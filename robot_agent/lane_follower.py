@@ -80,6 +80,7 @@ __all__ = [
 FollowerStatus = Literal["searching", "tracking", "stopping", "stopped", "lane_lost"]
 KEEP_BEHIND_M = 0.3  # [m] held waypoints this far behind the reference still serve Stanley
 MEMORY_SPACING = 0.7  # held waypoints are thinned to this share of the frame's spacing
+CORNER_MARGIN_M = 0.3  # [m] the corner law steers this far past a rounding's tangent points
 MIN_FRESH_WAYPOINTS = 3  # a lane glimpsed at the edge of the view (2 points) is not taken
 # [m] standalone, the camera 0.5 m ahead of the robot centre keeps arcs of 1.25 m in
 # view; a lane with a tighter arc than this gets the map prior standalone too
@@ -291,13 +292,27 @@ class LaneFollower:
         self._travelled_m += abs(speed) * dt
         state = TrackingState(robot_pose, chair, speed)
         out = self.tracker.step(
-            state, dt, lane=self._lane, stop_distance_m=self._stop_distance(ref)
+            state,
+            dt,
+            lane=self._lane,
+            stop_distance_m=self._stop_distance(ref),
+            at_corner=self._at_corner(ref),
         )
         self._hw.set_wheel_speeds(out.wheel_radps)
         self._update_status(out)
         return FollowerStep(
             now, self._status, robot_pose, chair, twist, out, processed, event, self._travelled_m
         )
+
+    def _at_corner(self, ref: Pose2D) -> bool:
+        """On a sharp corner's virtual arc: frozen through the vision's, or within a
+        rounding of the registered map lane (``CORNER_MARGIN_M`` beyond its tangent
+        points, where the chair settles onto the exit)."""
+        if self._latch.frozen_arc_g is not None:
+            return True
+        prior = self.lane_prior
+        xy = np.array([ref.x_m, ref.y_m])
+        return prior is not None and prior.near_corner(xy, margin_m=CORNER_MARGIN_M)
 
     def _chair_pose(self, stamp_s: float, robot_pose: Pose2D) -> Pose2D | None:
         """G_T_W towing (None standalone); a hitch estimate also steers the allocation."""
@@ -343,6 +358,9 @@ class LaneFollower:
             fresh = points_before_end(
                 np.asarray(fresh, dtype=np.float64), self._path_end, frame_start=True
             )
+        if fresh is not None and event != "froze" and self.lane_prior is not None:
+            # the tape beside a corner's rounding is not the path the chair is on
+            fresh = self.lane_prior.off_roundings(fresh)
         if fresh is not None and len(fresh) >= MIN_FRESH_WAYPOINTS:
             # a corner's waypoints hold the virtual arc, not the lane: not for the prior
             seen_lane = event != "froze"

@@ -177,6 +177,13 @@ class AgentSettings(BaseSettings):
         default=None,
         description="towing: the law on arcs tighter than tight_arc_curvature_per_m (None: the same)",
     )
+    corner_controller: ControllerName | None = Field(
+        default="paper",
+        description=(
+            "towing, the settings' law: the law on a sharp corner's virtual arc (the "
+            "paper's, built for it; None: the same law everywhere)"
+        ),
+    )
     tight_arc_curvature_per_m: float = Field(
         default=1.2, gt=0, description="a path this curved near the chair is a tight arc"
     )
@@ -343,5 +350,6 @@ PAPER_EXACT: dict[str, Any] = {
     "corner_release": "paper",
     "image_servo_on_straights": False,
     "tight_arc_controller": None,
+    "corner_controller": None,
 }
 """The settings ``AgentSettings.paper_exact()`` changes: each is one of our additions."""

@@ -114,6 +114,15 @@ class PriorPolyline:
         return lo + np.argmin(dx, axis=1)
 
 
+def _max_half_turn_tan(prior: PriorPolyline) -> float:
+    """max tan(|theta| / 2) over the prior's sharp corners (0 without any)."""
+    if len(prior.sharp_s_m) == 0:
+        return 0.0
+    before = np.interp(prior.sharp_s_m - 2 * PRIOR_STEP_M, prior.s_m, prior.heading_rad)
+    after = np.interp(prior.sharp_s_m + 2 * PRIOR_STEP_M, prior.s_m, prior.heading_rad)
+    return float(np.max(np.tan(np.abs(np.angle(np.exp(1j * (after - before)))) / 2.0)))
+
+
 def has_tight_arc(points: FloatArray, radius_m: float, *, window_m: float = 0.16) -> bool:
     """Whether the polyline holds an arc tighter than ``radius_m``: three successive
     ``window_m`` stretches each turning more than window / radius, the same way (a
@@ -320,6 +329,10 @@ class LanePrior:
             if corner_radius_m is None
             else PriorPolyline(fillet_sharp_corners(self._prior.points, corner_radius_m))
         )
+        # the longest tangent length of the roundings (r_arc tan(|theta| / 2))
+        self._corner_reach = (
+            0.0 if corner_radius_m is None else corner_radius_m * _max_half_turn_tan(self._prior)
+        )
         self._oriented = False
         self._fit_length_m = fit_length_m
         self._max_residual_m = max_residual_m
@@ -388,6 +401,31 @@ class LanePrior:
             spacing_m=spacing_m,
             window=self._window(),
         )
+
+    def near_corner(self, reference_g: FloatArray, *, margin_m: float) -> bool:
+        """Whether the point (agent G) is within a taped corner's rounding, its
+        tangent length r_arc tan(|theta| / 2) either side of the vertex, plus
+        ``margin_m``. False without a corner radius or an accepted fit."""
+        if self._path is None or not self.accepted or len(self._prior.sharp_s_m) == 0:
+            return False
+        q = self._transform.inverse().apply(np.asarray(reference_g, dtype=np.float64).reshape(1, 2))
+        s = float(self._prior.s_m[int(self._prior.nearest(q, self._window())[0])])
+        return bool(np.any(np.abs(self._prior.sharp_s_m - s) <= self._corner_reach + margin_m))
+
+    def off_roundings(self, seen_g: FloatArray, *, tolerance_m: float = 0.05) -> FloatArray:
+        """The seen points without those on a taped corner's legs where the rounded
+        path (the virtual arc on the map's vertex) has left the tape by more than
+        ``tolerance_m``: past a 120 degree corner the exit tape between the vertex and
+        the arc's exit tangent point lies up to 0.5 m outside the arc, and taken as the
+        lane it would replace the arc the chair is on. All of them without a corner
+        radius or an accepted fit."""
+        pts = np.asarray(seen_g, dtype=np.float64).reshape(-1, 2)
+        if self._path is None or not self.accepted or len(self._prior.sharp_s_m) == 0:
+            return pts
+        q = self._transform.inverse().apply(pts)
+        idx = self._path.nearest(q, self._path_window())
+        off = np.linalg.norm(q - self._path.points[idx], axis=1)
+        return pts[off <= tolerance_m]
 
     @property
     def accepted(self) -> bool:

@@ -101,6 +101,12 @@ class LaneTracker:
             if tight is not None and tight != controller.name
             else None
         )
+        corner = settings.corner_controller if mode == "towing" else None
+        self._corner_law = (
+            make_controller(corner, settings)
+            if schedule and corner is not None and corner != controller.name
+            else None
+        )
         self._s = settings
         self._drive = drive
         self._l_v = l_v_m
@@ -173,8 +179,11 @@ class LaneTracker:
         *,
         lane: LaneObservation | None = None,
         stop_distance_m: float | None = None,
+        at_corner: bool = False,
     ) -> TrackerOutput:
-        """One control step from the estimated state; ``stop_distance_m`` along the path."""
+        """One control step from the estimated state; ``stop_distance_m`` along the path;
+        ``at_corner``: the reference point is on a taped corner's rounding (the settings'
+        ``corner_controller`` steers there, with the default law)."""
         if state.mode != self.mode:
             raise ValueError(f"tracker is in {self.mode} mode but the state is {state.mode}")
         lost = self._update_indices(state) if self.controller.uses_waypoints else lane is None
@@ -194,7 +203,11 @@ class LaneTracker:
                 plan.speed_mps,
                 lane,
             )
-            raw = self._steer(state, target, dt_s)
+            raw = (
+                self._corner_law.compute(state, target, dt_s)
+                if at_corner and self._corner_law is not None
+                else self._steer(state, target, dt_s)
+            )
         return self._drive_command(
             raw,
             plan.accel_mps2,
