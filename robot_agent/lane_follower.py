@@ -358,9 +358,6 @@ class LaneFollower:
             fresh = points_before_end(
                 np.asarray(fresh, dtype=np.float64), self._path_end, frame_start=True
             )
-        if fresh is not None and event != "froze" and self.lane_prior is not None:
-            # the tape beside a corner's rounding is not the path the chair is on
-            fresh = self.lane_prior.off_roundings(fresh)
         if fresh is not None and len(fresh) >= MIN_FRESH_WAYPOINTS:
             # a corner's waypoints hold the virtual arc, not the lane: not for the prior
             seen_lane = event != "froze"

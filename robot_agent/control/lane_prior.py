@@ -412,21 +412,6 @@ class LanePrior:
         s = float(self._prior.s_m[int(self._prior.nearest(q, self._window())[0])])
         return bool(np.any(np.abs(self._prior.sharp_s_m - s) <= self._corner_reach + margin_m))
 
-    def off_roundings(self, seen_g: FloatArray, *, tolerance_m: float = 0.05) -> FloatArray:
-        """The seen points without those on a taped corner's legs where the rounded
-        path (the virtual arc on the map's vertex) has left the tape by more than
-        ``tolerance_m``: past a 120 degree corner the exit tape between the vertex and
-        the arc's exit tangent point lies up to 0.5 m outside the arc, and taken as the
-        lane it would replace the arc the chair is on. All of them without a corner
-        radius or an accepted fit."""
-        pts = np.asarray(seen_g, dtype=np.float64).reshape(-1, 2)
-        if self._path is None or not self.accepted or len(self._prior.sharp_s_m) == 0:
-            return pts
-        q = self._transform.inverse().apply(pts)
-        idx = self._path.nearest(q, self._path_window())
-        off = np.linalg.norm(q - self._path.points[idx], axis=1)
-        return pts[off <= tolerance_m]
-
     @property
     def accepted(self) -> bool:
         """Whether the latest registration is accepted (the prior may be used)."""

@@ -115,34 +115,6 @@ def test_a_tight_arc_is_told_from_a_sharp_corner_and_a_wide_arc() -> None:
         assert not has_tight_arc(_corner(turn_deg), 1.0)  # the vision's virtual arc
 
 
-def test_the_tape_beside_a_corners_rounding_is_not_taken_as_the_lane() -> None:
-    """Past a 120 degree corner the exit tape between the vertex and the arc's exit
-    tangent point (0.87 m on) lies up to 0.5 m outside the arc: those seen points go,
-    the exit tape beyond the tangent point and the entry leg before T1 stay."""
-    tape = _corner(120.0)
-    prior = LanePrior(tape, fit_length_m=1.0, max_residual_m=0.015, max_offset_m=0.3, extend_m=2.0)
-    seen = np.column_stack([np.linspace(2.0, 3.0, 11), np.zeros(11)])
-    assert prior.off_roundings(seen) is seen or len(prior.off_roundings(seen)) == 11  # no radius
-    rounded = LanePrior(
-        tape,
-        fit_length_m=1.0,
-        max_residual_m=0.015,
-        max_offset_m=0.3,
-        extend_m=2.0,
-        corner_radius_m=0.5,
-    )
-    assert rounded.observe(seen).accepted
-    a = math.radians(120.0)
-    along_exit = np.linspace(0.1, 1.5, 15)
-    exit_seen = np.column_stack([5.0 + along_exit * math.cos(a), along_exit * math.sin(a)])
-    kept = rounded.off_roundings(exit_seen)
-    t2 = 0.5 * math.tan(a / 2.0)  # 0.87 m
-    kept_along = (kept[:, 1] / math.sin(a)).round(3)
-    assert kept_along.min() > t2 - 0.3 and kept_along.min() < t2 + 0.01
-    assert len(kept) == int(np.count_nonzero(along_exit >= kept_along.min() - 1e-9))
-    assert len(rounded.off_roundings(seen)) == 11  # the entry leg, well before T1
-
-
 def test_the_corner_law_steers_within_a_roundings_reach_of_the_vertex() -> None:
     """A 120 degree corner rounded at r_arc 0.5 m: its tangent points lie 0.87 m either
     side of the vertex (5, 0); with a 0.3 m margin the corner zone is 1.17 m each way."""
