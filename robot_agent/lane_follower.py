@@ -426,7 +426,7 @@ class LaneFollower:
         """The held path with the frame's waypoints merged in (waypoint memory), or the
         frame's waypoints alone (Algorithm 1: a new image replaces the list). A frame
         that places the tape (the seen lane, or a corner's arc from the registered map
-        lane; not the vision's own virtual arc) first moves the held path
+        lane; not the vision's own virtual arc) first moves the held path, towing,
         ``drift_compensation_gain`` of the way onto its own placement of the tape
         (``held_path_offset``). The held points in view were placed by the frame before,
         so the offset is one frame's drift increment, and applying it whole each frame
@@ -436,7 +436,10 @@ class LaneFollower:
             return fresh_g, lane_directions(fresh_g)
         held = self.tracker.waypoints_g
         gain = self._s.drift_compensation_gain
-        shift = held_path_offset(held, fresh_g) if gain > 0.0 and placed_tape else None
+        # towing only: standalone the view starts 0.5 m ahead of the reference, not
+        # 1.15 m, and shifting the held path lost the lane after left-135's corner
+        towing = self.tracker.mode == "towing"
+        shift = held_path_offset(held, fresh_g) if gain > 0.0 and placed_tape and towing else None
         if shift is not None:
             held = held + gain * shift  # the memory follows the newest frame's placement
         return merge_waypoints(

@@ -142,7 +142,7 @@ class AgentSettings(BaseSettings):
         ge=0,
         le=1,
         description=(
-            "each frame that sees the lane moves the held waypoints this share of the way "
+            "towing, each frame that sees the lane moves the held waypoints this share of the way "
             "onto its own placement of the tape: the pose drift since the last frame "
             "(1: the whole increment; 0: off, the held points stay where they were seen)"
         ),
