@@ -222,6 +222,9 @@ class TokenCache:
         self.max_entries = max_entries
         self._clock = clock
         self._entries: dict[str, tuple[Principal, float]] = {}
+        # signed out here: a verification that read the session before the sign-out
+        # wrote it must not put it back (until the entry would have expired anyway)
+        self._dropped: dict[str, float] = {}
 
     def get(self, token: str) -> Principal | None:
         key = hash_token(token)
@@ -234,10 +237,19 @@ class TokenCache:
         return hit[0]
 
     def drop(self, token: str) -> None:
-        """Forget ``token`` now (a signed-out session), so this process refuses it at once."""
-        self._entries.pop(hash_token(token), None)
+        """Forget ``token`` now (a signed-out session), so this process refuses it at once,
+        and keep any verification still under way from caching it again."""
+        key = hash_token(token)
+        self._entries.pop(key, None)
+        now = self._clock()
+        self._dropped = {k: t for k, t in self._dropped.items() if t > now}
+        if len(self._dropped) < self.max_entries:
+            self._dropped[key] = now + self.ttl_s
 
     def put(self, token: str, principal: Principal) -> None:
+        key = hash_token(token)
+        if self._dropped.get(key, 0.0) > self._clock():
+            return  # read before its sign-out: the database refuses it from now on
         if len(self._entries) >= self.max_entries:
             self._entries.clear()  # bounded memory; the next requests simply re-verify
-        self._entries[hash_token(token)] = (principal, self._clock() + self.ttl_s)
+        self._entries[key] = (principal, self._clock() + self.ttl_s)

@@ -129,3 +129,21 @@ def test_a_cached_token_expires_ttl_s_after_it_was_verified() -> None:
     cache = TokenCache(ttl_s=0.0, clock=lambda: now)
     cache.put("t", staff)
     assert cache.get("t") is None  # no TTL: nothing is cached
+
+
+def test_a_verification_under_way_at_sign_out_does_not_cache_the_session_again() -> None:
+    """A tab's own request read the session just before its sign-out was written; its
+    put came after the drop and kept the signed-out bearer working for 10 s (a ride
+    went through after a 204 from /auth/logout)."""
+    now = 100.0
+    cache = TokenCache(ttl_s=10.0, clock=lambda: now)
+    nurse = Principal("staff", None, "session:s1", username="nurse")
+    cache.put("bearer", nurse)
+    cache.drop("bearer")  # POST /auth/logout
+    cache.put("bearer", nurse)  # the late verification
+    assert cache.get("bearer") is None
+    cache.put("other", nurse)  # other tokens are cached as before
+    assert cache.get("other") == nurse
+    now = 110.0  # past the TTL the database alone decides again
+    cache.put("bearer", nurse)
+    assert cache.get("bearer") == nurse
