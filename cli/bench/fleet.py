@@ -110,8 +110,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--traffic",
         choices=("on", "off"),
         default="on",
-        help="the dispatcher's traffic management (default on, as the dispatcher's own "
-        "default: docs/traffic.md); off: every order is released "
+        help="the dispatcher's traffic management (default on here, though the "
+        "dispatcher's own default is off: docs/traffic.md); off: every order is released "
         "whole (robots stay physical: they stop for each other or collide)",
     )
     add_json(parser)

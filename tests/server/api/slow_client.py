@@ -20,9 +20,11 @@ class Ending:
 
 async def send_and_wait_close(port: int, data: bytes, *, deadline_s: float) -> Ending:
     """Send ``data`` (perhaps an unfinished request), then read until the server closes."""
-    reader, writer = await asyncio.open_connection("127.0.0.1", port)
     loop = asyncio.get_running_loop()
+    # before the connect: the server's deadline runs from its accept, which the
+    # client's connect returns after (a clock started then read 0.1994 for a 0.2 s one)
     start = loop.time()
+    reader, writer = await asyncio.open_connection("127.0.0.1", port)
     received = b""
     try:
         if data:
