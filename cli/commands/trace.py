@@ -18,9 +18,8 @@ from cli.options import (
     read_map,
 )
 from protocol.robot import DEFAULT_WHEELCHAIR
-from robot_agent.settings import CONTROLLER_NAMES
 
-CONTROLLERS = CONTROLLER_NAMES
+CONTROLLERS = ("paper", "stanley", "pure-pursuit", "visual-servo")
 PRESETS = ("nominal", "dim", "glare", "harsh")
 
 
