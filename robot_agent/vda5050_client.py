@@ -27,6 +27,7 @@ import asyncio
 import contextlib
 import json
 import logging
+import math
 import random
 from collections import deque
 from collections.abc import Callable
@@ -61,7 +62,7 @@ from protocol.vda5050.orders import VdaOrderError, from_vda_order, is_towfleet_o
 from protocol.vda5050.topics import DEFAULT_MANUFACTURER, HeaderCounter, TopicName, VdaNamespace
 from protocol.vda5050.updates import begins_at_base_end, stitch_update
 from protocol.vda5050.vehicle_view import OrderView, vda_state
-from protocol.vda5050.wire import visualization
+from protocol.vda5050.wire import visualization_body
 from robot_agent.link_client import LinkHandler
 from robot_agent.vda5050_orders import plan_foreign_order
 from routing import planner_for
@@ -351,8 +352,12 @@ class VdaLinkClient:
         message = body if "headerId" in body else {**self._headers.header(name), **body}
         if self.published is not None:
             self.published.append((name, message))
+        # QoS 0 is confirmed once written to the socket; waiting for that without a timer
+        # (aiomqtt's default 10 s timeout costs a task per message) is safe because a
+        # broken session cancels the publishing tasks (``_session``)
+        timeout = math.inf if qos == 0 else None
         await client.publish(self._topic(name), json.dumps(message, separators=(",", ":")),
-                             qos=qos, retain=retain)  # fmt: skip
+                             qos=qos, retain=retain, timeout=timeout)  # fmt: skip
 
     async def _publish_factsheet(self, client: aiomqtt.Client) -> None:
         sheet = factsheet(self._spec, self._headers.header("factsheet"))
@@ -394,7 +399,7 @@ class VdaLinkClient:
             if state is None:
                 continue
             header = self._headers.header("visualization")
-            body = visualization(state, header, map_id=self.map_id).wire()
+            body = visualization_body(state, header, map_id=self.map_id)
             with contextlib.suppress(aiomqtt.MqttError):
                 await self._publish(client, "visualization", body)
 

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from cli.heap import settle_heap
 from protocol.agent_link import (
     Event,
     Hello,
@@ -111,6 +112,7 @@ def _vehicles(url: str, interface: str, n: int, state_hz: float, vis_hz: float, 
             )
             for k in range(n)
         ]
+        settle_heap()  # as ``towfleet agent`` does once started
         runs = [asyncio.create_task(c.run()) for c in clients]
         while not stop.is_set():
             await asyncio.sleep(0.2)
@@ -138,6 +140,7 @@ async def bench_mqtt(*, robots: int, seconds: float, broker_url: str, state_hz: 
 
     bridge.latency_probe = probe
     await bridge.start(wait_s=10.0)
+    settle_heap()  # as ``towfleet serve`` does once started
     ctx = mp.get_context("spawn")
     stop = ctx.Event()
     child = ctx.Process(target=_vehicles, daemon=True,

@@ -17,6 +17,7 @@ import sys
 
 from cli.commands.vda_options import add_vda_options, vda_link, vda_transport
 from cli.errors import CliError
+from cli.heap import settle_heap
 from cli.options import add_map, add_seed
 from protocol.agent_link import ROBOT_ID_PATTERN
 from protocol.hospital_map import load_map
@@ -148,6 +149,7 @@ def run_agent(args: argparse.Namespace) -> int:
         transport=transport,
     )
     floor.attach(agent)
+    settle_heap()
     try:
         asyncio.run(_serve(agent, floor))
     except LinkClosedError as exc:

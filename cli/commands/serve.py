@@ -22,6 +22,7 @@ from pydantic import ValidationError
 from sqlalchemy.engine import make_url
 
 from cli.errors import CliError
+from cli.heap import settle_heap
 from protocol.agent_link import MAX_MESSAGE_BYTES
 from protocol.hospital_map import HospitalMap, load_map
 from protocol.vda5050.broker import BrokerUrlError
@@ -76,9 +77,17 @@ class DispatcherServer(uvicorn.Server):
     this, each agent link it closes would look like a robot going silent.
     """
 
-    def __init__(self, config: uvicorn.Config, *, dispatcher: Dispatcher) -> None:
+    def __init__(
+        self, config: uvicorn.Config, *, dispatcher: Dispatcher, settle: bool = False
+    ) -> None:
         super().__init__(config)
         self.dispatcher = dispatcher
+        self.settle = settle  # ``settle_heap()`` once started: a process of its own only
+
+    async def startup(self, sockets: list[socket.socket] | None = None) -> None:
+        await super().startup(sockets)
+        if self.settle:  # the app is built and its lifespan has run
+            settle_heap()
 
     async def shutdown(self, sockets: list[socket.socket] | None = None) -> None:
         self.dispatcher.begin_shutdown()
@@ -201,7 +210,7 @@ def run(args: argparse.Namespace) -> int:
     config = uvicorn_config(app, settings, log_config=log_config(settings.log_level))
     for problem in check.warnings:  # the log is set up by the uvicorn config
         log.warning("map %s: %s", settings.map_path, problem)
-    DispatcherServer(config, dispatcher=app.state.dispatcher).run()
+    DispatcherServer(config, dispatcher=app.state.dispatcher, settle=True).run()
     return 0
 
 

@@ -51,7 +51,7 @@ def wrap_theta(yaw_rad: float) -> float:
 def vda_timestamp(when: datetime | None = None) -> str:
     """ISO 8601 UTC with milliseconds and a ``Z``, as the standard's examples write it."""
     moment = (when or datetime.now(UTC)).astimezone(UTC)
-    return moment.strftime("%Y-%m-%dT%H:%M:%S.") + f"{moment.microsecond // 1000:03d}Z"
+    return moment.isoformat(timespec="milliseconds").replace("+00:00", "Z")
 
 
 class _Vda(BaseModel):

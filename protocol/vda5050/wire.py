@@ -44,19 +44,27 @@ def instant_actions(header: dict[str, object], actions: list[Action]) -> VdaInst
 
 def visualization(state: State, header: dict[str, object], *, map_id: str) -> VdaVisualization:
     """Position and velocity only (vx along the robot's heading: the vehicle frame)."""
-    return VdaVisualization.model_validate(
-        {
-            **header,
-            "agvPosition": {
-                "x": state.pose.x_m,
-                "y": state.pose.y_m,
-                "theta": wrap_theta(state.pose.yaw_rad),
-                "mapId": map_id,
-                "positionInitialized": True,
-            },
-            "velocity": {"vx": state.speed_mps, "vy": 0.0, "omega": 0.0},
-        }
-    )
+    return VdaVisualization.model_validate(visualization_body(state, header, map_id=map_id))
+
+
+def visualization_body(
+    state: State, header: dict[str, object], *, map_id: str
+) -> dict[str, object]:
+    """``visualization(...).wire()`` without the model: the JSON a robot sends ten times a second.
+
+    ``state`` was validated (finite, bounded), so nothing here can break the schema;
+    tests hold the two equal."""
+    return {
+        **header,
+        "agvPosition": {
+            "x": state.pose.x_m,
+            "y": state.pose.y_m,
+            "theta": wrap_theta(state.pose.yaw_rad),
+            "mapId": map_id,
+            "positionInitialized": True,
+        },
+        "velocity": {"vx": state.speed_mps, "vy": 0.0, "omega": 0.0},
+    }
 
 
 def connection(header: dict[str, object], state: ConnectionState) -> VdaConnection:

@@ -27,7 +27,14 @@ from protocol.vda5050.messages import VdaOrder
 from protocol.vda5050.orders import from_vda_order, to_vda_order
 from protocol.vda5050.topics import HeaderCounter
 from protocol.vda5050.vehicle_view import OrderView, vda_state
-from protocol.vda5050.wire import connection, instant_actions, request, vda_action, visualization
+from protocol.vda5050.wire import (
+    connection,
+    instant_actions,
+    request,
+    vda_action,
+    visualization,
+    visualization_body,
+)
 from routing import plan_route
 from routing.orders import ride_order
 
@@ -156,6 +163,12 @@ def test_requests_visualization_connection_and_factsheet_validate(
            instant_actions(HEADERS.header("instantActions"), asks).wire())  # fmt: skip
     vis = visualization(_state(7.5), HEADERS.header("visualization"), map_id=MAP_ID).wire()
     _valid(vda_validators, "visualization", vis)
+    header = HEADERS.header("visualization")  # the agent's hot path builds it without the model
+    fast = visualization_body(_state(7.5, speed_mps=0.4), header, map_id=MAP_ID)
+    _valid(vda_validators, "visualization", fast)
+    model = visualization(_state(7.5, speed_mps=0.4), header, map_id=MAP_ID).wire()
+    assert fast == model
+    assert fast["agvPosition"]["theta"] == pytest.approx(math.pi + 0.3 - 2 * math.pi)  # type: ignore[index]
     for state in ("ONLINE", "OFFLINE", "CONNECTIONBROKEN"):
         _valid(vda_validators, "connection",
                connection(HEADERS.header("connection"), state).wire())  # type: ignore[arg-type]  # fmt: skip
