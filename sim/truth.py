@@ -2,15 +2,20 @@
 
 Poses, the signed cross-track error to a lane's true centreline, the
 wheelchair seat's lateral acceleration and jerk (the robot centre's when
-standalone), and the slips. Acceleration is the finite difference of the
-tracked point's velocity in G, low-pass filtered with ``FILTER_TAU_S`` (a seated
-body does not feel the 10 ms steps of a rate-limited motor as a 100 m/s^3
-spike); jerk is the finite difference of that filtered acceleration.
+standalone), and the slips. Acceleration is the tracked point's change of
+velocity in G over the last ``WINDOW_S``, and jerk the change of that
+acceleration over the window before. A seated body does not feel the steps of
+a motor commanded at 50 Hz and simulated at 100 Hz as jerk: the velocity then
+climbs in stairs (a step every other simulation step), whose raw differences
+alternate between twice the acceleration and none. A first-order low-pass on
+them still read a steady 0.5 m/s^2 as 9 m/s^3; a window holding whole command
+periods (10, 20, 50 and 100 ms all divide 0.1 s) reads it as 0.
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 from typing import Literal, Protocol
 
@@ -23,7 +28,7 @@ from sim.robot_body import RobotBody
 from sim.towing import Coupling
 from sim.wheelchair import Wheelchair
 
-FILTER_TAU_S = 0.05  # [s] low-pass on acceleration before differentiating to jerk
+WINDOW_S = 0.1  # [s] the differences of velocity and acceleration are taken over this
 TrackPoint = Literal["reference", "robot", "chair", "seat"]
 
 
@@ -54,8 +59,9 @@ class MotionTracker:
 
     def __init__(self, dt_s: float) -> None:
         self._dt_s = dt_s
-        self._alpha = dt_s / (FILTER_TAU_S + dt_s)
-        self._v = (0.0, 0.0)
+        self._n = max(1, round(WINDOW_S / dt_s))  # steps in a window
+        self._vs: deque[tuple[float, float]] = deque(maxlen=self._n + 1)
+        self._accels: deque[tuple[float, float]] = deque(maxlen=self._n + 1)
         self._a = (0.0, 0.0)
         self._jerk = 0.0
         self._heading = 0.0
@@ -65,13 +71,17 @@ class MotionTracker:
         self, velocity_g: tuple[float, float], heading_rad: float, point: Literal["seat", "robot"]
     ) -> None:
         """Feed the tracked point's velocity in G; switching points restarts the history."""
-        if point != self._point:
-            self._point, self._v, self._a, self._jerk = point, velocity_g, (0.0, 0.0), 0.0
-        dt, alpha = self._dt_s, self._alpha
-        raw = ((velocity_g[0] - self._v[0]) / dt, (velocity_g[1] - self._v[1]) / dt)
-        a = (self._a[0] + alpha * (raw[0] - self._a[0]), self._a[1] + alpha * (raw[1] - self._a[1]))
-        self._jerk = math.hypot(a[0] - self._a[0], a[1] - self._a[1]) / dt
-        self._v, self._a, self._heading = velocity_g, a, heading_rad
+        if point != self._point or not self._vs:
+            self._point, self._a, self._jerk = point, (0.0, 0.0), 0.0
+            self._vs.clear()
+            self._accels.clear()
+        self._vs.append(velocity_g)
+        self._heading = heading_rad
+        if len(self._vs) < 2:
+            return
+        self._a = _rate(self._vs, self._dt_s)
+        self._accels.append(self._a)
+        self._jerk = math.hypot(*_rate(self._accels, self._dt_s)) if len(self._accels) > 1 else 0.0
 
     def sample(
         self, t_s: float, *, chair_slip_mps: float, slip_integral_m: float, wheel_slip_mps: float
@@ -81,7 +91,7 @@ class MotionTracker:
         return MotionSample(
             t_s=t_s,
             point=self._point,
-            speed_mps=math.hypot(*self._v),
+            speed_mps=math.hypot(*self._vs[-1]) if self._vs else 0.0,
             longitudinal_accel_mps2=c * ax + s * ay,
             lateral_accel_mps2=-s * ax + c * ay,
             jerk_mps3=self._jerk,
@@ -90,6 +100,13 @@ class MotionTracker:
             wheel_slip_mps=wheel_slip_mps,
             towing=self._point == "seat",
         )
+
+
+def _rate(history: deque[tuple[float, float]], dt_s: float) -> tuple[float, float]:
+    """Change per second from the oldest to the newest of ``history`` (a window at most)."""
+    (x0, y0), (x1, y1) = history[0], history[-1]
+    span_s = (len(history) - 1) * dt_s
+    return (x1 - x0) / span_s, (y1 - y0) / span_s
 
 
 class _TrueRobot(Protocol):

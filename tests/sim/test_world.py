@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import pytest
 from kinematic_world import corridor_map, docked_world, drive
@@ -10,6 +11,7 @@ from kinematic_world import corridor_map, docked_world, drive
 from protocol.geometry import Pose2D
 from sim.docking import DockOutcome
 from sim.hardware import SimHardware
+from sim.truth import MotionSample, MotionTracker
 from sim.world import World, WorldError
 
 START = Pose2D(10.0, 6.0, 0.0)
@@ -134,3 +136,25 @@ def test_a_chair_can_leave_the_floor_but_not_from_a_robot_deck() -> None:
     assert world.chair_ids == [chair]
     with pytest.raises(WorldError, match=r"unknown wheelchair 'chair-2' \(known: chair-1\)"):
         world.wheelchair(parked)
+
+
+def _staircase(accel_of_t: Callable[[float], float], seconds: float) -> MotionSample:
+    """A motor commanded at 50 Hz in a 100 Hz simulation: the speed changes every other step."""
+    tracker, dt, v = MotionTracker(0.01), 0.01, 0.0
+    for k in range(round(seconds / dt)):
+        if k % 2 == 0:  # a new command: the speed it holds for 20 ms
+            v += accel_of_t(k * dt) * 0.02
+        tracker.update((v, 0.0), 0.0, "robot")
+    return tracker.sample(seconds, chair_slip_mps=0.0, slip_integral_m=0.0, wheel_slip_mps=0.0)
+
+
+def test_a_steady_acceleration_in_50_hz_steps_reads_as_no_jerk() -> None:
+    motion = _staircase(lambda _t: 0.5, 1.0)
+    assert motion.longitudinal_accel_mps2 == pytest.approx(0.5, rel=1e-6)
+    assert motion.jerk_mps3 == pytest.approx(0.0, abs=1e-9)  # a low-pass read 9 m/s^3 here
+
+
+def test_an_acceleration_ramp_in_50_hz_steps_reads_as_its_jerk() -> None:
+    motion = _staircase(lambda t: 0.4 * t, 1.0)  # 0.4 m/s^3 for a second
+    assert motion.jerk_mps3 == pytest.approx(0.4, rel=0.05)
+    assert motion.longitudinal_accel_mps2 == pytest.approx(0.4 * (1.0 - 0.05), rel=0.05)
