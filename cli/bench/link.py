@@ -57,6 +57,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--broker", default="mqtt://127.0.0.1:1883", metavar="URL", help="MQTT broker (mqtt)"
     )
+    parser.add_argument(
+        "--vehicle-processes", type=int, default=1, metavar="K",
+        help="mqtt: child processes the simulated vehicles are spread over (default 1)",
+    )  # fmt: skip
     parser.add_argument("--json", action="store_true", help="print JSON only (the default output)")
     parser.set_defaults(run=run)
 
@@ -155,6 +159,8 @@ async def _bench(args: argparse.Namespace, workdir: Path) -> dict[str, object]:
 def run(args: argparse.Namespace) -> int:
     if args.robots < 1 or args.seconds <= 0 or args.event_period_s <= 0:
         raise CliError("--robots must be >= 1, --seconds and --event-period-s positive")
+    if not 1 <= args.vehicle_processes <= args.robots:
+        raise CliError(f"--vehicle-processes: {args.vehicle_processes} must be 1 to --robots")
     results: dict[str, object] = {}
     if args.transport in ("ws", "both"):
         with tempfile.TemporaryDirectory(prefix="towfleet-bench-link-") as tmp:
@@ -162,7 +168,12 @@ def run(args: argparse.Namespace) -> int:
     if args.transport in ("mqtt", "both"):
         try:
             results["mqtt"] = asyncio.run(
-                bench_mqtt(robots=args.robots, seconds=args.seconds, broker_url=args.broker)
+                bench_mqtt(
+                    robots=args.robots,
+                    seconds=args.seconds,
+                    broker_url=args.broker,
+                    processes=args.vehicle_processes,
+                )
             )
         except (RuntimeError, OSError) as exc:
             raise CliError(f"--broker {args.broker}: {exc}") from exc

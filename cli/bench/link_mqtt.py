@@ -88,8 +88,9 @@ class StaticRobot:
         return None
 
 
-def _vehicles(url: str, interface: str, n: int, state_hz: float, vis_hz: float, stop: Any) -> None:
-    """Child process: N VDA 5050 agent links until ``stop`` is set."""
+def _vehicles(url: str, interface: str, ids: range, state_hz: float, vis_hz: float,
+              stop: Any) -> None:  # fmt: skip
+    """Child process: the VDA 5050 agent links ``b{k}`` for k in ``ids`` until ``stop`` is set."""
     import logging
 
     from maps import DEMO_HOSPITAL
@@ -110,7 +111,7 @@ def _vehicles(url: str, interface: str, n: int, state_hz: float, vis_hz: float, 
                 spec=RobotSpec(),
                 settings=settings,
             )
-            for k in range(n)
+            for k in ids
         ]
         settle_heap()  # as ``towfleet agent`` does once started
         runs = [asyncio.create_task(c.run()) for c in clients]
@@ -126,7 +127,9 @@ def _vehicles(url: str, interface: str, n: int, state_hz: float, vis_hz: float, 
 
 
 async def bench_mqtt(*, robots: int, seconds: float, broker_url: str, state_hz: float = 1.0,
-                     visualization_hz: float = 10.0) -> dict[str, object]:  # fmt: skip
+                     visualization_hz: float = 10.0, processes: int = 1) -> dict[str, object]:  # fmt: skip
+    """``processes`` child processes share the robots (a robot is a machine of its own; one
+    Python process holding 200 links measures that process as much as the bridge)."""
     interface = f"bench-{secrets.token_hex(3)}"
     listener = _Counting()
     bridge = MqttBridge(listener, MqttSettings(Broker.from_url(broker_url),
@@ -143,13 +146,22 @@ async def bench_mqtt(*, robots: int, seconds: float, broker_url: str, state_hz: 
     settle_heap()  # as ``towfleet serve`` does once started
     ctx = mp.get_context("spawn")
     stop = ctx.Event()
-    child = ctx.Process(target=_vehicles, daemon=True,
-                        args=(broker_url, interface, robots, state_hz, visualization_hz, stop))  # fmt: skip
+    shares = [range(k, robots, processes) for k in range(processes)]
+    children = [
+        ctx.Process(
+            target=_vehicles,
+            daemon=True,
+            args=(broker_url, interface, ids, state_hz, visualization_hz, stop),
+        )
+        for ids in shares
+    ]
     t0 = time.perf_counter()
-    child.start()
+    for child in children:
+        child.start()
     try:
         while len(bridge.connected_robots()) < robots:
-            if time.perf_counter() - t0 > CONNECT_TIMEOUT_S or not child.is_alive():
+            alive = all(child.is_alive() for child in children)
+            if time.perf_counter() - t0 > CONNECT_TIMEOUT_S or not alive:
                 raise RuntimeError(f"only {len(bridge.connected_robots())} of {robots} online")
             await asyncio.sleep(0.1)
         connect_s = time.perf_counter() - t0
@@ -162,11 +174,13 @@ async def bench_mqtt(*, robots: int, seconds: float, broker_url: str, state_hz: 
         states, positions = listener.states - s0, listener.positions - p0
     finally:
         stop.set()
-        child.join(timeout=30)
+        for child in children:
+            child.join(timeout=30)
         await bridge.stop()
     return {
         "transport": "mqtt",
         "robots": robots,
+        "vehicle_processes": processes,
         "connect_all_s": round(connect_s, 3),
         "states_per_s": round(states / seconds, 1),
         "states_per_s_sent": round(robots * state_hz, 1),
