@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
 import socket
 import sys
@@ -29,6 +30,7 @@ import uvicorn
 from fastapi import FastAPI
 
 from cli.bench.link_mqtt import StaticRobot, bench_mqtt
+from cli.bench.own_broker import OwnBrokerError, own_mosquitto
 from cli.errors import CliError
 from protocol.agent_link import (
     Event,
@@ -56,6 +58,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--broker", default="mqtt://127.0.0.1:1883", metavar="URL", help="MQTT broker (mqtt)"
+    )
+    parser.add_argument(
+        "--own-broker",
+        action="store_true",
+        help="mqtt: start a Mosquitto of its own (set_tcp_nodelay, as docs/vda5050.md "
+        "recommends) instead of using --broker",
     )
     parser.add_argument(
         "--vehicle-processes", type=int, default=1, metavar="K",
@@ -166,17 +174,22 @@ def run(args: argparse.Namespace) -> int:
         with tempfile.TemporaryDirectory(prefix="towfleet-bench-link-") as tmp:
             results["websocket"] = asyncio.run(_bench(args, Path(tmp)))
     if args.transport in ("mqtt", "both"):
-        try:
-            results["mqtt"] = asyncio.run(
-                bench_mqtt(
-                    robots=args.robots,
-                    seconds=args.seconds,
-                    broker_url=args.broker,
-                    processes=args.vehicle_processes,
-                )
-            )
-        except (RuntimeError, OSError) as exc:
-            raise CliError(f"--broker {args.broker}: {exc}") from exc
+        results["mqtt"] = _bench_mqtt(args)
     only = next(iter(results.values())) if len(results) == 1 else results
     print(json.dumps(only))
     return 0
+
+
+def _bench_mqtt(args: argparse.Namespace) -> dict[str, object]:
+    with contextlib.ExitStack() as stack:
+        try:
+            url = stack.enter_context(own_mosquitto()) if args.own_broker else args.broker
+        except OwnBrokerError as exc:
+            raise CliError(str(exc)) from None
+        try:
+            figures = asyncio.run(bench_mqtt(robots=args.robots, seconds=args.seconds,
+                                             broker_url=url, processes=args.vehicle_processes))  # fmt: skip
+        except (RuntimeError, OSError) as exc:
+            raise CliError(f"--broker {url}: {exc}") from exc
+    figures["broker"] = "own mosquitto (set_tcp_nodelay true)" if args.own_broker else url
+    return figures

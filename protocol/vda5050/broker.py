@@ -8,6 +8,7 @@ the password. docs/vda5050.md, "Deploying with a broker", shows the broker side.
 
 from __future__ import annotations
 
+import socket
 import ssl
 from dataclasses import dataclass
 from pathlib import Path
@@ -74,7 +75,12 @@ class Broker:
 
     def client_kwargs(self) -> dict[str, Any]:
         """Keyword arguments for ``aiomqtt.Client`` (host, port, login, TLS context)."""
-        kwargs: dict[str, Any] = {"hostname": self.host, "port": self.port}
+        # Nagle's algorithm holds a small message back until the broker acknowledges the
+        # last one, which a delayed ACK leaves for 40 ms: off, as the broker side should be
+        # (docs/vda5050.md, ``set_tcp_nodelay``)
+        nodelay = (socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        kwargs: dict[str, Any] = {"hostname": self.host, "port": self.port,
+                                  "socket_options": [nodelay]}  # fmt: skip
         if self.username:
             kwargs["username"] = self.username
             kwargs["password"] = self.password

@@ -21,13 +21,14 @@ def _bench(*args: str) -> subprocess.CompletedProcess[str]:
 
 def test_bench_link_reports_the_websocket_hub_beside_the_mqtt_bridge() -> None:
     out = _bench("--transport", "both", "--robots", "4", "--seconds", "2",
-                 "--vehicle-processes", "2", "--json")  # fmt: skip
+                 "--vehicle-processes", "2", "--own-broker", "--json")  # fmt: skip
     assert out.returncode == 0, out.stderr
     figures = json.loads(out.stdout)
     ws, mqtt = figures["websocket"], figures["mqtt"]
     assert ws["robots"] == 4 and ws["events_sent"] > 0
     assert ws["events_delivered"] == ws["events_sent"] and ws["events_duplicated"] == 0
     assert mqtt["robots"] == 4 and mqtt["vehicle_processes"] == 2
+    assert mqtt["broker"] == "own mosquitto (set_tcp_nodelay true)"
     assert mqtt["states_per_s_sent"] == 4.0 and mqtt["visualizations_per_s_sent"] == 40.0
     # four idle robots at 1 and 10 Hz for 2 s: every robot's messages reach the bridge
     assert mqtt["visualizations_per_s"] >= 0.8 * 40.0
