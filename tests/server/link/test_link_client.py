@@ -175,9 +175,18 @@ async def test_heartbeats_keep_a_quiet_agent_online(
 ) -> None:
     url = clocked_dispatcher.url
     client = AgentLinkClient(url, "r1", tokens.r1, AgentSide(), settings=QUIET, clock=clock)
+
+    def both_beats_armed() -> bool:
+        # the hub's heartbeat sender and the agent's, each due one interval from now; the
+        # agent arms its own only once the hello's ack has reached it, which can come after
+        # the hub has reported the connect
+        due = clock.now_s + QUIET.heartbeat_interval_s
+        return sum(abs(t.deadline_s - due) < 1e-9 for t in clock.pending()) == 2
+
     async with running(client):
         await listener.wait_for(lambda: listener.kinds() == ["connect"])
         for _ in range(15):  # 1.5 s of the link's clock: 2.5 heartbeat timeouts, no states
+            await until(both_beats_armed, "both ends to arm their next heartbeat")
             await clock.advance(QUIET.heartbeat_interval_s)
             heard = clock.now_s + FAST_LINK.heartbeat_timeout_s  # the hub's timer, re-armed
             await until(
