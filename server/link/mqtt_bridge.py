@@ -16,7 +16,9 @@ MQTT and one on a WebSocket run rides through the same services::
 
 Orders and instant actions go the other way (``send_order``,
 ``send_instant_action``), mapped by ``protocol.vda5050``. Each vehicle's messages
-are handled in order by a task of its own, as each WebSocket link is.
+are handled in order by a task of its own, as each WebSocket link is; a state still
+waiting when a newer one comes is replaced by it (``VehicleInbox``), so a
+``connection`` message never waits behind a backlog of stale states.
 
 Who may publish as which robot is the broker's to enforce (per-robot credentials
 and topic ACLs, docs/vda5050.md); the serial number is the robot id.
@@ -56,6 +58,7 @@ from protocol.vda5050.wire import instant_actions, request, vda_action
 from server.link.connection import ConnectionState
 from server.link.errors import AgentNotConnected, FrameRefused
 from server.link.listener import AgentListener
+from server.link.vehicle_inbox import VehicleInbox
 
 log = logging.getLogger("towfleet.link.mqtt")
 _ROBOT_ID = re.compile(ROBOT_ID_PATTERN)
@@ -78,7 +81,7 @@ class _Vehicle:
     manufacturer: str
     tracker: VehicleTracker
     headers: HeaderCounter
-    inbox: asyncio.Queue[tuple[str, bytes]] = field(default_factory=asyncio.Queue)
+    inbox: VehicleInbox = field(default_factory=VehicleInbox)
     worker: asyncio.Task[None] | None = None
     online: bool = False  # the listener was told on_connect
     session: str = ""
@@ -256,7 +259,7 @@ class MqttBridge:
         if v.worker is None or v.worker.done():
             v.worker = asyncio.create_task(self._serve(v), name=f"vda-{serial}")
         data = payload if isinstance(payload, bytes) else str(payload or "").encode()
-        v.inbox.put_nowait((name, data))
+        v.inbox.put(name, data)
 
     async def _serve(self, v: _Vehicle) -> None:
         while True:
