@@ -6,7 +6,8 @@ the way and still show the old flags (a stale ``estopped`` right after a
 release would put the robot back to ``estopped`` and refuse the next resume).
 So the command is authoritative until a state shows the flag it sets: a state
 that contradicts it is read with the commanded value, and no stop-flag change
-is derived from it. A robot that has not shown the flag after
+is derived from it; a command sent while an earlier one is still unshown expects
+both (``Commanded.after``). A robot that has not shown the flag after
 ``timeout_s`` (``TOWFLEET_COMMAND_ACK_TIMEOUT_S``) did not take the command; from then on its reports win again
 (read as a change from the commanded flags, so the status follows them at once).
 """
@@ -48,6 +49,23 @@ class Commanded:
         if sets is None:
             return None
         return cls(action, sets[0], sets[1], now_monotonic + timeout_s)
+
+    def after(self, earlier: Commanded | None, *, now_monotonic: float) -> Commanded:
+        """This command, sent while ``earlier`` is not shown yet (nor timed out).
+
+        The agent takes the two in order, so no state shows this one before it shows
+        what ``earlier`` set and this one leaves alone: a resume sent before the agent
+        took the release is shown only by a state neither e-stopped nor paused (a state
+        still e-stopped reports ``paused`` false, which alone would pass for the resume).
+        """
+        if earlier is None or now_monotonic >= earlier.until_monotonic:
+            return self
+        return Commanded(
+            self.action,
+            earlier.estopped if self.estopped is None else self.estopped,
+            earlier.paused if self.paused is None else self.paused,
+            self.until_monotonic,
+        )
 
     def shown_by(self, flags: Flags) -> bool:
         """True once a reported state has the flag the command sets."""

@@ -151,11 +151,11 @@ class RobotService:
         # Set before sending: states the agent sent before it took the action must not
         # undo it (server.services.commanded), whether they arrive before or after our write.
         live = self.fleet.live_of(robot.id)
-        live.commanded = Commanded.of(
-            action, now_monotonic=time.monotonic(), timeout_s=self.command_ack_timeout_s
-        )
+        earlier, now = live.commanded, time.monotonic()
+        expected = Commanded.of(action, now_monotonic=now, timeout_s=self.command_ack_timeout_s)
+        live.commanded = earlier if expected is None else expected.after(earlier, now_monotonic=now)
         if not await self.sender.action(robot.id, instant_action(action, reason=reason[:500])):
-            live.commanded = None
+            live.commanded = earlier
             raise RobotUnreachable(robot.id)
 
     async def _cancel_charging(self, robot_id: str) -> None:

@@ -86,7 +86,10 @@ class StateReconciler:
                 return
             ride = await unit.session.get(Ride, robot.ride_id) if robot.ride_id else None
             self._persist(robot, live)
-            await self._flags(unit, robot, ride, previous, flags, state, stale=reading.stale)
+            # an operator's command sent while this state was on its way here (the robot
+            # row may already show it): the state is older than the command, as a stale one
+            stale = reading.stale or live.commanded is not reading.pending
+            await self._flags(unit, robot, ride, previous, flags, state, stale=stale)
             if ride is not None and RideStatus(ride.status).holds_robot:
                 await self._progress(unit, robot, ride, state, live)
         await self._cancel_stray(robot, ride, state)

@@ -119,7 +119,11 @@ async def test_states_sent_before_the_agent_took_a_release_do_not_undo_it(
         assert resumed["code"] == 200 and resumed["status"] == "idle"
         gate.set()
         await kit.until(lambda: not agent.estopped and not agent.paused)
-        await asyncio.sleep(0.5)  # the agent's states now show both commands
+        await kit.until(lambda: live.commanded is None)  # a state shows both commands
+        for _ in range(2):  # one link handles states in turn: the one before each is done
+            seen = live.last_seen_at
+            live.persisted_monotonic = 0.0
+            await kit.until(lambda seen=seen: live.last_seen_at != seen)
         robot = (await kit.http.get("/api/v1/robots/tow-1", headers=kit.auth())).json()
         assert robot["status"] == "idle" and robot["status_reason"].startswith("resume by token:")
 

@@ -53,3 +53,28 @@ def test_a_state_from_before_the_pause_does_not_end_a_release() -> None:
     running = (False, False, NONE)
     reading = read_flags(RELEASED, running, release, now_monotonic=100.3)
     assert reading.stale and reading.pending is release and reading.flags == RELEASED
+
+
+def test_a_resume_sent_before_the_agent_took_the_release_waits_for_both() -> None:
+    """A state still e-stopped reports paused false; it must not pass for the resume."""
+    release = Commanded.of("release_estop", now_monotonic=100.0, timeout_s=TIMEOUT_S)
+    resume = Commanded.of("resume", now_monotonic=100.4, timeout_s=TIMEOUT_S)
+    assert release is not None and resume is not None
+    both = resume.after(release, now_monotonic=100.4)
+    assert (both.action, both.estopped, both.paused) == ("resume", False, False)
+    assert both.until_monotonic == 100.4 + TIMEOUT_S
+    estopped = (True, False, NONE)  # sent before the agent took the release
+    reading = read_flags(RELEASED, estopped, both, now_monotonic=100.5)
+    assert reading.stale and reading.pending is both and reading.flags == (False, False, NONE)
+    reading = read_flags(RELEASED, RELEASED, both, now_monotonic=100.6)  # took the release
+    assert reading.stale and reading.pending is both
+    running = (False, False, NONE)
+    assert not read_flags(RELEASED, running, both, now_monotonic=100.7).stale
+
+
+def test_a_command_after_one_timed_out_or_shown_expects_only_its_own_flag() -> None:
+    release = Commanded.of("release_estop", now_monotonic=100.0, timeout_s=TIMEOUT_S)
+    resume = Commanded.of("resume", now_monotonic=104.0, timeout_s=TIMEOUT_S)
+    assert release is not None and resume is not None
+    assert resume.after(release, now_monotonic=104.0) is resume
+    assert resume.after(None, now_monotonic=104.0) is resume
