@@ -3,10 +3,13 @@
 Everything is on loopback; each process writes its output to a log file in the
 test's folder (printed when a test fails). Nothing is mocked: ``towfleet serve``
 on SQLite, ``towfleet tokens create``, ``towfleet agent`` against simulated robots.
+Most tokens are made in the test's own process (``Fleet.make_tokens``): a process
+start per token was a third of a fleet's setup on a loaded machine.
 """
 
 from __future__ import annotations
 
+import asyncio
 import math
 import os
 import signal
@@ -21,6 +24,9 @@ from typing import Any
 
 import httpx
 import yaml
+
+from server.db.session import Database
+from server.security import create_token
 
 REPO = Path(__file__).resolve().parents[2]
 TOWFLEET = [sys.executable, "-m", "cli.main"]
@@ -119,6 +125,12 @@ class Fleet:
         )
         return out.stdout.strip().splitlines()[-1].split()[-1]
 
+    def make_tokens(self, *roles: str, robots: tuple[str, ...] = ()) -> None:
+        """Tokens for ``roles`` and an agent token per robot id, in this process, into
+        ``tokens`` (by role, by robot id); the database is migrated first."""
+        db = Database(self.db_url, schema=self.env.get("TOWFLEET_DATABASE_SCHEMA"))
+        self.tokens |= asyncio.run(_tokens(db, roles, robots))
+
     def _spawn(self, name: str, args: list[str]) -> None:
         log = (self.folder / f"{name}.log").open("ab")
         self.procs[name] = subprocess.Popen(
@@ -199,3 +211,15 @@ class Fleet:
         r = httpx.get(f"{self.url}/api/v1/robots", headers=self._headers("admin"), timeout=10)
         r.raise_for_status()
         return {robot["id"]: robot for robot in r.json()}
+
+
+async def _tokens(db: Database, roles: tuple[str, ...], robots: tuple[str, ...]) -> dict[str, str]:
+    try:
+        await db.migrate()
+        async with db.write() as session:
+            out = {role: (await create_token(session, role=role))[1] for role in roles}
+            for robot in robots:
+                out[robot] = (await create_token(session, role="agent", robot_id=robot))[1]
+        return out
+    finally:
+        await db.dispose()

@@ -32,10 +32,8 @@ DONE = ("completed", "failed", "cancelled")
 def fleet(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Fleet]:
     fleet = Fleet(Path(tmp_path_factory.mktemp("e2e")), speed=4.0)
     try:
-        for role in ("staff", "admin"):
-            fleet.tokens[role] = fleet.token(role)
-        for lane in LANES:
-            fleet.tokens[f"robot-{lane}"] = fleet.token("agent", f"robot-{lane}")
+        fleet.tokens["staff"] = fleet.token("staff")  # ``towfleet tokens create`` as shipped
+        fleet.make_tokens("admin", robots=tuple(f"robot-{lane}" for lane in LANES))
         fleet.start_dispatcher()
         for lane in LANES:
             fleet.start_agent(lane)

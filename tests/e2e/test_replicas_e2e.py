@@ -29,9 +29,6 @@ import yaml
 from e2e_kit import LANES, Fleet, e2e_map, free_port, wait_for
 from websockets.sync.client import connect
 
-from server.db.session import Database
-from server.security import create_token
-
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(600)]  # replicas, agents, a fleet
 POSTGRES_URL = os.environ.get(
     "TOWFLEET_TEST_POSTGRES_URL", "postgresql://postgres@127.0.0.1:5432/test"
@@ -52,22 +49,6 @@ async def _sql(schema: str | None, query: str) -> list[asyncpg.Record]:
 
 def sql(schema: str | None, query: str) -> list[asyncpg.Record]:
     return asyncio.run(_sql(schema, query))
-
-
-async def make_tokens(schema: str) -> dict[str, str]:
-    """The schema migrated, with staff, admin and viewer tokens and one per robot."""
-    db = Database(POSTGRES_URL, schema=schema)
-    try:
-        await db.migrate()
-        async with db.write() as session:
-            tokens = {role: (await create_token(session, role=role))[1]
-                      for role in ("staff", "admin", "viewer")}  # fmt: skip
-            for lane in LANES:
-                robot = f"robot-{lane}"
-                tokens[robot] = (await create_token(session, role="agent", robot_id=robot))[1]
-        return tokens
-    finally:
-        await db.dispose()
 
 
 @dataclass
@@ -148,7 +129,7 @@ def replicas(tmp_path: Path) -> Iterator[Replicas]:
         pytest.skip(f"PostgreSQL at {POSTGRES_URL} unreachable: {exc}")
     fleet = Replicas(tmp_path, speed=4.0)
     try:
-        fleet.tokens = asyncio.run(make_tokens(fleet.schema))
+        fleet.make_tokens("staff", "admin", "viewer", robots=tuple(f"robot-{x}" for x in LANES))
         yield fleet
     finally:
         fleet.stop_all()

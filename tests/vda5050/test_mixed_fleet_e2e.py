@@ -36,9 +36,7 @@ def mixed(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Fleet, Sni
     fleet.use_broker(interface)
     sniffer = Sniffer(f"{interface}/#")
     try:
-        for role in ("staff", "admin"):
-            fleet.tokens[role] = fleet.token(role)
-        fleet.tokens["robot-a"] = fleet.token("agent", "robot-a")
+        fleet.make_tokens("staff", "admin", robots=("robot-a",))
         fleet.start_dispatcher()
         fleet.start_agent("a", transport="ws")
         fleet.start_agent("b", transport="mqtt")

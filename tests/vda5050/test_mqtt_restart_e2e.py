@@ -9,7 +9,6 @@ each phase recorded once. The same holds for a replica taking over the lead
 
 from __future__ import annotations
 
-import asyncio
 import secrets
 import sys
 import time
@@ -23,24 +22,8 @@ from broker_sniffer import clear_retained
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "e2e"))
 from e2e_kit import Fleet, e2e_map, wait_for
 
-from server.db.session import Database
-from server.security import create_token
-
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(300)]
 PHASES = ["queued", "assigned", "to_pickup", "docking", "towing", "undocking", "completed"]
-
-
-async def _tokens(url: str) -> dict[str, str]:
-    """The database migrated, with a staff and an admin token (no subprocess to wait for)."""
-    db = Database(url)
-    try:
-        await db.migrate()
-        async with db.write() as session:
-            return {
-                role: (await create_token(session, role=role))[1] for role in ("staff", "admin")
-            }
-    finally:
-        await db.dispose()
 
 
 @pytest.fixture
@@ -52,7 +35,7 @@ def fleet(tmp_path: Path) -> Iterator[Fleet]:
     interface = f"tf-{secrets.token_hex(4)}"
     fleet.use_broker(interface)
     try:
-        fleet.tokens = asyncio.run(_tokens(fleet.db_url))
+        fleet.make_tokens("staff", "admin")
         fleet.start_dispatcher()
         fleet.start_agent("b", transport="mqtt")
         wait_for("robot-b idle", lambda: fleet.robots().get("robot-b", {}).get("status") == "idle",

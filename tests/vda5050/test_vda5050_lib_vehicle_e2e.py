@@ -60,8 +60,7 @@ def setup(
     sniffer = Sniffer(f"{interface}/#")
     vehicle = None
     try:
-        for role in ("staff", "admin"):
-            fleet.tokens[role] = fleet.token(role)
+        fleet.make_tokens("staff", "admin")
         fleet.start_dispatcher()
         vehicle = Vehicle(vda_lib, interface, folder)
         wait_for("the virtual vehicle idle", lambda: _robot(fleet).get("status") == "idle"
