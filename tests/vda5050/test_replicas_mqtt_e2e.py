@@ -10,7 +10,6 @@ moves its link to B, and both rides complete with each phase recorded once.
 
 from __future__ import annotations
 
-import asyncio
 import secrets
 import sys
 import time
@@ -22,7 +21,7 @@ from broker_sniffer import clear_retained
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "e2e"))
 from e2e_kit import wait_for
-from test_replicas_e2e import DONE, PHASES, TAKEOVER_S, Replicas, make_tokens, sql
+from test_replicas_e2e import DONE, PHASES, TAKEOVER_S, Replicas, sql
 
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(600)]
 
@@ -37,7 +36,7 @@ def replicas(tmp_path: Path) -> Iterator[Replicas]:
     interface = f"tf-{secrets.token_hex(4)}"
     fleet.use_broker(interface)  # both replicas: whichever leads runs the bridge
     try:
-        fleet.tokens = asyncio.run(make_tokens(fleet.schema))
+        fleet.make_tokens("staff", "admin", "viewer", robots=("robot-a", "robot-b"))
         yield fleet
     finally:
         fleet.stop_all()
