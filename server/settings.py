@@ -220,10 +220,9 @@ class Settings(BaseSettings):
     )
     towing_speed_mps: float = Field(default=0.5, gt=0, description="towing speed, for ETAs")
     traffic: bool = Field(
-        default=False,
+        default=True,
         description="traffic management: robots drive only into resources reserved for "
-        "them (docs/traffic.md); off by default until a crowded floor no longer starves "
-        "the fleet; off: every order is released whole",
+        "them (docs/traffic.md); off: every order is released whole",
     )
     assignment_interval_s: float = Field(
         default=1.0, gt=0, description="longest wait between two assignment passes"

@@ -57,6 +57,7 @@ from harness.fleet.shard import (
     run_shard,
 )
 from harness.fleet.staff import FleetStaff
+from harness.fleet.trace import DispatcherTrace
 from harness.provisioning import agent_tokens, create_token
 from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap, load_map
@@ -113,6 +114,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="the dispatcher's traffic management (default on here, though the "
         "dispatcher's own default is off: docs/traffic.md); off: every order is released "
         "whole (robots stay physical: they stop for each other or collide)",
+    )
+    parser.add_argument(
+        "--trace",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="write what every robot did once a simulated second, and the dispatcher's "
+        "traffic table at every staff check, as JSON lines into DIR (harness.fleet.trace)",
     )
     add_json(parser)
     parser.set_defaults(run=run_bench_fleet)
@@ -217,6 +226,7 @@ def shard_plans(
             people=args.people,
             obstacles=args.obstacles,
             protective_field=args.protective_field,
+            trace_dir=None if args.trace is None else args.trace.resolve(),
         )
         for k in range(count)
     ]
@@ -279,6 +289,7 @@ async def _run_shards(
     """Start the shards together, keep the rides coming by the fleet's clock (the slowest
     shard's), and collect every shard's figures."""
     fleet_staff = FleetStaff(staff, hospital, robots=args.robots, seed=args.seed)
+    trace = None if args.trace is None else DispatcherTrace(args.trace)
     await fleet_staff.refill()  # the first rides wait when the clock starts
     try:
         await asyncio.to_thread(sync.start.wait, SHARD_START_S)
@@ -291,6 +302,8 @@ async def _run_shards(
         if clock_s >= next_check_s and clock_s < args.sim_seconds:
             await fleet_staff.refill()
             next_check_s = clock_s + STAFF_CHECK_S
+            if trace is not None:
+                await _trace_dispatcher(trace, staff, clock_s)
         got.extend(_drain(results))
         if any(r.error for r in got):
             raise CliError(f"a fleet shard failed: {next(r.error for r in got if r.error)}")
@@ -303,7 +316,23 @@ async def _run_shards(
                   f"rtf {clock_s / wall:.2f}", end="", file=sys.stderr, flush=True)  # fmt: skip
         await asyncio.sleep(0.05)
     print(file=sys.stderr)
+    if trace is not None:
+        trace.close()
     return _ShardsRun(sorted(got, key=lambda r: r.index), fleet_staff)
+
+
+async def _trace_dispatcher(
+    trace: DispatcherTrace, staff: httpx.AsyncClient, clock_s: float
+) -> None:
+    traffic = (await staff.get("/api/v1/traffic")).json()
+    robots = (await staff.get("/api/v1/robots")).json()
+    rides = (await staff.get("/api/v1/rides", params={"limit": 200})).json()
+    open_rides = [
+        {k: r.get(k) for k in ("id", "status", "robot_id", "pickup", "destination")}
+        for r in rides.get("items", [])
+        if r.get("status") not in ("completed", "cancelled", "failed")
+    ]
+    trace.write(clock_s, traffic=traffic, robots=robots, rides=open_rides)
 
 
 def _drain(results: Any) -> list[ShardResult]:

@@ -35,6 +35,7 @@ from typing import Any
 
 from harness.fleet.exchange import SLOT, FleetExchange
 from harness.fleet.sim_floor import SimFloor
+from harness.fleet.trace import ShardTrace
 from protocol.geometry import Pose2D
 from protocol.hospital_map import load_map
 from robot_agent.agent import RobotAgent
@@ -65,6 +66,7 @@ class ShardPlan:
     people: int = 0
     obstacles: int = 0
     protective_field: bool = True  # False: robots drive on into what is in their way
+    trace_dir: Path | None = None  # each robot sampled once a second (harness.fleet.trace)
 
 
 @dataclass(frozen=True)
@@ -235,6 +237,7 @@ async def _drive(
     stepper = AgentStepper(agents, plan.threads)
     exchange = FleetExchange(sync.floor, plan.fleet_ids, floor.world, floor.chair_of)
     floor.world.bodies.remote = exchange
+    trace = None if plan.trace_dir is None else ShardTrace(plan.trace_dir, plan.index)
     barrier = 0
     await _exchange(exchange, sync, barrier, floor.world.t_s)
     start_sim, start_wall, start_cpu = floor.world.t_s, time.perf_counter(), time.process_time()
@@ -244,6 +247,8 @@ async def _drive(
             if floor.world.t_s >= next_sample_s:
                 phases.sample(agents)
                 next_sample_s += PHASE_SAMPLE_S
+            if trace is not None:
+                trace.sample(floor.world.t_s - start_sim, floor.world, agents)
             t0 = time.perf_counter()
             stepper.step()
             tick_s += time.perf_counter() - t0
@@ -255,6 +260,8 @@ async def _drive(
                 await _exchange(exchange, sync, barrier, floor.world.t_s)
     finally:
         stepper.close()
+        if trace is not None:
+            trace.close()
     contacts = floor.world.bodies.contacts.log
     guards = [a.executor.context.guard for a in agents]
     held = [g for g in guards if g is not None]

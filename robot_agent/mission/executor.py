@@ -415,11 +415,14 @@ class MissionExecutor:
         if self.flags.holding and status == "executing":
             status = "paused"
         run = self.activities.run
-        node: OrderNode = order.nodes[self.node_index]
+        # a run drives on through the nodes between its edges (a change of tape): the last
+        # node passed is the start of the edge it is on, and the distance is along that edge
+        index = max(self.node_index, run.edge_index) if run is not None else self.node_index
+        node: OrderNode = order.nodes[index]
         return OrderProgress(
             order_id=order.order_id,
             order_update_id=order.order_update_id,
-            last_node_index=self.node_index,
+            last_node_index=index,
             last_node_id=node.node_id,
             edge_distance_done_m=max(0.0, run.edge_done_m() if run is not None else 0.0),
             status=status,

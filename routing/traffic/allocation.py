@@ -12,6 +12,8 @@ may be entered:
   remaining route takes there, so a robot that will turn back in a dead-end
   corridor (to a pickup and back) keeps the corridor to itself and two robots
   never meet head-on in it;
+- never a station slot where a chair waits for a ride, unless for the robot coming
+  for it (``chairs``: the chair stands on the tape);
 - never a resource reported blocked (but a robot in it may drive on in it, round
   or away from the obstacle), and never ending a base inside a junction
   or another station's slot (the robot would wait where it blocks a crossing):
@@ -21,7 +23,13 @@ may be entered:
 
 A robot standing with no order holds the resource under it alone; a robot starting
 in a resource where others stand too (parked side by side) may drive out of it, but
-not through one standing ahead of it on its way. ``wait_for``
+not through one standing ahead of it on its way.
+
+No robot is granted a slot or junction while another robot (standing, waiting or
+driving) is physically between it and that resource on its way: on one tape nobody
+overtakes, so a robot granted a junction beyond the one in front of it would hold
+what the one in front needs next, and each would wait for the other unseen (the
+one behind is held by its protective field, not by the table). ``wait_for``
 is the graph "robot waits for robot"; a cycle in it is a deadlock
 (``find_cycle``).
 """
@@ -37,6 +45,7 @@ from routing.traffic.resources import ResourceMap, Step
 
 T = TypeVar("T")
 BESIDE_M = 0.5  # [m] a robot standing less than this ahead of another is beside it, not ahead
+IN_THE_WAY_M = 0.6  # [m] a robot centre this close to a tape blocks it (two half-widths, less)
 
 
 @dataclass(frozen=True, slots=True)
@@ -88,6 +97,8 @@ class TrafficTable:
     blocked: dict[str, str] = field(default_factory=dict)  # resource -> what blocks it
     waits: dict[str, Refusal] = field(default_factory=dict)  # robot -> why it waits
     standing_at: dict[str, tuple[float, float]] = field(default_factory=dict)  # robot -> (x, y)
+    at: dict[str, tuple[float, float]] = field(default_factory=dict)  # every robot's last (x, y)
+    chairs: dict[str, str] = field(default_factory=dict)  # slot -> robot its chair waits for
 
     # -- robots standing, and their orders ------------------------------------------------
 
@@ -104,8 +115,12 @@ class TrafficTable:
         else:
             self.standing_at[robot_id] = xy
 
-    def admit(self, robot_id: str, plan: Plan, *, released_edges: int = 0) -> Grant:
-        """A new order: keep what the robot stands on, then grant what is free ahead."""
+    def admit(
+        self, robot_id: str, plan: Plan, *, released_edges: int = 0, hold_back: tuple[str, ...] = ()
+    ) -> Grant:
+        """A new order: keep what the robot stands on, then grant what is free ahead;
+        nothing ahead while robots ``hold_back`` stand where the table does not know (a
+        fleet just connected: they wait in ``waits`` as those it waits for)."""
         standing = set(self.holds.get(robot_id, {}))
         first = plan.edges[0][0].resource if plan.edges and plan.edges[0] else plan.final
         here = {r: 0 for r in standing | ({first} if first else set())}
@@ -113,6 +128,11 @@ class TrafficTable:
         self.plans[robot_id] = plan
         plan.released_edges = released_edges
         self._hold_base(robot_id, plan)
+        if hold_back and plan.released_edges < len(plan.edges):
+            ahead = plan.edges[plan.released_edges]
+            why = f"where {', '.join(hold_back)} stand is not known yet"
+            self.waits[robot_id] = Refusal(ahead[0].resource if ahead else "", hold_back, why)
+            return Grant(plan.released_edges, self.waits[robot_id])
         return self.extend(robot_id)
 
     def trial(self, robot_id: str, plan: Plan) -> Grant:
@@ -132,6 +152,7 @@ class TrafficTable:
 
     def forget(self, robot_id: str) -> None:
         self.standing_at.pop(robot_id, None)
+        self.at.pop(robot_id, None)
         self.plans.pop(robot_id, None)
         self.holds.pop(robot_id, None)
         self.waits.pop(robot_id, None)
@@ -189,7 +210,7 @@ class TrafficTable:
         while plan.released_edges < len(plan.edges):
             block = self._block(plan, plan.released_edges)
             steps = [s for k in block for s in plan.edges[k]]
-            refusal = self.refusal(robot_id, steps)
+            refusal = self.refusal(robot_id, steps) or self._robot_ahead(robot_id, plan, block)
             if refusal is not None:
                 break
             plan.released_edges = block[-1] + 1
@@ -200,6 +221,36 @@ class TrafficTable:
         elif refusal is not None:
             self.waits[robot_id] = refusal
         return Grant(plan.released_edges, refusal)
+
+    def _robot_ahead(self, robot_id: str, plan: Plan, block: list[int]) -> Refusal | None:
+        """A robot physically on the way to the first slot or junction of the edges
+        ``block`` (between this robot and it, in its base or in ``block``): it cannot pass."""
+        steps = [(k, st) for k in block for st in plan.edges[k]]
+        exclusive = [
+            i for i, (_, st) in enumerate(steps) if self.resources.resources[st.resource].exclusive
+        ]
+        if not exclusive:
+            return None
+        way = self._base_ahead(plan) + steps[: exclusive[0]]
+        target = steps[exclusive[0]][1].resource
+        on_way = {st.resource for _, st in way}
+        for other, held in self.holds.items():
+            xy = self.at.get(other)
+            if other == robot_id or xy is None or not on_way.intersection(held):
+                continue
+            for k, st in way:
+                along = self.resources.along_step(st, xy[0], xy[1], within_m=IN_THE_WAY_M)
+                if along is None or (k == plan.edge and along <= plan.done_m + BESIDE_M):
+                    continue
+                return Refusal(target, (other,), f"robot {other} is on the way to {target}")
+        return None
+
+    def _base_ahead(self, plan: Plan) -> list[tuple[int, Step]]:
+        """The released steps the robot has still to drive, with their edge index."""
+        out: list[tuple[int, Step]] = []
+        for k in range(plan.edge, min(plan.released_edges, len(plan.edges))):
+            out += [(k, st) for st in plan.edges[k] if k > plan.edge or st.exit_m > plan.done_m]
+        return out
 
     def _block(self, plan: Plan, k: int) -> list[int]:
         """Edges granted together from edge ``k``: a base never ends inside an exclusive
@@ -227,6 +278,8 @@ class TrafficTable:
         res = self.resources.resources[r]
         if r in self.blocked and r not in self.holds.get(robot_id, {}):
             return Refusal(r, (), f"{r} is blocked: {self.blocked[r]}")
+        if self.chairs.get(r, robot_id) != robot_id and r not in self.holds.get(robot_id, {}):
+            return Refusal(r, (), f"a chair waits in {r} for its ride")
         others = [rid for rid, held in self.holds.items() if rid != robot_id and r in held]
         if others and self.holds.get(robot_id, {}).get(r) == 0:
             # it stands in there already (parked beside another): it drives out, unless

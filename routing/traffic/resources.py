@@ -332,15 +332,15 @@ class ResourceMap:
         """The resource of tape ``lane_id`` at arc length ``s_m``."""
         return self.piece_at(lane_id, s_m).resource
 
-    def at_xy(self, x_m: float, y_m: float) -> str | None:
-        """The resource under a floor position (the nearest tape within ``BUNDLE_M``)."""
+    def at_xy(self, x_m: float, y_m: float, *, within_m: float = BUNDLE_M) -> str | None:
+        """The resource under a floor position (the nearest tape within ``within_m``)."""
         xy = np.array([x_m, y_m])
         best: tuple[float, str] | None = None
         for lane_id, geo in self.geometry.items():
-            if not geo.near(xy, BUNDLE_M):
+            if not geo.near(xy, within_m):
                 continue
             gap, s, _ = geo.project(xy)
-            if abs(gap) <= BUNDLE_M and (best is None or abs(gap) < best[0]):
+            if abs(gap) <= within_m and (best is None or abs(gap) < best[0]):
                 best = (abs(gap), self.at(lane_id, s))
         return None if best is None else best[1]
 
@@ -385,6 +385,25 @@ class ResourceMap:
         travel = 1.0 if step.s_to_m >= step.s_from_m else -1.0
         along = (s - step.s_from_m) * travel
         return beside_m < along <= abs(step.s_to_m - step.s_from_m) + beside_m
+
+    def along_step(self, step: Step, x_m: float, y_m: float, *, within_m: float) -> float | None:
+        """Where floor point (x, y) lies along ``step``'s edge (metres from the edge's start,
+        as ``enter_m`` and ``exit_m``), if it is within ``within_m`` of the step's stretch of
+        tape; None otherwise."""
+        geo = self.geometry.get(step.lane_id)
+        if geo is None:
+            return None
+        xy = np.array([x_m, y_m])
+        if not geo.near(xy, within_m):
+            return None
+        gap, s, _ = geo.project(xy)
+        if abs(gap) > within_m:
+            return None
+        travel = 1.0 if step.s_to_m >= step.s_from_m else -1.0
+        along = (s - step.s_from_m) * travel
+        if not 0.0 <= along <= abs(step.s_to_m - step.s_from_m):
+            return None
+        return step.enter_m + along
 
     def corridor_members(self, corridor: str) -> list[str]:
         return [r.id for r in self.resources.values() if r.corridor == corridor]

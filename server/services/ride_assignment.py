@@ -44,6 +44,10 @@ from server.services.traffic import TrafficService
 from server.services.transitions import attach_ride
 from server.services.unit_of_work import unit_of_work
 
+CHAIR_WAITS = tuple(
+    s.value
+    for s in (RideStatus.QUEUED, RideStatus.ASSIGNED, RideStatus.TO_PICKUP, RideStatus.DOCKING)
+)
 log = logging.getLogger("towfleet.dispatcher")
 QUEUE_WINDOW = 100  # queued rides looked at per pass (urgent first, oldest first)
 STAND_IN_HOPS = 4  # idle robots standing on a ride's way tried in turn as its robot
@@ -102,6 +106,7 @@ class Assigner:
         if self.traffic is not None:
             for d in dispatches:  # a robot that stood in the way and took the ride itself
                 self.traffic.in_the_way.pop(d.robot_id, None)
+            self.traffic.chairs_waiting(await self._chairs_waiting())
             await self.traffic.clear_the_way()
         for d in dispatches:
             if not await self.sender.order(d.robot_id, d.order, urgent=d.urgent):
@@ -133,6 +138,14 @@ class Assigner:
                 .limit(QUEUE_WINDOW)
             )
             return list((await session.scalars(query)).all())
+
+    async def _chairs_waiting(self) -> dict[str, str]:
+        """Pickup -> the robot coming for its chair ("" while queued), for every ride whose
+        chair waits at its pickup: the patient waits there from the request on."""
+        async with self.db.read() as session:
+            query = select(Ride.pickup, Ride.robot_id).where(Ride.status.in_(CHAIR_WAITS))
+            rows = (await session.execute(query)).all()
+        return {str(pickup): str(robot_id or "") for pickup, robot_id in rows}
 
     async def _send_low_to_charge(self, robots: list[Robot]) -> None:
         # One at a time: each reads the chargers the previous ones have just taken.
@@ -198,7 +211,9 @@ class Assigner:
         try:
             to_pickup = self.floor.route_from_pose(pose[0], pose[1], ride.pickup, mode="any")
             towing = self.floor.route(ride.pickup, ride.destination, mode="towing")
-            if (why := self._in_the_way(robot_id, to_pickup, towing)) is not None:
+            if (
+                why := self._in_the_way(robot_id, to_pickup, towing, pickup=ride.pickup)
+            ) is not None:
                 log.info("ride %s waits: its route passes %s", ride.id, why)
                 return self._stander(robot_id, to_pickup, towing)
             order = ride_order(
@@ -225,13 +240,13 @@ class Assigner:
                 return rid
         return None
 
-    def _in_the_way(self, robot_id: str, *routes: Route) -> str | None:
+    def _in_the_way(self, robot_id: str, *routes: Route, pickup: str) -> str | None:
         """A station slot on the ride's routes that another robot occupies: stations in a
         row are served in an order that never drives through an occupied one."""
         if self.traffic is None:
             return None
         for route in routes:
-            if (why := self.traffic.passes_occupied(robot_id, route)) is not None:
+            if (why := self.traffic.passes_occupied(robot_id, route, pickup=pickup)) is not None:
                 return why
         return None
 

@@ -49,6 +49,7 @@ ADOPT_S = 10.0  # [s] an order the robot's states never show in this long is dro
 UNRESOLVED_S = 30.0  # [s] a deadlock still there this long after its resolution is unresolved
 YIELD_AGAIN_S = 6.0  # [s] a deadlock still there: the next robot in it yields
 STAND_MOVE_M = 0.2  # [m] a standing robot's resource is looked up again after this move
+STAND_REACH_M = 0.6  # [m] a robot standing this close to a tape (a half-width each) blocks it
 
 Send = Callable[[str, Order], Awaitable[bool]]
 Cancel = Callable[[str, str, str], Awaitable[bool]]
@@ -79,6 +80,7 @@ class TrafficService:
         self.fleet = fleet
         self.resources = resources
         self.table = TrafficTable(resources)
+        self.slot_of = {st: r.id for r in resources.resources.values() for st in r.stations}
         self.making_way = Yielding(floor, resources, self.table)
         self.orders: dict[str, Order] = {}
         self.sent_at: dict[str, float] = {}
@@ -105,15 +107,29 @@ class TrafficService:
 
     async def shape(self, robot_id: str, order: Order, *, urgent: bool = False) -> Order:
         """``order`` with its base released as far as is free; reservations stored first."""
+        self._stand_unseen(robot_id)
         plan = plan_of(order, self.resources, urgent=urgent)
-        grant = self.table.admit(robot_id, plan)
+        unseen = self._unseen(robot_id)
+        if unseen:  # nothing granted past where it stands until it is known where all stand
+            grant = self.table.admit(robot_id, plan, hold_back=unseen)
+        else:
+            grant = self.table.admit(robot_id, plan)
         self.orders[robot_id] = order
         self.sent_at[robot_id] = time.monotonic()
         self._note_wait(robot_id, grant)
         await self.persist([robot_id])
         return with_base(order, grant.released_edges, order_update_id=order.order_update_id)
 
-    def passes_occupied(self, robot_id: str, route: Route) -> str | None:
+    def chairs_waiting(self, pickups: dict[str, str]) -> None:
+        """Pickup -> the robot coming for the chair waiting there ("" while queued): nobody
+        else drives through those slots (a chair stands on the tape)."""
+        self.table.chairs = {
+            self.slot_of[p]: robot for p, robot in pickups.items() if p in self.slot_of
+        }
+
+    def passes_occupied(
+        self, robot_id: str, route: Route, *, pickup: str | None = None
+    ) -> str | None:
         """The first slot or junction on ``route`` where another robot stands (no order,
         or waiting at its start) or where another's order ends, with the rest of the
         route in the same corridor (a row of stations on a dead-end tape: that robot
@@ -129,9 +145,16 @@ class TrafficService:
             for s in self.resources.steps(leg.lane_id, leg.start_s_m, leg.end_s_m, leg.direction)
         ]
         corridor = [self.resources.resources[s.resource].corridor for s in steps]
+        own = self.slot_of.get(pickup or "")
+        if own is not None:  # nobody else is on its way through the chair's slot
+            for rid in self.table.plans:
+                if rid != robot_id and own in self.remaining(rid) - {self.table.plans[rid].final}:
+                    return f"{own} (robot {rid} drives through it)"
         for i, step in enumerate(steps):
             if here.get(step.resource) == 0:
                 continue  # where the robot stands now: it drives out of it
+            if step.resource in self.table.chairs and step.resource != own:
+                return f"{step.resource} (a chair waits there for its ride)"
             exclusive = self.resources.resources[step.resource].exclusive
             in_row = all(c == corridor[i] for c in corridor[i + 1 :])
             for rid, held in self.table.holds.items():
@@ -187,9 +210,13 @@ class TrafficService:
     # -- progress -------------------------------------------------------------------------
 
     async def on_state(self, robot_id: str, state: State) -> None:
+        self.table.at[robot_id] = (state.pose.x_m, state.pose.y_m)
         order = self.orders.get(robot_id)
         if order is None:
+            first = robot_id not in self.table.holds
             self._stand(robot_id, state.pose.x_m, state.pose.y_m)
+            if first:  # where it stands is known now: what waited for that may go
+                await self.reconsider()
             return
         if state.order_id != order.order_id:
             if time.monotonic() - self.sent_at.get(robot_id, 0.0) > ADOPT_S:
@@ -237,7 +264,27 @@ class TrafficService:
         if last is not None and math.dist(last, (x_m, y_m)) < STAND_MOVE_M:
             return
         self._stand_at[robot_id] = (x_m, y_m)
-        self.table.stand(robot_id, self.resources.at_xy(x_m, y_m), xy=(x_m, y_m))
+        self.table.at[robot_id] = (x_m, y_m)
+        resource = self.resources.at_xy(x_m, y_m, within_m=STAND_REACH_M)
+        self.table.stand(robot_id, resource, xy=(x_m, y_m))
+
+    def _unseen(self, robot_id: str) -> tuple[str, ...]:
+        """Connected robots (other than ``robot_id``) of which traffic knows no position."""
+        return tuple(
+            sorted(
+                r
+                for r in self.fleet.live
+                if r != robot_id and r not in self.table.holds and self.fleet.connected(r)
+            )
+        )
+
+    def _stand_unseen(self, robot_id: str) -> None:
+        """Every other robot whose pose the dispatcher knows but whose state traffic has
+        not yet seen (a fleet just connected) stands where it is: an order granted now
+        must not drive through it."""
+        for other, live in self.fleet.live.items():
+            if other != robot_id and other not in self.table.holds and live.pose is not None:
+                self._stand(other, live.pose[0], live.pose[1])
 
     def _renamed(self, robot_id: str, old: str, new: str) -> None:
         """A re-routed order replaces ``old``: a robot making way still is."""
@@ -251,7 +298,7 @@ class TrafficService:
         waiting = sorted(self.table.waits, key=lambda r: (not self.table.plans[r].urgent, r))
         for robot_id in waiting:
             plan = self.table.plans.get(robot_id)
-            if plan is None:
+            if plan is None or self._unseen(robot_id):
                 continue
             before = plan.released_edges
             grant = self.table.extend(robot_id)
