@@ -44,6 +44,7 @@ from protocol.agent_link import Order
 from routing.traffic.resources import ResourceMap, Step
 
 T = TypeVar("T")
+Claims = dict[str, set[tuple[str, int]]]  # corridor -> (resource, direction) still to drive
 BESIDE_M = 0.5  # [m] a robot standing less than this ahead of another is beside it, not ahead
 IN_THE_WAY_M = 0.6  # [m] a robot centre this close to a tape blocks it (two half-widths, less)
 
@@ -223,16 +224,17 @@ class TrafficTable:
         return Grant(plan.released_edges, refusal)
 
     def _robot_ahead(self, robot_id: str, plan: Plan, block: list[int]) -> Refusal | None:
-        """A robot physically on the way to the first slot or junction of the edges
-        ``block`` (between this robot and it, in its base or in ``block``): it cannot pass."""
+        """A robot physically on the way to a slot or junction of the edges ``block``
+        (between this robot and it, in its base or in ``block``): it cannot pass."""
         steps = [(k, st) for k in block for st in plan.edges[k]]
         exclusive = [
             i for i, (_, st) in enumerate(steps) if self.resources.resources[st.resource].exclusive
         ]
         if not exclusive:
             return None
-        way = self._base_ahead(plan) + steps[: exclusive[0]]
-        target = steps[exclusive[0]][1].resource
+        # up to the block's last slot or junction: every one of them lies beyond the robot
+        way = self._base_ahead(plan) + steps[: exclusive[-1]]
+        target = steps[exclusive[-1]][1].resource
         on_way = {st.resource for _, st in way}
         for other, held in self.holds.items():
             xy = self.at.get(other)
@@ -273,7 +275,7 @@ class TrafficTable:
                 return why
         return None
 
-    def _refuse_step(self, robot_id: str, step: Step, mine: dict[str, set[int]]) -> Refusal | None:
+    def _refuse_step(self, robot_id: str, step: Step, mine: Claims) -> Refusal | None:
         r = step.resource
         res = self.resources.resources[r]
         if r in self.blocked and r not in self.holds.get(robot_id, {}):
@@ -287,11 +289,15 @@ class TrafficTable:
             others = [o for o in others if self._standing_ahead(o, step)]
         if others and (res.exclusive or any(self.holds[o][r] == 0 for o in others)):
             return Refusal(r, tuple(sorted(others)), f"{r} is occupied by {', '.join(others)}")
-        wanted = mine.get(res.corridor, {step.direction})
+        # head-on: another will drive the other way through a resource of this corridor
+        # that this robot's remaining route drives through too (the corridor has no room
+        # to pass); robots going opposite ways in parts of it that never overlap (one deep
+        # in a dead end, the other leaving it ahead) do not meet
+        wanted = mine.get(res.corridor, {(r, step.direction)})
         against = [
             rid
             for rid, claims in self._all_claims(robot_id).items()
-            if any(-d in claims.get(res.corridor, set()) for d in wanted)
+            if any((x, -d) in claims.get(res.corridor, set()) for x, d in wanted)
         ]
         if against:
             return Refusal(
@@ -316,24 +322,24 @@ class TrafficTable:
         plan = self.plans.get(robot_id)
         return plan is not None and plan.urgent
 
-    def _claims(self, robot_id: str, *, extra: list[Step] | None = None) -> dict[str, set[int]]:
-        """Directions the robot's remaining route takes in each corridor it holds (or
-        would hold with ``extra``)."""
+    def _claims(self, robot_id: str, *, extra: list[Step] | None = None) -> Claims:
+        """The resources and directions of the robot's remaining route in each corridor
+        it holds (or would hold with ``extra``)."""
         plan = self.plans.get(robot_id)
         if plan is None:
             return {}
         corridor = {rid: res.corridor for rid, res in self.resources.resources.items()}
         held = {corridor[r] for r in self.holds.get(robot_id, {})}
         held |= {corridor[s.resource] for s in extra or []}
-        out: dict[str, set[int]] = {}
+        out: Claims = {}
         for k in range(plan.edge, len(plan.edges)):
             for step in plan.edges[k]:
                 c = corridor[step.resource]
                 if c in held:
-                    out.setdefault(c, set()).add(step.direction)
+                    out.setdefault(c, set()).add((step.resource, step.direction))
         return out
 
-    def _all_claims(self, robot_id: str) -> dict[str, dict[str, set[int]]]:
+    def _all_claims(self, robot_id: str) -> dict[str, Claims]:
         return {rid: self._claims(rid) for rid in self.plans if rid != robot_id}
 
     # -- waiting --------------------------------------------------------------------------

@@ -140,12 +140,15 @@ class Assigner:
             return list((await session.scalars(query)).all())
 
     async def _chairs_waiting(self) -> dict[str, str]:
-        """Pickup -> the robot coming for its chair ("" while queued), for every ride whose
-        chair waits at its pickup: the patient waits there from the request on."""
+        """Pickup -> the robot coming for its chair, for every ride a robot is on its way
+        to: staff bring the patient onto the pickup's marks when a robot is sent (until
+        then the chair waits beside the tape, out of the way of robots passing)."""
         async with self.db.read() as session:
-            query = select(Ride.pickup, Ride.robot_id).where(Ride.status.in_(CHAIR_WAITS))
+            query = select(Ride.pickup, Ride.robot_id).where(
+                Ride.status.in_(CHAIR_WAITS), Ride.robot_id.is_not(None)
+            )
             rows = (await session.execute(query)).all()
-        return {str(pickup): str(robot_id or "") for pickup, robot_id in rows}
+        return {str(pickup): str(robot_id) for pickup, robot_id in rows}
 
     async def _send_low_to_charge(self, robots: list[Robot]) -> None:
         # One at a time: each reads the chargers the previous ones have just taken.
@@ -216,6 +219,12 @@ class Assigner:
             ) is not None:
                 log.info("ride %s waits: its route passes %s", ride.id, why)
                 return self._stander(robot_id, to_pickup, towing)
+            if self.traffic is not None and (
+                ahead := self.traffic.standing_on(robot_id, to_pickup, segments=True)
+            ):
+                # on one tape nobody overtakes: the robot standing ahead on the way to the
+                # pickup is nearer along it, and would otherwise have to make way past this one
+                return ahead
             order = ride_order(
                 self.floor.hospital,
                 order_id=new_order_id("ride", ride.id),

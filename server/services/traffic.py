@@ -121,8 +121,8 @@ class TrafficService:
         return with_base(order, grant.released_edges, order_update_id=order.order_update_id)
 
     def chairs_waiting(self, pickups: dict[str, str]) -> None:
-        """Pickup -> the robot coming for the chair waiting there ("" while queued): nobody
-        else drives through those slots (a chair stands on the tape)."""
+        """Pickup -> the robot coming for the chair waiting there: nobody else drives
+        through those slots (the chair stands on the tape)."""
         self.table.chairs = {
             self.slot_of[p]: robot for p, robot in pickups.items() if p in self.slot_of
         }
@@ -159,8 +159,8 @@ class TrafficService:
             in_row = all(c == corridor[i] for c in corridor[i + 1 :])
             for rid, held in self.table.holds.items():
                 if rid != robot_id and held.get(step.resource) == 0:
-                    if rid not in self.table.plans:
-                        self.in_the_way.setdefault(rid, set()).add(step.resource)
+                    if rid not in self.table.plans:  # aside: off the whole route
+                        self.in_the_way.setdefault(rid, set()).update(x.resource for x in steps)
                     if exclusive and in_row:
                         return f"{step.resource} (robot {rid} stands there)"
             if not exclusive or not in_row:
@@ -169,13 +169,14 @@ class TrafficService:
                 return f"{step.resource} (robot {finals[step.resource]} stops there)"
         return None
 
-    def standing_on(self, robot_id: str, route: Route) -> str | None:
-        """The first other robot with no order standing on a slot or junction of ``route``."""
+    def standing_on(self, robot_id: str, route: Route, *, segments: bool = False) -> str | None:
+        """The first other robot with no order standing on a slot or junction of ``route``
+        (``segments``: on any of its resources)."""
         for leg in route.legs:
             for step in self.resources.steps(
                 leg.lane_id, leg.start_s_m, leg.end_s_m, leg.direction
             ):
-                if not self.resources.resources[step.resource].exclusive:
+                if not segments and not self.resources.resources[step.resource].exclusive:
                     continue
                 if self.table.holds.get(robot_id, {}).get(step.resource) == 0:
                     continue
@@ -309,14 +310,25 @@ class TrafficService:
         await self._deadlocks()
 
     async def _standing_in_the_way(self) -> None:
-        """Robots with no order that stand where a waiting robot must go: sent aside."""
-        for robot_id, wait in list(self.table.waits.items()):
-            for other in wait.by:
-                if other in self.table.plans or self.busy_making_way(other):
-                    continue
-                pose = self.fleet.live_of(other).pose
-                xy = None if pose is None else (pose[0], pose[1])
-                await self.making_way.aside(other, xy, self.remaining(robot_id))
+        """Robots with no order that stand where a waiting robot must go, or inside what
+        another has been granted (it connected, or stopped there, after the grant): sent
+        aside."""
+        asked: list[tuple[str, str]] = [
+            (robot_id, other) for robot_id, wait in self.table.waits.items() for other in wait.by
+        ]
+        for robot_id in self.table.plans:
+            base = {r for r, d in self.table.holds.get(robot_id, {}).items() if d != 0}
+            asked += [
+                (robot_id, other)
+                for other, held in self.table.holds.items()
+                if other != robot_id and other not in self.table.plans and base & set(held)
+            ]
+        for robot_id, other in asked:
+            if other in self.table.plans or self.busy_making_way(other):
+                continue
+            pose = self.fleet.live_of(other).pose
+            xy = None if pose is None else (pose[0], pose[1])
+            await self.making_way.aside(other, xy, self.remaining(robot_id))
 
     async def _release(self, robot_id: str, released_edges: int) -> None:
         order = self.orders[robot_id]

@@ -139,7 +139,9 @@ async def test_a_robot_low_on_battery_after_its_ride_goes_to_the_nearest_charger
 async def test_a_robot_is_sent_to_a_free_home_station_when_the_depot_is_taken(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
-    async with running(database, ward, agents=("parked", "tow-1")) as kit:
+    # the choice of home alone: with traffic on, a robot parked on the Depot, which every
+    # ride from the Lobby drives through, is sent aside first (the test below)
+    async with running(database, ward, agents=("parked", "tow-1"), traffic=False) as kit:
         await kit.agent("parked", x=8.0, y=2.0)  # stands on the Depot
         # nearer the Lobby than "parked", so it takes the ride
         agent = await kit.agent("tow-1", x=3.0, y=2.0, script=Script(hold_at=1))
@@ -152,6 +154,22 @@ async def test_a_robot_is_sent_to_a_free_home_station_when_the_depot_is_taken(
         await kit.refresh()
         assert kit.robot_status("tow-1") == "idle"
         assert len(kit.agents["parked"].orders) == 0  # at home already
+
+
+@pytest.mark.slow
+async def test_a_robot_parked_on_the_depot_makes_way_and_the_ride_is_done(
+    database: DatabaseTarget, ward: HospitalMap
+) -> None:
+    async with running(database, ward, agents=("parked", "tow-1")) as kit:
+        parked = await kit.agent("parked", x=8.0, y=2.0)  # on the Depot, on the only way
+        agent = await kit.agent("tow-1", x=3.0, y=2.0, script=Script(hold_at=1))
+        await ride_to_ward_a(kit, agent)
+        aside = parked.orders[0]
+        assert aside.order_id.startswith("return-parked-")
+        # off the ride's way (Lobby -> Depot -> green branch -> Ward A): east on blue or red
+        assert aside.nodes[-1].station in ("Radiology", "Cardiology")
+        await kit.refresh()
+        assert kit.robot_status("parked") == "idle"
 
 
 @pytest.mark.slow

@@ -97,11 +97,15 @@ async def test_a_robot_that_faults_before_pickup_gives_the_ride_back_to_the_queu
 ) -> None:
     async with running(database, ward, agents=("flaky", "spare")) as kit:
         # Slow steps: the agent's state shows the order (to_pickup) before the lane is lost.
+        # It is lost 30 % along the way to the Lobby, east of the green branch: the robot
+        # left standing there is on no other robot's way from the Lobby to Ward A.
         await kit.agent(
             "flaky",
-            x=6.0,
-            y=2.0,
-            script=Script(lane_lost_at=1, lane_lost_reason="no tape in view", step_s=0.3),
+            x=16.0,
+            y=2.15,
+            script=Script(
+                lane_lost_at=1, lane_lost_after=0.3, lane_lost_reason="no tape in view", step_s=0.3
+            ),
         )
         ride = await kit.request_ride("Lobby", "Ward A")
         await kit.until(lambda: kit.robot_status("flaky") == "fault")
@@ -112,10 +116,11 @@ async def test_a_robot_that_faults_before_pickup_gives_the_ride_back_to_the_queu
             "to_pickup",
             "queued",
         ]
-        assert requeued["events"][-1]["reason"] == (
-            "re-queued: lane lost at (2.00, 2.00): no tape in view"
-        )
-        await kit.agent("spare", x=14.0, y=2.0)
+        reason = requeued["events"][-1]["reason"]
+        assert reason.startswith("re-queued: lane lost at ("), reason
+        assert reason.endswith("): no tape in view"), reason
+        assert float(reason.split("(")[1].split(",")[0]) > 11.0, reason  # off the ride's way
+        await kit.agent("spare", x=4.0, y=2.0)
         done = await kit.ride_until(ride["id"], "completed")
         assert done["robot_id"] == "spare"
 
@@ -263,8 +268,15 @@ async def test_an_order_of_a_ride_cancelled_while_the_robot_was_away_is_cancelle
 async def test_a_ride_stalled_too_long_is_failed_with_a_patient_on_board_else_requeued(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
+    # the stall policy alone, traffic off: the silent tow-1 is left on the Lobby, the only
+    # pickup of this map, where traffic would rightly keep every later ride queued
     async with running(
-        database, ward, agents=("tow-1", "tow-2"), stall_fail_s=0.6, stall_requeue_s=0.6
+        database,
+        ward,
+        agents=("tow-1", "tow-2"),
+        stall_fail_s=0.6,
+        stall_requeue_s=0.6,
+        traffic=False,
     ) as kit:
         towing = await kit.agent("tow-1", x=2.0, y=2.0, script=Script(hold_at=1))
         ride = await kit.request_ride("Lobby", "Ward A")
