@@ -7,11 +7,12 @@ horizon. ``TrafficTable.extend`` grants the next edges when every step on them
 may be entered:
 
 - a slot or junction (exclusive) only if no other robot holds it;
-- a segment only if no other robot *claims* its corridor the other way. A
-  robot claims, in every corridor where it holds something, each direction its
-  remaining route takes there, so a robot that will turn back in a dead-end
-  corridor (to a pickup and back) keeps the corridor to itself and two robots
-  never meet head-on in it;
+- a segment only if no other robot *claims* it the other way. A robot claims, in
+  every corridor where it holds something, each resource its remaining route drives
+  there with its direction, so a robot that will turn back in a dead-end corridor
+  (to a pickup and back) keeps the stretch it drives in and out to itself and two
+  robots never meet head-on in it; opposite ways over parts of one corridor that
+  never overlap do not meet;
 - never a station slot where a chair waits for a ride, unless for the robot coming
   for it (``chairs``: the chair stands on the tape);
 - never a resource reported blocked (but a robot in it may drive on in it, round
@@ -247,6 +248,19 @@ class TrafficTable:
                 return Refusal(target, (other,), f"robot {other} is on the way to {target}")
         return None
 
+    def _in_way_of(self, other: str, robot_id: str, resource: str) -> bool:
+        """Whether ``robot_id`` stands or drives on ``other``'s granted way to ``resource``."""
+        plan, xy = self.plans.get(other), self.at.get(robot_id)
+        if plan is None or xy is None:
+            return False
+        for k, st in self._base_ahead(plan):
+            if st.resource == resource:
+                return False
+            along = self.resources.along_step(st, xy[0], xy[1], within_m=IN_THE_WAY_M)
+            if along is not None and (k > plan.edge or along > plan.done_m + BESIDE_M):
+                return True
+        return False
+
     def _base_ahead(self, plan: Plan) -> list[tuple[int, Step]]:
         """The released steps the robot has still to drive, with their edge index."""
         out: list[tuple[int, Step]] = []
@@ -287,6 +301,9 @@ class TrafficTable:
             # it stands in there already (parked beside another): it drives out, unless
             # one of them stands ahead on its way
             others = [o for o in others if self._standing_ahead(o, step)]
+        # one granted r but behind this robot on its way there reaches r after it: it does
+        # not keep this one, standing in its way, from driving on (it would wait for ever)
+        others = [o for o in others if not self._in_way_of(o, robot_id, r)]
         if others and (res.exclusive or any(self.holds[o][r] == 0 for o in others)):
             return Refusal(r, tuple(sorted(others)), f"{r} is occupied by {', '.join(others)}")
         # head-on: another will drive the other way through a resource of this corridor

@@ -355,7 +355,7 @@ class TrafficService:
         """Find a wait-for cycle; make one robot yield, another every ``YIELD_AGAIN_S``
         while it lasts; count it resolved when it is gone, unresolved after ``UNRESOLVED_S``."""
         now = time.monotonic()
-        cycle = find_cycle(self.table.wait_for())
+        cycle = find_cycle(self._wait_for())
         key = frozenset(cycle) if cycle is not None else None
         if cycle is not None and key is not None:
             seen = self._cycles.get(key)
@@ -375,6 +375,17 @@ class TrafficService:
         for other in [k for k in self._cycles if k != key]:
             if not self._cycles.pop(other).counted:
                 self.figures.resolved += 1
+
+    def _wait_for(self) -> dict[str, set[str]]:
+        """The table's wait-for graph, and a robot with no order that found no way aside
+        waiting for the robots it stands in the way of (whose ways are all it could take):
+        a cycle, so one of those yields."""
+        graph = self.table.wait_for()
+        for robot_id, waits_for in list(graph.items()):
+            for other in waits_for:
+                if other in self.making_way.stuck and other not in self.table.plans:
+                    graph.setdefault(other, set()).add(robot_id)
+        return graph
 
     def _victim(self, cycle: list[str]) -> str:
         def claim(robot_id: str) -> tuple[bool, bool, list[int]]:

@@ -50,6 +50,7 @@ class Yielding:
     yielding: dict[str, str] = field(default_factory=dict)  # robot -> its aside order's id
     pending: dict[str, set[str]] = field(default_factory=dict)  # robot -> resources to avoid
     wanted: set[str] = field(default_factory=set)  # stations queued rides wait at: kept free
+    stuck: set[str] = field(default_factory=set)  # robots that found no way aside last time
     _tried: dict[str, float] = field(default_factory=dict)
 
     def ended(self, robot_id: str, order_id: str | None) -> bool:
@@ -74,7 +75,9 @@ class Yielding:
         choice = self._choose(robot_id, pose, avoid)
         if choice is None:
             log.info("traffic: robot %s cannot make way: no free slot it can reach now", robot_id)
+            self.stuck.add(robot_id)
             return None
+        self.stuck.discard(robot_id)
         station, order = choice
         self.yielding[robot_id] = order.order_id
         if not await self.send_order(robot_id, order):

@@ -132,3 +132,37 @@ def test_a_robot_standing_ahead_in_the_same_segment_is_not_driven_through(
     assert west.refusal is None and west.released_edges == 1
     further = table.trial("b", drive(spurs, ("main", 8.0, 5.0)))  # on through the one behind
     assert further.refusal is not None and further.refusal.by == ("behind",)
+
+
+def test_nobody_is_granted_a_junction_past_the_robot_in_front_of_it(spurs: ResourceMap) -> None:
+    table = TrafficTable(spurs)
+    table.stand("c", spurs.at("main", 17.0), xy=(17.0, 2.0))  # parked at East End
+    lead = drive(spurs, ("main", 9.0, 12.0), ("main", 12.0, 17.0))
+    follow = drive(spurs, ("main", 3.0, 12.0), ("main", 12.0, 17.0))
+    table.at |= {"lead": (9.0, 2.0), "follow": (3.0, 2.0), "c": (17.0, 2.0)}
+    assert table.admit("lead", lead).released_edges == 1  # up to x = 12, not the junction
+    assert table.admit("follow", follow).released_edges == 1
+    table.at["lead"] = (11.5, 2.0)
+    table.forget("c")
+    why = table.extend("follow").refusal  # first by id, but behind lead on the tape
+    assert why is not None and why.by == ("lead",)
+    assert why.reason == "robot lead is on the way to slot:East End"
+    assert table.extend("lead").released_edges == 2
+    table.progress("lead", 1, 4.5, clear_m=1.6)
+    table.at["lead"] = (16.5, 2.0)  # in the slot now: plain exclusivity keeps follow out
+    why = table.extend("follow").refusal
+    assert why is not None and why.reason == "slot:East End is occupied by lead"
+
+
+def test_a_robot_found_inside_anothers_grant_ahead_of_it_may_drive_on(
+    spurs: ResourceMap,
+) -> None:
+    table = TrafficTable(spurs)
+    follow = drive(spurs, ("main", 3.0, 17.0))
+    table.at["follow"] = (3.0, 2.0)
+    assert table.admit("follow", follow).released_edges == 1  # nobody known in the way
+    table.stand("late", spurs.at("main", 9.0), xy=(9.0, 2.0))  # connected after the grant
+    table.at["late"] = (9.0, 2.0)
+    ahead = drive(spurs, ("main", 9.0, 14.0), ("spur-e", 0.0, 5.0))
+    # follow holds the east junction, but reaches it only after late: late goes first
+    assert table.admit("late", ahead).released_edges == 2

@@ -82,8 +82,10 @@ async def test_two_robots_for_the_chargers_in_a_row_fill_the_far_one_first(
     sqlite_only: DatabaseTarget,
 ) -> None:
     async with running(sqlite_only, chargers_in_a_row(), agents=("a", "b"), traffic=True) as kit:
-        a = await kit.agent("a", x=3.5, y=2.0, soc=0.1, script=walking())
-        b = await kit.agent("b", x=6.0, y=2.0, soc=0.1, script=walking())
+        # a, chosen first, stands ahead of b on the one tape: nobody overtakes, so the
+        # one sent to the far charger must be the one in front
+        a = await kit.agent("a", x=6.0, y=2.0, soc=0.1, script=walking())
+        b = await kit.agent("b", x=3.5, y=2.0, soc=0.1, script=walking())
         await kit.until(lambda: a.orders and b.orders, timeout_s=8.0)
         assert a.orders[0].nodes[-1].station == "Charger 2"  # the far one, through Charger 1
         assert b.orders[0].nodes[-1].station == "Charger 1"

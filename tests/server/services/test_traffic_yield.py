@@ -77,4 +77,6 @@ def test_a_robot_standing_in_a_row_keeps_rides_out_but_one_on_a_junction_is_aske
     assert rm.resources[junction].kind == "junction"
     to_east = floor.route_from_pose(2.0, 2.0, "East End", mode="any")
     assert traffic.passes_occupied("r", to_east) is None, "it can leave ahead of r"
-    assert traffic.in_the_way == {"p": {junction}}
+    # asked aside off r's whole way, not only off the junction (else it parks further on it)
+    assert set(traffic.in_the_way) == {"p"}
+    assert {junction, "slot:East End"} <= traffic.in_the_way["p"]
