@@ -32,6 +32,7 @@ import json
 import multiprocessing
 import os
 import queue
+import shutil
 import socket
 import subprocess
 import sys
@@ -121,7 +122,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="DIR",
         help="write what every robot did once a simulated second, and the dispatcher's "
-        "traffic table at every staff check, as JSON lines into DIR (harness.fleet.trace)",
+        "traffic table at every staff check, as JSON lines into DIR (harness.fleet.trace), "
+        "with the dispatcher's log at level info",
     )
     add_json(parser)
     parser.set_defaults(run=run_bench_fleet)
@@ -153,10 +155,11 @@ def start_poses(hospital: HospitalMap, count: int) -> list[Pose2D]:
 
 
 def start_dispatcher(
-    folder: Path, db_url: str, map_path: Path, port: int, *, traffic: bool = True
-) -> subprocess.Popen[bytes]:
+    folder: Path, db_url: str, map_path: Path, port: int, *, traffic: bool = True,
+    log_level: str = "warning",
+) -> subprocess.Popen[bytes]:  # fmt: skip
     env = {**os.environ, "TOWFLEET_ACCESS_LOG": "false", "TOWFLEET_TRAFFIC": str(traffic).lower(),
-           "TOWFLEET_DATA_DIR": str(folder), "TOWFLEET_LOG_LEVEL": "warning"}  # fmt: skip
+           "TOWFLEET_DATA_DIR": str(folder), "TOWFLEET_LOG_LEVEL": log_level}  # fmt: skip
     log = (folder / "dispatcher.log").open("ab")
     args = [sys.executable, "-m", "cli.main", "serve", "--port", str(port),
             "--database-url", db_url, "--map", str(map_path)]  # fmt: skip
@@ -193,13 +196,18 @@ def run_bench_fleet(args: argparse.Namespace) -> int:
         tokens = {"staff": create_token(db_url, "staff", label="bench-fleet")}
         tokens |= agent_tokens(db_url, robots, label="bench-fleet")
         port = free_port()
-        dispatcher = start_dispatcher(folder, db_url, args.map, port, traffic=args.traffic == "on")
+        dispatcher = start_dispatcher(
+            folder, db_url, args.map, port, traffic=args.traffic == "on",
+            log_level="warning" if args.trace is None else "info",
+        )  # fmt: skip
         try:
             plans = shard_plans(args, list(zip(robots, poses, strict=True)), tokens, port)
             result = asyncio.run(_fleet(args, hospital, plans, tokens["staff"], port))
         finally:
             dispatcher.terminate()
             dispatcher.wait(timeout=20)
+            if args.trace is not None:  # why rides waited: the assigner's and traffic's log
+                shutil.copy(folder / "dispatcher.log", args.trace / "dispatcher.log")
     print(json.dumps(result) if args.json else json.dumps(result, indent=2))
     return 1 if result["failures"] else 0
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+from pathlib import Path
 
 import pytest
 
@@ -37,6 +38,24 @@ def test_two_agents_on_one_floor_report_the_fleet_figures() -> None:
     assert result["failures"] == []
     assert result["near_misses"] >= 0 and result["time_blocked_s"] >= 0.0
     assert result["rides_per_hour"] >= 0.0 and result["sync_period_s"] == 0.1
+
+
+def test_a_traced_fleet_run_writes_every_robot_each_second_and_the_traffic_table(
+    tmp_path: Path,
+) -> None:
+    trace = tmp_path / "trace"
+    with contextlib.redirect_stdout(io.StringIO()):
+        code = main(["bench", "fleet", "--robots", "2", "--sim-seconds", "5", "--json",
+                     "--trace", str(trace)])  # fmt: skip
+    assert code == 0
+    rows = [json.loads(line) for f in sorted(trace.glob("shard-*.jsonl")) for line in f.open()]
+    assert {r["robot"] for r in rows} == {"fleet-01", "fleet-02"}
+    assert len(rows) == 2 * 5  # each robot once a simulated second, t = 0 .. 4
+    assert all(len(r["pose"]) == 3 and r["phase"] and r["connected"] for r in rows)
+    staff = [json.loads(line) for line in (trace / "dispatcher.jsonl").open()]
+    assert staff and all(d["traffic"]["enabled"] for d in staff)
+    assert {r["id"] for r in staff[-1]["robots"]} == {"fleet-01", "fleet-02"}
+    assert (trace / "dispatcher.log").exists()  # the assigner's and traffic's log, kept
 
 
 def test_bad_people_and_obstacle_counts_are_refused(capsys: pytest.CaptureFixture[str]) -> None:
