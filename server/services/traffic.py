@@ -245,6 +245,12 @@ class TrafficService:
 
     def busy_making_way(self, robot_id: str) -> bool:
         """Driving aside, or about to: the assigner leaves the robot alone meanwhile."""
+        if (
+            robot_id in self.making_way.yielding
+            and robot_id not in self.orders
+            and time.monotonic() - self.sent_at.get(robot_id, 0.0) > ADOPT_S
+        ):  # its way aside ended without its end being matched (replaced, or never adopted)
+            del self.making_way.yielding[robot_id]
         return robot_id in self.making_way.yielding or robot_id in self.making_way.pending
 
     def towing_now(self, robot_id: str) -> bool:
@@ -307,6 +313,11 @@ class TrafficService:
             if grant.released_edges > before:
                 await self._release(robot_id, grant.released_edges)
         await self._standing_in_the_way()
+        for robot_id, avoid in list(self.making_way.pending.items()):
+            if robot_id not in self.orders:  # its ride was cancelled, its way aside not sent yet
+                pose = self.fleet.live_of(robot_id).pose
+                xy = None if pose is None else (pose[0], pose[1])
+                await self.making_way.aside(robot_id, xy, avoid)
         await self._deadlocks()
 
     async def _standing_in_the_way(self) -> None:
