@@ -220,9 +220,10 @@ class Settings(BaseSettings):
     )
     towing_speed_mps: float = Field(default=0.5, gt=0, description="towing speed, for ETAs")
     traffic: bool = Field(
-        default=True,
+        default=False,
         description="traffic management: robots drive only into resources reserved for "
-        "them (docs/traffic.md); off: every order is released whole",
+        "them (docs/traffic.md); off by default until the fleet flows with it and the "
+        "server suite passes with it on; off: every order is released whole",
     )
     assignment_interval_s: float = Field(
         default=1.0, gt=0, description="longest wait between two assignment passes"

@@ -112,9 +112,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--traffic",
         choices=("on", "off"),
         default="on",
-        help="the dispatcher's traffic management (default on, as the dispatcher's own: "
-        "docs/traffic.md); off: every order is released whole (robots stay physical: "
-        "they stop for each other or collide)",
+        help="the dispatcher's traffic management (default on here, though the "
+        "dispatcher's own default is off: docs/traffic.md); off: every order is released "
+        "whole (robots stay physical: they stop for each other or collide)",
     )
     parser.add_argument(
         "--trace",

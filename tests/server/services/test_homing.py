@@ -160,7 +160,7 @@ async def test_a_robot_is_sent_to_a_free_home_station_when_the_depot_is_taken(
 async def test_a_robot_parked_on_the_depot_makes_way_and_the_ride_is_done(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
-    async with running(database, ward, agents=("parked", "tow-1")) as kit:
+    async with running(database, ward, agents=("parked", "tow-1"), traffic=True) as kit:
         parked = await kit.agent("parked", x=8.0, y=2.0)  # on the Depot, on the only way
         agent = await kit.agent("tow-1", x=3.0, y=2.0, script=Script(hold_at=1))
         await ride_to_ward_a(kit, agent)
