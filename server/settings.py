@@ -222,8 +222,8 @@ class Settings(BaseSettings):
     traffic: bool = Field(
         default=False,
         description="traffic management: robots drive only into resources reserved for "
-        "them (docs/traffic.md); off by default until a crowded floor no longer starves "
-        "the fleet; off: every order is released whole",
+        "them (docs/traffic.md); off by default until the fleet flows with it and the "
+        "server suite passes with it on; off: every order is released whole",
     )
     assignment_interval_s: float = Field(
         default=1.0, gt=0, description="longest wait between two assignment passes"

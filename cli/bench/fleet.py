@@ -32,6 +32,7 @@ import json
 import multiprocessing
 import os
 import queue
+import shutil
 import socket
 import subprocess
 import sys
@@ -57,6 +58,7 @@ from harness.fleet.shard import (
     run_shard,
 )
 from harness.fleet.staff import FleetStaff
+from harness.fleet.trace import DispatcherTrace
 from harness.provisioning import agent_tokens, create_token
 from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap, load_map
@@ -114,6 +116,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "dispatcher's own default is off: docs/traffic.md); off: every order is released "
         "whole (robots stay physical: they stop for each other or collide)",
     )
+    parser.add_argument(
+        "--trace",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="write what every robot did once a simulated second, and the dispatcher's "
+        "traffic table at every staff check, as JSON lines into DIR (harness.fleet.trace), "
+        "with the dispatcher's log at level info",
+    )
     add_json(parser)
     parser.set_defaults(run=run_bench_fleet)
 
@@ -144,10 +155,11 @@ def start_poses(hospital: HospitalMap, count: int) -> list[Pose2D]:
 
 
 def start_dispatcher(
-    folder: Path, db_url: str, map_path: Path, port: int, *, traffic: bool = True
-) -> subprocess.Popen[bytes]:
+    folder: Path, db_url: str, map_path: Path, port: int, *, traffic: bool = True,
+    log_level: str = "warning",
+) -> subprocess.Popen[bytes]:  # fmt: skip
     env = {**os.environ, "TOWFLEET_ACCESS_LOG": "false", "TOWFLEET_TRAFFIC": str(traffic).lower(),
-           "TOWFLEET_DATA_DIR": str(folder), "TOWFLEET_LOG_LEVEL": "warning"}  # fmt: skip
+           "TOWFLEET_DATA_DIR": str(folder), "TOWFLEET_LOG_LEVEL": log_level}  # fmt: skip
     log = (folder / "dispatcher.log").open("ab")
     args = [sys.executable, "-m", "cli.main", "serve", "--port", str(port),
             "--database-url", db_url, "--map", str(map_path)]  # fmt: skip
@@ -184,13 +196,18 @@ def run_bench_fleet(args: argparse.Namespace) -> int:
         tokens = {"staff": create_token(db_url, "staff", label="bench-fleet")}
         tokens |= agent_tokens(db_url, robots, label="bench-fleet")
         port = free_port()
-        dispatcher = start_dispatcher(folder, db_url, args.map, port, traffic=args.traffic == "on")
+        dispatcher = start_dispatcher(
+            folder, db_url, args.map, port, traffic=args.traffic == "on",
+            log_level="warning" if args.trace is None else "info",
+        )  # fmt: skip
         try:
             plans = shard_plans(args, list(zip(robots, poses, strict=True)), tokens, port)
             result = asyncio.run(_fleet(args, hospital, plans, tokens["staff"], port))
         finally:
             dispatcher.terminate()
             dispatcher.wait(timeout=20)
+            if args.trace is not None:  # why rides waited: the assigner's and traffic's log
+                shutil.copy(folder / "dispatcher.log", args.trace / "dispatcher.log")
     print(json.dumps(result) if args.json else json.dumps(result, indent=2))
     return 1 if result["failures"] else 0
 
@@ -217,6 +234,7 @@ def shard_plans(
             people=args.people,
             obstacles=args.obstacles,
             protective_field=args.protective_field,
+            trace_dir=None if args.trace is None else args.trace.resolve(),
         )
         for k in range(count)
     ]
@@ -279,6 +297,7 @@ async def _run_shards(
     """Start the shards together, keep the rides coming by the fleet's clock (the slowest
     shard's), and collect every shard's figures."""
     fleet_staff = FleetStaff(staff, hospital, robots=args.robots, seed=args.seed)
+    trace = None if args.trace is None else DispatcherTrace(args.trace)
     await fleet_staff.refill()  # the first rides wait when the clock starts
     try:
         await asyncio.to_thread(sync.start.wait, SHARD_START_S)
@@ -291,6 +310,8 @@ async def _run_shards(
         if clock_s >= next_check_s and clock_s < args.sim_seconds:
             await fleet_staff.refill()
             next_check_s = clock_s + STAFF_CHECK_S
+            if trace is not None:
+                await _trace_dispatcher(trace, staff, clock_s)
         got.extend(_drain(results))
         if any(r.error for r in got):
             raise CliError(f"a fleet shard failed: {next(r.error for r in got if r.error)}")
@@ -303,7 +324,23 @@ async def _run_shards(
                   f"rtf {clock_s / wall:.2f}", end="", file=sys.stderr, flush=True)  # fmt: skip
         await asyncio.sleep(0.05)
     print(file=sys.stderr)
+    if trace is not None:
+        trace.close()
     return _ShardsRun(sorted(got, key=lambda r: r.index), fleet_staff)
+
+
+async def _trace_dispatcher(
+    trace: DispatcherTrace, staff: httpx.AsyncClient, clock_s: float
+) -> None:
+    traffic = (await staff.get("/api/v1/traffic")).json()
+    robots = (await staff.get("/api/v1/robots")).json()
+    rides = (await staff.get("/api/v1/rides", params={"limit": 200})).json()
+    open_rides = [
+        {k: r.get(k) for k in ("id", "status", "robot_id", "pickup", "destination")}
+        for r in rides.get("items", [])
+        if r.get("status") not in ("completed", "cancelled", "failed")
+    ]
+    trace.write(clock_s, traffic=traffic, robots=robots, rides=open_rides)
 
 
 def _drain(results: Any) -> list[ShardResult]:
