@@ -43,6 +43,7 @@ from robot_agent.control.tracker import LaneTracker, TrackerOutput
 from robot_agent.control.visual_servo import lane_observation_from_waypoints
 from robot_agent.control.waypoint_memory import (
     extend_along_curvature,
+    held_path_offset,
     lane_directions,
     median_spacing,
     merge_waypoints,
@@ -79,6 +80,7 @@ __all__ = [
 FollowerStatus = Literal["searching", "tracking", "stopping", "stopped", "lane_lost"]
 KEEP_BEHIND_M = 0.3  # [m] held waypoints this far behind the reference still serve Stanley
 MEMORY_SPACING = 0.7  # held waypoints are thinned to this share of the frame's spacing
+CORNER_MARGIN_M = 0.3  # [m] the corner law steers this far past a rounding's tangent points
 MIN_FRESH_WAYPOINTS = 3  # a lane glimpsed at the edge of the view (2 points) is not taken
 # [m] standalone, the camera 0.5 m ahead of the robot centre keeps arcs of 1.25 m in
 # view; a lane with a tighter arc than this gets the map prior standalone too
@@ -290,13 +292,27 @@ class LaneFollower:
         self._travelled_m += abs(speed) * dt
         state = TrackingState(robot_pose, chair, speed)
         out = self.tracker.step(
-            state, dt, lane=self._lane, stop_distance_m=self._stop_distance(ref)
+            state,
+            dt,
+            lane=self._lane,
+            stop_distance_m=self._stop_distance(ref),
+            at_corner=self._at_corner(ref),
         )
         self._hw.set_wheel_speeds(out.wheel_radps)
         self._update_status(out)
         return FollowerStep(
             now, self._status, robot_pose, chair, twist, out, processed, event, self._travelled_m
         )
+
+    def _at_corner(self, ref: Pose2D) -> bool:
+        """On a sharp corner's virtual arc: frozen through the vision's, or within a
+        rounding of the registered map lane (``CORNER_MARGIN_M`` beyond its tangent
+        points, where the chair settles onto the exit)."""
+        if self._latch.frozen_arc_g is not None:
+            return True
+        prior = self.lane_prior
+        xy = np.array([ref.x_m, ref.y_m])
+        return prior is not None and prior.near_corner(xy, margin_m=CORNER_MARGIN_M)
 
     def _chair_pose(self, stamp_s: float, robot_pose: Pose2D) -> Pose2D | None:
         """G_T_W towing (None standalone); a hitch estimate also steers the allocation."""
@@ -331,11 +347,13 @@ class LaneFollower:
         g_T_c1 = frames.g_T_c1(self._pose_at(done.frame), self._c2_T_c1)
         fresh = end_corner_waypoints(obs, g_T_c1, self._path_end)
         event: LatchEvent = "none"  # the latch never freezes on the end's corner
+        from_map = False  # a corner's waypoints from the registered map lane
         if fresh is None:
             latch = self._latch.update(obs, g_T_c1)
             fresh, event = latch.waypoints_g, latch.event
             if event == "froze" and fresh is not None:
-                fresh = self._corner_from_map(fresh)
+                mapped = self._corner_from_map(fresh)
+                from_map, fresh = mapped is not fresh, mapped
         if fresh is not None:
             fresh = points_before_end(
                 np.asarray(fresh, dtype=np.float64), self._path_end, frame_start=True
@@ -345,7 +363,10 @@ class LaneFollower:
             seen_lane = event != "froze"
             if self.lane_prior is not None and seen_lane:
                 self.lane_prior.observe(fresh)
-            self._take_waypoints(fresh, reference_xy, use_prior=seen_lane)
+            # the vision's own virtual arc leaves the tape by design: no placement of it
+            self._take_waypoints(
+                fresh, reference_xy, use_prior=seen_lane, placed_tape=seen_lane or from_map
+            )
         if self._lane is not None and obs.straight and self._latch.frozen_arc_g is None:
             self._lane = replace(self._lane, straight=True)
         return None if event == "none" else event
@@ -379,10 +400,15 @@ class LaneFollower:
             return self._hw.read_pose().g_T_c2
 
     def _take_waypoints(
-        self, fresh_g: FloatArray, reference_xy: FloatArray, *, use_prior: bool
+        self,
+        fresh_g: FloatArray,
+        reference_xy: FloatArray,
+        *,
+        use_prior: bool,
+        placed_tape: bool,
     ) -> None:
         spacing = median_spacing(fresh_g)
-        merged, yaws = self._merged(fresh_g, reference_xy, spacing)
+        merged, yaws = self._merged(fresh_g, reference_xy, spacing, placed_tape=placed_tape)
         spacing = max(spacing, 0.02)
         extended = (
             self.lane_prior.extend(merged, yaws, spacing_m=spacing)
@@ -395,14 +421,29 @@ class LaneFollower:
         self._set_path(*self._predicted(merged, yaws, spacing))
 
     def _merged(
-        self, fresh_g: FloatArray, reference_xy: FloatArray, spacing_m: float
+        self, fresh_g: FloatArray, reference_xy: FloatArray, spacing_m: float, *, placed_tape: bool
     ) -> tuple[FloatArray, FloatArray]:
         """The held path with the frame's waypoints merged in (waypoint memory), or the
-        frame's waypoints alone (Algorithm 1: a new image replaces the list)."""
+        frame's waypoints alone (Algorithm 1: a new image replaces the list). A frame
+        that places the tape (the seen lane, or a corner's arc from the registered map
+        lane; not the vision's own virtual arc) first moves the held path, towing,
+        ``drift_compensation_gain`` of the way onto its own placement of the tape
+        (``held_path_offset``). The held points in view were placed by the frame before,
+        so the offset is one frame's drift increment, and applying it whole each frame
+        keeps every held point where the newest pose puts the tape: the chair follows
+        the tape, not where the pose of a metre ago saw it."""
         if not self._s.waypoint_memory:
             return fresh_g, lane_directions(fresh_g)
+        held = self.tracker.waypoints_g
+        gain = self._s.drift_compensation_gain
+        # towing only: standalone the view starts 0.5 m ahead of the reference, not
+        # 1.15 m, and shifting the held path lost the lane after left-135's corner
+        towing = self.tracker.mode == "towing"
+        shift = held_path_offset(held, fresh_g) if gain > 0.0 and placed_tape and towing else None
+        if shift is not None:
+            held = held + gain * shift  # the memory follows the newest frame's placement
         return merge_waypoints(
-            self.tracker.waypoints_g,
+            held,
             self.tracker.lane_yaw_rad,
             fresh_g,
             lane_directions(fresh_g),

@@ -20,8 +20,14 @@ from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 # the lane-tracking laws of control/controllers.py (defined here, below every module)
-ControllerName = Literal["paper", "stanley", "pure-pursuit", "visual-servo"]
-CONTROLLER_NAMES: tuple[ControllerName, ...] = ("paper", "stanley", "pure-pursuit", "visual-servo")
+ControllerName = Literal["paper", "stanley", "pure-pursuit", "visual-servo", "preview"]
+CONTROLLER_NAMES: tuple[ControllerName, ...] = (
+    "paper",
+    "stanley",
+    "pure-pursuit",
+    "visual-servo",
+    "preview",
+)
 CornerRelease = Literal["guarded", "paper"]
 
 
@@ -113,7 +119,11 @@ class AgentSettings(BaseSettings):
 
     # Which lane-tracking law follows the lane (control/controllers.py).
     towing_controller: ControllerName = Field(
-        default="paper", description="the law towing a chair (the paper's blended heading)"
+        default="preview",
+        description=(
+            "the law towing a chair: the axle on the path with its curvature fed forward "
+            "(control/path_preview.py); 'paper' is the paper's blended heading"
+        ),
     )
     standalone_controller: ControllerName = Field(
         default="paper", description="the law driving without a chair"
@@ -125,6 +135,16 @@ class AgentSettings(BaseSettings):
         description=(
             "keep the waypoints already seen between frames (False: each image's waypoints "
             "replace the list, Algorithm 1)"
+        ),
+    )
+    drift_compensation_gain: float = Field(
+        default=1.0,
+        ge=0,
+        le=1,
+        description=(
+            "towing, each frame that sees the lane moves the held waypoints this share of the way "
+            "onto its own placement of the tape: the pose drift since the last frame "
+            "(1: the whole increment; 0: off, the held points stay where they were seen)"
         ),
     )
     speed_profile: bool = Field(
@@ -156,6 +176,13 @@ class AgentSettings(BaseSettings):
     tight_arc_controller: ControllerName | None = Field(
         default=None,
         description="towing: the law on arcs tighter than tight_arc_curvature_per_m (None: the same)",
+    )
+    corner_controller: ControllerName | None = Field(
+        default="paper",
+        description=(
+            "towing, the settings' law: the law on a sharp corner's virtual arc (the "
+            "paper's, built for it; None: the same law everywhere)"
+        ),
     )
     tight_arc_curvature_per_m: float = Field(
         default=1.2, gt=0, description="a path this curved near the chair is a tight arc"
@@ -233,6 +260,22 @@ class AgentSettings(BaseSettings):
         default=math.radians(60.0), gt=0, lt=math.pi / 2, description="|delta| limit"
     )
 
+    # Path following with curvature preview (control/path_preview.py).
+    preview_lateral_gain_per_m2: float = Field(
+        default=10.0, gt=0, description="k_e: e'' + k_psi e' + k_e e = 0 in distance (1/m^2)"
+    )
+    preview_heading_gain_per_m: float = Field(
+        default=5.0, gt=0, description="k_psi: the heading error's weight (1/m)"
+    )
+    preview_time_s: float = Field(
+        default=0.25,
+        ge=0,
+        description="the curvature is fed forward v * this ahead of the axle (the shaped lag)",
+    )
+    preview_window_m: float = Field(
+        default=0.2, gt=0, description="the fed-forward curvature is averaged over this much path"
+    )
+
     # Pure pursuit.
     pure_pursuit_lookahead_m: float = Field(
         default=0.6, gt=0, description="L_d, the radius of the look-ahead circle"
@@ -298,6 +341,7 @@ PAPER_EXACT: dict[str, Any] = {
     "towing_controller": "paper",
     "standalone_controller": "paper",
     "waypoint_memory": False,
+    "drift_compensation_gain": 0.0,
     "use_lane_prior": False,
     "curve_prediction_m": 0.0,
     "towing_advance_lookahead_m": 0.0,
@@ -306,5 +350,6 @@ PAPER_EXACT: dict[str, Any] = {
     "corner_release": "paper",
     "image_servo_on_straights": False,
     "tight_arc_controller": None,
+    "corner_controller": None,
 }
 """The settings ``AgentSettings.paper_exact()`` changes: each is one of our additions."""

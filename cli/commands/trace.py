@@ -18,8 +18,9 @@ from cli.options import (
     read_map,
 )
 from protocol.robot import DEFAULT_WHEELCHAIR
+from robot_agent.settings import CONTROLLER_NAMES
 
-CONTROLLERS = ("paper", "stanley", "pure-pursuit", "visual-servo")
+CONTROLLERS = CONTROLLER_NAMES
 PRESETS = ("nominal", "dim", "glare", "harsh")
 
 

@@ -115,6 +115,38 @@ def advance_index(
     return index
 
 
+def lookahead_index(
+    reference_xy: FloatArray,
+    waypoints_g: FloatArray,
+    lane_yaw_rad: FloatArray,
+    index: int,
+    *,
+    lookahead_m: float,
+) -> int:
+    """The first waypoint from ``index`` on at least ``lookahead_m`` ahead ALONG THE PATH.
+
+    The distance to waypoint j >= i (i = ``index``, not yet passed) is
+    (p_i - x) . t_i + sum_{k=i}^{j-1} |p_{k+1} - p_k|: the reference's distance to p_i's
+    perpendicular line plus the chords beyond. Measuring it along p_j's own tangent
+    instead, (p_j - x) . t_j, is the same on a straight lane but R sin(s / R) on an
+    arc of radius R: below R = lookahead no waypoint of a 90 degree arc is ever that
+    far ahead, and the target jumps to the arc's exit (the chair cuts the arc). The
+    last waypoint is the target at the latest.
+    """
+    count = len(waypoints_g)
+    if index >= count - 1 or lookahead_m <= 0.0:
+        return advance_index(reference_xy, waypoints_g, lane_yaw_rad, index, lookahead_m=0.0)
+    dx, dy = _difference(waypoints_g[index], reference_xy)
+    yaw = float(lane_yaw_rad[index])
+    along = math.cos(yaw) * dx + math.sin(yaw) * dy
+    j = index
+    while j < count - 1 and along < lookahead_m:
+        ax, ay = _difference(waypoints_g[j + 1], waypoints_g[j])
+        along += math.hypot(ax, ay)
+        j += 1
+    return j
+
+
 def first_unpassed_index(
     reference_xy: FloatArray, waypoints_g: FloatArray, lane_yaw_rad: FloatArray
 ) -> int:

@@ -21,6 +21,12 @@ from robot_agent.control.interface import (
     TrackingState,
     TrackingTarget,
 )
+from robot_agent.control.path_preview import (
+    mean_curvature,
+    path_frame,
+    path_heading,
+    preview_yaw_rate,
+)
 from robot_agent.control.pure_pursuit import lookahead_point, pursuit_curvature
 from robot_agent.control.stanley import (
     nearest_path_point,
@@ -118,6 +124,39 @@ class PurePursuitController:
         return ChassisCommand(target.speed_mps, target.speed_mps * kappa, 0.0, alpha, 0.0)
 
 
+class PreviewController:
+    """Towing: the chair axle follows the path, its curvature fed forward ahead
+    (path_preview.py). Standalone: the paper's holonomic law (the platform has no
+    axle to keep on the path; its course is not shaped by a chair's heading lag)."""
+
+    name: ControllerName = "preview"
+    uses_waypoints = True
+
+    def __init__(self, settings: AgentSettings) -> None:
+        self._s = settings
+        self._standalone = PaperController(settings)
+
+    def compute(self, state: TrackingState, target: TrackingTarget, dt_s: float) -> ChassisCommand:
+        chair = state.chair_pose
+        if chair is None or target.count < 2:
+            return self._standalone.compute(state, target, dt_s)
+        s = self._s
+        v = target.speed_mps
+        e, s_foot, s_mid, heading = path_frame(np.array([chair.x_m, chair.y_m]), target.waypoints_g)
+        ahead = s_foot + max(v, 0.0) * s.preview_time_s
+        kappa = mean_curvature(ahead, s_mid, heading, window_m=s.preview_window_m)
+        omega, error = preview_yaw_rate(
+            chair.yaw_rad,
+            e,
+            path_heading(s_foot, s_mid, heading),
+            kappa,
+            v,
+            lateral_gain_per_m2=s.preview_lateral_gain_per_m2,
+            heading_gain_per_m=s.preview_heading_gain_per_m,
+        )
+        return ChassisCommand(v, omega, 0.0, error, e)
+
+
 class VisualServoController:
     """Image-centre servoing on the camera-frame lane; ignores the waypoints."""
 
@@ -145,6 +184,7 @@ _CONTROLLERS: dict[ControllerName, type[Controller]] = {
     "stanley": StanleyController,
     "pure-pursuit": PurePursuitController,
     "visual-servo": VisualServoController,
+    "preview": PreviewController,
 }
 
 

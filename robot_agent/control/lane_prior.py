@@ -8,11 +8,14 @@ The agent's G is the drifting pose sensor's, so the map lane is first
 *registered* to the seen waypoints: a rigid transform ``agent_T_map`` fitted by
 point-to-line ICP,
 
-    min over (dx, dy, dphi)   sum_i rho( n_i . (q_i' - f_i) ) + lambda |(dx, dy, dphi)|^2,
+    min over (dx, dy, dphi)   sum_i rho( n_i . (q_i' - f_i) ) + lambda |(dx, dy, dphi)|^2
+                              + N (sigma_r / sigma_psi)^2 psi'^2,
     q_i' = R(dphi) (q_i - c) + c + (dx, dy),   q_i = agent_T_map^-1 p_i,
 
 p_i the seen waypoints (agent G), f_i and n_i the nearest prior sample and its
-normal, c the centroid of the q_i, rho the Huber loss. The damping lambda keeps
+normal, c the centroid of the q_i, rho the Huber loss, psi' the fitted yaw of
+agent_T_map (its prior: the pose sensor's yaw drift, sigma_psi = 0.01 rad, weighed
+against sigma_r = 3 mm per point). The damping lambda keeps
 what the points do not constrain (the shift along a straight lane) at the last
 estimate, so the registration carries over from frame to frame and picks up the
 along-lane shift as soon as a curve is in view. A fit whose r.m.s. residual
@@ -47,6 +50,11 @@ PRIOR_STEP_M = 0.02  # [m] the prior is resampled to this spacing (sagitta on R 
 SHARP_TURN_RAD = math.radians(20.0)  # a vertex turning more than this is a taped corner
 HUBER_M = 0.01  # [m] residuals beyond this count linearly (a glimpse at the view's edge)
 DAMPING = 1e-3  # lambda, relative to the number of points (m^2 per point)
+# the agent's G turns away from the map's only as far as the pose sensor's yaw drifts
+# (0.002 rad per sqrt(m), a few milliradians between fiducials): a fit turning the
+# prior further is traded against the seen points as if each were this far off
+YAW_PRIOR_RAD = 0.02  # [rad] one standard deviation of agent_T_map's yaw
+YAW_PRIOR_POINT_M = 0.0015  # [m] ... against this residual per seen point
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,6 +112,15 @@ class PriorPolyline:
         dy *= dy
         dx += dy
         return lo + np.argmin(dx, axis=1)
+
+
+def _max_half_turn_tan(prior: PriorPolyline) -> float:
+    """max tan(|theta| / 2) over the prior's sharp corners (0 without any)."""
+    if len(prior.sharp_s_m) == 0:
+        return 0.0
+    before = np.interp(prior.sharp_s_m - 2 * PRIOR_STEP_M, prior.s_m, prior.heading_rad)
+    after = np.interp(prior.sharp_s_m + 2 * PRIOR_STEP_M, prior.s_m, prior.heading_rad)
+    return float(np.max(np.tan(np.abs(np.angle(np.exp(1j * (after - before)))) / 2.0)))
 
 
 def has_tight_arc(points: FloatArray, radius_m: float, *, window_m: float = 0.16) -> bool:
@@ -213,7 +230,14 @@ def register_prior(
         w = np.minimum(1.0, HUBER_M / np.maximum(np.abs(r), 1e-12))
         weighted_t = (jac * w[:, None]).T
         h = weighted_t @ jac + damping
-        dx, dy, dphi = np.linalg.solve(h, -weighted_t @ r)
+        rhs = -weighted_t @ r
+        # the yaw prior: (psi_T - dphi) / sigma, psi_T the transform's yaw (the update
+        # below turns it by -dphi); without it a glimpse of an arc at the view's edge
+        # turned the prior by 0.08 rad, 8 cm at a metre (arc-100cm, seed 0)
+        yaw_weight = len(p) * (YAW_PRIOR_POINT_M / YAW_PRIOR_RAD) ** 2
+        h[2, 2] += yaw_weight
+        rhs[2] += yaw_weight * transform.yaw_rad
+        dx, dy, dphi = np.linalg.solve(h, rhs)
         co, si = math.cos(dphi), math.sin(dphi)
         # q' = R(dphi)(q - c) + c + d  ==  correction.apply(q)
         correction = Pose2D(
@@ -305,6 +329,10 @@ class LanePrior:
             if corner_radius_m is None
             else PriorPolyline(fillet_sharp_corners(self._prior.points, corner_radius_m))
         )
+        # the longest tangent length of the roundings (r_arc tan(|theta| / 2))
+        self._corner_reach = (
+            0.0 if corner_radius_m is None else corner_radius_m * _max_half_turn_tan(self._prior)
+        )
         self._oriented = False
         self._fit_length_m = fit_length_m
         self._max_residual_m = max_residual_m
@@ -373,6 +401,16 @@ class LanePrior:
             spacing_m=spacing_m,
             window=self._window(),
         )
+
+    def near_corner(self, reference_g: FloatArray, *, margin_m: float) -> bool:
+        """Whether the point (agent G) is within a taped corner's rounding, its
+        tangent length r_arc tan(|theta| / 2) either side of the vertex, plus
+        ``margin_m``. False without a corner radius or an accepted fit."""
+        if self._path is None or not self.accepted or len(self._prior.sharp_s_m) == 0:
+            return False
+        q = self._transform.inverse().apply(np.asarray(reference_g, dtype=np.float64).reshape(1, 2))
+        s = float(self._prior.s_m[int(self._prior.nearest(q, self._window())[0])])
+        return bool(np.any(np.abs(self._prior.sharp_s_m - s) <= self._corner_reach + margin_m))
 
     @property
     def accepted(self) -> bool:

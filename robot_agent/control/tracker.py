@@ -29,7 +29,7 @@ import numpy as np
 
 from protocol.geometry import FloatArray, Pose2D, wrap_angle
 from protocol.robot import MecanumSpec
-from robot_agent.control.blended_stanley import advance_index, waypoint_passed
+from robot_agent.control.blended_stanley import advance_index, lookahead_index, waypoint_passed
 from robot_agent.control.controllers import make_controller
 from robot_agent.control.hitch import hitched_towing_twist, straight_hitch
 from robot_agent.control.interface import (
@@ -99,6 +99,12 @@ class LaneTracker:
         self._tight_law = (
             make_controller(tight, settings)
             if tight is not None and tight != controller.name
+            else None
+        )
+        corner = settings.corner_controller if mode == "towing" else None
+        self._corner_law = (
+            make_controller(corner, settings)
+            if schedule and corner is not None and corner != controller.name
             else None
         )
         self._s = settings
@@ -173,8 +179,11 @@ class LaneTracker:
         *,
         lane: LaneObservation | None = None,
         stop_distance_m: float | None = None,
+        at_corner: bool = False,
     ) -> TrackerOutput:
-        """One control step from the estimated state; ``stop_distance_m`` along the path."""
+        """One control step from the estimated state; ``stop_distance_m`` along the path;
+        ``at_corner``: the reference point is on a taped corner's rounding (the settings'
+        ``corner_controller`` steers there, with the default law)."""
         if state.mode != self.mode:
             raise ValueError(f"tracker is in {self.mode} mode but the state is {state.mode}")
         lost = self._update_indices(state) if self.controller.uses_waypoints else lane is None
@@ -194,7 +203,11 @@ class LaneTracker:
                 plan.speed_mps,
                 lane,
             )
-            raw = self._steer(state, target, dt_s)
+            raw = (
+                self._corner_law.compute(state, target, dt_s)
+                if at_corner and self._corner_law is not None
+                else self._steer(state, target, dt_s)
+            )
         return self._drive_command(
             raw,
             plan.accel_mps2,
@@ -259,12 +272,11 @@ class LaneTracker:
         )
         if stopped_on_last:
             self._progress = last + 1  # halted on the last line: every waypoint is used
-        self._target = advance_index(
-            xy,
-            self._waypoints,
-            self._yaws,
-            max(self._target, self._progress),
-            lookahead_m=self._lookahead_m(),
+        self._target = max(
+            self._target,
+            lookahead_index(
+                xy, self._waypoints, self._yaws, self._progress, lookahead_m=self._lookahead_m()
+            ),
         )
         return self._progress >= len(self._waypoints)
 

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from protocol.geometry import FloatArray, project_onto_polyline
+from protocol.geometry import FloatArray, PolylineProjector, project_onto_polyline
 
 _WINDOW_FRACTIONS = np.linspace(0.1, 1.0, 10)  # end_curvature's fit windows, of fit_length_m
 _sum = np.add.reduce
@@ -106,6 +106,38 @@ def merge_waypoints(
         np.vstack([held_pts[kept], new_pts[first_new:]]),
         np.concatenate([held_yaws[kept], new_yaws[first_new:]]),
     )
+
+
+def held_path_offset(held_g: FloatArray, new_g: FloatArray) -> FloatArray | None:
+    """The shift (2,) that moves the held path onto a new frame's waypoints where they
+    overlap, across the lane only: the median signed distance of the new points from
+    the held polyline (those whose foot falls inside it) along the held path's normal
+    at the overlap. None without an overlap of three points.
+
+    Successive frames see the same tape, each placed in G with the pose sensor's
+    reading at its stamp; the sensor drifts (about 1 cm per sqrt(m) driven), so
+    points seen a metre of travel ago sit where that older pose put them, and the
+    chair, 1.15 m behind the view, would follow them. The difference between the
+    newest frame and the held path over the stretch both cover is that drift's
+    increment (plus the readings' white noise); along a straight lane only its
+    lateral part is observable, and only it matters.
+    """
+    held = np.asarray(held_g, dtype=np.float64).reshape(-1, 2)
+    new = np.asarray(new_g, dtype=np.float64).reshape(-1, 2)
+    if len(held) < 2 or len(new) < 3:
+        return None
+    projector = PolylineProjector(held)
+    length = float(np.sum(np.linalg.norm(np.diff(held, axis=0), axis=1)))
+    offsets, headings = [], []
+    for point in new:
+        d, s, yaw = projector.project(point)
+        if 0.0 < s < length:
+            offsets.append(d)
+            headings.append(yaw)
+    if len(offsets) < 3:
+        return None
+    yaw = float(np.angle(np.mean(np.exp(1j * np.asarray(headings)))))
+    return float(np.median(offsets)) * np.array([-math.sin(yaw), math.cos(yaw)])
 
 
 def end_curvature(

@@ -56,6 +56,17 @@ def test_the_best_baseline_is_the_lowest_that_completes_every_run() -> None:
     ]
 
 
+def test_the_defaults_own_law_alone_is_no_baseline_for_it() -> None:
+    runs = [
+        _run("default", "preview", 0.008),
+        _run("baseline", "preview", 0.007),
+        _run("baseline", "paper", 0.010),
+    ]
+    (entry,) = summarize(runs, ["left-90"])
+    assert entry["best_baseline"] == "paper"
+    assert entry["ratio_to_best_baseline"] == pytest.approx(0.8)
+
+
 def test_bench_tracking_refuses_an_unknown_setting(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["bench", "tracking", "--set", "warp_drive=on"]) == 2
     assert "--set: unknown agent setting 'warp_drive'" in capsys.readouterr().err
@@ -71,7 +82,7 @@ def test_bench_reports_paper_rows_and_a_visual_servo_that_stops_at_the_end(
     out = json.loads(capsys.readouterr().out)
     rows = {(r["profile"], r["controller"]): r for r in out["runs"]}
     assert set(rows) == {
-        ("default", "paper"),
+        ("default", "preview"),
         ("paper-exact", "paper"),
         ("baseline", "visual-servo"),
     }
@@ -81,4 +92,8 @@ def test_bench_reports_paper_rows_and_a_visual_servo_that_stops_at_the_end(
     assert servo["outcome"] == "completed" and servo["stop_error_m"] < 0.05
     (entry,) = out["summary"]
     assert entry["course"] == "straight" and entry["best_baseline"] == "visual-servo"
-    assert set(entry["profiles"]) == {"default paper", "paper-exact paper", "baseline visual-servo"}
+    assert set(entry["profiles"]) == {
+        "default preview",
+        "paper-exact paper",
+        "baseline visual-servo",
+    }

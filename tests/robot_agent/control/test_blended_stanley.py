@@ -17,6 +17,7 @@ from robot_agent.control.blended_stanley import (
     blended_heading,
     cross_track_distance,
     first_unpassed_index,
+    lookahead_index,
     target_direction,
     waypoint_passed,
 )
@@ -113,6 +114,35 @@ def test_advance_index_skips_passed_waypoints_but_keeps_the_last_one() -> None:
     assert advance_index(near_end, pts, yaws, 0, lookahead_m=0.3) == 4
     assert advance_index(np.array([0.81, 0.0]), pts, yaws, 0, lookahead_m=0.3) == 5  # all used
     assert first_unpassed_index(ref, pts, yaws) == 3
+
+
+def test_the_lookahead_target_lies_that_far_along_a_tight_arc_not_at_its_exit() -> None:
+    """On a 90 degree arc of 0.4 m no waypoint is 0.4 m ahead along its own tangent
+    (R sin(s / R) < R): the old rule aimed at the exit. Along the path it is 0.4 m."""
+    r, step = 0.4, 0.05
+    theta = np.arange(0.0, math.pi / 2 + 1e-9, step / r)
+    arc = np.column_stack([r * np.sin(theta), r * (1.0 - np.cos(theta))])
+    exit_leg = np.column_stack([np.full(10, r), r + step * np.arange(1, 11)])
+    pts = np.vstack([arc, exit_leg])
+    yaws = np.concatenate([theta, np.full(10, math.pi / 2)])
+    start = np.array([0.0, 0.0])
+    j = lookahead_index(start, pts, yaws, 0, lookahead_m=0.4)
+    assert j * step == pytest.approx(0.4, abs=step)  # 0.4 m of arc: 57 degrees round
+    old = advance_index(start, pts, yaws, 0, lookahead_m=0.4)
+    assert old >= len(arc)  # the tangent rule skipped the whole arc
+
+
+def test_the_lookahead_target_on_a_straight_is_the_tangent_rules() -> None:
+    pts = np.column_stack([np.arange(0.0, 3.0, 0.1), np.zeros(30)])
+    yaws = np.zeros(30)
+    for x in (-0.3, 0.0, 0.44, 1.7):
+        ref = np.array([x, 0.02])
+        i = first_unpassed_index(ref, pts, yaws)
+        assert lookahead_index(ref, pts, yaws, i, lookahead_m=0.4) == advance_index(
+            ref, pts, yaws, i, lookahead_m=0.4
+        )
+    # near the end the last waypoint is the target
+    assert lookahead_index(np.array([2.8, 0.0]), pts, yaws, 29, lookahead_m=0.4) == 29
 
 
 @pytest.mark.parametrize("mode", ["towing", "standalone"])

@@ -113,3 +113,26 @@ def test_a_tight_arc_is_told_from_a_sharp_corner_and_a_wide_arc() -> None:
     assert not has_tight_arc(quarter(1.25), 1.0)  # standalone keeps it in view
     for turn_deg in (45.0, 90.0, -135.0):
         assert not has_tight_arc(_corner(turn_deg), 1.0)  # the vision's virtual arc
+
+
+def test_the_corner_law_steers_within_a_roundings_reach_of_the_vertex() -> None:
+    """A 120 degree corner rounded at r_arc 0.5 m: its tangent points lie 0.87 m either
+    side of the vertex (5, 0); with a 0.3 m margin the corner zone is 1.17 m each way."""
+    tape = _corner(120.0)
+    prior = LanePrior(
+        tape,
+        fit_length_m=1.0,
+        max_residual_m=0.015,
+        max_offset_m=0.3,
+        extend_m=2.0,
+        corner_radius_m=0.5,
+    )
+    assert not prior.near_corner(np.array([4.0, 0.0]), margin_m=0.3)  # not registered yet
+    seen = np.column_stack([np.linspace(2.0, 3.0, 11), np.zeros(11)])
+    assert prior.observe(seen).accepted
+    assert not prior.near_corner(np.array([3.7, 0.0]), margin_m=0.3)
+    assert prior.near_corner(np.array([3.9, 0.0]), margin_m=0.3)
+    assert prior.near_corner(np.array([5.0, 0.0]), margin_m=0.3)
+    square = LanePrior(tape, fit_length_m=1.0, max_residual_m=0.015, max_offset_m=0.3, extend_m=2.0)
+    assert square.observe(seen).accepted
+    assert not square.near_corner(np.array([5.0, 0.0]), margin_m=0.3)  # no rounding

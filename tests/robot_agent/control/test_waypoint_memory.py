@@ -12,6 +12,7 @@ from robot_agent.control.waypoint_memory import (
     before_end,
     end_curvature,
     extend_along_curvature,
+    held_path_offset,
     lane_directions,
     merge_waypoints,
 )
@@ -139,3 +140,25 @@ def test_a_stop_point_before_the_paths_start_is_measured_beside_its_first_chord(
     assert left == pytest.approx(0.3, abs=1e-9)
     beside = np.array([0.5, 0.4])  # 0.4 m off the tape's line: another leg
     assert along_path_distance(path, axle, beside, reach_m=0.3, lateral_m=0.1) is None
+
+
+def test_held_path_offset_is_the_lateral_shift_of_the_newest_frame() -> None:
+    """The same straight tape placed 1.5 cm further left (and 4 cm further along, which
+    a straight cannot show) by the newest frame: the held path moves 1.5 cm left."""
+    held = np.column_stack([np.arange(0.0, 2.01, 0.1), np.zeros(21)])
+    new = np.column_stack([np.arange(1.04, 2.0, 0.1), np.full(10, 0.015)])
+    shift = held_path_offset(held, new)
+    assert shift is not None
+    assert shift == pytest.approx([0.0, 0.015], abs=1e-9)
+
+
+def test_held_path_offset_follows_an_arc_and_needs_an_overlap() -> None:
+    held = _arc(1.2)
+    yaw = 0.6  # the normal of the overlap: the arc's direction about its middle
+    new = _arc(1.2)[5:12] + 0.01 * np.array([-math.sin(yaw), math.cos(yaw)])
+    shift = held_path_offset(held, new)
+    assert shift is not None
+    assert float(np.hypot(*shift)) == pytest.approx(0.01, abs=1e-3)
+    beyond = np.column_stack([np.arange(3.0, 4.0, 0.1), np.zeros(10)])
+    assert held_path_offset(held, beyond) is None  # nothing seen where the held path is
+    assert held_path_offset(held, new[:2]) is None  # two points are a glimpse
