@@ -2,7 +2,8 @@
 
 Each depth frame (``RangeProfile``, read at ``FieldSettings.rate_hz`` while driving)
 becomes points in the robot frame R; the ones inside the swept corridor count.
-The corridor follows the arc the robot is driving, curvature kappa = omega / v (a
+The corridor follows the arc that carries the robot along the path it follows
+(control/swept_arc.py; the commanded kappa = omega / v only without a path ahead; a
 straight band when kappa ~ 0), and is as wide as the wider of the robot body and,
 towing, the chair's wheels, plus a margin each side. For a point p and the arc's
 centre c = (0, 1/kappa) the point is inside when | |p - c| - 1/|kappa| | <= w/2, and

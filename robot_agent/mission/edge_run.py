@@ -35,6 +35,7 @@ from robot_agent.control.hitch import (
     straight_hitch,
 )
 from robot_agent.control.point_to_pose import PointToPoseController, PoseLimits
+from robot_agent.control.swept_arc import path_arc_curvature
 from robot_agent.lane_follower import FollowerStep, LaneFollower, PathEnd, StopAfterDistance
 from robot_agent.mission.confirmation import NodeCheck
 from robot_agent.mission.context import MissionContext
@@ -276,9 +277,24 @@ class RunDriver:
                 self._lost()
 
     def _driven_curvature(self) -> float:
+        """The curvature the protective field's corridor bends along: the arc that takes
+        the robot along the path it follows (control/swept_arc.py), else (no path ahead
+        yet) the one it commands."""
         step = self.last_step
         if step is None:
             return 0.0
+        follower = self.follower
+        guard = self._ctx.guard
+        if follower is not None and guard is not None:
+            front = self._ctx.robot.drive.body_length_m / 2.0
+            kappa = path_arc_curvature(
+                follower.tracker.waypoints_g,
+                step.robot_pose,
+                from_m=front,
+                to_m=front + guard.s.look_ahead_m,
+            )
+            if kappa is not None:
+                return kappa
         command = step.tracker.command
         return float(command.yaw_rate_radps) / max(abs(float(command.speed_mps)), 0.1)
 
