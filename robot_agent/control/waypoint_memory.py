@@ -144,19 +144,13 @@ def placed_path_offset(
     held_g: FloatArray, placed_points: int, new_g: FloatArray
 ) -> FloatArray | None:
     """``held_path_offset`` against the held path's first ``placed_points`` points, the
-    ones frames placed, where the new frame overlaps them; else against the whole path.
-
-    A continuation beyond the placed points (the map prior's, the curve prediction's)
-    is not where a pose put the tape: a map arc registered a few centimetres off
-    along a straight (where the fit cannot see it) lies beside the seen arc, and
-    measured as drift it slid the whole held path, the stretch at the chair
-    included, sideways (arc-40cm, 3 cm before the arc). But a frame that finds the
-    tape again after an arc the view lost overlaps only the continuation the chair
-    has been following blind, and its offset is the drift since, which the held
-    path must follow (arc-80cm: 6 cm off in the second arc without it)."""
+    ones frames placed, not its continuation beyond them (the map prior's, the curve
+    prediction's). A continuation is not where a pose put the tape: a map arc
+    registered a few centimetres off along a straight (where the fit cannot see it)
+    lies beside the seen arc, and measured as drift it slid the whole held path, the
+    stretch at the chair included, sideways (arc-40cm, 3 cm before the arc)."""
     held = np.asarray(held_g, dtype=np.float64).reshape(-1, 2)
-    on_placed = held_path_offset(held[: max(placed_points, 0)], new_g)
-    return on_placed if on_placed is not None else held_path_offset(held, new_g)
+    return held_path_offset(held[: max(placed_points, 0)], new_g)
 
 
 def end_curvature(

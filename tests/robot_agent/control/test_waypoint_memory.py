@@ -184,10 +184,4 @@ def test_the_drift_offset_ignores_the_held_paths_continuation_beyond_the_seen_ta
     # against the whole held path the late arc's offset is taken for drift as well
     whole = held_path_offset(held, new)
     assert whole is not None and float(np.hypot(*(whole - shift))) > 0.005
-    # the tape found again beyond the placed points, 3 cm outside the continuation the
-    # chair followed blind: that is the drift since, and the held path follows it
-    centre = np.array([1.04, 0.4])
-    again = centre + (late[3:] - centre) * (0.43 / 0.4)
-    found = placed_path_offset(held, len(seen), again)
-    assert found is not None and float(np.hypot(*found)) == pytest.approx(0.03, abs=0.003)
-    assert placed_path_offset(held[:1], 1, new) is None  # no held path: nothing to compare
+    assert placed_path_offset(held, 0, new) is None  # nothing placed: nothing to compare
