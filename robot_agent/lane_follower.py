@@ -43,10 +43,10 @@ from robot_agent.control.tracker import LaneTracker, TrackerOutput
 from robot_agent.control.visual_servo import lane_observation_from_waypoints
 from robot_agent.control.waypoint_memory import (
     extend_along_curvature,
+    held_path_offset,
     lane_directions,
     median_spacing,
     merge_waypoints,
-    placed_path_offset,
 )
 from robot_agent.hardware import CameraFrame, Hardware
 from robot_agent.path_end import PathEnd, end_corner_waypoints, points_before_end
@@ -188,7 +188,6 @@ class LaneFollower:
         self._lane: LaneObservation | None = None
         self._last_t: float | None = None
         self._seen_lane = False
-        self._placed_points = 0  # the held path's leading points a frame placed (no prediction)
         self._travelled_m = 0.0
         self.lane_lost_events = 0
         self.frames_processed = 0
@@ -416,11 +415,10 @@ class LaneFollower:
             if self.lane_prior is not None and use_prior
             else None
         )
-        placed = len(merged)
         if extended is not None:
-            self._set_path(*extended, placed=placed)
+            self._set_path(*extended)
             return
-        self._set_path(*self._predicted(merged, yaws, spacing), placed=placed)
+        self._set_path(*self._predicted(merged, yaws, spacing))
 
     def _merged(
         self, fresh_g: FloatArray, reference_xy: FloatArray, spacing_m: float, *, placed_tape: bool
@@ -433,8 +431,7 @@ class LaneFollower:
         (``held_path_offset``). The held points in view were placed by the frame before,
         so the offset is one frame's drift increment, and applying it whole each frame
         keeps every held point where the newest pose puts the tape: the chair follows
-        the tape, not where the pose of a metre ago saw it. Only the points frames
-        placed are compared, not the continuation beyond them (``placed_path_offset``)."""
+        the tape, not where the pose of a metre ago saw it."""
         if not self._s.waypoint_memory:
             return fresh_g, lane_directions(fresh_g)
         held = self.tracker.waypoints_g
@@ -442,11 +439,7 @@ class LaneFollower:
         # towing only: standalone the view starts 0.5 m ahead of the reference, not
         # 1.15 m, and shifting the held path lost the lane after left-135's corner
         towing = self.tracker.mode == "towing"
-        shift = (
-            placed_path_offset(held, self._placed_points, fresh_g)
-            if gain > 0.0 and placed_tape and towing
-            else None
-        )
+        shift = held_path_offset(held, fresh_g) if gain > 0.0 and placed_tape and towing else None
         if shift is not None:
             held = held + gain * shift  # the memory follows the newest frame's placement
         return merge_waypoints(
@@ -474,15 +467,11 @@ class LaneFollower:
             min_curvature_per_m=s.curve_prediction_min_curvature_per_m,
         )
 
-    def _set_path(
-        self, points_g: FloatArray, yaws: FloatArray, *, placed: int | None = None
-    ) -> None:
-        """Hand the path to the tracker, cut at the path end (predictions may pass it);
-        ``placed``: how many leading points frames placed (None: all), the rest predicted."""
+    def _set_path(self, points_g: FloatArray, yaws: FloatArray) -> None:
+        """Hand the path to the tracker, cut at the path end (predictions may pass it)."""
         kept = points_before_end(points_g, self._path_end)
         n = len(points_g) if kept is None else len(kept)
         self.tracker.set_waypoints(points_g[:n], yaws[:n])
-        self._placed_points = n if placed is None else min(placed, n)
         self._seen_lane = True
 
     def _stop_distance(self, ref: Pose2D) -> float | None:

@@ -140,19 +140,6 @@ def held_path_offset(held_g: FloatArray, new_g: FloatArray) -> FloatArray | None
     return float(np.median(offsets)) * np.array([-math.sin(yaw), math.cos(yaw)])
 
 
-def placed_path_offset(
-    held_g: FloatArray, placed_points: int, new_g: FloatArray
-) -> FloatArray | None:
-    """``held_path_offset`` against the held path's first ``placed_points`` points, the
-    ones frames placed, not its continuation beyond them (the map prior's, the curve
-    prediction's). A continuation is not where a pose put the tape: a map arc
-    registered a few centimetres off along a straight (where the fit cannot see it)
-    lies beside the seen arc, and measured as drift it slid the whole held path, the
-    stretch at the chair included, sideways (arc-40cm, 3 cm before the arc)."""
-    held = np.asarray(held_g, dtype=np.float64).reshape(-1, 2)
-    return held_path_offset(held[: max(placed_points, 0)], new_g)
-
-
 def end_curvature(
     points_g: FloatArray, *, fit_length_m: float, residual_max_rad: float = 0.02
 ) -> tuple[float, float]:

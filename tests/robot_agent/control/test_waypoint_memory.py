@@ -15,7 +15,6 @@ from robot_agent.control.waypoint_memory import (
     held_path_offset,
     lane_directions,
     merge_waypoints,
-    placed_path_offset,
 )
 
 R = 1.25  # [m]
@@ -163,25 +162,3 @@ def test_held_path_offset_follows_an_arc_and_needs_an_overlap() -> None:
     beyond = np.column_stack([np.arange(3.0, 4.0, 0.1), np.zeros(10)])
     assert held_path_offset(held, beyond) is None  # nothing seen where the held path is
     assert held_path_offset(held, new[:2]) is None  # two points are a glimpse
-
-
-def test_the_drift_offset_ignores_the_held_paths_continuation_beyond_the_seen_tape() -> None:
-    """Seen: a straight to x = 1.0, then a 0.4 m arc turning left; the held path is the
-    seen straight (placed) and the map's arc registered 4 cm late along the straight,
-    so it lies beside the tape. The newest frame places the straight's end and the
-    arc's start 2 mm left: 2 mm of drift, not the late arc's offset."""
-    seen = np.column_stack([np.arange(0.0, 1.001, 0.05), np.zeros(21)])
-    angles = np.arange(1, 9) * 0.1  # 4 cm steps along the 0.4 m arc
-    late = np.column_stack([1.04 + 0.4 * np.sin(angles), 0.4 - 0.4 * np.cos(angles)])
-    held = np.vstack([seen, late])
-    tape_arc = np.column_stack([1.0 + 0.4 * np.sin(angles), 0.4 - 0.4 * np.cos(angles)])
-    # the frame at the arc's entry: the straight's last 20 cm and the arc's first 32 cm
-    straight_end = np.column_stack([np.arange(0.8, 1.001, 0.05), np.zeros(5)])
-    new = np.vstack([straight_end, tape_arc]) + np.array([0.0, 0.002])
-    shift = placed_path_offset(held, len(seen), new)
-    assert shift is not None
-    assert shift == pytest.approx([0.0, 0.002], abs=1e-6)
-    # against the whole held path the late arc's offset is taken for drift as well
-    whole = held_path_offset(held, new)
-    assert whole is not None and float(np.hypot(*(whole - shift))) > 0.005
-    assert placed_path_offset(held, 0, new) is None  # nothing placed: nothing to compare
