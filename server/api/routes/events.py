@@ -58,20 +58,25 @@ def _types(raw: str | None) -> frozenset[str] | None:
 @router.websocket("/events")
 async def stream_events(websocket: WebSocket, since: Since = None, types: Types = None) -> None:
     dispatcher = websocket.app.state.dispatcher
-    await websocket.accept()
     try:
         principal = await dispatcher.authenticate(_token(websocket))
         require_role(principal, "viewer")
     except (Unauthenticated, Forbidden) as exc:
         code = CLOSE_UNAUTHENTICATED if isinstance(exc, Unauthenticated) else CLOSE_FORBIDDEN
+        await websocket.accept()  # a close code needs an open socket
         await websocket.close(code, exc.reason[:120])
         return
+    # subscribed before the handshake completes: a client acting as soon as it is
+    # connected (a ride requested) is sure to see the events of what it did
     sub = dispatcher.bus.subscribe(since=since, types=_types(types), token_id=principal.token_id)
-    reader = asyncio.create_task(_drain(websocket, sub))
+    reader: asyncio.Task[None] | None = None
     try:
+        await websocket.accept()
+        reader = asyncio.create_task(_drain(websocket, sub))
         await _pump(websocket, sub)
     finally:
-        reader.cancel()
+        if reader is not None:
+            reader.cancel()
         sub.close()
 
 
