@@ -373,9 +373,7 @@ class VdaLinkClient:
             if self._changed.is_set():
                 self._changed.clear()  # a change goes out now; the periodic one stays due
             else:
-                due += period_s
-                if due < loop.time():  # fell behind (a loaded machine): no burst to catch up
-                    due = loop.time() + period_s
+                due = next_tick(due, period_s, loop.time())
             state = self._current_state()
             if state is None:
                 continue
@@ -393,7 +391,7 @@ class VdaLinkClient:
         loop = asyncio.get_running_loop()
         due = loop.time()
         while True:
-            due = max(due + period_s, loop.time())  # a fixed rate, not period + publish time
+            due = next_tick(due, period_s, loop.time())
             await asyncio.sleep(due - loop.time())
             state = self._current_state()
             if state is None:
@@ -409,6 +407,19 @@ class VdaLinkClient:
         except Exception:
             log.exception("agent failed to report its state")
             return None
+
+
+def next_tick(due: float, period_s: float, now: float) -> float:
+    """The tick after ``due`` on a fixed rate that keeps its phase.
+
+    Ticks missed while the loop was late are skipped, not sent in a burst, and the
+    next one stays on the original grid: a late loop must not move every link's ticks
+    to the same moment, or a process holding many links (``bench link``) would
+    publish them all at once from then on."""
+    due += period_s
+    if due < now:
+        due += math.ceil((now - due) / period_s) * period_s
+    return due
 
 
 def _action_id(value: str) -> str:

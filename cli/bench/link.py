@@ -183,12 +183,14 @@ def run(args: argparse.Namespace) -> int:
 def _bench_mqtt(args: argparse.Namespace) -> dict[str, object]:
     with contextlib.ExitStack() as stack:
         try:
-            url = stack.enter_context(own_mosquitto()) if args.own_broker else args.broker
+            own = stack.enter_context(own_mosquitto()) if args.own_broker else None
         except OwnBrokerError as exc:
             raise CliError(str(exc)) from None
+        url = own.url if own is not None else args.broker
         try:
             figures = asyncio.run(bench_mqtt(robots=args.robots, seconds=args.seconds,
-                                             broker_url=url, processes=args.vehicle_processes))  # fmt: skip
+                                             broker_url=url, processes=args.vehicle_processes,
+                                             broker_pid=own.pid if own is not None else None))  # fmt: skip
         except (RuntimeError, OSError) as exc:
             raise CliError(f"--broker {url}: {exc}") from exc
     figures["broker"] = "own mosquitto (set_tcp_nodelay true)" if args.own_broker else url

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import asyncio
 import multiprocessing as mp
+import os
+import random
 import secrets
 import sys
 import time
@@ -22,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from cli.bench.cpu import CpuMeter
 from cli.heap import settle_heap
 from protocol.agent_link import (
     Event,
@@ -114,7 +117,11 @@ def _vehicles(url: str, interface: str, ids: range, state_hz: float, vis_hz: flo
             for k in ids
         ]
         settle_heap()  # as ``towfleet agent`` does once started
-        runs = [asyncio.create_task(c.run()) for c in clients]
+        # Robots are switched on at different moments: started in the same millisecond, the
+        # links' fixed-rate states and visualizations would all fall due together for good.
+        rng = random.Random(ids.start)
+        runs = [asyncio.create_task(_after(rng.uniform(0.0, 1.0 / state_hz), c.run()))
+                for c in clients]  # fmt: skip
         while not stop.is_set():
             await asyncio.sleep(0.2)
         # closing 200 sessions at once races paho's writer callbacks against closed sockets
@@ -126,10 +133,20 @@ def _vehicles(url: str, interface: str, ids: range, state_hz: float, vis_hz: flo
     asyncio.run(main())
 
 
+async def _after(delay_s: float, run: Any) -> None:
+    await asyncio.sleep(delay_s)
+    await run
+
+
 async def bench_mqtt(*, robots: int, seconds: float, broker_url: str, state_hz: float = 1.0,
-                     visualization_hz: float = 10.0, processes: int = 1) -> dict[str, object]:  # fmt: skip
+                     visualization_hz: float = 10.0, processes: int = 1,
+                     broker_pid: int | None = None) -> dict[str, object]:  # fmt: skip
     """``processes`` child processes share the robots (a robot is a machine of its own; one
-    Python process holding 200 links measures that process as much as the bridge)."""
+    Python process holding 200 links measures that process as much as the bridge).
+
+    ``cpu_us_per_message``: CPU time of the bridge's process, the vehicles' and (with
+    ``broker_pid``) the broker's over the window, per message the bridge took: the
+    figure that compares runs on a loaded machine, where latency does not."""
     interface = f"bench-{secrets.token_hex(3)}"
     listener = _Counting()
     bridge = MqttBridge(listener, MqttSettings(Broker.from_url(broker_url),
@@ -167,11 +184,17 @@ async def bench_mqtt(*, robots: int, seconds: float, broker_url: str, state_hz: 
         connect_s = time.perf_counter() - t0
         print(f"bench link mqtt: {robots} robots online in {connect_s:.2f} s", file=sys.stderr)
         await asyncio.sleep(1.0)  # settle: the first states after connecting come in a burst
+        pids = {"bridge": [os.getpid()], "vehicles": [c.pid for c in children if c.pid]}
+        if broker_pid is not None:
+            pids["broker"] = [broker_pid]
+        meter = CpuMeter(pids)
         measuring = True
+        meter.start()
         s0, p0 = listener.states, listener.positions
         await asyncio.sleep(seconds)
         measuring = False
         states, positions = listener.states - s0, listener.positions - p0
+        cpu_s = meter.stop()
     finally:
         stop.set()
         for child in children:
@@ -188,6 +211,12 @@ async def bench_mqtt(*, robots: int, seconds: float, broker_url: str, state_hz: 
         "visualizations_per_s_sent": round(robots * visualization_hz, 1),
         **_percentiles("state", latencies["state"]),
         **_percentiles("visualization", latencies["visualization"]),
+        "cpu_s": cpu_s,
+        "cpu_us_per_message": {
+            name: round(used * 1e6 / (states + positions), 1) if used is not None else None
+            for name, used in cpu_s.items()
+            if states + positions
+        },
     }
 
 

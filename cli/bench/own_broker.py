@@ -18,6 +18,7 @@ import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import NamedTuple
 
 CONFIG = """\
 listener {port} 127.0.0.1
@@ -28,13 +29,18 @@ set_tcp_nodelay true
 START_TIMEOUT_S = 10.0
 
 
+class RunningBroker(NamedTuple):
+    url: str  # mqtt://127.0.0.1:PORT
+    pid: int  # the mosquitto process, for its CPU time
+
+
 class OwnBrokerError(RuntimeError):
     """Mosquitto is not installed or did not start; the message says which."""
 
 
 @contextlib.contextmanager
-def own_mosquitto() -> Iterator[str]:
-    """Run a private Mosquitto for the block; yields its ``mqtt://`` URL."""
+def own_mosquitto() -> Iterator[RunningBroker]:
+    """Run a private Mosquitto for the block; yields its ``mqtt://`` URL and process id."""
     binary = shutil.which("mosquitto")
     if binary is None:
         raise OwnBrokerError(
@@ -48,7 +54,7 @@ def own_mosquitto() -> Iterator[str]:
         proc = subprocess.Popen([binary, "-c", str(config)], stdout=log, stderr=subprocess.STDOUT)
         try:
             _wait_listening(port, proc)
-            yield f"mqtt://127.0.0.1:{port}"
+            yield RunningBroker(f"mqtt://127.0.0.1:{port}", proc.pid)
         finally:
             proc.terminate()
             try:

@@ -36,6 +36,13 @@ def test_bench_link_reports_the_websocket_hub_beside_the_mqtt_bridge() -> None:
     for name in ("state", "visualization"):
         p50, p99 = mqtt[f"{name}_latency_p50_ms"], mqtt[f"{name}_latency_p99_ms"]
         assert 0 <= p50 <= p99, (name, p50, p99)
+    # the processes' CPU time per message taken (read in 10 ms ticks: the broker's share of
+    # 2 s of four robots may read 0): the Python sides used some, no side a whole core
+    cpu = mqtt["cpu_us_per_message"]
+    assert set(cpu) == {"bridge", "vehicles", "broker"}
+    assert cpu["bridge"] + cpu["vehicles"] > 0, cpu
+    for side, us in cpu.items():
+        assert 0 <= us < 1e6 / (mqtt["states_per_s"] + mqtt["visualizations_per_s"]), (side, us)
 
 
 def test_bench_link_refuses_more_vehicle_processes_than_robots() -> None:
