@@ -30,6 +30,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "trace": ("cli.commands.trace", "lane tracing alone on one lane, judged by the simulator"),
     "simulate": ("cli.commands.simulate", "one complete simulated ride: pickup, dock, tow, return"),
     "agent": ("cli.commands.agent", "run one robot agent against a simulated robot"),
+    "floor": ("cli.commands.floor", "several robot agents on one shared simulated floor"),
     "bench": ("cli.bench", "benchmarks that print JSON"),
     "serve": ("cli.commands.serve", "run the dispatcher: REST API, event stream, agent link"),
     "tokens": ("cli.commands.tokens", "create, list or revoke API bearer tokens"),

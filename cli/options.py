@@ -67,6 +67,17 @@ def add_seed(
     )
 
 
+def add_population(parser: argparse.ArgumentParser) -> None:
+    """``--people`` and ``--obstacles``: who and what shares a simulated floor with the robots."""
+    parser.add_argument(
+        "--people", type=int, default=0, metavar="N", help="people walking the floor (default 0)"
+    )
+    parser.add_argument(
+        "--obstacles", type=int, default=0, metavar="N",
+        help="beds and carts parked on its tapes for minutes (default 0)",
+    )  # fmt: skip
+
+
 def add_agent_settings(parser: argparse.ArgumentParser) -> None:
     """``--paper`` (Algorithm 1 as published) and ``--set FIELD=VALUE`` (any agent
     setting, e.g. one of our additions back on: ``--paper --set waypoint_memory=true``)."""

@@ -45,10 +45,9 @@ from pathlib import Path
 from typing import Any
 
 import httpx
-import numpy as np
 
 from cli.errors import CliError
-from cli.options import add_json, add_map, add_seed
+from cli.options import add_json, add_map, add_population, add_seed
 from harness.fleet.shard import (
     SYNC_PERIOD_S,
     ShardPlan,
@@ -58,12 +57,12 @@ from harness.fleet.shard import (
     run_shard,
 )
 from harness.fleet.staff import FleetStaff
+from harness.fleet.start_spots import NoRoomError, start_poses
 from harness.fleet.trace import DispatcherTrace
 from harness.provisioning import agent_tokens, create_token
 from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap, load_map
 
-SPACING_M = 3.0  # [m] robots start this far apart along the lanes
 STAFF_TIMEOUT_S = 60.0  # [s] a dispatcher sharing a loaded machine may answer late
 STAFF_CHECK_S = 2.0  # [s] simulated time between the staff's looks at the rides
 SHARD_START_S = 180.0  # [s] for the shards to load the map and connect their agents
@@ -92,16 +91,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="threads stepping each shard's agents (default 1: the shard's event loop's "
         "thread; more overlap only OpenCV's work, which releases the GIL)",
     )
-    parser.add_argument(
-        "--people", type=int, default=0, metavar="N", help="people walking the floor (default 0)"
-    )
-    parser.add_argument(
-        "--obstacles",
-        type=int,
-        default=0,
-        metavar="N",
-        help="beds and carts parked on tapes for minutes during the run (default 0)",
-    )
+    add_population(parser)
     parser.add_argument(
         "--no-protective-field",
         dest="protective_field",
@@ -133,25 +123,6 @@ def free_port() -> int:
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         return int(probe.getsockname()[1])
-
-
-def start_poses(hospital: HospitalMap, count: int) -> list[Pose2D]:
-    """Spots along the lanes, SPACING_M apart and 1.5 m clear of every station."""
-    stations = np.array([[s.pose.x, s.pose.y] for s in hospital.stations]).reshape(-1, 2)
-    spots: list[Pose2D] = []
-    for lane in hospital.lanes:
-        pts = lane.centreline
-        step = max(1, round(SPACING_M / 0.01))
-        for i in range(step // 2, len(pts) - 1, step):
-            p, q = pts[i], pts[min(i + 5, len(pts) - 1)]
-            if len(stations) and np.min(np.linalg.norm(stations - p, axis=1)) < 1.5:
-                continue
-            if any(abs(p[0] - s.x_m) + abs(p[1] - s.y_m) < 1.0 for s in spots):
-                continue
-            spots.append(Pose2D(float(p[0]), float(p[1]), float(np.arctan2(*(q - p)[::-1]))))
-    if len(spots) < count:
-        raise CliError(f"--robots {count}: the map has room for {len(spots)} robots")
-    return spots[:count]
 
 
 def start_dispatcher(
@@ -187,7 +158,10 @@ def run_bench_fleet(args: argparse.Namespace) -> int:
     if not 0 <= args.obstacles <= 100:
         raise CliError(f"--obstacles: {args.obstacles} must be in 0..100")
     hospital = load_map(args.map)
-    poses = start_poses(hospital, args.robots)
+    try:
+        poses = start_poses(hospital, args.robots)
+    except NoRoomError as exc:
+        raise CliError(f"--robots {args.robots}: {exc}") from None
     with tempfile.TemporaryDirectory(prefix="towfleet-fleet-") as tmp:
         folder = Path(tmp)
         db_url = f"sqlite:///{folder / 'fleet.db'}"

@@ -18,7 +18,7 @@ from pathlib import Path
 from types import FrameType
 
 from cli.errors import CliError
-from cli.options import add_map, add_seed
+from cli.options import add_map, add_population, add_seed
 from harness.demo.auto_rides import AutoRides
 from harness.demo.stack import DemoError, DemoPlan, DemoStack, DemoTokens, provision_tokens
 from protocol.hospital_map import HospitalMap, load_map
@@ -62,6 +62,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--broker", default="mqtt://127.0.0.1:1883", metavar="URL", help="MQTT broker (mqtt, mixed)"
     )
+    add_population(parser)
     parser.set_defaults(run=run)
 
 
@@ -72,6 +73,12 @@ def _port_free(host: str, port: int) -> bool:
         except OSError:
             return False
     return True
+
+
+def _free_port(host: str) -> int:
+    with socket.socket() as probe:
+        probe.bind((host, 0))
+        return int(probe.getsockname()[1])
 
 
 def check_args(args: argparse.Namespace) -> tuple[DemoPlan, HospitalMap]:
@@ -87,6 +94,8 @@ def check_args(args: argparse.Namespace) -> tuple[DemoPlan, HospitalMap]:
             raise CliError(f"{flag} {port}: the port is in use on {args.host}")
     if args.api_port == args.dashboard_port:
         raise CliError("--api-port and --dashboard-port must differ")
+    if args.people < 0 or args.obstacles < 0:
+        raise CliError("--people, --obstacles: counts must be >= 0")
     hmap = load_map(args.map)
     try:
         args.data_dir.mkdir(parents=True, exist_ok=True)
@@ -103,6 +112,9 @@ def check_args(args: argparse.Namespace) -> tuple[DemoPlan, HospitalMap]:
         camera_hz=args.camera_hz,
         transport=args.transport,
         broker_url=args.broker,
+        people=args.people,
+        obstacles=args.obstacles,
+        floor_port=_free_port(args.host),
     )
     return plan, hmap
 
@@ -129,22 +141,16 @@ def banner(plan: DemoPlan, hmap: HospitalMap, tokens: DemoTokens) -> str:
 async def watch(
     stack: DemoStack, plan: DemoPlan, hmap: HospitalMap, tokens: DemoTokens, *, auto: bool
 ) -> None:
-    """Until interrupted: report agents that exit; the dispatcher or the dashboard
-    exiting ends the demo."""
+    """Until interrupted; the dispatcher, the dashboard or the robots' floor exiting ends
+    the demo (the floor holds every robot)."""
     client = DispatcherClient(plan.api_url, token=tokens.staff)
     rides = AutoRides(client, hmap, robots=plan.robots, seed=plan.seed, report=_progress)
     task = asyncio.create_task(rides.run()) if auto else None
-    reported: set[str] = set()
     try:
         while True:
             for child in stack.dead_children():
-                if child.name in ("dispatcher", "dashboard"):
-                    raise DemoError(f"{child.name} exited (status {child.process.returncode}); "
-                                    f"see {child.log_path}\n{child.last_lines()}")  # fmt: skip
-                if child.name not in reported:
-                    reported.add(child.name)
-                    _progress(f"agent {child.name} exited (status {child.process.returncode}); "
-                              f"the others carry on; see {child.log_path}")  # fmt: skip
+                raise DemoError(f"{child.name} exited (status {child.process.returncode}); "
+                                f"see {child.log_path}\n{child.last_lines()}")  # fmt: skip
             await asyncio.sleep(0.5)
     finally:
         if task is not None:

@@ -14,6 +14,7 @@ banner prints, and people sign in on the page.
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import secrets
 import signal
@@ -49,6 +50,9 @@ class DemoPlan:
     camera_hz: float = 15.0
     transport: str = "ws"  # ws | mqtt | mixed (every second robot on VDA 5050 over MQTT)
     broker_url: str = "mqtt://127.0.0.1:1883"
+    people: int = 0  # walking the shared floor
+    obstacles: int = 0  # beds and carts parked on its tapes for minutes
+    floor_port: int = 0  # the floor's people and objects served here for the dashboard (0: not)
 
     def robot_transport(self, k: int) -> str:
         """The k-th robot's link (0-based): mixed puts the odd ones on MQTT."""
@@ -74,14 +78,12 @@ def robot_ids(count: int) -> list[str]:
 
 
 def start_stations(hmap: HospitalMap, count: int) -> list[str]:
-    """Where the robots wake up: the depot, then the chargers, taken in turn."""
+    """Where the robots wake up: the depot, then the chargers, one robot each; the robots
+    beyond them ("") on free spots along the lanes (the floor is shared: two robots
+    never wake up in one place)."""
     home = [s.name for s in hmap.stations if s.kind == "depot"]
     home += [s.name for s in hmap.stations if s.kind == "charger"]
-    if not home:
-        home = [s.name for s in hmap.stations]
-    if not home:
-        raise DemoError(f"map {hmap.name!r} has no stations to start robots at")
-    return [home[k % len(home)] for k in range(count)]
+    return [home[k] if k < len(home) else "" for k in range(count)]
 
 
 @dataclass
@@ -173,25 +175,34 @@ class DemoStack:
         )  # fmt: skip
         self._wait_http(dispatcher, f"{plan.api_url}/readyz", timeout_s=60)
         self.progress(f"dispatcher ready at {plan.api_url} ({time.monotonic() - t0:.1f} s)")
+        feed = (
+            ["--floor-feed", f"http://127.0.0.1:{plan.floor_port}/floor"] if plan.floor_port else []
+        )
         dashboard = self._spawn(
             "dashboard",
             ["dashboard", "--api-url", plan.api_url, "--host", plan.host,
-             "--port", str(plan.dashboard_port)],
+             "--port", str(plan.dashboard_port), *feed],
             {"TOWFLEET_VIEWER_TOKEN": tokens.viewer} if tokens.viewer else None,
         )  # fmt: skip
+        robots = []
         for k, (rid, station) in enumerate(
             zip(robot_ids(plan.robots), start_stations(self.hmap, plan.robots), strict=True)
         ):
-            link = (["--transport", "mqtt", "--broker", plan.broker_url]
-                    if plan.robot_transport(k) == "mqtt" else ["--dispatcher", plan.api_url])  # fmt: skip
-            self._spawn(
-                rid,
-                ["agent", *link, "--robot-id", rid, "--start", station,
-                 "--map", str(plan.map_path), "--seed", str(plan.seed + k),
-                 "--camera-hz", str(plan.camera_hz)],
-                {"TOWFLEET_AGENT_TOKEN": tokens.agents[rid]},
-            )  # fmt: skip
-            self.progress(f"agent {rid} starting at {station} ({plan.robot_transport(k)})")
+            flag = "--mqtt-robot" if plan.robot_transport(k) == "mqtt" else "--robot"
+            robots += [flag, f"{rid}@{station}" if station else rid]
+            where = f"at {station}" if station else "on a lane"
+            self.progress(f"robot {rid} waking up {where} ({plan.robot_transport(k)})")
+        mqtt = plan.transport != "ws"
+        self._spawn(
+            "floor",
+            ["floor", *robots, "--dispatcher", plan.api_url,
+             *(["--broker", plan.broker_url] if mqtt else []),
+             "--map", str(plan.map_path), "--seed", str(plan.seed),
+             "--camera-hz", str(plan.camera_hz),
+             "--people", str(plan.people), "--obstacles", str(plan.obstacles),
+             *(["--publish-floor", str(plan.floor_port)] if plan.floor_port else [])],
+            {"TOWFLEET_AGENT_TOKENS": json.dumps(tokens.agents)},
+        )  # fmt: skip
         self._wait_http(dashboard, plan.dashboard_url, timeout_s=60)
         self.progress(f"dashboard ready at {plan.dashboard_url}")
         self._wait_robots(tokens.staff, timeout_s=120)

@@ -18,6 +18,7 @@ from harness.fleet.floor_publisher import FloorPublisher
 from harness.fleet.floor_snapshot import floor_snapshot
 from harness.rides.chairs import RideWorld
 from protocol.agent_link import Order
+from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap
 from robot_agent.agent import RobotAgent
 from robot_agent.mission.events import MissionEvent
@@ -69,7 +70,11 @@ class SimFloor:
         return self.publisher.url
 
     def add_robot(self, robot_id: str, station: str) -> SimHardware:
-        pose = self.world.hospital.station(station).pose.pose()
+        """A robot waking up at ``station``."""
+        return self.place_robot(robot_id, self.world.hospital.station(station).pose.pose())
+
+    def place_robot(self, robot_id: str, pose: Pose2D) -> SimHardware:
+        """A robot waking up at ``pose`` (in G)."""
         self.world.add_robot(robot_id, pose)
         hw = SimHardware(self.world, robot_id)
         self.world.robot(robot_id).camera.renderer()  # build the floor raster before timing

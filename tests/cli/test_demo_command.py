@@ -74,12 +74,13 @@ def test_a_good_command_line_becomes_a_plan(tmp_path: Path) -> None:
     assert hmap.name == "TowFleet demo hospital"
 
 
-def test_robots_start_at_the_depot_then_the_chargers() -> None:
+def test_robots_start_at_the_depot_then_the_chargers_then_on_the_lanes() -> None:
+    # one floor for every robot: two never wake up at one station ("" is a spot on a lane)
     demo = load_map(DEFAULT_MAP)
-    assert start_stations(demo, 5) == ["depot", "charger-1", "charger-2", "charger-3", "depot"]
+    assert start_stations(demo, 5) == ["depot", "charger-1", "charger-2", "charger-3", ""]
     assert robot_ids(3) == ["tow-01", "tow-02", "tow-03"]
     small = parse_map(small_map_document())
-    assert start_stations(small, 2) == ["Depot", "Depot"]
+    assert start_stations(small, 2) == ["Depot", ""]
 
 
 def test_the_banner_gives_addresses_accounts_and_the_staff_token(tmp_path: Path) -> None:
