@@ -14,6 +14,12 @@ traffic, the watchdog). What decides it is the database::
       |   INSERT link_outbox;  NOTIFY outbox "replica:id"
       |   upsert agent_links (robot -> replica), NOTIFY wake
 
+Events between replicas survive a lost database connection: a replica that
+reconnects reads the relayed events it missed while away (rows of
+``fleet_events`` above the last id it delivered, kept ``KEEP_S``), and one whose
+relay failed sends the batch again once connected; each row is delivered once
+(ids remembered, ``DELIVERED_MEMORY``).
+
 A replica that dies (``kill -9``, a lost machine) drops its connections, so
 PostgreSQL releases both of its locks at once: a follower gets the leader lock
 at its next try, and the robots linked to the dead replica stop counting as
@@ -31,9 +37,11 @@ import asyncio
 import contextlib
 import json
 import logging
+import math
 import os
 import socket
 import zlib
+from collections import deque
 from collections.abc import Awaitable, Callable
 from dataclasses import dataclass
 from typing import Any
@@ -49,6 +57,7 @@ EVENT_BATCH = 200  # events per INSERT and NOTIFY (payload under PostgreSQL's 80
 EVENT_QUEUE = 5000  # events waiting to be relayed; beyond, the oldest are dropped
 KEEP_S = 60.0  # [s] relayed events and undelivered orders older than this are deleted
 PRUNE_EVERY_S = 10.0  # [s]
+DELIVERED_MEMORY = 20_000  # relayed event ids remembered, so a catch-up delivers each once
 
 
 def cluster_key(schema: str | None) -> int:
@@ -97,6 +106,10 @@ class Replica:
         self._outgoing: asyncio.Queue[tuple[str, str]] = asyncio.Queue(EVENT_QUEUE)
         self._wake_pending = asyncio.Event()
         self._tasks: list[asyncio.Task[None]] = []
+        self._peers_seen_at = -math.inf  # [s, loop time] the last poll that saw another replica
+        self._last_event_id: int | None = None  # the newest relayed event delivered here
+        self._delivered: deque[int] = deque(maxlen=DELIVERED_MEMORY)
+        self._delivered_ids: set[int] = set()
         self._stopping = False
         self._last_prune = 0.0
 
@@ -162,6 +175,12 @@ class Replica:
         await control.execute("SELECT pg_advisory_lock($1, $2)", self.key, self.id)
         for kind in ("wake", "events", "outbox"):
             await control.add_listener(self.channel(kind), self._notified)
+        if self._last_event_id is None:  # the first connection: only what comes from now on
+            self._last_event_id = int(
+                await pub.fetchval("SELECT coalesce(max(id), 0) FROM fleet_events")
+            )
+        else:  # what the others relayed while this replica was away
+            await self._inbox.put((self.channel("events"), f"since:{self._last_event_id}"))
         log.info("replica %d (%s) on the database", self.id, self.name)
         for robot_id, transport in self.hooks.local_links().items():
             await self.link_up(robot_id, transport)
@@ -214,6 +233,8 @@ class Replica:
             peers = await pub.fetchval(_LIVE_PEERS, self.key, self.id)
         self.remote = {row["robot_id"]: int(row["replica"]) for row in rows}
         self.peers = int(peers or 0)
+        if self.peers:
+            self._peers_seen_at = asyncio.get_running_loop().time()
 
     async def link_up(self, robot_id: str, transport: str) -> None:
         """The robot's link is here now (a newer row replaces another replica's)."""
@@ -254,8 +275,11 @@ class Replica:
             self._wake_pending.set()
 
     def publish(self, type_: str, data: dict[str, Any]) -> None:
-        """Relay one of this replica's events to the other replicas' subscribers."""
-        if self.peers == 0 or self._pub is None:
+        """Relay one of this replica's events to the other replicas' subscribers (queued
+        while the database is away)."""
+        # a peer whose connection dropped is not counted until it is back, and reads on its
+        # return what was relayed meanwhile: relay while one was seen within KEEP_S
+        if asyncio.get_running_loop().time() - self._peers_seen_at > KEEP_S:
             return
         if self._outgoing.full():
             self._outgoing.get_nowait()  # a slow database costs the oldest events, not memory
@@ -288,19 +312,23 @@ class Replica:
             batch = [await self._outgoing.get()]
             while len(batch) < EVENT_BATCH and not self._outgoing.empty():
                 batch.append(self._outgoing.get_nowait())
-            try:
-                async with self._pub_lock:
-                    pub = await self._publisher()
-                    async with pub.transaction():
-                        ids = await pub.fetch(
-                            _EVENTS_ADD, self.id, *map(list, zip(*batch, strict=True))
-                        )
-                        payload = f"{self.id}:" + ",".join(str(r["id"]) for r in ids)
-                        await pub.execute(
-                            "SELECT pg_notify($1, $2)", self.channel("events"), payload
-                        )
-            except Exception as exc:
-                log.warning("replica %s: %d events not relayed: %s", self.id, len(batch), exc)
+            while not await self._relay(batch):  # again once the database is back
+                await asyncio.sleep(POLL_S)
+
+    async def _relay(self, batch: list[tuple[str, str]]) -> bool:
+        try:
+            async with self._pub_lock:
+                pub = await self._publisher()
+                async with pub.transaction():
+                    ids = await pub.fetch(
+                        _EVENTS_ADD, self.id, *map(list, zip(*batch, strict=True))
+                    )
+                    payload = f"{self.id}:" + ",".join(str(r["id"]) for r in ids)
+                    await pub.execute("SELECT pg_notify($1, $2)", self.channel("events"), payload)
+        except Exception as exc:
+            log.warning("replica %s: %d events not relayed yet: %s", self.id, len(batch), exc)
+            return False
+        return True
 
     async def _prune(self) -> None:
         async with self._pub_lock:
@@ -330,7 +358,9 @@ class Replica:
             if origin != str(self.id) and channel == self.channel("outbox"):
                 continue  # an order for a robot another replica holds
             try:
-                if channel == self.channel("events") and origin != str(self.id):
+                if channel == self.channel("events") and origin == "since":
+                    await self._receive_events_since(int(ids))
+                elif channel == self.channel("events") and origin != str(self.id):
                     await self._receive_events([int(i) for i in ids.split(",") if i])
                 elif channel == self.channel("outbox"):
                     await self._receive_orders(None if ids == "*" else int(ids))
@@ -342,9 +372,32 @@ class Replica:
         async with self._pub_lock:
             pub = await self._publisher()
             rows = await pub.fetch(
-                "SELECT type, data FROM fleet_events WHERE id = ANY($1::int[]) ORDER BY id", ids
+                "SELECT id, type, data FROM fleet_events WHERE id = ANY($1::int[]) ORDER BY id",
+                ids,
             )
+        self._deliver_events(rows)
+
+    async def _receive_events_since(self, last_id: int) -> None:
+        async with self._pub_lock:
+            pub = await self._publisher()
+            rows = await pub.fetch(
+                "SELECT id, type, data FROM fleet_events WHERE id > $1 AND replica <> $2 "
+                "ORDER BY id", last_id, self.id,
+            )  # fmt: skip
+        if rows:
+            log.info("replica %s: %d events relayed while it was away", self.id, len(rows))
+        self._deliver_events(rows)
+
+    def _deliver_events(self, rows: list[asyncpg.Record]) -> None:
         for row in rows:
+            row_id = int(row["id"])
+            if row_id in self._delivered_ids:
+                continue  # a catch-up and a notification named it both
+            if len(self._delivered) == self._delivered.maxlen:
+                self._delivered_ids.discard(self._delivered[0])
+            self._delivered.append(row_id)
+            self._delivered_ids.add(row_id)
+            self._last_event_id = max(self._last_event_id or 0, row_id)
             self.hooks.event(row["type"], json.loads(row["data"]))
 
     async def _receive_orders(self, row_id: int | None) -> None:

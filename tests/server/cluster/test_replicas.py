@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import logging
+import re
 from pathlib import Path
 
 import pytest
@@ -18,6 +20,7 @@ from sqlalchemy import select, text
 from protocol.hospital_map import HospitalMap
 from server.db.models import AgentLinkRow, AuditEntry
 from server.db.session import Database, SecondServerError
+from server.services.event_bus import Subscription
 
 LIFECYCLE = ["queued", "assigned", "to_pickup", "docking", "towing", "undocking", "completed"]
 
@@ -120,3 +123,52 @@ def test_a_second_server_on_one_sqlite_file_is_refused_with_the_reason(tmp_path:
     again = second.claim_sole_server()
     assert again is not None
     again.close()
+
+
+async def _received(sub: Subscription, want: int, timeout_s: float) -> list[int]:
+    """The ``n`` of every ``test.marker`` event ``sub`` gets until it has ``want`` of them."""
+    got: list[int] = []
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + timeout_s
+    while len(got) < want and loop.time() < deadline:
+        with contextlib.suppress(TimeoutError):
+            event = await asyncio.wait_for(sub.queue.get(), deadline - loop.time())
+            if event is not None and event.type == "ride.updated" and "marker" in event.data:
+                got.append(int(event.data["marker"]))
+    return got
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("database", ["postgresql"], indirect=True)
+async def test_events_relayed_while_a_replica_lost_its_database_reach_it_once_back(
+    database: DatabaseTarget, ward: HospitalMap, caplog: pytest.LogCaptureFixture
+) -> None:
+    caplog.set_level(logging.INFO, logger="towfleet.cluster")
+    async with running(database, ward) as a, running(database, ward) as b:
+        ra, rb = a.dispatcher.replica, b.dispatcher.replica
+        assert ra is not None and rb is not None
+        loop = asyncio.get_running_loop()
+        while ra.peers == 0:  # A relays only once it has seen B
+            await ra.refresh_presence()
+            await asyncio.sleep(0.05)
+        sub = b.dispatcher.bus.subscribe()
+        a.dispatcher.bus.publish("ride.updated", {"marker": 1})
+        assert await _received(sub, 1, timeout_s=10.0) == [1]
+        # B's control connection (its LISTEN) is cut, as a database failover would
+        assert rb._control is not None
+        backend = rb._control.get_server_pid()
+        async with a.dispatcher.db.write() as session:
+            await session.execute(text("SELECT pg_terminate_backend(:pid)"), {"pid": backend})
+        while rb._control is not None and not rb._control.is_closed():
+            await asyncio.sleep(0.01)
+        for n in range(2, 7):  # while B is away: no notification can reach it
+            a.dispatcher.bus.publish("ride.updated", {"marker": n})
+        deadline = loop.time() + 15.0
+        got = await _received(sub, 5, timeout_s=15.0)
+        assert loop.time() < deadline
+        assert got == [2, 3, 4, 5, 6]  # every one, in order, none twice
+        # read back from the table on reconnecting (its LISTEN was gone when they were sent)
+        assert re.search(rf"replica {rb.id}: \d+ events relayed while it was away", caplog.text)
+        a.dispatcher.bus.publish("ride.updated", {"marker": 7})
+        assert await _received(sub, 1, timeout_s=10.0) == [7]
+        assert sub.queue.empty()
