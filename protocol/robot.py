@@ -178,12 +178,36 @@ class DockSpec(_Frozen):
     asymmetry_limit_n: float = Field(60.0, gt=0, description="max left/right load difference")
 
 
+class RangerSpec(_Frozen):
+    """An ultrasonic ranger on a flank of the robot (``Hardware.read_rangers``): a
+    MaxBotix LV-EZ0-class sensor, the widest beam of its family. It reports the nearest
+    echo within ``beam_half_angle_rad`` of its axis; the towed pivot, which swings the
+    robot sideways where the forward depth camera cannot look, stops for it."""
+
+    mount_x_m: float = 0.0  # in R
+    mount_y_m: float = Field(0.23, description="+: the left flank (the body is 0.46 m wide)")
+    yaw_rad: float = Field(math.pi / 2.0, description="its axis in R (+pi/2: looking left)")
+    beam_half_angle_rad: float = Field(math.radians(30.0), gt=0)
+    min_range_m: float = Field(0.15, gt=0, description="closer reads this (the near field)")
+    max_range_m: float = Field(2.5, gt=0, description="farther: no echo (inf)")
+    rate_hz: float = Field(10.0, gt=0)
+    sigma_m: float = Field(0.01, ge=0, description="range noise at any distance")
+    sigma_per_m: float = Field(0.01, ge=0, description="range noise per metre of range")
+    dropout_prob: float = Field(0.02, ge=0, le=1, description="readings with no echo")
+
+
+def side_rangers() -> tuple[RangerSpec, RangerSpec]:
+    """One ranger on each flank, at mid-length, looking out sideways (left, right)."""
+    return (RangerSpec(), RangerSpec(mount_y_m=-0.23, yaw_rad=-math.pi / 2.0))
+
+
 class RobotSpec(_Frozen):
     drive: MecanumSpec = MecanumSpec()
     camera: CameraSpec = CameraSpec()
     pose_sensor: PoseSensorSpec = PoseSensorSpec()
     depth: DepthSpec = DepthSpec()
     dock: DockSpec = DockSpec()
+    rangers: tuple[RangerSpec, ...] = Field(default_factory=side_rangers)
     battery_wh: float = 240.0
     battery_wh_per_m: float = Field(0.5, ge=0, description="drive energy per metre, unloaded")
     battery_wh_per_m_towing: float = Field(1.1, ge=0)

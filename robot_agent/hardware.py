@@ -84,6 +84,17 @@ class RangeProfile:
 
 
 @dataclass(frozen=True, slots=True)
+class RangerReading:
+    """The flank rangers' newest readings (``protocol.robot.RobotSpec.rangers``, in that
+    order): the range to the nearest echo in each beam, ``inf`` for none, with the
+    sensor's noise; a body closer than its minimum range reads the minimum range."""
+
+    ranges_m: tuple[float, ...]
+    stamp_s: float  # the readings' time on the robot's clock
+    seq: int
+
+
+@dataclass(frozen=True, slots=True)
 class DockSensors:
     """The docking mechanism's switches, the Expander's travel and the pads' load cells."""
 
@@ -120,6 +131,10 @@ class Hardware(Protocol):
     def read_range_profile(self) -> RangeProfile:
         """The newest depth frame as a front range profile (read while docking only:
         on a robot the driver reduces a depth frame on request)."""
+        ...
+
+    def read_rangers(self) -> RangerReading:
+        """The flank rangers' newest readings (10 Hz)."""
         ...
 
     def read_wheel_speeds(self) -> NDArray[np.float64]:

@@ -21,6 +21,7 @@ from robot_agent.hardware import (
     ExpanderCommand,
     PoseReading,
     RangeProfile,
+    RangerReading,
 )
 from sim.world import World
 
@@ -53,6 +54,10 @@ class SimHardware:
     def read_range_profile(self) -> RangeProfile:
         """The depth camera's newest frame (30 Hz) as a range profile, with its noise."""
         return self._world.range_profile(self._robot_id)
+
+    def read_rangers(self) -> RangerReading:
+        """The flank rangers' newest readings (10 Hz), with their noise."""
+        return self._world.ranger_reading(self._robot_id)
 
     def read_wheel_speeds(self) -> NDArray[np.float64]:
         """Encoder wheel speeds (rad/s), order 1 FL, 2 FR, 3 RL, 4 RR."""

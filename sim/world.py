@@ -21,7 +21,7 @@ from protocol.errors import TowFleetError
 from protocol.geometry import Pose2D
 from protocol.hospital_map import HospitalMap, Lane
 from protocol.robot import WHEELCHAIR_CATALOG, RobotSpec
-from robot_agent.hardware import RangeProfile
+from robot_agent.hardware import RangeProfile, RangerReading
 from sim.battery import Battery, BatteryDepleted, parked_on_charger
 from sim.camera_feed import CameraFeed
 from sim.clock import DEFAULT_DT_S, SimClock
@@ -32,6 +32,7 @@ from sim.floor_bodies import CAMERA_REACH_M, VIEW_RANGE_M, FloorBodies
 from sim.footprints import Footprint, chair_footprint, clearance_m, robot_footprint
 from sim.mecanum import Twist
 from sim.pose_sensor import PoseSensor
+from sim.rangers import Rangers
 from sim.render.solids import SolidView, solid_view
 from sim.robot_body import RobotBody
 from sim.towing import Coupling, CouplingFault, CouplingLimits, Undocked
@@ -78,6 +79,7 @@ class SimRobot:
         )
         self.battery = Battery(spec, state_of_charge=state_of_charge)
         self.depth = DepthSensor(spec.depth, seed=seeds[3])
+        self.rangers = Rangers(spec.rangers, seed=seeds[4])
         self.tracker = MotionTracker(dt_s)
         self.coupling: Coupling | None = None
         self.camera = camera
@@ -143,7 +145,7 @@ class World:
         if robot_id in self._robots:
             raise WorldError(f"robot_id: a robot {robot_id!r} already exists")
         self._check_on_floor(f"robot {robot_id!r}", pose)
-        parts = ("pose", "dock", "camera", "depth")
+        parts = ("pose", "dock", "camera", "depth", "rangers")
         seeds = [self._seed_for("robot", robot_id, part) for part in parts]
         camera = CameraFeed(
             self.hospital,
@@ -240,6 +242,11 @@ class World:
             lambda: [*self._chairs.values(), *self.bodies.remote_chairs(self.t_s)],
             lambda: self._solid_bodies(robot),
         )
+
+    def ranger_reading(self, robot_id: str) -> RangerReading:
+        """The robot's flank rangers' newest reading, from everything on the floor."""
+        robot = self.robot(robot_id)
+        return robot.rangers.read(self.t_s, robot.body.pose, robot_id, self.floor_bodies)
 
     def assign_chair(self, chair_id: str, robot_id: str) -> None:
         """The chair waits for ``robot_id``'s ride: the robot backing onto it is no collision."""

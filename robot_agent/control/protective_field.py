@@ -261,6 +261,10 @@ class ProtectiveField:
             self.what = guess_kind(points, clearance, front_m)
         return clearance
 
+    def saw(self, what: ObstacleGuess, at_r: tuple[float, float]) -> None:
+        """Another sensor's nearest return (the pivot's flank ranger), for the reports."""
+        self.what, self._frame_at_r = what, at_r
+
     # --- the ruling per tick -----------------------------------------------------------
     def due(self, t_s: float) -> bool:
         return t_s >= self._next_read_s

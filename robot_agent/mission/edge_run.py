@@ -42,6 +42,7 @@ from robot_agent.mission.context import MissionContext
 from robot_agent.mission.dock_estimates import GripEstimate
 from robot_agent.mission.field_guard import RunGuard
 from robot_agent.mission.outcomes import Arrived, Failed
+from robot_agent.mission.pivot_guard import PivotGuard
 from robot_agent.mission.recovery import RecoveryBudget
 from robot_agent.mission.run_plan import TRANSFER_REACH_M, RunPlan
 from robot_agent.mission.transfers import Pivot
@@ -117,6 +118,7 @@ class RunDriver:
         self._search_s = 0.0
         self._recoveries = RecoveryBudget()
         self._pivot = Pivot()
+        self._pivot_guard: PivotGuard | None = None  # the field of the pivot under way
         limits = dataclasses.replace(
             PoseLimits.from_settings(ctx.agent),
             position_tolerance_m=0.03,
@@ -331,8 +333,13 @@ class RunDriver:
         heading = path.heading_at(min(0.3, path.length_m))
         hitch = self.hitch.r_t_w if self.hitch is not None else straight_hitch(self._chair.l_v_m)
         error = wrap_angle(heading - self._ctx.localization.robot_pose.yaw_rad - hitch.yaw_rad)
-        omega = self._pivot.step(error, dt_s)
+        if self._pivot_guard is None:
+            self._pivot_guard = PivotGuard(self._ctx, math.hypot(hitch.x_m, hitch.y_m))
+        sign = self._pivot.turning(error)
+        free = self._pivot_guard.free_rad(self._pivot.omega_radps, sign, sign * error, dt_s)
+        omega = self._pivot.step(error, dt_s, free_rad=free)
         if omega is None:
+            self._pivot_guard = None
             self._ctx.drive.stop()
             self._transfer()
             return

@@ -15,6 +15,7 @@ from robot_agent.hardware import (
     Hardware,
     PoseReading,
     RangeProfile,
+    RangerReading,
 )
 
 
@@ -45,6 +46,9 @@ class FrameTap:
 
     def read_range_profile(self) -> RangeProfile:
         return self.inner.read_range_profile()
+
+    def read_rangers(self) -> RangerReading:
+        return self.inner.read_rangers()
 
     def read_wheel_speeds(self) -> FloatArray:
         return self.inner.read_wheel_speeds()

@@ -115,18 +115,32 @@ class Pivot:
             stop_tolerance_m=PIVOT_STOP_TOLERANCE_RAD,
         )
 
-    def step(self, error_rad: float, dt_s: float) -> float | None:
+    def turning(self, error_rad: float) -> float:
+        """The way the pivot turns (+1 counter-clockwise, -1, 0: none needed)."""
+        if self._sign != 0.0:
+            return self._sign
+        return 0.0 if abs(error_rad) < PIVOT_TOLERANCE_RAD else math.copysign(1.0, error_rad)
+
+    def step(self, error_rad: float, dt_s: float, free_rad: float | None = None) -> float | None:
         """The next omega_w toward a heading ``error_rad`` away; None once the turn has
-        come to rest within ``PIVOT_TOLERANCE_RAD`` (omega reset)."""
+        come to rest within ``PIVOT_TOLERANCE_RAD`` (omega reset). ``free_rad``: the
+        protective field's room (``pivot_guard``): the turn stops short of it, and
+        holds there (0.0) until it grows."""
         if self._sign == 0.0:
             if abs(error_rad) < PIVOT_TOLERANCE_RAD:
                 return None
             self._sign = 1.0 if error_rad > 0.0 else -1.0
             self._planner.reset()
         left = self._sign * error_rad  # still to turn the way the pivot turns
-        step = self._planner.step([SpeedConstraint(max(left, 0.0), 0.0)], PIVOT_RATE_RADPS, dt_s)
+        constraints = [SpeedConstraint(max(left, 0.0), 0.0)]
+        held = free_rad is not None and free_rad < left
+        if free_rad is not None:
+            constraints.append(SpeedConstraint(max(free_rad, 0.0), 0.0))
+        step = self._planner.step(constraints, PIVOT_RATE_RADPS, dt_s)
         self.omega_radps = self._sign * step.speed_mps
         self.alpha_radps2 = self._sign * step.accel_mps2
+        if held and step.speed_mps <= 0.0 and step.accel_mps2 == 0.0:
+            return 0.0  # held short of something in the way, the turn not done
         if step.speed_mps <= 0.0 and step.accel_mps2 == 0.0:
             # at rest: done, or (the heading estimate moved) a new pivot from here
             self.omega_radps = self._sign = 0.0
