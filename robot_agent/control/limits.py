@@ -47,7 +47,10 @@ def jerk_limited_step(
     new_value = value + 0.5 * (rate + new_rate) * dt_s
     if (new_value - target) * sign > 0.0:
         new_value = target  # would cross the target: land on it
-        if abs(new_rate) <= step:
+        # stop here only if stopping is itself within the jerk bound: the last ramp-down
+        # step may leave a rate just above one jerk step (rounding, or a start off the
+        # ramp), which the settle branch above then takes to zero on the next step
+        if abs(rate) <= step:
             new_rate = 0.0
     return new_value, new_rate
 

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given
+from hypothesis import assume, example, given
 from hypothesis import strategies as st
 
 from robot_agent.control.limits import (
@@ -40,6 +40,9 @@ def test_lateral_bound_is_a_lat_over_speed() -> None:
 
 
 @given(start=st.floats(-1.0, 1.0), target=st.floats(-1.0, 1.0), rate=st.floats(-0.5, 0.5))
+# the ramp-down ends one jerk step plus 1e-9 rad/s above zero as it lands: stopping dead
+# there would be a jerk of 8.0000001 rad/s^3
+@example(start=1.0, target=0.0, rate=1e-9)
 def test_jerk_limited_step_reaches_any_target_within_both_limits(
     start: float, target: float, rate: float
 ) -> None:
