@@ -102,10 +102,15 @@ class Fleet:
     procs: dict[str, subprocess.Popen[bytes]] = field(default_factory=dict)
     tokens: dict[str, str] = field(default_factory=dict)
     vda_interface: str = "uagv"
+    # where ``e2e_map`` puts each lane's stops: a test about the control side, not the
+    # drive, shortens its rides (16 and 9 m: half the distance, half the wall time)
+    pickup_x_m: float = 30.0
+    dest_x_m: float = 15.0
 
     def __post_init__(self) -> None:
         self.map_path = self.folder / "e2e.yaml"
-        self.map_path.write_text(yaml.safe_dump(e2e_map(), sort_keys=False))
+        floor = e2e_map(pickup_x_m=self.pickup_x_m, dest_x_m=self.dest_x_m)
+        self.map_path.write_text(yaml.safe_dump(floor, sort_keys=False))
         self.db_url = f"sqlite:///{self.folder / 'dispatcher.db'}"
         self.env = {**os.environ, "PYTHONPATH": str(REPO), "TOWFLEET_HEARTBEAT_TIMEOUT_S": "5",
                     "TOWFLEET_STALL_REQUEUE_S": "600", "TOWFLEET_STALL_FAIL_S": str(STALL_FAIL_S),

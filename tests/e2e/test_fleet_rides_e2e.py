@@ -20,7 +20,7 @@ from e2e_kit import DEPOT_X_M, LANES, STALL_FAIL_S, Fleet, wait_for
 
 # Generous waits: on a machine loaded far past its two cores the paced agents fall
 # behind real time (a ride takes longer, its outcome is the same); quiet, the
-# file takes about 3 minutes.
+# file takes about 2 minutes.
 pytestmark = [
     pytest.mark.e2e,
     pytest.mark.timeout(900),
@@ -30,7 +30,8 @@ DONE = ("completed", "failed", "cancelled")
 
 @pytest.fixture(scope="module")
 def fleet(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Fleet]:
-    fleet = Fleet(Path(tmp_path_factory.mktemp("e2e")), speed=4.0)
+    # short lanes: the tests are about the crashes and the stall, not the drive
+    fleet = Fleet(Path(tmp_path_factory.mktemp("e2e")), speed=4.0, pickup_x_m=16.0, dest_x_m=9.0)
     try:
         fleet.tokens["staff"] = fleet.token("staff")  # ``towfleet tokens create`` as shipped
         fleet.make_tokens("admin", robots=tuple(f"robot-{lane}" for lane in LANES))

@@ -25,8 +25,7 @@ from typing import Any
 import asyncpg
 import httpx
 import pytest
-import yaml
-from e2e_kit import LANES, Fleet, e2e_map, free_port, wait_for
+from e2e_kit import LANES, Fleet, free_port, wait_for
 from websockets.sync.client import connect
 
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(600)]  # replicas, agents, a fleet
@@ -58,12 +57,11 @@ class Replicas(Fleet):
     schema: str = field(default_factory=lambda: f"towfleet_replicas_{secrets.token_hex(4)}")
     ports: dict[str, int] = field(default_factory=lambda: {"A": free_port(), "B": free_port()})
 
+    pickup_x_m: float = 16.0  # short lanes: the test is about the control side, not the drive
+    dest_x_m: float = 9.0
+
     def __post_init__(self) -> None:
         super().__post_init__()
-        # short lanes: the test is about the control side, not the drive
-        self.map_path.write_text(
-            yaml.safe_dump(e2e_map(pickup_x_m=16.0, dest_x_m=9.0), sort_keys=False)
-        )
         self.db_url = POSTGRES_URL
         self.env["TOWFLEET_DATABASE_SCHEMA"] = self.schema
 

@@ -31,7 +31,8 @@ TOPICS = ("order", "instantActions", "state", "visualization", "connection", "fa
 
 @pytest.fixture(scope="module")
 def mixed(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Fleet, Sniffer]]:
-    fleet = Fleet(Path(tmp_path_factory.mktemp("mixed")), speed=4.0)
+    # short lanes: the test is about two transports side by side, not the drive
+    fleet = Fleet(Path(tmp_path_factory.mktemp("mixed")), speed=4.0, pickup_x_m=16.0, dest_x_m=9.0)
     interface = f"tf-{secrets.token_hex(4)}"
     fleet.use_broker(interface)
     sniffer = Sniffer(f"{interface}/#")

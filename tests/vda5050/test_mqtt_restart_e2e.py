@@ -16,11 +16,10 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-import yaml
 from broker_sniffer import clear_retained
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "e2e"))
-from e2e_kit import Fleet, e2e_map, wait_for
+from e2e_kit import Fleet, wait_for
 
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(300)]
 PHASES = ["queued", "assigned", "to_pickup", "docking", "towing", "undocking", "completed"]
@@ -28,10 +27,8 @@ PHASES = ["queued", "assigned", "to_pickup", "docking", "towing", "undocking", "
 
 @pytest.fixture
 def fleet(tmp_path: Path) -> Iterator[Fleet]:
-    fleet = Fleet(tmp_path, speed=4.0)
-    fleet.map_path.write_text(  # short lanes: the test is about the restart, not the drive
-        yaml.safe_dump(e2e_map(pickup_x_m=16.0, dest_x_m=9.0), sort_keys=False)
-    )
+    # short lanes: the test is about the restart, not the drive
+    fleet = Fleet(tmp_path, speed=4.0, pickup_x_m=16.0, dest_x_m=9.0)
     interface = f"tf-{secrets.token_hex(4)}"
     fleet.use_broker(interface)
     try:
