@@ -197,7 +197,10 @@ async def test_a_silent_robot_stalls_its_ride_which_resumes_from_the_agents_prog
 async def test_an_agent_that_lost_its_order_while_towing_gets_the_rest_of_the_ride(
     database: DatabaseTarget, ward: HospitalMap
 ) -> None:
-    async with running(database, ward, agents=("tow-1",)) as kit:
+    # The stall comes from the closed link, at once; the hub's heartbeat timeout (the kit's
+    # 1 s) only decides when a silent open link is dropped. At 1 s a loaded machine starved
+    # the restarted link past it: a second, genuine stall, which the check below forbids.
+    async with running(database, ward, agents=("tow-1",), heartbeat_timeout_s=5.0) as kit:
         before = await kit.agent("tow-1", x=2.0, y=2.0, script=Script(hold_at=1))
         ride = await kit.request_ride("Lobby", "Ward A")
         await kit.ride_until(ride["id"], "towing")
