@@ -6,23 +6,35 @@ import contextlib
 import io
 import json
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 from cli.main import main
 
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(180)]  # a fleet run
+SIM_S = 5  # [s] simulated
 
 
-def test_two_agents_on_one_floor_report_the_fleet_figures() -> None:
+@pytest.fixture(scope="module")
+def traced_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, Any], Path]:
+    """One fleet run, with people, an obstacle and a trace, for the figures and the trace
+    tests both: a fleet's start (dispatcher, shard processes) is most of each run's time."""
+    trace = tmp_path_factory.mktemp("fleet") / "trace"
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
-        code = main(["bench", "fleet", "--robots", "2", "--sim-seconds", "4", "--people", "3",
-                     "--obstacles", "1", "--json"])  # fmt: skip
+        code = main(["bench", "fleet", "--robots", "2", "--sim-seconds", str(SIM_S),
+                     "--people", "3", "--obstacles", "1", "--json", "--trace", str(trace)])  # fmt: skip
     assert code == 0
-    result = json.loads(out.getvalue())
+    return json.loads(out.getvalue()), trace
+
+
+def test_two_agents_on_one_floor_report_the_fleet_figures(
+    traced_run: tuple[dict[str, Any], Path],
+) -> None:
+    result, _ = traced_run
     assert result["robots"] == 2 and result["camera_hz"] == 15.0
-    assert result["sim_seconds"] == pytest.approx(4.0, abs=0.05)
+    assert result["sim_seconds"] == pytest.approx(SIM_S, abs=0.05)
     assert result["real_time_factor"] > 0.0
     assert result["connected_at_end"] == 2  # both agents held their links to the dispatcher
     assert result["rides_requested"] == 2  # one ride per robot while the pickups allow
@@ -41,16 +53,12 @@ def test_two_agents_on_one_floor_report_the_fleet_figures() -> None:
 
 
 def test_a_traced_fleet_run_writes_every_robot_each_second_and_the_traffic_table(
-    tmp_path: Path,
+    traced_run: tuple[dict[str, Any], Path],
 ) -> None:
-    trace = tmp_path / "trace"
-    with contextlib.redirect_stdout(io.StringIO()):
-        code = main(["bench", "fleet", "--robots", "2", "--sim-seconds", "5", "--json",
-                     "--trace", str(trace)])  # fmt: skip
-    assert code == 0
+    _, trace = traced_run
     rows = [json.loads(line) for f in sorted(trace.glob("shard-*.jsonl")) for line in f.open()]
     assert {r["robot"] for r in rows} == {"fleet-01", "fleet-02"}
-    assert len(rows) == 2 * 5  # each robot once a simulated second, t = 0 .. 4
+    assert len(rows) == 2 * SIM_S  # each robot once a simulated second, t = 0 .. 4
     assert all(len(r["pose"]) == 3 and r["phase"] and r["connected"] for r in rows)
     staff = [json.loads(line) for line in (trace / "dispatcher.jsonl").open()]
     assert staff and all(d["traffic"]["enabled"] for d in staff)
