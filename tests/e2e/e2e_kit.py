@@ -146,8 +146,9 @@ class Fleet:
     def start_dispatcher(self) -> None:
         self._spawn("dispatcher", ["serve", "--port", str(self.port), "--database-url", self.db_url,
                                    "--map", str(self.map_path)])  # fmt: skip
+        # 90 s: at load average ~18 a restarted dispatcher had not begun serving after 30 s
         wait_for("the dispatcher", lambda: httpx.get(f"{self.url}/healthz").status_code == 200,
-                 timeout_s=30)  # fmt: skip
+                 timeout_s=90)  # fmt: skip
 
     def use_broker(self, interface: str) -> None:
         """Serve VDA 5050 robots too, on the local Mosquitto under topics ``interface/v2/...``."""
