@@ -129,10 +129,11 @@ async def test_a_chair_30_cm_off_waits_for_staff_and_docks_after_the_retry(
         async with connect(url, proxy=None) as stream:
             listening = asyncio.create_task(collect(stream, updates))
             ride = await kit.request_ride("ward", "xray", wheelchair_model=MODEL)
-            blocked = await ride_where(kit, ride["id"], lambda r: r["docking_blocked"],
+            blocked = await ride_where(kit, ride["id"], reported,
                                        "the robot's report", timeout_s=300.0)  # fmt: skip
+            report = blocked["docking_blocked"]
+            await streamed(updates, report, timeout_s=10.0)
             listening.cancel()
-        report = blocked["docking_blocked"]
         assert blocked["status"] == "docking", blocked
         found = MEASURED.search(report)
         assert found is not None, report
@@ -160,9 +161,32 @@ async def test_a_chair_30_cm_off_waits_for_staff_and_docks_after_the_retry(
         )
 
 
+def reported(ride: dict[str, Any]) -> bool:
+    """The report in the ride's view and in its audit log. The view's field can come first:
+    the robot's states carry the same warning (``chair_out_of_reach``) as its
+    ``dock_blocked`` event, and a state can be applied before the event's audit row is
+    committed; a loaded run saw the field with no audit row yet."""
+    return bool(ride["docking_blocked"]) and any(
+        "waits for staff" in (e["reason"] or "") for e in ride["events"]
+    )
+
+
 async def collect(stream: Any, into: list[dict[str, Any]]) -> None:
     async for raw in stream:
         into.append(json.loads(raw))
+
+
+async def streamed(updates: list[dict[str, Any]], report: str, *, timeout_s: float) -> None:
+    """Wait for ``report`` in a ``ride.updated`` event. The stream sends after the commit
+    that REST already shows, so a poll that sees the report can be ahead of the event:
+    cancelling the listener at once could lose it (more likely the more loaded the machine)."""
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + timeout_s
+    while report not in [u["data"]["docking_blocked"] for u in updates]:
+        if loop.time() > deadline:
+            seen = [u["data"]["docking_blocked"] for u in updates]
+            raise AssertionError(f"no ride.updated with {report!r} in {timeout_s} s: {seen}")
+        await asyncio.sleep(0.05)
 
 
 async def test_a_chair_nobody_moves_fails_the_ride_with_the_reason_at_the_limit(
