@@ -20,7 +20,7 @@ from e2e_kit import DEPOT_X_M, LANES, STALL_FAIL_S, Fleet, wait_for
 
 # Generous waits: on a machine loaded far past its two cores the paced agents fall
 # behind real time (a ride takes longer, its outcome is the same); quiet, the
-# file takes about 2 minutes.
+# file takes under 3 minutes (it took about 3 on 30 m lanes).
 pytestmark = [
     pytest.mark.e2e,
     pytest.mark.timeout(900),
