@@ -102,10 +102,15 @@ class Fleet:
     procs: dict[str, subprocess.Popen[bytes]] = field(default_factory=dict)
     tokens: dict[str, str] = field(default_factory=dict)
     vda_interface: str = "uagv"
+    # where ``e2e_map`` puts each lane's stops: a test about the control side, not the
+    # drive, shortens its rides (16 and 9 m: half the distance, half the wall time)
+    pickup_x_m: float = 30.0
+    dest_x_m: float = 15.0
 
     def __post_init__(self) -> None:
         self.map_path = self.folder / "e2e.yaml"
-        self.map_path.write_text(yaml.safe_dump(e2e_map(), sort_keys=False))
+        floor = e2e_map(pickup_x_m=self.pickup_x_m, dest_x_m=self.dest_x_m)
+        self.map_path.write_text(yaml.safe_dump(floor, sort_keys=False))
         self.db_url = f"sqlite:///{self.folder / 'dispatcher.db'}"
         self.env = {**os.environ, "PYTHONPATH": str(REPO), "TOWFLEET_HEARTBEAT_TIMEOUT_S": "5",
                     "TOWFLEET_STALL_REQUEUE_S": "600", "TOWFLEET_STALL_FAIL_S": str(STALL_FAIL_S),
@@ -141,8 +146,9 @@ class Fleet:
     def start_dispatcher(self) -> None:
         self._spawn("dispatcher", ["serve", "--port", str(self.port), "--database-url", self.db_url,
                                    "--map", str(self.map_path)])  # fmt: skip
+        # 90 s: at load average ~18 a restarted dispatcher had not begun serving after 30 s
         wait_for("the dispatcher", lambda: httpx.get(f"{self.url}/healthz").status_code == 200,
-                 timeout_s=30)  # fmt: skip
+                 timeout_s=90)  # fmt: skip
 
     def use_broker(self, interface: str) -> None:
         """Serve VDA 5050 robots too, on the local Mosquitto under topics ``interface/v2/...``."""
