@@ -31,6 +31,7 @@ from protocol.robot import RobotSpec, WheelchairModel
 from robot_agent.control.allocation import chair_pose_from_robot
 from robot_agent.control.controllers import make_controller
 from robot_agent.control.hitch import HitchEstimator
+from robot_agent.control.image_line import StraightTapeView
 from robot_agent.control.interface import (
     ControllerName,
     DriveMode,
@@ -165,6 +166,7 @@ class LaneFollower:
         self._latch = CornerLatch(paper_release=self._s.corner_release == "paper")
         self._c2_T_c1 = frames.c2_T_c1(robot)
         self._c2_T_r = robot.pose_sensor.robot_T_c2().inverse()
+        self._straight_tape = StraightTapeView(robot.camera.robot_T_c1())
         self._poses = PoseHistory()
         self._stop = stop
         self._hitch = hitch
@@ -240,6 +242,7 @@ class LaneFollower:
         if color != self._color:
             self._color = color
             self._latch.reset()
+            self._straight_tape.clear()
 
     @property
     def path_end(self) -> PathEnd | None:
@@ -286,8 +289,9 @@ class LaneFollower:
         robot_pose = reading.g_T_c2.compose(self._c2_T_r)
         chair = self._chair_pose(reading.stamp_s, robot_pose)
         ref = robot_pose if chair is None else chair
-        processed, event = self._camera(now, np.array([ref.x_m, ref.y_m]))
         twist = body_twist(self._hw.read_wheel_speeds(), self._robot.drive)
+        self._straight_tape.advance(now, twist, dt)
+        processed, event = self._camera(now, np.array([ref.x_m, ref.y_m]))
         speed = float(twist[0]) if chair is not None else float(math.hypot(twist[0], twist[1]))
         self._travelled_m += abs(speed) * dt
         state = TrackingState(robot_pose, chair, speed)
@@ -297,6 +301,7 @@ class LaneFollower:
             lane=self._lane,
             stop_distance_m=self._stop_distance(ref),
             at_corner=self._at_corner(ref),
+            seen_line=self._straight_tape.line_now(),
         )
         self._hw.set_wheel_speeds(out.wheel_radps)
         self._update_status(out)
@@ -367,8 +372,10 @@ class LaneFollower:
             self._take_waypoints(
                 fresh, reference_xy, use_prior=seen_lane, placed_tape=seen_lane or from_map
             )
-        if self._lane is not None and obs.straight and self._latch.frozen_arc_g is None:
+        straight = self._lane is not None and obs.straight and self._latch.frozen_arc_g is None
+        if straight and self._lane is not None:
             self._lane = replace(self._lane, straight=True)
+        self._straight_tape.observe(done.frame.stamp_s, obs.centreline_c1 if straight else None)
         return None if event == "none" else event
 
     def _corner_from_map(self, corner_g: FloatArray) -> FloatArray:

@@ -162,11 +162,13 @@ class AgentSettings(BaseSettings):
         ),
     )
 
-    image_servo_on_straights: bool = Field(
-        default=False,
+    image_line_on_straights: bool = Field(
+        default=True,
         description=(
-            "towing, paper law: where the view shows one straight tape and no corner is being "
-            "rounded, steer from the image (the visual servo's law), waypoints elsewhere"
+            "towing, the settings' law: where the view shows one straight tape, no corner is "
+            "being rounded and the path ahead is straight and agrees with it, hold the axle "
+            "on the line the current image measures (control/image_line.py), not on the "
+            "waypoints the pose readings placed"
         ),
     )
 
@@ -348,7 +350,7 @@ PAPER_EXACT: dict[str, Any] = {
     "standalone_advance_lookahead_m": 0.0,
     "speed_profile": False,
     "corner_release": "paper",
-    "image_servo_on_straights": False,
+    "image_line_on_straights": False,
     "tight_arc_controller": None,
     "corner_controller": None,
 }

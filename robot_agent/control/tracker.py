@@ -32,6 +32,7 @@ from protocol.robot import MecanumSpec
 from robot_agent.control.blended_stanley import advance_index, lookahead_index, waypoint_passed
 from robot_agent.control.controllers import make_controller
 from robot_agent.control.hitch import hitched_towing_twist, straight_hitch
+from robot_agent.control.image_line import SeenLine, axle_errors
 from robot_agent.control.interface import (
     ChassisCommand,
     Controller,
@@ -42,6 +43,7 @@ from robot_agent.control.interface import (
 )
 from robot_agent.control.limits import limit_yaw_rate, shape_course
 from robot_agent.control.mecanum import saturate_twist
+from robot_agent.control.path_preview import path_frame, path_heading, preview_yaw_rate
 from robot_agent.control.speed_profile import (
     SpeedPlanner,
     SpeedStep,
@@ -50,11 +52,14 @@ from robot_agent.control.speed_profile import (
     towing_wheel_speed_limit,
     waypoint_limits,
 )
-from robot_agent.control.visual_servo import visual_servo_yaw_rate
 from robot_agent.settings import AgentSettings
 
 STRAIGHT_AHEAD_M = 1.5  # [m] of path ahead that must be straight (axle to the view)
 TIGHT_WINDOW = 6  # waypoints past the progress index checked for a tight arc
+# the image's line steers only where the path says the same, within (drift left over
+# between frames is millimetres; a path beside the tape, a transfer, is more)
+LINE_AGREEMENT_M = 0.03  # [m] of the axle's cross-track
+LINE_AGREEMENT_RAD = 0.05  # [rad] of its heading error
 TrackerStatus = Literal["tracking", "stopping", "stopped", "lane_lost"]
 
 
@@ -87,9 +92,10 @@ class LaneTracker:
         seat_offset_m: float = 0.0,
         schedule: bool = False,
     ) -> None:
-        """``schedule``: towing, hand the steering to the image's law on straights
-        (``image_servo_on_straights``) and to ``tight_arc_controller`` on tight arcs;
-        False: ``controller`` alone, everywhere."""
+        """``schedule``: towing, steer on the image's line on straights
+        (``image_line_on_straights``), hand the steering to ``tight_arc_controller`` on
+        tight arcs and to ``corner_controller`` on corners; False: ``controller`` alone,
+        everywhere."""
         if mode == "towing" and l_v_m <= 0.0:
             raise ValueError(f"towing needs the chair's l_v_m > 0, got {l_v_m}")
         self.controller = controller
@@ -180,10 +186,12 @@ class LaneTracker:
         lane: LaneObservation | None = None,
         stop_distance_m: float | None = None,
         at_corner: bool = False,
+        seen_line: SeenLine | None = None,
     ) -> TrackerOutput:
         """One control step from the estimated state; ``stop_distance_m`` along the path;
         ``at_corner``: the reference point is on a taped corner's rounding (the settings'
-        ``corner_controller`` steers there, with the default law)."""
+        ``corner_controller`` steers there, with the default law); ``seen_line``: the
+        straight tape the newest frame shows, in R now (image_line.py)."""
         if state.mode != self.mode:
             raise ValueError(f"tracker is in {self.mode} mode but the state is {state.mode}")
         lost = self._update_indices(state) if self.controller.uses_waypoints else lane is None
@@ -206,7 +214,7 @@ class LaneTracker:
             raw = (
                 self._corner_law.compute(state, target, dt_s)
                 if at_corner and self._corner_law is not None
-                else self._steer(state, target, dt_s)
+                else self._steer(state, target, dt_s, seen_line)
             )
         return self._drive_command(
             raw,
@@ -216,23 +224,54 @@ class LaneTracker:
             state.robot_pose.yaw_rad,
         )
 
-    def _steer(self, state: TrackingState, target: TrackingTarget, dt_s: float) -> ChassisCommand:
+    def _steer(
+        self,
+        state: TrackingState,
+        target: TrackingTarget,
+        dt_s: float,
+        seen_line: SeenLine | None,
+    ) -> ChassisCommand:
         """The controller's command; towing on a straight tape in view with
-        ``image_servo_on_straights``, the image's law instead (visual_servo.py): it
-        steers from the tape seen now, without the pose sensor's drift."""
-        s, lane = self._s, target.lane
-        servo = s.image_servo_on_straights and self._schedule
-        if not (servo and lane is not None and lane.straight and self._straight_ahead()):
-            if self._tight_law is not None and self._tight_ahead():
-                return self._tight_law.compute(state, target, dt_s)
-            return self.controller.compute(state, target, dt_s)
-        omega = visual_servo_yaw_rate(
-            lane,
-            target.speed_mps,
-            offset_gain_per_m2=s.servo_offset_gain_per_m2,
-            angle_gain_per_m=s.servo_angle_gain_per_m,
+        ``image_line_on_straights``, the path law on the line the image measures
+        (image_line.py): it steers from the tape seen now, without the pose sensor's
+        read-out noise and drift."""
+        if self._schedule and self._s.image_line_on_straights and seen_line is not None:
+            command = self._steer_on_line(state, target, seen_line)
+            if command is not None:
+                return command
+        if self._tight_law is not None and self._tight_ahead():
+            return self._tight_law.compute(state, target, dt_s)
+        return self.controller.compute(state, target, dt_s)
+
+    def _steer_on_line(
+        self, state: TrackingState, target: TrackingTarget, line_r: SeenLine
+    ) -> ChassisCommand | None:
+        """omega = v (0 - k_psi wrap(e_psi - theta_e)) on the image's line (path_preview.py
+        with no curvature), where the path ahead is straight and agrees with the line
+        (None elsewhere: a path that leaves the tape, a transfer, a guide, is the path's)."""
+        chair = state.chair_pose
+        if chair is None or target.count < 2 or not self._straight_ahead():
+            return None
+        e, e_psi = axle_errors(line_r, self._hitch)
+        e_path, s_foot, s_mid, heading = path_frame(
+            np.array([chair.x_m, chair.y_m]), target.waypoints_g
         )
-        return ChassisCommand(target.speed_mps, omega, 0.0, lane.angle_rad, lane.offset_m)
+        e_psi_path = wrap_angle(chair.yaw_rad - path_heading(s_foot, s_mid, heading))
+        if abs(e - e_path) > LINE_AGREEMENT_M or abs(wrap_angle(e_psi - e_psi_path)) > (
+            LINE_AGREEMENT_RAD
+        ):
+            return None
+        s = self._s
+        omega, error = preview_yaw_rate(
+            e_psi,
+            e,
+            0.0,
+            0.0,
+            target.speed_mps,
+            lateral_gain_per_m2=s.preview_lateral_gain_per_m2,
+            heading_gain_per_m=s.preview_heading_gain_per_m,
+        )
+        return ChassisCommand(target.speed_mps, omega, 0.0, error, e)
 
     def _straight_ahead(self) -> bool:
         """The path from the reference point on, ``STRAIGHT_AHEAD_M`` of it (the chair's

@@ -18,7 +18,7 @@ from protocol.geometry import FloatArray, Pose2D
 from protocol.robot import WHEELCHAIR_CATALOG, MecanumSpec, RobotSpec
 from robot_agent.control.allocation import robot_pose_from_chair
 from robot_agent.control.controllers import make_controller
-from robot_agent.control.interface import LaneObservation as ControlLane
+from robot_agent.control.image_line import SeenLine
 from robot_agent.control.interface import TrackingState
 from robot_agent.control.tracker import LaneTracker
 from robot_agent.hardware import CameraFrame, PixelFrame, PoseReading
@@ -193,45 +193,64 @@ def _scheduled_tracker(settings: AgentSettings, *, schedule: bool) -> LaneTracke
     )
 
 
-SCHEDULED = AgentSettings(image_servo_on_straights=True, tight_arc_controller="pure-pursuit")
+SCHEDULED = AgentSettings(tight_arc_controller="pure-pursuit")
 
 
-def _steer_on(path: FloatArray, settings: AgentSettings, *, schedule: bool) -> float:
-    """The yaw rate per metre driven with the chair 3 cm left of the start of ``path``
-    and the image showing the tape 2 cm right, straight."""
+def _steer_on(
+    path: FloatArray,
+    settings: AgentSettings,
+    *,
+    schedule: bool,
+    tape_right_of_robot_m: float = 0.02,
+) -> float:
+    """The yaw rate per metre driven with the chair 1 cm left of the start of ``path``
+    and the image showing a straight tape ``tape_right_of_robot_m`` right of the robot
+    centre, along the robot's heading."""
     tracker = _scheduled_tracker(settings, schedule=schedule)
     yaws = np.arctan2(*np.gradient(path, axis=0).T[::-1])
     tracker.set_waypoints(path, yaws)
-    lane = ControlLane(ahead_m=0.25, offset_m=-0.02, angle_rad=0.0, straight=True)
-    chair = Pose2D(float(path[0, 0]) - 0.05, float(path[0, 1]) + 0.03, float(yaws[0]))
+    line = SeenLine(0.5, -tape_right_of_robot_m, 0.0)
+    chair = Pose2D(float(path[0, 0]) - 0.05, float(path[0, 1]) + 0.01, float(yaws[0]))
     state = _chair_state(chair, 0.4)
-    for _ in range(50):  # reach speed, so every law is asked for something
-        out = tracker.step(state, 0.01, lane=lane)
+    for _ in range(100):  # reach speed and settle the shaped yaw rate
+        out = tracker.step(state, 0.01, seen_line=line)
     assert out.command.speed_mps > 0.05
     return out.command.yaw_rate_radps / out.command.speed_mps
 
 
-def test_the_paper_profile_has_no_schedule_of_laws() -> None:
+def test_the_paper_profile_steers_on_its_waypoints_alone() -> None:
     paper = AgentSettings.paper_exact()
-    assert paper.image_servo_on_straights is False and paper.tight_arc_controller is None
-    ours = AgentSettings()  # the schedule is off by default too: it is opt-in (docs/control.md)
-    assert ours.image_servo_on_straights is False and ours.tight_arc_controller is None
+    assert paper.image_line_on_straights is False and paper.tight_arc_controller is None
+    ours = AgentSettings()  # the image's line on straights by default; tight arcs opt-in
+    assert ours.image_line_on_straights is True and ours.tight_arc_controller is None
 
 
-def test_on_a_straight_in_view_the_schedule_steers_by_the_image() -> None:
+def test_on_a_straight_in_view_the_schedule_steers_on_the_images_line() -> None:
     straight = np.column_stack([np.arange(0.0, 3.0, 0.1), np.zeros(30)])
-    ours = SCHEDULED
-    servo = _steer_on(straight, ours, schedule=True)
+    ours = AgentSettings()
+    image = _steer_on(straight, ours, schedule=True)
     alone = _steer_on(straight, ours, schedule=False)
+    # the image puts the axle 2 cm left of the tape, the waypoints 1 cm: the preview
+    # law's omega / v = -k_psi atan(k_e e / k_psi) on each
+    k_e, k_psi = ours.preview_lateral_gain_per_m2, ours.preview_heading_gain_per_m
+    assert image == pytest.approx(-k_psi * math.atan(k_e * 0.02 / k_psi), rel=0.02)
+    assert alone == pytest.approx(-k_psi * math.atan(k_e * 0.01 / k_psi), rel=0.02)
+    # a tape 8 cm off the path (a route beside it, a transfer) is not the path: waypoints
+    beside = _steer_on(straight, ours, schedule=True, tape_right_of_robot_m=0.08)
+    assert beside == pytest.approx(alone, abs=1e-9)
+    # the paper's profile has no schedule: its law alone either way
     paper = AgentSettings.paper_exact()
     paper_scheduled = _steer_on(straight, paper, schedule=True)
-    # the image says: tape 2 cm to the right -> turn right; the waypoints say 3 cm left of
-    # the lane -> also right, but by another amount
-    assert servo < 0 and alone < 0
-    assert servo == pytest.approx(ours.servo_offset_gain_per_m2 * -0.02, rel=0.05)
-    assert abs(servo - alone) > 0.01
-    # the paper's profile has no schedule: its law alone either way
     assert paper_scheduled == pytest.approx(_steer_on(straight, paper, schedule=False), abs=1e-12)
+
+
+def test_the_images_line_does_not_steer_where_the_path_ahead_bends() -> None:
+    angles = np.linspace(0.0, math.pi / 4, 16)
+    bend = np.column_stack([1.5 * np.sin(angles), 1.5 - 1.5 * np.cos(angles)])
+    ours = AgentSettings()
+    assert _steer_on(bend, ours, schedule=True) == pytest.approx(
+        _steer_on(bend, ours, schedule=False), abs=1e-9
+    )
 
 
 def test_on_a_tight_arc_the_schedule_hands_the_steering_to_pure_pursuit() -> None:
