@@ -157,7 +157,6 @@ class LaneFollower:
                 else 0.0
             ),
             schedule=schedule,
-            view_reach_m=self._l_v + robot.camera.robot_T_c1().x_m + VisionSettings().bev_x_max_m,
         )
         self._frames = PerceptionQueue(
             perception or LanePerception(robot.camera),

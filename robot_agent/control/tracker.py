@@ -54,7 +54,7 @@ from robot_agent.control.speed_profile import (
 )
 from robot_agent.settings import AgentSettings
 
-STRAIGHT_AHEAD_M = 1.5  # [m] of path ahead that must be straight without a view reach
+STRAIGHT_AHEAD_M = 1.5  # [m] of path ahead that must be straight (axle to the view)
 TIGHT_WINDOW = 6  # waypoints past the progress index checked for a tight arc
 # the image's line steers only where the path says the same, within (drift left over
 # between frames is millimetres; a path beside the tape, a transfer, is more)
@@ -91,14 +91,11 @@ class LaneTracker:
         l_v_m: float = 0.0,
         seat_offset_m: float = 0.0,
         schedule: bool = False,
-        view_reach_m: float = STRAIGHT_AHEAD_M,
     ) -> None:
         """``schedule``: towing, steer on the image's line on straights
         (``image_line_on_straights``), hand the steering to ``tight_arc_controller`` on
         tight arcs and to ``corner_controller`` on corners; False: ``controller`` alone,
-        everywhere. ``view_reach_m``: from the reference point to the far edge of the
-        camera's view, all of which must be straight path for the image's line to steer
-        (a curve entering the far view tilts the line, and the axle is 2 m behind it)."""
+        everywhere."""
         if mode == "towing" and l_v_m <= 0.0:
             raise ValueError(f"towing needs the chair's l_v_m > 0, got {l_v_m}")
         self.controller = controller
@@ -117,7 +114,6 @@ class LaneTracker:
             else None
         )
         self._s = settings
-        self._view_reach_m = view_reach_m
         self._drive = drive
         self._l_v = l_v_m
         self._seat_m = seat_offset_m
@@ -278,14 +274,14 @@ class LaneTracker:
         return ChassisCommand(target.speed_mps, omega, 0.0, error, e)
 
     def _straight_ahead(self) -> bool:
-        """The path from the reference point on, ``view_reach_m`` of it (the chair's way
-        to the view and the view), is one straight line within
+        """The path from the reference point on, ``STRAIGHT_AHEAD_M`` of it (the chair's
+        way to the view, beyond it predictions may bend), is one straight line within
         ``straight_path_tolerance_m``: not only the view."""
         key = (id(self._waypoints), self._progress)
         if self._straight is None or self._straight[0] != key:
             pts = self._waypoints[self._progress :]
             steps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-            pts = pts[: int(np.searchsorted(np.cumsum(steps), self._view_reach_m)) + 1]
+            pts = pts[: int(np.searchsorted(np.cumsum(steps), STRAIGHT_AHEAD_M)) + 1]
             self._straight = (key, _is_line(pts, self._s.straight_path_tolerance_m))
         return self._straight[1]
 
