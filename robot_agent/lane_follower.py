@@ -166,7 +166,12 @@ class LaneFollower:
         self._latch = CornerLatch(paper_release=self._s.corner_release == "paper")
         self._c2_T_c1 = frames.c2_T_c1(robot)
         self._c2_T_r = robot.pose_sensor.robot_T_c2().inverse()
-        self._straight_tape = StraightTapeView(robot.camera.robot_T_c1())
+        # the image's line on straights (towing, the settings' law only): its odometry
+        self._straight_tape = (
+            StraightTapeView(robot.camera.robot_T_c1())
+            if schedule and mode == "towing" and self._s.image_line_on_straights
+            else None
+        )
         self._poses = PoseHistory()
         self._stop = stop
         self._hitch = hitch
@@ -242,7 +247,8 @@ class LaneFollower:
         if color != self._color:
             self._color = color
             self._latch.reset()
-            self._straight_tape.clear()
+            if self._straight_tape is not None:
+                self._straight_tape.clear()
 
     @property
     def path_end(self) -> PathEnd | None:
@@ -290,7 +296,8 @@ class LaneFollower:
         chair = self._chair_pose(reading.stamp_s, robot_pose)
         ref = robot_pose if chair is None else chair
         twist = body_twist(self._hw.read_wheel_speeds(), self._robot.drive)
-        self._straight_tape.advance(now, twist, dt)
+        if self._straight_tape is not None:
+            self._straight_tape.advance(now, twist, dt)
         processed, event = self._camera(now, np.array([ref.x_m, ref.y_m]))
         speed = float(twist[0]) if chair is not None else float(math.hypot(twist[0], twist[1]))
         self._travelled_m += abs(speed) * dt
@@ -301,7 +308,7 @@ class LaneFollower:
             lane=self._lane,
             stop_distance_m=self._stop_distance(ref),
             at_corner=self._at_corner(ref),
-            seen_line=self._straight_tape.line_now(),
+            seen_line=None if self._straight_tape is None else self._straight_tape.line_now(),
         )
         self._hw.set_wheel_speeds(out.wheel_radps)
         self._update_status(out)
@@ -375,7 +382,8 @@ class LaneFollower:
         straight = self._lane is not None and obs.straight and self._latch.frozen_arc_g is None
         if straight and self._lane is not None:
             self._lane = replace(self._lane, straight=True)
-        self._straight_tape.observe(done.frame.stamp_s, obs.centreline_c1 if straight else None)
+        if self._straight_tape is not None:
+            self._straight_tape.observe(done.frame.stamp_s, obs.centreline_c1 if straight else None)
         return None if event == "none" else event
 
     def _corner_from_map(self, corner_g: FloatArray) -> FloatArray:

@@ -163,12 +163,13 @@ class AgentSettings(BaseSettings):
     )
 
     image_line_on_straights: bool = Field(
-        default=True,
+        default=False,
         description=(
             "towing, the settings' law: where the view shows one straight tape, no corner is "
             "being rounded and the path ahead is straight and agrees with it, hold the axle "
             "on the line the current image measures (control/image_line.py), not on the "
-            "waypoints the pose readings placed"
+            "waypoints the pose readings placed; opt-in until the demo ride of seed 5 "
+            "(11 cm r.m.s. with it, 2.1 cm without) is understood (docs/control.md)"
         ),
     )
 

@@ -194,6 +194,7 @@ def _scheduled_tracker(settings: AgentSettings, *, schedule: bool) -> LaneTracke
 
 
 SCHEDULED = AgentSettings(tight_arc_controller="pure-pursuit")
+LINE = AgentSettings(image_line_on_straights=True)
 
 
 def _steer_on(
@@ -221,13 +222,13 @@ def _steer_on(
 def test_the_paper_profile_steers_on_its_waypoints_alone() -> None:
     paper = AgentSettings.paper_exact()
     assert paper.image_line_on_straights is False and paper.tight_arc_controller is None
-    ours = AgentSettings()  # the image's line on straights by default; tight arcs opt-in
-    assert ours.image_line_on_straights is True and ours.tight_arc_controller is None
+    ours = AgentSettings()  # both opt-in for now (docs/control.md)
+    assert ours.image_line_on_straights is False and ours.tight_arc_controller is None
 
 
 def test_on_a_straight_in_view_the_schedule_steers_on_the_images_line() -> None:
     straight = np.column_stack([np.arange(0.0, 3.0, 0.1), np.zeros(30)])
-    ours = AgentSettings()
+    ours = LINE
     image = _steer_on(straight, ours, schedule=True)
     alone = _steer_on(straight, ours, schedule=False)
     # the image puts the axle 2 cm left of the tape, the waypoints 1 cm: the preview
@@ -247,7 +248,7 @@ def test_on_a_straight_in_view_the_schedule_steers_on_the_images_line() -> None:
 def test_the_images_line_does_not_steer_where_the_path_ahead_bends() -> None:
     angles = np.linspace(0.0, math.pi / 4, 16)
     bend = np.column_stack([1.5 * np.sin(angles), 1.5 - 1.5 * np.cos(angles)])
-    ours = AgentSettings()
+    ours = LINE
     assert _steer_on(bend, ours, schedule=True) == pytest.approx(
         _steer_on(bend, ours, schedule=False), abs=1e-9
     )
