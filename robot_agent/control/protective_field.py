@@ -36,6 +36,14 @@ blocked, with what the depth profile suggests it is.
 Bins without depth (nan) straight ahead are nothing seen, unless most of the
 central bins are empty at once: then something is closer than the sensor's
 minimum range, and the field treats it as an obstacle at that range.
+
+A tight turn sweeps the robot's flank into what stands beside it, out of the depth
+camera's 87 degree view (a person on the tape just past a corner's vertex stands 80
+degrees to the left of a robot entering the corner): the flank rangers' echoes
+(``ranger_points_r``: an echo at range r may come from anywhere across the beam, so
+``RANGER_POINTS`` points across it at r) join the depth returns in the corridor
+test. On a straight or a gentle curve the corridor never reaches beside the robot,
+so they count only where the turn carries the robot onto them.
 """
 
 from __future__ import annotations
@@ -47,13 +55,14 @@ from typing import Literal
 import numpy as np
 
 from protocol.geometry import FloatArray
-from protocol.robot import DepthSpec
-from robot_agent.hardware import RangeProfile
+from protocol.robot import DepthSpec, RangerSpec
+from robot_agent.hardware import RangeProfile, RangerReading
 
 ObstacleGuess = Literal["person", "object", "robot", "obstacle"]
 FieldMode = Literal["clear", "slowing", "emergency", "held"]
 NoticeKind = Literal["blocked", "unblocked", "emergency_stop"]
-MAX_CURVATURE_PER_M = 1.0  # [1/m] the corridor bends no tighter than this
+MAX_CURVATURE_PER_M = 3.0  # [1/m] the corridor bends no tighter than this (a corner arc: 0.4 m)
+TIGHT_TURN_PER_M = 1.0  # [1/m] held on a turn tighter than this, wait for a clear corridor
 CLUSTER_BINS = 2  # a return counts if a bin this close on either side confirms it
 CLUSTER_TOL_M = 0.05  # [m] ... with a range this close
 CLUSTER_TOL_REL = 0.03  # ... or this share of the range, if larger (the noise grows as d^2)
@@ -140,6 +149,23 @@ def profile_points_r(
     return np.column_stack(
         [depth.mount_x_m + r[ok] * np.cos(b), depth.mount_y_m + r[ok] * np.sin(b)]
     )
+
+
+RANGER_POINTS = 7  # points across a ranger's beam at the range of its echo
+
+
+def ranger_points_r(specs: tuple[RangerSpec, ...], reading: RangerReading) -> FloatArray:
+    """(N, 2) points in R where the rangers' echoes may lie (module docstring)."""
+    out = []
+    spread = np.linspace(-1.0, 1.0, RANGER_POINTS)
+    for spec, r in zip(specs, reading.ranges_m, strict=False):
+        if not math.isfinite(r):
+            continue
+        b = spec.yaw_rad + spec.beam_half_angle_rad * spread
+        out.append(
+            np.column_stack([spec.mount_x_m + r * np.cos(b), spec.mount_y_m + r * np.sin(b)])
+        )
+    return np.vstack(out) if out else np.zeros((0, 2))
 
 
 def corridor_distances_m(
@@ -231,14 +257,25 @@ class ProtectiveField:
         self._frame_at_r: tuple[float, float] | None = None  # the last frame's nearest, in R
         self._at_r: tuple[float, float] | None = None  # ... of the frame in force
         self._since_frame_m = 0.0  # driven since that frame
+        self._curvature = 0.0  # [1/m] of the corridor of the last frame
 
     # --- the maths per frame -----------------------------------------------------------
     def measure(
-        self, profile: RangeProfile, *, curvature_per_m: float, half_width_m: float, front_m: float
+        self,
+        profile: RangeProfile,
+        *,
+        curvature_per_m: float,
+        half_width_m: float,
+        front_m: float,
+        beside_r: FloatArray | None = None,
     ) -> float:
-        """The clearance ahead in this frame (inf: clear)."""
+        """The clearance ahead in this frame (inf: clear); ``beside_r``: the flank
+        rangers' points (``ranger_points_r``), which count where the turn sweeps them."""
         s = self.s
+        self._curvature = curvature_per_m
         points = profile_points_r(profile, self.depth, confirmed_only=True)
+        if beside_r is not None and len(beside_r):
+            points = np.vstack([points, beside_r])
         along, hits = corridor_hits(
             points,
             curvature_per_m=curvature_per_m,
@@ -351,7 +388,10 @@ class ProtectiveField:
             return FieldCommand("emergency", 0.0, True)
         self.held_total_s += dt
         held_since = self._held_since if self._held_since is not None else t_s
-        if c > s.resume_m:
+        # on a tight turn the arc's length to what stands beside the turn shrinks faster
+        # than the robot drives (it swings round onto it): no creeping on, wait till clear
+        resume_m = s.resume_m if abs(self._curvature) <= TIGHT_TURN_PER_M else math.inf
+        if c > resume_m or (math.isinf(resume_m) and math.isinf(c)):
             self._clear_since = t_s if self._clear_since is None else self._clear_since
             if t_s - self._clear_since >= s.settle_s:
                 if self._reported:

@@ -11,7 +11,7 @@ plans on from standstill.
 from __future__ import annotations
 
 from protocol.robot import WheelchairModel
-from robot_agent.control.protective_field import FieldCommand
+from robot_agent.control.protective_field import FieldCommand, ranger_points_r
 from robot_agent.lane_follower import LaneFollower, StopAfterDistance
 from robot_agent.mission.context import MissionContext
 from robot_agent.mission.instant_actions import Brake
@@ -26,6 +26,7 @@ class RunGuard:
         self.command = FieldCommand("clear", None, False)  # the field's last ruling
         self.binds = False  # the field's stop, not the run's, is the one ahead
         self._hard_brake: Brake | None = None
+        self._driving_k = 0.0  # [1/m] the corridor's curvature when the robot last moved
         if ctx.guard is not None:
             ctx.guard.reset(ctx.hardware.now_s())
 
@@ -53,13 +54,20 @@ class RunGuard:
             return None
         hw = self._ctx.hardware
         now = hw.now_s()
+        # held by the field, the robot stands where it stopped and will drive on along
+        # the arc it stopped on: judge that corridor, not the straight one a halted
+        # follower reports (which let a robot stopped mid-corner for someone beside the
+        # turn drive on into them)
+        if speed_mps > 0.05 or guard.mode not in ("held", "emergency"):
+            self._driving_k = curvature_per_m
         clearance = None
         if guard.due(now):
             clearance = guard.measure(
                 hw.read_range_profile(),
-                curvature_per_m=curvature_per_m,
+                curvature_per_m=self._driving_k,
                 half_width_m=self.half_width_m(),
                 front_m=self._ctx.robot.drive.body_length_m / 2.0,
+                beside_r=ranger_points_r(self._ctx.robot.rangers, hw.read_rangers()),
             )
         self.command = guard.update(
             now,
