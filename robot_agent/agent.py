@@ -117,6 +117,7 @@ class RobotAgent:
             robot_id=self.robot_id,
             order_id=progress.order_id if progress else None,
             order_update_id=progress.order_update_id if progress else None,
+            order_status=progress.status if progress else None,
             last_node_id=progress.last_node_id if progress else None,
             last_node_index=progress.last_node_index if progress else None,
             edge_distance_done_m=progress.edge_distance_done_m if progress else 0.0,

@@ -33,6 +33,7 @@ def test_state_frames_validate_and_carry_the_order_progress() -> None:
     assert isinstance(state, State)
     State.model_validate(state.model_dump())  # a frame the dispatcher accepts
     assert state.order_id == ride.order.order_id and state.mode == "standalone"
+    assert state.order_status == "executing", "traffic releases what a robot left by it"
     assert state.driving and state.speed_mps > 0.3
     assert abs(state.pose.x_m - ride.world.truth.robot_pose("r1").x_m) < 0.05
     progress = agent.current_progress()
@@ -56,6 +57,7 @@ def test_events_reach_the_link_buffer_in_order_while_offline() -> None:
         sender.cancel()
 
     asyncio.run(drive())
+    assert agent.current_state().order_status == "finished"  # the order's end, for traffic
     buffered = agent.client.unacked_events
     assert [e.kind for e in buffered] == ["arrived", "docked", "arrived", "undocked", "completed"]
     assert [e.seq for e in buffered] == [1, 2, 3, 4, 5]
