@@ -37,11 +37,12 @@ is the graph "robot waits for robot"; a cycle in it is a deadlock
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Collection, Iterable
 from dataclasses import dataclass, field
 from typing import TypeVar
 
 from protocol.agent_link import Order
+from routing.traffic.convoy import reaches_first
 from routing.traffic.resources import ResourceMap, Step
 
 T = TypeVar("T")
@@ -82,13 +83,24 @@ class Plan:
     released_edges: int = 0
     edge: int = 0  # the edge the robot is on (= its last node index)
     done_m: float = 0.0  # driven along that edge
+    dock_node: int | None = None  # the node where it docks: nothing past it until docked
+    docked: bool = False
+
+    @property
+    def held_at_dock(self) -> bool:
+        """The base may not yet grow past the dock node (the robot has not docked)."""
+        return self.dock_node is not None and not self.docked
 
 
 def plan_of(order: Order, resources: ResourceMap, *, urgent: bool) -> Plan:
     """``order``'s edges as resource steps, ending where its last node lies."""
     edges = [resources.steps(e.lane_id, e.start_s_m, e.end_s_m, e.direction) for e in order.edges]
     last = order.nodes[-1].position
-    return Plan(edges, resources.at(last.lane_id, last.s_m), urgent=urgent)
+    docks = [
+        i for i, n in enumerate(order.nodes) if any(a.action_type == "dock" for a in n.actions)
+    ]
+    dock = docks[0] if docks and docks[0] < len(edges) else None
+    return Plan(edges, resources.at(last.lane_id, last.s_m), urgent=urgent, dock_node=dock)
 
 
 @dataclass
@@ -146,7 +158,8 @@ class TrafficTable:
             self.waits.get(robot_id),
         )
         try:
-            return self.admit(robot_id, Plan(plan.edges, plan.final, urgent=plan.urgent))
+            fresh = Plan(plan.edges, plan.final, urgent=plan.urgent, dock_node=plan.dock_node)
+            return self.admit(robot_id, fresh)
         finally:
             _put(self.holds, robot_id, holds)
             _put(self.plans, robot_id, old_plan)
@@ -210,6 +223,8 @@ class TrafficTable:
         plan = self.plans[robot_id]
         refusal: Refusal | None = None
         while plan.released_edges < len(plan.edges):
+            if plan.held_at_dock and plan.released_edges >= (plan.dock_node or 0):
+                break  # the way on from the pickup: once docked (a convoy may form behind)
             block = self._block(plan, plan.released_edges)
             steps = [s for k in block for s in plan.edges[k]]
             refusal = self.refusal(robot_id, steps) or self._robot_ahead(robot_id, plan, block)
@@ -217,10 +232,11 @@ class TrafficTable:
                 break
             plan.released_edges = block[-1] + 1
             self._hold_base(robot_id, plan)
-        if refusal is None and plan.final:
-            self.holds[robot_id].setdefault(plan.final, 0)
+        if refusal is None:
+            if plan.released_edges >= len(plan.edges) and plan.final:
+                self.holds[robot_id].setdefault(plan.final, 0)
             self.waits.pop(robot_id, None)
-        elif refusal is not None:
+        else:
             self.waits[robot_id] = refusal
         return Grant(plan.released_edges, refusal)
 
@@ -261,6 +277,25 @@ class TrafficTable:
                 return True
         return False
 
+    def standing_on_way(self, robot_id: str) -> list[str]:
+        """Robots with no order standing on ``robot_id``'s granted way ahead of it (they
+        connected, or stopped, there after the grant): it waits for them, held by its
+        protective field rather than by this table."""
+        plan = self.plans.get(robot_id)
+        if plan is None:
+            return []
+        way = self._base_ahead(plan)
+        out = []
+        for other, xy in self.standing_at.items():
+            if other == robot_id or other in self.plans:
+                continue
+            for k, st in way:
+                along = self.resources.along_step(st, xy[0], xy[1], within_m=IN_THE_WAY_M)
+                if along is not None and (k > plan.edge or along > plan.done_m + BESIDE_M):
+                    out.append(other)
+                    break
+        return out
+
     def _base_ahead(self, plan: Plan) -> list[tuple[int, Step]]:
         """The released steps the robot has still to drive, with their edge index."""
         out: list[tuple[int, Step]] = []
@@ -273,6 +308,8 @@ class TrafficTable:
         resource that is not the order's last node."""
         block = [k]
         while block[-1] < len(plan.edges) - 1:
+            if plan.held_at_dock and block[-1] + 1 == plan.dock_node:
+                break  # it waits in its own pickup's slot, docking
             last = plan.edges[block[-1]]
             if not last or not self.resources.resources[last[-1].resource].exclusive:
                 break
@@ -314,7 +351,11 @@ class TrafficTable:
         against = [
             rid
             for rid, claims in self._all_claims(robot_id).items()
-            if any((x, -d) in claims.get(res.corridor, set()) for x, d in wanted)
+            if any(
+                (x, -d) in claims.get(res.corridor, set())
+                and not self._past_my_chair(rid, robot_id, x, res.corridor)
+                for x, d in wanted
+            )
         ]
         if against:
             return Refusal(
@@ -328,6 +369,21 @@ class TrafficTable:
                     continue
                 return Refusal(r, (rid,), f"{r} is kept for urgent robot {rid}")
         return None
+
+    def reaches_first(self, other: str, first: str, then: Collection[str]) -> bool:
+        """Whether ``other`` drives into slot ``first`` before any of ``then``, not granted
+        it yet (``routing.traffic.convoy``)."""
+        plan = self.plans.get(other)
+        return plan is not None and reaches_first(plan, self.holds.get(other, {}), first, then)
+
+    def _past_my_chair(self, other: str, robot_id: str, resource: str, corridor: str) -> bool:
+        """Whether ``other`` comes to ``resource`` only past a slot where a chair waits
+        for ``robot_id``: it meets neither the chair nor this robot, which leaves ahead."""
+        return any(
+            self.reaches_first(other, slot, {resource})
+            for slot, rid in self.chairs.items()
+            if rid == robot_id and self.resources.resources[slot].corridor == corridor
+        )
 
     def _standing_ahead(self, other: str, step: Step) -> bool:
         xy = self.standing_at.get(other)

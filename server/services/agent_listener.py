@@ -358,8 +358,13 @@ class AgentListenerService:
 
         Not for another robot: where robots are is the traffic manager's own business
         (it reserved the floor for them), and one followed too closely is no obstacle
-        to route round."""
+        to route round. A depth camera cannot tell a robot from a bed: an obstacle seen
+        where traffic knows another robot stands is that robot (a traffic wait, resolved
+        in the wait-for graph), not a blocked resource."""
         if self.traffic is None or blocked.obstacle == "robot":
+            return
+        at = blocked.at
+        if at is not None and self.traffic.robot_near(robot_id, at.x, at.y) is not None:
             return
         resource = self.traffic.blockages.on_blocked(
             robot_id, what=blocked.obstacle, since=blocked.since

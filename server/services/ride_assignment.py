@@ -194,6 +194,7 @@ class Assigner:
                 if isinstance(outcome, Dispatch):
                     planned.append(outcome)
                     used.add(robot_id)
+                    self._chair_placed(ride.pickup, robot_id)
                     break
                 stander = outcome
                 if stander is None or stander in seen or stander in used:
@@ -240,6 +241,13 @@ class Assigner:
             return None
         urgent = ride.priority == "urgent"
         return Dispatch(ride.id, robot_id, order, ride.wheelchair_model, urgent)
+
+    def _chair_placed(self, pickup: str, robot_id: str) -> None:
+        """The ride's chair will stand on its pickup's slot: later rides of this pass are
+        not routed through it (two given in one pass, the far one behind the near one's
+        chair, waited for each other)."""
+        if self.traffic is not None and (slot := self.traffic.slot_of.get(pickup)) is not None:
+            self.traffic.table.chairs[slot] = robot_id
 
     def _stander(self, robot_id: str, *routes: Route) -> str | None:
         if self.traffic is None:

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from protocol.agent_link import Order, State
 from routing import Route
 from routing.orders import with_base
-from routing.traffic.allocation import Grant, Refusal, TrafficTable, find_cycle, plan_of
+from routing.traffic.allocation import Grant, Plan, Refusal, TrafficTable, find_cycle, plan_of
 from routing.traffic.resources import ResourceMap, Step
 from server.db.session import Database
 from server.services.event_bus import EventBus
@@ -41,6 +41,7 @@ from server.services.floor_plan import FloorPlan
 from server.services.traffic_blocked import Blockages
 from server.services.traffic_reroute import Rerouting
 from server.services.traffic_store import load_traffic, save_traffic
+from server.services.traffic_view import TrafficFigures, traffic_snapshot
 from server.services.traffic_yield import Yielding
 
 log = logging.getLogger("towfleet.dispatcher")
@@ -50,17 +51,10 @@ UNRESOLVED_S = 30.0  # [s] a deadlock still there this long after its resolution
 YIELD_AGAIN_S = 6.0  # [s] a deadlock still there: the next robot in it yields
 STAND_MOVE_M = 0.2  # [m] a standing robot's resource is looked up again after this move
 STAND_REACH_M = 0.6  # [m] a robot standing this close to a tape (a half-width each) blocks it
+ROBOT_NEAR_M = 1.2  # [m] an obstacle seen this close to a robot's centre is that robot or chair
 
 Send = Callable[[str, Order], Awaitable[bool]]
 Cancel = Callable[[str, str, str], Awaitable[bool]]
-
-
-@dataclass
-class TrafficFigures:
-    waits_s: list[float] = field(default_factory=list)
-    detected: int = 0
-    resolved: int = 0
-    unresolved: int = 0
 
 
 @dataclass
@@ -146,10 +140,16 @@ class TrafficService:
         ]
         corridor = [self.resources.resources[s.resource].corridor for s in steps]
         own = self.slot_of.get(pickup or "")
-        if own is not None:  # nobody else is on its way through the chair's slot
+        if own is not None:  # nobody else is on its way through the chair's slot ...
+            ways = {s.resource for s in steps} - {own}
             for rid in self.table.plans:
-                if rid != robot_id and own in self.remaining(rid) - {self.table.plans[rid].final}:
-                    return f"{own} (robot {rid} drives through it)"
+                if rid == robot_id or own not in self.remaining(rid) - {
+                    self.table.plans[rid].final
+                }:
+                    continue
+                if self.table.reaches_first(rid, own, ways):
+                    continue  # ... but one deeper in the row, out past the chair after it
+                return f"{own} (robot {rid} drives through it)"
         for i, step in enumerate(steps):
             if here.get(step.resource) == 0:
                 continue  # where the robot stands now: it drives out of it
@@ -197,7 +197,7 @@ class TrafficService:
                 continue
             pose = self.fleet.live_of(robot_id).pose
             xy = None if pose is None else (pose[0], pose[1])
-            await self.making_way.aside(robot_id, xy, resources)
+            await self._aside(robot_id, xy, resources)
 
     def slots_passed(self, route: Route) -> int:
         """Station slots a route drives through before its end (deepest-first filling)."""
@@ -228,7 +228,12 @@ class TrafficService:
             return
         edge = state.last_node_index or 0
         gone = self.table.progress(robot_id, edge, state.edge_distance_done_m, clear_m=CLEAR_M)
-        if gone:
+        plan = self.table.plans.get(robot_id)
+        docked = plan is not None and plan.held_at_dock and _docked(plan, state)
+        if plan is not None and docked:
+            plan.docked = True  # the way on from the pickup may be granted now
+            await self._grow(robot_id)
+        if gone or docked:
             await self.persist([robot_id])
             await self.reconsider()
 
@@ -240,8 +245,26 @@ class TrafficService:
         await self.persist([robot_id])
         if self.making_way.ended(robot_id, order.order_id if order else None):
             avoid = self.making_way.pending.get(robot_id, set())
-            await self.making_way.aside(robot_id, (state.pose.x_m, state.pose.y_m), avoid)
+            await self._aside(robot_id, (state.pose.x_m, state.pose.y_m), avoid)
         await self.reconsider()
+
+    async def _aside(
+        self, robot_id: str, xy: tuple[float, float] | None, avoid: set[str]
+    ) -> str | None:
+        """Send the robot aside (``Yielding.aside``), unless it cannot drive: e-stopped,
+        paused, or with a fatal error (it would only be sent the same order again)."""
+        flags = self.fleet.live_of(robot_id).flags
+        if flags is not None and (flags[0] or flags[1] or bool(flags[2])):
+            return None
+        return await self.making_way.aside(robot_id, xy, avoid)
+
+    def robot_near(self, robot_id: str, x_m: float, y_m: float) -> str | None:
+        """Another robot whose last reported centre lies within ``ROBOT_NEAR_M`` of floor
+        point (x, y): what a depth camera saw there is that robot (or its chair)."""
+        for other, xy in self.table.at.items():
+            if other != robot_id and math.dist(xy, (x_m, y_m)) <= ROBOT_NEAR_M:
+                return other
+        return None
 
     def busy_making_way(self, robot_id: str) -> bool:
         """Driving aside, or about to: the assigner leaves the robot alone meanwhile."""
@@ -307,18 +330,22 @@ class TrafficService:
             plan = self.table.plans.get(robot_id)
             if plan is None or self._unseen(robot_id):
                 continue
-            before = plan.released_edges
-            grant = self.table.extend(robot_id)
-            self._note_wait(robot_id, grant)
-            if grant.released_edges > before:
-                await self._release(robot_id, grant.released_edges)
+            await self._grow(robot_id)
         await self._standing_in_the_way()
         for robot_id, avoid in list(self.making_way.pending.items()):
             if robot_id not in self.orders:  # its ride was cancelled, its way aside not sent yet
                 pose = self.fleet.live_of(robot_id).pose
                 xy = None if pose is None else (pose[0], pose[1])
-                await self.making_way.aside(robot_id, xy, avoid)
+                await self._aside(robot_id, xy, avoid)
         await self._deadlocks()
+
+    async def _grow(self, robot_id: str) -> None:
+        """Grant the robot what has come free ahead; an order update if its base grew."""
+        before = self.table.plans[robot_id].released_edges
+        grant = self.table.extend(robot_id)
+        self._note_wait(robot_id, grant)
+        if grant.released_edges > before:
+            await self._release(robot_id, grant.released_edges)
 
     async def _standing_in_the_way(self) -> None:
         """Robots with no order that stand where a waiting robot must go, or inside what
@@ -339,7 +366,7 @@ class TrafficService:
                 continue
             pose = self.fleet.live_of(other).pose
             xy = None if pose is None else (pose[0], pose[1])
-            await self.making_way.aside(other, xy, self.remaining(robot_id))
+            await self._aside(other, xy, self.remaining(robot_id))
 
     async def _release(self, robot_id: str, released_edges: int) -> None:
         order = self.orders[robot_id]
@@ -390,8 +417,19 @@ class TrafficService:
     def _wait_for(self) -> dict[str, set[str]]:
         """The table's wait-for graph, and a robot with no order that found no way aside
         waiting for the robots it stands in the way of (whose ways are all it could take):
-        a cycle, so one of those yields."""
+        a cycle, so one of those yields. A robot refused a slot where a chair waits waits
+        for the robot coming for that chair; a robot held (``blocked``) on a granted way
+        another stands on (it connected or stopped there after the grant) waits for it."""
         graph = self.table.wait_for()
+        for robot_id in self.table.plans:
+            if self.fleet.live_of(robot_id).blocked is None:
+                continue  # not held (yet): the one standing there may still drive off
+            for other in self.table.standing_on_way(robot_id):
+                graph.setdefault(robot_id, set()).add(other)
+        for robot_id, wait in self.table.waits.items():
+            chair_of = self.table.chairs.get(wait.resource)
+            if chair_of is not None and chair_of != robot_id:  # its robot takes the chair away
+                graph.setdefault(robot_id, set()).add(chair_of)
         for robot_id, waits_for in list(graph.items()):
             for other in waits_for:
                 if other in self.making_way.stuck and other not in self.table.plans:
@@ -399,10 +437,11 @@ class TrafficService:
         return graph
 
     def _victim(self, cycle: list[str]) -> str:
-        def claim(robot_id: str) -> tuple[bool, bool, list[int]]:
+        def claim(robot_id: str) -> tuple[bool, bool, bool, list[int]]:
             plan = self.table.plans.get(robot_id)
             urgent = plan is not None and plan.urgent
-            return (self.towing_now(robot_id), urgent, [-ord(c) for c in robot_id])
+            idle = robot_id not in self.orders  # nothing to cancel: it is already asked aside
+            return (idle, self.towing_now(robot_id), urgent, [-ord(c) for c in robot_id])
 
         return min(cycle, key=claim)
 
@@ -420,7 +459,7 @@ class TrafficService:
             await self.cancel(robot_id, order.order_id, "making way to break a traffic deadlock")
             return
         pose = self.fleet.live_of(robot_id).pose
-        await self.making_way.aside(robot_id, None if pose is None else (pose[0], pose[1]), avoid)
+        await self._aside(robot_id, None if pose is None else (pose[0], pose[1]), avoid)
 
     # -- persistence ----------------------------------------------------------------------
 
@@ -439,6 +478,7 @@ class TrafficService:
         for stored in plans:
             plan = plan_of(stored.order, self.resources, urgent=stored.urgent)
             plan.released_edges = stored.released_edges
+            plan.docked = plan.dock_node is not None and stored.released_edges > plan.dock_node
             self.table.plans[stored.robot_id] = plan
             self.orders[stored.robot_id] = stored.order
             self.sent_at[stored.robot_id] = time.monotonic()
@@ -458,51 +498,18 @@ class TrafficService:
     # -- what the API shows ---------------------------------------------------------------
 
     def snapshot(self) -> dict[str, object]:
-        now = time.monotonic()
-        return {
-            "reservations": [
-                {
-                    "robot_id": h.robot_id,
-                    "resource": h.resource,
-                    "direction": h.direction,
-                    "kind": self.resources.resources[h.resource].kind,
-                    "outline": [list(p) for p in self.resources.resources[h.resource].outline],
-                }
-                for h in self.table.all_holds()
-            ],
-            "waits": [
-                {
-                    "robot_id": rid,
-                    "resource": w.resource,
-                    "blocked_by": list(w.by),
-                    "reason": w.reason,
-                    "waiting_s": round(now - self.waiting_since.get(rid, now), 1),
-                }
-                for rid, w in sorted(self.table.waits.items())
-            ],
-            "blocked": [
-                {"resource": r, "what": what} for r, what in sorted(self.table.blocked.items())
-            ],
-            "deadlocks": {
-                "detected": self.figures.detected,
-                "resolved": self.figures.resolved,
-                "unresolved": self.figures.unresolved,
-            },
-            "waits_completed": len(self.figures.waits_s),
-            "wait_mean_s": _mean(self.figures.waits_s),
-            "wait_p95_s": _p95(self.figures.waits_s),
-        }
+        """What ``GET /api/v1/traffic`` shows (``server.services.traffic_view``)."""
+        return traffic_snapshot(
+            self.table, self.resources, self.figures, waiting_since=self.waiting_since
+        )
 
 
-def _mean(values: list[float]) -> float:
-    return round(sum(values) / len(values), 2) if values else 0.0
-
-
-def _p95(values: list[float]) -> float:
-    if not values:
-        return 0.0
-    ordered = sorted(values)
-    return round(ordered[min(len(ordered) - 1, math.ceil(0.95 * len(ordered)) - 1)], 2)
+def _docked(plan: Plan, state: State) -> bool:
+    """Whether the robot has docked at its plan's dock node (it tows from there)."""
+    node, dock = state.last_node_index, plan.dock_node
+    if node is None or dock is None:
+        return False
+    return node > dock or (node == dock and state.mode == "towing")
 
 
 __all__ = ["Step", "TrafficService", "plan_of"]

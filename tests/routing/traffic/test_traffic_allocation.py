@@ -166,3 +166,47 @@ def test_a_robot_found_inside_anothers_grant_ahead_of_it_may_drive_on(
     ahead = drive(spurs, ("main", 9.0, 14.0), ("spur-e", 0.0, 5.0))
     # follow holds the east junction, but reaches it only after late: late goes first
     assert table.admit("late", ahead).released_edges == 2
+
+
+def test_a_robot_follows_another_into_a_row_of_pickups_and_leaves_ahead_of_it() -> None:
+    """Pickups in a row on a dead-end tape: a robot sent to the one nearer the way out,
+    once the other is past it, goes in behind it (no head-on: the other comes out only
+    past the chair and the robot docking there), and the other waits at its pickup."""
+    rm = resources_for(chargers_in_a_row())
+    near, far = rm.at("main", 12.0), rm.at("main", 15.5)  # arc length: x - 1 m
+
+    def ride(to: float) -> Plan:  # in to the pickup, dock there, tow back out
+        plan = drive(rm, ("main", 1.0, to), ("main", to, 1.0))
+        plan.dock_node = 1
+        return plan
+
+    table = TrafficTable(rm)
+    a = ride(15.5)
+    assert table.admit("a", a).released_edges == 1, "nothing past its pickup until docked"
+    table.progress("a", 0, 13.6, clear_m=1.6)  # at x = 15.6: past the near slot
+    assert near not in table.holds["a"]
+    alone = table.trial("b", ride(12.0))
+    assert alone.refusal is not None and alone.refusal.by == ("a",), "no chair: head-on"
+    table.chairs = {near: "b"}
+    assert table.reaches_first("a", near, {rm.at("main", 7.0)})
+    assert table.admit("b", ride(12.0)).released_edges == 1
+    table.progress("a", 1, 0.0, clear_m=1.6)
+    a.docked = True  # a has its patient: its way out is the near slot, b's
+    out = table.extend("a")
+    assert out.released_edges == 1 and out.refusal is not None and "b" in out.refusal.reason
+    assert far in table.holds["a"] and near in table.holds["b"]
+
+
+def test_a_robot_that_stands_on_a_granted_way_after_the_grant_is_waited_for(
+    spurs: ResourceMap,
+) -> None:
+    """One that connected on another's way after its grant: the other, held by its
+    protective field, waits for it (the wait-for graph sees it; a deadlock if it cannot
+    make way), not for an obstacle."""
+    table = TrafficTable(spurs)
+    assert table.admit("a", drive(spurs, ("main", 1.0, 17.0))).released_edges == 1
+    table.stand("b", spurs.at("main", 9.0), xy=(10.0, 2.0))  # 8 m ahead of a
+    table.stand("c", spurs.at("main", 0.5), xy=(1.5, 2.0))  # behind a: not on its way
+    assert table.standing_on_way("a") == ["b"]
+    table.progress("a", 0, 10.0, clear_m=1.6)  # a is past b (round it, or b drove off)
+    assert table.standing_on_way("a") == []
