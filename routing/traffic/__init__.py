@@ -3,7 +3,15 @@ enters them (``resources``), and the rules for granting them (``allocation``).""
 
 from __future__ import annotations
 
-from routing.traffic.allocation import Grant, Hold, Plan, Refusal, TrafficTable, find_cycle
+from routing.traffic.allocation import (
+    Grant,
+    Hold,
+    Plan,
+    Refusal,
+    TrafficTable,
+    find_cycle,
+    find_cycles,
+)
 from routing.traffic.resources import (
     EXCLUSIVE_KINDS,
     Piece,
@@ -27,5 +35,6 @@ __all__ = [
     "Step",
     "TrafficTable",
     "find_cycle",
+    "find_cycles",
     "resources_for",
 ]

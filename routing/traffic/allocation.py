@@ -277,17 +277,18 @@ class TrafficTable:
                 return True
         return False
 
-    def standing_on_way(self, robot_id: str) -> list[str]:
-        """Robots with no order standing on ``robot_id``'s granted way ahead of it (they
-        connected, or stopped, there after the grant): it waits for them, held by its
-        protective field rather than by this table."""
+    def on_way(self, robot_id: str) -> list[str]:
+        """Robots whose last reported centre lies on ``robot_id``'s granted way ahead of it
+        (one that connected or stopped there after the grant, one waiting there at the end
+        of its own base, one ahead going the same way): a robot held there by its
+        protective field waits for them, though this table granted it the way."""
         plan = self.plans.get(robot_id)
         if plan is None:
             return []
         way = self._base_ahead(plan)
         out = []
-        for other, xy in self.standing_at.items():
-            if other == robot_id or other in self.plans:
+        for other, xy in self.at.items():
+            if other == robot_id:
                 continue
             for k, st in way:
                 along = self.resources.along_step(st, xy[0], xy[1], within_m=IN_THE_WAY_M)
@@ -455,3 +456,14 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
         if colour.get(start) is None and (found := visit(start)) is not None:
             return found
     return None
+
+
+def find_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Disjoint cycles of a wait-for graph: one found, its robots left out, the next."""
+    out: list[list[str]] = []
+    rest = {k: set(v) for k, v in graph.items()}
+    while (cycle := find_cycle(rest)) is not None:
+        out.append(cycle)
+        gone = set(cycle)
+        rest = {k: v - gone for k, v in rest.items() if k not in gone}
+    return out

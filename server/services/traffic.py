@@ -32,7 +32,14 @@ from dataclasses import dataclass, field
 from protocol.agent_link import Order, State
 from routing import Route
 from routing.orders import with_base
-from routing.traffic.allocation import Grant, Plan, Refusal, TrafficTable, find_cycle, plan_of
+from routing.traffic.allocation import (
+    Grant,
+    Plan,
+    Refusal,
+    TrafficTable,
+    find_cycles,
+    plan_of,
+)
 from routing.traffic.resources import ResourceMap, Step
 from server.db.session import Database
 from server.services.event_bus import EventBus
@@ -390,12 +397,14 @@ class TrafficService:
     # -- deadlocks ------------------------------------------------------------------------
 
     async def _deadlocks(self) -> None:
-        """Find a wait-for cycle; make one robot yield, another every ``YIELD_AGAIN_S``
+        """Find the wait-for cycles (``find_cycles``: one that cannot be broken must not
+        hide the others); in each make one robot yield, another every ``YIELD_AGAIN_S``
         while it lasts; count it resolved when it is gone, unresolved after ``UNRESOLVED_S``."""
         now = time.monotonic()
-        cycle = find_cycle(self._wait_for())
-        key = frozenset(cycle) if cycle is not None else None
-        if cycle is not None and key is not None:
+        keys = set()
+        for cycle in find_cycles(self._wait_for()):
+            key = frozenset(cycle)
+            keys.add(key)
             seen = self._cycles.get(key)
             if seen is None:
                 seen = self._cycles[key] = _Cycle(now)
@@ -410,7 +419,7 @@ class TrafficService:
             if not seen.counted and now - seen.since > UNRESOLVED_S:
                 self.figures.unresolved += 1
                 seen.counted = True
-        for other in [k for k in self._cycles if k != key]:
+        for other in [k for k in self._cycles if k not in keys]:
             if not self._cycles.pop(other).counted:
                 self.figures.resolved += 1
 
@@ -418,13 +427,13 @@ class TrafficService:
         """The table's wait-for graph, and a robot with no order that found no way aside
         waiting for the robots it stands in the way of (whose ways are all it could take):
         a cycle, so one of those yields. A robot refused a slot where a chair waits waits
-        for the robot coming for that chair; a robot held (``blocked``) on a granted way
-        another stands on (it connected or stopped there after the grant) waits for it."""
+        for the robot coming for that chair; a robot held (``blocked``) on its granted way
+        waits for the robots standing on it (``TrafficTable.on_way``)."""
         graph = self.table.wait_for()
         for robot_id in self.table.plans:
             if self.fleet.live_of(robot_id).blocked is None:
                 continue  # not held (yet): the one standing there may still drive off
-            for other in self.table.standing_on_way(robot_id):
+            for other in self.table.on_way(robot_id):
                 graph.setdefault(robot_id, set()).add(other)
         for robot_id, wait in self.table.waits.items():
             chair_of = self.table.chairs.get(wait.resource)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 from traffic_maps import chargers_in_a_row, corridor_with_spurs
 
-from routing.traffic import ResourceMap, TrafficTable, find_cycle, resources_for
+from routing.traffic import ResourceMap, TrafficTable, find_cycle, find_cycles, resources_for
 from routing.traffic.allocation import Plan
 
 
@@ -99,6 +99,9 @@ def test_an_urgent_robot_waiting_gets_the_resource_before_a_normal_one(
 def test_a_cycle_in_the_wait_for_graph_is_found_in_order() -> None:
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == ["a", "b", "c"]
     assert find_cycle({"a": {"b"}, "b": set(), "c": {"b"}}) is None
+    # one cycle that cannot be broken (its robots cannot move) must not hide another
+    two = {"a": {"b"}, "b": {"a"}, "c": {"d"}, "d": {"c", "a"}}
+    assert find_cycles(two) == [["a", "b"], ["c", "d"]]
 
 
 def test_two_robots_parked_in_one_slot_may_each_drive_out_of_it() -> None:
@@ -207,6 +210,7 @@ def test_a_robot_that_stands_on_a_granted_way_after_the_grant_is_waited_for(
     assert table.admit("a", drive(spurs, ("main", 1.0, 17.0))).released_edges == 1
     table.stand("b", spurs.at("main", 9.0), xy=(10.0, 2.0))  # 8 m ahead of a
     table.stand("c", spurs.at("main", 0.5), xy=(1.5, 2.0))  # behind a: not on its way
-    assert table.standing_on_way("a") == ["b"]
+    table.at.update(b=(10.0, 2.0), c=(1.5, 2.0))  # where their states put them
+    assert table.on_way("a") == ["b"]
     table.progress("a", 0, 10.0, clear_m=1.6)  # a is past b (round it, or b drove off)
-    assert table.standing_on_way("a") == []
+    assert table.on_way("a") == []
