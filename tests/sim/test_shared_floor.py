@@ -160,3 +160,22 @@ def test_a_robot_camera_frame_carries_the_bodies_in_view() -> None:
     image = frame.image
     centre = image[20:90, 300:340].reshape(-1, 3).astype(float)
     assert np.abs(centre - np.array([70, 66, 60])).max(axis=1).mean() < 25  # the robot's grey
+
+
+def test_a_bed_due_where_a_robot_stands_is_parked_once_the_robot_has_gone() -> None:
+    # a porter does not park a bed on a robot: before, it appeared on it, a "collision"
+    # of two bodies at rest (bench fleet, 20 robots, 2 of its 3 collisions)
+    world = World(corridor_map())
+    world.add_robot("a", Pose2D(10.0, 6.0, 0.0))
+    world.bodies.parked = [ParkedObject("bed-1", "bed", 10.5, 6.0, 0.0, 0.5, 60.0)]  # scheduled
+    for _ in range(200):  # 2 s: due at 0.5 s, the robot still there
+        world.step()
+    assert world.bodies.present_parked(world.t_s) == []
+    for _ in range(600):  # the robot drives off east at 0.5 m/s, 3 m
+        world.robot("a").body.command((10.0, 10.0, 10.0, 10.0))
+        world.step()
+    for _ in range(100):  # and stands, clear of the spot
+        world.robot("a").body.command((0.0, 0.0, 0.0, 0.0))
+        world.step()
+    assert [f.body_id for f in world.bodies.present_parked(world.t_s)] == ["bed-1"]
+    assert world.bodies.contacts.log.collisions == []
