@@ -14,11 +14,17 @@ as long as that way first passes the newcomer's slot: ``reaches_first``.
 from __future__ import annotations
 
 from collections.abc import Collection
-from typing import TYPE_CHECKING
+from typing import Protocol
 
-if TYPE_CHECKING:
-    from routing.traffic.allocation import Plan
-    from routing.traffic.resources import Step
+from routing.traffic.resources import Step
+
+
+class Plan(Protocol):
+    """What a convoy needs of ``allocation.Plan`` (which imports this module)."""
+
+    edges: list[list[Step]]
+    edge: int
+    done_m: float
 
 
 def steps_ahead(plan: Plan) -> list[Step]:
